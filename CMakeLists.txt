@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(lfsim VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+# Bit-identical output across runs needs IEEE arithmetic: no -ffast-math anywhere.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -fno-fast-math)
+
+option(LFSIM_BUILD_TESTS "Build the test suite" ON)
+option(LFSIM_BUILD_BENCH "Build the benchmarks" ON)
+
+# Dependencies: Debian 12 packages only (scripts/install-deps.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc calib3d imgcodecs aruco)
+find_package(Ceres 2.1 REQUIRED)
+find_package(apriltag 3.3 REQUIRED)
+find_package(embree 3.13 REQUIRED)
+find_package(OpenImageIO 2.4 REQUIRED)
+find_package(flann 1.9 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(pugixml 1.13 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+find_package(Threads REQUIRED)
+
+set(LFSIM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(LFSIM_SCENE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/scenes/data)
+
+# Modules, in dependency order (DESIGN.md: dependencies point down, never back up).
+add_subdirectory(core)
+add_subdirectory(scenes)
+add_subdirectory(render)
+add_subdirectory(apps/lfsim)
+
+if(LFSIM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(LFSIM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

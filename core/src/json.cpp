@@ -1,0 +1,125 @@
+#include "lfsim/core/json.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "lfsim/core/error.h"
+
+namespace lfsim {
+
+Json to_json(const Mat4& m) {
+  Json rows = Json::array();
+  for (int r = 0; r < 4; ++r) {
+    Json row = Json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+Mat4 mat4_from_json(const Json& j, const std::string& what) {
+  if (!j.is_array() || j.size() != 4)
+    throw InputError(what + ": expected a 4x4 row-major nested array of numbers");
+  Mat4 m;
+  for (int r = 0; r < 4; ++r) {
+    if (!j[r].is_array() || j[r].size() != 4)
+      throw InputError(what + ": row " + std::to_string(r) + " is not an array of 4 numbers");
+    for (int c = 0; c < 4; ++c) {
+      if (!j[r][c].is_number())
+        throw InputError(what + ": element [" + std::to_string(r) + "][" + std::to_string(c) +
+                         "] is not a number");
+      m(r, c) = j[r][c].get<double>();
+    }
+  }
+  return m;
+}
+
+Json to_json(const CameraModel& camera) {
+  return Json{{"model", "opencv"},   {"width", camera.width}, {"height", camera.height},
+              {"fx", camera.fx},     {"fy", camera.fy},       {"cx", camera.cx},
+              {"cy", camera.cy},     {"dist", camera.dist}};
+}
+
+namespace {
+double number_at(const Json& j, const std::string& key, const std::string& what) {
+  if (!j.contains(key) || !j[key].is_number())
+    throw InputError(what + ": key '" + key + "' must be a number");
+  return j[key].get<double>();
+}
+}  // namespace
+
+CameraModel camera_from_json(const Json& j, const std::string& what) {
+  if (!j.is_object()) throw InputError(what + ": expected an object");
+  if (j.contains("model") && j["model"] != "opencv")
+    throw InputError(what + ": key 'model' must be \"opencv\"");
+  CameraModel c;
+  c.width = static_cast<int>(number_at(j, "width", what));
+  c.height = static_cast<int>(number_at(j, "height", what));
+  c.fx = number_at(j, "fx", what);
+  c.fy = number_at(j, "fy", what);
+  c.cx = number_at(j, "cx", what);
+  c.cy = number_at(j, "cy", what);
+  if (j.contains("dist")) {
+    const Json& d = j["dist"];
+    if (!d.is_array() || d.size() != 5)
+      throw InputError(what + ": key 'dist' must be [k1, k2, p1, p2, k3]");
+    for (int k = 0; k < 5; ++k) {
+      if (!d[k].is_number()) throw InputError(what + ": 'dist' holds a non-number");
+      c.dist[k] = d[k].get<double>();
+    }
+  }
+  try {
+    c.Check();
+  } catch (const InputError& e) {
+    throw InputError(what + ": " + e.detail());
+  }
+  return c;
+}
+
+Json read_json_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path.string() + ": cannot open file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return Json::parse(ss.str());
+  } catch (const Json::parse_error& e) {
+    // nlohmann reports a byte offset; turn it into line:column.
+    const std::string text = ss.str();
+    SourceLocation where{path.string(), 1, 1};
+    for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
+      if (text[k] == '\n') {
+        ++where.line;
+        where.column = 1;
+      } else {
+        ++where.column;
+      }
+    }
+    throw InputError(where, std::string("invalid JSON: ") + e.what());
+  }
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
+  const std::filesystem::path tmp =
+      path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError(path.string() + ": cannot write (folder missing or not writable)");
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw InputError(path.string() + ": write failed");
+    }
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+void write_json_file_atomic(const std::filesystem::path& path, const Json& j) {
+  write_file_atomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace lfsim

@@ -1,0 +1,1 @@
+int lfsim_placeholder_render = 0;

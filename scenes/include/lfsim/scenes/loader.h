@@ -1,0 +1,33 @@
+// Mitsuba 3 XML scene loader (the subset in docs/scene-format.md).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "lfsim/scenes/scene_desc.h"
+
+namespace lfsim::scenes {
+
+struct LoadOptions {
+  // -D name=value overrides of the scene's <default> parameters. Naming a
+  // default the scene does not declare is an InputError.
+  std::map<std::string, std::string> defines;
+};
+
+// Parses `path` into a tree rooted at a node of category "scene". Throws
+// InputError naming file, line and column and what was expected for: XML
+// syntax errors, unknown tags, missing/unknown attributes, malformed numbers,
+// undefined $names, unknown ref ids, duplicate ids, include cycles, missing
+// files.
+NodePtr load_scene_file(const std::filesystem::path& path, const LoadOptions& options = {});
+NodePtr load_scene_string(const std::string& xml, const std::filesystem::path& base_dir,
+                          const LoadOptions& options = {});
+
+// Built-in scenes (scenes/data): "tagroom" -> its file path; an empty path when unknown.
+std::filesystem::path builtin_scene_path(const std::string& name);
+std::vector<std::string> builtin_scene_names();
+// A scene argument is a file path or the name of a built-in scene.
+std::filesystem::path resolve_scene_argument(const std::string& argument);
+
+}  // namespace lfsim::scenes

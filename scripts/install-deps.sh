@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of lfsim from Debian 12 packages.
+# Run as root on a fresh Debian 12 machine. Safe to rerun.
+set -euo pipefail
+export DEBIAN_FRONTEND=noninteractive
+pkgs=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libtbb-dev
+  libopencv-dev libopencv-contrib-dev
+  libceres-dev
+  libapriltag-dev
+  libembree-dev
+  libopenimageio-dev
+  libflann-dev liblz4-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  nlohmann-json3-dev libpugixml-dev libcli11-dev
+  # Debian 12's Imath and OpenImageIO CMake configs reference the Imath Python
+  # bindings and the OpenImageIO tools; without them find_package(OpenImageIO) fails.
+  python3-imath openimageio-tools
+)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,20 @@
+include(GoogleTest)
+# One test executable per module folder; each file is a translation unit.
+function(lfsim_test_dir dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(test_${dir} ${srcs})
+  target_link_libraries(test_${dir} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_${dir} PRIVATE
+    LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    LFSIM_BINARY="$<TARGET_FILE:lfsim>")
+  add_dependencies(test_${dir} lfsim)
+  gtest_discover_tests(test_${dir} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
+lfsim_test_dir(scenes lfsim_scenes)
+lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d apriltag::apriltag)
+lfsim_test_dir(e2e lfsim_render lfsim_scenes lfsim_core)

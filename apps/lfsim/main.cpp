@@ -1,1 +1,138 @@
-int main() { return 0; }
+// The lfsim command line: parsing and dispatch only (DESIGN.md).
+// Exit codes: 0 success, 1 a verification or threshold failed, 2 bad input or usage.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/image_io.h"
+#include "lfsim/render/registry.h"
+#include "lfsim/render/renderer.h"
+#include "lfsim/render/scene.h"
+
+namespace fs = std::filesystem;
+using namespace lfsim;
+
+namespace {
+
+std::map<std::string, std::string> parse_defines(const std::vector<std::string>& defs) {
+  std::map<std::string, std::string> out;
+  for (const std::string& d : defs) {
+    const auto eq = d.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError("-D " + d + ": expected name=value (e.g. -D spp=256)");
+    out[d.substr(0, eq)] = d.substr(eq + 1);
+  }
+  return out;
+}
+
+void list_plugins() {
+  std::string category;
+  for (const render::PluginInfo* p : render::Registry::instance().all()) {
+    if (p->category != category) {
+      category = p->category;
+      std::printf("\n== %s ==\n", category.c_str());
+    }
+    std::printf("\n%s\n", p->doc.c_str());
+  }
+}
+
+struct RenderArgs {
+  std::string scene;
+  std::string output;
+  std::vector<std::string> defines;
+  std::string integrator;
+  int spp = 0;
+  int threads = 0;
+  bool quiet = false;
+};
+
+int run_render(const RenderArgs& a) {
+  render::SceneOptions so;
+  so.load.defines = parse_defines(a.defines);
+  so.integrator_override = a.integrator;
+  so.spp_override = a.spp;
+  auto scene = render::load_scene(a.scene, so);
+  render::RenderOptions ro;
+  ro.threads = a.threads;
+  ro.quiet = a.quiet;
+  const render::RenderResult r = render::render(*scene, ro);
+  if (!a.quiet) std::fprintf(stderr, "%s\n", r.reason.c_str());
+  render::write_image(a.output, r.image);
+  if (!a.quiet) std::fprintf(stderr, "%s\nwrote %s\n", r.summary().c_str(), a.output.c_str());
+  return 0;
+}
+
+int run_demo(const std::string& out_dir, int spp, int threads) {
+  fs::create_directories(out_dir);
+  RenderArgs a;
+  a.scene = "tagroom";
+  a.output = (fs::path(out_dir) / "tagroom.png").string();
+  a.spp = spp;
+  a.threads = threads;
+  std::fprintf(stderr, "lfsim demo: rendering the built-in tag room\n");
+  run_render(a);
+  std::printf("demo image: %s\n", fs::absolute(a.output).string().c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lfsim: light-field acquisition simulator with calibration verification"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "lfsim 0.1.0");
+
+  RenderArgs ra;
+  bool list = false;
+  auto* render_cmd = app.add_subcommand("render", "Render a scene file (Mitsuba 3 XML subset) or a built-in scene");
+  render_cmd->add_option("scene", ra.scene, "scene file, or a built-in scene name (tagroom, cornellbox)");
+  render_cmd->add_option("-o,--output", ra.output, "output image: .exr (linear float) or .png (sRGB 8-bit)");
+  render_cmd->add_option("-D,--define", ra.defines, "set a scene <default> parameter, e.g. -D spp=256")->take_all();
+  render_cmd->add_option("--integrator", ra.integrator, "override the scene's integrator (auto, path, direct, aov)");
+  render_cmd->add_option("--spp", ra.spp, "override the samples per pixel")->check(CLI::Range(1, 1 << 16));
+  render_cmd->add_option("-t,--threads", ra.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  render_cmd->add_flag("-q,--quiet", ra.quiet, "no progress or summary");
+  render_cmd->add_flag("--list-plugins", list, "list the scene plugins with their parameters");
+
+  std::string demo_dir = "lfsim-demo";
+  int demo_spp = 16, demo_threads = 0;
+  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline on the built-in tag room");
+  demo_cmd->add_option("-o,--output", demo_dir, "output folder")->capture_default_str();
+  demo_cmd->add_option("--spp", demo_spp, "samples per pixel")->capture_default_str()->check(CLI::Range(1, 1 << 16));
+  demo_cmd->add_option("-t,--threads", demo_threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    if (*render_cmd) {
+      if (list) {
+        list_plugins();
+        return 0;
+      }
+      if (ra.scene.empty()) throw InputError("lfsim render: missing SCENE (a file or a built-in name)");
+      if (ra.output.empty()) throw InputError("lfsim render: missing -o IMAGE (.exr or .png)");
+      return run_render(ra);
+    }
+    if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "lfsim: error: %s\n", e.what());
+    return 2;
+  } catch (const InternalError& e) {
+    std::fprintf(stderr, "lfsim: internal error (please report): %s\n", e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lfsim: error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -38,7 +38,8 @@ struct CameraModel {
   // Normalised undistorted (x, y) -> normalised distorted coordinates, with
   // optional Jacobian d(distorted)/d(undistorted).
   Vec2 distort(const Vec2& xy, Mat2* dd_dxy = nullptr) const;
-  // Inverse of distort() by Newton iteration from the undistorted guess;
+  // Inverse of distort(): Newton with backtracking from the radial-only
+  // solution (path following as a fallback for strong tangential terms);
   // residual below 1e-9 px (in pixel units through fx, fy) or nullopt when the
   // point has no preimage inside the valid radius.
   std::optional<Vec2> undistort(const Vec2& distorted) const;

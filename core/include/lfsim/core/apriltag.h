@@ -1,0 +1,48 @@
+// AprilTag marker geometry (DESIGN.md "Markers"): family layouts from the
+// AprilTag 3 library, the printed cell pattern of a code, and corner
+// positions in the tag frame (origin at the centre, x right, y down, z into
+// the tag; the printed face looks along -z).
+//
+// `size` is the side of the quad AprilTag detects, where its black and white
+// borders meet: width_at_border cells (8 of 10 for tag36h11, 5 of 9 for
+// tagStandard41h12). The printed pattern spans size * total_width /
+// width_at_border.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "lfsim/core/transform.h"
+
+namespace lfsim {
+
+struct TagFamilyInfo {
+  std::string name;
+  int width_at_border = 0;  // cells across the detected quad
+  int total_width = 0;      // cells across the printed pattern
+  int ncodes = 0;
+  bool reversed_border = false;
+};
+
+// Names accepted by tag_family(): tag36h11, tag25h9, tag16h5, tagStandard41h12,
+// tagStandard52h13, tagCircle21h7, tagCircle49h12, tagCustom48h12.
+std::vector<std::string> tag_family_names();
+// Throws InputError for unknown names (listing the known ones).
+const TagFamilyInfo& tag_family(const std::string& name);
+
+// The printed pattern of code `id`: total_width x total_width cells, row-major,
+// row 0 at the top (-y), 1 = white, 0 = black. Cached, thread-safe.
+// Throws InputError when id >= ncodes.
+const std::vector<std::uint8_t>& tag_pattern(const std::string& family, int id);
+
+// Corner k (0..3) of the detected quad in the tag frame, in the order of
+// apriltag_detection_t.p[k] and SOLVEPNP_IPPE_SQUARE:
+// (-s/2, +s/2, 0), (+s/2, +s/2, 0), (+s/2, -s/2, 0), (-s/2, -s/2, 0).
+std::array<Vec3, 4> tag_corners(double size);
+
+// Side of the printed pattern (without any extra white border).
+double tag_printed_side(const TagFamilyInfo& family, double size);
+
+}  // namespace lfsim

@@ -1,0 +1,124 @@
+#include "lfsim/core/apriltag.h"
+
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
+#include <apriltag/tagCircle21h7.h>
+#include <apriltag/tagCircle49h12.h>
+#include <apriltag/tagCustom48h12.h>
+#include <apriltag/tagStandard41h12.h>
+#include <apriltag/tagStandard52h13.h>
+
+#include "lfsim/core/error.h"
+
+namespace lfsim {
+namespace {
+
+struct FamilyEntry {
+  const char* name;
+  apriltag_family_t* (*create)();
+  void (*destroy)(apriltag_family_t*);
+};
+
+const FamilyEntry kFamilies[] = {
+    {"tag36h11", tag36h11_create, tag36h11_destroy},
+    {"tag25h9", tag25h9_create, tag25h9_destroy},
+    {"tag16h5", tag16h5_create, tag16h5_destroy},
+    {"tagStandard41h12", tagStandard41h12_create, tagStandard41h12_destroy},
+    {"tagStandard52h13", tagStandard52h13_create, tagStandard52h13_destroy},
+    {"tagCircle21h7", tagCircle21h7_create, tagCircle21h7_destroy},
+    {"tagCircle49h12", tagCircle49h12_create, tagCircle49h12_destroy},
+    {"tagCustom48h12", tagCustom48h12_create, tagCustom48h12_destroy},
+};
+
+// RAII owner of a library family struct.
+struct Family {
+  const FamilyEntry* entry = nullptr;
+  apriltag_family_t* fam = nullptr;
+  TagFamilyInfo info;
+  std::map<int, std::vector<std::uint8_t>> patterns;
+  ~Family() {
+    if (fam) entry->destroy(fam);
+  }
+};
+
+std::mutex g_mutex;
+std::map<std::string, std::unique_ptr<Family>>& families() {
+  static std::map<std::string, std::unique_ptr<Family>> m;
+  return m;
+}
+
+Family& family_locked(const std::string& name) {
+  auto& m = families();
+  auto it = m.find(name);
+  if (it != m.end()) return *it->second;
+  for (const FamilyEntry& e : kFamilies) {
+    if (name == e.name) {
+      auto f = std::make_unique<Family>();
+      f->entry = &e;
+      f->fam = e.create();
+      f->info.name = name;
+      f->info.width_at_border = f->fam->width_at_border;
+      f->info.total_width = f->fam->total_width;
+      f->info.ncodes = static_cast<int>(f->fam->ncodes);
+      f->info.reversed_border = f->fam->reversed_border;
+      return *m.emplace(name, std::move(f)).first->second;
+    }
+  }
+  std::string known;
+  for (const FamilyEntry& e : kFamilies) known += std::string(known.empty() ? "" : ", ") + e.name;
+  throw InputError("unknown AprilTag family '" + name + "'; expected one of: " + known);
+}
+
+}  // namespace
+
+std::vector<std::string> tag_family_names() {
+  std::vector<std::string> names;
+  for (const FamilyEntry& e : kFamilies) names.emplace_back(e.name);
+  return names;
+}
+
+const TagFamilyInfo& tag_family(const std::string& name) {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  return family_locked(name).info;
+}
+
+const std::vector<std::uint8_t>& tag_pattern(const std::string& family_name, int id) {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  Family& f = family_locked(family_name);
+  if (id < 0 || id >= f.info.ncodes)
+    throw InputError("AprilTag id " + std::to_string(id) + " is out of range for family " +
+                     family_name + " (0.." + std::to_string(f.info.ncodes - 1) + ")");
+  auto it = f.patterns.find(id);
+  if (it != f.patterns.end()) return it->second;
+  // The library's own rendering of the code: one pixel per cell.
+  image_u8_t* im = apriltag_to_image(f.fam, id);
+  const int n = f.info.total_width;
+  LFSIM_CHECK_EQ(im->width, n);
+  LFSIM_CHECK_EQ(im->height, n);
+  std::vector<std::uint8_t> cells(static_cast<std::size_t>(n) * n);
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) cells[r * n + c] = im->buf[r * im->stride + c] > 127 ? 1 : 0;
+  // Debian's libapriltag does not export image_u8_destroy; the image and its
+  // buffer come from calloc (image_u8_create_stride), so free both.
+  std::free(im->buf);
+  std::free(im);
+  return f.patterns.emplace(id, std::move(cells)).first->second;
+}
+
+std::array<Vec3, 4> tag_corners(double size) {
+  const double h = 0.5 * size;
+  return {Vec3(-h, +h, 0), Vec3(+h, +h, 0), Vec3(+h, -h, 0), Vec3(-h, -h, 0)};
+}
+
+double tag_printed_side(const TagFamilyInfo& family, double size) {
+  return size * family.total_width / family.width_at_border;
+}
+
+}  // namespace lfsim

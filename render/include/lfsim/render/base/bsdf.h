@@ -1,0 +1,38 @@
+// BSDF interface. Directions are world-space unit vectors pointing away from
+// the surface: si.wi toward where the light goes (the camera side), wo toward
+// where it comes from (the sampled / light direction). eval() returns
+// f(wi, wo) * |cos theta_o| (the cosine-weighted BSDF, as Mitsuba does).
+#pragma once
+
+#include <optional>
+
+#include "lfsim/render/types.h"
+
+namespace lfsim::render {
+
+struct BsdfSample {
+  Vec3 wo = Vec3::Zero();
+  Color weight = Color::Zero();  // eval(wo) / pdf, or the delta lobe's weight
+  double pdf = 0.0;              // solid-angle pdf; for delta lobes the discrete probability
+  bool delta = false;
+  bool transmission = false;
+};
+
+class Bsdf {
+ public:
+  virtual ~Bsdf() = default;
+  // u2: a 2-D sample, u1: a 1-D sample for lobe selection.
+  virtual std::optional<BsdfSample> sample(const SurfaceInteraction& si, double u1,
+                                           const Vec2& u2) const = 0;
+  virtual Color eval(const SurfaceInteraction& si, const Vec3& wo) const = 0;
+  virtual double pdf(const SurfaceInteraction& si, const Vec3& wo) const = 0;
+  // True when every lobe is a Dirac delta (mirrors, smooth glass): light
+  // sampling cannot help there.
+  virtual bool is_delta() const = 0;
+  // True for a perfect reflector without transmission (a mirror facet).
+  virtual bool is_mirror() const { return false; }
+  // Average albedo (heuristics only).
+  virtual Color albedo_estimate() const = 0;
+};
+
+}  // namespace lfsim::render

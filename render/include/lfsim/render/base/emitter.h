@@ -1,0 +1,39 @@
+// Emitter interface: area lights (attached to a shape), point lights and
+// environment emitters. Radiance in linear RGB, W / (m^2 sr) per channel.
+#pragma once
+
+#include <optional>
+
+#include "lfsim/render/types.h"
+
+namespace lfsim::render {
+
+struct EmitterSample {
+  Vec3 wo = Vec3::Zero();         // unit direction from the reference point to the light
+  double dist = kInf;             // distance to the light point (kInf for environments)
+  Color radiance = Color::Zero(); // radiance (or intensity / dist^2 for point lights) arriving
+  double pdf = 0.0;               // solid-angle pdf (1 for delta lights)
+  bool delta = false;
+};
+
+class Emitter {
+ public:
+  virtual ~Emitter() = default;
+  virtual std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const = 0;
+  // Solid-angle pdf of sample() producing the point `on_light` seen from ref_p
+  // (area lights) or direction `dir` (environments).
+  virtual double pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& on_light) const {
+    return 0.0;
+  }
+  virtual double pdf_direction(const Vec3& dir) const { return 0.0; }
+  // Radiance leaving a point of the emitter's shape toward on_light.wi.
+  virtual Color eval_surface(const SurfaceInteraction& on_light) const { return Color::Zero(); }
+  // Radiance arriving from direction dir (escaped ray), environments only.
+  virtual Color eval_environment(const Vec3& dir) const { return Color::Zero(); }
+  virtual bool is_environment() const { return false; }
+  virtual bool is_delta() const { return false; }
+  // Total emitted power proxy (heuristics and the "no light" check).
+  virtual bool emits() const = 0;
+};
+
+}  // namespace lfsim::render

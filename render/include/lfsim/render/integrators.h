@@ -1,0 +1,49 @@
+// The built-in integrators and auto's choice between them.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "lfsim/render/base/integrator.h"
+
+namespace lfsim::render {
+
+struct PathParams {
+  int max_depth = -1;      // longest path in segments (Mitsuba), -1 = unlimited
+  int rr_depth = 5;        // Russian roulette from this depth on
+  bool hide_emitters = false;
+};
+struct DirectParams {
+  int emitter_samples = 1;
+  int bsdf_samples = 1;
+  bool hide_emitters = false;
+};
+
+std::shared_ptr<Integrator> make_path(const PathParams& p);
+std::shared_ptr<Integrator> make_direct(const DirectParams& p);
+std::shared_ptr<Integrator> make_aov();
+
+// "auto": replaced before rendering by the cheapest integrator that renders
+// the scene correctly (choose_integrator).
+class AutoIntegrator final : public Integrator {
+ public:
+  explicit AutoIntegrator(PathParams p) : params_(p) {}
+  std::string name() const override { return "auto"; }
+  void render_tile(const Scene&, const Tile&, ImageBuffer&, RenderStats&) const override;
+  const PathParams& params() const { return params_; }
+
+ private:
+  PathParams params_;
+};
+
+struct IntegratorChoice {
+  std::shared_ptr<Integrator> integrator;
+  std::string reason;
+};
+// The scene's integrator, or auto's pick with the reason (logged).
+IntegratorChoice choose_integrator(const Scene& scene);
+
+// AOV channel names, in order.
+const std::vector<std::string>& aov_channels();
+
+}  // namespace lfsim::render

@@ -1,0 +1,36 @@
+// Rendering a scene into an image buffer: TBB over tiles, progress on a
+// terminal, a summary line.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "lfsim/render/base/integrator.h"
+#include "lfsim/render/scene.h"
+
+namespace lfsim::render {
+
+struct RenderOptions {
+  int threads = 0;            // 0 = all cores
+  int tile_size = 32;
+  bool progress = true;       // progress bar when stderr is a terminal
+  bool quiet = false;         // no summary line
+};
+
+struct RenderResult {
+  ImageBuffer image;
+  std::string integrator;     // what ran
+  std::string reason;         // why (auto's explanation)
+  double seconds = 0;
+  std::uint64_t rays = 0, samples = 0, nonfinite = 0, no_preimage = 0;
+  std::string summary() const;
+};
+
+// Resolves "auto" (see auto_integrator.h) and renders.
+RenderResult render(const Scene& scene, const RenderOptions& options = {});
+// Renders with a given integrator instance.
+RenderResult render_with(const Scene& scene, const Integrator& integrator,
+                         const RenderOptions& options = {});
+
+}  // namespace lfsim::render

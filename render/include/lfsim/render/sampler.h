@@ -1,0 +1,33 @@
+// Low-discrepancy sampler: Owen-scrambled Sobol (0,2)-sequence, padded per
+// 2-D dimension pair (each pair gets its own scramble and its own shuffle of
+// the sample index). Every number derives from (seed, pixel, sample,
+// dimension) alone (DESIGN.md "Randomness"), so results do not depend on
+// threads, tiles, resume or shards.
+#pragma once
+
+#include <cstdint>
+
+#include "lfsim/render/types.h"
+
+namespace lfsim::render {
+
+std::uint64_t mix_hash(std::uint64_t a, std::uint64_t b);
+
+class Sampler {
+ public:
+  Sampler(std::uint64_t seed, int sample_count) : seed_(seed), spp_(sample_count) {}
+  // Start sample `sample_index` of pixel `pixel_index`.
+  void start(std::uint64_t pixel_index, int sample_index);
+  double get1d();
+  Vec2 get2d();
+  int sample_count() const { return spp_; }
+
+ private:
+  std::uint64_t seed_;
+  int spp_;
+  std::uint64_t pixel_ = 0;
+  int sample_ = 0;
+  int dim_ = 0;
+};
+
+}  // namespace lfsim::render

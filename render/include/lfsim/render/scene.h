@@ -1,0 +1,83 @@
+// A renderable scene: shapes in an Embree scene built once and reused for
+// every render, emitters, the sensor and the chosen integrator.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <embree3/rtcore.h>
+
+#include "lfsim/render/base/emitter.h"
+#include "lfsim/render/base/integrator.h"
+#include "lfsim/render/base/sensor.h"
+#include "lfsim/render/shape.h"
+#include "lfsim/scenes/loader.h"
+#include "lfsim/scenes/scene_desc.h"
+
+namespace lfsim::render {
+
+class Scene {
+ public:
+  Scene();
+  ~Scene();
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  // Nearest hit along the ray, recomputed in double precision.
+  bool intersect(const Ray& ray, SurfaceInteraction* si) const;
+  // True when something blocks the segment from ray.o over (tmin, tmax).
+  bool occluded(const Ray& ray) const;
+  // Completes an Embree hit (from a packet) in double precision.
+  bool finish_hit(const Ray& ray, unsigned geom_id, unsigned prim_id, float t, SurfaceInteraction* si) const;
+  // Embree scene, for packet tracing (the aov integrator, benchmarks).
+  RTCScene embree_scene() const { return scene_; }
+
+  const std::vector<std::shared_ptr<Shape>>& shapes() const { return shapes_; }
+  const std::vector<std::shared_ptr<Emitter>>& emitters() const { return emitters_; }
+  const Emitter* environment() const { return environment_; }
+  const Sensor& sensor() const { return *sensor_; }
+  Sensor& sensor() { return *sensor_; }
+  bool has_delta_bsdf() const;
+
+  // Integrator from the scene file (or "auto"), and the integrator name the
+  // scene asked for.
+  std::shared_ptr<Integrator> integrator;
+  std::string integrator_name = "auto";
+  // max_depth of the file's integrator (-1 infinite), used when auto picks.
+  int max_depth = -1;
+  std::filesystem::path source;
+
+  // Assembly (scene builder).
+  void add_shape(std::shared_ptr<Shape> shape);
+  void add_emitter(std::shared_ptr<Emitter> emitter);
+  void set_sensor(std::shared_ptr<Sensor> sensor) { sensor_ = std::move(sensor); }
+  void commit();  // builds the Embree BVH
+  Vec3 bounds_min() const { return bmin_; }
+  Vec3 bounds_max() const { return bmax_; }
+
+ private:
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+  std::vector<std::shared_ptr<Shape>> shapes_;
+  std::vector<std::shared_ptr<Emitter>> emitters_;
+  const Emitter* environment_ = nullptr;
+  std::shared_ptr<Sensor> sensor_;
+  Vec3 bmin_ = Vec3::Zero(), bmax_ = Vec3::Zero();
+};
+
+struct SceneOptions {
+  scenes::LoadOptions load;
+  std::string integrator_override;  // empty = the file's
+  int spp_override = 0;             // 0 = the file's
+};
+
+// Loads a scene file (or built-in name) and instantiates every plugin.
+// InputError (exit 2) for anything wrong with the file.
+std::unique_ptr<Scene> load_scene(const std::string& scene_argument,
+                                  const SceneOptions& options = {});
+std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOptions& options);
+
+}  // namespace lfsim::render

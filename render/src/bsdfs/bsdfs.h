@@ -1,0 +1,20 @@
+// Constructors shared between BSDF plugin files (the default BSDF of a shape
+// without one is Mitsuba's: diffuse, reflectance 0.5).
+#pragma once
+
+#include <memory>
+
+#include "lfsim/render/base/bsdf.h"
+#include "lfsim/render/base/texture.h"
+
+namespace lfsim::render {
+
+std::shared_ptr<const Bsdf> make_diffuse(std::shared_ptr<const Texture> reflectance);
+
+// Unpolarised Fresnel reflectance of a conductor with complex IOR eta + i k.
+double fresnel_conductor(double cos_i, double eta, double k);
+// Fresnel reflectance of a dielectric interface, eta = n_inside / n_outside,
+// cos_i signed (negative: from inside). Returns 1 for total internal reflection.
+double fresnel_dielectric(double cos_i, double eta, double* cos_t = nullptr);
+
+}  // namespace lfsim::render

@@ -1,0 +1,82 @@
+// conductor: smooth conductor (a perfect mirror with the default material).
+static const char* kDoc = R"(conductor  (bsdf)
+  material             string      "none" = perfect reflector (eta 0, k 1)   default none
+  eta                  rgb | float real part of the complex IOR (instead of material)
+  k                    rgb | float imaginary part of the complex IOR
+  specular_reflectance rgb | float scale factor                               default 1
+Example: <bsdf type="conductor"/>  (an ideal mirror))";
+
+#include <cmath>
+
+#include "bsdfs.h"
+
+#include "lfsim/render/registry.h"
+
+namespace lfsim::render {
+
+double fresnel_conductor(double cos_i, double eta, double k) {
+  // Exact unpolarised reflectance for a complex IOR (Born & Wolf), in the
+  // form with a^2 + b^2 that avoids complex arithmetic.
+  const double c2 = cos_i * cos_i, s2 = 1 - c2;
+  const double eta2 = eta * eta, k2 = k * k;
+  const double t0 = eta2 - k2 - s2;
+  const double a2pb2 = std::sqrt(std::max(0.0, t0 * t0 + 4 * eta2 * k2));
+  const double a = std::sqrt(std::max(0.0, 0.5 * (a2pb2 + t0)));
+  const double t1 = a2pb2 + c2, t2 = 2 * cos_i * a;
+  const double rs = (t1 - t2) / (t1 + t2);
+  const double t3 = c2 * a2pb2 + s2 * s2, t4 = t2 * s2;
+  const double rp = rs * (t3 - t4) / (t3 + t4);
+  return 0.5 * (rs + rp);
+}
+
+namespace {
+
+class Conductor final : public Bsdf {
+ public:
+  Conductor(bool perfect, Color eta, Color k, std::shared_ptr<const Texture> scale)
+      : perfect_(perfect), eta_(eta), k_(k), scale_(std::move(scale)) {}
+
+  std::optional<BsdfSample> sample(const SurfaceInteraction& si, double,
+                                   const Vec2&) const override {
+    const double c = si.sh.n.dot(si.wi);
+    if (c <= 0) return std::nullopt;
+    BsdfSample s;
+    s.wo = 2 * c * si.sh.n - si.wi;
+    s.delta = true;
+    s.pdf = 1.0;
+    Color f = Color::Ones();
+    if (!perfect_)
+      for (int ch = 0; ch < 3; ++ch) f[ch] = fresnel_conductor(c, eta_[ch], k_[ch]);
+    s.weight = f * scale_->eval(si);
+    return s;
+  }
+  Color eval(const SurfaceInteraction&, const Vec3&) const override { return Color::Zero(); }
+  double pdf(const SurfaceInteraction&, const Vec3&) const override { return 0.0; }
+  bool is_delta() const override { return true; }
+  bool is_mirror() const override { return true; }
+  Color albedo_estimate() const override { return scale_->mean(); }
+
+ private:
+  bool perfect_;
+  Color eta_, k_;
+  std::shared_ptr<const Texture> scale_;
+};
+
+}  // namespace
+
+void register_bsdf_conductor() {
+  register_plugin<Bsdf>("bsdf", "conductor", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+    const bool has_ior = n.has("eta") || n.has("k");
+    const std::string material = n.get_string("material", "none");
+    if (has_ior && n.has("material")) n.fail("give either 'material' or 'eta'/'k', not both");
+    if (!has_ior && material != "none")
+      n.fail("unknown conductor material '" + material +
+             "'; this version knows \"none\" (perfect mirror); give eta and k instead");
+    const Color eta = n.get_rgb("eta", Color::Zero());
+    const Color k = n.get_rgb("k", Color::Ones());
+    auto scale = b.texture(n, "specular_reflectance", Color::Ones());
+    return std::make_shared<Conductor>(!has_ior, eta, k, scale);
+  });
+}
+
+}  // namespace lfsim::render

@@ -1,0 +1,114 @@
+// dielectric: smooth dielectric interface (glass), reflection and refraction
+// chosen by the Fresnel term.
+static const char* kDoc = R"(dielectric  (bsdf)
+  int_ior                float | string  interior IOR or a name (bk7, water, ...)  default bk7 (1.5046)
+  ext_ior                float | string  exterior IOR                              default air (1.000277)
+  specular_reflectance   rgb | float     scale of the reflected part              default 1
+  specular_transmission  rgb | float     scale of the transmitted part            default 1
+Example: <bsdf type="dielectric"><float name="int_ior" value="1.5"/></bsdf>)";
+
+#include <cmath>
+#include <map>
+
+#include "bsdfs.h"
+
+#include "lfsim/render/registry.h"
+
+namespace lfsim::render {
+
+double fresnel_dielectric(double cos_i, double eta, double* cos_t_out) {
+  // eta: relative IOR of the far side over the side cos_i is measured on.
+  const double e = cos_i >= 0 ? eta : 1.0 / eta;
+  const double ci = std::abs(cos_i);
+  const double s2t = (1 - ci * ci) / (e * e);
+  if (s2t >= 1) {
+    if (cos_t_out) *cos_t_out = 0;
+    return 1.0;
+  }
+  const double ct = std::sqrt(1 - s2t);
+  const double rs = (ci - e * ct) / (ci + e * ct);
+  const double rp = (e * ci - ct) / (e * ci + ct);
+  if (cos_t_out) *cos_t_out = cos_i >= 0 ? -ct : ct;
+  return 0.5 * (rs * rs + rp * rp);
+}
+
+namespace {
+
+// Mitsuba's IOR table (subset).
+const std::map<std::string, double> kIor = {
+    {"vacuum", 1.0},      {"helium", 1.000036}, {"hydrogen", 1.000132}, {"air", 1.000277},
+    {"carbon dioxide", 1.00045}, {"water", 1.3330}, {"acetone", 1.36}, {"ethanol", 1.361},
+    {"carbon tetrachloride", 1.461}, {"glycerol", 1.4729}, {"benzene", 1.501},
+    {"silicone oil", 1.52045}, {"bromine", 1.661}, {"water ice", 1.31},
+    {"fused quartz", 1.458}, {"pyrex", 1.470}, {"acrylic glass", 1.49},
+    {"polypropylene", 1.49}, {"bk7", 1.5046}, {"sodium chloride", 1.544}, {"amber", 1.55},
+    {"pet", 1.5750}, {"diamond", 2.419}};
+
+double read_ior(const scenes::SceneNode& n, const std::string& name, double def) {
+  const scenes::Param* p = n.find(name);
+  if (!p) return def;
+  if (p->kind == scenes::ValueKind::String) {
+    auto it = kIor.find(p->s);
+    if (it == kIor.end()) {
+      std::string known;
+      for (const auto& [k, v] : kIor) known += (known.empty() ? "" : ", ") + k;
+      n.fail(*p, "unknown IOR name '" + p->s + "'; expected a number or one of: " + known);
+    }
+    return it->second;
+  }
+  const double v = n.get_float(name);
+  if (!(v > 0)) n.fail(*p, "'" + name + "' must be a positive number");
+  return v;
+}
+
+class Dielectric final : public Bsdf {
+ public:
+  Dielectric(double eta, std::shared_ptr<const Texture> r, std::shared_ptr<const Texture> t)
+      : eta_(eta), refl_(std::move(r)), trans_(std::move(t)) {}
+
+  std::optional<BsdfSample> sample(const SurfaceInteraction& si, double u1,
+                                   const Vec2&) const override {
+    const Vec3& n = si.sh.n;
+    const double ci = n.dot(si.wi);
+    double ct = 0;
+    const double f = fresnel_dielectric(ci, eta_, &ct);
+    BsdfSample s;
+    s.delta = true;
+    if (u1 < f) {
+      s.wo = 2 * ci * n - si.wi;
+      s.pdf = f;
+      s.weight = refl_->eval(si);
+    } else {
+      // Refraction: wo = -wi / e + (ci / e + ct) n with ct signed opposite to ci.
+      const double e = ci >= 0 ? eta_ : 1.0 / eta_;
+      s.wo = (-si.wi / e + (ci / e + ct) * n).normalized();
+      s.pdf = 1 - f;
+      s.transmission = true;
+      // Radiance is scaled by (n_camera_side / n_far_side)^2 across the interface.
+      s.weight = trans_->eval(si) / (e * e);
+    }
+    return s;
+  }
+  Color eval(const SurfaceInteraction&, const Vec3&) const override { return Color::Zero(); }
+  double pdf(const SurfaceInteraction&, const Vec3&) const override { return 0.0; }
+  bool is_delta() const override { return true; }
+  Color albedo_estimate() const override { return Color::Ones(); }
+
+ private:
+  double eta_;
+  std::shared_ptr<const Texture> refl_, trans_;
+};
+
+}  // namespace
+
+void register_bsdf_dielectric() {
+  register_plugin<Bsdf>("bsdf", "dielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+    const double int_ior = read_ior(n, "int_ior", 1.5046);
+    const double ext_ior = read_ior(n, "ext_ior", 1.000277);
+    auto r = b.texture(n, "specular_reflectance", Color::Ones());
+    auto t = b.texture(n, "specular_transmission", Color::Ones());
+    return std::make_shared<Dielectric>(int_ior / ext_ior, r, t);
+  });
+}
+
+}  // namespace lfsim::render

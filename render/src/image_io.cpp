@@ -1,0 +1,98 @@
+#include "lfsim/render/image_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include "lfsim/core/error.h"
+
+namespace lfsim::render {
+
+double srgb_to_linear(double v) {
+  return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+}
+double linear_to_srgb(double v) {
+  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
+}
+
+void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  if (ext != ".exr" && ext != ".png")
+    throw InputError(path.string() + ": unsupported output extension '" + ext + "'; expected .exr (linear) or .png (sRGB)");
+  const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  if (!std::filesystem::is_directory(dir)) throw InputError(path.string() + ": the folder does not exist");
+  const std::filesystem::path tmp = dir / ("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + ext);
+  const int W = image.width, H = image.height;
+  bool ok = false;
+  std::string err;
+  {
+    auto out = OIIO::ImageOutput::create(tmp.string());
+    if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
+    if (ext == ".exr") {
+      const int nc = static_cast<int>(image.channels.size());
+      OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::FLOAT);
+      spec.channelnames = image.channels;
+      spec.attribute("compression", "zip");
+      std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < nc; ++c)
+            px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<float>(image.at(c, x, y));
+      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    } else {
+      const int r = image.channel("R"), g = image.channel("G"), b = image.channel("B");
+      if (r < 0 || g < 0 || b < 0)
+        throw InputError(path.string() + ": PNG needs R, G, B channels; write this image (" +
+                         std::to_string(image.channels.size()) + " channels) as .exr");
+      OIIO::ImageSpec spec(W, H, 3, OIIO::TypeDesc::UINT8);
+      spec.attribute("oiio:ColorSpace", "sRGB");
+      std::vector<unsigned char> px(static_cast<std::size_t>(W) * H * 3);
+      const int ch[3] = {r, g, b};
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < 3; ++c) {
+            const double v = std::clamp(linear_to_srgb(std::max(0.0, image.at(ch[c], x, y))), 0.0, 1.0);
+            px[(static_cast<std::size_t>(y) * W + x) * 3 + c] = static_cast<unsigned char>(std::lround(v * 255.0));
+          }
+      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
+    }
+    if (!ok) err = out->geterror();
+    ok = out->close() && ok;
+  }
+  if (!ok) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string() + ": writing the image failed: " + err);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  const int W = spec.width, H = spec.height, nc = spec.nchannels;
+  std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
+    throw InputError(path.string() + ": cannot read image: " + in->geterror());
+  const bool integer = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
+  const bool decode = integer && !raw;
+  ImageBuffer img;
+  std::vector<std::string> names = spec.channelnames;
+  if (static_cast<int>(names.size()) != nc) names.assign(nc, "");
+  img.resize(W, H, names);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int c = 0; c < nc; ++c) {
+        double v = px[(static_cast<std::size_t>(y) * W + x) * nc + c];
+        // Alpha stays linear.
+        if (decode && !(nc == 4 && c == 3) && !(nc == 2 && c == 1)) v = srgb_to_linear(v);
+        img.at(c, x, y) = v;
+      }
+  return img;
+}
+
+}  // namespace lfsim::render

@@ -1,0 +1,155 @@
+// aov: ground-truth layers from the ray through each pixel centre,
+// unfiltered (DESIGN.md "AOVs"). Primary rays are traced as 16-ray packets.
+static const char* kDoc = R"(aov  (integrator)
+  (no parameters)
+Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), normal.X/Y/Z (world),
+  position.X/Y/Z (world), shape_id (scene order, -1 on a miss), tag_id (AprilTag id or -1),
+  mirror_id (shape id of the mirror of the first specular bounce, -1 if the first hit is not a mirror),
+  through.position.X/Y/Z, through.shape_id, through.tag_id (the first non-specular hit after
+  following mirrors and refraction through glass: the unfolded point).
+Example: <integrator type="aov"/>)";
+
+#include <cmath>
+
+#include <embree3/rtcore.h>
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/base/bsdf.h"
+#include "lfsim/render/integrators.h"
+#include "lfsim/render/registry.h"
+#include "lfsim/render/scene.h"
+
+namespace lfsim::render {
+
+const std::vector<std::string>& aov_channels() {
+  static const std::vector<std::string> names = {
+      "depth",      "normal.X",   "normal.Y",         "normal.Z",         "position.X",
+      "position.Y", "position.Z", "shape_id",         "tag_id",           "mirror_id",
+      "through.position.X", "through.position.Y", "through.position.Z", "through.shape_id",
+      "through.tag_id"};
+  return names;
+}
+
+namespace {
+
+enum Channel { kDepth, kNx, kNy, kNz, kPx, kPy, kPz, kShape, kTag, kMirror, kTPx, kTPy, kTPz, kTShape, kTTag };
+constexpr int kMaxSpecular = 16;
+
+class AovIntegrator final : public Integrator {
+ public:
+  std::string name() const override { return "aov"; }
+  std::vector<std::string> channels() const override { return aov_channels(); }
+
+  void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
+    const Sensor& sensor = scene.sensor();
+    const Rigid3 T_cam_world = sensor.T_world_cam().inverse();
+    std::uint64_t rays = 0, no_preimage = 0;
+    RTCIntersectContext ctx;
+    // Packets of up to 16 pixel-centre rays, scanned in tile order.
+    std::vector<std::pair<int, int>> pix;
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int x = tile.x0; x < tile.x1; ++x) pix.emplace_back(x, y);
+    for (std::size_t start = 0; start < pix.size(); start += 16) {
+      const std::size_t count = std::min<std::size_t>(16, pix.size() - start);
+      RTCRayHit16 packet;
+      alignas(64) int valid[16];
+      Ray rays_d[16];
+      for (int k = 0; k < 16; ++k) {
+        valid[k] = 0;
+        packet.ray.org_x[k] = packet.ray.org_y[k] = packet.ray.org_z[k] = 0;
+        packet.ray.dir_x[k] = packet.ray.dir_y[k] = 0;
+        packet.ray.dir_z[k] = 1;
+        packet.ray.tnear[k] = 0;
+        packet.ray.tfar[k] = -1;
+        packet.ray.time[k] = 0;
+        packet.ray.mask[k] = 0xFFFFFFFFu;
+        packet.ray.id[k] = k;
+        packet.ray.flags[k] = 0;
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        if (static_cast<std::size_t>(k) >= count) continue;
+        const auto [x, y] = pix[start + k];
+        const auto r = sensor.ray_for_pixel(Vec2(x, y));
+        if (!r) {
+          ++no_preimage;
+          continue;
+        }
+        rays_d[k] = *r;
+        valid[k] = -1;
+        packet.ray.org_x[k] = static_cast<float>(r->o.x());
+        packet.ray.org_y[k] = static_cast<float>(r->o.y());
+        packet.ray.org_z[k] = static_cast<float>(r->o.z());
+        packet.ray.dir_x[k] = static_cast<float>(r->d.x());
+        packet.ray.dir_y[k] = static_cast<float>(r->d.y());
+        packet.ray.dir_z[k] = static_cast<float>(r->d.z());
+        packet.ray.tnear[k] = static_cast<float>(r->tmin);
+        packet.ray.tfar[k] = std::isinf(r->tmax) ? std::numeric_limits<float>::infinity()
+                                                 : static_cast<float>(r->tmax);
+      }
+      rtcInitIntersectContext(&ctx);
+      rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
+      rays += count;
+      for (std::size_t k = 0; k < count; ++k) {
+        const auto [x, y] = pix[start + k];
+        write_miss(out, x, y);
+        if (!valid[k] || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+        SurfaceInteraction si;
+        if (!scene.finish_hit(rays_d[k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
+          continue;
+        write_hit(scene, out, x, y, si, T_cam_world, rays);
+      }
+    }
+    stats.rays += rays;
+    stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);
+    stats.no_preimage += no_preimage;
+  }
+
+ private:
+  static void write_miss(ImageBuffer& out, int x, int y) {
+    for (int c = 0; c < static_cast<int>(out.channels.size()); ++c) out.at(c, x, y) = 0;
+    out.at(kShape, x, y) = out.at(kTag, x, y) = out.at(kMirror, x, y) = -1;
+    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
+  }
+
+  static void write_hit(const Scene& scene, ImageBuffer& out, int x, int y, const SurfaceInteraction& si,
+                        const Rigid3& T_cam_world, std::uint64_t& rays) {
+    out.at(kDepth, x, y) = (T_cam_world * si.p).z();
+    for (int k = 0; k < 3; ++k) {
+      out.at(kNx + k, x, y) = si.ng[k];
+      out.at(kPx + k, x, y) = si.p[k];
+    }
+    out.at(kShape, x, y) = si.shape_index;
+    out.at(kTag, x, y) = si.shape->tag_id;
+    const Bsdf* bsdf = si.shape->bsdf.get();
+    out.at(kMirror, x, y) = bsdf && bsdf->is_mirror() && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
+    // Unfold specular chains: mirrors reflect; glass refracts unless the
+    // light is totally reflected (u1 just below 1 selects refraction).
+    SurfaceInteraction cur = si;
+    for (int bounce = 0; bounce < kMaxSpecular; ++bounce) {
+      const Bsdf* b = cur.shape->bsdf.get();
+      if (!b || !b->is_delta()) {
+        for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = cur.p[k];
+        out.at(kTShape, x, y) = cur.shape_index;
+        out.at(kTTag, x, y) = cur.shape->tag_id;
+        return;
+      }
+      const auto bs = b->sample(cur, 1.0 - 1e-12, Vec2(0.5, 0.5));
+      if (!bs) return;
+      const Ray r{cur.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
+      ++rays;
+      SurfaceInteraction next;
+      if (!scene.intersect(r, &next)) return;
+      cur = next;
+    }
+  }
+};
+
+}  // namespace
+
+std::shared_ptr<Integrator> make_aov() { return std::make_shared<AovIntegrator>(); }
+
+void register_integrator_aov() {
+  register_plugin<Integrator>("integrator", "aov", kDoc, [](const scenes::SceneNode&, Builder&) { return make_aov(); });
+}
+
+}  // namespace lfsim::render

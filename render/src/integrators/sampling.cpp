@@ -1,0 +1,50 @@
+#include <cmath>
+
+#include "lfsim/render/base/integrator.h"
+#include "lfsim/render/filter.h"
+#include "lfsim/render/sampler.h"
+#include "lfsim/render/scene.h"
+
+namespace lfsim::render {
+
+void SamplingIntegrator::render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out,
+                                     RenderStats& stats) const {
+  const Sensor& sensor = scene.sensor();
+  const int spp = sensor.sampler.sample_count;
+  const Filter& filter = *sensor.film.filter;
+  Sampler sampler(sensor.sampler.seed, spp);
+  std::uint64_t rays = 0, nonfinite = 0, no_preimage = 0;
+  for (int y = tile.y0; y < tile.y1; ++y) {
+    for (int x = tile.x0; x < tile.x1; ++x) {
+      const std::uint64_t pixel = static_cast<std::uint64_t>(y) * out.width + x;
+      Color sum = Color::Zero();
+      int missing = 0;
+      for (int s = 0; s < spp; ++s) {
+        sampler.start(pixel, s);
+        const Vec2 offset = filter.sample(sampler.get2d());
+        const auto ray = sensor.ray_for_pixel(Vec2(x, y) + offset);
+        if (!ray) {
+          ++missing;
+          continue;
+        }
+        const Color L = Li(scene, *ray, sampler, rays);
+        if (!L.isFinite().all()) {
+          ++nonfinite;
+          continue;
+        }
+        sum += L;
+      }
+      if (missing == spp) ++no_preimage;
+      // Samples without a preimage carry no light: the pixel integrates the
+      // part of its footprint the camera model covers.
+      const Color v = missing < spp ? Color(sum / (spp - missing)) : Color(Color::Zero());
+      for (int c = 0; c < 3; ++c) out.at(c, x, y) = v[c];
+    }
+  }
+  stats.rays += rays;
+  stats.samples += static_cast<std::uint64_t>(spp) * (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
+  stats.nonfinite += nonfinite;
+  stats.no_preimage += no_preimage;
+}
+
+}  // namespace lfsim::render

@@ -1,1 +1,0 @@
-int lfsim_placeholder_render = 0;

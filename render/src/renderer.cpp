@@ -1,0 +1,142 @@
+#include "lfsim/render/renderer.h"
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+#include <unistd.h>
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/integrators.h"
+
+namespace lfsim::render {
+namespace {
+
+std::string format_rate(double per_s) {
+  char buf[64];
+  if (per_s >= 1e9) std::snprintf(buf, sizeof buf, "%.2f G", per_s / 1e9);
+  else if (per_s >= 1e6) std::snprintf(buf, sizeof buf, "%.2f M", per_s / 1e6);
+  else if (per_s >= 1e3) std::snprintf(buf, sizeof buf, "%.2f k", per_s / 1e3);
+  else std::snprintf(buf, sizeof buf, "%.0f ", per_s);
+  return buf;
+}
+
+// Draws a progress bar on stderr from its own thread while tiles complete.
+class ProgressBar {
+ public:
+  ProgressBar(bool enabled, std::size_t total, std::string label)
+      : enabled_(enabled && ::isatty(STDERR_FILENO)), total_(total), label_(std::move(label)) {
+    if (enabled_) thread_ = std::thread([this] { loop(); });
+  }
+  ~ProgressBar() { finish(); }
+  void tick() { done_.fetch_add(1, std::memory_order_relaxed); }
+  void finish() {
+    if (!enabled_ || !thread_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+    draw();
+    std::fputc('\n', stderr);
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(m_);
+    while (!stop_) {
+      draw();
+      cv_.wait_for(lock, std::chrono::milliseconds(200));
+    }
+  }
+  void draw() {
+    const std::size_t d = done_.load();
+    const double f = total_ ? static_cast<double>(d) / total_ : 1.0;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const int width = 30, fill = static_cast<int>(f * width);
+    std::string bar(fill, '#');
+    bar.resize(width, '-');
+    const double eta = f > 0 ? el * (1 - f) / f : 0;
+    std::fprintf(stderr, "\r%s [%s] %5.1f %%  %.1f s elapsed, %.1f s left ", label_.c_str(), bar.c_str(),
+                 100 * f, el, eta);
+    std::fflush(stderr);
+  }
+  bool enabled_;
+  std::size_t total_;
+  std::string label_;
+  std::atomic<std::size_t> done_{0};
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::thread thread_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+};
+
+}  // namespace
+
+std::string RenderResult::summary() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "rendered %dx%d with %s in %.2f s: %ssamples/s, %srays/s", image.width,
+                image.height, integrator.c_str(), seconds, format_rate(samples / std::max(seconds, 1e-9)).c_str(),
+                format_rate(rays / std::max(seconds, 1e-9)).c_str());
+  std::string s = buf;
+  if (nonfinite) s += "; warning: " + std::to_string(nonfinite) + " non-finite samples were dropped";
+  if (no_preimage)
+    s += "; " + std::to_string(no_preimage) + " pixels lie outside the camera model's valid radius (black)";
+  return s;
+}
+
+RenderResult render_with(const Scene& scene, const Integrator& integrator, const RenderOptions& options) {
+  integrator.check_scene(scene);
+  const Sensor& sensor = scene.sensor();
+  RenderResult result;
+  result.integrator = integrator.name();
+  result.image.resize(sensor.film.width, sensor.film.height, integrator.channels());
+  const int ts = std::max(1, options.tile_size);
+  std::vector<Tile> tiles;
+  for (int y = 0; y < sensor.film.height; y += ts)
+    for (int x = 0; x < sensor.film.width; x += ts)
+      tiles.push_back(Tile{x, y, std::min(x + ts, sensor.film.width), std::min(y + ts, sensor.film.height)});
+  RenderStats stats;
+  const auto t0 = std::chrono::steady_clock::now();
+  {
+    ProgressBar bar(options.progress, tiles.size(), integrator.name());
+    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tiles.size(), 1), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          integrator.render_tile(scene, tiles[i], result.image, stats);
+          bar.tick();
+        }
+      });
+    });
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.rays = stats.rays;
+  result.samples = stats.samples;
+  result.nonfinite = stats.nonfinite;
+  result.no_preimage = stats.no_preimage;
+  return result;
+}
+
+RenderResult render(const Scene& scene, const RenderOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  IntegratorChoice choice;
+  {
+    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+    arena.execute([&] { choice = choose_integrator(scene); });
+  }
+  RenderResult r = render_with(scene, *choice.integrator, options);
+  r.reason = choice.reason;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace lfsim::render

@@ -1,0 +1,111 @@
+#include "lfsim/render/sampler.h"
+
+namespace lfsim::render {
+namespace {
+
+std::uint32_t reverse_bits(std::uint32_t v) {
+  v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+  v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+  v = ((v >> 4) & 0x0F0F0F0Fu) | ((v & 0x0F0F0F0Fu) << 4);
+  v = ((v >> 8) & 0x00FF00FFu) | ((v & 0x00FF00FFu) << 8);
+  return (v >> 16) | (v << 16);
+}
+
+// First two Sobol dimensions: van der Corput, and the (0,2)-sequence
+// partner with direction numbers v_{k+1} = v_k ^ (v_k >> 1).
+std::uint32_t sobol_dim0(std::uint32_t i) { return reverse_bits(i); }
+std::uint32_t sobol_dim1(std::uint32_t i) {
+  std::uint32_t r = 0;
+  for (std::uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
+    if (i & 1u) r ^= v;
+  return r;
+}
+
+// Hash-based Owen scrambling (Laine-Karras permutation with the constants of
+// Burley 2020, "Practical Hash-based Owen Scrambling"): each bit is flipped
+// by a hash of the bits above it, which is a nested uniform scramble.
+std::uint32_t owen_scramble(std::uint32_t v, std::uint32_t seed) {
+  v = reverse_bits(v);
+  v ^= v * 0x3d20adeau;
+  v += seed;
+  v *= (seed >> 16) | 1u;
+  v ^= v * 0x05526c56u;
+  v ^= v * 0x53a22864u;
+  return reverse_bits(v);
+}
+
+// Kensler's hash-based permutation of [0, n) (Correlated Multi-Jittered
+// Sampling, 2013): a random shuffle of the sample index per dimension pair.
+std::uint32_t permute(std::uint32_t i, std::uint32_t n, std::uint32_t p) {
+  if (n <= 1) return 0;
+  std::uint32_t w = n - 1;
+  w |= w >> 1;
+  w |= w >> 2;
+  w |= w >> 4;
+  w |= w >> 8;
+  w |= w >> 16;
+  do {
+    i ^= p;
+    i *= 0xe170893du;
+    i ^= p >> 16;
+    i ^= (i & w) >> 4;
+    i ^= p >> 8;
+    i *= 0x0929eb3fu;
+    i ^= p >> 23;
+    i ^= (i & w) >> 1;
+    i *= 1u | p >> 27;
+    i *= 0x6935fa69u;
+    i ^= (i & w) >> 11;
+    i *= 0x74dcb303u;
+    i ^= (i & w) >> 2;
+    i *= 0x9e501cc3u;
+    i ^= (i & w) >> 2;
+    i *= 0xc860a3dfu;
+    i &= w;
+    i ^= i >> 5;
+  } while (i >= n);
+  return (i + p) % n;
+}
+
+double to_unit(std::uint32_t v) {
+  // 32-bit fixed point to [0, 1): exact in double, never 1.
+  return static_cast<double>(v) * 0x1p-32;
+}
+
+}  // namespace
+
+std::uint64_t mix_hash(std::uint64_t a, std::uint64_t b) {
+  // splitmix64 finaliser over a combined word.
+  std::uint64_t z = a * 0x9E3779B97F4A7C15ull ^ (b + 0x7F4A7C159E3779B9ull + (a << 6) + (a >> 2));
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+void Sampler::start(std::uint64_t pixel_index, int sample_index) {
+  pixel_ = pixel_index;
+  sample_ = sample_index;
+  dim_ = 0;
+}
+
+Vec2 Sampler::get2d() {
+  const std::uint64_t h = mix_hash(mix_hash(seed_, pixel_), static_cast<std::uint64_t>(dim_));
+  dim_ += 2;
+  const std::uint32_t idx = permute(static_cast<std::uint32_t>(sample_),
+                                    static_cast<std::uint32_t>(spp_),
+                                    static_cast<std::uint32_t>(h));
+  return Vec2(to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32))),
+              to_unit(owen_scramble(sobol_dim1(idx), static_cast<std::uint32_t>(h >> 16) ^
+                                                         0x68bc21ebu)));
+}
+
+double Sampler::get1d() {
+  const std::uint64_t h = mix_hash(mix_hash(seed_, pixel_), static_cast<std::uint64_t>(dim_));
+  dim_ += 1;
+  const std::uint32_t idx = permute(static_cast<std::uint32_t>(sample_),
+                                    static_cast<std::uint32_t>(spp_),
+                                    static_cast<std::uint32_t>(h));
+  return to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32)));
+}
+
+}  // namespace lfsim::render

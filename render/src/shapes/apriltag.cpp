@@ -1,0 +1,72 @@
+// apriltag: an AprilTag 3 marker (lfsim extension), a flat printed square
+// whose texture comes from the family's code bits at the exact hit point.
+static const char* kDoc = R"(apriltag  (shape, lfsim extension)
+  family    string     AprilTag 3 family                                     default tag36h11
+  id        integer    code index in the family                              required
+  size      float      side of the detected quad (black/white border), m    required
+  border    float      extra white margin around the printed pattern, m     default 0
+  black     float      diffuse reflectance of black cells                   default 0.04
+  white     float      diffuse reflectance of white cells and margin        default 0.8
+  to_world  transform  T_world_tag, rigid (tag frame: x right, y down, z into the tag;
+                       the printed face looks along -z)                      default identity
+The printed pattern spans size * total_width / width_at_border (10/8 for tag36h11).
+Example: <shape type="apriltag"><integer name="id" value="3"/><float name="size" value="0.12"/>
+           <transform name="to_world"><lookat origin="0,0,0" target="0,0,1" up="0,-1,0"/></transform></shape>)";
+
+#include "common.h"
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/base/texture.h"
+#include "lfsim/scenes/apriltag_marker.h"
+#include "bsdfs/bsdfs.h"
+
+namespace lfsim::render {
+namespace {
+
+class TagTexture final : public Texture {
+ public:
+  explicit TagTexture(scenes::TagMarker tag) : tag_(std::move(tag)), T_tag_world_(tag_.T_world_tag.inverse()) {}
+  Color eval(const SurfaceInteraction& si) const override {
+    const Vec3 p_tag = T_tag_world_ * si.p;
+    return Color::Constant(tag_.reflectance(p_tag.x(), p_tag.y()));
+  }
+  Color mean() const override { return Color::Constant(0.5 * (tag_.black + tag_.white)); }
+
+ private:
+  scenes::TagMarker tag_;
+  Rigid3 T_tag_world_;
+};
+
+}  // namespace
+
+void register_shape_apriltag() {
+  register_plugin<Shape>("shape", "apriltag", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+    scenes::TagMarker tag;
+    tag.family = n.get_string("family", "tag36h11");
+    const scenes::Param* id = n.find("id");
+    if (!id) n.fail("missing integer parameter 'id' (the tag's code index)");
+    tag.id = static_cast<int>(n.get_integer("id", 0));
+    if (!n.has("size")) n.fail("missing float parameter 'size' (side of the detected quad, metres)");
+    tag.size = n.get_float("size");
+    tag.border = n.get_float("border", 0.0);
+    tag.black = n.get_float("black", 0.04);
+    tag.white = n.get_float("white", 0.8);
+    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+    if (!to_rigid(m, &tag.T_world_tag, 1e-6))
+      n.fail(*n.find("to_world"), "an apriltag's to_world must be rigid (T_world_tag): no scale or shear");
+    tag.Check();
+    const double h = tag.half_extent();
+    MeshData mesh;
+    mesh.positions = {Vec3(-h, -h, 0), Vec3(h, -h, 0), Vec3(h, h, 0), Vec3(-h, h, 0)};
+    mesh.uvs = {Vec2(0, 0), Vec2(1, 0), Vec2(1, 1), Vec2(0, 1)};
+    // Wound so that the front side faces -z (the printed face looks along -z).
+    mesh.triangles = {{0, 2, 1}, {0, 3, 2}};
+    auto shape = std::make_shared<TriangleMesh>(std::move(mesh), tag.T_world_tag.matrix(), false, true);
+    shape->tag_id = tag.id;
+    shape->tag_family = tag.family;
+    shape->bsdf = make_diffuse(std::make_shared<TagTexture>(tag));
+    return shape;
+  });
+}
+
+}  // namespace lfsim::render

@@ -1,0 +1,174 @@
+#include <algorithm>
+#include <cmath>
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/shape.h"
+#include "lfsim/render/warp.h"
+
+namespace lfsim::render {
+
+TriangleMesh::TriangleMesh(MeshData data, const Mat4& to_world, bool flip_normals,
+                           bool face_normals)
+    : data_(std::move(data)), flip_(flip_normals) {
+  const Mat3 lin = to_world.topLeftCorner<3, 3>();
+  const Vec3 tr = to_world.topRightCorner<3, 1>();
+  const Mat3 normal_map = lin.inverse().transpose();
+  for (Vec3& p : data_.positions) p = lin * p + tr;
+  if (face_normals) data_.normals.clear();
+  for (Vec3& n : data_.normals) n = (normal_map * n).normalized();
+  // A mirroring to_world (negative determinant) reverses the winding; keep
+  // the front side where the untransformed mesh had it.
+  if (lin.determinant() < 0)
+    for (auto& t : data_.triangles) std::swap(t[1], t[2]);
+  cdf_.reserve(data_.triangles.size());
+  for (const auto& t : data_.triangles) {
+    const Vec3& a = data_.positions[t[0]];
+    total_area_ += 0.5 * (data_.positions[t[1]] - a).cross(data_.positions[t[2]] - a).norm();
+    cdf_.push_back(total_area_);
+  }
+}
+
+void TriangleMesh::attach_embree(RTCDevice device, RTCScene scene, unsigned geom_id) const {
+  RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                        RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                        data_.positions.size()));
+  for (std::size_t i = 0; i < data_.positions.size(); ++i)
+    for (int k = 0; k < 3; ++k) v[3 * i + k] = static_cast<float>(data_.positions[i][k]);
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0,
+                                                             RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                             data_.triangles.size()));
+  for (std::size_t i = 0; i < data_.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(data_.triangles[i][k]);
+  rtcCommitGeometry(g);
+  rtcAttachGeometryByID(scene, g, geom_id);
+  rtcReleaseGeometry(g);
+}
+
+bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double,
+                               SurfaceInteraction* si) const {
+  const auto& tri = data_.triangles[prim];
+  const Vec3& p0 = data_.positions[tri[0]];
+  const Vec3& p1 = data_.positions[tri[1]];
+  const Vec3& p2 = data_.positions[tri[2]];
+  const Vec3 e1 = p1 - p0, e2 = p2 - p0;
+  Vec3 n = e1.cross(e2);
+  const double denom = ray.d.dot(n);
+  if (denom == 0) return false;
+  // Exact (double) intersection with the triangle's plane; barycentrics of
+  // that point. Embree already decided that the primitive is hit.
+  const double t = (p0 - ray.o).dot(n) / denom;
+  const Vec3 p = ray.o + t * ray.d;
+  const double inv = 1.0 / n.squaredNorm();
+  const Vec3 q = p - p0;
+  const double b1 = q.cross(e2).dot(n) * inv;
+  const double b2 = e1.cross(q).dot(n) * inv;
+  const double b0 = 1 - b1 - b2;
+  n.normalize();
+  if (flip_) n = -n;
+  si->t = t;
+  si->p = p;
+  si->ng = n;
+  Vec3 ns = n;
+  if (!data_.normals.empty()) {
+    ns = (b0 * data_.normals[tri[0]] + b1 * data_.normals[tri[1]] + b2 * data_.normals[tri[2]])
+             .normalized();
+    if (flip_) ns = -ns;
+  }
+  si->sh = Frame(ns);
+  if (!data_.uvs.empty())
+    si->uv = b0 * data_.uvs[tri[0]] + b1 * data_.uvs[tri[1]] + b2 * data_.uvs[tri[2]];
+  else
+    si->uv = Vec2(b1, b2);
+  si->prim_index = static_cast<int>(prim);
+  return std::isfinite(t);
+}
+
+AreaSample TriangleMesh::sample_area(const Vec2& u) const {
+  // Pick a triangle by area (reusing u.x), then a uniform point on it.
+  const double target = u.x() * total_area_;
+  auto it = std::upper_bound(cdf_.begin(), cdf_.end(), target);
+  std::size_t k = std::min<std::size_t>(it - cdf_.begin(), cdf_.size() - 1);
+  const double lo = k == 0 ? 0.0 : cdf_[k - 1];
+  const double width = cdf_[k] - lo;
+  const double ux = width > 0 ? std::clamp((target - lo) / width, 0.0, 1.0 - 1e-16) : 0.5;
+  const auto& tri = data_.triangles[k];
+  const Vec3& p0 = data_.positions[tri[0]];
+  const Vec3& p1 = data_.positions[tri[1]];
+  const Vec3& p2 = data_.positions[tri[2]];
+  const Vec2 b = square_to_triangle(Vec2(ux, u.y()));
+  AreaSample s;
+  s.p = (1 - b.x() - b.y()) * p0 + b.x() * p1 + b.y() * p2;
+  s.n = (p1 - p0).cross(p2 - p0).normalized();
+  if (flip_) s.n = -s.n;
+  s.pdf = 1.0 / total_area_;
+  return s;
+}
+
+Vec3 TriangleMesh::bbox_min() const {
+  Vec3 m = Vec3::Constant(kInf);
+  for (const Vec3& p : data_.positions) m = m.cwiseMin(p);
+  return m;
+}
+Vec3 TriangleMesh::bbox_max() const {
+  Vec3 m = Vec3::Constant(-kInf);
+  for (const Vec3& p : data_.positions) m = m.cwiseMax(p);
+  return m;
+}
+
+SphereShape::SphereShape(const Vec3& center, double radius, bool flip_normals)
+    : center_(center), radius_(radius), flip_(flip_normals) {}
+
+void SphereShape::attach_embree(RTCDevice device, RTCScene scene, unsigned geom_id) const {
+  RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                        RTC_FORMAT_FLOAT4, 4 * sizeof(float), 1));
+  v[0] = static_cast<float>(center_.x());
+  v[1] = static_cast<float>(center_.y());
+  v[2] = static_cast<float>(center_.z());
+  v[3] = static_cast<float>(radius_);
+  rtcCommitGeometry(g);
+  rtcAttachGeometryByID(scene, g, geom_id);
+  rtcReleaseGeometry(g);
+}
+
+bool SphereShape::interaction(const Ray& ray, unsigned, double t_hint,
+                              SurfaceInteraction* si) const {
+  // |o + t d - c|^2 = r^2 in double; the root nearest to Embree's t.
+  const Vec3 oc = ray.o - center_;
+  const double b = oc.dot(ray.d);
+  const double c = oc.squaredNorm() - radius_ * radius_;
+  const double disc = b * b - c;
+  double t = t_hint;
+  if (disc >= 0) {
+    const double sq = std::sqrt(disc);
+    // Numerically stable pair of roots.
+    const double q = b > 0 ? -b - sq : -b + sq;
+    const double ta = q, tb = q != 0 ? c / q : q;
+    t = std::abs(ta - t_hint) < std::abs(tb - t_hint) ? ta : tb;
+  }
+  const Vec3 p = ray.o + t * ray.d;
+  Vec3 n = (p - center_).normalized();
+  si->t = t;
+  si->p = center_ + radius_ * n;  // project back onto the surface
+  if (flip_) n = -n;
+  si->ng = n;
+  si->sh = Frame(n);
+  const Vec3 l = (p - center_) / radius_;
+  double phi = std::atan2(l.y(), l.x());
+  if (phi < 0) phi += 2 * kPi;
+  si->uv = Vec2(phi / (2 * kPi), std::acos(std::clamp(l.z(), -1.0, 1.0)) / kPi);
+  si->prim_index = 0;
+  return std::isfinite(t);
+}
+
+AreaSample SphereShape::sample_area(const Vec2& u) const {
+  AreaSample s;
+  const Vec3 d = square_to_uniform_sphere(u);
+  s.p = center_ + radius_ * d;
+  s.n = flip_ ? -d : d;
+  s.pdf = 1.0 / area();
+  return s;
+}
+
+}  // namespace lfsim::render

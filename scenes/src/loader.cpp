@@ -1,0 +1,816 @@
+// Mitsuba 3 XML scene loader: the subset described in docs/scene-format.md.
+//
+// One pass over the document in order, as Mitsuba's own parser: <default>
+// declarations and ids take effect where they appear, so a $name or a <ref>
+// must come after what it names. Every error names the file, line and column
+// of the element or attribute at fault and says what was expected.
+#include "lfsim/scenes/loader.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string_view>
+
+#include <pugixml.hpp>
+
+namespace lfsim::scenes {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr std::array<std::string_view, 9> kCategories = {
+    "shape", "bsdf", "texture", "emitter", "sensor", "film", "rfilter", "sampler", "integrator"};
+constexpr std::array<std::string_view, 7> kValueTags = {"float", "integer", "boolean", "string",
+                                                       "rgb",   "point",   "vector"};
+constexpr std::array<std::string_view, 5> kTransformOps = {"translate", "rotate", "scale",
+                                                           "matrix", "lookat"};
+
+template <size_t N>
+bool contains(const std::array<std::string_view, N>& list, std::string_view s) {
+  return std::find(list.begin(), list.end(), s) != list.end();
+}
+
+template <typename List>
+std::string join(const List& list) {
+  std::string s;
+  for (const auto& item : list) {
+    if (!s.empty()) s += ", ";
+    s += item;
+  }
+  return s;
+}
+
+std::string_view trim(std::string_view s) {
+  const auto ws = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
+  while (!s.empty() && ws(s.front())) s.remove_prefix(1);
+  while (!s.empty() && ws(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+bool is_identifier_start(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_';
+}
+bool is_identifier_char(char c) { return is_identifier_start(c) || (c >= '0' && c <= '9'); }
+
+bool is_identifier(std::string_view s) {
+  if (s.empty() || !is_identifier_start(s[0])) return false;
+  return std::all_of(s.begin(), s.end(), is_identifier_char);
+}
+
+// ---- Numbers ---------------------------------------------------------------
+// Locale-independent and complete: the whole (trimmed) text must be one number.
+
+enum class NumberStatus { Ok, NotANumber, NotFinite };
+
+NumberStatus parse_double(std::string_view text, double* out) {
+  std::string_view s = trim(text);
+  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+  if (s.empty()) return NumberStatus::NotANumber;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
+  if (end != s.data() + s.size()) return NumberStatus::NotANumber;
+  if (ec == std::errc::result_out_of_range) return NumberStatus::NotFinite;
+  if (ec != std::errc()) return NumberStatus::NotANumber;
+  if (!std::isfinite(*out)) return NumberStatus::NotFinite;
+  return NumberStatus::Ok;
+}
+
+// Numbers in a list are separated by commas ("1, 2, 3") or, without commas,
+// by white space ("1 2 3"). Empty fields ("1,,2") are kept so that they fail.
+std::vector<std::string> split_list(std::string_view text) {
+  std::vector<std::string> out;
+  const std::string_view s = trim(text);
+  if (s.empty()) return out;
+  if (s.find(',') != std::string_view::npos) {
+    size_t start = 0;
+    while (true) {
+      const size_t comma = s.find(',', start);
+      out.emplace_back(trim(s.substr(start, comma - start)));
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+  } else {
+    std::istringstream is{std::string(s)};
+    std::string token;
+    while (is >> token) out.push_back(token);
+  }
+  return out;
+}
+
+// ---- One source file -------------------------------------------------------
+
+struct Source {
+  std::string file;   // as shown in messages
+  int serial = 0;     // tells two inclusions of one file apart
+  fs::path dir;       // relative paths inside this file resolve against it
+  std::string text;          // as read, for locating text nodes
+  std::vector<char> buffer;  // parsed in place: attribute pointers locate attributes
+  std::vector<size_t> line_starts;
+  pugi::xml_document doc;
+  // Raw id attributes of every object in this file, for "defined later" hints.
+  std::map<std::string, ptrdiff_t> id_offsets;
+
+  SourceLocation at_offset(ptrdiff_t offset) const {
+    if (offset < 0) return SourceLocation{file, 0, 0};
+    const auto it = std::upper_bound(line_starts.begin(), line_starts.end(),
+                                     static_cast<size_t>(offset));
+    const size_t line = static_cast<size_t>(it - line_starts.begin());  // 1-based
+    const size_t column = static_cast<size_t>(offset) - line_starts[line - 1] + 1;
+    return SourceLocation{file, static_cast<int>(line), static_cast<int>(column)};
+  }
+  // An element is located at its '<' (offset_debug() gives its name), text
+  // at its first non-blank character.
+  SourceLocation at(const pugi::xml_node& node) const {
+    ptrdiff_t offset = node.offset_debug();
+    if (node.type() == pugi::node_element && offset > 0 &&
+        text[static_cast<size_t>(offset - 1)] == '<')
+      --offset;
+    if (node.type() == pugi::node_pcdata && offset >= 0) {
+      const size_t first = text.find_first_not_of(" \t\r\n", static_cast<size_t>(offset));
+      if (first != std::string::npos) offset = static_cast<ptrdiff_t>(first);
+    }
+    return at_offset(offset);
+  }
+  SourceLocation at(const pugi::xml_node& node, const pugi::xml_attribute& attr) const {
+    const char* name = attr.name();
+    if (name >= buffer.data() && name < buffer.data() + buffer.size())
+      return at_offset(name - buffer.data());
+    return at(node);
+  }
+};
+
+std::unique_ptr<Source> parse_source(const std::string& text, const std::string& file,
+                                     const fs::path& dir) {
+  auto src = std::make_unique<Source>();
+  src->file = file;
+  src->dir = dir;
+  src->text = text;
+  src->buffer.assign(text.begin(), text.end());
+  src->line_starts.push_back(0);
+  for (size_t k = 0; k < text.size(); ++k)
+    if (text[k] == '\n') src->line_starts.push_back(k + 1);
+  const pugi::xml_parse_result result = src->doc.load_buffer_inplace(
+      src->buffer.data(), src->buffer.size(), pugi::parse_default, pugi::encoding_utf8);
+  // An empty document is reported by scene_root(), which knows whether it was included.
+  if (!result && result.status != pugi::status_no_document_element) {
+    throw InputError(src->at_offset(result.offset),
+                     std::string("XML syntax error: ") + result.description() +
+                         "; expected a well-formed XML document");
+  }
+  // Every object's raw id, to tell "defined later" from "unknown" in <ref>.
+  std::vector<pugi::xml_node> stack{src->doc};
+  while (!stack.empty()) {
+    const pugi::xml_node node = stack.back();
+    stack.pop_back();
+    for (pugi::xml_node child : node.children()) {
+      if (child.type() != pugi::node_element) continue;
+      if (contains(kCategories, child.name()) && child.attribute("id")) {
+        ptrdiff_t offset = child.offset_debug();
+        if (offset > 0 && text[static_cast<size_t>(offset - 1)] == '<') --offset;
+        src->id_offsets.emplace(child.attribute("id").value(), offset);
+      }
+      stack.push_back(child);
+    }
+  }
+  return src;
+}
+
+std::string read_file(const fs::path& path, const SourceLocation& where) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(where, "cannot read scene file '" + path.string() + "'");
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+// ---- Parser ----------------------------------------------------------------
+
+struct DefaultDecl {
+  std::string value;
+  SourceLocation where;
+  int serial = 0;  // of the declaring Source
+};
+
+struct IdEntry {
+  NodePtr node;  // null while the object is still being parsed
+  SourceLocation where;
+};
+
+class Parser;
+
+// An element with its attributes checked against what the tag allows.
+class Element {
+ public:
+  Element(const Parser& parser, const Source& src, pugi::xml_node node,
+          std::initializer_list<std::string_view> allowed);
+
+  const std::string& tag() const { return tag_; }
+  SourceLocation where() const { return src_.at(node_); }
+  SourceLocation where(const char* attr) const {
+    const pugi::xml_attribute a = node_.attribute(attr);
+    return a ? src_.at(node_, a) : where();
+  }
+  bool present(const char* attr) const { return bool(node_.attribute(attr)); }
+  // The attribute's value after $name substitution.
+  std::optional<std::string> get(const char* attr) const;
+  std::string require(const char* attr) const;
+  std::string require_nonempty(const char* attr) const;
+  // "<float name="fov">" (or "<float>") for messages.
+  std::string label() const;
+  // Value elements and transform operations hold no elements and no text.
+  void expect_empty() const;
+  [[noreturn]] void fail(const std::string& message) const { throw InputError(where(), message); }
+  [[noreturn]] void fail(const char* attr, const std::string& message) const {
+    throw InputError(where(attr), message);
+  }
+
+  double number(const char* attr) const;
+  std::vector<double> numbers(const char* attr, std::initializer_list<size_t> counts,
+                              const std::string& expected) const;
+  // value="x, y, z" (one number broadcasts) or x/y/z attributes, missing ones = def.
+  Vec3 vec3(double def) const;
+
+ private:
+  double number_from(const char* attr, const std::string& text, const std::string& what) const;
+
+  const Parser& parser_;
+  const Source& src_;
+  pugi::xml_node node_;
+  std::string tag_;
+};
+
+class Parser {
+ public:
+  explicit Parser(const LoadOptions& options) : options_(options) {}
+
+  NodePtr parse(std::unique_ptr<Source> src, const fs::path& canonical) {
+    if (!canonical.empty()) include_stack_.push_back(canonical);
+    src->serial = ++serial_;
+    const pugi::xml_node root = scene_root(*src, std::nullopt);
+    auto scene = std::make_shared<SceneNode>();
+    scene->category = "scene";
+    scene->where = src->at(root);
+    scene->version = root.attribute("version").value();
+    parse_children(*src, root, *scene);
+    check_defines();
+    return scene;
+  }
+
+  std::string substitute(const std::string& raw, const SourceLocation& where,
+                         const std::string& attr) const {
+    if (raw.find('$') == std::string::npos) return raw;
+    std::string out;
+    for (size_t k = 0; k < raw.size();) {
+      if (raw[k] != '$' || k + 1 >= raw.size() || !is_identifier_start(raw[k + 1])) {
+        out += raw[k++];
+        continue;
+      }
+      size_t end = k + 1;
+      while (end < raw.size() && is_identifier_char(raw[end])) ++end;
+      const std::string name = raw.substr(k + 1, end - k - 1);
+      const auto it = defaults_.find(name);
+      if (it == defaults_.end()) {
+        throw InputError(where, "attribute '" + attr + "' uses undefined $" + name +
+                                    "; expected a <default name=\"" + name +
+                                    "\" value=\"...\"/> before this line (declared so far: " +
+                                    declared_list() + ")");
+      }
+      const auto define = options_.defines.find(name);
+      out += define != options_.defines.end() ? define->second : it->second.value;
+      k = end;
+    }
+    return out;
+  }
+
+ private:
+  std::string declared_list() const {
+    return default_order_.empty() ? "none" : join(default_order_);
+  }
+
+  // The <scene version="3.x.y"> root of a file (the main file or an include).
+  pugi::xml_node scene_root(const Source& src, const std::optional<SourceLocation>& included_at) {
+    pugi::xml_node root;
+    for (pugi::xml_node node : src.doc.children()) {
+      if (node.type() == pugi::node_pcdata || node.type() == pugi::node_cdata)
+        throw InputError(src.at(node), "text outside the root element; expected only <scene>");
+      if (node.type() != pugi::node_element) continue;
+      if (root)
+        throw InputError(src.at(node), "second root element <" + std::string(node.name()) +
+                                           ">; a scene file has exactly one root, <scene>");
+      root = node;
+    }
+    const std::string where_from = included_at ? " (included from " + included_at->str() + ")"
+                                               : std::string();
+    if (!root)
+      throw InputError(SourceLocation{src.file, 1, 1},
+                       "empty document" + where_from + "; expected a <scene version=\"3.0.0\">");
+    if (std::string_view(root.name()) != "scene")
+      throw InputError(src.at(root), "root element is <" + std::string(root.name()) + ">" +
+                                         where_from + "; expected <scene version=\"3.0.0\">");
+    Element e(*this, src, root, {"version"});
+    if (!e.present("version"))
+      e.fail("<scene> has no version attribute; expected <scene version=\"3.0.0\">");
+    const std::string version = *e.get("version");
+    int major = 0, minor = 0, patch = 0;
+    char dot1 = 0, dot2 = 0, extra = 0;
+    std::istringstream is(version);
+    const bool three_parts = (is >> major >> dot1 >> minor >> dot2 >> patch) && dot1 == '.' &&
+                             dot2 == '.' && !(is >> extra);
+    if (!three_parts || major != 3)
+      e.fail("version", "unsupported scene version '" + version +
+                            "'; expected a Mitsuba 3 version such as \"3.0.0\"");
+    return root;
+  }
+
+  void parse_children(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const bool in_object = parent.category != "scene";
+    for (pugi::xml_node child : xml.children()) {
+      if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata) {
+        std::string text(trim(child.value()));
+        if (text.size() > 20) text = text.substr(0, 20) + "...";
+        throw InputError(src.at(child), "unexpected text '" + text + "' inside <" +
+                                            std::string(xml.name()) + ">; expected only elements");
+      }
+      if (child.type() != pugi::node_element) continue;  // comments, declarations
+      const std::string tag = child.name();
+      if (contains(kCategories, tag)) {
+        parse_object(src, child, parent);
+      } else if (tag == "ref") {
+        parse_ref(src, child, parent);
+      } else if (tag == "default") {
+        parse_default(src, child);
+      } else if (tag == "include") {
+        parse_include(src, child, parent);
+      } else if (contains(kValueTags, tag) || tag == "transform") {
+        if (!in_object) {
+          throw InputError(src.at(child), "<" + tag +
+                                              "> directly inside <scene>; values belong inside "
+                                              "an object (" + join(kCategories) + ")");
+        }
+        if (tag == "transform")
+          parse_transform(src, child, parent);
+        else
+          parse_value(src, child, parent);
+      } else {
+        std::string allowed = join(kCategories) + ", default, include";
+        if (in_object) allowed += ", ref, " + join(kValueTags) + ", transform";
+        std::string hint;
+        if (contains(kTransformOps, tag)) hint = " (transform operations go inside <transform>)";
+        throw InputError(src.at(child), "unknown tag <" + tag + "> inside <" +
+                                            std::string(xml.name()) + ">" + hint +
+                                            "; expected one of: " + allowed);
+      }
+    }
+  }
+
+  void add_param(SceneNode& node, Param param) {
+    for (const Param& p : node.params) {
+      if (p.name == param.name) {
+        throw InputError(param.where, "duplicate parameter '" + param.name + "' in " +
+                                          node.describe() + "; first given at " + p.where.str());
+      }
+    }
+    node.params.push_back(std::move(param));
+  }
+
+  void add_child(SceneNode& node, NodePtr child) {
+    node.children.push_back(std::move(child));
+    node.child_used.push_back(false);
+  }
+
+  // Adds `object` to `parent`: named (a parameter) or unnamed (a child).
+  void attach(const Element& e, SceneNode& parent, NodePtr object) {
+    if (!e.present("name")) {
+      add_child(parent, std::move(object));
+      return;
+    }
+    if (parent.category == "scene")
+      e.fail("name", "a top-level <" + e.tag() +
+                         "> cannot have a name; names are for objects nested in another object");
+    Param p;
+    p.name = e.require_nonempty("name");
+    p.kind = ValueKind::Object;
+    p.object = std::move(object);
+    p.where = e.where();
+    add_param(parent, std::move(p));
+  }
+
+  void parse_object(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const Element e(*this, src, xml, {"type", "id", "name"});
+    auto node = std::make_shared<SceneNode>();
+    node->category = e.tag();
+    if (!e.present("type"))
+      e.fail("<" + e.tag() + "> has no type attribute; expected <" + e.tag() +
+             " type=\"plugin name\">");
+    node->type = e.require_nonempty("type");
+    node->where = e.where();
+    if (e.present("id")) {
+      node->id = e.require_nonempty("id");
+      const auto it = ids_.find(node->id);
+      if (it != ids_.end())
+        e.fail("id", "duplicate id '" + node->id + "'; first defined at " + it->second.where.str() +
+                         "; expected every id to be unique");
+      ids_.emplace(node->id, IdEntry{nullptr, e.where()});
+    }
+    parse_children(src, xml, *node);
+    if (!node->id.empty()) {
+      ids_[node->id].node = node;
+      id_order_.push_back(node->id);
+    }
+    attach(e, parent, std::move(node));
+  }
+
+  void parse_ref(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const Element e(*this, src, xml, {"id", "name"});
+    e.expect_empty();
+    if (parent.category == "scene")
+      e.fail("<ref> directly inside <scene>; a ref is used inside an object, e.g. "
+             "<shape ...><ref id=\"...\"/></shape>");
+    if (!e.present("id")) e.fail("<ref> has no id attribute; expected <ref id=\"...\"/>");
+    const std::string id = e.require_nonempty("id");
+    const auto it = ids_.find(id);
+    if (it == ids_.end()) {
+      const auto later = src.id_offsets.find(id);
+      if (later != src.id_offsets.end())
+        e.fail("id", "<ref id=\"" + id + "\"> refers to an object defined later, at " +
+                         src.at_offset(later->second).str() +
+                         "; expected the object to be defined before it is referenced");
+      e.fail("id", "unknown id '" + id + "' in <ref>; expected one of the ids defined so far: " +
+                       (id_order_.empty() ? std::string("none") : join(id_order_)));
+    }
+    if (!it->second.node)
+      e.fail("id", "<ref id=\"" + id + "\"> refers to the object that encloses it (" +
+                       it->second.where.str() + "); expected an object defined earlier");
+    attach(e, parent, it->second.node);
+  }
+
+  void parse_default(const Source& src, pugi::xml_node xml) {
+    const Element e(*this, src, xml, {"name", "value"});
+    e.expect_empty();
+    const std::string name = e.require_nonempty("name");
+    if (!is_identifier(name))
+      e.fail("name", "default name '" + name +
+                         "' cannot be used as $name; expected letters, digits and _ "
+                         "(not starting with a digit)");
+    const std::string value = e.require("value");
+    const auto it = defaults_.find(name);
+    if (it != defaults_.end()) {
+      // As in Mitsuba the first declaration wins, so that an included file can
+      // carry a fallback; twice in one file is a mistake.
+      if (it->second.serial == src.serial)
+        e.fail("name", "default '" + name + "' declared twice; first at " +
+                           it->second.where.str());
+      return;
+    }
+    defaults_.emplace(name, DefaultDecl{value, e.where(), src.serial});
+    default_order_.push_back(name);
+  }
+
+  void parse_include(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const Element e(*this, src, xml, {"filename"});
+    e.expect_empty();
+    const std::string filename = e.require_nonempty("filename");
+    const fs::path path = (src.dir / filename).lexically_normal();
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec))
+      e.fail("filename", "included file not found: '" + path.string() + "' ('" + filename +
+                             "' relative to '" + src.dir.string() + "')");
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    if (std::find(include_stack_.begin(), include_stack_.end(), canonical) !=
+        include_stack_.end()) {
+      std::string chain;
+      for (const fs::path& p : include_stack_) chain += p.filename().string() + " -> ";
+      e.fail("filename", "include cycle: " + chain + canonical.filename().string() +
+                             "; expected files that do not include themselves");
+    }
+    const std::unique_ptr<Source> inc =
+        parse_source(read_file(path, e.where("filename")), path.string(), path.parent_path());
+    inc->serial = ++serial_;
+    const pugi::xml_node root = scene_root(*inc, e.where());
+    include_stack_.push_back(canonical);
+    parse_children(*inc, root, parent);
+    include_stack_.pop_back();
+  }
+
+  void parse_value(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const std::string tag = xml.name();
+    const bool is_vec = tag == "point" || tag == "vector";
+    const Element e = is_vec ? Element(*this, src, xml, {"name", "value", "x", "y", "z"})
+                             : Element(*this, src, xml, {"name", "value"});
+    e.expect_empty();
+    Param p;
+    p.name = e.require_nonempty("name");
+    p.where = e.where();
+    if (tag == "float") {
+      p.kind = ValueKind::Float;
+      p.f = e.number("value");
+    } else if (tag == "integer") {
+      p.kind = ValueKind::Integer;
+      const std::string text = e.require("value");
+      const std::string_view s = trim(text);
+      const char* first = s.data() + (!s.empty() && s[0] == '+' ? 1 : 0);
+      const auto [end, ec] = std::from_chars(first, s.data() + s.size(), p.i);
+      if (s.empty() || ec == std::errc::invalid_argument || end != s.data() + s.size())
+        e.fail("value", "attribute 'value' of " + e.label() + ": expected an integer, got '" +
+                            text + "'");
+      if (ec == std::errc::result_out_of_range)
+        e.fail("value", "attribute 'value' of " + e.label() +
+                            ": expected an integer within 64 bits, got '" + text + "'");
+      p.f = static_cast<double>(p.i);
+    } else if (tag == "boolean") {
+      p.kind = ValueKind::Boolean;
+      const std::string text = e.require("value");
+      if (text != "true" && text != "false")
+        e.fail("value", "attribute 'value' of " + e.label() +
+                            ": expected true or false, got '" + text + "'");
+      p.b = text == "true";
+    } else if (tag == "string") {
+      p.kind = ValueKind::String;
+      p.s = e.require("value");
+      if (p.name == "filename") p.s = resolve_filename(src, e, p.s);
+    } else if (tag == "rgb") {
+      p.kind = ValueKind::Rgb;
+      const std::vector<double> v =
+          e.numbers("value", {1, 3}, "three numbers \"r, g, b\" or one gray value");
+      p.v = v.size() == 1 ? Vec3::Constant(v[0]) : Vec3(v[0], v[1], v[2]);
+    } else {
+      p.kind = tag == "point" ? ValueKind::Point : ValueKind::Vector;
+      p.v = e.vec3(0.0);
+    }
+    add_param(parent, std::move(p));
+  }
+
+  std::string resolve_filename(const Source& src, const Element& e, const std::string& value) {
+    if (value.empty()) e.fail("value", "empty filename; expected the path of an existing file");
+    const fs::path path = fs::absolute(src.dir / value).lexically_normal();
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec))
+      e.fail("value", "file not found: '" + path.string() + "' ('" + value + "' relative to '" +
+                          src.dir.string() + "')");
+    return path.string();
+  }
+
+  void parse_transform(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const Element e(*this, src, xml, {"name"});
+    Param p;
+    p.name = e.require_nonempty("name");
+    p.kind = ValueKind::Transform;
+    p.where = e.where();
+    // Mitsuba composes in document order, each operation applied after the
+    // ones before it: M = op_n ... op_2 op_1.
+    Mat4 m = Mat4::Identity();
+    for (pugi::xml_node child : xml.children()) {
+      if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata)
+        throw InputError(src.at(child), "unexpected text inside " + e.label() +
+                                            "; expected only transform operations");
+      if (child.type() != pugi::node_element) continue;
+      m = transform_op(src, child, e) * m;
+    }
+    p.m = m;
+    add_param(parent, std::move(p));
+  }
+
+  Mat4 transform_op(const Source& src, pugi::xml_node xml, const Element& parent) {
+    const std::string tag = xml.name();
+    Mat4 op = Mat4::Identity();
+    if (tag == "translate") {
+      const Element e(*this, src, xml, {"x", "y", "z", "value"});
+      e.expect_empty();
+      op.block<3, 1>(0, 3) = e.vec3(0.0);
+    } else if (tag == "rotate") {
+      const Element e(*this, src, xml, {"x", "y", "z", "value", "angle"});
+      e.expect_empty();
+      const Vec3 axis = e.vec3(0.0);
+      if (!e.present("angle")) e.fail("<rotate> has no angle; expected angle=\"degrees\"");
+      const double angle_deg = e.number("angle");
+      if (axis.norm() == 0.0)
+        e.fail("<rotate> axis is zero; expected a nonzero axis, e.g. x=\"1\" or value=\"0, 0, 1\"");
+      op.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180.0, axis.normalized())
+              .toRotationMatrix();
+    } else if (tag == "scale") {
+      const Element e(*this, src, xml, {"x", "y", "z", "value"});
+      e.expect_empty();
+      op.topLeftCorner<3, 3>() = e.vec3(1.0).asDiagonal();
+    } else if (tag == "matrix") {
+      const Element e(*this, src, xml, {"value"});
+      e.expect_empty();
+      const std::vector<double> v =
+          e.numbers("value", {16, 9}, "16 numbers (4x4, row-major) or 9 (3x3)");
+      const int n = v.size() == 16 ? 4 : 3;
+      for (int r = 0; r < n; ++r)
+        for (int c = 0; c < n; ++c) op(r, c) = v[static_cast<size_t>(r * n + c)];
+    } else if (tag == "lookat") {
+      const Element e(*this, src, xml, {"origin", "target", "up"});
+      e.expect_empty();
+      const auto vec = [&](const char* attr) {
+        if (!e.present(attr))
+          e.fail("<lookat> has no " + std::string(attr) + " attribute; expected origin, target "
+                 "and up, each \"x, y, z\"");
+        const std::vector<double> v = e.numbers(attr, {3}, "three numbers \"x, y, z\"");
+        return Vec3(v[0], v[1], v[2]);
+      };
+      const Vec3 origin = vec("origin");
+      const Vec3 target = vec("target");
+      const Vec3 up = vec("up");
+      const Vec3 dir = target - origin;
+      if (dir.norm() <= 1e-12 * std::max(1.0, origin.norm()))
+        e.fail("target", "<lookat> target equals origin; expected a target away from the origin");
+      if (up.norm() == 0.0 || up.normalized().cross(dir.normalized()).norm() < 1e-9)
+        e.fail("up", "<lookat> up is zero or parallel to the viewing direction; expected an up "
+                     "vector not parallel to target - origin");
+      op = look_at(origin, target, up);
+    } else {
+      throw InputError(src.at(xml), "unknown transform operation <" + tag + "> in " +
+                                        parent.label() + "; expected one of: " +
+                                        join(kTransformOps));
+    }
+    return op;
+  }
+
+  void check_defines() const {
+    for (const auto& [name, value] : options_.defines) {
+      if (!defaults_.count(name))
+        throw InputError("-D " + name + ": the scene declares no default '" + name +
+                         "'; it declares: " + declared_list());
+    }
+  }
+
+  const LoadOptions& options_;
+  std::map<std::string, DefaultDecl> defaults_;
+  std::vector<std::string> default_order_;
+  std::map<std::string, IdEntry> ids_;
+  std::vector<std::string> id_order_;
+  std::vector<fs::path> include_stack_;
+  int serial_ = 0;
+};
+
+// ---- Element ---------------------------------------------------------------
+
+Element::Element(const Parser& parser, const Source& src, pugi::xml_node node,
+                 std::initializer_list<std::string_view> allowed)
+    : parser_(parser), src_(src), node_(node), tag_(node.name()) {
+  std::vector<std::string_view> seen;
+  for (pugi::xml_attribute a : node.attributes()) {
+    const std::string_view name = a.name();
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+      throw InputError(src.at(node, a), "unknown attribute '" + std::string(name) + "' on <" +
+                                            tag_ + ">; expected " +
+                                            (allowed.size() ? "one of: " + join(allowed)
+                                                            : std::string("no attributes")));
+    }
+    if (std::find(seen.begin(), seen.end(), name) != seen.end())
+      throw InputError(src.at(node, a), "attribute '" + std::string(name) + "' given twice on <" +
+                                            tag_ + ">");
+    seen.push_back(name);
+  }
+}
+
+std::optional<std::string> Element::get(const char* attr) const {
+  const pugi::xml_attribute a = node_.attribute(attr);
+  if (!a) return std::nullopt;
+  return parser_.substitute(a.value(), src_.at(node_, a), attr);
+}
+
+std::string Element::require(const char* attr) const {
+  std::optional<std::string> v = get(attr);
+  if (!v) fail(label() + " has no " + attr + " attribute; expected " + attr + "=\"...\"");
+  return *v;
+}
+
+std::string Element::require_nonempty(const char* attr) const {
+  const std::string v = require(attr);
+  if (trim(v).empty()) fail(attr, "attribute '" + std::string(attr) + "' of <" + tag_ +
+                                      "> is empty; expected a non-empty value");
+  return v;
+}
+
+std::string Element::label() const {
+  const pugi::xml_attribute name = node_.attribute("name");
+  if (!name) return "<" + tag_ + ">";
+  return "<" + tag_ + " name=\"" + name.value() + "\">";
+}
+
+void Element::expect_empty() const {
+  for (pugi::xml_node child : node_.children()) {
+    if (child.type() == pugi::node_element)
+      throw InputError(src_.at(child), "<" + std::string(child.name()) + "> inside " + label() +
+                                           "; expected " + label() + " to have no children");
+    if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata)
+      throw InputError(src_.at(child), "unexpected text inside " + label() +
+                                           "; values go in attributes");
+  }
+}
+
+double Element::number_from(const char* attr, const std::string& text,
+                            const std::string& what) const {
+  double v = 0;
+  switch (parse_double(text, &v)) {
+    case NumberStatus::Ok: return v;
+    case NumberStatus::NotANumber:
+      fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " + what +
+                     ", got '" + text + "'");
+    case NumberStatus::NotFinite:
+      fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected a finite " +
+                     what.substr(what.find(' ') + 1) + ", got '" + text + "'");
+  }
+  return v;
+}
+
+double Element::number(const char* attr) const {
+  return number_from(attr, require(attr), "a number");
+}
+
+std::vector<double> Element::numbers(const char* attr, std::initializer_list<size_t> counts,
+                                     const std::string& expected) const {
+  const std::string text = require(attr);
+  const std::vector<std::string> tokens = split_list(text);
+  if (std::find(counts.begin(), counts.end(), tokens.size()) == counts.end())
+    fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " + expected +
+                   ", got " + std::to_string(tokens.size()) + " value(s) in '" + text + "'");
+  std::vector<double> out;
+  for (const std::string& t : tokens) {
+    double v = 0;
+    switch (parse_double(t, &v)) {
+      case NumberStatus::Ok: out.push_back(v); break;
+      case NumberStatus::NotANumber:
+        fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " +
+                       expected + ", got '" + t + "' in '" + text + "'");
+      case NumberStatus::NotFinite:
+        fail(attr, "attribute '" + std::string(attr) + "' of " + label() +
+                       ": expected finite numbers, got '" + t + "' in '" + text + "'");
+    }
+  }
+  return out;
+}
+
+Vec3 Element::vec3(double def) const {
+  const bool any_xyz = present("x") || present("y") || present("z");
+  if (present("value")) {
+    if (any_xyz)
+      fail(present("x") ? "x" : present("y") ? "y" : "z",
+           label() + " has both value and x/y/z; expected one or the other");
+    const std::vector<double> v =
+        numbers("value", {1, 3}, "three numbers \"x, y, z\" or one for all three");
+    return v.size() == 1 ? Vec3::Constant(v[0]) : Vec3(v[0], v[1], v[2]);
+  }
+  if (!any_xyz) fail(label() + " has no value; expected value=\"x, y, z\" or x, y, z attributes");
+  Vec3 out = Vec3::Constant(def);
+  const char* names[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k)
+    if (present(names[k])) out[k] = number_from(names[k], *get(names[k]), "a number");
+  return out;
+}
+
+}  // namespace
+
+// ---- Public interface ------------------------------------------------------
+
+NodePtr load_scene_file(const fs::path& path, const LoadOptions& options) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw InputError("scene file not found: '" + path.string() + "'");
+  const std::string text = read_file(path, SourceLocation{path.string(), 0, 0});
+  Parser parser(options);
+  return parser.parse(parse_source(text, path.string(), path.parent_path()),
+                      fs::weakly_canonical(path, ec));
+}
+
+NodePtr load_scene_string(const std::string& xml, const fs::path& base_dir,
+                          const LoadOptions& options) {
+  Parser parser(options);
+  return parser.parse(parse_source(xml, "<string>", base_dir), fs::path());
+}
+
+std::filesystem::path builtin_scene_path(const std::string& name) {
+  if (name.empty() || name.find('/') != std::string::npos) return {};
+  const fs::path path = fs::path(LFSIM_SCENE_DIR) / (name + ".xml");
+  std::error_code ec;
+  return fs::is_regular_file(path, ec) ? path : fs::path();
+}
+
+std::vector<std::string> builtin_scene_names() {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(LFSIM_SCENE_DIR, ec)) {
+    if (entry.is_regular_file(ec) && entry.path().extension() == ".xml")
+      names.push_back(entry.path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::filesystem::path resolve_scene_argument(const std::string& argument) {
+  std::error_code ec;
+  if (fs::is_regular_file(argument, ec)) return argument;
+  if (fs::path p = builtin_scene_path(argument); !p.empty()) return p;
+  const std::vector<std::string> names = builtin_scene_names();
+  throw InputError("scene '" + argument + "' is neither a file nor a built-in scene (built-in: " +
+                   (names.empty() ? std::string("none") : join(names)) + ")");
+}
+
+}  // namespace lfsim::scenes

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
-<!-- tagroom: a 4 m x 2.5 m x 3 m room with a table, lit evenly by a large
+<!-- tagroom: a 3.2 m x 2.5 m x 3 m room with a table, lit evenly by a large
      ceiling panel, carrying 14 AprilTags (tag36h11) of two sizes (0.16 m and
-     0.08 m, the side of the detected quad) on three walls, the table top and a
+     0.1 m, the side of the detected quad) on three walls, the table top and a
      board leaning on the table, at several in-plane rotations.
      World frame: y up, the camera looks toward -z. Tag poses use lookat:
      origin = tag centre, target = centre + (direction into the surface, the
@@ -16,8 +16,8 @@
   <integrator type="$integrator"/>
 
   <sensor type="opencv">
-    <float name="fx" value="900"/>
-    <float name="fy" value="900"/>
+    <float name="fx" value="820"/>
+    <float name="fy" value="820"/>
     <float name="cx" value="639.5"/>
     <float name="cy" value="479.5"/>
     <float name="k1" value="-0.08"/>
@@ -45,35 +45,35 @@
     <rgb name="reflectance" value="0.55, 0.42, 0.3"/>
   </bsdf>
 
-  <!-- Room: x in [-2, 2], y in [0, 2.5], z in [-1.5, 1.5]; normals face inward. -->
+  <!-- Room: x in [-1.6, 1.6], y in [0, 2.5], z in [-1.5, 1.5]; normals face inward. -->
   <shape type="rectangle" id="floor">
-    <transform name="to_world"><scale x="2" y="1.5"/><rotate x="1" angle="-90"/><translate y="0"/></transform>
+    <transform name="to_world"><scale x="1.6" y="1.5"/><rotate x="1" angle="-90"/><translate y="0"/></transform>
     <ref id="floor_paint"/>
   </shape>
   <shape type="rectangle" id="ceiling">
-    <transform name="to_world"><scale x="2" y="1.5"/><rotate x="1" angle="90"/><translate y="2.5"/></transform>
+    <transform name="to_world"><scale x="1.6" y="1.5"/><rotate x="1" angle="90"/><translate y="2.5"/></transform>
     <ref id="wall"/>
   </shape>
   <shape type="rectangle" id="back_wall">
-    <transform name="to_world"><scale x="2" y="1.25"/><translate y="1.25" z="-1.5"/></transform>
+    <transform name="to_world"><scale x="1.6" y="1.25"/><translate y="1.25" z="-1.5"/></transform>
     <ref id="wall"/>
   </shape>
   <shape type="rectangle" id="front_wall">
-    <transform name="to_world"><scale x="2" y="1.25"/><rotate y="1" angle="180"/><translate y="1.25" z="1.5"/></transform>
+    <transform name="to_world"><scale x="1.6" y="1.25"/><rotate y="1" angle="180"/><translate y="1.25" z="1.5"/></transform>
     <ref id="wall"/>
   </shape>
   <shape type="rectangle" id="left_wall">
-    <transform name="to_world"><scale x="1.5" y="1.25"/><rotate y="1" angle="90"/><translate x="-2" y="1.25"/></transform>
+    <transform name="to_world"><scale x="1.5" y="1.25"/><rotate y="1" angle="90"/><translate x="-1.6" y="1.25"/></transform>
     <ref id="wall"/>
   </shape>
   <shape type="rectangle" id="right_wall">
-    <transform name="to_world"><scale x="1.5" y="1.25"/><rotate y="1" angle="-90"/><translate x="2" y="1.25"/></transform>
+    <transform name="to_world"><scale x="1.5" y="1.25"/><rotate y="1" angle="-90"/><translate x="1.6" y="1.25"/></transform>
     <ref id="wall"/>
   </shape>
 
-  <!-- Ceiling panel light, 3 m x 2 m, facing down. -->
+  <!-- Ceiling panel light, 2.6 m x 2.2 m, facing down. -->
   <shape type="rectangle" id="ceiling_light">
-    <transform name="to_world"><scale x="1.5" y="1"/><rotate x="1" angle="90"/><translate y="2.499" z="0"/></transform>
+    <transform name="to_world"><scale x="1.3" y="1.1"/><rotate x="1" angle="90"/><translate y="2.499" z="-0.2"/></transform>
     <bsdf type="diffuse"><rgb name="reflectance" value="0.8"/></bsdf>
     <emitter type="area"><rgb name="radiance" value="2.2"/></emitter>
   </shape>
@@ -127,13 +127,13 @@
   <!-- tag 3: back wall -->
   <shape type="apriltag" id="tag3">
     <integer name="id" value="3"/>
-    <float name="size" value="0.08"/>
+    <float name="size" value="0.1"/>
     <transform name="to_world"><lookat origin="-0.45, 1.2, -1.499" target="-0.45, 1.2, -2.499" up="0, -1, 0"/></transform>
   </shape>
   <!-- tag 4: back wall, rotated 90 deg -->
   <shape type="apriltag" id="tag4">
     <integer name="id" value="4"/>
-    <float name="size" value="0.08"/>
+    <float name="size" value="0.1"/>
     <transform name="to_world"><lookat origin="0.45, 1.25, -1.499" target="0.45, 1.25, -2.499" up="1, 0, 0"/></transform>
   </shape>
   <!-- tag 5: table top -->
@@ -145,13 +145,13 @@
   <!-- tag 6: table top, rotated -->
   <shape type="apriltag" id="tag6">
     <integer name="id" value="6"/>
-    <float name="size" value="0.08"/>
+    <float name="size" value="0.1"/>
     <transform name="to_world"><lookat origin="0.05, 0.751, -0.3" target="0.05, -0.249, -0.3" up="0.5, 0, 0.866025"/></transform>
   </shape>
   <!-- tag 7: table top, rotated -->
   <shape type="apriltag" id="tag7">
     <integer name="id" value="7"/>
-    <float name="size" value="0.08"/>
+    <float name="size" value="0.1"/>
     <transform name="to_world"><lookat origin="0.5, 0.751, -0.35" target="0.5, -0.249, -0.35" up="-0.866025, 0, 0.5"/></transform>
   </shape>
   <!-- tag 8: table top, rotated 15 deg -->
@@ -164,25 +164,25 @@
   <shape type="apriltag" id="tag9">
     <integer name="id" value="9"/>
     <float name="size" value="0.16"/>
-    <transform name="to_world"><lookat origin="-1.999, 1.3, -0.7" target="-2.999, 1.3, -0.7" up="0, -1, 0"/></transform>
+    <transform name="to_world"><lookat origin="-1.599, 1.35, -1.1" target="-2.599, 1.35, -1.1" up="0, -1, 0"/></transform>
   </shape>
   <!-- tag 10: left wall, rotated -->
   <shape type="apriltag" id="tag10">
     <integer name="id" value="10"/>
-    <float name="size" value="0.08"/>
-    <transform name="to_world"><lookat origin="-1.999, 1, -0.1" target="-2.999, 1, -0.1" up="0, -0.866025, 0.5"/></transform>
+    <float name="size" value="0.1"/>
+    <transform name="to_world"><lookat origin="-1.599, 0.95, -0.75" target="-2.599, 0.95, -0.75" up="0, -0.866025, 0.5"/></transform>
   </shape>
   <!-- tag 11: right wall -->
   <shape type="apriltag" id="tag11">
     <integer name="id" value="11"/>
     <float name="size" value="0.16"/>
-    <transform name="to_world"><lookat origin="1.999, 1.3, -0.7" target="2.999, 1.3, -0.7" up="0, -1, 0"/></transform>
+    <transform name="to_world"><lookat origin="1.599, 1.35, -1.1" target="2.599, 1.35, -1.1" up="0, -1, 0"/></transform>
   </shape>
   <!-- tag 12: right wall, rotated -->
   <shape type="apriltag" id="tag12">
     <integer name="id" value="12"/>
-    <float name="size" value="0.08"/>
-    <transform name="to_world"><lookat origin="1.999, 1, -1.1" target="2.999, 1, -1.1" up="0, -0.5, -0.866025"/></transform>
+    <float name="size" value="0.1"/>
+    <transform name="to_world"><lookat origin="1.599, 0.95, -0.75" target="2.599, 0.95, -0.75" up="0, -0.5, -0.866025"/></transform>
   </shape>
   <!-- tag 13: leaning board on the table -->
   <shape type="apriltag" id="tag13">

@@ -32,7 +32,16 @@ inline Color estimate_direct_light(const Scene& scene, const SurfaceInteraction&
   shadow.o = si.spawn_origin(es->wo);
   shadow.d = es->wo;
   shadow.tmin = 0;
-  shadow.tmax = std::isinf(es->dist) ? kInf : es->dist * (1 - 1e-5);
+  shadow.tmax = kInf;
+  if (!std::isinf(es->dist)) {
+    // Aim from the offset origin at the light point itself and stop short of
+    // it by a relative margin well above Embree's single-precision error, so
+    // that the light's own surface never shadows it.
+    const Vec3 to_light = si.p + es->dist * es->wo - shadow.o;
+    const double len = to_light.norm();
+    shadow.d = to_light / len;
+    shadow.tmax = len * (1 - 1e-4);
+  }
   ++rays;
   if (scene.occluded(shadow)) return Color::Zero();
   const double light_pdf = es->pdf * sel;

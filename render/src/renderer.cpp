@@ -94,11 +94,20 @@ std::string RenderResult::summary() const {
 }
 
 RenderResult render_with(const Scene& scene, const Integrator& integrator, const RenderOptions& options) {
+  RenderResult result;
+  render_into(scene, integrator, options, result);
+  return result;
+}
+
+void render_into(const Scene& scene, const Integrator& integrator, const RenderOptions& options,
+                 RenderResult& result) {
   integrator.check_scene(scene);
   const Sensor& sensor = scene.sensor();
-  RenderResult result;
   result.integrator = integrator.name();
-  result.image.resize(sensor.film.width, sensor.film.height, integrator.channels());
+  const auto channels = integrator.channels();
+  if (result.image.width != sensor.film.width || result.image.height != sensor.film.height ||
+      result.image.channels != channels)
+    result.image.resize(sensor.film.width, sensor.film.height, channels);
   const int ts = std::max(1, options.tile_size);
   std::vector<Tile> tiles;
   for (int y = 0; y < sensor.film.height; y += ts)
@@ -123,7 +132,6 @@ RenderResult render_with(const Scene& scene, const Integrator& integrator, const
   result.samples = stats.samples;
   result.nonfinite = stats.nonfinite;
   result.no_preimage = stats.no_preimage;
-  return result;
 }
 
 RenderResult render(const Scene& scene, const RenderOptions& options) {

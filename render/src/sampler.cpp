@@ -86,25 +86,31 @@ void Sampler::start(std::uint64_t pixel_index, int sample_index) {
   pixel_ = pixel_index;
   sample_ = sample_index;
   dim_ = 0;
+  pixel_hash_ = mix_hash(seed_, pixel_index);
+}
+
+std::uint32_t Sampler::shuffled_index(std::uint32_t h) const {
+  const auto i = static_cast<std::uint32_t>(sample_);
+  const auto n = static_cast<std::uint32_t>(spp_);
+  // A nested uniform scramble of the index bits permutes [0, 2^k) onto
+  // itself (Burley 2020), so for power-of-two counts it is a shuffle of the
+  // samples; other counts use Kensler's permutation.
+  if ((n & (n - 1)) == 0) return n <= 1 ? 0 : reverse_bits(owen_scramble(reverse_bits(i), h)) & (n - 1);
+  return permute(i, n, h);
 }
 
 Vec2 Sampler::get2d() {
-  const std::uint64_t h = mix_hash(mix_hash(seed_, pixel_), static_cast<std::uint64_t>(dim_));
+  const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
   dim_ += 2;
-  const std::uint32_t idx = permute(static_cast<std::uint32_t>(sample_),
-                                    static_cast<std::uint32_t>(spp_),
-                                    static_cast<std::uint32_t>(h));
+  const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
   return Vec2(to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32))),
-              to_unit(owen_scramble(sobol_dim1(idx), static_cast<std::uint32_t>(h >> 16) ^
-                                                         0x68bc21ebu)));
+              to_unit(owen_scramble(sobol_dim1(idx), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu)));
 }
 
 double Sampler::get1d() {
-  const std::uint64_t h = mix_hash(mix_hash(seed_, pixel_), static_cast<std::uint64_t>(dim_));
+  const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
   dim_ += 1;
-  const std::uint32_t idx = permute(static_cast<std::uint32_t>(sample_),
-                                    static_cast<std::uint32_t>(spp_),
-                                    static_cast<std::uint32_t>(h));
+  const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
   return to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32)));
 }
 

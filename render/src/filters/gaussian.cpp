@@ -13,8 +13,8 @@ Example: <rfilter type="gaussian"><float name="stddev" value="0.5"/></rfilter>)"
 namespace lfsim::render {
 namespace {
 
-// Inverse standard normal CDF (Acklam's rational approximation, refined by
-// one Halley step against erfc: |error| < 1e-15 over (0, 1)).
+// Inverse standard normal CDF (Acklam's rational approximation, relative
+// error below 1.15e-9: far below anything a sample distribution can show).
 double inverse_normal_cdf(double p) {
   static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
                              1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
@@ -38,9 +38,7 @@ double inverse_normal_cdf(double p) {
     x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
         ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
   }
-  const double e = 0.5 * std::erfc(-x / std::sqrt(2.0)) - p;
-  const double u = e * std::sqrt(2 * 3.14159265358979323846) * std::exp(x * x / 2);
-  return x - u / (1 + x * u / 2);
+  return x;
 }
 
 class GaussianFilter final : public Filter {

@@ -37,6 +37,7 @@ constexpr int kMaxSpecular = 16;
 
 class AovIntegrator final : public Integrator {
  public:
+  explicit AovIntegrator(bool packets) : packets_(packets) {}
   std::string name() const override { return "aov"; }
   std::vector<std::string> channels() const override { return aov_channels(); }
 
@@ -44,11 +45,34 @@ class AovIntegrator final : public Integrator {
     const Sensor& sensor = scene.sensor();
     const Rigid3 T_cam_world = sensor.T_world_cam().inverse();
     std::uint64_t rays = 0, no_preimage = 0;
+    if (!packets_) {
+      for (int y = tile.y0; y < tile.y1; ++y)
+        for (int x = tile.x0; x < tile.x1; ++x) {
+          const auto r = sensor.ray_for_pixel_centre(x, y);
+          if (!r) {
+            ++no_preimage;
+            write_miss(out, x, y);
+            continue;
+          }
+          ++rays;
+          SurfaceInteraction si;
+          if (scene.intersect(*r, &si)) write_hit(scene, out, x, y, si, T_cam_world, rays);
+          else write_miss(out, x, y);
+        }
+      stats.rays += rays;
+      stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);
+      stats.no_preimage += no_preimage;
+      return;
+    }
     RTCIntersectContext ctx;
     // Packets of up to 16 pixel-centre rays, scanned in tile order.
+    // 4x4 pixel blocks: the most coherent 16-ray packets.
     std::vector<std::pair<int, int>> pix;
-    for (int y = tile.y0; y < tile.y1; ++y)
-      for (int x = tile.x0; x < tile.x1; ++x) pix.emplace_back(x, y);
+    pix.reserve(static_cast<std::size_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0));
+    for (int by = tile.y0; by < tile.y1; by += 4)
+      for (int bx = tile.x0; bx < tile.x1; bx += 4)
+        for (int y = by; y < std::min(by + 4, tile.y1); ++y)
+          for (int x = bx; x < std::min(bx + 4, tile.x1); ++x) pix.emplace_back(x, y);
     for (std::size_t start = 0; start < pix.size(); start += 16) {
       const std::size_t count = std::min<std::size_t>(16, pix.size() - start);
       RTCRayHit16 packet;
@@ -69,7 +93,7 @@ class AovIntegrator final : public Integrator {
         packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
         if (static_cast<std::size_t>(k) >= count) continue;
         const auto [x, y] = pix[start + k];
-        const auto r = sensor.ray_for_pixel(Vec2(x, y));
+        const auto r = sensor.ray_for_pixel_centre(x, y);
         if (!r) {
           ++no_preimage;
           continue;
@@ -91,12 +115,12 @@ class AovIntegrator final : public Integrator {
       rays += count;
       for (std::size_t k = 0; k < count; ++k) {
         const auto [x, y] = pix[start + k];
-        write_miss(out, x, y);
-        if (!valid[k] || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
         SurfaceInteraction si;
-        if (!scene.finish_hit(rays_d[k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
-          continue;
-        write_hit(scene, out, x, y, si, T_cam_world, rays);
+        if (valid[k] && packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID &&
+            scene.finish_hit(rays_d[k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
+          write_hit(scene, out, x, y, si, T_cam_world, rays);
+        else
+          write_miss(out, x, y);
       }
     }
     stats.rays += rays;
@@ -105,6 +129,8 @@ class AovIntegrator final : public Integrator {
   }
 
  private:
+  bool packets_;
+
   static void write_miss(ImageBuffer& out, int x, int y) {
     for (int c = 0; c < static_cast<int>(out.channels.size()); ++c) out.at(c, x, y) = 0;
     out.at(kShape, x, y) = out.at(kTag, x, y) = out.at(kMirror, x, y) = -1;
@@ -146,10 +172,10 @@ class AovIntegrator final : public Integrator {
 
 }  // namespace
 
-std::shared_ptr<Integrator> make_aov() { return std::make_shared<AovIntegrator>(); }
+std::shared_ptr<Integrator> make_aov(bool packets) { return std::make_shared<AovIntegrator>(packets); }
 
 void register_integrator_aov() {
-  register_plugin<Integrator>("integrator", "aov", kDoc, [](const scenes::SceneNode&, Builder&) { return make_aov(); });
+  register_plugin<Integrator>("integrator", "aov", kDoc, [](const scenes::SceneNode&, Builder&) { return make_aov(true); });
 }
 
 }  // namespace lfsim::render

@@ -6,9 +6,38 @@
 
 namespace lfsim::render {
 
+struct CameraSensor::CentreTable {
+  std::once_flag once;
+  std::vector<Vec3> dirs;     // camera frame, unit
+  std::vector<char> valid;
+};
+
 CameraSensor::CameraSensor(const CameraModel& model, const Rigid3& T_world_cam)
-    : model_(model), T_world_cam_(T_world_cam) {
+    : model_(model), T_world_cam_(T_world_cam), centres_(std::make_shared<CentreTable>()) {
   model_.Check();
+}
+
+std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
+  if (!model_.has_distortion()) return ray_for_pixel(Vec2(x, y));
+  CentreTable& t = *centres_;
+  std::call_once(t.once, [&] {
+    const std::size_t n = static_cast<std::size_t>(model_.width) * model_.height;
+    t.dirs.resize(n);
+    t.valid.resize(n);
+    for (int yy = 0; yy < model_.height; ++yy)
+      for (int xx = 0; xx < model_.width; ++xx) {
+        const auto d = model_.unproject(Vec2(xx, yy));
+        const std::size_t k = static_cast<std::size_t>(yy) * model_.width + xx;
+        t.valid[k] = d.has_value();
+        if (d) t.dirs[k] = *d;
+      }
+  });
+  const std::size_t k = static_cast<std::size_t>(y) * model_.width + x;
+  if (!t.valid[k]) return std::nullopt;
+  Ray r;
+  r.o = T_world_cam_.translation();
+  r.d = T_world_cam_.linear() * t.dirs[k];  // a rotation keeps unit length
+  return r;
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {

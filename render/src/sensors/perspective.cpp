@@ -24,17 +24,22 @@ class ClippedSensor final : public Sensor {
   ClippedSensor(CameraSensor inner, double near_z, double far_z)
       : inner_(std::move(inner)), near_(near_z), far_(far_z) {}
   std::optional<Ray> ray_for_pixel(const Vec2& pixel) const override {
-    auto r = inner_.ray_for_pixel(pixel);
+    return clip(inner_.ray_for_pixel(pixel));
+  }
+  std::optional<Ray> ray_for_pixel_centre(int x, int y) const override {
+    return clip(inner_.ray_for_pixel_centre(x, y));
+  }
+  const CameraModel* camera_model() const override { return inner_.camera_model(); }
+  Rigid3 T_world_cam() const override { return inner_.T_world_cam(); }
+
+ private:
+  std::optional<Ray> clip(std::optional<Ray> r) const {
     if (!r) return r;
     const double dz = (inner_.T_world_cam().linear().transpose() * r->d).z();
     r->tmin = near_ / dz;
     r->tmax = far_ / dz;
     return r;
   }
-  const CameraModel* camera_model() const override { return inner_.camera_model(); }
-  Rigid3 T_world_cam() const override { return inner_.T_world_cam(); }
-
- private:
   CameraSensor inner_;
   double near_, far_;
 };

@@ -21,7 +21,8 @@ struct DirectParams {
 
 std::shared_ptr<Integrator> make_path(const PathParams& p);
 std::shared_ptr<Integrator> make_direct(const DirectParams& p);
-std::shared_ptr<Integrator> make_aov();
+// packets: trace primary rays as 16-ray packets (default) or one by one.
+std::shared_ptr<Integrator> make_aov(bool packets = true);
 
 // "auto": replaced before rendering by the cheapest integrator that renders
 // the scene correctly (choose_integrator).

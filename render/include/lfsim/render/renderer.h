@@ -32,5 +32,10 @@ RenderResult render(const Scene& scene, const RenderOptions& options = {});
 // Renders with a given integrator instance.
 RenderResult render_with(const Scene& scene, const Integrator& integrator,
                          const RenderOptions& options = {});
+// Same, into `result`, reusing its image buffer when the size and channels
+// match (every integrator writes every pixel): repeated renders of one
+// camera (a rig's views) skip allocating and clearing the image.
+void render_into(const Scene& scene, const Integrator& integrator, const RenderOptions& options,
+                 RenderResult& result);
 
 }  // namespace lfsim::render

@@ -28,6 +28,8 @@ class Sampler {
   std::uint64_t pixel_ = 0;
   int sample_ = 0;
   int dim_ = 0;
+  std::uint64_t pixel_hash_ = 0;
+  std::uint32_t shuffled_index(std::uint32_t hash) const;
 };
 
 }  // namespace lfsim::render

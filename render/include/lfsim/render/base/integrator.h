@@ -18,15 +18,18 @@ struct Tile {
   int x0, y0, x1, y1;  // pixel columns [x0, x1), rows [y0, y1)
 };
 
-// Planar float64 image: channel-major, row-major within a channel.
+// Float64 image, channels interleaved per pixel (pixel-major, row-major):
+// an integrator writes all channels of a pixel into one cache line.
 struct ImageBuffer {
   int width = 0, height = 0;
   std::vector<std::string> channels;
   std::vector<double> data;
   void resize(int w, int h, std::vector<std::string> names);
-  double& at(int c, int x, int y) { return data[(static_cast<std::size_t>(c) * height + y) * width + x]; }
+  double& at(int c, int x, int y) {
+    return data[(static_cast<std::size_t>(y) * width + x) * channels.size() + c];
+  }
   double at(int c, int x, int y) const {
-    return data[(static_cast<std::size_t>(c) * height + y) * width + x];
+    return data[(static_cast<std::size_t>(y) * width + x) * channels.size() + c];
   }
   int channel(const std::string& name) const;  // -1 when absent
 };

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
+#include <vector>
 #include <optional>
 #include <string>
 
@@ -30,6 +32,10 @@ class Sensor {
   // The ray through a (continuous) pixel position; nullopt where the camera
   // model has no preimage (beyond the distortion's valid radius).
   virtual std::optional<Ray> ray_for_pixel(const Vec2& pixel) const = 0;
+  // The ray through the centre of pixel (x, y); sensors may cache these.
+  virtual std::optional<Ray> ray_for_pixel_centre(int x, int y) const {
+    return ray_for_pixel(Vec2(x, y));
+  }
   // The pinhole + distortion model and pose, for every sensor that is one.
   virtual const CameraModel* camera_model() const { return nullptr; }
   virtual Rigid3 T_world_cam() const = 0;
@@ -44,12 +50,17 @@ class CameraSensor final : public Sensor {
  public:
   CameraSensor(const CameraModel& model, const Rigid3& T_world_cam);
   std::optional<Ray> ray_for_pixel(const Vec2& pixel) const override;
+  // Pixel-centre directions are unprojected once per sensor (the Newton
+  // solve of a distorted model costs more than tracing the ray).
+  std::optional<Ray> ray_for_pixel_centre(int x, int y) const override;
   const CameraModel* camera_model() const override { return &model_; }
   Rigid3 T_world_cam() const override { return T_world_cam_; }
 
  private:
   CameraModel model_;
   Rigid3 T_world_cam_;
+  struct CentreTable;
+  std::shared_ptr<CentreTable> centres_;
 };
 
 }  // namespace lfsim::render

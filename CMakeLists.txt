@@ -9,7 +9,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 # Bit-identical output across runs needs IEEE arithmetic: no -ffast-math anywhere.
-add_compile_options(-Wall -Wextra -Wno-unused-parameter -fno-fast-math)
+# -Wno-restrict: GCC 12 reports a false positive inside libstdc++ string code.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict -fno-fast-math)
 
 option(LFSIM_BUILD_TESTS "Build the test suite" ON)
 option(LFSIM_BUILD_BENCH "Build the benchmarks" ON)

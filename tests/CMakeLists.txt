@@ -16,5 +16,6 @@ endfunction()
 
 lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
 lfsim_test_dir(scenes lfsim_scenes)
-lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d apriltag::apriltag)
+lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs
+  apriltag::apriltag)
 lfsim_test_dir(e2e lfsim_render lfsim_scenes lfsim_core)

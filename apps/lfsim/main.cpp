@@ -32,13 +32,14 @@ std::map<std::string, std::string> parse_defines(const std::vector<std::string>&
 }
 
 void list_plugins() {
-  std::string category;
+  std::string category, last_doc;
   for (const render::PluginInfo* p : render::Registry::instance().all()) {
     if (p->category != category) {
       category = p->category;
       std::printf("\n== %s ==\n", category.c_str());
     }
-    std::printf("\n%s\n", p->doc.c_str());
+    if (p->doc != last_doc) std::printf("\n%s\n", p->doc.c_str());  // aliases share one table
+    last_doc = p->doc;
   }
 }
 
@@ -53,6 +54,7 @@ struct RenderArgs {
 };
 
 int run_render(const RenderArgs& a) {
+  render::check_image_path(a.output);
   render::SceneOptions so;
   so.load.defines = parse_defines(a.defines);
   so.integrator_override = a.integrator;

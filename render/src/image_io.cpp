@@ -17,13 +17,26 @@ double linear_to_srgb(double v) {
   return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
 }
 
-void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
+namespace {
+std::string lower_extension(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  return ext;
+}
+}  // namespace
+
+void check_image_path(const std::filesystem::path& path) {
+  const std::string ext = lower_extension(path);
   if (ext != ".exr" && ext != ".png")
     throw InputError(path.string() + ": unsupported output extension '" + ext + "'; expected .exr (linear) or .png (sRGB)");
   const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
   if (!std::filesystem::is_directory(dir)) throw InputError(path.string() + ": the folder does not exist");
+}
+
+void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
+  check_image_path(path);
+  const std::string ext = lower_extension(path);
+  const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
   const std::filesystem::path tmp = dir / ("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + ext);
   const int W = image.width, H = image.height;
   bool ok = false;

@@ -13,7 +13,6 @@ std::uint32_t reverse_bits(std::uint32_t v) {
 
 // First two Sobol dimensions: van der Corput, and the (0,2)-sequence
 // partner with direction numbers v_{k+1} = v_k ^ (v_k >> 1).
-std::uint32_t sobol_dim0(std::uint32_t i) { return reverse_bits(i); }
 std::uint32_t sobol_dim1(std::uint32_t i) {
   std::uint32_t r = 0;
   for (std::uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
@@ -22,16 +21,39 @@ std::uint32_t sobol_dim1(std::uint32_t i) {
 }
 
 // Hash-based Owen scrambling (Laine-Karras permutation with the constants of
-// Burley 2020, "Practical Hash-based Owen Scrambling"): each bit is flipped
-// by a hash of the bits above it, which is a nested uniform scramble.
-std::uint32_t owen_scramble(std::uint32_t v, std::uint32_t seed) {
-  v = reverse_bits(v);
+// Burley 2020, "Practical Hash-based Owen Scrambling"). laine_karras() flips
+// each bit by a hash of the bits below it; applied to bit-reversed values it
+// is a nested uniform (Owen) scramble.
+std::uint32_t laine_karras(std::uint32_t v, std::uint32_t seed) {
   v ^= v * 0x3d20adeau;
   v += seed;
   v *= (seed >> 16) | 1u;
   v ^= v * 0x05526c56u;
   v ^= v * 0x53a22864u;
-  return reverse_bits(v);
+  return v;
+}
+
+// Sobol dimension 1 is linear over GF(2) in the index bits: four byte tables.
+struct Sobol1Tables {
+  std::uint32_t t[4][256];
+  Sobol1Tables() {
+    for (int b = 0; b < 4; ++b)
+      for (std::uint32_t i = 0; i < 256; ++i) t[b][i] = sobol_dim1(i << (8 * b));
+  }
+};
+const Sobol1Tables& sobol1_tables() {
+  static const Sobol1Tables tables;
+  return tables;
+}
+std::uint32_t sobol1_fast(std::uint32_t i) {
+  const auto& t = sobol1_tables().t;
+  return t[0][i & 255] ^ t[1][(i >> 8) & 255] ^ t[2][(i >> 16) & 255] ^ t[3][i >> 24];
+}
+
+// Owen-scrambled sample in [0, 1) from a Sobol value given in bit-reversed
+// form (the van der Corput dimension is the index itself, reversed).
+double scrambled(std::uint32_t reversed_value, std::uint32_t seed) {
+  return static_cast<double>(reverse_bits(laine_karras(reversed_value, seed))) * 0x1p-32;
 }
 
 // Kensler's hash-based permutation of [0, n) (Correlated Multi-Jittered
@@ -67,11 +89,6 @@ std::uint32_t permute(std::uint32_t i, std::uint32_t n, std::uint32_t p) {
   return (i + p) % n;
 }
 
-double to_unit(std::uint32_t v) {
-  // 32-bit fixed point to [0, 1): exact in double, never 1.
-  return static_cast<double>(v) * 0x1p-32;
-}
-
 }  // namespace
 
 std::uint64_t mix_hash(std::uint64_t a, std::uint64_t b) {
@@ -92,10 +109,10 @@ void Sampler::start(std::uint64_t pixel_index, int sample_index) {
 std::uint32_t Sampler::shuffled_index(std::uint32_t h) const {
   const auto i = static_cast<std::uint32_t>(sample_);
   const auto n = static_cast<std::uint32_t>(spp_);
-  // A nested uniform scramble of the index bits permutes [0, 2^k) onto
-  // itself (Burley 2020), so for power-of-two counts it is a shuffle of the
+  // laine_karras() changes bit j only by the bits below it, so its low k bits
+  // are a permutation of [0, 2^k): for power-of-two counts a shuffle of the
   // samples; other counts use Kensler's permutation.
-  if ((n & (n - 1)) == 0) return n <= 1 ? 0 : reverse_bits(owen_scramble(reverse_bits(i), h)) & (n - 1);
+  if ((n & (n - 1)) == 0) return laine_karras(i, h) & (n - 1);
   return permute(i, n, h);
 }
 
@@ -103,15 +120,15 @@ Vec2 Sampler::get2d() {
   const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
   dim_ += 2;
   const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
-  return Vec2(to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32))),
-              to_unit(owen_scramble(sobol_dim1(idx), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu)));
+  return Vec2(scrambled(idx, static_cast<std::uint32_t>(h >> 32)),
+              scrambled(reverse_bits(sobol1_fast(idx)), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu));
 }
 
 double Sampler::get1d() {
   const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
   dim_ += 1;
   const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
-  return to_unit(owen_scramble(sobol_dim0(idx), static_cast<std::uint32_t>(h >> 32)));
+  return scrambled(idx, static_cast<std::uint32_t>(h >> 32));
 }
 
 }  // namespace lfsim::render

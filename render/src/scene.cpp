@@ -138,7 +138,11 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
       shape->type = c->type;
       shape->name = !c->id.empty() ? c->id : c->type + "#" + std::to_string(scene->shapes().size());
       if (shape->emitter) {
-        bind_area_emitter(*shape->emitter, shape.get());
+        try {
+          bind_area_emitter(*shape->emitter, shape.get());
+        } catch (const InputError& e) {
+          c->fail(e.detail());
+        }
         scene->add_emitter(shape->emitter);
       }
       scene->add_shape(shape);

@@ -129,10 +129,10 @@ std::string room_scene(const std::string& sensor, const std::string& extra_shape
   <integrator type="aov"/>
 )" + sensor + R"(
   <shape type="rectangle" id="floor">
-    <transform name="to_world"><scale x="3" y="4"/><rotate x="1" angle="-90"/></transform>
+    <transform name="to_world"><scale x="3" y="4"/><rotate x="1" angle="-90"/><translate z="1"/></transform>
   </shape>
   <shape type="rectangle" id="ceiling">
-    <transform name="to_world"><scale x="3" y="4"/><rotate x="1" angle="90"/><translate y="3"/></transform>
+    <transform name="to_world"><scale x="3" y="4"/><rotate x="1" angle="90"/><translate y="3" z="1"/></transform>
   </shape>
   <shape type="rectangle" id="back">
     <transform name="to_world"><scale x="3" y="1.5"/><translate y="1.5" z="-3"/></transform>
@@ -211,13 +211,12 @@ TEST_P(GeometryOpencvProjection, EveryHitProjectsOntoItsPixelCentre) {
   EXPECT_LT(s.max, 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Distortion, GeometryOpencvProjection,
+INSTANTIATE_TEST_SUITE_P(GeometryDistortion, GeometryOpencvProjection,
                          ::testing::Values(OpencvCase{"with_distortion", {-0.2, 0.05, 0.001, -0.0005, 0.01}},
                                            OpencvCase{"pinhole", {0, 0, 0, 0, 0}}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 TEST(GeometryTagroom, EveryHitProjectsOntoItsPixelCentre) {
-  RenderOptions opts;
   auto scene = load_scene("tagroom");
   const CameraModel* cam = scene->sensor().camera_model();
   ASSERT_NE(cam, nullptr);
@@ -354,7 +353,7 @@ TEST_P(GeometryPerspective, PrincipalPointOrientationAndFocalLength) {
   EXPECT_LT((centroid[2] - to_pixel(p_up)).norm(), 0.5);
 }
 
-INSTANTIATE_TEST_SUITE_P(Sizes, GeometryPerspective,
+INSTANTIATE_TEST_SUITE_P(GeometrySizes, GeometryPerspective,
                          ::testing::Values(PerspectiveCase{320, 240, "x"}, PerspectiveCase{321, 241, "x"},
                                            PerspectiveCase{320, 240, "y"}, PerspectiveCase{321, 241, "y"},
                                            PerspectiveCase{241, 320, "x"}, PerspectiveCase{240, 321, "y"}),
@@ -380,7 +379,7 @@ TEST(GeometryMirror, UnfoldedHitsProjectThroughTheReflectedCamera) {
   const Vec3 n(0, 0, 1);
   const double d = -2;
   const int tag_id = 7;
-  const double tag_size = 0.2;
+  const double tag_size = 0.3;
   const Vec3 tag_centre(-0.51, 0, -0.3);
   const std::string xml = R"(<scene version="3.0.0">
   <integrator type="aov"/>

@@ -57,6 +57,12 @@ std::string num(double v) {
   return buf;
 }
 
+std::string short_num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 struct Spread {
   double mean = 0, stddev = 0, stderr_mean = 0;
   std::size_t n = 0;
@@ -73,12 +79,12 @@ Spread spread(const std::vector<double>& v) {
   return s;
 }
 
-// Every pixel of channels R, G, B.
-std::vector<double> all_pixels(const ImageBuffer& img) {
+// One value per pixel, the mean of R, G and B: in a grey scene the three
+// channels are one estimate (the same samples), not three.
+std::vector<double> pixel_values(const ImageBuffer& img) {
   std::vector<double> v;
-  for (int c = 0; c < 3; ++c)
-    for (int y = 0; y < img.height; ++y)
-      for (int x = 0; x < img.width; ++x) v.push_back(img.at(c, x, y));
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) v.push_back((img.at(0, x, y) + img.at(1, x, y) + img.at(2, x, y)) / 3);
   return v;
 }
 
@@ -143,7 +149,7 @@ TEST(PhysicsFurnace, DiffuseSphereRendersItsAlbedo) {
       for (int x = 0; x < aov.width; ++x) ASSERT_EQ(aov.at(sid, x, y), 0.0) << "pixel " << x << "," << y;
     for (const auto& integrator : {make_path(PathParams{}), make_direct(DirectParams{})}) {
       const RenderResult r = render_with(*scene, *integrator, options());
-      expect_mean("furnace sphere rho " + num(rho) + " " + integrator->name(), all_pixels(r.image), rho,
+      expect_mean("furnace sphere rho " + short_num(rho) + " " + integrator->name(), pixel_values(r.image), rho,
                   2e-3 /* 0.25 % of 0.8 */);
     }
   }
@@ -177,7 +183,7 @@ TEST(PhysicsFurnace, ClosedEmittingBoxRendersLeOverOneMinusRho) {
     p.rr_depth = rr_depth;
     const RenderResult r = render_with(*scene, *make_path(p), options());
     EXPECT_EQ(r.nonfinite, 0u);
-    expect_mean("closed box path rr_depth " + std::to_string(rr_depth), all_pixels(r.image), 2.0,
+    expect_mean("closed box path rr_depth " + std::to_string(rr_depth), pixel_values(r.image), 2.0,
                 1e-2 /* 0.5 % */);
   }
 }
@@ -418,6 +424,10 @@ TEST(PhysicsDeterminism, BitIdenticalAcrossThreadsAndTiles) {
       }
     std::printf("[physics] determinism %-4s: 1/2 threads x tiles 32/7 bit-identical\n", integrator->name().c_str());
   }
+  // The aov pass traces 16-ray packets or single rays: the same ground truth.
+  const ImageBuffer packets = render_with(*scene, *make_aov(true), options(2, 32)).image;
+  const ImageBuffer single = render_with(*scene, *make_aov(false), options(2, 32)).image;
+  EXPECT_TRUE(identical(packets, single)) << "aov with packets differs from aov with single rays";
   // The comparison can fail: another seed changes the path-traced buffer.
   auto other = make_scene(room_xml(8 /* spp */, 4 /* seed */));
   const auto path = make_path(PathParams{});

@@ -14,6 +14,7 @@ class AreaEmitter final : public Emitter {
  public:
   explicit AreaEmitter(Color radiance) : radiance_(radiance) {}
   void bind(const Shape* shape) { shape_ = shape; }
+  const Shape* bound() const { return shape_; }
 
   std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
     const AreaSample a = shape_->sample_area(u);
@@ -51,6 +52,9 @@ class AreaEmitter final : public Emitter {
 void bind_area_emitter(Emitter& emitter, const Shape* shape) {
   auto* area = dynamic_cast<AreaEmitter*>(&emitter);
   LFSIM_CHECK(area != nullptr);
+  if (area->bound() && area->bound() != shape)
+    throw InputError("shape '" + shape->name + "' references an area emitter that already belongs to shape '" +
+                     area->bound()->name + "'; an area emitter emits from one shape only");
   area->bind(shape);
 }
 

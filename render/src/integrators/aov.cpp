@@ -165,6 +165,15 @@ class AovIntegrator final : public Integrator {
       ++rays;
       SurfaceInteraction next;
       if (!scene.intersect(r, &next)) return;
+      // spawn_origin's offset along the normal moves the ray off its line by
+      // up to 2e-5 (1 + |p|) m, which would shift the unfolded point by about
+      // f * offset / distance pixels (0.01 px at 4 m): Embree's hit names the
+      // primitive, the point is recomputed on the exact ray from cur.p.
+      const Ray exact{cur.p, bs->wo, 0.0, kInf};
+      SurfaceInteraction refined;
+      if (scene.finish_hit(exact, static_cast<unsigned>(next.shape_index), static_cast<unsigned>(next.prim_index),
+                           static_cast<float>(next.t), &refined))
+        next = refined;
       cur = next;
     }
   }

@@ -1,0 +1,199 @@
+// Scenes that are well-formed XML but wrong at plugin level, run through the
+// lfsim command line (`lfsim render FILE -o OUT`): each must exit with code 2
+// (bad input, DESIGN.md "Command line"), name the file and line of the
+// mistake as "file:line:" on stderr, and write no output.
+//
+// Corpus: tests/data/malformed_plugins/*.xml (see tests/data/README.md). The
+// first line of each file states the expectation:
+//   <!-- expect-line: N [; expect-file: other.obj] ; what is wrong -->
+// expect-file names the file the error is in when it is not the scene itself
+// (a broken OBJ the scene loads). The XML-level corpus tests/data/malformed/
+// (loader errors, tested in-process by tests/scenes) must fail the same way
+// through the command line.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace lfsim {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kPluginCorpus = fs::path(LFSIM_TEST_DATA) / "malformed_plugins";
+const fs::path kXmlCorpus = fs::path(LFSIM_TEST_DATA) / "malformed";
+
+std::vector<std::string> xml_files(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.is_regular_file() && entry.path().extension() == ".xml")
+      names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+struct Expectation {
+  int line = 0;
+  std::string file;  // relative to the corpus folder
+};
+
+// Parses the first-line comment; nullopt when it is missing or malformed.
+std::optional<Expectation> read_expectation(const fs::path& path) {
+  std::ifstream in(path);
+  std::string first;
+  std::getline(in, first);
+  static const std::regex comment(R"(^<!--(.*)-->\s*$)");
+  std::smatch m;
+  if (!std::regex_match(first, m, comment)) return std::nullopt;
+  Expectation e;
+  e.file = path.filename().string();
+  static const std::regex line_re(R"((^|;)\s*expect-line:\s*([0-9]+)\s*(;|$))");
+  static const std::regex file_re(R"((^|;)\s*expect-file:\s*([^ ;]+)\s*(;|$))");
+  const std::string body = m[1];
+  std::smatch f;
+  if (!std::regex_search(body, f, line_re)) return std::nullopt;
+  e.line = std::stoi(f[2]);
+  if (std::regex_search(body, f, file_re)) e.file = f[2];
+  if (e.line <= 0) return std::nullopt;
+  return e;
+}
+
+// A fresh folder under GoogleTest's temp dir, removed at the end.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& tag) {
+    static int counter = 0;
+    path_ = fs::path(::testing::TempDir()) /
+            ("lfsim_malformed_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct RunResult {
+  int exit_code = -1;  // -1: did not exit normally (signal)
+  std::string err;
+};
+
+// Runs the lfsim binary with `args`, stdout and stderr into files in `dir`.
+// posix_spawn: no shell, no quoting.
+RunResult run_lfsim(const std::vector<std::string>& args, const fs::path& dir) {
+  const std::string out_path = (dir / "stdout.txt").string(), err_path = (dir / "stderr.txt").string();
+  std::vector<std::string> storage = {LFSIM_BINARY};
+  storage.insert(storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& s : storage) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  RunResult r;
+  if (rc != 0) {
+    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
+    return r;
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+  r.err = slurp(err_path);
+  return r;
+}
+
+// Renders `scene` to dir/x.exr and checks the failure contract.
+void expect_rejected(const fs::path& corpus, const std::string& name) {
+  const fs::path scene = corpus / name;
+  const auto expect = read_expectation(scene);
+  ASSERT_TRUE(expect) << scene << ": first line must be <!-- expect-line: N ; ... -->";
+  ScratchDir dir(fs::path(name).stem().string());
+  const fs::path output = dir.path() / "x.exr";
+  const RunResult r = run_lfsim({"render", scene.string(), "-o", output.string(), "-t", "1"}, dir.path());
+  const std::string where = (corpus / expect->file).lexically_normal().string() + ":" +
+                            std::to_string(expect->line) + ":";
+  std::printf("[%s] exit %d: %s", name.c_str(), r.exit_code, r.err.c_str());
+  EXPECT_EQ(r.exit_code, 2) << "stderr: " << r.err;
+  EXPECT_NE(r.err.find(where), std::string::npos) << "expected stderr to name " << where << "\n  got: " << r.err;
+  EXPECT_FALSE(fs::exists(output)) << "an output file was written for a rejected scene";
+}
+
+std::string test_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string name = fs::path(info.param).stem().string();
+  std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '_');
+  return name;
+}
+
+// ---------------------------------------------------------------------------
+
+TEST(MalformedPluginsCorpus, HasAtLeastFifteenFilesEachWithAnExpectation) {
+  const auto names = xml_files(kPluginCorpus);
+  std::printf("[MalformedPlugins] %zu files in %s\n", names.size(), kPluginCorpus.c_str());
+  EXPECT_GE(names.size(), 15u);
+  for (const std::string& n : names) EXPECT_TRUE(read_expectation(kPluginCorpus / n)) << n;
+}
+
+// The harness itself: a correct scene in the same form exits 0 and writes
+// its output, so the "no output" and exit-code checks below can fail.
+TEST(MalformedPluginsHarness, ValidSceneRendersAndWritesItsOutput) {
+  ScratchDir dir("valid");
+  const fs::path scene = dir.path() / "valid.xml";
+  std::ofstream(scene) << R"(<scene version="3.0.0">
+  <sensor type="perspective">
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><translate z="3"/></transform>
+    <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+  </shape>
+</scene>
+)";
+  const fs::path output = dir.path() / "x.exr";
+  const RunResult r = run_lfsim({"render", scene.string(), "-o", output.string(), "-t", "1", "-q"}, dir.path());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(output));
+}
+
+class MalformedPluginFile : public ::testing::TestWithParam<std::string> {};
+TEST_P(MalformedPluginFile, ExitsTwoNamingFileAndLineWithoutOutput) { expect_rejected(kPluginCorpus, GetParam()); }
+INSTANTIATE_TEST_SUITE_P(MalformedPlugins, MalformedPluginFile, ::testing::ValuesIn(xml_files(kPluginCorpus)), test_name);
+
+// The XML-level corpus through the command line: exit 2, file and line named.
+class MalformedXmlFileCli : public ::testing::TestWithParam<std::string> {};
+TEST_P(MalformedXmlFileCli, ExitsTwoNamingFileAndLineWithoutOutput) { expect_rejected(kXmlCorpus, GetParam()); }
+INSTANTIATE_TEST_SUITE_P(MalformedXml, MalformedXmlFileCli, ::testing::ValuesIn(xml_files(kXmlCorpus)), test_name);
+
+}  // namespace
+}  // namespace lfsim

@@ -1,0 +1,116 @@
+// The sampler's points, checked against properties of the construction that
+// do not depend on its code: for 2^m samples, every 2-D dimension pair of an
+// Owen-scrambled Sobol (0,2)-sequence is a (0,m,2)-net (every elementary
+// interval of area 2^-m holds exactly one point), whatever the scramble and
+// whatever order the samples are shuffled into.
+#include <cmath>
+#include <set>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "lfsim/render/sampler.h"
+
+using lfsim::Vec2;
+using lfsim::render::Sampler;
+
+namespace {
+
+// Points of 2-D dimension pair `pair` (0 = the first get2d) of one pixel.
+std::vector<Vec2> pair_points(std::uint64_t seed, std::uint64_t pixel, int spp, int pair) {
+  Sampler s(seed, spp);
+  std::vector<Vec2> pts;
+  for (int i = 0; i < spp; ++i) {
+    s.start(pixel, i);
+    Vec2 p;
+    for (int k = 0; k <= pair; ++k) p = s.get2d();
+    pts.push_back(p);
+  }
+  return pts;
+}
+
+int net_violations(const std::vector<Vec2>& pts, int m) {
+  int bad = 0;
+  for (int a = 0; a <= m; ++a) {
+    const int nx = 1 << a, ny = 1 << (m - a);
+    std::vector<int> count(static_cast<std::size_t>(nx) * ny, 0);
+    for (const Vec2& p : pts) {
+      const int ix = std::min(nx - 1, static_cast<int>(p.x() * nx));
+      const int iy = std::min(ny - 1, static_cast<int>(p.y() * ny));
+      ++count[static_cast<std::size_t>(iy) * nx + ix];
+    }
+    for (int c : count) bad += c != 1;
+  }
+  return bad;
+}
+
+}  // namespace
+
+TEST(Sampler, PowerOfTwoCountsFormZeroMTwoNetsInEveryDimensionPair) {
+  for (int m : {4, 6, 8}) {
+    for (std::uint64_t pixel : {0ull, 17ull, 123456ull}) {
+      for (int pair = 0; pair < 5; ++pair) {
+        const auto pts = pair_points(7, pixel, 1 << m, pair);
+        EXPECT_EQ(net_violations(pts, m), 0) << "m=" << m << " pixel=" << pixel << " pair=" << pair;
+        for (const Vec2& p : pts) {
+          ASSERT_GE(p.x(), 0.0);
+          ASSERT_LT(p.x(), 1.0);
+          ASSERT_GE(p.y(), 0.0);
+          ASSERT_LT(p.y(), 1.0);
+        }
+      }
+    }
+  }
+}
+
+TEST(Sampler, DimensionPairsAndPixelsAreDecorrelated) {
+  // Two dimension pairs of the same samples must not repeat each other, and
+  // two pixels must not share points: the scrambles differ.
+  const auto a = pair_points(1, 5, 64, 0), b = pair_points(1, 5, 64, 1), c = pair_points(1, 6, 64, 0);
+  int same_ab = 0, same_ac = 0;
+  for (int i = 0; i < 64; ++i) {
+    same_ab += a[i] == b[i];
+    same_ac += a[i] == c[i];
+  }
+  EXPECT_EQ(same_ab, 0);
+  EXPECT_EQ(same_ac, 0);
+  // Correlation between dimension 0 of pair 0 and pair 1 across samples.
+  double sa = 0, sb = 0, sab = 0, saa = 0, sbb = 0;
+  const auto A = pair_points(3, 9, 4096, 0), B = pair_points(3, 9, 4096, 1);
+  for (int i = 0; i < 4096; ++i) {
+    sa += A[i].x(), sb += B[i].x(), sab += A[i].x() * B[i].x(), saa += A[i].x() * A[i].x(), sbb += B[i].x() * B[i].x();
+  }
+  const double n = 4096, cov = sab / n - sa * sb / n / n;
+  const double corr = cov / std::sqrt((saa / n - sa * sa / n / n) * (sbb / n - sb * sb / n / n));
+  EXPECT_LT(std::abs(corr), 4.0 / std::sqrt(n)) << "correlation " << corr;
+}
+
+TEST(Sampler, NonPowerOfTwoCountsStayUniform) {
+  // 100 samples: chi-square over 10 bins per axis, pooled over many pixels.
+  constexpr int kBins = 10, kPixels = 200, kSpp = 100;
+  std::vector<double> hist(kBins, 0);
+  for (int px = 0; px < kPixels; ++px)
+    for (const Vec2& p : pair_points(11, px, kSpp, 2)) hist[std::min(kBins - 1, static_cast<int>(p.x() * kBins))] += 1;
+  const double expected = static_cast<double>(kPixels) * kSpp / kBins;
+  double chi2 = 0;
+  for (double h : hist) chi2 += (h - expected) * (h - expected) / expected;
+  // 9 degrees of freedom: P(chi2 > 27.9) = 0.001.
+  EXPECT_LT(chi2, 27.9);
+}
+
+TEST(Sampler, SamplesDependOnlyOnSeedPixelSampleAndDimension) {
+  Sampler a(42, 16), b(42, 16);
+  a.start(1000, 3);
+  const Vec2 a0 = a.get2d();
+  const double a1 = a.get1d();
+  for (int i = 0; i < 16; ++i) {  // other samples and pixels in between
+    b.start(999 + i, i);
+    b.get2d();
+  }
+  b.start(1000, 3);
+  EXPECT_EQ(a0, b.get2d());
+  EXPECT_EQ(a1, b.get1d());
+  Sampler c(43, 16);
+  c.start(1000, 3);
+  EXPECT_NE(a0, c.get2d());
+}

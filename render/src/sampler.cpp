@@ -109,10 +109,14 @@ void Sampler::start(std::uint64_t pixel_index, int sample_index) {
 std::uint32_t Sampler::shuffled_index(std::uint32_t h) const {
   const auto i = static_cast<std::uint32_t>(sample_);
   const auto n = static_cast<std::uint32_t>(spp_);
-  // laine_karras() changes bit j only by the bits below it, so its low k bits
-  // are a permutation of [0, 2^k): for power-of-two counts a shuffle of the
-  // samples; other counts use Kensler's permutation.
-  if ((n & (n - 1)) == 0) return laine_karras(i, h) & (n - 1);
+  // For power-of-two counts, a nested uniform scramble of the index (Burley
+  // 2020: laine_karras on the reversed bits, so each bit is flipped by a hash
+  // of the bits above it); its low k bits are a permutation of [0, 2^k).
+  // Not laine_karras(i) itself: that flips bit j by the bits below it, so
+  // bit 0 (the first digit of every dimension) only flips by a constant and
+  // every dimension of a sample lands in the same half, quarter, ... as all
+  // the others. Other counts use Kensler's permutation.
+  if ((n & (n - 1)) == 0) return reverse_bits(laine_karras(reverse_bits(i), h)) & (n - 1);
   return permute(i, n, h);
 }
 

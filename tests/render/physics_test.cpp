@@ -94,8 +94,10 @@ void expect_mean(const std::string& what, const std::vector<double>& pixels, dou
   const Spread s = spread(pixels);
   const double err = s.mean - expected;
   std::printf("[physics] %-44s mean %.6f expected %.6f  error %+.2e  (stderr %.2e, %.1f sigma; tol %.1e; %zu px)\n",
-              what.c_str(), s.mean, expected, err, s.stderr_mean, std::abs(err) / s.stderr_mean, abs_tol, s.n);
-  EXPECT_LE(std::abs(err), kSigmas * s.stderr_mean)
+              what.c_str(), s.mean, expected, err, s.stderr_mean,
+              s.stderr_mean > 0 ? std::abs(err) / s.stderr_mean : 0.0, abs_tol, s.n);
+  // (1e-12: paths without sampling, whose pixels agree exactly.)
+  EXPECT_LE(std::abs(err), kSigmas * s.stderr_mean + 1e-12)
       << what << ": mean " << num(s.mean) << " vs expected " << num(expected) << ", standard error "
       << num(s.stderr_mean) << " (pixel stddev " << num(s.stddev) << ", " << s.n << " pixels)";
   EXPECT_LE(std::abs(err), abs_tol) << what << ": mean " << num(s.mean) << " vs expected " << num(expected);
@@ -158,9 +160,13 @@ TEST(PhysicsFurnace, DiffuseSphereRendersItsAlbedo) {
 // ---------------------------------------------------------------------------
 // 2. White furnace, closed box. Inside a closed enclosure whose walls all
 // emit Le and reflect diffusely with albedo rho, radiance is uniform, so
-// L = Le + rho * L: L = Le / (1 - rho) = 2 for Le = 1, rho = 0.5. Half of it
-// comes from paths of more than two bounces, 3 % from more than five: an
+// L = Le + rho * L: L = Le / (1 - rho) = 2 for Le = 1, rho = 0.5. A quarter
+// of it arrives after two or more bounces, 1.6 % after more than five: an
 // unlimited path tracer with biased Russian roulette or a depth cut misses it.
+// rr_depth 1 plays roulette from the first bounce on (every path is a chain
+// of survivals, which also exposes samples correlated across dimensions).
+// Paths of at most m segments (max_depth m) sum the series' first m terms,
+// 2 (1 - 2^-m): 1 for the emitters alone, 1.5 for direct light.
 
 std::string furnace_box_xml(int spp) {
   return "<scene version=\"3.0.0\">"
@@ -176,7 +182,7 @@ std::string furnace_box_xml(int spp) {
 }
 
 TEST(PhysicsFurnace, ClosedEmittingBoxRendersLeOverOneMinusRho) {
-  auto scene = make_scene(furnace_box_xml(128 /* spp */));
+  auto scene = make_scene(furnace_box_xml(256 /* spp */));
   for (int rr_depth : {5, 1}) {
     PathParams p;
     p.max_depth = -1;
@@ -185,6 +191,13 @@ TEST(PhysicsFurnace, ClosedEmittingBoxRendersLeOverOneMinusRho) {
     EXPECT_EQ(r.nonfinite, 0u);
     expect_mean("closed box path rr_depth " + std::to_string(rr_depth), pixel_values(r.image), 2.0,
                 1e-2 /* 0.5 % */);
+  }
+  for (int max_depth : {1, 2, 3, 5}) {
+    PathParams p;
+    p.max_depth = max_depth;
+    const RenderResult r = render_with(*scene, *make_path(p), options());
+    expect_mean("closed box path max_depth " + std::to_string(max_depth), pixel_values(r.image),
+                2 * (1 - std::ldexp(1.0, -max_depth)), 1e-2);
   }
 }
 

@@ -16,12 +16,17 @@ Frame::Frame(const Vec3& normal) : n(normal) {
 
 Vec3 SurfaceInteraction::spawn_origin(const Vec3& dir) const {
   // Embree intersects in single precision: its hit lies within a few ulps of
-  // the surface at the scene's scale. Offsetting along the geometric normal
-  // by a margin above that keeps the new ray off the surface it leaves,
-  // without moving it along its direction (which would shift reflections).
+  // the surface at the scene's scale. The new ray starts a margin above that
+  // away from the surface, moved *along its own direction*: the ray's line is
+  // exactly the one through the hit point, so reflections and refractions
+  // are not shifted sideways. Near grazing, the step along the ray is capped
+  // (at 20 margins) and a small push along the normal takes over.
   const double scale = 1.0 + p.cwiseAbs().maxCoeff();
   const double eps = 2e-5 * scale;
-  return p + (dir.dot(ng) >= 0 ? eps : -eps) * ng;
+  const double c = dir.dot(ng);
+  const double ac = std::abs(c);
+  if (ac >= 0.05) return p + (eps / ac) * dir;
+  return p + (20 * eps) * dir + (c >= 0 ? eps : -eps) * ng;
 }
 
 void ImageBuffer::resize(int w, int h, std::vector<std::string> names) {

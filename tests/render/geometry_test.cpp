@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-#include <numeric>
 #include <string>
 #include <vector>
 

@@ -165,10 +165,10 @@ class AovIntegrator final : public Integrator {
       ++rays;
       SurfaceInteraction next;
       if (!scene.intersect(r, &next)) return;
-      // spawn_origin's offset along the normal moves the ray off its line by
-      // up to 2e-5 (1 + |p|) m, which would shift the unfolded point by about
-      // f * offset / distance pixels (0.01 px at 4 m): Embree's hit names the
-      // primitive, the point is recomputed on the exact ray from cur.p.
+      // Ground truth must not depend on spawn_origin's margins (near grazing
+      // it pushes the origin off the ray's line along the normal, by up to
+      // 2e-5 (1 + |p|) m: 0.01 px at 4 m): Embree's hit names the primitive,
+      // the point is recomputed on the exact ray from cur.p.
       const Ray exact{cur.p, bs->wo, 0.0, kInf};
       SurfaceInteraction refined;
       if (scene.finish_hit(exact, static_cast<unsigned>(next.shape_index), static_cast<unsigned>(next.prim_index),

@@ -213,7 +213,10 @@ void SceneNode::check_all_used() const {
 }
 
 void SceneNode::fail(const std::string& message) const {
-  throw InputError(where, describe() + ": " + message);
+  // The location leads the message already; name the node without repeating it.
+  std::string name = short_name(*this);
+  if (!id.empty()) name += " id='" + id + "'";
+  throw InputError(where, name + ": " + message);
 }
 
 void SceneNode::fail(const Param& param, const std::string& message) const {

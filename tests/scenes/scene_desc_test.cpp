@@ -85,7 +85,7 @@ TEST(SceneNodeAccess, MissingRequiredParameterNamesNodeAndName) {
   const NodePtr s = first("<shape type=\"sphere\"/>");
   const InputError e = expect_input_error([&] { s->get_float("radius"); });
   EXPECT_EQ(e.where().line, 2);
-  EXPECT_TRUE(contains(e.detail(), "shape 'sphere' (<string>:2): missing parameter 'radius'"))
+  EXPECT_TRUE(contains(e.detail(), "<string>:2:1: shape 'sphere': missing parameter 'radius'"))
       << e.what();
   EXPECT_TRUE(contains(expect_input_error([&] { s->get_string("mode"); }).detail(),
                        "missing parameter 'mode'"));
@@ -111,7 +111,7 @@ TEST(SceneNodeAccess, FailFormats) {
   EXPECT_EQ(s->describe(), "sensor 'perspective' id='cam' (<string>:2)");
   const InputError node_error = expect_input_error([&] { s->fail("needs a film"); });
   EXPECT_EQ(std::string(node_error.what()),
-            "<string>:2:1: sensor 'perspective' id='cam' (<string>:2): needs a film");
+            "<string>:2:1: sensor 'perspective' id='cam': needs a film");
   const Param* fov = s->find("fov");
   ASSERT_NE(fov, nullptr);
   const InputError param_error = expect_input_error([&] { s->fail(*fov, "expected (0, 180)"); });

@@ -85,7 +85,7 @@ TEST(SceneNodeAccess, MissingRequiredParameterNamesNodeAndName) {
   const NodePtr s = first("<shape type=\"sphere\"/>");
   const InputError e = expect_input_error([&] { s->get_float("radius"); });
   EXPECT_EQ(e.where().line, 2);
-  EXPECT_TRUE(contains(e.detail(), "<string>:2:1: shape 'sphere': missing parameter 'radius'"))
+  EXPECT_TRUE(contains(e.what(), "<string>:2:1: shape 'sphere': missing parameter 'radius'"))
       << e.what();
   EXPECT_TRUE(contains(expect_input_error([&] { s->get_string("mode"); }).detail(),
                        "missing parameter 'mode'"));

@@ -64,7 +64,6 @@ int run_render(const RenderArgs& a) {
   ro.threads = a.threads;
   ro.quiet = a.quiet;
   const render::RenderResult r = render::render(*scene, ro);
-  if (!a.quiet) std::fprintf(stderr, "%s\n", r.reason.c_str());
   render::write_image(a.output, r.image);
   if (!a.quiet) std::fprintf(stderr, "%s\nwrote %s\n", r.summary().c_str(), a.output.c_str());
   return 0;

@@ -141,6 +141,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options) {
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
     arena.execute([&] { choice = choose_integrator(scene); });
   }
+  if (!options.quiet) std::fprintf(stderr, "%s\n", choice.reason.c_str());
   RenderResult r = render_with(scene, *choice.integrator, options);
   r.reason = choice.reason;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

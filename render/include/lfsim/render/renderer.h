@@ -15,7 +15,7 @@ struct RenderOptions {
   int threads = 0;            // 0 = all cores
   int tile_size = 32;
   bool progress = true;       // progress bar when stderr is a terminal
-  bool quiet = false;         // no summary line
+  bool quiet = false;         // no integrator choice or summary on stderr
 };
 
 struct RenderResult {
@@ -27,7 +27,8 @@ struct RenderResult {
   std::string summary() const;
 };
 
-// Resolves "auto" (see auto_integrator.h) and renders.
+// Resolves "auto" (integrators.h), says which integrator runs and why
+// (stderr, unless quiet), and renders.
 RenderResult render(const Scene& scene, const RenderOptions& options = {});
 // Renders with a given integrator instance.
 RenderResult render_with(const Scene& scene, const Integrator& integrator,

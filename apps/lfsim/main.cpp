@@ -94,7 +94,9 @@ int main(int argc, char** argv) {
   auto* render_cmd = app.add_subcommand("render", "Render a scene file (Mitsuba 3 XML subset) or a built-in scene");
   render_cmd->add_option("scene", ra.scene, "scene file, or a built-in scene name (tagroom, cornellbox)");
   render_cmd->add_option("-o,--output", ra.output, "output image: .exr (linear float) or .png (sRGB 8-bit)");
-  render_cmd->add_option("-D,--define", ra.defines, "set a scene <default> parameter, e.g. -D spp=256")->take_all();
+  render_cmd->add_option("-D,--define", ra.defines, "set a scene <default> parameter, e.g. -D spp=256")
+      ->take_all()
+      ->allow_extra_args(false);
   render_cmd->add_option("--integrator", ra.integrator, "override the scene's integrator (auto, path, direct, aov)");
   render_cmd->add_option("--spp", ra.spp, "override the samples per pixel")->check(CLI::Range(1, 1 << 16));
   render_cmd->add_option("-t,--threads", ra.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));

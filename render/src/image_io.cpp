@@ -30,7 +30,9 @@ void check_image_path(const std::filesystem::path& path) {
   if (ext != ".exr" && ext != ".png")
     throw InputError(path.string() + ": unsupported output extension '" + ext + "'; expected .exr (linear) or .png (sRGB)");
   const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
-  if (!std::filesystem::is_directory(dir)) throw InputError(path.string() + ": the folder does not exist");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) throw InputError(path.string() + ": the folder does not exist");
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path.string() + ": is a folder; expected an image file name");
 }
 
 void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
@@ -80,7 +82,13 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
     std::filesystem::remove(tmp, ec);
     throw InputError(path.string() + ": writing the image failed: " + err);
   }
-  std::filesystem::rename(tmp, path);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw InputError(path.string() + ": cannot write the image: " + ec.message());
+  }
 }
 
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {

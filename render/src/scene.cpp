@@ -12,24 +12,22 @@
 namespace lfsim::render {
 namespace {
 
-// Embree reports errors through a callback; keep the first message so that it
-// becomes our error instead of a silent failure.
-void embree_error(void* user, RTCError code, const char* str) {
-  auto* msg = static_cast<std::string*>(user);
-  if (msg->empty()) *msg = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
-}
-
-std::string& embree_message() {
-  static std::string msg;
-  return msg;
-}
-
 }  // namespace
+
+// Embree reports errors through a callback, possibly from several worker
+// threads; the first message of this scene's device becomes our error
+// instead of a silent failure.
+void Scene::embree_error(void* user, RTCError code, const char* str) {
+  auto* scene = static_cast<Scene*>(user);
+  std::lock_guard<std::mutex> lock(scene->embree_mutex_);
+  if (scene->embree_error_.empty())
+    scene->embree_error_ = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
+}
 
 Scene::Scene() {
   device_ = rtcNewDevice("threads=0");  // Embree builds with TBB's threads
   if (!device_) throw InternalError("cannot create an Embree device");
-  rtcSetDeviceErrorFunction(device_, embree_error, &embree_message());
+  rtcSetDeviceErrorFunction(device_, &Scene::embree_error, this);
   scene_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
 }
@@ -61,16 +59,15 @@ void Scene::add_emitter(std::shared_ptr<Emitter> emitter) {
 
 void Scene::commit() {
   rtcCommitScene(scene_);
-  if (!embree_message().empty()) {
-    const std::string msg = embree_message();
-    embree_message().clear();
-    throw InternalError(msg);
-  }
+  std::lock_guard<std::mutex> lock(embree_mutex_);
+  if (embree_error_.empty() && rtcGetDeviceError(device_) != RTC_ERROR_NONE)
+    embree_error_ = "Embree reported an error while building the scene";
+  if (!embree_error_.empty()) throw InternalError(embree_error_);
 }
 
 bool Scene::has_delta_bsdf() const {
   for (const auto& s : shapes_)
-    if (s->bsdf && s->bsdf->is_delta()) return true;
+    if (s->bsdf && s->bsdf->has_delta()) return true;
   return false;
 }
 
@@ -185,7 +182,11 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
     node.category = "integrator";
     node.type = integrator;
     node.where = root.where;
-    if (integrator_node && integrator_node->type != integrator) integrator_node = nullptr;
+    // auto passes path's parameters on, so either reads the other's node.
+    const auto path_like = [](const std::string& t) { return t == "path" || t == "auto"; };
+    if (integrator_node && integrator_node->type != integrator &&
+        !(path_like(integrator_node->type) && path_like(integrator)))
+      integrator_node = nullptr;
     scene->integrator = std::static_pointer_cast<Integrator>(info->create(integrator_node ? *integrator_node : node, builder));
     scene->integrator_name = integrator;
   }

@@ -42,6 +42,7 @@ class Conductor final : public Bsdf {
     if (c <= 0) return std::nullopt;
     BsdfSample s;
     s.wo = 2 * c * si.sh.n - si.wi;
+    if (s.wo.dot(si.ng) * si.wi.dot(si.ng) <= 0) return std::nullopt;  // reflected into the surface
     s.delta = true;
     s.pdf = 1.0;
     Color f = Color::Ones();

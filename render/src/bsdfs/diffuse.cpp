@@ -23,19 +23,19 @@ class Diffuse final : public Bsdf {
     if (local.z() <= 0) return std::nullopt;
     BsdfSample s;
     s.wo = si.sh.to_world(local);
-    if (s.wo.dot(si.ng) <= 0) return std::nullopt;  // below the geometric surface
+    if (s.wo.dot(si.ng) * si.wi.dot(si.ng) <= 0) return std::nullopt;  // through the geometric surface
     s.pdf = local.z() * kInvPi;
     s.weight = reflectance_->eval(si);
     return s;
   }
   Color eval(const SurfaceInteraction& si, const Vec3& wo) const override {
     const double ci = si.sh.n.dot(si.wi), co = si.sh.n.dot(wo);
-    if (ci <= 0 || co <= 0 || wo.dot(si.ng) <= 0) return Color::Zero();
+    if (ci <= 0 || co <= 0 || wo.dot(si.ng) * si.wi.dot(si.ng) <= 0) return Color::Zero();
     return reflectance_->eval(si) * (kInvPi * co);
   }
   double pdf(const SurfaceInteraction& si, const Vec3& wo) const override {
     const double ci = si.sh.n.dot(si.wi), co = si.sh.n.dot(wo);
-    if (ci <= 0 || co <= 0 || wo.dot(si.ng) <= 0) return 0.0;
+    if (ci <= 0 || co <= 0 || wo.dot(si.ng) * si.wi.dot(si.ng) <= 0) return 0.0;
     return co * kInvPi;
   }
   bool is_delta() const override { return false; }

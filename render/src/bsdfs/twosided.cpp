@@ -30,7 +30,11 @@ class TwoSided final : public Bsdf {
     return back_->pdf(flipped(si), wo);
   }
   bool is_delta() const override { return front_->is_delta() && back_->is_delta(); }
+  bool has_delta() const override { return front_->has_delta() || back_->has_delta(); }
   bool is_mirror() const override { return front_->is_mirror() && back_->is_mirror(); }
+  bool is_mirror_at(const SurfaceInteraction& si) const override {
+    return si.sh.n.dot(si.wi) >= 0 ? front_->is_mirror_at(si) : back_->is_mirror_at(flipped(si));
+  }
   Color albedo_estimate() const override {
     return 0.5 * (front_->albedo_estimate() + back_->albedo_estimate());
   }
@@ -54,6 +58,10 @@ void register_bsdf_twosided() {
       n.fail("twosided needs one or two nested BSDFs, got " + std::to_string(kids.size()));
     auto front = b.create<Bsdf>(kids[0]);
     auto back = kids.size() == 2 ? b.create<Bsdf>(kids[1]) : front;
+    for (const auto& k : kids)
+      if (k->type == "dielectric")
+        k->fail("a dielectric cannot be nested in twosided: glass has an inside and an outside, and "
+                "flipping its back side would stop rays from leaving it");
     return std::make_shared<TwoSided>(front, back);
   });
 }

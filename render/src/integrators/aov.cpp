@@ -147,19 +147,24 @@ class AovIntegrator final : public Integrator {
     out.at(kShape, x, y) = si.shape_index;
     out.at(kTag, x, y) = si.shape->tag_id;
     const Bsdf* bsdf = si.shape->bsdf.get();
-    out.at(kMirror, x, y) = bsdf && bsdf->is_mirror() && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
+    out.at(kMirror, x, y) = bsdf && bsdf->is_mirror_at(si) && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
+    // The unfolded layer reads as a miss unless a chain ends on a surface.
+    for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = 0;
+    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
     // Unfold specular chains: mirrors reflect; glass refracts unless the
-    // light is totally reflected (u1 just below 1 selects refraction).
+    // light is totally reflected (u1 just below 1 selects refraction). The
+    // chain ends where the lobe sampled is not a delta (e.g. the painted back
+    // of a twosided mirror).
     SurfaceInteraction cur = si;
     for (int bounce = 0; bounce < kMaxSpecular; ++bounce) {
       const Bsdf* b = cur.shape->bsdf.get();
-      if (!b || !b->is_delta()) {
+      const auto bs = b && b->has_delta() ? b->sample(cur, 1.0 - 1e-12, Vec2(0.5, 0.5)) : std::nullopt;
+      if (!b || !b->has_delta() || (bs && !bs->delta)) {
         for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = cur.p[k];
         out.at(kTShape, x, y) = cur.shape_index;
         out.at(kTTag, x, y) = cur.shape->tag_id;
         return;
       }
-      const auto bs = b->sample(cur, 1.0 - 1e-12, Vec2(0.5, 0.5));
       if (!bs) return;
       const Ray r{cur.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
       ++rays;

@@ -70,7 +70,7 @@ IntegratorChoice choose_integrator(const Scene& scene) {
   DirectParams dp;
   dp.hide_emitters = pp.hide_emitters;
   for (const auto& s : scene.shapes())
-    if (s->bsdf && s->bsdf->is_delta())
+    if (s->bsdf && s->bsdf->has_delta())
       return {make_path(pp), "auto chose path: shape '" + s->name +
                                  "' is a mirror or smooth glass, whose light needs specular chains"};
   if (pp.max_depth == 2) return {make_direct(dp), "auto chose direct: max_depth = 2 asks for direct light only"};

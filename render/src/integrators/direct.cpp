@@ -23,7 +23,7 @@ class DirectIntegrator final : public SamplingIntegrator {
   void check_scene(const Scene& scene) const override {
     require_emitters(scene, "direct");
     for (const auto& s : scene.shapes())
-      if (s->bsdf && s->bsdf->is_delta())
+      if (s->bsdf && s->bsdf->has_delta())
         throw InputError(scene.source.string() + ": integrator 'direct' cannot render shape '" + s->name +
                          "': its BSDF is a mirror or smooth glass, whose light arrives along specular paths "
                          "that direct illumination does not follow; use 'path' or 'auto'");

@@ -45,7 +45,7 @@ void TriangleMesh::attach_embree(RTCDevice device, RTCScene scene, unsigned geom
   rtcReleaseGeometry(g);
 }
 
-bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double,
+bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double t_hint,
                                SurfaceInteraction* si) const {
   const auto& tri = data_.triangles[prim];
   const Vec3& p0 = data_.positions[tri[0]];
@@ -54,10 +54,11 @@ bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double,
   const Vec3 e1 = p1 - p0, e2 = p2 - p0;
   Vec3 n = e1.cross(e2);
   const double denom = ray.d.dot(n);
-  if (denom == 0) return false;
   // Exact (double) intersection with the triangle's plane; barycentrics of
-  // that point. Embree already decided that the primitive is hit.
-  const double t = (p0 - ray.o).dot(n) / denom;
+  // that point. Embree already decided that the primitive is hit; a ray in
+  // the plane itself keeps Embree's distance.
+  const double t_plane = (p0 - ray.o).dot(n) / denom;
+  const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : t_hint;
   const Vec3 p = ray.o + t * ray.d;
   const double inv = 1.0 / n.squaredNorm();
   const Vec3 q = p - p0;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,9 @@ class Scene {
   Vec3 bounds_max() const { return bmax_; }
 
  private:
+  static void embree_error(void* user, RTCError code, const char* str);
+  std::mutex embree_mutex_;
+  std::string embree_error_;
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
   std::vector<std::shared_ptr<Shape>> shapes_;

@@ -29,8 +29,13 @@ class Bsdf {
   // True when every lobe is a Dirac delta (mirrors, smooth glass): light
   // sampling cannot help there.
   virtual bool is_delta() const = 0;
+  // True when some lobe (on some side) is a Dirac delta: light arriving
+  // through it needs specular chains (path), and direct cannot render it.
+  virtual bool has_delta() const { return is_delta(); }
   // True for a perfect reflector without transmission (a mirror facet).
   virtual bool is_mirror() const { return false; }
+  // Whether the side of the surface that si.wi looks at is a mirror.
+  virtual bool is_mirror_at(const SurfaceInteraction& si) const { return is_mirror(); }
   // Average albedo (heuristics only).
   virtual Color albedo_estimate() const = 0;
 };

@@ -1,0 +1,97 @@
+// Edge cases of mirrors and outputs: what the aov layers say where a
+// specular chain ends nowhere, a mirror with a painted back, and the
+// command line's handling of -D and of output paths.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "lfsim/core/error.h"
+#include "lfsim/render/integrators.h"
+#include "lfsim/render/renderer.h"
+#include "lfsim/render/scene.h"
+
+using namespace lfsim;
+using namespace lfsim::render;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::unique_ptr<Scene> scene_from(const std::string& body) {
+  const std::string xml = R"(<scene version="3.0.0">
+  <sensor type="opencv"><float name="fx" value="40"/><float name="fy" value="40"/>
+    <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/></film>
+    <sampler type="independent"><integer name="sample_count" value="4"/></sampler></sensor>
+  <emitter type="point"><point name="position" x="0" y="0" z="-0.5"/><rgb name="intensity" value="1"/></emitter>
+)" + body + "</scene>";
+  return build_scene(*scenes::load_scene_string(xml, fs::temp_directory_path()), SceneOptions{});
+}
+
+// A floor far behind the camera (shape 0) and a mirror straight ahead whose
+// reflections go back past the camera and escape: the unfolded layer must read
+// as a miss (-1), not as shape 0.
+TEST(SpecularEdgeCases, EscapingMirrorReflectionsReadAsMissesInTheUnfoldedLayer) {
+  auto scene = scene_from(R"(
+  <shape type="rectangle"><transform name="to_world"><scale value="0.1"/><translate z="-5"/></transform></shape>
+  <shape type="rectangle" id="mirror"><transform name="to_world"><scale value="10"/><rotate y="1" angle="180"/>
+    <translate z="2"/></transform><bsdf type="conductor"/></shape>)");
+  RenderOptions o;
+  o.progress = false;
+  o.quiet = true;
+  const RenderResult r = render_with(*scene, *make_aov(), o);
+  const int shape = r.image.channel("shape_id"), mirror = r.image.channel("mirror_id");
+  const int through = r.image.channel("through.shape_id");
+  int mirror_pixels = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      ASSERT_EQ(r.image.at(shape, x, y), 1) << x << "," << y;
+      ASSERT_EQ(r.image.at(mirror, x, y), 1) << x << "," << y;
+      // Reflected rays travel toward -z, past the camera, and miss the small
+      // floor except near the image centre, where they hit it.
+      const double t = r.image.at(through, x, y);
+      EXPECT_TRUE(t == -1 || t == 0) << t;
+      mirror_pixels += t == -1;
+    }
+  EXPECT_GT(mirror_pixels, 900) << "most reflections escape";
+}
+
+// twosided(conductor, diffuse): a mirror with a painted back. Direct light
+// cannot render its mirror side, so direct refuses and auto picks path.
+TEST(SpecularEdgeCases, MirrorWithPaintedBackCountsAsSpecular) {
+  auto scene = scene_from(R"(
+  <shape type="rectangle"><transform name="to_world"><rotate y="1" angle="180"/><translate z="1"/></transform>
+    <bsdf type="twosided"><bsdf type="conductor"/><bsdf type="diffuse"/></bsdf></shape>)");
+  EXPECT_TRUE(scene->has_delta_bsdf());
+  EXPECT_THROW(make_direct(DirectParams{})->check_scene(*scene), InputError);
+  EXPECT_EQ(choose_integrator(*scene).integrator->name(), "path");
+}
+
+int run(const std::string& cmd) {
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(SpecularEdgeCases, DefineBeforeTheSceneArgumentParses) {
+  const fs::path out = fs::path(::testing::TempDir()) / "define_first.png";
+  fs::remove(out);
+  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 -D spp=1 cornellbox -o " + out.string()), 0);
+  EXPECT_TRUE(fs::exists(out));
+}
+
+TEST(SpecularEdgeCases, OutputThatIsAFolderIsRejectedAndLeavesNothingBehind) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "out_is_folder";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "image.png" / "inside");
+  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q --spp 1 -D res=16 cornellbox -o " + (dir / "image.png").string() +
+                " 2>/dev/null"),
+            2);
+  int entries = 0;
+  for (const auto& e : fs::directory_iterator(dir)) entries += e.path().filename() != "image.png";
+  EXPECT_EQ(entries, 0) << "a temporary file was left in " << dir;
+}
+
+}  // namespace

@@ -148,9 +148,6 @@ class AovIntegrator final : public Integrator {
     out.at(kTag, x, y) = si.shape->tag_id;
     const Bsdf* bsdf = si.shape->bsdf.get();
     out.at(kMirror, x, y) = bsdf && bsdf->is_mirror_at(si) && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
-    // The unfolded layer reads as a miss unless a chain ends on a surface.
-    for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = 0;
-    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
     // Unfold specular chains: mirrors reflect; glass refracts unless the
     // light is totally reflected (u1 just below 1 selects refraction). The
     // chain ends where the lobe sampled is not a delta (e.g. the painted back
@@ -165,11 +162,11 @@ class AovIntegrator final : public Integrator {
         out.at(kTTag, x, y) = cur.shape->tag_id;
         return;
       }
-      if (!bs) return;
+      if (!bs) break;
       const Ray r{cur.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
       ++rays;
       SurfaceInteraction next;
-      if (!scene.intersect(r, &next)) return;
+      if (!scene.intersect(r, &next)) break;
       // Ground truth must not depend on spawn_origin's margins (near grazing
       // it pushes the origin off the ray's line along the normal, by up to
       // 2e-5 (1 + |p|) m: 0.01 px at 4 m): Embree's hit names the primitive,
@@ -181,6 +178,9 @@ class AovIntegrator final : public Integrator {
         next = refined;
       cur = next;
     }
+    // The chain ended nowhere (escaped, a dead end, or too many bounces).
+    for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = 0;
+    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
   }
 };
 

@@ -8,7 +8,7 @@ namespace lfsim::render {
 
 struct CameraSensor::CentreTable {
   std::once_flag once;
-  std::vector<Vec3> dirs;     // camera frame, unit
+  std::vector<Vec3> dirs;     // world frame, unit
   std::vector<char> valid;
 };
 
@@ -29,14 +29,14 @@ std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
         const auto d = model_.unproject(Vec2(xx, yy));
         const std::size_t k = static_cast<std::size_t>(yy) * model_.width + xx;
         t.valid[k] = d.has_value();
-        if (d) t.dirs[k] = *d;
+        if (d) t.dirs[k] = T_world_cam_.linear() * *d;
       }
   });
   const std::size_t k = static_cast<std::size_t>(y) * model_.width + x;
   if (!t.valid[k]) return std::nullopt;
   Ray r;
   r.o = T_world_cam_.translation();
-  r.d = T_world_cam_.linear() * t.dirs[k];  // a rotation keeps unit length
+  r.d = t.dirs[k];
   return r;
 }
 

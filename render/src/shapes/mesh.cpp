@@ -21,10 +21,16 @@ TriangleMesh::TriangleMesh(MeshData data, const Mat4& to_world, bool flip_normal
   if (lin.determinant() < 0)
     for (auto& t : data_.triangles) std::swap(t[1], t[2]);
   cdf_.reserve(data_.triangles.size());
+  unit_normal_.reserve(data_.triangles.size());
+  bary_normal_.reserve(data_.triangles.size());
   for (const auto& t : data_.triangles) {
     const Vec3& a = data_.positions[t[0]];
-    total_area_ += 0.5 * (data_.positions[t[1]] - a).cross(data_.positions[t[2]] - a).norm();
+    const Vec3 n = (data_.positions[t[1]] - a).cross(data_.positions[t[2]] - a);
+    const double len2 = n.squaredNorm();
+    total_area_ += 0.5 * std::sqrt(len2);
     cdf_.push_back(total_area_);
+    unit_normal_.push_back(len2 > 0 ? Vec3((flip_ ? -1.0 : 1.0) * n / std::sqrt(len2)) : Vec3(Vec3::UnitZ()));
+    bary_normal_.push_back(len2 > 0 ? Vec3(n / len2) : Vec3(Vec3::Zero()));
   }
 }
 
@@ -52,7 +58,8 @@ bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double t_hint,
   const Vec3& p1 = data_.positions[tri[1]];
   const Vec3& p2 = data_.positions[tri[2]];
   const Vec3 e1 = p1 - p0, e2 = p2 - p0;
-  Vec3 n = e1.cross(e2);
+  const Vec3& n = unit_normal_[prim];
+  const Vec3& nb = bary_normal_[prim];
   const double denom = ray.d.dot(n);
   // Exact (double) intersection with the triangle's plane; barycentrics of
   // that point. Embree already decided that the primitive is hit; a ray in
@@ -60,13 +67,10 @@ bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double t_hint,
   const double t_plane = (p0 - ray.o).dot(n) / denom;
   const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : t_hint;
   const Vec3 p = ray.o + t * ray.d;
-  const double inv = 1.0 / n.squaredNorm();
   const Vec3 q = p - p0;
-  const double b1 = q.cross(e2).dot(n) * inv;
-  const double b2 = e1.cross(q).dot(n) * inv;
+  const double b1 = q.cross(e2).dot(nb);
+  const double b2 = e1.cross(q).dot(nb);
   const double b0 = 1 - b1 - b2;
-  n.normalize();
-  if (flip_) n = -n;
   si->t = t;
   si->p = p;
   si->ng = n;
@@ -100,8 +104,7 @@ AreaSample TriangleMesh::sample_area(const Vec2& u) const {
   const Vec2 b = square_to_triangle(Vec2(ux, u.y()));
   AreaSample s;
   s.p = (1 - b.x() - b.y()) * p0 + b.x() * p1 + b.y() * p2;
-  s.n = (p1 - p0).cross(p2 - p0).normalized();
-  if (flip_) s.n = -s.n;
+  s.n = unit_normal_[k];
   s.pdf = 1.0 / total_area_;
   return s;
 }

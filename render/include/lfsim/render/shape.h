@@ -69,6 +69,9 @@ class TriangleMesh : public Shape {
   MeshData data_;
   bool flip_ = false;
   std::vector<double> cdf_;  // triangle area CDF
+  // Per triangle: the unit front-side normal, and e1 x e2 / |e1 x e2|^2
+  // (barycentrics are dot products with it).
+  std::vector<Vec3> unit_normal_, bary_normal_;
   double total_area_ = 0;
 };
 

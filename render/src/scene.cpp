@@ -167,8 +167,6 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
   if (integrator.empty() && integrator_node) {
     scene->integrator = builder.create<Integrator>(integrator_node);
     scene->integrator_name = integrator_node->type;
-    if (integrator_node->type == "path" || integrator_node->type == "auto")
-      scene->max_depth = static_cast<int>(integrator_node->get_integer("max_depth", -1));
   } else {
     if (integrator.empty()) integrator = "auto";
     const PluginInfo* info = Registry::instance().find("integrator", integrator);

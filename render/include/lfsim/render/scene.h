@@ -47,8 +47,6 @@ class Scene {
   // scene asked for.
   std::shared_ptr<Integrator> integrator;
   std::string integrator_name = "auto";
-  // max_depth of the file's integrator (-1 infinite), used when auto picks.
-  int max_depth = -1;
   std::filesystem::path source;
 
   // Assembly (scene builder).

@@ -7,6 +7,7 @@ function(lfsim_test_dir dir)
   endif()
   add_executable(test_${dir} ${srcs})
   target_link_libraries(test_${dir} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(test_${dir} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   target_compile_definitions(test_${dir} PRIVATE
     LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     LFSIM_BINARY="$<TARGET_FILE:lfsim>")

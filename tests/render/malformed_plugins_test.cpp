@@ -12,6 +12,8 @@
 // through the command line.
 #include <gtest/gtest.h>
 
+#include "malformed_corpus.h"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -38,38 +40,11 @@ namespace fs = std::filesystem;
 const fs::path kPluginCorpus = fs::path(LFSIM_TEST_DATA) / "malformed_plugins";
 const fs::path kXmlCorpus = fs::path(LFSIM_TEST_DATA) / "malformed";
 
-std::vector<std::string> xml_files(const fs::path& dir) {
-  std::vector<std::string> names;
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.is_regular_file() && entry.path().extension() == ".xml")
-      names.push_back(entry.path().filename().string());
-  std::sort(names.begin(), names.end());
-  return names;
-}
+using testing_corpus::xml_files;
 
-struct Expectation {
-  int line = 0;
-  std::string file;  // relative to the corpus folder
-};
-
-// Parses the first-line comment; nullopt when it is missing or malformed.
-std::optional<Expectation> read_expectation(const fs::path& path) {
-  std::ifstream in(path);
-  std::string first;
-  std::getline(in, first);
-  static const std::regex comment(R"(^<!--(.*)-->\s*$)");
-  std::smatch m;
-  if (!std::regex_match(first, m, comment)) return std::nullopt;
-  Expectation e;
-  e.file = path.filename().string();
-  static const std::regex line_re(R"((^|;)\s*expect-line:\s*([0-9]+)\s*(;|$))");
-  static const std::regex file_re(R"((^|;)\s*expect-file:\s*([^ ;]+)\s*(;|$))");
-  const std::string body = m[1];
-  std::smatch f;
-  if (!std::regex_search(body, f, line_re)) return std::nullopt;
-  e.line = std::stoi(f[2]);
-  if (std::regex_search(body, f, file_re)) e.file = f[2];
-  if (e.line <= 0) return std::nullopt;
+std::optional<testing_corpus::Expectation> read_expectation(const fs::path& path) {
+  testing_corpus::Expectation e;
+  if (!testing_corpus::read_expectation(path, &e)) return std::nullopt;
   return e;
 }
 

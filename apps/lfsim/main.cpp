@@ -60,6 +60,11 @@ int run_render(const RenderArgs& a) {
   so.integrator_override = a.integrator;
   so.spp_override = a.spp;
   auto scene = render::load_scene(a.scene, so);
+  const std::string ext = fs::path(a.output).extension().string();
+  if ((ext == ".png" || ext == ".PNG") && scene->integrator->channels().size() != 3)
+    throw InputError(a.output + ": the " + scene->integrator->name() + " integrator writes " +
+                     std::to_string(scene->integrator->channels().size()) +
+                     " channels, which only .exr holds; use an .exr output");
   render::RenderOptions ro;
   ro.threads = a.threads;
   ro.quiet = a.quiet;

@@ -31,6 +31,7 @@ TriangleMesh::TriangleMesh(MeshData data, const Mat4& to_world, bool flip_normal
     cdf_.push_back(total_area_);
     unit_normal_.push_back(len2 > 0 ? Vec3((flip_ ? -1.0 : 1.0) * n / std::sqrt(len2)) : Vec3(Vec3::UnitZ()));
     bary_normal_.push_back(len2 > 0 ? Vec3(n / len2) : Vec3(Vec3::Zero()));
+    if (data_.normals.empty()) face_frame_.emplace_back(unit_normal_.back());
   }
 }
 
@@ -74,13 +75,14 @@ bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double t_hint,
   si->t = t;
   si->p = p;
   si->ng = n;
-  Vec3 ns = n;
   if (!data_.normals.empty()) {
-    ns = (b0 * data_.normals[tri[0]] + b1 * data_.normals[tri[1]] + b2 * data_.normals[tri[2]])
-             .normalized();
+    Vec3 ns = (b0 * data_.normals[tri[0]] + b1 * data_.normals[tri[1]] + b2 * data_.normals[tri[2]])
+                  .normalized();
     if (flip_) ns = -ns;
+    si->sh = Frame(ns);
+  } else {
+    si->sh = face_frame_[prim];
   }
-  si->sh = Frame(ns);
   if (!data_.uvs.empty())
     si->uv = b0 * data_.uvs[tri[0]] + b1 * data_.uvs[tri[1]] + b2 * data_.uvs[tri[2]];
   else

@@ -72,6 +72,7 @@ class TriangleMesh : public Shape {
   // Per triangle: the unit front-side normal, and e1 x e2 / |e1 x e2|^2
   // (barycentrics are dot products with it).
   std::vector<Vec3> unit_normal_, bary_normal_;
+  std::vector<Frame> face_frame_;  // shading frames of flat-shaded meshes (no vertex normals)
   double total_area_ = 0;
 };
 

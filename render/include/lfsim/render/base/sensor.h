@@ -61,6 +61,7 @@ class CameraSensor final : public Sensor {
   Rigid3 T_world_cam_;
   struct CentreTable;
   std::shared_ptr<CentreTable> centres_;
+  void build_centre_table() const;
 };
 
 }  // namespace lfsim::render

@@ -13,7 +13,7 @@ pkgs=(
   libopenimageio-dev
   libflann-dev liblz4-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libpugixml-dev libcli11-dev
+  nlohmann-json3-dev libpugixml-dev libcli11-dev libyaml-cpp-dev
   # Debian 12's Imath and OpenImageIO CMake configs reference the Imath Python
   # bindings and the OpenImageIO tools; without them find_package(OpenImageIO) fails.
   python3-imath openimageio-tools

@@ -19,4 +19,6 @@ lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
 lfsim_test_dir(scenes lfsim_scenes)
 lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs
   apriltag::apriltag)
+lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc
+  apriltag::apriltag)
 lfsim_test_dir(e2e lfsim_render lfsim_scenes lfsim_core)

@@ -14,6 +14,8 @@
 #include "lfsim/render/registry.h"
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
+#include "lfsim/sim/rig.h"
+#include "lfsim/sim/simulate.h"
 
 namespace fs = std::filesystem;
 using namespace lfsim;
@@ -87,6 +89,47 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
   return 0;
 }
 
+struct SimulateArgs {
+  std::string rig;
+  std::string output;
+  std::string shard = "1/1";
+  std::vector<std::string> exports;
+  int threads = 0;
+  bool quiet = false;
+  bool list = false;
+  int spp = 0;
+  std::string integrator;
+};
+
+void list_rigs() {
+  for (const auto& name : sim::builtin_rig_names())
+    std::printf("%-18s %s\n", name.c_str(), sim::builtin_rig_summary(name).c_str());
+}
+
+int run_simulate(const SimulateArgs& a) {
+  sim::SimulateOptions o;
+  o.output = a.output;
+  o.threads = a.threads;
+  o.quiet = a.quiet;
+  o.exports = a.exports;
+  const auto slash = a.shard.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("");
+    std::size_t n1 = 0, n2 = 0;
+    o.shard = std::stoi(a.shard.substr(0, slash), &n1);
+    o.shard_count = std::stoi(a.shard.substr(slash + 1), &n2);
+    if (n1 != slash || n2 != a.shard.size() - slash - 1) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    throw InputError("--shard " + a.shard + ": expected K/N, e.g. --shard 3/8");
+  }
+  o.Check();
+  sim::Rig rig = sim::load_rig(a.rig);
+  sim::apply_overrides(rig, a.spp, a.integrator);
+  sim::simulate(rig, o);
+  if (!a.quiet) std::printf("dataset: %s\n", fs::absolute(a.output).string().c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -107,6 +150,27 @@ int main(int argc, char** argv) {
   render_cmd->add_option("-t,--threads", ra.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
   render_cmd->add_flag("-q,--quiet", ra.quiet, "no progress or summary");
   render_cmd->add_flag("--list-plugins", list, "list the scene plugins with their parameters");
+
+  SimulateArgs sa;
+  auto* sim_cmd = app.add_subcommand("simulate", "Simulate a capture: render a rig's views into a dataset with exact ground truth");
+  sim_cmd->add_option("rig", sa.rig, "rig file (YAML, docs/rigs.md), or a built-in rig name (--list-rigs)");
+  sim_cmd->add_option("-o,--output", sa.output, "dataset folder (new, or a partial run of the same command to resume)");
+  sim_cmd->add_option("--shard", sa.shard, "render shard K of N (views i with i % N == K-1); join with lfsim merge")
+      ->capture_default_str();
+  sim_cmd->add_option("--export", sa.exports, "also export: colmap, tum, hci (repeatable)")->take_all();
+  sim_cmd->add_option("-t,--threads", sa.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  sim_cmd->add_flag("-q,--quiet", sa.quiet, "no progress or summary");
+  sim_cmd->add_flag("--list-rigs", sa.list, "list the built-in rigs");
+  sim_cmd->add_option("--spp", sa.spp, "override the rig's samples per pixel")->check(CLI::Range(1, 1 << 16));
+  sim_cmd->add_option("--integrator", sa.integrator, "override the rig's integrator (auto, path, direct)");
+
+  std::vector<std::string> merge_in;
+  std::string merge_out;
+  bool merge_quiet = false;
+  auto* merge_cmd = app.add_subcommand("merge", "Join the shard folders of one simulate run into one dataset");
+  merge_cmd->add_option("shards", merge_in, "shard folders (all N of one run)")->required();
+  merge_cmd->add_option("-o,--output", merge_out, "dataset folder to write")->required();
+  merge_cmd->add_flag("-q,--quiet", merge_quiet, "no summary");
 
   std::string demo_dir = "lfsim-demo";
   int demo_spp = 16, demo_threads = 0;
@@ -130,6 +194,20 @@ int main(int argc, char** argv) {
       if (ra.scene.empty()) throw InputError("lfsim render: missing SCENE (a file or a built-in name)");
       if (ra.output.empty()) throw InputError("lfsim render: missing -o IMAGE (.exr or .png)");
       return run_render(ra);
+    }
+    if (*sim_cmd) {
+      if (sa.list) {
+        list_rigs();
+        return 0;
+      }
+      if (sa.rig.empty()) throw InputError("lfsim simulate: missing RIG (a rig file or a built-in rig name; --list-rigs)");
+      if (sa.output.empty()) throw InputError("lfsim simulate: missing -o DATASET");
+      return run_simulate(sa);
+    }
+    if (*merge_cmd) {
+      std::vector<fs::path> shards(merge_in.begin(), merge_in.end());
+      sim::merge(shards, merge_out, merge_quiet);
+      return 0;
     }
     if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
   } catch (const InputError& e) {

@@ -1,4 +1,5 @@
 #include "lfsim/core/json.h"
+#include "lfsim/core/fault.h"
 
 #include <cmath>
 #include <fstream>
@@ -104,10 +105,16 @@ Json read_json_file(const std::filesystem::path& path) {
 void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
   const std::filesystem::path tmp =
       path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+  fault_point("before", path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw InputError(path.string() + ": cannot write (folder missing or not writable)");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    // Half, then the rest: a fault "during" leaves a partial temporary file.
+    const std::size_t half = bytes.size() / 2;
+    out.write(bytes.data(), static_cast<std::streamsize>(half));
+    out.flush();
+    fault_point("during", path);
+    out.write(bytes.data() + half, static_cast<std::streamsize>(bytes.size() - half));
     out.flush();
     if (!out) {
       std::error_code ec;
@@ -116,6 +123,7 @@ void write_file_atomic(const std::filesystem::path& path, const std::string& byt
     }
   }
   std::filesystem::rename(tmp, path);
+  fault_point("after", path);
 }
 
 void write_json_file_atomic(const std::filesystem::path& path, const Json& j) {

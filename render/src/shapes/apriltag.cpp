@@ -64,6 +64,7 @@ void register_shape_apriltag() {
     auto shape = std::make_shared<TriangleMesh>(std::move(mesh), tag.T_world_tag.matrix(), false, true);
     shape->tag_id = tag.id;
     shape->tag_family = tag.family;
+    shape->marker = std::make_shared<const scenes::TagMarker>(tag);
     shape->bsdf = make_diffuse(std::make_shared<TagTexture>(tag));
     return shape;
   });

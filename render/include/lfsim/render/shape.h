@@ -10,6 +10,7 @@
 #include <embree3/rtcore.h>
 
 #include "lfsim/render/types.h"
+#include "lfsim/scenes/apriltag_marker.h"
 
 namespace lfsim::render {
 
@@ -42,6 +43,7 @@ class Shape {
   std::shared_ptr<Emitter> emitter;  // area emitter, or null
   int tag_id = -1;                   // AprilTag id for marker shapes
   std::string tag_family;
+  std::shared_ptr<const scenes::TagMarker> marker;  // marker shapes: the printed tag (ground truth)
 };
 
 // Triangle mesh in world space (to_world already applied).

@@ -1,0 +1,604 @@
+// Rig files (docs/rigs.md): parsing, path generation, mirror-array layout.
+#include "lfsim/sim/rig.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "hash.h"
+#include "lfsim/scenes/loader.h"
+#include "yaml_reader.h"
+
+namespace lfsim::sim {
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+std::string view_name(const std::string& capture, std::size_t i) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%s_%03zu", capture == "array" ? "cam" : "view", i);
+  return buf;
+}
+
+// Rotation about the optical axis (z) by roll, applied in the camera frame.
+Rigid3 rolled(const Rigid3& T_world_cam, double roll_rad) {
+  Rigid3 out = T_world_cam;
+  out.linear() = T_world_cam.linear() * Eigen::AngleAxisd(roll_rad, Vec3::UnitZ()).toRotationMatrix();
+  return out;
+}
+
+Vec3 unit(const YamlValue& v) {
+  const Vec3 d = v.vec3();
+  if (!(d.norm() > 1e-12)) v.fail("a non-zero direction");
+  return d.normalized();
+}
+
+// A look-at pose whose up vector is not parallel to the viewing direction.
+Rigid3 checked_look_at(const YamlMap& m, const Vec3& position, const Vec3& target, const Vec3& up) {
+  const Vec3 dir = target - position;
+  if (dir.norm() < 1e-9) m.fail("the camera position coincides with its target");
+  if (dir.normalized().cross(up.normalized()).norm() < 1e-6)
+    m.fail("the up vector is parallel to the viewing direction; choose another 'up'");
+  return camera_look_at(position, target, up);
+}
+
+// ---- paths -----------------------------------------------------------------
+
+void parse_grid(const YamlMap& p, Rig& rig) {
+  p.known({"type", "rows", "columns", "spacing", "centre", "target", "up", "aim"});
+  GridInfo g;
+  g.rows = static_cast<int>(p.get("rows").integer_at_least(1));
+  g.columns = static_cast<int>(p.get("columns").integer_at_least(1));
+  const YamlValue sp = p.get("spacing");
+  if (sp.is_sequence()) {
+    const auto v = sp.numbers();
+    if (v.size() != 2) sp.fail("a spacing in metres or [dx, dy]");
+    g.spacing_x = v[0];
+    g.spacing_y = v[1];
+  } else {
+    g.spacing_x = g.spacing_y = sp.number();
+  }
+  if (!(g.spacing_x > 0) || !(g.spacing_y > 0)) sp.fail("positive spacing in metres");
+  const Vec3 centre = p.get("centre").vec3();
+  const Vec3 target = p.get("target").vec3();
+  const Vec3 up = p.has("up") ? unit(p.get("up")) : Vec3::UnitY();
+  const std::string aim = p.has("aim") ? p.get("aim").one_of({"parallel", "target"}) : "parallel";
+  g.parallel = aim == "parallel";
+  // The grid plane is perpendicular to the central viewing direction; its
+  // axes are the central camera's x (right) and y (down).
+  const Rigid3 T_world_centre = checked_look_at(p, centre, target, up);
+  const Vec3 right = T_world_centre.linear().col(0), down = T_world_centre.linear().col(1);
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.columns; ++c) {
+      View v;
+      const Vec3 pos = centre + (c - 0.5 * (g.columns - 1)) * g.spacing_x * right +
+                       (r - 0.5 * (g.rows - 1)) * g.spacing_y * down;
+      v.T_world_cam = T_world_centre;
+      v.T_world_cam.translation() = pos;
+      if (!g.parallel) v.T_world_cam = checked_look_at(p, pos, target, up);
+      v.grid_row = r;
+      v.grid_column = c;
+      rig.views.push_back(v);
+    }
+  rig.grid = g;
+}
+
+// Range [a, b] from a number or a two-element list.
+std::pair<double, double> range(const YamlMap& m, const std::string& key, std::pair<double, double> def) {
+  if (!m.has(key)) return def;
+  const YamlValue v = m.get(key);
+  if (v.is_sequence()) {
+    const auto n = v.numbers();
+    if (n.size() != 2) v.fail("a number or [start, end]");
+    return {n[0], n[1]};
+  }
+  const double x = v.number();
+  return {x, x};
+}
+
+// Orthonormal (a, b) perpendicular to axis, a closest to `front`.
+std::pair<Vec3, Vec3> basis_around(const Vec3& axis, Vec3 front) {
+  front -= front.dot(axis) * axis;
+  if (front.norm() < 1e-6) front = axis.unitOrthogonal();
+  const Vec3 a = front.normalized();
+  return {a, axis.cross(a)};
+}
+
+void parse_orbit(const YamlMap& p, Rig& rig) {
+  p.known({"type", "target", "radius", "views", "elevation_deg", "azimuth_deg", "roll_deg", "axis", "front"});
+  const Vec3 target = p.get("target").vec3();
+  const double radius = p.get("radius").positive();
+  const int n = static_cast<int>(p.get("views").integer_at_least(1));
+  const Vec3 axis = p.has("axis") ? unit(p.get("axis")) : Vec3::UnitY();
+  const Vec3 front = p.has("front") ? unit(p.get("front")) : Vec3::UnitZ();
+  const auto [az0, az1] = range(p, "azimuth_deg", {-30, 30});
+  const auto [el0, el1] = range(p, "elevation_deg", {20, 20});
+  const auto [roll0, roll1] = range(p, "roll_deg", {0, 0});
+  if (std::abs(el0) >= 89.9 || std::abs(el1) >= 89.9) p.get("elevation_deg").fail("elevations within (-89.9, 89.9) degrees");
+  const auto [a, b] = basis_around(axis, front);
+  for (int i = 0; i < n; ++i) {
+    const double f = n == 1 ? 0.5 : static_cast<double>(i) / (n - 1);
+    const double az = (az0 + f * (az1 - az0)) * kDeg, el = (el0 + f * (el1 - el0)) * kDeg;
+    const Vec3 pos = target + radius * (std::cos(el) * (std::cos(az) * a + std::sin(az) * b) + std::sin(el) * axis);
+    View v;
+    v.T_world_cam = rolled(checked_look_at(p, pos, target, axis), (roll0 + f * (roll1 - roll0)) * kDeg);
+    rig.views.push_back(v);
+  }
+}
+
+void parse_cap(const YamlMap& p, Rig& rig) {
+  p.known({"type", "target", "radius", "axis", "front", "half_angle_deg", "rings", "views_per_ring", "roll_deg"});
+  const Vec3 target = p.get("target").vec3();
+  const double radius = p.get("radius").positive();
+  const Vec3 axis = p.has("axis") ? unit(p.get("axis")) : Vec3::UnitZ();
+  const Vec3 front = p.has("front") ? unit(p.get("front")) : Vec3::UnitY();
+  const double half = p.get("half_angle_deg").positive();
+  if (half >= 90) p.get("half_angle_deg").fail("a half angle below 90 degrees");
+  const int rings = static_cast<int>(p.get("rings").integer_at_least(1));
+  const int per_ring = static_cast<int>(p.get("views_per_ring").integer_at_least(1));
+  const double roll = p.number("roll_deg", 0) * kDeg;
+  const auto [a, b] = basis_around(axis, front);
+  // Up for look-at: the cap's front direction, never parallel to a view.
+  auto add = [&](const Vec3& dir) {
+    View v;
+    const Vec3 pos = target + radius * dir;
+    Vec3 up = a - a.dot(dir) * dir;
+    if (up.norm() < 1e-6) up = b;
+    v.T_world_cam = rolled(camera_look_at(pos, target, up), roll);
+    rig.views.push_back(v);
+  };
+  add(axis);
+  for (int r = 1; r <= rings; ++r) {
+    const double theta = half * kDeg * r / rings;
+    for (int k = 0; k < per_ring; ++k) {
+      const double phi = 2 * M_PI * k / per_ring;
+      add(std::cos(theta) * axis + std::sin(theta) * (std::cos(phi) * a + std::sin(phi) * b));
+    }
+  }
+}
+
+void parse_line(const YamlMap& p, Rig& rig) {
+  p.known({"type", "start", "end", "views", "target", "direction", "up"});
+  const Vec3 start = p.get("start").vec3(), end = p.get("end").vec3();
+  const int n = static_cast<int>(p.get("views").integer_at_least(1));
+  const Vec3 up = p.has("up") ? unit(p.get("up")) : Vec3::UnitY();
+  const bool has_target = p.has("target");
+  if (has_target == p.has("direction")) p.fail("give exactly one of 'target' (a point) or 'direction'");
+  for (int i = 0; i < n; ++i) {
+    const double f = n == 1 ? 0.5 : static_cast<double>(i) / (n - 1);
+    const Vec3 pos = start + f * (end - start);
+    const Vec3 target = has_target ? p.get("target").vec3() : pos + unit(p.get("direction"));
+    View v;
+    v.T_world_cam = checked_look_at(p, pos, target, up);
+    rig.views.push_back(v);
+  }
+}
+
+Rigid3 parse_pose(const YamlMap& m) {
+  m.known({"T_world_cam", "position", "target", "up", "roll_deg"});
+  if (m.has("T_world_cam")) {
+    const YamlValue v = m.get("T_world_cam");
+    Rigid3 T;
+    if (!to_rigid(v.mat4(), &T, 1e-6)) v.fail("a rigid 4x4 transform (rotation and translation only)");
+    if (m.has("position") || m.has("target")) m.fail("give either T_world_cam or position/target, not both");
+    return T;
+  }
+  const Vec3 pos = m.get("position").vec3();
+  const Vec3 target = m.get("target").vec3();
+  const Vec3 up = m.has("up") ? unit(m.get("up")) : Vec3::UnitY();
+  return rolled(checked_look_at(m, pos, target, up), m.number("roll_deg", 0) * kDeg);
+}
+
+void parse_poses(const YamlMap& p, Rig& rig) {
+  p.known({"type", "poses"});
+  for (const auto& item : p.get("poses").items()) {
+    const YamlMap m = item.map();
+    View v;
+    v.T_world_cam = parse_pose(m);
+    m.check_all_read();
+    rig.views.push_back(v);
+  }
+}
+
+// TUM RGB-D trajectory: "timestamp tx ty tz qx qy qz qw", T_world_cam.
+void parse_tum(const YamlMap& p, Rig& rig) {
+  p.known({"type", "file", "every", "max_views"});
+  const YamlValue fv = p.get("file");
+  std::filesystem::path file = fv.string();
+  if (file.is_relative()) file = rig.file.parent_path() / file;
+  const int every = static_cast<int>(p.has("every") ? p.get("every").integer_at_least(1) : 1);
+  const long long max_views = p.has("max_views") ? p.get("max_views").integer_at_least(1) : -1;
+  std::ifstream in(file);
+  if (!in) throw InputError(fv.where(), "path.file: cannot open the TUM trajectory '" + file.string() + "'");
+  std::string line;
+  int line_no = 0, index = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::istringstream ss(line);
+    double t, x, y, z, qx, qy, qz, qw;
+    std::string extra;
+    SourceLocation loc{file.string(), line_no, 1};
+    if (!(ss >> t >> x >> y >> z >> qx >> qy >> qz >> qw) || (ss >> extra))
+      throw InputError(loc, "expected 8 numbers 'timestamp tx ty tz qx qy qz qw'");
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
+    if (std::abs(q.norm() - 1) > 1e-3)
+      throw InputError(loc, "quaternion of norm " + std::to_string(q.norm()) + "; expected a unit quaternion");
+    if (index++ % every) continue;
+    if (max_views > 0 && static_cast<long long>(rig.views.size()) >= max_views) break;
+    View v;
+    v.T_world_cam.linear() = q.normalized().toRotationMatrix();
+    v.T_world_cam.translation() = Vec3(x, y, z);
+    v.time_s = t;
+    rig.views.push_back(v);
+  }
+  for (std::size_t i = 1; i < rig.views.size(); ++i)
+    if (!(rig.views[i].time_s > rig.views[i - 1].time_s))
+      throw InputError(fv.where(), "path.file: timestamps of '" + file.string() + "' must increase");
+}
+
+// ---- mirror arrays ----------------------------------------------------------
+
+MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
+  m.known({"rows", "columns", "facet_size", "gap", "centre", "facing", "up", "tilt", "target", "tilts_deg",
+           "reflectance"});
+  MirrorArray a;
+  a.rows = static_cast<int>(m.get("rows").integer_at_least(1));
+  a.columns = static_cast<int>(m.get("columns").integer_at_least(1));
+  const YamlValue fs = m.get("facet_size");
+  if (fs.is_sequence()) {
+    const auto v = fs.numbers();
+    if (v.size() != 2) fs.fail("a facet side in metres or [width, height]");
+    a.facet_width = v[0];
+    a.facet_height = v[1];
+  } else {
+    a.facet_width = a.facet_height = fs.number();
+  }
+  if (!(a.facet_width > 0) || !(a.facet_height > 0)) fs.fail("a positive facet size in metres");
+  a.gap = m.has("gap") ? m.get("gap").non_negative() : 0.0;
+  a.reflectance = m.number("reflectance", 1.0);
+  if (!(a.reflectance > 0 && a.reflectance <= 1)) m.get("reflectance").fail("a reflectance in (0, 1]");
+  const Vec3 centre = m.get("centre").vec3();
+  // The array's base normal faces the camera of the first view unless given.
+  const Vec3 cam = rig.views.front().T_world_cam.translation();
+  Vec3 n0;
+  if (m.has("facing")) {
+    n0 = unit(m.get("facing"));
+  } else {
+    if ((cam - centre).norm() < 1e-9) m.fail("the array centre coincides with the camera");
+    n0 = (cam - centre).normalized();
+  }
+  if ((cam - centre).dot(n0) <= 0) m.fail("the camera is behind the mirror array (its reflecting side faces away)");
+  Vec3 up = m.has("up") ? unit(m.get("up")) : Vec3::UnitY();
+  up -= up.dot(n0) * n0;
+  if (up.norm() < 1e-6) m.fail("'up' is parallel to the array's normal");
+  up.normalize();
+  const Vec3 right = up.cross(n0);  // right as seen from the front (camera x = up × n)
+  const std::string tilt = m.has("tilt") ? m.get("tilt").one_of({"flat", "aim", "explicit"}) : "flat";
+  std::vector<std::array<double, 2>> tilts;
+  if (tilt == "explicit") {
+    const YamlValue tv = m.get("tilts_deg");
+    const auto items = tv.items();
+    if (static_cast<int>(items.size()) != a.rows * a.columns)
+      tv.fail("one [about_right_deg, about_up_deg] pair per facet (" + std::to_string(a.rows * a.columns) + ")");
+    for (const auto& it : items) {
+      const auto v = it.numbers();
+      if (v.size() != 2 || std::abs(v[0]) >= 60 || std::abs(v[1]) >= 60)
+        it.fail("[about_right_deg, about_up_deg], each within (-60, 60)");
+      tilts.push_back({v[0], v[1]});
+    }
+  } else if (m.has("tilts_deg")) {
+    m.get("tilts_deg").fail("no tilts_deg unless tilt: explicit");
+  }
+  Vec3 target = Vec3::Zero();
+  if (tilt == "aim") target = m.get("target").vec3();
+  else if (m.has("target")) m.get("target").fail("no target unless tilt: aim");
+  for (int r = 0; r < a.rows; ++r)
+    for (int c = 0; c < a.columns; ++c) {
+      Facet f;
+      f.id = r * a.columns + c;
+      f.width = a.facet_width;
+      f.height = a.facet_height;
+      f.centre = centre + (c - 0.5 * (a.columns - 1)) * (a.facet_width + a.gap) * right -
+                 (r - 0.5 * (a.rows - 1)) * (a.facet_height + a.gap) * up;
+      Mat3 R = Mat3::Identity();
+      if (tilt == "aim") {
+        // The facet normal bisects the directions to the camera and to the
+        // target, so the ray camera -> facet centre reflects onto the target.
+        const Vec3 uc = (cam - f.centre).normalized(), ut = (target - f.centre).normalized();
+        if ((uc + ut).norm() < 1e-6) m.fail("the aim target lies straight behind the camera's line of sight");
+        const Vec3 n = (uc + ut).normalized();
+        R = Eigen::Quaterniond::FromTwoVectors(n0, n).toRotationMatrix();
+      } else if (tilt == "explicit") {
+        const auto& t = tilts[f.id];
+        R = (Eigen::AngleAxisd(t[0] * kDeg, right) * Eigen::AngleAxisd(t[1] * kDeg, up)).toRotationMatrix();
+      }
+      f.n = (R * n0).normalized();
+      f.right = R * right;
+      f.right = (f.right - f.right.dot(f.n) * f.n).normalized();
+      f.up = f.n.cross(f.right);
+      if ((cam - f.centre).dot(f.n) <= 0)
+        m.fail("facet " + std::to_string(f.id) + " is tilted so far that the camera sees its back");
+      a.facets.push_back(f);
+    }
+  return a;
+}
+
+SensorModelOptions parse_sensor(const YamlMap& m) {
+  m.known({"responsivity", "full_well_e", "shot_noise", "read_noise_e", "adc_bits", "gain_e_per_dn",
+           "black_level_dn", "vignetting"});
+  SensorModelOptions s;
+  s.enabled = true;
+  s.responsivity = m.number("responsivity", s.responsivity);
+  s.full_well_e = m.number("full_well_e", s.full_well_e);
+  s.shot_noise = m.boolean("shot_noise", s.shot_noise);
+  s.read_noise_e = m.number("read_noise_e", s.read_noise_e);
+  s.adc_bits = static_cast<int>(m.integer("adc_bits", s.adc_bits));
+  s.gain_e_per_dn = m.number("gain_e_per_dn", s.gain_e_per_dn);
+  s.black_level_dn = m.number("black_level_dn", s.black_level_dn);
+  if (m.has("vignetting")) {
+    const YamlValue v = m.get("vignetting");
+    if (v.is_sequence()) {
+      const auto c = v.numbers();
+      if (c.size() != 3) v.fail("none, cos4, or three polynomial coefficients [v1, v2, v3]");
+      s.vignetting = "polynomial";
+      s.vignetting_poly = {c[0], c[1], c[2]};
+    } else {
+      s.vignetting = v.one_of({"none", "cos4"});
+    }
+  }
+  try {
+    s.Check("sensor");
+  } catch (const InputError& e) {
+    throw InputError(m.where(), e.detail());
+  }
+  return s;
+}
+
+CameraModel parse_camera(const YamlMap& m) {
+  m.known({"width", "height", "fx", "fy", "cx", "cy", "dist", "exposure_s"});
+  CameraModel c;
+  c.width = static_cast<int>(m.get("width").integer_at_least(1));
+  c.height = static_cast<int>(m.get("height").integer_at_least(1));
+  c.fx = m.get("fx").positive();
+  c.fy = m.get("fy").positive();
+  c.cx = m.number("cx", 0.5 * c.width - 0.5);
+  c.cy = m.number("cy", 0.5 * c.height - 0.5);
+  if (m.has("dist")) {
+    const YamlValue d = m.get("dist");
+    const auto v = d.numbers();
+    if (v.size() != 4 && v.size() != 5) d.fail("[k1, k2, p1, p2] or [k1, k2, p1, p2, k3]");
+    for (std::size_t k = 0; k < v.size(); ++k) c.dist[k] = v[k];
+  }
+  return c;
+}
+
+}  // namespace
+
+Rigid3 camera_look_at(const Vec3& position, const Vec3& target, const Vec3& up) {
+  const Vec3 z = (target - position).normalized();
+  const Vec3 x = z.cross(up).normalized();
+  const Vec3 y = z.cross(x);
+  Rigid3 T = Rigid3::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = position;
+  return T;
+}
+
+Vec3 Facet::corner(int k) const {
+  static const double sx[4] = {-1, 1, 1, -1}, sy[4] = {1, 1, -1, -1};
+  return centre + sx[k] * 0.5 * width * right + sy[k] * 0.5 * height * up;
+}
+
+Mat4 Facet::reflection() const {
+  Mat4 M = Mat4::Identity();
+  M.block<3, 3>(0, 0) -= 2 * n * n.transpose();
+  M.block<3, 1>(0, 3) = 2 * d() * n;
+  return M;
+}
+
+Rigid3 pose_at_time(const std::vector<View>& views, double t) {
+  LFSIM_CHECK(!views.empty());
+  if (views.size() == 1) return views[0].T_world_cam;
+  std::size_t i = 0;
+  while (i + 2 < views.size() && t > views[i + 1].time_s) ++i;
+  const View &a = views[i], &b = views[i + 1];
+  const double f = (t - a.time_s) / (b.time_s - a.time_s);
+  Rigid3 T = Rigid3::Identity();
+  const Eigen::Quaterniond qa(a.T_world_cam.linear()), qb(b.T_world_cam.linear());
+  // slerp extrapolates poorly; outside [0, 1] extend the relative rotation.
+  const Eigen::Quaterniond rel = qa.conjugate() * qb;
+  const Eigen::AngleAxisd aa(rel);
+  T.linear() = (qa * Eigen::Quaterniond(Eigen::AngleAxisd(f * aa.angle(), aa.axis()))).toRotationMatrix();
+  T.translation() = a.T_world_cam.translation() + f * (b.T_world_cam.translation() - a.T_world_cam.translation());
+  return T;
+}
+
+void apply_overrides(Rig& rig, int spp, const std::string& integrator) {
+  if (spp <= 0 && integrator.empty()) return;
+  Hasher h;
+  h.add(rig.fingerprint);
+  if (spp > 0) {
+    rig.render.spp = spp;
+    h.add("spp=" + std::to_string(spp));
+  }
+  if (!integrator.empty()) {
+    rig.render.integrator = integrator;
+    h.add("integrator=" + integrator);
+  }
+  rig.fingerprint = h.hex();
+}
+
+std::filesystem::path builtin_rig_path(const std::string& name) {
+  const std::filesystem::path p = std::filesystem::path(LFSIM_RIG_DIR) / (name + ".yaml");
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+std::vector<std::string> builtin_rig_names() {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(LFSIM_RIG_DIR))
+    if (e.path().extension() == ".yaml") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::string builtin_rig_summary(const std::string& name) {
+  std::ifstream in(builtin_rig_path(name));
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("# ", 0) == 0) return line.substr(2);
+  return "";
+}
+
+Rig load_rig(const std::string& rig_argument) {
+  Rig rig;
+  std::filesystem::path file = rig_argument;
+  if (!std::filesystem::exists(file)) {
+    const auto builtin = builtin_rig_path(rig_argument);
+    if (builtin.empty()) {
+      std::string names;
+      for (const auto& n : builtin_rig_names()) names += " " + n;
+      throw InputError(rig_argument + ": no such rig file, and not a built-in rig (built-in:" + names + ")");
+    }
+    file = builtin;
+  }
+  rig.file = std::filesystem::absolute(file).lexically_normal();
+  const std::string fname = rig.file.string();
+  const YAML::Node root_node = load_yaml_file(fname);
+  if (!root_node.IsMap()) throw InputError(SourceLocation{fname, 1, 1}, "a rig file is a YAML mapping of keys (see docs/rigs.md)");
+  const YamlMap root(root_node, fname, "");
+  rig.name = root.string("name", rig.file.stem().string());
+
+  // Scene: a built-in name or a path relative to the rig file.
+  const YamlValue scene_v = root.get("scene");
+  const std::string scene_arg = scene_v.string();
+  std::filesystem::path scene_path = scene_arg;
+  if (scene_path.is_relative()) scene_path = rig.file.parent_path() / scene_path;
+  if (!std::filesystem::exists(scene_path)) {
+    scene_path = scenes::builtin_scene_path(scene_arg);
+    if (scene_path.empty())
+      throw InputError(scene_v.where(), "scene: '" + scene_arg + "' is neither a file (relative to the rig) nor a built-in scene");
+  }
+  rig.scene_path = std::filesystem::absolute(scene_path).lexically_normal();
+  if (root.has("defines")) {
+    const YAML::Node d = root.get("defines").node();
+    if (!d.IsMap()) root.get("defines").fail("a mapping of scene default names to values");
+    for (auto it = d.begin(); it != d.end(); ++it) {
+      if (!it->second.IsScalar()) YamlValue(it->second, fname, "defines." + it->first.Scalar()).fail("a value");
+      rig.defines[it->first.Scalar()] = it->second.Scalar();
+    }
+  }
+  if (root.has("render")) {
+    const YamlMap r = root.get("render").map();
+    r.known({"spp", "integrator", "seed"});
+    if (r.has("spp")) rig.render.spp = static_cast<int>(r.get("spp").integer_at_least(1));
+    rig.render.integrator = r.string("integrator", "");
+    if (r.has("seed")) rig.render.seed = static_cast<std::uint64_t>(r.get("seed").integer_at_least(0));
+    r.check_all_read();
+  }
+  if (root.has("camera")) {
+    const YamlMap c = root.get("camera").map();
+    rig.camera = parse_camera(c);
+    if (c.has("exposure_s")) rig.exposure_s = c.get("exposure_s").positive();
+    try {
+      rig.camera->Check();
+    } catch (const InputError& e) {
+      throw InputError(c.where(), "camera: " + e.detail());
+    }
+    c.check_all_read();
+  }
+  if (root.has("exposure_s")) rig.exposure_s = root.get("exposure_s").positive();
+  if (root.has("sensor")) {
+    const YamlMap s = root.get("sensor").map();
+    rig.sensor = parse_sensor(s);
+    s.check_all_read();
+  }
+  if (root.has("images")) {
+    const YamlMap im = root.get("images").map();
+    im.known({"encoding", "bits"});
+    if (im.has("encoding")) rig.images.encoding = im.get("encoding").one_of({"srgb", "linear"});
+    if (im.has("bits")) {
+      const YamlValue b = im.get("bits");
+      rig.images.bits = static_cast<int>(b.integer());
+      if (rig.images.bits != 8 && rig.images.bits != 16) b.fail("8 or 16");
+    }
+    im.check_all_read();
+  }
+  if (root.has("timing")) {
+    const YamlMap t = root.get("timing").map();
+    t.known({"frame_interval_s"});
+    rig.frame_interval_s = t.get("frame_interval_s").positive();
+    t.check_all_read();
+  }
+  if (root.has("capture")) rig.capture = root.get("capture").one_of({"sequential", "array"});
+  if (root.has("motion_blur")) {
+    const YamlMap mb = root.get("motion_blur").map();
+    mb.known({"steps"});
+    rig.motion_blur.enabled = true;
+    rig.motion_blur.steps = static_cast<int>(mb.has("steps") ? mb.get("steps").integer_at_least(2) : 8);
+    mb.check_all_read();
+    if (rig.capture == "array") root.get("motion_blur").fail("no motion blur for a simultaneous camera array (nothing moves)");
+  }
+
+  // Path.
+  const YamlMap path = root.get("path").map();
+  rig.path_type = path.get("type").one_of({"grid", "orbit", "cap", "line", "poses", "tum"});
+  if (rig.path_type == "grid") parse_grid(path, rig);
+  else if (rig.path_type == "orbit") parse_orbit(path, rig);
+  else if (rig.path_type == "cap") parse_cap(path, rig);
+  else if (rig.path_type == "line") parse_line(path, rig);
+  else if (rig.path_type == "poses") parse_poses(path, rig);
+  else parse_tum(path, rig);
+  path.check_all_read();
+  if (rig.views.empty()) path.fail("the path has no views");
+  if (rig.views.size() > 100000) path.fail("more than 100000 views");
+  for (std::size_t i = 0; i < rig.views.size(); ++i) {
+    rig.views[i].name = view_name(rig.capture, i);
+    if (rig.path_type != "tum") rig.views[i].time_s = rig.capture == "array" ? 0.0 : i * rig.frame_interval_s;
+    else if (rig.capture == "array") rig.views[i].time_s = 0.0;
+  }
+  if (rig.motion_blur.enabled && rig.views.size() < 2)
+    root.get("motion_blur").fail("motion blur needs a moving camera: a path of at least 2 views");
+
+  if (root.has("mirrors")) {
+    const YamlMap m = root.get("mirrors").map();
+    rig.mirrors = parse_mirrors(m, rig);
+    m.check_all_read();
+  }
+  rig.aov = root.boolean("aov", false);
+  if (root.has("exports")) {
+    for (const auto& e : root.get("exports").items()) rig.exports.push_back(e.one_of({"colmap", "tum", "hci"}));
+  }
+  if (root.has("dataset")) {
+    const YamlMap d = root.get("dataset").map();
+    d.known({"intrinsics", "marker_map", "facet_layout"});
+    rig.dataset.intrinsics = d.boolean("intrinsics", true);
+    rig.dataset.marker_map = d.boolean("marker_map", true);
+    rig.dataset.facet_layout = d.boolean("facet_layout", true);
+    d.check_all_read();
+  }
+  root.known({"name", "scene", "defines", "render", "camera", "exposure_s", "sensor", "images", "timing",
+              "capture", "motion_blur", "path", "mirrors", "aov", "exports", "dataset"});
+  root.check_all_read();
+  if (!rig.sensor.enabled && rig.images.encoding == "linear" && rig.images.bits == 8)
+    root.get("images").fail("linear 8-bit images lose most of the dark range; use bits: 16 for linear");
+
+  // Fingerprint: the rig and scene bytes and the version.
+  Hasher h;
+  h.add_file(rig.file);
+  h.add_file(rig.scene_path);
+  for (const auto& [k, v] : rig.defines) h.add(k + "=" + v);
+  h.add(LFSIM_VERSION);
+  rig.fingerprint = h.hex();
+  return rig;
+}
+
+}  // namespace lfsim::sim

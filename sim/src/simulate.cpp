@@ -1,0 +1,561 @@
+// simulate and merge (simulate.h): setup paid once (scene, BVH, ground
+// truth), then one render per view, each finished by its log entry.
+#include "lfsim/sim/simulate.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include <tbb/task_arena.h>
+
+#include "hash.h"
+#include "lfsim/core/fault.h"
+#include "lfsim/render/image_io.h"
+#include "lfsim/render/integrators.h"
+#include "lfsim/render/renderer.h"
+#include "lfsim/scenes/loader.h"
+#include "lfsim/sim/exports.h"
+#include "truth.h"
+
+namespace fs = std::filesystem;
+
+namespace lfsim::sim {
+
+namespace {
+
+constexpr const char* kPartial = ".lfsim-partial";
+
+std::uint64_t mix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+// The sampler seed of (rig seed, view, exposure sub-frame).
+std::uint64_t view_seed(std::uint64_t seed, std::size_t view, int step) {
+  return mix64(mix64(seed) ^ mix64(view + 1) ^ (static_cast<std::uint64_t>(step) << 48));
+}
+
+std::string dump(const Json& j) { return j.dump(2) + "\n"; }
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+std::string duration(double s) {
+  if (s < 60) return fmt("%.0f s", s);
+  if (s < 3600) return fmt("%.0f min ", std::floor(s / 60)) + fmt("%.0f s", std::fmod(s, 60));
+  return fmt("%.0f h ", std::floor(s / 3600)) + fmt("%.0f min", std::fmod(s, 3600) / 60);
+}
+
+// Views done / total, views per second, time left.
+class ViewProgress {
+ public:
+  ViewProgress(bool enabled, int total, int done)
+      : enabled_(enabled && ::isatty(STDERR_FILENO)), total_(total), done_(done), start_done_(done) {
+    draw();
+  }
+  void view_done() {
+    ++done_;
+    draw();
+  }
+  void finish() {
+    if (enabled_) std::fputc('\n', stderr);
+  }
+
+ private:
+  void draw() {
+    if (!enabled_) return;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const int rendered = done_ - start_done_;
+    const double rate = rendered > 0 ? rendered / el : 0;
+    const double f = total_ ? static_cast<double>(done_) / total_ : 1;
+    const int width = 30, fill = static_cast<int>(f * width);
+    std::string bar(fill, '#');
+    bar.resize(width, '-');
+    std::string left = rate > 0 ? duration((total_ - done_) / rate) + " left" : "";
+    std::fprintf(stderr, "\rsimulate [%s] %d/%d views, %.3g views/s, %s elapsed, %s   ", bar.c_str(), done_,
+                 total_, rate, duration(el).c_str(), left.c_str());
+    std::fflush(stderr);
+  }
+  bool enabled_;
+  int total_, done_, start_done_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+// Leftover temporary files of killed writers (".<name>.tmp<pid>...").
+void remove_temporaries(const fs::path& dir) {
+  static const std::regex tmp(R"(^\..+\.tmp[0-9]+(\.[a-z]+)?$)");
+  if (!fs::is_directory(dir)) return;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (e.is_regular_file() && std::regex_match(e.path().filename().string(), tmp)) {
+      std::error_code ec;
+      fs::remove(e.path(), ec);
+    }
+  }
+}
+
+void copy_atomic(const fs::path& from, const fs::path& to) {
+  fs::create_directories(to.parent_path());
+  write_file_atomic(to, read_file(from));
+}
+
+std::string facets_xml(const MirrorArray& a) {
+  std::string xml = "<scene version=\"3.0.0\">\n";
+  for (const Facet& f : a.facets) {
+    // The rectangle [-1, 1]^2 (front +z) scaled to the facet, z = n.
+    Mat4 m = Mat4::Identity();
+    m.block<3, 1>(0, 0) = 0.5 * f.width * f.right;
+    m.block<3, 1>(0, 1) = 0.5 * f.height * f.up;
+    m.block<3, 1>(0, 2) = f.n;
+    m.block<3, 1>(0, 3) = f.centre;
+    std::string values;
+    char buf[40];
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) {
+        std::snprintf(buf, sizeof buf, "%.17g", m(r, c));
+        values += (values.empty() ? "" : " ") + std::string(buf);
+      }
+    std::snprintf(buf, sizeof buf, "%.17g", a.reflectance);
+    xml += "  <shape type=\"rectangle\" id=\"facet_" + std::to_string(f.id) + "\"><transform name=\"to_world\"><matrix value=\"" +
+           values + "\"/></transform><bsdf type=\"conductor\"><float name=\"specular_reflectance\" value=\"" + buf +
+           "\"/></bsdf></shape>\n";
+  }
+  return xml + "</scene>\n";
+}
+
+struct Setup {
+  std::unique_ptr<render::Scene> scene;
+  CameraModel camera;
+  std::shared_ptr<const render::Filter> filter;
+  int spp = 1;
+  std::shared_ptr<render::Integrator> integrator;
+  std::string integrator_reason;
+  std::vector<int> facet_shape;
+  std::map<int, int> shape_to_facet;
+  Json dataset, truth;
+  std::string dataset_text, truth_text;
+  std::vector<std::string> exports;
+};
+
+void set_view_sensor(Setup& s, const Rigid3& T_world_cam, std::uint64_t seed, int spp) {
+  auto sensor = std::make_shared<render::CameraSensor>(s.camera, T_world_cam);
+  sensor->film.width = s.camera.width;
+  sensor->film.height = s.camera.height;
+  sensor->film.filter = s.filter;
+  sensor->sampler.sample_count = spp;
+  sensor->sampler.seed = seed;
+  s.scene->set_sensor(sensor);
+}
+
+Json dataset_json(const Rig& rig, const Setup& s) {
+  Json d;
+  d["format"] = "lfsim-dataset";
+  d["version"] = 1;
+  if (rig.dataset.intrinsics) d["camera"] = to_json(s.camera);
+  Json images{{"encoding", rig.images.encoding}, {"bits", rig.images.bits}, {"sensor_model", rig.sensor.enabled}};
+  if (rig.sensor.enabled) {
+    images["adc_bits"] = rig.sensor.adc_bits;
+    images["black_level_dn"] = rig.sensor.black_level_dn;
+    images["gain_e_per_dn"] = rig.sensor.gain();
+  }
+  d["images"] = images;
+  // Markers: the most common family is the default.
+  std::map<std::string, int> families;
+  for (const auto& t : s.truth["tags"]) ++families[t["family"].get<std::string>()];
+  std::string family = "tag36h11";
+  int best = 0;
+  for (const auto& [f, n] : families)
+    if (n > best) best = n, family = f;
+  Json tags = Json::array();
+  for (const auto& t : s.truth["tags"]) {
+    Json jt{{"id", t["id"]}, {"size", t["size"]}, {"family", t["family"]}};
+    if (rig.dataset.marker_map) jt["T_world_tag"] = t["T_world_tag"];
+    tags.push_back(jt);
+  }
+  d["markers"] = {{"family", family}, {"tags", tags}};
+  if (rig.mirrors) {
+    Json m{{"facets", rig.mirrors->facets.size()}};
+    if (rig.dataset.facet_layout) {
+      Json layout = Json::array();
+      for (const auto& f : s.truth["facets"])
+        layout.push_back({{"id", f["id"]}, {"n", f["n"]}, {"d", f["d"]}, {"corners_world", f["corners_world"]}});
+      m["layout"] = layout;
+    }
+    d["mirrors"] = m;
+  }
+  Json views = Json::array();
+  for (const View& v : rig.views)
+    views.push_back({{"name", v.name}, {"image", "images/" + v.name + ".png"}, {"exposure_s", rig.exposure_s}});
+  d["views"] = views;
+  return d;
+}
+
+Setup prepare(const Rig& rig, const SimulateOptions& options) {
+  Setup s;
+  render::SceneOptions so;
+  so.load.defines = rig.defines;
+  so.integrator_override = rig.render.integrator;
+  so.spp_override = rig.render.spp;
+  scenes::NodePtr root = scenes::load_scene_file(rig.scene_path, so.load);
+  if (rig.mirrors) {
+    scenes::NodePtr extra = scenes::load_scene_string(facets_xml(*rig.mirrors), rig.file.parent_path());
+    for (auto& child : extra->children) {
+      root->children.push_back(child);
+      root->child_used.push_back(false);
+    }
+  }
+  s.scene = render::build_scene(*root, so);
+  const render::Sensor& scene_sensor = s.scene->sensor();
+  if (rig.camera) {
+    s.camera = *rig.camera;
+  } else if (scene_sensor.camera_model()) {
+    s.camera = *scene_sensor.camera_model();
+  } else {
+    throw InputError(rig.file.string() + ": the scene's sensor is no pinhole camera; give the rig a 'camera'");
+  }
+  s.filter = scene_sensor.film.filter;
+  s.spp = scene_sensor.sampler.sample_count;
+  for (std::size_t i = 0; i < s.scene->shapes().size(); ++i) {
+    const std::string& name = s.scene->shapes()[i]->name;
+    if (name.rfind("facet_", 0) == 0 && rig.mirrors) {
+      const int id = std::stoi(name.substr(6));
+      s.shape_to_facet[static_cast<int>(i)] = id;
+    }
+  }
+  if (rig.mirrors) {
+    s.facet_shape.assign(rig.mirrors->facets.size(), -1);
+    for (const auto& [shape, facet] : s.shape_to_facet) s.facet_shape[facet] = shape;
+  }
+
+  TruthContext ctx{s.scene.get(), s.camera, &rig, s.facet_shape};
+  check_camera_positions(ctx);
+  s.truth = compute_truth(ctx);
+  s.dataset = dataset_json(rig, s);
+  s.dataset_text = dump(s.dataset);
+  s.truth_text = dump(s.truth);
+
+  s.exports = rig.exports;
+  for (const auto& e : options.exports)
+    if (std::find(s.exports.begin(), s.exports.end(), e) == s.exports.end()) s.exports.push_back(e);
+  if (std::find(s.exports.begin(), s.exports.end(), "hci") != s.exports.end()) {
+    const std::string why = hci_refusal(s.dataset, s.truth);
+    if (!why.empty()) throw InputError(rig.file.string() + ": cannot export to the HCI layout: " + why);
+  }
+
+  // The integrator: auto decides once, on the first view, for every view
+  // (and every shard), so all views share one choice.
+  set_view_sensor(s, rig.views.front().T_world_cam, view_seed(rig.render.seed, 0, 0), s.spp);
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  render::IntegratorChoice choice;
+  arena.execute([&] { choice = render::choose_integrator(*s.scene); });
+  s.integrator = choice.integrator;
+  s.integrator_reason = choice.reason;
+  s.integrator->check_scene(*s.scene);
+  return s;
+}
+
+struct ViewLog {
+  Json j;
+};
+
+// Renders one view: images/<name>.png, aov/<name>.exr, then its log entry.
+Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& out, int threads) {
+  const View& view = rig.views[index];
+  render::RenderOptions ro;
+  ro.threads = threads;
+  ro.progress = false;
+  ro.quiet = true;
+  const auto t0 = std::chrono::steady_clock::now();
+  render::RenderResult result;
+  render::ImageBuffer radiance;
+  std::uint64_t rays = 0, samples = 0;
+  const int steps = rig.motion_blur.enabled ? rig.motion_blur.steps : 1;
+  const int spp_step = std::max(1, (s.spp + steps - 1) / steps);
+  for (int step = 0; step < steps; ++step) {
+    Rigid3 T = view.T_world_cam;
+    if (rig.motion_blur.enabled) {
+      // Stratified times across the exposure, centred on the view's time.
+      const double t = view.time_s + rig.exposure_s * ((step + 0.5) / steps - 0.5);
+      T = pose_at_time(rig.views, t);
+    }
+    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), steps > 1 ? spp_step : s.spp);
+    render::render_into(*s.scene, *s.integrator, ro, result);
+    rays += result.rays;
+    samples += result.samples;
+    if (step == 0) {
+      radiance = result.image;
+    } else {
+      for (std::size_t i = 0; i < radiance.data.size(); ++i) radiance.data[i] += result.image.data[i];
+    }
+  }
+  if (steps > 1)
+    for (double& v : radiance.data) v /= steps;
+
+  std::vector<std::uint16_t> samples_out;
+  if (rig.sensor.enabled) {
+    const render::ImageBuffer dn = expose(radiance, s.camera, rig.exposure_s, rig.sensor, rig.render.seed,
+                                          static_cast<std::uint32_t>(index));
+    samples_out = encode(dn, rig.sensor, rig.images);
+  } else {
+    samples_out = encode(radiance, rig.sensor, rig.images);
+  }
+  render::write_png(out / "images" / (view.name + ".png"), s.camera.width, s.camera.height, 3, rig.images.bits,
+                    samples_out);
+
+  if (rig.aov) {
+    set_view_sensor(s, view.T_world_cam, view_seed(rig.render.seed, index, 0), 1);
+    auto aov = render::make_aov(true);
+    render::RenderResult a;
+    render::render_into(*s.scene, *aov, ro, a);
+    const std::vector<std::string> keep = {"depth",      "normal.X",   "normal.Y",   "normal.Z",
+                                           "position.X", "position.Y", "position.Z", "tag_id",
+                                           "facet_id",   "through.position.X", "through.position.Y",
+                                           "through.position.Z", "through.tag_id"};
+    render::ImageBuffer o;
+    o.resize(a.image.width, a.image.height, keep);
+    const int mirror = a.image.channel("mirror_id");
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x)
+        for (std::size_t c = 0; c < keep.size(); ++c) {
+          if (keep[c] == "facet_id") {
+            const int shape = static_cast<int>(a.image.at(mirror, x, y));
+            const auto it = s.shape_to_facet.find(shape);
+            o.at(static_cast<int>(c), x, y) = it == s.shape_to_facet.end() ? -1 : it->second;
+          } else {
+            o.at(static_cast<int>(c), x, y) = a.image.at(a.image.channel(keep[c]), x, y);
+          }
+        }
+    render::write_image(out / "aov" / (view.name + ".exr"), o);
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  Json log{{"name", view.name},
+           {"seconds", seconds},
+           {"samples", samples},
+           {"rays", rays},
+           {"spp", steps > 1 ? spp_step * steps : s.spp},
+           {"exposure_steps", steps},
+           {"integrator", s.integrator->name()},
+           {"seed", view_seed(rig.render.seed, index, 0)}};
+  write_json_file_atomic(out / kPartial / "log" / (view.name + ".json"), log);
+  return log;
+}
+
+Json log_document(const std::string& rig_name, const std::string& integrator, const std::string& reason,
+                  double setup_s, const Json& views) {
+  return Json{{"lfsim_version", LFSIM_VERSION}, {"rig", rig_name},  {"integrator", integrator},
+              {"reason", reason},               {"setup_s", setup_s}, {"views", views}};
+}
+
+// The files every finished dataset has, in the order that keeps the
+// manifest last.
+void finish_dataset(const fs::path& out, const std::string& dataset_text, const std::string& truth_text,
+                    const std::vector<std::string>& exports, const Json& log) {
+  remove_temporaries(out);
+  write_file_atomic(out / "truth.json", truth_text);
+  const Json dataset = Json::parse(dataset_text), truth = Json::parse(truth_text);
+  for (const auto& e : exports) {
+    if (e == "colmap") export_colmap(out, dataset, truth);
+    else if (e == "tum") export_tum(out, dataset, truth);
+    else if (e == "hci") export_hci(out, dataset, truth);
+  }
+  write_json_file_atomic(out / "log.json", log);
+  write_file_atomic(out / "dataset.json", dataset_text);
+  std::error_code ec;
+  fs::remove_all(out / kPartial, ec);
+  remove_temporaries(out);
+}
+
+}  // namespace
+
+void SimulateOptions::Check() const {
+  if (shard_count < 1 || shard < 1 || shard > shard_count)
+    throw InputError("--shard " + std::to_string(shard) + "/" + std::to_string(shard_count) +
+                     ": expected K/N with 1 <= K <= N");
+  if (output.empty()) throw InputError("simulate: an output folder is required (-o DATASET)");
+  for (const auto& e : exports)
+    if (e != "colmap" && e != "tum" && e != "hci")
+      throw InputError("--export " + e + ": expected colmap, tum or hci");
+}
+
+SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
+  options.Check();
+  const auto t_setup = std::chrono::steady_clock::now();
+  Setup s = prepare(rig, options);
+  SimulateReport report;
+  report.views_total = static_cast<int>(rig.views.size());
+  report.integrator = s.integrator->name();
+  report.reason = s.integrator_reason;
+  const fs::path out = options.output;
+  const bool sharded = options.shard_count > 1;
+
+  // The output folder: new, a partial run of this rig (and shard), or a
+  // finished dataset of this rig. Anything else is refused.
+  const std::string state_text = dump(Json{{"fingerprint", rig.fingerprint},
+                                          {"shard", options.shard},
+                                          {"shard_count", options.shard_count},
+                                          {"rig", rig.file.string()}});
+  const fs::path state = out / kPartial / "state.json";
+  const fs::path finished = out / (sharded ? "shard.json" : "dataset.json");
+  if (fs::exists(out) && !fs::is_directory(out)) throw InputError(out.string() + ": exists and is not a folder");
+  if (fs::exists(finished)) {
+    const Json j = read_json_file(finished);
+    const std::string fp = sharded ? j.value("fingerprint", "")
+                                   : (fs::exists(out / "truth.json")
+                                          ? read_json_file(out / "truth.json")["simulation"].value("fingerprint", "")
+                                          : "");
+    if (fp != rig.fingerprint)
+      throw InputError(out.string() + ": holds a finished dataset of another rig (or another lfsim version); "
+                       "choose another -o or remove it");
+    if (!options.quiet) std::fprintf(stderr, "%s: already finished; nothing to render\n", out.string().c_str());
+    report.complete = true;
+    return report;
+  }
+  if (fs::exists(state)) {
+    if (read_file(state) != state_text)
+      throw InputError(out.string() + ": holds a partial run of another rig or shard (" + state.string() +
+                       "); rerun that command, or choose another -o");
+  } else if (fs::exists(out) && !fs::is_empty(out)) {
+    throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
+                     "resumes its own partial run");
+  }
+  fs::create_directories(out / kPartial / "log");
+  fs::create_directories(out / "images");
+  if (rig.aov) fs::create_directories(out / "aov");
+  if (!fs::exists(state)) write_file_atomic(state, state_text);
+  remove_temporaries(out);
+  report.setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
+
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < rig.views.size(); ++i)
+    if (static_cast<int>(i % options.shard_count) == options.shard - 1) mine.push_back(i);
+  report.views_shard = static_cast<int>(mine.size());
+  auto log_path = [&](std::size_t i) { return out / kPartial / "log" / (rig.views[i].name + ".json"); };
+  int done = 0;
+  for (std::size_t i : mine) done += fs::exists(log_path(i));
+  if (!options.quiet) {
+    std::fprintf(stderr, "%s\n", s.integrator_reason.c_str());
+    std::fprintf(stderr, "rig %s: %d views (%d in this shard, %d already done), setup %.2f s\n", rig.name.c_str(),
+                 report.views_total, report.views_shard, done, report.setup_s);
+  }
+  ViewProgress progress(options.progress && !options.quiet, report.views_shard, done);
+  for (std::size_t i : mine) {
+    if (fs::exists(log_path(i))) continue;
+    const Json log = render_view(rig, s, i, out, options.threads);
+    report.render_s += log["seconds"].get<double>();
+    ++report.views_rendered;
+    progress.view_done();
+  }
+  progress.finish();
+
+  Json logs = Json::array();
+  for (std::size_t i : mine) logs.push_back(read_json_file(log_path(i)));
+  const Json log = log_document(rig.name, s.integrator->name(), s.integrator_reason, report.setup_s, logs);
+  if (!sharded) {
+    finish_dataset(out, s.dataset_text, s.truth_text, s.exports, log);
+  } else {
+    Json names = Json::array();
+    for (std::size_t i : mine) names.push_back(rig.views[i].name);
+    Json shard{{"format", "lfsim-shard"},   {"version", 1},
+               {"shard", options.shard},    {"shard_count", options.shard_count},
+               {"fingerprint", rig.fingerprint}, {"views", names},
+               {"aov", rig.aov},            {"exports", s.exports},
+               {"log", log},                {"dataset_json", s.dataset_text},
+               {"truth_json", s.truth_text}};
+    remove_temporaries(out);
+    write_json_file_atomic(out / "log.json", log);
+    write_json_file_atomic(out / "shard.json", shard);
+    std::error_code ec;
+    fs::remove_all(out / kPartial, ec);
+  }
+  report.complete = true;
+  if (!options.quiet) {
+    const double per_view = report.views_rendered ? report.render_s / report.views_rendered : 0;
+    std::fprintf(stderr, "%s: %d views rendered in %.1f s (%.2f s per view, %.3g views/s), setup %.2f s\n",
+                 out.string().c_str(), report.views_rendered, report.render_s, per_view,
+                 per_view > 0 ? 1 / per_view : 0.0, report.setup_s);
+  }
+  return report;
+}
+
+void merge(const std::vector<fs::path>& shards, const fs::path& output, bool quiet) {
+  if (shards.empty()) throw InputError("merge: no shard folders given");
+  std::vector<Json> docs;
+  for (const auto& dir : shards) {
+    const fs::path f = dir / "shard.json";
+    if (!fs::exists(f))
+      throw InputError(dir.string() + ": no shard.json (not a finished shard of 'lfsim simulate --shard K/N')");
+    const Json j = read_json_file(f);
+    if (j.value("format", "") != "lfsim-shard") throw InputError(f.string() + ": not an lfsim shard manifest");
+    docs.push_back(j);
+  }
+  const int n = docs[0]["shard_count"].get<int>();
+  const std::string fp = docs[0]["fingerprint"].get<std::string>();
+  std::map<int, std::size_t> by_index;
+  for (std::size_t i = 0; i < docs.size(); ++i) {
+    const std::string where = (shards[i] / "shard.json").string();
+    if (docs[i]["fingerprint"] != fp || docs[i]["shard_count"].get<int>() != n)
+      throw InputError(where + ": a shard of another rig or another split than " + (shards[0] / "shard.json").string());
+    const int k = docs[i]["shard"].get<int>();
+    if (by_index.count(k))
+      throw InputError(where + ": shard " + std::to_string(k) + "/" + std::to_string(n) + " given twice (also " +
+                       shards[by_index[k]].string() + ")");
+    by_index[k] = i;
+  }
+  std::string missing;
+  for (int k = 1; k <= n; ++k)
+    if (!by_index.count(k)) missing += " " + std::to_string(k);
+  if (!missing.empty()) throw InputError("merge: shards missing of " + std::to_string(n) + ":" + missing);
+  if (fs::exists(output) && (!fs::is_directory(output) || !fs::is_empty(output))) {
+    if (!fs::exists(output / "dataset.json"))
+      throw InputError(output.string() + ": exists and is not empty; merge writes into a new folder");
+  }
+  fs::create_directories(output / "images");
+  const std::string dataset_text = docs[0]["dataset_json"].get<std::string>();
+  const std::string truth_text = docs[0]["truth_json"].get<std::string>();
+  const bool aov = docs[0]["aov"].get<bool>();
+  if (aov) fs::create_directories(output / "aov");
+  std::map<std::string, Json> logs;
+  for (const auto& [k, i] : by_index) {
+    for (const auto& name_j : docs[i]["views"]) {
+      const std::string name = name_j.get<std::string>();
+      const fs::path img = shards[i] / "images" / (name + ".png");
+      if (!fs::exists(img)) throw InputError(img.string() + ": missing (the shard folder was changed after it finished)");
+      copy_atomic(img, output / "images" / (name + ".png"));
+      if (aov) copy_atomic(shards[i] / "aov" / (name + ".exr"), output / "aov" / (name + ".exr"));
+    }
+    for (const auto& l : docs[i]["log"]["views"]) logs[l["name"].get<std::string>()] = l;
+  }
+  const Json dataset = Json::parse(dataset_text);
+  Json views = Json::array();
+  for (const auto& v : dataset["views"]) {
+    const std::string name = v["name"].get<std::string>();
+    if (!logs.count(name)) throw InputError("merge: view " + name + " is in no shard");
+    views.push_back(logs[name]);
+  }
+  Json log = docs[0]["log"];
+  log["views"] = views;
+  log["merged_from"] = n;
+  std::vector<std::string> exports = docs[0]["exports"].get<std::vector<std::string>>();
+  finish_dataset(output, dataset_text, truth_text, exports, log);
+  if (!quiet) std::fprintf(stderr, "merged %d shards into %s (%zu views)\n", n, output.string().c_str(), views.size());
+}
+
+}  // namespace lfsim::sim

@@ -7,6 +7,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/fault.h"
 
 namespace lfsim::render {
 
@@ -23,6 +24,23 @@ std::string lower_extension(const std::filesystem::path& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
   return ext;
 }
+
+// A hidden name in the destination folder, so the final rename is atomic and
+// an interrupted write never leaves a truncated image under the real name.
+std::filesystem::path temp_path(const std::filesystem::path& path) {
+  const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  return dir / ("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + lower_extension(path));
+}
+
+void rename_into_place(const std::filesystem::path& tmp, const std::filesystem::path& path) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw InputError(path.string() + ": cannot write the image: " + ec.message());
+  }
+}
 }  // namespace
 
 void check_image_path(const std::filesystem::path& path) {
@@ -38,10 +56,10 @@ void check_image_path(const std::filesystem::path& path) {
 void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
   check_image_path(path);
   const std::string ext = lower_extension(path);
-  const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
-  const std::filesystem::path tmp = dir / ("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + ext);
+  const std::filesystem::path tmp = temp_path(path);
   const int W = image.width, H = image.height;
   bool ok = false;
+  fault_point("before", path);
   std::string err;
   {
     auto out = OIIO::ImageOutput::create(tmp.string());
@@ -82,13 +100,50 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
     std::filesystem::remove(tmp, ec);
     throw InputError(path.string() + ": writing the image failed: " + err);
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw InputError(path.string() + ": cannot write the image: " + ec.message());
+  fault_point("during", path);  // the temporary file is complete, not yet renamed
+  rename_into_place(tmp, path);
+  fault_point("after", path);
+}
+
+void write_png(const std::filesystem::path& path, int width, int height, int channels, int bits,
+               const std::vector<std::uint16_t>& samples) {
+  if (lower_extension(path) != ".png") throw InputError(path.string() + ": expected a .png file name");
+  check_image_path(path);
+  LFSIM_CHECK(bits == 8 || bits == 16);
+  LFSIM_CHECK(channels >= 1 && channels <= 4);
+  LFSIM_CHECK(width > 0 && height > 0);
+  LFSIM_CHECK_EQ(samples.size(), static_cast<std::size_t>(width) * height * channels);
+  const int max_code = (1 << bits) - 1;
+  for (std::uint16_t v : samples) LFSIM_CHECK_LE(static_cast<int>(v), max_code);
+
+  const std::filesystem::path tmp = temp_path(path);
+  bool ok = false;
+  std::string err;
+  fault_point("before", path);
+  {
+    auto out = OIIO::ImageOutput::create(tmp.string());
+    if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
+    // No colour-space, time or software metadata: the samples are already
+    // encoded (dataset.json states how), and identical samples must give
+    // identical files.
+    OIIO::ImageSpec spec(width, height, channels, bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16);
+    if (bits == 8) {
+      std::vector<unsigned char> px(samples.begin(), samples.end());
+      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
+    } else {
+      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT16, samples.data());
+    }
+    if (!ok) err = out->geterror();
+    ok = out->close() && ok;
   }
+  if (!ok) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string() + ": writing the image failed: " + err);
+  }
+  fault_point("during", path);  // the temporary file is complete, not yet renamed
+  rename_into_place(tmp, path);
+  fault_point("after", path);
 }
 
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {

@@ -32,7 +32,8 @@ struct SensorModelOptions {
   // Vignetting factor on the mean, from the undistorted normalised radius r
   // of the pixel centre (r^2 = x^2 + y^2 at z = 1):
   //   "none"; "cos4": cos^4(theta) = 1 / (1 + r^2)^2;
-  //   "polynomial": 1 + v[0] r^2 + v[1] r^4 + v[2] r^6.
+  //   "polynomial": max(0, 1 + v[0] r^2 + v[1] r^4 + v[2] r^6).
+  // A pixel without a preimage (beyond the valid radius) collects nothing.
   std::string vignetting = "none";
   std::array<double, 3> vignetting_poly{0, 0, 0};
 

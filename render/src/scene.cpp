@@ -58,6 +58,8 @@ void Scene::add_emitter(std::shared_ptr<Emitter> emitter) {
 }
 
 void Scene::commit() {
+  has_markers_ = false;
+  for (const auto& s : shapes_) has_markers_ = has_markers_ || s->marker != nullptr;
   rtcCommitScene(scene_);
   std::lock_guard<std::mutex> lock(embree_mutex_);
   if (embree_error_.empty() && rtcGetDeviceError(device_) != RTC_ERROR_NONE)
@@ -100,7 +102,9 @@ bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene_, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  return finish_hit(ray, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, si);
+  if (!finish_hit(ray, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, si)) return false;
+  si->footprint = ray.footprint;
+  return true;
 }
 
 bool Scene::occluded(const Ray& ray) const {

@@ -1,5 +1,6 @@
 #include "lfsim/scenes/apriltag_marker.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "lfsim/core/error.h"
@@ -40,6 +41,66 @@ double TagMarker::reflectance(double x, double y) const {
   const int col = std::min(cells_ - 1, static_cast<int>(std::floor((x + h) / printed_ * cells_)));
   const int row = std::min(cells_ - 1, static_cast<int>(std::floor((y + h) / printed_ * cells_)));
   return (*pattern_)[row * cells_ + col] ? white : black;
+}
+
+namespace {
+
+double polygon_area(const std::vector<Vec2>& p) {
+  double a = 0;
+  for (std::size_t i = 0, n = p.size(); i < n; ++i) {
+    const Vec2& u = p[i];
+    const Vec2& v = p[(i + 1) % n];
+    a += u.x() * v.y() - u.y() * v.x();
+  }
+  return 0.5 * std::abs(a);
+}
+
+// Sutherland-Hodgman against one axis-aligned half-plane: keep
+// sign * (coord(axis) - bound) <= 0.
+void clip(const std::vector<Vec2>& in, int axis, double bound, double sign, std::vector<Vec2>& out) {
+  out.clear();
+  const std::size_t n = in.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2& a = in[i];
+    const Vec2& b = in[(i + 1) % n];
+    const double da = sign * (a[axis] - bound), db = sign * (b[axis] - bound);
+    if (da <= 0) out.push_back(a);
+    if ((da < 0 && db > 0) || (da > 0 && db < 0)) out.push_back(a + (b - a) * (da / (da - db)));
+  }
+}
+
+}  // namespace
+
+double TagMarker::average_reflectance(const std::vector<Vec2>& polygon) const {
+  load();
+  const double total = polygon_area(polygon);
+  if (!(total > 0)) {
+    Vec2 c = Vec2::Zero();
+    for (const Vec2& p : polygon) c += p;
+    c /= std::max<std::size_t>(1, polygon.size());
+    return reflectance(c.x(), c.y());
+  }
+  const double h = 0.5 * printed_, cell = printed_ / cells_;
+  Vec2 lo = polygon[0], hi = polygon[0];
+  for (const Vec2& p : polygon) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const int c0 = std::max(0, static_cast<int>(std::floor((lo.x() + h) / cell)));
+  const int c1 = std::min(cells_ - 1, static_cast<int>(std::floor((hi.x() + h) / cell)));
+  const int r0 = std::max(0, static_cast<int>(std::floor((lo.y() + h) / cell)));
+  const int r1 = std::min(cells_ - 1, static_cast<int>(std::floor((hi.y() + h) / cell)));
+  double black_area = 0;
+  std::vector<Vec2> a, b;
+  for (int r = r0; r <= r1; ++r)
+    for (int c = c0; c <= c1; ++c) {
+      if ((*pattern_)[r * cells_ + c]) continue;  // white cells count with the rest
+      const double x0 = -h + c * cell, y0 = -h + r * cell;
+      clip(polygon, 0, x0, -1, a);
+      clip(a, 0, x0 + cell, 1, b);
+      clip(b, 1, y0, -1, a);
+      clip(a, 1, y0 + cell, 1, b);
+      if (b.size() >= 3) black_area += polygon_area(b);
+    }
+  const double f = std::clamp(black_area / total, 0.0, 1.0);
+  return f * black + (1 - f) * white;
 }
 
 Vec3 TagMarker::corner_world(int k) const { return T_world_tag * tag_corners(size)[k]; }

@@ -16,6 +16,22 @@ Example: <integrator type="path"><integer name="max_depth" value="8"/></integrat
 namespace lfsim::render {
 namespace {
 
+// The pixel's corner rays reflected in the mirror's tangent plane at the
+// hit (exact for flat mirrors); nullptr when a corner ray misses the plane.
+const PixelFootprint* reflect_footprint(const PixelFootprint& in, const SurfaceInteraction& si,
+                                        PixelFootprint& out) {
+  const Vec3& n = si.ng;
+  for (int k = 0; k < 4; ++k) {
+    const double denom = in.d[k].dot(n);
+    if (std::abs(denom) < 1e-12) return nullptr;
+    const double t = (si.p - in.o[k]).dot(n) / denom;
+    if (!(t > 0)) return nullptr;
+    out.o[k] = in.o[k] + t * in.d[k];
+    out.d[k] = in.d[k] - 2 * denom * n;
+  }
+  return &out;
+}
+
 class PathIntegrator final : public SamplingIntegrator {
  public:
   explicit PathIntegrator(PathParams p) : p_(p) {}
@@ -30,6 +46,7 @@ class PathIntegrator final : public SamplingIntegrator {
     double prev_pdf = 0;
     Vec3 prev_p = ray.o;
     const int max_depth = p_.max_depth;
+    PixelFootprint reflected[2];  // footprints after planar-mirror bounces (alternating)
     for (int depth = 0;; ++depth) {
       // A vertex at `depth` closes a path of depth + 1 segments.
       const bool emission_allowed = max_depth < 0 || depth < max_depth;
@@ -66,7 +83,10 @@ class PathIntegrator final : public SamplingIntegrator {
         if (sampler.get1d() >= q) break;
         beta /= q;
       }
-      ray = Ray{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
+      const PixelFootprint* fp = nullptr;
+      if (ray.footprint && bs->delta && !bs->transmission && bsdf.is_mirror_at(si))
+        fp = reflect_footprint(*ray.footprint, si, reflected[depth & 1]);
+      ray = Ray{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf, fp};
     }
     return L;
   }

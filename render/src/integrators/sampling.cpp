@@ -14,19 +14,33 @@ void SamplingIntegrator::render_tile(const Scene& scene, const Tile& tile, Image
   const Filter& filter = *sensor.film.filter;
   Sampler sampler(sensor.sampler.seed, spp);
   std::uint64_t rays = 0, nonfinite = 0, no_preimage = 0;
+  // A box filter of radius 1/2 is the pixel's area: footprints are exact.
+  const bool footprints = scene.has_markers() && filter.name() == "box" && filter.radius() == 0.5;
+  PixelFootprint fp;
   for (int y = tile.y0; y < tile.y1; ++y) {
     for (int x = tile.x0; x < tile.x1; ++x) {
       const std::uint64_t pixel = static_cast<std::uint64_t>(y) * out.width + x;
       Color sum = Color::Zero();
       int missing = 0;
+      bool have_fp = false;
+      if (footprints) {
+        static const double cx[4] = {-0.5, 0.5, 0.5, -0.5}, cy[4] = {-0.5, -0.5, 0.5, 0.5};
+        have_fp = true;
+        for (int k = 0; k < 4 && have_fp; ++k) {
+          const auto r = sensor.ray_for_pixel(Vec2(x + cx[k], y + cy[k]));
+          if (!r) have_fp = false;
+          else fp.o[k] = r->o, fp.d[k] = r->d;
+        }
+      }
       for (int s = 0; s < spp; ++s) {
         sampler.start(pixel, s);
         const Vec2 offset = filter.sample(sampler.get2d());
-        const auto ray = sensor.ray_for_pixel(Vec2(x, y) + offset);
+        auto ray = sensor.ray_for_pixel(Vec2(x, y) + offset);
         if (!ray) {
           ++missing;
           continue;
         }
+        if (have_fp) ray->footprint = &fp;
         const Color L = Li(scene, *ray, sampler, rays);
         if (!L.isFinite().all()) {
           ++nonfinite;

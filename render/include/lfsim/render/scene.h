@@ -42,6 +42,8 @@ class Scene {
   const Sensor& sensor() const { return *sensor_; }
   Sensor& sensor() { return *sensor_; }
   bool has_delta_bsdf() const;
+  // Any marker shape: camera rays then carry pixel footprints (types.h).
+  bool has_markers() const { return has_markers_; }
 
   // Integrator from the scene file (or "auto"), and the integrator name the
   // scene asked for.
@@ -68,6 +70,7 @@ class Scene {
   const Emitter* environment_ = nullptr;
   std::shared_ptr<Sensor> sensor_;
   Vec3 bmin_ = Vec3::Zero(), bmax_ = Vec3::Zero();
+  bool has_markers_ = false;
 };
 
 struct SceneOptions {

@@ -3,6 +3,8 @@
 // then recomputed in double so that ground truth and tag edges are exact.
 #pragma once
 
+#include <array>
+
 #include <cmath>
 #include <limits>
 
@@ -18,11 +20,21 @@ inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kInvPi = 1.0 / kPi;
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// The rays through a pixel's four corners, in order around the pixel. With a
+// box pixel filter a pixel integrates its footprint, so a texture that can
+// integrate over a polygon (the AprilTag marker) filters it exactly instead
+// of leaving the anti-aliasing of its edges to sampling. Carried along camera
+// rays and their planar-mirror reflections.
+struct PixelFootprint {
+  std::array<Vec3, 4> o, d;
+};
+
 struct Ray {
   Vec3 o = Vec3::Zero();
   Vec3 d = Vec3::UnitZ();  // unit length
   double tmin = 0.0;
   double tmax = kInf;
+  const PixelFootprint* footprint = nullptr;
 };
 
 // Orthonormal frame with z along n.
@@ -47,6 +59,7 @@ struct SurfaceInteraction {
   int shape_index = -1;
   int prim_index = -1;
   const Shape* shape = nullptr;
+  const PixelFootprint* footprint = nullptr;  // from the ray, when it has one
   // Offset origin for a ray leaving the surface toward `dir` (avoids
   // re-hitting the same surface in Embree's single precision).
   Vec3 spawn_origin(const Vec3& dir) const;

@@ -28,6 +28,11 @@ struct TagMarker {
   double half_extent() const;
   // Reflectance at tag-frame (x, y) (z = 0 plane, x right, y down).
   double reflectance(double x, double y) const;
+  // Exact mean reflectance over a convex polygon of the tag plane (tag-frame
+  // x, y): the area of its intersection with every cell, so a pixel's
+  // footprint is filtered exactly (box pixel filter), at any magnification.
+  // Outside the printed pattern the margin (and beyond) counts as white.
+  double average_reflectance(const std::vector<Vec2>& polygon) const;
   // Corner k of the detected quad in world coordinates (DESIGN.md order).
   Vec3 corner_world(int k) const;
 

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/json.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/renderer.h"
@@ -76,19 +77,6 @@ int run_render(const RenderArgs& a) {
   return 0;
 }
 
-int run_demo(const std::string& out_dir, int spp, int threads) {
-  fs::create_directories(out_dir);
-  RenderArgs a;
-  a.scene = "tagroom";
-  a.output = (fs::path(out_dir) / "tagroom.png").string();
-  a.spp = spp;
-  a.threads = threads;
-  std::fprintf(stderr, "lfsim demo: rendering the built-in tag room\n");
-  run_render(a);
-  std::printf("demo image: %s\n", fs::absolute(a.output).string().c_str());
-  return 0;
-}
-
 struct SimulateArgs {
   std::string rig;
   std::string output;
@@ -127,6 +115,35 @@ int run_simulate(const SimulateArgs& a) {
   sim::apply_overrides(rig, a.spp, a.integrator);
   sim::simulate(rig, o);
   if (!a.quiet) std::printf("dataset: %s\n", fs::absolute(a.output).string().c_str());
+  return 0;
+}
+
+// The demo: a small planar-grid capture of the tag room (direct lighting,
+// 4 spp: enough for the tags) and one mirror-array image (path, the rig's spp).
+int run_demo(const std::string& out_dir, int spp, int threads) {
+  fs::create_directories(out_dir);
+  struct Step {
+    const char* rig;
+    int spp;
+    const char* integrator;
+  };
+  const Step steps[] = {{"tagroom-grid", spp > 0 ? spp : 4, "direct"}, {"tagroom-mirrors", spp > 0 ? spp : 16, ""}};
+  for (const Step& st : steps) {
+    std::fprintf(stderr, "lfsim demo: simulating %s\n", st.rig);
+    sim::Rig rig = sim::load_rig(st.rig);
+    sim::apply_overrides(rig, st.spp, st.integrator);
+    sim::SimulateOptions o;
+    o.output = fs::path(out_dir) / st.rig;
+    o.threads = threads;
+    o.exports = {"colmap", "tum"};
+    sim::simulate(rig, o);
+    const Json truth = read_json_file(o.output / "truth.json");
+    int full = 0;
+    for (const auto& ob : truth["observations"])
+      full += ob["visible"] == Json::array({true, true, true, true});
+    std::printf("dataset %s: %zu views, %zu tag observations (%d with all corners visible): %s\n", st.rig,
+                truth["views"].size(), truth["observations"].size(), full, fs::absolute(o.output).string().c_str());
+  }
   return 0;
 }
 
@@ -173,10 +190,10 @@ int main(int argc, char** argv) {
   merge_cmd->add_flag("-q,--quiet", merge_quiet, "no summary");
 
   std::string demo_dir = "lfsim-demo";
-  int demo_spp = 16, demo_threads = 0;
-  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline on the built-in tag room");
+  int demo_spp = 0, demo_threads = 0;
+  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline: simulate a grid capture and a mirror-array image of the built-in tag room");
   demo_cmd->add_option("-o,--output", demo_dir, "output folder")->capture_default_str();
-  demo_cmd->add_option("--spp", demo_spp, "samples per pixel")->capture_default_str()->check(CLI::Range(1, 1 << 16));
+  demo_cmd->add_option("--spp", demo_spp, "samples per pixel (default: 4 for the grid, 16 for the mirrors)")->check(CLI::Range(1, 1 << 16));
   demo_cmd->add_option("-t,--threads", demo_threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
 
   try {

@@ -23,15 +23,7 @@ void SamplingIntegrator::render_tile(const Scene& scene, const Tile& tile, Image
       Color sum = Color::Zero();
       int missing = 0;
       bool have_fp = false;
-      if (footprints) {
-        static const double cx[4] = {-0.5, 0.5, 0.5, -0.5}, cy[4] = {-0.5, -0.5, 0.5, 0.5};
-        have_fp = true;
-        for (int k = 0; k < 4 && have_fp; ++k) {
-          const auto r = sensor.ray_for_pixel(Vec2(x + cx[k], y + cy[k]));
-          if (!r) have_fp = false;
-          else fp.o[k] = r->o, fp.d[k] = r->d;
-        }
-      }
+      if (footprints) have_fp = sensor.pixel_footprint(x, y, &fp);
       for (int s = 0; s < spp; ++s) {
         sampler.start(pixel, s);
         const Vec2 offset = filter.sample(sampler.get2d());

@@ -1,7 +1,10 @@
 #include "lfsim/render/base/sensor.h"
 
 #include <atomic>
+#include <map>
 #include <mutex>
+
+#include <tbb/parallel_for.h>
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/registry.h"
@@ -18,8 +21,22 @@ struct CameraSensor::CentreTable {
   std::vector<char> valid;
 };
 
+// Camera-frame directions through the (W + 1) x (H + 1) pixel corners.
+struct CameraSensor::CornerTable {
+  int width = 0;
+  std::vector<Vec3> dirs;
+  std::vector<char> valid;
+};
+
+struct CameraSensor::CornerState {
+  std::atomic<const CornerTable*> table{nullptr};
+  std::shared_ptr<const CornerTable> owner;
+  std::mutex mutex;
+};
+
 CameraSensor::CameraSensor(const CameraModel& model, const Rigid3& T_world_cam)
-    : model_(model), T_world_cam_(T_world_cam), centres_(std::make_shared<CentreTable>()) {
+    : model_(model), T_world_cam_(T_world_cam), centres_(std::make_shared<CentreTable>()),
+      corners_(std::make_shared<CornerState>()) {
   model_.Check();
 }
 
@@ -60,6 +77,79 @@ std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {
   r.o = T_world_cam_.translation();
   r.d = (T_world_cam_.linear() * *d_cam).normalized();
   return r;
+}
+
+bool Sensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {
+  static const double cx[4] = {-0.5, 0.5, 0.5, -0.5}, cy[4] = {-0.5, -0.5, 0.5, 0.5};
+  for (int k = 0; k < 4; ++k) {
+    const auto r = ray_for_pixel(Vec2(x + cx[k], y + cy[k]));
+    if (!r) return false;
+    fp->o[k] = r->o;
+    fp->d[k] = r->d;
+  }
+  return true;
+}
+
+namespace {
+
+using CornerKey = std::array<double, 11>;
+
+CornerKey corner_key(const CameraModel& m) {
+  return {double(m.width), double(m.height), m.fx, m.fy, m.cx, m.cy, m.dist[0], m.dist[1], m.dist[2], m.dist[3], m.dist[4]};
+}
+
+// A few recent intrinsics; a rig renders hundreds of views of one camera.
+std::shared_ptr<const CameraSensor::CornerTable> shared_corner_table(const CameraModel& m,
+                                                                     std::shared_ptr<CameraSensor::CornerTable> (*build)(const CameraModel&)) {
+  static std::mutex mutex;
+  static std::map<CornerKey, std::shared_ptr<CameraSensor::CornerTable>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  const CornerKey key = corner_key(m);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  if (cache.size() >= 4) cache.clear();
+  auto t = build(m);
+  cache[key] = t;
+  return t;
+}
+
+}  // namespace
+
+bool CameraSensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {
+  CornerState& st = *corners_;
+  const CornerTable* t = st.table.load(std::memory_order_acquire);
+  if (!t) {
+    std::lock_guard<std::mutex> lock(st.mutex);
+    t = st.table.load(std::memory_order_relaxed);
+    if (!t) {
+      st.owner = shared_corner_table(model_, [](const CameraModel& m) {
+        auto table = std::make_shared<CornerTable>();
+        table->width = m.width + 1;
+        const std::size_t n = static_cast<std::size_t>(m.width + 1) * (m.height + 1);
+        table->dirs.resize(n);
+        table->valid.resize(n);
+        tbb::parallel_for(0, m.height + 1, [&](int yy) {
+          for (int xx = 0; xx <= m.width; ++xx) {
+            const auto d = m.unproject(Vec2(xx - 0.5, yy - 0.5));
+            const std::size_t k = static_cast<std::size_t>(yy) * (m.width + 1) + xx;
+            table->valid[k] = d.has_value();
+            if (d) table->dirs[k] = *d;
+          }
+        });
+        return table;
+      });
+      t = st.owner.get();
+      st.table.store(t, std::memory_order_release);
+    }
+  }
+  static const int dx[4] = {0, 1, 1, 0}, dy[4] = {0, 0, 1, 1};
+  for (int k = 0; k < 4; ++k) {
+    const std::size_t i = static_cast<std::size_t>(y + dy[k]) * t->width + (x + dx[k]);
+    if (!t->valid[i]) return false;
+    fp->o[k] = T_world_cam_.translation();
+    fp->d[k] = T_world_cam_.linear() * t->dirs[i];
+  }
+  return true;
 }
 
 void read_film_and_sampler(const scenes::SceneNode& n, Builder& b, Sensor& sensor) {

@@ -2,6 +2,7 @@
 // pixel (row i, column j) is at (x=j, y=i).
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -36,6 +37,9 @@ class Sensor {
   virtual std::optional<Ray> ray_for_pixel_centre(int x, int y) const {
     return ray_for_pixel(Vec2(x, y));
   }
+  // The rays through the four corners of pixel (x, y) (types.h); false when
+  // a corner has no preimage.
+  virtual bool pixel_footprint(int x, int y, PixelFootprint* fp) const;
   // The pinhole + distortion model and pose, for every sensor that is one.
   virtual const CameraModel* camera_model() const { return nullptr; }
   virtual Rigid3 T_world_cam() const = 0;
@@ -53,6 +57,10 @@ class CameraSensor final : public Sensor {
   // Pixel-centre directions are unprojected once per sensor (the Newton
   // solve of a distorted model costs more than tracing the ray).
   std::optional<Ray> ray_for_pixel_centre(int x, int y) const override;
+  // Corner directions come from a table shared by every sensor with the
+  // same intrinsics (a rig's views), built once in parallel.
+  bool pixel_footprint(int x, int y, PixelFootprint* fp) const override;
+  struct CornerTable;
   const CameraModel* camera_model() const override { return &model_; }
   Rigid3 T_world_cam() const override { return T_world_cam_; }
 
@@ -62,6 +70,8 @@ class CameraSensor final : public Sensor {
   struct CentreTable;
   std::shared_ptr<CentreTable> centres_;
   void build_centre_table() const;
+  struct CornerState;
+  std::shared_ptr<CornerState> corners_;
 };
 
 }  // namespace lfsim::render

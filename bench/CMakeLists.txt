@@ -1,5 +1,5 @@
 file(GLOB LFSIM_BENCH_SOURCES CONFIGURE_DEPENDS *.cpp)
 if(LFSIM_BENCH_SOURCES)
   add_executable(lfsim_bench ${LFSIM_BENCH_SOURCES})
-  target_link_libraries(lfsim_bench PRIVATE lfsim_render lfsim_scenes lfsim_core embree TBB::tbb benchmark::benchmark)
+  target_link_libraries(lfsim_bench PRIVATE lfsim_sim lfsim_render lfsim_scenes lfsim_core embree TBB::tbb benchmark::benchmark)
 endif()

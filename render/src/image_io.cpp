@@ -69,6 +69,9 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
       OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::FLOAT);
       spec.channelnames = image.channels;
       spec.attribute("compression", "zip");
+      // OpenImageIO's EXR writer stamps the current time (capDate) unless a
+      // DateTime is given; a fixed one keeps identical images byte-identical.
+      spec.attribute("DateTime", "2000:01:01 00:00:00");
       std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
       for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -18,6 +19,8 @@ namespace lfsim::sim {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+constexpr int kMaxViews = 100000;  // counts are checked before anything is generated
+constexpr long long kMaxInt = std::numeric_limits<int>::max();
 
 std::string view_name(const std::string& capture, std::size_t i) {
   char buf[32];
@@ -39,11 +42,16 @@ Vec3 unit(const YamlValue& v) {
 }
 
 // A look-at pose whose up vector is not parallel to the viewing direction.
-Rigid3 checked_look_at(const YamlMap& m, const Vec3& position, const Vec3& target, const Vec3& up) {
+// up_key: the known key `up` came from, where an error points when it is given.
+Rigid3 checked_look_at(const YamlMap& m, const Vec3& position, const Vec3& target, const Vec3& up,
+                       const char* up_key) {
   const Vec3 dir = target - position;
   if (dir.norm() < 1e-9) m.fail("the camera position coincides with its target");
-  if (dir.normalized().cross(up.normalized()).norm() < 1e-6)
-    m.fail("the up vector is parallel to the viewing direction; choose another 'up'");
+  if (dir.normalized().cross(up.normalized()).norm() < 1e-6) {
+    const std::string msg = "the up vector is parallel to the viewing direction; choose another 'up'";
+    if (m.has(up_key)) throw InputError(m.get(up_key).where(), m.get(up_key).key() + ": " + msg);
+    m.fail(msg);
+  }
   return camera_look_at(position, target, up);
 }
 
@@ -52,8 +60,10 @@ Rigid3 checked_look_at(const YamlMap& m, const Vec3& position, const Vec3& targe
 void parse_grid(const YamlMap& p, Rig& rig) {
   p.known({"type", "rows", "columns", "spacing", "centre", "target", "up", "aim"});
   GridInfo g;
-  g.rows = static_cast<int>(p.get("rows").integer_at_least(1));
-  g.columns = static_cast<int>(p.get("columns").integer_at_least(1));
+  g.rows = p.get("rows").integer_in(1, kMaxViews);
+  g.columns = p.get("columns").integer_in(1, kMaxViews);
+  if (static_cast<long long>(g.rows) * g.columns > kMaxViews)
+    p.get("columns").fail("rows x columns at most " + std::to_string(kMaxViews) + " views");
   const YamlValue sp = p.get("spacing");
   if (sp.is_sequence()) {
     const auto v = sp.numbers();
@@ -71,7 +81,7 @@ void parse_grid(const YamlMap& p, Rig& rig) {
   g.parallel = aim == "parallel";
   // The grid plane is perpendicular to the central viewing direction; its
   // axes are the central camera's x (right) and y (down).
-  const Rigid3 T_world_centre = checked_look_at(p, centre, target, up);
+  const Rigid3 T_world_centre = checked_look_at(p, centre, target, up, "up");
   const Vec3 right = T_world_centre.linear().col(0), down = T_world_centre.linear().col(1);
   for (int r = 0; r < g.rows; ++r)
     for (int c = 0; c < g.columns; ++c) {
@@ -80,7 +90,7 @@ void parse_grid(const YamlMap& p, Rig& rig) {
                        (r - 0.5 * (g.rows - 1)) * g.spacing_y * down;
       v.T_world_cam = T_world_centre;
       v.T_world_cam.translation() = pos;
-      if (!g.parallel) v.T_world_cam = checked_look_at(p, pos, target, up);
+      if (!g.parallel) v.T_world_cam = checked_look_at(p, pos, target, up, "up");
       v.grid_row = r;
       v.grid_column = c;
       rig.views.push_back(v);
@@ -113,7 +123,7 @@ void parse_orbit(const YamlMap& p, Rig& rig) {
   p.known({"type", "target", "radius", "views", "elevation_deg", "azimuth_deg", "roll_deg", "axis", "front"});
   const Vec3 target = p.get("target").vec3();
   const double radius = p.get("radius").positive();
-  const int n = static_cast<int>(p.get("views").integer_at_least(1));
+  const int n = p.get("views").integer_in(1, kMaxViews);
   const Vec3 axis = p.has("axis") ? unit(p.get("axis")) : Vec3::UnitY();
   const Vec3 front = p.has("front") ? unit(p.get("front")) : Vec3::UnitZ();
   const auto [az0, az1] = range(p, "azimuth_deg", {-30, 30});
@@ -126,7 +136,7 @@ void parse_orbit(const YamlMap& p, Rig& rig) {
     const double az = (az0 + f * (az1 - az0)) * kDeg, el = (el0 + f * (el1 - el0)) * kDeg;
     const Vec3 pos = target + radius * (std::cos(el) * (std::cos(az) * a + std::sin(az) * b) + std::sin(el) * axis);
     View v;
-    v.T_world_cam = rolled(checked_look_at(p, pos, target, axis), (roll0 + f * (roll1 - roll0)) * kDeg);
+    v.T_world_cam = rolled(checked_look_at(p, pos, target, axis, "axis"), (roll0 + f * (roll1 - roll0)) * kDeg);
     rig.views.push_back(v);
   }
 }
@@ -139,8 +149,10 @@ void parse_cap(const YamlMap& p, Rig& rig) {
   const Vec3 front = p.has("front") ? unit(p.get("front")) : Vec3::UnitY();
   const double half = p.get("half_angle_deg").positive();
   if (half >= 90) p.get("half_angle_deg").fail("a half angle below 90 degrees");
-  const int rings = static_cast<int>(p.get("rings").integer_at_least(1));
-  const int per_ring = static_cast<int>(p.get("views_per_ring").integer_at_least(1));
+  const int rings = p.get("rings").integer_in(1, kMaxViews);
+  const int per_ring = p.get("views_per_ring").integer_in(1, kMaxViews);
+  if (1 + static_cast<long long>(rings) * per_ring > kMaxViews)
+    p.get("views_per_ring").fail("1 + rings x views_per_ring at most " + std::to_string(kMaxViews) + " views");
   const double roll = p.number("roll_deg", 0) * kDeg;
   const auto [a, b] = basis_around(axis, front);
   // Up for look-at: the cap's front direction, never parallel to a view.
@@ -165,7 +177,7 @@ void parse_cap(const YamlMap& p, Rig& rig) {
 void parse_line(const YamlMap& p, Rig& rig) {
   p.known({"type", "start", "end", "views", "target", "direction", "up"});
   const Vec3 start = p.get("start").vec3(), end = p.get("end").vec3();
-  const int n = static_cast<int>(p.get("views").integer_at_least(1));
+  const int n = p.get("views").integer_in(1, kMaxViews);
   const Vec3 up = p.has("up") ? unit(p.get("up")) : Vec3::UnitY();
   const bool has_target = p.has("target");
   if (has_target == p.has("direction")) p.fail("give exactly one of 'target' (a point) or 'direction'");
@@ -174,7 +186,7 @@ void parse_line(const YamlMap& p, Rig& rig) {
     const Vec3 pos = start + f * (end - start);
     const Vec3 target = has_target ? p.get("target").vec3() : pos + unit(p.get("direction"));
     View v;
-    v.T_world_cam = checked_look_at(p, pos, target, up);
+    v.T_world_cam = checked_look_at(p, pos, target, up, "up");
     rig.views.push_back(v);
   }
 }
@@ -191,12 +203,15 @@ Rigid3 parse_pose(const YamlMap& m) {
   const Vec3 pos = m.get("position").vec3();
   const Vec3 target = m.get("target").vec3();
   const Vec3 up = m.has("up") ? unit(m.get("up")) : Vec3::UnitY();
-  return rolled(checked_look_at(m, pos, target, up), m.number("roll_deg", 0) * kDeg);
+  return rolled(checked_look_at(m, pos, target, up, "up"), m.number("roll_deg", 0) * kDeg);
 }
 
 void parse_poses(const YamlMap& p, Rig& rig) {
   p.known({"type", "poses"});
-  for (const auto& item : p.get("poses").items()) {
+  const YamlValue poses = p.get("poses");
+  if (poses.is_sequence() && poses.node().size() == 0)
+    throw InputError(poses.where(), "path.poses: the list is empty; the path has no views");
+  for (const auto& item : poses.items()) {
     const YamlMap m = item.map();
     View v;
     v.T_world_cam = parse_pose(m);
@@ -211,7 +226,7 @@ void parse_tum(const YamlMap& p, Rig& rig) {
   const YamlValue fv = p.get("file");
   std::filesystem::path file = fv.string();
   if (file.is_relative()) file = rig.file.parent_path() / file;
-  const int every = static_cast<int>(p.has("every") ? p.get("every").integer_at_least(1) : 1);
+  const int every = p.has("every") ? p.get("every").integer_in(1, kMaxInt) : 1;
   const long long max_views = p.has("max_views") ? p.get("max_views").integer_at_least(1) : -1;
   std::ifstream in(file);
   if (!in) throw InputError(fv.where(), "path.file: cannot open the TUM trajectory '" + file.string() + "'");
@@ -238,6 +253,8 @@ void parse_tum(const YamlMap& p, Rig& rig) {
     v.time_s = t;
     rig.views.push_back(v);
   }
+  if (rig.views.empty())
+    throw InputError(fv.where(), "path.file: the TUM trajectory '" + file.string() + "' has no poses; the path has no views");
   for (std::size_t i = 1; i < rig.views.size(); ++i)
     if (!(rig.views[i].time_s > rig.views[i - 1].time_s))
       throw InputError(fv.where(), "path.file: timestamps of '" + file.string() + "' must increase");
@@ -249,8 +266,10 @@ MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
   m.known({"rows", "columns", "facet_size", "gap", "centre", "facing", "up", "tilt", "target", "tilts_deg",
            "reflectance"});
   MirrorArray a;
-  a.rows = static_cast<int>(m.get("rows").integer_at_least(1));
-  a.columns = static_cast<int>(m.get("columns").integer_at_least(1));
+  a.rows = m.get("rows").integer_in(1, kMaxViews);
+  a.columns = m.get("columns").integer_in(1, kMaxViews);
+  if (static_cast<long long>(a.rows) * a.columns > kMaxViews)
+    m.get("columns").fail("rows x columns at most " + std::to_string(kMaxViews) + " facets");
   const YamlValue fs = m.get("facet_size");
   if (fs.is_sequence()) {
     const auto v = fs.numbers();
@@ -274,7 +293,11 @@ MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
     if ((cam - centre).norm() < 1e-9) m.fail("the array centre coincides with the camera");
     n0 = (cam - centre).normalized();
   }
-  if ((cam - centre).dot(n0) <= 0) m.fail("the camera is behind the mirror array (its reflecting side faces away)");
+  if ((cam - centre).dot(n0) <= 0) {
+    const std::string msg = "the camera is behind the mirror array (its reflecting side faces away)";
+    if (m.has("facing")) throw InputError(m.get("facing").where(), "mirrors.facing: " + msg);
+    m.fail(msg);
+  }
   Vec3 up = m.has("up") ? unit(m.get("up")) : Vec3::UnitY();
   up -= up.dot(n0) * n0;
   if (up.norm() < 1e-6) m.fail("'up' is parallel to the array's normal");
@@ -339,7 +362,7 @@ SensorModelOptions parse_sensor(const YamlMap& m) {
   s.full_well_e = m.number("full_well_e", s.full_well_e);
   s.shot_noise = m.boolean("shot_noise", s.shot_noise);
   s.read_noise_e = m.number("read_noise_e", s.read_noise_e);
-  s.adc_bits = static_cast<int>(m.integer("adc_bits", s.adc_bits));
+  if (m.has("adc_bits")) s.adc_bits = m.get("adc_bits").integer_in(1, 16);
   s.gain_e_per_dn = m.number("gain_e_per_dn", s.gain_e_per_dn);
   s.black_level_dn = m.number("black_level_dn", s.black_level_dn);
   if (m.has("vignetting")) {
@@ -356,7 +379,12 @@ SensorModelOptions parse_sensor(const YamlMap& m) {
   try {
     s.Check("sensor");
   } catch (const InputError& e) {
-    throw InputError(m.where(), e.detail());
+    // Point at the key the message names ("sensor.<key>: ..."), else the section.
+    const std::string& msg = e.detail();
+    std::string key;
+    if (msg.rfind("sensor.", 0) == 0) key = msg.substr(7, msg.find_first_of(":[", 7) - 7);
+    if (key == "vignetting_poly") key = "vignetting";
+    throw InputError(!key.empty() && m.has(key) ? m.get(key).where() : m.where(), msg);
   }
   return s;
 }
@@ -364,8 +392,8 @@ SensorModelOptions parse_sensor(const YamlMap& m) {
 CameraModel parse_camera(const YamlMap& m) {
   m.known({"width", "height", "fx", "fy", "cx", "cy", "dist", "exposure_s"});
   CameraModel c;
-  c.width = static_cast<int>(m.get("width").integer_at_least(1));
-  c.height = static_cast<int>(m.get("height").integer_at_least(1));
+  c.width = m.get("width").integer_in(1, kMaxInt);
+  c.height = m.get("height").integer_in(1, kMaxInt);
   c.fx = m.get("fx").positive();
   c.fy = m.get("fy").positive();
   c.cx = m.number("cx", 0.5 * c.width - 0.5);
@@ -499,7 +527,7 @@ Rig load_rig(const std::string& rig_argument) {
   if (root.has("render")) {
     const YamlMap r = root.get("render").map();
     r.known({"spp", "integrator", "seed"});
-    if (r.has("spp")) rig.render.spp = static_cast<int>(r.get("spp").integer_at_least(1));
+    if (r.has("spp")) rig.render.spp = r.get("spp").integer_in(1, kMaxInt);
     rig.render.integrator = r.string("integrator", "");
     if (r.has("seed")) rig.render.seed = static_cast<std::uint64_t>(r.get("seed").integer_at_least(0));
     r.check_all_read();
@@ -527,8 +555,9 @@ Rig load_rig(const std::string& rig_argument) {
     if (im.has("encoding")) rig.images.encoding = im.get("encoding").one_of({"srgb", "linear"});
     if (im.has("bits")) {
       const YamlValue b = im.get("bits");
-      rig.images.bits = static_cast<int>(b.integer());
-      if (rig.images.bits != 8 && rig.images.bits != 16) b.fail("8 or 16");
+      const long long bits = b.integer();
+      if (bits != 8 && bits != 16) b.fail("8 or 16");
+      rig.images.bits = static_cast<int>(bits);
     }
     im.check_all_read();
   }
@@ -543,9 +572,10 @@ Rig load_rig(const std::string& rig_argument) {
     const YamlMap mb = root.get("motion_blur").map();
     mb.known({"steps"});
     rig.motion_blur.enabled = true;
-    rig.motion_blur.steps = static_cast<int>(mb.has("steps") ? mb.get("steps").integer_at_least(2) : 8);
+    rig.motion_blur.steps = mb.has("steps") ? mb.get("steps").integer_in(2, kMaxInt) : 8;
     mb.check_all_read();
-    if (rig.capture == "array") root.get("motion_blur").fail("no motion blur for a simultaneous camera array (nothing moves)");
+    if (rig.capture == "array")
+      throw InputError(mb.where(), "motion_blur: no motion blur for a simultaneous camera array (nothing moves)");
   }
 
   // Path.
@@ -566,7 +596,7 @@ Rig load_rig(const std::string& rig_argument) {
     else if (rig.capture == "array") rig.views[i].time_s = 0.0;
   }
   if (rig.motion_blur.enabled && rig.views.size() < 2)
-    root.get("motion_blur").fail("motion blur needs a moving camera: a path of at least 2 views");
+    throw InputError(root.get("motion_blur").where(), "motion_blur: needs a moving camera: a path of at least 2 views");
 
   if (root.has("mirrors")) {
     const YamlMap m = root.get("mirrors").map();
@@ -589,13 +619,25 @@ Rig load_rig(const std::string& rig_argument) {
               "capture", "motion_blur", "path", "mirrors", "aov", "exports", "dataset"});
   root.check_all_read();
   if (!rig.sensor.enabled && rig.images.encoding == "linear" && rig.images.bits == 8)
-    root.get("images").fail("linear 8-bit images lose most of the dark range; use bits: 16 for linear");
+    throw InputError(root.get("images").where(),
+                     "images: linear 8-bit images lose most of the dark range; use bits: 16 for linear");
 
   // Fingerprint: the rig and scene bytes and the version.
   Hasher h;
   h.add_file(rig.file);
   h.add_file(rig.scene_path);
   for (const auto& [k, v] : rig.defines) h.add(k + "=" + v);
+  // The poses too: a TUM trajectory file is outside the rig file.
+  for (const View& v : rig.views) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v.time_s);
+    h.add(v.name + "@" + buf);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) {
+        std::snprintf(buf, sizeof buf, "%.17g", v.T_world_cam.matrix()(r, c));
+        h.add(buf);
+      }
+  }
   h.add(LFSIM_VERSION);
   rig.fingerprint = h.hex();
   return rig;

@@ -1,7 +1,10 @@
 #include "yaml_reader.h"
 
+#include <cerrno>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <sstream>
 
 namespace lfsim::sim {
@@ -54,8 +57,9 @@ long long YamlValue::integer() const {
   if (!node_.IsScalar()) fail("an integer");
   const std::string s = node_.Scalar();
   char* end = nullptr;
+  errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || end != s.c_str() + s.size()) fail("an integer");
+  if (s.empty() || end != s.c_str() + s.size() || errno == ERANGE) fail("an integer");
   return v;
 }
 
@@ -63,6 +67,15 @@ long long YamlValue::integer_at_least(long long lo) const {
   const long long v = integer();
   if (v < lo) fail("an integer >= " + std::to_string(lo));
   return v;
+}
+
+int YamlValue::integer_in(long long lo, long long hi) const {
+  const long long v = integer();
+  const std::string range = "an integer in " + std::to_string(lo) + ".." + std::to_string(hi);
+  // Name only the bound that matters to the user.
+  if (v < lo) fail(hi >= std::numeric_limits<int>::max() ? "an integer >= " + std::to_string(lo) : range);
+  if (v > hi || v > std::numeric_limits<int>::max()) fail(range);
+  return static_cast<int>(v);
 }
 
 bool YamlValue::boolean() const {
@@ -158,6 +171,15 @@ void YamlMap::fail(const std::string& message) const {
 }
 
 void YamlMap::check_all_read() const {
+  // yaml-cpp keeps duplicate keys and lookups see only the first.
+  std::map<std::string, int> first_line;
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    const SourceLocation loc = mark_location(file_, it->first.Mark());
+    const auto [prev, fresh] = first_line.emplace(it->first.Scalar(), loc.line);
+    if (!fresh)
+      throw InputError(loc, (path_.empty() ? std::string("rig") : path_) + ": '" + it->first.Scalar() +
+                                "' given twice (first on line " + std::to_string(prev->second) + ")");
+  }
   for (auto it = node_.begin(); it != node_.end(); ++it) {
     const std::string key = it->first.Scalar();
     if (asked_.count(key)) continue;

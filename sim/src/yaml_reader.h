@@ -29,6 +29,8 @@ class YamlValue {
   double non_negative() const;
   long long integer() const;
   long long integer_at_least(long long lo) const;
+  // An integer in [lo, hi], safe to narrow (no silent wrap-around).
+  int integer_in(long long lo, long long hi) const;
   bool boolean() const;
   std::string string() const;
   std::string one_of(const std::vector<std::string>& choices) const;

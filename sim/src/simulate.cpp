@@ -100,16 +100,32 @@ class ViewProgress {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
-// Leftover temporary files of killed writers (".<name>.tmp<pid>...").
-void remove_temporaries(const fs::path& dir) {
+// Temporary files of atomic writers (".<name>.tmp<pid>...").
+bool is_temporary(const fs::path& p) {
   static const std::regex tmp(R"(^\..+\.tmp[0-9]+(\.[a-z]+)?$)");
+  return std::regex_match(p.filename().string(), tmp);
+}
+
+// Leftover temporary files of killed writers.
+void remove_temporaries(const fs::path& dir) {
   if (!fs::is_directory(dir)) return;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file() && std::regex_match(e.path().filename().string(), tmp)) {
+    if (e.is_regular_file() && is_temporary(e.path())) {
       std::error_code ec;
       fs::remove(e.path(), ec);
     }
   }
+}
+
+// A run killed before its state file was in place leaves nothing but
+// .lfsim-partial (empty folders, a temporary file): the folder is still new.
+bool unstarted(const fs::path& out) {
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().filename() != kPartial) return false;
+  if (!fs::is_directory(out / kPartial)) return false;
+  for (const auto& e : fs::recursive_directory_iterator(out / kPartial))
+    if (e.is_regular_file() && !is_temporary(e.path())) return false;
+  return true;
 }
 
 void copy_atomic(const fs::path& from, const fs::path& to) {
@@ -424,6 +440,14 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     if (fp != rig.fingerprint)
       throw InputError(out.string() + ": holds a finished dataset of another rig (or another lfsim version); "
                        "choose another -o or remove it");
+    if (sharded && (j.value("shard", 0) != options.shard || j.value("shard_count", 0) != options.shard_count))
+      throw InputError(out.string() + ": holds finished shard " + std::to_string(j.value("shard", 0)) + "/" +
+                       std::to_string(j.value("shard_count", 0)) + ", not " + std::to_string(options.shard) + "/" +
+                       std::to_string(options.shard_count) + "; choose another -o");
+    // A run killed after its manifest, before its cleanup, left these.
+    std::error_code ec;
+    fs::remove_all(out / kPartial, ec);
+    remove_temporaries(out);
     if (!options.quiet) std::fprintf(stderr, "%s: already finished; nothing to render\n", out.string().c_str());
     report.complete = true;
     return report;
@@ -432,14 +456,16 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     if (read_file(state) != state_text)
       throw InputError(out.string() + ": holds a partial run of another rig or shard (" + state.string() +
                        "); rerun that command, or choose another -o");
-  } else if (fs::exists(out) && !fs::is_empty(out)) {
+  } else if (fs::exists(out) && !fs::is_empty(out) && !unstarted(out)) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }
+  // The state file first: until it exists, the folder holds nothing else.
+  fs::create_directories(out / kPartial);
+  if (!fs::exists(state)) write_file_atomic(state, state_text);
   fs::create_directories(out / kPartial / "log");
   fs::create_directories(out / "images");
   if (rig.aov) fs::create_directories(out / "aov");
-  if (!fs::exists(state)) write_file_atomic(state, state_text);
   remove_temporaries(out);
   report.setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
 

@@ -1,0 +1,630 @@
+// Crash safety, resume and sharding of `lfsim simulate` / `lfsim merge`
+// (sim/simulate.h), through the command line: the finished dataset must be
+// byte-identical (every file but log.json) to an uninterrupted run, whether the
+// run was killed at any fault point (LFSIM_FAULT_AT, core/fault.h) or at a
+// random moment (SIGKILL), split into shards and merged, or run with another
+// thread count. Tiny rigs keep every run well under a second of rendering.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "lfsim/core/json.h"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using lfsim::Json;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void spit(const fs::path& p, const std::string& s) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out << s;
+}
+
+// ---- running lfsim -------------------------------------------------------------
+
+struct Result {
+  int code = -1;  // exit code, or 128 + signal
+  std::string err;
+};
+
+int exit_code(int status) {
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+// Starts `lfsim ARGS` (no shell) with stdout discarded and stderr into
+// `err`; `env` entries are added to this process's environment, from which
+// every LFSIM_FAULT_* variable is removed so that only the test decides.
+pid_t start(const std::vector<std::string>& args, const std::vector<std::string>& env, const fs::path& err) {
+  std::vector<std::string> storage = {LFSIM_BINARY};
+  storage.insert(storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& s : storage) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> env_storage;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "LFSIM_FAULT_", 12) != 0) env_storage.emplace_back(*e);
+  env_storage.insert(env_storage.end(), env.begin(), env.end());
+  std::vector<char*> envp;
+  for (std::string& s : env_storage) envp.push_back(s.data());
+  envp.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
+    return -1;
+  }
+  return pid;
+}
+
+fs::path g_stderr_file;  // set by the fixture
+
+Result run(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
+  Result r;
+  const pid_t pid = start(args, env, g_stderr_file);
+  if (pid < 0) return r;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  r.code = exit_code(status);
+  r.err = slurp(g_stderr_file);
+  return r;
+}
+
+std::string command(const std::vector<std::string>& args) {
+  std::string s = "lfsim";
+  for (const auto& a : args) s += " " + a;
+  return s;
+}
+
+// ---- dataset folders -----------------------------------------------------------
+
+// The temporary names of atomic writers (".<name>.tmp<pid>[.ext]"), as simulate
+// cleans them up.
+bool is_temporary(const fs::path& p) {
+  static const std::regex tmp(R"(^\..+\.tmp[0-9]+(\.[a-z]+)?$)");
+  return std::regex_match(p.filename().string(), tmp);
+}
+
+using Snapshot = std::map<std::string, std::string>;
+
+// An EXR with its capDate attribute (the write time OpenImageIO stamps unless
+// the writer sets DateTime) blanked: to say why two EXRs differ.
+std::string without_capdate(std::string b) {
+  static const std::string key("capDate\0string\0", 15);
+  const auto at = b.find(key);
+  if (at == std::string::npos || at + key.size() + 4 > b.size()) return b;
+  std::uint32_t n = 0;
+  std::memcpy(&n, b.data() + at + key.size(), 4);  // little-endian size, then the value
+  const std::size_t from = at + key.size() + 4;
+  if (from + n <= b.size()) b.replace(from, n, n, '0');
+  return b;
+}
+
+// Every entry below `dir` (relative path -> bytes; folders as "name/" -> "").
+// Hidden files and folders are included: a leftover must show up.
+Snapshot snapshot(const fs::path& dir, bool with_log) {
+  Snapshot files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string rel = fs::relative(e.path(), dir).generic_string();
+    if (!with_log && rel == "log.json") continue;
+    if (e.is_directory()) files[rel + "/"] = "";
+    else files[rel] = slurp(e.path());
+  }
+  return files;
+}
+
+// Equality of two snapshots, naming missing, extra and differing files.
+testing::AssertionResult same_snapshot(const Snapshot& fa, const Snapshot& fb) {
+  std::string missing, extra, differ;
+  for (const auto& [k, v] : fa) {
+    const auto it = fb.find(k);
+    if (it == fb.end()) missing += " " + k;
+    else if (it->second != v) {
+      differ += " " + k;
+      if (k.size() > 4 && k.compare(k.size() - 4, 4, ".exr") == 0 && without_capdate(v) == without_capdate(it->second))
+        differ += " (only its capDate timestamp)";
+    }
+  }
+  for (const auto& [k, v] : fb)
+    if (!fa.count(k)) extra += " " + k;
+  if (missing.empty() && extra.empty() && differ.empty()) return testing::AssertionSuccess();
+  auto f = testing::AssertionFailure();
+  if (!missing.empty()) f << "\n  missing:" << missing;
+  if (!extra.empty()) f << "\n  extra:" << extra;
+  if (!differ.empty()) f << "\n  different bytes:" << differ;
+  return f;
+}
+
+// Byte-for-byte equality of two folders (log.json aside unless with_log).
+testing::AssertionResult same_files(const fs::path& a, const fs::path& b, bool with_log = false) {
+  if (!fs::is_directory(a) || !fs::is_directory(b))
+    return testing::AssertionFailure() << a << " or " << b << " is no folder";
+  const auto r = same_snapshot(snapshot(a, with_log), snapshot(b, with_log));
+  if (r) return r;
+  return testing::AssertionFailure() << b << " differs from " << a << ":" << r.message();
+}
+
+bool complete_png(const std::string& b) {
+  static const std::string sig("\x89PNG\r\n\x1a\n", 8);
+  static const std::string iend("\0\0\0\0IEND\xae\x42\x60\x82", 12);
+  return b.size() > sig.size() + iend.size() && b.compare(0, sig.size(), sig) == 0 &&
+         b.compare(b.size() - iend.size(), iend.size(), iend) == 0;
+}
+
+bool exr_header(const std::string& b) { return b.size() > 8 && b.compare(0, 4, std::string("\x76\x2f\x31\x01", 4)) == 0; }
+
+// What a killed run may leave: no file under its real name is truncated (the
+// renames are atomic), and a dataset.json lists only complete images.
+testing::AssertionResult consistent(const fs::path& out) {
+  if (!fs::exists(out)) return testing::AssertionSuccess();
+  std::string bad;
+  for (const auto& e : fs::recursive_directory_iterator(out)) {
+    if (!e.is_regular_file() || is_temporary(e.path())) continue;
+    const std::string rel = fs::relative(e.path(), out).generic_string();
+    const std::string bytes = slurp(e.path());
+    const std::string ext = e.path().extension().string();
+    if (ext == ".png" && !complete_png(bytes)) bad += "\n  truncated PNG: " + rel;
+    if (ext == ".exr" && !exr_header(bytes)) bad += "\n  not an EXR: " + rel;
+    if (ext == ".json" && !Json::accept(bytes)) bad += "\n  truncated JSON: " + rel;
+  }
+  if (fs::exists(out / "dataset.json")) {
+    try {
+      const Json d = Json::parse(slurp(out / "dataset.json"));
+      for (const auto& v : d.at("views")) {
+        const fs::path img = out / v.at("image").get<std::string>();
+        if (!fs::exists(img) || !complete_png(slurp(img)))
+          bad += "\n  dataset.json lists a missing or partial image: " + v.at("image").get<std::string>();
+      }
+    } catch (const std::exception& ex) {
+      bad += std::string("\n  dataset.json: ") + ex.what();
+    }
+  }
+  if (bad.empty()) return testing::AssertionSuccess();
+  return testing::AssertionFailure() << out << ":" << bad;
+}
+
+// View log entries a killed run left (views that count as done).
+int views_done(const fs::path& out) {
+  const fs::path dir = out / ".lfsim-partial" / "log";
+  if (!fs::is_directory(dir)) return 0;
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && !is_temporary(e.path()) && e.path().extension() == ".json") ++n;
+  return n;
+}
+
+// "(… in this shard, K already done)" and "N views rendered" on stderr
+// (-1 when absent).
+int already_done(const std::string& err) {
+  std::smatch m;
+  static const std::regex re(R"(in this shard, ([0-9]+) already done\))");
+  return std::regex_search(err, m, re) ? std::stoi(m[1]) : -1;
+}
+int views_rendered(const std::string& err) {
+  std::smatch m;
+  static const std::regex re(R"(: ([0-9]+) views rendered in )");
+  return std::regex_search(err, m, re) ? std::stoi(m[1]) : -1;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---- rigs ----------------------------------------------------------------------
+
+std::string rig_yaml(int rows, int columns, int width, int height, double f, int spp, int seed) {
+  std::ostringstream y;
+  y << "# resume test rig: " << rows << "x" << columns << " grid in the tag room\n"
+    << "scene: tagroom\n"
+    << "camera: {width: " << width << ", height: " << height << ", fx: " << f << ", fy: " << f
+    << ", dist: [-0.05, 0.01, 0, 0, 0]}\n"
+    << "render: {spp: " << spp << ", integrator: direct, seed: " << seed << "}\n"
+    << "path:\n"
+    << "  type: grid\n"
+    << "  rows: " << rows << "\n"
+    << "  columns: " << columns << "\n"
+    << "  spacing: 0.1\n"
+    << "  centre: [0, 1.45, 1.35]\n"
+    << "  target: [0, 0.95, -0.6]\n"
+    << "  up: [0, 1, 0]\n"
+    << "aov: true\n"
+    << "exports: [colmap, tum]\n";
+  return y.str();
+}
+
+constexpr int kViews = 6;       // the small rig: 2x3
+constexpr int kKillViews = 9;   // the kill-loop rig: 3x3
+
+class ResumeShard : public testing::Test {
+ protected:
+  static fs::path root_, rig_, rig_other_, rig_kill_, ref_;
+
+  static void SetUpTestSuite() {
+    root_ = fs::temp_directory_path() / ("lfsim-resume-shard-" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    g_stderr_file = root_ / "stderr.txt";
+    rig_ = root_ / "rig.yaml";
+    rig_other_ = root_ / "rig-seed6.yaml";
+    rig_kill_ = root_ / "rig-kill.yaml";
+    spit(rig_, rig_yaml(2, 3, 96, 72, 70, 2, 5));
+    spit(rig_other_, rig_yaml(2, 3, 96, 72, 70, 2, 6));
+    spit(rig_kill_, rig_yaml(3, 3, 160, 120, 116, 4, 5));
+  }
+  static void TearDownTestSuite() {
+    if (testing::UnitTest::GetInstance()->Failed()) {
+      std::printf("kept %s for inspection\n", root_.c_str());
+    } else {
+      std::error_code ec;
+      fs::remove_all(root_, ec);
+    }
+  }
+
+  static fs::path dir(const std::string& name) {
+    const fs::path p = root_ / name;
+    fs::remove_all(p);
+    return p;
+  }
+
+  static std::vector<std::string> simulate_args(const fs::path& rig, const fs::path& out, bool quiet = true) {
+    std::vector<std::string> a = {"simulate", rig.string(), "-o", out.string()};
+    if (quiet) a.push_back("-q");
+    return a;
+  }
+
+  // The uninterrupted run of the small rig, made once.
+  static const fs::path& reference() {
+    if (ref_.empty()) {
+      const fs::path out = dir("ref");
+      const auto t0 = std::chrono::steady_clock::now();
+      const Result r = run(simulate_args(rig_, out));
+      std::printf("reference: %.2f s\n", seconds_since(t0));
+      EXPECT_EQ(r.code, 0) << r.err;
+      ref_ = out;
+    }
+    return ref_;
+  }
+};
+fs::path ResumeShard::root_, ResumeShard::rig_, ResumeShard::rig_other_, ResumeShard::rig_kill_,
+    ResumeShard::ref_;
+
+// 1. The reference holds exactly the dataset's files: nothing hidden is left.
+TEST_F(ResumeShard, ReferenceHoldsExactlyTheDataset) {
+  const fs::path& ref = reference();
+  std::set<std::string> files;
+  for (const auto& [k, v] : snapshot(ref, true)) files.insert(k);
+  std::set<std::string> expected = {"dataset.json", "truth.json", "log.json", "images/", "aov/"};
+  for (int i = 0; i < kViews; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%03d", i);
+    expected.insert("images/" + std::string(name) + ".png");
+    expected.insert("aov/" + std::string(name) + ".exr");
+  }
+  // Exports: whatever they write, but only below export/.
+  for (const auto& f : files)
+    if (f.rfind("export/", 0) == 0) expected.insert(f);
+  EXPECT_TRUE(files.count("export/")) << "no exports written";
+  std::string diff;
+  for (const auto& f : files)
+    if (!expected.count(f)) diff += " extra:" + f;
+  for (const auto& f : expected)
+    if (!files.count(f)) diff += " missing:" + f;
+  EXPECT_TRUE(diff.empty()) << diff;
+  EXPECT_TRUE(consistent(ref));
+  const Json d = Json::parse(slurp(ref / "dataset.json"));
+  EXPECT_EQ(d["views"].size(), static_cast<std::size_t>(kViews));
+  const Json log = Json::parse(slurp(ref / "log.json"));
+  EXPECT_EQ(log["views"].size(), static_cast<std::size_t>(kViews));
+}
+
+// 2. A fault at every point, then the same command again: the result equals
+// the reference, and the killed folder was consistent.
+TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path& ref = reference();
+
+  // Count the points of one uninterrupted run.
+  const fs::path traced = dir("fault-trace");
+  const Result trace = run(simulate_args(rig_, traced), {"LFSIM_FAULT_TRACE=1"});
+  ASSERT_EQ(trace.code, 0) << trace.err;
+  EXPECT_TRUE(same_files(ref, traced));
+  static const std::regex point(R"(^fault point ([0-9]+): (before|during|after) (.+)$)");
+  static const std::regex view_number("view_[0-9]+"), view_index("view_([0-9]+)");
+  std::vector<std::string> labels;                       // per point: "stage kind"
+  std::vector<int> point_view;                           // per point: the view it writes, or -1
+  std::map<std::string, std::map<std::string, int>> stages;  // kind -> stage -> count
+  std::istringstream lines(trace.err);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch m;
+    if (!std::regex_match(line, m, point)) continue;
+    EXPECT_EQ(std::stoul(m[1]), labels.size() + 1) << line;
+    const std::string rel =
+        std::regex_replace(fs::path(m[3].str()).lexically_relative(traced).generic_string(), view_number, "view_*");
+    stages[rel][m[2]]++;
+    labels.push_back(m[2].str() + " " + rel);
+    std::smatch v;
+    const std::string file = m[3].str();
+    point_view.push_back(std::regex_search(file, v, view_index) ? std::stoi(v[1]) : -1);
+  }
+  const int N = static_cast<int>(labels.size());
+  ASSERT_GT(N, 0) << "no fault points traced:\n" << trace.err;
+  std::printf("%d fault points:\n", N);
+  for (const auto& [kind, st] : stages) {
+    std::printf("  %-36s", kind.c_str());
+    for (const char* s : {"before", "during", "after"}) {
+      const auto it = st.find(s);
+      std::printf(" %s x%d", s, it == st.end() ? 0 : it->second);
+    }
+    std::printf("\n");
+  }
+  for (const char* kind : {"images/view_*.png", "aov/view_*.exr", ".lfsim-partial/log/view_*.json",
+                           ".lfsim-partial/state.json", "truth.json", "log.json", "dataset.json"}) {
+    ASSERT_TRUE(stages.count(kind)) << "no fault points for " << kind;
+    for (const char* s : {"before", "during", "after"}) EXPECT_GT(stages[kind][s], 0) << kind << " " << s;
+  }
+  bool exports = false;
+  for (const auto& [kind, st] : stages) exports = exports || kind.rfind("export/", 0) == 0;
+  EXPECT_TRUE(exports) << "no fault points for the exports";
+
+  // Every process start costs ~0.5 s of dynamic linking alone, so by default
+  // the points of the middle views are left out: they repeat those of the
+  // first and the last view. LFSIM_TEST_ALL_FAULT_POINTS=1 tests all of them.
+  const bool all = std::getenv("LFSIM_TEST_ALL_FAULT_POINTS") != nullptr;
+  int tested = 0;
+  const fs::path out = root_ / "fault";
+  for (int n = 1; n <= N; ++n) {
+    const int view = point_view[n - 1];
+    if (!all && view > 0 && view < kViews - 1) continue;
+    ++tested;
+    SCOPED_TRACE("LFSIM_FAULT_AT=" + std::to_string(n) + " (" + labels[n - 1] + ")");
+    fs::remove_all(out);
+    const Result killed = run(simulate_args(rig_, out), {"LFSIM_FAULT_AT=" + std::to_string(n)});
+    ASSERT_EQ(killed.code, 137) << killed.err;
+    EXPECT_TRUE(consistent(out));
+    const bool was_finished = fs::exists(out / "dataset.json");
+    const int done = views_done(out);
+    // Without -q, which changes no file, to read what the rerun did.
+    const Result again = run(simulate_args(rig_, out, false));
+    ASSERT_EQ(again.code, 0) << again.err;
+    if (was_finished) {
+      EXPECT_NE(again.err.find("already finished"), std::string::npos) << again.err;
+    } else {
+      EXPECT_EQ(already_done(again.err), done) << again.err;
+      EXPECT_EQ(views_rendered(again.err), kViews - done) << again.err;
+    }
+    ASSERT_TRUE(same_files(ref, out));
+  }
+  std::printf("fault injection: %d of %d points tested%s, %.1f s\n", tested, N,
+              all ? "" : " (views 0 and last; LFSIM_TEST_ALL_FAULT_POINTS=1 for all)", seconds_since(t0));
+}
+
+// 3. SIGKILL at random moments, on the same folder, until a run finishes.
+TEST_F(ResumeShard, KillAtRandomMoments) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const fs::path ref = dir("kill-ref");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result r = run(simulate_args(rig_kill_, ref));
+  const double T = seconds_since(t0);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::printf("kill rig, uninterrupted: %.2f s\n", T);
+
+  const fs::path out = dir("kill");
+  std::mt19937 rng(20240607);
+  std::uniform_real_distribution<double> fraction(0.1, 1.0);
+  constexpr int kMaxKills = 15;
+  int kills = 0, partial_kills = 0, runs = 0;
+  int done_before = 0;
+  std::string history;
+  for (;;) {
+    ++runs;
+    const auto args = simulate_args(rig_kill_, out, false);
+    const pid_t pid = start(args, {}, g_stderr_file);
+    ASSERT_GT(pid, 0);
+    int status = 0;
+    bool exited = false;
+    if (kills < kMaxKills) {
+      // The first kill mid-run (some views done), then anywhere.
+      const double f = kills == 0 ? 0.6 : fraction(rng);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(f * T);
+      while (std::chrono::steady_clock::now() < deadline) {
+        if (waitpid(pid, &status, WNOHANG) == pid) {
+          exited = true;
+          break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+      if (!exited) ::kill(pid, SIGKILL);
+    }
+    if (!exited) waitpid(pid, &status, 0);
+    const int code = exit_code(status);
+    const std::string err = slurp(g_stderr_file);
+    // Whatever the run got to, it saw the views done before it.
+    const int seen = already_done(err);
+    if (seen >= 0) {
+      EXPECT_EQ(seen, done_before) << "run " << runs << ":\n" << err;
+    }
+    if (code == 0) {
+      EXPECT_EQ(views_rendered(err), kKillViews - done_before) << "run " << runs << ":\n" << err;
+      history += " finished";
+      break;
+    }
+    ASSERT_EQ(code, 128 + SIGKILL) << "run " << runs << ":\n" << err;
+    ++kills;
+    EXPECT_TRUE(consistent(out)) << "after kill " << kills;
+    const int done = views_done(out);
+    EXPECT_GE(done, done_before);
+    if (done > 0 && done < kKillViews) ++partial_kills;
+    done_before = done;
+    history += " " + std::to_string(done);
+  }
+  std::printf("kill loop: %d kills, views done after each:%s; %.1f s\n", kills, history.c_str(),
+              seconds_since(t_start));
+  EXPECT_GT(partial_kills, 0) << "no kill landed between views; the loop tested nothing";
+  EXPECT_TRUE(same_files(ref, out));
+}
+
+// 4. Shards merged (in any order) equal the single run; merge refuses what
+// cannot make that dataset; the thread count changes nothing.
+TEST_F(ResumeShard, ShardAndMerge) {
+  const fs::path& ref = reference();
+  std::vector<fs::path> shards;
+  for (int k = 1; k <= 3; ++k) {
+    const fs::path s = dir("shard" + std::to_string(k));
+    auto args = simulate_args(rig_, s);
+    args.insert(args.end(), {"--shard", std::to_string(k) + "/3"});
+    const Result r = run(args);
+    ASSERT_EQ(r.code, 0) << command(args) << "\n" << r.err;
+    EXPECT_TRUE(fs::exists(s / "shard.json"));
+    EXPECT_FALSE(fs::exists(s / "dataset.json"));
+    EXPECT_FALSE(fs::exists(s / ".lfsim-partial"));
+    shards.push_back(s);
+  }
+  auto merge = [&](const std::vector<fs::path>& in, const fs::path& out) {
+    std::vector<std::string> a = {"merge"};
+    for (const auto& p : in) a.push_back(p.string());
+    a.insert(a.end(), {"-o", out.string(), "-q"});
+    return run(a);
+  };
+  {
+    const fs::path out = dir("merged");
+    const Result r = merge(shards, out);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(same_files(ref, out));
+  }
+  {
+    const fs::path out = dir("merged-reordered");
+    const Result r = merge({shards[2], shards[0], shards[1]}, out);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(same_files(ref, out));
+  }
+
+  // Rerunning a finished shard is a no-op; another shard's command refuses it.
+  {
+    const auto before = snapshot(shards[0], true);
+    auto args = simulate_args(rig_, shards[0]);
+    args.insert(args.end(), {"--shard", "1/3"});
+    const Result same = run(args);
+    EXPECT_EQ(same.code, 0) << same.err;
+    args.back() = "2/3";
+    const Result other = run(args);
+    EXPECT_EQ(other.code, 2) << "shard 2/3 into the folder of shard 1/3:\n" << other.err;
+    EXPECT_TRUE(same_snapshot(before, snapshot(shards[0], true)));
+  }
+
+  // Refusals: exit 2, a message saying why, and no dataset written.
+  auto refused = [&](const std::vector<fs::path>& in, const std::string& why, const std::string& what) {
+    SCOPED_TRACE(what);
+    const fs::path out = dir("merge-refused");
+    const Result r = merge(in, out);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(why), std::string::npos) << "expected '" << why << "' in:\n" << r.err;
+    EXPECT_FALSE(fs::exists(out / "dataset.json"));
+  };
+  refused({shards[0], shards[2]}, "missing", "a missing shard");
+  refused({shards[0], shards[1], shards[2], shards[1]}, "given twice", "a duplicated shard");
+
+  const fs::path other = dir("shard2-seed6");
+  {
+    const Result r = run({"simulate", rig_other_.string(), "-o", other.string(), "-q", "--shard", "2/3"});
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  refused({shards[0], other, shards[2]}, "another rig", "a shard of another rig");
+
+  const fs::path unfinished = dir("shard2-unfinished");
+  {
+    const Result r =
+        run({"simulate", rig_.string(), "-o", unfinished.string(), "-q", "--shard", "2/3"}, {"LFSIM_FAULT_AT=8"});
+    ASSERT_EQ(r.code, 137) << r.err;
+  }
+  refused({shards[0], unfinished, shards[2]}, "no shard.json", "an unfinished shard");
+  refused({shards[0], unfinished, shards[2]}, unfinished.string(), "an unfinished shard, named");
+}
+
+TEST_F(ResumeShard, ThreadCountChangesNothing) {
+  const fs::path& ref = reference();
+  for (const char* t : {"1", "2"}) {
+    const fs::path out = dir(std::string("threads") + t);
+    auto args = simulate_args(rig_, out);
+    args.insert(args.end(), {"-t", t});
+    const Result r = run(args);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(same_files(ref, out)) << "-t " << t;
+  }
+}
+
+// 5. What simulate refuses to resume, and the finished dataset left alone.
+TEST_F(ResumeShard, ResumeRefusals) {
+  const fs::path& ref = reference();
+  {
+    SCOPED_TRACE("a partial run of another rig");
+    const fs::path out = dir("partial-other");
+    const Result killed = run(simulate_args(rig_other_, out), {"LFSIM_FAULT_AT=12"});
+    ASSERT_EQ(killed.code, 137) << killed.err;
+    const auto before = snapshot(out, true);
+    const Result r = run(simulate_args(rig_, out));
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(out.string()), std::string::npos) << r.err;
+    EXPECT_TRUE(same_snapshot(before, snapshot(out, true))) << "the refused folder was changed";
+  }
+  {
+    SCOPED_TRACE("a non-empty unrelated folder");
+    const fs::path out = dir("unrelated");
+    fs::create_directories(out);
+    spit(out / "notes.txt", "not a dataset\n");
+    const Result r = run(simulate_args(rig_, out));
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(out.string()), std::string::npos) << r.err;
+    EXPECT_TRUE(same_snapshot(Snapshot{{"notes.txt", "not a dataset\n"}}, snapshot(out, true)));
+  }
+  {
+    SCOPED_TRACE("a finished dataset");
+    const fs::path out = dir("finished");
+    fs::copy(ref, out, fs::copy_options::recursive);
+    const auto before = snapshot(out, true);
+    const Result r = run(simulate_args(rig_, out, false));
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("already finished"), std::string::npos) << r.err;
+    EXPECT_TRUE(same_snapshot(before, snapshot(out, true))) << "rerunning a finished dataset changed it";
+    // The same folder for another rig: refused, untouched.
+    const Result other = run(simulate_args(rig_other_, out));
+    EXPECT_EQ(other.code, 2) << other.err;
+    EXPECT_NE(other.err.find(out.string()), std::string::npos) << other.err;
+    EXPECT_TRUE(same_snapshot(before, snapshot(out, true)));
+  }
+}
+
+}  // namespace

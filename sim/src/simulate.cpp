@@ -129,6 +129,8 @@ bool unstarted(const fs::path& out) {
 }
 
 void copy_atomic(const fs::path& from, const fs::path& to) {
+  if (!fs::is_regular_file(from))
+    throw InputError(from.string() + ": missing (the shard folder was changed after it finished)");
   fs::create_directories(to.parent_path());
   write_file_atomic(to, read_file(from));
 }

@@ -1,4 +1,4 @@
-# tagroom-mirrors: one camera looking into a 3x3 array of flat mirror facets aimed at the table's tags
+# tagroom-mirrors: one camera looking into a 3x3 array of flat mirror facets aimed at the tags on the back wall
 scene: tagroom
 render: {spp: 16, integrator: auto, seed: 3}
 path:
@@ -13,4 +13,4 @@ mirrors:
   centre: [0, 1.3, 1.1]    # the array faces the camera (its normal points at it)
   up: [0, 1, 0]
   tilt: aim                # each facet's virtual camera looks at the target
-  target: [0.05, 0.76, -0.5]
+  target: [0, 1.45, -1.5]  # the back wall, seen face-on through every facet

@@ -482,7 +482,12 @@ std::string builtin_rig_summary(const std::string& name) {
   std::ifstream in(builtin_rig_path(name));
   std::string line;
   while (std::getline(in, line))
-    if (line.rfind("# ", 0) == 0) return line.substr(2);
+    if (line.rfind("# ", 0) == 0) {
+      // "# name: summary" -> "summary"
+      std::string text = line.substr(2);
+      if (text.rfind(name + ": ", 0) == 0) text = text.substr(name.size() + 2);
+      return text;
+    }
   return "";
 }
 

@@ -107,7 +107,7 @@ void apply_overrides(Rig& rig, int spp, const std::string& integrator);
 
 std::filesystem::path builtin_rig_path(const std::string& name);
 std::vector<std::string> builtin_rig_names();
-// "name: first comment line" for --list-rigs.
+// The rig file's first comment line, without a leading "name: " (--list-rigs).
 std::string builtin_rig_summary(const std::string& name);
 
 // Pose at time t along a sequential path: piecewise linear in position and

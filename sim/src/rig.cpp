@@ -181,10 +181,11 @@ void parse_line(const YamlMap& p, Rig& rig) {
   const Vec3 up = p.has("up") ? unit(p.get("up")) : Vec3::UnitY();
   const bool has_target = p.has("target");
   if (has_target == p.has("direction")) p.fail("give exactly one of 'target' (a point) or 'direction'");
+  const Vec3 look = has_target ? p.get("target").vec3() : unit(p.get("direction"));
   for (int i = 0; i < n; ++i) {
     const double f = n == 1 ? 0.5 : static_cast<double>(i) / (n - 1);
     const Vec3 pos = start + f * (end - start);
-    const Vec3 target = has_target ? p.get("target").vec3() : pos + unit(p.get("direction"));
+    const Vec3 target = has_target ? look : pos + look;
     View v;
     v.T_world_cam = checked_look_at(p, pos, target, up, "up");
     rig.views.push_back(v);

@@ -135,6 +135,9 @@ void copy_atomic(const fs::path& from, const fs::path& to) {
   write_file_atomic(to, read_file(from));
 }
 
+// Reserved shape ids of the facets, so that a scene's own shapes never pass for one.
+std::string facet_shape_name(int id) { return "lfsim_facet_" + std::to_string(id); }
+
 std::string facets_xml(const MirrorArray& a) {
   std::string xml = "<scene version=\"3.0.0\">\n";
   for (const Facet& f : a.facets) {
@@ -152,7 +155,7 @@ std::string facets_xml(const MirrorArray& a) {
         values += (values.empty() ? "" : " ") + std::string(buf);
       }
     std::snprintf(buf, sizeof buf, "%.17g", a.reflectance);
-    xml += "  <shape type=\"rectangle\" id=\"facet_" + std::to_string(f.id) + "\"><transform name=\"to_world\"><matrix value=\"" +
+    xml += "  <shape type=\"rectangle\" id=\"" + facet_shape_name(f.id) + "\"><transform name=\"to_world\"><matrix value=\"" +
            values + "\"/></transform><bsdf type=\"conductor\"><float name=\"specular_reflectance\" value=\"" + buf +
            "\"/></bsdf></shape>\n";
   }
@@ -251,16 +254,15 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   }
   s.filter = scene_sensor.film.filter;
   s.spp = scene_sensor.sampler.sample_count;
-  for (std::size_t i = 0; i < s.scene->shapes().size(); ++i) {
-    const std::string& name = s.scene->shapes()[i]->name;
-    if (name.rfind("facet_", 0) == 0 && rig.mirrors) {
-      const int id = std::stoi(name.substr(6));
-      s.shape_to_facet[static_cast<int>(i)] = id;
-    }
-  }
   if (rig.mirrors) {
     s.facet_shape.assign(rig.mirrors->facets.size(), -1);
-    for (const auto& [shape, facet] : s.shape_to_facet) s.facet_shape[facet] = shape;
+    for (std::size_t i = 0; i < s.scene->shapes().size(); ++i)
+      for (const Facet& f : rig.mirrors->facets)
+        if (s.scene->shapes()[i]->name == facet_shape_name(f.id)) {
+          s.facet_shape[f.id] = static_cast<int>(i);
+          s.shape_to_facet[static_cast<int>(i)] = f.id;
+        }
+    for (int shape : s.facet_shape) LFSIM_CHECK_GE(shape, 0);
   }
 
   TruthContext ctx{s.scene.get(), s.camera, &rig, s.facet_shape};
@@ -289,10 +291,6 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   s.integrator->check_scene(*s.scene);
   return s;
 }
-
-struct ViewLog {
-  Json j;
-};
 
 // Renders one view: images/<name>.png, aov/<name>.exr, then its log entry.
 Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& out, int threads) {
@@ -349,17 +347,22 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
                                            "through.position.Z", "through.tag_id"};
     render::ImageBuffer o;
     o.resize(a.image.width, a.image.height, keep);
-    const int mirror = a.image.channel("mirror_id");
+    // facet_id comes from mirror_id, with shape indices mapped to facet ids.
+    std::vector<int> src(keep.size());
+    std::size_t facet_c = 0;
+    for (std::size_t c = 0; c < keep.size(); ++c) {
+      if (keep[c] == "facet_id") facet_c = c;
+      src[c] = a.image.channel(keep[c] == "facet_id" ? "mirror_id" : keep[c]);
+    }
     for (int y = 0; y < o.height; ++y)
       for (int x = 0; x < o.width; ++x)
         for (std::size_t c = 0; c < keep.size(); ++c) {
-          if (keep[c] == "facet_id") {
-            const int shape = static_cast<int>(a.image.at(mirror, x, y));
-            const auto it = s.shape_to_facet.find(shape);
-            o.at(static_cast<int>(c), x, y) = it == s.shape_to_facet.end() ? -1 : it->second;
-          } else {
-            o.at(static_cast<int>(c), x, y) = a.image.at(a.image.channel(keep[c]), x, y);
+          double v = a.image.at(src[c], x, y);
+          if (c == facet_c) {
+            const auto it = s.shape_to_facet.find(static_cast<int>(v));
+            v = it == s.shape_to_facet.end() ? -1 : it->second;
           }
+          o.at(static_cast<int>(c), x, y) = v;
         }
     render::write_image(out / "aov" / (view.name + ".exr"), o);
   }

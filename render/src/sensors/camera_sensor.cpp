@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/registry.h"
@@ -98,9 +99,29 @@ CornerKey corner_key(const CameraModel& m) {
   return {double(m.width), double(m.height), m.fx, m.fy, m.cx, m.cy, m.dist[0], m.dist[1], m.dist[2], m.dist[3], m.dist[4]};
 }
 
+std::shared_ptr<CameraSensor::CornerTable> build_corner_table(const CameraModel& m) {
+  auto table = std::make_shared<CameraSensor::CornerTable>();
+  table->width = m.width + 1;
+  const std::size_t n = static_cast<std::size_t>(m.width + 1) * (m.height + 1);
+  table->dirs.resize(n);
+  table->valid.resize(n);
+  // Isolated: while waiting, this thread must not pick up another tile, which
+  // would ask for this table again under the locks held here.
+  tbb::this_task_arena::isolate([&] {
+    tbb::parallel_for(0, m.height + 1, [&](int yy) {
+      for (int xx = 0; xx <= m.width; ++xx) {
+        const auto d = m.unproject(Vec2(xx - 0.5, yy - 0.5));
+        const std::size_t k = static_cast<std::size_t>(yy) * (m.width + 1) + xx;
+        table->valid[k] = d.has_value();
+        if (d) table->dirs[k] = *d;
+      }
+    });
+  });
+  return table;
+}
+
 // A few recent intrinsics; a rig renders hundreds of views of one camera.
-std::shared_ptr<const CameraSensor::CornerTable> shared_corner_table(const CameraModel& m,
-                                                                     std::shared_ptr<CameraSensor::CornerTable> (*build)(const CameraModel&)) {
+std::shared_ptr<const CameraSensor::CornerTable> shared_corner_table(const CameraModel& m) {
   static std::mutex mutex;
   static std::map<CornerKey, std::shared_ptr<CameraSensor::CornerTable>> cache;
   std::lock_guard<std::mutex> lock(mutex);
@@ -108,9 +129,7 @@ std::shared_ptr<const CameraSensor::CornerTable> shared_corner_table(const Camer
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   if (cache.size() >= 4) cache.clear();
-  auto t = build(m);
-  cache[key] = t;
-  return t;
+  return cache[key] = build_corner_table(m);
 }
 
 }  // namespace
@@ -122,22 +141,7 @@ bool CameraSensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {
     std::lock_guard<std::mutex> lock(st.mutex);
     t = st.table.load(std::memory_order_relaxed);
     if (!t) {
-      st.owner = shared_corner_table(model_, [](const CameraModel& m) {
-        auto table = std::make_shared<CornerTable>();
-        table->width = m.width + 1;
-        const std::size_t n = static_cast<std::size_t>(m.width + 1) * (m.height + 1);
-        table->dirs.resize(n);
-        table->valid.resize(n);
-        tbb::parallel_for(0, m.height + 1, [&](int yy) {
-          for (int xx = 0; xx <= m.width; ++xx) {
-            const auto d = m.unproject(Vec2(xx - 0.5, yy - 0.5));
-            const std::size_t k = static_cast<std::size_t>(yy) * (m.width + 1) + xx;
-            table->valid[k] = d.has_value();
-            if (d) table->dirs[k] = *d;
-          }
-        });
-        return table;
-      });
+      st.owner = shared_corner_table(model_);
       t = st.owner.get();
       st.table.store(t, std::memory_order_release);
     }

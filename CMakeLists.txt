@@ -38,6 +38,7 @@ add_subdirectory(core)
 add_subdirectory(scenes)
 add_subdirectory(render)
 add_subdirectory(sim)
+add_subdirectory(calib)
 add_subdirectory(apps/lfsim)
 
 if(LFSIM_BUILD_TESTS)

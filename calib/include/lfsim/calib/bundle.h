@@ -1,0 +1,85 @@
+// Bundle adjustment with Ceres: camera poses, optionally intrinsics and
+// distortion, tag poses (unknown marker map) and mirror planes, robust loss,
+// and a covariance for every estimated block (ceres::Covariance).
+//
+// Pose parameterisation and covariance convention (DESIGN.md): each camera is
+// (R_world_cam, c) with c the centre in the world frame; the covariance is
+// that of delta = (omega in rad, v in m) in the world frame with
+// R_true = Exp(omega) R_est and c_true = c_est + v. Tag poses likewise
+// (R_world_tag, origin). A mirror plane's covariance is over (n, d) in
+// ambient coordinates (4x4, rank 3).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lfsim/calib/types.h"
+#include "lfsim/core/camera.h"
+
+namespace lfsim::calib {
+
+struct BundleObservation {
+  int view = 0;    // index into BundleProblem::T_world_cam
+  int tag = 0;     // index into BundleProblem::T_world_tag
+  int facet = -1;  // index into BundleProblem::facets; -1: direct view
+  int corner = 0;  // 0..3 (tag_corners order)
+  Vec2 px;         // OpenCV pixels, unflipped image
+};
+
+struct BundleProblem {
+  CameraModel camera;
+  std::vector<Rigid3> T_world_cam;  // initial values, one per view
+  std::vector<Rigid3> T_world_tag;  // one per tag
+  std::vector<double> tag_size;     // one per tag
+  std::vector<Plane> facets;        // initial planes
+  std::vector<BundleObservation> observations;
+};
+
+struct BundleOptions {
+  bool estimate_intrinsics = false;  // fx, fy, cx, cy
+  // Which of (k1, k2, p1, p2, k3) are estimated (only with estimate_intrinsics).
+  std::array<bool, 5> estimate_distortion{false, false, false, false, false};
+  bool estimate_tags = false;  // tag poses (unknown marker map)
+  int gauge_tag = -1;          // with estimate_tags: this tag's pose is held fixed (required)
+  bool estimate_facets = false;
+  bool estimate_views = true;  // false: camera poses fixed (e.g. facet-only refinement)
+  std::string loss = "huber";  // "none", "huber", "cauchy"
+  double loss_scale_px = 1.0;  // where the robust loss starts to bend
+  bool analytic_derivatives = true;  // false: ceres::AutoDiffCostFunction
+  bool covariance = true;
+  int max_iterations = 200;
+  int threads = 1;
+  void Check() const;
+};
+
+struct BundleResult {
+  Status status = Status::kInsufficient;
+  std::string message;  // solver report, or why the status is not ok
+  CameraModel camera;
+  // 9x9 over (fx, fy, cx, cy, k1, k2, p1, p2, k3); zero rows/columns for fixed ones.
+  Eigen::Matrix<double, 9, 9> camera_covariance = Eigen::Matrix<double, 9, 9>::Zero();
+  std::vector<Rigid3> T_world_cam;
+  std::vector<Mat6> view_covariance;
+  std::vector<Status> view_status;
+  std::vector<double> view_rms_px;  // per view reprojection RMS (unweighted)
+  std::vector<Rigid3> T_world_tag;
+  std::vector<Mat6> tag_covariance;
+  std::vector<Plane> facets;
+  std::vector<Eigen::Matrix4d> facet_covariance;
+  std::vector<Status> facet_status;
+  double rms_px = 0;          // all observations
+  double sigma_px = 0;        // posterior residual scale sqrt(2 cost / (m - p)) used to scale covariances
+  int iterations = 0;
+  int residuals = 0, parameters = 0;
+  double seconds = 0;
+};
+
+// Precision: the problem is centred (the mean camera centre subtracted from
+// every position) before solving and restored afterwards, so a world origin
+// far from the scene costs no digits.
+BundleResult bundle_adjust(const BundleProblem& problem, const BundleOptions& options);
+
+}  // namespace lfsim::calib

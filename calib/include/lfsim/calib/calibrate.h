@@ -1,0 +1,45 @@
+// The calibration pipeline behind `lfsim calibrate`: detection, initial poses,
+// intrinsics, bundle adjustment, mirror facets; writes calibration.json and an
+// overlay image per view. Never reads truth.json.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "lfsim/calib/bundle.h"
+#include "lfsim/calib/dataset.h"
+#include "lfsim/calib/detect.h"
+#include "lfsim/calib/pnp.h"
+
+namespace lfsim::calib {
+
+struct CalibrateOptions {
+  DetectorOptions detector;
+  BundleOptions bundle;         // loss, derivatives, threads; what is estimated follows the dataset
+  bool estimate_intrinsics = false;   // also when dataset.json has a camera
+  bool estimate_distortion = true;    // with intrinsics: k1, k2, p1, p2 (k3 only with estimate_k3)
+  bool estimate_k3 = false;
+  bool overlays = true;               // overlay/<view>.png
+  double overlay_residual_gain = 50;  // residual vectors drawn this many times longer
+  std::filesystem::path output;       // calibration.json path (default <dataset>/calibration.json)
+  bool quiet = false;
+  void Check() const;
+};
+
+struct StageTimes {
+  double load = 0, detection = 0, pnp = 0, intrinsics = 0, bundle = 0, facets = 0, write = 0;
+  double total() const { return load + detection + pnp + intrinsics + bundle + facets + write; }
+};
+
+struct CalibrationReport {
+  std::filesystem::path calibration_json;
+  int views = 0, views_ok = 0, detections = 0, mirrored = 0;
+  double rms_px = 0;
+  StageTimes times;
+  std::string summary() const;  // a few lines for the terminal
+};
+
+CalibrationReport calibrate(const std::filesystem::path& dataset_folder, const CalibrateOptions& options);
+
+}  // namespace lfsim::calib

@@ -1,0 +1,41 @@
+// Sub-pixel corner refinement from the quad's four edges: sample many
+// intensity profiles across each side in linear intensity, locate the 50 %
+// crossing between the local black and white levels, fit a line per side,
+// and intersect adjacent lines. Works on any image of a printed tag (no
+// assumption about the renderer's pixel filter beyond symmetry).
+#pragma once
+
+#include <array>
+#include <optional>
+
+#include "lfsim/calib/types.h"
+
+namespace lfsim::calib {
+
+struct GreyImage;
+
+struct RefineOptions {
+  // Profiles per side (spread along the middle 80 % of the side, away from
+  // the corners, where the neighbouring side's blur would bias the crossing).
+  int profiles_per_side = 0;  // 0: one per pixel of side length
+  // Half-length (px) of each profile across the edge.
+  double search_px = 3.0;
+  // Reject the refinement when it moves a corner more than this (px).
+  double max_shift_px = 3.0;
+  // Sides shorter than this (px) are not refined (library corners kept).
+  double min_side_px = 8.0;
+  void Check() const;
+};
+
+struct RefinedQuad {
+  std::array<Vec2, 4> corners;
+  std::array<double, 4> edge_rms_px{0, 0, 0, 0};
+};
+
+// `corners` in OpenCV pixels (any winding). Returns nullopt when a side
+// cannot be located (too short, too few valid profiles, out of the image,
+// or the result moved too far); the caller keeps the library corners.
+std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
+                                       const RefineOptions& options);
+
+}  // namespace lfsim::calib

@@ -1,0 +1,67 @@
+// Shared calibration types: detections, mirror planes, estimator status.
+// Frames, pixels and corner order: docs/conventions.md.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lfsim/core/transform.h"
+
+namespace lfsim::calib {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// Estimators report status rather than throw when data are merely insufficient
+// (STYLE.md). Written to calibration.json as "ok", "ill_conditioned", "insufficient".
+enum class Status { kOk, kIllConditioned, kInsufficient };
+const char* status_name(Status s);
+
+// A marker of the marker map (dataset.json "markers").
+struct MarkerInfo {
+  int id = -1;
+  std::string family;
+  double size = 0;                    // metres, side of the detected quad
+  std::optional<Rigid3> T_world_tag;  // absent: the layout is estimated
+};
+// nullptr when (id, family) is not in the map.
+const MarkerInfo* find_marker(const std::vector<MarkerInfo>& markers, int id, const std::string& family);
+
+// One AprilTag seen in one image.
+struct TagDetection {
+  int id = -1;
+  std::string family;
+  // Seen through a mirror (found on the x-flipped image). Corner k is still
+  // physical corner k of the tag (conventions.md), in the unflipped image.
+  bool mirrored = false;
+  // Facet the detection was assigned to (-1: direct view or unassigned).
+  int facet = -1;
+  // OpenCV pixel convention, unflipped image. `corners` is the refined
+  // position when refinement succeeded, otherwise the library's corner.
+  std::array<Vec2, 4> corners;
+  std::array<Vec2, 4> corners_library;  // library corners mapped to OpenCV pixels
+  bool refined = false;
+  // RMS distance (px) of the edge points to each fitted side line (refined only).
+  std::array<double, 4> edge_rms_px{0, 0, 0, 0};
+  int hamming = 0;
+  double decision_margin = 0;
+};
+
+struct ViewDetections {
+  std::string view;
+  std::vector<TagDetection> tags;
+  double seconds = 0;  // detection + refinement wall time for this image
+};
+
+// A mirror plane n . x = d, n unit and out of the reflecting side.
+struct Plane {
+  Vec3 n = Vec3::UnitZ();
+  double d = 0;
+};
+// M = [I - 2 n n^T, 2 d n; 0 0 0 1] (conventions.md "Mirrors").
+Mat4 reflection(const Plane& plane);
+
+}  // namespace lfsim::calib

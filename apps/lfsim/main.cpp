@@ -1,5 +1,6 @@
 // The lfsim command line: parsing and dispatch only (DESIGN.md).
 // Exit codes: 0 success, 1 a verification or threshold failed, 2 bad input or usage.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -9,6 +10,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "lfsim/calib/calibrate.h"
+#include "lfsim/calib/verify.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
 #include "lfsim/render/image_io.h"
@@ -118,10 +121,65 @@ int run_simulate(const SimulateArgs& a) {
   return 0;
 }
 
+struct CalibrateArgs {
+  std::string dataset;
+  std::string output;
+  calib::CalibrateOptions o;
+  bool no_refine = false, no_overlays = false, autodiff = false;
+};
+
+int run_calibrate(CalibrateArgs& a) {
+  a.o.detector.refine = !a.no_refine;
+  a.o.overlays = !a.no_overlays;
+  a.o.bundle.analytic_derivatives = !a.autodiff;
+  a.o.bundle.threads = a.o.detector.threads > 0 ? a.o.detector.threads : 2;
+  a.o.output = a.output;
+  const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
+  if (!a.o.quiet) std::printf("%s\n", r.summary().c_str());
+  return 0;
+}
+
+struct VerifyArgs {
+  std::string dataset;
+  std::vector<std::string> calibrations;
+  std::string thresholds_file;
+  std::vector<std::string> thresholds;
+  std::string output;
+  bool quiet = false;
+};
+
+int run_verify(const VerifyArgs& a) {
+  calib::VerifyOptions o;
+  if (!a.thresholds_file.empty()) o.thresholds.load(a.thresholds_file);
+  for (const std::string& kv : a.thresholds) {
+    const auto eq = kv.find('=');
+    double value = 0;
+    std::size_t used = 0;
+    try {
+      if (eq == std::string::npos) throw std::invalid_argument("");
+      value = std::stod(kv.substr(eq + 1), &used);
+      if (used != kv.size() - eq - 1) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw InputError("--threshold " + kv + ": expected key=number, e.g. --threshold rotation_deg_median=0.01");
+    }
+    o.thresholds.set(kv.substr(0, eq), value, "--threshold");
+  }
+  for (const std::string& c : a.calibrations) o.calibrations.push_back(c);
+  o.output_dir = a.output;
+  o.quiet = a.quiet;
+  const calib::VerifyResult r = calib::verify(a.dataset, o);
+  if (!a.quiet) std::printf("%s", r.table.c_str());
+  return r.passed ? 0 : 1;
+}
+
 // The demo: a small planar-grid capture of the tag room (direct lighting,
 // 4 spp: enough for the tags) and one mirror-array image (path, the rig's spp).
 int run_demo(const std::string& out_dir, int spp, int threads) {
   fs::create_directories(out_dir);
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  std::string tables;
+  bool all_passed = true;
   struct Step {
     const char* rig;
     int spp;
@@ -136,15 +194,39 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
     o.output = fs::path(out_dir) / st.rig;
     o.threads = threads;
     o.exports = {"colmap", "tum"};
+    Clock::time_point t0 = Clock::now();
     sim::simulate(rig, o);
+    const double t_sim = since(t0);
     const Json truth = read_json_file(o.output / "truth.json");
     int full = 0;
     for (const auto& ob : truth["observations"])
       full += ob["visible"] == Json::array({true, true, true, true});
     std::printf("dataset %s: %zu views, %zu tag observations (%d with all corners visible): %s\n", st.rig,
                 truth["views"].size(), truth["observations"].size(), full, fs::absolute(o.output).string().c_str());
+
+    std::fprintf(stderr, "lfsim demo: calibrating %s\n", st.rig);
+    calib::CalibrateOptions co;
+    co.bundle.threads = threads > 0 ? threads : 2;
+    co.detector.threads = threads;
+    co.quiet = true;
+    t0 = Clock::now();
+    const calib::CalibrationReport cr = calib::calibrate(o.output, co);
+    const double t_cal = since(t0);
+    t0 = Clock::now();
+    calib::VerifyOptions vo;
+    vo.quiet = true;
+    const calib::VerifyResult vr = calib::verify(o.output, vo);
+    const double t_ver = since(t0);
+    all_passed = all_passed && vr.passed;
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "\n== %s ==\ntime: simulate %.1f s, calibrate %.1f s (detection %.2f, PnP %.3f, bundle adjustment "
+                  "%.3f, facets %.3f), verify %.2f s\n",
+                  st.rig, t_sim, t_cal, cr.times.detection, cr.times.pnp, cr.times.bundle, cr.times.facets, t_ver);
+    tables += buf + vr.table + "report: " + (o.output / "verification.md").string() + "\n";
   }
-  return 0;
+  std::printf("%s", tables.c_str());
+  return all_passed ? 0 : 1;
 }
 
 }  // namespace
@@ -191,10 +273,43 @@ int main(int argc, char** argv) {
 
   std::string demo_dir = "lfsim-demo";
   int demo_spp = 0, demo_threads = 0;
-  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline: simulate a grid capture and a mirror-array image of the built-in tag room");
+  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline on the built-in tag room: simulate a grid capture and a mirror-array image, calibrate, verify");
   demo_cmd->add_option("-o,--output", demo_dir, "output folder")->capture_default_str();
   demo_cmd->add_option("--spp", demo_spp, "samples per pixel (default: 4 for the grid, 16 for the mirrors)")->check(CLI::Range(1, 1 << 16));
   demo_cmd->add_option("-t,--threads", demo_threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+
+  CalibrateArgs ca;
+  auto* cal_cmd = app.add_subcommand("calibrate", "Recover camera poses, intrinsics and mirror facets from a dataset's images");
+  cal_cmd->add_option("dataset", ca.dataset, "dataset folder (dataset.json + images; truth.json is never read)")->required();
+  cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json)");
+  cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's)");
+  cal_cmd->add_option("--decimate", ca.o.detector.decimate, "AprilTag quad_decimate")->capture_default_str();
+  cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
+  cal_cmd->add_option("--max-hamming", ca.o.detector.max_hamming, "largest number of corrected bits")->capture_default_str();
+  cal_cmd->add_option("-t,--threads", ca.o.detector.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  cal_cmd->add_flag("--no-refine", ca.no_refine, "keep the AprilTag library's corners (no edge refinement)");
+  cal_cmd->add_flag("--intrinsics", ca.o.estimate_intrinsics, "estimate intrinsics even when dataset.json has a camera");
+  cal_cmd->add_flag("--k3", ca.o.estimate_k3, "with intrinsics: also estimate k3");
+  cal_cmd->add_option("--loss", ca.o.bundle.loss, "robust loss: none, huber, cauchy")->capture_default_str();
+  cal_cmd->add_option("--loss-scale", ca.o.bundle.loss_scale_px, "robust loss scale (px)")->capture_default_str();
+  cal_cmd->add_flag("--autodiff", ca.autodiff, "automatic instead of analytic derivatives");
+  cal_cmd->add_flag("--no-overlays", ca.no_overlays, "do not write overlay/<view>.png");
+  cal_cmd->add_option("--residual-gain", ca.o.overlay_residual_gain, "overlay residual magnification")->capture_default_str();
+  cal_cmd->add_flag("-q,--quiet", ca.o.quiet, "no progress or summary");
+
+  VerifyArgs va;
+  auto* ver_cmd = app.add_subcommand("verify", "Check calibration.json against truth.json; exit 1 when a threshold is exceeded");
+  ver_cmd->add_option("dataset", va.dataset, "dataset folder with truth.json")->required();
+  ver_cmd->add_option("--calibration", va.calibrations,
+                      "calibration file(s); several (e.g. of re-noised copies) are pooled for the uncertainty check")->take_all();
+  ver_cmd->add_option("--thresholds", va.thresholds_file, "JSON file {\"key\": limit, ...}");
+  ver_cmd->add_option("--threshold", va.thresholds, "key=limit (repeatable), keys: " + [] {
+    std::string k;
+    for (const auto& s : calib::Thresholds::keys()) k += (k.empty() ? "" : ", ") + s;
+    return k;
+  }());
+  ver_cmd->add_option("-o,--output", va.output, "folder for verification.json, verification.md and plots (default: DATASET)");
+  ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
 
   try {
     app.parse(argc, argv);
@@ -226,6 +341,8 @@ int main(int argc, char** argv) {
       sim::merge(shards, merge_out, merge_quiet);
       return 0;
     }
+    if (*cal_cmd) return run_calibrate(ca);
+    if (*ver_cmd) return run_verify(va);
     if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
   } catch (const InputError& e) {
     std::fprintf(stderr, "lfsim: error: %s\n", e.what());

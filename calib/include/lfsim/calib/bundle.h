@@ -67,6 +67,9 @@ struct BundleResult {
   std::vector<double> view_rms_px;  // per view reprojection RMS (unweighted)
   std::vector<Rigid3> T_world_tag;
   std::vector<Mat6> tag_covariance;
+  // kInsufficient: an estimated tag with fewer than 4 usable corners (held at
+  // its initial pose); the gauge tag and fixed tags report kOk.
+  std::vector<Status> tag_status;
   std::vector<Plane> facets;
   std::vector<Eigen::Matrix4d> facet_covariance;
   std::vector<Status> facet_status;

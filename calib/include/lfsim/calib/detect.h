@@ -16,7 +16,7 @@ struct DetectorOptions {
   std::string family = "tag36h11";
   // quad_decimate: detect quads on an image decimated by this factor. Faster,
   // loses small tags; corners come from refinement at full resolution anyway.
-  double decimate = 2.0;
+  double decimate = 1.0;
   // quad_sigma: Gaussian blur (px) before quad detection; helps noisy images.
   double sigma = 0.0;
   // Worker threads for a batch of images (0: all cores); one detector per thread.

@@ -33,8 +33,15 @@ CameraModel flipped_intrinsics(const CameraModel& camera);
 // TagDetection::facet, 0..facet_count-1). Detections are grouped by a common
 // virtual camera; groups are numbered row-major, top-left first as the camera
 // sees them (DESIGN.md / docs/dataset.md facet order), or matched to the
-// nominal layout when one is given together with a camera pose.
-// Returns a note when the grouping is not unique (then facets stay -1).
+// nominal layout when one is given together with a camera pose (each
+// detection goes to the plane whose reflection reprojects it best). With a
+// layout but no pose, and fewer groups than facets, the pose comes from the
+// groups' virtual cameras (camera_from_virtual_cameras). Direct detections
+// are left untouched; tags without a known pose take the facet of the
+// nearest assigned detection in the image.
+// Returns a note when the grouping is not unique (then facets stay -1): e.g.
+// fewer groups than facets without a layout, since the empty facet cannot be
+// identified and a shifted numbering would be silently wrong.
 std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInfo>& markers, int facet_count,
                           const std::vector<Plane>& nominal_layout, const std::optional<Rigid3>& T_world_cam,
                           std::vector<TagDetection>& detections);

@@ -11,6 +11,41 @@
 
 namespace lfsim::calib {
 
+// Decision rules of this file, with the measurements behind them.
+struct PnpOptions {
+  // Single tag, IPPE: the lower-error solution is decisive only when the other's
+  // rms exceeds max(decisive_ratio * best rms, decisive_floor_px). A ratio alone
+  // is not enough: with 20 px tags and 0.3 px noise the wrong solution has the
+  // lower error in up to 43 % of cases. With 4 corners the correct solution's
+  // squared rms is sigma^2 chi2_2 / 4, so P(correct rms > F) = exp(-2 F^2 / sigma^2):
+  // the floor of 1 px makes a false decision impossible in practice up to a
+  // corner noise of sigma = 0.3 px (2e-10) and rare at 0.4 px (4e-6).
+  double decisive_ratio = 4.0;
+  double decisive_floor_px = 1.0;
+  // resolve_ambiguities: the chosen candidate's rotation distance to the
+  // neighbouring views must be below this fraction of the other candidate's.
+  double neighbour_ratio = 1.0 / 3.0;
+  // initialise_layout: two tag-pose hypotheses agree when their rotations differ
+  // by less than this (radians) and their centres by less than
+  // layout_agree_sizes tag sides.
+  double layout_agree_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double layout_agree_sizes = 2.0;
+  // initialise_intrinsics: coplanarity of tags in one view (known map poses),
+  // smallest tag side (px) used alone as a group, number of groups given to
+  // cv::calibrateCamera (its dense solver grows as the cube of the number of
+  // groups), planes whose normals in the camera differ by less than
+  // distinct_plane_rad count as one orientation, and the rms above which the
+  // result is reported ill-conditioned.
+  double coplanar_mm = 1.0;
+  double coplanar_rad = 3.14159265358979323846 / 180.0;
+  double min_group_tag_px = 30.0;
+  int max_calibration_groups = 30;
+  double distinct_plane_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double max_intrinsics_rms_px = 2.0;
+  // Throws InputError on non-positive or non-finite values.
+  void Check() const;
+};
+
 struct PoseCandidate {
   Rigid3 T_world_cam;
   double rms_px = 0;
@@ -37,12 +72,15 @@ struct ViewPose {
 // No usable tag: status kInsufficient.
 ViewPose estimate_view_pose(const CameraModel& camera, const std::vector<TagDetection>& detections,
                             const std::vector<MarkerInfo>& markers);
+ViewPose estimate_view_pose(const CameraModel& camera, const std::vector<TagDetection>& detections,
+                            const std::vector<MarkerInfo>& markers, const PnpOptions& options);
 
 // Picks the IPPE candidate of every ambiguous view using the other
 // observations: the poses of the neighbouring views (in `poses` order, a
 // sequence), never by chance. A view it cannot decide gets status
 // kIllConditioned with a note, and keeps its lower-error candidate.
 void resolve_ambiguities(std::vector<ViewPose>& poses);
+void resolve_ambiguities(std::vector<ViewPose>& poses, const PnpOptions& options);
 
 // Marker layout when the map has no poses: tag poses from co-visibility
 // (per-tag IPPE in each view, chained through a spanning tree of views and
@@ -56,6 +94,8 @@ struct LayoutInit {
 };
 LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
                              const std::vector<MarkerInfo>& markers);
+LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
+                             const std::vector<MarkerInfo>& markers, const PnpOptions& options);
 
 // Intrinsics when the dataset has none: cv::calibrateCamera over planar
 // groups of direct detections (tags sharing a plane in one view), pinhole
@@ -68,5 +108,7 @@ struct IntrinsicsInit {
 };
 IntrinsicsInit initialise_intrinsics(int width, int height, const std::vector<ViewDetections>& views,
                                      const std::vector<MarkerInfo>& markers);
+IntrinsicsInit initialise_intrinsics(int width, int height, const std::vector<ViewDetections>& views,
+                                     const std::vector<MarkerInfo>& markers, const PnpOptions& options);
 
 }  // namespace lfsim::calib

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "lfsim/calib/types.h"
+#include "lfsim/core/camera.h"
 
 namespace lfsim::calib {
 
@@ -24,7 +25,17 @@ struct RefineOptions {
   double max_shift_px = 3.0;
   // Sides shorter than this (px) are not refined (library corners kept).
   double min_side_px = 8.0;
-  void Check() const;
+  // Reject the refinement when the edge points scatter more than this (px RMS)
+  // about a fitted side: an occluded or broken side.
+  double max_edge_rms_px = 0.25;
+  // Smallest black-to-white step (linear intensity) accepted on a side.
+  double min_contrast = 0.05;
+  // Lens model of the image (optional, not owned). When set, the side lines
+  // are fitted in undistorted normalised coordinates (straight there, curved
+  // in the image under distortion) and the corners re-distorted; otherwise
+  // the lines are straight in pixels.
+  const CameraModel* camera = nullptr;
+  void Check() const;  // throws InputError
 };
 
 struct RefinedQuad {

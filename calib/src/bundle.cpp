@@ -1,0 +1,504 @@
+// Bundle adjustment (calib/include/lfsim/calib/bundle.h); cost functors and the
+// rotation manifold in bundle_costs.h.
+//
+// Steps:
+//  1. Validate; count corners per view and per facet. A view with fewer than 4
+//     corners, or an estimated facet with fewer than 4, is kInsufficient: its
+//     block is left at the initial value and its observations are not used.
+//  2. Centre: subtract the mean initial camera centre m from camera centres and
+//     tag origins and move plane offsets to d - n.m.
+//  3. Solve (Levenberg-Marquardt, Schur complement on the view/tag structure).
+//  4. Covariance of the free blocks (ceres::Covariance) scaled by the posterior
+//     variance sigma^2 = sum r^2 / (m - p) of the unrobustified residuals.
+//     Rank deficiency is found on the Jacobi-scaled J^T J of the free blocks:
+//     a block that carries weight in a null vector is kIllConditioned.
+//  5. Restore the offset (plane covariances transform with d = d' + n.m).
+#include "lfsim/calib/bundle.h"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
+#include <ceres/sphere_manifold.h>
+
+#include "bundle_costs.h"
+#include "lfsim/core/apriltag.h"
+#include "lfsim/core/error.h"
+
+namespace lfsim::calib {
+
+namespace {
+
+using bundle_detail::AnalyticCornerCost;
+using bundle_detail::CornerResidual;
+using bundle_detail::FacetCornerResidual;
+using bundle_detail::LeftRotationManifold;
+
+constexpr int kMinCorners = 4;
+// Above this many free tangent parameters the dense rank check and
+// DENSE_SVD covariance are too slow; SPARSE_QR is used (and fails as a whole
+// on rank deficiency).
+constexpr int kMaxDenseParameters = 1500;
+// Relative eigenvalue of the Jacobi-scaled J^T J below which a direction is
+// treated as unobservable, and the share of such a direction a block must
+// carry to be flagged.
+constexpr double kNullEigenvalue = 1e-12;
+constexpr double kNullShare = 1e-4;
+
+bool finite_rigid(const Rigid3& T) { return T.matrix().allFinite(); }
+
+// All parameter values, centred.
+struct Parameters {
+  std::vector<std::array<double, 4>> q_cam, q_tag;  // Eigen order x y z w
+  std::vector<std::array<double, 3>> c_cam, o_tag, n_facet;
+  std::vector<double> d_facet;
+  std::array<double, 4> intr{};
+  std::array<double, 5> dist{};
+
+  static std::array<double, 4> quat(const Mat3& R) {
+    const Eigen::Quaterniond q = Eigen::Quaterniond(R).normalized();
+    return {q.x(), q.y(), q.z(), q.w()};
+  }
+  static Mat3 rot(const std::array<double, 4>& q) {
+    return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+  }
+  static std::array<double, 3> arr(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+  static Vec3 vec(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
+};
+
+Rigid3 make_rigid(const std::array<double, 4>& q, const Vec3& t) {
+  Rigid3 T = Rigid3::Identity();
+  T.linear() = Parameters::rot(q);
+  T.translation() = t;
+  return T;
+}
+
+void validate(const BundleProblem& pb, const BundleOptions& opt) {
+  pb.camera.Check();
+  const int nv = static_cast<int>(pb.T_world_cam.size());
+  const int nt = static_cast<int>(pb.T_world_tag.size());
+  const int nf = static_cast<int>(pb.facets.size());
+  if (pb.tag_size.size() != pb.T_world_tag.size())
+    throw InputError("bundle: " + std::to_string(pb.tag_size.size()) + " tag sizes for " +
+                     std::to_string(nt) + " tags");
+  for (int i = 0; i < nv; ++i)
+    if (!finite_rigid(pb.T_world_cam[i]))
+      throw InputError("bundle: view " + std::to_string(i) + " has a non-finite initial pose");
+  for (int i = 0; i < nt; ++i) {
+    if (!finite_rigid(pb.T_world_tag[i]))
+      throw InputError("bundle: tag " + std::to_string(i) + " has a non-finite pose");
+    if (!(std::isfinite(pb.tag_size[i]) && pb.tag_size[i] > 0))
+      throw InputError("bundle: tag " + std::to_string(i) + " size must be positive");
+  }
+  for (int i = 0; i < nf; ++i) {
+    const Plane& f = pb.facets[i];
+    if (!(f.n.allFinite() && std::isfinite(f.d) && std::abs(f.n.norm() - 1.0) < 1e-6))
+      throw InputError("bundle: facet " + std::to_string(i) + " needs a finite unit normal and offset");
+  }
+  if (opt.estimate_tags && opt.gauge_tag >= nt)
+    throw InputError("bundle: gauge_tag " + std::to_string(opt.gauge_tag) + " but only " +
+                     std::to_string(nt) + " tags");
+  for (size_t k = 0; k < pb.observations.size(); ++k) {
+    const BundleObservation& o = pb.observations[k];
+    const std::string where = "bundle: observation " + std::to_string(k) + ": ";
+    if (o.view < 0 || o.view >= nv) throw InputError(where + "view index out of range");
+    if (o.tag < 0 || o.tag >= nt) throw InputError(where + "tag index out of range");
+    if (o.facet < -1 || o.facet >= nf) throw InputError(where + "facet index out of range");
+    if (o.corner < 0 || o.corner > 3) throw InputError(where + "corner must be 0..3");
+    if (!o.px.allFinite()) throw InputError(where + "non-finite pixel");
+  }
+}
+
+}  // namespace
+
+void BundleOptions::Check() const {
+  if (loss != "none" && loss != "huber" && loss != "cauchy")
+    throw InputError("bundle: loss must be \"none\", \"huber\" or \"cauchy\", got \"" + loss + "\"");
+  if (!(std::isfinite(loss_scale_px) && loss_scale_px > 0))
+    throw InputError("bundle: loss_scale_px must be positive and finite");
+  if (estimate_tags && gauge_tag < 0)
+    throw InputError("bundle: estimate_tags needs a gauge_tag (a tag whose pose is held fixed), "
+                     "otherwise the world frame is not determined");
+  if (!estimate_intrinsics)
+    for (bool e : estimate_distortion)
+      if (e) throw InputError("bundle: estimate_distortion needs estimate_intrinsics");
+  if (max_iterations < 0) throw InputError("bundle: max_iterations must be >= 0");
+  if (threads < 1) throw InputError("bundle: threads must be >= 1");
+}
+
+BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  opt.Check();
+  validate(pb, opt);
+
+  const int nv = static_cast<int>(pb.T_world_cam.size());
+  const int nt = static_cast<int>(pb.T_world_tag.size());
+  const int nf = static_cast<int>(pb.facets.size());
+  BundleResult res;
+  res.camera = pb.camera;
+  res.T_world_cam = pb.T_world_cam;
+  res.T_world_tag = pb.T_world_tag;
+  res.facets = pb.facets;
+  res.view_covariance.assign(nv, Mat6::Zero());
+  res.view_status.assign(nv, Status::kOk);
+  res.view_rms_px.assign(nv, 0.0);
+  res.tag_covariance.assign(nt, Mat6::Zero());
+  res.tag_status.assign(nt, Status::kOk);
+  res.facet_covariance.assign(nf, Eigen::Matrix4d::Zero());
+  res.facet_status.assign(nf, Status::kOk);
+
+  // 1. Sufficiency.
+  std::vector<int> view_corners(nv, 0), facet_corners(nf, 0), tag_corners_seen(nt, 0);
+  for (const BundleObservation& o : pb.observations) {
+    ++view_corners[o.view];
+    if (o.facet >= 0) ++facet_corners[o.facet];
+  }
+  std::vector<bool> view_used(nv, true), facet_used(nf, true);
+  for (int v = 0; v < nv; ++v)
+    if (opt.estimate_views && view_corners[v] < kMinCorners) {
+      view_used[v] = false;
+      res.view_status[v] = Status::kInsufficient;
+    }
+  for (int f = 0; f < nf; ++f)
+    if (opt.estimate_facets && facet_corners[f] < kMinCorners) {
+      facet_used[f] = false;
+      res.facet_status[f] = Status::kInsufficient;
+    }
+  std::vector<int> used_obs;
+  for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
+    const BundleObservation& o = pb.observations[k];
+    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) {
+      used_obs.push_back(k);
+      ++tag_corners_seen[o.tag];
+    }
+  }
+  if (opt.estimate_tags)
+    for (int t = 0; t < nt; ++t)
+      if (t != opt.gauge_tag && tag_corners_seen[t] < kMinCorners) res.tag_status[t] = Status::kInsufficient;
+  if (used_obs.empty()) {
+    res.status = Status::kInsufficient;
+    res.message = "no usable observations";
+    res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  }
+
+  // 2. Centre.
+  Vec3 mean = Vec3::Zero();
+  for (const Rigid3& T : pb.T_world_cam) mean += T.translation();
+  if (nv > 0) mean /= nv;
+  Parameters P;
+  for (const Rigid3& T : pb.T_world_cam) {
+    P.q_cam.push_back(Parameters::quat(T.linear()));
+    P.c_cam.push_back(Parameters::arr(T.translation() - mean));
+  }
+  for (const Rigid3& T : pb.T_world_tag) {
+    P.q_tag.push_back(Parameters::quat(T.linear()));
+    P.o_tag.push_back(Parameters::arr(T.translation() - mean));
+  }
+  for (const Plane& f : pb.facets) {
+    const Vec3 n = f.n.normalized();
+    P.n_facet.push_back(Parameters::arr(n));
+    P.d_facet.push_back(f.d - n.dot(mean));
+  }
+  P.intr = {pb.camera.fx, pb.camera.fy, pb.camera.cx, pb.camera.cy};
+  for (int i = 0; i < 5; ++i) P.dist[i] = pb.camera.dist[i];
+
+  // 3. Problem.
+  ceres::Problem::Options popt;
+  popt.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(popt);
+  std::unique_ptr<ceres::LossFunction> loss;
+  if (opt.loss == "huber") loss = std::make_unique<ceres::HuberLoss>(opt.loss_scale_px);
+  if (opt.loss == "cauchy") loss = std::make_unique<ceres::CauchyLoss>(opt.loss_scale_px);
+  LeftRotationManifold rotation_manifold;
+  ceres::SphereManifold<3> sphere_manifold;
+  std::unique_ptr<ceres::SubsetManifold> dist_manifold;
+
+  std::vector<std::array<Vec3, 4>> corners(nt);
+  for (int t = 0; t < nt; ++t) corners[t] = tag_corners(pb.tag_size[t]);
+  for (int k : used_obs) {
+    const BundleObservation& o = pb.observations[k];
+    const Vec3& X = corners[o.tag][o.corner];
+    std::vector<double*> blocks = {P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
+                                   P.o_tag[o.tag].data(),  P.intr.data(),          P.dist.data()};
+    ceres::CostFunction* cost;
+    if (o.facet < 0) {
+      cost = opt.analytic_derivatives ? new AnalyticCornerCost<false>(X, o.px) : CornerResidual::Create(X, o.px);
+    } else {
+      cost = opt.analytic_derivatives ? new AnalyticCornerCost<true>(X, o.px)
+                                      : FacetCornerResidual::Create(X, o.px);
+      blocks.push_back(P.n_facet[o.facet].data());
+      blocks.push_back(&P.d_facet[o.facet]);
+    }
+    problem.AddResidualBlock(cost, loss.get(), blocks);
+  }
+
+  // Free blocks in a fixed order (views, tags, intrinsics, facets) and their
+  // tangent sizes; everything else constant.
+  struct Block {
+    double* ptr;
+    int tangent;
+  };
+  std::vector<Block> free_blocks;
+  const auto set_free = [&](double* ptr, bool free, ceres::Manifold* manifold, int tangent) {
+    if (!problem.HasParameterBlock(ptr)) return false;
+    if (!free) {
+      problem.SetParameterBlockConstant(ptr);
+      return false;
+    }
+    if (manifold) problem.SetManifold(ptr, manifold);
+    free_blocks.push_back({ptr, tangent});
+    return true;
+  };
+  std::vector<bool> view_free(nv, false), tag_free(nt, false), facet_free(nf, false);
+  for (int v = 0; v < nv; ++v) {
+    view_free[v] = set_free(P.q_cam[v].data(), opt.estimate_views, &rotation_manifold, 3);
+    set_free(P.c_cam[v].data(), opt.estimate_views, nullptr, 3);
+  }
+  for (int t = 0; t < nt; ++t) {
+    const bool free = opt.estimate_tags && t != opt.gauge_tag && res.tag_status[t] == Status::kOk;
+    tag_free[t] = set_free(P.q_tag[t].data(), free, &rotation_manifold, 3);
+    set_free(P.o_tag[t].data(), free, nullptr, 3);
+  }
+  const bool intr_free = set_free(P.intr.data(), opt.estimate_intrinsics, nullptr, 4);
+  std::vector<int> dist_fixed;
+  for (int i = 0; i < 5; ++i)
+    if (!opt.estimate_distortion[i]) dist_fixed.push_back(i);
+  const int dist_tangent = 5 - static_cast<int>(dist_fixed.size());
+  if (!dist_fixed.empty() && dist_tangent > 0)
+    dist_manifold = std::make_unique<ceres::SubsetManifold>(5, dist_fixed);
+  const bool dist_free = set_free(P.dist.data(), opt.estimate_intrinsics && dist_tangent > 0,
+                                  dist_manifold.get(), dist_tangent);
+  for (int f = 0; f < nf; ++f) {
+    facet_free[f] = set_free(P.n_facet[f].data(), opt.estimate_facets, &sphere_manifold, 2);
+    set_free(&P.d_facet[f], opt.estimate_facets, nullptr, 1);
+  }
+  int n_params = 0;
+  for (const Block& b : free_blocks) n_params += b.tangent;
+  const int n_residuals = 2 * static_cast<int>(used_obs.size());
+  res.residuals = n_residuals;
+  res.parameters = n_params;
+
+  ceres::Solver::Options sopt;
+  sopt.minimizer_type = ceres::TRUST_REGION;
+  sopt.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  sopt.linear_solver_type =
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SPARSE_SCHUR
+                                                                            : ceres::DENSE_SCHUR;
+  if (n_params <= 200) sopt.linear_solver_type = ceres::DENSE_QR;
+  sopt.max_num_iterations = opt.max_iterations;
+  sopt.function_tolerance = 1e-16;
+  sopt.gradient_tolerance = 1e-16;
+  sopt.parameter_tolerance = 1e-14;
+  // One thread for the minimiser: Ceres sums cost and gradient over threads
+  // in scheduling order, which changes the last bits of every iterate (measured:
+  // 1 and 2 threads differ in ~1e-16 relative). Jacobian evaluation in the
+  // covariance is per-row and deterministic, so it uses options.threads.
+  sopt.num_threads = 1;
+  sopt.logging_type = ceres::SILENT;
+  sopt.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  if (n_params > 0) ceres::Solve(sopt, &problem, &summary);
+  res.iterations = n_params > 0 ? static_cast<int>(summary.iterations.size()) - 1 : 0;
+  const bool converged = n_params == 0 || summary.termination_type == ceres::CONVERGENCE;
+
+  // Residuals without the robust loss (centred frame, the solver's numbers).
+  std::vector<double> view_sq(nv, 0.0);
+  std::vector<int> view_n(nv, 0);
+  double sum_sq_used = 0;
+  for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
+    const BundleObservation& o = pb.observations[k];
+    double q[2];
+    const double* n = o.facet >= 0 ? P.n_facet[o.facet].data() : nullptr;
+    const double* d = o.facet >= 0 ? &P.d_facet[o.facet] : nullptr;
+    bundle_detail::predict_t<double>(P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
+                                     P.o_tag[o.tag].data(), P.intr.data(), P.dist.data(), n, d,
+                                     corners[o.tag][o.corner], q);
+    const double sq = (q[0] - o.px.x()) * (q[0] - o.px.x()) + (q[1] - o.px.y()) * (q[1] - o.px.y());
+    view_sq[o.view] += sq;
+    ++view_n[o.view];
+    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) sum_sq_used += sq;
+  }
+  for (int v = 0; v < nv; ++v) res.view_rms_px[v] = view_n[v] ? std::sqrt(view_sq[v] / view_n[v]) : 0.0;
+  res.rms_px = std::sqrt(sum_sq_used / used_obs.size());
+  const int dof = n_residuals - n_params;
+  res.sigma_px = dof > 0 ? std::sqrt(sum_sq_used / dof) : 0.0;
+
+  // 4. Covariance.
+  bool cov_ok = true;
+  std::string cov_message;
+  if (opt.covariance && n_params > 0) {
+    // (Exact data give sigma = 0 and zero covariances, which is honest.)
+    if (dof <= 0) {
+      cov_ok = false;
+      cov_message = "fewer residuals than free parameters";
+    }
+    // Rank check on the Jacobi-scaled normal matrix of the free blocks.
+    std::vector<bool> block_null(free_blocks.size(), false);
+    const bool dense = n_params <= kMaxDenseParameters;
+    if (cov_ok && dense) {
+      ceres::Problem::EvaluateOptions eopt;
+      for (const Block& b : free_blocks) eopt.parameter_blocks.push_back(b.ptr);
+      eopt.apply_loss_function = true;
+      eopt.num_threads = 1;
+      ceres::CRSMatrix J;
+      double cost = 0;
+      problem.Evaluate(eopt, &cost, nullptr, nullptr, &J);
+      Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(n_params, n_params);
+      for (int r = 0; r < J.num_rows; ++r)
+        for (int a = J.rows[r]; a < J.rows[r + 1]; ++a)
+          for (int b = J.rows[r]; b < J.rows[r + 1]; ++b)
+            JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+      Eigen::VectorXd scale(n_params);
+      for (int i = 0; i < n_params; ++i) scale[i] = JtJ(i, i) > 0 ? 1.0 / std::sqrt(JtJ(i, i)) : 0.0;
+      const Eigen::MatrixXd A = scale.asDiagonal() * JtJ * scale.asDiagonal();
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
+      const double lmax = eig.eigenvalues().maxCoeff();
+      std::vector<int> offset(free_blocks.size() + 1, 0);
+      for (size_t b = 0; b < free_blocks.size(); ++b) offset[b + 1] = offset[b] + free_blocks[b].tangent;
+      for (size_t b = 0; b < free_blocks.size(); ++b)
+        for (int i = offset[b]; i < offset[b + 1]; ++i)
+          if (scale[i] == 0) block_null[b] = true;  // a parameter no residual depends on
+      for (int k = 0; k < n_params; ++k) {
+        if (eig.eigenvalues()[k] > kNullEigenvalue * lmax) continue;
+        for (size_t b = 0; b < free_blocks.size(); ++b)
+          if (eig.eigenvectors().col(k).segment(offset[b], free_blocks[b].tangent).squaredNorm() > kNullShare)
+            block_null[b] = true;
+      }
+    }
+    const auto is_null = [&](const double* ptr) {
+      for (size_t b = 0; b < free_blocks.size(); ++b)
+        if (free_blocks[b].ptr == ptr) return static_cast<bool>(block_null[b]);
+      return false;
+    };
+
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = dense ? ceres::DENSE_SVD : ceres::SPARSE_QR;
+    copt.null_space_rank = -1;
+    copt.min_reciprocal_condition_number = 1e-14;
+    copt.apply_loss_function = true;
+    copt.num_threads = opt.threads;
+    ceres::Covariance covariance(copt);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    const auto add_pairs = [&](std::vector<const double*> blocks) {
+      for (size_t i = 0; i < blocks.size(); ++i)
+        for (size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
+    };
+    for (int v = 0; v < nv; ++v)
+      if (view_free[v]) add_pairs({P.q_cam[v].data(), P.c_cam[v].data()});
+    for (int t = 0; t < nt; ++t)
+      if (tag_free[t]) add_pairs({P.q_tag[t].data(), P.o_tag[t].data()});
+    std::vector<const double*> intr_blocks;
+    if (intr_free) intr_blocks.push_back(P.intr.data());
+    if (dist_free) intr_blocks.push_back(P.dist.data());
+    add_pairs(intr_blocks);
+    for (int f = 0; f < nf; ++f)
+      if (facet_free[f]) add_pairs({P.n_facet[f].data(), &P.d_facet[f]});
+    if (cov_ok && !covariance.Compute(pairs, &problem)) {
+      cov_ok = false;
+      cov_message = "ceres::Covariance failed (rank-deficient Jacobian)";
+    }
+    const double var = res.sigma_px * res.sigma_px;
+    if (cov_ok) {
+      for (int v = 0; v < nv; ++v) {
+        if (!view_free[v]) continue;
+        Mat6 C;
+        covariance.GetCovarianceMatrixInTangentSpace({P.q_cam[v].data(), P.c_cam[v].data()}, C.data());
+        C *= var;
+        if (is_null(P.q_cam[v].data()) || is_null(P.c_cam[v].data()) || !C.allFinite())
+          res.view_status[v] = Status::kIllConditioned;
+        else
+          res.view_covariance[v] = C;
+      }
+      for (int t = 0; t < nt; ++t) {
+        if (!tag_free[t]) continue;
+        Mat6 C;
+        covariance.GetCovarianceMatrixInTangentSpace({P.q_tag[t].data(), P.o_tag[t].data()}, C.data());
+        C *= var;
+        if (is_null(P.q_tag[t].data()) || is_null(P.o_tag[t].data()) || !C.allFinite())
+          res.tag_status[t] = Status::kIllConditioned;
+        else
+          res.tag_covariance[t] = C;
+      }
+      for (int f = 0; f < nf; ++f) {
+        if (!facet_free[f]) continue;
+        Eigen::Matrix4d C;
+        covariance.GetCovarianceMatrix({P.n_facet[f].data(), &P.d_facet[f]}, C.data());
+        // d = d' + n.m: [n; d] = A [n; d'] with A = [I 0; m^T 1].
+        Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
+        A.block<1, 3>(3, 0) = mean.transpose();
+        C = var * A * C * A.transpose();
+        if (is_null(P.n_facet[f].data()) || is_null(&P.d_facet[f]) || !C.allFinite())
+          res.facet_status[f] = Status::kIllConditioned;
+        else
+          res.facet_covariance[f] = C;
+      }
+      if (!intr_blocks.empty()) {
+        // Ambient covariance: 4 + 5 with zeros for the subset-fixed coefficients.
+        Eigen::MatrixXd C(9, 9);
+        C.setZero();
+        int size = 0;
+        for (const double* b : intr_blocks) size += b == P.intr.data() ? 4 : 5;
+        Eigen::MatrixXd Cs(size, size);
+        covariance.GetCovarianceMatrix(intr_blocks, Cs.data());
+        if (intr_free && dist_free)
+          C = Cs;
+        else if (intr_free)
+          C.topLeftCorner<4, 4>() = Cs;
+        else
+          C.bottomRightCorner<5, 5>() = Cs;
+        C *= var;
+        bool null = false;
+        for (const double* b : intr_blocks) null = null || is_null(b);
+        if (null || !C.allFinite()) {
+          cov_ok = false;
+          cov_message = "intrinsics are not determined by the observations";
+        } else {
+          res.camera_covariance = C;
+        }
+      }
+    }
+    if (!cov_ok) {
+      for (int v = 0; v < nv; ++v)
+        if (view_free[v]) res.view_status[v] = Status::kIllConditioned, res.view_covariance[v].setZero();
+      for (int t = 0; t < nt; ++t)
+        if (tag_free[t]) res.tag_status[t] = Status::kIllConditioned, res.tag_covariance[t].setZero();
+      for (int f = 0; f < nf; ++f)
+        if (facet_free[f]) res.facet_status[f] = Status::kIllConditioned, res.facet_covariance[f].setZero();
+      res.camera_covariance.setZero();
+    }
+  }
+
+  // 5. Restore.
+  for (int v = 0; v < nv; ++v)
+    if (view_free[v]) res.T_world_cam[v] = make_rigid(P.q_cam[v], Parameters::vec(P.c_cam[v]) + mean);
+  for (int t = 0; t < nt; ++t)
+    if (tag_free[t]) res.T_world_tag[t] = make_rigid(P.q_tag[t], Parameters::vec(P.o_tag[t]) + mean);
+  for (int f = 0; f < nf; ++f)
+    if (facet_free[f]) {
+      const Vec3 n = Parameters::vec(P.n_facet[f]).normalized();
+      res.facets[f] = Plane{n, P.d_facet[f] + n.dot(mean)};
+    }
+  res.camera.fx = P.intr[0];
+  res.camera.fy = P.intr[1];
+  res.camera.cx = P.intr[2];
+  res.camera.cy = P.intr[3];
+  for (int i = 0; i < 5; ++i) res.camera.dist[i] = P.dist[i];
+
+  const bool all_finite = std::isfinite(res.rms_px) && std::isfinite(res.sigma_px);
+  std::ostringstream msg;
+  msg << (n_params > 0 ? summary.BriefReport() : std::string("no free parameters"));
+  if (!cov_message.empty()) msg << "; covariance: " << cov_message;
+  res.message = msg.str();
+  res.status = converged && cov_ok && all_finite ? Status::kOk : Status::kIllConditioned;
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace lfsim::calib

@@ -1,0 +1,36 @@
+// calibration.json and overlay images (DESIGN.md "calibrate writes ...").
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "lfsim/calib/calibrate.h"
+
+namespace lfsim::calib {
+
+// Everything the pipeline knows at the end, for the writers.
+struct CalibrationState {
+  const Dataset* dataset = nullptr;
+  const std::vector<ViewDetections>* detections = nullptr;
+  DetectorOptions detector;
+  CameraModel camera;
+  bool intrinsics_estimated = false;
+  std::string intrinsics_note;
+  bool layout_estimated = false;
+  int gauge_tag_id = -1;
+  std::string layout_note;
+  std::vector<MarkerInfo> markers;   // with initial or given poses
+  std::vector<ViewPose> poses;       // initial estimates
+  std::vector<std::string> view_notes, facet_notes;
+  std::vector<int> view_slot, tag_slot, facet_slot;  // index into the bundle result, -1: not estimated
+  std::vector<int> ba_views;
+  const BundleResult* bundle = nullptr;
+  BundleOptions bundle_options;
+};
+
+void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
+// overlay/<view>.png: detected corners, reprojected estimates, residuals magnified by `gain`.
+void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain);
+
+}  // namespace lfsim::calib

@@ -1,0 +1,309 @@
+// Sub-pixel corner refinement from the quad's four edges (refine.h).
+//
+// Per side, two stages on the LINEAR image, sampled bilinearly along
+// profiles perpendicular to the side over its middle 80 %:
+//  1. coarse: the 50 % crossing between the profile's min and max nearest to
+//     its steepest dark-to-bright step (+-search_px around the library side);
+//     a total-least-squares line through those points.
+//  2. fine (three rounds, profiles re-centred on the previous line each
+//     time): the edge position from the area under the normalised profile.
+//     With f(s) = (I(s) - dark) / (white - dark) on a window [-w, w] whose
+//     ends lie on the two plateaus, a step at e gives integral(f) = w - e for
+//     any pixel filter or blur that conserves area (box, Gaussian, bilinear
+//     reconstruction all do), so e = w - integral(f). Unlike a 50 % crossing
+//     interpolated between samples this has no dependence on the edge's
+//     phase against the pixel grid (a crossing is biased by up to 0.08 px on
+//     an axis-aligned box-filtered edge). Levels are per side (medians of the
+//     window ends over all profiles), which averages the noise; a profile
+//     whose own ends disagree with them (occluder, a neighbouring cell inside
+//     the window) is dropped.
+// Lines are fitted with one round of outlier rejection (3 robust sigmas);
+// adjacent lines are intersected. With RefineOptions::camera the edge points
+// are unprojected first and the lines fitted in normalised undistorted
+// coordinates, where the sides of the printed square are straight.
+#include "lfsim/calib/refine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+
+#include "lfsim/calib/dataset.h"
+#include "lfsim/core/error.h"
+
+namespace lfsim::calib {
+
+void RefineOptions::Check() const {
+  auto bad = [](const std::string& what) { throw InputError("refine options: " + what); };
+  if (profiles_per_side < 0) bad("profiles_per_side must be >= 0 (0: one per pixel of side length)");
+  if (!(search_px >= 1.0 && search_px <= 50.0)) bad("search_px must lie in [1, 50] px");
+  if (!(max_shift_px > 0) || !std::isfinite(max_shift_px)) bad("max_shift_px must be a positive number of px");
+  if (!(min_side_px >= 4.0) || !std::isfinite(min_side_px)) bad("min_side_px must be >= 4 px");
+  if (!(max_edge_rms_px > 0) || !std::isfinite(max_edge_rms_px)) bad("max_edge_rms_px must be positive");
+  if (!(min_contrast > 0 && min_contrast < 1)) bad("min_contrast must lie in (0, 1)");
+  if (camera) camera->Check();
+}
+
+namespace {
+
+constexpr double kStep = 0.25;  // px between samples along a profile
+
+// Bilinear sample of the linear image; false outside the pixel-centre hull.
+bool sample(const GreyImage& im, const Vec2& p, double* v) {
+  const double x = p.x(), y = p.y();
+  if (!(x >= 0 && y >= 0 && x <= im.width - 1 && y <= im.height - 1)) return false;
+  const int x0 = std::min(static_cast<int>(x), im.width - 2 < 0 ? 0 : im.width - 2);
+  const int y0 = std::min(static_cast<int>(y), im.height - 2 < 0 ? 0 : im.height - 2);
+  const double fx = x - x0, fy = y - y0;
+  const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
+  *v = (1 - fy) * ((1 - fx) * im.at(x0, y0) + fx * im.at(x1, y0)) + fy * ((1 - fx) * im.at(x0, y1) + fx * im.at(x1, y1));
+  return true;
+}
+
+// Fit space: pixels, or normalised undistorted coordinates with a camera.
+struct Space {
+  const CameraModel* cam = nullptr;
+  double px_per_unit() const { return cam ? 0.5 * (cam->fx + cam->fy) : 1.0; }
+  std::optional<Vec2> from_px(const Vec2& px) const { return cam ? cam->unproject_normalized(px) : std::optional<Vec2>(px); }
+  std::optional<Vec2> to_px(const Vec2& q) const { return cam ? cam->project(Vec3(q.x(), q.y(), 1.0)) : std::optional<Vec2>(q); }
+};
+
+struct Line {
+  Vec2 n = Vec2::UnitX();  // unit normal
+  double c = 0;            // n . x = c
+};
+
+// Total least squares with one round of rejection beyond 3 robust sigmas
+// (at least `floor` in fit units). Returns false with fewer than min_points inliers.
+bool fit_line(const std::vector<Vec2>& pts, double floor, std::size_t min_points, Line* line, double* rms,
+              std::size_t* inliers) {
+  auto tls = [](const std::vector<Vec2>& p, Line* l) {
+    Vec2 mean = Vec2::Zero();
+    for (const Vec2& q : p) mean += q;
+    mean /= static_cast<double>(p.size());
+    Mat2 cov = Mat2::Zero();
+    for (const Vec2& q : p) cov += (q - mean) * (q - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Mat2> es(cov);
+    l->n = es.eigenvectors().col(0).normalized();
+    l->c = l->n.dot(mean);
+  };
+  if (pts.size() < min_points || pts.size() < 2) return false;
+  tls(pts, line);
+  std::vector<double> r(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) r[i] = std::abs(line->n.dot(pts[i]) - line->c);
+  std::vector<double> sorted = r;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double thr = std::max(floor, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+  std::vector<Vec2> kept;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (r[i] <= thr) kept.push_back(pts[i]);
+  *inliers = kept.size();
+  if (kept.size() < min_points || kept.size() < 2) return false;
+  tls(kept, line);
+  double ss = 0;
+  for (const Vec2& q : kept) ss += std::pow(line->n.dot(q) - line->c, 2);
+  *rms = std::sqrt(ss / static_cast<double>(kept.size()));
+  return true;
+}
+
+struct Profile {
+  Vec2 centre, normal;  // pixels; normal points from dark to bright once oriented
+  std::vector<double> v;
+};
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+class SideRefiner {
+ public:
+  SideRefiner(const GreyImage& im, const Space& space, const RefineOptions& o) : im_(im), space_(space), o_(o) {}
+
+  // Profiles centred on the segment a-b of fit space, half-length `half`.
+  // Invalid profiles (outside the image) are left empty.
+  std::vector<Profile> profiles(const Vec2& a, const Vec2& b, int count, double half) const {
+    std::vector<Profile> out(static_cast<std::size_t>(count));
+    const int ns = static_cast<int>(std::lround(2 * half / kStep)) + 1;
+    for (int k = 0; k < count; ++k) {
+      const double t = 0.1 + 0.8 * (k + 0.5) / count;
+      const Vec2 q = a + t * (b - a), dq = 1e-3 * (b - a);
+      const std::optional<Vec2> c = space_.to_px(q), c0 = space_.to_px(q - dq), c1 = space_.to_px(q + dq);
+      if (!c || !c0 || !c1) continue;
+      const Vec2 tangent = (*c1 - *c0).normalized();
+      Profile& p = out[static_cast<std::size_t>(k)];
+      p.centre = *c;
+      p.normal = Vec2(-tangent.y(), tangent.x()) * polarity_;
+      p.v.resize(static_cast<std::size_t>(ns));
+      for (int i = 0; i < ns; ++i)
+        if (!sample(im_, p.centre + (-half + i * kStep) * p.normal, &p.v[static_cast<std::size_t>(i)])) {
+          p.v.clear();
+          break;
+        }
+    }
+    return out;
+  }
+
+  // Stage 1 on the side a-b (fit space); sets the polarity. False: no side found.
+  bool coarse(const Vec2& a, const Vec2& b, int count, Line* line) {
+    polarity_ = 1;
+    std::vector<Profile> prof = profiles(a, b, count, o_.search_px);
+    double balance = 0;
+    for (const Profile& p : prof)
+      for (std::size_t i = 0, n = p.v.size(); i < n / 2; ++i) balance += p.v[n - 1 - i] - p.v[i];
+    if (balance < 0) {
+      polarity_ = -1;
+      for (Profile& p : prof) {
+        p.normal = -p.normal;
+        std::reverse(p.v.begin(), p.v.end());
+      }
+    }
+    std::vector<Vec2> pts;
+    const double half = o_.search_px;
+    for (const Profile& p : prof) {
+      const std::size_t n = p.v.size();
+      if (n < 5) continue;
+      const double lo = *std::min_element(p.v.begin(), p.v.end()), hi = *std::max_element(p.v.begin(), p.v.end());
+      if (hi - lo < o_.min_contrast) continue;
+      std::size_t best = 1;
+      for (std::size_t i = 1; i + 1 < n; ++i)
+        if (p.v[i + 1] - p.v[i - 1] > p.v[best + 1] - p.v[best - 1]) best = i;
+      const double thr = 0.5 * (lo + hi);
+      double s = NAN;
+      for (std::size_t d = 0; d < n && std::isnan(s); ++d)
+        for (int sign : {-1, 1}) {
+          const long j = static_cast<long>(best) + sign * static_cast<long>(d);
+          if (j < 0 || j + 1 >= static_cast<long>(n)) continue;
+          const double v0 = p.v[static_cast<std::size_t>(j)], v1 = p.v[static_cast<std::size_t>(j) + 1];
+          if (v0 <= thr && v1 > thr) {
+            s = -half + (j + (thr - v0) / (v1 - v0)) * kStep;
+            break;
+          }
+        }
+      if (std::isnan(s)) continue;
+      if (std::optional<Vec2> q = space_.from_px(p.centre + s * p.normal)) pts.push_back(*q);
+    }
+    double rms = 0;
+    std::size_t inl = 0;
+    return fit_line(pts, 0.1 / space_.px_per_unit(), min_points(count), line, &rms, &inl);
+  }
+
+  // Stage 2 on the side a-b, window half-width w. False: unreliable.
+  bool fine(const Vec2& a, const Vec2& b, int count, double w, Line* line, double* rms_px) {
+    const std::vector<Profile> prof = profiles(a, b, count, w);
+    const int end = std::max(1, static_cast<int>(std::lround(0.5 / kStep)));  // samples per plateau end
+    std::vector<double> darks, brights;
+    for (const Profile& p : prof) {
+      if (p.v.empty()) continue;
+      double d = 0, b2 = 0;
+      for (int i = 0; i < end; ++i) d += p.v[static_cast<std::size_t>(i)], b2 += p.v[p.v.size() - 1 - static_cast<std::size_t>(i)];
+      darks.push_back(d / end);
+      brights.push_back(b2 / end);
+    }
+    if (darks.size() < min_points(count)) return false;
+    const double dark = median(darks), bright = median(brights), contrast = bright - dark;
+    if (!(contrast >= o_.min_contrast)) return false;
+    std::vector<Vec2> pts;
+    std::size_t k = 0;
+    for (const Profile& p : prof) {
+      if (p.v.empty()) continue;
+      const double d = darks[k], b2 = brights[k];
+      ++k;
+      if (std::abs(d - dark) > 0.25 * contrast || std::abs(b2 - bright) > 0.25 * contrast) continue;
+      double area = 0;
+      for (std::size_t i = 0; i + 1 < p.v.size(); ++i) area += 0.5 * (p.v[i] + p.v[i + 1]);
+      area = (area * kStep - 2 * w * dark) / contrast;
+      const double e = w - area;
+      if (!(std::abs(e) < w - 0.5)) continue;
+      if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) pts.push_back(*q);
+    }
+    std::size_t inl = 0;
+    double rms = 0;
+    if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl)) return false;
+    *rms_px = rms * space_.px_per_unit();
+    return true;
+  }
+
+  double polarity() const { return polarity_; }
+  void set_polarity(double p) { polarity_ = p; }
+
+ private:
+  static std::size_t min_points(int count) { return static_cast<std::size_t>(std::max(5, (6 * count + 9) / 10)); }
+  const GreyImage& im_;
+  const Space& space_;
+  const RefineOptions& o_;
+  double polarity_ = 1;
+};
+
+bool intersect(const Line& l1, const Line& l2, Vec2* x) {
+  const double det = l1.n.x() * l2.n.y() - l1.n.y() * l2.n.x();
+  if (!(std::abs(det) > 0.05)) return false;  // sides within ~3 degrees of parallel
+  *x = Vec2((l1.c * l2.n.y() - l2.c * l1.n.y()) / det, (l1.n.x() * l2.c - l2.n.x() * l1.c) / det);
+  return x->allFinite();
+}
+
+}  // namespace
+
+std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
+                                       const RefineOptions& options) {
+  LFSIM_CHECK_EQ(image.linear.size(), static_cast<std::size_t>(image.width) * image.height);
+  if (image.width < 2 || image.height < 2) return std::nullopt;
+  Space space;
+  space.cam = options.camera;
+  if (space.cam && (space.cam->width != image.width || space.cam->height != image.height)) return std::nullopt;
+
+  std::array<Vec2, 4> q;  // corners in fit space
+  for (int k = 0; k < 4; ++k) {
+    if (!corners[k].allFinite()) return std::nullopt;
+    const std::optional<Vec2> f = space.from_px(corners[k]);
+    if (!f) return std::nullopt;
+    q[k] = *f;
+  }
+  std::array<int, 4> count{};
+  double shortest = 1e300;
+  for (int k = 0; k < 4; ++k) {
+    const double len = (corners[(k + 1) % 4] - corners[k]).norm();
+    shortest = std::min(shortest, len);
+    if (len < options.min_side_px) return std::nullopt;
+    count[k] = options.profiles_per_side > 0 ? options.profiles_per_side
+                                             : std::max(8, static_cast<int>(std::lround(len)));
+  }
+  // Fine window: both ends on plateaus. The narrowest border cell of the
+  // families is side / 8 (tag36h11); leave room for the blur of the next
+  // cell's edge.
+  std::array<double, 4> w{};
+  for (int k = 0; k < 4; ++k) w[k] = std::clamp(shortest / 8.0 - 1.0, 1.25, options.search_px);
+
+  SideRefiner side(image, space, options);
+  std::array<Line, 4> lines;
+  RefinedQuad out;
+  std::array<double, 4> polarity{};
+  for (int k = 0; k < 4; ++k) {
+    if (!side.coarse(q[k], q[(k + 1) % 4], count[k], &lines[k])) return std::nullopt;
+    polarity[k] = side.polarity();
+  }
+  for (int round = 0; round < 3; ++round) {
+    std::array<Vec2, 4> cq;
+    for (int k = 0; k < 4; ++k)
+      if (!intersect(lines[(k + 3) % 4], lines[k], &cq[k])) return std::nullopt;
+    for (int k = 0; k < 4; ++k) {
+      side.set_polarity(polarity[k]);
+      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], &lines[k], &out.edge_rms_px[k])) return std::nullopt;
+    }
+  }
+  for (int k = 0; k < 4; ++k) {
+    Vec2 x;
+    if (!intersect(lines[(k + 3) % 4], lines[k], &x)) return std::nullopt;
+    const std::optional<Vec2> px = space.to_px(x);
+    if (!px || !px->allFinite()) return std::nullopt;
+    if ((*px - corners[k]).norm() > options.max_shift_px) return std::nullopt;
+    if (px->x() < -0.5 || px->y() < -0.5 || px->x() > image.width - 0.5 || px->y() > image.height - 0.5)
+      return std::nullopt;
+    if (out.edge_rms_px[k] > options.max_edge_rms_px) return std::nullopt;
+    out.corners[k] = *px;
+  }
+  return out;
+}
+
+}  // namespace lfsim::calib

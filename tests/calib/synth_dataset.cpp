@@ -1,0 +1,146 @@
+#include "synth_dataset.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "lfsim/core/json.h"
+
+namespace lfsim::calib::test {
+
+namespace fs = std::filesystem;
+
+void write_synth_dataset(const fs::path& folder, const CameraModel& camera, const std::vector<SynthView>& views,
+                         const std::vector<SynthTag>& tags, const SynthDatasetOptions& o) {
+  fs::remove_all(folder);
+  fs::create_directories(folder / "images");
+  Json ds{{"format", "lfsim-dataset"}, {"version", 1}};
+  if (o.write_camera) ds["camera"] = to_json(camera);
+  ds["images"] = {{"encoding", o.bits == 8 ? "srgb" : "linear"}, {"bits", o.bits}};
+  Json jtags = Json::array(), ttags = Json::array();
+  for (const SynthTag& t : tags) {
+    Json jt{{"id", t.id}, {"family", t.family}, {"size", t.size}};
+    if (o.write_marker_map) jt["T_world_tag"] = to_json(Mat4(t.T_world_tag.matrix()));
+    jtags.push_back(jt);
+    ttags.push_back({{"id", t.id}, {"family", t.family}, {"size", t.size}, {"T_world_tag", to_json(Mat4(t.T_world_tag.matrix()))}});
+  }
+  ds["markers"] = {{"family", tags.empty() ? "tag36h11" : tags.front().family}, {"tags", jtags}};
+  if (o.facet_count > 0) ds["mirrors"] = {{"facets", o.facet_count}};
+
+  Json jviews = Json::array(), tviews = Json::array(), obs = Json::array();
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    SynthOptions so = o.image;
+    so.seed = o.image.seed * 1000003u + v;
+    so.occluders = views[v].occluders;
+    const SynthResult r = synthesize(camera, views[v].T_world_cam, tags, so);
+    cv::Mat img;
+    if (o.bits == 8) {
+      img = cv::Mat(r.image.height, r.image.width, CV_8UC1, const_cast<std::uint8_t*>(r.image.encoded.data())).clone();
+    } else {
+      img = cv::Mat(r.image.height, r.image.width, CV_16UC1);
+      for (int y = 0; y < r.image.height; ++y)
+        for (int x = 0; x < r.image.width; ++x)
+          img.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(
+              std::lround(65535.0 * std::clamp<double>(r.image.at(x, y), 0.0, 1.0)));
+    }
+    const std::string image = "images/" + views[v].name + ".png";
+    cv::imwrite((folder / image).string(), img);
+    jviews.push_back({{"name", views[v].name}, {"image", image}});
+    tviews.push_back({{"name", views[v].name}, {"T_world_cam", to_json(Mat4(views[v].T_world_cam.matrix()))}});
+    for (const SynthTruth& t : r.truth) {
+      if (!t.projected) continue;
+      Json c = Json::array(), vis = Json::array();
+      bool any = false;
+      for (int k = 0; k < 4; ++k) {
+        c.push_back({t.corners_px[k].x(), t.corners_px[k].y()});
+        const bool in = t.corners_px[k].x() >= -0.5 && t.corners_px[k].x() <= camera.width - 0.5 &&
+                        t.corners_px[k].y() >= -0.5 && t.corners_px[k].y() <= camera.height - 0.5;
+        vis.push_back(in);
+        any = any || in;
+      }
+      if (!any) continue;
+      obs.push_back({{"view", views[v].name}, {"tag", t.id}, {"facet", t.mirror >= 0 ? Json(t.mirror) : Json(nullptr)},
+                     {"corners_px", c}, {"visible", vis}, {"shortest_side_px", t.shortest_side_px}});
+    }
+  }
+  ds["views"] = jviews;
+  write_json_file_atomic(folder / "dataset.json", ds);
+  if (!o.write_truth) return;
+  Json facets = Json::array();
+  for (std::size_t f = 0; f < o.image.mirrors.size(); ++f) {
+    const Plane& p = o.image.mirrors[f];
+    const Vec3 c = p.n * p.d, a = p.n.unitOrthogonal(), b = p.n.cross(a);
+    Json corners = Json::array();
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 q = c + 0.1 * ((k == 1 || k == 2) ? a : -a) + 0.1 * (k >= 2 ? b : -b);
+      corners.push_back({q.x(), q.y(), q.z()});
+    }
+    facets.push_back({{"id", f}, {"n", {p.n.x(), p.n.y(), p.n.z()}}, {"d", p.d}, {"corners_world", corners}});
+  }
+  const Json truth{{"format", "lfsim-truth"}, {"version", 1},        {"camera", to_json(camera)},
+                   {"views", tviews},          {"tags", ttags},       {"facets", facets},
+                   {"observations", obs}};
+  write_json_file_atomic(folder / "truth.json", truth);
+}
+
+std::vector<SynthTag> room_tags(int count, double size) {
+  // Walls: back z = -1.5 (facing +z), left x = -1.6 (facing +x), right x = +1.6 (facing -x).
+  // The printed face looks along the tag's -z, so the tag's +z points into the wall.
+  std::vector<SynthTag> tags;
+  for (int i = 0; i < count; ++i) {
+    SynthTag t;
+    t.id = i;
+    t.size = size * (i % 3 == 2 ? 0.65 : 1.0);
+    const int wall = i % 3;
+    // Distinct places for up to 45 tags: 5 columns x 3 rows per wall.
+    const int k = i / 3;
+    const double u = -1.0 + 0.5 * (k % 5), h = 0.75 + 0.45 * ((k / 5) % 3) + 0.15 * (k % 2);
+    Mat3 R;  // columns: tag x, y, z in world
+    Vec3 p;
+    if (wall == 0) {
+      p = Vec3(u, h, -1.5);
+      R.col(2) = Vec3(0, 0, -1);
+    } else if (wall == 1) {
+      p = Vec3(-1.6, h, -1.2 + 0.5 * u);
+      R.col(2) = Vec3(-1, 0, 0);
+    } else {
+      p = Vec3(1.6, h, -1.2 - 0.5 * u);
+      R.col(2) = Vec3(1, 0, 0);
+    }
+    R.col(1) = Vec3(0, -1, 0);  // printed "down" is world -y
+    R.col(0) = R.col(1).cross(R.col(2));
+    const double roll = 0.3 * (i % 5 - 2);  // in-plane rotations
+    R = R * Eigen::AngleAxisd(roll, Vec3::UnitZ()).toRotationMatrix();
+    t.T_world_tag = Rigid3::Identity();
+    t.T_world_tag.linear() = R;
+    t.T_world_tag.translation() = p;
+    tags.push_back(t);
+  }
+  return tags;
+}
+
+std::vector<SynthView> room_views(int count, double spread_m) {
+  std::vector<SynthView> views;
+  for (int i = 0; i < count; ++i) {
+    const double a = count > 1 ? -0.5 + static_cast<double>(i) / (count - 1) : 0;
+    const Vec3 eye(spread_m * a, 1.3 + 0.1 * std::sin(3.0 * i), 1.0 + 0.2 * std::cos(2.0 * i));
+    const Vec3 target(0.4 * a, 1.1, -1.5);
+    const Vec3 z = (target - eye).normalized();
+    const Vec3 x = z.cross(Vec3(0, 1, 0)).normalized();  // OpenCV: x right, y down
+    const Vec3 y = z.cross(x);
+    SynthView v;
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%03d", i);
+    v.name = name;
+    v.T_world_cam = Rigid3::Identity();
+    v.T_world_cam.linear().col(0) = x;
+    v.T_world_cam.linear().col(1) = y;
+    v.T_world_cam.linear().col(2) = z;
+    v.T_world_cam.translation() = eye;
+    views.push_back(v);
+  }
+  return views;
+}
+
+}  // namespace lfsim::calib::test

@@ -1,0 +1,43 @@
+// Writes a complete dataset folder (dataset.json, images, truth.json) from
+// the test synthesiser, so calibrate and verify can be run end to end on
+// images that lfsim's renderer did not make.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "synth.h"
+
+namespace lfsim::calib::test {
+
+struct SynthView {
+  std::string name;
+  Rigid3 T_world_cam;
+  std::vector<Occluder> occluders;
+};
+
+struct SynthDatasetOptions {
+  SynthOptions image;            // filter, noise (the seed is mixed with the view index)
+  bool write_camera = true;      // dataset.json "camera"
+  bool write_marker_map = true;  // dataset.json tag poses
+  bool write_truth = true;
+  int facet_count = 0;           // mirror array (planes in image.mirrors)
+  int bits = 8;                  // 8: sRGB grey PNG; 16: linear grey PNG
+};
+
+// Shortest side (px) a truth observation needs to count as eligible (DESIGN.md).
+constexpr double kEligibleSidePx = 20;
+
+void write_synth_dataset(const std::filesystem::path& folder, const CameraModel& camera,
+                         const std::vector<SynthView>& views, const std::vector<SynthTag>& tags,
+                         const SynthDatasetOptions& options);
+
+// A 3.2 m x 2.5 m x 3 m room like the built-in tag room: `count` tag36h11 tags
+// on the back and side walls and the floor, facing the room's centre.
+std::vector<SynthTag> room_tags(int count, double size);
+
+// Cameras on an arc in front of the back wall, looking at it.
+std::vector<SynthView> room_views(int count, double spread_m);
+
+}  // namespace lfsim::calib::test

@@ -44,6 +44,7 @@ constexpr int kMinCorners = 4;
 // DENSE_SVD covariance are too slow; SPARSE_QR is used (and fails as a whole
 // on rank deficiency).
 constexpr int kMaxDenseParameters = 1500;
+constexpr int kSmallDenseParameters = 300;
 // Relative eigenvalue of the Jacobi-scaled J^T J below which a direction is
 // treated as unobservable, and the share of such a direction a block must
 // carry to be flagged.
@@ -378,8 +379,14 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
       return false;
     };
 
+    // DENSE_SVD (a pseudo-inverse) when there is a null space to step around
+    // or the problem is small; otherwise SPARSE_QR, which is much faster
+    // (100 views: 0.2 s instead of 4 s) and exact for a full-rank Jacobian.
+    bool any_null = false;
+    for (bool b : block_null) any_null = any_null || b;
     ceres::Covariance::Options copt;
-    copt.algorithm_type = dense ? ceres::DENSE_SVD : ceres::SPARSE_QR;
+    copt.algorithm_type =
+        dense && (any_null || n_params <= kSmallDenseParameters) ? ceres::DENSE_SVD : ceres::SPARSE_QR;
     copt.null_space_rank = -1;
     copt.min_reciprocal_condition_number = 1e-14;
     copt.apply_loss_function = true;

@@ -153,6 +153,11 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
       jf["sigma_normal_deg"] = worst_sigma(cn) * kRadToDeg;
       jf["sigma_offset_mm"] = std::sqrt(std::max(0.0, ba.facet_covariance[fs_](3, 3))) * 1e3;
       jf["status"] = status_name(ba.facet_status[fs_]);
+      if (ba.facet_status[fs_] == Status::kInsufficient) {
+        jf.erase("covariance");
+        jf.erase("sigma_normal_deg");
+        jf.erase("sigma_offset_mm");
+      }
     } else {
       jf["n"] = nullptr;
       jf["d"] = nullptr;

@@ -12,10 +12,12 @@
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/calib/dataset.h"
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 
 namespace lfsim::calib {
@@ -256,15 +258,33 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
     const std::string where = cf.string();
     const bool first = ci == 0;
 
-    // Gauge: with an estimated layout the frame is the gauge tag's.
-    Rigid3 T_true_est = Rigid3::Identity();
+    // Gauge: with an estimated layout the frame is the gauge tag's. The
+    // stated covariances live in that frame, so the uncertainty check maps
+    // through the gauge tag's true pose (T_gauge). Errors are reported after
+    // a rigid fit of every estimated tag corner onto the truth (T_true_est):
+    // the gauge tag's own error would otherwise shift every pose alike.
+    Rigid3 T_true_est = Rigid3::Identity(), T_gauge = Rigid3::Identity();
     const Json& gauge = cal.at("gauge");
     if (gauge.value("type", "") == "tag") {
       const int g = gauge.at("tag").get<int>();
       if (!truth_tag.count(g)) throw InputError(where + ": gauge tag " + std::to_string(g) + " is not in truth.json");
-      T_true_est = truth_tag[g]->T_world_tag;
+      T_gauge = truth_tag[g]->T_world_tag;
+      T_true_est = T_gauge;
+      std::vector<Vec3> src, dst;
+      for (const Json& t : cal.value("tags", Json::array())) {
+        if (t.at("T_world_tag").is_null() || !truth_tag.count(t.at("id").get<int>())) continue;
+        Rigid3 est;
+        if (!to_rigid(mat4_from_json(t["T_world_tag"], where + ": tags"), &est, 1e-6)) continue;
+        const Truth::Tag& tt = *truth_tag[t["id"].get<int>()];
+        for (const Vec3& c : tag_corners(tt.size)) src.push_back(est * c), dst.push_back(tt.T_world_tag * c);
+      }
+      if (src.size() >= 8) {
+        Eigen::Matrix3Xd a(3, src.size()), b(3, dst.size());
+        for (std::size_t i = 0; i < src.size(); ++i) a.col(i) = src[i], b.col(i) = dst[i];
+        T_true_est.matrix() = Eigen::umeyama(a, b, false);
+      }
     }
-    const Mat3 Rg = T_true_est.linear();
+    const Mat3 Rg = T_gauge.linear();
 
     // Intrinsics.
     const CameraModel cam = camera_from_json(cal.at("camera"), where + ": camera");
@@ -302,10 +322,13 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
       Rigid3 est;
       if (!to_rigid(mat4_from_json(v["T_world_cam"], where + ": " + name), &est, 1e-6))
         throw InputError(where + ": " + name + ": T_world_cam is not rigid");
-      est = T_true_est * est;
       const Rigid3& tru = truth->T_world_cam[truth_view[name]];
+      const Rigid3 est_gauge = T_gauge * est;
+      est = T_true_est * est;
       const Vec3 omega = so3_log(tru.linear() * est.linear().transpose());
       const Vec3 dv = tru.translation() - est.translation();
+      const Vec3 omega_g = so3_log(tru.linear() * est_gauge.linear().transpose());
+      const Vec3 dv_g = tru.translation() - est_gauge.translation();
       rot_deg.push_back(omega.norm() * kRadToDeg);
       pos_mm.push_back(dv.norm() * 1e3);
       row["rotation_error_deg"] = omega.norm() * kRadToDeg;
@@ -318,7 +341,7 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
         G.bottomRightCorner(3, 3) = Rg;
         c = G * c * G.transpose();
         Eigen::VectorXd e(6);
-        e << omega, dv;
+        e << omega_g, dv_g;
         for (int i = 0; i < 6; ++i)
           if (c(i, i) > 0) pose_sigma.z.push_back(e(i) / std::sqrt(c(i, i)));
         if (c.diagonal().minCoeff() > 0) {
@@ -343,12 +366,13 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
         const FacetNominal* tf = nullptr;
         for (const FacetNominal& x : truth->facets)
           if (x.id == id) tf = &x;
-        if (!tf || f.at("n").is_null()) {
+        // An insufficient facet was not estimated (its nominal plane may be listed): no error to report.
+        if (!tf || f.at("n").is_null() || f.value("status", "") == "insufficient") {
           if (first) facets_out.push_back(row);
           continue;
         }
-        // Plane in the true frame: n' = Rg n, d' = d + n' . t_g.
-        const Vec3 n = Rg * Vec3(f["n"][0].get<double>(), f["n"][1].get<double>(), f["n"][2].get<double>());
+        // Plane in the true frame: n' = R n, d' = d + n' . t.
+        const Vec3 n = T_true_est.linear() * Vec3(f["n"][0].get<double>(), f["n"][1].get<double>(), f["n"][2].get<double>());
         const double d = f["d"].get<double>() + n.dot(T_true_est.translation());
         const double ang = std::acos(std::clamp(n.dot(tf->plane.n), -1.0, 1.0)) * kRadToDeg;
         const double off = std::abs(d - tf->plane.d) * 1e3;

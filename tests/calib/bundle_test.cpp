@@ -664,6 +664,9 @@ TEST(BundleAdjust, SolveTimeHundredViews) {
   std::printf("100 views x 10 tags: %zu obs, %d params, %d iterations, %.3f s (incl. covariance), %s\n",
               pb.observations.size(), r.parameters, r.iterations, r.seconds, status_name(r.status));
   EXPECT_EQ(r.status, Status::kOk) << r.message;
+  opt.covariance = false;
+  const BundleResult s = bundle_adjust(pb, opt);
+  std::printf("  without covariance: %.3f s\n", s.seconds);
 }
 
 }  // namespace

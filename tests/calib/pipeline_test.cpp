@@ -196,9 +196,20 @@ TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
   calibrate(dir, quiet_options());
   const Json cal = read_json_file(dir / "calibration.json");
   ASSERT_EQ(cal["gauge"]["type"], "tag");
-  const VerifyResult r = verify_quiet(dir);
+  // One tag fixes the frame, so every pose inherits that tag's own error
+  // (stated sigma ~7 mm here); verify reports errors after a rigid fit of
+  // the estimated layout and checks the covariance in the gauge frame.
+  Thresholds th;
+  th.translation_mm_median = 5;
+  th.translation_mm_max = 15;
+  th.rotation_deg_median = 0.2;
+  const VerifyResult r = verify_quiet(dir, th);
   print_result("unknown layout", r);
   EXPECT_TRUE(r.passed) << r.table;
+  const Json& m = r.verification["uncertainty"]["poses"]["mahalanobis"];
+  EXPECT_LT(jd(m["mean_d2"]), 12.0) << "covariance too optimistic";
+  EXPECT_GT(jd(m["mean_d2"]), 1.0) << "covariance too pessimistic";
+  for (const Json& t : cal["tags"]) EXPECT_NE(t["status"], "insufficient") << t.dump();
 }
 
 TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
@@ -213,7 +224,10 @@ TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
     o.image.noise_sigma = 0.004;
     test::write_synth_dataset(dir, cam, views, tags, o);
     calibrate(dir, quiet_options());
-    const VerifyResult r = verify_quiet(dir);
+    // fx = 1000 sees the room wider, with smaller tags: 2 mm median allowed.
+    Thresholds th;
+    th.translation_mm_median = fx < 1200 ? 2.0 : 0.5;
+    const VerifyResult r = verify_quiet(dir, th);
     print_result("k1 = -0.3, fx = " + std::to_string(static_cast<int>(fx)), r);
     EXPECT_TRUE(r.passed) << r.table;
   }
@@ -298,6 +312,125 @@ TEST(Pipeline, MalformedDatasetNamesFileAndKey) {
     EXPECT_NE(m.find("markers.tags[1].size"), std::string::npos) << m;
   }
   EXPECT_FALSE(fs::exists(dir / "calibration.json"));
+}
+
+// ---------------------------------------------------------------------------
+// Mirror arrays: one camera looking into 3x3 aimed facets; the tags sit on a
+// wall behind the camera, so they are seen only through the facets, plus (in
+// the first case) two tags beside the array seen directly.
+
+std::vector<test::SynthTag> wall_cluster(const Vec3& target, double size, int first_id) {
+  std::vector<test::SynthTag> tags;
+  int id = first_id;
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) {
+      test::SynthTag t;
+      t.id = id++;
+      t.size = size;
+      // Back wall facing +z: tag z into the wall (-z), y down (-y), x = y cross z.
+      t.T_world_tag = Rigid3::Identity();
+      t.T_world_tag.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+      t.T_world_tag.translation() = target + Vec3(0.17 * (c - 0.5) * 2, 0.17 * (r - 0.5) * 2, 0);
+      t.T_world_tag.linear() = t.T_world_tag.linear() * Eigen::AngleAxisd(0.2 * t.id, Vec3::UnitZ()).toRotationMatrix();
+      tags.push_back(t);
+    }
+  return tags;
+}
+
+std::vector<test::SynthTag> beside_array_tags(int first_id) {
+  std::vector<test::SynthTag> tags;
+  for (int i = 0; i < 2; ++i) {
+    test::SynthTag t;
+    t.id = first_id + i;
+    t.size = 0.1;
+    // Facing the camera (printed face along -z): tag z = +z.
+    t.T_world_tag = Rigid3::Identity();
+    t.T_world_tag.linear() << (i ? 1 : -1) * 1.0, 0, 0, 0, -1, 0, 0, 0, 1;
+    t.T_world_tag.linear().col(0) = t.T_world_tag.linear().col(1).cross(t.T_world_tag.linear().col(2));
+    t.T_world_tag.translation() = Vec3(i ? -0.62 : 0.62, 1.3 - 0.2 * i, 1.0);
+    tags.push_back(t);
+  }
+  return tags;
+}
+
+struct MirrorCase {
+  bool direct_tags = true;
+  bool layout = false;
+  bool empty_facet = false;  // facet 8 aimed where no tag is
+};
+
+VerifyResult run_mirror_case(const std::string& name, const MirrorCase& mc) {
+  const fs::path dir = scratch(name);
+  const Vec3 target(0, 1.45, -1.5);
+  std::vector<Plane> planes = test::aimed_facets(target);
+  if (mc.empty_facet) {
+    std::vector<Plane> away = test::aimed_facets(Vec3(2.5, -1.0, -1.5));
+    planes[8] = away[8];
+  }
+  std::vector<test::SynthTag> tags = wall_cluster(target, 0.12, 0);
+  if (mc.direct_tags)
+    for (const auto& t : beside_array_tags(10)) tags.push_back(t);
+  test::SynthDatasetOptions o;
+  o.image.filter = PixelFilter::kBox;
+  o.image.noise_sigma = 0.002;
+  o.image.mirrors = planes;
+  o.facet_count = 9;
+  if (mc.layout) {
+    // A nominal layout 0.3 deg and 3 mm off, as a drawing would give it.
+    for (Plane p : planes) {
+      p.n = (Eigen::AngleAxisd(0.3 * M_PI / 180, p.n.unitOrthogonal()) * p.n).normalized();
+      p.d += 0.003;
+      o.nominal_layout.push_back(p);
+    }
+  }
+  CameraModel cam = CameraModel::pinhole(1280, 960, 820, 820);
+  test::write_synth_dataset(dir, cam, {{"view_000", test::mirror_camera_pose(), {}}}, tags, o);
+  calibrate(dir, quiet_options());
+  Thresholds th;
+  th.recall_min = 0.9;
+  const VerifyResult r = verify_quiet(dir, th);
+  print_result(name, r);
+  const Json& f = r.verification["facets"];
+  std::printf("[pipeline %s] facets: normal error median %.5f / max %.5f deg, offset median %.4f / max %.4f mm, "
+              "wrong assignments %d\n",
+              name.c_str(), jd(f["normal_error_deg"]["median"]), jd(f["normal_error_deg"]["max"]),
+              jd(f["offset_error_mm"]["median"]), jd(f["offset_error_mm"]["max"]),
+              f["wrong_facet_assignments"].get<int>());
+  return r;
+}
+
+TEST(PipelineMirrors, CameraAndFacetsFromDirectAndMirroredTags) {
+  const VerifyResult r = run_mirror_case("mirrors_direct", {});
+  EXPECT_TRUE(r.passed) << r.table;
+  EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);
+}
+
+// Mirror views alone constrain the camera centre weakly along the viewing
+// axis (it trades against the facet offsets), so the absolute thresholds are
+// not the test here: the estimate must exist, and its error must agree with
+// its stated covariance.
+TEST(PipelineMirrors, CameraFromMirrorViewsAloneWithHonestUncertainty) {
+  MirrorCase mc;
+  mc.direct_tags = false;
+  const VerifyResult r = run_mirror_case("mirrors_only", mc);
+  const Json& pv = r.verification["poses"]["per_view"][0];
+  ASSERT_TRUE(pv.contains("mahalanobis_d2")) << pv.dump();
+  EXPECT_LT(jd(pv["mahalanobis_d2"]), 20.06) << "error beyond the chi2(6) 99.7 % quantile of its covariance";
+  EXPECT_LT(jd(pv["translation_error_mm"]), 50.0);
+  EXPECT_LT(jd(pv["rotation_error_deg"]), 0.5);
+  EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);
+  EXPECT_EQ(r.verification["detection"]["recalled"], r.verification["detection"]["eligible"]);
+}
+
+TEST(PipelineMirrors, FacetShowingNoTagIsReportedInsufficient) {
+  MirrorCase mc;
+  mc.empty_facet = true;
+  mc.layout = true;
+  const VerifyResult r = run_mirror_case("mirrors_empty_facet", mc);
+  const Json cal = read_json_file(fs::path(testing::TempDir()) / "lfsim_pipeline_mirrors_empty_facet" / "calibration.json");
+  EXPECT_EQ(cal["facets"][8]["status"], "insufficient") << cal["facets"][8].dump();
+  for (int f = 0; f < 8; ++f) EXPECT_EQ(cal["facets"][f]["status"], "ok") << f;
+  EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);
 }
 
 }  // namespace

@@ -27,6 +27,20 @@ void write_synth_dataset(const fs::path& folder, const CameraModel& camera, cons
   }
   ds["markers"] = {{"family", tags.empty() ? "tag36h11" : tags.front().family}, {"tags", jtags}};
   if (o.facet_count > 0) ds["mirrors"] = {{"facets", o.facet_count}};
+  auto facet_json = [](const Plane& p, int id) {
+    const Vec3 c = p.n * p.d, a = p.n.unitOrthogonal(), b = p.n.cross(a);
+    Json corners = Json::array();
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 q = c + 0.15 * ((k == 1 || k == 2) ? a : -a) + 0.15 * (k >= 2 ? b : -b);
+      corners.push_back({q.x(), q.y(), q.z()});
+    }
+    return Json{{"id", id}, {"n", {p.n.x(), p.n.y(), p.n.z()}}, {"d", p.d}, {"corners_world", corners}};
+  };
+  if (!o.nominal_layout.empty()) {
+    Json layout = Json::array();
+    for (std::size_t f = 0; f < o.nominal_layout.size(); ++f) layout.push_back(facet_json(o.nominal_layout[f], static_cast<int>(f)));
+    ds["mirrors"]["layout"] = layout;
+  }
 
   Json jviews = Json::array(), tviews = Json::array(), obs = Json::array();
   for (std::size_t v = 0; v < views.size(); ++v) {
@@ -68,20 +82,36 @@ void write_synth_dataset(const fs::path& folder, const CameraModel& camera, cons
   write_json_file_atomic(folder / "dataset.json", ds);
   if (!o.write_truth) return;
   Json facets = Json::array();
-  for (std::size_t f = 0; f < o.image.mirrors.size(); ++f) {
-    const Plane& p = o.image.mirrors[f];
-    const Vec3 c = p.n * p.d, a = p.n.unitOrthogonal(), b = p.n.cross(a);
-    Json corners = Json::array();
-    for (int k = 0; k < 4; ++k) {
-      const Vec3 q = c + 0.1 * ((k == 1 || k == 2) ? a : -a) + 0.1 * (k >= 2 ? b : -b);
-      corners.push_back({q.x(), q.y(), q.z()});
-    }
-    facets.push_back({{"id", f}, {"n", {p.n.x(), p.n.y(), p.n.z()}}, {"d", p.d}, {"corners_world", corners}});
-  }
+  for (std::size_t f = 0; f < o.image.mirrors.size(); ++f)
+    facets.push_back(facet_json(o.image.mirrors[f], static_cast<int>(f)));
   const Json truth{{"format", "lfsim-truth"}, {"version", 1},        {"camera", to_json(camera)},
                    {"views", tviews},          {"tags", ttags},       {"facets", facets},
                    {"observations", obs}};
   write_json_file_atomic(folder / "truth.json", truth);
+}
+
+Rigid3 mirror_camera_pose() {
+  // Looking along +z with world y up: OpenCV x right = world -x, y down = world -y.
+  Rigid3 T = Rigid3::Identity();
+  T.linear() << -1, 0, 0, 0, -1, 0, 0, 0, 1;
+  T.translation() = Vec3(0, 1.3, 0.1);
+  return T;
+}
+
+std::vector<Plane> aimed_facets(const Vec3& target, std::vector<Vec3>* centres) {
+  const Vec3 eye = mirror_camera_pose().translation();
+  std::vector<Plane> planes;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      // Image top-left is world +x, +y for this camera.
+      const Vec3 centre(0.31 * (1 - c), 1.3 + 0.31 * (1 - r), 1.1);
+      Plane p;
+      p.n = ((eye - centre).normalized() + (target - centre).normalized()).normalized();
+      p.d = p.n.dot(centre);
+      planes.push_back(p);
+      if (centres) centres->push_back(centre);
+    }
+  return planes;
 }
 
 std::vector<SynthTag> room_tags(int count, double size) {
@@ -125,7 +155,7 @@ std::vector<SynthView> room_views(int count, double spread_m) {
   for (int i = 0; i < count; ++i) {
     const double a = count > 1 ? -0.5 + static_cast<double>(i) / (count - 1) : 0;
     const Vec3 eye(spread_m * a, 1.3 + 0.1 * std::sin(3.0 * i), 1.0 + 0.2 * std::cos(2.0 * i));
-    const Vec3 target(0.4 * a, 1.1, -1.5);
+    const Vec3 target(-0.6 * a, 1.0 + 0.3 * std::cos(1.3 * i), -1.5);
     const Vec3 z = (target - eye).normalized();
     const Vec3 x = z.cross(Vec3(0, 1, 0)).normalized();  // OpenCV: x right, y down
     const Vec3 y = z.cross(x);
@@ -138,6 +168,9 @@ std::vector<SynthView> room_views(int count, double spread_m) {
     v.T_world_cam.linear().col(1) = y;
     v.T_world_cam.linear().col(2) = z;
     v.T_world_cam.translation() = eye;
+    // Roll about the optical axis (up to +-17 deg) so that no two views share
+    // an orientation: the principal point is then separable from rotation.
+    v.T_world_cam.linear() = v.T_world_cam.linear() * Eigen::AngleAxisd(0.3 * std::sin(1.7 * i + 0.4), Vec3::UnitZ()).toRotationMatrix();
     views.push_back(v);
   }
   return views;

@@ -24,7 +24,15 @@ struct SynthDatasetOptions {
   bool write_truth = true;
   int facet_count = 0;           // mirror array (planes in image.mirrors)
   int bits = 8;                  // 8: sRGB grey PNG; 16: linear grey PNG
+  std::vector<Plane> nominal_layout;  // written as dataset.json mirrors.layout when not empty
 };
+
+// A 3x3 array of 0.3 m facets 1 m in front of a camera at (0, 1.3, 0.1)
+// looking along +z, each aimed so that its virtual camera looks at `target`
+// (the facet normal bisects the directions to the camera and to the target).
+// Planes are in facet order: row-major, top-left first as the camera sees them.
+std::vector<Plane> aimed_facets(const Vec3& target, std::vector<Vec3>* centres = nullptr);
+Rigid3 mirror_camera_pose();
 
 // Shortest side (px) a truth observation needs to count as eligible (DESIGN.md).
 constexpr double kEligibleSidePx = 20;

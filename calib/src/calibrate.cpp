@@ -223,6 +223,35 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   BundleResult ba;
   if (!bp.T_world_cam.empty() && !bp.observations.empty()) {
     ba = bundle_adjust(bp, bo);
+    // Estimated intrinsics: the first refinement fitted straight lines to
+    // distorted edges. Refit them in undistorted coordinates through the
+    // estimated camera and solve again from the first solution.
+    if (estimate_intrinsics && options.detector.refine && ba.status != Status::kInsufficient) {
+      RefineOptions ro = options.detector.refine_options;
+      ro.camera = &ba.camera;
+      for (std::size_t v = 0; v < ds.views.size(); ++v) {
+        if (view_slot[v] < 0) continue;
+        const GreyImage image = load_grey(ds.views[v].image, ds.images);
+        for (TagDetection& d : dets[v].tags)
+          if (d.refined)
+            if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) d.corners = q->corners;
+      }
+      std::size_t i = 0;
+      for (std::size_t v = 0; v < ds.views.size(); ++v) {
+        if (view_slot[v] < 0) continue;
+        for (const TagDetection& d : dets[v].tags) {
+          const int m = marker_index(markers, d);
+          if (m < 0 || tag_slot[m] < 0) continue;
+          if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
+          for (int k = 0; k < 4; ++k) bp.observations[i++].px = d.corners[k];
+        }
+      }
+      bp.camera = ba.camera;
+      bp.T_world_cam = ba.T_world_cam;
+      if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
+      if (bo.estimate_facets) bp.facets = ba.facets;
+      ba = bundle_adjust(bp, bo);
+    }
   } else {
     ba.status = Status::kInsufficient;
     ba.message = "no view has a pose: nothing to adjust";

@@ -184,7 +184,6 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   BundleProblem bp;
   bp.camera = camera;
   std::vector<int> view_slot(ds.views.size(), -1), tag_slot(markers.size(), -1), facet_slot(ds.facet_count, -1);
-  st.ba_views.clear();
   for (std::size_t v = 0; v < ds.views.size(); ++v)
     if (poses[v].status != Status::kInsufficient) {
       view_slot[v] = static_cast<int>(bp.T_world_cam.size());
@@ -201,16 +200,23 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       facet_slot[f] = static_cast<int>(bp.facets.size());
       bp.facets.push_back(*facet_init[f]);
     }
-  for (std::size_t v = 0; v < ds.views.size(); ++v) {
-    if (view_slot[v] < 0) continue;
-    for (const TagDetection& d : dets[v].tags) {
-      const int m = marker_index(markers, d);
-      if (m < 0 || tag_slot[m] < 0) continue;
-      if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
-      for (int k = 0; k < 4; ++k)
-        bp.observations.push_back({view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k]});
+  // Every detection the adjustment can use: its view has a pose, its tag a
+  // pose, and a mirrored one a facet with a plane. Same order on every call.
+  auto for_each_used = [&](auto&& f) {
+    for (std::size_t v = 0; v < ds.views.size(); ++v) {
+      if (view_slot[v] < 0) continue;
+      for (const TagDetection& d : dets[v].tags) {
+        const int m = marker_index(markers, d);
+        if (m < 0 || tag_slot[m] < 0) continue;
+        if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
+        f(static_cast<int>(v), m, d);
+      }
     }
-  }
+  };
+  for_each_used([&](int v, int m, const TagDetection& d) {
+    for (int k = 0; k < 4; ++k)
+      bp.observations.push_back({view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k]});
+  });
   BundleOptions bo = options.bundle;
   bo.estimate_intrinsics = estimate_intrinsics;
   if (estimate_intrinsics && options.estimate_distortion) bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
@@ -237,15 +243,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
             if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) d.corners = q->corners;
       }
       std::size_t i = 0;
-      for (std::size_t v = 0; v < ds.views.size(); ++v) {
-        if (view_slot[v] < 0) continue;
-        for (const TagDetection& d : dets[v].tags) {
-          const int m = marker_index(markers, d);
-          if (m < 0 || tag_slot[m] < 0) continue;
-          if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
-          for (int k = 0; k < 4; ++k) bp.observations[i++].px = d.corners[k];
-        }
-      }
+      for_each_used([&](int, int, const TagDetection& d) {
+        for (int k = 0; k < 4; ++k) bp.observations[i++].px = d.corners[k];
+      });
       bp.camera = ba.camera;
       bp.T_world_cam = ba.T_world_cam;
       if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;

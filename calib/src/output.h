@@ -24,7 +24,6 @@ struct CalibrationState {
   std::vector<ViewPose> poses;       // initial estimates
   std::vector<std::string> view_notes, facet_notes;
   std::vector<int> view_slot, tag_slot, facet_slot;  // index into the bundle result, -1: not estimated
-  std::vector<int> ba_views;
   const BundleResult* bundle = nullptr;
   BundleOptions bundle_options;
 };

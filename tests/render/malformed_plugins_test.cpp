@@ -13,11 +13,8 @@
 #include <gtest/gtest.h>
 
 #include "malformed_corpus.h"
+#include "run_lfsim.h"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -30,7 +27,6 @@
 #include <string>
 #include <vector>
 
-extern char** environ;
 
 namespace lfsim {
 namespace {
@@ -68,45 +64,9 @@ class ScratchDir {
   fs::path path_;
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-struct RunResult {
-  int exit_code = -1;  // -1: did not exit normally (signal)
-  std::string err;
-};
-
-// Runs the lfsim binary with `args`, stdout and stderr into files in `dir`.
-// posix_spawn: no shell, no quoting.
-RunResult run_lfsim(const std::vector<std::string>& args, const fs::path& dir) {
-  const std::string out_path = (dir / "stdout.txt").string(), err_path = (dir / "stderr.txt").string();
-  std::vector<std::string> storage = {LFSIM_BINARY};
-  storage.insert(storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : storage) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  RunResult r;
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
-    return r;
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  r.err = slurp(err_path);
-  return r;
-}
+using RunResult = test::LfsimRun;
+using test::run_lfsim;
 
 // Renders `scene` to dir/x.exr and checks the failure contract.
 void expect_rejected(const fs::path& corpus, const std::string& name) {
@@ -172,3 +132,4 @@ INSTANTIATE_TEST_SUITE_P(MalformedXml, MalformedXmlFileCli, ::testing::ValuesIn(
 
 }  // namespace
 }  // namespace lfsim
+

@@ -5,10 +5,6 @@
 // in-process and through `lfsim simulate`.
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -22,10 +18,10 @@
 #include <string>
 #include <vector>
 
+#include "run_lfsim.h"
 #include "lfsim/core/error.h"
 #include "lfsim/sim/rig.h"
 
-extern char** environ;
 
 namespace lfsim {
 namespace {
@@ -821,44 +817,9 @@ INSTANTIATE_TEST_SUITE_P(BadRigs, BadRigFile, ::testing::ValuesIn(bad_rig_files(
 
 // ---- command line -----------------------------------------------------------
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-struct RunResult {
-  int exit_code = -1;  // -1: did not exit normally
-  std::string err;
-};
-
-// Runs lfsim with `args` (posix_spawn: no shell, no quoting), output into `dir`.
-RunResult run_lfsim(const std::vector<std::string>& args, const fs::path& dir) {
-  const std::string out_path = (dir / "stdout.txt").string(), err_path = (dir / "stderr.txt").string();
-  std::vector<std::string> storage = {LFSIM_BINARY};
-  storage.insert(storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : storage) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  RunResult r;
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
-    return r;
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  r.err = slurp(err_path);
-  return r;
-}
+using RunResult = test::LfsimRun;
+using test::run_lfsim;
 
 // The harness: a valid tiny rig exits 0 and writes its dataset, so the
 // exit-code and no-output checks below can fail.

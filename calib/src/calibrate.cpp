@@ -208,15 +208,69 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       for (const TagDetection& d : dets[v].tags) {
         const int m = marker_index(markers, d);
         if (m < 0 || tag_slot[m] < 0) continue;
+        if (d.rejected) continue;
         if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
         f(static_cast<int>(v), m, d);
       }
     }
   };
-  for_each_used([&](int v, int m, const TagDetection& d) {
-    for (int k = 0; k < 4; ++k)
-      bp.observations.push_back({view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k]});
-  });
+  auto fill_observations = [&] {
+    bp.observations.clear();
+    for_each_used([&](int v, int m, const TagDetection& d) {
+      for (int k = 0; k < 4; ++k)
+        bp.observations.push_back({view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k]});
+    });
+  };
+  fill_observations();
+  // Outliers: detections with a corner residual beyond 5 robust sigmas of all
+  // residuals (a corner refined onto the wrong edge, a partly occluded tag)
+  // are left out and the problem solved again from the first solution. At
+  // most a tenth of the detections, and never a view's last one.
+  auto reject_outliers = [&](const BundleResult& r) {
+    std::vector<double> res;
+    std::vector<std::pair<TagDetection*, double>> worst;
+    std::vector<int> per_view(ds.views.size(), 0);
+    for (std::size_t v = 0; v < ds.views.size(); ++v) {
+      if (view_slot[v] < 0) continue;
+      for (TagDetection& d : dets[v].tags) {
+        const int m = marker_index(markers, d);
+        if (d.rejected || m < 0 || tag_slot[m] < 0) continue;
+        if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
+        double w = 0;
+        for (int k = 0; k < 4; ++k) {
+          Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
+          if (d.mirrored) {
+            const Plane& p = r.facets[facet_slot[d.facet]];
+            X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
+          }
+          const Vec2 q = r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X);
+          const double e = (q - d.corners[k]).norm();
+          res.push_back(e);
+          w = std::max(w, e);
+        }
+        worst.push_back({&d, w});
+        ++per_view[v];
+      }
+    }
+    if (res.size() < 16) return 0;
+    std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
+    // Corner residual norms of isotropic Gaussian noise are Rayleigh: median = 1.1774 sigma.
+    const double limit = std::max(5.0 * res[res.size() / 2] / 1.1774, 0.05);
+    std::sort(worst.begin(), worst.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    int rejected = 0;
+    for (auto& [d, w] : worst) {
+      if (w <= limit || rejected >= static_cast<int>(worst.size()) / 10) break;
+      // Find its view and keep at least one detection per view.
+      for (std::size_t v = 0; v < ds.views.size(); ++v)
+        for (TagDetection& x : dets[v].tags)
+          if (&x == d && per_view[v] > 1) {
+            d->rejected = true;
+            --per_view[v];
+            ++rejected;
+          }
+    }
+    return rejected;
+  };
   BundleOptions bo = options.bundle;
   bo.estimate_intrinsics = estimate_intrinsics;
   if (estimate_intrinsics && options.estimate_distortion) bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
@@ -242,10 +296,15 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
           if (d.refined)
             if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) d.corners = q->corners;
       }
-      std::size_t i = 0;
-      for_each_used([&](int, int, const TagDetection& d) {
-        for (int k = 0; k < 4; ++k) bp.observations[i++].px = d.corners[k];
-      });
+      fill_observations();
+      bp.camera = ba.camera;
+      bp.T_world_cam = ba.T_world_cam;
+      if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
+      if (bo.estimate_facets) bp.facets = ba.facets;
+      ba = bundle_adjust(bp, bo);
+    }
+    if (ba.status != Status::kInsufficient && reject_outliers(ba) > 0) {
+      fill_observations();
       bp.camera = ba.camera;
       bp.T_world_cam = ba.T_world_cam;
       if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;

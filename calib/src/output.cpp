@@ -182,7 +182,8 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
                       {"facet", d.facet >= 0 ? Json(d.facet) : Json(nullptr)}, {"corners_px", c},
                       {"library_corners_px", cl}, {"reprojected_px", rp}, {"refined", d.refined},
                       {"hamming", d.hamming}, {"decision_margin", d.decision_margin},
-                      {"used", static_cast<bool>(reprojection(st, v, d, 0))}});
+                      {"used", !d.rejected && static_cast<bool>(reprojection(st, v, d, 0))},
+                      {"rejected_as_outlier", d.rejected}});
     }
   j["detections"] = dets;
 

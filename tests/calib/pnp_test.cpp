@@ -253,7 +253,9 @@ TEST(EstimateViewPose, SmallTagIsRightOrFlaggedAmbiguous) {
     ASSERT_TRUE(all_finite(vp));
     ASSERT_FALSE(vp.candidates.empty());
     ASSERT_LE(vp.candidates.size(), 2u);
-    if (vp.candidates.size() == 2) EXPECT_LE(vp.candidates[0].rms_px, vp.candidates[1].rms_px);
+    if (vp.candidates.size() == 2) {
+      EXPECT_LE(vp.candidates[0].rms_px, vp.candidates[1].rms_px);
+    }
     const int right = nearest_candidate(vp, t.truth);
     if (right != 0) ++lower_error_wrong;
     if (vp.ambiguous) {

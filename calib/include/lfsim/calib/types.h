@@ -48,6 +48,9 @@ struct TagDetection {
   std::array<double, 4> edge_rms_px{0, 0, 0, 0};
   int hamming = 0;
   double decision_margin = 0;
+  // Left out of the bundle adjustment as an outlier (calibrate: a corner's
+  // residual beyond 5 robust sigmas of all residuals).
+  bool rejected = false;
 };
 
 struct ViewDetections {

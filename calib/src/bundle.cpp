@@ -38,6 +38,7 @@ using bundle_detail::AnalyticCornerCost;
 using bundle_detail::CornerResidual;
 using bundle_detail::FacetCornerResidual;
 using bundle_detail::LeftRotationManifold;
+using bundle_detail::WeightedCost;
 
 constexpr int kMinCorners = 4;
 // Above this many free tangent parameters the dense rank check and
@@ -112,6 +113,7 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
     if (o.facet < -1 || o.facet >= nf) throw InputError(where + "facet index out of range");
     if (o.corner < 0 || o.corner > 3) throw InputError(where + "corner must be 0..3");
     if (!o.px.allFinite()) throw InputError(where + "non-finite pixel");
+    if (!(std::isfinite(o.weight) && o.weight > 0)) throw InputError(where + "weight must be positive and finite");
   }
 }
 
@@ -237,6 +239,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
       blocks.push_back(P.n_facet[o.facet].data());
       blocks.push_back(&P.d_facet[o.facet]);
     }
+    if (o.weight != 1.0) cost = new WeightedCost(cost, o.weight);
     problem.AddResidualBlock(cost, loss.get(), blocks);
   }
 
@@ -312,7 +315,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   // Residuals without the robust loss (centred frame, the solver's numbers).
   std::vector<double> view_sq(nv, 0.0);
   std::vector<int> view_n(nv, 0);
-  double sum_sq_used = 0;
+  double sum_sq_used = 0, sum_wsq_used = 0;
   for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
     const BundleObservation& o = pb.observations[k];
     double q[2];
@@ -324,12 +327,12 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
     const double sq = (q[0] - o.px.x()) * (q[0] - o.px.x()) + (q[1] - o.px.y()) * (q[1] - o.px.y());
     view_sq[o.view] += sq;
     ++view_n[o.view];
-    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) sum_sq_used += sq;
+    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) sum_sq_used += sq, sum_wsq_used += o.weight * o.weight * sq;
   }
   for (int v = 0; v < nv; ++v) res.view_rms_px[v] = view_n[v] ? std::sqrt(view_sq[v] / view_n[v]) : 0.0;
   res.rms_px = std::sqrt(sum_sq_used / used_obs.size());
   const int dof = n_residuals - n_params;
-  res.sigma_px = dof > 0 ? std::sqrt(sum_sq_used / dof) : 0.0;
+  res.sigma_px = dof > 0 ? std::sqrt(sum_wsq_used / dof) : 0.0;
 
   // 4. Covariance.
   bool cov_ok = true;

@@ -20,6 +20,8 @@
 // (R_true = Exp(omega) R_est) and the covariance needs no conversion.
 #pragma once
 
+#include <memory>
+
 #include <cmath>
 
 #include <Eigen/Core>
@@ -127,6 +129,30 @@ void predict_t(const T* q_cam, const T* c, const T* q_tag, const T* o, const T* 
   const V3 p = qc.conjugate() * (X - Eigen::Map<const V3>(c));
   project_t(intr, dist, p, q);
 }
+
+// A cost whose residuals (and Jacobians) are those of `inner` times `weight`:
+// the observation's square-root information for a per-corner sigma.
+class WeightedCost final : public ceres::CostFunction {
+ public:
+  WeightedCost(ceres::CostFunction* inner, double weight) : inner_(inner), weight_(weight) {
+    set_num_residuals(inner->num_residuals());
+    *mutable_parameter_block_sizes() = inner->parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* par, double* residuals, double** jac) const override {
+    if (!inner_->Evaluate(par, residuals, jac)) return false;
+    const int m = num_residuals();
+    for (int i = 0; i < m; ++i) residuals[i] *= weight_;
+    if (jac)
+      for (std::size_t b = 0; b < parameter_block_sizes().size(); ++b)
+        if (jac[b])
+          for (int k = 0; k < m * parameter_block_sizes()[b]; ++k) jac[b][k] *= weight_;
+    return true;
+  }
+
+ private:
+  std::unique_ptr<ceres::CostFunction> inner_;
+  double weight_;
+};
 
 struct CornerResidual {
   CornerResidual(const Vec3& X_tag, const Vec2& px) : X_tag_(X_tag), px_(px) {}

@@ -214,12 +214,59 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       }
     }
   };
+  // Corner noise model: one sigma per class of the detection's shortest
+  // side, estimated from the residuals of the previous solution (corners of
+  // small tags are far noisier than those of large ones; one common sigma
+  // would overstate the large tags' errors and understate the small ones').
+  static constexpr double kSideClassPx[] = {0, 30, 40, 60, 1e300};
+  constexpr int kClasses = 4;
+  std::array<double, kClasses> class_sigma{1, 1, 1, 1};
+  std::array<int, kClasses> class_count{0, 0, 0, 0};
+  auto side_class = [&](const TagDetection& d) {
+    double s = 1e300;
+    for (int k = 0; k < 4; ++k) s = std::min(s, (d.corners[k] - d.corners[(k + 1) % 4]).norm());
+    int c = 0;
+    while (c + 1 < kClasses && s >= kSideClassPx[c + 1]) ++c;
+    return c;
+  };
   auto fill_observations = [&] {
     bp.observations.clear();
     for_each_used([&](int v, int m, const TagDetection& d) {
+      const double w = 1.0 / class_sigma[side_class(d)];
       for (int k = 0; k < 4; ++k)
-        bp.observations.push_back({view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k]});
+        bp.observations.push_back(
+            {view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k], w});
     });
+  };
+  // Residual norms per detection corner under solution r.
+  auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
+    std::array<double, 4> e{};
+    for (int k = 0; k < 4; ++k) {
+      Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
+      if (d.mirrored) {
+        const Plane& p = r.facets[facet_slot[d.facet]];
+        X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
+      }
+      e[k] = (r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X) - d.corners[k]).norm();
+    }
+    return e;
+  };
+  auto estimate_noise_model = [&](const BundleResult& r) {
+    std::array<double, kClasses> sq{0, 0, 0, 0};
+    class_count = {0, 0, 0, 0};
+    double all_sq = 0;
+    int all_n = 0;
+    for_each_used([&](int v, int m, const TagDetection& d) {
+      const int c = side_class(d);
+      for (double e : corner_residuals(r, v, m, d)) sq[c] += e * e, all_sq += e * e;
+      ++class_count[c];
+      all_n += 4;
+    });
+    if (all_n == 0 || !(all_sq > 0)) return;
+    const double pooled = std::sqrt(all_sq / all_n);
+    // A class needs 8 detections for its own sigma; otherwise it takes the pooled one.
+    for (int c = 0; c < kClasses; ++c)
+      class_sigma[c] = class_count[c] >= 8 && sq[c] > 0 ? std::sqrt(sq[c] / (4.0 * class_count[c])) / pooled : 1.0;
   };
   fill_observations();
   // Outliers: detections with a corner residual beyond 5 robust sigmas of all
@@ -237,14 +284,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
         if (d.rejected || m < 0 || tag_slot[m] < 0) continue;
         if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
         double w = 0;
-        for (int k = 0; k < 4; ++k) {
-          Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
-          if (d.mirrored) {
-            const Plane& p = r.facets[facet_slot[d.facet]];
-            X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
-          }
-          const Vec2 q = r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X);
-          const double e = (q - d.corners[k]).norm();
+        // Compared in units of the detection's class sigma.
+        for (double e : corner_residuals(r, static_cast<int>(v), m, d)) {
+          e /= class_sigma[side_class(d)];
           res.push_back(e);
           w = std::max(w, e);
         }
@@ -303,7 +345,11 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       if (bo.estimate_facets) bp.facets = ba.facets;
       ba = bundle_adjust(bp, bo);
     }
-    if (ba.status != Status::kInsufficient && reject_outliers(ba) > 0) {
+    // Noise model from the residuals, outliers out, solve again (twice: the
+    // model and the rejection each use the previous solution).
+    for (int pass = 0; pass < 2 && ba.status != Status::kInsufficient; ++pass) {
+      estimate_noise_model(ba);
+      reject_outliers(ba);
       fill_observations();
       bp.camera = ba.camera;
       bp.T_world_cam = ba.T_world_cam;
@@ -327,6 +373,11 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   st.facet_slot = facet_slot;
   st.markers = markers;
   st.bundle = &ba;
+  for (int c = 0; c < kClasses; ++c)
+    st.noise_model.push_back({{"shortest_side_px_from", kSideClassPx[c]},
+                              {"shortest_side_px_to", c + 1 < kClasses ? Json(kSideClassPx[c + 1]) : Json(nullptr)},
+                              {"detections", class_count[c]},
+                              {"sigma_px", class_sigma[c] * ba.sigma_px}});
   st.bundle_options = bo;
   report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);

@@ -192,6 +192,7 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
                  {"parameters", ba.parameters},       {"loss", st.bundle_options.loss},
                  {"loss_scale_px", st.bundle_options.loss_scale_px},
                  {"derivatives", st.bundle_options.analytic_derivatives ? "analytic" : "automatic"},
+                 {"noise_model", st.noise_model},
                  {"estimated", {{"intrinsics", st.bundle_options.estimate_intrinsics},
                                 {"tags", st.bundle_options.estimate_tags},
                                 {"facets", st.bundle_options.estimate_facets}}}};

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "lfsim/calib/calibrate.h"
+#include "lfsim/core/json.h"
 
 namespace lfsim::calib {
 
@@ -25,6 +26,7 @@ struct CalibrationState {
   std::vector<std::string> view_notes, facet_notes;
   std::vector<int> view_slot, tag_slot, facet_slot;  // index into the bundle result, -1: not estimated
   const BundleResult* bundle = nullptr;
+  Json noise_model = Json::array();  // corner sigma per class of tag side (px)
   BundleOptions bundle_options;
 };
 

@@ -27,6 +27,9 @@ struct BundleObservation {
   int facet = -1;  // index into BundleProblem::facets; -1: direct view
   int corner = 0;  // 0..3 (tag_corners order)
   Vec2 px;         // OpenCV pixels, unflipped image
+  // Relative weight, 1 / (this corner's sigma in units of the common sigma):
+  // residuals are multiplied by it, so sigma_px is the scale of a weight-1 corner.
+  double weight = 1.0;
 };
 
 struct BundleProblem {
@@ -74,7 +77,7 @@ struct BundleResult {
   std::vector<Eigen::Matrix4d> facet_covariance;
   std::vector<Status> facet_status;
   double rms_px = 0;          // all observations
-  double sigma_px = 0;        // posterior residual scale sqrt(2 cost / (m - p)) used to scale covariances
+  double sigma_px = 0;        // posterior scale of a weight-1 residual, sqrt(sum (w r)^2 / (m - p)); scales covariances
   int iterations = 0;
   int residuals = 0, parameters = 0;
   double seconds = 0;

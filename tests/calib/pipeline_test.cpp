@@ -69,9 +69,9 @@ void print_result(const std::string& what, const VerifyResult& r) {
 
 // Plain baseline: ArUco's AprilTag dictionary, its own corner refinement,
 // one solvePnP over all tags of a view. ArUco numbers corners from the
-// marker's top-left; the cyclic shift to lfsim's order is picked once as the
-// one with the lowest multi-tag reprojection error (a square's cyclic shift
-// alone cannot be told from one tag).
+// marker's top-left, clockwise; the correspondence to lfsim's order (one of
+// the 8 symmetries of the square) is picked once as the one with the lowest
+// multi-tag reprojection error (one tag alone cannot tell them apart).
 std::vector<double> baseline_translation_errors_mm(const fs::path& folder, const CameraModel& cam,
                                                    const std::vector<test::SynthView>& views,
                                                    const std::vector<test::SynthTag>& tags) {
@@ -97,7 +97,8 @@ std::vector<double> baseline_translation_errors_mm(const fs::path& folder, const
             for (int k = 0; k < 4; ++k) {
               const Vec3 X = t.T_world_tag * tc[k];
               obj.emplace_back(X.x(), X.y(), X.z());
-              px.emplace_back(corners[i][(k + s) % 4]);
+              // s < 4: cyclic shift; s >= 4: reversed order (ArUco numbers clockwise).
+              px.emplace_back(corners[i][s < 4 ? (k + s) % 4 : (4 + (s - 4) - k) % 4]);
             }
           }
       if (obj.size() < 8) return 1e9;
@@ -121,12 +122,15 @@ std::vector<double> baseline_translation_errors_mm(const fs::path& folder, const
     Rigid3 T = Rigid3::Identity();
     if (shift < 0) {
       double best = 1e18;
-      for (int s = 0; s < 4; ++s) {
+      for (int s = 0; s < 8; ++s) {
         const double e = solve(s, &T);
         if (e < best) best = e, shift = s;
       }
     }
-    if (solve(shift, &T) < 1e8) errors.push_back((T.translation() - v.T_world_cam.translation()).norm() * 1e3);
+    const double rms = solve(shift, &T);
+    if (rms < 1e8) errors.push_back((T.translation() - v.T_world_cam.translation()).norm() * 1e3);
+    std::printf("[pipeline baseline] %s: %zu ArUco markers, corner shift %d, mean reprojection %.3f px, centre error %.2f mm\n",
+                v.name.c_str(), ids.size(), shift, rms, rms < 1e8 ? errors.back() : NAN);
   }
   return errors;
 }

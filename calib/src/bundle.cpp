@@ -393,7 +393,9 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
     copt.null_space_rank = -1;
     copt.min_reciprocal_condition_number = 1e-14;
     copt.apply_loss_function = true;
-    copt.num_threads = opt.threads;
+    // One thread: with two, the covariance differed in its last bits from
+    // run to run under load (pipeline test ThreadCountDoesNotChange...).
+    copt.num_threads = 1;
     ceres::Covariance covariance(copt);
     std::vector<std::pair<const double*, const double*>> pairs;
     const auto add_pairs = [&](std::vector<const double*> blocks) {

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
@@ -20,12 +22,25 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 
+// Covariances and sigmas are written to 10 significant digits. Their last
+// bits are not reproducible: with identical inputs and a single-threaded
+// solve they still differed between a 1- and a 2-thread run under load
+// (tests/calib/pipeline_test.cpp, ThreadCountDoesNotChangeTheCalibration),
+// while every pose agreed to the bit. Ten digits is far beyond what an
+// uncertainty means and keeps calibration.json bit-identical.
+double stated(double x) {
+  if (!std::isfinite(x) || x == 0) return 0.0;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return std::strtod(buf, nullptr);
+}
+
 template <int N>
 Json matrix_json(const Eigen::Matrix<double, N, N>& m) {
   Json rows = Json::array();
   for (int i = 0; i < N; ++i) {
     Json r = Json::array();
-    for (int k = 0; k < N; ++k) r.push_back(std::isfinite(m(i, k)) ? m(i, k) : 0.0);
+    for (int k = 0; k < N; ++k) r.push_back(stated(m(i, k)));
     rows.push_back(r);
   }
   return rows;
@@ -75,7 +90,7 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
     cam["covariance"] = matrix_json<9>(ba.camera_covariance);
     const char* names[9] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
     Json sig;
-    for (int i = 0; i < 9; ++i) sig[names[i]] = std::sqrt(std::max(0.0, ba.camera_covariance(i, i)));
+    for (int i = 0; i < 9; ++i) sig[names[i]] = stated(std::sqrt(std::max(0.0, ba.camera_covariance(i, i))));
     cam["sigma"] = sig;
     cam["covariance_order"] = Json::array({"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"});
   }
@@ -103,8 +118,8 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
       jv["T_world_cam"] = to_json(Mat4(ba.T_world_cam[vs].matrix()));
       jv["covariance"] = matrix_json<6>(c);
       jv["covariance_convention"] = "delta = (omega rad, v m), world frame: R_true = Exp(omega) R_est, c_true = c_est + v";
-      jv["sigma_rotation_deg"] = worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg;
-      jv["sigma_position_mm"] = worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3;
+      jv["sigma_rotation_deg"] = stated(worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg);
+      jv["sigma_position_mm"] = stated(worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3);
       jv["rms_px"] = ba.view_rms_px[vs];
     } else {
       if (status == Status::kOk) status = Status::kInsufficient;
@@ -150,8 +165,8 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
       jf["covariance"] = matrix_json<4>(ba.facet_covariance[fs_]);
       jf["covariance_order"] = Json::array({"nx", "ny", "nz", "d"});
       const Eigen::Matrix3d cn = ba.facet_covariance[fs_].topLeftCorner<3, 3>();
-      jf["sigma_normal_deg"] = worst_sigma(cn) * kRadToDeg;
-      jf["sigma_offset_mm"] = std::sqrt(std::max(0.0, ba.facet_covariance[fs_](3, 3))) * 1e3;
+      jf["sigma_normal_deg"] = stated(worst_sigma(cn) * kRadToDeg);
+      jf["sigma_offset_mm"] = stated(std::sqrt(std::max(0.0, ba.facet_covariance[fs_](3, 3))) * 1e3);
       jf["status"] = status_name(ba.facet_status[fs_]);
       if (ba.facet_status[fs_] == Status::kInsufficient) {
         jf.erase("covariance");

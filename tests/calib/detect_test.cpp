@@ -276,14 +276,33 @@ TEST(TagDetector, CutAndOccludedTagsNeverGarbage) {
   occluded.size = 0.12;
   occluded.T_world_tag = test::tag_pose_cam(pixel_point(200, 240, 1.0), 0.1, 0.1, 0.3);
   tags.push_back(occluded);
+  // Slightly cut (one corner a few px past the border) and slightly occluded
+  // (a small patch over the middle of one side): the library still finds
+  // these, so the refinement must either give the right corners or refuse.
+  const double cut_x[] = {34, 600, 150}, cut_y[] = {60, 420, 446};
+  for (int i = 0; i < 3; ++i) {
+    SynthTag t;
+    t.id = 210 + i;
+    t.size = 0.12;
+    t.T_world_tag = test::tag_pose_cam(pixel_point(cut_x[i], cut_y[i], 1.0), 0.15, 0.1, 0.75);
+    tags.push_back(t);
+  }
+  SynthTag nicked;
+  nicked.id = 310;
+  nicked.size = 0.12;
+  nicked.T_world_tag = test::tag_pose_cam(pixel_point(430, 240, 1.0), 0.1, -0.1, 0.0);
+  tags.push_back(nicked);
   SynthOptions so;
   so.noise_sigma = 2.0 / 255;
   so.occluders.push_back({200, 180, 260, 300, 0.35});
+  so.occluders.push_back({466, 232, 476, 244, 0.35});  // over the right side of tag 310
   const SynthResult s = test::synthesize(camera(), Rigid3::Identity(), tags, so);
   DetectorOptions o;
   o.decimate = 1;
   const TagDetector det(o);
+  int cut_or_nicked = 0;
   for (const TagDetection& d : det.detect(s.image)) {
+    cut_or_nicked += d.id >= 210 && d.id != 300;
     const SynthTruth* t = nullptr;
     for (const SynthTruth& x : s.truth)
       if (x.id == d.id) t = &x;
@@ -295,6 +314,7 @@ TEST(TagDetector, CutAndOccludedTagsNeverGarbage) {
       for (const Vec2& c : d.corners) EXPECT_TRUE(c.x() >= -0.5 && c.y() >= -0.5 && c.x() <= 639.5 && c.y() <= 479.5);
     }
   }
+  EXPECT_GE(cut_or_nicked, 1) << "the scene must contain found tags that are cut or partly occluded";
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ struct BundleOptions {
   bool analytic_derivatives = true;  // false: ceres::AutoDiffCostFunction
   bool covariance = true;
   int max_iterations = 200;
-  int threads = 1;
+  int threads = 1;  // kept for the interface: solver and covariance run on one thread (bit-identical results)
   void Check() const;
 };
 

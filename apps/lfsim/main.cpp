@@ -285,7 +285,7 @@ int main(int argc, char** argv) {
   auto* cal_cmd = app.add_subcommand("calibrate", "Recover camera poses, intrinsics and mirror facets from a dataset's images");
   cal_cmd->add_option("dataset", ca.dataset, "dataset folder (dataset.json + images; truth.json is never read)")->required();
   cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json)");
-  cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's)");
+  cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's default family)");
   cal_cmd->add_option("--decimate", ca.o.detector.decimate, "AprilTag quad_decimate")->capture_default_str();
   cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
   cal_cmd->add_option("--max-hamming", ca.o.detector.max_hamming, "largest number of corrected bits")->capture_default_str();

@@ -47,7 +47,13 @@ int marker_index(const std::vector<MarkerInfo>& markers, const TagDetection& d) 
 }  // namespace
 
 void CalibrateOptions::Check() const {
-  detector.Check();
+  if (!detector.family.empty()) {
+    detector.Check();
+  } else {
+    DetectorOptions d = detector;
+    d.family = "tag36h11";  // filled in from the dataset before detection
+    d.Check();
+  }
   if (!(overlay_residual_gain > 0)) throw InputError("--residual-gain: expected a positive number");
 }
 
@@ -76,6 +82,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   std::vector<MarkerInfo> markers = ds.markers;
   options.detector.mirrored = options.detector.mirrored || ds.facet_count > 0;
   if (options.detector.family.empty()) options.detector.family = ds.default_family;
+  options.detector.Check();
   report.times.load = seconds_since(t0);
   report.views = static_cast<int>(ds.views.size());
 

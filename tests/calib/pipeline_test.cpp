@@ -342,6 +342,22 @@ TEST(Pipeline, HeavyNoiseGivesHonestStatusesNeverNaN) {
     }
 }
 
+// The detector's family comes from the marker map when none is given.
+TEST(Pipeline, DetectsTheMarkerMapsFamily) {
+  const fs::path dir = scratch("family");
+  auto tags = test::room_tags(9, 0.16);
+  for (auto& t : tags) t.family = "tagStandard41h12";
+  test::SynthDatasetOptions o;
+  o.image.noise_sigma = 0.004;
+  test::write_synth_dataset(dir, room_camera(), test::room_views(3, 1.0), tags, o);
+  const CalibrationReport rep = calibrate(dir, quiet_options());
+  EXPECT_EQ(rep.views_ok, 3);
+  const Json cal = read_json_file(dir / "calibration.json");
+  EXPECT_EQ(cal["detector"]["family"], "tagStandard41h12");
+  const VerifyResult r = verify_quiet(dir);
+  EXPECT_TRUE(r.passed) << r.table;
+}
+
 TEST(Pipeline, ThreadCountDoesNotChangeTheCalibration) {
   const fs::path dir = scratch("threads");
   const CameraModel cam = room_camera();

@@ -15,6 +15,8 @@
 namespace lfsim::calib {
 
 struct CalibrateOptions {
+  // detector.family empty (the default here): the marker map's default family.
+  CalibrateOptions() { detector.family.clear(); }
   DetectorOptions detector;
   BundleOptions bundle;         // loss, derivatives, threads; what is estimated follows the dataset
   bool estimate_intrinsics = false;   // also when dataset.json has a camera

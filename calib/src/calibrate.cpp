@@ -111,9 +111,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   if (ds.camera) {
     camera = *ds.camera;
   } else {
-    const int W = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED).cols;
-    const int H = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED).rows;
-    IntrinsicsInit init = initialise_intrinsics(W, H, dets, markers);
+    const cv::Mat first = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED);
+    IntrinsicsInit init = initialise_intrinsics(first.cols, first.rows, dets, markers);
     st.intrinsics_note = init.note;
     if (init.status == Status::kInsufficient)
       throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +

@@ -478,14 +478,20 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
       EXPECT_EQ(seen, done_before) << "run " << runs << ":\n" << err;
     }
     if (code == 0) {
-      EXPECT_EQ(views_rendered(err), kKillViews - done_before) << "run " << runs << ":\n" << err;
+      if (done_before == kKillViews) {
+        EXPECT_NE(err.find("already finished"), std::string::npos) << "run " << runs << ":\n" << err;
+      } else {
+        EXPECT_EQ(views_rendered(err), kKillViews - done_before) << "run " << runs << ":\n" << err;
+      }
       history += " finished";
       break;
     }
     ASSERT_EQ(code, 128 + SIGKILL) << "run " << runs << ":\n" << err;
     ++kills;
     EXPECT_TRUE(consistent(out)) << "after kill " << kills;
-    const int done = views_done(out);
+    // A kill after the manifest is written leaves a finished dataset (the
+    // partial folder is already gone): every view is done.
+    const int done = fs::exists(out / "dataset.json") ? kKillViews : views_done(out);
     EXPECT_GE(done, done_before);
     if (done > 0 && done < kKillViews) ++partial_kills;
     done_before = done;

@@ -5,7 +5,7 @@
 //  1. coarse: the 50 % crossing between the profile's min and max nearest to
 //     its steepest dark-to-bright step (+-search_px around the library side);
 //     a total-least-squares line through those points.
-//  2. fine (three rounds, profiles re-centred on the previous line each
+//  2. fine (four rounds, profiles re-centred on the previous line each
 //     time): the edge position from the area under the normalised profile.
 //     With f(s) = (I(s) - dark) / (white - dark) on a window [-w, w] whose
 //     ends lie on the two plateaus, a step at e gives integral(f) = w - e for
@@ -13,10 +13,18 @@
 //     reconstruction all do), so e = w - integral(f). Unlike a 50 % crossing
 //     interpolated between samples this has no dependence on the edge's
 //     phase against the pixel grid (a crossing is biased by up to 0.08 px on
-//     an axis-aligned box-filtered edge). Levels are per side (medians of the
-//     window ends over all profiles), which averages the noise; a profile
-//     whose own ends disagree with them (occluder, a neighbouring cell inside
-//     the window) is dropped.
+//     an axis-aligned box-filtered edge).
+//     - w is half the border cell across the side, measured through the
+//       quad's homography (a foreshortened side has narrow cells).
+//     - The levels follow the side: a line in the position along it, fitted
+//       to all profiles' window ends (which averages the noise); a profile
+//       whose ends disagree with it (occluder, a neighbouring cell inside the
+//       window) is dropped. A level constant per side turned the few-%
+//       illumination change along a lit tag into rotated edges (0.2 px
+//       corner errors on rendered rooms).
+//     - From the second round, a plane fitted to all four sides' bright
+//       levels gives the illumination gradient across each side, whose bias
+//       g w^2 / 2 is removed.
 // Lines are fitted with one round of outlier rejection (3 robust sigmas);
 // adjacent lines are intersected. With RefineOptions::camera the edge points
 // are unprojected first and the lines fitted in normalised undistorted
@@ -27,6 +35,7 @@
 #include <cmath>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 
 #include "lfsim/calib/dataset.h"
@@ -109,8 +118,73 @@ bool fit_line(const std::vector<Vec2>& pts, double floor, std::size_t min_points
 
 struct Profile {
   Vec2 centre, normal;  // pixels; normal points from dark to bright once oriented
+  double t = 0;         // position along the side, 0..1
   std::vector<double> v;
 };
+
+// Least-squares line a + b t through (t, y) where use[i] (stored as a
+// quadratic with c = 0); falls back to a constant when the points do not
+// determine it. A line follows the illumination across a tag; a quadratic
+// measured 20 % more noise in the edges.
+Vec3 fit_quadratic(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Vec3 rhs = Vec3::Zero();
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (!use[i]) continue;
+    const Vec3 phi(1.0, t[i] - 0.5, (t[i] - 0.5) * (t[i] - 0.5));
+    A += phi * phi.transpose();
+    rhs += phi * y[i];
+    ++n;
+  }
+  for (int order = 2; order >= 1; --order) {
+    if (n < static_cast<std::size_t>(2 * order)) continue;
+    const Eigen::MatrixXd a = A.topLeftCorner(order, order);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
+    if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-9)) continue;
+    const Eigen::VectorXd x = ldlt.solve(rhs.head(order));
+    Vec3 out = Vec3::Zero();
+    out.head(order) = x;
+    if (out.allFinite()) return out;
+  }
+  return Vec3::Zero();
+}
+double eval_quadratic(const Vec3& q, double t) { return q[0] + (t - 0.5) * (q[1] + (t - 0.5) * q[2]); }
+
+// The white level around the tag as a plane in pixels, L(x) = level + grad.(x - origin),
+// fitted to the bright ends of all four sides' profiles. Its gradient across
+// a side biases that side's edge (below); along a side the quadratic level
+// fits take care of it.
+struct Illumination {
+  Vec2 origin = Vec2::Zero(), grad = Vec2::Zero();
+  double level = 0;
+  bool valid = false;
+};
+struct LevelSample {
+  Vec2 px;
+  double value;
+};
+Illumination fit_illumination(const std::vector<LevelSample>& s) {
+  Illumination out;
+  if (s.size() < 12) return out;
+  for (const LevelSample& q : s) out.origin += q.px;
+  out.origin /= static_cast<double>(s.size());
+  Mat3 A = Mat3::Zero();
+  Vec3 rhs = Vec3::Zero();
+  for (const LevelSample& q : s) {
+    const Vec3 phi(1.0, q.px.x() - out.origin.x(), q.px.y() - out.origin.y());
+    A += phi * phi.transpose();
+    rhs += phi * q.value;
+  }
+  const Eigen::LDLT<Mat3> ldlt(A);
+  if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return out;
+  const Vec3 x = ldlt.solve(rhs);
+  if (!x.allFinite() || !(x[0] > 0)) return out;
+  out.level = x[0];
+  out.grad = Vec2(x[1], x[2]);
+  out.valid = true;
+  return out;
+}
 
 double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -134,6 +208,7 @@ class SideRefiner {
       const Vec2 tangent = (*c1 - *c0).normalized();
       Profile& p = out[static_cast<std::size_t>(k)];
       p.centre = *c;
+      p.t = t;
       p.normal = Vec2(-tangent.y(), tangent.x()) * polarity_;
       p.v.resize(static_cast<std::size_t>(ns));
       for (int i = 0; i < ns; ++i)
@@ -190,32 +265,65 @@ class SideRefiner {
   }
 
   // Stage 2 on the side a-b, window half-width w. False: unreliable.
-  bool fine(const Vec2& a, const Vec2& b, int count, double w, Line* line, double* rms_px) {
+  // Bright ends of the accepted profiles are appended to `bright_out`; with a
+  // valid `illum`, each edge is corrected for the illumination gradient
+  // across it.
+  bool fine(const Vec2& a, const Vec2& b, int count, double w, const Illumination& illum,
+            std::vector<LevelSample>* bright_out, Line* line, double* rms_px) {
     const std::vector<Profile> prof = profiles(a, b, count, w);
     const int end = std::max(1, static_cast<int>(std::lround(0.5 / kStep)));  // samples per plateau end
-    std::vector<double> darks, brights;
+    // Plateau levels along the side: the window ends of every profile, fitted
+    // by a line in the position along the side. Illumination varies
+    // along a side (a few % over a tag is common); one level for the whole
+    // side would turn that into an edge shift growing along it, a rotated
+    // line. The fit still averages the noise of single profiles.
+    std::vector<double> ts, darks, brights;
+    std::vector<const Profile*> valid;
     for (const Profile& p : prof) {
       if (p.v.empty()) continue;
       double d = 0, b2 = 0;
       for (int i = 0; i < end; ++i) d += p.v[static_cast<std::size_t>(i)], b2 += p.v[p.v.size() - 1 - static_cast<std::size_t>(i)];
+      ts.push_back(p.t);
       darks.push_back(d / end);
       brights.push_back(b2 / end);
+      valid.push_back(&p);
     }
     if (darks.size() < min_points(count)) return false;
-    const double dark = median(darks), bright = median(brights), contrast = bright - dark;
-    if (!(contrast >= o_.min_contrast)) return false;
+    const double contrast0 = median(brights) - median(darks);
+    if (!(contrast0 >= o_.min_contrast)) return false;
+    // Profiles whose ends are off the levels (an occluder, a neighbouring
+    // cell inside the window) are left out of the fit and of the edge.
+    std::vector<bool> use(ts.size(), true);
+    Vec3 dark_fit = Vec3::Zero(), bright_fit = Vec3::Zero();
+    dark_fit[0] = median(darks);
+    bright_fit[0] = median(brights);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t i = 0; i < ts.size(); ++i)
+        use[i] = std::abs(darks[i] - eval_quadratic(dark_fit, ts[i])) <= 0.25 * contrast0 &&
+                 std::abs(brights[i] - eval_quadratic(bright_fit, ts[i])) <= 0.25 * contrast0;
+      if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count)) return false;
+      dark_fit = fit_quadratic(ts, darks, use);
+      bright_fit = fit_quadratic(ts, brights, use);
+    }
     std::vector<Vec2> pts;
-    std::size_t k = 0;
-    for (const Profile& p : prof) {
-      if (p.v.empty()) continue;
-      const double d = darks[k], b2 = brights[k];
-      ++k;
-      if (std::abs(d - dark) > 0.25 * contrast || std::abs(b2 - bright) > 0.25 * contrast) continue;
+    for (std::size_t k = 0; k < valid.size(); ++k) {
+      if (!use[k]) continue;
+      const Profile& p = *valid[k];
+      const double dark = eval_quadratic(dark_fit, p.t), contrast = eval_quadratic(bright_fit, p.t) - dark;
+      if (!(contrast >= o_.min_contrast)) continue;
       double area = 0;
       for (std::size_t i = 0; i + 1 < p.v.size(); ++i) area += 0.5 * (p.v[i] + p.v[i + 1]);
       area = (area * kStep - 2 * w * dark) / contrast;
-      const double e = w - area;
+      double e = w - area;
+      // Illumination L(s) = L(0) (1 + g s) across the edge scales the bright
+      // plateau up and the dark one down; the area estimate then reads
+      // e + g w^2 / 2 (to first order in g, for |e| << w).
+      if (illum.valid) {
+        const double level = illum.level + illum.grad.dot(p.centre - illum.origin);
+        if (level > 0) e -= illum.grad.dot(p.normal) / level * 0.5 * w * w;
+      }
       if (!(std::abs(e) < w - 0.5)) continue;
+      bright_out->push_back({p.centre + (w - 0.5 * (end - 1) * kStep) * p.normal, brights[k]});
       if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) pts.push_back(*q);
     }
     std::size_t inl = 0;
@@ -235,6 +343,54 @@ class SideRefiner {
   const RefineOptions& o_;
   double polarity_ = 1;
 };
+
+// Homography taking the unit square (0,0) (1,0) (1,1) (0,1) to the quad.
+std::optional<Mat3> square_to_quad(const std::array<Vec2, 4>& q) {
+  static const double u[4] = {0, 1, 1, 0}, v[4] = {0, 0, 1, 1};
+  Eigen::Matrix<double, 8, 8> A;
+  Eigen::Matrix<double, 8, 1> b;
+  for (int k = 0; k < 4; ++k) {
+    A.row(2 * k) << u[k], v[k], 1, 0, 0, 0, -u[k] * q[k].x(), -v[k] * q[k].x();
+    A.row(2 * k + 1) << 0, 0, 0, u[k], v[k], 1, -u[k] * q[k].y(), -v[k] * q[k].y();
+    b(2 * k) = q[k].x();
+    b(2 * k + 1) = q[k].y();
+  }
+  const Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
+  if (!lu.isInvertible()) return std::nullopt;
+  const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
+  Mat3 H;
+  H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+  if (!H.allFinite()) return std::nullopt;
+  return H;
+}
+
+// Width (px) of the border cells on both sides of side k, the smallest along
+// it: the fine window must keep both profile ends on their plateaus. One
+// cell is 1/8 of the quad (tag36h11's border, the narrowest of the
+// families), measured through the quad's homography, so a foreshortened
+// side gets the narrow window its cells have.
+double border_cell_px(const Mat3& H, const Space& space, int k) {
+  static const double u[4] = {0, 1, 1, 0}, v[4] = {0, 0, 1, 1};
+  const Eigen::Vector2d a(u[k], v[k]), b(u[(k + 1) % 4], v[(k + 1) % 4]);
+  const Eigen::Vector2d along = b - a, inward(-along.y(), along.x());  // the square winds counter-clockwise
+  auto to_px = [&](const Eigen::Vector2d& s) -> std::optional<Vec2> {
+    const Vec3 h = H * Vec3(s.x(), s.y(), 1.0);
+    if (!(std::abs(h.z()) > 1e-12)) return std::nullopt;
+    return space.to_px(Vec2(h.x() / h.z(), h.y() / h.z()));
+  };
+  double cell = 1e300;
+  for (double t : {0.1, 0.5, 0.9}) {
+    const Eigen::Vector2d s = a + t * along;
+    const auto c = to_px(s), in = to_px(s + inward / 8.0), out = to_px(s - inward / 8.0);
+    const auto c0 = to_px(s - 1e-3 * along), c1 = to_px(s + 1e-3 * along);
+    if (!c || !in || !out || !c0 || !c1) return 0;
+    // Across the side, not along the (possibly skewed) neighbouring side.
+    const Vec2 tangent = (*c1 - *c0).normalized();
+    auto across = [&](const Vec2& d) { return std::abs(tangent.x() * d.y() - tangent.y() * d.x()); };
+    cell = std::min({cell, across(*in - *c), across(*out - *c)});
+  }
+  return cell;
+}
 
 bool intersect(const Line& l1, const Line& l2, Vec2* x) {
   const double det = l1.n.x() * l2.n.y() - l1.n.y() * l2.n.x();
@@ -261,19 +417,25 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     q[k] = *f;
   }
   std::array<int, 4> count{};
-  double shortest = 1e300;
   for (int k = 0; k < 4; ++k) {
     const double len = (corners[(k + 1) % 4] - corners[k]).norm();
-    shortest = std::min(shortest, len);
     if (len < options.min_side_px) return std::nullopt;
     count[k] = options.profiles_per_side > 0 ? options.profiles_per_side
                                              : std::max(8, static_cast<int>(std::lround(len)));
   }
-  // Fine window: both ends on plateaus. The narrowest border cell of the
-  // families is side / 8 (tag36h11); leave room for the blur of the next
-  // cell's edge.
+  // Fine window per side: both ends on plateaus. A side whose cells are too
+  // narrow for that is not refined (the library corners are kept).
+  const std::optional<Mat3> H = square_to_quad(q);
+  if (!H) return std::nullopt;
   std::array<double, 4> w{};
-  for (int k = 0; k < 4; ++k) w[k] = std::clamp(shortest / 8.0 - 1.0, 1.25, options.search_px);
+  for (int k = 0; k < 4; ++k) {
+    // Half a cell: the window ends sit mid-cell, as far from this edge's blur
+    // as from the next edge's, and span a whole number of samples (the
+    // profile must cover exactly [-w, w] for the area to locate the edge).
+    w[k] = std::min(0.5 * border_cell_px(*H, space, k), options.search_px);
+    w[k] = std::floor(w[k] / kStep + 1e-9) * kStep;
+    if (!(w[k] >= 1.25)) return std::nullopt;
+  }
 
   SideRefiner side(image, space, options);
   std::array<Line, 4> lines;
@@ -283,14 +445,20 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     if (!side.coarse(q[k], q[(k + 1) % 4], count[k], &lines[k])) return std::nullopt;
     polarity[k] = side.polarity();
   }
-  for (int round = 0; round < 3; ++round) {
+  // Four rounds; from the second on, the illumination plane of the previous
+  // round's bright plateaus corrects the edges.
+  Illumination illum;
+  for (int round = 0; round < 4; ++round) {
     std::array<Vec2, 4> cq;
     for (int k = 0; k < 4; ++k)
       if (!intersect(lines[(k + 3) % 4], lines[k], &cq[k])) return std::nullopt;
+    std::vector<LevelSample> bright;
     for (int k = 0; k < 4; ++k) {
       side.set_polarity(polarity[k]);
-      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], &lines[k], &out.edge_rms_px[k])) return std::nullopt;
+      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k]))
+        return std::nullopt;
     }
+    illum = fit_illumination(bright);
   }
   for (int k = 0; k < 4; ++k) {
     Vec2 x;

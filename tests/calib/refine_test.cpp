@@ -104,5 +104,80 @@ TEST(RefineQuad, AccurateForEveryPixelFilter) {
     }
 }
 
+// Light that changes across a tag (here 0.25 %/px, about 11 % over a 45 px
+// tag, as a ceiling light gives on a wall) must not rotate or shift the
+// sides: levels taken once per side did (0.2 px corner errors on rendered
+// rooms).
+TEST(RefineQuad, IlluminationGradientDoesNotBendTheSides) {
+  std::mt19937_64 rng(11);
+  Errors err;
+  for (int img = 0; img < 4; ++img) {
+    SynthOptions o;
+    const double a = 0.6 + 1.3 * img;
+    o.illumination_gradient = 0.0025 * Vec2(std::cos(a), std::sin(a));
+    o.illumination_origin = Vec2(319.5, 239.5);
+    const SynthResult s = test::synthesize(camera(), Rigid3::Identity(), grid_tags(rng, 45, 0.5, "tag36h11"), o);
+    refine_scene(s, 0.5, rng, &err);
+  }
+  std::printf("[refine illumination gradient] corners %zu rejected quads %d: median %.4f px, p95 %.4f px, max %.4f px\n",
+              err.e.size(), err.rejected, err.quantile(0.5), err.quantile(0.95), err.max());
+  EXPECT_EQ(err.rejected, 0);
+  EXPECT_LT(err.quantile(0.5), 0.005);
+  EXPECT_LT(err.quantile(0.95), 0.015);
+}
+
+// Small tags, one size per pixel from 24 to 39 px: the fine window is then
+// narrower than 3 px and an arbitrary width, and the profile must still
+// span exactly [-w, w] (it did not, which biased every side under ~32 px by
+// up to 0.1 px).
+TEST(RefineQuad, SmallTagsOfEverySize) {
+  Errors err;
+  std::mt19937_64 rng(5);
+  for (int side = 24; side < 40; ++side) {
+    SynthOptions o;
+    const SynthResult s = test::synthesize(camera(), Rigid3::Identity(), grid_tags(rng, side, 0.3, "tag36h11"), o);
+    refine_scene(s, 0.5, rng, &err);
+  }
+  std::printf("[refine small tags 24-39 px] corners %zu rejected quads %d: median %.4f px, p95 %.4f px, max %.4f px\n",
+              err.e.size(), err.rejected, err.quantile(0.5), err.quantile(0.95), err.max());
+  // A tilted 24 px tag may have cells too narrow to refine (left to the library).
+  EXPECT_LE(err.rejected, 3);
+  EXPECT_LT(err.quantile(0.5), 0.005);
+  EXPECT_LT(err.quantile(0.95), 0.02);
+}
+
+// A tag lying on a table, seen at a grazing angle: a skewed quad whose cells
+// across two sides are far narrower than side / 8. The window must follow
+// the cells across each side (a window from the side lengths reached into
+// the table beyond the white ring: 1-3 px errors that passed every check).
+// Either refined accurately, or not refined at all.
+TEST(RefineQuad, ForeshortenedTagRefinedAccuratelyOrNotAtAll) {
+  int refined = 0, kept = 0;
+  Errors err;
+  for (int i = 0; i < 12; ++i) {
+    SynthTag t;
+    t.size = 0.16;
+    t.id = i;
+    // Tilted away by 50-70 degrees about the image x axis, rolled in its plane.
+    const double roll = -0.7 + 0.12 * i, pitch = 0.87 + 0.032 * i;
+    t.T_world_tag = test::tag_pose_cam(Vec3(-0.5 + 0.09 * i, 0.4, 2.2), 0.0, pitch, roll);
+    SynthOptions o;
+    o.background = 0.45;
+    const SynthResult s = test::synthesize(CameraModel::pinhole(1280, 960, 820, 820), Rigid3::Identity(), {t}, o);
+    ASSERT_EQ(s.truth.size(), 1u);
+    const std::optional<RefinedQuad> q = refine_quad(s.image, s.truth[0].corners_px, RefineOptions{});
+    if (!q) {
+      ++kept;
+      continue;
+    }
+    ++refined;
+    for (int k = 0; k < 4; ++k) err.e.push_back((q->corners[k] - s.truth[0].corners_px[k]).norm());
+  }
+  std::printf("[refine foreshortened] refined %d, left to the library %d: median %.4f px, max %.4f px\n", refined,
+              kept, err.quantile(0.5), err.max());
+  EXPECT_GT(refined, 0);
+  if (refined > 0) EXPECT_LT(err.max(), 0.05);
+}
+
 }  // namespace
 }  // namespace lfsim::calib

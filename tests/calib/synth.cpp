@@ -287,6 +287,11 @@ SynthResult synthesize(const CameraModel& camera, const Rigid3& T_world_cam,
         px = cx * cy * oc.value + (1 - cx * cy) * px;
       }
   }
+  if (o.illumination_gradient != Vec2::Zero())
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        img[static_cast<std::size_t>(y) * W + x] *=
+            1.0 + o.illumination_gradient.dot(Vec2(x, y) - o.illumination_origin);
   if (o.noise_sigma > 0) {
     std::mt19937_64 rng(o.seed);
     std::normal_distribution<double> noise(0.0, o.noise_sigma);

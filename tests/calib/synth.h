@@ -68,6 +68,11 @@ struct SynthOptions {
   bool linear_from_encoded = false;
   std::vector<Plane> mirrors;
   std::vector<Occluder> occluders;
+  // Illumination: every pixel (tags, background, occluders) is multiplied by
+  // 1 + illumination_gradient . (pixel - illumination_origin), evaluated at
+  // the pixel centre (relative change per pixel; zero: uniform light).
+  Vec2 illumination_gradient = Vec2::Zero();
+  Vec2 illumination_origin = Vec2::Zero();
 };
 
 // Ground truth for one drawn layer (a tag, directly or through one mirror).

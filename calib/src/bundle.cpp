@@ -37,6 +37,7 @@ namespace {
 using bundle_detail::AnalyticCornerCost;
 using bundle_detail::CornerResidual;
 using bundle_detail::FacetCornerResidual;
+using bundle_detail::WhitenedGroupCost;
 using bundle_detail::LeftRotationManifold;
 using bundle_detail::WeightedCost;
 
@@ -114,7 +115,22 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
     if (o.corner < 0 || o.corner > 3) throw InputError(where + "corner must be 0..3");
     if (!o.px.allFinite()) throw InputError(where + "non-finite pixel");
     if (!(std::isfinite(o.weight) && o.weight > 0)) throw InputError(where + "weight must be positive and finite");
+    if (o.group < -1 || o.group >= static_cast<int>(pb.group_sqrt_info.size()))
+      throw InputError(where + "group index out of range");
+    if (o.group >= 0 && o.corner == 0) {
+      bool ok = k + 3 < pb.observations.size();
+      for (int c = 1; c < 4 && ok; ++c) {
+        const BundleObservation& q = pb.observations[k + static_cast<std::size_t>(c)];
+        ok = q.group == o.group && q.corner == c && q.view == o.view && q.tag == o.tag && q.facet == o.facet;
+      }
+      if (!ok) throw InputError(where + "a group must be corners 0..3 of one view, tag and facet, consecutive");
+    } else if (o.group >= 0 && (k == 0 || pb.observations[k - 1].group != o.group)) {
+      throw InputError(where + "a group must start with corner 0");
+    }
   }
+  for (std::size_t g = 0; g < pb.group_sqrt_info.size(); ++g)
+    if (!pb.group_sqrt_info[g].allFinite())
+      throw InputError("bundle: group " + std::to_string(g) + ": square-root information must be finite");
 }
 
 }  // namespace
@@ -225,21 +241,30 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
 
   std::vector<std::array<Vec3, 4>> corners(nt);
   for (int t = 0; t < nt; ++t) corners[t] = tag_corners(pb.tag_size[t]);
+  auto corner_cost = [&](const BundleObservation& o) -> ceres::CostFunction* {
+    const Vec3& X = corners[o.tag][o.corner];
+    if (o.facet < 0)
+      return opt.analytic_derivatives ? new AnalyticCornerCost<false>(X, o.px) : CornerResidual::Create(X, o.px);
+    return opt.analytic_derivatives ? new AnalyticCornerCost<true>(X, o.px) : FacetCornerResidual::Create(X, o.px);
+  };
   for (int k : used_obs) {
     const BundleObservation& o = pb.observations[k];
-    const Vec3& X = corners[o.tag][o.corner];
+    if (o.group >= 0 && o.corner != 0) continue;  // added with its group's corner 0
     std::vector<double*> blocks = {P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
                                    P.o_tag[o.tag].data(),  P.intr.data(),          P.dist.data()};
-    ceres::CostFunction* cost;
-    if (o.facet < 0) {
-      cost = opt.analytic_derivatives ? new AnalyticCornerCost<false>(X, o.px) : CornerResidual::Create(X, o.px);
-    } else {
-      cost = opt.analytic_derivatives ? new AnalyticCornerCost<true>(X, o.px)
-                                      : FacetCornerResidual::Create(X, o.px);
+    if (o.facet >= 0) {
       blocks.push_back(P.n_facet[o.facet].data());
       blocks.push_back(&P.d_facet[o.facet]);
     }
-    if (o.weight != 1.0) cost = new WeightedCost(cost, o.weight);
+    ceres::CostFunction* cost;
+    if (o.group >= 0) {
+      std::array<ceres::CostFunction*, 4> inner;
+      for (int c = 0; c < 4; ++c) inner[c] = corner_cost(pb.observations[k + c]);
+      cost = new WhitenedGroupCost(inner, pb.group_sqrt_info[o.group]);
+    } else {
+      cost = corner_cost(o);
+      if (o.weight != 1.0) cost = new WeightedCost(cost, o.weight);
+    }
     problem.AddResidualBlock(cost, loss.get(), blocks);
   }
 
@@ -316,6 +341,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   std::vector<double> view_sq(nv, 0.0);
   std::vector<int> view_n(nv, 0);
   double sum_sq_used = 0, sum_wsq_used = 0;
+  Eigen::Matrix<double, 8, 1> group_r;  // a group's raw residuals, whitened at its corner 3
   for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
     const BundleObservation& o = pb.observations[k];
     double q[2];
@@ -327,7 +353,14 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
     const double sq = (q[0] - o.px.x()) * (q[0] - o.px.x()) + (q[1] - o.px.y()) * (q[1] - o.px.y());
     view_sq[o.view] += sq;
     ++view_n[o.view];
-    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) sum_sq_used += sq, sum_wsq_used += o.weight * o.weight * sq;
+    const bool used = view_used[o.view] && (o.facet < 0 || facet_used[o.facet]);
+    if (used) sum_sq_used += sq;
+    if (used && o.group < 0) sum_wsq_used += o.weight * o.weight * sq;
+    if (o.group >= 0) {
+      group_r(2 * o.corner) = q[0] - o.px.x();
+      group_r(2 * o.corner + 1) = q[1] - o.px.y();
+      if (used && o.corner == 3) sum_wsq_used += (pb.group_sqrt_info[o.group] * group_r).squaredNorm();
+    }
   }
   for (int v = 0; v < nv; ++v) res.view_rms_px[v] = view_n[v] ? std::sqrt(view_sq[v] / view_n[v]) : 0.0;
   res.rms_px = std::sqrt(sum_sq_used / used_obs.size());

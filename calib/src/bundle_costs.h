@@ -154,6 +154,53 @@ class WeightedCost final : public ceres::CostFunction {
   double weight_;
 };
 
+// The four corner costs of one detection (same parameter blocks) as one
+// cost of 8 residuals, whitened by the detection's square-root information S
+// (residuals S r, Jacobians S J): correlated corner errors.
+class WhitenedGroupCost final : public ceres::CostFunction {
+ public:
+  WhitenedGroupCost(std::array<ceres::CostFunction*, 4> inner, const Eigen::Matrix<double, 8, 8>& S) : S_(S) {
+    for (int k = 0; k < 4; ++k) inner_[k].reset(inner[k]);
+    set_num_residuals(8);
+    *mutable_parameter_block_sizes() = inner[0]->parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* par, double* residuals, double** jac) const override {
+    const std::vector<int32_t>& sizes = parameter_block_sizes();
+    const std::size_t nb = sizes.size();
+    Eigen::Matrix<double, 8, 1> r;
+    // Row-major 8 x size per block, as Ceres lays Jacobians out.
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(nb);
+    std::vector<std::vector<double>> part(nb);
+    std::vector<double*> part_ptr(nb, nullptr);
+    for (std::size_t b = 0; b < nb; ++b) {
+      J[b].setZero(8, sizes[b]);
+      part[b].resize(2 * static_cast<std::size_t>(sizes[b]));
+    }
+    for (int k = 0; k < 4; ++k) {
+      for (std::size_t b = 0; b < nb; ++b) part_ptr[b] = jac && jac[b] ? part[b].data() : nullptr;
+      if (!inner_[k]->Evaluate(par, r.data() + 2 * k, jac ? part_ptr.data() : nullptr)) return false;
+      if (jac)
+        for (std::size_t b = 0; b < nb; ++b)
+          if (jac[b])
+            J[b].middleRows(2 * k, 2) =
+                Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+                    part[b].data(), 2, sizes[b]);
+    }
+    Eigen::Map<Eigen::Matrix<double, 8, 1>> out(residuals);
+    out = S_ * r;
+    if (jac)
+      for (std::size_t b = 0; b < nb; ++b)
+        if (jac[b])
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jac[b], 8, sizes[b]) =
+              S_ * J[b];
+    return true;
+  }
+
+ private:
+  std::array<std::unique_ptr<ceres::CostFunction>, 4> inner_;
+  Eigen::Matrix<double, 8, 8> S_;
+};
+
 struct CornerResidual {
   CornerResidual(const Vec3& X_tag, const Vec2& px) : X_tag_(X_tag), px_(px) {}
   template <typename T>

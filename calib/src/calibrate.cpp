@@ -235,26 +235,60 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
     while (c + 1 < kClasses && s >= kSideClassPx[c + 1]) ++c;
     return c;
   };
+  // Correlated corners: a refined detection's corner covariance has the
+  // shape of its side fits, scaled so that the median refined detection's
+  // mean corner variance is 1 (px^2 units of the common sigma); its
+  // whitening S = L^-1 (cov = L L^T). Library corners stay independent.
+  using Mat8 = Eigen::Matrix<double, 8, 8>;
+  double shape_scale = 1.0;
+  auto update_shape_scale = [&] {
+    std::vector<double> tr;
+    for_each_used([&](int, int, const TagDetection& d) {
+      if (d.refined) tr.push_back(d.corner_cov_unit.trace() / 8.0);
+    });
+    if (tr.empty()) return;
+    std::nth_element(tr.begin(), tr.begin() + tr.size() / 2, tr.end());
+    if (tr[tr.size() / 2] > 0 && std::isfinite(tr[tr.size() / 2])) shape_scale = tr[tr.size() / 2];
+  };
+  auto shape_whitening = [&](const TagDetection& d) -> std::optional<Mat8> {
+    if (!options.correlated_corners || !d.refined) return std::nullopt;
+    const Eigen::LLT<Mat8> llt(d.corner_cov_unit / shape_scale);
+    if (llt.info() != Eigen::Success) return std::nullopt;
+    const Mat8 S = llt.matrixL().solve(Mat8::Identity());
+    if (!S.allFinite()) return std::nullopt;
+    return S;
+  };
   auto fill_observations = [&] {
+    update_shape_scale();
     bp.observations.clear();
+    bp.group_sqrt_info.clear();
     for_each_used([&](int v, int m, const TagDetection& d) {
       const double w = 1.0 / class_sigma[side_class(d)];
+      int group = -1;
+      if (const std::optional<Mat8> S = shape_whitening(d)) {
+        group = static_cast<int>(bp.group_sqrt_info.size());
+        bp.group_sqrt_info.push_back(w * *S);
+      }
       for (int k = 0; k < 4; ++k)
         bp.observations.push_back(
-            {view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k], w});
+            {view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k], w, group});
     });
   };
-  // Residual norms per detection corner under solution r.
+  // Residual norms per detection corner under solution r, whitened by the
+  // detection's correlation shape (not by its class sigma).
   auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
-    std::array<double, 4> e{};
+    Eigen::Matrix<double, 8, 1> res;
     for (int k = 0; k < 4; ++k) {
       Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
       if (d.mirrored) {
         const Plane& p = r.facets[facet_slot[d.facet]];
         X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
       }
-      e[k] = (r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X) - d.corners[k]).norm();
+      res.segment<2>(2 * k) = r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X) - d.corners[k];
     }
+    if (const std::optional<Mat8> S = shape_whitening(d)) res = *S * res;
+    std::array<double, 4> e{};
+    for (int k = 0; k < 4; ++k) e[k] = res.segment<2>(2 * k).norm();
     return e;
   };
   auto estimate_noise_model = [&](const BundleResult& r) {
@@ -342,7 +376,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
         const GreyImage image = load_grey(ds.views[v].image, ds.images);
         for (TagDetection& d : dets[v].tags)
           if (d.refined)
-            if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) d.corners = q->corners;
+            if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) {
+              d.corners = q->corners;
+              d.corner_cov_unit = q->corner_cov_unit;
+            }
       }
       fill_observations();
       bp.camera = ba.camera;

@@ -200,6 +200,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
       if (std::optional<RefinedQuad> q = refine_quad(image, r.cv, refine_options)) {
         d.corners = q->corners;
         d.edge_rms_px = q->edge_rms_px;
+        d.corner_cov_unit = q->corner_cov_unit;
         d.refined = true;
       }
     }

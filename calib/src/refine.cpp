@@ -269,7 +269,7 @@ class SideRefiner {
   // valid `illum`, each edge is corrected for the illumination gradient
   // across it.
   bool fine(const Vec2& a, const Vec2& b, int count, double w, const Illumination& illum,
-            std::vector<LevelSample>* bright_out, Line* line, double* rms_px) {
+            std::vector<LevelSample>* bright_out, Line* line, double* rms_px, std::size_t* points) {
     const std::vector<Profile> prof = profiles(a, b, count, w);
     const int end = std::max(1, static_cast<int>(std::lround(0.5 / kStep)));  // samples per plateau end
     // Plateau levels along the side: the window ends of every profile, fitted
@@ -330,6 +330,7 @@ class SideRefiner {
     double rms = 0;
     if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl)) return false;
     *rms_px = rms * space_.px_per_unit();
+    *points = inl;
     return true;
   }
 
@@ -399,6 +400,43 @@ bool intersect(const Line& l1, const Line& l2, Vec2* x) {
   return x->allFinite();
 }
 
+// RefinedQuad::corner_cov_unit, in pixels (a tag is small enough for its
+// sides to be straight there). Side k runs from corner k to k + 1; its N
+// edge points spread evenly over the middle 80 %, so about its midpoint the
+// line's offset has variance 1 / N and its angle 1 / sum(t^2) with
+// sum(t^2) = N (0.8 L)^2 / 12. Corner k lies on sides k - 1 and k: with n_a,
+// n_b their normals and s_a, s_b its positions along them from their
+// midpoints, n_a . dx = da + s_a dphi_a and n_b . dx = db + s_b dphi_b.
+Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, const std::array<std::size_t, 4>& points) {
+  Eigen::Matrix<double, 8, 8> A = Eigen::Matrix<double, 8, 8>::Zero();  // corners from (offset, angle) of 4 lines
+  Eigen::Matrix<double, 8, 1> var;
+  std::array<Vec2, 4> n, mid, dir;
+  for (int k = 0; k < 4; ++k) {
+    const Vec2 d = c[(k + 1) % 4] - c[k];
+    const double L = std::max(d.norm(), 1e-9), N = std::max<double>(2.0, static_cast<double>(points[k]));
+    dir[k] = d / L;
+    n[k] = Vec2(-dir[k].y(), dir[k].x());
+    mid[k] = 0.5 * (c[k] + c[(k + 1) % 4]);
+    var(2 * k) = 1.0 / N;
+    var(2 * k + 1) = 12.0 / (N * std::pow(0.8 * L, 2));
+  }
+  for (int k = 0; k < 4; ++k) {
+    const int a = (k + 3) % 4, b = k;
+    Mat2 M;
+    M.row(0) = n[a].transpose();
+    M.row(1) = n[b].transpose();
+    const Mat2 Minv = M.inverse();
+    const double sa = dir[a].dot(c[k] - mid[a]), sb = dir[b].dot(c[k] - mid[b]);
+    // dx = Minv * (da + sa phia, db + sb phib)
+    A.block<2, 1>(2 * k, 2 * a) += Minv.col(0);
+    A.block<2, 1>(2 * k, 2 * a + 1) += Minv.col(0) * sa;
+    A.block<2, 1>(2 * k, 2 * b) += Minv.col(1);
+    A.block<2, 1>(2 * k, 2 * b + 1) += Minv.col(1) * sb;
+  }
+  const Eigen::Matrix<double, 8, 8> cov = A * var.asDiagonal() * A.transpose();
+  return 0.5 * (cov + cov.transpose());
+}
+
 }  // namespace
 
 std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
@@ -448,6 +486,7 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   // Four rounds; from the second on, the illumination plane of the previous
   // round's bright plateaus corrects the edges.
   Illumination illum;
+  std::array<std::size_t, 4> points{};
   for (int round = 0; round < 4; ++round) {
     std::array<Vec2, 4> cq;
     for (int k = 0; k < 4; ++k)
@@ -455,7 +494,8 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     std::vector<LevelSample> bright;
     for (int k = 0; k < 4; ++k) {
       side.set_polarity(polarity[k]);
-      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k]))
+      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
+                     &points[k]))
         return std::nullopt;
     }
     illum = fit_illumination(bright);
@@ -471,6 +511,7 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     if (out.edge_rms_px[k] > options.max_edge_rms_px) return std::nullopt;
     out.corners[k] = *px;
   }
+  out.corner_cov_unit = corner_covariance(out.corners, points);
   return out;
 }
 

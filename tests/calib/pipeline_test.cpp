@@ -231,16 +231,16 @@ TEST(Pipeline, UncertaintyIsHonestOverReNoisedCopies) {
   std::printf("[pipeline uncertainty] %d pose components over 12 re-noised copies: within 1/2/3 sigma %.1f / %.1f / "
               "%.1f %% (honest 68.3 / 95.4 / 99.7), mean d2 %.2f (honest 6)\n",
               u["components"].get<int>(), 100 * f1, 100 * f2, 100 * f3, d2);
-  // Measured: 97.2 / 100 / 100 %, d2 0.98: the stated covariance is
-  // conservative (sigma ~2.5x too large). Every corner gets one sigma, the
-  // posterior residual scale, while small tags' corners are much noisier
-  // than the large tags' that carry most of the pose; per-detection weights
-  // would make it honest. Asserted: never optimistic.
+  // Measured: 67.7 / 97.6 / 100 %, d2 6.36. With every corner independent
+  // (CalibrateOptions::correlated_corners = false) it was 85.4 / 100 / 100 %,
+  // d2 2.46: the corners of one side share its line's angle error, which
+  // moves them in opposite directions and cancels in the pose.
   std::printf("[pipeline uncertainty] honest within 5 points: %s\n",
-              std::abs(f1 - 0.683) <= 0.05 && std::abs(f2 - 0.954) <= 0.05 ? "met" : "NOT met (conservative)");
-  EXPECT_GT(f1, 0.683 - 0.05);
-  EXPECT_GT(f2, 0.954 - 0.05);
-  EXPECT_GT(f3, 0.99);
+              std::abs(f1 - 0.683) <= 0.05 && std::abs(f2 - 0.954) <= 0.05 ? "met" : "NOT met");
+  EXPECT_NEAR(f1, 0.683, 0.05);
+  EXPECT_NEAR(f2, 0.954, 0.05);
+  EXPECT_GT(f3, 0.98);
+  EXPECT_GT(d2, 4.0);
   EXPECT_LT(d2, 9.0);
 }
 

@@ -179,5 +179,51 @@ TEST(RefineQuad, ForeshortenedTagRefinedAccuratelyOrNotAtAll) {
   if (refined > 0) EXPECT_LT(err.max(), 0.05);
 }
 
+// RefinedQuad::corner_cov_unit against a Monte Carlo over 300 noise seeds of
+// one tilted tag: the correlation structure of the eight corner coordinates
+// (scale-free; the scale is the edge-point sigma) must match.
+TEST(RefineQuad, CornerCovarianceShapeMatchesMonteCarlo) {
+  SynthTag t;
+  t.size = 0.1;
+  t.T_world_tag = test::tag_pose_cam(Vec3(0.02, -0.01, 1.0), 0.35, -0.2, 0.4);
+  using Mat8 = Eigen::Matrix<double, 8, 8>;
+  using Vec8 = Eigen::Matrix<double, 8, 1>;
+  std::vector<Vec8> samples;
+  Mat8 predicted = Mat8::Zero();
+  std::array<Vec2, 4> truth{};
+  for (int seed = 1; seed <= 300; ++seed) {
+    SynthOptions o;
+    o.noise_sigma = 0.02;
+    o.seed = static_cast<std::uint64_t>(seed);
+    const SynthResult s = test::synthesize(camera(), Rigid3::Identity(), {t}, o);
+    ASSERT_EQ(s.truth.size(), 1u);
+    truth = s.truth[0].corners_px;
+    const std::optional<RefinedQuad> q = refine_quad(s.image, truth, RefineOptions{});
+    ASSERT_TRUE(q.has_value());
+    Vec8 e;
+    for (int k = 0; k < 4; ++k) e.segment<2>(2 * k) = q->corners[k] - truth[k];
+    samples.push_back(e);
+    predicted += q->corner_cov_unit / 300.0;
+  }
+  Vec8 mean = Vec8::Zero();
+  for (const Vec8& e : samples) mean += e / static_cast<double>(samples.size());
+  Mat8 empirical = Mat8::Zero();
+  for (const Vec8& e : samples) empirical += (e - mean) * (e - mean).transpose() / (samples.size() - 1.0);
+  auto correlation = [](const Mat8& c) {
+    const Vec8 d = c.diagonal().cwiseSqrt().cwiseInverse();
+    return Mat8(d.asDiagonal() * c * d.asDiagonal());
+  };
+  const Mat8 diff = correlation(predicted) - correlation(empirical);
+  // The scale that maps the unit shape onto the measured one, and how well a
+  // single scale fits every variance.
+  const Vec8 ratio = empirical.diagonal().cwiseQuotient(predicted.diagonal());
+  std::printf("[refine corner covariance] max |correlation difference| %.3f over 300 seeds; variance ratio "
+              "empirical / unit shape %.4f .. %.4f\n",
+              diff.cwiseAbs().maxCoeff(), ratio.minCoeff(), ratio.maxCoeff());
+  // Standard error of a correlation over 300 samples is about 0.06.
+  EXPECT_LT(diff.cwiseAbs().maxCoeff(), 0.25);
+  EXPECT_LT(ratio.maxCoeff() / ratio.minCoeff(), 2.0);
+}
+
 }  // namespace
 }  // namespace lfsim::calib

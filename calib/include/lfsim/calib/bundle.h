@@ -30,6 +30,11 @@ struct BundleObservation {
   // Relative weight, 1 / (this corner's sigma in units of the common sigma):
   // residuals are multiplied by it, so sigma_px is the scale of a weight-1 corner.
   double weight = 1.0;
+  // Index into BundleProblem::group_sqrt_info, or -1. A group is the four
+  // corners (0..3, in order, consecutive) of one detection, whose errors are
+  // correlated; its 8 residuals (x0, y0, ..., y3) are whitened together by
+  // the group's square-root information and `weight` is not used.
+  int group = -1;
 };
 
 struct BundleProblem {
@@ -39,6 +44,8 @@ struct BundleProblem {
   std::vector<double> tag_size;     // one per tag
   std::vector<Plane> facets;        // initial planes
   std::vector<BundleObservation> observations;
+  // S with S^T S = inverse corner covariance, in units of the common sigma.
+  std::vector<Eigen::Matrix<double, 8, 8>> group_sqrt_info;
 };
 
 struct BundleOptions {

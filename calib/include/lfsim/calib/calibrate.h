@@ -22,6 +22,11 @@ struct CalibrateOptions {
   bool estimate_intrinsics = false;   // also when dataset.json has a camera
   bool estimate_distortion = true;    // with intrinsics: k1, k2, p1, p2 (k3 only with estimate_k3)
   bool estimate_k3 = false;
+  // Refined corners enter the bundle adjustment with the correlation of
+  // their side fits (RefinedQuad::corner_cov_unit), not as independent
+  // points: the stated covariances are then honest (measured: 1-sigma
+  // fractions near 68 % instead of 85 %). false: independent corners.
+  bool correlated_corners = true;
   bool overlays = true;               // overlay/<view>.png
   double overlay_residual_gain = 50;  // residual vectors drawn this many times longer
   std::filesystem::path output;       // calibration.json path (default <dataset>/calibration.json)

@@ -8,6 +8,8 @@
 #include <array>
 #include <optional>
 
+#include <Eigen/Core>
+
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
 
@@ -41,6 +43,14 @@ struct RefineOptions {
 struct RefinedQuad {
   std::array<Vec2, 4> corners;
   std::array<double, 4> edge_rms_px{0, 0, 0, 0};
+  // Covariance (px^2) of (x0, y0, x1, y1, ..., y3) for edge points of unit
+  // sigma (1 px across the side, independent): each side's line has an
+  // offset and an angle error (the angle from the lever arm of its points),
+  // and corner k moves with both lines through it. Corners on one side are
+  // therefore correlated, positively through the offset and negatively
+  // through the angle, which dominates (4.7x the offset's variance at the
+  // corners). Scale by the actual edge-point sigma.
+  Eigen::Matrix<double, 8, 8> corner_cov_unit = Eigen::Matrix<double, 8, 8>::Identity();
 };
 
 // `corners` in OpenCV pixels (any winding). Returns nullopt when a side

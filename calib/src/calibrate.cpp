@@ -68,6 +68,7 @@ std::string CalibrationReport::summary() const {
                 times.intrinsics, times.bundle, times.facets, times.write, times.total(),
                 calibration_json.string().c_str());
   os << buf;
+  for (const std::string& w : warnings) os << "\nwarning: " << w;
   return os.str();
 }
 
@@ -410,6 +411,36 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   t0 = Clock::now();
   st.camera = ba.status != Status::kInsufficient ? ba.camera : camera;
   st.intrinsics_estimated = estimate_intrinsics;
+  // Intrinsics from views that all share one orientation (a parallel grid,
+  // a camera slid along a rail) are weakly determined: focal length,
+  // principal point and distortion trade against depth and the layout, and
+  // the covariance, a local linearisation, understates that (measured on a
+  // parallel 2 x 3 grid in the tag room: 1.9 % focal error at 2.6 stated
+  // sigma, poses 1.2 deg with mean d2 26). Flagged, not hidden.
+  if (estimate_intrinsics && ba.status != Status::kInsufficient) {
+    double spread = 0;
+    int used = 0;
+    for (std::size_t a = 0; a < ds.views.size(); ++a) {
+      if (view_slot[a] < 0) continue;
+      ++used;
+      for (std::size_t b = a + 1; b < ds.views.size(); ++b)
+        if (view_slot[b] >= 0)
+          spread = std::max(spread, rotation_angle_between(ba.T_world_cam[view_slot[a]].linear(),
+                                                           ba.T_world_cam[view_slot[b]].linear()));
+    }
+    constexpr double kMinSpreadDeg = 10.0;
+    if (used > 0 && spread * 180.0 / M_PI < kMinSpreadDeg) {
+      st.intrinsics_status = Status::kIllConditioned;
+      char buf[400];
+      std::snprintf(buf, sizeof buf,
+                    "intrinsics estimated from %d views that all share one orientation (within %.1f deg, under %.0f): "
+                    "focal length, principal point and distortion trade against depth, so the stated sigma can "
+                    "understate the error; add views turned by %.0f deg or more",
+                    used, spread * 180.0 / M_PI, kMinSpreadDeg, kMinSpreadDeg);
+      st.intrinsics_note = st.intrinsics_note.empty() ? buf : st.intrinsics_note + "; " + buf;
+      report.warnings.push_back(buf);
+    }
+  }
   st.poses = poses;
   st.view_slot = view_slot;
   st.tag_slot = tag_slot;

@@ -86,6 +86,7 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
 
   Json cam = to_json(st.camera);
   cam["estimated"] = st.intrinsics_estimated;
+  if (st.intrinsics_estimated) cam["status"] = status_name(solved ? st.intrinsics_status : Status::kInsufficient);
   if (st.intrinsics_estimated && solved) {
     cam["covariance"] = matrix_json<9>(ba.camera_covariance);
     const char* names[9] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};

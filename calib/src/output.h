@@ -17,6 +17,7 @@ struct CalibrationState {
   DetectorOptions detector;
   CameraModel camera;
   bool intrinsics_estimated = false;
+  Status intrinsics_status = Status::kOk;  // with intrinsics_estimated
   std::string intrinsics_note;
   bool layout_estimated = false;
   int gauge_tag_id = -1;

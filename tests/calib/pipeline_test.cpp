@@ -264,6 +264,29 @@ TEST(Pipeline, BilinearTextureNoIntrinsicsInTheDataset) {
   EXPECT_TRUE(r.passed) << r.table;
 }
 
+// Intrinsics from views that all share one orientation (a camera slid
+// sideways) are weakly determined: the camera is marked ill_conditioned with
+// a note and calibrate warns. The same views turned apart (room_views rolls
+// them by up to 17 degrees) are not flagged.
+TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
+  const CameraModel cam = room_camera();
+  const auto tags = test::room_tags(15, 0.16);
+  std::vector<test::SynthView> parallel = test::room_views(6, 1.2);
+  for (test::SynthView& v : parallel) v.T_world_cam.linear() = parallel[0].T_world_cam.linear();
+  for (bool turned : {false, true}) {
+    const fs::path dir = scratch(turned ? "one_orientation_turned" : "one_orientation");
+    test::SynthDatasetOptions o;
+    o.image.noise_sigma = 0.004;
+    o.write_camera = false;
+    test::write_synth_dataset(dir, cam, turned ? test::room_views(6, 1.2) : parallel, tags, o);
+    const CalibrationReport rep = calibrate(dir, quiet_options());
+    const Json cal = read_json_file(dir / "calibration.json");
+    EXPECT_EQ(cal["camera"]["status"], turned ? "ok" : "ill_conditioned") << cal["camera"].dump();
+    EXPECT_EQ(rep.warnings.empty(), turned);
+    if (!turned) EXPECT_NE(cal["camera"]["note"].get<std::string>().find("share one orientation"), std::string::npos);
+  }
+}
+
 TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
   const fs::path dir = scratch("layout");
   const CameraModel cam = room_camera();

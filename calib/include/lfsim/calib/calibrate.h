@@ -44,6 +44,7 @@ struct CalibrationReport {
   int views = 0, views_ok = 0, detections = 0, mirrored = 0;
   double rms_px = 0;
   StageTimes times;
+  std::vector<std::string> warnings;  // also in calibration.json (notes and statuses)
   std::string summary() const;  // a few lines for the terminal
 };
 

@@ -124,8 +124,9 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
         ok = q.group == o.group && q.corner == c && q.view == o.view && q.tag == o.tag && q.facet == o.facet;
       }
       if (!ok) throw InputError(where + "a group must be corners 0..3 of one view, tag and facet, consecutive");
-    } else if (o.group >= 0 && (k == 0 || pb.observations[k - 1].group != o.group)) {
-      throw InputError(where + "a group must start with corner 0");
+    } else if (o.group >= 0) {
+      const bool ok = k > 0 && pb.observations[k - 1].group == o.group && pb.observations[k - 1].corner == o.corner - 1;
+      if (!ok) throw InputError(where + "a group must be corners 0..3 of one view, tag and facet, consecutive");
     }
   }
   for (std::size_t g = 0; g < pb.group_sqrt_info.size(); ++g)

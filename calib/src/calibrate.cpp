@@ -277,7 +277,11 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   };
   // Residual norms per detection corner under solution r, whitened by the
   // detection's correlation shape (not by its class sigma).
-  auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
+  // Per corner: the norm of its residual whitened by its own 2 x 2 block of
+  // the shape (an order-free score for outliers); their squares sum to the
+  // detection's whitened chi-square only for independent corners, so the
+  // noise model uses whitened_sq below.
+  auto raw_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
     Eigen::Matrix<double, 8, 1> res;
     for (int k = 0; k < 4; ++k) {
       Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
@@ -287,10 +291,25 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       }
       res.segment<2>(2 * k) = r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X) - d.corners[k];
     }
-    if (const std::optional<Mat8> S = shape_whitening(d)) res = *S * res;
+    return res;
+  };
+  auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
+    const Eigen::Matrix<double, 8, 1> res = raw_residuals(r, v, m, d);
+    const bool shaped = options.correlated_corners && d.refined;
     std::array<double, 4> e{};
-    for (int k = 0; k < 4; ++k) e[k] = res.segment<2>(2 * k).norm();
+    for (int k = 0; k < 4; ++k) {
+      const Vec2 rk = res.segment<2>(2 * k);
+      const Mat2 C = d.corner_cov_unit.block<2, 2>(2 * k, 2 * k) / shape_scale;
+      const Eigen::LLT<Mat2> llt(C);
+      e[k] = shaped && llt.info() == Eigen::Success ? llt.matrixL().solve(rk).norm() : rk.norm();
+    }
     return e;
+  };
+  // A detection's squared residual whitened by its shape (4 corners' worth).
+  auto whitened_sq = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
+    const Eigen::Matrix<double, 8, 1> res = raw_residuals(r, v, m, d);
+    if (const std::optional<Mat8> S = shape_whitening(d)) return (*S * res).squaredNorm();
+    return res.squaredNorm();
   };
   auto estimate_noise_model = [&](const BundleResult& r) {
     std::array<double, kClasses> sq{0, 0, 0, 0};
@@ -299,7 +318,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
     int all_n = 0;
     for_each_used([&](int v, int m, const TagDetection& d) {
       const int c = side_class(d);
-      for (double e : corner_residuals(r, v, m, d)) sq[c] += e * e, all_sq += e * e;
+      const double e2 = whitened_sq(r, v, m, d);
+      sq[c] += e2;
+      all_sq += e2;
       ++class_count[c];
       all_n += 4;
     });
@@ -417,6 +438,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   // the covariance, a local linearisation, understates that (measured on a
   // parallel 2 x 3 grid in the tag room: 1.9 % focal error at 2.6 stated
   // sigma, poses 1.2 deg with mean d2 26). Flagged, not hidden.
+  if (estimate_intrinsics) st.intrinsics_status = ba.status;  // ill_conditioned when the covariance failed
   if (estimate_intrinsics && ba.status != Status::kInsufficient) {
     double spread = 0;
     int used = 0;

@@ -46,7 +46,7 @@ namespace lfsim::calib {
 void RefineOptions::Check() const {
   auto bad = [](const std::string& what) { throw InputError("refine options: " + what); };
   if (profiles_per_side < 0) bad("profiles_per_side must be >= 0 (0: one per pixel of side length)");
-  if (!(search_px >= 1.0 && search_px <= 50.0)) bad("search_px must lie in [1, 50] px");
+  if (!(search_px >= 1.25 && search_px <= 50.0)) bad("search_px must lie in [1.25, 50] px (the narrowest fine window)");
   if (!(max_shift_px > 0) || !std::isfinite(max_shift_px)) bad("max_shift_px must be a positive number of px");
   if (!(min_side_px >= 4.0) || !std::isfinite(min_side_px)) bad("min_side_px must be >= 4 px");
   if (!(max_edge_rms_px > 0) || !std::isfinite(max_edge_rms_px)) bad("max_edge_rms_px must be positive");
@@ -122,11 +122,11 @@ struct Profile {
   std::vector<double> v;
 };
 
-// Least-squares line a + b t through (t, y) where use[i] (stored as a
-// quadratic with c = 0); falls back to a constant when the points do not
+// Least-squares line a + b t through (t, y) where use[i] (a Vec3 with the
+// quadratic term 0); falls back to a constant when the points do not
 // determine it. A line follows the illumination across a tag; a quadratic
 // measured 20 % more noise in the edges.
-Vec3 fit_quadratic(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
+Vec3 fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Vec3 rhs = Vec3::Zero();
   std::size_t n = 0;
@@ -149,11 +149,11 @@ Vec3 fit_quadratic(const std::vector<double>& t, const std::vector<double>& y, c
   }
   return Vec3::Zero();
 }
-double eval_quadratic(const Vec3& q, double t) { return q[0] + (t - 0.5) * (q[1] + (t - 0.5) * q[2]); }
+double eval_level(const Vec3& q, double t) { return q[0] + (t - 0.5) * (q[1] + (t - 0.5) * q[2]); }
 
 // The white level around the tag as a plane in pixels, L(x) = level + grad.(x - origin),
 // fitted to the bright ends of all four sides' profiles. Its gradient across
-// a side biases that side's edge (below); along a side the quadratic level
+// a side biases that side's edge (below); along a side the linear level
 // fits take care of it.
 struct Illumination {
   Vec2 origin = Vec2::Zero(), grad = Vec2::Zero();
@@ -299,17 +299,17 @@ class SideRefiner {
     bright_fit[0] = median(brights);
     for (int pass = 0; pass < 2; ++pass) {
       for (std::size_t i = 0; i < ts.size(); ++i)
-        use[i] = std::abs(darks[i] - eval_quadratic(dark_fit, ts[i])) <= 0.25 * contrast0 &&
-                 std::abs(brights[i] - eval_quadratic(bright_fit, ts[i])) <= 0.25 * contrast0;
+        use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= 0.25 * contrast0 &&
+                 std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= 0.25 * contrast0;
       if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count)) return false;
-      dark_fit = fit_quadratic(ts, darks, use);
-      bright_fit = fit_quadratic(ts, brights, use);
+      dark_fit = fit_level(ts, darks, use);
+      bright_fit = fit_level(ts, brights, use);
     }
     std::vector<Vec2> pts;
     for (std::size_t k = 0; k < valid.size(); ++k) {
       if (!use[k]) continue;
       const Profile& p = *valid[k];
-      const double dark = eval_quadratic(dark_fit, p.t), contrast = eval_quadratic(bright_fit, p.t) - dark;
+      const double dark = eval_level(dark_fit, p.t), contrast = eval_level(bright_fit, p.t) - dark;
       if (!(contrast >= o_.min_contrast)) continue;
       double area = 0;
       for (std::size_t i = 0; i + 1 < p.v.size(); ++i) area += 0.5 * (p.v[i] + p.v[i + 1]);
@@ -317,10 +317,13 @@ class SideRefiner {
       double e = w - area;
       // Illumination L(s) = L(0) (1 + g s) across the edge scales the bright
       // plateau up and the dark one down; the area estimate then reads
-      // e + g w^2 / 2 (to first order in g, for |e| << w).
+      // e + g w^2 / 2 (to first order in g, for |e| << w, levels at +-w).
       if (illum.valid) {
         const double level = illum.level + illum.grad.dot(p.centre - illum.origin);
-        if (level > 0) e -= illum.grad.dot(p.normal) / level * 0.5 * w * w;
+        // The levels are read delta = 0.125 px inside the window ends: the
+        // bias is then g w (w / 2 - delta).
+        const double delta = 0.5 * (end - 1) * kStep;
+        if (level > 0) e -= illum.grad.dot(p.normal) / level * w * (0.5 * w - delta);
       }
       if (!(std::abs(e) < w - 0.5)) continue;
       bright_out->push_back({p.centre + (w - 0.5 * (end - 1) * kStep) * p.normal, brights[k]});

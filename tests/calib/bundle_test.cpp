@@ -10,6 +10,8 @@
 #include <random>
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Dense>
 #include <ceres/gradient_checker.h>
 #include <ceres/sphere_manifold.h>
 
@@ -649,6 +651,52 @@ TEST(BundleAdjust, OptionsCheckRejectsUnknownValues) {
   BundleProblem pb = make_room(110, 4, 2);
   pb.observations[0].view = 7;
   EXPECT_THROW(bundle_adjust(pb, BundleOptions()), InputError);
+}
+
+// A group whitened by S = w I is the same problem as its four corners with
+// weight w: solutions, covariances and the posterior sigma agree. Then a
+// correlated S (a rotation of the residual space, S = w Q) changes nothing
+// either, since ||w Q r|| = w ||r||.
+TEST(BundleAdjust, WhitenedGroupsMatchWeightedCorners) {
+  BundleProblem pb = with_perturbed_views(make_room(130, 8, 5), 131);
+  std::mt19937_64 rng(132);
+  add_noise(pb, rng, 0.2);
+  std::uniform_real_distribution<double> u(0.5, 2.0);
+  BundleProblem grouped = pb;
+  for (std::size_t k = 0; k + 3 < pb.observations.size(); k += 4) {
+    ASSERT_EQ(pb.observations[k].corner, 0);
+    const double w = u(rng);
+    Eigen::Matrix<double, 8, 8> Q = Eigen::Matrix<double, 8, 8>::Random();
+    Q = Eigen::HouseholderQR<Eigen::Matrix<double, 8, 8>>(Q).householderQ();
+    const int g = static_cast<int>(grouped.group_sqrt_info.size());
+    grouped.group_sqrt_info.push_back(w * (k % 8 == 0 ? Eigen::Matrix<double, 8, 8>::Identity() : Q));
+    for (int c = 0; c < 4; ++c) {
+      pb.observations[k + c].weight = w;
+      grouped.observations[k + c].group = g;
+    }
+  }
+  BundleOptions opt;
+  opt.loss = "none";
+  opt.estimate_tags = true;
+  opt.gauge_tag = 0;
+  const BundleResult a = bundle_adjust(pb, opt), b = bundle_adjust(grouped, opt);
+  ASSERT_EQ(a.status, Status::kOk) << a.message;
+  ASSERT_EQ(b.status, Status::kOk) << b.message;
+  EXPECT_NEAR(a.sigma_px, b.sigma_px, 1e-9 * a.sigma_px);
+  for (std::size_t v = 0; v < pb.T_world_cam.size(); ++v) {
+    EXPECT_LT(pos_err(a.T_world_cam[v], b.T_world_cam[v]), 1e-9);
+    EXPECT_LT((a.view_covariance[v] - b.view_covariance[v]).norm(), 1e-6 * a.view_covariance[v].norm());
+  }
+  // Malformed groups are refused with the observation named.
+  BundleProblem bad = grouped;
+  bad.observations[1].group = -1;
+  EXPECT_THROW(bundle_adjust(bad, opt), InputError);
+  bad = grouped;
+  bad.observations[0].group = static_cast<int>(bad.group_sqrt_info.size());
+  EXPECT_THROW(bundle_adjust(bad, opt), InputError);
+  bad = grouped;
+  bad.group_sqrt_info[0](3, 3) = NAN;
+  EXPECT_THROW(bundle_adjust(bad, opt), InputError);
 }
 
 TEST(BundleAdjust, SolveTimeHundredViews) {

@@ -221,7 +221,7 @@ TEST(RefineQuad, CornerCovarianceShapeMatchesMonteCarlo) {
               "empirical / unit shape %.4f .. %.4f\n",
               diff.cwiseAbs().maxCoeff(), ratio.minCoeff(), ratio.maxCoeff());
   // Standard error of a correlation over 300 samples is about 0.06.
-  EXPECT_LT(diff.cwiseAbs().maxCoeff(), 0.25);
+  EXPECT_LT(diff.cwiseAbs().maxCoeff(), 0.2);
   EXPECT_LT(ratio.maxCoeff() / ratio.minCoeff(), 2.0);
 }
 

@@ -33,7 +33,9 @@ struct BundleObservation {
   // Index into BundleProblem::group_sqrt_info, or -1. A group is the four
   // corners (0..3, in order, consecutive) of one detection, whose errors are
   // correlated; its 8 residuals (x0, y0, ..., y3) are whitened together by
-  // the group's square-root information and `weight` is not used.
+  // the group's square-root information and `weight` is not used. The
+  // robust loss then acts on the group's whole squared norm: one bad corner
+  // down-weights its detection.
   int group = -1;
 };
 

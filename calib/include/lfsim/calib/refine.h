@@ -49,7 +49,9 @@ struct RefinedQuad {
   // and corner k moves with both lines through it. Corners on one side are
   // therefore correlated, positively through the offset and negatively
   // through the angle, which dominates (4.7x the offset's variance at the
-  // corners). Scale by the actual edge-point sigma.
+  // corners). The shape only: the level fits add to the same offset and
+  // angle errors, so the scale is to be estimated (calibrate does, from the
+  // residuals).
   Eigen::Matrix<double, 8, 8> corner_cov_unit = Eigen::Matrix<double, 8, 8>::Identity();
 };
 

@@ -20,45 +20,15 @@
 #include <unistd.h>
 
 #include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
-#include <apriltag/tagCircle21h7.h>
-#include <apriltag/tagCircle49h12.h>
-#include <apriltag/tagCustom48h12.h>
-#include <apriltag/tagStandard41h12.h>
-#include <apriltag/tagStandard52h13.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 
 namespace lfsim::calib {
 namespace {
-
-struct FamilyEntry {
-  const char* name;
-  apriltag_family_t* (*create)();
-  void (*destroy)(apriltag_family_t*);
-};
-
-constexpr FamilyEntry kFamilies[] = {
-    {"tag36h11", tag36h11_create, tag36h11_destroy},
-    {"tag25h9", tag25h9_create, tag25h9_destroy},
-    {"tag16h5", tag16h5_create, tag16h5_destroy},
-    {"tagStandard41h12", tagStandard41h12_create, tagStandard41h12_destroy},
-    {"tagStandard52h13", tagStandard52h13_create, tagStandard52h13_destroy},
-    {"tagCircle21h7", tagCircle21h7_create, tagCircle21h7_destroy},
-    {"tagCircle49h12", tagCircle49h12_create, tagCircle49h12_destroy},
-    {"tagCustom48h12", tagCustom48h12_create, tagCustom48h12_destroy},
-};
-
-const FamilyEntry* find_family(const std::string& name) {
-  for (const FamilyEntry& f : kFamilies)
-    if (name == f.name) return &f;
-  return nullptr;
-}
 
 // Same physical quad: every corner of a has a corner of b within tol (the
 // direct reading of a mirrored code lists the corners in another order).
@@ -81,9 +51,10 @@ double shortest_side(const std::array<Vec2, 4>& c) {
 
 void DetectorOptions::Check() const {
   auto bad = [](const std::string& what) { throw InputError("detector options: " + what); };
-  if (!find_family(family)) {
+  const std::vector<std::string> known = tag_family_names();
+  if (std::find(known.begin(), known.end(), family) == known.end()) {
     std::string names;
-    for (const FamilyEntry& f : kFamilies) names += std::string(names.empty() ? "" : ", ") + f.name;
+    for (const std::string& f : known) names += std::string(names.empty() ? "" : ", ") + f;
     bad("unknown tag family '" + family + "' (known: " + names + ")");
   }
   if (!(decimate >= 1.0 && decimate <= 16.0)) bad("decimate must lie in [1, 16]");
@@ -97,8 +68,7 @@ void DetectorOptions::Check() const {
 
 struct TagDetector::Impl {
   DetectorOptions options;
-  const FamilyEntry* entry = nullptr;
-  apriltag_family_t* family = nullptr;
+  std::shared_ptr<apriltag_family_t> family;
   apriltag_detector_t* detector = nullptr;
 
   struct Raw {
@@ -130,15 +100,10 @@ struct TagDetector::Impl {
 TagDetector::TagDetector(const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
   options.Check();
   impl_->options = options;
-  impl_->entry = find_family(options.family);
-  impl_->family = impl_->entry->create();
+  impl_->family = make_apriltag_family(options.family);
   impl_->detector = apriltag_detector_create();
-  if (!impl_->family || !impl_->detector) {
-    if (impl_->family) impl_->entry->destroy(impl_->family);
-    if (impl_->detector) apriltag_detector_destroy(impl_->detector);
-    throw InternalError("AprilTag: could not create the detector for " + options.family);
-  }
-  apriltag_detector_add_family_bits(impl_->detector, impl_->family, options.max_hamming);
+  if (!impl_->detector) throw InternalError("AprilTag: could not create the detector for " + options.family);
+  apriltag_detector_add_family_bits(impl_->detector, impl_->family.get(), options.max_hamming);
   impl_->detector->quad_decimate = static_cast<float>(options.decimate);
   impl_->detector->quad_sigma = static_cast<float>(options.sigma);
   impl_->detector->refine_edges = 1;
@@ -147,8 +112,7 @@ TagDetector::TagDetector(const DetectorOptions& options) : impl_(std::make_uniqu
 
 TagDetector::~TagDetector() {
   if (!impl_) return;
-  apriltag_detector_destroy(impl_->detector);  // before the family it references
-  impl_->entry->destroy(impl_->family);
+  apriltag_detector_destroy(impl_->detector);  // before the family it references (released with impl_)
 }
 
 std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {

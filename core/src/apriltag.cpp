@@ -37,15 +37,22 @@ const FamilyEntry kFamilies[] = {
     {"tagCustom48h12", tagCustom48h12_create, tagCustom48h12_destroy},
 };
 
-// RAII owner of a library family struct.
+const FamilyEntry* find_entry(const std::string& name) {
+  for (const FamilyEntry& e : kFamilies)
+    if (name == e.name) return &e;
+  return nullptr;
+}
+
+[[noreturn]] void unknown_family(const std::string& name) {
+  std::string known;
+  for (const FamilyEntry& e : kFamilies) known += std::string(known.empty() ? "" : ", ") + e.name;
+  throw InputError("unknown AprilTag family '" + name + "'; expected one of: " + known);
+}
+
 struct Family {
-  const FamilyEntry* entry = nullptr;
-  apriltag_family_t* fam = nullptr;
+  std::shared_ptr<apriltag_family_t> fam;
   TagFamilyInfo info;
   std::map<int, std::vector<std::uint8_t>> patterns;
-  ~Family() {
-    if (fam) entry->destroy(fam);
-  }
 };
 
 std::mutex g_mutex;
@@ -58,25 +65,26 @@ Family& family_locked(const std::string& name) {
   auto& m = families();
   auto it = m.find(name);
   if (it != m.end()) return *it->second;
-  for (const FamilyEntry& e : kFamilies) {
-    if (name == e.name) {
-      auto f = std::make_unique<Family>();
-      f->entry = &e;
-      f->fam = e.create();
-      f->info.name = name;
-      f->info.width_at_border = f->fam->width_at_border;
-      f->info.total_width = f->fam->total_width;
-      f->info.ncodes = static_cast<int>(f->fam->ncodes);
-      f->info.reversed_border = f->fam->reversed_border;
-      return *m.emplace(name, std::move(f)).first->second;
-    }
-  }
-  std::string known;
-  for (const FamilyEntry& e : kFamilies) known += std::string(known.empty() ? "" : ", ") + e.name;
-  throw InputError("unknown AprilTag family '" + name + "'; expected one of: " + known);
+  if (!find_entry(name)) unknown_family(name);
+  auto f = std::make_unique<Family>();
+  f->fam = make_apriltag_family(name);
+  f->info.name = name;
+  f->info.width_at_border = f->fam->width_at_border;
+  f->info.total_width = f->fam->total_width;
+  f->info.ncodes = static_cast<int>(f->fam->ncodes);
+  f->info.reversed_border = f->fam->reversed_border;
+  return *m.emplace(name, std::move(f)).first->second;
 }
 
 }  // namespace
+
+std::shared_ptr<apriltag_family> make_apriltag_family(const std::string& name) {
+  const FamilyEntry* e = find_entry(name);
+  if (!e) unknown_family(name);
+  apriltag_family_t* f = e->create();
+  if (!f) throw InternalError("AprilTag: could not create family " + name);
+  return std::shared_ptr<apriltag_family>(f, e->destroy);
+}
 
 std::vector<std::string> tag_family_names() {
   std::vector<std::string> names;
@@ -98,7 +106,7 @@ const std::vector<std::uint8_t>& tag_pattern(const std::string& family_name, int
   auto it = f.patterns.find(id);
   if (it != f.patterns.end()) return it->second;
   // The library's own rendering of the code: one pixel per cell.
-  image_u8_t* im = apriltag_to_image(f.fam, id);
+  image_u8_t* im = apriltag_to_image(f.fam.get(), id);
   const int n = f.info.total_width;
   LFSIM_CHECK_EQ(im->width, n);
   LFSIM_CHECK_EQ(im->height, n);

@@ -283,7 +283,9 @@ TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
     const Json cal = read_json_file(dir / "calibration.json");
     EXPECT_EQ(cal["camera"]["status"], turned ? "ok" : "ill_conditioned") << cal["camera"].dump();
     EXPECT_EQ(rep.warnings.empty(), turned);
-    if (!turned) EXPECT_NE(cal["camera"]["note"].get<std::string>().find("share one orientation"), std::string::npos);
+    if (!turned) {
+      EXPECT_NE(cal["camera"]["note"].get<std::string>().find("share one orientation"), std::string::npos);
+    }
   }
 }
 

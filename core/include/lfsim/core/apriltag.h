@@ -11,10 +11,13 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "lfsim/core/transform.h"
+
+struct apriltag_family;  // the AprilTag 3 library's apriltag_family_t
 
 namespace lfsim {
 
@@ -31,6 +34,11 @@ struct TagFamilyInfo {
 std::vector<std::string> tag_family_names();
 // Throws InputError for unknown names (listing the known ones).
 const TagFamilyInfo& tag_family(const std::string& name);
+
+// A new library family struct, owned: released with that family's own
+// destroy function. For a detector, which keeps a pointer to it (destroy the
+// detector first). Throws InputError for unknown names, as tag_family().
+std::shared_ptr<apriltag_family> make_apriltag_family(const std::string& name);
 
 // The printed pattern of code `id`: total_width x total_width cells, row-major,
 // row 0 at the top (-y), 1 = white, 0 = black. Cached, thread-safe.

@@ -165,34 +165,30 @@ class WhitenedGroupCost final : public ceres::CostFunction {
     *mutable_parameter_block_sizes() = inner[0]->parameter_block_sizes();
   }
   bool Evaluate(double const* const* par, double* residuals, double** jac) const override {
+    // Corner costs have at most 8 blocks of at most 5 parameters: fixed
+    // buffers, no allocation per evaluation.
+    constexpr std::size_t kMaxBlocks = 8, kMaxSize = 5;
     const std::vector<int32_t>& sizes = parameter_block_sizes();
     const std::size_t nb = sizes.size();
+    if (nb > kMaxBlocks) return false;
     Eigen::Matrix<double, 8, 1> r;
-    // Row-major 8 x size per block, as Ceres lays Jacobians out.
-    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(nb);
-    std::vector<std::vector<double>> part(nb);
-    std::vector<double*> part_ptr(nb, nullptr);
-    for (std::size_t b = 0; b < nb; ++b) {
-      J[b].setZero(8, sizes[b]);
-      part[b].resize(2 * static_cast<std::size_t>(sizes[b]));
-    }
+    std::array<std::array<double, 8 * kMaxSize>, kMaxBlocks> J;  // 8 x size, row-major, per block
+    std::array<double*, kMaxBlocks> part_ptr{};
     for (int k = 0; k < 4; ++k) {
-      for (std::size_t b = 0; b < nb; ++b) part_ptr[b] = jac && jac[b] ? part[b].data() : nullptr;
-      if (!inner_[k]->Evaluate(par, r.data() + 2 * k, jac ? part_ptr.data() : nullptr)) return false;
       if (jac)
         for (std::size_t b = 0; b < nb; ++b)
-          if (jac[b])
-            J[b].middleRows(2 * k, 2) =
-                Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-                    part[b].data(), 2, sizes[b]);
+          part_ptr[b] = jac[b] ? J[b].data() + 2 * k * static_cast<std::size_t>(sizes[b]) : nullptr;
+      if (!inner_[k]->Evaluate(par, r.data() + 2 * k, jac ? part_ptr.data() : nullptr)) return false;
     }
     Eigen::Map<Eigen::Matrix<double, 8, 1>> out(residuals);
     out = S_ * r;
     if (jac)
       for (std::size_t b = 0; b < nb; ++b)
-        if (jac[b])
-          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jac[b], 8, sizes[b]) =
-              S_ * J[b];
+        if (jac[b]) {
+          using RowMajor = Eigen::Matrix<double, 8, Eigen::Dynamic, Eigen::RowMajor, 8, kMaxSize>;
+          const Eigen::Map<const RowMajor> in(J[b].data(), 8, sizes[b]);
+          Eigen::Map<RowMajor>(jac[b], 8, sizes[b]) = S_ * in;
+        }
     return true;
   }
 

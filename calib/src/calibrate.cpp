@@ -275,12 +275,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
             {view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k], w, group});
     });
   };
-  // Residual norms per detection corner under solution r, whitened by the
-  // detection's correlation shape (not by its class sigma).
-  // Per corner: the norm of its residual whitened by its own 2 x 2 block of
-  // the shape (an order-free score for outliers); their squares sum to the
-  // detection's whitened chi-square only for independent corners, so the
-  // noise model uses whitened_sq below.
+  // Residuals of a detection's corners under solution r (predicted - observed).
   auto raw_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
     Eigen::Matrix<double, 8, 1> res;
     for (int k = 0; k < 4; ++k) {
@@ -293,6 +288,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
     }
     return res;
   };
+  // Per corner: the norm of its residual whitened by its own 2 x 2 block of
+  // the shape, not by its class sigma (an order-free score for outliers).
+  // Their squares sum to the detection's whitened chi-square only for
+  // independent corners, so the noise model uses whitened_sq below.
   auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
     const Eigen::Matrix<double, 8, 1> res = raw_residuals(r, v, m, d);
     const bool shaped = options.correlated_corners && d.refined;

@@ -23,8 +23,9 @@
 //       illumination change along a lit tag into rotated edges (0.2 px
 //       corner errors on rendered rooms).
 //     - From the second round, a plane fitted to all four sides' bright
-//       levels gives the illumination gradient across each side, whose bias
-//       g w^2 / 2 is removed.
+//       levels gives the illumination gradient g across each side, whose
+//       bias g w (w / 2 - delta) is removed (levels read delta inside the
+//       window ends).
 // Lines are fitted with one round of outlier rejection (3 robust sigmas);
 // adjacent lines are intersected. With RefineOptions::camera the edge points
 // are unprojected first and the lines fitted in normalised undistorted
@@ -124,8 +125,9 @@ struct Profile {
 
 // Least-squares line a + b t through (t, y) where use[i] (a Vec3 with the
 // quadratic term 0); falls back to a constant when the points do not
-// determine it. A line follows the illumination across a tag; a quadratic
-// measured 20 % more noise in the edges.
+// determine it. A line follows the illumination across a tag; a constant
+// averages more noise (measured: 15 % less edge noise on uniformly lit
+// synthetic tags) but tilts the sides under uneven light.
 Vec3 fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Vec3 rhs = Vec3::Zero();

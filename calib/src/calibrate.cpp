@@ -384,6 +384,16 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   }
   bo.estimate_facets = !bp.facets.empty();
   BundleResult ba;
+  // Solve again from the previous solution with the current observations
+  // and noise model.
+  auto resolve = [&] {
+    fill_observations();
+    bp.camera = ba.camera;
+    bp.T_world_cam = ba.T_world_cam;
+    if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
+    if (bo.estimate_facets) bp.facets = ba.facets;
+    ba = bundle_adjust(bp, bo);
+  };
   if (!bp.T_world_cam.empty() && !bp.observations.empty()) {
     ba = bundle_adjust(bp, bo);
     // Estimated intrinsics: the first refinement fitted straight lines to
@@ -402,24 +412,14 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
               d.corner_cov_unit = q->corner_cov_unit;
             }
       }
-      fill_observations();
-      bp.camera = ba.camera;
-      bp.T_world_cam = ba.T_world_cam;
-      if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
-      if (bo.estimate_facets) bp.facets = ba.facets;
-      ba = bundle_adjust(bp, bo);
+      resolve();
     }
     // Noise model from the residuals, outliers out, solve again (twice: the
     // model and the rejection each use the previous solution).
     for (int pass = 0; pass < 2 && ba.status != Status::kInsufficient; ++pass) {
       estimate_noise_model(ba);
       reject_outliers(ba);
-      fill_observations();
-      bp.camera = ba.camera;
-      bp.T_world_cam = ba.T_world_cam;
-      if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
-      if (bo.estimate_facets) bp.facets = ba.facets;
-      ba = bundle_adjust(bp, bo);
+      resolve();
     }
   } else {
     ba.status = Status::kInsufficient;

@@ -307,6 +307,8 @@ class SideRefiner {
       dark_fit = fit_level(ts, darks, use);
       bright_fit = fit_level(ts, brights, use);
     }
+    // The levels are read delta = 0.125 px inside the window ends.
+    const double delta = 0.5 * (end - 1) * kStep;
     std::vector<Vec2> pts;
     for (std::size_t k = 0; k < valid.size(); ++k) {
       if (!use[k]) continue;
@@ -322,13 +324,11 @@ class SideRefiner {
       // e + g w^2 / 2 (to first order in g, for |e| << w, levels at +-w).
       if (illum.valid) {
         const double level = illum.level + illum.grad.dot(p.centre - illum.origin);
-        // The levels are read delta = 0.125 px inside the window ends: the
-        // bias is then g w (w / 2 - delta).
-        const double delta = 0.5 * (end - 1) * kStep;
+        // With the levels read delta inside the ends the bias is g w (w / 2 - delta).
         if (level > 0) e -= illum.grad.dot(p.normal) / level * w * (0.5 * w - delta);
       }
       if (!(std::abs(e) < w - 0.5)) continue;
-      bright_out->push_back({p.centre + (w - 0.5 * (end - 1) * kStep) * p.normal, brights[k]});
+      bright_out->push_back({p.centre + (w - delta) * p.normal, brights[k]});
       if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) pts.push_back(*q);
     }
     std::size_t inl = 0;

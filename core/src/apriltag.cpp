@@ -65,9 +65,8 @@ Family& family_locked(const std::string& name) {
   auto& m = families();
   auto it = m.find(name);
   if (it != m.end()) return *it->second;
-  if (!find_entry(name)) unknown_family(name);
   auto f = std::make_unique<Family>();
-  f->fam = make_apriltag_family(name);
+  f->fam = make_apriltag_family(name);  // throws InputError for unknown names
   f->info.name = name;
   f->info.width_at_border = f->fam->width_at_border;
   f->info.total_width = f->fam->total_width;

@@ -147,14 +147,17 @@ StudyResult run_integrator_study(const StudyOptions& options, const std::string&
   for (const std::string& name : names) {
     StudyScene row;
     row.scene = name;
-    // Auto's pick on the scene as the study renders it.
+    // Auto's pick on the scene as the study renders it, per sample count.
     {
       std::unique_ptr<Scene> s = load(name, "auto", options);
-      const IntegratorChoice choice = choose_integrator(*s);
-      row.auto_choice = choice.integrator->name();
-      row.auto_reason = choice.reason;
       row.width = s->sensor().film.width;
       row.height = s->sensor().film.height;
+      for (int spp : options.spp) {
+        s->sensor().sampler.sample_count = spp;
+        const IntegratorChoice choice = choose_integrator(*s);
+        row.auto_choice.push_back(choice.integrator->name());
+        row.auto_reason.push_back(choice.reason);
+      }
     }
     // Reference: path, two halves with their own seeds.
     std::unique_ptr<Scene> ref_scene = load(name, "path", options);
@@ -195,6 +198,7 @@ StudyResult run_integrator_study(const StudyOptions& options, const std::string&
           cell.failure = t.failure;
           cell.seconds = t.seconds;
           cell.seconds_per_spp = t.seconds / spp;
+          cell.rays_per_sample = t.result.samples > 0 ? static_cast<double>(t.result.rays) / t.result.samples : 0.0;
           if (t.failure.empty()) {
             if (!ref_black && !(max_value(t.result.image) > 1e-9)) cell.failure = "black image";
             cell.rel_mse = rel_mse(t.result.image, ref, ref);
@@ -215,13 +219,14 @@ StudyResult run_integrator_study(const StudyOptions& options, const std::string&
     }
     // Ranked where the reference's own error is a tenth of every cell's or
     // less (a cell's relMSE against it is its own error plus the reference's).
-    for (int spp : options.spp) {
+    for (std::size_t i = 0; i < options.spp.size(); ++i) {
+      const int spp = options.spp[i];
       double best = 0, mine = -1, least = INFINITY;
       for (const StudyCell& c : row.cells) {
         if (c.spp != spp || !c.success) continue;
         best = std::max(best, c.efficiency);
         least = std::min(least, c.rel_mse);
-        if (c.integrator == row.auto_choice) mine = c.efficiency;
+        if (c.integrator == row.auto_choice[i]) mine = c.efficiency;
       }
       const bool ranked = row.reference_converged && row.reference_rel_mse <= 0.1 * least;
       row.auto_ratio.push_back(ranked && mine >= 0 && best > 0 ? mine / best : -1.0);
@@ -242,7 +247,7 @@ Json StudyResult::to_json() const {
     for (const StudyCell& c : s.cells)
       cells.push_back({{"integrator", c.integrator}, {"spp", c.spp}, {"success", c.success},
                        {"failure", c.failure.empty() ? Json(nullptr) : Json(c.failure)},
-                       {"seconds", c.seconds}, {"seconds_per_spp", c.seconds_per_spp},
+                       {"seconds", c.seconds}, {"seconds_per_spp", c.seconds_per_spp}, {"rays_per_sample", c.rays_per_sample},
                        {"rel_mse", c.success ? Json(c.rel_mse) : Json(nullptr)},
                        {"efficiency", c.success ? Json(c.efficiency) : Json(nullptr)}});
     Json ratio = Json::array();
@@ -268,21 +273,26 @@ std::string StudyResult::markdown() const {
                 options.repeats, options.reference_spp, options.scale);
   md += buf;
   for (const StudyScene& s : scenes) {
-    std::snprintf(buf, sizeof buf, "## %s (%d x %d)\n\nauto: **%s** (%s)\n\nreference: %.1f s, its own relMSE %.2e%s\n\n",
-                  s.scene.c_str(), s.width, s.height, s.auto_choice.c_str(), s.auto_reason.c_str(),
-                  s.reference_seconds, s.reference_rel_mse,
+    std::snprintf(buf, sizeof buf, "## %s (%d x %d)\n\nreference: %.1f s, its own relMSE %.2e%s\n\n", s.scene.c_str(),
+                  s.width, s.height, s.reference_seconds, s.reference_rel_mse,
                   s.reference_converged ? "" : " — **not converged**: no implemented integrator reaches a reference "
                                                "here in this budget (fireflies, caustics), so no cell is ranked");
     md += buf;
+    for (std::size_t i = 0; i < options.spp.size() && i < s.auto_choice.size(); ++i) {
+      md += "auto at " + std::to_string(options.spp[i]) + " spp: **" + s.auto_choice[i] + "** (" + s.auto_reason[i] +
+            ")\n\n";
+    }
     md += "| integrator | spp | success | seconds | s / spp | relMSE | efficiency |\n|---|---|---|---|---|---|---|\n";
     for (const StudyCell& c : s.cells) {
+      const auto at = std::find(options.spp.begin(), options.spp.end(), c.spp) - options.spp.begin();
+      const bool is_auto = static_cast<std::size_t>(at) < s.auto_choice.size() && c.integrator == s.auto_choice[at];
       if (c.success)
         std::snprintf(buf, sizeof buf, "| %s%s | %d | yes | %.3f | %.4f | %.3e | %.3g |\n", c.integrator.c_str(),
-                      c.integrator == s.auto_choice ? " (auto)" : "", c.spp, c.seconds, c.seconds_per_spp, c.rel_mse,
+                      is_auto ? " (auto)" : "", c.spp, c.seconds, c.seconds_per_spp, c.rel_mse,
                       c.efficiency);
       else
         std::snprintf(buf, sizeof buf, "| %s%s | %d | **no**: %s | | | | |\n", c.integrator.c_str(),
-                      c.integrator == s.auto_choice ? " (auto)" : "", c.spp, c.failure.c_str());
+                      is_auto ? " (auto)" : "", c.spp, c.failure.c_str());
       md += buf;
     }
     md += "\nauto against the most efficient, per sample count:";

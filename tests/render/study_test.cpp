@@ -2,6 +2,7 @@
 // estimate of the reference's own error, and its verdicts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -60,10 +61,51 @@ TEST(IntegratorStudy, ReferenceErrorEstimatePredictsTheCellsError) {
   // Direct misses the indirect light (22 % of the Cornell box): a bias that
   // samples do not remove, far above path's error.
   EXPECT_GT(d64->rel_mse, 5 * p64->rel_mse);
-  EXPECT_EQ(s.auto_choice, "path");
+  // auto weighs expected error against cost at each budget: at 64 spp
+  // direct's bias is five times path's error and more, so path.
+  ASSERT_EQ(s.auto_choice.size(), 3u);
+  EXPECT_EQ(s.auto_choice[2], "path") << s.auto_reason[2];
   // Reports.
   EXPECT_NE(r.markdown().find("| path (auto) | 64 | yes |"), std::string::npos) << r.markdown();
   EXPECT_EQ(r.to_json()["scenes"][0]["cells"].size(), 6u);
+}
+
+// auto weighs each integrator's expected error at the render's budget
+// against its rays per sample. Checked here against what the study measures
+// (error against a 1024 spp reference, rays counted): at 1 spp direct's bias
+// (the Cornell box's indirect light) is smaller than path's noise, at 64 spp
+// far larger. Where the measured efficiencies differ by more than a quarter,
+// auto must pick the better one.
+TEST(IntegratorStudy, AutoPicksTheIntegratorWithTheBetterMeasuredErrorPerRay) {
+  StudyOptions o;
+  o.scenes = {"cornellbox"};
+  o.spp = {1, 64};
+  o.reference_spp = 1024;
+  o.repeats = 1;
+  o.scale = 0.08;  // 48 x 48
+  o.threads = 2;
+  o.progress = false;
+  const StudyResult r = run_integrator_study(o);
+  const StudyScene& s = r.scenes.at(0);
+  ASSERT_EQ(s.auto_choice.size(), 2u);
+  int decided = 0;
+  for (std::size_t i = 0; i < o.spp.size(); ++i) {
+    const StudyCell* d = cell(s, "direct", o.spp[i]);
+    const StudyCell* p = cell(s, "path", o.spp[i]);
+    ASSERT_TRUE(d && p && d->success && p->success);
+    // The cell's own error: its error against the reference less the reference's.
+    const auto efficiency = [&](const StudyCell* c) {
+      return 1.0 / (std::max(c->rel_mse - s.reference_rel_mse, 1e-12) * c->rays_per_sample);
+    };
+    const double ed = efficiency(d), ep = efficiency(p);
+    std::printf("[study] cornellbox 48x48 at %d spp: direct relMSE %.3e, %.2f rays/sample; path %.3e, %.2f; "
+                "direct/path efficiency %.2f; auto: %s\n", o.spp[i], d->rel_mse, d->rays_per_sample, p->rel_mse,
+                p->rays_per_sample, ed / ep, s.auto_choice[i].c_str());
+    if (std::max(ed, ep) < 1.25 * std::min(ed, ep)) continue;
+    ++decided;
+    EXPECT_EQ(s.auto_choice[i], ed > ep ? "direct" : "path") << o.spp[i] << " spp: " << s.auto_reason[i];
+  }
+  EXPECT_EQ(decided, 2) << "both budgets are clear cases on the Cornell box";
 }
 
 // A scene with a mirror: direct refuses it (specular chains), and the study
@@ -97,7 +139,7 @@ TEST(IntegratorStudy, RefusalIsACellThatFailsWithItsReason) {
   EXPECT_FALSE(d->success);
   EXPECT_NE(d->failure.find("refuses the scene"), std::string::npos) << d->failure;
   EXPECT_TRUE(p->success) << p->failure;
-  EXPECT_EQ(s.auto_choice, "path");
+  EXPECT_EQ(s.auto_choice.at(0), "path");
   EXPECT_NE(r.markdown().find("**no**: refuses the scene"), std::string::npos);
 }
 

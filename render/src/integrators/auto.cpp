@@ -3,8 +3,12 @@
 static const char* kDoc = R"(auto  (integrator, the default)
   max_depth, rr_depth, hide_emitters   passed to the integrator chosen (see path)
 Rules, in order: mirrors or glass in the scene -> path (specular chains);
-  max_depth = 2 -> direct; otherwise a pilot render (a sparse 80 x 60 grid of pixels, 16 spp)
-  measures the share of indirect light: below 0.5 % -> direct, else path.
+  max_depth = 2 -> direct; otherwise a pilot render (a sparse 80 x 60 grid of pixels, 16 spp,
+  both integrators on the same samples) measures the share of indirect light: below 0.5 % -> direct;
+  else the one with the smaller expected relMSE x cost at the render's sample count: path's
+  relMSE is its variance / spp, direct's the indirect light it leaves out (squared) plus its
+  variance / spp; cost is rays per sample (counted, not timed, so the choice is reproducible).
+  Few samples favour direct, many favour path.
 Example: <integrator type="auto"/>)";
 
 #include <cstdio>
@@ -29,35 +33,65 @@ void AutoIntegrator::render_tile(const Scene&, const Tile&, ImageBuffer&, Render
 namespace {
 
 constexpr double kIndirectThreshold = 0.005;
+constexpr int kPilotW = 80, kPilotH = 60, kPilotSpp = 16;
 
-// Mean luminance of direct and path over a sparse pixel grid, same samples.
-std::pair<double, double> pilot(const Scene& scene, const SamplingIntegrator& direct,
-                                const SamplingIntegrator& path, int gx, int gy, int spp) {
+// What the pilot measures, summed over its pixels. Per pixel, with the same
+// samples for both integrators: d, p the direct and path sample means, their
+// per-sample variances, and the paired variance of p - d. The reference
+// radiance r is estimated by p. The normalisation (r^2 + 0.01) is relMSE's
+// (Rousselle et al.), as the integrator study reports it.
+struct PilotSums {
+  double lum_direct = 0, lum_path = 0;  // mean luminances
+  double var_direct = 0, var_path = 0;  // sum of per-sample variance / (r^2 + 0.01)
+  double bias2 = 0;                     // sum of (p - d)^2 - var(p - d) / n, over (r^2 + 0.01)
+  std::uint64_t rays_direct = 0, rays_path = 0, samples = 0, pixels = 0;
+  void add(const PilotSums& o) {
+    lum_direct += o.lum_direct, lum_path += o.lum_path, var_direct += o.var_direct, var_path += o.var_path;
+    bias2 += o.bias2, rays_direct += o.rays_direct, rays_path += o.rays_path, samples += o.samples, pixels += o.pixels;
+  }
+};
+
+PilotSums pilot(const Scene& scene, const SamplingIntegrator& direct, const SamplingIntegrator& path) {
   const Sensor& sensor = scene.sensor();
   const int W = sensor.film.width, H = sensor.film.height;
-  using Sum = std::pair<double, double>;
-  std::vector<Sum> rows(gy, Sum{0, 0});
+  const int gx = kPilotW, gy = kPilotH, spp = kPilotSpp;
+  std::vector<PilotSums> rows(gy);
   tbb::parallel_for(0, gy, [&](int j) {
     Sampler sampler(sensor.sampler.seed ^ 0x9170u, spp);
-    std::uint64_t rays = 0;
+    PilotSums& row = rows[j];
     const int y = std::min(H - 1, static_cast<int>((j + 0.5) * H / gy));
     for (int i = 0; i < gx; ++i) {
       const int x = std::min(W - 1, static_cast<int>((i + 0.5) * W / gx));
+      double sd = 0, sp = 0, sdd = 0, spp2 = 0, sdiff2 = 0;
+      int n = 0;
       for (int s = 0; s < spp; ++s) {
         sampler.start(static_cast<std::uint64_t>(y) * W + x, s);
         const Vec2 off = sampler.get2d() - Vec2::Constant(0.5);
         const auto ray = sensor.ray_for_pixel(Vec2(x, y) + off);
         if (!ray) continue;
         Sampler s2 = sampler;
-        const Color a = direct.Li(scene, *ray, sampler, rays);
-        const Color b = path.Li(scene, *ray, s2, rays);
-        if (a.isFinite().all()) rows[j].first += luminance(a);
-        if (b.isFinite().all()) rows[j].second += luminance(b);
+        const Color a = direct.Li(scene, *ray, sampler, row.rays_direct);
+        const Color b = path.Li(scene, *ray, s2, row.rays_path);
+        const double la = a.isFinite().all() ? luminance(a) : 0.0;
+        const double lb = b.isFinite().all() ? luminance(b) : 0.0;
+        sd += la, sp += lb, sdd += la * la, spp2 += lb * lb, sdiff2 += (lb - la) * (lb - la);
+        ++n;
       }
+      row.samples += n;
+      if (n < 2) continue;
+      const double md = sd / n, mp = sp / n;
+      const double vd = std::max(0.0, (sdd - n * md * md) / (n - 1));
+      const double vp = std::max(0.0, (spp2 - n * mp * mp) / (n - 1));
+      const double vdiff = std::max(0.0, (sdiff2 - n * (mp - md) * (mp - md)) / (n - 1));
+      const double norm = 1.0 / (mp * mp + 0.01);
+      row.lum_direct += md, row.lum_path += mp;
+      row.var_direct += vd * norm, row.var_path += vp * norm;
+      row.bias2 += ((mp - md) * (mp - md) - vdiff / n) * norm;
+      ++row.pixels;
     }
   });
-  Sum total{0, 0};
-  for (const Sum& r : rows) total.first += r.first, total.second += r.second;
+  PilotSums total;
+  for (const PilotSums& r : rows) total.add(r);
   return total;
 }
 
@@ -78,18 +112,36 @@ IntegratorChoice choose_integrator(const Scene& scene) {
   require_emitters(scene, "auto");
   auto direct = std::static_pointer_cast<SamplingIntegrator>(make_direct(dp));
   auto path = std::static_pointer_cast<SamplingIntegrator>(make_path(pp));
-  const auto [ld, lp] = pilot(scene, *direct, *path, 80, 60, 16);
-  const double share = lp > 0 ? std::max(0.0, (lp - ld) / lp) : 0.0;
-  char buf[256];
+  const PilotSums m = pilot(scene, *direct, *path);
+  const double share = m.lum_path > 0 ? std::max(0.0, (m.lum_path - m.lum_direct) / m.lum_path) : 0.0;
+  char pilot_desc[96];
+  std::snprintf(pilot_desc, sizeof pilot_desc, "pilot: %dx%d pixels, %d spp", kPilotW, kPilotH, kPilotSpp);
+  char buf[512];
   if (share < kIndirectThreshold) {
-    std::snprintf(buf, sizeof buf,
-                  "auto chose direct: indirect light is %.2f %% of the image (pilot: 80x60 pixels, 16 spp; "
-                  "threshold %.1f %%)", 100 * share, 100 * kIndirectThreshold);
+    std::snprintf(buf, sizeof buf, "auto chose direct: indirect light is %.2f %% of the image (%s; threshold %.1f %%)",
+                  100 * share, pilot_desc, 100 * kIndirectThreshold);
     return {direct, buf};
   }
+  // Expected error and cost of each at the render's sample count N: path is
+  // unbiased, relMSE = var / N; direct misses the indirect light, relMSE =
+  // bias^2 + var / N. Cost per sample: rays traced (render time follows it:
+  // both integrators trace 3-5 Mrays/s on the built-in scenes). The more
+  // efficient (1 / (relMSE x cost)) is chosen; everything is counted, not
+  // timed, so the choice is reproducible.
+  const int N = std::max(1, scene.sensor().sampler.sample_count);
+  const double px = static_cast<double>(std::max<std::uint64_t>(m.pixels, 1));
+  const double samples = static_cast<double>(std::max<std::uint64_t>(m.samples, 1));
+  const double err_path = m.var_path / px / N;
+  const double err_direct = std::max(0.0, m.bias2 / px) + m.var_direct / px / N;
+  const double cost_path = m.rays_path / samples, cost_direct = m.rays_direct / samples;
+  const bool pick_direct = err_direct * cost_direct < err_path * cost_path;
   std::snprintf(buf, sizeof buf,
-                "auto chose path: indirect light is %.1f %% of the image (pilot: 80x60 pixels, 16 spp; "
-                "direct suffices below %.1f %%)", 100 * share, 100 * kIndirectThreshold);
+                "auto chose %s: at %d spp its expected relMSE x rays per sample is %.3g x %.2f against %s's %.3g x %.2f "
+                "(indirect light %.1f %% of the image, which direct leaves out; %s)",
+                pick_direct ? "direct" : "path", N, pick_direct ? err_direct : err_path,
+                pick_direct ? cost_direct : cost_path, pick_direct ? "path" : "direct",
+                pick_direct ? err_path : err_direct, pick_direct ? cost_path : cost_direct, 100 * share, pilot_desc);
+  if (pick_direct) return {direct, buf};
   return {path, buf};
 }
 

@@ -42,6 +42,7 @@ struct StudyCell {
   std::string failure;        // why not (exception, NaN, black image)
   double seconds = 0;         // median over repeats
   double seconds_per_spp = 0;
+  double rays_per_sample = 0;  // traced, camera rays included
   double rel_mse = 0;         // against the reference (includes the reference's own error)
   double efficiency = 0;      // 1 / (rel_mse * seconds)
 };
@@ -49,7 +50,9 @@ struct StudyCell {
 struct StudyScene {
   std::string scene;
   int width = 0, height = 0;
-  std::string auto_choice, auto_reason;
+  // auto's pick and its reason per sample count (as options.spp): auto
+  // weighs each integrator's expected error at that budget.
+  std::vector<std::string> auto_choice, auto_reason;
   double reference_seconds = 0;
   double reference_rel_mse = 0;  // its own error, from the two halves
   bool reference_converged = false;

@@ -1,4 +1,6 @@
 // Mitsuba 3 XML scene loader: the subset described in docs/scene-format.md.
+// A file of Mitsuba 0.4-0.6 is upgraded to the Mitsuba 3 spelling first
+// (legacy.h), as Mitsuba 3 does; <path> adds folders to the file search.
 //
 // One pass over the document in order, as Mitsuba's own parser: <default>
 // declarations and ids take effect where they appear, so a $name or a <ref>
@@ -15,9 +17,11 @@
 #include <optional>
 #include <sstream>
 #include <string_view>
+#include <unordered_map>
 
 #include <pugixml.hpp>
 
+#include "legacy.h"
 #include "lfsim/scenes/spectrum.h"
 
 namespace lfsim::scenes {
@@ -115,6 +119,10 @@ struct Source {
   pugi::xml_document doc;
   // Raw id attributes of every object in this file, for "defined later" hints.
   std::map<std::string, ptrdiff_t> id_offsets;
+  // Offsets of the nodes and attributes of an upgraded file (legacy.h), taken
+  // before the upgrade renamed or created them: pugixml forgets the offset of
+  // a renamed node, and a created one has none.
+  std::unordered_map<const void*, ptrdiff_t> kept_offsets;
 
   SourceLocation at_offset(ptrdiff_t offset) const {
     if (offset < 0) return SourceLocation{file, 0, 0};
@@ -126,7 +134,12 @@ struct Source {
   }
   // An element is located at its '<' (offset_debug() gives its name), text
   // at its first non-blank character.
-  SourceLocation at(const pugi::xml_node& node) const {
+  SourceLocation at(const pugi::xml_node& node) const { return at_offset(offset(node)); }
+  ptrdiff_t offset(const pugi::xml_node& node) const {
+    if (!kept_offsets.empty()) {
+      const auto it = kept_offsets.find(node.internal_object());
+      if (it != kept_offsets.end()) return it->second;
+    }
     ptrdiff_t offset = node.offset_debug();
     if (node.type() == pugi::node_element && offset > 0 &&
         text[static_cast<size_t>(offset - 1)] == '<')
@@ -135,9 +148,13 @@ struct Source {
       const size_t first = text.find_first_not_of(" \t\r\n", static_cast<size_t>(offset));
       if (first != std::string::npos) offset = static_cast<ptrdiff_t>(first);
     }
-    return at_offset(offset);
+    return offset;
   }
   SourceLocation at(const pugi::xml_node& node, const pugi::xml_attribute& attr) const {
+    if (!kept_offsets.empty()) {
+      const auto it = kept_offsets.find(attr.internal_object());
+      if (it != kept_offsets.end()) return at_offset(it->second);
+    }
     const char* name = attr.name();
     if (name >= buffer.data() && name < buffer.data() + buffer.size())
       return at_offset(name - buffer.data());
@@ -179,6 +196,24 @@ std::unique_ptr<Source> parse_source(const std::string& text, const std::string&
     }
   }
   return src;
+}
+
+// Records where every element and attribute under `root` is, before an
+// upgrade changes the tree.
+void keep_offsets(Source& src, pugi::xml_node root) {
+  std::vector<pugi::xml_node> stack{root};
+  while (!stack.empty()) {
+    const pugi::xml_node node = stack.back();
+    stack.pop_back();
+    src.kept_offsets.emplace(node.internal_object(), src.offset(node));
+    for (pugi::xml_attribute a : node.attributes()) {
+      const char* name = a.name();
+      if (name >= src.buffer.data() && name < src.buffer.data() + src.buffer.size())
+        src.kept_offsets.emplace(a.internal_object(), name - src.buffer.data());
+    }
+    for (pugi::xml_node child : node.children())
+      if (child.type() == pugi::node_element) stack.push_back(child);
+  }
 }
 
 std::string read_file(const fs::path& path, const SourceLocation& where) {
@@ -251,6 +286,7 @@ class Parser {
 
   NodePtr parse(std::unique_ptr<Source> src, const fs::path& canonical) {
     if (!canonical.empty()) include_stack_.push_back(canonical);
+    main_dir_ = src->dir;
     src->serial = ++serial_;
     const pugi::xml_node root = scene_root(*src, std::nullopt);
     auto scene = std::make_shared<SceneNode>();
@@ -293,8 +329,9 @@ class Parser {
     return default_order_.empty() ? "none" : join(default_order_);
   }
 
-  // The <scene version="3.x.y"> root of a file (the main file or an include).
-  pugi::xml_node scene_root(const Source& src, const std::optional<SourceLocation>& included_at) {
+  // The <scene version="..."> root of a file (the main file or an include),
+  // upgraded to the Mitsuba 3 spelling when the version is older (legacy.h).
+  pugi::xml_node scene_root(Source& src, const std::optional<SourceLocation>& included_at) {
     pugi::xml_node root;
     for (pugi::xml_node node : src.doc.children()) {
       if (node.type() == pugi::node_pcdata || node.type() == pugi::node_cdata)
@@ -317,14 +354,22 @@ class Parser {
     if (!e.present("version"))
       e.fail("<scene> has no version attribute; expected <scene version=\"3.0.0\">");
     const std::string version = *e.get("version");
-    int major = 0, minor = 0, patch = 0;
-    char dot1 = 0, dot2 = 0, extra = 0;
-    std::istringstream is(version);
-    const bool three_parts = (is >> major >> dot1 >> minor >> dot2 >> patch) && dot1 == '.' &&
-                             dot2 == '.' && !(is >> extra);
-    if (!three_parts || major != 3)
-      e.fail("version", "unsupported scene version '" + version +
-                            "'; expected a Mitsuba 3 version such as \"3.0.0\"");
+    std::string why;
+    const std::optional<legacy::Dialect> dialect = legacy::dialect_of(version, &why);
+    if (!dialect) e.fail("version", why);
+    if (*dialect == legacy::Dialect::Mitsuba05) {
+      keep_offsets(src, root);
+      const legacy::Locations where{
+          [&src](pugi::xml_node n) { return src.at(n); },
+          [&src](pugi::xml_node n, pugi::xml_attribute a) { return src.at(n, a); },
+          [&src](pugi::xml_node created, pugi::xml_node original) {
+            // Also its attributes: memory freed by the upgrade may be reused.
+            const ptrdiff_t offset = src.offset(original);
+            src.kept_offsets[created.internal_object()] = offset;
+            for (pugi::xml_attribute a : created.attributes()) src.kept_offsets[a.internal_object()] = offset;
+          }};
+      legacy::upgrade_tree(root, where);
+    }
     return root;
   }
 
@@ -347,6 +392,12 @@ class Parser {
         parse_default(src, child);
       } else if (tag == "include") {
         parse_include(src, child, parent);
+      } else if (tag == "path") {
+        // As in Mitsuba, only at the top of a file.
+        if (xml.parent().type() != pugi::node_document)
+          throw InputError(src.at(child), "<path> inside <" + std::string(xml.name()) +
+                                              ">; a <path> goes directly inside <scene>");
+        parse_path(src, child);
       } else if (contains(kValueTags, tag) || tag == "transform") {
         if (!in_object) {
           throw InputError(src.at(child), "<" + tag +
@@ -365,9 +416,13 @@ class Parser {
         parse_spectrum(src, child, parent);
       } else {
         std::string allowed = join(kCategories) + ", default, include";
+        if (!in_object) allowed += ", path";
         if (in_object) allowed += ", ref, " + join(kValueTags) + ", transform, spectrum, blackbody";
         std::string hint;
         if (contains(kTransformOps, tag)) hint = " (transform operations go inside <transform>)";
+        if (const std::string old = legacy::tag_hint(tag); !old.empty())
+          hint = " (" + old + "; a Mitsuba 0.5 or 0.6 scene is upgraded when its version says so, "
+                 "e.g. <scene version=\"0.5.0\">)";
         throw InputError(src.at(child), "unknown tag <" + tag + "> inside <" +
                                             std::string(xml.name()) + ">" + hint +
                                             "; expected one of: " + allowed);
@@ -482,11 +537,10 @@ class Parser {
     const Element e(*this, src, xml, {"filename"});
     e.expect_empty();
     const std::string filename = e.require_nonempty("filename");
-    const fs::path path = (src.dir / filename).lexically_normal();
+    const std::optional<fs::path> found = find_file(src, filename);
+    if (!found) e.fail("filename", "included file not found: " + searched(src, filename));
+    const fs::path& path = *found;
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec))
-      e.fail("filename", "included file not found: '" + path.string() + "' ('" + filename +
-                             "' relative to '" + src.dir.string() + "')");
     const fs::path canonical = fs::weakly_canonical(path, ec);
     if (std::find(include_stack_.begin(), include_stack_.end(), canonical) !=
         include_stack_.end()) {
@@ -650,10 +704,9 @@ class Parser {
     } else {
       const std::string name = *e.get("filename");
       if (trim(name).empty()) e.fail("filename", "empty filename in " + e.label() + "; expected the path of an existing .spd file");
-      const fs::path path = fs::absolute(src.dir / name).lexically_normal();
-      std::error_code ec;
-      if (!fs::is_regular_file(path, ec))
-        e.fail("filename", "spectrum file not found: '" + path.string() + "' ('" + name + "' relative to '" + src.dir.string() + "')");
+      const std::optional<fs::path> found = find_file(src, name);
+      if (!found) e.fail("filename", "spectrum file not found: " + searched(src, name));
+      const fs::path path = fs::absolute(*found).lexically_normal();
       std::ifstream in(path);
       if (!in) e.fail("filename", "cannot read spectrum file '" + path.string() + "'");
       // Mitsuba's .spd: one "wavelength value" pair a line; '#' starts a comment.
@@ -701,14 +754,76 @@ class Parser {
       throw InputError(at, what + ": value " + item + " is negative; expected non-negative spectral values");
   }
 
+  // ---- File names ----------------------------------------------------------
+  // Mitsuba's file resolver: the folders of the <path> declarations read so
+  // far, the latest first, then the folder of the file that names the file,
+  // then (for a name in an included file) the main scene file's folder, where
+  // Mitsuba looks: its own scenes name meshes relative to the main file from
+  // fragments in subfolders.
+
+  std::optional<fs::path> find_file(const Source& src, const std::string& name) const {
+    std::error_code ec;
+    const fs::path given(name);
+    if (given.is_absolute()) {
+      const fs::path path = given.lexically_normal();
+      return fs::is_regular_file(path, ec) ? std::optional<fs::path>(path) : std::nullopt;
+    }
+    for (const SearchPath& sp : search_paths_) {
+      const fs::path path = (sp.dir / given).lexically_normal();
+      if (fs::is_regular_file(path, ec)) return path;
+    }
+    const fs::path path = (src.dir / given).lexically_normal();
+    if (fs::is_regular_file(path, ec)) return path;
+    if (main_dir_ != src.dir) {
+      const fs::path in_main = (main_dir_ / given).lexically_normal();
+      if (fs::is_regular_file(in_main, ec)) return in_main;
+    }
+    return std::nullopt;
+  }
+
+  // Where find_file() looked, for messages.
+  std::string searched(const Source& src, const std::string& name) const {
+    if (fs::path(name).is_absolute()) return "'" + name + "'";
+    const bool main_too = main_dir_ != src.dir;
+    if (search_paths_.empty() && !main_too)
+      return "'" + fs::absolute(src.dir / name).lexically_normal().string() + "' ('" + name +
+             "' relative to '" + src.dir.string() + "')";
+    std::string s = "'" + name + "' in any of the folders searched, in order: ";
+    for (const SearchPath& sp : search_paths_)
+      s += "'" + sp.dir.string() + "' (<path> at " + sp.where.str() + "), ";
+    s += "'" + src.dir.string() + "' (the folder of this file)";
+    if (main_too) s += ", '" + main_dir_.string() + "' (the folder of the main scene file)";
+    return s;
+  }
+
   std::string resolve_filename(const Source& src, const Element& e, const std::string& value) {
     if (value.empty()) e.fail("value", "empty filename; expected the path of an existing file");
-    const fs::path path = fs::absolute(src.dir / value).lexically_normal();
+    const std::optional<fs::path> path = find_file(src, value);
+    if (!path) e.fail("value", "file not found: " + searched(src, value));
+    return fs::absolute(*path).lexically_normal().string();
+  }
+
+  // <path value="folder"/>: a folder for find_file(), relative to the file
+  // that declares it (or, as Mitsuba, found through the folders before it).
+  void parse_path(const Source& src, pugi::xml_node xml) {
+    const Element e(*this, src, xml, {"value"});
+    e.expect_empty();
+    const std::string value = e.require_nonempty("value");
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec))
-      e.fail("value", "file not found: '" + path.string() + "' ('" + value + "' relative to '" +
-                          src.dir.string() + "')");
-    return path.string();
+    fs::path dir = fs::absolute(src.dir / value).lexically_normal();
+    if (!fs::is_directory(dir, ec) && fs::path(value).is_relative()) {
+      for (const SearchPath& sp : search_paths_) {
+        const fs::path candidate = (sp.dir / value).lexically_normal();
+        if (fs::is_directory(candidate, ec)) {
+          dir = candidate;
+          break;
+        }
+      }
+    }
+    if (!fs::is_directory(dir, ec))
+      e.fail("value", "<path> folder not found: '" + dir.string() + "' ('" + value + "' relative to '" +
+                          src.dir.string() + "'); expected an existing folder");
+    search_paths_.insert(search_paths_.begin(), SearchPath{dir, e.where()});
   }
 
   void parse_transform(const Source& src, pugi::xml_node xml, SceneNode& parent) {
@@ -782,8 +897,12 @@ class Parser {
                      "vector not parallel to target - origin");
       op = look_at(origin, target, up);
     } else {
+      std::string hint;
+      if (const std::string old = legacy::tag_hint(tag); !old.empty())
+        hint = " (" + old + "; a Mitsuba 0.5 or 0.6 scene is upgraded when its version says so, "
+               "e.g. <scene version=\"0.5.0\">)";
       throw InputError(src.at(xml), "unknown transform operation <" + tag + "> in " +
-                                        parent.label() + "; expected one of: " +
+                                        parent.label() + hint + "; expected one of: " +
                                         join(kTransformOps));
     }
     return op;
@@ -803,6 +922,12 @@ class Parser {
   std::map<std::string, IdEntry> ids_;
   std::vector<std::string> id_order_;
   std::vector<fs::path> include_stack_;
+  struct SearchPath {
+    fs::path dir;  // absolute
+    SourceLocation where;
+  };
+  std::vector<SearchPath> search_paths_;  // the latest <path> first
+  fs::path main_dir_;                     // the main scene file's folder
   int serial_ = 0;
 };
 
@@ -825,6 +950,15 @@ Element::Element(const Parser& parser, const Source& src, pugi::xml_node node,
                                             tag_ + ">");
     seen.push_back(name);
   }
+  // Names are snake_case (an upgraded file has no camelCase left), so a
+  // camelCase name is a Mitsuba 0.5 scene that does not say so.
+  if (tag_ != "default")
+    if (const pugi::xml_attribute name = node.attribute("name"))
+      if (const std::string hint = legacy::name_hint(name.value()); !hint.empty())
+        throw InputError(src.at(node, name),
+                         "parameter name " + hint + "; a Mitsuba 3 scene spells names in "
+                         "snake_case, and a Mitsuba 0.5 or 0.6 scene is upgraded when its version "
+                         "says so, e.g. <scene version=\"0.5.0\">");
 }
 
 std::optional<std::string> Element::get(const char* attr) const {

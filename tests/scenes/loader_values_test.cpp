@@ -269,8 +269,8 @@ TEST(LoaderValues, RootAndVersion) {
   EXPECT_NE(std::string(expect_input_error([] { load("<scene/>"); }).what())
                 .find("no version attribute"),
             std::string::npos);
-  EXPECT_NE(std::string(expect_input_error([] { load("<scene version=\"2.0.0\"/>"); }).what())
-                .find("unsupported scene version '2.0.0'"),
+  EXPECT_NE(std::string(expect_input_error([] { load("<scene version=\"4.0.0\"/>"); }).what())
+                .find("unsupported scene version '4.0.0'"),
             std::string::npos);
   EXPECT_NE(std::string(expect_input_error([] { load("<scene version=\"3.0\"/>"); }).what())
                 .find("unsupported scene version"),

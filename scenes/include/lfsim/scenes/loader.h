@@ -15,7 +15,9 @@ struct LoadOptions {
   std::map<std::string, std::string> defines;
 };
 
-// Parses `path` into a tree rooted at a node of category "scene". Throws
+// Parses `path` into a tree rooted at a node of category "scene". Files of
+// Mitsuba 0.4-0.6 (version 0.x.y) are upgraded to the Mitsuba 3 spelling and
+// 2.x.y is read as 3 (docs/scene-format.md, "Older scene versions"). Throws
 // InputError naming file, line and column and what was expected for: XML
 // syntax errors, unknown tags, missing/unknown attributes, malformed numbers,
 // undefined $names, unknown ref ids, duplicate ids, include cycles, missing

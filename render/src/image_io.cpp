@@ -79,19 +79,33 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
             px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<float>(image.at(c, x, y));
       ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
     } else {
+      // Colour channels sRGB-encoded; alpha, when there is one, linear.
       const int r = image.channel("R"), g = image.channel("G"), b = image.channel("B");
-      if (r < 0 || g < 0 || b < 0)
-        throw InputError(path.string() + ": PNG needs R, G, B channels; write this image (" +
-                         std::to_string(image.channels.size()) + " channels) as .exr");
-      OIIO::ImageSpec spec(W, H, 3, OIIO::TypeDesc::UINT8);
+      const int Y = image.channel("Y"), a = image.channel("A");
+      std::vector<int> ch;
+      if (r >= 0 && g >= 0 && b >= 0) ch = {r, g, b};
+      else if (Y >= 0 && image.channel("X") < 0) ch = {Y};
+      else
+        throw InputError(path.string() + ": PNG holds R, G, B or luminance Y (each optionally with A); write this "
+                         "image (" + std::to_string(image.channels.size()) + " channels) as .exr");
+      const int ncolour = static_cast<int>(ch.size());
+      if (a >= 0) ch.push_back(a);
+      const int nc = static_cast<int>(ch.size());
+      OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::UINT8);
       spec.attribute("oiio:ColorSpace", "sRGB");
-      std::vector<unsigned char> px(static_cast<std::size_t>(W) * H * 3);
-      const int ch[3] = {r, g, b};
+      if (a >= 0) {
+        // Stored as given: the colour is the pixel's mean radiance, not to be
+        // divided by alpha.
+        spec.alpha_channel = nc - 1;
+        spec.attribute("oiio:UnassociatedAlpha", 1);
+      }
+      std::vector<unsigned char> px(static_cast<std::size_t>(W) * H * nc);
       for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
-          for (int c = 0; c < 3; ++c) {
-            const double v = std::clamp(linear_to_srgb(std::max(0.0, image.at(ch[c], x, y))), 0.0, 1.0);
-            px[(static_cast<std::size_t>(y) * W + x) * 3 + c] = static_cast<unsigned char>(std::lround(v * 255.0));
+          for (int c = 0; c < nc; ++c) {
+            const double lin = std::max(0.0, image.at(ch[c], x, y));
+            const double v = std::clamp(c < ncolour ? linear_to_srgb(lin) : lin, 0.0, 1.0);
+            px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<unsigned char>(std::lround(v * 255.0));
           }
       ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
     }
@@ -147,6 +161,39 @@ void write_png(const std::filesystem::path& path, int width, int height, int cha
   fault_point("during", path);  // the temporary file is complete, not yet renamed
   rename_into_place(tmp, path);
   fault_point("after", path);
+}
+
+void convert_pixel_format(ImageBuffer& image, PixelFormat format) {
+  if (format == PixelFormat::Rgb || format == PixelFormat::Rgba) return;
+  const int r = image.channel("R"), g = image.channel("G"), b = image.channel("B"), a = image.channel("A");
+  LFSIM_CHECK(r >= 0 && g >= 0 && b >= 0);
+  const bool xyz = format == PixelFormat::Xyz || format == PixelFormat::Xyza;
+  const bool alpha = has_alpha(format);
+  LFSIM_CHECK(!alpha || a >= 0);
+  std::vector<std::string> names = xyz ? std::vector<std::string>{"X", "Y", "Z"} : std::vector<std::string>{"Y"};
+  if (alpha) names.push_back("A");
+  const std::size_t n_in = image.channels.size(), n_out = names.size();
+  // In place, front to back: pixel k's output never overwrites input of a
+  // pixel after it (n_out <= n_in).
+  LFSIM_CHECK_LE(n_out, n_in);
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double* in = &image.data[k * n_in];
+    const Color c(in[r], in[g], in[b]);
+    double v[4];
+    int m = 0;
+    if (xyz) {
+      v[m++] = 0.4124 * c[0] + 0.3576 * c[1] + 0.1805 * c[2];
+      v[m++] = luminance(c);
+      v[m++] = 0.0193 * c[0] + 0.1192 * c[1] + 0.9505 * c[2];
+    } else {
+      v[m++] = luminance(c);
+    }
+    if (alpha) v[m++] = in[a];
+    for (int j = 0; j < m; ++j) image.data[k * n_out + j] = v[j];
+  }
+  image.data.resize(n * n_out);
+  image.channels = names;
 }
 
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {

@@ -14,6 +14,8 @@ void register_builtin_plugins() {
   register_shape_serialized();
   register_shape_cylinder();
   register_shape_apriltag();
+  register_shape_shapegroup();
+  register_shape_instance();
   register_bsdf_diffuse();
   register_bsdf_conductor();
   register_bsdf_dielectric();
@@ -35,6 +37,8 @@ void register_builtin_plugins() {
   register_emitter_envmap();
   register_sensor_perspective();
   register_sensor_opencv();
+  register_sensor_thinlens();
+  register_sensor_orthographic();
   register_film_hdrfilm();
   register_rfilter_box();
   register_rfilter_tent();

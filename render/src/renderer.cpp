@@ -13,6 +13,7 @@
 #include <tbb/task_arena.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/render/image_io.h"
 #include "lfsim/render/integrators.h"
 
 namespace lfsim::render {
@@ -103,16 +104,28 @@ void render_into(const Scene& scene, const Integrator& integrator, const RenderO
                  RenderResult& result) {
   integrator.check_scene(scene);
   const Sensor& sensor = scene.sensor();
+  const FilmSpec& film = sensor.film;
   result.integrator = integrator.name();
-  const auto channels = integrator.channels();
-  if (result.image.width != sensor.film.width || result.image.height != sensor.film.height ||
-      result.image.channels != channels)
-    result.image.resize(sensor.film.width, sensor.film.height, channels);
+  // The image is the film's crop window; tiles are in film pixels.
+  const int x0 = film.crop_x, y0 = film.crop_y, x1 = x0 + film.window_width(), y1 = y0 + film.window_height();
+  if (x0 < 0 || y0 < 0 || x1 > film.width || y1 > film.height || x1 <= x0 || y1 <= y0)
+    throw InputError("the film's crop window [" + std::to_string(x0) + ", " + std::to_string(x1) + ") x [" +
+                     std::to_string(y0) + ", " + std::to_string(y1) + ") lies outside its " +
+                     std::to_string(film.width) + "x" + std::to_string(film.height) + " pixels");
+  auto channels = integrator.channels();
+  if (film.pixel_format != PixelFormat::Rgb) {
+    if (channels != std::vector<std::string>{"R", "G", "B"})
+      throw InputError((film.pixel_format_where.known() ? film.pixel_format_where.str() + ": " : std::string()) +
+                       "the film's pixel_format applies to radiance; the " +
+                       integrator.name() + " integrator writes its own channels (expected pixel_format rgb)");
+    if (has_alpha(film.pixel_format)) channels.push_back("A");
+  }
+  if (result.image.width != x1 - x0 || result.image.height != y1 - y0 || result.image.channels != channels)
+    result.image.resize(x1 - x0, y1 - y0, channels);
   const int ts = std::max(1, options.tile_size);
   std::vector<Tile> tiles;
-  for (int y = 0; y < sensor.film.height; y += ts)
-    for (int x = 0; x < sensor.film.width; x += ts)
-      tiles.push_back(Tile{x, y, std::min(x + ts, sensor.film.width), std::min(y + ts, sensor.film.height)});
+  for (int y = y0; y < y1; y += ts)
+    for (int x = x0; x < x1; x += ts) tiles.push_back(Tile{x, y, std::min(x + ts, x1), std::min(y + ts, y1)});
   RenderStats stats;
   const auto t0 = std::chrono::steady_clock::now();
   {
@@ -127,6 +140,7 @@ void render_into(const Scene& scene, const Integrator& integrator, const RenderO
       });
     });
   }
+  convert_pixel_format(result.image, film.pixel_format);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   result.rays = stats.rays;
   result.samples = stats.samples;

@@ -1,5 +1,6 @@
 #include "lfsim/render/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 
@@ -10,9 +11,6 @@
 #include "shapes/common.h"
 
 namespace lfsim::render {
-namespace {
-
-}  // namespace
 
 // Embree reports errors through a callback, possibly from several worker
 // threads; the first message of this scene's device becomes our error
@@ -24,21 +22,34 @@ void Scene::embree_error(void* user, RTCError code, const char* str) {
     scene->embree_error_ = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
 }
 
+// Counts what Embree allocates (buffers, BVHs) on this scene's device.
+bool Scene::embree_memory(void* user, ssize_t bytes, bool) {
+  static_cast<Scene*>(user)->embree_bytes_ += static_cast<std::int64_t>(bytes);
+  return true;
+}
+
 Scene::Scene() {
   device_ = rtcNewDevice("threads=0");  // Embree builds with TBB's threads
   if (!device_) throw InternalError("cannot create an Embree device");
   rtcSetDeviceErrorFunction(device_, &Scene::embree_error, this);
+  rtcSetDeviceMemoryMonitorFunction(device_, &Scene::embree_memory, this);
   scene_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
 }
 
 Scene::~Scene() {
   if (scene_) rtcReleaseScene(scene_);
+  for (const GroupScene& g : groups_) rtcReleaseScene(g.scene);
   if (device_) rtcReleaseDevice(device_);
 }
 
 void Scene::add_shape(std::shared_ptr<Shape> shape) {
-  shape->attach_embree(device_, scene_, static_cast<unsigned>(shapes_.size()));
+  LFSIM_CHECK(dynamic_cast<const ShapeGroup*>(shape.get()) == nullptr);  // groups are placed by instances
+  if (dynamic_cast<const InstanceShape*>(shape.get()))
+    pending_instances_.push_back(static_cast<unsigned>(shapes_.size()));
+  else
+    shape->attach_embree(device_, scene_, static_cast<unsigned>(shapes_.size()));
+  ++embree_geometries_;
   if (shapes_.empty()) {
     bmin_ = shape->bbox_min();
     bmax_ = shape->bbox_max();
@@ -60,6 +71,40 @@ void Scene::add_emitter(std::shared_ptr<Emitter> emitter) {
 void Scene::commit() {
   has_markers_ = false;
   for (const auto& s : shapes_) has_markers_ = has_markers_ || s->marker != nullptr;
+  // Each group's shapes once, in an Embree scene of their own, under ids
+  // above every top-level one; then an Embree instance per instance.
+  if (groups_.empty()) first_local_id_ = static_cast<unsigned>(shapes_.size());
+  for (unsigned id : pending_instances_) {
+    const auto& inst = static_cast<const InstanceShape&>(*shapes_[id]);
+    const ShapeGroup* group = inst.group().get();
+    auto g = std::find_if(groups_.begin(), groups_.end(), [group](const GroupScene& x) { return x.group == group; });
+    if (g == groups_.end()) {
+      GroupScene gs;
+      gs.group = group;
+      gs.scene = rtcNewScene(device_);
+      rtcSetSceneBuildQuality(gs.scene, RTC_BUILD_QUALITY_HIGH);
+      gs.first_id = first_local_id_ + static_cast<unsigned>(local_group_.size());
+      for (std::size_t k = 0; k < group->members().size(); ++k) {
+        group->members()[k]->attach_embree(device_, gs.scene, gs.first_id + static_cast<unsigned>(k));
+        local_group_.push_back(static_cast<unsigned>(groups_.size()));
+        ++embree_geometries_;
+      }
+      rtcCommitScene(gs.scene);
+      groups_.push_back(gs);
+      g = groups_.end() - 1;
+    }
+    const Mat4& m = inst.to_world();
+    float xf[12];  // 3x4, row major
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) xf[4 * r + c] = static_cast<float>(m(r, c));
+    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(geom, g->scene);
+    rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, xf);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(scene_, geom, id);
+    rtcReleaseGeometry(geom);
+  }
+  pending_instances_.clear();
   rtcCommitScene(scene_);
   std::lock_guard<std::mutex> lock(embree_mutex_);
   if (embree_error_.empty() && rtcGetDeviceError(device_) != RTC_ERROR_NONE)
@@ -75,12 +120,31 @@ bool Scene::has_delta_bsdf() const {
 
 bool Scene::finish_hit(const Ray& ray, unsigned geom_id, unsigned prim_id, float t,
                        SurfaceInteraction* si) const {
+  if (geom_id >= shapes_.size()) return intersect(ray, si);  // a group-local id: the instance is unknown
   const Shape& shape = *shapes_[geom_id];
+  si->shape = &shape;  // an instance replaces it by the member hit
   if (!shape.interaction(ray, prim_id, t, si)) return false;
-  si->shape = &shape;
   si->shape_index = static_cast<int>(geom_id);
   si->wi = -ray.d;
   return true;
+}
+
+bool Scene::finish_hit(const Ray& ray, unsigned inst_id, unsigned geom_id, unsigned prim_id, float t,
+                       SurfaceInteraction* si) const {
+  if (inst_id == RTC_INVALID_GEOMETRY_ID) return finish_hit(ray, geom_id, prim_id, t, si);
+  return finish_instance_hit(ray, inst_id, geom_id, prim_id, t, si);
+}
+
+// Embree's (instance, group-local geometry, primitive) as the instance's
+// shape index and the group's primitive index.
+bool Scene::finish_instance_hit(const Ray& ray, unsigned inst_id, unsigned local_id, unsigned prim_id, float t,
+                                SurfaceInteraction* si) const {
+  LFSIM_CHECK_LT(inst_id, shapes_.size());
+  LFSIM_CHECK_GE(local_id, first_local_id_);
+  LFSIM_CHECK_LT(local_id - first_local_id_, local_group_.size());
+  const GroupScene& g = groups_[local_group_[local_id - first_local_id_]];
+  LFSIM_CHECK(static_cast<const InstanceShape&>(*shapes_[inst_id]).group().get() == g.group);
+  return finish_hit(ray, inst_id, g.group->prim_offset(local_id - g.first_id) + prim_id, t, si);
 }
 
 bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
@@ -102,7 +166,11 @@ bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene_, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  if (!finish_hit(ray, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, si)) return false;
+  if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID) {
+    if (!finish_hit(ray, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, si)) return false;
+  } else if (!finish_instance_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, si)) {
+    return false;
+  }
   si->footprint = ray.footprint;
   return true;
 }
@@ -136,6 +204,7 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
     root.child_used[i] = true;
     if (c->category == "shape") {
       auto shape = builder.create<Shape>(c);
+      if (dynamic_cast<const ShapeGroup*>(shape.get())) continue;  // rendered only through instances
       shape->type = c->type;
       shape->name = !c->id.empty() ? c->id : c->type + "#" + std::to_string(scene->shapes().size());
       if (shape->emitter) {

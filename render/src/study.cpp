@@ -36,7 +36,8 @@ namespace {
 void scale_resolution(Scene& scene, double scale, const std::string& name) {
   const Sensor& s = scene.sensor();
   const CameraModel* cm = s.camera_model();
-  if (!cm) throw InputError(name + ": its sensor is no pinhole camera; the study cannot scale it");
+  if (!cm)
+    throw InputError(name + ": its sensor '" + s.plugin + "' has no pinhole camera model; the study cannot scale it");
   CameraModel c = *cm;
   const int w = std::max(1, static_cast<int>(std::lround(c.width * scale)));
   const int h = std::max(1, static_cast<int>(std::lround(c.height * scale)));

@@ -263,7 +263,8 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   } else if (scene_sensor.camera_model()) {
     s.camera = *scene_sensor.camera_model();
   } else {
-    throw InputError(rig.file.string() + ": the scene's sensor is no pinhole camera; give the rig a 'camera'");
+    throw InputError(rig.file.string() + ": the scene's sensor '" + scene_sensor.plugin +
+                     "' has no pinhole camera model for ground truth; give the rig a 'camera'");
   }
   s.filter = scene_sensor.film.filter;
   s.spp = scene_sensor.sampler.sample_count;

@@ -25,6 +25,7 @@
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/scenes/loader.h"
+#include "lookat_frame.h"
 
 namespace lfsim::render {
 namespace {
@@ -53,20 +54,7 @@ ImageBuffer render_aov(const Scene& scene) {
   return render_with(scene, *make_aov(), opts).image;
 }
 
-// Mitsuba's lookat (also the frame of the OpenCV sensor's lookat): columns
-// z = toward the target, x = normalize(up x z), y = z x x. Written out here so
-// that the test does not trust the loader's transform code.
-Rigid3 lookat_frame(const Vec3& origin, const Vec3& target, const Vec3& up) {
-  const Vec3 z = (target - origin).normalized();
-  const Vec3 x = up.cross(z).normalized();
-  const Vec3 y = z.cross(x);
-  Rigid3 T = Rigid3::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = origin;
-  return T;
-}
+using test::lookat_frame;
 
 struct Stats {
   double max = 0, median = 0;

@@ -12,6 +12,7 @@
 // through the command line.
 #include <gtest/gtest.h>
 
+#include "scratch_dir.h"
 #include "malformed_corpus.h"
 #include "run_lfsim.h"
 
@@ -45,24 +46,7 @@ std::optional<testing_corpus::Expectation> read_expectation(const fs::path& path
 }
 
 // A fresh folder under GoogleTest's temp dir, removed at the end.
-class ScratchDir {
- public:
-  explicit ScratchDir(const std::string& tag) {
-    static int counter = 0;
-    path_ = fs::path(::testing::TempDir()) /
-            ("lfsim_malformed_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using test::ScratchDir;
 
 
 using RunResult = test::LfsimRun;

@@ -37,6 +37,7 @@
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/scenes/loader.h"
+#include "scratch_dir.h"
 
 namespace lfsim::render {
 namespace {
@@ -47,27 +48,7 @@ namespace fs = std::filesystem;
 // Helpers
 // ---------------------------------------------------------------------------
 
-class ScratchDir {
- public:
-  ScratchDir() {
-    static int counter = 0;
-    path_ = fs::path(::testing::TempDir()) /
-            ("lfsim_shapes_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  void write(const std::string& name, const std::string& bytes) const {
-    std::ofstream(path_ / name, std::ios::binary) << bytes;
-  }
-
- private:
-  fs::path path_;
-};
+using test::ScratchDir;
 
 const char* kSensor = R"(<sensor type="perspective">
     <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film>

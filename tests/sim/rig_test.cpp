@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "scratch_dir.h"
 #include "run_lfsim.h"
 #include "lfsim/core/error.h"
 #include "lfsim/sim/rig.h"
@@ -33,29 +34,7 @@ constexpr double kDeg = M_PI / 180.0;
 const fs::path kBadRigs = fs::path(LFSIM_TEST_DATA) / "bad_rigs";
 
 // A fresh folder under GoogleTest's temp dir, removed at the end.
-class ScratchDir {
- public:
-  explicit ScratchDir(const std::string& tag) {
-    static int counter = 0;
-    path_ = fs::path(::testing::TempDir()) /
-            ("lfsim_rig_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-
- private:
-  fs::path path_;
-};
+using test::ScratchDir;
 
 Rig load_text(const std::string& yaml) {
   ScratchDir dir("load");

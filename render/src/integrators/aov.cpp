@@ -44,6 +44,7 @@ class AovIntegrator final : public Integrator {
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
     const Sensor& sensor = scene.sensor();
     const Rigid3 T_cam_world = sensor.T_world_cam().inverse();
+    const int ox = sensor.film.crop_x, oy = sensor.film.crop_y;  // tiles in film pixels, image = crop window
     std::uint64_t rays = 0, no_preimage = 0;
     if (!packets_) {
       for (int y = tile.y0; y < tile.y1; ++y)
@@ -51,13 +52,13 @@ class AovIntegrator final : public Integrator {
           const auto r = sensor.ray_for_pixel_centre(x, y);
           if (!r) {
             ++no_preimage;
-            write_miss(out, x, y);
+            write_miss(out, x - ox, y - oy);
             continue;
           }
           ++rays;
           SurfaceInteraction si;
-          if (scene.intersect(*r, &si)) write_hit(scene, out, x, y, si, T_cam_world, rays);
-          else write_miss(out, x, y);
+          if (scene.intersect(*r, &si)) write_hit(scene, out, x - ox, y - oy, si, T_cam_world, rays);
+          else write_miss(out, x - ox, y - oy);
         }
       stats.rays += rays;
       stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);
@@ -117,10 +118,10 @@ class AovIntegrator final : public Integrator {
         const auto [x, y] = pix[start + k];
         SurfaceInteraction si;
         if (valid[k] && packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID &&
-            scene.finish_hit(rays_d[k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
-          write_hit(scene, out, x, y, si, T_cam_world, rays);
+            scene.finish_hit(rays_d[k], packet.hit.instID[0][k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
+          write_hit(scene, out, x - ox, y - oy, si, T_cam_world, rays);
         else
-          write_miss(out, x, y);
+          write_miss(out, x - ox, y - oy);
       }
     }
     stats.rays += rays;

@@ -67,7 +67,8 @@ PilotSums pilot(const Scene& scene, const SamplingIntegrator& direct, const Samp
       for (int s = 0; s < spp; ++s) {
         sampler.start(static_cast<std::uint64_t>(y) * W + x, s);
         const Vec2 off = sampler.get2d() - Vec2::Constant(0.5);
-        const auto ray = sensor.ray_for_pixel(Vec2(x, y) + off);
+        const auto ray = sensor.needs_lens_sample() ? sensor.ray_for_sample(Vec2(x, y) + off, sampler.get2d())
+                                                    : sensor.ray_for_pixel(Vec2(x, y) + off);
         if (!ray) continue;
         Sampler s2 = sampler;
         const Color a = direct.Li(scene, *ray, sampler, row.rays_direct);

@@ -41,6 +41,7 @@ void register_sensor_opencv() {
     auto s = std::make_shared<CameraSensor>(cam, T_world_cam);
     s->film = tmp->film;
     s->sampler = tmp->sampler;
+    s->plugin = n.type;
     return s;
   });
 }

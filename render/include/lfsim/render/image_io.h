@@ -8,11 +8,13 @@
 #include <vector>
 
 #include "lfsim/render/base/integrator.h"
+#include "lfsim/render/base/sensor.h"
 
 namespace lfsim::render {
 
-// By extension: .exr writes every channel as float; .png writes R, G, B
-// encoded sRGB. InputError for other extensions or unwritable paths.
+// By extension: .exr writes every channel as float; .png writes R, G, B (and
+// A), or Y (and A), encoded sRGB with alpha linear. InputError for other
+// extensions, unwritable paths, or a PNG of channels it cannot hold (X, Y, Z).
 void write_image(const std::filesystem::path& path, const ImageBuffer& image);
 // Already-encoded integer samples (interleaved, row-major, `channels` 1..4,
 // each below 2^bits) as an 8- or 16-bit PNG, without colour-space or time
@@ -26,6 +28,12 @@ void check_image_path(const std::filesystem::path& path);
 // Reads any OpenImageIO format as linear float channels (sRGB PNG/JPEG
 // decoded to linear unless raw).
 ImageBuffer read_image(const std::filesystem::path& path, bool raw = false);
+
+// Converts a rendered R, G, B (, A) image to a film pixel format in place:
+// channels Y (luminance of linear sRGB, types.h), X, Y, Z (CIE 1931 from
+// linear sRGB, D65, IEC 61966-2-1's matrix), alpha kept. Rgb and Rgba leave
+// the image as it is.
+void convert_pixel_format(ImageBuffer& image, PixelFormat format);
 
 double srgb_to_linear(double v);
 double linear_to_srgb(double v);

@@ -1,6 +1,8 @@
 // Shapes. Embree finds the primitive; the hit is then recomputed here in
 // double precision. Meshes cover rectangle, cube, disk, obj and the AprilTag
-// marker; spheres are analytic.
+// marker; spheres are analytic. A shape group holds shapes declared once;
+// instances place them with any affine to_world (Embree instancing: the
+// group's geometry exists once however often it is placed).
 #pragma once
 
 #include <memory>
@@ -36,6 +38,9 @@ class Shape {
   virtual AreaSample sample_area(const Vec2& u) const = 0;
   virtual Vec3 bbox_min() const = 0;
   virtual Vec3 bbox_max() const = 0;
+  // Primitives Embree numbers in this shape: a mesh's triangles, 1 for an
+  // analytic shape.
+  virtual unsigned primitive_count() const { return 1; }
 
   std::string name;                 // the id attribute, or "<type>#<index>"
   std::string type;                 // plugin name
@@ -65,6 +70,7 @@ class TriangleMesh : public Shape {
   AreaSample sample_area(const Vec2& u) const override;
   Vec3 bbox_min() const override;
   Vec3 bbox_max() const override;
+  unsigned primitive_count() const override { return static_cast<unsigned>(data_.triangles.size()); }
   const MeshData& data() const { return data_; }
 
  private:
@@ -93,6 +99,66 @@ class SphereShape : public Shape {
   Vec3 center_;
   double radius_;
   bool flip_;
+};
+
+// shapegroup: shapes that are not rendered by themselves, only through
+// instances. Their primitives are numbered consecutively, member by member,
+// so that one index names a member and its own primitive.
+class ShapeGroup final : public Shape {
+ public:
+  explicit ShapeGroup(std::vector<std::shared_ptr<Shape>> members);
+  // The scene builds one Embree scene per group (Scene::commit).
+  void attach_embree(RTCDevice device, RTCScene scene, unsigned geom_id) const override;
+  // prim: the group's primitive index. Sets si->shape to the member hit.
+  bool interaction(const Ray& ray, unsigned prim, double t_hint,
+                   SurfaceInteraction* si) const override;
+  double area() const override;
+  AreaSample sample_area(const Vec2& u) const override;  // never called: groups do not emit
+  Vec3 bbox_min() const override { return bmin_; }
+  Vec3 bbox_max() const override { return bmax_; }
+  unsigned primitive_count() const override { return offsets_.back(); }
+
+  const std::vector<std::shared_ptr<Shape>>& members() const { return members_; }
+  // The group's index of member k's first primitive.
+  unsigned prim_offset(std::size_t k) const { return offsets_[k]; }
+
+ private:
+  std::vector<std::shared_ptr<Shape>> members_;
+  std::vector<unsigned> offsets_;  // members_.size() + 1 prefix sums of primitive counts
+  Vec3 bmin_, bmax_;
+};
+
+// instance: a shape group placed by an affine to_world (scale and shear
+// included). The hit is recomputed by the member in the group's frame and
+// mapped to the world: points by to_world, geometric and shading normals by
+// its inverse transpose (then a shading frame around the shading normal, as
+// Mitsuba 3 does), t rescaled to the world ray, uv unchanged. The member's
+// BSDF shades it; SurfaceInteraction::shape is the member,
+// prim_index the group's primitive index, shape_index the instance's.
+// Its own `bsdf` is a member's (a delta one if any member has one), so that
+// scans over Scene::shapes() for mirrors and glass see the group's.
+class InstanceShape final : public Shape {
+ public:
+  InstanceShape(std::shared_ptr<const ShapeGroup> group, const Mat4& to_world);
+  // The scene attaches instances once their group's Embree scene exists (Scene::commit).
+  void attach_embree(RTCDevice device, RTCScene scene, unsigned geom_id) const override;
+  bool interaction(const Ray& ray, unsigned prim, double t_hint,
+                   SurfaceInteraction* si) const override;
+  double area() const override;  // not defined for a general affine map; instances do not emit
+  AreaSample sample_area(const Vec2& u) const override;
+  Vec3 bbox_min() const override { return bmin_; }
+  Vec3 bbox_max() const override { return bmax_; }
+  unsigned primitive_count() const override { return group_->primitive_count(); }
+
+  const std::shared_ptr<const ShapeGroup>& group() const { return group_; }
+  const Mat4& to_world() const { return to_world_; }
+
+ private:
+  std::shared_ptr<const ShapeGroup> group_;
+  Mat4 to_world_;
+  Mat3 lin_, inv_lin_, normal_map_;  // linear part, its inverse, inverse transpose
+  Vec3 translation_;
+  Vec3 bmin_, bmax_;
 };
 
 }  // namespace lfsim::render

@@ -10,16 +10,32 @@
 #include <string>
 
 #include "lfsim/core/camera.h"
+#include "lfsim/core/error.h"
 #include "lfsim/render/types.h"
 
 namespace lfsim::render {
 
 class Filter;
 
+// What the output image holds per pixel (hdrfilm's pixel_format). Alpha is
+// the share of a pixel's camera samples whose ray hits a surface; Y is the
+// luminance of linear sRGB, X, Y, Z the CIE 1931 coordinates of linear sRGB
+// (D65 white).
+enum class PixelFormat { Rgb, Rgba, Luminance, LuminanceAlpha, Xyz, Xyza };
+bool has_alpha(PixelFormat f);
+
 struct FilmSpec {
   int width = 768;
   int height = 576;
+  // Crop window (hdrfilm's crop_*): the image holds film pixels
+  // [crop_x, crop_x + crop_width) x [crop_y, crop_y + crop_height); rays are
+  // those of the full film. A width or height of 0 means the whole film.
+  int crop_x = 0, crop_y = 0, crop_width = 0, crop_height = 0;
+  PixelFormat pixel_format = PixelFormat::Rgb;
+  SourceLocation pixel_format_where;  // for errors found at render time
   std::shared_ptr<const Filter> filter;  // never null after loading
+  int window_width() const { return crop_width > 0 ? crop_width : width; }
+  int window_height() const { return crop_height > 0 ? crop_height : height; }
 };
 
 struct SamplerSpec {
@@ -33,6 +49,15 @@ class Sensor {
   // The ray through a (continuous) pixel position; nullopt where the camera
   // model has no preimage (beyond the distortion's valid radius).
   virtual std::optional<Ray> ray_for_pixel(const Vec2& pixel) const = 0;
+  // Sensors with an aperture (thinlens) take a 2-D lens sample in [0, 1)^2
+  // per camera ray; callers draw it only when this is true, so that pinhole
+  // sensors consume no extra sampler dimensions.
+  virtual bool needs_lens_sample() const { return false; }
+  // The ray through a pixel position and the point of the lens that `lens`
+  // maps to; pinhole sensors ignore the lens sample.
+  virtual std::optional<Ray> ray_for_sample(const Vec2& pixel, const Vec2& lens) const {
+    return ray_for_pixel(pixel);
+  }
   // The ray through the centre of pixel (x, y); sensors may cache these.
   virtual std::optional<Ray> ray_for_pixel_centre(int x, int y) const {
     return ray_for_pixel(Vec2(x, y));
@@ -40,12 +65,16 @@ class Sensor {
   // The rays through the four corners of pixel (x, y) (types.h); false when
   // a corner has no preimage.
   virtual bool pixel_footprint(int x, int y, PixelFootprint* fp) const;
-  // The pinhole + distortion model and pose, for every sensor that is one.
+  // The pinhole + distortion model and pose, for every sensor that is one
+  // (a thin lens images its focus plane as this pinhole does); nullptr for
+  // sensors without one (orthographic).
   virtual const CameraModel* camera_model() const { return nullptr; }
+  // The camera frame (OpenCV axes): AOV depth is z in it.
   virtual Rigid3 T_world_cam() const = 0;
 
   FilmSpec film;
   SamplerSpec sampler;
+  std::string plugin = "camera";  // the scene plugin that made it, for messages
 };
 
 // A sensor described by the shared camera model (core/camera.h): Mitsuba's

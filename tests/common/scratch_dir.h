@@ -1,0 +1,45 @@
+// A scratch folder for one test, under the test temporary directory, removed
+// with the object. Its name carries a tag, the process id and a counter, so
+// test processes running in parallel never share one.
+#pragma once
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <system_error>
+
+#include <gtest/gtest.h>
+
+namespace lfsim::test {
+
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& tag = "scratch") {
+    static int counter = 0;
+    path_ = std::filesystem::path(::testing::TempDir()) /
+            ("lfsim_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+
+  const std::filesystem::path& path() const { return path_; }
+  // Writes `bytes` to `name` (relative to the folder, as given) and returns its path.
+  std::filesystem::path write(const std::string& name, const std::string& bytes) const {
+    const std::filesystem::path p = path_ / name;
+    std::ofstream(p, std::ios::binary) << bytes;
+    return p;
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace lfsim::test

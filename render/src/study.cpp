@@ -38,6 +38,9 @@ void scale_resolution(Scene& scene, double scale, const std::string& name) {
   const CameraModel* cm = s.camera_model();
   if (!cm)
     throw InputError(name + ": its sensor '" + s.plugin + "' has no pinhole camera model; the study cannot scale it");
+  if (s.needs_lens_sample() || s.film.window_width() != s.film.width || s.film.window_height() != s.film.height)
+    throw InputError(name + ": its sensor '" + s.plugin +
+                     "' has a lens aperture or a crop window, which the study's rescaled pinhole camera would drop");
   CameraModel c = *cm;
   const int w = std::max(1, static_cast<int>(std::lround(c.width * scale)));
   const int h = std::max(1, static_cast<int>(std::lround(c.height * scale)));

@@ -266,6 +266,21 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
     throw InputError(rig.file.string() + ": the scene's sensor '" + scene_sensor.plugin +
                      "' has no pinhole camera model for ground truth; give the rig a 'camera'");
   }
+  // Every view is rendered through the rig's pinhole camera: what the
+  // scene's sensor adds beyond its camera model would be dropped silently.
+  {
+    std::string dropped;
+    if (scene_sensor.needs_lens_sample()) dropped = "its lens aperture (depth of field)";
+    else if (scene_sensor.film.window_width() != scene_sensor.film.width ||
+             scene_sensor.film.window_height() != scene_sensor.film.height)
+      dropped = "its film's crop window";
+    else if (scene_sensor.film.pixel_format != render::PixelFormat::Rgb)
+      dropped = "its film's pixel_format";
+    if (!dropped.empty())
+      throw InputError(rig.file.string() + ": the scene's sensor '" + scene_sensor.plugin + "' has " + dropped +
+                       ", which simulate does not reproduce (each view is rendered through the rig's pinhole "
+                       "camera, full frame, rgb); remove it from the scene");
+  }
   s.filter = scene_sensor.film.filter;
   s.spp = scene_sensor.sampler.sample_count;
   if (rig.mirrors) {

@@ -124,7 +124,8 @@ inline int rgb_index(const render::ImageBuffer& im, int k) {
 // Blocks of `block` x `block` pixels (the image size must be a multiple).
 inline BlockComparison compare_blocks(const NoisyImage& a, const NoisyImage& b, int block, double alpha) {
   const int W = a.mean.width, H = a.mean.height;
-  if (b.mean.width != W || b.mean.height != H || a.var.width != W || b.var.width != W || W % block || H % block)
+  if (b.mean.width != W || b.mean.height != H || a.var.width != W || a.var.height != H || b.var.width != W ||
+      b.var.height != H || W % block || H % block)
     throw std::runtime_error("compare_blocks: image sizes differ or are no multiple of the block");
   BlockComparison r;
   r.block = block;
@@ -173,7 +174,8 @@ inline BlockComparison compare_blocks(const NoisyImage& a, const NoisyImage& b, 
         }
       }
   }
-  r.mean_z2 = r.n ? sum_z2 / r.n : 0;
+  if (r.n == 0) throw std::runtime_error("compare_blocks: every block was skipped; nothing to compare");
+  r.mean_z2 = sum_z2 / r.n;
   r.mean_z2_hi = chi2_upper_quantile(r.n, alpha) / r.n;
   r.mean_z2_lo = chi2_upper_quantile(r.n, 1 - alpha) / r.n;
   r.z_bound = normal_upper_quantile(alpha / (2.0 * r.n));

@@ -203,6 +203,8 @@ TEST(ReferenceImage, RejectsAnImageThreePercentTooBright) {
   NoisyImage bright = l.image;
   for (double& v : bright.mean.data) v *= 1.03;
   for (double& v : bright.var.data) v *= 1.03 * 1.03;
+  for (const char* suffix : {"_diff.exr", "_diff.png", "_z.exr", "_z.png"})  // none left from an earlier run
+    fs::remove(output_dir() / (std::string("cbox_3_percent_too_bright") + suffix));
   const BlockComparison r = compare_blocks(bright, cycles_reference("cbox"), kBlock, kAlpha);
   report(r, "cbox_3_percent_too_bright");
   EXPECT_FALSE(r.chi2_ok()) << r.summary();

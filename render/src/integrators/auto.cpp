@@ -53,19 +53,22 @@ struct PilotSums {
 
 PilotSums pilot(const Scene& scene, const SamplingIntegrator& direct, const SamplingIntegrator& path) {
   const Sensor& sensor = scene.sensor();
-  const int W = sensor.film.width, H = sensor.film.height;
+  // The grid covers the pixels rendered: the film's crop window, indexed
+  // (for the sampler) by film pixel as the render does.
+  const int W = sensor.film.window_width(), H = sensor.film.window_height();
+  const int x0 = sensor.film.crop_x, y0 = sensor.film.crop_y, film_w = sensor.film.width;
   const int gx = kPilotW, gy = kPilotH, spp = kPilotSpp;
   std::vector<PilotSums> rows(gy);
   tbb::parallel_for(0, gy, [&](int j) {
     Sampler sampler(sensor.sampler.seed ^ 0x9170u, spp);
     PilotSums& row = rows[j];
-    const int y = std::min(H - 1, static_cast<int>((j + 0.5) * H / gy));
+    const int y = y0 + std::min(H - 1, static_cast<int>((j + 0.5) * H / gy));
     for (int i = 0; i < gx; ++i) {
-      const int x = std::min(W - 1, static_cast<int>((i + 0.5) * W / gx));
+      const int x = x0 + std::min(W - 1, static_cast<int>((i + 0.5) * W / gx));
       double sd = 0, sp = 0, sdd = 0, spp2 = 0, sdiff2 = 0;
       int n = 0;
       for (int s = 0; s < spp; ++s) {
-        sampler.start(static_cast<std::uint64_t>(y) * W + x, s);
+        sampler.start(static_cast<std::uint64_t>(y) * film_w + x, s);
         const Vec2 off = sampler.get2d() - Vec2::Constant(0.5);
         const auto ray = sensor.needs_lens_sample() ? sensor.ray_for_sample(Vec2(x, y) + off, sampler.get2d())
                                                     : sensor.ray_for_pixel(Vec2(x, y) + off);

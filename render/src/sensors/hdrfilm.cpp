@@ -73,7 +73,7 @@ void register_film_hdrfilm() {
     if (cf != "float32")
       n.fail(*n.find("component_format"), "component_format '" + cf +
                                               "' cannot be honoured: lfsim writes EXR as float32 (PNG as 8-bit "
-                                              "sRGB, chosen by the output name); expected float32 or none");
+                                              "sRGB, chosen by the output name); expected float32, or leave it out");
     const std::string ff = n.get_string("file_format", "openexr");
     if (ff != "openexr")
       n.fail(*n.find("file_format"), "file_format '" + ff +

@@ -181,6 +181,15 @@ std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
       out.push_back(children[k]);
     }
   }
+  // Mitsuba finds nested BSDFs, emitters, films, samplers and filters by
+  // their type, whatever name they carry (<ref name="bsdf" id="..."/> in its
+  // own scenes); textures are looked up by name as parameters.
+  if (category != "texture")
+    for (const Param& p : params)
+      if (p.kind == ValueKind::Object && p.object && p.object->category == category) {
+        p.used = true;
+        out.push_back(p.object);
+      }
   return out;
 }
 

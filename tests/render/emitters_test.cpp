@@ -190,6 +190,36 @@ TEST(EmittersSpot, FalloffMatchesMitsuba) {
   }
 }
 
+// A projected texture (Mitsuba 3's spot 'texture'): the intensity times the
+// texture at uv = 0.5 + 0.5 (x, y) / (z tan cutoff) of the local direction.
+// A checkerboard of 2 x 2 cells over [0, 1]^2 (color0 where u and v lie in
+// the same half) tells the four quadrants of the cone apart; directions at
+// 0.2 tan(cutoff) off the axis fall in the full-intensity beam.
+TEST(EmittersSpot, ProjectedTextureIsLookedUpByTheConesUv) {
+  constexpr double kI = 8, kDist = 2, kCutoffDeg = 30;
+  const Color c0(0.9, 0.2, 0.1), c1(0.1, 0.3, 0.8);
+  auto scene = make_scene(
+      "<scene version=\"3.0.0\"><sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"2\"/>"
+      "<integer name=\"height\" value=\"2\"/></film></sensor><shape type=\"rectangle\"/>"
+      "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"" + num(kI) + "\"/><float name=\"cutoff_angle\" value=\"" +
+      num(kCutoffDeg) + "\"/><texture type=\"checkerboard\" name=\"texture\"><rgb name=\"color0\" value=\"0.9, 0.2, 0.1\"/>"
+      "<rgb name=\"color1\" value=\"0.1, 0.3, 0.8\"/></texture></emitter></scene>");
+  const Emitter& e = *scene->emitters().at(0);
+  const double t = std::tan(kCutoffDeg * kPi / 180);
+  struct Case {
+    double a, b;  // local direction (a t, b t, 1): uv = 0.5 + 0.5 (a, b)
+    Color tex;
+  };
+  for (const Case& c : {Case{0.2, 0.2, c0}, Case{-0.2, -0.2, c0}, Case{0.2, -0.2, c1}, Case{-0.2, 0.2, c1}}) {
+    const Vec3 local = Vec3(c.a * t, c.b * t, 1.0).normalized();
+    const Vec3 ref = kDist * local;  // the light sits at the origin, shining along +z
+    const auto s = e.sample(ref, Vec2(0.5, 0.5));
+    ASSERT_TRUE(s.has_value()) << c.a << ", " << c.b;
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(s->radiance[k], kI * c.tex[k] / (kDist * kDist), 1e-12) << c.a << ", " << c.b << " channel " << k;
+  }
+}
+
 TEST(EmittersSpot, LightsTheFloorBelowItWithIOverH2) {
   constexpr double kI = 5, kH = 1.5, kRho = 0.5;
   // Camera looking straight down (+z up) at the floor below the light; a

@@ -271,6 +271,11 @@ TEST(LoaderRefs, NamedAndUnnamedRefsShareTheObject) {
   EXPECT_EQ(scene->children[2]->child_used.size(), 1u);
   // A nested object's id is registered too.
   EXPECT_EQ(param(scene->children[3], "nested").object, param(white, "reflectance").object);
+  // Plugins find a named BSDF by its category, as Mitsuba does (its own
+  // scenes write <ref name="bsdf" id="..."/>); textures stay named parameters.
+  EXPECT_EQ(scene->children[1]->child_of("bsdf"), white);
+  EXPECT_TRUE(param(scene->children[1], "bsdf").used);
+  EXPECT_EQ(white->child_of("texture"), nullptr);
 }
 
 TEST(LoaderRefs, UnknownIdListsTheKnownIds) {

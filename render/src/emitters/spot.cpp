@@ -3,11 +3,14 @@ static const char* kDoc = R"(spot  (emitter)
   intensity     rgb | float   radiant intensity on the axis, W / sr per channel       default 1
   cutoff_angle  float         half-angle of the cone, degrees: black beyond it      default 20
   beam_width    float         half-angle of the full-intensity core, degrees        default cutoff_angle * 3/4
+  texture       texture       projected along the cone: intensity x texture at uv =
+                              0.5 + 0.5 (x, y) / (z tan cutoff_angle) of the local
+                              direction (Mitsuba 3)                                 default none
   to_world      transform     placement: the light sits at the origin and shines
                               along +z of this frame (use lookat)                   default identity
 Between beam_width and cutoff_angle the intensity falls linearly in the angle
 (Mitsuba 3): I (cutoff - theta) / (cutoff - beam_width). A delta light: it is
-sampled, never hit. Mitsuba's projected 'texture' is not supported.
+sampled, never hit.
 Example: <emitter type="spot"><rgb name="intensity" value="10"/><float name="cutoff_angle" value="30"/>
   <transform name="to_world"><lookat origin="0, 3, 0" target="0, 0, 0" up="0, 0, 1"/></transform></emitter>)";
 
@@ -15,6 +18,7 @@ Example: <emitter type="spot"><rgb name="intensity" value="10"/><float name="cut
 #include <cmath>
 
 #include "lfsim/render/base/emitter.h"
+#include "lfsim/render/base/texture.h"
 #include "lfsim/render/registry.h"
 
 namespace lfsim::render {
@@ -22,9 +26,11 @@ namespace {
 
 class SpotEmitter final : public Emitter {
  public:
-  SpotEmitter(Vec3 p, Mat3 world_to_local, Color intensity, double cutoff, double beam)
+  SpotEmitter(Vec3 p, Mat3 world_to_local, Color intensity, double cutoff, double beam,
+              std::shared_ptr<const Texture> texture)
       : p_(p), to_local_(world_to_local), intensity_(intensity), cutoff_(cutoff), beam_(beam),
-        cos_cutoff_(std::cos(cutoff)), cos_beam_(std::cos(beam)) {}
+        cos_cutoff_(std::cos(cutoff)), cos_beam_(std::cos(beam)), uv_factor_(std::tan(cutoff)),
+        texture_(std::move(texture)) {}
 
   // Mitsuba's falloff_curve: 1 inside the beam, linear in the angle to 0 at
   // the cutoff, 0 beyond.
@@ -42,9 +48,17 @@ class SpotEmitter final : public Emitter {
     EmitterSample s;
     s.dist = std::sqrt(dist2);
     s.wo = d / s.dist;
-    const double f = falloff(to_local_ * -s.wo);
+    const Vec3 local = to_local_ * -s.wo;
+    const double f = falloff(local);
     if (f <= 0) return std::nullopt;
     s.radiance = intensity_ * (f / dist2);
+    if (texture_) {
+      // Mitsuba 3's direction_to_uv; inside the cone local.z() > 0.
+      SurfaceInteraction si;
+      si.p = p_;
+      si.uv = Vec2(0.5 + 0.5 * local.x() / (local.z() * uv_factor_), 0.5 + 0.5 * local.y() / (local.z() * uv_factor_));
+      s.radiance *= texture_->eval(si);
+    }
     s.pdf = 1.0;
     s.delta = true;
     return s;
@@ -56,13 +70,14 @@ class SpotEmitter final : public Emitter {
   Vec3 p_;
   Mat3 to_local_;
   Color intensity_;
-  double cutoff_, beam_, cos_cutoff_, cos_beam_;
+  double cutoff_, beam_, cos_cutoff_, cos_beam_, uv_factor_;
+  std::shared_ptr<const Texture> texture_;  // null: none
 };
 
 }  // namespace
 
 void register_emitter_spot() {
-  register_plugin<Emitter>("emitter", "spot", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  register_plugin<Emitter>("emitter", "spot", kDoc, [](const scenes::SceneNode& n, Builder& b) {
     const Color i = n.get_rgb("intensity", Color::Ones());
     if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
     const double cutoff_deg = n.get_float("cutoff_angle", 20.0);
@@ -77,8 +92,11 @@ void register_emitter_spot() {
     if (!(std::abs(lin.determinant()) > 1e-12) || !lin.allFinite())
       n.fail(*n.find("to_world"), "to_world must be invertible");
     constexpr double kDeg = kPi / 180;
+    if (n.has("texture") && !(cutoff_deg < 90))
+      n.fail(*n.find("texture"), "a projected texture needs cutoff_angle < 90 degrees (it maps tan(angle) to uv)");
+    std::shared_ptr<const Texture> texture = n.has("texture") ? b.texture(n, "texture", Color::Ones()) : nullptr;
     return std::make_shared<SpotEmitter>(m.topRightCorner<3, 1>(), lin.inverse(), i, cutoff_deg * kDeg,
-                                         beam_deg * kDeg);
+                                         beam_deg * kDeg, std::move(texture));
   });
 }
 

@@ -74,9 +74,11 @@ struct SceneNode {
   Mat4 get_transform(const std::string& name, const Mat4& def) const;
   // An existing file (resolved); InputError when absent.
   std::string get_filename(const std::string& name) const;
-  // Unnamed children of a category, marked used.
+  // Children of a category, marked used: the unnamed ones in document order,
+  // then (except for textures, which are named parameters) named objects of
+  // that category, as Mitsuba finds nested objects by type.
   std::vector<NodePtr> children_of(const std::string& category) const;
-  // Exactly zero or one unnamed child of a category; two is an InputError.
+  // Exactly zero or one child of a category (as children_of); two is an InputError.
   NodePtr child_of(const std::string& category) const;
   // Throws InputError at the first parameter or child nobody read, listing
   // the names this plugin understands.

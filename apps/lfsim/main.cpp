@@ -76,7 +76,7 @@ int run_render(const RenderArgs& a) {
   ro.threads = a.threads;
   ro.quiet = a.quiet;
   const render::RenderResult r = render::render(*scene, ro);
-  render::write_image(a.output, r.image);
+  render::write_image(a.output, r.image, scene->sensor().film.exr_half);
   if (!a.quiet) std::fprintf(stderr, "%s\nwrote %s\n", r.summary().c_str(), a.output.c_str());
   return 0;
 }

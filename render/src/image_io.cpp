@@ -53,7 +53,10 @@ void check_image_path(const std::filesystem::path& path) {
   if (std::filesystem::is_directory(path, ec)) throw InputError(path.string() + ": is a folder; expected an image file name");
 }
 
-void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
+// The largest finite half float: larger values would become infinite.
+constexpr double kHalfMax = 65504.0;
+
+void write_image(const std::filesystem::path& path, const ImageBuffer& image, bool exr_half) {
   check_image_path(path);
   const std::string ext = lower_extension(path);
   const std::filesystem::path tmp = temp_path(path);
@@ -66,7 +69,7 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
     if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
     if (ext == ".exr") {
       const int nc = static_cast<int>(image.channels.size());
-      OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::FLOAT);
+      OIIO::ImageSpec spec(W, H, nc, exr_half ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::FLOAT);
       spec.channelnames = image.channels;
       spec.attribute("compression", "zip");
       // OpenImageIO's EXR writer stamps the current time (capDate) unless a
@@ -76,7 +79,9 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image) {
       for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
           for (int c = 0; c < nc; ++c)
-            px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<float>(image.at(c, x, y));
+            px[(static_cast<std::size_t>(y) * W + x) * nc + c] =
+                exr_half ? static_cast<float>(std::clamp(image.at(c, x, y), -kHalfMax, kHalfMax))
+                         : static_cast<float>(image.at(c, x, y));
       ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
     } else {
       // Colour channels sRGB-encoded; alpha, when there is one, linear.

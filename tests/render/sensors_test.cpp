@@ -473,6 +473,34 @@ TEST(PixelFormat, PngHoldsLuminanceAndAlpha) {
   EXPECT_THROW(write_image(dir / "lfsim_sensors_test_xyz.png", xyz), InputError);
 }
 
+// component_format float16: EXR samples are half floats (10 mantissa bits),
+// finite values clamped to half's largest, 65504. 1/3 lies in [1/4, 1/2),
+// where halves are 2^-12 apart: it is stored as round(4096 / 3) / 4096.
+TEST(PixelFormat, Float16ExrHoldsHalfFloatsClampedToTheirRange) {
+  EXPECT_TRUE(scene_from_xml(scene_xml("perspective", "", R"(<string name="component_format" value="float16"/>)"))
+                  ->sensor()
+                  .film.exr_half);
+  EXPECT_FALSE(scene_from_xml(scene_xml("perspective", ""))->sensor().film.exr_half);
+  ImageBuffer im;
+  im.resize(4, 1, {"R", "G", "B"});
+  const double values[4] = {1.0 / 3.0, 0.5, 1e6, -2e5};
+  for (int x = 0; x < 4; ++x)
+    for (int c = 0; c < 3; ++c) im.at(c, x, 0) = values[x];
+  const std::filesystem::path exr =
+      std::filesystem::temp_directory_path() / ("lfsim_sensors_test_half_" + std::to_string(::getpid()) + ".exr");
+  write_image(exr, im, true);
+  const ImageBuffer half = read_image(exr);
+  write_image(exr, im, false);
+  const ImageBuffer full = read_image(exr);
+  std::filesystem::remove(exr);
+  EXPECT_EQ(half.at(0, 0, 0), std::round(4096.0 / 3.0) / 4096.0);
+  EXPECT_EQ(half.at(1, 1, 0), 0.5);
+  EXPECT_EQ(half.at(2, 2, 0), 65504.0);
+  EXPECT_EQ(half.at(0, 3, 0), -65504.0);
+  EXPECT_EQ(full.at(0, 0, 0), static_cast<double>(static_cast<float>(1.0 / 3.0)));
+  EXPECT_EQ(full.at(2, 2, 0), 1e6);
+}
+
 TEST(FilmCrop, RefusesAWindowOutsideTheFilm) {
   const std::string xml = scene_xml("perspective", "", R"(<integer name="crop_offset_x" value="40"/><integer name="crop_width" value="9"/>)");
   try {

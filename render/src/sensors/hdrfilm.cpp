@@ -8,7 +8,7 @@ static const char* kDoc = R"(hdrfilm  (film)
   pixel_format    string    rgb | rgba | luminance | luminance_alpha | xyz | xyza   default rgb
                             (A = share of a pixel's camera rays that hit a surface; Y = luminance
                             0.2126 R + 0.7152 G + 0.0722 B of linear sRGB; X, Y, Z: CIE 1931, D65)
-  component_format string   float32 (EXR is written as float32)              default float32
+  component_format string   float16 | float32: EXR sample type (float16 clamps to +-65504)  default float32
   file_format     string    openexr (lfsim picks EXR or PNG from -o)        default openexr
   (nested)        rfilter (box, tent, gaussian)                         default gaussian
 Example: <film type="hdrfilm"><integer name="width" value="1280"/><integer name="height" value="960"/>
@@ -70,10 +70,12 @@ void register_film_hdrfilm() {
                                           "xyz or xyza");
     if (const scenes::Param* p = n.find("pixel_format")) f->pixel_format_where = p->where;
     const std::string cf = n.get_string("component_format", "float32");
-    if (cf != "float32")
+    if (cf == "float16") f->exr_half = true;
+    else if (cf != "float32")
       n.fail(*n.find("component_format"), "component_format '" + cf +
-                                              "' cannot be honoured: lfsim writes EXR as float32 (PNG as 8-bit "
-                                              "sRGB, chosen by the output name); expected float32, or leave it out");
+                                              "' cannot be honoured: lfsim writes EXR as float16 or float32 (PNG "
+                                              "as 8-bit sRGB, chosen by the output name); expected float16 or "
+                                              "float32");
     const std::string ff = n.get_string("file_format", "openexr");
     if (ff != "openexr")
       n.fail(*n.find("file_format"), "file_format '" + ff +

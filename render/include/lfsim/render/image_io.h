@@ -12,10 +12,12 @@
 
 namespace lfsim::render {
 
-// By extension: .exr writes every channel as float; .png writes R, G, B (and
-// A), or Y (and A), encoded sRGB with alpha linear. InputError for other
-// extensions, unwritable paths, or a PNG of channels it cannot hold (X, Y, Z).
-void write_image(const std::filesystem::path& path, const ImageBuffer& image);
+// By extension: .exr writes every channel as float (as half floats with
+// exr_half, finite values clamped to +-65504, half's largest); .png writes R,
+// G, B (and A), or Y (and A), encoded sRGB with alpha linear. InputError for
+// other extensions, unwritable paths, or a PNG of channels it cannot hold
+// (X, Y, Z).
+void write_image(const std::filesystem::path& path, const ImageBuffer& image, bool exr_half = false);
 // Already-encoded integer samples (interleaved, row-major, `channels` 1..4,
 // each below 2^bits) as an 8- or 16-bit PNG, without colour-space or time
 // metadata: identical samples give byte-identical files. read_image(path,

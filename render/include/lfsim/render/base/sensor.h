@@ -33,6 +33,7 @@ struct FilmSpec {
   int crop_x = 0, crop_y = 0, crop_width = 0, crop_height = 0;
   PixelFormat pixel_format = PixelFormat::Rgb;
   SourceLocation pixel_format_where;  // for errors found at render time
+  bool exr_half = false;  // component_format float16: EXR written as half floats
   std::shared_ptr<const Filter> filter;  // never null after loading
   int window_width() const { return crop_width > 0 ? crop_width : width; }
   int window_height() const { return crop_height > 0 ? crop_height : height; }

@@ -192,9 +192,12 @@ TEST(EmittersSpot, FalloffMatchesMitsuba) {
 
 // A projected texture (Mitsuba 3's spot 'texture'): the intensity times the
 // texture at uv = 0.5 + 0.5 (x, y) / (z tan cutoff) of the local direction.
-// A checkerboard of 2 x 2 cells over [0, 1]^2 (color0 where u and v lie in
-// the same half) tells the four quadrants of the cone apart; directions at
-// 0.2 tan(cutoff) off the axis fall in the full-intensity beam.
+// The checkerboard is stretched and shifted by to_uv (u, v) -> (4 u + 0.1,
+// 2 v), so its cells are uneven in the cone: swapped axes, flipped signs or
+// the tangent of another angle each send one of the probes below to the
+// other colour. Its colour is color0 where frac(u') > 0.5 equals
+// frac(v') > 0.5, worked out per probe. beam_width = cutoff_angle: every
+// probe inside the cone has full intensity.
 TEST(EmittersSpot, ProjectedTextureIsLookedUpByTheConesUv) {
   constexpr double kI = 8, kDist = 2, kCutoffDeg = 30;
   const Color c0(0.9, 0.2, 0.1), c1(0.1, 0.3, 0.8);
@@ -202,15 +205,23 @@ TEST(EmittersSpot, ProjectedTextureIsLookedUpByTheConesUv) {
       "<scene version=\"3.0.0\"><sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"2\"/>"
       "<integer name=\"height\" value=\"2\"/></film></sensor><shape type=\"rectangle\"/>"
       "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"" + num(kI) + "\"/><float name=\"cutoff_angle\" value=\"" +
-      num(kCutoffDeg) + "\"/><texture type=\"checkerboard\" name=\"texture\"><rgb name=\"color0\" value=\"0.9, 0.2, 0.1\"/>"
-      "<rgb name=\"color1\" value=\"0.1, 0.3, 0.8\"/></texture></emitter></scene>");
+      num(kCutoffDeg) + "\"/><float name=\"beam_width\" value=\"" + num(kCutoffDeg) +
+      "\"/><texture type=\"checkerboard\" name=\"texture\"><rgb name=\"color0\" value=\"0.9, 0.2, 0.1\"/>"
+      "<rgb name=\"color1\" value=\"0.1, 0.3, 0.8\"/><transform name=\"to_uv\"><scale x=\"4\" y=\"2\"/>"
+      "<translate x=\"0.1\"/></transform></texture></emitter></scene>");
   const Emitter& e = *scene->emitters().at(0);
   const double t = std::tan(kCutoffDeg * kPi / 180);
   struct Case {
-    double a, b;  // local direction (a t, b t, 1): uv = 0.5 + 0.5 (a, b)
+    double a, b;  // local direction (a t, b t, 1): uv = (0.5 + 0.5 a, 0.5 + 0.5 b)
     Color tex;
   };
-  for (const Case& c : {Case{0.2, 0.2, c0}, Case{-0.2, -0.2, c0}, Case{0.2, -0.2, c1}, Case{-0.2, 0.2, c1}}) {
+  const std::vector<Case> cases = {
+      {-0.7, -0.2, c0},  // uv (0.15, 0.40) -> (0.7, 0.8): both fractions above 0.5
+      {-0.5, -0.3, c1},  // uv (0.25, 0.35) -> (1.1, 0.7): 0.1 below, 0.7 above
+      {-0.7, 0.1, c1},   // uv (0.15, 0.55) -> (0.7, 1.1)
+      {0.6, 0.1, c0},    // uv (0.80, 0.55) -> (3.3, 1.1): both below
+  };
+  for (const Case& c : cases) {
     const Vec3 local = Vec3(c.a * t, c.b * t, 1.0).normalized();
     const Vec3 ref = kDist * local;  // the light sits at the origin, shining along +z
     const auto s = e.sample(ref, Vec2(0.5, 0.5));

@@ -13,7 +13,7 @@
 namespace lfsim::render {
 
 // By extension: .exr writes every channel as float (as half floats with
-// exr_half, finite values clamped to +-65504, half's largest); .png writes R,
+// exr_half, values beyond +-65504, half's largest, clamped to it); .png writes R,
 // G, B (and A), or Y (and A), encoded sRGB with alpha linear. InputError for
 // other extensions, unwritable paths, or a PNG of channels it cannot hold
 // (X, Y, Z).

@@ -29,15 +29,12 @@
 #include <cstdio>
 #include <vector>
 
+#include "text.h"
+
 namespace lfsim::scenes::legacy {
 namespace {
 
-constexpr std::array<std::string_view, 9> kCategories = {
-    "shape", "bsdf", "texture", "emitter", "sensor", "film", "rfilter", "sampler", "integrator"};
-
-bool is_category(std::string_view tag) {
-  return std::find(kCategories.begin(), kCategories.end(), tag) != kCategories.end();
-}
+using text::is_category;
 
 bool has_dollar(std::string_view s) { return s.find('$') != std::string_view::npos; }
 
@@ -49,13 +46,8 @@ std::string lower(std::string_view s) {
 
 // A complete, finite number ("1", "-2.5", "+3e-4"), as the loader reads them.
 std::optional<double> parse_number(std::string_view text) {
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front()))) text.remove_prefix(1);
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.remove_suffix(1);
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty()) return std::nullopt;
   double v = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v)) return std::nullopt;
+  if (text::parse_double(text, &v) != text::NumberStatus::Ok) return std::nullopt;
   return v;
 }
 

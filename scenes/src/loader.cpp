@@ -23,14 +23,17 @@
 
 #include "legacy.h"
 #include "lfsim/scenes/spectrum.h"
+#include "text.h"
 
 namespace lfsim::scenes {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr std::array<std::string_view, 9> kCategories = {
-    "shape", "bsdf", "texture", "emitter", "sensor", "film", "rfilter", "sampler", "integrator"};
+using text::kCategories;
+using text::NumberStatus;
+using text::parse_double;
+using text::trim;
 constexpr std::array<std::string_view, 7> kValueTags = {"float", "integer", "boolean", "string",
                                                        "rgb",   "point",   "vector"};
 constexpr std::array<std::string_view, 5> kTransformOps = {"translate", "rotate", "scale",
@@ -51,13 +54,6 @@ std::string join(const List& list) {
   return s;
 }
 
-std::string_view trim(std::string_view s) {
-  const auto ws = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
-  while (!s.empty() && ws(s.front())) s.remove_prefix(1);
-  while (!s.empty() && ws(s.back())) s.remove_suffix(1);
-  return s;
-}
-
 bool is_identifier_start(char c) {
   return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_';
 }
@@ -69,21 +65,7 @@ bool is_identifier(std::string_view s) {
 }
 
 // ---- Numbers ---------------------------------------------------------------
-// Locale-independent and complete: the whole (trimmed) text must be one number.
-
-enum class NumberStatus { Ok, NotANumber, NotFinite };
-
-NumberStatus parse_double(std::string_view text, double* out) {
-  std::string_view s = trim(text);
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (s.empty()) return NumberStatus::NotANumber;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-  if (end != s.data() + s.size()) return NumberStatus::NotANumber;
-  if (ec == std::errc::result_out_of_range) return NumberStatus::NotFinite;
-  if (ec != std::errc()) return NumberStatus::NotANumber;
-  if (!std::isfinite(*out)) return NumberStatus::NotFinite;
-  return NumberStatus::Ok;
-}
+// parse_double (text.h): the whole (trimmed) text must be one finite number.
 
 // Numbers in a list are separated by commas ("1, 2, 3") or, without commas,
 // by white space ("1 2 3"). Empty fields ("1,,2") are kept so that they fail.

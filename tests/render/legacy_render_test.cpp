@@ -20,9 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-ImageBuffer render_file(const fs::path& file, const scenes::LoadOptions& defines) {
-  const scenes::NodePtr root = scenes::load_scene_file(file, defines);
-  const std::unique_ptr<Scene> scene = build_scene(*root, SceneOptions{});
+ImageBuffer render_root(const scenes::SceneNode& root) {
+  const std::unique_ptr<Scene> scene = build_scene(root, SceneOptions{});
   RenderOptions options;
   options.threads = 2;
   options.progress = false;
@@ -30,14 +29,12 @@ ImageBuffer render_file(const fs::path& file, const scenes::LoadOptions& defines
   return render(*scene, options).image;
 }
 
+ImageBuffer render_file(const fs::path& file, const scenes::LoadOptions& defines) {
+  return render_root(*scenes::load_scene_file(file, defines));
+}
+
 ImageBuffer render_string(const std::string& xml) {
-  const scenes::NodePtr root = scenes::load_scene_string(xml, fs::temp_directory_path());
-  const std::unique_ptr<Scene> scene = build_scene(*root, SceneOptions{});
-  RenderOptions options;
-  options.threads = 2;
-  options.progress = false;
-  options.quiet = true;
-  return render(*scene, options).image;
+  return render_root(*scenes::load_scene_string(xml, fs::temp_directory_path()));
 }
 
 // Bit-identical, and not trivially so: the image has light in it.

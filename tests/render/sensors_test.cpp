@@ -150,6 +150,12 @@ TEST(Perspective, FocalLengthIsThe35mmEquivalentOfTheImageDiagonal) {
     EXPECT_THROW(focal_px(bad), InputError) << bad;
 }
 
+// The test scene through a thin lens of aperture radius A focused at F.
+std::unique_ptr<Scene> thinlens_scene(double A, double F) {
+  return scene_from_xml(scene_xml("thinlens", R"(<float name="aperture_radius" value=")" + num(A) +
+                                                  R"("/><float name="focus_distance" value=")" + num(F) + R"("/>)"));
+}
+
 TEST(ThinLens, ApertureZeroRendersExactlyAsPerspective) {
   const auto persp = scene_from_xml(scene_xml("perspective", ""));
   const auto thin = scene_from_xml(scene_xml("thinlens", R"(<float name="aperture_radius" value="0"/>
@@ -161,9 +167,7 @@ TEST(ThinLens, ApertureZeroRendersExactlyAsPerspective) {
 
 TEST(ThinLens, EveryLensRayMeetsAtItsFocusPlanePoint) {
   const double F = 3.2, A = 0.15;
-  const auto s = scene_from_xml(scene_xml("thinlens", R"(<float name="aperture_radius" value=")" + num(A) +
-                                                           R"("/><float name="focus_distance" value=")" + num(F) +
-                                                           R"("/>)"));
+  const auto s = thinlens_scene(A, F);
   const Sensor& sensor = s->sensor();
   ASSERT_TRUE(sensor.needs_lens_sample());
   const Pinhole cam = pinhole();
@@ -198,9 +202,7 @@ TEST(ThinLens, EveryLensRayMeetsAtItsFocusPlanePoint) {
 // uniform lens, mean squared radius R^2 / 2.
 TEST(ThinLens, CircleOfConfusionFollowsTheThinLensFormula) {
   const double F = 2.0, A = 0.08;
-  const auto s = scene_from_xml(scene_xml("thinlens", R"(<float name="aperture_radius" value=")" + num(A) +
-                                                           R"("/><float name="focus_distance" value=")" + num(F) +
-                                                           R"("/>)"));
+  const auto s = thinlens_scene(A, F);
   const Sensor& sensor = s->sensor();
   const Pinhole cam = pinhole();
   for (const double z : {1.2, 3.5, 7.0}) {

@@ -13,10 +13,6 @@
 
 namespace lfsim::render {
 
-bool has_alpha(PixelFormat f) {
-  return f == PixelFormat::Rgba || f == PixelFormat::LuminanceAlpha || f == PixelFormat::Xyza;
-}
-
 struct CameraSensor::CentreTable {
   // Built on first use under the mutex; `ready` makes later calls a single
   // acquire load (std::call_once sets up thread-local state on every call).

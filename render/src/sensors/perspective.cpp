@@ -88,7 +88,8 @@ std::shared_ptr<ProjectiveSensor> read_projective(const scenes::SceneNode& n, Bu
   // A pinhole is in focus at every depth: Mitsuba's projective cameras take
   // focus_distance all the same.
   if (n.has("focus_distance") && !(n.get_float("focus_distance") > 0))
-    n.fail(*n.find("focus_distance"), "focus_distance must be > 0 m");
+    n.fail(*n.find("focus_distance"),
+           "focus_distance must be > 0 m, got " + std::to_string(n.get_float("focus_distance")));
   if (axis == "smaller") axis = W <= H ? "x" : "y";
   if (axis == "larger") axis = W >= H ? "x" : "y";
   double half_extent;

@@ -31,11 +31,8 @@ void register_sensor_thinlens() {
     if (!(aperture >= 0))
       n.fail(*n.find("aperture_radius"), "aperture_radius must be >= 0 m (0 is a pinhole), got " +
                                               std::to_string(aperture));
-    const double far_z = n.get_float("far_clip", 10000.0);
-    // Without focus_distance the focus is at far_clip, which read_projective checks.
-    const double focus = n.get_float("focus_distance", far_z);
-    if (n.has("focus_distance") && !(focus > 0))
-      n.fail(*n.find("focus_distance"), "focus_distance must be > 0 m, got " + std::to_string(focus));
+    // Without focus_distance the focus is at far_clip; read_projective checks both.
+    const double focus = n.get_float("focus_distance", n.get_float("far_clip", 10000.0));
     return std::static_pointer_cast<Sensor>(read_projective(n, b, aperture, focus));
   });
 }

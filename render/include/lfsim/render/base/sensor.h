@@ -22,7 +22,9 @@ class Filter;
 // luminance of linear sRGB, X, Y, Z the CIE 1931 coordinates of linear sRGB
 // (D65 white).
 enum class PixelFormat { Rgb, Rgba, Luminance, LuminanceAlpha, Xyz, Xyza };
-bool has_alpha(PixelFormat f);
+inline bool has_alpha(PixelFormat f) {
+  return f == PixelFormat::Rgba || f == PixelFormat::LuminanceAlpha || f == PixelFormat::Xyza;
+}
 
 struct FilmSpec {
   int width = 768;

@@ -3,17 +3,17 @@
 namespace lfsim::render {
 namespace {
 
-std::uint32_t reverse_bits(std::uint32_t v) {
+// Bits within each byte, then the bytes (one bswap instruction).
+constexpr std::uint32_t reverse_bits(std::uint32_t v) {
   v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
   v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
   v = ((v >> 4) & 0x0F0F0F0Fu) | ((v & 0x0F0F0F0Fu) << 4);
-  v = ((v >> 8) & 0x00FF00FFu) | ((v & 0x00FF00FFu) << 8);
-  return (v >> 16) | (v << 16);
+  return __builtin_bswap32(v);
 }
 
 // First two Sobol dimensions: van der Corput, and the (0,2)-sequence
 // partner with direction numbers v_{k+1} = v_k ^ (v_k >> 1).
-std::uint32_t sobol_dim1(std::uint32_t i) {
+constexpr std::uint32_t sobol_dim1(std::uint32_t i) {
   std::uint32_t r = 0;
   for (std::uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
     if (i & 1u) r ^= v;
@@ -33,20 +33,19 @@ std::uint32_t laine_karras(std::uint32_t v, std::uint32_t seed) {
   return v;
 }
 
-// Sobol dimension 1 is linear over GF(2) in the index bits: four byte tables.
+// Sobol dimension 1 is linear over GF(2) in the index bits, and so is bit
+// reversal: four byte tables give it already reversed.
 struct Sobol1Tables {
-  std::uint32_t t[4][256];
-  Sobol1Tables() {
+  std::uint32_t t[4][256] = {};
+  constexpr Sobol1Tables() {
     for (int b = 0; b < 4; ++b)
-      for (std::uint32_t i = 0; i < 256; ++i) t[b][i] = sobol_dim1(i << (8 * b));
+      for (std::uint32_t i = 0; i < 256; ++i) t[b][i] = reverse_bits(sobol_dim1(i << (8 * b)));
   }
 };
-const Sobol1Tables& sobol1_tables() {
-  static const Sobol1Tables tables;
-  return tables;
-}
-std::uint32_t sobol1_fast(std::uint32_t i) {
-  const auto& t = sobol1_tables().t;
+constexpr Sobol1Tables kSobol1;  // built at compile time
+// reverse_bits(sobol_dim1(i)).
+inline std::uint32_t sobol1_reversed(std::uint32_t i) {
+  const auto& t = kSobol1.t;
   return t[0][i & 255] ^ t[1][(i >> 8) & 255] ^ t[2][(i >> 16) & 255] ^ t[3][i >> 24];
 }
 
@@ -100,10 +99,25 @@ std::uint64_t mix_hash(std::uint64_t a, std::uint64_t b) {
 }
 
 void Sampler::start(std::uint64_t pixel_index, int sample_index) {
-  pixel_ = pixel_index;
+  if (generation_ == 0 || pixel_index != pixel_) {
+    if (++generation_ == 0) {  // wrapped: no stamp may match a new generation by chance
+      stamp_.fill(0);
+      generation_ = 1;
+    }
+    pixel_ = pixel_index;
+    pixel_hash_ = mix_hash(seed_, pixel_index);
+  }
   sample_ = sample_index;
   dim_ = 0;
-  pixel_hash_ = mix_hash(seed_, pixel_index);
+}
+
+std::uint64_t Sampler::dimension_hash(int dim) {
+  if (dim >= kCachedDims) return mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim));
+  if (stamp_[dim] != generation_) {
+    dim_hash_[dim] = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim));
+    stamp_[dim] = generation_;
+  }
+  return dim_hash_[dim];
 }
 
 std::uint32_t Sampler::shuffled_index(std::uint32_t h) const {
@@ -121,15 +135,15 @@ std::uint32_t Sampler::shuffled_index(std::uint32_t h) const {
 }
 
 Vec2 Sampler::get2d() {
-  const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
+  const std::uint64_t h = dimension_hash(dim_);
   dim_ += 2;
   const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
   return Vec2(scrambled(idx, static_cast<std::uint32_t>(h >> 32)),
-              scrambled(reverse_bits(sobol1_fast(idx)), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu));
+              scrambled(sobol1_reversed(idx), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu));
 }
 
 double Sampler::get1d() {
-  const std::uint64_t h = mix_hash(pixel_hash_, static_cast<std::uint64_t>(dim_));
+  const std::uint64_t h = dimension_hash(dim_);
   dim_ += 1;
   const std::uint32_t idx = shuffled_index(static_cast<std::uint32_t>(h));
   return scrambled(idx, static_cast<std::uint32_t>(h >> 32));

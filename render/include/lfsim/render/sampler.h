@@ -5,6 +5,7 @@
 // threads, tiles, resume or shards.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "lfsim/render/types.h"
@@ -29,6 +30,14 @@ class Sampler {
   int sample_ = 0;
   int dim_ = 0;
   std::uint64_t pixel_hash_ = 0;
+  // Each dimension's hash depends on (seed, pixel, dimension) only, so the
+  // samples of one pixel share it: cached for the first kCachedDims
+  // dimensions, valid where stamp_ equals the pixel's generation.
+  static constexpr int kCachedDims = 64;
+  std::uint32_t generation_ = 0;
+  std::array<std::uint32_t, kCachedDims> stamp_{};
+  std::array<std::uint64_t, kCachedDims> dim_hash_{};
+  std::uint64_t dimension_hash(int dim);
   std::uint32_t shuffled_index(std::uint32_t hash) const;
 };
 

@@ -9,8 +9,10 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 # Bit-identical output across runs needs IEEE arithmetic: no -ffast-math anywhere.
+# -fno-math-errno changes no result (nothing here reads errno after maths; IEEE
+# sqrt is exact): GCC then emits sqrtsd without a fallback call to the library.
 # -Wno-restrict: GCC 12 reports a false positive inside libstdc++ string code.
-add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict -fno-fast-math)
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict -fno-fast-math -fno-math-errno)
 
 option(LFSIM_BUILD_TESTS "Build the test suite" ON)
 option(LFSIM_BUILD_BENCH "Build the benchmarks" ON)

@@ -420,6 +420,35 @@ TEST(FilmCrop, CroppedRenderIsTheWindowOfTheFullRender) {
     <float name="focus_distance" value="4"/>)", "path");
 }
 
+// Alpha is whether the camera ray hit, which the integrator's own first ray
+// already knows: an rgba render traces no ray more than the rgb one and has
+// the same colours.
+TEST(PixelFormat, AlphaCostsNoExtraRay) {
+  for (const std::string integrator : {"direct", "path"}) {
+    RenderOptions opts;
+    opts.threads = 2;
+    opts.progress = false;
+    opts.quiet = true;
+    const auto rgb_scene = scene_from_xml(scene_xml("perspective", "", "", integrator));
+    const auto rgba_scene =
+        scene_from_xml(scene_xml("perspective", "", R"(<string name="pixel_format" value="rgba"/>)", integrator));
+    const RenderResult rgb = render_with(*rgb_scene, *rgb_scene->integrator, opts);
+    const RenderResult rgba = render_with(*rgba_scene, *rgba_scene->integrator, opts);
+    EXPECT_EQ(rgba.rays, rgb.rays) << integrator;
+    ASSERT_EQ(rgba.image.channels.size(), 4u);
+    std::size_t differ = 0, partial = 0;
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        for (int c = 0; c < 3; ++c) differ += rgba.image.at(c, x, y) != rgb.image.at(c, x, y);
+        const double a = rgba.image.at(3, x, y);
+        EXPECT_TRUE(a >= 0 && a <= 1) << a;
+        partial += a > 0 && a < 1;
+      }
+    EXPECT_EQ(differ, 0u) << integrator;
+    EXPECT_GT(partial, 0u) << integrator << ": the plane's edge leaves some pixels partly covered";
+  }
+}
+
 TEST(PixelFormat, LuminanceAndXyzAreFunctionsOfTheRgbRender) {
   const auto render_as = [](const std::string& pf) {
     return render_image(*scene_from_xml(scene_xml("perspective", "", R"(<string name="pixel_format" value=")" + pf + R"("/>)")));

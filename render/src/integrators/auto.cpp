@@ -74,8 +74,8 @@ PilotSums pilot(const Scene& scene, const SamplingIntegrator& direct, const Samp
                                                     : sensor.ray_for_pixel(Vec2(x, y) + off);
         if (!ray) continue;
         Sampler s2 = sampler;
-        const Color a = direct.Li(scene, *ray, sampler, row.rays_direct);
-        const Color b = path.Li(scene, *ray, s2, row.rays_path);
+        const Color a = direct.Li(scene, *ray, sampler, row.rays_direct, nullptr);
+        const Color b = path.Li(scene, *ray, s2, row.rays_path, nullptr);
         const double la = a.isFinite().all() ? luminance(a) : 0.0;
         const double lb = b.isFinite().all() ? luminance(b) : 0.0;
         sd += la, sp += lb, sdd += la * la, spp2 += lb * lb, sdiff2 += (lb - la) * (lb - la);

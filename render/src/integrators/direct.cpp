@@ -29,10 +29,13 @@ class DirectIntegrator final : public SamplingIntegrator {
                          "that direct illumination does not follow; use 'path' or 'auto'");
   }
 
-  Color Li(const Scene& scene, const Ray& ray, Sampler& sampler, std::uint64_t& rays) const override {
+  Color Li(const Scene& scene, const Ray& ray, Sampler& sampler, std::uint64_t& rays,
+           bool* camera_hit) const override {
     SurfaceInteraction si;
     ++rays;
-    if (!scene.intersect(ray, &si)) {
+    const bool hit = scene.intersect(ray, &si);
+    if (camera_hit) *camera_hit = hit;
+    if (!hit) {
       if (scene.environment() && !p_.hide_emitters) return scene.environment()->eval_environment(ray.d);
       return Color::Zero();
     }

@@ -38,8 +38,8 @@ class PathIntegrator final : public SamplingIntegrator {
   std::string name() const override { return "path"; }
   void check_scene(const Scene& scene) const override { require_emitters(scene, "path"); }
 
-  Color Li(const Scene& scene, const Ray& camera_ray, Sampler& sampler,
-           std::uint64_t& rays) const override {
+  Color Li(const Scene& scene, const Ray& camera_ray, Sampler& sampler, std::uint64_t& rays,
+           bool* camera_hit) const override {
     Color L = Color::Zero(), beta = Color::Ones();
     Ray ray = camera_ray;
     bool specular = true;  // the camera "vertex" counts as specular: no MIS
@@ -52,7 +52,9 @@ class PathIntegrator final : public SamplingIntegrator {
       const bool emission_allowed = max_depth < 0 || depth < max_depth;
       SurfaceInteraction si;
       ++rays;
-      if (!scene.intersect(ray, &si)) {
+      const bool hit = scene.intersect(ray, &si);
+      if (depth == 0 && camera_hit) *camera_hit = hit;
+      if (!hit) {
         if (scene.environment() && emission_allowed && !(depth == 0 && p_.hide_emitters)) {
           const double w = specular ? 1.0 : mis_power(prev_pdf, light_pdf_env(scene, ray.d));
           L += beta * scene.environment()->eval_environment(ray.d) * w;

@@ -38,12 +38,9 @@ void SamplingIntegrator::render_tile(const Scene& scene, const Tile& tile, Image
           continue;
         }
         if (have_fp) ray->footprint = &fp;
-        if (alpha) {
-          SurfaceInteraction first;
-          hits += scene.intersect(*ray, &first);
-          ++rays;
-        }
-        const Color L = Li(scene, *ray, sampler, rays);
+        bool hit = false;
+        const Color L = Li(scene, *ray, sampler, rays, alpha ? &hit : nullptr);
+        hits += hit;
         if (!L.isFinite().all()) {
           ++nonfinite;
           continue;

@@ -59,8 +59,10 @@ class SamplingIntegrator : public Integrator {
  public:
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out,
                    RenderStats& stats) const override;
-  virtual Color Li(const Scene& scene, const Ray& ray, Sampler& sampler,
-                   std::uint64_t& rays) const = 0;
+  // *camera_hit (when given) says whether `ray` itself hit a surface: the
+  // film's alpha, without tracing the camera ray a second time.
+  virtual Color Li(const Scene& scene, const Ray& ray, Sampler& sampler, std::uint64_t& rays,
+                   bool* camera_hit) const = 0;
 };
 
 }  // namespace lfsim::render

@@ -422,15 +422,16 @@ class Parser {
     node.params.push_back(std::move(param));
   }
 
-  void add_child(SceneNode& node, NodePtr child) {
+  void add_child(SceneNode& node, NodePtr child, const SourceLocation& where) {
     node.children.push_back(std::move(child));
     node.child_used.push_back(false);
+    node.child_where.push_back(where);
   }
 
   // Adds `object` to `parent`: named (a parameter) or unnamed (a child).
   void attach(const Element& e, SceneNode& parent, NodePtr object) {
     if (!e.present("name")) {
-      add_child(parent, std::move(object));
+      add_child(parent, std::move(object), e.where());
       return;
     }
     if (parent.category == "scene")

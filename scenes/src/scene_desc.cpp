@@ -193,10 +193,23 @@ std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
   return out;
 }
 
+SourceLocation SceneNode::where_of(const SceneNode& object) const {
+  for (std::size_t k = 0; k < children.size(); ++k)
+    if (children[k].get() == &object) return k < child_where.size() ? child_where[k] : object.where;
+  for (const Param& p : params)
+    if (p.kind == ValueKind::Object && p.object.get() == &object) return p.where;
+  return object.where;
+}
+
+bool SceneNode::written_inside(const SceneNode& object) const {
+  const SourceLocation w = where_of(object);
+  return w.file == object.where.file && w.line == object.where.line && w.column == object.where.column;
+}
+
 NodePtr SceneNode::child_of(const std::string& category) const {
   const std::vector<NodePtr> all = children_of(category);
   if (all.size() > 1) {
-    throw InputError(all[1]->where, describe() + " has more than one " + category + " (" +
+    throw InputError(where_of(*all[1]), describe() + " has more than one " + category + " (" +
                                         all[0]->describe() + " and " + all[1]->describe() +
                                         "); expected at most one");
   }
@@ -216,7 +229,7 @@ void SceneNode::check_all_used() const {
   child_used.resize(children.size(), false);
   for (size_t k = 0; k < children.size(); ++k) {
     if (!child_used[k])
-      throw InputError(children[k]->where, "unused " + short_name(*children[k]) + " inside " +
+      throw InputError(where_of(*children[k]), "unused " + short_name(*children[k]) + " inside " +
                                                short_name(*this) + "; " + known);
   }
 }

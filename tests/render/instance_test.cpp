@@ -631,7 +631,8 @@ void expect_refused(const std::string& body, int line, const std::string& needle
 
 TEST(Instance, RefusesWhatMitsubaRefusesAndMarkers) {
   expect_refused("<shape type=\"instance\"><ref id=\"nothing\"/></shape>", 6, "unknown id 'nothing'");
-  expect_refused("<shape type=\"instance\">\n<ref id=\"ball\"/></shape>", 6, "shapegroup");
+  // A referenced child is named at its <ref> (line 7), not at the instance.
+  expect_refused("<shape type=\"instance\">\n<ref id=\"ball\"/></shape>", 7, "shapegroup");
   expect_refused("<shape type=\"instance\"/>", 6, "without a shapegroup");
   expect_refused("<shape type=\"instance\"><shape type=\"shapegroup\"><shape type=\"cube\"/></shape>\n"
                  "<bsdf type=\"diffuse\"/></shape>",
@@ -645,6 +646,9 @@ TEST(Instance, RefusesWhatMitsubaRefusesAndMarkers) {
   expect_refused("<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/></shape>\n<shape type=\"shapegroup\" id=\"h\">"
                  "<ref id=\"g\"/></shape>",
                  7, "nested shapegroups");
+  expect_refused("<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/></shape>\n<shape type=\"shapegroup\" id=\"h\">\n"
+                 "<ref id=\"g\"/></shape>",
+                 8, "it refers to shape 'shapegroup'");
   expect_refused("<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/></shape>\n<shape type=\"shapegroup\" id=\"h\">\n"
                  "<shape type=\"instance\"><ref id=\"g\"/></shape></shape>",
                  8, "nested instancing");

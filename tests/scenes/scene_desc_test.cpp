@@ -220,6 +220,61 @@ TEST(SceneNodeUsage, ChildrenOfMarksOnlyThatCategory) {
   EXPECT_EQ(scene->children[1]->children[0], scene->children[2]->children[0]);
 }
 
+// Where a child appears: a <ref> is named at the ref, not at the referenced
+// object's definition; an object written inline at its own line.
+TEST(SceneNodeUsage, ReferencedChildrenAreNamedAtTheirRef) {
+  const NodePtr scene = load_scene_string(R"(<scene version="3.0.0">
+  <bsdf type="diffuse" id="w"/>
+  <bsdf type="conductor" id="m"/>
+  <shape type="sphere">
+    <ref id="w"/>
+    <bsdf type="plastic"/>
+    <ref name="coat" id="m"/>
+  </shape>
+</scene>)",
+                                          fs::temp_directory_path());
+  const NodePtr s = scene->children.at(2);
+  ASSERT_EQ(s->children.size(), 2u);
+  const SceneNode& w = *s->children[0];
+  const SceneNode& plastic = *s->children[1];
+  const SceneNode& m = *s->find("coat")->object;
+  EXPECT_EQ(w.where.line, 2);  // the definition
+  EXPECT_EQ(s->where_of(w).line, 5);
+  EXPECT_FALSE(s->written_inside(w));
+  EXPECT_EQ(s->where_of(plastic).line, 6);
+  EXPECT_TRUE(s->written_inside(plastic));
+  EXPECT_EQ(m.where.line, 3);
+  EXPECT_EQ(s->where_of(m).line, 7);
+  EXPECT_FALSE(s->written_inside(m));
+  // Not held by the node at all: its own definition.
+  EXPECT_EQ(scene->children[0]->where_of(plastic).line, 6);
+  // The errors that name a child use that place.
+  const InputError two = expect_input_error([&] { s->child_of("bsdf"); });
+  EXPECT_EQ(two.where().line, 6);
+  const NodePtr t = load_scene_string(R"(<scene version="3.0.0">
+  <bsdf type="diffuse" id="w"/>
+  <shape type="sphere">
+    <bsdf type="plastic"/>
+    <ref name="second" id="w"/>
+  </shape>
+</scene>)",
+                                      fs::temp_directory_path())
+                        ->children.at(1);
+  const InputError named = expect_input_error([&] { t->child_of("bsdf"); });
+  EXPECT_EQ(named.where().line, 5);  // the named ref, not the definition on line 2
+  const NodePtr u = load_scene_string(R"(<scene version="3.0.0">
+  <emitter type="area" id="glow"/>
+  <shape type="sphere">
+    <ref id="glow"/>
+  </shape>
+</scene>)",
+                                      fs::temp_directory_path())
+                        ->children.at(1);
+  const InputError unused = expect_input_error([&] { u->check_all_used(); });
+  EXPECT_EQ(unused.where().line, 4);
+  EXPECT_TRUE(contains(unused.detail(), "unused emitter 'area' inside shape 'sphere'")) << unused.what();
+}
+
 TEST(ValueKindNames, AllKinds) {
   EXPECT_STREQ(to_string(ValueKind::Float), "float");
   EXPECT_STREQ(to_string(ValueKind::Integer), "integer");

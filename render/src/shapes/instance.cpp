@@ -90,17 +90,13 @@ void register_shape_instance() {
                                     group_node->describe() + "); an instance places exactly one");
       group_node = obj;
     };
-    // Children written inline carry their own line; referenced ones the line
-    // of their definition, so the instance's line is named for those.
-    const auto nested_here = [&n](const scenes::SceneNode& c) {
-      return c.where.file == n.where.file &&
-             (c.where.line > n.where.line || (c.where.line == n.where.line && c.where.column > n.where.column));
-    };
+    // Errors name the child where the instance holds it: its <ref>, or its
+    // own line when written inline.
     n.children_of("shape");  // every child is looked at below (and refused unless a group)
     for (std::size_t k = 0; k < n.children.size(); ++k) {
       n.child_used[k] = true;
       const auto& c = n.children[k];
-      take(c, nested_here(*c) ? c->where : n.where);
+      take(c, n.where_of(*c));
     }
     for (const auto& p : n.params)
       if (p.kind == scenes::ValueKind::Object) take(n.find(p.name)->object, p.where);

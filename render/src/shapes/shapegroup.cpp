@@ -67,20 +67,15 @@ void register_shape_shapegroup() {
         c->fail("a " + c->category + " directly inside shapegroup '" + group_name +
                 "'; a shapegroup holds only shapes (each with its own bsdf)");
     }
-    // A <ref> names an object defined earlier (or in another file); one
-    // written inside the group comes after the group's own line.
-    const auto nested_here = [&n](const scenes::SceneNode& c) {
-      return c.where.file != n.where.file || c.where.line > n.where.line ||
-             (c.where.line == n.where.line && c.where.column > n.where.column);
-    };
     std::vector<std::shared_ptr<Shape>> members;
     for (const auto& c : n.children_of("shape")) {
       if (c->type == "instance" || c->type == "shapegroup") {
         const std::string what = c->type == "instance"
                                      ? "nested instancing is not supported (as in Mitsuba 3): a shapegroup cannot hold an instance"
                                      : "nested shapegroups are not supported (as in Mitsuba 3)";
-        if (nested_here(*c)) c->fail(what + "; expected plain shapes inside shapegroup '" + group_name + "'");
-        n.fail(what + "; it refers to " + c->describe() + ", expected plain shapes");
+        if (n.written_inside(*c)) c->fail(what + "; expected plain shapes inside shapegroup '" + group_name + "'");
+        throw InputError(n.where_of(*c), "shapegroup '" + group_name + "': " + what + "; it refers to " +
+                                             c->describe() + ", expected plain shapes");
       }
       if (c->type == "apriltag")
         c->fail("an apriltag marker inside shapegroup '" + group_name +

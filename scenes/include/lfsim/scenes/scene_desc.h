@@ -50,10 +50,19 @@ struct SceneNode {
   std::vector<Param> params;       // named values and named objects, document order
   std::vector<NodePtr> children;   // unnamed nested or referenced objects, document order
   mutable std::vector<bool> child_used;  // parallel to children
+  // Parallel to children: where each appears in this node, which for a
+  // <ref> is the ref itself, not the referenced object's definition.
+  std::vector<SourceLocation> child_where;
   mutable std::vector<std::string> queried;  // every name a plugin asked for
 
   // "shape 'rectangle' (scene.xml:12)"
   std::string describe() const;
+  // Where `object` appears in this node: its <ref> (or its definition, when
+  // written inline) as a child or a named parameter; its definition when it
+  // is neither.
+  SourceLocation where_of(const SceneNode& object) const;
+  // Whether `object` is written inside this node rather than referenced.
+  bool written_inside(const SceneNode& object) const;
 
   // ---- Accessors used by plugin Create() functions -------------------------
   // Each marks the parameter used and records the name as known. A parameter

@@ -229,7 +229,7 @@ void SceneNode::check_all_used() const {
   child_used.resize(children.size(), false);
   for (size_t k = 0; k < children.size(); ++k) {
     if (!child_used[k])
-      throw InputError(where_of(*children[k]), "unused " + short_name(*children[k]) + " inside " +
+      throw InputError(k < child_where.size() ? child_where[k] : children[k]->where, "unused " + short_name(*children[k]) + " inside " +
                                                short_name(*this) + "; " + known);
   }
 }

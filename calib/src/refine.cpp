@@ -123,18 +123,18 @@ struct Profile {
   std::vector<double> v;
 };
 
-// Least-squares line a + b t through (t, y) where use[i] (a Vec3 with the
-// quadratic term 0); falls back to a constant when the points do not
-// determine it. A line follows the illumination across a tag; a constant
-// averages more noise (measured: 15 % less edge noise on uniformly lit
-// synthetic tags) but tilts the sides under uneven light.
-Vec3 fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Vec3 rhs = Vec3::Zero();
+// Least-squares line a + b (t - 1/2) through (t, y) where use[i]; falls
+// back to a constant when the points do not determine it. A line follows the
+// illumination across a tag; a constant averages more noise (measured: 15 %
+// less edge noise on uniformly lit synthetic tags) but tilts the sides under
+// uneven light.
+Vec2 fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Vec2 rhs = Vec2::Zero();
   std::size_t n = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!use[i]) continue;
-    const Vec3 phi(1.0, t[i] - 0.5, (t[i] - 0.5) * (t[i] - 0.5));
+    const Vec2 phi(1.0, t[i] - 0.5);
     A += phi * phi.transpose();
     rhs += phi * y[i];
     ++n;
@@ -145,13 +145,13 @@ Vec3 fit_level(const std::vector<double>& t, const std::vector<double>& y, const
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
     if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-9)) continue;
     const Eigen::VectorXd x = ldlt.solve(rhs.head(order));
-    Vec3 out = Vec3::Zero();
+    Vec2 out = Vec2::Zero();
     out.head(order) = x;
     if (out.allFinite()) return out;
   }
-  return Vec3::Zero();
+  return Vec2::Zero();
 }
-double eval_level(const Vec3& q, double t) { return q[0] + (t - 0.5) * (q[1] + (t - 0.5) * q[2]); }
+double eval_level(const Vec2& q, double t) { return q[0] + (t - 0.5) * q[1]; }
 
 // The white level around the tag as a plane in pixels, L(x) = level + grad.(x - origin),
 // fitted to the bright ends of all four sides' profiles. Its gradient across
@@ -296,7 +296,7 @@ class SideRefiner {
     // Profiles whose ends are off the levels (an occluder, a neighbouring
     // cell inside the window) are left out of the fit and of the edge.
     std::vector<bool> use(ts.size(), true);
-    Vec3 dark_fit = Vec3::Zero(), bright_fit = Vec3::Zero();
+    Vec2 dark_fit = Vec2::Zero(), bright_fit = Vec2::Zero();
     dark_fit[0] = median(darks);
     bright_fit[0] = median(brights);
     for (int pass = 0; pass < 2; ++pass) {

@@ -56,6 +56,7 @@ struct RenderArgs {
   std::vector<std::string> defines;
   std::string integrator;
   int spp = 0;
+  long long seed = -1;
   int threads = 0;
   bool quiet = false;
 };
@@ -66,6 +67,7 @@ int run_render(const RenderArgs& a) {
   so.load.defines = parse_defines(a.defines);
   so.integrator_override = a.integrator;
   so.spp_override = a.spp;
+  so.seed_override = a.seed;
   auto scene = render::load_scene(a.scene, so);
   const std::string ext = fs::path(a.output).extension().string();
   if ((ext == ".png" || ext == ".PNG") && scene->integrator->channels().size() != 3)
@@ -270,6 +272,8 @@ int main(int argc, char** argv) {
       ->allow_extra_args(false);
   render_cmd->add_option("--integrator", ra.integrator, "override the scene's integrator (auto, path, direct, aov)");
   render_cmd->add_option("--spp", ra.spp, "override the samples per pixel")->check(CLI::Range(1, 1 << 16));
+  render_cmd->add_option("--seed", ra.seed, "override the sampler's seed: renders with different seeds are independent")
+      ->check(CLI::Range(0LL, (1LL << 62)));
   render_cmd->add_option("-t,--threads", ra.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
   render_cmd->add_flag("-q,--quiet", ra.quiet, "no progress or summary");
   render_cmd->add_flag("--list-plugins", list, "list the scene plugins with their parameters");

@@ -236,6 +236,7 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
     throw InputError(root.where, "the scene has no shapes and no environment: nothing to render");
   scene->set_sensor(builder.create<Sensor>(sensor_node));
   if (options.spp_override > 0) scene->sensor().sampler.sample_count = options.spp_override;
+  if (options.seed_override >= 0) scene->sensor().sampler.seed = static_cast<std::uint64_t>(options.seed_override);
   std::string integrator = options.integrator_override;
   if (integrator.empty() && integrator_node) {
     scene->integrator = builder.create<Integrator>(integrator_node);

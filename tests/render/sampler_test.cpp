@@ -114,3 +114,29 @@ TEST(Sampler, SamplesDependOnlyOnSeedPixelSampleAndDimension) {
   c.start(1000, 3);
   EXPECT_NE(a0, c.get2d());
 }
+
+// One sampler serving many samples and pixels (as a tile does, with its
+// per-pixel cache of dimension hashes) draws what a fresh sampler started at
+// each (pixel, sample) draws, also past the cached dimensions.
+TEST(Sampler, ReusedSamplerDrawsWhatAFreshOneDraws) {
+  constexpr int kSpp = 8, kDims = 90;
+  Sampler reused(7, kSpp);
+  const std::uint64_t pixels[] = {5, 5, 6, 5, 123456789, 6};
+  for (const std::uint64_t pixel : pixels) {
+    for (int s = 0; s < kSpp; ++s) {
+      Sampler fresh(7, kSpp);
+      reused.start(pixel, s);
+      fresh.start(pixel, s);
+      // A varying mix of 1-D and 2-D draws, as paths of different lengths make.
+      for (int d = 0; d < kDims;) {
+        if ((d + s + static_cast<int>(pixel)) % 3 == 0) {
+          ASSERT_EQ(reused.get1d(), fresh.get1d()) << "pixel " << pixel << " sample " << s << " dim " << d;
+          d += 1;
+        } else {
+          ASSERT_EQ(reused.get2d(), fresh.get2d()) << "pixel " << pixel << " sample " << s << " dim " << d;
+          d += 2;
+        }
+      }
+    }
+  }
+}

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -80,6 +81,33 @@ TEST(SpecularEdgeCases, DefineBeforeTheSceneArgumentParses) {
   fs::remove(out);
   EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 -D spp=1 cornellbox -o " + out.string()), 0);
   EXPECT_TRUE(fs::exists(out));
+}
+
+// --seed gives independent renders: another seed another image, the file's
+// seed (0 for cornellbox) the same image as no --seed, and a negative seed
+// is refused.
+TEST(SpecularEdgeCases, SeedOptionSelectsIndependentRenders) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "seed_option";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto render = [&](const std::string& extra, const std::string& name) {
+    const fs::path out = dir / name;
+    EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 -D spp=2 cornellbox " + extra + " -o " +
+                  out.string()),
+              0);
+    std::ifstream in(out, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const std::string plain = render("", "plain.exr"), zero = render("--seed 0", "zero.exr"),
+                    one = render("--seed 1", "one.exr"), one_again = render("--seed 1", "one_again.exr");
+  ASSERT_FALSE(plain.empty());
+  EXPECT_EQ(plain, zero);
+  EXPECT_EQ(one, one_again);
+  EXPECT_NE(plain, one);
+  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 cornellbox --seed -1 -o " + (dir / "bad.exr").string() +
+                " 2>/dev/null"),
+            2);
+  EXPECT_FALSE(fs::exists(dir / "bad.exr"));
 }
 
 TEST(SpecularEdgeCases, OutputThatIsAFolderIsRejectedAndLeavesNothingBehind) {

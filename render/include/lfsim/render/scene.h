@@ -113,6 +113,7 @@ struct SceneOptions {
   scenes::LoadOptions load;
   std::string integrator_override;  // empty = the file's
   int spp_override = 0;             // 0 = the file's
+  long long seed_override = -1;     // the sampler's seed; -1 = the file's
 };
 
 // Loads a scene file (or built-in name) and instantiates every plugin.

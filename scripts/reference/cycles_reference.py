@@ -44,6 +44,8 @@ Usage:
   # timing only (one render, no outputs kept; Blender prints the render time):
   blender -b --factory-startup -P scripts/reference/cycles_reference.py -- \
       --scene scenes/data/cornellbox.xml --allow-gaussian --spp 64 --threads 2 --time-only
+  # lfsim against Cycles, at equal samples and at equal noise:
+  scripts/reference/speed_vs_cycles.sh --spp 64 --runs 3
 """
 
 import argparse

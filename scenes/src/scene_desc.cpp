@@ -171,14 +171,14 @@ std::string SceneNode::get_filename(const std::string& name) const {
   return p->s;
 }
 
-std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
+std::vector<std::pair<NodePtr, SourceLocation>> SceneNode::entries_of(const std::string& category) const {
   note_query(*this, "<" + category + ">");
   child_used.resize(children.size(), false);
-  std::vector<NodePtr> out;
+  std::vector<std::pair<NodePtr, SourceLocation>> out;
   for (size_t k = 0; k < children.size(); ++k) {
     if (children[k]->category == category) {
       child_used[k] = true;
-      out.push_back(children[k]);
+      out.emplace_back(children[k], k < child_where.size() ? child_where[k] : children[k]->where);
     }
   }
   // Mitsuba finds nested BSDFs, emitters, films, samplers and filters by
@@ -188,8 +188,14 @@ std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
     for (const Param& p : params)
       if (p.kind == ValueKind::Object && p.object && p.object->category == category) {
         p.used = true;
-        out.push_back(p.object);
+        out.emplace_back(p.object, p.where);
       }
+  return out;
+}
+
+std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
+  std::vector<NodePtr> out;
+  for (auto& [node, where] : entries_of(category)) out.push_back(std::move(node));
   return out;
 }
 
@@ -202,18 +208,17 @@ SourceLocation SceneNode::where_of(const SceneNode& object) const {
 }
 
 bool SceneNode::written_inside(const SceneNode& object) const {
-  const SourceLocation w = where_of(object);
-  return w.file == object.where.file && w.line == object.where.line && w.column == object.where.column;
+  return where_of(object) == object.where;
 }
 
 NodePtr SceneNode::child_of(const std::string& category) const {
-  const std::vector<NodePtr> all = children_of(category);
+  const auto all = entries_of(category);
   if (all.size() > 1) {
-    throw InputError(where_of(*all[1]), describe() + " has more than one " + category + " (" +
-                                        all[0]->describe() + " and " + all[1]->describe() +
+    throw InputError(all[1].second, describe() + " has more than one " + category + " (" +
+                                        all[0].first->describe() + " and " + all[1].first->describe() +
                                         "); expected at most one");
   }
-  return all.empty() ? nullptr : all[0];
+  return all.empty() ? nullptr : all[0].first;
 }
 
 void SceneNode::check_all_used() const {

@@ -656,6 +656,17 @@ TEST(Instance, RefusesWhatMitsubaRefusesAndMarkers) {
                  "<float name=\"size\" value=\"0.1\"/></shape></shape>",
                  7, "apriltag");
   expect_refused("<shape type=\"shapegroup\" id=\"g\"/>", 6, "without shapes");
+  // References are named at the <ref>: the second of two, a bsdf, an
+  // emitting shape.
+  expect_refused("<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/></shape>\n<shape type=\"instance\">\n"
+                 "<ref id=\"g\"/>\n<ref id=\"g\"/></shape>",
+                 9, "a second shapegroup");
+  expect_refused("<bsdf type=\"diffuse\" id=\"white\"/>\n<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/>\n"
+                 "<ref id=\"white\"/></shape>",
+                 8, "a bsdf directly inside shapegroup 'g'");
+  expect_refused("<shape type=\"rectangle\" id=\"lamp\"><emitter type=\"area\"><rgb name=\"radiance\" value=\"1\"/>"
+                 "</emitter></shape>\n<shape type=\"shapegroup\" id=\"g\">\n<ref id=\"lamp\"/></shape>",
+                 8, "it refers to shape 'rectangle' id='lamp'");
   expect_refused("<shape type=\"shapegroup\" id=\"g\"><shape type=\"cube\"/></shape>\n<shape type=\"instance\"><ref id=\"g\"/>"
                  "\n<transform name=\"to_world\"><scale x=\"1\" y=\"0\" z=\"1\"/></transform></shape>",
                  8, "invertible");

@@ -510,6 +510,24 @@ TEST(PhysicsIntegratorChoice, AutoPicksPathForSpecularOrIndirectLightElseDirect)
   }
 }
 
+// auto's pilot has its own seed: renders that differ only in the sampler's
+// seed (independent renders for a variance estimate) get the same choice
+// from the same estimates.
+TEST(PhysicsIntegratorChoice, ChoiceDoesNotDependOnTheRenderSeed) {
+  // The Cornell box at 4 spp: the pilot weighs direct against path (its
+  // estimates are in the reason).
+  SceneOptions so;
+  so.load.defines = {{"res", "64"}, {"spp", "4"}};
+  so.integrator_override = "auto";
+  auto scene = load_scene("cornellbox", so);
+  const IntegratorChoice a = choose_integrator(*scene);
+  ASSERT_NE(a.reason.find("pilot"), std::string::npos) << a.reason;
+  scene->sensor().sampler.seed = 987654321;
+  const IntegratorChoice b = choose_integrator(*scene);
+  EXPECT_EQ(a.integrator->name(), b.integrator->name());
+  EXPECT_EQ(a.reason, b.reason) << "the pilot's estimates (printed in the reason) must not move with the seed";
+}
+
 // ---------------------------------------------------------------------------
 // 7. A perfect mirror reflecting a uniform emitter: radiance is conserved
 // along the delta path, so every pixel equals the emitter's radiance. No

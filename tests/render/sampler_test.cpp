@@ -121,7 +121,7 @@ TEST(Sampler, SamplesDependOnlyOnSeedPixelSampleAndDimension) {
 TEST(Sampler, ReusedSamplerDrawsWhatAFreshOneDraws) {
   constexpr int kSpp = 8, kDims = 90;
   Sampler reused(7, kSpp);
-  const std::uint64_t pixels[] = {5, 5, 6, 5, 123456789, 6};
+  const std::uint64_t pixels[] = {0, 5, 5, 0, 6, 5, 123456789, 6};
   for (const std::uint64_t pixel : pixels) {
     for (int s = 0; s < kSpp; ++s) {
       Sampler fresh(7, kSpp);
@@ -138,5 +138,38 @@ TEST(Sampler, ReusedSamplerDrawsWhatAFreshOneDraws) {
         }
       }
     }
+  }
+}
+
+// Values pinned from the sampler as it was before its tables, byte reversal
+// and per-pixel cache were rewritten for speed (the rewrite must not change
+// a single image): draws 0-1 (2-D), 2 (1-D), 3-4 (2-D) and 70 (1-D) of
+// (seed, pixel, sample) for power-of-two and other sample counts.
+TEST(Sampler, DrawsMatchPinnedValues) {
+  struct Pinned {
+    std::uint64_t seed, pixel;
+    int spp, sample;
+    double a0, a1, b, c0, c1, e;
+  };
+  const Pinned pinned[] = {
+      {0u, 0u, 64, 0, 0x1.67ec28c6p-1, 0x1.af1230dap-1, 0x1.95b70c76p-1, 0x1.9150ad3p-2, 0x1.d9173ddep-1, 0x1.79615cp-7},
+      {0u, 0u, 64, 63, 0x1.52dead7p-2, 0x1.12ba43ecp-1, 0x1.2b1a7c98p-2, 0x1.0e329ecp-5, 0x1.cc0a3d64p-2, 0x1.3cad1968p-2},
+      {7u, 359999u, 16, 5, 0x1.60a4de2cp-1, 0x1.486a2888p-2, 0x1.9ff9813p-2, 0x1.fb91fbcp-5, 0x1.e4c72c7ap-1, 0x1.acc264c4p-1},
+      {12345u, 42u, 12, 7, 0x1.de221eep-5, 0x1.c3a0c064p-2, 0x1.fa626ebp-1, 0x1.4c9d402cp-2, 0x1.931303bp-4, 0x1.0ec184bp-1},
+  };
+  for (const Pinned& p : pinned) {
+    Sampler s(p.seed, p.spp);
+    s.start(p.pixel, p.sample);
+    const Vec2 a = s.get2d();
+    const double b = s.get1d();
+    const Vec2 c = s.get2d();
+    for (int d = 5; d < 70; ++d) s.get1d();
+    const double e = s.get1d();
+    EXPECT_EQ(a.x(), p.a0);
+    EXPECT_EQ(a.y(), p.a1);
+    EXPECT_EQ(b, p.b);
+    EXPECT_EQ(c.x(), p.c0);
+    EXPECT_EQ(c.y(), p.c1);
+    EXPECT_EQ(e, p.e) << "seed " << p.seed << " pixel " << p.pixel;
   }
 }

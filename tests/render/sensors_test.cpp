@@ -424,6 +424,7 @@ TEST(FilmCrop, CroppedRenderIsTheWindowOfTheFullRender) {
 // already knows: an rgba render traces no ray more than the rgb one and has
 // the same colours.
 TEST(PixelFormat, AlphaCostsNoExtraRay) {
+  std::vector<ImageBuffer> alphas;
   for (const std::string integrator : {"direct", "path"}) {
     RenderOptions opts;
     opts.threads = 2;
@@ -446,7 +447,14 @@ TEST(PixelFormat, AlphaCostsNoExtraRay) {
       }
     EXPECT_EQ(differ, 0u) << integrator;
     EXPECT_GT(partial, 0u) << integrator << ": the plane's edge leaves some pixels partly covered";
+    alphas.push_back(rgba.image);
   }
+  // Both integrators draw the same camera rays: alpha from any later bounce
+  // than the camera ray's would tell them apart.
+  std::size_t alpha_differ = 0;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) alpha_differ += alphas[0].at(3, x, y) != alphas[1].at(3, x, y);
+  EXPECT_EQ(alpha_differ, 0u);
 }
 
 TEST(PixelFormat, LuminanceAndXyzAreFunctionsOfTheRgbRender) {

@@ -262,6 +262,18 @@ TEST(SceneNodeUsage, ReferencedChildrenAreNamedAtTheirRef) {
                         ->children.at(1);
   const InputError named = expect_input_error([&] { t->child_of("bsdf"); });
   EXPECT_EQ(named.where().line, 5);  // the named ref, not the definition on line 2
+  // One object referenced twice: the second reference is the one too many.
+  const NodePtr twice = load_scene_string(R"(<scene version="3.0.0">
+  <bsdf type="diffuse" id="w"/>
+  <shape type="sphere">
+    <ref id="w"/>
+    <ref id="w"/>
+  </shape>
+</scene>)",
+                                          fs::temp_directory_path())
+                            ->children.at(1);
+  const InputError dup = expect_input_error([&] { twice->child_of("bsdf"); });
+  EXPECT_EQ(dup.where().line, 5);
   const NodePtr u = load_scene_string(R"(<scene version="3.0.0">
   <emitter type="area" id="glow"/>
   <shape type="sphere">

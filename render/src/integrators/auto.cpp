@@ -60,7 +60,10 @@ PilotSums pilot(const Scene& scene, const SamplingIntegrator& direct, const Samp
   const int gx = kPilotW, gy = kPilotH, spp = kPilotSpp;
   std::vector<PilotSums> rows(gy);
   tbb::parallel_for(0, gy, [&](int j) {
-    Sampler sampler(sensor.sampler.seed ^ 0x9170u, spp);
+    // The pilot's own seed, not the render's: auto's choice depends on the
+    // scene and its sample count only, so renders that differ only in their
+    // seed (independent renders for a variance estimate) use one integrator.
+    Sampler sampler(0x9170u, spp);
     PilotSums& row = rows[j];
     const int y = y0 + std::min(H - 1, static_cast<int>((j + 0.5) * H / gy));
     for (int i = 0; i < gx; ++i) {

@@ -178,7 +178,7 @@ std::vector<std::pair<NodePtr, SourceLocation>> SceneNode::entries_of(const std:
   for (size_t k = 0; k < children.size(); ++k) {
     if (children[k]->category == category) {
       child_used[k] = true;
-      out.emplace_back(children[k], k < child_where.size() ? child_where[k] : children[k]->where);
+      out.emplace_back(children[k], child_location(k));
     }
   }
   // Mitsuba finds nested BSDFs, emitters, films, samplers and filters by
@@ -199,16 +199,8 @@ std::vector<NodePtr> SceneNode::children_of(const std::string& category) const {
   return out;
 }
 
-SourceLocation SceneNode::where_of(const SceneNode& object) const {
-  for (std::size_t k = 0; k < children.size(); ++k)
-    if (children[k].get() == &object) return k < child_where.size() ? child_where[k] : object.where;
-  for (const Param& p : params)
-    if (p.kind == ValueKind::Object && p.object.get() == &object) return p.where;
-  return object.where;
-}
-
-bool SceneNode::written_inside(const SceneNode& object) const {
-  return where_of(object) == object.where;
+SourceLocation SceneNode::child_location(std::size_t k) const {
+  return k < child_where.size() ? child_where[k] : children.at(k)->where;
 }
 
 NodePtr SceneNode::child_of(const std::string& category) const {
@@ -234,7 +226,7 @@ void SceneNode::check_all_used() const {
   child_used.resize(children.size(), false);
   for (size_t k = 0; k < children.size(); ++k) {
     if (!child_used[k])
-      throw InputError(k < child_where.size() ? child_where[k] : children[k]->where, "unused " + short_name(*children[k]) + " inside " +
+      throw InputError(child_location(k), "unused " + short_name(*children[k]) + " inside " +
                                                short_name(*this) + "; " + known);
   }
 }

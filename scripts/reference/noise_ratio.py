@@ -10,19 +10,11 @@ time x variance compares the renderers at equal noise.
 Runs under Blender's Python (it reads OpenEXR and has numpy):
   blender -b --factory-startup -P scripts/reference/noise_ratio.py -- A1.exr A2.exr B1.exr B2.exr
 """
+import os
 import sys
 
-import bpy
-import numpy as np
-
-
-def load_rgb(path):
-    img = bpy.data.images.load(path, check_existing=False)
-    w, h = img.size
-    px = np.empty(w * h * 4, dtype=np.float32)
-    img.pixels.foreach_get(px)
-    bpy.data.images.remove(img)
-    return px.reshape(h, w, 4)[:, :, :3].astype(np.float64)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cycles_reference import load_rgb  # noqa: E402  (the same EXR reader as the references)
 
 
 def main():

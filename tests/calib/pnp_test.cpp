@@ -10,6 +10,8 @@
 #include "lfsim/calib/pnp.h"
 #include "lfsim/core/apriltag.h"
 
+#include "lookat_frame.h"
+
 namespace lfsim::calib {
 namespace {
 
@@ -25,16 +27,8 @@ CameraModel test_camera() {
 }
 
 // OpenCV camera at `origin` looking at `target`, image rows along world +y (y down).
-Rigid3 look_at_cv(const Vec3& origin, const Vec3& target, const Vec3& down = Vec3::UnitY()) {
-  const Vec3 z = (target - origin).normalized();
-  const Vec3 x = down.cross(z).normalized();
-  const Vec3 y = z.cross(x);
-  Rigid3 T = Rigid3::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = origin;
-  return T;
+Rigid3 look_at_cv(const Vec3& origin, const Vec3& target) {
+  return test::lookat_frame(origin, target, Vec3::UnitY());
 }
 
 // Tag whose z axis (into the surface) is `into`, rotated by `spin` in its plane.

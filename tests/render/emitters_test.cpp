@@ -22,6 +22,8 @@
 #include "lfsim/render/scene.h"
 #include "lfsim/scenes/loader.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
@@ -38,11 +40,7 @@ RenderOptions quiet() {
   return o;
 }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 
 std::string matrix_xml(const Mat4& m) {
   std::string s = "<matrix value=\"";

@@ -27,6 +27,8 @@
 #include "lfsim/scenes/loader.h"
 #include "lookat_frame.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
@@ -34,11 +36,7 @@ namespace {
 // Helpers
 // ---------------------------------------------------------------------------
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 std::string vec(const Vec3& v) { return num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()); }
 
 std::unique_ptr<Scene> scene_from_xml(const std::string& xml) {

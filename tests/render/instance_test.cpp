@@ -39,6 +39,8 @@
 #include "lfsim/scenes/loader.h"
 #include "scratch_dir.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
@@ -50,11 +52,7 @@ namespace fs = std::filesystem;
 
 using test::ScratchDir;
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 
 // A to_world as a <matrix>, so that both scenes of a comparison read the
 // same numbers.

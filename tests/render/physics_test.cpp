@@ -30,6 +30,8 @@
 #include "lfsim/render/scene.h"
 #include "lfsim/scenes/loader.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
@@ -51,11 +53,7 @@ RenderOptions options(int threads = 0, int tile_size = 32) {
   return o;
 }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 
 std::string short_num(double v) {
   char buf[32];

@@ -111,6 +111,16 @@ void report(const BlockComparison& r, const std::string& name) {
     std::printf("[reference] %s: wrote %s\n", name.c_str(), p.string().c_str());
 }
 
+// lfsim's render of a reference scene against its stored Cycles reference:
+// both the chi-square and the largest-|z| test must pass.
+void expect_matches_cycles(const std::string& scene_name, int spp_per_part) {
+  const LfsimRender& l = render_lfsim(scene_name, spp_per_part);
+  const BlockComparison r = compare_blocks(l.image, cycles_reference(scene_name), kBlock, kAlpha);
+  report(r, scene_name);
+  EXPECT_TRUE(r.chi2_ok()) << scene_name << ": " << r.summary();
+  EXPECT_TRUE(r.max_ok()) << scene_name << ": " << r.summary();
+}
+
 // --- the statistics themselves, against tabulated values -------------------
 
 TEST(ReferenceImageStatistics, QuantilesMatchTables) {
@@ -165,23 +175,11 @@ TEST(ReferenceImageStatistics, AcceptsSameMeanRejectsOffset) {
 // The built-in Cornell box (scenes/data/cornellbox.xml) at 128 x 128 with a
 // box filter: diffuse walls and boxes, one area light, all of its light
 // transport (the indirect part is 22 % of the image).
-TEST(ReferenceImage, CornellBoxMatchesCycles) {
-  const LfsimRender& l = render_lfsim("cbox", kCboxSpp);
-  const BlockComparison r = compare_blocks(l.image, cycles_reference("cbox"), kBlock, kAlpha);
-  report(r, "cbox");
-  EXPECT_TRUE(r.chi2_ok()) << r.summary();
-  EXPECT_TRUE(r.max_ok()) << r.summary();
-}
+TEST(ReferenceImage, CornellBoxMatchesCycles) { expect_matches_cycles("cbox", kCboxSpp); }
 
 // The same room with a smooth glass sphere (IOR 1.5) and a mirror sphere:
 // specular chains, reflected and refracted views of the light, caustics.
-TEST(ReferenceImage, GlassAndMirrorSpheresMatchCycles) {
-  const LfsimRender& l = render_lfsim("cbox_spheres", kSpheresSpp);
-  const BlockComparison r = compare_blocks(l.image, cycles_reference("cbox_spheres"), kBlock, kAlpha);
-  report(r, "cbox_spheres");
-  EXPECT_TRUE(r.chi2_ok()) << r.summary();
-  EXPECT_TRUE(r.max_ok()) << r.summary();
-}
+TEST(ReferenceImage, GlassAndMirrorSpheresMatchCycles) { expect_matches_cycles("cbox_spheres", kSpheresSpp); }
 
 // --- the comparison can fail ------------------------------------------------
 

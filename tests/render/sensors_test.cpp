@@ -30,14 +30,12 @@
 #include "lfsim/scenes/loader.h"
 #include "lookat_frame.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 
 std::unique_ptr<Scene> scene_from_xml(const std::string& xml) {
   const scenes::NodePtr root = scenes::load_scene_string(xml, LFSIM_TEST_DATA);

@@ -39,6 +39,8 @@
 #include "lfsim/scenes/loader.h"
 #include "scratch_dir.h"
 
+#include "xml_number.h"
+
 namespace lfsim::render {
 namespace {
 
@@ -59,11 +61,7 @@ std::unique_ptr<Scene> scene_with(const std::string& shapes, const fs::path& dir
   return build_scene(*scenes::load_scene_string(xml, dir), SceneOptions{});
 }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using test::num;
 
 // A ray that reaches `target` after travelling `dist` from outside along -out.
 Ray ray_to(const Vec3& target, const Vec3& out, double dist) {

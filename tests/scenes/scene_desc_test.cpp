@@ -16,13 +16,14 @@ bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
 }
 
-// The first child of a scene holding `xml` (which starts on line 2).
-NodePtr first(const std::string& xml) {
+// Child k of a scene holding `xml` (which starts on line 2).
+NodePtr nth(const std::string& xml, std::size_t k) {
   const NodePtr scene =
       load_scene_string("<scene version=\"3.0.0\">\n" + xml + "\n</scene>", fs::temp_directory_path());
-  EXPECT_FALSE(scene->children.empty());
-  return scene->children.at(0);
+  EXPECT_GT(scene->children.size(), k);
+  return scene->children.at(k);
 }
+NodePtr first(const std::string& xml) { return nth(xml, 0); }
 
 TEST(SceneNodeAccess, TypedGettersAndDefaults) {
   const NodePtr s = first(R"(<sensor type="perspective">
@@ -223,65 +224,53 @@ TEST(SceneNodeUsage, ChildrenOfMarksOnlyThatCategory) {
 // Where a child appears: a <ref> is named at the ref, not at the referenced
 // object's definition; an object written inline at its own line.
 TEST(SceneNodeUsage, ReferencedChildrenAreNamedAtTheirRef) {
-  const NodePtr scene = load_scene_string(R"(<scene version="3.0.0">
-  <bsdf type="diffuse" id="w"/>
+  const NodePtr s = nth(R"(<bsdf type="diffuse" id="w"/>
   <bsdf type="conductor" id="m"/>
   <shape type="sphere">
     <ref id="w"/>
     <bsdf type="plastic"/>
     <ref name="coat" id="m"/>
-  </shape>
-</scene>)",
-                                          fs::temp_directory_path());
-  const NodePtr s = scene->children.at(2);
+  </shape>)",
+                        2);
   ASSERT_EQ(s->children.size(), 2u);
   const SceneNode& w = *s->children[0];
   const SceneNode& plastic = *s->children[1];
   const SceneNode& m = *s->find("coat")->object;
   EXPECT_EQ(w.where.line, 2);  // the definition
-  EXPECT_EQ(s->where_of(w).line, 5);
-  EXPECT_FALSE(s->written_inside(w));
-  EXPECT_EQ(s->where_of(plastic).line, 6);
-  EXPECT_TRUE(s->written_inside(plastic));
+  EXPECT_EQ(s->child_location(0).line, 5);
+  EXPECT_FALSE(s->child_location(0) == w.where);  // referenced
+  EXPECT_EQ(s->child_location(1).line, 6);
+  EXPECT_TRUE(s->child_location(1) == plastic.where);  // written inline
   EXPECT_EQ(m.where.line, 3);
-  EXPECT_EQ(s->where_of(m).line, 7);
-  EXPECT_FALSE(s->written_inside(m));
-  // Not held by the node at all: its own definition.
-  EXPECT_EQ(scene->children[0]->where_of(plastic).line, 6);
+  const auto entries = s->entries_of("bsdf");
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_EQ(entries[2].first.get(), &m);
+  EXPECT_EQ(entries[2].second.line, 7);  // the named ref
   // The errors that name a child use that place.
   const InputError two = expect_input_error([&] { s->child_of("bsdf"); });
   EXPECT_EQ(two.where().line, 6);
-  const NodePtr t = load_scene_string(R"(<scene version="3.0.0">
-  <bsdf type="diffuse" id="w"/>
+  const NodePtr t = nth(R"(<bsdf type="diffuse" id="w"/>
   <shape type="sphere">
     <bsdf type="plastic"/>
     <ref name="second" id="w"/>
-  </shape>
-</scene>)",
-                                      fs::temp_directory_path())
-                        ->children.at(1);
+  </shape>)",
+                        1);
   const InputError named = expect_input_error([&] { t->child_of("bsdf"); });
   EXPECT_EQ(named.where().line, 5);  // the named ref, not the definition on line 2
   // One object referenced twice: the second reference is the one too many.
-  const NodePtr twice = load_scene_string(R"(<scene version="3.0.0">
-  <bsdf type="diffuse" id="w"/>
+  const NodePtr twice = nth(R"(<bsdf type="diffuse" id="w"/>
   <shape type="sphere">
     <ref id="w"/>
     <ref id="w"/>
-  </shape>
-</scene>)",
-                                          fs::temp_directory_path())
-                            ->children.at(1);
+  </shape>)",
+                            1);
   const InputError dup = expect_input_error([&] { twice->child_of("bsdf"); });
   EXPECT_EQ(dup.where().line, 5);
-  const NodePtr u = load_scene_string(R"(<scene version="3.0.0">
-  <emitter type="area" id="glow"/>
+  const NodePtr u = nth(R"(<emitter type="area" id="glow"/>
   <shape type="sphere">
     <ref id="glow"/>
-  </shape>
-</scene>)",
-                                      fs::temp_directory_path())
-                        ->children.at(1);
+  </shape>)",
+                        1);
   const InputError unused = expect_input_error([&] { u->check_all_used(); });
   EXPECT_EQ(unused.where().line, 4);
   EXPECT_TRUE(contains(unused.detail(), "unused emitter 'area' inside shape 'sphere'")) << unused.what();

@@ -96,7 +96,7 @@ void register_shape_instance() {
     for (std::size_t k = 0; k < n.children.size(); ++k) {
       n.child_used[k] = true;
       const auto& c = n.children[k];
-      take(c, k < n.child_where.size() ? n.child_where[k] : c->where);
+      take(c, n.child_location(k));
     }
     for (const auto& p : n.params)
       if (p.kind == scenes::ValueKind::Object) take(n.find(p.name)->object, p.where);

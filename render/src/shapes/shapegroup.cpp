@@ -70,7 +70,7 @@ void register_shape_shapegroup() {
     };
     for (std::size_t k = 0; k < n.children.size(); ++k) {
       const scenes::SceneNode& c = *n.children[k];
-      const SourceLocation where = k < n.child_where.size() ? n.child_where[k] : c.where;
+      const SourceLocation where = n.child_location(k);
       if (c.category == "emitter")
         refuse(c, where, c,
                "an emitter inside a shapegroup; as in Mitsuba 3, emitters cannot be instanced: "

@@ -58,12 +58,9 @@ struct SceneNode {
 
   // "shape 'rectangle' (scene.xml:12)"
   std::string describe() const;
-  // Where `object` appears in this node: its <ref> (or its definition, when
-  // written inline) as a child or a named parameter, the first such place
-  // when it appears twice; its definition when it is neither.
-  SourceLocation where_of(const SceneNode& object) const;
-  // Whether `object` is written inside this node rather than referenced.
-  bool written_inside(const SceneNode& object) const;
+  // Where children[k] appears in this node: its <ref>, or (written inline)
+  // its own element; equal to children[k]->where exactly when inline.
+  SourceLocation child_location(std::size_t k) const;
 
   // ---- Accessors used by plugin Create() functions -------------------------
   // Each marks the parameter used and records the name as known. A parameter
@@ -88,8 +85,8 @@ struct SceneNode {
   // then (except for textures, which are named parameters) named objects of
   // that category, as Mitsuba finds nested objects by type.
   std::vector<NodePtr> children_of(const std::string& category) const;
-  // The same, each with where it appears in this node (as where_of, but
-  // telling apart two references to one object).
+  // The same, each with where it appears in this node (child_location, or
+  // the parameter's place for a named object).
   std::vector<std::pair<NodePtr, SourceLocation>> entries_of(const std::string& category) const;
   // Exactly zero or one child of a category (as children_of); two is an InputError.
   NodePtr child_of(const std::string& category) const;

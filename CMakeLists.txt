@@ -35,7 +35,7 @@ find_package(Threads REQUIRED)
 set(LFSIM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(LFSIM_SCENE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/scenes/data)
 
-# Modules, in dependency order (DESIGN.md: dependencies point down, never back up).
+# Modules, in dependency order (docs/design.md: dependencies point down, never back up).
 add_subdirectory(core)
 add_subdirectory(scenes)
 add_subdirectory(render)

@@ -1,5 +1,5 @@
 # calib: detection, PnP, bundle adjustment, mirror facets, verification.
-# Depends on core only (DESIGN.md): it must run on real photos without the renderer.
+# Depends on core only (docs/design.md): it must run on real photos without the renderer.
 file(GLOB LFSIM_CALIB_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(lfsim_calib ${LFSIM_CALIB_SOURCES})
 target_include_directories(lfsim_calib PUBLIC include PRIVATE src)

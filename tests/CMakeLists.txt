@@ -31,4 +31,3 @@ target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common
 target_compile_definitions(test_calib PRIVATE LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(test_calib DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 
-lfsim_test_dir(e2e lfsim_render lfsim_scenes lfsim_core)

@@ -1,5 +1,6 @@
-// The lfsim command line: parsing and dispatch only (DESIGN.md).
-// Exit codes: 0 success, 1 a verification or threshold failed, 2 bad input or usage.
+// The lfsim command line: parsing and dispatch only (docs/design.md).
+// Exit codes (docs/design.md): 0 success, 1 a verification or threshold failed,
+// 2 bad input or usage, 3 an internal error (a bug to report).
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -19,6 +20,7 @@
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/render/study.h"
+#include "lfsim/scenes/loader.h"
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
 
@@ -260,12 +262,14 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
 int main(int argc, char** argv) {
   CLI::App app{"lfsim: light-field acquisition simulator with calibration verification"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "lfsim 0.1.0");
+  app.set_version_flag("--version", "lfsim " LFSIM_VERSION);
 
   RenderArgs ra;
   bool list = false;
   auto* render_cmd = app.add_subcommand("render", "Render a scene file (Mitsuba 3 XML subset) or a built-in scene");
-  render_cmd->add_option("scene", ra.scene, "scene file, or a built-in scene name (tagroom, cornellbox)");
+  std::string scene_names;
+  for (const auto& name : scenes::builtin_scene_names()) scene_names += (scene_names.empty() ? "" : ", ") + name;
+  render_cmd->add_option("scene", ra.scene, "scene file, or a built-in scene name (" + scene_names + ")");
   render_cmd->add_option("-o,--output", ra.output, "output image: .exr (linear float) or .png (sRGB 8-bit)");
   render_cmd->add_option("-D,--define", ra.defines, "set a scene <default> parameter, e.g. -D spp=256")
       ->take_all()

@@ -16,7 +16,7 @@
 // (the same in both the analytic and the automatic version).
 //
 // Rotation blocks use LeftRotationManifold: Plus(q, omega) = Exp(omega) q, so
-// the tangent is the world-frame rotation vector omega of DESIGN.md
+// the tangent is the world-frame rotation vector omega of docs/design.md
 // (R_true = Exp(omega) R_est) and the covariance needs no conversion.
 #pragma once
 

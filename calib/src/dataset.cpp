@@ -1,4 +1,4 @@
-// dataset.json / truth.json readers and image linearisation (DESIGN.md "Dataset").
+// dataset.json / truth.json readers and image linearisation (docs/design.md "Dataset").
 // Errors name the file and the key path (JSON keeps no line numbers).
 #include "lfsim/calib/dataset.h"
 

@@ -1,4 +1,4 @@
-// calibration.json and overlay images (DESIGN.md "calibrate writes ...").
+// calibration.json and overlay images (docs/design.md "calibrate writes ...").
 #pragma once
 
 #include <filesystem>

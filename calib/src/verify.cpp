@@ -1,4 +1,4 @@
-// `lfsim verify` (verify.h). Error conventions follow DESIGN.md: a pose error
+// `lfsim verify` (verify.h). Error conventions follow docs/design.md: a pose error
 // is delta = (omega, v) in the world frame with R_true = Exp(omega) R_est and
 // c_true = c_est + v, the same quantity whose covariance calibrate states.
 #include "lfsim/calib/verify.h"

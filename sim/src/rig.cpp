@@ -374,7 +374,7 @@ MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
       FrameTag t;
       t.id = static_cast<int>(ids[i]);
       t.size = size;
-      // Tag frame (DESIGN.md): x right, y down, z into the tag; the printed
+      // Tag frame (docs/design.md): x right, y down, z into the tag; the printed
       // face looks along -z, toward the camera.
       Mat3 R;
       R.col(2) = -n0;

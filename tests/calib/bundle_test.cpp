@@ -111,7 +111,7 @@ double rot_err(const Rigid3& a, const Rigid3& b) { return rotation_angle_between
 double pos_err(const Rigid3& a, const Rigid3& b) { return (a.translation() - b.translation()).norm(); }
 double normal_err(const Plane& a, const Plane& b) { return std::acos(std::min(1.0, a.n.dot(b.n))); }
 
-// (omega, v) of DESIGN.md: R_true = Exp(omega) R_est, c_true = c_est + v.
+// (omega, v) of docs/design.md: R_true = Exp(omega) R_est, c_true = c_est + v.
 Eigen::Matrix<double, 6, 1> pose_delta(const Rigid3& truth, const Rigid3& est) {
   Eigen::Matrix<double, 6, 1> d;
   d.head<3>() = so3_log(truth.linear() * est.linear().transpose());

@@ -34,7 +34,7 @@ struct SynthDatasetOptions {
 std::vector<Plane> aimed_facets(const Vec3& target, std::vector<Vec3>* centres = nullptr);
 Rigid3 mirror_camera_pose();
 
-// Shortest side (px) a truth observation needs to count as eligible (DESIGN.md).
+// Shortest side (px) a truth observation needs to count as eligible (docs/design.md).
 constexpr double kEligibleSidePx = 20;
 
 void write_synth_dataset(const std::filesystem::path& folder, const CameraModel& camera,

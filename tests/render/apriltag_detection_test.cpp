@@ -1,8 +1,8 @@
 // The built-in tag room rendered and run through the AprilTag 3 library's own
 // detector (not lfsim's wrapper): every tag in view is found with its id, no
-// other id appears, corner k of a detection is corner k of DESIGN.md
+// other id appears, corner k of a detection is corner k of docs/design.md
 // "Markers", and the corners agree with the true corners projected by the
-// camera model once AprilTag's pixel convention is converted (DESIGN.md
+// camera model once AprilTag's pixel convention is converted (docs/design.md
 // "Pixels": x_at = x_cv + 0.5 at quad_decimate 1, measured here).
 //
 // The truth comes from the scene file's tag poses (the apriltag shapes'
@@ -66,7 +66,7 @@ std::vector<std::uint8_t> to_grey8(const ImageBuffer& img, double* clipped_fract
 struct TrueTag {
   int id = -1;
   double size = 0;
-  std::array<Vec2, 4> corners_px;  // OpenCV convention, corner k of DESIGN.md
+  std::array<Vec2, 4> corners_px;  // OpenCV convention, corner k of docs/design.md
   bool in_view = false;
   double shortest_side_px = 0;
 };
@@ -87,13 +87,13 @@ std::vector<TrueTag> true_tags(const fs::path& scene_file, const Sensor& sensor)
     t.size = c->get_float("size");
     Rigid3 T_world_tag;
     EXPECT_TRUE(to_rigid(c->get_transform("to_world", Mat4::Identity()), &T_world_tag, 1e-6));
-    // DESIGN.md "Markers": corner k in the tag frame (x right, y down).
+    // docs/design.md "Markers": corner k in the tag frame (x right, y down).
     const double h = 0.5 * t.size;
     const Vec3 corners_tag[4] = {Vec3(-h, h, 0), Vec3(h, h, 0), Vec3(h, -h, 0), Vec3(-h, -h, 0)};
     const auto lib = tag_corners(t.size);
     t.in_view = true;
     for (int k = 0; k < 4; ++k) {
-      EXPECT_LT((lib[k] - corners_tag[k]).norm(), 1e-15) << "lfsim::tag_corners differs from DESIGN.md";
+      EXPECT_LT((lib[k] - corners_tag[k]).norm(), 1e-15) << "lfsim::tag_corners differs from docs/design.md";
       const auto q = cam.project(T_cam_world * (T_world_tag * corners_tag[k]));
       if (!q) {
         t.in_view = false;
@@ -118,7 +118,7 @@ struct Detection {
   std::array<Vec2, 4> p_raw;  // as the library reports them
 };
 
-// The AprilTag 3 library, configured as DESIGN.md's detector wrapper does at
+// The AprilTag 3 library, configured as docs/design.md's detector wrapper does at
 // decimation 1. RAII for the C objects.
 std::vector<Detection> detect(const std::vector<std::uint8_t>& grey, int width, int height) {
   std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> family(tag36h11_create(), tag36h11_destroy);
@@ -182,7 +182,7 @@ double median(std::vector<double> v) {
 }
 
 // Inverse of the camera's encoding, as calibration does with the encoding
-// dataset.json states (DESIGN.md "Images"), requantised to the 8 bits the
+// dataset.json states (docs/design.md "Images"), requantised to the 8 bits the
 // detector takes.
 std::vector<std::uint8_t> linearise8(const std::vector<std::uint8_t>& srgb) {
   std::array<std::uint8_t, 256> lut;
@@ -213,7 +213,7 @@ void check_ids(const std::vector<Detection>& dets, const std::vector<TrueTag>& t
     EXPECT_EQ(d.hamming, 0) << label << ": id " << d.id << " decoded with bit errors";
   }
   // In view: all four corners inside the image; shortest side >= 20 px
-  // (DESIGN.md's rule for detection tests).
+  // (docs/design.md's rule for detection tests).
   for (const TrueTag& t : truth) {
     if (t.in_view && t.shortest_side_px >= 20) {
       EXPECT_TRUE(seen.count(t.id)) << label << ": tag " << t.id << " is in view (shortest side "
@@ -223,7 +223,7 @@ void check_ids(const std::vector<Detection>& dets, const std::vector<TrueTag>& t
 }
 
 // Corner k of each detection against true corner k (never reordered);
-// converted = raw - (0.5, 0.5) (DESIGN.md "Pixels").
+// converted = raw - (0.5, 0.5) (docs/design.md "Pixels").
 CornerStats compare_corners(const std::vector<Detection>& dets, const std::vector<TrueTag>& truth,
                             const char* label, double max_corner_error) {
   std::map<int, const TrueTag*> by_id;

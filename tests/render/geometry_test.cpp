@@ -1,4 +1,4 @@
-// Geometry of the renderer against independent truths (DESIGN.md "Pixels",
+// Geometry of the renderer against independent truths (docs/design.md "Pixels",
 // "Camera model", "Mitsuba sensors", "Mirror facets", "AOVs"):
 //  - every aov hit projects back onto its own pixel centre through
 //    cv::projectPoints (OpenCV's implementation, not lfsim's camera model),
@@ -172,7 +172,7 @@ TEST_P(GeometryOpencvProjection, EveryHitProjectsOntoItsPixelCentre) {
   </sensor>)";
   auto scene = scene_from_xml(room_scene(sensor));
 
-  // The OpenCV sensor's to_world is T_world_cam in OpenCV axes (DESIGN.md).
+  // The OpenCV sensor's to_world is T_world_cam in OpenCV axes (docs/design.md).
   const Rigid3 T_world_cam = lookat_frame(origin, target, up);
   const double pose_diff = (scene->sensor().T_world_cam().matrix() - T_world_cam.matrix()).cwiseAbs().maxCoeff();
   EXPECT_LT(pose_diff, 1e-12) << "sensor pose differs from the lookat built in the test";
@@ -353,7 +353,7 @@ INSTANTIATE_TEST_SUITE_P(GeometrySizes, GeometryPerspective,
 //
 // Mirror plane n.x = d with n = (0, 0, 1), d = -2 (the rectangle at z = -2,
 // front side +z). A world point X seen through it lies at
-// project(K, T_cam_world * M * X), M = [I - 2nn^T, 2dn; 0, 1] (DESIGN.md). The
+// project(K, T_cam_world * M * X), M = [I - 2nn^T, 2dn; 0, 1] (docs/design.md). The
 // tag hangs beside the camera, facing the mirror, outside the direct view.
 
 TEST(GeometryMirror, UnfoldedHitsProjectThroughTheReflectedCamera) {

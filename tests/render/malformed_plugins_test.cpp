@@ -1,6 +1,6 @@
 // Scenes that are well-formed XML but wrong at plugin level, run through the
 // lfsim command line (`lfsim render FILE -o OUT`): each must exit with code 2
-// (bad input, DESIGN.md "Command line"), name the file and line of the
+// (bad input, docs/design.md "Command line"), name the file and line of the
 // mistake as "file:line:" on stderr, and write no output.
 //
 // Corpus: tests/data/malformed_plugins/*.xml (see tests/data/README.md). The

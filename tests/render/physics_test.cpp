@@ -389,7 +389,7 @@ TEST(PhysicsGlass, TiltedSlabShiftsRaysAsSnellPredicts) {
 }
 
 // ---------------------------------------------------------------------------
-// 5. Determinism (DESIGN.md "Randomness"): buffers are bit-identical across
+// 5. Determinism (docs/design.md "Randomness"): buffers are bit-identical across
 // thread counts and tile sizes.
 
 std::string room_xml(int spp, int seed, const std::string& integrator_xml = "") {

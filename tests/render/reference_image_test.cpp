@@ -212,7 +212,7 @@ TEST(ReferenceImage, RejectsAnImageThreePercentTooBright) {
 }
 
 // The camera half a pixel off (Mitsuba's pixel centres at +0.5 taken for
-// OpenCV's at 0, the mistake DESIGN.md "Mitsuba sensors" warns about) moves
+// OpenCV's at 0, the mistake docs/design.md "Mitsuba sensors" warns about) moves
 // every edge of the image and must be rejected.
 TEST(ReferenceImage, RejectsACameraHalfAPixelOff) {
   std::unique_ptr<Scene> scene = load_reference_scene("cbox");

@@ -91,7 +91,7 @@ void expect_same_pixels(const ImageBuffer& a, const ImageBuffer& b) {
   EXPECT_EQ(differ, 0u) << "of " << a.data.size() << " values";
 }
 
-// The pinhole of a Mitsuba perspective camera in OpenCV axes (DESIGN.md):
+// The pinhole of a Mitsuba perspective camera in OpenCV axes (docs/design.md):
 // T_world_cam = lookat * diag(-1, -1, 1), cx = W/2 - 0.5, f from the x fov.
 struct Pinhole {
   Rigid3 T_world_cam;

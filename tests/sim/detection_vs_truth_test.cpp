@@ -3,7 +3,7 @@
 // lfsim's wrapper): the built-in rigs tagroom-grid and tagroom-orbit (direct
 // views) and tagroom-mirrors (one view into nine mirror facets).
 //
-// Requirements (DESIGN.md "Dataset": only observations with all four corners
+// Requirements (docs/design.md "Dataset": only observations with all four corners
 // visible and a shortest side >= 20 px are eligible):
 //  - every eligible observation is detected, with its id, in its view (and,
 //    through the mirrors, in its facet);
@@ -304,14 +304,14 @@ class Detector {
       }
       out.push_back(det);
     }
-    // Sorted (DESIGN.md "Randomness": detections are sorted before use).
+    // Sorted (docs/design.md "Randomness": detections are sorted before use).
     std::sort(out.begin(), out.end(), [](const Detection& a, const Detection& b) {
       return a.id != b.id ? a.id < b.id : a.cv[0].x() < b.cv[0].x();
     });
     return out;
   }
 
-  // DESIGN.md "Pixels": x_at = x_cv + 0.5 (and y) at quad_decimate 1.
+  // docs/design.md "Pixels": x_at = x_cv + 0.5 (and y) at quad_decimate 1.
   // Flipped, the library works in the flipped image: x_at' = x_cv' + 0.5,
   // and the flip maps OpenCV coordinates as pixel indices, x_cv = W - 1 -
   // x_cv' (pixel centre j' is pixel centre W - 1 - j'; the image span
@@ -541,7 +541,7 @@ void run_direct_rig(const std::string& rig, std::size_t expected_views) {
   EXPECT_EQ(lin.wrong_nearest_corner, 0) << "some detected corner k lies nearer another true corner";
   std::printf("[detection %s] median corner error %.3f px (linearised) against the target %.2f px: %s\n", rig.c_str(),
               lin.median(), kTargetDirectPx, lin.median() < kTargetDirectPx ? "met" : "NOT met");
-  // The pixel convention (DESIGN.md "Pixels"): a wrong offset moves every
+  // The pixel convention (docs/design.md "Pixels"): a wrong offset moves every
   // corner alike, by 0.5 or 1 px.
   EXPECT_LT(lin.mean_signed().norm(), 0.25);
   EXPECT_LT(lin.median(), kMedianDirectPx) << rig << ": median corner error on the linearised images (" << kIntegrator
@@ -666,14 +666,14 @@ MirrorResult check_mirror_view(const std::vector<Detection>& flipped, const std:
 // Corner order through a mirror. The mirror image of a tag is reflected
 // (orientation reversed), so the library cannot decode it unflipped; flipping
 // the image reverses orientation once more, and the flipped image is what a
-// proper camera would see (DESIGN.md "Mirror facets": T_world_virtual =
+// proper camera would see (docs/design.md "Mirror facets": T_world_virtual =
 // M_f T_world_cam diag(-1, 1, 1, 1), image flipped). On a proper image the
 // library reports DESIGN's corner order, so after mapping back to the
 // unflipped image detection corner k is physical corner k: the identity, not
 // reversed. Measured below over all eight orderings; the test asserts the
 // identity is the best.
 // Facet 8 (bottom right) sees tags 6 and 8 with sides of 22-24 px but only
-// ~10 px tall (grazing view of the table): eligible by DESIGN.md's rule, not
+// ~10 px tall (grazing view of the table): eligible by docs/design.md's rule, not
 // decodable at any spp tried (4, 16).
 TEST(DetectionVsTruth, TagroomMirrors) {
   const auto test_t0 = std::chrono::steady_clock::now();

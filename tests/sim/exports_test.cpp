@@ -93,7 +93,7 @@ std::vector<ViewSpec> orbit_views(int n, const Vec3& target, double radius) {
   for (int i = 0; i < n; ++i) {
     const double a = 2 * M_PI * i / n;
     const Vec3 pos = target + Vec3(radius * std::cos(a), 0.3 * radius, radius * std::sin(a));
-    // Mitsuba's look_at (x left, y up) to OpenCV axes (DESIGN.md).
+    // Mitsuba's look_at (x left, y up) to OpenCV axes (docs/design.md).
     Rigid3 T;
     EXPECT_TRUE(to_rigid(look_at(pos, target, Vec3::UnitY()) * mitsuba_to_opencv(), &T));
     out.push_back({view_name(i), T, 0.1 * i, std::nullopt});

@@ -606,7 +606,7 @@ TEST(RigMirrors, FrameTagsBesideTheArrayFaceTheCamera) {
     // Clear of the facets: the printed square's near edge beyond the array's edge.
     const Vec3 off = p - centre;
     EXPECT_GT(std::max(std::abs(off.x()), std::abs(off.y())) - half_print, half_extent);
-    // Image corners of the quad (DESIGN.md corner k): head-on order, 0 bottom-left,
+    // Image corners of the quad (docs/design.md corner k): head-on order, 0 bottom-left,
     // 1 bottom-right, 2 top-right, 3 top-left.
     std::array<Vec2, 4> q;
     const double h = 0.06;

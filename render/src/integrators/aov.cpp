@@ -1,5 +1,5 @@
 // aov: ground-truth layers from the ray through each pixel centre,
-// unfiltered (DESIGN.md "AOVs"). Primary rays are traced as 16-ray packets.
+// unfiltered (docs/design.md "AOVs"). Primary rays are traced as 16-ray packets.
 static const char* kDoc = R"(aov  (integrator)
   (no parameters)
 Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), normal.X/Y/Z (world),

@@ -3,7 +3,7 @@
 // region x in [-1, 1], y in [-H/W, H/W] of that frame (square pixels, 2/W
 // wide); to_world's scale sets the region's size in the world. Mitsuba's
 // frame is x left, y up, so film column 0 is at x = +1 and row 0 at
-// y = +H/W. With OpenCV pixel centres (DESIGN.md) pixel (x, y) looks from
+// y = +H/W. With OpenCV pixel centres (docs/design.md) pixel (x, y) looks from
 // X = 1 - (2x + 1)/W, Y = (H - 2y - 1)/W.
 static const char* kDoc = R"(orthographic  (sensor)
   to_world                 transform  camera-to-world in Mitsuba axes (x left, y up, z forward):

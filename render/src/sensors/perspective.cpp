@@ -1,5 +1,5 @@
 // perspective: Mitsuba's pinhole camera. Converted to the shared camera model
-// (DESIGN.md "Mitsuba sensors"): Mitsuba's camera frame is x left, y up,
+// (docs/design.md "Mitsuba sensors"): Mitsuba's camera frame is x left, y up,
 // z forward with pixel centres at +0.5, so T_world_cam = to_world *
 // diag(-1, -1, 1, 1) and the centred principal point is cx = W/2 - 0.5.
 static const char* kDoc = R"(perspective  (sensor)

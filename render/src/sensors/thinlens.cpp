@@ -1,5 +1,5 @@
 // thinlens: Mitsuba's perspective camera with a thin lens (depth of field).
-// The pinhole part is perspective's (DESIGN.md "Mitsuba sensors"); each
+// The pinhole part is perspective's (docs/design.md "Mitsuba sensors"); each
 // camera ray starts at a point of the aperture disk and passes through the
 // point where the pixel's pinhole ray meets the focus plane.
 static const char* kDoc = R"(thinlens  (sensor)

@@ -2,7 +2,7 @@
 // distortion, tag poses (unknown marker map) and mirror planes, robust loss,
 // and a covariance for every estimated block (ceres::Covariance).
 //
-// Pose parameterisation and covariance convention (DESIGN.md): each camera is
+// Pose parameterisation and covariance convention (docs/design.md): each camera is
 // (R_world_cam, c) with c the centre in the world frame; the covariance is
 // that of delta = (omega in rad, v in m) in the world frame with
 // R_true = Exp(omega) R_est and c_true = c_est + v. Tag poses likewise

@@ -1,4 +1,4 @@
-// Reading a dataset folder (DESIGN.md "Dataset"): dataset.json, the images,
+// Reading a dataset folder (docs/design.md "Dataset"): dataset.json, the images,
 // and (for verify only) truth.json. Works on real captures: everything but
 // the views and the tag sizes is optional.
 #pragma once

@@ -32,7 +32,7 @@ CameraModel flipped_intrinsics(const CameraModel& camera);
 // Assigns every mirrored detection of one image to a facet (sets
 // TagDetection::facet, 0..facet_count-1). Detections are grouped by a common
 // virtual camera; groups are numbered row-major, top-left first as the camera
-// sees them (DESIGN.md / docs/dataset.md facet order), or matched to the
+// sees them (docs/design.md / docs/dataset.md facet order), or matched to the
 // nominal layout when one is given together with a camera pose (each
 // detection goes to the plane whose reflection reprojects it best). With a
 // layout but no pose, and fewer groups than facets, the pose comes from the

@@ -1,4 +1,4 @@
-// AprilTag marker geometry (DESIGN.md "Markers"): family layouts from the
+// AprilTag marker geometry (docs/design.md "Markers"): family layouts from the
 // AprilTag 3 library, the printed cell pattern of a code, and corner
 // positions in the tag frame (origin at the centre, x right, y down, z into
 // the tag; the printed face looks along -z).

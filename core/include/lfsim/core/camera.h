@@ -1,10 +1,13 @@
-// The one camera model (DESIGN.md): OpenCV pinhole K = [fx 0 cx; 0 fy cy; 0 0 1]
+// The one camera model (docs/design.md): OpenCV pinhole K = [fx 0 cx; 0 fy cy; 0 0 1]
 // with Brown-Conrady distortion (k1, k2, p1, p2, k3) exactly as
 // cv::projectPoints. Pixels in the OpenCV convention: the centre of pixel
 // (row i, column j) is at (x=j, y=i). Camera frame x right, y down, z forward.
 //
 // Every module (ray generation, ground truth, calibration, slabs) projects and
-// unprojects through this class; nothing else implements distortion.
+// unprojects through this class. The one other copy of the distortion formula
+// is the bundle adjustment's templated one (calib/src/bundle_costs.h), which
+// Ceres differentiates automatically; tests/calib/bundle_costs_test.cpp holds
+// it to this implementation.
 //
 // Valid radius: the radial factor r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) of the
 // undistorted normalised radius r stops increasing at some r_max (infinity when

@@ -1,5 +1,5 @@
 // JSON helpers shared by datasets, rigs and reports (nlohmann-json).
-// Matrices are 4x4 row-major nested arrays (DESIGN.md).
+// Matrices are 4x4 row-major nested arrays (docs/design.md).
 #pragma once
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Rigid transforms named by direction (DESIGN.md: T_a_b maps frame-b
+// Rigid transforms named by direction (docs/design.md: T_a_b maps frame-b
 // coordinates to frame a, p_world = T_world_cam * p_cam) and general affine
 // scene transforms. Conventions in one place: docs/conventions.md.
 #pragma once

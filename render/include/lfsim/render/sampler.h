@@ -1,7 +1,7 @@
 // Low-discrepancy sampler: Owen-scrambled Sobol (0,2)-sequence, padded per
 // 2-D dimension pair (each pair gets its own scramble and its own shuffle of
 // the sample index). Every number derives from (seed, pixel, sample,
-// dimension) alone (DESIGN.md "Randomness"), so results do not depend on
+// dimension) alone (docs/design.md "Randomness"), so results do not depend on
 // threads, tiles, resume or shards.
 #pragma once
 

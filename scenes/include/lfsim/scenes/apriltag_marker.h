@@ -1,4 +1,4 @@
-// The AprilTag marker shape's printed pattern (DESIGN.md "Markers"),
+// The AprilTag marker shape's printed pattern (docs/design.md "Markers"),
 // evaluated exactly at a point of the tag plane: edges are exact at any
 // magnification, anti-aliasing comes only from pixel sampling.
 #pragma once
@@ -33,7 +33,7 @@ struct TagMarker {
   // footprint is filtered exactly (box pixel filter), at any magnification.
   // Outside the printed pattern the margin (and beyond) counts as white.
   double average_reflectance(const std::vector<Vec2>& polygon) const;
-  // Corner k of the detected quad in world coordinates (DESIGN.md order).
+  // Corner k of the detected quad in world coordinates (docs/design.md order).
   Vec3 corner_world(int k) const;
 
  private:

@@ -42,7 +42,7 @@ struct Facet {
   double width = 0, height = 0;
   double d() const { return n.dot(centre); }
   Vec3 corner(int k) const;
-  // M_f = [I - 2nn^T, 2dn; 0, 1] (DESIGN.md "Mirror facets").
+  // M_f = [I - 2nn^T, 2dn; 0, 1] (docs/design.md "Mirror facets").
   Mat4 reflection() const;
 };
 

@@ -1,4 +1,4 @@
-// Simulating a capture: a rig's views rendered into a dataset (DESIGN.md
+// Simulating a capture: a rig's views rendered into a dataset (docs/design.md
 // "Dataset", docs/dataset.md) with exact ground truth.
 //
 // Crash safety: every file is written to a temporary name and renamed; a

@@ -1,4 +1,4 @@
-// Sensor interface. Pixel coordinates are OpenCV's (DESIGN.md): the centre of
+// Sensor interface. Pixel coordinates are OpenCV's (docs/design.md): the centre of
 // pixel (row i, column j) is at (x=j, y=i).
 #pragma once
 

@@ -1,7 +1,13 @@
 file(GLOB_RECURSE LFSIM_RENDER_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 find_package(ZLIB REQUIRED)  # serialized meshes
-add_library(lfsim_render ${LFSIM_RENDER_SOURCES})
-target_include_directories(lfsim_render PUBLIC include PRIVATE src)
-target_link_libraries(lfsim_render
+# The code lives in a static archive; lfsim_render is what other targets link.
+add_library(lfsim_render_archive STATIC ${LFSIM_RENDER_SOURCES})
+target_include_directories(lfsim_render_archive PUBLIC include PRIVATE src)
+target_link_libraries(lfsim_render_archive
   PUBLIC lfsim_core lfsim_scenes embree TBB::tbb
   PRIVATE OpenImageIO::OpenImageIO ZLIB::ZLIB)
+# Each plugin file registers itself through a static object nothing refers
+# to (registry.h, LFSIM_EXPORT_PLUGIN), which the linker would drop from a
+# static archive: every executable links the archive whole.
+add_library(lfsim_render INTERFACE)
+target_link_libraries(lfsim_render INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,lfsim_render_archive>")

@@ -1,41 +1,37 @@
 #include "lfsim/render/registry.h"
 
-#include <mutex>
-
 #include "lfsim/core/error.h"
 #include "lfsim/render/base/bsdf.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/base/texture.h"
 
 namespace lfsim::render {
 
-namespace {
-Registry& raw_registry() {
+Registry& Registry::instance() {
   static Registry registry;
   return registry;
 }
-}  // namespace
-
-Registry& Registry::instance() {
-  static std::once_flag once;
-  std::call_once(once, [] { register_builtin_plugins(); });
-  return raw_registry();
-}
-
-void Registry::add_raw(PluginInfo info) { raw_registry().add(std::move(info)); }
 
 void Registry::add(PluginInfo info) {
-  auto key = std::make_pair(info.category, info.name);
-  plugins_[key] = std::move(info);
+  auto plugin = std::make_shared<const PluginInfo>(std::move(info));
+  std::vector<std::string> names = plugin->aliases;
+  names.insert(names.begin(), plugin->name);
+  for (const std::string& name : names) {
+    auto [it, added] = plugins_.emplace(std::make_pair(plugin->category, name), plugin);
+    if (!added)
+      throw InternalError(plugin->category + " plugin '" + name + "' is registered twice: by " + it->second->file +
+                          " and by " + plugin->file);
+  }
 }
 
 const PluginInfo* Registry::find(const std::string& category, const std::string& name) const {
   auto it = plugins_.find({category, name});
-  return it == plugins_.end() ? nullptr : &it->second;
+  return it == plugins_.end() ? nullptr : it->second.get();
 }
 
 std::vector<const PluginInfo*> Registry::all() const {
   std::vector<const PluginInfo*> out;
-  for (const auto& [key, info] : plugins_) out.push_back(&info);
+  for (const auto& [key, info] : plugins_) out.push_back(info.get());
   return out;
 }
 
@@ -80,6 +76,25 @@ std::shared_ptr<const Texture> Builder::texture(const scenes::SceneNode& owner,
     return create<Texture>(p->object);
   }
   return std::make_shared<ConstantTexture>(owner.get_rgb(name, def));
+}
+
+std::shared_ptr<void> Builder::create_default(const std::string& category, const std::string& type) {
+  const PluginInfo* info = Registry::instance().find(category, type);
+  LFSIM_CHECK(info != nullptr);
+  scenes::SceneNode node;
+  node.category = category;
+  node.type = type;
+  return info->create(node, *this);
+}
+
+std::shared_ptr<const Bsdf> Builder::bsdf_child(const scenes::SceneNode& owner) {
+  if (auto node = owner.child_of("bsdf")) return create<Bsdf>(node);
+  static const auto fallback = std::static_pointer_cast<const Bsdf>(create_default("bsdf", "diffuse"));
+  return fallback;
+}
+
+std::shared_ptr<const Filter> Builder::default_filter() {
+  return std::static_pointer_cast<const Filter>(create_default("rfilter", "gaussian"));
 }
 
 }  // namespace lfsim::render

@@ -8,6 +8,7 @@
 #include "lfsim/render/base/bsdf.h"
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/registry.h"
+#include "lfsim/render/shapes.h"
 #include "shapes/common.h"
 
 namespace lfsim::render {

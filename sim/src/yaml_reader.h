@@ -38,8 +38,6 @@ class YamlValue {
   std::vector<double> numbers() const;   // a list of numbers
   Mat4 mat4() const;                     // 4x4 nested list, row-major
   bool is_sequence() const { return node_.IsSequence(); }
-  bool is_map() const { return node_.IsMap(); }
-  bool is_scalar() const { return node_.IsScalar(); }
   std::vector<YamlValue> items() const;  // elements of a sequence
   YamlMap map() const;
 

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "../../render/src/bsdfs/microfacet.h"
+#include "lfsim/render/internal/microfacet.h"
 #include "bsdf_stats.h"
 #include "lfsim/render/warp.h"
 

@@ -86,16 +86,14 @@ class BlendBsdf final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_blendbsdf() {
-  register_plugin<Bsdf>("bsdf", "blendbsdf", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto weight = b.texture(n, "weight", Color::Constant(0.5));
-    if (weight->is_constant() && !(weight->mean() >= 0 && weight->mean() <= 1).all())
-      n.fail(*n.find("weight"), "weight must lie in [0, 1] (0 selects the first nested BSDF, 1 the second)");
-    auto kids = n.children_of("bsdf");
-    if (kids.size() != 2)
-      n.fail("blendbsdf needs exactly two nested BSDFs, got " + std::to_string(kids.size()));
-    return std::make_shared<BlendBsdf>(weight, b.create<Bsdf>(kids[0]), b.create<Bsdf>(kids[1]));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "blendbsdf", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto weight = b.texture(n, "weight", Color::Constant(0.5));
+  if (weight->is_constant() && !(weight->mean() >= 0 && weight->mean() <= 1).all())
+    n.fail(*n.find("weight"), "weight must lie in [0, 1] (0 selects the first nested BSDF, 1 the second)");
+  auto kids = n.children_of("bsdf");
+  if (kids.size() != 2)
+    n.fail("blendbsdf needs exactly two nested BSDFs, got " + std::to_string(kids.size()));
+  return std::make_shared<BlendBsdf>(weight, b.create<Bsdf>(kids[0]), b.create<Bsdf>(kids[1]));
+});
 
 }  // namespace lfsim::render

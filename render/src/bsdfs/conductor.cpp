@@ -1,5 +1,5 @@
 // conductor: smooth conductor (a perfect mirror with the default material).
-#include "microfacet.h"  // LFSIM_CONDUCTOR_MATERIALS_DOC, parse_conductor_ior
+#include "lfsim/render/internal/microfacet.h"  // LFSIM_CONDUCTOR_MATERIALS_DOC, parse_conductor_ior
 
 static const char* kDoc = R"(conductor  (bsdf)
   material             string      a named conductor (list below) or "none" = perfect
@@ -68,14 +68,12 @@ class Conductor final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_conductor() {
-  register_plugin<Bsdf>("bsdf", "conductor", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    bool perfect = true;
-    Color eta, k;
-    parse_conductor_ior(n, &perfect, &eta, &k);
-    auto scale = b.texture(n, "specular_reflectance", Color::Ones());
-    return std::make_shared<Conductor>(perfect, eta, k, scale);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "conductor", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  bool perfect = true;
+  Color eta, k;
+  parse_conductor_ior(n, &perfect, &eta, &k);
+  auto scale = b.texture(n, "specular_reflectance", Color::Ones());
+  return std::make_shared<Conductor>(perfect, eta, k, scale);
+});
 
 }  // namespace lfsim::render

@@ -105,14 +105,12 @@ class Dielectric final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_dielectric() {
-  register_plugin<Bsdf>("bsdf", "dielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const double int_ior = read_ior(n, "int_ior", 1.5046);
-    const double ext_ior = read_ior(n, "ext_ior", 1.000277);
-    auto r = b.texture(n, "specular_reflectance", Color::Ones());
-    auto t = b.texture(n, "specular_transmission", Color::Ones());
-    return std::make_shared<Dielectric>(int_ior / ext_ior, r, t);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "dielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const double int_ior = read_ior(n, "int_ior", 1.5046);
+  const double ext_ior = read_ior(n, "ext_ior", 1.000277);
+  auto r = b.texture(n, "specular_reflectance", Color::Ones());
+  auto t = b.texture(n, "specular_transmission", Color::Ones());
+  return std::make_shared<Dielectric>(int_ior / ext_ior, r, t);
+});
 
 }  // namespace lfsim::render

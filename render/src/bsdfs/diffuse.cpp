@@ -51,19 +51,11 @@ std::shared_ptr<const Bsdf> make_diffuse(std::shared_ptr<const Texture> reflecta
   return std::make_shared<Diffuse>(std::move(reflectance));
 }
 
-std::shared_ptr<const Bsdf> Builder::bsdf_child(const scenes::SceneNode& owner) {
-  if (auto node = owner.child_of("bsdf")) return create<Bsdf>(node);
-  static const auto fallback = make_diffuse(std::make_shared<ConstantTexture>(Color::Constant(0.5)));
-  return fallback;
-}
-
-void register_bsdf_diffuse() {
-  register_plugin<Bsdf>("bsdf", "diffuse", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto r = b.texture(n, "reflectance", Color::Constant(0.5));
-    if ((r->mean() < 0).any() || (r->mean() > 1).any())
-      n.fail("reflectance must lie in [0, 1] (energy conservation)");
-    return std::const_pointer_cast<Bsdf>(make_diffuse(r));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "diffuse", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto r = b.texture(n, "reflectance", Color::Constant(0.5));
+  if ((r->mean() < 0).any() || (r->mean() > 1).any())
+    n.fail("reflectance must lie in [0, 1] (energy conservation)");
+  return std::const_pointer_cast<Bsdf>(make_diffuse(r));
+});
 
 }  // namespace lfsim::render

@@ -82,15 +82,13 @@ class Mask final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_mask() {
-  register_plugin<Bsdf>("bsdf", "mask", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto opacity = b.texture(n, "opacity", Color::Constant(0.5));
-    if (opacity->is_constant() && !(opacity->mean() >= 0 && opacity->mean() <= 1).all())
-      n.fail(*n.find("opacity"), "opacity must lie in [0, 1] (1 = opaque, 0 = fully transparent)");
-    auto kids = n.children_of("bsdf");
-    if (kids.size() != 1) n.fail("mask needs exactly one nested BSDF, got " + std::to_string(kids.size()));
-    return std::make_shared<Mask>(opacity, b.create<Bsdf>(kids[0]));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "mask", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto opacity = b.texture(n, "opacity", Color::Constant(0.5));
+  if (opacity->is_constant() && !(opacity->mean() >= 0 && opacity->mean() <= 1).all())
+    n.fail(*n.find("opacity"), "opacity must lie in [0, 1] (1 = opaque, 0 = fully transparent)");
+  auto kids = n.children_of("bsdf");
+  if (kids.size() != 1) n.fail("mask needs exactly one nested BSDF, got " + std::to_string(kids.size()));
+  return std::make_shared<Mask>(opacity, b.create<Bsdf>(kids[0]));
+});
 
 }  // namespace lfsim::render

@@ -145,11 +145,9 @@ CoatingParams read_coating(const scenes::SceneNode& n, Builder& b) {
   return c;
 }
 
-void register_bsdf_plastic() {
-  register_plugin<Bsdf>("bsdf", "plastic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const CoatingParams c = read_coating(n, b);
-    return std::make_shared<Plastic>(c.eta(), c.diffuse, c.specular, c.nonlinear);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "plastic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const CoatingParams c = read_coating(n, b);
+  return std::make_shared<Plastic>(c.eta(), c.diffuse, c.specular, c.nonlinear);
+});
 
 }  // namespace lfsim::render

@@ -2,7 +2,7 @@
 // "Microfacet models for refraction through rough surfaces") with the
 // complex Fresnel term of a metal, as Mitsuba 3's roughconductor. One-sided:
 // black from below the shading normal (wrap it in twosided for both sides).
-#include "microfacet.h"  // LFSIM_MICROFACET_DOC, LFSIM_CONDUCTOR_MATERIALS_DOC
+#include "lfsim/render/internal/microfacet.h"  // LFSIM_MICROFACET_DOC, LFSIM_CONDUCTOR_MATERIALS_DOC
 
 static const char* kDoc = R"(roughconductor  (bsdf)
   material             string      a named conductor (list below) or "none" = perfect
@@ -86,15 +86,13 @@ class RoughConductor final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_roughconductor() {
-  register_plugin<Bsdf>("bsdf", "roughconductor", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    bool perfect = true;
-    Color eta, k;
-    parse_conductor_ior(n, &perfect, &eta, &k);
-    const Microfacet mf = parse_microfacet(n);
-    auto scale = b.texture(n, "specular_reflectance", Color::Ones());
-    return std::make_shared<RoughConductor>(mf, perfect, eta, k, scale);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "roughconductor", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  bool perfect = true;
+  Color eta, k;
+  parse_conductor_ior(n, &perfect, &eta, &k);
+  const Microfacet mf = parse_microfacet(n);
+  auto scale = b.texture(n, "specular_reflectance", Color::Ones());
+  return std::make_shared<RoughConductor>(mf, perfect, eta, k, scale);
+});
 
 }  // namespace lfsim::render

@@ -2,7 +2,7 @@
 // and refraction through microfacets (Walter et al. 2007, "Microfacet
 // models for refraction through rough surfaces"), as Mitsuba 3's
 // roughdielectric. Both sides are active: from inside, eta is inverted.
-#include "microfacet.h"  // LFSIM_MICROFACET_DOC
+#include "lfsim/render/internal/microfacet.h"  // LFSIM_MICROFACET_DOC
 
 static const char* kDoc = R"(roughdielectric  (bsdf)
   int_ior                float | string  interior IOR or a name (bk7, water, ...)  default bk7 (1.5046)
@@ -134,19 +134,17 @@ class RoughDielectric final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_roughdielectric() {
-  register_plugin<Bsdf>("bsdf", "roughdielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const double int_ior = read_ior(n, "int_ior", 1.5046);
-    const double ext_ior = read_ior(n, "ext_ior", 1.000277);
-    if (std::abs(int_ior / ext_ior - 1) < 1e-6)
-      n.fail(*n.find(n.has("ext_ior") ? "ext_ior" : "int_ior"),
-             "int_ior equals ext_ior: an index-matched rough interface refracts nothing (its transmission "
-             "is a delta, which this microfacet model cannot represent)");
-    const Microfacet mf = parse_microfacet(n);
-    auto r = b.texture(n, "specular_reflectance", Color::Ones());
-    auto t = b.texture(n, "specular_transmission", Color::Ones());
-    return std::make_shared<RoughDielectric>(mf, int_ior / ext_ior, r, t);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "roughdielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const double int_ior = read_ior(n, "int_ior", 1.5046);
+  const double ext_ior = read_ior(n, "ext_ior", 1.000277);
+  if (std::abs(int_ior / ext_ior - 1) < 1e-6)
+    n.fail(*n.find(n.has("ext_ior") ? "ext_ior" : "int_ior"),
+           "int_ior equals ext_ior: an index-matched rough interface refracts nothing (its transmission "
+           "is a delta, which this microfacet model cannot represent)");
+  const Microfacet mf = parse_microfacet(n);
+  auto r = b.texture(n, "specular_reflectance", Color::Ones());
+  auto t = b.texture(n, "specular_transmission", Color::Ones());
+  return std::make_shared<RoughDielectric>(mf, int_ior / ext_ior, r, t);
+});
 
 }  // namespace lfsim::render

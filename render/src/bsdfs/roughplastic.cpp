@@ -2,7 +2,7 @@
 // (a microfacet reflection lobe with the dielectric Fresnel term) over a
 // Lambertian base with internal scattering, the rough counterpart of
 // `plastic`. One-sided (the back is black), as in Mitsuba. Isotropic only.
-#include "microfacet.h"  // LFSIM_MICROFACET_DOC
+#include "lfsim/render/internal/microfacet.h"  // LFSIM_MICROFACET_DOC
 
 static const char* kDoc = R"(roughplastic  (bsdf)
   diffuse_reflectance   rgb | float | texture  albedo of the base, in [0, 1]              default 0.5
@@ -184,17 +184,15 @@ class RoughPlastic final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_roughplastic() {
-  register_plugin<Bsdf>("bsdf", "roughplastic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const CoatingParams c = read_coating(n, b);
-    if (c.int_ior == c.ext_ior)
-      n.fail(*n.find(n.has("int_ior") ? "int_ior" : "ext_ior"),
-             "int_ior and ext_ior must differ (a coating without an interface reflects nothing)");
-    const Microfacet mf = parse_microfacet(n);
-    if (!mf.isotropic())
-      n.fail(*n.find("alpha_u"), "roughplastic supports isotropic roughness only (give alpha), as Mitsuba 3");
-    return std::make_shared<RoughPlastic>(mf, c.eta(), c.diffuse, c.specular, c.nonlinear);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "roughplastic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const CoatingParams c = read_coating(n, b);
+  if (c.int_ior == c.ext_ior)
+    n.fail(*n.find(n.has("int_ior") ? "int_ior" : "ext_ior"),
+           "int_ior and ext_ior must differ (a coating without an interface reflects nothing)");
+  const Microfacet mf = parse_microfacet(n);
+  if (!mf.isotropic())
+    n.fail(*n.find("alpha_u"), "roughplastic supports isotropic roughness only (give alpha), as Mitsuba 3");
+  return std::make_shared<RoughPlastic>(mf, c.eta(), c.diffuse, c.specular, c.nonlinear);
+});
 
 }  // namespace lfsim::render

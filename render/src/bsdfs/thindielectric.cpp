@@ -72,17 +72,15 @@ class ThinDielectric final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_thindielectric() {
-  register_plugin<Bsdf>("bsdf", "thindielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const double int_ior = read_ior(n, "int_ior", 1.5046);
-    const double ext_ior = read_ior(n, "ext_ior", 1.000277);
-    auto r = b.texture(n, "specular_reflectance", Color::Ones());
-    auto t = b.texture(n, "specular_transmission", Color::Ones());
-    if ((r->mean() < 0).any()) n.fail(*n.find("specular_reflectance"), "specular_reflectance must not be negative");
-    if ((t->mean() < 0).any())
-      n.fail(*n.find("specular_transmission"), "specular_transmission must not be negative");
-    return std::make_shared<ThinDielectric>(int_ior / ext_ior, r, t);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "thindielectric", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const double int_ior = read_ior(n, "int_ior", 1.5046);
+  const double ext_ior = read_ior(n, "ext_ior", 1.000277);
+  auto r = b.texture(n, "specular_reflectance", Color::Ones());
+  auto t = b.texture(n, "specular_transmission", Color::Ones());
+  if ((r->mean() < 0).any()) n.fail(*n.find("specular_reflectance"), "specular_reflectance must not be negative");
+  if ((t->mean() < 0).any())
+    n.fail(*n.find("specular_transmission"), "specular_transmission must not be negative");
+  return std::make_shared<ThinDielectric>(int_ior / ext_ior, r, t);
+});
 
 }  // namespace lfsim::render

@@ -51,19 +51,17 @@ class TwoSided final : public Bsdf {
 
 }  // namespace
 
-void register_bsdf_twosided() {
-  register_plugin<Bsdf>("bsdf", "twosided", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto kids = n.children_of("bsdf");
-    if (kids.empty() || kids.size() > 2)
-      n.fail("twosided needs one or two nested BSDFs, got " + std::to_string(kids.size()));
-    auto front = b.create<Bsdf>(kids[0]);
-    auto back = kids.size() == 2 ? b.create<Bsdf>(kids[1]) : front;
-    for (const auto& k : kids)
-      if (k->type == "dielectric")
-        k->fail("a dielectric cannot be nested in twosided: glass has an inside and an outside, and "
-                "flipping its back side would stop rays from leaving it");
-    return std::make_shared<TwoSided>(front, back);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "twosided", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto kids = n.children_of("bsdf");
+  if (kids.empty() || kids.size() > 2)
+    n.fail("twosided needs one or two nested BSDFs, got " + std::to_string(kids.size()));
+  auto front = b.create<Bsdf>(kids[0]);
+  auto back = kids.size() == 2 ? b.create<Bsdf>(kids[1]) : front;
+  for (const auto& k : kids)
+    if (k->type == "dielectric")
+      k->fail("a dielectric cannot be nested in twosided: glass has an inside and an outside, and "
+              "flipping its back side would stop rays from leaving it");
+  return std::make_shared<TwoSided>(front, back);
+});
 
 }  // namespace lfsim::render

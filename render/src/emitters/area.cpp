@@ -6,6 +6,7 @@ Example: <shape type="rectangle"><emitter type="area"><rgb name="radiance" value
 #include "../shapes/common.h"
 
 #include "lfsim/core/error.h"
+#include "lfsim/render/registry.h"
 
 namespace lfsim::render {
 namespace {
@@ -58,29 +59,11 @@ void bind_area_emitter(Emitter& emitter, const Shape* shape) {
   area->bind(shape);
 }
 
-std::shared_ptr<Shape> file_mesh_shape(const scenes::SceneNode& node, Builder& builder, MeshData mesh, bool flat) {
-  auto shape = std::make_shared<TriangleMesh>(std::move(mesh), node.get_transform("to_world", Mat4::Identity()),
-                                              node.get_boolean("flip_normals", false),
-                                              node.get_boolean("face_normals", false) || flat);
-  finish_shape(node, builder, *shape);
-  return shape;
-}
-
-void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape) {
-  shape.bsdf = builder.bsdf_child(node);
-  if (auto e = node.child_of("emitter")) {
-    if (e->type != "area") e->fail("a shape can only carry an 'area' emitter, got '" + e->type + "'");
-    shape.emitter = builder.create<Emitter>(e);
-  }
-}
-
-void register_emitter_area() {
-  register_plugin<Emitter>("emitter", "area", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    if (!n.has("radiance")) n.fail("missing parameter 'radiance' (W / (m^2 sr))");
-    const Color r = n.get_rgb("radiance", Color::Zero());
-    if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
-    return std::make_shared<AreaEmitter>(r);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "area", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  if (!n.has("radiance")) n.fail("missing parameter 'radiance' (W / (m^2 sr))");
+  const Color r = n.get_rgb("radiance", Color::Zero());
+  if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
+  return std::make_shared<AreaEmitter>(r);
+});
 
 }  // namespace lfsim::render

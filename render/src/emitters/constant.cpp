@@ -32,12 +32,10 @@ class ConstantEmitter final : public Emitter {
 
 }  // namespace
 
-void register_emitter_constant() {
-  register_plugin<Emitter>("emitter", "constant", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const Color r = n.get_rgb("radiance", Color::Ones());
-    if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
-    return std::make_shared<ConstantEmitter>(r);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "constant", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const Color r = n.get_rgb("radiance", Color::Ones());
+  if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
+  return std::make_shared<ConstantEmitter>(r);
+});
 
 }  // namespace lfsim::render

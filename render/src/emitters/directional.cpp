@@ -39,22 +39,20 @@ class DirectionalEmitter final : public Emitter {
 
 }  // namespace
 
-void register_emitter_directional() {
-  register_plugin<Emitter>("emitter", "directional", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const Color e = n.get_rgb("irradiance", Color::Ones());
-    if ((e < 0).any() || !e.isFinite().all()) n.fail(*n.find("irradiance"), "irradiance must be finite and non-negative");
-    Vec3 d(0, 0, 1);
-    if (n.has("direction") && n.has("to_world"))
-      n.fail(*n.find("to_world"), "give either 'direction' or 'to_world', not both (as in Mitsuba 3)");
-    if (n.has("direction")) {
-      d = n.get_vector("direction", d);
-      if (!(d.norm() > 0) || !d.allFinite()) n.fail(*n.find("direction"), "direction must be a nonzero vector");
-    } else if (n.has("to_world")) {
-      d = n.get_transform("to_world", Mat4::Identity()).topLeftCorner<3, 3>() * Vec3(0, 0, 1);
-      if (!(d.norm() > 0) || !d.allFinite()) n.fail(*n.find("to_world"), "to_world maps +z to a zero vector");
-    }
-    return std::make_shared<DirectionalEmitter>(d.normalized(), e);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "directional", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const Color e = n.get_rgb("irradiance", Color::Ones());
+  if ((e < 0).any() || !e.isFinite().all()) n.fail(*n.find("irradiance"), "irradiance must be finite and non-negative");
+  Vec3 d(0, 0, 1);
+  if (n.has("direction") && n.has("to_world"))
+    n.fail(*n.find("to_world"), "give either 'direction' or 'to_world', not both (as in Mitsuba 3)");
+  if (n.has("direction")) {
+    d = n.get_vector("direction", d);
+    if (!(d.norm() > 0) || !d.allFinite()) n.fail(*n.find("direction"), "direction must be a nonzero vector");
+  } else if (n.has("to_world")) {
+    d = n.get_transform("to_world", Mat4::Identity()).topLeftCorner<3, 3>() * Vec3(0, 0, 1);
+    if (!(d.norm() > 0) || !d.allFinite()) n.fail(*n.find("to_world"), "to_world maps +z to a zero vector");
+  }
+  return std::make_shared<DirectionalEmitter>(d.normalized(), e);
+});
 
 }  // namespace lfsim::render

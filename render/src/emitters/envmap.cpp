@@ -162,36 +162,34 @@ class EnvmapEmitter final : public Emitter {
 
 }  // namespace
 
-void register_emitter_envmap() {
-  register_plugin<Emitter>("emitter", "envmap", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const std::string file = n.get_filename("filename");
-    const double scale = n.get_float("scale", 1.0);
-    if (!(scale >= 0) || !std::isfinite(scale)) n.fail(*n.find("scale"), "scale must be finite and non-negative");
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    const Mat3 r = m.topLeftCorner<3, 3>();
-    if (!((r.transpose() * r - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6) || !(r.determinant() > 0))
-      n.fail(*n.find("to_world"), "to_world of an envmap must be a rotation (rigid, no scale or mirror)");
-    ImageBuffer img;
-    try {
-      img = read_image(file, false);
-    } catch (const InputError& e) {
-      n.fail(*n.find("filename"), e.detail());
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "envmap", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const std::string file = n.get_filename("filename");
+  const double scale = n.get_float("scale", 1.0);
+  if (!(scale >= 0) || !std::isfinite(scale)) n.fail(*n.find("scale"), "scale must be finite and non-negative");
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  const Mat3 r = m.topLeftCorner<3, 3>();
+  if (!((r.transpose() * r - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6) || !(r.determinant() > 0))
+    n.fail(*n.find("to_world"), "to_world of an envmap must be a rotation (rigid, no scale or mirror)");
+  ImageBuffer img;
+  try {
+    img = read_image(file, false);
+  } catch (const InputError& e) {
+    n.fail(*n.find("filename"), e.detail());
+  }
+  if (img.width < 2 || img.height < 3)
+    n.fail(*n.find("filename"), "'" + file + "' is " + std::to_string(img.width) + " x " + std::to_string(img.height) +
+                                    " pixels; an environment map needs at least 2 x 3 (as in Mitsuba 3)");
+  const int nc = static_cast<int>(img.channels.size());
+  std::vector<Color> rgb(static_cast<std::size_t>(img.width) * img.height);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const Color c = nc >= 3 ? Color(img.at(0, x, y), img.at(1, x, y), img.at(2, x, y)) : Color::Constant(img.at(0, x, y));
+      if (!c.isFinite().all() || (c < 0).any())
+        n.fail(*n.find("filename"), "'" + file + "' pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                                        ") is negative or not finite; expected finite non-negative radiance");
+      rgb[static_cast<std::size_t>(y) * img.width + x] = scale * c;
     }
-    if (img.width < 2 || img.height < 3)
-      n.fail(*n.find("filename"), "'" + file + "' is " + std::to_string(img.width) + " x " + std::to_string(img.height) +
-                                      " pixels; an environment map needs at least 2 x 3 (as in Mitsuba 3)");
-    const int nc = static_cast<int>(img.channels.size());
-    std::vector<Color> rgb(static_cast<std::size_t>(img.width) * img.height);
-    for (int y = 0; y < img.height; ++y)
-      for (int x = 0; x < img.width; ++x) {
-        const Color c = nc >= 3 ? Color(img.at(0, x, y), img.at(1, x, y), img.at(2, x, y)) : Color::Constant(img.at(0, x, y));
-        if (!c.isFinite().all() || (c < 0).any())
-          n.fail(*n.find("filename"), "'" + file + "' pixel (" + std::to_string(x) + ", " + std::to_string(y) +
-                                          ") is negative or not finite; expected finite non-negative radiance");
-        rgb[static_cast<std::size_t>(y) * img.width + x] = scale * c;
-      }
-    return std::make_shared<EnvmapEmitter>(img.width, img.height, std::move(rgb), r);
-  });
-}
+  return std::make_shared<EnvmapEmitter>(img.width, img.height, std::move(rgb), r);
+});
 
 }  // namespace lfsim::render

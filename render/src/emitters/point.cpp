@@ -36,16 +36,14 @@ class PointEmitter final : public Emitter {
 
 }  // namespace
 
-void register_emitter_point() {
-  register_plugin<Emitter>("emitter", "point", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    if (!n.has("intensity")) n.fail("missing parameter 'intensity' (W / sr)");
-    const Color i = n.get_rgb("intensity", Color::Zero());
-    if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    const Vec3 p = n.get_point("position", Vec3::Zero());
-    const Vec4 pw = m * Vec4(p.x(), p.y(), p.z(), 1.0);
-    return std::make_shared<PointEmitter>(pw.head<3>(), i);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "point", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  if (!n.has("intensity")) n.fail("missing parameter 'intensity' (W / sr)");
+  const Color i = n.get_rgb("intensity", Color::Zero());
+  if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  const Vec3 p = n.get_point("position", Vec3::Zero());
+  const Vec4 pw = m * Vec4(p.x(), p.y(), p.z(), 1.0);
+  return std::make_shared<PointEmitter>(pw.head<3>(), i);
+});
 
 }  // namespace lfsim::render

@@ -76,28 +76,26 @@ class SpotEmitter final : public Emitter {
 
 }  // namespace
 
-void register_emitter_spot() {
-  register_plugin<Emitter>("emitter", "spot", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const Color i = n.get_rgb("intensity", Color::Ones());
-    if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
-    const double cutoff_deg = n.get_float("cutoff_angle", 20.0);
-    if (!(cutoff_deg > 0 && cutoff_deg <= 180))
-      n.fail(*n.find("cutoff_angle"), "cutoff_angle must be in (0, 180] degrees");
-    const double beam_deg = n.get_float("beam_width", cutoff_deg * 3.0 / 4.0);
-    if (!(beam_deg > 0 && beam_deg <= cutoff_deg))
-      n.fail(*n.find("beam_width"), "beam_width must be in (0, cutoff_angle] degrees (cutoff_angle is " +
-                                        std::to_string(cutoff_deg) + ")");
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    const Mat3 lin = m.topLeftCorner<3, 3>();
-    if (!(std::abs(lin.determinant()) > 1e-12) || !lin.allFinite())
-      n.fail(*n.find("to_world"), "to_world must be invertible");
-    constexpr double kDeg = kPi / 180;
-    if (n.has("texture") && !(cutoff_deg < 90))
-      n.fail(*n.find("texture"), "a projected texture needs cutoff_angle < 90 degrees (it maps tan(angle) to uv)");
-    std::shared_ptr<const Texture> texture = n.has("texture") ? b.texture(n, "texture", Color::Ones()) : nullptr;
-    return std::make_shared<SpotEmitter>(m.topRightCorner<3, 1>(), lin.inverse(), i, cutoff_deg * kDeg,
-                                         beam_deg * kDeg, std::move(texture));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "spot", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const Color i = n.get_rgb("intensity", Color::Ones());
+  if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
+  const double cutoff_deg = n.get_float("cutoff_angle", 20.0);
+  if (!(cutoff_deg > 0 && cutoff_deg <= 180))
+    n.fail(*n.find("cutoff_angle"), "cutoff_angle must be in (0, 180] degrees");
+  const double beam_deg = n.get_float("beam_width", cutoff_deg * 3.0 / 4.0);
+  if (!(beam_deg > 0 && beam_deg <= cutoff_deg))
+    n.fail(*n.find("beam_width"), "beam_width must be in (0, cutoff_angle] degrees (cutoff_angle is " +
+                                      std::to_string(cutoff_deg) + ")");
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  const Mat3 lin = m.topLeftCorner<3, 3>();
+  if (!(std::abs(lin.determinant()) > 1e-12) || !lin.allFinite())
+    n.fail(*n.find("to_world"), "to_world must be invertible");
+  constexpr double kDeg = kPi / 180;
+  if (n.has("texture") && !(cutoff_deg < 90))
+    n.fail(*n.find("texture"), "a projected texture needs cutoff_angle < 90 degrees (it maps tan(angle) to uv)");
+  std::shared_ptr<const Texture> texture = n.has("texture") ? b.texture(n, "texture", Color::Ones()) : nullptr;
+  return std::make_shared<SpotEmitter>(m.topRightCorner<3, 1>(), lin.inverse(), i, cutoff_deg * kDeg,
+                                       beam_deg * kDeg, std::move(texture));
+});
 
 }  // namespace lfsim::render

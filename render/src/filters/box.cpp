@@ -3,7 +3,7 @@ static const char* kDoc = R"(box  (rfilter)
   (no parameters)   support [-0.5, 0.5]^2 pixels
 Example: <rfilter type="box"/>)";
 
-#include "lfsim/render/filter.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/registry.h"
 
 namespace lfsim::render {
@@ -16,9 +16,7 @@ class BoxFilter final : public Filter {
 };
 }  // namespace
 
-void register_rfilter_box() {
-  register_plugin<Filter>("rfilter", "box", kDoc,
-                          [](const scenes::SceneNode&, Builder&) { return std::make_shared<BoxFilter>(); });
-}
+LFSIM_EXPORT_PLUGIN(Filter, "rfilter", "box", kDoc,
+                    [](const scenes::SceneNode&, Builder&) { return std::make_shared<BoxFilter>(); });
 
 }  // namespace lfsim::render

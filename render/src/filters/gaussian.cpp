@@ -6,9 +6,8 @@ Example: <rfilter type="gaussian"><float name="stddev" value="0.5"/></rfilter>)"
 
 #include <cmath>
 
-#include "lfsim/render/filter.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/registry.h"
-#include "../sensors/sensors.h"
 
 namespace lfsim::render {
 namespace {
@@ -60,14 +59,10 @@ class GaussianFilter final : public Filter {
 };
 }  // namespace
 
-std::shared_ptr<const Filter> default_filter() { return std::make_shared<GaussianFilter>(0.5); }
-
-void register_rfilter_gaussian() {
-  register_plugin<Filter>("rfilter", "gaussian", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const double s = n.get_float("stddev", 0.5);
-    if (!(s > 0 && s <= 2)) n.fail(*n.find("stddev"), "stddev must lie in (0, 2] pixels");
-    return std::make_shared<GaussianFilter>(s);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Filter, "rfilter", "gaussian", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const double s = n.get_float("stddev", 0.5);
+  if (!(s > 0 && s <= 2)) n.fail(*n.find("stddev"), "stddev must lie in (0, 2] pixels");
+  return std::make_shared<GaussianFilter>(s);
+});
 
 }  // namespace lfsim::render

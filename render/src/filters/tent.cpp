@@ -5,7 +5,7 @@ Example: <rfilter type="tent"><float name="radius" value="1"/></rfilter>)";
 
 #include <cmath>
 
-#include "lfsim/render/filter.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/registry.h"
 
 namespace lfsim::render {
@@ -26,12 +26,10 @@ class TentFilter final : public Filter {
 };
 }  // namespace
 
-void register_rfilter_tent() {
-  register_plugin<Filter>("rfilter", "tent", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const double r = n.get_float("radius", 1.0);
-    if (!(r > 0 && r <= 8)) n.fail(*n.find("radius"), "radius must lie in (0, 8] pixels");
-    return std::make_shared<TentFilter>(r);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Filter, "rfilter", "tent", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const double r = n.get_float("radius", 1.0);
+  if (!(r > 0 && r <= 8)) n.fail(*n.find("radius"), "radius must lie in (0, 8] pixels");
+  return std::make_shared<TentFilter>(r);
+});
 
 }  // namespace lfsim::render

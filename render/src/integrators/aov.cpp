@@ -189,8 +189,7 @@ class AovIntegrator final : public Integrator {
 
 std::shared_ptr<Integrator> make_aov(bool packets) { return std::make_shared<AovIntegrator>(packets); }
 
-void register_integrator_aov() {
-  register_plugin<Integrator>("integrator", "aov", kDoc, [](const scenes::SceneNode&, Builder&) { return make_aov(true); });
-}
+LFSIM_EXPORT_PLUGIN(Integrator, "integrator", "aov", kDoc,
+                    [](const scenes::SceneNode&, Builder&) { return make_aov(true); });
 
 }  // namespace lfsim::render

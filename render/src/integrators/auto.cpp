@@ -152,10 +152,8 @@ IntegratorChoice choose_integrator(const Scene& scene) {
   return {path, buf};
 }
 
-void register_integrator_auto() {
-  register_plugin<Integrator>("integrator", "auto", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    return std::make_shared<AutoIntegrator>(read_path_params(n));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Integrator, "integrator", "auto", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  return std::make_shared<AutoIntegrator>(read_path_params(n));
+});
 
 }  // namespace lfsim::render

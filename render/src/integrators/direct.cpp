@@ -85,16 +85,14 @@ void require_emitters(const Scene& scene, const std::string& integrator) {
                    integrator + "' would render a black image; add an emitter (area, point, constant)");
 }
 
-void register_integrator_direct() {
-  register_plugin<Integrator>("integrator", "direct", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    DirectParams p;
-    p.emitter_samples = static_cast<int>(n.get_integer("emitter_samples", 1));
-    p.bsdf_samples = static_cast<int>(n.get_integer("bsdf_samples", 1));
-    if (p.emitter_samples < 0 || p.bsdf_samples < 0 || p.emitter_samples + p.bsdf_samples == 0)
-      n.fail("emitter_samples and bsdf_samples must be >= 0 and not both 0");
-    p.hide_emitters = n.get_boolean("hide_emitters", false);
-    return make_direct(p);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Integrator, "integrator", "direct", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  DirectParams p;
+  p.emitter_samples = static_cast<int>(n.get_integer("emitter_samples", 1));
+  p.bsdf_samples = static_cast<int>(n.get_integer("bsdf_samples", 1));
+  if (p.emitter_samples < 0 || p.bsdf_samples < 0 || p.emitter_samples + p.bsdf_samples == 0)
+    n.fail("emitter_samples and bsdf_samples must be >= 0 and not both 0");
+  p.hide_emitters = n.get_boolean("hide_emitters", false);
+  return make_direct(p);
+});
 
 }  // namespace lfsim::render

@@ -111,10 +111,8 @@ PathParams read_path_params(const scenes::SceneNode& n) {
   return p;
 }
 
-void register_integrator_path() {
-  register_plugin<Integrator>("integrator", "path", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    return make_path(read_path_params(n));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Integrator, "integrator", "path", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  return make_path(read_path_params(n));
+});
 
 }  // namespace lfsim::render

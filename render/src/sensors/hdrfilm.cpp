@@ -19,72 +19,70 @@ Example: <film type="hdrfilm"><integer name="width" value="1280"/><integer name=
 
 namespace lfsim::render {
 
-void register_film_hdrfilm() {
-  register_plugin<FilmSpec>("film", "hdrfilm", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto f = std::make_shared<FilmSpec>();
-    const long long w = n.get_integer("width", 768), h = n.get_integer("height", 576);
-    if (w <= 0 || h <= 0 || w > 65536 || h > 65536)
-      n.fail("film width and height must lie in 1..65536, got " + std::to_string(w) + "x" + std::to_string(h));
-    f->width = static_cast<int>(w);
-    f->height = static_cast<int>(h);
+LFSIM_EXPORT_PLUGIN(FilmSpec, "film", "hdrfilm", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto f = std::make_shared<FilmSpec>();
+  const long long w = n.get_integer("width", 768), h = n.get_integer("height", 576);
+  if (w <= 0 || h <= 0 || w > 65536 || h > 65536)
+    n.fail("film width and height must lie in 1..65536, got " + std::to_string(w) + "x" + std::to_string(h));
+  f->width = static_cast<int>(w);
+  f->height = static_cast<int>(h);
 
-    // Crop window, checked parameter by parameter so that the error points
-    // at the value that leaves the film.
-    const long long cx = n.get_integer("crop_offset_x", 0), cy = n.get_integer("crop_offset_y", 0);
-    if (cx < 0 || cx >= w)
-      n.fail(*n.find("crop_offset_x"), "crop_offset_x must lie in 0.." + std::to_string(w - 1) +
-                                           " (inside the film's width " + std::to_string(w) + "), got " +
-                                           std::to_string(cx));
-    if (cy < 0 || cy >= h)
-      n.fail(*n.find("crop_offset_y"), "crop_offset_y must lie in 0.." + std::to_string(h - 1) +
-                                           " (inside the film's height " + std::to_string(h) + "), got " +
-                                           std::to_string(cy));
-    const long long cw = n.get_integer("crop_width", w - cx), ch = n.get_integer("crop_height", h - cy);
-    if (cw < 1 || cx + cw > w)
-      n.fail(*n.find("crop_width"),  // the default, to the film's edge, always fits
-             "the crop window's columns " + std::to_string(cx) + " + crop_width " + std::to_string(cw) +
-                 " must lie inside the film's width " + std::to_string(w) + " (crop_width 1.." +
-                 std::to_string(w - cx) + ")");
-    if (ch < 1 || cy + ch > h)
-      n.fail(*n.find("crop_height"),
-             "the crop window's rows " + std::to_string(cy) + " + crop_height " + std::to_string(ch) +
-                 " must lie inside the film's height " + std::to_string(h) + " (crop_height 1.." +
-                 std::to_string(h - cy) + ")");
-    if (cx != 0 || cy != 0 || cw != w || ch != h) {
-      f->crop_x = static_cast<int>(cx);
-      f->crop_y = static_cast<int>(cy);
-      f->crop_width = static_cast<int>(cw);
-      f->crop_height = static_cast<int>(ch);
-    }
+  // Crop window, checked parameter by parameter so that the error points
+  // at the value that leaves the film.
+  const long long cx = n.get_integer("crop_offset_x", 0), cy = n.get_integer("crop_offset_y", 0);
+  if (cx < 0 || cx >= w)
+    n.fail(*n.find("crop_offset_x"), "crop_offset_x must lie in 0.." + std::to_string(w - 1) +
+                                         " (inside the film's width " + std::to_string(w) + "), got " +
+                                         std::to_string(cx));
+  if (cy < 0 || cy >= h)
+    n.fail(*n.find("crop_offset_y"), "crop_offset_y must lie in 0.." + std::to_string(h - 1) +
+                                         " (inside the film's height " + std::to_string(h) + "), got " +
+                                         std::to_string(cy));
+  const long long cw = n.get_integer("crop_width", w - cx), ch = n.get_integer("crop_height", h - cy);
+  if (cw < 1 || cx + cw > w)
+    n.fail(*n.find("crop_width"),  // the default, to the film's edge, always fits
+           "the crop window's columns " + std::to_string(cx) + " + crop_width " + std::to_string(cw) +
+               " must lie inside the film's width " + std::to_string(w) + " (crop_width 1.." +
+               std::to_string(w - cx) + ")");
+  if (ch < 1 || cy + ch > h)
+    n.fail(*n.find("crop_height"),
+           "the crop window's rows " + std::to_string(cy) + " + crop_height " + std::to_string(ch) +
+               " must lie inside the film's height " + std::to_string(h) + " (crop_height 1.." +
+               std::to_string(h - cy) + ")");
+  if (cx != 0 || cy != 0 || cw != w || ch != h) {
+    f->crop_x = static_cast<int>(cx);
+    f->crop_y = static_cast<int>(cy);
+    f->crop_width = static_cast<int>(cw);
+    f->crop_height = static_cast<int>(ch);
+  }
 
-    const std::string pf = n.get_string("pixel_format", "rgb");
-    if (pf == "rgb") f->pixel_format = PixelFormat::Rgb;
-    else if (pf == "rgba") f->pixel_format = PixelFormat::Rgba;
-    else if (pf == "luminance") f->pixel_format = PixelFormat::Luminance;
-    else if (pf == "luminance_alpha") f->pixel_format = PixelFormat::LuminanceAlpha;
-    else if (pf == "xyz") f->pixel_format = PixelFormat::Xyz;
-    else if (pf == "xyza") f->pixel_format = PixelFormat::Xyza;
-    else
-      n.fail(*n.find("pixel_format"), "pixel_format '" + pf +
-                                          "' is not supported; expected rgb, rgba, luminance, luminance_alpha, "
-                                          "xyz or xyza");
-    if (const scenes::Param* p = n.find("pixel_format")) f->pixel_format_where = p->where;
-    const std::string cf = n.get_string("component_format", "float32");
-    if (cf == "float16") f->exr_half = true;
-    else if (cf != "float32")
-      n.fail(*n.find("component_format"), "component_format '" + cf +
-                                              "' cannot be honoured: lfsim writes EXR as float16 or float32 (PNG "
-                                              "as 8-bit sRGB, chosen by the output name); expected float16 or "
-                                              "float32");
-    const std::string ff = n.get_string("file_format", "openexr");
-    if (ff != "openexr")
-      n.fail(*n.find("file_format"), "file_format '" + ff +
-                                         "' is not supported; expected openexr (the output extension picks EXR "
-                                         "or PNG)");
-    if (auto rf = n.child_of("rfilter")) f->filter = b.create<Filter>(rf);
-    else f->filter = default_filter();
-    return f;
-  });
-}
+  const std::string pf = n.get_string("pixel_format", "rgb");
+  if (pf == "rgb") f->pixel_format = PixelFormat::Rgb;
+  else if (pf == "rgba") f->pixel_format = PixelFormat::Rgba;
+  else if (pf == "luminance") f->pixel_format = PixelFormat::Luminance;
+  else if (pf == "luminance_alpha") f->pixel_format = PixelFormat::LuminanceAlpha;
+  else if (pf == "xyz") f->pixel_format = PixelFormat::Xyz;
+  else if (pf == "xyza") f->pixel_format = PixelFormat::Xyza;
+  else
+    n.fail(*n.find("pixel_format"), "pixel_format '" + pf +
+                                        "' is not supported; expected rgb, rgba, luminance, luminance_alpha, "
+                                        "xyz or xyza");
+  if (const scenes::Param* p = n.find("pixel_format")) f->pixel_format_where = p->where;
+  const std::string cf = n.get_string("component_format", "float32");
+  if (cf == "float16") f->exr_half = true;
+  else if (cf != "float32")
+    n.fail(*n.find("component_format"), "component_format '" + cf +
+                                            "' cannot be honoured: lfsim writes EXR as float16 or float32 (PNG "
+                                            "as 8-bit sRGB, chosen by the output name); expected float16 or "
+                                            "float32");
+  const std::string ff = n.get_string("file_format", "openexr");
+  if (ff != "openexr")
+    n.fail(*n.find("file_format"), "file_format '" + ff +
+                                       "' is not supported; expected openexr (the output extension picks EXR "
+                                       "or PNG)");
+  if (auto rf = n.child_of("rfilter")) f->filter = b.create<Filter>(rf);
+  else f->filter = b.default_filter();
+  return f;
+});
 
 }  // namespace lfsim::render

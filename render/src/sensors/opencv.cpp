@@ -16,34 +16,32 @@ Example: <sensor type="opencv"><float name="fx" value="1000"/><float name="fy" v
 
 namespace lfsim::render {
 
-void register_sensor_opencv() {
-  register_plugin<Sensor>("sensor", "opencv", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto tmp = std::make_shared<CameraSensor>(CameraModel::pinhole(1, 1, 1, 1), Rigid3::Identity());
-    read_film_and_sampler(n, b, *tmp);
-    CameraModel cam;
-    cam.width = tmp->film.width;
-    cam.height = tmp->film.height;
-    if (!n.has("fx") || !n.has("fy")) n.fail("missing 'fx' or 'fy' (focal lengths in pixels)");
-    cam.fx = n.get_float("fx");
-    cam.fy = n.get_float("fy");
-    cam.cx = n.get_float("cx", 0.5 * cam.width - 0.5);
-    cam.cy = n.get_float("cy", 0.5 * cam.height - 0.5);
-    const char* names[5] = {"k1", "k2", "p1", "p2", "k3"};
-    for (int k = 0; k < 5; ++k) cam.dist[k] = n.get_float(names[k], 0.0);
-    try {
-      cam.Check();
-    } catch (const InputError& e) {
-      n.fail(e.detail());
-    }
-    Rigid3 T_world_cam;
-    if (!to_rigid(n.get_transform("to_world", Mat4::Identity()), &T_world_cam, 1e-6))
-      n.fail(*n.find("to_world"), "the sensor's to_world (T_world_cam) must be rigid");
-    auto s = std::make_shared<CameraSensor>(cam, T_world_cam);
-    s->film = tmp->film;
-    s->sampler = tmp->sampler;
-    s->plugin = n.type;
-    return s;
-  });
-}
+LFSIM_EXPORT_PLUGIN(Sensor, "sensor", "opencv", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto tmp = std::make_shared<CameraSensor>(CameraModel::pinhole(1, 1, 1, 1), Rigid3::Identity());
+  read_film_and_sampler(n, b, *tmp);
+  CameraModel cam;
+  cam.width = tmp->film.width;
+  cam.height = tmp->film.height;
+  if (!n.has("fx") || !n.has("fy")) n.fail("missing 'fx' or 'fy' (focal lengths in pixels)");
+  cam.fx = n.get_float("fx");
+  cam.fy = n.get_float("fy");
+  cam.cx = n.get_float("cx", 0.5 * cam.width - 0.5);
+  cam.cy = n.get_float("cy", 0.5 * cam.height - 0.5);
+  const char* names[5] = {"k1", "k2", "p1", "p2", "k3"};
+  for (int k = 0; k < 5; ++k) cam.dist[k] = n.get_float(names[k], 0.0);
+  try {
+    cam.Check();
+  } catch (const InputError& e) {
+    n.fail(e.detail());
+  }
+  Rigid3 T_world_cam;
+  if (!to_rigid(n.get_transform("to_world", Mat4::Identity()), &T_world_cam, 1e-6))
+    n.fail(*n.find("to_world"), "the sensor's to_world (T_world_cam) must be rigid");
+  auto s = std::make_shared<CameraSensor>(cam, T_world_cam);
+  s->film = tmp->film;
+  s->sampler = tmp->sampler;
+  s->plugin = n.type;
+  return s;
+});
 
 }  // namespace lfsim::render

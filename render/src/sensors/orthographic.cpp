@@ -70,22 +70,20 @@ bool is_scaled_rigid(const Mat4& m) {
 
 }  // namespace
 
-void register_sensor_orthographic() {
-  register_plugin<Sensor>("sensor", "orthographic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    auto tmp = std::make_shared<CameraSensor>(CameraModel::pinhole(1, 1, 1, 1), Rigid3::Identity());
-    read_film_and_sampler(n, b, *tmp);
-    const Mat4 to_world = n.get_transform("to_world", Mat4::Identity());
-    if (!is_scaled_rigid(to_world))
-      n.fail(*n.find("to_world"), "the orthographic sensor's to_world must be a rotation, a translation and a "
-                                  "positive scale along the camera's axes (no shear, no mirroring)");
-    const double near_z = n.get_float("near_clip", 0.01), far_z = n.get_float("far_clip", 10000.0);
-    if (!(near_z >= 0 && far_z > near_z)) n.fail("need 0 <= near_clip < far_clip");
-    auto s = std::make_shared<OrthographicSensor>(to_world, near_z, far_z, tmp->film.width, tmp->film.height);
-    s->film = tmp->film;
-    s->sampler = tmp->sampler;
-    s->plugin = n.type;
-    return std::static_pointer_cast<Sensor>(s);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Sensor, "sensor", "orthographic", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  auto tmp = std::make_shared<CameraSensor>(CameraModel::pinhole(1, 1, 1, 1), Rigid3::Identity());
+  read_film_and_sampler(n, b, *tmp);
+  const Mat4 to_world = n.get_transform("to_world", Mat4::Identity());
+  if (!is_scaled_rigid(to_world))
+    n.fail(*n.find("to_world"), "the orthographic sensor's to_world must be a rotation, a translation and a "
+                                "positive scale along the camera's axes (no shear, no mirroring)");
+  const double near_z = n.get_float("near_clip", 0.01), far_z = n.get_float("far_clip", 10000.0);
+  if (!(near_z >= 0 && far_z > near_z)) n.fail("need 0 <= near_clip < far_clip");
+  auto s = std::make_shared<OrthographicSensor>(to_world, near_z, far_z, tmp->film.width, tmp->film.height);
+  s->film = tmp->film;
+  s->sampler = tmp->sampler;
+  s->plugin = n.type;
+  return std::static_pointer_cast<Sensor>(s);
+});
 
 }  // namespace lfsim::render

@@ -112,10 +112,8 @@ std::shared_ptr<ProjectiveSensor> read_projective(const scenes::SceneNode& n, Bu
   return s;
 }
 
-void register_sensor_perspective() {
-  register_plugin<Sensor>("sensor", "perspective", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    return std::static_pointer_cast<Sensor>(read_projective(n, b, 0.0, 1.0));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Sensor, "sensor", "perspective", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  return std::static_pointer_cast<Sensor>(read_projective(n, b, 0.0, 1.0));
+});
 
 }  // namespace lfsim::render

@@ -3,14 +3,12 @@
 #include <memory>
 
 #include "lfsim/render/base/sensor.h"
-#include "lfsim/render/filter.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/registry.h"
 
 namespace lfsim::render {
 // The film and sampler children every sensor plugin carries (Mitsuba layout).
 void read_film_and_sampler(const scenes::SceneNode& n, Builder& b, Sensor& sensor);
-// Mitsuba's default reconstruction filter (gaussian, stddev 0.5).
-std::shared_ptr<const Filter> default_filter();
 
 // Mitsuba's perspective and thinlens cameras: the shared pinhole model with
 // near and far clip distances along z, and an optional thin lens of radius

@@ -24,17 +24,15 @@ Example: <sensor type="thinlens"><float name="fov" value="40"/><float name="aper
 
 namespace lfsim::render {
 
-void register_sensor_thinlens() {
-  register_plugin<Sensor>("sensor", "thinlens", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    if (!n.has("aperture_radius")) n.fail("missing 'aperture_radius' (the lens aperture's radius in metres)");
-    const double aperture = n.get_float("aperture_radius");
-    if (!(aperture >= 0))
-      n.fail(*n.find("aperture_radius"), "aperture_radius must be >= 0 m (0 is a pinhole), got " +
-                                              std::to_string(aperture));
-    // Without focus_distance the focus is at far_clip; read_projective checks both.
-    const double focus = n.get_float("focus_distance", n.get_float("far_clip", 10000.0));
-    return std::static_pointer_cast<Sensor>(read_projective(n, b, aperture, focus));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Sensor, "sensor", "thinlens", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  if (!n.has("aperture_radius")) n.fail("missing 'aperture_radius' (the lens aperture's radius in metres)");
+  const double aperture = n.get_float("aperture_radius");
+  if (!(aperture >= 0))
+    n.fail(*n.find("aperture_radius"), "aperture_radius must be >= 0 m (0 is a pinhole), got " +
+                                            std::to_string(aperture));
+  // Without focus_distance the focus is at far_clip; read_projective checks both.
+  const double focus = n.get_float("focus_distance", n.get_float("far_clip", 10000.0));
+  return std::static_pointer_cast<Sensor>(read_projective(n, b, aperture, focus));
+});
 
 }  // namespace lfsim::render

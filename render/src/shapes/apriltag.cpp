@@ -52,35 +52,33 @@ class TagTexture final : public Texture {
 
 }  // namespace
 
-void register_shape_apriltag() {
-  register_plugin<Shape>("shape", "apriltag", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    scenes::TagMarker tag;
-    tag.family = n.get_string("family", "tag36h11");
-    const scenes::Param* id = n.find("id");
-    if (!id) n.fail("missing integer parameter 'id' (the tag's code index)");
-    tag.id = static_cast<int>(n.get_integer("id", 0));
-    if (!n.has("size")) n.fail("missing float parameter 'size' (side of the detected quad, metres)");
-    tag.size = n.get_float("size");
-    tag.border = n.get_float("border", 0.0);
-    tag.black = n.get_float("black", 0.04);
-    tag.white = n.get_float("white", 0.8);
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    if (!to_rigid(m, &tag.T_world_tag, 1e-6))
-      n.fail(*n.find("to_world"), "an apriltag's to_world must be rigid (T_world_tag): no scale or shear");
-    tag.Check();
-    const double h = tag.half_extent();
-    MeshData mesh;
-    mesh.positions = {Vec3(-h, -h, 0), Vec3(h, -h, 0), Vec3(h, h, 0), Vec3(-h, h, 0)};
-    mesh.uvs = {Vec2(0, 0), Vec2(1, 0), Vec2(1, 1), Vec2(0, 1)};
-    // Wound so that the front side faces -z (the printed face looks along -z).
-    mesh.triangles = {{0, 2, 1}, {0, 3, 2}};
-    auto shape = std::make_shared<TriangleMesh>(std::move(mesh), tag.T_world_tag.matrix(), false, true);
-    shape->tag_id = tag.id;
-    shape->tag_family = tag.family;
-    shape->marker = std::make_shared<const scenes::TagMarker>(tag);
-    shape->bsdf = make_diffuse(std::make_shared<TagTexture>(tag));
-    return shape;
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "apriltag", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  scenes::TagMarker tag;
+  tag.family = n.get_string("family", "tag36h11");
+  const scenes::Param* id = n.find("id");
+  if (!id) n.fail("missing integer parameter 'id' (the tag's code index)");
+  tag.id = static_cast<int>(n.get_integer("id", 0));
+  if (!n.has("size")) n.fail("missing float parameter 'size' (side of the detected quad, metres)");
+  tag.size = n.get_float("size");
+  tag.border = n.get_float("border", 0.0);
+  tag.black = n.get_float("black", 0.04);
+  tag.white = n.get_float("white", 0.8);
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  if (!to_rigid(m, &tag.T_world_tag, 1e-6))
+    n.fail(*n.find("to_world"), "an apriltag's to_world must be rigid (T_world_tag): no scale or shear");
+  tag.Check();
+  const double h = tag.half_extent();
+  MeshData mesh;
+  mesh.positions = {Vec3(-h, -h, 0), Vec3(h, -h, 0), Vec3(h, h, 0), Vec3(-h, h, 0)};
+  mesh.uvs = {Vec2(0, 0), Vec2(1, 0), Vec2(1, 1), Vec2(0, 1)};
+  // Wound so that the front side faces -z (the printed face looks along -z).
+  mesh.triangles = {{0, 2, 1}, {0, 3, 2}};
+  auto shape = std::make_shared<TriangleMesh>(std::move(mesh), tag.T_world_tag.matrix(), false, true);
+  shape->tag_id = tag.id;
+  shape->tag_family = tag.family;
+  shape->marker = std::make_shared<const scenes::TagMarker>(tag);
+  shape->bsdf = make_diffuse(std::make_shared<TagTexture>(tag));
+  return shape;
+});
 
 }  // namespace lfsim::render

@@ -7,7 +7,7 @@
 
 #include "lfsim/render/base/emitter.h"
 #include "lfsim/render/registry.h"
-#include "lfsim/render/shape.h"
+#include "lfsim/render/shapes.h"
 
 namespace lfsim::render {
 

@@ -188,41 +188,39 @@ class CylinderShape : public Shape {
 
 }  // namespace
 
-void register_shape_cylinder() {
-  register_plugin<Shape>("shape", "cylinder", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const Vec3 p0 = n.get_point("p0", Vec3::Zero());
-    const Vec3 p1 = n.get_point("p1", Vec3(0, 0, 1));
-    const double r = n.get_float("radius", 1.0);
-    if (!(r > 0)) n.fail(*n.find("radius"), "radius must be positive (flip_normals gives inward normals)");
-    if (!((p1 - p0).squaredNorm() > 0)) {
-      const scenes::Param* where = n.has("p1") ? n.find("p1") : n.find("p0");
-      if (where) n.fail(*where, "p0 and p1 coincide: the cylinder has no axis; expected two distinct points");
-      n.fail("p0 and p1 coincide: the cylinder has no axis");
-    }
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    const Mat3 lin = m.topLeftCorner<3, 3>();
-    const Vec3 tr = m.topRightCorner<3, 1>();
-    // Object frame around the axis, as Mitsuba 3 builds it (to_frame of
-    // p1 - p0, the same orthonormal basis as Frame); the map must keep its
-    // cross-section a circle: images of the three directions orthogonal and
-    // the two cross-section ones equally long.
-    const Frame f((p1 - p0).normalized());
-    const Vec3 ws = lin * f.s, wt = lin * f.t, wa = lin * f.n;
-    const double ls = ws.norm(), lt = wt.norm(), la = wa.norm();
-    const double tol = 1e-9;
-    if (!(ls > 0 && lt > 0 && la > 0) || std::abs(ls - lt) > tol * ls || std::abs(ws.dot(wt)) > tol * ls * lt ||
-        std::abs(ws.dot(wa)) > tol * ls * la || std::abs(wt.dot(wa)) > tol * lt * la) {
-      const scenes::Param* where = n.find("to_world");
-      const std::string msg = "a cylinder's to_world must keep it circular: a rotation, a uniform scale and a "
-                              "translation (a scale along the axis is allowed too), no shear";
-      if (where) n.fail(*where, msg);
-      n.fail(msg);
-    }
-    const Vec3 c0 = lin * p0 + tr, c1 = lin * p1 + tr;
-    auto shape = std::make_shared<CylinderShape>(c0, c1, r * ls, ws / ls, wt / lt, n.get_boolean("flip_normals", false));
-    finish_shape(n, b, *shape);
-    return shape;
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "cylinder", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const Vec3 p0 = n.get_point("p0", Vec3::Zero());
+  const Vec3 p1 = n.get_point("p1", Vec3(0, 0, 1));
+  const double r = n.get_float("radius", 1.0);
+  if (!(r > 0)) n.fail(*n.find("radius"), "radius must be positive (flip_normals gives inward normals)");
+  if (!((p1 - p0).squaredNorm() > 0)) {
+    const scenes::Param* where = n.has("p1") ? n.find("p1") : n.find("p0");
+    if (where) n.fail(*where, "p0 and p1 coincide: the cylinder has no axis; expected two distinct points");
+    n.fail("p0 and p1 coincide: the cylinder has no axis");
+  }
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  const Mat3 lin = m.topLeftCorner<3, 3>();
+  const Vec3 tr = m.topRightCorner<3, 1>();
+  // Object frame around the axis, as Mitsuba 3 builds it (to_frame of
+  // p1 - p0, the same orthonormal basis as Frame); the map must keep its
+  // cross-section a circle: images of the three directions orthogonal and
+  // the two cross-section ones equally long.
+  const Frame f((p1 - p0).normalized());
+  const Vec3 ws = lin * f.s, wt = lin * f.t, wa = lin * f.n;
+  const double ls = ws.norm(), lt = wt.norm(), la = wa.norm();
+  const double tol = 1e-9;
+  if (!(ls > 0 && lt > 0 && la > 0) || std::abs(ls - lt) > tol * ls || std::abs(ws.dot(wt)) > tol * ls * lt ||
+      std::abs(ws.dot(wa)) > tol * ls * la || std::abs(wt.dot(wa)) > tol * lt * la) {
+    const scenes::Param* where = n.find("to_world");
+    const std::string msg = "a cylinder's to_world must keep it circular: a rotation, a uniform scale and a "
+                            "translation (a scale along the axis is allowed too), no shear";
+    if (where) n.fail(*where, msg);
+    n.fail(msg);
+  }
+  const Vec3 c0 = lin * p0 + tr, c1 = lin * p1 + tr;
+  auto shape = std::make_shared<CylinderShape>(c0, c1, r * ls, ws / ls, wt / lt, n.get_boolean("flip_normals", false));
+  finish_shape(n, b, *shape);
+  return shape;
+});
 
 }  // namespace lfsim::render

@@ -77,45 +77,43 @@ AreaSample InstanceShape::sample_area(const Vec2&) const {
   throw InternalError("an instance is never sampled: instances do not emit");
 }
 
-void register_shape_instance() {
-  register_plugin<Shape>("shape", "instance", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    scenes::NodePtr group_node;
-    const auto take = [&](const scenes::NodePtr& obj, const SourceLocation& where) {
-      if (obj->category != "shape" || obj->type != "shapegroup")
-        throw InputError(where, "shape 'instance': an instance refers to a shapegroup only (as in Mitsuba 3: no bsdf, "
-                                "emitter or other shape of its own); got " + obj->describe() +
-                                    "; expected <ref id=\"...\"/> to a <shape type=\"shapegroup\">");
-      if (group_node)
-        throw InputError(where, "shape 'instance': a second shapegroup (" + obj->describe() + "; the first is " +
-                                    group_node->describe() + "); an instance places exactly one");
-      group_node = obj;
-    };
-    // Errors name the child where the instance holds it: its <ref>, or its
-    // own line when written inline.
-    n.children_of("shape");  // every child is looked at below (and refused unless a group)
-    for (std::size_t k = 0; k < n.children.size(); ++k) {
-      n.child_used[k] = true;
-      const auto& c = n.children[k];
-      take(c, n.child_location(k));
-    }
-    for (const auto& p : n.params)
-      if (p.kind == scenes::ValueKind::Object) take(n.find(p.name)->object, p.where);
-    if (!group_node)
-      n.fail("an instance without a shapegroup; expected <ref id=\"...\"/> to a <shape type=\"shapegroup\">");
-    const Mat4 m = n.get_transform("to_world", Mat4::Identity());
-    const scenes::Param* where = n.find("to_world");
-    if (where) {
-      if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0)
-        n.fail(*where, "an instance's to_world must be affine (last row 0, 0, 0, 1)");
-      const Mat3 lin = m.topLeftCorner<3, 3>();
-      const double scale = lin.cwiseAbs().maxCoeff();
-      if (!(std::abs(lin.determinant()) > 1e-12 * scale * scale * scale))
-        n.fail(*where, "an instance's to_world must be invertible (its linear part is singular)");
-    }
-    auto group = std::dynamic_pointer_cast<const ShapeGroup>(b.create<Shape>(group_node));
-    LFSIM_CHECK(group != nullptr);
-    return std::make_shared<InstanceShape>(std::move(group), m);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "instance", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  scenes::NodePtr group_node;
+  const auto take = [&](const scenes::NodePtr& obj, const SourceLocation& where) {
+    if (obj->category != "shape" || obj->type != "shapegroup")
+      throw InputError(where, "shape 'instance': an instance refers to a shapegroup only (as in Mitsuba 3: no bsdf, "
+                              "emitter or other shape of its own); got " + obj->describe() +
+                                  "; expected <ref id=\"...\"/> to a <shape type=\"shapegroup\">");
+    if (group_node)
+      throw InputError(where, "shape 'instance': a second shapegroup (" + obj->describe() + "; the first is " +
+                                  group_node->describe() + "); an instance places exactly one");
+    group_node = obj;
+  };
+  // Errors name the child where the instance holds it: its <ref>, or its
+  // own line when written inline.
+  n.children_of("shape");  // every child is looked at below (and refused unless a group)
+  for (std::size_t k = 0; k < n.children.size(); ++k) {
+    n.child_used[k] = true;
+    const auto& c = n.children[k];
+    take(c, n.child_location(k));
+  }
+  for (const auto& p : n.params)
+    if (p.kind == scenes::ValueKind::Object) take(n.find(p.name)->object, p.where);
+  if (!group_node)
+    n.fail("an instance without a shapegroup; expected <ref id=\"...\"/> to a <shape type=\"shapegroup\">");
+  const Mat4 m = n.get_transform("to_world", Mat4::Identity());
+  const scenes::Param* where = n.find("to_world");
+  if (where) {
+    if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0)
+      n.fail(*where, "an instance's to_world must be affine (last row 0, 0, 0, 1)");
+    const Mat3 lin = m.topLeftCorner<3, 3>();
+    const double scale = lin.cwiseAbs().maxCoeff();
+    if (!(std::abs(lin.determinant()) > 1e-12 * scale * scale * scale))
+      n.fail(*where, "an instance's to_world must be invertible (its linear part is singular)");
+  }
+  auto group = std::dynamic_pointer_cast<const ShapeGroup>(b.create<Shape>(group_node));
+  LFSIM_CHECK(group != nullptr);
+  return std::make_shared<InstanceShape>(std::move(group), m);
+});
 
 }  // namespace lfsim::render

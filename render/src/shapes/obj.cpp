@@ -122,11 +122,9 @@ MeshData read_obj(const std::string& path, bool flip_tex) {
 
 }  // namespace
 
-void register_shape_obj() {
-  register_plugin<Shape>("shape", "obj", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const std::string file = n.get_filename("filename");
-    return file_mesh_shape(n, b, read_obj(file, n.get_boolean("flip_tex_coords", true)));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "obj", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const std::string file = n.get_filename("filename");
+  return file_mesh_shape(n, b, read_obj(file, n.get_boolean("flip_tex_coords", true)));
+});
 
 }  // namespace lfsim::render

@@ -377,11 +377,9 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
 
 }  // namespace
 
-void register_shape_ply() {
-  register_plugin<Shape>("shape", "ply", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const std::string file = n.get_filename("filename");
-    return file_mesh_shape(n, b, read_ply(file, n.get_boolean("flip_tex_coords", false)));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "ply", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const std::string file = n.get_filename("filename");
+  return file_mesh_shape(n, b, read_ply(file, n.get_boolean("flip_tex_coords", false)));
+});
 
 }  // namespace lfsim::render

@@ -252,22 +252,20 @@ MeshData read_serialized(const std::string& path, long long shape_index, bool* f
 
 }  // namespace
 
-void register_shape_serialized() {
-  register_plugin<Shape>("shape", "serialized", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const std::string file = n.get_filename("filename");
-    const long long index = n.get_integer("shape_index", 0);
-    bool file_face_normals = false;
-    MeshData m;
-    try {
-      m = read_serialized(file, index, &file_face_normals);
-    } catch (const SerializedError& e) {
-      const scenes::Param* p = n.find(e.shape_index ? "shape_index" : "filename");
-      const std::string msg = "serialized file '" + file + "': " + e.what;
-      if (p) n.fail(*p, msg);
-      n.fail(msg);
-    }
-    return file_mesh_shape(n, b, std::move(m), file_face_normals);
-  });
-}
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "serialized", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const std::string file = n.get_filename("filename");
+  const long long index = n.get_integer("shape_index", 0);
+  bool file_face_normals = false;
+  MeshData m;
+  try {
+    m = read_serialized(file, index, &file_face_normals);
+  } catch (const SerializedError& e) {
+    const scenes::Param* p = n.find(e.shape_index ? "shape_index" : "filename");
+    const std::string msg = "serialized file '" + file + "': " + e.what;
+    if (p) n.fail(*p, msg);
+    n.fail(msg);
+  }
+  return file_mesh_shape(n, b, std::move(m), file_face_normals);
+});
 
 }  // namespace lfsim::render

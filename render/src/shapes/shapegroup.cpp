@@ -56,66 +56,64 @@ AreaSample ShapeGroup::sample_area(const Vec2&) const {
   throw InternalError("a shapegroup is never sampled: groups hold no emitters");
 }
 
-void register_shape_shapegroup() {
-  register_plugin<Shape>("shape", "shapegroup", kDoc, [](const scenes::SceneNode& n, Builder& b) {
-    const std::string group_name = !n.id.empty() ? n.id : std::string("shapegroup");
-    // A refusal about child c (seen at `where` in the group) names an object
-    // written inside the group at its own line (`object`: c itself or one
-    // nested in it), and a referenced one at the <ref>, saying what it
-    // refers to.
-    const auto refuse = [&](const scenes::SceneNode& c, const SourceLocation& where, const scenes::SceneNode& object,
-                            const std::string& what) {
-      if (where == c.where) object.fail(what);
-      throw InputError(where, "shapegroup '" + group_name + "': " + what + "; it refers to " + c.describe());
-    };
-    for (std::size_t k = 0; k < n.children.size(); ++k) {
-      const scenes::SceneNode& c = *n.children[k];
-      const SourceLocation where = n.child_location(k);
-      if (c.category == "emitter")
-        refuse(c, where, c,
-               "an emitter inside a shapegroup; as in Mitsuba 3, emitters cannot be instanced: "
-               "place the emitter in the scene (or in a shape outside any group)");
-      if (c.category != "shape")
-        refuse(c, where, c,
-               "a " + c.category + " directly inside shapegroup '" + group_name +
-                   "'; a shapegroup holds only shapes (each with its own bsdf)");
+LFSIM_EXPORT_PLUGIN(Shape, "shape", "shapegroup", kDoc, [](const scenes::SceneNode& n, Builder& b) {
+  const std::string group_name = !n.id.empty() ? n.id : std::string("shapegroup");
+  // A refusal about child c (seen at `where` in the group) names an object
+  // written inside the group at its own line (`object`: c itself or one
+  // nested in it), and a referenced one at the <ref>, saying what it
+  // refers to.
+  const auto refuse = [&](const scenes::SceneNode& c, const SourceLocation& where, const scenes::SceneNode& object,
+                          const std::string& what) {
+    if (where == c.where) object.fail(what);
+    throw InputError(where, "shapegroup '" + group_name + "': " + what + "; it refers to " + c.describe());
+  };
+  for (std::size_t k = 0; k < n.children.size(); ++k) {
+    const scenes::SceneNode& c = *n.children[k];
+    const SourceLocation where = n.child_location(k);
+    if (c.category == "emitter")
+      refuse(c, where, c,
+             "an emitter inside a shapegroup; as in Mitsuba 3, emitters cannot be instanced: "
+             "place the emitter in the scene (or in a shape outside any group)");
+    if (c.category != "shape")
+      refuse(c, where, c,
+             "a " + c.category + " directly inside shapegroup '" + group_name +
+                 "'; a shapegroup holds only shapes (each with its own bsdf)");
+  }
+  std::vector<std::shared_ptr<Shape>> members;
+  for (const auto& [c, where] : n.entries_of("shape")) {
+    if (c->type == "instance" || c->type == "shapegroup") {
+      const std::string what = c->type == "instance"
+                                   ? "nested instancing is not supported (as in Mitsuba 3): a shapegroup cannot hold an instance"
+                                   : "nested shapegroups are not supported (as in Mitsuba 3)";
+      if (where == c->where) c->fail(what + "; expected plain shapes inside shapegroup '" + group_name + "'");
+      throw InputError(where, "shapegroup '" + group_name + "': " + what + "; it refers to " + c->describe() +
+                                  ", expected plain shapes");
     }
-    std::vector<std::shared_ptr<Shape>> members;
-    for (const auto& [c, where] : n.entries_of("shape")) {
-      if (c->type == "instance" || c->type == "shapegroup") {
-        const std::string what = c->type == "instance"
-                                     ? "nested instancing is not supported (as in Mitsuba 3): a shapegroup cannot hold an instance"
-                                     : "nested shapegroups are not supported (as in Mitsuba 3)";
-        if (where == c->where) c->fail(what + "; expected plain shapes inside shapegroup '" + group_name + "'");
-        throw InputError(where, "shapegroup '" + group_name + "': " + what + "; it refers to " + c->describe() +
-                                    ", expected plain shapes");
-      }
-      if (c->type == "apriltag")
-        refuse(*c, where, *c,
-               "an apriltag marker inside shapegroup '" + group_name +
-                   "'; every marker needs its own pose and id in the ground truth, so place markers directly in the scene");
-      const std::string emitting = "an emitter on a shape inside shapegroup '" + group_name +
-                                   "'; as in Mitsuba 3, emitting shapes cannot be instanced: place this shape directly in the scene";
-      for (const auto& e : c->children)
-        if (e->category == "emitter") refuse(*c, where, *e, emitting);
-      for (const auto& p : c->params)
-        if (p.kind == scenes::ValueKind::Object && p.object && p.object->category == "emitter")
-          refuse(*c, where, *p.object, emitting);
-      auto shape = b.create<Shape>(c);
-      // The checks above see the file; these see what the plugin made.
-      if (shape->emitter) c->fail("an emitting shape inside shapegroup '" + group_name + "'; emitters cannot be instanced");
-      if (shape->marker) c->fail("a marker shape inside shapegroup '" + group_name + "'; place markers directly in the scene");
-      shape->type = c->type;
-      shape->name = !c->id.empty() ? c->id : group_name + "/" + c->type + "#" + std::to_string(members.size());
-      members.push_back(std::move(shape));
-    }
-    if (members.empty())
-      n.fail("a shapegroup without shapes; expected one or more nested <shape> elements");
-    auto group = std::make_shared<ShapeGroup>(std::move(members));
-    group->name = group_name;
-    group->type = "shapegroup";
-    return group;
-  });
-}
+    if (c->type == "apriltag")
+      refuse(*c, where, *c,
+             "an apriltag marker inside shapegroup '" + group_name +
+                 "'; every marker needs its own pose and id in the ground truth, so place markers directly in the scene");
+    const std::string emitting = "an emitter on a shape inside shapegroup '" + group_name +
+                                 "'; as in Mitsuba 3, emitting shapes cannot be instanced: place this shape directly in the scene";
+    for (const auto& e : c->children)
+      if (e->category == "emitter") refuse(*c, where, *e, emitting);
+    for (const auto& p : c->params)
+      if (p.kind == scenes::ValueKind::Object && p.object && p.object->category == "emitter")
+        refuse(*c, where, *p.object, emitting);
+    auto shape = b.create<Shape>(c);
+    // The checks above see the file; these see what the plugin made.
+    if (shape->emitter) c->fail("an emitting shape inside shapegroup '" + group_name + "'; emitters cannot be instanced");
+    if (shape->marker) c->fail("a marker shape inside shapegroup '" + group_name + "'; place markers directly in the scene");
+    shape->type = c->type;
+    shape->name = !c->id.empty() ? c->id : group_name + "/" + c->type + "#" + std::to_string(members.size());
+    members.push_back(std::move(shape));
+  }
+  if (members.empty())
+    n.fail("a shapegroup without shapes; expected one or more nested <shape> elements");
+  auto group = std::make_shared<ShapeGroup>(std::move(members));
+  group->name = group_name;
+  group->type = "shapegroup";
+  return group;
+});
 
 }  // namespace lfsim::render

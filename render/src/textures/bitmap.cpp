@@ -71,28 +71,26 @@ class Bitmap final : public Texture {
 
 }  // namespace
 
-void register_texture_bitmap() {
-  register_plugin<Texture>("texture", "bitmap", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    const std::string file = n.get_filename("filename");
-    const bool raw = n.get_boolean("raw", false);
-    const std::string filter = n.get_string("filter_type", "bilinear");
-    if (filter != "bilinear" && filter != "nearest")
-      n.fail(*n.find("filter_type"), "filter_type must be bilinear or nearest, got '" + filter + "'");
-    const std::string wrap = n.get_string("wrap_mode", "repeat");
-    int w = 0;
-    if (wrap == "repeat") w = 0;
-    else if (wrap == "mirror") w = 1;
-    else if (wrap == "clamp") w = 2;
-    else n.fail(*n.find("wrap_mode"), "wrap_mode must be repeat, mirror or clamp, got '" + wrap + "'");
-    ImageBuffer img;
-    try {
-      img = read_image(file, raw);
-    } catch (const InputError& e) {
-      n.fail(*n.find("filename"), e.detail());
-    }
-    return std::make_shared<Bitmap>(std::move(img), filter == "bilinear", w,
-                                    n.get_transform("to_uv", Mat4::Identity()));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Texture, "texture", "bitmap", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  const std::string file = n.get_filename("filename");
+  const bool raw = n.get_boolean("raw", false);
+  const std::string filter = n.get_string("filter_type", "bilinear");
+  if (filter != "bilinear" && filter != "nearest")
+    n.fail(*n.find("filter_type"), "filter_type must be bilinear or nearest, got '" + filter + "'");
+  const std::string wrap = n.get_string("wrap_mode", "repeat");
+  int w = 0;
+  if (wrap == "repeat") w = 0;
+  else if (wrap == "mirror") w = 1;
+  else if (wrap == "clamp") w = 2;
+  else n.fail(*n.find("wrap_mode"), "wrap_mode must be repeat, mirror or clamp, got '" + wrap + "'");
+  ImageBuffer img;
+  try {
+    img = read_image(file, raw);
+  } catch (const InputError& e) {
+    n.fail(*n.find("filename"), e.detail());
+  }
+  return std::make_shared<Bitmap>(std::move(img), filter == "bilinear", w,
+                                  n.get_transform("to_uv", Mat4::Identity()));
+});
 
 }  // namespace lfsim::render

@@ -31,12 +31,10 @@ class Checkerboard final : public Texture {
 
 }  // namespace
 
-void register_texture_checkerboard() {
-  register_plugin<Texture>("texture", "checkerboard", kDoc, [](const scenes::SceneNode& n, Builder&) {
-    return std::make_shared<Checkerboard>(n.get_rgb("color0", Color::Constant(0.4)),
-                                          n.get_rgb("color1", Color::Constant(0.2)),
-                                          n.get_transform("to_uv", Mat4::Identity()));
-  });
-}
+LFSIM_EXPORT_PLUGIN(Texture, "texture", "checkerboard", kDoc, [](const scenes::SceneNode& n, Builder&) {
+  return std::make_shared<Checkerboard>(n.get_rgb("color0", Color::Constant(0.4)),
+                                        n.get_rgb("color1", Color::Constant(0.2)),
+                                        n.get_transform("to_uv", Mat4::Identity()));
+});
 
 }  // namespace lfsim::render

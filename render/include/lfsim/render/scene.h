@@ -22,11 +22,13 @@
 #include "lfsim/render/base/emitter.h"
 #include "lfsim/render/base/integrator.h"
 #include "lfsim/render/base/sensor.h"
-#include "lfsim/render/shape.h"
+#include "lfsim/render/base/shape.h"
 #include "lfsim/scenes/loader.h"
 #include "lfsim/scenes/scene_desc.h"
 
 namespace lfsim::render {
+
+class ShapeGroup;
 
 class Scene {
  public:

@@ -1,5 +1,6 @@
-// Microfacet distributions (microfacet.h) and the conductor IOR table.
-#include "microfacet.h"
+// Microfacet distributions (lfsim/render/internal/microfacet.h) and the
+// conductor IOR table.
+#include "lfsim/render/internal/microfacet.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,9 @@
+// SamplingIntegrator (base/integrator.h): the tile loop shared by the
+// integrators that estimate radiance along camera rays.
 #include <cmath>
 
 #include "lfsim/render/base/integrator.h"
-#include "lfsim/render/filter.h"
+#include "lfsim/render/base/filter.h"
 #include "lfsim/render/sampler.h"
 #include "lfsim/render/scene.h"
 

@@ -1,3 +1,5 @@
+// CameraSensor (base/sensor.h), the pixel footprint every sensor shares, and
+// the film and sampler children each sensor plugin reads (sensors/sensors.h).
 #include "lfsim/render/base/sensor.h"
 
 #include <atomic>
@@ -9,7 +11,7 @@
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/registry.h"
-#include "sensors.h"
+#include "sensors/sensors.h"
 
 namespace lfsim::render {
 
@@ -161,7 +163,7 @@ void read_film_and_sampler(const scenes::SceneNode& n, Builder& b, Sensor& senso
     sensor.film = *b.create<FilmSpec>(film);
   } else {
     sensor.film = FilmSpec{};
-    sensor.film.filter = default_filter();
+    sensor.film.filter = b.default_filter();
   }
   if (auto s = n.child_of("sampler")) sensor.sampler = *b.create<SamplerSpec>(s);
 }

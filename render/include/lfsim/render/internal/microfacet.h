@@ -1,6 +1,10 @@
 // Microfacet distributions shared by the rough BSDFs (roughconductor,
 // roughdielectric, roughplastic), as Mitsuba 3 defines them.
 //
+// An internal interface of lfsim_render (internal/): its BSDF plugins and
+// its own tests (tests/render/bsdf_microfacet_test.cpp) use it; other
+// modules reach BSDFs through the registry and base/bsdf.h only.
+//
 // Everything here lives in the local shading frame: z is the shading normal,
 // x and y the frame's s and t (alpha_u runs along s, alpha_v along t).
 // Directions point away from the surface. m is a microfacet normal, always in

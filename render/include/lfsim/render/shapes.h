@@ -1,55 +1,21 @@
-// Shapes. Embree finds the primitive; the hit is then recomputed here in
-// double precision. Meshes cover rectangle, cube, disk, obj and the AprilTag
-// marker; spheres are analytic. A shape group holds shapes declared once;
-// instances place them with any affine to_world (Embree instancing: the
-// group's geometry exists once however often it is placed).
+// Concrete shapes shared beyond their plugin file. Triangle meshes back
+// rectangle, cube, disk, obj, ply, serialized and the AprilTag marker;
+// spheres are analytic (cylinder.cpp keeps its own analytic shape). A
+// shape group holds shapes declared once; instances place them with any
+// affine to_world (Embree instancing: the group's geometry exists once
+// however often it is placed).
 #pragma once
 
+#include <array>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include <embree3/rtcore.h>
 
+#include "lfsim/render/base/shape.h"
 #include "lfsim/render/types.h"
-#include "lfsim/scenes/apriltag_marker.h"
 
 namespace lfsim::render {
-
-class Bsdf;
-class Emitter;
-class Texture;
-
-struct AreaSample {
-  Vec3 p, n;        // point and front-side normal
-  double pdf = 0;   // per unit area
-};
-
-class Shape {
- public:
-  virtual ~Shape() = default;
-  // Adds the shape to an Embree scene with the given geometry id.
-  virtual void attach_embree(RTCDevice device, RTCScene scene, unsigned geom_id) const = 0;
-  // Fills p, ng, sh, uv, t from Embree's hit (primitive, float t) in double.
-  // Returns false when the double-precision recomputation misses (grazing).
-  virtual bool interaction(const Ray& ray, unsigned prim, double t_hint,
-                           SurfaceInteraction* si) const = 0;
-  virtual double area() const = 0;
-  virtual AreaSample sample_area(const Vec2& u) const = 0;
-  virtual Vec3 bbox_min() const = 0;
-  virtual Vec3 bbox_max() const = 0;
-  // Primitives Embree numbers in this shape: a mesh's triangles, 1 for an
-  // analytic shape.
-  virtual unsigned primitive_count() const { return 1; }
-
-  std::string name;                 // the id attribute, or "<type>#<index>"
-  std::string type;                 // plugin name
-  std::shared_ptr<const Bsdf> bsdf;
-  std::shared_ptr<Emitter> emitter;  // area emitter, or null
-  int tag_id = -1;                   // AprilTag id for marker shapes
-  std::string tag_family;
-  std::shared_ptr<const scenes::TagMarker> marker;  // marker shapes: the printed tag (ground truth)
-};
 
 // Triangle mesh in world space (to_world already applied).
 struct MeshData {

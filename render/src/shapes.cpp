@@ -1,9 +1,15 @@
+// The concrete shapes of lfsim/render/shapes.h that several shape plugins
+// build (triangle meshes and spheres), and what every shape plugin reads
+// besides its geometry (shapes/common.h).
 #include <algorithm>
 #include <cmath>
 
 #include "lfsim/core/error.h"
-#include "lfsim/render/shape.h"
+#include "lfsim/render/base/emitter.h"
+#include "lfsim/render/registry.h"
+#include "lfsim/render/shapes.h"
 #include "lfsim/render/warp.h"
+#include "shapes/common.h"
 
 namespace lfsim::render {
 
@@ -212,6 +218,22 @@ AreaSample SphereShape::sample_area(const Vec2& u) const {
   s.n = flip_ ? -d : d;
   s.pdf = 1.0 / area();
   return s;
+}
+
+std::shared_ptr<Shape> file_mesh_shape(const scenes::SceneNode& node, Builder& builder, MeshData mesh, bool flat) {
+  auto shape = std::make_shared<TriangleMesh>(std::move(mesh), node.get_transform("to_world", Mat4::Identity()),
+                                              node.get_boolean("flip_normals", false),
+                                              node.get_boolean("face_normals", false) || flat);
+  finish_shape(node, builder, *shape);
+  return shape;
+}
+
+void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape) {
+  shape.bsdf = builder.bsdf_child(node);
+  if (auto e = node.child_of("emitter")) {
+    if (e->type != "area") e->fail("a shape can only carry an 'area' emitter, got '" + e->type + "'");
+    shape.emitter = builder.create<Emitter>(e);
+  }
 }
 
 }  // namespace lfsim::render

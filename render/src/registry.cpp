@@ -17,11 +17,12 @@ void Registry::add(PluginInfo info) {
   std::vector<std::string> names = plugin->aliases;
   names.insert(names.begin(), plugin->name);
   for (const std::string& name : names) {
-    auto [it, added] = plugins_.emplace(std::make_pair(plugin->category, name), plugin);
-    if (!added)
+    auto it = plugins_.find({plugin->category, name});
+    if (it != plugins_.end())
       throw InternalError(plugin->category + " plugin '" + name + "' is registered twice: by " + it->second->file +
                           " and by " + plugin->file);
   }
+  for (const std::string& name : names) plugins_.emplace(std::make_pair(plugin->category, name), plugin);
 }
 
 const PluginInfo* Registry::find(const std::string& category, const std::string& name) const {

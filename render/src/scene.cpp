@@ -121,7 +121,7 @@ bool Scene::has_delta_bsdf() const {
 
 bool Scene::finish_hit(const Ray& ray, unsigned geom_id, unsigned prim_id, float t,
                        SurfaceInteraction* si) const {
-  if (geom_id >= shapes_.size()) return intersect(ray, si);  // a group-local id: the instance is unknown
+  LFSIM_CHECK_LT(geom_id, shapes_.size());  // a top-level id: a group-local one needs its instance
   const Shape& shape = *shapes_[geom_id];
   si->shape = &shape;  // an instance replaces it by the member hit
   if (!shape.interaction(ray, prim_id, t, si)) return false;

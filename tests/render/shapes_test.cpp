@@ -36,6 +36,7 @@
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
+#include "lfsim/render/shapes.h"
 #include "lfsim/scenes/loader.h"
 #include "scratch_dir.h"
 

@@ -44,8 +44,7 @@ class Scene {
   // Completes an Embree hit (from a packet) in double precision. geom_id and
   // prim_id are Embree's top-level ids, or a SurfaceInteraction's
   // shape_index and prim_index (for an instance: the group's primitive). A
-  // hit through an instance given without its instance id (a group-local
-  // geom_id) is traced again as one ray to find the instance.
+  // hit through an instance needs the overload below with Embree's instID.
   bool finish_hit(const Ray& ray, unsigned geom_id, unsigned prim_id, float t, SurfaceInteraction* si) const;
   // The same with Embree's instID[0] (RTC_INVALID_GEOMETRY_ID: no instance).
   bool finish_hit(const Ray& ray, unsigned inst_id, unsigned geom_id, unsigned prim_id, float t,

@@ -1,5 +1,7 @@
-// Constructors shared between BSDF plugin files (the default BSDF of a shape
-// without one is Mitsuba's: diffuse, reflectance 0.5).
+// What BSDF plugin files share: the Fresnel terms and IOR parameters
+// (render/src/bsdfs.cpp), and constructors and parameter readers of the
+// plugins others build on (make_diffuse in diffuse.cpp, read_coating in
+// plastic.cpp, whose parameter tables they implement).
 #pragma once
 
 #include <memory>
@@ -20,7 +22,7 @@ double fresnel_conductor(double cos_i, double eta, double k);
 double fresnel_dielectric(double cos_i, double eta, double* cos_t = nullptr);
 
 // An index-of-refraction parameter: a positive number or a name from
-// Mitsuba's IOR table ("bk7", "polypropylene", ...; dielectric.cpp); `def`
+// Mitsuba's IOR table ("bk7", "polypropylene", ...; render/src/bsdfs.cpp); `def`
 // when absent. Anything else is a scene error naming the key.
 double read_ior(const scenes::SceneNode& n, const std::string& name, double def);
 

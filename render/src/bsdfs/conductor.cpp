@@ -17,21 +17,6 @@ static const char* kDoc = R"(conductor  (bsdf)
 
 namespace lfsim::render {
 
-double fresnel_conductor(double cos_i, double eta, double k) {
-  // Exact unpolarised reflectance for a complex IOR (Born & Wolf), in the
-  // form with a^2 + b^2 that avoids complex arithmetic.
-  const double c2 = cos_i * cos_i, s2 = 1 - c2;
-  const double eta2 = eta * eta, k2 = k * k;
-  const double t0 = eta2 - k2 - s2;
-  const double a2pb2 = std::sqrt(std::max(0.0, t0 * t0 + 4 * eta2 * k2));
-  const double a = std::sqrt(std::max(0.0, 0.5 * (a2pb2 + t0)));
-  const double t1 = a2pb2 + c2, t2 = 2 * cos_i * a;
-  const double rs = (t1 - t2) / (t1 + t2);
-  const double t3 = c2 * a2pb2 + s2 * s2, t4 = t2 * s2;
-  const double rp = rs * (t3 - t4) / (t3 + t4);
-  return 0.5 * (rs + rp);
-}
-
 namespace {
 
 class Conductor final : public Bsdf {

@@ -80,7 +80,7 @@ Microfacet parse_microfacet(const scenes::SceneNode& n);
 
 // ---- Conductor materials ----------------------------------------------------
 // Complex IOR eta + i k of a named conductor in linear sRGB (see
-// microfacet.cpp for the source). Returns false for an unknown name.
+// render/src/microfacet.cpp for the source). Returns false for an unknown name.
 // "none" is not in the table: it means a perfect reflector (F = 1).
 bool conductor_material(const std::string& name, Color* eta, Color* k);
 #define LFSIM_CONDUCTOR_MATERIALS_DOC                                                           \

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -41,6 +42,33 @@ void rename_into_place(const std::filesystem::path& tmp, const std::filesystem::
     throw InputError(path.string() + ": cannot write the image: " + ec.message());
   }
 }
+
+// Writes through `write(out, tmp)` (which opens tmp and writes the pixels,
+// returning false on failure) into a temporary file that is renamed into
+// place only when complete; on failure the temporary file is removed and the
+// error names `path`. The fault points let tests interrupt each step.
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<bool(OIIO::ImageOutput& out, const std::string& tmp)>& write) {
+  const std::filesystem::path tmp = temp_path(path);
+  bool ok = false;
+  std::string err;
+  fault_point("before", path);
+  {
+    auto out = OIIO::ImageOutput::create(tmp.string());
+    if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
+    ok = write(*out, tmp.string());
+    if (!ok) err = out->geterror();
+    ok = out->close() && ok;
+  }
+  if (!ok) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string() + ": writing the image failed: " + err);
+  }
+  fault_point("during", path);  // the temporary file is complete, not yet renamed
+  rename_into_place(tmp, path);
+  fault_point("after", path);
+}
 }  // namespace
 
 void check_image_path(const std::filesystem::path& path) {
@@ -59,14 +87,8 @@ constexpr double kHalfMax = 65504.0;
 void write_image(const std::filesystem::path& path, const ImageBuffer& image, bool exr_half) {
   check_image_path(path);
   const std::string ext = lower_extension(path);
-  const std::filesystem::path tmp = temp_path(path);
   const int W = image.width, H = image.height;
-  bool ok = false;
-  fault_point("before", path);
-  std::string err;
-  {
-    auto out = OIIO::ImageOutput::create(tmp.string());
-    if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
+  write_atomically(path, [&](OIIO::ImageOutput& out, const std::string& tmp) {
     if (ext == ".exr") {
       const int nc = static_cast<int>(image.channels.size());
       OIIO::ImageSpec spec(W, H, nc, exr_half ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::FLOAT);
@@ -82,49 +104,38 @@ void write_image(const std::filesystem::path& path, const ImageBuffer& image, bo
             px[(static_cast<std::size_t>(y) * W + x) * nc + c] =
                 exr_half ? static_cast<float>(std::clamp(image.at(c, x, y), -kHalfMax, kHalfMax))
                          : static_cast<float>(image.at(c, x, y));
-      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data());
-    } else {
-      // Colour channels sRGB-encoded; alpha, when there is one, linear.
-      const int r = image.channel("R"), g = image.channel("G"), b = image.channel("B");
-      const int Y = image.channel("Y"), a = image.channel("A");
-      std::vector<int> ch;
-      if (r >= 0 && g >= 0 && b >= 0) ch = {r, g, b};
-      else if (Y >= 0 && image.channel("X") < 0) ch = {Y};
-      else
-        throw InputError(path.string() + ": PNG holds R, G, B or luminance Y (each optionally with A); write this "
-                         "image (" + std::to_string(image.channels.size()) + " channels) as .exr");
-      const int ncolour = static_cast<int>(ch.size());
-      if (a >= 0) ch.push_back(a);
-      const int nc = static_cast<int>(ch.size());
-      OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::UINT8);
-      spec.attribute("oiio:ColorSpace", "sRGB");
-      if (a >= 0) {
-        // Stored as given: the colour is the pixel's mean radiance, not to be
-        // divided by alpha.
-        spec.alpha_channel = nc - 1;
-        spec.attribute("oiio:UnassociatedAlpha", 1);
-      }
-      std::vector<unsigned char> px(static_cast<std::size_t>(W) * H * nc);
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-          for (int c = 0; c < nc; ++c) {
-            const double lin = std::max(0.0, image.at(ch[c], x, y));
-            const double v = std::clamp(c < ncolour ? linear_to_srgb(lin) : lin, 0.0, 1.0);
-            px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<unsigned char>(std::lround(v * 255.0));
-          }
-      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
+      return out.open(tmp, spec) && out.write_image(OIIO::TypeDesc::FLOAT, px.data());
     }
-    if (!ok) err = out->geterror();
-    ok = out->close() && ok;
-  }
-  if (!ok) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw InputError(path.string() + ": writing the image failed: " + err);
-  }
-  fault_point("during", path);  // the temporary file is complete, not yet renamed
-  rename_into_place(tmp, path);
-  fault_point("after", path);
+    // Colour channels sRGB-encoded; alpha, when there is one, linear.
+    const int r = image.channel("R"), g = image.channel("G"), b = image.channel("B");
+    const int Y = image.channel("Y"), a = image.channel("A");
+    std::vector<int> ch;
+    if (r >= 0 && g >= 0 && b >= 0) ch = {r, g, b};
+    else if (Y >= 0 && image.channel("X") < 0) ch = {Y};
+    else
+      throw InputError(path.string() + ": PNG holds R, G, B or luminance Y (each optionally with A); write this "
+                       "image (" + std::to_string(image.channels.size()) + " channels) as .exr");
+    const int ncolour = static_cast<int>(ch.size());
+    if (a >= 0) ch.push_back(a);
+    const int nc = static_cast<int>(ch.size());
+    OIIO::ImageSpec spec(W, H, nc, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    if (a >= 0) {
+      // Stored as given: the colour is the pixel's mean radiance, not to be
+      // divided by alpha.
+      spec.alpha_channel = nc - 1;
+      spec.attribute("oiio:UnassociatedAlpha", 1);
+    }
+    std::vector<unsigned char> px(static_cast<std::size_t>(W) * H * nc);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        for (int c = 0; c < nc; ++c) {
+          const double lin = std::max(0.0, image.at(ch[c], x, y));
+          const double v = std::clamp(c < ncolour ? linear_to_srgb(lin) : lin, 0.0, 1.0);
+          px[(static_cast<std::size_t>(y) * W + x) * nc + c] = static_cast<unsigned char>(std::lround(v * 255.0));
+        }
+    return out.open(tmp, spec) && out.write_image(OIIO::TypeDesc::UINT8, px.data());
+  });
 }
 
 void write_png(const std::filesystem::path& path, int width, int height, int channels, int bits,
@@ -138,34 +149,17 @@ void write_png(const std::filesystem::path& path, int width, int height, int cha
   const int max_code = (1 << bits) - 1;
   for (std::uint16_t v : samples) LFSIM_CHECK_LE(static_cast<int>(v), max_code);
 
-  const std::filesystem::path tmp = temp_path(path);
-  bool ok = false;
-  std::string err;
-  fault_point("before", path);
-  {
-    auto out = OIIO::ImageOutput::create(tmp.string());
-    if (!out) throw InputError(path.string() + ": cannot create an image writer: " + OIIO::geterror());
+  write_atomically(path, [&](OIIO::ImageOutput& out, const std::string& tmp) {
     // No colour-space, time or software metadata: the samples are already
     // encoded (dataset.json states how), and identical samples must give
     // identical files.
     OIIO::ImageSpec spec(width, height, channels, bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16);
     if (bits == 8) {
       std::vector<unsigned char> px(samples.begin(), samples.end());
-      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, px.data());
-    } else {
-      ok = out->open(tmp.string(), spec) && out->write_image(OIIO::TypeDesc::UINT16, samples.data());
+      return out.open(tmp, spec) && out.write_image(OIIO::TypeDesc::UINT8, px.data());
     }
-    if (!ok) err = out->geterror();
-    ok = out->close() && ok;
-  }
-  if (!ok) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw InputError(path.string() + ": writing the image failed: " + err);
-  }
-  fault_point("during", path);  // the temporary file is complete, not yet renamed
-  rename_into_place(tmp, path);
-  fault_point("after", path);
+    return out.open(tmp, spec) && out.write_image(OIIO::TypeDesc::UINT16, samples.data());
+  });
 }
 
 void convert_pixel_format(ImageBuffer& image, PixelFormat format) {

@@ -24,6 +24,7 @@
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
+#include "noise_model.h"
 #include "output.h"
 
 namespace lfsim::calib {
@@ -221,58 +222,17 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       }
     }
   };
-  // Corner noise model: one sigma per class, estimated from the residuals
-  // of the previous solution. Classes: the detection's shortest side
-  // (corners of small tags are far noisier than those of large ones) and
-  // whether its corners were refined. Library corners are 15x noisier than
-  // refined ones (measured on the rendered grid: 0.13-0.15 px against
-  // 0.0075-0.0096 px); in one class with them, the library corners took a
-  // refined corner's weight and spoiled the poses while their residuals
-  // inflated the refined corners' sigma (grid translation 0.029 mm and
-  // mean d2 13.5 before the split, 0.011 mm and 4.1 after).
-  static constexpr double kSideClassPx[] = {0, 30, 40, 60, 1e300};
-  constexpr int kSizes = 4, kClasses = 2 * kSizes;
-  std::array<double, kClasses> class_sigma;
-  std::array<int, kClasses> class_count{};
-  class_sigma.fill(1.0);
-  auto side_class = [&](const TagDetection& d) {
-    double s = 1e300;
-    for (int k = 0; k < 4; ++k) s = std::min(s, (d.corners[k] - d.corners[(k + 1) % 4]).norm());
-    int c = 0;
-    while (c + 1 < kSizes && s >= kSideClassPx[c + 1]) ++c;
-    return d.refined ? c : c + kSizes;
-  };
-  // Correlated corners: a refined detection's corner covariance has the
-  // shape of its side fits, scaled so that the median refined detection's
-  // mean corner variance is 1 (px^2 units of the common sigma); its
-  // whitening S = L^-1 (cov = L L^T). Library corners stay independent.
-  using Mat8 = Eigen::Matrix<double, 8, 8>;
-  double shape_scale = 1.0;
-  auto update_shape_scale = [&] {
-    std::vector<double> tr;
-    for_each_used([&](int, int, const TagDetection& d) {
-      if (d.refined) tr.push_back(d.corner_cov_unit.trace() / 8.0);
-    });
-    if (tr.empty()) return;
-    std::nth_element(tr.begin(), tr.begin() + tr.size() / 2, tr.end());
-    if (tr[tr.size() / 2] > 0 && std::isfinite(tr[tr.size() / 2])) shape_scale = tr[tr.size() / 2];
-  };
-  auto shape_whitening = [&](const TagDetection& d) -> std::optional<Mat8> {
-    if (!options.correlated_corners || !d.refined) return std::nullopt;
-    const Eigen::LLT<Mat8> llt(d.corner_cov_unit / shape_scale);
-    if (llt.info() != Eigen::Success) return std::nullopt;
-    const Mat8 S = llt.matrixL().solve(Mat8::Identity());
-    if (!S.allFinite()) return std::nullopt;
-    return S;
-  };
+  NoiseModel noise(options.correlated_corners);
   auto fill_observations = [&] {
-    update_shape_scale();
+    std::vector<const TagDetection*> used;
+    for_each_used([&](int, int, const TagDetection& d) { used.push_back(&d); });
+    noise.update_shape_scale(used);
     bp.observations.clear();
     bp.group_sqrt_info.clear();
     for_each_used([&](int v, int m, const TagDetection& d) {
-      const double w = 1.0 / class_sigma[side_class(d)];
+      const double w = noise.weight(d);
       int group = -1;
-      if (const std::optional<Mat8> S = shape_whitening(d)) {
+      if (const std::optional<Mat8> S = noise.shape_whitening(d)) {
         group = static_cast<int>(bp.group_sqrt_info.size());
         bp.group_sqrt_info.push_back(w * *S);
       }
@@ -283,7 +243,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   };
   // Residuals of a detection's corners under solution r (predicted - observed).
   auto raw_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
-    Eigen::Matrix<double, 8, 1> res;
+    Vec8 res;
     for (int k = 0; k < 4; ++k) {
       Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
       if (d.mirrored) {
@@ -294,46 +254,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
     }
     return res;
   };
-  // Per corner: the norm of its residual whitened by its own 2 x 2 block of
-  // the shape, not by its class sigma (an order-free score for outliers).
-  // Their squares sum to the detection's whitened chi-square only for
-  // independent corners, so the noise model uses whitened_sq below.
-  auto corner_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
-    const Eigen::Matrix<double, 8, 1> res = raw_residuals(r, v, m, d);
-    const bool shaped = options.correlated_corners && d.refined;
-    std::array<double, 4> e{};
-    for (int k = 0; k < 4; ++k) {
-      const Vec2 rk = res.segment<2>(2 * k);
-      const Mat2 C = d.corner_cov_unit.block<2, 2>(2 * k, 2 * k) / shape_scale;
-      const Eigen::LLT<Mat2> llt(C);
-      e[k] = shaped && llt.info() == Eigen::Success ? llt.matrixL().solve(rk).norm() : rk.norm();
-    }
-    return e;
-  };
-  // A detection's squared residual whitened by its shape (4 corners' worth).
-  auto whitened_sq = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
-    const Eigen::Matrix<double, 8, 1> res = raw_residuals(r, v, m, d);
-    if (const std::optional<Mat8> S = shape_whitening(d)) return (*S * res).squaredNorm();
-    return res.squaredNorm();
-  };
   auto estimate_noise_model = [&](const BundleResult& r) {
-    std::array<double, kClasses> sq{};
-    class_count.fill(0);
-    double all_sq = 0;
-    int all_n = 0;
-    for_each_used([&](int v, int m, const TagDetection& d) {
-      const int c = side_class(d);
-      const double e2 = whitened_sq(r, v, m, d);
-      sq[c] += e2;
-      all_sq += e2;
-      ++class_count[c];
-      all_n += 4;
-    });
-    if (all_n == 0 || !(all_sq > 0)) return;
-    const double pooled = std::sqrt(all_sq / all_n);
-    // A class needs 8 detections for its own sigma; otherwise it takes the pooled one.
-    for (int c = 0; c < kClasses; ++c)
-      class_sigma[c] = class_count[c] >= 8 && sq[c] > 0 ? std::sqrt(sq[c] / (4.0 * class_count[c])) / pooled : 1.0;
+    std::vector<DetectionResidual> res;
+    for_each_used([&](int v, int m, const TagDetection& d) { res.push_back({&d, v, raw_residuals(r, v, m, d)}); });
+    noise.estimate(res);
   };
   fill_observations();
   // Outliers: detections with a corner residual beyond 5 robust sigmas of all
@@ -341,44 +265,21 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   // are left out and the problem solved again from the first solution. At
   // most a tenth of the detections, and never a view's last one.
   auto reject_outliers = [&](const BundleResult& r) {
-    std::vector<double> res;
-    std::vector<std::pair<TagDetection*, double>> worst;
-    std::vector<int> per_view(ds.views.size(), 0);
+    std::vector<DetectionResidual> res;
+    std::vector<TagDetection*> det;
     for (std::size_t v = 0; v < ds.views.size(); ++v) {
       if (view_slot[v] < 0) continue;
       for (TagDetection& d : dets[v].tags) {
         const int m = marker_index(markers, d);
         if (d.rejected || m < 0 || tag_slot[m] < 0) continue;
         if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
-        double w = 0;
-        // Compared in units of the detection's class sigma.
-        for (double e : corner_residuals(r, static_cast<int>(v), m, d)) {
-          e /= class_sigma[side_class(d)];
-          res.push_back(e);
-          w = std::max(w, e);
-        }
-        worst.push_back({&d, w});
-        ++per_view[v];
+        res.push_back({&d, static_cast<int>(v), raw_residuals(r, static_cast<int>(v), m, d)});
+        det.push_back(&d);
       }
     }
-    if (res.size() < 16) return 0;
-    std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
-    // Corner residual norms of isotropic Gaussian noise are Rayleigh: median = 1.1774 sigma.
-    const double limit = std::max(5.0 * res[res.size() / 2] / 1.1774, 0.05);
-    std::sort(worst.begin(), worst.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
-    int rejected = 0;
-    for (auto& [d, w] : worst) {
-      if (w <= limit || rejected >= static_cast<int>(worst.size()) / 10) break;
-      // Find its view and keep at least one detection per view.
-      for (std::size_t v = 0; v < ds.views.size(); ++v)
-        for (TagDetection& x : dets[v].tags)
-          if (&x == d && per_view[v] > 1) {
-            d->rejected = true;
-            --per_view[v];
-            ++rejected;
-          }
-    }
-    return rejected;
+    const std::vector<int> out = noise.select_outliers(res);
+    for (int i : out) det[i]->rejected = true;
+    return static_cast<int>(out.size());
   };
   BundleOptions bo = options.bundle;
   bo.estimate_intrinsics = estimate_intrinsics;
@@ -475,14 +376,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   st.facet_slot = facet_slot;
   st.markers = markers;
   st.bundle = &ba;
-  for (int c = 0; c < kClasses; ++c) {
-    const int size = c % kSizes;
-    st.noise_model.push_back({{"corners", c < kSizes ? "refined" : "library"},
-                              {"shortest_side_px_from", kSideClassPx[size]},
-                              {"shortest_side_px_to", size + 1 < kSizes ? Json(kSideClassPx[size + 1]) : Json(nullptr)},
-                              {"detections", class_count[c]},
-                              {"sigma_px", class_count[c] > 0 ? Json(class_sigma[c] * ba.sigma_px) : Json(nullptr)}});
-  }
+  st.noise_model = noise.to_json(ba.sigma_px);
   st.bundle_options = bo;
   report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);

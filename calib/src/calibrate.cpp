@@ -45,6 +45,26 @@ int marker_index(const std::vector<MarkerInfo>& markers, const TagDetection& d) 
   return -1;
 }
 
+// Every detection the bundle adjustment can use, in view and detection
+// order: its view has a pose, its tag a pose, a mirrored one a facet with a
+// plane, and it is not rejected. Views is std::vector<ViewDetections>,
+// const or not; f(view, marker, detection) gets the detection as such.
+template <class Views, class F>
+void for_each_usable(Views& views, const std::vector<MarkerInfo>& markers, const std::vector<int>& view_slot,
+                     const std::vector<int>& tag_slot, const std::vector<int>& facet_slot, F&& f) {
+  const int facets = static_cast<int>(facet_slot.size());
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    if (view_slot[v] < 0) continue;
+    for (auto& d : views[v].tags) {
+      const int m = marker_index(markers, d);
+      if (m < 0 || tag_slot[m] < 0) continue;
+      if (d.rejected) continue;
+      if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet_slot[d.facet] < 0)) continue;
+      f(static_cast<int>(v), m, d);
+    }
+  }
+}
+
 }  // namespace
 
 void CalibrateOptions::Check() const {
@@ -208,20 +228,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
       facet_slot[f] = static_cast<int>(bp.facets.size());
       bp.facets.push_back(*facet_init[f]);
     }
-  // Every detection the adjustment can use: its view has a pose, its tag a
-  // pose, and a mirrored one a facet with a plane. Same order on every call.
-  auto for_each_used = [&](auto&& f) {
-    for (std::size_t v = 0; v < ds.views.size(); ++v) {
-      if (view_slot[v] < 0) continue;
-      for (const TagDetection& d : dets[v].tags) {
-        const int m = marker_index(markers, d);
-        if (m < 0 || tag_slot[m] < 0) continue;
-        if (d.rejected) continue;
-        if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
-        f(static_cast<int>(v), m, d);
-      }
-    }
-  };
+  auto for_each_used = [&](auto&& f) { for_each_usable(dets, markers, view_slot, tag_slot, facet_slot, f); };
   NoiseModel noise(options.correlated_corners);
   auto fill_observations = [&] {
     std::vector<const TagDetection*> used;
@@ -267,16 +274,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   auto reject_outliers = [&](const BundleResult& r) {
     std::vector<DetectionResidual> res;
     std::vector<TagDetection*> det;
-    for (std::size_t v = 0; v < ds.views.size(); ++v) {
-      if (view_slot[v] < 0) continue;
-      for (TagDetection& d : dets[v].tags) {
-        const int m = marker_index(markers, d);
-        if (d.rejected || m < 0 || tag_slot[m] < 0) continue;
-        if (d.mirrored && (d.facet < 0 || d.facet >= ds.facet_count || facet_slot[d.facet] < 0)) continue;
-        res.push_back({&d, static_cast<int>(v), raw_residuals(r, static_cast<int>(v), m, d)});
-        det.push_back(&d);
-      }
-    }
+    for_each_usable(dets, markers, view_slot, tag_slot, facet_slot, [&](int v, int m, TagDetection& d) {
+      res.push_back({&d, v, raw_residuals(r, v, m, d)});
+      det.push_back(&d);
+    });
     const std::vector<int> out = noise.select_outliers(res);
     for (int i : out) det[i]->rejected = true;
     return static_cast<int>(out.size());

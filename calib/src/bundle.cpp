@@ -7,7 +7,8 @@
 //     block is left at the initial value and its observations are not used.
 //  2. Centre: subtract the mean initial camera centre m from camera centres and
 //     tag origins and move plane offsets to d - n.m.
-//  3. Solve (Levenberg-Marquardt, Schur complement on the view/tag structure).
+//  3. Problem set-up (residual blocks, free and constant blocks), then solve
+//     (Levenberg-Marquardt, Schur complement on the view/tag structure).
 //  4. Covariance of the free blocks (ceres::Covariance) scaled by the posterior
 //     variance sigma^2 = sum r^2 / (m - p) of the unrobustified residuals.
 //     Rank deficiency is found on the Jacobi-scaled J^T J of the free blocks:
@@ -151,14 +152,15 @@ void BundleOptions::Check() const {
   if (threads < 1) throw InputError("bundle: threads must be >= 1");
 }
 
-BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
-  const auto t0 = std::chrono::steady_clock::now();
-  opt.Check();
-  validate(pb, opt);
+namespace {
 
-  const int nv = static_cast<int>(pb.T_world_cam.size());
-  const int nt = static_cast<int>(pb.T_world_tag.size());
-  const int nf = static_cast<int>(pb.facets.size());
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The result before solving: initial values, zero covariances, status ok.
+BundleResult initial_result(const BundleProblem& pb) {
+  const std::size_t nv = pb.T_world_cam.size(), nt = pb.T_world_tag.size(), nf = pb.facets.size();
   BundleResult res;
   res.camera = pb.camera;
   res.T_world_cam = pb.T_world_cam;
@@ -171,43 +173,70 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   res.tag_status.assign(nt, Status::kOk);
   res.facet_covariance.assign(nf, Eigen::Matrix4d::Zero());
   res.facet_status.assign(nf, Status::kOk);
+  return res;
+}
 
-  // 1. Sufficiency.
-  std::vector<int> view_corners(nv, 0), facet_corners(nf, 0), tag_corners_seen(nt, 0);
+// Step 1: which views and facets have enough corners, and the observations
+// that enter the problem (in problem order).
+//
+// The corner counts are kept with it on purpose: ceres::Covariance orders
+// the parameter blocks by their addresses, so the last digits of every
+// covariance depend on where the parameter vectors land on the heap, which
+// depends on what was allocated and freed before them. Freeing these
+// vectors before the parameters are allocated changed covariances in their
+// tenth digit.
+struct Usage {
+  std::vector<int> view_corners, facet_corners, tag_corners;
+  std::vector<bool> view_used, facet_used;
+  std::vector<int> observations;  // indices into BundleProblem::observations
+  bool uses(const BundleObservation& o) const { return view_used[o.view] && (o.facet < 0 || facet_used[o.facet]); }
+};
+
+// Sets kInsufficient on the views, facets and estimated tags with fewer than
+// kMinCorners corners.
+Usage select_observations(const BundleProblem& pb, const BundleOptions& opt, BundleResult& res) {
+  const int nv = static_cast<int>(pb.T_world_cam.size());
+  const int nt = static_cast<int>(pb.T_world_tag.size());
+  const int nf = static_cast<int>(pb.facets.size());
+  Usage u;
+  std::vector<int>& view_corners = u.view_corners;
+  std::vector<int>& facet_corners = u.facet_corners;
+  std::vector<int>& tag_corners_seen = u.tag_corners;
+  view_corners.assign(nv, 0);
+  facet_corners.assign(nf, 0);
+  tag_corners_seen.assign(nt, 0);
   for (const BundleObservation& o : pb.observations) {
     ++view_corners[o.view];
     if (o.facet >= 0) ++facet_corners[o.facet];
   }
-  std::vector<bool> view_used(nv, true), facet_used(nf, true);
+  u.view_used.assign(nv, true);
+  u.facet_used.assign(nf, true);
   for (int v = 0; v < nv; ++v)
     if (opt.estimate_views && view_corners[v] < kMinCorners) {
-      view_used[v] = false;
+      u.view_used[v] = false;
       res.view_status[v] = Status::kInsufficient;
     }
   for (int f = 0; f < nf; ++f)
     if (opt.estimate_facets && facet_corners[f] < kMinCorners) {
-      facet_used[f] = false;
+      u.facet_used[f] = false;
       res.facet_status[f] = Status::kInsufficient;
     }
-  std::vector<int> used_obs;
   for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
     const BundleObservation& o = pb.observations[k];
-    if (view_used[o.view] && (o.facet < 0 || facet_used[o.facet])) {
-      used_obs.push_back(k);
+    if (u.uses(o)) {
+      u.observations.push_back(k);
       ++tag_corners_seen[o.tag];
     }
   }
   if (opt.estimate_tags)
     for (int t = 0; t < nt; ++t)
       if (t != opt.gauge_tag && tag_corners_seen[t] < kMinCorners) res.tag_status[t] = Status::kInsufficient;
-  if (used_obs.empty()) {
-    res.status = Status::kInsufficient;
-    res.message = "no usable observations";
-    res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return res;
-  }
+  return u;
+}
 
-  // 2. Centre.
+// Step 2: the parameters, centred on the mean initial camera centre.
+Parameters centred_parameters(const BundleProblem& pb, Vec3* mean_out) {
+  const int nv = static_cast<int>(pb.T_world_cam.size());
   Vec3 mean = Vec3::Zero();
   for (const Rigid3& T : pb.T_world_cam) mean += T.translation();
   if (nv > 0) mean /= nv;
@@ -227,28 +256,52 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   }
   P.intr = {pb.camera.fx, pb.camera.fy, pb.camera.cx, pb.camera.cy};
   for (int i = 0; i < 5; ++i) P.dist[i] = pb.camera.dist[i];
+  *mean_out = mean;
+  return P;
+}
 
-  // 3. Problem.
-  ceres::Problem::Options popt;
-  popt.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(popt);
+// Step 3: the Ceres problem over the parameters P, which it points into.
+// The manifolds and the loss are declared before the problem, which does not
+// own them, so they outlive it.
+struct CeresProblem {
+  struct Block {
+    double* ptr;
+    int tangent;
+  };
   std::unique_ptr<ceres::LossFunction> loss;
-  if (opt.loss == "huber") loss = std::make_unique<ceres::HuberLoss>(opt.loss_scale_px);
-  if (opt.loss == "cauchy") loss = std::make_unique<ceres::CauchyLoss>(opt.loss_scale_px);
   LeftRotationManifold rotation_manifold;
   ceres::SphereManifold<3> sphere_manifold;
   std::unique_ptr<ceres::SubsetManifold> dist_manifold;
+  ceres::Problem problem;
+  // Free blocks in a fixed order (views, tags, intrinsics, facets) and their
+  // tangent sizes; everything else constant.
+  std::vector<Block> free_blocks;
+  std::vector<bool> view_free, tag_free, facet_free;
+  bool intr_free = false, dist_free = false;
+  int n_params = 0;
 
-  std::vector<std::array<Vec3, 4>> corners(nt);
-  for (int t = 0; t < nt; ++t) corners[t] = tag_corners(pb.tag_size[t]);
+  static ceres::Problem::Options problem_options() {
+    ceres::Problem::Options popt;
+    popt.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    return popt;
+  }
+  CeresProblem() : problem(problem_options()) {}
+};
+
+// The residual blocks, in the order of the used observations: a group of
+// correlated corners is one 8-residual block at its corner 0.
+void add_residual_blocks(const BundleProblem& pb, const BundleOptions& opt, const Usage& usage,
+                         const std::vector<std::array<Vec3, 4>>& corners, Parameters& P, CeresProblem& cp) {
+  if (opt.loss == "huber") cp.loss = std::make_unique<ceres::HuberLoss>(opt.loss_scale_px);
+  if (opt.loss == "cauchy") cp.loss = std::make_unique<ceres::CauchyLoss>(opt.loss_scale_px);
   auto corner_cost = [&](const BundleObservation& o) -> ceres::CostFunction* {
     const Vec3& X = corners[o.tag][o.corner];
     if (o.facet < 0)
       return opt.analytic_derivatives ? new AnalyticCornerCost<false>(X, o.px) : CornerResidual::Create(X, o.px);
     return opt.analytic_derivatives ? new AnalyticCornerCost<true>(X, o.px) : FacetCornerResidual::Create(X, o.px);
   };
-  for (int k : used_obs) {
+  for (int k : usage.observations) {
     const BundleObservation& o = pb.observations[k];
     if (o.group >= 0 && o.corner != 0) continue;  // added with its group's corner 0
     std::vector<double*> blocks = {P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
@@ -266,62 +319,62 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
       cost = corner_cost(o);
       if (o.weight != 1.0) cost = new WeightedCost(cost, o.weight);
     }
-    problem.AddResidualBlock(cost, loss.get(), blocks);
+    cp.problem.AddResidualBlock(cost, cp.loss.get(), blocks);
   }
+}
 
-  // Free blocks in a fixed order (views, tags, intrinsics, facets) and their
-  // tangent sizes; everything else constant.
-  struct Block {
-    double* ptr;
-    int tangent;
-  };
-  std::vector<Block> free_blocks;
+// Which parameter blocks are free (with their manifolds) and which constant.
+void set_free_blocks(const BundleOptions& opt, const BundleResult& res, Parameters& P, CeresProblem& cp) {
+  const int nv = static_cast<int>(P.q_cam.size());
+  const int nt = static_cast<int>(P.q_tag.size());
+  const int nf = static_cast<int>(P.n_facet.size());
   const auto set_free = [&](double* ptr, bool free, ceres::Manifold* manifold, int tangent) {
-    if (!problem.HasParameterBlock(ptr)) return false;
+    if (!cp.problem.HasParameterBlock(ptr)) return false;
     if (!free) {
-      problem.SetParameterBlockConstant(ptr);
+      cp.problem.SetParameterBlockConstant(ptr);
       return false;
     }
-    if (manifold) problem.SetManifold(ptr, manifold);
-    free_blocks.push_back({ptr, tangent});
+    if (manifold) cp.problem.SetManifold(ptr, manifold);
+    cp.free_blocks.push_back({ptr, tangent});
     return true;
   };
-  std::vector<bool> view_free(nv, false), tag_free(nt, false), facet_free(nf, false);
+  cp.view_free.assign(nv, false);
+  cp.tag_free.assign(nt, false);
+  cp.facet_free.assign(nf, false);
   for (int v = 0; v < nv; ++v) {
-    view_free[v] = set_free(P.q_cam[v].data(), opt.estimate_views, &rotation_manifold, 3);
+    cp.view_free[v] = set_free(P.q_cam[v].data(), opt.estimate_views, &cp.rotation_manifold, 3);
     set_free(P.c_cam[v].data(), opt.estimate_views, nullptr, 3);
   }
   for (int t = 0; t < nt; ++t) {
     const bool free = opt.estimate_tags && t != opt.gauge_tag && res.tag_status[t] == Status::kOk;
-    tag_free[t] = set_free(P.q_tag[t].data(), free, &rotation_manifold, 3);
+    cp.tag_free[t] = set_free(P.q_tag[t].data(), free, &cp.rotation_manifold, 3);
     set_free(P.o_tag[t].data(), free, nullptr, 3);
   }
-  const bool intr_free = set_free(P.intr.data(), opt.estimate_intrinsics, nullptr, 4);
+  cp.intr_free = set_free(P.intr.data(), opt.estimate_intrinsics, nullptr, 4);
   std::vector<int> dist_fixed;
   for (int i = 0; i < 5; ++i)
     if (!opt.estimate_distortion[i]) dist_fixed.push_back(i);
   const int dist_tangent = 5 - static_cast<int>(dist_fixed.size());
   if (!dist_fixed.empty() && dist_tangent > 0)
-    dist_manifold = std::make_unique<ceres::SubsetManifold>(5, dist_fixed);
-  const bool dist_free = set_free(P.dist.data(), opt.estimate_intrinsics && dist_tangent > 0,
-                                  dist_manifold.get(), dist_tangent);
+    cp.dist_manifold = std::make_unique<ceres::SubsetManifold>(5, dist_fixed);
+  cp.dist_free = set_free(P.dist.data(), opt.estimate_intrinsics && dist_tangent > 0, cp.dist_manifold.get(),
+                          dist_tangent);
   for (int f = 0; f < nf; ++f) {
-    facet_free[f] = set_free(P.n_facet[f].data(), opt.estimate_facets, &sphere_manifold, 2);
+    cp.facet_free[f] = set_free(P.n_facet[f].data(), opt.estimate_facets, &cp.sphere_manifold, 2);
     set_free(&P.d_facet[f], opt.estimate_facets, nullptr, 1);
   }
-  int n_params = 0;
-  for (const Block& b : free_blocks) n_params += b.tangent;
-  const int n_residuals = 2 * static_cast<int>(used_obs.size());
-  res.residuals = n_residuals;
-  res.parameters = n_params;
+  for (const CeresProblem::Block& b : cp.free_blocks) cp.n_params += b.tangent;
+}
 
+// Step 3, solve: Levenberg-Marquardt, Schur complement on the view/tag structure.
+ceres::Solver::Summary solve(const BundleOptions& opt, CeresProblem& cp) {
   ceres::Solver::Options sopt;
   sopt.minimizer_type = ceres::TRUST_REGION;
   sopt.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   sopt.linear_solver_type =
       ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SPARSE_SCHUR
                                                                             : ceres::DENSE_SCHUR;
-  if (n_params <= 200) sopt.linear_solver_type = ceres::DENSE_QR;
+  if (cp.n_params <= 200) sopt.linear_solver_type = ceres::DENSE_QR;
   sopt.max_num_iterations = opt.max_iterations;
   sopt.function_tolerance = 1e-16;
   sopt.gradient_tolerance = 1e-16;
@@ -334,11 +387,16 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   sopt.logging_type = ceres::SILENT;
   sopt.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
-  if (n_params > 0) ceres::Solve(sopt, &problem, &summary);
-  res.iterations = n_params > 0 ? static_cast<int>(summary.iterations.size()) - 1 : 0;
-  const bool converged = n_params == 0 || summary.termination_type == ceres::CONVERGENCE;
+  if (cp.n_params > 0) ceres::Solve(sopt, &cp.problem, &summary);
+  return summary;
+}
 
-  // Residuals without the robust loss (centred frame, the solver's numbers).
+// Residuals without the robust loss (centred frame, the solver's numbers):
+// per-view RMS over all observations, the RMS and the posterior sigma of a
+// weight-1 residual over the used ones.
+void fit_statistics(const BundleProblem& pb, const Usage& usage, const std::vector<std::array<Vec3, 4>>& corners,
+                    const Parameters& P, int dof, BundleResult& res) {
+  const int nv = static_cast<int>(pb.T_world_cam.size());
   std::vector<double> view_sq(nv, 0.0);
   std::vector<int> view_n(nv, 0);
   double sum_sq_used = 0, sum_wsq_used = 0;
@@ -354,7 +412,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
     const double sq = (q[0] - o.px.x()) * (q[0] - o.px.x()) + (q[1] - o.px.y()) * (q[1] - o.px.y());
     view_sq[o.view] += sq;
     ++view_n[o.view];
-    const bool used = view_used[o.view] && (o.facet < 0 || facet_used[o.facet]);
+    const bool used = usage.uses(o);
     if (used) sum_sq_used += sq;
     if (used && o.group < 0) sum_wsq_used += o.weight * o.weight * sq;
     if (o.group >= 0) {
@@ -364,170 +422,195 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
     }
   }
   for (int v = 0; v < nv; ++v) res.view_rms_px[v] = view_n[v] ? std::sqrt(view_sq[v] / view_n[v]) : 0.0;
-  res.rms_px = std::sqrt(sum_sq_used / used_obs.size());
-  const int dof = n_residuals - n_params;
+  res.rms_px = std::sqrt(sum_sq_used / usage.observations.size());
   res.sigma_px = dof > 0 ? std::sqrt(sum_wsq_used / dof) : 0.0;
+}
 
-  // 4. Covariance.
+// Step 4, rank check on the Jacobi-scaled normal matrix of the free blocks:
+// per free block, whether it carries weight in a null vector (or has a
+// parameter no residual depends on).
+std::vector<bool> null_blocks(CeresProblem& cp) {
+  const int n_params = cp.n_params;
+  const std::vector<CeresProblem::Block>& free_blocks = cp.free_blocks;
+  std::vector<bool> block_null(free_blocks.size(), false);
+  ceres::Problem::EvaluateOptions eopt;
+  for (const CeresProblem::Block& b : free_blocks) eopt.parameter_blocks.push_back(b.ptr);
+  eopt.apply_loss_function = true;
+  eopt.num_threads = 1;
+  ceres::CRSMatrix J;
+  double cost = 0;
+  cp.problem.Evaluate(eopt, &cost, nullptr, nullptr, &J);
+  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(n_params, n_params);
+  for (int r = 0; r < J.num_rows; ++r)
+    for (int a = J.rows[r]; a < J.rows[r + 1]; ++a)
+      for (int b = J.rows[r]; b < J.rows[r + 1]; ++b) JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+  Eigen::VectorXd scale(n_params);
+  for (int i = 0; i < n_params; ++i) scale[i] = JtJ(i, i) > 0 ? 1.0 / std::sqrt(JtJ(i, i)) : 0.0;
+  const Eigen::MatrixXd A = scale.asDiagonal() * JtJ * scale.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
+  const double lmax = eig.eigenvalues().maxCoeff();
+  std::vector<int> offset(free_blocks.size() + 1, 0);
+  for (size_t b = 0; b < free_blocks.size(); ++b) offset[b + 1] = offset[b] + free_blocks[b].tangent;
+  for (size_t b = 0; b < free_blocks.size(); ++b)
+    for (int i = offset[b]; i < offset[b + 1]; ++i)
+      if (scale[i] == 0) block_null[b] = true;  // a parameter no residual depends on
+  for (int k = 0; k < n_params; ++k) {
+    if (eig.eigenvalues()[k] > kNullEigenvalue * lmax) continue;
+    for (size_t b = 0; b < free_blocks.size(); ++b)
+      if (eig.eigenvectors().col(k).segment(offset[b], free_blocks[b].tangent).squaredNorm() > kNullShare)
+        block_null[b] = true;
+  }
+  return block_null;
+}
+
+// The intrinsics' parameter blocks that are free: fx, fy, cx, cy and the distortion.
+std::vector<const double*> intrinsics_blocks(const CeresProblem& cp, const Parameters& P) {
+  std::vector<const double*> blocks;
+  if (cp.intr_free) blocks.push_back(P.intr.data());
+  if (cp.dist_free) blocks.push_back(P.dist.data());
+  return blocks;
+}
+
+// Step 4, the covariances read out and scaled by the posterior variance
+// (plane covariances transformed back to the uncentred d = d' + n.m).
+// Returns false (with a message) when the intrinsics are not determined.
+bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& cp, const Parameters& P,
+                      const std::vector<bool>& block_null, const Vec3& mean, BundleResult& res,
+                      std::string* message) {
+  const int nv = static_cast<int>(P.q_cam.size());
+  const int nt = static_cast<int>(P.q_tag.size());
+  const int nf = static_cast<int>(P.n_facet.size());
+  const auto is_null = [&](const double* ptr) {
+    for (size_t b = 0; b < cp.free_blocks.size(); ++b)
+      if (cp.free_blocks[b].ptr == ptr) return static_cast<bool>(block_null[b]);
+    return false;
+  };
+  const double var = res.sigma_px * res.sigma_px;
+  for (int v = 0; v < nv; ++v) {
+    if (!cp.view_free[v]) continue;
+    Mat6 C;
+    covariance.GetCovarianceMatrixInTangentSpace({P.q_cam[v].data(), P.c_cam[v].data()}, C.data());
+    C *= var;
+    if (is_null(P.q_cam[v].data()) || is_null(P.c_cam[v].data()) || !C.allFinite())
+      res.view_status[v] = Status::kIllConditioned;
+    else
+      res.view_covariance[v] = C;
+  }
+  for (int t = 0; t < nt; ++t) {
+    if (!cp.tag_free[t]) continue;
+    Mat6 C;
+    covariance.GetCovarianceMatrixInTangentSpace({P.q_tag[t].data(), P.o_tag[t].data()}, C.data());
+    C *= var;
+    if (is_null(P.q_tag[t].data()) || is_null(P.o_tag[t].data()) || !C.allFinite())
+      res.tag_status[t] = Status::kIllConditioned;
+    else
+      res.tag_covariance[t] = C;
+  }
+  for (int f = 0; f < nf; ++f) {
+    if (!cp.facet_free[f]) continue;
+    Eigen::Matrix4d C;
+    covariance.GetCovarianceMatrix({P.n_facet[f].data(), &P.d_facet[f]}, C.data());
+    // d = d' + n.m: [n; d] = A [n; d'] with A = [I 0; m^T 1].
+    Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
+    A.block<1, 3>(3, 0) = mean.transpose();
+    C = var * A * C * A.transpose();
+    if (is_null(P.n_facet[f].data()) || is_null(&P.d_facet[f]) || !C.allFinite())
+      res.facet_status[f] = Status::kIllConditioned;
+    else
+      res.facet_covariance[f] = C;
+  }
+  const std::vector<const double*> intr_blocks = intrinsics_blocks(cp, P);
+  if (intr_blocks.empty()) return true;
+  // Ambient covariance: 4 + 5 with zeros for the subset-fixed coefficients.
+  Eigen::MatrixXd C(9, 9);
+  C.setZero();
+  int size = 0;
+  for (const double* b : intr_blocks) size += b == P.intr.data() ? 4 : 5;
+  Eigen::MatrixXd Cs(size, size);
+  covariance.GetCovarianceMatrix(intr_blocks, Cs.data());
+  if (cp.intr_free && cp.dist_free)
+    C = Cs;
+  else if (cp.intr_free)
+    C.topLeftCorner<4, 4>() = Cs;
+  else
+    C.bottomRightCorner<5, 5>() = Cs;
+  C *= var;
+  bool null = false;
+  for (const double* b : intr_blocks) null = null || is_null(b);
+  if (null || !C.allFinite()) {
+    *message = "intrinsics are not determined by the observations";
+    return false;
+  }
+  res.camera_covariance = C;
+  return true;
+}
+
+// Step 4: covariances of the free blocks, scaled by the posterior variance.
+// Returns the message of a failure (every estimated block is then
+// kIllConditioned with a zero covariance), empty on success.
+std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean, int dof, BundleResult& res) {
   bool cov_ok = true;
   std::string cov_message;
-  if (opt.covariance && n_params > 0) {
-    // (Exact data give sigma = 0 and zero covariances, which is honest.)
-    if (dof <= 0) {
-      cov_ok = false;
-      cov_message = "fewer residuals than free parameters";
-    }
-    // Rank check on the Jacobi-scaled normal matrix of the free blocks.
-    std::vector<bool> block_null(free_blocks.size(), false);
-    const bool dense = n_params <= kMaxDenseParameters;
-    if (cov_ok && dense) {
-      ceres::Problem::EvaluateOptions eopt;
-      for (const Block& b : free_blocks) eopt.parameter_blocks.push_back(b.ptr);
-      eopt.apply_loss_function = true;
-      eopt.num_threads = 1;
-      ceres::CRSMatrix J;
-      double cost = 0;
-      problem.Evaluate(eopt, &cost, nullptr, nullptr, &J);
-      Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(n_params, n_params);
-      for (int r = 0; r < J.num_rows; ++r)
-        for (int a = J.rows[r]; a < J.rows[r + 1]; ++a)
-          for (int b = J.rows[r]; b < J.rows[r + 1]; ++b)
-            JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
-      Eigen::VectorXd scale(n_params);
-      for (int i = 0; i < n_params; ++i) scale[i] = JtJ(i, i) > 0 ? 1.0 / std::sqrt(JtJ(i, i)) : 0.0;
-      const Eigen::MatrixXd A = scale.asDiagonal() * JtJ * scale.asDiagonal();
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
-      const double lmax = eig.eigenvalues().maxCoeff();
-      std::vector<int> offset(free_blocks.size() + 1, 0);
-      for (size_t b = 0; b < free_blocks.size(); ++b) offset[b + 1] = offset[b] + free_blocks[b].tangent;
-      for (size_t b = 0; b < free_blocks.size(); ++b)
-        for (int i = offset[b]; i < offset[b + 1]; ++i)
-          if (scale[i] == 0) block_null[b] = true;  // a parameter no residual depends on
-      for (int k = 0; k < n_params; ++k) {
-        if (eig.eigenvalues()[k] > kNullEigenvalue * lmax) continue;
-        for (size_t b = 0; b < free_blocks.size(); ++b)
-          if (eig.eigenvectors().col(k).segment(offset[b], free_blocks[b].tangent).squaredNorm() > kNullShare)
-            block_null[b] = true;
-      }
-    }
-    const auto is_null = [&](const double* ptr) {
-      for (size_t b = 0; b < free_blocks.size(); ++b)
-        if (free_blocks[b].ptr == ptr) return static_cast<bool>(block_null[b]);
-      return false;
-    };
-
-    // DENSE_SVD (a pseudo-inverse) when there is a null space to step around
-    // or the problem is small; otherwise SPARSE_QR, which is much faster
-    // (100 views: 0.2 s instead of 4 s) and exact for a full-rank Jacobian.
-    bool any_null = false;
-    for (bool b : block_null) any_null = any_null || b;
-    ceres::Covariance::Options copt;
-    copt.algorithm_type =
-        dense && (any_null || n_params <= kSmallDenseParameters) ? ceres::DENSE_SVD : ceres::SPARSE_QR;
-    copt.null_space_rank = -1;
-    copt.min_reciprocal_condition_number = 1e-14;
-    copt.apply_loss_function = true;
-    // One thread: with two, the covariance differed in its last bits from
-    // run to run under load (pipeline test ThreadCountDoesNotChange...).
-    copt.num_threads = 1;
-    ceres::Covariance covariance(copt);
-    std::vector<std::pair<const double*, const double*>> pairs;
-    const auto add_pairs = [&](std::vector<const double*> blocks) {
-      for (size_t i = 0; i < blocks.size(); ++i)
-        for (size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
-    };
-    for (int v = 0; v < nv; ++v)
-      if (view_free[v]) add_pairs({P.q_cam[v].data(), P.c_cam[v].data()});
-    for (int t = 0; t < nt; ++t)
-      if (tag_free[t]) add_pairs({P.q_tag[t].data(), P.o_tag[t].data()});
-    std::vector<const double*> intr_blocks;
-    if (intr_free) intr_blocks.push_back(P.intr.data());
-    if (dist_free) intr_blocks.push_back(P.dist.data());
-    add_pairs(intr_blocks);
-    for (int f = 0; f < nf; ++f)
-      if (facet_free[f]) add_pairs({P.n_facet[f].data(), &P.d_facet[f]});
-    if (cov_ok && !covariance.Compute(pairs, &problem)) {
-      cov_ok = false;
-      cov_message = "ceres::Covariance failed (rank-deficient Jacobian)";
-    }
-    const double var = res.sigma_px * res.sigma_px;
-    if (cov_ok) {
-      for (int v = 0; v < nv; ++v) {
-        if (!view_free[v]) continue;
-        Mat6 C;
-        covariance.GetCovarianceMatrixInTangentSpace({P.q_cam[v].data(), P.c_cam[v].data()}, C.data());
-        C *= var;
-        if (is_null(P.q_cam[v].data()) || is_null(P.c_cam[v].data()) || !C.allFinite())
-          res.view_status[v] = Status::kIllConditioned;
-        else
-          res.view_covariance[v] = C;
-      }
-      for (int t = 0; t < nt; ++t) {
-        if (!tag_free[t]) continue;
-        Mat6 C;
-        covariance.GetCovarianceMatrixInTangentSpace({P.q_tag[t].data(), P.o_tag[t].data()}, C.data());
-        C *= var;
-        if (is_null(P.q_tag[t].data()) || is_null(P.o_tag[t].data()) || !C.allFinite())
-          res.tag_status[t] = Status::kIllConditioned;
-        else
-          res.tag_covariance[t] = C;
-      }
-      for (int f = 0; f < nf; ++f) {
-        if (!facet_free[f]) continue;
-        Eigen::Matrix4d C;
-        covariance.GetCovarianceMatrix({P.n_facet[f].data(), &P.d_facet[f]}, C.data());
-        // d = d' + n.m: [n; d] = A [n; d'] with A = [I 0; m^T 1].
-        Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
-        A.block<1, 3>(3, 0) = mean.transpose();
-        C = var * A * C * A.transpose();
-        if (is_null(P.n_facet[f].data()) || is_null(&P.d_facet[f]) || !C.allFinite())
-          res.facet_status[f] = Status::kIllConditioned;
-        else
-          res.facet_covariance[f] = C;
-      }
-      if (!intr_blocks.empty()) {
-        // Ambient covariance: 4 + 5 with zeros for the subset-fixed coefficients.
-        Eigen::MatrixXd C(9, 9);
-        C.setZero();
-        int size = 0;
-        for (const double* b : intr_blocks) size += b == P.intr.data() ? 4 : 5;
-        Eigen::MatrixXd Cs(size, size);
-        covariance.GetCovarianceMatrix(intr_blocks, Cs.data());
-        if (intr_free && dist_free)
-          C = Cs;
-        else if (intr_free)
-          C.topLeftCorner<4, 4>() = Cs;
-        else
-          C.bottomRightCorner<5, 5>() = Cs;
-        C *= var;
-        bool null = false;
-        for (const double* b : intr_blocks) null = null || is_null(b);
-        if (null || !C.allFinite()) {
-          cov_ok = false;
-          cov_message = "intrinsics are not determined by the observations";
-        } else {
-          res.camera_covariance = C;
-        }
-      }
-    }
-    if (!cov_ok) {
-      for (int v = 0; v < nv; ++v)
-        if (view_free[v]) res.view_status[v] = Status::kIllConditioned, res.view_covariance[v].setZero();
-      for (int t = 0; t < nt; ++t)
-        if (tag_free[t]) res.tag_status[t] = Status::kIllConditioned, res.tag_covariance[t].setZero();
-      for (int f = 0; f < nf; ++f)
-        if (facet_free[f]) res.facet_status[f] = Status::kIllConditioned, res.facet_covariance[f].setZero();
-      res.camera_covariance.setZero();
-    }
+  // (Exact data give sigma = 0 and zero covariances, which is honest.)
+  if (dof <= 0) {
+    cov_ok = false;
+    cov_message = "fewer residuals than free parameters";
   }
+  const bool dense = cp.n_params <= kMaxDenseParameters;
+  const std::vector<bool> block_null =
+      cov_ok && dense ? null_blocks(cp) : std::vector<bool>(cp.free_blocks.size(), false);
+  bool any_null = false;
+  for (bool b : block_null) any_null = any_null || b;
+  // DENSE_SVD (a pseudo-inverse) when there is a null space to step around
+  // or the problem is small; otherwise SPARSE_QR, which is much faster
+  // (100 views: 0.2 s instead of 4 s) and exact for a full-rank Jacobian.
+  ceres::Covariance::Options copt;
+  copt.algorithm_type =
+      dense && (any_null || cp.n_params <= kSmallDenseParameters) ? ceres::DENSE_SVD : ceres::SPARSE_QR;
+  copt.null_space_rank = -1;
+  copt.min_reciprocal_condition_number = 1e-14;
+  copt.apply_loss_function = true;
+  // One thread: with two, the covariance differed in its last bits from
+  // run to run under load (pipeline test ThreadCountDoesNotChange...).
+  copt.num_threads = 1;
+  ceres::Covariance covariance(copt);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  const auto add_pairs = [&](std::vector<const double*> blocks) {
+    for (size_t i = 0; i < blocks.size(); ++i)
+      for (size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
+  };
+  for (std::size_t v = 0; v < P.q_cam.size(); ++v)
+    if (cp.view_free[v]) add_pairs({P.q_cam[v].data(), P.c_cam[v].data()});
+  for (std::size_t t = 0; t < P.q_tag.size(); ++t)
+    if (cp.tag_free[t]) add_pairs({P.q_tag[t].data(), P.o_tag[t].data()});
+  add_pairs(intrinsics_blocks(cp, P));
+  for (std::size_t f = 0; f < P.n_facet.size(); ++f)
+    if (cp.facet_free[f]) add_pairs({P.n_facet[f].data(), &P.d_facet[f]});
+  if (cov_ok && !covariance.Compute(pairs, &cp.problem)) {
+    cov_ok = false;
+    cov_message = "ceres::Covariance failed (rank-deficient Jacobian)";
+  }
+  if (cov_ok) cov_ok = read_covariances(covariance, cp, P, block_null, mean, res, &cov_message);
+  if (!cov_ok) {
+    for (std::size_t v = 0; v < P.q_cam.size(); ++v)
+      if (cp.view_free[v]) res.view_status[v] = Status::kIllConditioned, res.view_covariance[v].setZero();
+    for (std::size_t t = 0; t < P.q_tag.size(); ++t)
+      if (cp.tag_free[t]) res.tag_status[t] = Status::kIllConditioned, res.tag_covariance[t].setZero();
+    for (std::size_t f = 0; f < P.n_facet.size(); ++f)
+      if (cp.facet_free[f]) res.facet_status[f] = Status::kIllConditioned, res.facet_covariance[f].setZero();
+    res.camera_covariance.setZero();
+  }
+  return cov_message;
+}
 
-  // 5. Restore.
-  for (int v = 0; v < nv; ++v)
-    if (view_free[v]) res.T_world_cam[v] = make_rigid(P.q_cam[v], Parameters::vec(P.c_cam[v]) + mean);
-  for (int t = 0; t < nt; ++t)
-    if (tag_free[t]) res.T_world_tag[t] = make_rigid(P.q_tag[t], Parameters::vec(P.o_tag[t]) + mean);
-  for (int f = 0; f < nf; ++f)
-    if (facet_free[f]) {
+// Step 5: the estimated values, uncentred.
+void restore(const CeresProblem& cp, const Parameters& P, const Vec3& mean, BundleResult& res) {
+  for (std::size_t v = 0; v < P.q_cam.size(); ++v)
+    if (cp.view_free[v]) res.T_world_cam[v] = make_rigid(P.q_cam[v], Parameters::vec(P.c_cam[v]) + mean);
+  for (std::size_t t = 0; t < P.q_tag.size(); ++t)
+    if (cp.tag_free[t]) res.T_world_tag[t] = make_rigid(P.q_tag[t], Parameters::vec(P.o_tag[t]) + mean);
+  for (std::size_t f = 0; f < P.n_facet.size(); ++f)
+    if (cp.facet_free[f]) {
       const Vec3 n = Parameters::vec(P.n_facet[f]).normalized();
       res.facets[f] = Plane{n, P.d_facet[f] + n.dot(mean)};
     }
@@ -536,14 +619,52 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   res.camera.cx = P.intr[2];
   res.camera.cy = P.intr[3];
   for (int i = 0; i < 5; ++i) res.camera.dist[i] = P.dist[i];
+}
+
+}  // namespace
+
+BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  opt.Check();
+  validate(pb, opt);
+
+  BundleResult res = initial_result(pb);
+  const Usage usage = select_observations(pb, opt, res);
+  if (usage.observations.empty()) {
+    res.status = Status::kInsufficient;
+    res.message = "no usable observations";
+    res.seconds = seconds_since(t0);
+    return res;
+  }
+  Vec3 mean;
+  Parameters P = centred_parameters(pb, &mean);
+
+  std::vector<std::array<Vec3, 4>> corners(pb.T_world_tag.size());
+  for (std::size_t t = 0; t < corners.size(); ++t) corners[t] = tag_corners(pb.tag_size[t]);
+  CeresProblem cp;
+  add_residual_blocks(pb, opt, usage, corners, P, cp);
+  set_free_blocks(opt, res, P, cp);
+  const int n_residuals = 2 * static_cast<int>(usage.observations.size());
+  res.residuals = n_residuals;
+  res.parameters = cp.n_params;
+
+  const ceres::Solver::Summary summary = solve(opt, cp);
+  res.iterations = cp.n_params > 0 ? static_cast<int>(summary.iterations.size()) - 1 : 0;
+  const bool converged = cp.n_params == 0 || summary.termination_type == ceres::CONVERGENCE;
+  const int dof = n_residuals - cp.n_params;
+  fit_statistics(pb, usage, corners, P, dof, res);
+
+  std::string cov_message;
+  if (opt.covariance && cp.n_params > 0) cov_message = covariances(cp, P, mean, dof, res);
+  restore(cp, P, mean, res);
 
   const bool all_finite = std::isfinite(res.rms_px) && std::isfinite(res.sigma_px);
   std::ostringstream msg;
-  msg << (n_params > 0 ? summary.BriefReport() : std::string("no free parameters"));
+  msg << (cp.n_params > 0 ? summary.BriefReport() : std::string("no free parameters"));
   if (!cov_message.empty()) msg << "; covariance: " << cov_message;
   res.message = msg.str();
-  res.status = converged && cov_ok && all_finite ? Status::kOk : Status::kIllConditioned;
-  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  res.status = converged && cov_message.empty() && all_finite ? Status::kOk : Status::kIllConditioned;
+  res.seconds = seconds_since(t0);
   return res;
 }
 

@@ -1,12 +1,14 @@
-// The `lfsim calibrate` pipeline (calibrate.h). Order of work:
-//  1. detect every view (direct and, for mirror arrays, mirrored tags);
-//  2. intrinsics initialisation when the dataset has none (or is told to);
-//  3. marker layout initialisation when the map has no poses;
-//  4. per-view multi-tag PnP, IPPE ambiguities resolved across views;
-//  5. mirror facets: detections assigned to facets, virtual cameras, planes
-//     (or the camera from mirror views alone);
-//  6. one bundle adjustment over everything estimated, with covariances;
-//  7. calibration.json (atomic), overlay images.
+// The `lfsim calibrate` pipeline (calibrate.h): the numbered stages of
+// docs/calibration.md, one function (or, for the bundle adjustment, one
+// class) each, with its inputs and outputs as types:
+//  1, 2. detect: detection and corner refinement -> Detections
+//  3. initial_intrinsics: the dataset's camera or cv::calibrateCamera -> Intrinsics
+//  4. initial_layout: the map's tag poses or estimated ones -> Layout
+//  5. initial_view_poses: per-view PnP, IPPE ambiguities resolved -> ViewPose per view
+//  6. initial_facets: facet assignment, virtual cameras, planes -> Facets
+//  7, 8. Adjustment: bundle adjustment, corner refit through estimated
+//     intrinsics, noise model (noise_model.h) and outliers, solved again
+//  9. calibration_state, then calibration.json (atomic) and overlay images.
 // truth.json is never read here.
 #include "lfsim/calib/calibrate.h"
 
@@ -16,6 +18,7 @@
 #include <cstdio>
 #include <map>
 #include <sstream>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -45,24 +48,466 @@ int marker_index(const std::vector<MarkerInfo>& markers, const TagDetection& d) 
   return -1;
 }
 
-// Every detection the bundle adjustment can use, in view and detection
-// order: its view has a pose, its tag a pose, a mirrored one a facet with a
-// plane, and it is not rejected. Views is std::vector<ViewDetections>,
-// const or not; f(view, marker, detection) gets the detection as such.
-template <class Views, class F>
-void for_each_usable(Views& views, const std::vector<MarkerInfo>& markers, const std::vector<int>& view_slot,
-                     const std::vector<int>& tag_slot, const std::vector<int>& facet_slot, F&& f) {
-  const int facets = static_cast<int>(facet_slot.size());
-  for (std::size_t v = 0; v < views.size(); ++v) {
-    if (view_slot[v] < 0) continue;
-    for (auto& d : views[v].tags) {
-      const int m = marker_index(markers, d);
-      if (m < 0 || tag_slot[m] < 0) continue;
-      if (d.rejected) continue;
-      if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet_slot[d.facet] < 0)) continue;
-      f(static_cast<int>(v), m, d);
+// ---------------------------------------------------------------------------
+// The stages' results, in pipeline order.
+// ---------------------------------------------------------------------------
+
+// 1, 2: every view's detections, refined corners where refinement succeeded.
+struct Detections {
+  std::vector<ViewDetections> views;
+  int count = 0, mirrored = 0;
+};
+
+// 3: the camera the initial estimates use.
+struct Intrinsics {
+  CameraModel camera;
+  bool estimated = false;  // refined in the bundle adjustment
+  std::string note;        // of the initialisation
+};
+
+// 4: the marker map with the estimated tag poses filled in.
+struct Layout {
+  std::vector<MarkerInfo> markers;
+  bool estimated = false;
+  int gauge_tag_id = -1;
+  std::string note;
+};
+
+// 6: each facet's initial plane (nullopt: not seen), with notes, and the
+// notes of the views.
+struct Facets {
+  std::vector<std::optional<Plane>> planes;
+  std::vector<std::string> notes;
+  std::vector<std::string> view_notes;
+};
+
+// 7: where each view, marker and facet sits in the bundle problem (-1: not
+// in it).
+struct BundleSlots {
+  std::vector<int> view, tag, facet;
+
+  // Every detection the bundle adjustment can use, in view and detection
+  // order: its view has a pose, its tag a pose, a mirrored one a facet with
+  // a plane, and it is not rejected. Views is std::vector<ViewDetections>,
+  // const or not; f(view, marker, detection) gets the detection as such.
+  template <class Views, class F>
+  void for_each_usable(Views& views, const std::vector<MarkerInfo>& markers, F&& f) const {
+    const int facets = static_cast<int>(facet.size());
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      if (view[v] < 0) continue;
+      for (auto& d : views[v].tags) {
+        const int m = marker_index(markers, d);
+        if (m < 0 || tag[m] < 0) continue;
+        if (d.rejected) continue;
+        if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet[d.facet] < 0)) continue;
+        f(static_cast<int>(v), m, d);
+      }
     }
   }
+};
+
+// ---------------------------------------------------------------------------
+// Stages 1-6: detection and initial estimates.
+// ---------------------------------------------------------------------------
+
+// The detector's options completed from the dataset: its family, mirrored
+// search for a mirror array, and, with known intrinsics, edge lines fitted
+// in undistorted coordinates.
+DetectorOptions detector_options(const CalibrateOptions& options, const Dataset& ds) {
+  DetectorOptions detector = options.detector;
+  detector.mirrored = detector.mirrored || ds.facet_count > 0;
+  if (detector.family.empty()) detector.family = ds.default_family;
+  detector.Check();
+  if (ds.camera && !options.estimate_intrinsics) detector.refine_options.camera = &*ds.camera;
+  return detector;
+}
+
+// 1, 2. Detection and corner refinement (detect.cpp, refine.cpp). Ids the
+// map does not list are kept and reported, not used.
+Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet) {
+  Detections out;
+  out.views = detect_views(ds, detector, quiet);
+  for (const ViewDetections& v : out.views)
+    for (const TagDetection& d : v.tags) {
+      ++out.count;
+      out.mirrored += d.mirrored;
+    }
+  return out;
+}
+
+// 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
+Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool estimate_intrinsics) {
+  Intrinsics out;
+  out.estimated = estimate_intrinsics || !ds.camera;
+  if (ds.camera) {
+    out.camera = *ds.camera;
+    return out;
+  }
+  const cv::Mat first = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED);
+  const IntrinsicsInit init = initialise_intrinsics(first.cols, first.rows, dets.views, ds.markers);
+  out.note = init.note;
+  if (init.status == Status::kInsufficient)
+    throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +
+                     init.note);
+  out.camera = init.camera;
+  return out;
+}
+
+// 4. Layout: the map's tag poses, or tag poses chained through views that
+// see several tags (layout.cpp).
+Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detections& dets) {
+  Layout out;
+  out.markers = ds.markers;
+  if (ds.has_marker_map()) return out;
+  const LayoutInit layout = initialise_layout(camera, dets.views, out.markers);
+  out.note = layout.note;
+  out.gauge_tag_id = layout.gauge_tag_id;
+  out.estimated = true;
+  for (std::size_t i = 0; i < out.markers.size(); ++i)
+    if (!out.markers[i].T_world_tag && layout.T_world_tag[i]) out.markers[i].T_world_tag = layout.T_world_tag[i];
+  return out;
+}
+
+// 5. View poses: one PnP per view, IPPE ambiguities resolved across views.
+std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detections& dets,
+                                         const std::vector<MarkerInfo>& markers) {
+  std::vector<ViewPose> poses(dets.views.size());
+  for (std::size_t v = 0; v < dets.views.size(); ++v)
+    poses[v] = estimate_view_pose(camera, dets.views[v].tags, markers);
+  resolve_ambiguities(poses);
+  return poses;
+}
+
+void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
+
+// 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
+// facet), each facet's virtual camera, the planes from the real and virtual
+// cameras. A view without a direct pose gets its camera from the virtual
+// cameras alone (`poses` updated).
+Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
+                      Detections& dets, std::vector<ViewPose>& poses) {
+  Facets out;
+  out.view_notes.assign(ds.views.size(), "");
+  std::vector<Plane> nominal;
+  for (const FacetNominal& f : ds.facet_layout) nominal.push_back(f.plane);
+  out.planes.assign(ds.facet_count, std::nullopt);
+  out.notes.assign(ds.facet_count, "");
+  if (ds.facet_count == 0) return out;
+  for (std::size_t v = 0; v < ds.views.size(); ++v) {
+    std::vector<TagDetection>& tags = dets.views[v].tags;
+    std::optional<Rigid3> pose;
+    if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
+    const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, tags);
+    if (!note.empty()) append_note(out.view_notes[v], note);
+    std::vector<VirtualCamera> virt;
+    for (int f = 0; f < ds.facet_count; ++f) virt.push_back(estimate_virtual_camera(camera, markers, tags, f));
+    if (!pose) {
+      // No direct view: the camera from the mirror views alone.
+      std::vector<Rigid3> T_world_virtual;
+      std::vector<int> used;
+      for (const VirtualCamera& vc : virt)
+        if (vc.status == Status::kOk) T_world_virtual.push_back(vc.T_world_virtual), used.push_back(vc.facet);
+      MirrorOnlyEstimate mo = camera_from_virtual_cameras(T_world_virtual);
+      append_note(out.view_notes[v],
+                  "pose from mirror views alone (" + std::to_string(used.size()) + " facets): " + mo.note);
+      if (mo.status != Status::kInsufficient) {
+        poses[v].status = mo.status;
+        poses[v].T_world_cam = mo.T_world_cam;
+        pose = mo.T_world_cam;
+        for (std::size_t i = 0; i < used.size(); ++i)
+          if (!out.planes[used[i]]) out.planes[used[i]] = mo.planes[i];
+      }
+    }
+    if (pose)
+      for (const VirtualCamera& vc : virt)
+        if (vc.status != Status::kInsufficient && !out.planes[vc.facet])
+          out.planes[vc.facet] = plane_from_cameras(*pose, vc.T_world_virtual);
+  }
+  for (int f = 0; f < ds.facet_count; ++f) {
+    if (!out.planes[f] && static_cast<std::size_t>(f) < nominal.size()) {
+      out.planes[f] = nominal[f];
+      out.notes[f] = "no tag seen through this facet: nominal layout kept, not estimated";
+    } else if (!out.planes[f]) {
+      out.notes[f] = "no tag seen through this facet";
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Stages 7-8: bundle adjustment, noise model and outliers.
+// ---------------------------------------------------------------------------
+
+// The bundle adjustment over the views with a pose, the tags with a pose
+// and the facets with a plane, and the corner noise model its observations
+// are weighted with. Run() solves, refits the corners through estimated
+// intrinsics, then estimates the noise model, rejects outliers and solves
+// again, twice.
+class Adjustment {
+ public:
+  Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
+             const Intrinsics& intrinsics, const Layout& layout, const std::vector<ViewPose>& poses,
+             const Facets& facets, Detections& dets);
+  void Run();
+
+  const BundleSlots& slots() const { return slots_; }
+  const BundleOptions& options() const { return bo_; }
+  const BundleResult& result() const { return ba_; }
+  const NoiseModel& noise() const { return noise_; }
+
+ private:
+  void Setup(const CameraModel& camera, const std::vector<ViewPose>& poses, const Facets& facets);
+  BundleOptions Options(const CalibrateOptions& options, bool estimate_intrinsics, const Layout& layout) const;
+  void FillObservations();
+  Vec8 Residuals(int v, int m, const TagDetection& d) const;
+  void RefitCorners();
+  void EstimateNoiseModel();
+  int RejectOutliers();
+  void Resolve();
+
+  const Dataset& ds_;
+  const DetectorOptions& detector_;
+  const std::vector<MarkerInfo>& markers_;
+  std::vector<ViewDetections>& dets_;
+  bool estimate_intrinsics_;
+  BundleProblem bp_;
+  BundleSlots slots_;
+  NoiseModel noise_;
+  BundleOptions bo_;
+  BundleResult ba_;
+};
+
+Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
+                       const Intrinsics& intrinsics, const Layout& layout, const std::vector<ViewPose>& poses,
+                       const Facets& facets, Detections& dets)
+    : ds_(ds),
+      detector_(detector),
+      markers_(layout.markers),
+      dets_(dets.views),
+      estimate_intrinsics_(intrinsics.estimated),
+      noise_(options.correlated_corners) {
+  Setup(intrinsics.camera, poses, facets);
+  FillObservations();
+  bo_ = Options(options, intrinsics.estimated, layout);
+}
+
+// Slots and initial values, in dataset order.
+void Adjustment::Setup(const CameraModel& camera, const std::vector<ViewPose>& poses, const Facets& facets) {
+  bp_.camera = camera;
+  slots_.view.assign(ds_.views.size(), -1);
+  slots_.tag.assign(markers_.size(), -1);
+  slots_.facet.assign(ds_.facet_count, -1);
+  for (std::size_t v = 0; v < ds_.views.size(); ++v)
+    if (poses[v].status != Status::kInsufficient) {
+      slots_.view[v] = static_cast<int>(bp_.T_world_cam.size());
+      bp_.T_world_cam.push_back(poses[v].T_world_cam);
+    }
+  for (std::size_t i = 0; i < markers_.size(); ++i)
+    if (markers_[i].T_world_tag) {
+      slots_.tag[i] = static_cast<int>(bp_.T_world_tag.size());
+      bp_.T_world_tag.push_back(*markers_[i].T_world_tag);
+      bp_.tag_size.push_back(markers_[i].size);
+    }
+  for (int f = 0; f < ds_.facet_count; ++f)
+    if (facets.planes[f]) {
+      slots_.facet[f] = static_cast<int>(bp_.facets.size());
+      bp_.facets.push_back(*facets.planes[f]);
+    }
+}
+
+// What is estimated follows the dataset: intrinsics when unknown (or asked
+// for), tag poses without a map (the gauge tag fixed), planes with facets.
+BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate_intrinsics,
+                                  const Layout& layout) const {
+  BundleOptions bo = options.bundle;
+  bo.estimate_intrinsics = estimate_intrinsics;
+  if (estimate_intrinsics && options.estimate_distortion)
+    bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
+  bo.estimate_tags = layout.estimated;
+  if (bo.estimate_tags) {
+    for (std::size_t i = 0; i < markers_.size(); ++i)
+      if (markers_[i].id == layout.gauge_tag_id && slots_.tag[i] >= 0) bo.gauge_tag = slots_.tag[i];
+  }
+  bo.estimate_facets = !bp_.facets.empty();
+  return bo;
+}
+
+// The observations of the used detections, weighted by the noise model: a
+// refined detection's four corners as one whitened group.
+void Adjustment::FillObservations() {
+  std::vector<const TagDetection*> used;
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int, int, const TagDetection& d) { used.push_back(&d); });
+  noise_.update_shape_scale(used);
+  bp_.observations.clear();
+  bp_.group_sqrt_info.clear();
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
+    const double w = noise_.weight(d);
+    int group = -1;
+    if (const std::optional<Mat8> S = noise_.shape_whitening(d)) {
+      group = static_cast<int>(bp_.group_sqrt_info.size());
+      bp_.group_sqrt_info.push_back(w * *S);
+    }
+    for (int k = 0; k < 4; ++k)
+      bp_.observations.push_back(
+          {slots_.view[v], slots_.tag[m], d.mirrored ? slots_.facet[d.facet] : -1, k, d.corners[k], w, group});
+  });
+}
+
+// Residuals of a detection's corners under the current solution (predicted - observed).
+Vec8 Adjustment::Residuals(int v, int m, const TagDetection& d) const {
+  Vec8 res;
+  for (int k = 0; k < 4; ++k) {
+    Vec3 X = ba_.T_world_tag[slots_.tag[m]] * tag_corners(markers_[m].size)[k];
+    if (d.mirrored) {
+      const Plane& p = ba_.facets[slots_.facet[d.facet]];
+      X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
+    }
+    res.segment<2>(2 * k) =
+        ba_.camera.project_unchecked(ba_.T_world_cam[slots_.view[v]].inverse() * X) - d.corners[k];
+  }
+  return res;
+}
+
+// Stage 2 again with estimated intrinsics: the first refinement fitted
+// straight lines to distorted edges; refit them in undistorted coordinates
+// through the estimated camera.
+void Adjustment::RefitCorners() {
+  RefineOptions ro = detector_.refine_options;
+  ro.camera = &ba_.camera;
+  for (std::size_t v = 0; v < ds_.views.size(); ++v) {
+    if (slots_.view[v] < 0) continue;
+    const GreyImage image = load_grey(ds_.views[v].image, ds_.images);
+    for (TagDetection& d : dets_[v].tags)
+      if (d.refined)
+        if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) {
+          d.corners = q->corners;
+          d.corner_cov_unit = q->corner_cov_unit;
+          d.edge_rms_px = q->edge_rms_px;
+        }
+  }
+}
+
+// 8. The noise model from the residuals of the current solution.
+void Adjustment::EstimateNoiseModel() {
+  std::vector<DetectionResidual> res;
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
+    res.push_back({&d, v, Residuals(v, m, d)});
+  });
+  noise_.estimate(res);
+}
+
+// 8. Outliers (TagDetection::rejected) under the current solution and noise model.
+int Adjustment::RejectOutliers() {
+  std::vector<DetectionResidual> res;
+  std::vector<TagDetection*> det;
+  slots_.for_each_usable(dets_, markers_, [&](int v, int m, TagDetection& d) {
+    res.push_back({&d, v, Residuals(v, m, d)});
+    det.push_back(&d);
+  });
+  const std::vector<int> out = noise_.select_outliers(res);
+  for (int i : out) det[i]->rejected = true;
+  return static_cast<int>(out.size());
+}
+
+// Solve again from the current solution with the current observations and
+// noise model.
+void Adjustment::Resolve() {
+  FillObservations();
+  bp_.camera = ba_.camera;
+  bp_.T_world_cam = ba_.T_world_cam;
+  if (bo_.estimate_tags) bp_.T_world_tag = ba_.T_world_tag;
+  if (bo_.estimate_facets) bp_.facets = ba_.facets;
+  ba_ = bundle_adjust(bp_, bo_);
+}
+
+void Adjustment::Run() {
+  if (bp_.T_world_cam.empty() || bp_.observations.empty()) {
+    ba_.status = Status::kInsufficient;
+    ba_.message = "no view has a pose: nothing to adjust";
+    return;
+  }
+  ba_ = bundle_adjust(bp_, bo_);
+  if (estimate_intrinsics_ && detector_.refine && ba_.status != Status::kInsufficient) {
+    RefitCorners();
+    Resolve();
+  }
+  // Twice: the model and the rejection each use the previous solution.
+  for (int pass = 0; pass < 2 && ba_.status != Status::kInsufficient; ++pass) {
+    EstimateNoiseModel();
+    RejectOutliers();
+    Resolve();
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Stage 9: outputs.
+// ---------------------------------------------------------------------------
+
+// Intrinsics from views that all share one orientation (a parallel grid,
+// a camera slid along a rail) are weakly determined: focal length,
+// principal point and distortion trade against depth and the layout, and
+// the covariance, a local linearisation, understates that (measured on a
+// parallel 2 x 3 grid in the tag room: 1.9 % focal error at 2.6 stated
+// sigma, poses 1.2 deg with mean d2 26). Flagged, not hidden: the warning,
+// empty when the views' orientations spread enough.
+std::string one_orientation_warning(const BundleSlots& slots, const BundleResult& ba) {
+  double spread = 0;
+  int used = 0;
+  for (std::size_t a = 0; a < slots.view.size(); ++a) {
+    if (slots.view[a] < 0) continue;
+    ++used;
+    for (std::size_t b = a + 1; b < slots.view.size(); ++b)
+      if (slots.view[b] >= 0)
+        spread = std::max(spread, rotation_angle_between(ba.T_world_cam[slots.view[a]].linear(),
+                                                         ba.T_world_cam[slots.view[b]].linear()));
+  }
+  constexpr double kMinSpreadDeg = 10.0;
+  if (used == 0 || spread * 180.0 / M_PI >= kMinSpreadDeg) return "";
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "intrinsics estimated from %d views that all share one orientation (within %.1f deg, under %.0f): "
+                "focal length, principal point and distortion trade against depth, so the stated sigma can "
+                "understate the error; add views turned by %.0f deg or more",
+                used, spread * 180.0 / M_PI, kMinSpreadDeg, kMinSpreadDeg);
+  return buf;
+}
+
+// Everything the writers need (output.h).
+CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& detector, const Detections& dets,
+                                   const Intrinsics& intrinsics, const Layout& layout, std::vector<ViewPose> poses,
+                                   const Facets& facets, const Adjustment& adjustment,
+                                   std::vector<std::string>& warnings) {
+  const BundleResult& ba = adjustment.result();
+  CalibrationState st;
+  st.dataset = &ds;
+  st.detections = &dets.views;
+  st.detector = detector;
+  st.view_notes = facets.view_notes;
+  st.facet_notes = facets.notes;
+  st.intrinsics_note = intrinsics.note;
+  st.layout_note = layout.note;
+  st.gauge_tag_id = layout.gauge_tag_id;
+  st.layout_estimated = layout.estimated;
+  st.camera = ba.status != Status::kInsufficient ? ba.camera : intrinsics.camera;
+  st.intrinsics_estimated = intrinsics.estimated;
+  if (intrinsics.estimated) st.intrinsics_status = ba.status;  // ill_conditioned when the covariance failed
+  if (intrinsics.estimated && ba.status != Status::kInsufficient) {
+    const std::string warning = one_orientation_warning(adjustment.slots(), ba);
+    if (!warning.empty()) {
+      st.intrinsics_status = Status::kIllConditioned;
+      st.intrinsics_note = st.intrinsics_note.empty() ? warning : st.intrinsics_note + "; " + warning;
+      warnings.push_back(warning);
+    }
+  }
+  st.poses = std::move(poses);
+  st.view_slot = adjustment.slots().view;
+  st.tag_slot = adjustment.slots().tag;
+  st.facet_slot = adjustment.slots().facet;
+  st.markers = layout.markers;
+  st.bundle = &ba;
+  st.noise_model = adjustment.noise().to_json(ba.sigma_px);
+  st.bundle_options = adjustment.options();
+  return st;
 }
 
 }  // namespace
@@ -93,299 +538,51 @@ std::string CalibrationReport::summary() const {
   return os.str();
 }
 
+// The stages of docs/calibration.md, in order; truth.json is never read.
 CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& options_in) {
   CalibrateOptions options = options_in;
   options.Check();
   CalibrationReport report;
   Clock::time_point t0 = Clock::now();
-
-  // 1. Dataset and detections.
-  Dataset ds = load_dataset(folder);
-  std::vector<MarkerInfo> markers = ds.markers;
-  options.detector.mirrored = options.detector.mirrored || ds.facet_count > 0;
-  if (options.detector.family.empty()) options.detector.family = ds.default_family;
-  options.detector.Check();
+  const Dataset ds = load_dataset(folder);
+  const DetectorOptions detector = detector_options(options, ds);
   report.times.load = seconds_since(t0);
   report.views = static_cast<int>(ds.views.size());
 
   t0 = Clock::now();
-  // With known intrinsics the edge lines are fitted in undistorted coordinates.
-  if (ds.camera && !options.estimate_intrinsics) options.detector.refine_options.camera = &*ds.camera;
-  std::vector<ViewDetections> dets = detect_views(ds, options.detector, options.quiet);
-  // Keep only markers of the map: a detected id the map does not list is reported, not used.
-  for (ViewDetections& v : dets)
-    for (const TagDetection& d : v.tags) {
-      ++report.detections;
-      report.mirrored += d.mirrored;
-    }
+  Detections dets = detect(ds, detector, options.quiet);  // 1, 2
+  report.detections = dets.count;
+  report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
 
-  CalibrationState st;
-  st.dataset = &ds;
-  st.detections = &dets;
-  st.detector = options.detector;
-  st.view_notes.assign(ds.views.size(), "");
-
-  // 2. Intrinsics.
   t0 = Clock::now();
-  const bool estimate_intrinsics = options.estimate_intrinsics || !ds.camera;
-  CameraModel camera;
-  if (ds.camera) {
-    camera = *ds.camera;
-  } else {
-    const cv::Mat first = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED);
-    IntrinsicsInit init = initialise_intrinsics(first.cols, first.rows, dets, markers);
-    st.intrinsics_note = init.note;
-    if (init.status == Status::kInsufficient)
-      throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +
-                       init.note);
-    camera = init.camera;
-  }
+  const Intrinsics intrinsics = initial_intrinsics(ds, dets, options.estimate_intrinsics);  // 3
   report.times.intrinsics = seconds_since(t0);
 
-  // 3. Marker layout.
   t0 = Clock::now();
-  if (!ds.has_marker_map()) {
-    LayoutInit layout = initialise_layout(camera, dets, markers);
-    st.layout_note = layout.note;
-    st.gauge_tag_id = layout.gauge_tag_id;
-    st.layout_estimated = true;
-    for (std::size_t i = 0; i < markers.size(); ++i)
-      if (!markers[i].T_world_tag && layout.T_world_tag[i]) markers[i].T_world_tag = layout.T_world_tag[i];
-  }
-
-  // 4. View poses.
-  std::vector<ViewPose> poses(ds.views.size());
-  for (std::size_t v = 0; v < ds.views.size(); ++v) poses[v] = estimate_view_pose(camera, dets[v].tags, markers);
-  resolve_ambiguities(poses);
+  const Layout layout = initial_layout(ds, intrinsics.camera, dets);                         // 4
+  std::vector<ViewPose> poses = initial_view_poses(intrinsics.camera, dets, layout.markers);  // 5
   report.times.pnp = seconds_since(t0);
 
-  // 5. Facets: assignment, virtual cameras, planes.
   t0 = Clock::now();
-  std::vector<Plane> nominal;
-  for (const FacetNominal& f : ds.facet_layout) nominal.push_back(f.plane);
-  std::vector<std::optional<Plane>> facet_init(ds.facet_count);
-  st.facet_notes.assign(ds.facet_count, "");
-  if (ds.facet_count > 0) {
-    for (std::size_t v = 0; v < ds.views.size(); ++v) {
-      std::optional<Rigid3> pose;
-      if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
-      const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, dets[v].tags);
-      if (!note.empty()) st.view_notes[v] += (st.view_notes[v].empty() ? "" : "; ") + note;
-      std::vector<VirtualCamera> virt;
-      for (int f = 0; f < ds.facet_count; ++f) virt.push_back(estimate_virtual_camera(camera, markers, dets[v].tags, f));
-      if (!pose) {
-        // No direct view: the camera from the mirror views alone.
-        std::vector<Rigid3> T_world_virtual;
-        std::vector<int> used;
-        for (const VirtualCamera& vc : virt)
-          if (vc.status == Status::kOk) T_world_virtual.push_back(vc.T_world_virtual), used.push_back(vc.facet);
-        MirrorOnlyEstimate mo = camera_from_virtual_cameras(T_world_virtual);
-        st.view_notes[v] += (st.view_notes[v].empty() ? "" : "; ") + std::string("pose from mirror views alone (") +
-                            std::to_string(used.size()) + " facets): " + mo.note;
-        if (mo.status != Status::kInsufficient) {
-          poses[v].status = mo.status;
-          poses[v].T_world_cam = mo.T_world_cam;
-          pose = mo.T_world_cam;
-          for (std::size_t i = 0; i < used.size(); ++i)
-            if (!facet_init[used[i]]) facet_init[used[i]] = mo.planes[i];
-        }
-      }
-      if (pose)
-        for (const VirtualCamera& vc : virt)
-          if (vc.status != Status::kInsufficient && !facet_init[vc.facet])
-            facet_init[vc.facet] = plane_from_cameras(*pose, vc.T_world_virtual);
-    }
-    for (int f = 0; f < ds.facet_count; ++f) {
-      if (!facet_init[f] && static_cast<std::size_t>(f) < nominal.size()) {
-        facet_init[f] = nominal[f];
-        st.facet_notes[f] = "no tag seen through this facet: nominal layout kept, not estimated";
-      } else if (!facet_init[f]) {
-        st.facet_notes[f] = "no tag seen through this facet";
-      }
-    }
-  }
+  const Facets facets = initial_facets(ds, intrinsics.camera, layout.markers, dets, poses);  // 6
   report.times.facets = seconds_since(t0);
 
-  // 6. Bundle adjustment over the views with a pose, the tags with a pose and the facets with a plane.
   t0 = Clock::now();
-  BundleProblem bp;
-  bp.camera = camera;
-  std::vector<int> view_slot(ds.views.size(), -1), tag_slot(markers.size(), -1), facet_slot(ds.facet_count, -1);
-  for (std::size_t v = 0; v < ds.views.size(); ++v)
-    if (poses[v].status != Status::kInsufficient) {
-      view_slot[v] = static_cast<int>(bp.T_world_cam.size());
-      bp.T_world_cam.push_back(poses[v].T_world_cam);
-    }
-  for (std::size_t i = 0; i < markers.size(); ++i)
-    if (markers[i].T_world_tag) {
-      tag_slot[i] = static_cast<int>(bp.T_world_tag.size());
-      bp.T_world_tag.push_back(*markers[i].T_world_tag);
-      bp.tag_size.push_back(markers[i].size);
-    }
-  for (int f = 0; f < ds.facet_count; ++f)
-    if (facet_init[f]) {
-      facet_slot[f] = static_cast<int>(bp.facets.size());
-      bp.facets.push_back(*facet_init[f]);
-    }
-  auto for_each_used = [&](auto&& f) { for_each_usable(dets, markers, view_slot, tag_slot, facet_slot, f); };
-  NoiseModel noise(options.correlated_corners);
-  auto fill_observations = [&] {
-    std::vector<const TagDetection*> used;
-    for_each_used([&](int, int, const TagDetection& d) { used.push_back(&d); });
-    noise.update_shape_scale(used);
-    bp.observations.clear();
-    bp.group_sqrt_info.clear();
-    for_each_used([&](int v, int m, const TagDetection& d) {
-      const double w = noise.weight(d);
-      int group = -1;
-      if (const std::optional<Mat8> S = noise.shape_whitening(d)) {
-        group = static_cast<int>(bp.group_sqrt_info.size());
-        bp.group_sqrt_info.push_back(w * *S);
-      }
-      for (int k = 0; k < 4; ++k)
-        bp.observations.push_back(
-            {view_slot[v], tag_slot[m], d.mirrored ? facet_slot[d.facet] : -1, k, d.corners[k], w, group});
-    });
-  };
-  // Residuals of a detection's corners under solution r (predicted - observed).
-  auto raw_residuals = [&](const BundleResult& r, int v, int m, const TagDetection& d) {
-    Vec8 res;
-    for (int k = 0; k < 4; ++k) {
-      Vec3 X = r.T_world_tag[tag_slot[m]] * tag_corners(markers[m].size)[k];
-      if (d.mirrored) {
-        const Plane& p = r.facets[facet_slot[d.facet]];
-        X -= 2.0 * (p.n.dot(X) - p.d) * p.n;
-      }
-      res.segment<2>(2 * k) = r.camera.project_unchecked(r.T_world_cam[view_slot[v]].inverse() * X) - d.corners[k];
-    }
-    return res;
-  };
-  auto estimate_noise_model = [&](const BundleResult& r) {
-    std::vector<DetectionResidual> res;
-    for_each_used([&](int v, int m, const TagDetection& d) { res.push_back({&d, v, raw_residuals(r, v, m, d)}); });
-    noise.estimate(res);
-  };
-  fill_observations();
-  // Outliers: detections with a corner residual beyond 5 robust sigmas of all
-  // residuals (a corner refined onto the wrong edge, a partly occluded tag)
-  // are left out and the problem solved again from the first solution. At
-  // most a tenth of the detections, and never a view's last one.
-  auto reject_outliers = [&](const BundleResult& r) {
-    std::vector<DetectionResidual> res;
-    std::vector<TagDetection*> det;
-    for_each_usable(dets, markers, view_slot, tag_slot, facet_slot, [&](int v, int m, TagDetection& d) {
-      res.push_back({&d, v, raw_residuals(r, v, m, d)});
-      det.push_back(&d);
-    });
-    const std::vector<int> out = noise.select_outliers(res);
-    for (int i : out) det[i]->rejected = true;
-    return static_cast<int>(out.size());
-  };
-  BundleOptions bo = options.bundle;
-  bo.estimate_intrinsics = estimate_intrinsics;
-  if (estimate_intrinsics && options.estimate_distortion) bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
-  bo.estimate_tags = st.layout_estimated;
-  if (bo.estimate_tags) {
-    for (std::size_t i = 0; i < markers.size(); ++i)
-      if (markers[i].id == st.gauge_tag_id && tag_slot[i] >= 0) bo.gauge_tag = tag_slot[i];
-  }
-  bo.estimate_facets = !bp.facets.empty();
-  BundleResult ba;
-  // Solve again from the previous solution with the current observations
-  // and noise model.
-  auto resolve = [&] {
-    fill_observations();
-    bp.camera = ba.camera;
-    bp.T_world_cam = ba.T_world_cam;
-    if (bo.estimate_tags) bp.T_world_tag = ba.T_world_tag;
-    if (bo.estimate_facets) bp.facets = ba.facets;
-    ba = bundle_adjust(bp, bo);
-  };
-  if (!bp.T_world_cam.empty() && !bp.observations.empty()) {
-    ba = bundle_adjust(bp, bo);
-    // Estimated intrinsics: the first refinement fitted straight lines to
-    // distorted edges. Refit them in undistorted coordinates through the
-    // estimated camera and solve again from the first solution.
-    if (estimate_intrinsics && options.detector.refine && ba.status != Status::kInsufficient) {
-      RefineOptions ro = options.detector.refine_options;
-      ro.camera = &ba.camera;
-      for (std::size_t v = 0; v < ds.views.size(); ++v) {
-        if (view_slot[v] < 0) continue;
-        const GreyImage image = load_grey(ds.views[v].image, ds.images);
-        for (TagDetection& d : dets[v].tags)
-          if (d.refined)
-            if (std::optional<RefinedQuad> q = refine_quad(image, d.corners_library, ro)) {
-              d.corners = q->corners;
-              d.corner_cov_unit = q->corner_cov_unit;
-              d.edge_rms_px = q->edge_rms_px;
-            }
-      }
-      resolve();
-    }
-    // Noise model from the residuals, outliers out, solve again (twice: the
-    // model and the rejection each use the previous solution).
-    for (int pass = 0; pass < 2 && ba.status != Status::kInsufficient; ++pass) {
-      estimate_noise_model(ba);
-      reject_outliers(ba);
-      resolve();
-    }
-  } else {
-    ba.status = Status::kInsufficient;
-    ba.message = "no view has a pose: nothing to adjust";
-  }
+  Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8
+  adjustment.Run();
   report.times.bundle = seconds_since(t0);
 
-  // 7. Outputs.
-  t0 = Clock::now();
-  st.camera = ba.status != Status::kInsufficient ? ba.camera : camera;
-  st.intrinsics_estimated = estimate_intrinsics;
-  // Intrinsics from views that all share one orientation (a parallel grid,
-  // a camera slid along a rail) are weakly determined: focal length,
-  // principal point and distortion trade against depth and the layout, and
-  // the covariance, a local linearisation, understates that (measured on a
-  // parallel 2 x 3 grid in the tag room: 1.9 % focal error at 2.6 stated
-  // sigma, poses 1.2 deg with mean d2 26). Flagged, not hidden.
-  if (estimate_intrinsics) st.intrinsics_status = ba.status;  // ill_conditioned when the covariance failed
-  if (estimate_intrinsics && ba.status != Status::kInsufficient) {
-    double spread = 0;
-    int used = 0;
-    for (std::size_t a = 0; a < ds.views.size(); ++a) {
-      if (view_slot[a] < 0) continue;
-      ++used;
-      for (std::size_t b = a + 1; b < ds.views.size(); ++b)
-        if (view_slot[b] >= 0)
-          spread = std::max(spread, rotation_angle_between(ba.T_world_cam[view_slot[a]].linear(),
-                                                           ba.T_world_cam[view_slot[b]].linear()));
-    }
-    constexpr double kMinSpreadDeg = 10.0;
-    if (used > 0 && spread * 180.0 / M_PI < kMinSpreadDeg) {
-      st.intrinsics_status = Status::kIllConditioned;
-      char buf[400];
-      std::snprintf(buf, sizeof buf,
-                    "intrinsics estimated from %d views that all share one orientation (within %.1f deg, under %.0f): "
-                    "focal length, principal point and distortion trade against depth, so the stated sigma can "
-                    "understate the error; add views turned by %.0f deg or more",
-                    used, spread * 180.0 / M_PI, kMinSpreadDeg, kMinSpreadDeg);
-      st.intrinsics_note = st.intrinsics_note.empty() ? buf : st.intrinsics_note + "; " + buf;
-      report.warnings.push_back(buf);
-    }
-  }
-  st.poses = poses;
-  st.view_slot = view_slot;
-  st.tag_slot = tag_slot;
-  st.facet_slot = facet_slot;
-  st.markers = markers;
-  st.bundle = &ba;
-  st.noise_model = noise.to_json(ba.sigma_px);
-  st.bundle_options = bo;
+  t0 = Clock::now();  // 9
+  const CalibrationState st =
+      calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
   report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);
   report.times.write = seconds_since(t0);  // calibration.json itself takes milliseconds
   write_calibration_json(st, report.calibration_json, report.times);
-  for (std::size_t v = 0; v < ds.views.size(); ++v)
-    report.views_ok += view_slot[v] >= 0 && ba.status != Status::kInsufficient &&
-                       ba.view_status[view_slot[v]] != Status::kInsufficient;
+  const BundleResult& ba = adjustment.result();
+  for (const int slot : adjustment.slots().view)
+    report.views_ok += slot >= 0 && ba.status != Status::kInsufficient && ba.view_status[slot] != Status::kInsufficient;
   report.rms_px = ba.rms_px;
   return report;
 }

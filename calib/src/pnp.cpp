@@ -1,4 +1,5 @@
-// Initial estimates with OpenCV (pnp.h). Frames, pixels and corner order:
+// Initial estimates with OpenCV (pnp.h): view poses and intrinsics; the
+// layout initialisation is in layout.cpp. Frames, pixels and corner order:
 // docs/conventions.md.
 //
 // Numerics: object points are centred before every OpenCV call (a reference
@@ -22,11 +23,11 @@
 
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
+#include "pnp_internal.h"
 
 namespace lfsim::calib {
-namespace {
+namespace pnp_internal {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 std::string fmt(const char* format, double a, double b = 0, double c = 0) {
@@ -160,10 +161,6 @@ Points tag_points(const TagDetection& det, double size, const Rigid3& T_frame_ta
 // ---------------------------------------------------------------------------
 // Solvers
 // ---------------------------------------------------------------------------
-struct Solution {
-  Rigid3 T_cam_obj = Rigid3::Identity();
-  double rms = kInf;
-};
 
 // Levenberg-Marquardt from `T_cam_obj` on object points already centred.
 // Keeps the start when the refinement does not lower the error.
@@ -241,12 +238,6 @@ bool decisive(const std::vector<Solution>& sols, const PnpOptions& o) {
   return sols[1].rms > std::max(o.decisive_ratio * sols[0].rms, o.decisive_floor_px);
 }
 
-// One observed tag with its pose in the world (known or hypothesised).
-struct KnownTag {
-  const TagDetection* det;
-  double size;
-  Rigid3 T_world_tag;
-};
 
 // Core of estimate_view_pose, shared with initialise_layout.
 ViewPose solve_view(const CameraModel& camera, const std::vector<KnownTag>& tags, const PnpOptions& o) {
@@ -388,10 +379,6 @@ Rigid3 mean_pose(const std::vector<Rigid3>& poses, const std::vector<double>& we
 // Perturbation about the tag centre c (well conditioned far from the world
 // origin): p' = c + dt + exp(dw) (p - c), so dp/d(dt, dw) = [I, -[p - c]x] and
 // dr/d(dt, dw) = dq_dp * R_cam_world * [I, -[p - c]x].
-struct PosedCorners {
-  Rigid3 T_cam_world;
-  const TagDetection* det;
-};
 Rigid3 refine_tag(const CameraModel& camera, const std::vector<PosedCorners>& seen, double size, const Rigid3& start) {
   const std::array<Vec3, 4> corners = tag_corners(size);
   auto cost_of = [&](const Rigid3& T, Eigen::Matrix<double, 6, 6>* H, Eigen::Matrix<double, 6, 1>* g) {
@@ -445,7 +432,9 @@ Rigid3 refine_tag(const CameraModel& camera, const std::vector<PosedCorners>& se
   return T;
 }
 
-}  // namespace
+}  // namespace pnp_internal
+
+using namespace pnp_internal;
 
 void PnpOptions::Check() const {
   auto positive = [](const char* name, double v) {
@@ -561,274 +550,6 @@ void resolve_ambiguities(std::vector<ViewPose>& poses, const PnpOptions& options
     vp.note = std::string("single tag, IPPE ambiguity resolved by neighbouring views (") + views +
               "), candidate " + std::to_string(pick) + " of 2 by rms: " + numbers;
   }
-}
-
-// ---------------------------------------------------------------------------
-// initialise_layout
-//
-// Breadth-first over the bipartite graph of views and tags. A view gets its
-// pose from the tags already placed (solve_view, only when unambiguous); a tag
-// gets its pose from hypotheses, one set per view that sees it:
-//   posed view:   T_world_cam * T_cam_tag(d)                    (1 or 2)
-//   unposed view: T_world_k * T_cam_k(c)^-1 * T_cam_tag(d)      (up to 4 per placed tag k)
-// The correct hypothesis is the same in every view while the wrong IPPE
-// branches move with the viewpoint, so a hypothesis is accepted when more
-// views agree with it than with any competitor (or when it comes alone from a
-// posed view with a decisive IPPE). The pose is the area-weighted mean of the
-// agreeing hypotheses. When nothing can be decided, the least ambiguous view is
-// posed with its lower-error solution and the result is flagged.
-// ---------------------------------------------------------------------------
-LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
-                             const std::vector<MarkerInfo>& markers) {
-  return initialise_layout(camera, views, markers, PnpOptions{});
-}
-
-LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
-                             const std::vector<MarkerInfo>& markers, const PnpOptions& options) {
-  options.Check();
-  LayoutInit out;
-  out.T_world_tag.assign(markers.size(), std::nullopt);
-
-  struct Obs {
-    int view;
-    int marker;
-    const TagDetection* det;
-    std::vector<Solution> sols;  // T_cam_tag, best first
-    bool decisive;
-    double area;
-  };
-  std::vector<Obs> obs;
-  std::vector<std::vector<int>> obs_of_view(views.size()), obs_of_marker(markers.size());
-  for (size_t v = 0; v < views.size(); ++v) {
-    std::set<int> seen;
-    for (const TagDetection& det : views[v].tags) {
-      const MarkerInfo* m = usable_marker(det, markers);
-      if (!m) continue;
-      const int mi = int(m - markers.data());
-      if (!seen.insert(mi).second) continue;
-      Obs o{int(v), mi, &det, ippe_square(camera, det, m->size), false, quad_area_px(det.corners)};
-      if (o.sols.empty()) continue;
-      o.decisive = decisive(o.sols, options);
-      obs_of_view[v].push_back(int(obs.size()));
-      obs_of_marker[mi].push_back(int(obs.size()));
-      obs.push_back(std::move(o));
-    }
-  }
-
-  // Gauge.
-  int lowest_known = -1, lowest_observed = -1;
-  for (size_t i = 0; i < markers.size(); ++i) {
-    const bool observed = !obs_of_marker[i].empty();
-    auto lower = [&](int cur) {
-      return cur < 0 || markers[i].id < markers[cur].id ||
-             (markers[i].id == markers[cur].id && markers[i].family < markers[cur].family);
-    };
-    if (markers[i].T_world_tag && finite_pose(*markers[i].T_world_tag)) {
-      out.T_world_tag[i] = markers[i].T_world_tag;
-      if (lower(lowest_known)) lowest_known = int(i);
-    }
-    if (observed && lower(lowest_observed)) lowest_observed = int(i);
-  }
-  if (lowest_observed < 0) {
-    out.note = "no direct detection of a marker of the map";
-    return out;
-  }
-  if (lowest_known >= 0) {
-    out.gauge_tag_id = markers[lowest_known].id;
-  } else {
-    out.gauge_tag_id = markers[lowest_observed].id;
-    out.T_world_tag[lowest_observed] = Rigid3::Identity();
-  }
-
-  std::vector<std::optional<Rigid3>> T_world_cam(views.size());
-  int forced = 0;
-  std::string forced_note;
-  auto known_tags_of = [&](int v) {
-    std::vector<KnownTag> tags;
-    for (int oi : obs_of_view[v])
-      if (out.T_world_tag[obs[oi].marker])
-        tags.push_back({obs[oi].det, markers[obs[oi].marker].size, *out.T_world_tag[obs[oi].marker]});
-    return tags;
-  };
-  const double agree_rad = options.layout_agree_rad;
-  auto agree = [&](const Rigid3& a, const Rigid3& b, double size) {
-    return rotation_angle_between(a.linear(), b.linear()) < agree_rad &&
-           (a.translation() - b.translation()).norm() < options.layout_agree_sizes * size;
-  };
-
-  for (int round = 0; round < int(2 * (views.size() + markers.size()) + 4); ++round) {
-    bool changed = false;
-    // Views from placed tags.
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (T_world_cam[v]) continue;
-      const std::vector<KnownTag> tags = known_tags_of(int(v));
-      if (tags.empty()) continue;
-      const ViewPose vp = solve_view(camera, tags, options);
-      if (vp.status == Status::kOk && !vp.ambiguous) {
-        T_world_cam[v] = vp.T_world_cam;
-        changed = true;
-      }
-    }
-    // Tags from hypotheses.
-    for (size_t mi = 0; mi < markers.size(); ++mi) {
-      if (out.T_world_tag[mi] || obs_of_marker[mi].empty()) continue;
-      const double size = markers[mi].size;
-      struct Evidence {
-        std::vector<Rigid3> hyp;
-        double weight;
-        bool from_posed_view;
-      };
-      std::vector<Evidence> ev;
-      for (int oi : obs_of_marker[mi]) {
-        const Obs& o = obs[oi];
-        const size_t nd = o.decisive ? 1 : o.sols.size();
-        Evidence e{{}, o.area, bool(T_world_cam[o.view])};
-        if (T_world_cam[o.view]) {
-          for (size_t d = 0; d < nd; ++d) e.hyp.push_back(*T_world_cam[o.view] * o.sols[d].T_cam_obj);
-        } else {
-          for (int ki : obs_of_view[o.view]) {
-            const Obs& k = obs[ki];
-            if (ki == oi || !out.T_world_tag[k.marker]) continue;
-            const size_t nc = k.decisive ? 1 : k.sols.size();
-            for (size_t c = 0; c < nc; ++c)
-              for (size_t d = 0; d < nd; ++d)
-                e.hyp.push_back(*out.T_world_tag[k.marker] * k.sols[c].T_cam_obj.inverse() * o.sols[d].T_cam_obj);
-          }
-        }
-        if (!e.hyp.empty()) ev.push_back(std::move(e));
-      }
-      if (ev.empty()) continue;
-      // Support of a hypothesis: the other views with an agreeing hypothesis.
-      // A lone hypothesis from a posed view (decisive IPPE) counts half a view.
-      std::vector<std::pair<int, int>> all;  // (evidence, hypothesis)
-      for (size_t e = 0; e < ev.size(); ++e)
-        for (size_t h = 0; h < ev[e].hyp.size(); ++h) all.push_back({int(e), int(h)});
-      std::vector<int> score(all.size(), 0), support(all.size(), 0);
-      int best = -1;
-      double best_spread = kInf;
-      for (size_t a = 0; a < all.size(); ++a) {
-        const Evidence& own = ev[all[a].first];
-        const Rigid3& H = own.hyp[all[a].second];
-        double spread_sum = 0;
-        for (size_t e = 0; e < ev.size(); ++e) {
-          if (int(e) == all[a].first) continue;
-          double nearest = kInf;
-          for (const Rigid3& G : ev[e].hyp)
-            if (agree(H, G, size)) nearest = std::min(nearest, rotation_angle_between(H.linear(), G.linear()));
-          if (std::isfinite(nearest)) {
-            ++support[a];
-            spread_sum += nearest;
-          }
-        }
-        score[a] = 2 * support[a] + (own.hyp.size() == 1 && own.from_posed_view ? 1 : 0);
-        if (best < 0 || score[a] > score[best] || (score[a] == score[best] && spread_sum < best_spread)) {
-          best = int(a);
-          best_spread = spread_sum;
-        }
-      }
-      const Rigid3 H = ev[all[best].first].hyp[all[best].second];
-      int rival = -1;
-      for (size_t a = 0; a < all.size(); ++a)
-        if (!agree(ev[all[a].first].hyp[all[a].second], H, size)) rival = std::max(rival, score[a]);
-      const bool accepted = score[best] > rival && score[best] >= 1;
-      if (!accepted) continue;
-      std::vector<Rigid3> members;
-      std::vector<double> weights;
-      for (const Evidence& e : ev) {
-        const Rigid3* nearest = nullptr;
-        double nd = kInf;
-        for (const Rigid3& G : e.hyp)
-          if (agree(H, G, size)) {
-            const double d = rotation_angle_between(H.linear(), G.linear());
-            if (d < nd) nd = d, nearest = &G;
-          }
-        if (nearest) {
-          members.push_back(*nearest);
-          weights.push_back(e.weight * (e.from_posed_view ? 4.0 : 1.0));
-        }
-      }
-      out.T_world_tag[mi] = mean_pose(members, weights);
-      changed = true;
-    }
-    if (changed) continue;
-    // Nothing decided: pose the least ambiguous view that sees a placed tag.
-    int pick = -1;
-    double pick_ratio = 0;
-    ViewPose pick_pose;
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (T_world_cam[v]) continue;
-      const std::vector<KnownTag> tags = known_tags_of(int(v));
-      if (tags.empty()) continue;
-      const ViewPose vp = solve_view(camera, tags, options);
-      if (vp.candidates.size() < 2) continue;
-      const double ratio = vp.candidates[1].rms_px / std::max(vp.candidates[0].rms_px, 1e-12);
-      if (pick < 0 || ratio > pick_ratio) pick = int(v), pick_ratio = ratio, pick_pose = vp;
-    }
-    if (pick >= 0) {
-      T_world_cam[pick] = pick_pose.T_world_cam;
-      ++forced;
-      if (forced_note.empty()) forced_note = "view '" + views[pick].view + "': " + pick_pose.note;
-      continue;
-    }
-    // Or the tag seen with the largest area in a posed view, lower-error IPPE solution.
-    int pick_obs = -1;
-    for (size_t oi = 0; oi < obs.size(); ++oi)
-      if (!out.T_world_tag[obs[oi].marker] && T_world_cam[obs[oi].view] &&
-          (pick_obs < 0 || obs[oi].area > obs[pick_obs].area))
-        pick_obs = int(oi);
-    if (pick_obs < 0) break;
-    const Obs& o = obs[pick_obs];
-    out.T_world_tag[o.marker] = *T_world_cam[o.view] * o.sols[0].T_cam_obj;
-    ++forced;
-    if (forced_note.empty())
-      forced_note = "tag " + std::to_string(markers[o.marker].id) + " seen in one view only (" + views[o.view].view +
-                    "), IPPE ambiguous";
-  }
-
-  // Polish: views from all placed tags, then each estimated tag from all its
-  // posed views (multi-view LM), twice. The lead's bundle adjustment follows.
-  for (int pass = 0; pass < 2; ++pass) {
-    for (size_t v = 0; v < views.size(); ++v) {
-      const std::vector<KnownTag> tags = known_tags_of(int(v));
-      if (tags.empty()) continue;
-      const ViewPose vp = solve_view(camera, tags, options);
-      if (vp.status == Status::kOk && !vp.ambiguous) {
-        T_world_cam[v] = vp.T_world_cam;
-      } else if (T_world_cam[v] && vp.candidates.size() == 2) {
-        // Stay on the branch chosen before.
-        const int c = rotation_angle_between(vp.candidates[0].T_world_cam.linear(), T_world_cam[v]->linear()) <=
-                              rotation_angle_between(vp.candidates[1].T_world_cam.linear(), T_world_cam[v]->linear())
-                          ? 0
-                          : 1;
-        T_world_cam[v] = vp.candidates[c].T_world_cam;
-      }
-    }
-    for (size_t mi = 0; mi < markers.size(); ++mi) {
-      if (!out.T_world_tag[mi] || (markers[mi].T_world_tag && finite_pose(*markers[mi].T_world_tag))) continue;
-      if (int(mi) == lowest_observed && lowest_known < 0) continue;  // the gauge
-      std::vector<PosedCorners> seen;
-      for (int oi : obs_of_marker[mi])
-        if (T_world_cam[obs[oi].view]) seen.push_back({T_world_cam[obs[oi].view]->inverse(), obs[oi].det});
-      if (!seen.empty()) out.T_world_tag[mi] = refine_tag(camera, seen, markers[mi].size, *out.T_world_tag[mi]);
-    }
-  }
-
-  int unplaced = 0;
-  for (size_t i = 0; i < markers.size(); ++i)
-    if (!out.T_world_tag[i] && !obs_of_marker[i].empty()) ++unplaced;
-  out.status = Status::kOk;
-  if (forced > 0) {
-    out.status = Status::kIllConditioned;
-    out.note = std::to_string(forced) +
-               " view(s) or tag(s) placed from one ambiguous IPPE pair, lower-error solution (first: " +
-               forced_note + ")";
-  }
-  if (unplaced > 0) {
-    out.status = Status::kIllConditioned;
-    out.note += (out.note.empty() ? "" : "; ") + std::to_string(unplaced) +
-                " observed tag(s) not connected to the gauge through co-visibility";
-  }
-  return out;
 }
 
 // ---------------------------------------------------------------------------

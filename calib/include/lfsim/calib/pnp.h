@@ -82,7 +82,7 @@ ViewPose estimate_view_pose(const CameraModel& camera, const std::vector<TagDete
 void resolve_ambiguities(std::vector<ViewPose>& poses);
 void resolve_ambiguities(std::vector<ViewPose>& poses, const PnpOptions& options);
 
-// Marker layout when the map has no poses: tag poses from co-visibility
+// Marker layout when the map has no poses (layout.cpp): tag poses from co-visibility
 // (per-tag IPPE in each view, chained through a spanning tree of views and
 // tags), gauge fixed by `gauge` (the tag id whose pose is the identity, or
 // keeps its given pose when some poses are known).

@@ -598,6 +598,137 @@ MirrorOnlyEstimate camera_from_virtual_cameras(const std::vector<Rigid3>& T_worl
   return out;
 }
 
+namespace {
+
+// A mirrored detection of a tag with a known pose, with its single-tag
+// virtual camera candidates and its correspondences.
+struct MirroredItem {
+  int det;  // index into the detections
+  std::vector<Candidate> cands;
+  Correspondences corr;
+};
+
+// Detections through one facet: one virtual camera.
+struct Cluster {
+  std::vector<int> items;     // indices into the items
+  std::vector<Rigid3> poses;  // T_virtual_world: one, or a single tag's IPPE pair
+  Correspondences corr;
+};
+
+Correspondences merged(const Correspondences& a, const Correspondences& b) {
+  Correspondences u = a;
+  u.world.insert(u.world.end(), b.world.begin(), b.world.end());
+  u.px.insert(u.px.end(), b.px.begin(), b.px.end());
+  return u;
+}
+
+// Greedily, biggest tags first (`items` in that order), a detection joins
+// the cluster whose virtual camera reprojects it within kJoinPx (the union
+// re-solved, below kUnionPx), or seeds a new one.
+std::vector<Cluster> greedy_clusters(const CameraModel& flipped, const std::vector<MirroredItem>& items) {
+  std::vector<Cluster> clusters;
+  for (int t = 0; t < static_cast<int>(items.size()); ++t) {
+    const MirroredItem& it = items[t];
+    int best_c = -1;
+    double best = kInf;
+    Rigid3 best_pose;
+    for (int k = 0; k < static_cast<int>(clusters.size()); ++k)
+      for (const Rigid3& T : clusters[k].poses) {
+        const double r = rms_px(flipped, T, it.corr);
+        if (r < best) {
+          best = r;
+          best_c = k;
+          best_pose = T;
+        }
+      }
+    if (best_c >= 0 && best < kJoinPx) {
+      Cluster& cl = clusters[best_c];
+      Correspondences u = merged(cl.corr, it.corr);
+      Candidate fit{best_pose, kInf};
+      refine_pose(flipped, u, &fit.T_cam_world);
+      fit.rms = rms_px(flipped, fit.T_cam_world, u);
+      if (fit.rms < kUnionPx) {
+        cl.items.push_back(t);
+        cl.poses = {fit.T_cam_world};
+        cl.corr = std::move(u);
+        continue;
+      }
+    }
+    Cluster cl;
+    cl.items = {t};
+    for (const Candidate& c : it.cands)
+      if (c.rms < kUnionPx || cl.poses.empty()) cl.poses.push_back(c.T_cam_world);
+    cl.corr = it.corr;
+    clusters.push_back(std::move(cl));
+  }
+  return clusters;
+}
+
+// Clusters merged while the multi-tag PnP of a union keeps the rms below
+// kUnionPx (this repairs a poor single-tag seed).
+void merge_clusters(const CameraModel& flipped, std::vector<Cluster>& clusters) {
+  for (bool again = true; again;) {
+    again = false;
+    for (size_t a = 0; a < clusters.size() && !again; ++a)
+      for (size_t b = a + 1; b < clusters.size() && !again; ++b) {
+        const Correspondences u = merged(clusters[a].corr, clusters[b].corr);
+        std::vector<Rigid3> starts = clusters[a].poses;
+        starts.insert(starts.end(), clusters[b].poses.begin(), clusters[b].poses.end());
+        Candidate best{Rigid3::Identity(), kInf};
+        for (Rigid3 T : starts) {
+          refine_pose(flipped, u, &T);
+          const double r = rms_px(flipped, T, u);
+          if (r < best.rms) best = {T, r};
+        }
+        if (best.rms < kUnionPx) {
+          clusters[a].items.insert(clusters[a].items.end(), clusters[b].items.begin(), clusters[b].items.end());
+          clusters[a].poses = {best.T_cam_world};
+          clusters[a].corr = u;
+          clusters.erase(clusters.begin() + static_cast<long>(b));
+          again = true;
+        }
+      }
+  }
+}
+
+// Row-major numbering of the clusters by their centroids: order[f] is the
+// cluster of facet f.
+std::vector<int> row_major_order(const std::vector<Cluster>& clusters, const std::vector<MirroredItem>& items,
+                                 const std::vector<TagDetection>& detections) {
+  const int C = static_cast<int>(clusters.size());
+  std::vector<Vec2> centroid(C, Vec2::Zero());
+  for (int k = 0; k < C; ++k) {
+    for (int t : clusters[k].items) centroid[k] += tag_centre(detections[items[t].det]);
+    centroid[k] /= static_cast<double>(clusters[k].items.size());
+  }
+  std::vector<int> order(C);
+  std::iota(order.begin(), order.end(), 0);
+  if (C <= 1) return order;
+  std::vector<double> nn;
+  for (int a = 0; a < C; ++a) {
+    double m = kInf;
+    for (int b = 0; b < C; ++b)
+      if (a != b) m = std::min(m, (centroid[a] - centroid[b]).norm());
+    nn.push_back(m);
+  }
+  std::nth_element(nn.begin(), nn.begin() + C / 2, nn.end());
+  const double gap = kRowGapFraction * nn[C / 2];
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return centroid[a].y() < centroid[b].y(); });
+  std::vector<std::vector<int>> rows{{order[0]}};
+  for (int k = 1; k < C; ++k) {
+    if (centroid[order[k]].y() - centroid[order[k - 1]].y() > gap) rows.emplace_back();
+    rows.back().push_back(order[k]);
+  }
+  order.clear();
+  for (std::vector<int>& row : rows) {
+    std::sort(row.begin(), row.end(), [&](int a, int b) { return centroid[a].x() < centroid[b].x(); });
+    order.insert(order.end(), row.begin(), row.end());
+  }
+  return order;
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------------------
 // Facet assignment.
 //
@@ -636,12 +767,7 @@ std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInf
     return assign_by_layout(camera, markers, facet_count, nominal_layout, *T_world_cam, detections);
 
   const CameraModel flipped = flipped_intrinsics(camera);
-  struct Item {
-    int det;
-    std::vector<Candidate> cands;
-    Correspondences corr;
-  };
-  std::vector<Item> items;
+  std::vector<MirroredItem> items;
   std::vector<int> unknown;
   int failed = 0;
   for (size_t i = 0; i < detections.size(); ++i) {
@@ -652,7 +778,7 @@ std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInf
       unknown.push_back(static_cast<int>(i));
       continue;
     }
-    Item it{static_cast<int>(i), single_tag_candidates(flipped, camera, *m, det), {}};
+    MirroredItem it{static_cast<int>(i), single_tag_candidates(flipped, camera, *m, det), {}};
     if (it.cands.empty()) {
       ++failed;
       continue;
@@ -661,79 +787,11 @@ std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInf
     items.push_back(std::move(it));
   }
   if (items.empty()) return unknown.empty() ? "" : "no mirrored detection of a tag with a known pose";
-  std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
+  std::sort(items.begin(), items.end(), [&](const MirroredItem& a, const MirroredItem& b) {
     return tag_perimeter(detections[a.det]) > tag_perimeter(detections[b.det]);
   });
-
-  struct Cluster {
-    std::vector<int> items;
-    std::vector<Rigid3> poses;  // T_virtual_world: one, or a single tag's IPPE pair
-    Correspondences corr;
-  };
-  auto merged = [](const Correspondences& a, const Correspondences& b) {
-    Correspondences u = a;
-    u.world.insert(u.world.end(), b.world.begin(), b.world.end());
-    u.px.insert(u.px.end(), b.px.begin(), b.px.end());
-    return u;
-  };
-  std::vector<Cluster> clusters;
-  for (int t = 0; t < static_cast<int>(items.size()); ++t) {
-    const Item& it = items[t];
-    int best_c = -1;
-    double best = kInf;
-    Rigid3 best_pose;
-    for (int k = 0; k < static_cast<int>(clusters.size()); ++k)
-      for (const Rigid3& T : clusters[k].poses) {
-        const double r = rms_px(flipped, T, it.corr);
-        if (r < best) {
-          best = r;
-          best_c = k;
-          best_pose = T;
-        }
-      }
-    if (best_c >= 0 && best < kJoinPx) {
-      Cluster& cl = clusters[best_c];
-      Correspondences u = merged(cl.corr, it.corr);
-      Candidate fit{best_pose, kInf};
-      refine_pose(flipped, u, &fit.T_cam_world);
-      fit.rms = rms_px(flipped, fit.T_cam_world, u);
-      if (fit.rms < kUnionPx) {
-        cl.items.push_back(t);
-        cl.poses = {fit.T_cam_world};
-        cl.corr = std::move(u);
-        continue;
-      }
-    }
-    Cluster cl;
-    cl.items = {t};
-    for (const Candidate& c : it.cands)
-      if (c.rms < kUnionPx || cl.poses.empty()) cl.poses.push_back(c.T_cam_world);
-    cl.corr = it.corr;
-    clusters.push_back(std::move(cl));
-  }
-  // Merge pass.
-  for (bool again = true; again;) {
-    again = false;
-    for (size_t a = 0; a < clusters.size() && !again; ++a)
-      for (size_t b = a + 1; b < clusters.size() && !again; ++b) {
-        const Correspondences u = merged(clusters[a].corr, clusters[b].corr);
-        std::vector<Rigid3> starts = clusters[a].poses;
-        starts.insert(starts.end(), clusters[b].poses.begin(), clusters[b].poses.end());
-        Candidate best{Rigid3::Identity(), kInf};
-        for (Rigid3 T : starts) {
-          refine_pose(flipped, u, &T);
-          const double r = rms_px(flipped, T, u);
-          if (r < best.rms) best = {T, r};
-        }
-        if (best.rms < kUnionPx) {
-          clusters[a].items.insert(clusters[a].items.end(), clusters[b].items.begin(), clusters[b].items.end());
-          clusters[a].poses = {best.T_cam_world};
-          clusters[a].corr = u;
-          clusters.erase(clusters.begin() + static_cast<long>(b));
-          again = true;
-        }
-      }
-  }
+  std::vector<Cluster> clusters = greedy_clusters(flipped, items);
+  merge_clusters(flipped, clusters);
 
   const int C = static_cast<int>(clusters.size());
   std::string prefix = failed ? std::to_string(failed) + " mirrored detection(s) had no IPPE solution; " : "";
@@ -760,36 +818,7 @@ std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInf
     note += "; give a nominal layout and the camera pose; facets left unassigned";
     return note;
   }
-  // Row-major numbering.
-  std::vector<Vec2> centroid(C, Vec2::Zero());
-  for (int k = 0; k < C; ++k) {
-    for (int t : clusters[k].items) centroid[k] += tag_centre(detections[items[t].det]);
-    centroid[k] /= static_cast<double>(clusters[k].items.size());
-  }
-  std::vector<int> order(C);
-  std::iota(order.begin(), order.end(), 0);
-  if (C > 1) {
-    std::vector<double> nn;
-    for (int a = 0; a < C; ++a) {
-      double m = kInf;
-      for (int b = 0; b < C; ++b)
-        if (a != b) m = std::min(m, (centroid[a] - centroid[b]).norm());
-      nn.push_back(m);
-    }
-    std::nth_element(nn.begin(), nn.begin() + C / 2, nn.end());
-    const double gap = kRowGapFraction * nn[C / 2];
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return centroid[a].y() < centroid[b].y(); });
-    std::vector<std::vector<int>> rows{{order[0]}};
-    for (int k = 1; k < C; ++k) {
-      if (centroid[order[k]].y() - centroid[order[k - 1]].y() > gap) rows.emplace_back();
-      rows.back().push_back(order[k]);
-    }
-    order.clear();
-    for (std::vector<int>& row : rows) {
-      std::sort(row.begin(), row.end(), [&](int a, int b) { return centroid[a].x() < centroid[b].x(); });
-      order.insert(order.end(), row.begin(), row.end());
-    }
-  }
+  const std::vector<int> order = row_major_order(clusters, items, detections);
   for (int f = 0; f < C; ++f)
     for (int t : clusters[order[f]].items) detections[items[t].det].facet = f;
   assign_unknown_by_proximity(unknown, detections);

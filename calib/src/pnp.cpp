@@ -566,20 +566,18 @@ IntrinsicsInit initialise_intrinsics(int width, int height, const std::vector<Vi
 }
 
 namespace {
-IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<ViewDetections>& views,
-                                      const std::vector<MarkerInfo>& markers, const PnpOptions& options) {
-  IntrinsicsInit out;
-  if (width <= 0 || height <= 0) {
-    out.note = "image size must be positive";
-    return out;
-  }
-  const CameraModel guess = CameraModel::pinhole(width, height, 0.8 * width, 0.8 * width);
-  out.camera = guess;
 
-  struct Group {
-    Points pts;  // in the frame of the group's first tag (z ~ 0)
-    Vec3 normal_cam = Vec3::UnitZ();
-  };
+// One planar target for cv::calibrateCamera.
+struct Group {
+  Points pts;  // in the frame of the group's first tag (z ~ 0)
+  Vec3 normal_cam = Vec3::UnitZ();
+};
+
+// Each view's direct detections grouped into planes (tags with known,
+// coplanar poses) or used alone (no poses, tags of at least
+// min_group_tag_px, largest first); groups that are not well posed dropped.
+std::vector<Group> planar_groups(const std::vector<ViewDetections>& views, const std::vector<MarkerInfo>& markers,
+                                 const PnpOptions& options) {
   std::vector<Group> groups;
   for (const ViewDetections& view : views) {
     struct Item {
@@ -632,9 +630,14 @@ IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<V
   }
   groups.erase(std::remove_if(groups.begin(), groups.end(), [](const Group& g) { return !well_posed(g.pts); }),
                groups.end());
+  return groups;
+}
 
-  // Orientation of each plane in the camera (IPPE under the guess) to check
-  // that the planes are seen at different angles, which Zhang's method needs.
+// Orientation of each plane in the camera (IPPE under the guess, stored in
+// Group::normal_cam) and the distinct ones among them: Zhang's method needs
+// planes seen at different angles.
+std::vector<Vec3> distinct_orientations(std::vector<Group>& groups, const CameraModel& guess,
+                                        const PnpOptions& options) {
   std::vector<Vec3> orientations;
   for (Group& g : groups) {
     try {
@@ -654,13 +657,15 @@ IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<V
       distinct &= std::acos(std::clamp(n.dot(g.normal_cam), -1.0, 1.0)) > options.distinct_plane_rad;
     if (distinct) orientations.push_back(g.normal_cam);
   }
-  if (orientations.size() < 3) {
-    out.note = "fewer than 3 differently oriented planar groups (" + std::to_string(groups.size()) +
-               " groups, " + std::to_string(orientations.size()) + " orientations)";
-    return out;
-  }
+  return orientations;
+}
 
-  // Evenly spaced subset keeps the variety of views when there are too many.
+// cv::calibrateCamera from the guess over an evenly spaced subset of the
+// groups (which keeps the variety of views when there are too many).
+IntrinsicsInit calibrate_from_groups(int width, int height, const std::vector<Group>& groups,
+                                     std::size_t orientations, const CameraModel& guess, const PnpOptions& options) {
+  IntrinsicsInit out;
+  out.camera = guess;
   std::vector<const Group*> chosen;
   const size_t n = groups.size(), cap = size_t(options.max_calibration_groups);
   for (size_t i = 0; i < std::min(n, cap); ++i) chosen.push_back(&groups[n <= cap ? i : i * n / cap]);
@@ -704,9 +709,28 @@ IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<V
   out.rms_px = rms;
   out.status = rms <= options.max_intrinsics_rms_px ? Status::kOk : Status::kIllConditioned;
   out.note = std::to_string(chosen.size()) + " planar groups of " + std::to_string(groups.size()) + ", " +
-             std::to_string(orientations.size()) + " orientations" +
+             std::to_string(orientations) + " orientations" +
              (out.status == Status::kOk ? std::string() : fmt(", rms %.3g px above the limit", rms));
   return out;
+}
+
+IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<ViewDetections>& views,
+                                      const std::vector<MarkerInfo>& markers, const PnpOptions& options) {
+  IntrinsicsInit out;
+  if (width <= 0 || height <= 0) {
+    out.note = "image size must be positive";
+    return out;
+  }
+  const CameraModel guess = CameraModel::pinhole(width, height, 0.8 * width, 0.8 * width);
+  out.camera = guess;
+  std::vector<Group> groups = planar_groups(views, markers, options);
+  const std::vector<Vec3> orientations = distinct_orientations(groups, guess, options);
+  if (orientations.size() < 3) {
+    out.note = "fewer than 3 differently oriented planar groups (" + std::to_string(groups.size()) +
+               " groups, " + std::to_string(orientations.size()) + " orientations)";
+    return out;
+  }
+  return calibrate_from_groups(width, height, groups, orientations.size(), guess, options);
 }
 
 }  // namespace

@@ -1,0 +1,76 @@
+// The results of the stages of the calibration pipeline (calibrate.cpp,
+// docs/calibration.md "Pipeline"), in pipeline order, and the detection
+// filter of the bundle adjustment.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lfsim/calib/types.h"
+#include "lfsim/core/camera.h"
+
+namespace lfsim::calib {
+
+// Index of (id, family) in the marker list, -1 if absent.
+inline int marker_index(const std::vector<MarkerInfo>& markers, const TagDetection& d) {
+  for (std::size_t i = 0; i < markers.size(); ++i)
+    if (markers[i].id == d.id && markers[i].family == d.family) return static_cast<int>(i);
+  return -1;
+}
+
+// 1, 2: every view's detections, refined corners where refinement succeeded.
+struct Detections {
+  std::vector<ViewDetections> views;
+  int count = 0, mirrored = 0;
+};
+
+// 3: the camera the initial estimates use.
+struct Intrinsics {
+  CameraModel camera;
+  bool estimated = false;  // refined in the bundle adjustment
+  std::string note;        // of the initialisation
+};
+
+// 4: the marker map with the estimated tag poses filled in.
+struct Layout {
+  std::vector<MarkerInfo> markers;
+  bool estimated = false;
+  int gauge_tag_id = -1;
+  std::string note;
+};
+
+// 6: each facet's initial plane (nullopt: not seen), with notes, and the
+// notes of the views.
+struct Facets {
+  std::vector<std::optional<Plane>> planes;
+  std::vector<std::string> notes;
+  std::vector<std::string> view_notes;
+};
+
+// 7: where each view, marker and facet sits in the bundle problem (-1: not
+// in it).
+struct BundleSlots {
+  std::vector<int> view, tag, facet;
+
+  // Every detection the bundle adjustment can use, in view and detection
+  // order: its view has a pose, its tag a pose, a mirrored one a facet with
+  // a plane, and it is not rejected. Views is std::vector<ViewDetections>,
+  // const or not; f(view, marker, detection) gets the detection as such.
+  template <class Views, class F>
+  void for_each_usable(Views& views, const std::vector<MarkerInfo>& markers, F&& f) const {
+    const int facets = static_cast<int>(facet.size());
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      if (view[v] < 0) continue;
+      for (auto& d : views[v].tags) {
+        const int m = marker_index(markers, d);
+        if (m < 0 || tag[m] < 0) continue;
+        if (d.rejected) continue;
+        if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet[d.facet] < 0)) continue;
+        f(static_cast<int>(v), m, d);
+      }
+    }
+  }
+};
+
+}  // namespace lfsim::calib

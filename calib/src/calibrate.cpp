@@ -16,18 +16,17 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <map>
 #include <sstream>
 #include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "calibrate_stages.h"
 #include "lfsim/calib/facets.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
-#include "calibrate_stages.h"
 #include "noise_model.h"
 #include "output.h"
 

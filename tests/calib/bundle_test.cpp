@@ -3,6 +3,7 @@
 // (mrcal), cost functions against automatic differentiation and
 // ceres::GradientChecker (COLMAP), precision far from the origin, thread
 // determinism, and insufficient / rank-deficient inputs.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -373,9 +374,26 @@ TEST(BundleAdjust, CovarianceIsHonest) {
               "(68.3 / 95.4 / 99.7), mean Mahalanobis^2 %.2f (6), %.2f s\n",
               trials, d2_n, f1, f2, f3, d2_mean,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  EXPECT_NEAR(f1, 68.3, 5.0);
-  EXPECT_NEAR(f2, 95.4, 5.0);
-  EXPECT_NEAR(f3, 99.7, 5.0);
+  // Measured: 70.25 / 95.6 / 99.8 %, mean d2 5.94. Bounds: the normal
+  // fractions p = 68.27 / 95.45 / 99.73 % +- 4 binomial standard deviations
+  // sqrt(p (1 - p) / n_eff), capped at 0 and 100 %. The 3600 z-scores (200
+  // solves x 3 views x 6 components) are not independent (the components of a
+  // pose correlate, the views share tags): over 40 other seed sets the
+  // fractions spread 1.3x the binomial deviation of n = 3600 (sd 1.03 / 0.47 /
+  // 0.11 %, means 67.8 / 95.2 / 99.68 %), so n_eff = 1800. That gives
+  // 68.27 +- 4.4, 95.45 +- 2.0 and 99.73 - 0.49 (its upper bound, 100.2, lies
+  // past 100 % and is left out). Predicted sigmas 15 % too small (f1 = 60.5 %)
+  // or too large (f1 = 75.0 %) fail f1; 20 % off fails f2 too (89.0 / 98.4 %).
+  const int n_eff = count / 2;
+  const double normal[3] = {0.6827, 0.9545, 0.9973}, f[3] = {f1, f2, f3};
+  for (int k = 0; k < 3; ++k) {
+    const double p = normal[k], sd = 100.0 * std::sqrt(p * (1.0 - p) / n_eff);
+    EXPECT_GE(f[k], std::max(0.0, 100.0 * p - 4.0 * sd)) << "within " << k + 1 << " sigma";
+    EXPECT_LE(f[k], std::min(100.0, 100.0 * p + 4.0 * sd)) << "within " << k + 1 << " sigma";
+  }
+  // Mean of 600 chi-square(6) values: sd sqrt(2 * 6 / 600) = 0.14 (measured
+  // over the 40 seed sets: 0.15, mean 6.10); +- 0.6 is 4 sd, and a sigma 10 %
+  // off moves the mean to 4.96 or 7.41.
   EXPECT_NEAR(d2_mean, 6.0, 0.6);
 }
 

@@ -5,10 +5,13 @@
 // OpenCV ArUco + solvePnP pipeline on the same images.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
@@ -414,32 +417,191 @@ TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
   }
 }
 
+// Every null in calibration.json must be one the format allows: nlohmann
+// writes a NaN or an infinity as null, so a null where a number belongs is a
+// non-finite estimate that leaked out. Allowed: the pose of a view that is not
+// ok, the facet of a direct detection, the reprojection of an unused
+// detection, the sigma of an empty noise class and the open upper end of the
+// last class of each kind, the pose of a tag or facet that is not ok.
+void expect_only_allowed_nulls(const Json& cal) {
+  std::vector<std::string> bad;
+  std::function<void(const Json&, const std::string&)> walk = [&](const Json& j, const std::string& path) {
+    if (j.is_null()) bad.push_back(path);
+    if (j.is_object())
+      for (auto it = j.begin(); it != j.end(); ++it) walk(it.value(), path + "." + it.key());
+    if (j.is_array())
+      for (std::size_t i = 0; i < j.size(); ++i) walk(j[i], path + "[" + std::to_string(i) + "]");
+  };
+  // Walks the members of `j` except those in `nullable` that are null and
+  // those in `handled` (checked by the caller).
+  auto walk_members = [&](const Json& j, const std::string& path, std::initializer_list<std::string> nullable,
+                          std::initializer_list<std::string> handled = {}) {
+    auto in = [](std::initializer_list<std::string> keys, const std::string& k) {
+      return std::find(keys.begin(), keys.end(), k) != keys.end();
+    };
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (!(it.value().is_null() && in(nullable, it.key())) && !in(handled, it.key()))
+        walk(it.value(), path + "." + it.key());
+  };
+  for (auto it = cal.begin(); it != cal.end(); ++it) {
+    const std::string key = it.key();
+    const Json& j = it.value();
+    if (key == "views" || key == "tags" || key == "facets") {
+      for (std::size_t i = 0; i < j.size(); ++i) {
+        const std::string path = key + "[" + std::to_string(i) + "]";
+        if (j[i]["status"] == "ok" || j[i]["status"] == "gauge")
+          walk(j[i], path);
+        else
+          walk_members(j[i], path, {"T_world_cam", "covariance", "T_world_tag", "n", "d"});
+      }
+    } else if (key == "detections") {
+      for (std::size_t i = 0; i < j.size(); ++i) {
+        const std::string path = "detections[" + std::to_string(i) + "]";
+        walk_members(j[i], path, {"facet"}, {"reprojected_px"});
+        if (j[i]["mirrored"].get<bool>() == j[i]["facet"].is_null()) bad.push_back(path + ".facet");
+        if (j[i]["used"].get<bool>()) walk(j[i]["reprojected_px"], path + ".reprojected_px");
+      }
+    } else if (key == "solver") {
+      walk_members(j, "solver", {}, {"noise_model"});
+      const Json& classes = j["noise_model"];
+      for (std::size_t i = 0; i < classes.size(); ++i) {
+        const std::string path = "solver.noise_model[" + std::to_string(i) + "]";
+        const bool last_of_kind = i + 1 == classes.size() || classes[i + 1]["corners"] != classes[i]["corners"];
+        walk_members(classes[i], path, {classes[i]["detections"].get<int>() == 0 ? "sigma_px" : "",
+                                        last_of_kind ? "shortest_side_px_to" : ""});
+      }
+    } else {
+      walk(j, key);
+    }
+  }
+  EXPECT_TRUE(bad.empty()) << "null where calibration.json needs a number: " << ::testing::PrintToString(bad);
+}
+
+// Occluders that leave only tag `t` of `view` visible: four rectangles
+// around its quad with a margin of 0.6 of its shortest side (more than the
+// printed border). Returns that side in pixels, 0 when a corner is not
+// 50 px inside the image.
+double occlude_all_but(const CameraModel& cam, const test::SynthTag& t, test::SynthView* view) {
+  std::array<Vec2, 4> q;
+  for (int k = 0; k < 4; ++k) {
+    const auto p = cam.project(view->T_world_cam.inverse() * (t.T_world_tag * tag_corners(t.size)[k]));
+    if (!p || p->x() < 50 || p->y() < 50 || p->x() > cam.width - 50 || p->y() > cam.height - 50) return 0;
+    q[k] = *p;
+  }
+  double side = 1e300, x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int k = 0; k < 4; ++k) {
+    side = std::min(side, (q[k] - q[(k + 1) % 4]).norm());
+    x0 = std::min(x0, q[k].x()), y0 = std::min(y0, q[k].y());
+    x1 = std::max(x1, q[k].x()), y1 = std::max(y1, q[k].y());
+  }
+  const double m = 0.6 * side, W = cam.width - 0.5, H = cam.height - 0.5;
+  view->occluders = {{-0.5, -0.5, W, y0 - m}, {-0.5, y1 + m, W, H}, {-0.5, y0 - m, x0 - m, y1 + m},
+                     {x1 + m, y0 - m, W, y1 + m}};
+  return side;
+}
+
+// Heavy noise (sigma 0.08 in linear intensity, a tenth of the black-white
+// step) on five room views, plus three views that are harder: view_blind is
+// covered (no tag: no pose); view_across faces a side-wall tag square-on from
+// 2.8 m, occluders leaving that tag alone (a pose with a wide covariance);
+// view_single_tag is view 2 with only its smallest tag left, whose two IPPE
+// solutions its neighbours in view order cannot choose between, since
+// view_across looks 90 deg away from the rest (ill-conditioned). Statuses
+// must be honest: a view stated ok has a finite pose, a covariance that is
+// not zero and an error its covariance explains; a view that could not be
+// solved says so and has null where the estimate would be, never a number
+// made from a NaN.
 TEST(Pipeline, HeavyNoiseGivesHonestStatusesNeverNaN) {
   const fs::path dir = scratch("heavy");
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);
-  const auto views = test::room_views(5, 1.2);
+  std::vector<test::SynthView> views = test::room_views(5, 1.2);
+  test::SynthView blind = views[0];
+  blind.name = "view_blind";
+  blind.occluders = {{-0.5, -0.5, cam.width - 0.5, cam.height - 0.5}};
+  test::SynthView single = views[2];
+  single.name = "view_single_tag";
+  double smallest = 1e300;
+  for (const test::SynthTag& t : tags) {
+    test::SynthView v = views[2];
+    const double side = occlude_all_but(cam, t, &v);
+    if (side > 0 && side < smallest) smallest = side, single.occluders = v.occluders;
+  }
+  ASSERT_LT(smallest, 1e300);
+  const test::SynthTag& side_tag = tags[4];  // left wall, facing +x
+  ASSERT_NEAR(side_tag.T_world_tag.translation().x(), -1.6, 1e-12);
+  test::SynthView across;
+  across.name = "view_across";
+  // The tag's frame without its in-plane roll (room_tags: 0.3 (i % 5 - 2)):
+  // z into the wall, y down, so the camera is upright.
+  across.T_world_cam = side_tag.T_world_tag;
+  across.T_world_cam.linear() = side_tag.T_world_tag.linear() *
+                                Eigen::AngleAxisd(-0.3 * (4 % 5 - 2), Vec3::UnitZ()).toRotationMatrix();
+  across.T_world_cam.translation() -= 2.8 * across.T_world_cam.linear().col(2);
+  ASSERT_GT(occlude_all_but(cam, side_tag, &across), 0);
+  views.push_back(blind);
+  views.push_back(single);
+  views.push_back(across);
   test::SynthDatasetOptions o;
   o.image.filter = PixelFilter::kGaussian;
   o.image.samples = 4;
   o.image.noise_sigma = 0.08;
   test::write_synth_dataset(dir, cam, views, tags, o);
   calibrate(dir, quiet_options());
-  const std::string text = [&] {
-    std::ifstream in(dir / "calibration.json");
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }();
-  EXPECT_EQ(text.find("nan"), std::string::npos);
-  EXPECT_EQ(text.find("NaN"), std::string::npos);
+  const Json cal = read_json_file(dir / "calibration.json");
+  expect_only_allowed_nulls(cal);
+
+  std::map<std::string, int> counts;
+  std::map<std::string, Json> by_name;
+  for (const Json& v : cal["views"]) {
+    const std::string status = v["status"].get<std::string>();
+    ++counts[status];
+    by_name[v["name"].get<std::string>()] = v;
+    if (status == "ok") {
+      // stated() writes a non-finite sigma as 0: an ok view must not claim zero uncertainty.
+      ASSERT_TRUE(v["T_world_cam"].is_array()) << v.dump();
+      for (int i = 0; i < 6; ++i) EXPECT_GT(jd(v["covariance"][i][i]), 0.0) << v.dump();
+      EXPECT_GT(jd(v["sigma_position_mm"]), 0.0) << v.dump();
+      EXPECT_GT(jd(v["sigma_rotation_deg"]), 0.0) << v.dump();
+    } else {
+      EXPECT_TRUE(v.contains("note")) << v.dump();
+    }
+  }
+  // Measured: the five room views and view_across ok, view_blind insufficient,
+  // view_single_tag ill_conditioned.
+  EXPECT_EQ(counts["ok"], 6);
+  EXPECT_EQ(counts["insufficient"], 1);
+  EXPECT_EQ(counts["ill_conditioned"], 1);
+  EXPECT_EQ(counts.size(), 3u);
+  EXPECT_EQ(by_name["view_blind"]["status"], "insufficient");
+  EXPECT_TRUE(by_name["view_blind"]["T_world_cam"].is_null());
+  EXPECT_TRUE(by_name["view_blind"]["covariance"].is_null());
+  EXPECT_EQ(by_name["view_single_tag"]["status"], "ill_conditioned");
+  EXPECT_EQ(by_name["view_across"]["status"], "ok");
+
   Thresholds loose;
   loose.recall_min = 0;
   const VerifyResult r = verify_quiet(dir, loose);
   print_result("noise 8 %", r);
-  // Whatever was found must be right: a pose that is stated ok is within its error bound.
-  for (const Json& v : r.verification["poses"]["per_view"])
-    if (v["status"] == "ok") {
-      EXPECT_LT(jd(v["translation_error_mm"]), 20.0) << v.dump();
-    }
+  for (const Json& v : r.verification["poses"]["per_view"]) {
+    const std::string name = v["name"].get<std::string>();
+    const double t_mm = jd(v["translation_error_mm"]), r_deg = jd(v["rotation_error_deg"]);
+    const double d2 = jd(v["mahalanobis_d2"]), sigma_mm = jd(by_name[name]["sigma_position_mm"]);
+    std::printf("[pipeline noise 8 %%] %s %s: translation %.3f mm (sigma %.3f), rotation %.4f deg, d2 %.2f\n",
+                name.c_str(), v["status"].get<std::string>().c_str(), t_mm, sigma_mm, r_deg, d2);
+    if (v["status"] != "ok") continue;
+    // An ok view's error is one its covariance explains. Measured d2: 1.2 to
+    // 4.7 on the room views, 11.2 on view_across; the bound is chi-square(6)'s
+    // 99.9 % point. Error over the worst-direction sigma: at most 1.37
+    // (view_001: 0.97 mm, sigma 0.72 mm; view_across: 195 mm, sigma 192 mm).
+    EXPECT_LT(d2, 22.46) << name;
+    EXPECT_LT(t_mm, 3.5 * sigma_mm) << name;
+    if (name.rfind("view_0", 0) != 0) continue;
+    // The five room views see 8 or 9 tags each. Measured: translation 0.12
+    // to 0.97 mm, rotation 0.003 to 0.023 deg; a 10 mm or a 0.1 deg error fails.
+    EXPECT_LT(t_mm, 2.5) << name;
+    EXPECT_LT(r_deg, 0.06) << name;
+  }
 }
 
 // The detector's family comes from the marker map when none is given.

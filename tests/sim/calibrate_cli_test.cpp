@@ -117,15 +117,19 @@ TEST(CalibrateCli, UnknownIntrinsicsAndLayoutAreEstimated) {
   const Json cal = read_json_file(ds / "calibration.json");
   EXPECT_TRUE(cal["camera"]["estimated"].get<bool>());
   EXPECT_EQ(cal["gauge"]["type"], "tag");
-  r = run_lfsim({"verify", ds.string(), "--threshold", "translation_mm_max=100", "--threshold",
-                 "translation_mm_median=50", "--threshold", "rotation_deg_median=1", "--threshold",
-                 "rotation_deg_max=2", "--threshold", "focal_percent_max=3"},
+  // Measured: translation median 0.87 mm, max 1.88 mm; rotation median
+  // 0.066 deg, max 0.079 deg; focal error 0.10 %. The thresholds are 2 to 3
+  // times those: a 10 mm error in one view, or a focal length 0.5 % off, fails.
+  r = run_lfsim({"verify", ds.string(), "--threshold", "translation_mm_max=4", "--threshold",
+                 "translation_mm_median=2", "--threshold", "rotation_deg_median=0.15", "--threshold",
+                 "rotation_deg_max=0.2", "--threshold", "focal_percent_max=0.3"},
                 logs);
   const Json v = read_json_file(ds / "verification.json");
-  std::printf("[calibrate cli] unknown intrinsics and layout, 8 orbit views: focal error %.4f %%, rotation median %.4f deg, "
-              "translation median %.3f mm\n",
+  std::printf("[calibrate cli] unknown intrinsics and layout, 8 orbit views: focal error %.4f %%, rotation median %.4f deg "
+              "(max %.4f), translation median %.3f mm (max %.3f)\n",
               v["intrinsics"]["focal_error_percent"].get<double>(), v["poses"]["rotation_deg"]["median"].get<double>(),
-              v["poses"]["translation_mm"]["median"].get<double>());
+              v["poses"]["rotation_deg"]["max"].get<double>(), v["poses"]["translation_mm"]["median"].get<double>(),
+              v["poses"]["translation_mm"]["max"].get<double>());
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
 

@@ -1,5 +1,5 @@
 // Calibration throughput and accuracy on datasets written by the test-only
-// image synthesiser (tests/calib/synth_dataset.h): the 3.2 m tag room
+// image synthesiser (tests/support/synth_dataset.h): the 3.2 m tag room
 // (room_tags(15, 0.16), room_views(n, 1.8)), 1280x960, Gaussian pixel filter
 // (sigma 0.6 px, 4x4 samples), 1 % noise. Datasets are written once per run
 // into a temp folder (not timed) and removed at exit.

@@ -1,4 +1,5 @@
 include(GoogleTest)
+add_subdirectory(support)
 # One test executable per module folder; each file is a translation unit.
 function(lfsim_test_dir dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp)
@@ -21,13 +22,14 @@ lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_ca
   apriltag::apriltag)
 lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc
   apriltag::apriltag)
-# calib unit tests: no renderer, no lfsim binary (images come from tests/calib/synth.h),
-# so `ninja test_calib` builds only core, scenes and calib.
+# calib unit tests: no renderer, no lfsim binary (images come from the test
+# synthesiser, tests/support/synth.h), so `ninja test_calib` builds only core,
+# scenes, calib and the support library.
 file(GLOB calib_srcs CONFIGURE_DEPENDS calib/*.cpp)
 add_executable(test_calib ${calib_srcs})
-target_link_libraries(test_calib PRIVATE lfsim_calib lfsim_scenes lfsim_core opencv_core opencv_calib3d
-  opencv_imgproc opencv_imgcodecs opencv_aruco apriltag::apriltag Ceres::ceres TBB::tbb GTest::gtest GTest::gtest_main)
-target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common ${CMAKE_CURRENT_SOURCE_DIR}/calib)
+target_link_libraries(test_calib PRIVATE lfsim_test_support lfsim_calib lfsim_scenes lfsim_core opencv_core
+  opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_aruco apriltag::apriltag Ceres::ceres TBB::tbb GTest::gtest
+  GTest::gtest_main)
+target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(test_calib PRIVATE LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(test_calib DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
-

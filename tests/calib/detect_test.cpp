@@ -1,4 +1,4 @@
-// TagDetector against exact ground truth from tests/calib/synth.h: option
+// TagDetector against exact ground truth from tests/support/synth.h: option
 // checks, the pixel convention (library and refined corners), mirrored tags
 // and the flip mapping, the mirrored tagStandard41h12 id 1597 that also
 // decodes directly, small, cut and occluded tags, and no false detections.

@@ -1,5 +1,5 @@
 // calibrate + verify end to end on datasets written by the test synthesiser
-// (tests/calib/synth.h), whose images lfsim's renderer did not make: a
+// (tests/support/synth.h), whose images lfsim's renderer did not make: a
 // supersampled Gaussian pixel filter, bilinear texture filtering and additive
 // noise. Truth is the synthesiser's own geometry. The baseline is a plain
 // OpenCV ArUco + solvePnP pipeline on the same images.

@@ -1,4 +1,4 @@
-// refine_quad against exact ground truth from tests/calib/synth.h: box,
+// refine_quad against exact ground truth from tests/support/synth.h: box,
 // Gaussian and bilinear pixel filters, with and without noise, oblique and
 // small tags, lens distortion, the image border and occlusion.
 #include <gtest/gtest.h>

@@ -1,6 +1,7 @@
-// Test-only image synthesiser for the calib tests, independent of lfsim's
-// renderer: grey images of AprilTags (direct and through mirror planes) with
-// exact ground-truth corners, under three pixel filters.
+// Test-only image synthesiser (lfsim_test_support) for the calib tests and
+// benchmarks, independent of lfsim's renderer: grey images of AprilTags
+// (direct and through mirror planes) with exact ground-truth corners, under
+// three pixel filters.
 //
 //   kBox       exact area coverage: each pixel square's four corners are
 //              unprojected onto the tag plane and the footprint polygon is

@@ -26,7 +26,7 @@
 #include <ceres/covariance.h>
 #include <ceres/sphere_manifold.h>
 
-#include "bundle_costs.h"
+#include "lfsim/calib/internal/bundle_costs.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 

@@ -1,8 +1,8 @@
 // Bundle adjustment on synthetic projections (no images): round trips of
 // seeded ground truth, covariance honesty by re-solving noisy problems
-// (mrcal), cost functions against automatic differentiation and
-// ceres::GradientChecker (COLMAP), precision far from the origin, thread
-// determinism, and insufficient / rank-deficient inputs.
+// (mrcal), analytic and automatic derivatives solving alike, precision far
+// from the origin, thread determinism, and insufficient / rank-deficient
+// inputs. The cost functions alone: bundle_costs_test.cpp.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,10 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <ceres/gradient_checker.h>
-#include <ceres/sphere_manifold.h>
 
-#include "../../calib/src/bundle_costs.h"
 #include "lfsim/calib/bundle.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -395,124 +392,6 @@ TEST(BundleAdjust, CovarianceIsHonest) {
   // over the 40 seed sets: 0.15, mean 6.10); +- 0.6 is 4 sd, and a sigma 10 %
   // off moves the mean to 4.96 or 7.41.
   EXPECT_NEAR(d2_mean, 6.0, 0.6);
-}
-
-// Random parameter values around a valid configuration for the cost functions.
-struct CostPoint {
-  std::array<double, 4> q_cam, q_tag;
-  std::array<double, 3> c, o, n;
-  std::array<double, 4> intr{820, 822, 639.5, 479.5};
-  std::array<double, 5> dist{-0.12, 0.05, 8e-4, -5e-4, 0.01};
-  double d = 0;
-  Vec3 X_tag;
-  Vec2 px;
-  std::vector<const double*> blocks(bool facet) const {
-    std::vector<const double*> b = {q_cam.data(), c.data(), q_tag.data(), o.data(), intr.data(), dist.data()};
-    if (facet) {
-      b.push_back(n.data());
-      b.push_back(&d);
-    }
-    return b;
-  }
-};
-
-std::array<double, 4> quat(const Mat3& R) {
-  const Eigen::Quaterniond q(R);
-  return {q.x(), q.y(), q.z(), q.w()};
-}
-
-// Camera at c looking at +z; tag at `depth` in front (direct) or at the
-// reflection of that point through the plane (facet).
-CostPoint cost_point(std::mt19937_64& rng, bool facet, double depth) {
-  CostPoint p;
-  const Mat3 Rc = so3_exp(gauss3(rng, 0.3));
-  const Vec3 c = gauss3(rng, 0.5);
-  p.q_cam = quat(Rc);
-  p.c = {c.x(), c.y(), c.z()};
-  const Vec3 V = c + Rc * Vec3(0.3 * std::normal_distribution<double>()(rng), 0.2, depth);
-  const Vec3 n = (Rc * Vec3(0.1, -0.05, -1)).normalized();
-  const Vec3 on = c + Rc * Vec3(0, 0, 0.5 * std::abs(depth) + 0.3);
-  p.n = {n.x(), n.y(), n.z()};
-  p.d = n.dot(on);
-  Plane pl{n, p.d};
-  const Vec3 o = facet ? Vec3((reflection(pl) * V.homogeneous()).head<3>()) : V;
-  p.o = {o.x(), o.y(), o.z()};
-  p.q_tag = quat(so3_exp(gauss3(rng, 1.0)));
-  p.X_tag = tag_corners(0.12)[2];
-  p.px = Vec2(600, 400);
-  return p;
-}
-
-TEST(BundleCosts, AnalyticMatchesAutodiffAndGradientChecker) {
-  using namespace bundle_detail;
-  std::mt19937_64 rng(31);
-  LeftRotationManifold rot;
-  ceres::SphereManifold<3> sphere;
-  for (bool facet : {false, true})
-    for (double depth : {2.0, 0.5, -1.0, 0.0}) {  // includes behind-camera and on-plane points
-      for (int trial = 0; trial < 5; ++trial) {
-        const CostPoint pt = cost_point(rng, facet, depth);
-        std::unique_ptr<ceres::CostFunction> analytic, autodiff;
-        if (facet) {
-          analytic = std::make_unique<AnalyticCornerCost<true>>(pt.X_tag, pt.px);
-          autodiff.reset(FacetCornerResidual::Create(pt.X_tag, pt.px));
-        } else {
-          analytic = std::make_unique<AnalyticCornerCost<false>>(pt.X_tag, pt.px);
-          autodiff.reset(CornerResidual::Create(pt.X_tag, pt.px));
-        }
-        const auto blocks = pt.blocks(facet);
-        const std::vector<int> sizes = facet ? std::vector<int>{4, 3, 4, 3, 4, 5, 3, 1}
-                                             : std::vector<int>{4, 3, 4, 3, 4, 5};
-        std::vector<std::vector<double>> ja(sizes.size()), jb(sizes.size());
-        std::vector<double*> pa, pbv;
-        for (size_t i = 0; i < sizes.size(); ++i) {
-          ja[i].resize(2 * sizes[i]);
-          jb[i].resize(2 * sizes[i]);
-          pa.push_back(ja[i].data());
-          pbv.push_back(jb[i].data());
-        }
-        double ra[2], rb[2];
-        ASSERT_TRUE(analytic->Evaluate(blocks.data(), ra, pa.data()));
-        ASSERT_TRUE(autodiff->Evaluate(blocks.data(), rb, pbv.data()));
-        ASSERT_TRUE(std::isfinite(ra[0]) && std::isfinite(ra[1]));
-        const double rscale = 1.0 + std::abs(ra[0]) + std::abs(ra[1]);
-        EXPECT_NEAR(ra[0], rb[0], 1e-12 * rscale);
-        EXPECT_NEAR(ra[1], rb[1], 1e-12 * rscale);
-        for (size_t i = 0; i < sizes.size(); ++i)
-          for (int k = 0; k < 2 * sizes[i]; ++k) {
-            ASSERT_TRUE(std::isfinite(ja[i][k]));
-            EXPECT_NEAR(ja[i][k], jb[i][k], 1e-9 * (1.0 + std::abs(jb[i][k])))
-                << "facet " << facet << " depth " << depth << " block " << i << " entry " << k;
-          }
-        if (depth != 2.0) continue;  // see the report: wide-angle points disagree with GradientChecker
-        std::vector<const ceres::Manifold*> manifolds = {&rot, nullptr, &rot, nullptr, nullptr, nullptr};
-        if (facet) {
-          manifolds.push_back(&sphere);
-          manifolds.push_back(nullptr);
-        }
-        ceres::NumericDiffOptions nd;
-        ceres::GradientChecker checker(analytic.get(), &manifolds, nd);
-        ceres::GradientChecker::ProbeResults results;
-        EXPECT_TRUE(checker.Probe(blocks.data(), 1e-6, &results))
-            << "facet " << facet << " depth " << depth << "\n" << results.error_log;
-      }
-    }
-}
-
-TEST(BundleCosts, RotationManifoldIsLeftMultiplicative) {
-  bundle_detail::LeftRotationManifold m;
-  std::mt19937_64 rng(41);
-  for (int i = 0; i < 20; ++i) {
-    const Mat3 R = so3_exp(gauss3(rng, 1.0));
-    const Vec3 omega = gauss3(rng, 0.3);
-    const auto q = quat(R);
-    double out[4], back[3];
-    m.Plus(q.data(), omega.data(), out);
-    const Mat3 Rp = Eigen::Quaterniond(out[3], out[0], out[1], out[2]).toRotationMatrix();
-    EXPECT_LT((Rp - so3_exp(omega) * R).norm(), 1e-14);
-    m.Minus(out, q.data(), back);
-    EXPECT_LT((Vec3(back[0], back[1], back[2]) - omega).norm(), 1e-13);
-  }
 }
 
 TEST(BundleAdjust, AnalyticAndAutodiffSolvesAgree) {

@@ -5,9 +5,9 @@
 //
 // Every module (ray generation, ground truth, calibration, slabs) projects and
 // unprojects through this class. The one other copy of the distortion formula
-// is the bundle adjustment's templated one (calib/src/bundle_costs.h), which
-// Ceres differentiates automatically; tests/calib/bundle_costs_test.cpp holds
-// it to this implementation.
+// is the bundle adjustment's templated one (lfsim/calib/internal/bundle_costs.h
+// under calib/include), which Ceres differentiates automatically;
+// tests/calib/bundle_costs_test.cpp holds it to this implementation.
 //
 // Valid radius: the radial factor r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) of the
 // undistorted normalised radius r stops increasing at some r_max (infinity when

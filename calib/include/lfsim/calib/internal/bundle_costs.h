@@ -1,4 +1,10 @@
-// Cost functors and manifolds of bundle_adjust (calib/include/lfsim/calib/bundle.h).
+// Cost functors and manifolds of bundle_adjust (lfsim/calib/bundle.h).
+//
+// Internal interface of lfsim_calib: for calib/src/bundle.cpp and the tests
+// that hold these costs to core's camera model and to numeric derivatives
+// (tests/calib/bundle_costs_test.cpp). Not part of the library's public API:
+// it may change with the solver, and it needs the Ceres headers, which
+// lfsim_calib links privately (a target that includes it links Ceres itself).
 //
 // Parameter blocks of one corner observation, in this order:
 //   q_world_cam (4, Eigen order x y z w)   c (3, camera centre in the world)

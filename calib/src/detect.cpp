@@ -51,11 +51,10 @@ double shortest_side(const std::array<Vec2, 4>& c) {
 
 void DetectorOptions::Check() const {
   auto bad = [](const std::string& what) { throw InputError("detector options: " + what); };
-  const std::vector<std::string> known = tag_family_names();
-  if (std::find(known.begin(), known.end(), family) == known.end()) {
-    std::string names;
-    for (const std::string& f : known) names += std::string(names.empty() ? "" : ", ") + f;
-    bad("unknown tag family '" + family + "' (known: " + names + ")");
+  try {
+    tag_family(family);  // throws for an unknown name, listing the known ones
+  } catch (const InputError& e) {
+    bad(e.what());
   }
   if (!(decimate >= 1.0 && decimate <= 16.0)) bad("decimate must lie in [1, 16]");
   if (!(sigma >= 0.0 && sigma <= 10.0)) bad("sigma must lie in [0, 10] px");

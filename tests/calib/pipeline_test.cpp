@@ -21,19 +21,16 @@
 #include "lfsim/calib/verify.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
+#include "scratch_dir.h"
 #include "synth_dataset.h"
 
 namespace lfsim::calib {
 namespace {
 
 namespace fs = std::filesystem;
+using lfsim::test::ScratchDir;
 using test::PixelFilter;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("lfsim_pipeline_" + name);
-  fs::remove_all(p);
-  return p;
-}
 
 CameraModel room_camera() {
   CameraModel c = CameraModel::pinhole(1280, 960, 820, 820);
@@ -146,7 +143,8 @@ double median(std::vector<double> v) {
 // ---------------------------------------------------------------------------
 
 TEST(Pipeline, KnownMarkerMapOtherRendererBeatsArucoBaseline) {
-  const fs::path dir = scratch("room");
+  const ScratchDir scratch_dir("pipeline_room");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);
   const auto views = test::room_views(6, 1.2);
@@ -173,7 +171,8 @@ TEST(Pipeline, KnownMarkerMapOtherRendererBeatsArucoBaseline) {
 // The accuracy targets' noise-free case: exact-coverage pixels (box filter),
 // no noise, 8-bit sRGB quantisation only; intrinsics estimated as well.
 TEST(Pipeline, NoiseFreeExactCoverageMeetsTheNoiseFreeTargets) {
-  const fs::path dir = scratch("noisefree");
+  const ScratchDir scratch_dir("pipeline_noisefree");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(15, 0.16);
   const auto views = test::room_views(10, 1.8);
@@ -215,8 +214,9 @@ TEST(Pipeline, UncertaintyIsHonestOverReNoisedCopies) {
   VerifyOptions vo;
   vo.quiet = true;
   fs::path first;
+  const ScratchDir root("pipeline_renoise");
   for (int seed = 1; seed <= 12; ++seed) {
-    const fs::path dir = scratch("renoise" + std::to_string(seed));
+    const fs::path dir = root.path() / ("seed" + std::to_string(seed));
     test::SynthDatasetOptions o;
     o.image.filter = PixelFilter::kBox;
     o.image.noise_sigma = 0.01;
@@ -267,7 +267,8 @@ TEST(Pipeline, LibraryCornersTakeTheirOwnSigma) {
     t.T_world_tag.translation() = Vec3(-1.0 + 0.5 * (i % 5), 1.45 + 0.3 * (i / 5), -1.5);
     tags.push_back(t);
   }
-  const fs::path dir = scratch("library_corners");
+  const ScratchDir scratch_dir("pipeline_library_corners");
+  const fs::path& dir = scratch_dir.path();
   test::SynthDatasetOptions o;
   o.image.filter = PixelFilter::kBox;
   o.image.noise_sigma = 0.002;
@@ -323,7 +324,8 @@ TEST(Pipeline, LibraryCornersTakeTheirOwnSigma) {
 }
 
 TEST(Pipeline, BilinearTextureNoIntrinsicsInTheDataset) {
-  const fs::path dir = scratch("intrinsics");
+  const ScratchDir scratch_dir("pipeline_intrinsics");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(15, 0.16);
   const auto views = test::room_views(10, 1.8);
@@ -352,7 +354,8 @@ TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
   std::vector<test::SynthView> parallel = test::room_views(6, 1.2);
   for (test::SynthView& v : parallel) v.T_world_cam.linear() = parallel[0].T_world_cam.linear();
   for (bool turned : {false, true}) {
-    const fs::path dir = scratch(turned ? "one_orientation_turned" : "one_orientation");
+    const ScratchDir scratch_dir(turned ? "pipeline_one_orientation_turned" : "pipeline_one_orientation");
+    const fs::path& dir = scratch_dir.path();
     test::SynthDatasetOptions o;
     o.image.noise_sigma = 0.004;
     o.write_camera = false;
@@ -368,7 +371,8 @@ TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
 }
 
 TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
-  const fs::path dir = scratch("layout");
+  const ScratchDir scratch_dir("pipeline_layout");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(9, 0.16);
   const auto views = test::room_views(8, 1.6);
@@ -398,7 +402,8 @@ TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
 
 TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
   for (const double fx : {1400.0, 1000.0}) {
-    const fs::path dir = scratch("barrel" + std::to_string(static_cast<int>(fx)));
+    const ScratchDir scratch_dir("pipeline_barrel" + std::to_string(static_cast<int>(fx)));
+    const fs::path& dir = scratch_dir.path();
     CameraModel cam = CameraModel::pinhole(1280, 960, fx, fx);
     cam.dist = {-0.3, 0, 0, 0, 0};
     const auto tags = test::room_tags(12, 0.16);
@@ -512,7 +517,8 @@ double occlude_all_but(const CameraModel& cam, const test::SynthTag& t, test::Sy
 // solved says so and has null where the estimate would be, never a number
 // made from a NaN.
 TEST(Pipeline, HeavyNoiseGivesHonestStatusesNeverNaN) {
-  const fs::path dir = scratch("heavy");
+  const ScratchDir scratch_dir("pipeline_heavy");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);
   std::vector<test::SynthView> views = test::room_views(5, 1.2);
@@ -606,7 +612,8 @@ TEST(Pipeline, HeavyNoiseGivesHonestStatusesNeverNaN) {
 
 // The detector's family comes from the marker map when none is given.
 TEST(Pipeline, DetectsTheMarkerMapsFamily) {
-  const fs::path dir = scratch("family");
+  const ScratchDir scratch_dir("pipeline_family");
+  const fs::path& dir = scratch_dir.path();
   auto tags = test::room_tags(9, 0.16);
   for (auto& t : tags) t.family = "tagStandard41h12";
   test::SynthDatasetOptions o;
@@ -621,7 +628,8 @@ TEST(Pipeline, DetectsTheMarkerMapsFamily) {
 }
 
 TEST(Pipeline, ThreadCountDoesNotChangeTheCalibration) {
-  const fs::path dir = scratch("threads");
+  const ScratchDir scratch_dir("pipeline_threads");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(9, 0.16);
   const auto views = test::room_views(4, 1.0);
@@ -641,7 +649,8 @@ TEST(Pipeline, ThreadCountDoesNotChangeTheCalibration) {
 }
 
 TEST(Pipeline, WithoutTruthCalibratesButDoesNotVerify) {
-  const fs::path dir = scratch("notruth");
+  const ScratchDir scratch_dir("pipeline_notruth");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   test::SynthDatasetOptions o;
   o.write_truth = false;
@@ -657,7 +666,8 @@ TEST(Pipeline, WithoutTruthCalibratesButDoesNotVerify) {
 }
 
 TEST(Pipeline, MalformedDatasetNamesFileAndKey) {
-  const fs::path dir = scratch("bad");
+  const ScratchDir scratch_dir("pipeline_bad");
+  const fs::path& dir = scratch_dir.path();
   test::write_synth_dataset(dir, room_camera(), test::room_views(1, 0), test::room_tags(3, 0.16), {});
   Json ds = read_json_file(dir / "dataset.json");
   ds["markers"]["tags"][1].erase("size");
@@ -718,8 +728,7 @@ struct MirrorCase {
   bool empty_facet = false;  // facet 8 aimed where no tag is
 };
 
-VerifyResult run_mirror_case(const std::string& name, const MirrorCase& mc) {
-  const fs::path dir = scratch(name);
+VerifyResult run_mirror_case(const std::string& name, const fs::path& dir, const MirrorCase& mc) {
   const Vec3 target(0, 1.45, -1.5);
   std::vector<Plane> planes = test::aimed_facets(target);
   if (mc.empty_facet) {
@@ -759,7 +768,8 @@ VerifyResult run_mirror_case(const std::string& name, const MirrorCase& mc) {
 }
 
 TEST(PipelineMirrors, CameraAndFacetsFromDirectAndMirroredTags) {
-  const VerifyResult r = run_mirror_case("mirrors_direct", {});
+  const ScratchDir dir("pipeline_mirrors_direct");
+  const VerifyResult r = run_mirror_case("mirrors_direct", dir.path(), {});
   EXPECT_TRUE(r.passed) << r.table;
   EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);
 }
@@ -771,7 +781,8 @@ TEST(PipelineMirrors, CameraAndFacetsFromDirectAndMirroredTags) {
 TEST(PipelineMirrors, CameraFromMirrorViewsAloneWithHonestUncertainty) {
   MirrorCase mc;
   mc.direct_tags = false;
-  const VerifyResult r = run_mirror_case("mirrors_only", mc);
+  const ScratchDir dir("pipeline_mirrors_only");
+  const VerifyResult r = run_mirror_case("mirrors_only", dir.path(), mc);
   const Json& pv = r.verification["poses"]["per_view"][0];
   ASSERT_TRUE(pv.contains("mahalanobis_d2")) << pv.dump();
   EXPECT_LT(jd(pv["mahalanobis_d2"]), 20.06) << "error beyond the chi2(6) 99.7 % quantile of its covariance";
@@ -785,8 +796,9 @@ TEST(PipelineMirrors, FacetShowingNoTagIsReportedInsufficient) {
   MirrorCase mc;
   mc.empty_facet = true;
   mc.layout = true;
-  const VerifyResult r = run_mirror_case("mirrors_empty_facet", mc);
-  const Json cal = read_json_file(fs::path(testing::TempDir()) / "lfsim_pipeline_mirrors_empty_facet" / "calibration.json");
+  const ScratchDir dir("pipeline_mirrors_empty_facet");
+  const VerifyResult r = run_mirror_case("mirrors_empty_facet", dir.path(), mc);
+  const Json cal = read_json_file(dir.path() / "calibration.json");
   EXPECT_EQ(cal["facets"][8]["status"], "insufficient") << cal["facets"][8].dump();
   for (int f = 0; f < 8; ++f) EXPECT_EQ(cal["facets"][f]["status"], "ok") << f;
   EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);

@@ -1,8 +1,6 @@
 // Edge cases of mirrors and outputs: what the aov layers say where a
 // specular chain ends nowhere, a mirror with a painted back, and the
 // command line's handling of -D and of output paths.
-#include <sys/wait.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +13,8 @@
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
+#include "run_lfsim.h"
+#include "scratch_dir.h"
 
 using namespace lfsim;
 using namespace lfsim::render;
@@ -71,15 +71,14 @@ TEST(SpecularEdgeCases, MirrorWithPaintedBackCountsAsSpecular) {
   EXPECT_EQ(choose_integrator(*scene).integrator->name(), "path");
 }
 
-int run(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using test::run_lfsim;
+using test::ScratchDir;
 
 TEST(SpecularEdgeCases, DefineBeforeTheSceneArgumentParses) {
-  const fs::path out = fs::path(::testing::TempDir()) / "define_first.png";
-  fs::remove(out);
-  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 -D spp=1 cornellbox -o " + out.string()), 0);
+  const ScratchDir dir("define_first");
+  const fs::path out = dir.path() / "define_first.png";
+  const auto r = run_lfsim({"render", "-q", "-D", "res=16", "-D", "spp=1", "cornellbox", "-o", out.string()}, dir.path());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(out));
 }
 
@@ -87,39 +86,40 @@ TEST(SpecularEdgeCases, DefineBeforeTheSceneArgumentParses) {
 // seed (0 for cornellbox) the same image as no --seed, and a negative seed
 // is refused.
 TEST(SpecularEdgeCases, SeedOptionSelectsIndependentRenders) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "seed_option";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const auto render = [&](const std::string& extra, const std::string& name) {
-    const fs::path out = dir / name;
-    EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 -D spp=2 cornellbox " + extra + " -o " +
-                  out.string()),
-              0);
-    std::ifstream in(out, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const ScratchDir dir("seed_option");
+  const auto render = [&](const std::vector<std::string>& extra, const std::string& name) {
+    const fs::path out = dir.path() / name;
+    std::vector<std::string> args = {"render", "-q", "-D", "res=16", "-D", "spp=2", "cornellbox"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.insert(args.end(), {"-o", out.string()});
+    const auto r = run_lfsim(args, dir.path());
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return test::read_text(out);
   };
-  const std::string plain = render("", "plain.exr"), zero = render("--seed 0", "zero.exr"),
-                    one = render("--seed 1", "one.exr"), one_again = render("--seed 1", "one_again.exr");
+  const std::string plain = render({}, "plain.exr"), zero = render({"--seed", "0"}, "zero.exr"),
+                    one = render({"--seed", "1"}, "one.exr"), one_again = render({"--seed", "1"}, "one_again.exr");
   ASSERT_FALSE(plain.empty());
   EXPECT_EQ(plain, zero);
   EXPECT_EQ(one, one_again);
   EXPECT_NE(plain, one);
-  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q -D res=16 cornellbox --seed -1 -o " + (dir / "bad.exr").string() +
-                " 2>/dev/null"),
-            2);
-  EXPECT_FALSE(fs::exists(dir / "bad.exr"));
+  const auto r = run_lfsim({"render", "-q", "-D", "res=16", "cornellbox", "--seed", "-1", "-o",
+                            (dir.path() / "bad.exr").string()},
+                           dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "bad.exr"));
 }
 
 TEST(SpecularEdgeCases, OutputThatIsAFolderIsRejectedAndLeavesNothingBehind) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "out_is_folder";
-  fs::remove_all(dir);
-  fs::create_directories(dir / "image.png" / "inside");
-  EXPECT_EQ(run(std::string(LFSIM_BINARY) + " render -q --spp 1 -D res=16 cornellbox -o " + (dir / "image.png").string() +
-                " 2>/dev/null"),
-            2);
+  const ScratchDir dir("out_is_folder");
+  const fs::path logs = dir.path() / "logs", outputs = dir.path() / "outputs";
+  fs::create_directories(outputs / "image.png" / "inside");
+  const auto r = run_lfsim({"render", "-q", "--spp", "1", "-D", "res=16", "cornellbox", "-o",
+                            (outputs / "image.png").string()},
+                           logs);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
   int entries = 0;
-  for (const auto& e : fs::directory_iterator(dir)) entries += e.path().filename() != "image.png";
-  EXPECT_EQ(entries, 0) << "a temporary file was left in " << dir;
+  for (const auto& e : fs::directory_iterator(outputs)) entries += e.path().filename() != "image.png";
+  EXPECT_EQ(entries, 0) << "a temporary file was left in " << outputs;
 }
 
 }  // namespace

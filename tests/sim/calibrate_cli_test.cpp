@@ -9,19 +9,14 @@
 
 #include "lfsim/core/json.h"
 #include "run_lfsim.h"
+#include "scratch_dir.h"
 
 namespace lfsim {
 namespace {
 
 namespace fs = std::filesystem;
 using test::run_lfsim;
-
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("lfsim_calcli_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+using test::ScratchDir;
 
 // A 3x2 grid of the tag room at 800x600 (direct lighting, 4 spp).
 std::string small_rig(const std::string& extra) {
@@ -33,8 +28,8 @@ std::string small_rig(const std::string& extra) {
          extra;
 }
 
-fs::path simulate(const std::string& name, const std::string& rig_text) {
-  const fs::path dir = scratch(name);
+// Simulates `rig_text` into <dir>/ds; stdout and stderr stay in `dir`.
+fs::path simulate(const fs::path& dir, const std::string& rig_text) {
   std::ofstream(dir / "rig.yaml") << rig_text;
   const auto r = run_lfsim({"simulate", (dir / "rig.yaml").string(), "-o", (dir / "ds").string(), "-q"}, dir);
   EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -42,7 +37,8 @@ fs::path simulate(const std::string& name, const std::string& rig_text) {
 }
 
 TEST(CalibrateCli, CalibrateVerifyExitCodesAndFiles) {
-  const fs::path ds = simulate("grid", small_rig(""));
+  const ScratchDir dir("calcli_grid");
+  const fs::path ds = simulate(dir.path(), small_rig(""));
   const fs::path logs = ds.parent_path();
   auto r = run_lfsim({"calibrate", ds.string()}, logs);
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -91,8 +87,9 @@ TEST(CalibrateCli, CalibrateVerifyExitCodesAndFiles) {
 }
 
 TEST(CalibrateCli, SensorModelLinear16BitWithBlackLevel) {
+  const ScratchDir dir("calcli_sensor");
   const fs::path ds = simulate(
-      "sensor", small_rig("sensor: {responsivity: 4e6, read_noise_e: 3, adc_bits: 12, black_level_dn: 64}\n"
+      dir.path(), small_rig("sensor: {responsivity: 4e6, read_noise_e: 3, adc_bits: 12, black_level_dn: 64}\n"
                           "images: {encoding: linear, bits: 16}\n"));
   const fs::path logs = ds.parent_path();
   auto r = run_lfsim({"calibrate", ds.string(), "-q"}, logs);
@@ -105,8 +102,9 @@ TEST(CalibrateCli, SensorModelLinear16BitWithBlackLevel) {
 // Views of different orientation (an orbit with roll): a planar grid of
 // parallel views leaves focal length and layout depth nearly degenerate.
 TEST(CalibrateCli, UnknownIntrinsicsAndLayoutAreEstimated) {
+  const ScratchDir dir("calcli_unknown");
   const fs::path ds = simulate(
-      "unknown", "scene: tagroom\nrender: {spp: 4, integrator: direct, seed: 5}\n"
+      dir.path(), "scene: tagroom\nrender: {spp: 4, integrator: direct, seed: 5}\n"
                  "camera: {width: 800, height: 600, fx: 620, fy: 620, dist: [-0.05, 0.01, 0, 0, 0]}\n"
                  "path: {type: orbit, target: [0, 1.0, -0.7], radius: 2.0, views: 8, azimuth_deg: [-35, 35],"
                  " elevation_deg: [10, 30], roll_deg: [-25, 25]}\n"

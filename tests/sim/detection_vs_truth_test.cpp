@@ -14,12 +14,6 @@
 // <build>/tests/sim_detection/.
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -47,8 +41,7 @@
 #include "lfsim/core/json.h"
 #include "lfsim/core/transform.h"
 #include "lfsim/render/image_io.h"
-
-extern char** environ;
+#include "run_lfsim.h"
 
 namespace lfsim::sim {
 namespace {
@@ -106,50 +99,21 @@ fs::path output_dir() {
   return dir;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 struct RunTime {
   double wall_s = 0, cpu_s = 0;  // cpu: the child's user + system time (the machine may be shared)
 };
 
-// `lfsim simulate RIG -o OUT --spp N --integrator I -q -t 2` (posix_spawn: no
-// shell). A failure names stderr.
+// `lfsim simulate RIG -o OUT --spp N --integrator I -q -t 2`, its stdout and
+// stderr in OUT.log/ (removed after a success). A failure names stderr.
 RunTime simulate(const std::string& rig, const fs::path& out, int spp, const std::string& integrator) {
   fs::remove_all(out);  // a leftover folder would be resumed, not re-rendered
-  const fs::path log = out.parent_path() / (out.filename().string() + ".stderr.txt");
-  std::vector<std::string> storage = {LFSIM_BINARY, "simulate",   rig, "-o", out.string(), "--spp",
-                                      std::to_string(spp), "--integrator", integrator, "-q", "-t",
-                                      std::to_string(kThreads)};
-  std::vector<char*> argv;
-  for (std::string& s : storage) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  const auto t0 = std::chrono::steady_clock::now();
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
-    return {};
-  }
-  int status = 0;
-  rusage ru{};
-  wait4(pid, &status, 0, &ru);
-  RunTime t;
-  t.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  t.cpu_s = ru.ru_utime.tv_sec + 1e-6 * ru.ru_utime.tv_usec + ru.ru_stime.tv_sec + 1e-6 * ru.ru_stime.tv_usec;
-  const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  EXPECT_TRUE(ok) << "lfsim simulate " << rig << ": " << slurp(log);
-  if (ok) fs::remove(log);
-  return t;
+  const fs::path logs = out.parent_path() / (out.filename().string() + ".log");
+  const test::LfsimRun r = test::run_lfsim({"simulate", rig, "-o", out.string(), "--spp", std::to_string(spp),
+                                            "--integrator", integrator, "-q", "-t", std::to_string(kThreads)},
+                                           logs);
+  EXPECT_EQ(r.exit_code, 0) << "lfsim simulate " << rig << ": " << r.err;
+  if (r.exit_code == 0) fs::remove_all(logs);
+  return {r.wall_s, r.cpu_s};
 }
 
 // ---- truth.json ---------------------------------------------------------------

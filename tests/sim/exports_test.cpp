@@ -9,8 +9,6 @@
 #include "lfsim/sim/exports.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -27,6 +26,7 @@
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
 #include "lfsim/core/transform.h"
+#include "scratch_dir.h"
 
 namespace lfsim::sim {
 namespace {
@@ -180,22 +180,20 @@ std::vector<std::string> split(const std::string& line) {
 
 class ExportTest : public ::testing::Test {
  protected:
+  // Folders of failed tests stay for inspection; LFSIM_KEEP=1 keeps all (scratch_dir.h).
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("lfsim_exports_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    scratch_ = std::make_unique<lfsim::test::ScratchDir>("exports_" + std::string(info->name()));
+    dir_ = scratch_->path();
     fs::create_directories(dir_ / "images");
   }
-  // Folders of failed tests stay for inspection; LFSIM_KEEP=1 keeps all.
-  void TearDown() override {
-    if (!HasFailure() && !std::getenv("LFSIM_KEEP")) fs::remove_all(dir_);
-  }
+  void TearDown() override { scratch_.reset(); }
   void write(const Synthetic& s) {
     write_json_file_atomic(dir_ / "dataset.json", s.dataset);
     write_json_file_atomic(dir_ / "truth.json", s.truth);
     for (const ViewSpec& v : s.views) write_bytes(dir_ / "images" / (v.name + ".png"), dummy_png(v.name));
   }
+  std::unique_ptr<lfsim::test::ScratchDir> scratch_;
   fs::path dir_;
 };
 

@@ -6,13 +6,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include "lfsim/render/image_io.h"
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
+#include "scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace lfsim;
@@ -78,8 +77,8 @@ double rms_against_box(const std::vector<double>& blurred, const std::vector<dou
 }  // namespace
 
 TEST(MotionBlur, MatchesTheStaticImageConvolvedWithTheMotionBox) {
-  const fs::path dir = fs::temp_directory_path() / ("lfsim_motion_blur_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const test::ScratchDir scratch("motion_blur");
+  const fs::path& dir = scratch.path();
   sim::SimulateOptions o;
   o.quiet = true;
   o.output = dir / "static";

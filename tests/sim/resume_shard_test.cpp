@@ -4,12 +4,8 @@
 // run was killed at any fault point (LFSIM_FAULT_AT, core/fault.h) or at a
 // random moment (SIGKILL), split into shards and merged, or run with another
 // thread count. Tiny rigs keep every run well under a second of rendering.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdint>
@@ -19,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <random>
 #include <regex>
 #include <set>
@@ -28,80 +25,31 @@
 #include <vector>
 
 #include "lfsim/core/json.h"
-
-extern char** environ;
+#include "run_lfsim.h"
+#include "scratch_dir.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using lfsim::Json;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using lfsim::test::read_text;
 
 void spit(const fs::path& p, const std::string& s) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out << s;
 }
 
-// ---- running lfsim -------------------------------------------------------------
+// ---- running lfsim (tests/common/run_lfsim.h) ------------------------------------
 
-struct Result {
-  int code = -1;  // exit code, or 128 + signal
-  std::string err;
-};
+using Result = lfsim::test::LfsimRun;
+using lfsim::test::LfsimProcess;
 
-int exit_code(int status) {
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
+fs::path g_log_dir;  // set by the fixture: stdout.txt and stderr.txt of the last run
 
-// Starts `lfsim ARGS` (no shell) with stdout discarded and stderr into
-// `err`; `env` entries are added to this process's environment, from which
-// every LFSIM_FAULT_* variable is removed so that only the test decides.
-pid_t start(const std::vector<std::string>& args, const std::vector<std::string>& env, const fs::path& err) {
-  std::vector<std::string> storage = {LFSIM_BINARY};
-  storage.insert(storage.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : storage) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env_storage;
-  for (char** e = environ; *e; ++e)
-    if (std::strncmp(*e, "LFSIM_FAULT_", 12) != 0) env_storage.emplace_back(*e);
-  env_storage.insert(env_storage.end(), env.begin(), env.end());
-  std::vector<char*> envp;
-  for (std::string& s : env_storage) envp.push_back(s.data());
-  envp.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, LFSIM_BINARY, &actions, nullptr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << LFSIM_BINARY << ": " << std::strerror(rc);
-    return -1;
-  }
-  return pid;
-}
-
-fs::path g_stderr_file;  // set by the fixture
-
+// `lfsim ARGS` to the end, with `env` added to the environment (from which
+// run_lfsim removes every LFSIM_FAULT_* variable, so that only the test decides).
 Result run(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
-  Result r;
-  const pid_t pid = start(args, env, g_stderr_file);
-  if (pid < 0) return r;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  r.code = exit_code(status);
-  r.err = slurp(g_stderr_file);
-  return r;
+  return lfsim::test::run_lfsim(args, g_log_dir, env);
 }
 
 std::string command(const std::vector<std::string>& args) {
@@ -142,7 +90,7 @@ Snapshot snapshot(const fs::path& dir, bool with_log) {
     const std::string rel = fs::relative(e.path(), dir).generic_string();
     if (!with_log && rel == "log.json") continue;
     if (e.is_directory()) files[rel + "/"] = "";
-    else files[rel] = slurp(e.path());
+    else files[rel] = read_text(e.path());
   }
   return files;
 }
@@ -195,7 +143,7 @@ testing::AssertionResult consistent(const fs::path& out) {
   for (const auto& e : fs::recursive_directory_iterator(out)) {
     if (!e.is_regular_file() || is_temporary(e.path())) continue;
     const std::string rel = fs::relative(e.path(), out).generic_string();
-    const std::string bytes = slurp(e.path());
+    const std::string bytes = read_text(e.path());
     const std::string ext = e.path().extension().string();
     if (ext == ".png" && !complete_png(bytes)) bad += "\n  truncated PNG: " + rel;
     if (ext == ".exr" && !exr_header(bytes)) bad += "\n  not an EXR: " + rel;
@@ -203,10 +151,10 @@ testing::AssertionResult consistent(const fs::path& out) {
   }
   if (fs::exists(out / "dataset.json")) {
     try {
-      const Json d = Json::parse(slurp(out / "dataset.json"));
+      const Json d = Json::parse(read_text(out / "dataset.json"));
       for (const auto& v : d.at("views")) {
         const fs::path img = out / v.at("image").get<std::string>();
-        if (!fs::exists(img) || !complete_png(slurp(img)))
+        if (!fs::exists(img) || !complete_png(read_text(img)))
           bad += "\n  dataset.json lists a missing or partial image: " + v.at("image").get<std::string>();
       }
     } catch (const std::exception& ex) {
@@ -271,13 +219,13 @@ constexpr int kKillViews = 9;   // the kill-loop rig: 3x3
 
 class ResumeShard : public testing::Test {
  protected:
+  static std::unique_ptr<lfsim::test::ScratchDir> scratch_;
   static fs::path root_, rig_, rig_other_, rig_kill_, ref_;
 
   static void SetUpTestSuite() {
-    root_ = fs::temp_directory_path() / ("lfsim-resume-shard-" + std::to_string(::getpid()));
-    fs::remove_all(root_);
-    fs::create_directories(root_);
-    g_stderr_file = root_ / "stderr.txt";
+    scratch_ = std::make_unique<lfsim::test::ScratchDir>("resume_shard");
+    root_ = scratch_->path();
+    g_log_dir = root_ / "logs";
     rig_ = root_ / "rig.yaml";
     rig_other_ = root_ / "rig-seed6.yaml";
     rig_kill_ = root_ / "rig-kill.yaml";
@@ -285,14 +233,7 @@ class ResumeShard : public testing::Test {
     spit(rig_other_, rig_yaml(2, 3, 96, 72, 70, 2, 6));
     spit(rig_kill_, rig_yaml(3, 3, 160, 120, 116, 4, 5));
   }
-  static void TearDownTestSuite() {
-    if (testing::UnitTest::GetInstance()->Failed()) {
-      std::printf("kept %s for inspection\n", root_.c_str());
-    } else {
-      std::error_code ec;
-      fs::remove_all(root_, ec);
-    }
-  }
+  static void TearDownTestSuite() { scratch_.reset(); }  // kept for inspection when a test failed
 
   static fs::path dir(const std::string& name) {
     const fs::path p = root_ / name;
@@ -313,12 +254,13 @@ class ResumeShard : public testing::Test {
       const auto t0 = std::chrono::steady_clock::now();
       const Result r = run(simulate_args(rig_, out));
       std::printf("reference: %.2f s\n", seconds_since(t0));
-      EXPECT_EQ(r.code, 0) << r.err;
+      EXPECT_EQ(r.exit_code, 0) << r.err;
       ref_ = out;
     }
     return ref_;
   }
 };
+std::unique_ptr<lfsim::test::ScratchDir> ResumeShard::scratch_;
 fs::path ResumeShard::root_, ResumeShard::rig_, ResumeShard::rig_other_, ResumeShard::rig_kill_,
     ResumeShard::ref_;
 
@@ -345,9 +287,9 @@ TEST_F(ResumeShard, ReferenceHoldsExactlyTheDataset) {
     if (!files.count(f)) diff += " missing:" + f;
   EXPECT_TRUE(diff.empty()) << diff;
   EXPECT_TRUE(consistent(ref));
-  const Json d = Json::parse(slurp(ref / "dataset.json"));
+  const Json d = Json::parse(read_text(ref / "dataset.json"));
   EXPECT_EQ(d["views"].size(), static_cast<std::size_t>(kViews));
-  const Json log = Json::parse(slurp(ref / "log.json"));
+  const Json log = Json::parse(read_text(ref / "log.json"));
   EXPECT_EQ(log["views"].size(), static_cast<std::size_t>(kViews));
 }
 
@@ -360,7 +302,7 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
   // Count the points of one uninterrupted run.
   const fs::path traced = dir("fault-trace");
   const Result trace = run(simulate_args(rig_, traced), {"LFSIM_FAULT_TRACE=1"});
-  ASSERT_EQ(trace.code, 0) << trace.err;
+  ASSERT_EQ(trace.exit_code, 0) << trace.err;
   EXPECT_TRUE(same_files(ref, traced));
   static const std::regex point(R"(^fault point ([0-9]+): (before|during|after) (.+)$)");
   static const std::regex view_number("view_[0-9]+"), view_index("view_([0-9]+)");
@@ -413,13 +355,13 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
     SCOPED_TRACE("LFSIM_FAULT_AT=" + std::to_string(n) + " (" + labels[n - 1] + ")");
     fs::remove_all(out);
     const Result killed = run(simulate_args(rig_, out), {"LFSIM_FAULT_AT=" + std::to_string(n)});
-    ASSERT_EQ(killed.code, 137) << killed.err;
+    ASSERT_EQ(killed.exit_code, 137) << killed.err;
     EXPECT_TRUE(consistent(out));
     const bool was_finished = fs::exists(out / "dataset.json");
     const int done = views_done(out);
     // Without -q, which changes no file, to read what the rerun did.
     const Result again = run(simulate_args(rig_, out, false));
-    ASSERT_EQ(again.code, 0) << again.err;
+    ASSERT_EQ(again.exit_code, 0) << again.err;
     if (was_finished) {
       EXPECT_NE(again.err.find("already finished"), std::string::npos) << again.err;
     } else {
@@ -439,7 +381,7 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
   const auto t0 = std::chrono::steady_clock::now();
   const Result r = run(simulate_args(rig_kill_, ref));
   const double T = seconds_since(t0);
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   std::printf("kill rig, uninterrupted: %.2f s\n", T);
 
   const fs::path out = dir("kill");
@@ -452,26 +394,25 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
   for (;;) {
     ++runs;
     const auto args = simulate_args(rig_kill_, out, false);
-    const pid_t pid = start(args, {}, g_stderr_file);
-    ASSERT_GT(pid, 0);
-    int status = 0;
+    LfsimProcess process(args, g_log_dir);
+    ASSERT_TRUE(process.started());
     bool exited = false;
     if (kills < kMaxKills) {
       // The first kill mid-run (some views done), then anywhere.
       const double f = kills == 0 ? 0.6 : fraction(rng);
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(f * T);
       while (std::chrono::steady_clock::now() < deadline) {
-        if (waitpid(pid, &status, WNOHANG) == pid) {
+        if (process.exited()) {
           exited = true;
           break;
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
-      if (!exited) ::kill(pid, SIGKILL);
+      if (!exited) process.kill();
     }
-    if (!exited) waitpid(pid, &status, 0);
-    const int code = exit_code(status);
-    const std::string err = slurp(g_stderr_file);
+    const Result finished = process.wait();
+    const int code = finished.exit_code;
+    const std::string& err = finished.err;
     // Whatever the run got to, it saw the views done before it.
     const int seen = already_done(err);
     if (seen >= 0) {
@@ -513,7 +454,7 @@ TEST_F(ResumeShard, ShardAndMerge) {
     auto args = simulate_args(rig_, s);
     args.insert(args.end(), {"--shard", std::to_string(k) + "/3"});
     const Result r = run(args);
-    ASSERT_EQ(r.code, 0) << command(args) << "\n" << r.err;
+    ASSERT_EQ(r.exit_code, 0) << command(args) << "\n" << r.err;
     EXPECT_TRUE(fs::exists(s / "shard.json"));
     EXPECT_FALSE(fs::exists(s / "dataset.json"));
     EXPECT_FALSE(fs::exists(s / ".lfsim-partial"));
@@ -528,13 +469,13 @@ TEST_F(ResumeShard, ShardAndMerge) {
   {
     const fs::path out = dir("merged");
     const Result r = merge(shards, out);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(same_files(ref, out));
   }
   {
     const fs::path out = dir("merged-reordered");
     const Result r = merge({shards[2], shards[0], shards[1]}, out);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(same_files(ref, out));
   }
 
@@ -544,10 +485,10 @@ TEST_F(ResumeShard, ShardAndMerge) {
     auto args = simulate_args(rig_, shards[0]);
     args.insert(args.end(), {"--shard", "1/3"});
     const Result same = run(args);
-    EXPECT_EQ(same.code, 0) << same.err;
+    EXPECT_EQ(same.exit_code, 0) << same.err;
     args.back() = "2/3";
     const Result other = run(args);
-    EXPECT_EQ(other.code, 2) << "shard 2/3 into the folder of shard 1/3:\n" << other.err;
+    EXPECT_EQ(other.exit_code, 2) << "shard 2/3 into the folder of shard 1/3:\n" << other.err;
     EXPECT_TRUE(same_snapshot(before, snapshot(shards[0], true)));
   }
 
@@ -556,7 +497,7 @@ TEST_F(ResumeShard, ShardAndMerge) {
     SCOPED_TRACE(what);
     const fs::path out = dir("merge-refused");
     const Result r = merge(in, out);
-    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(why), std::string::npos) << "expected '" << why << "' in:\n" << r.err;
     EXPECT_FALSE(fs::exists(out / "dataset.json"));
   };
@@ -566,7 +507,7 @@ TEST_F(ResumeShard, ShardAndMerge) {
   const fs::path other = dir("shard2-seed6");
   {
     const Result r = run({"simulate", rig_other_.string(), "-o", other.string(), "-q", "--shard", "2/3"});
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   refused({shards[0], other, shards[2]}, "another rig", "a shard of another rig");
 
@@ -574,7 +515,7 @@ TEST_F(ResumeShard, ShardAndMerge) {
   {
     const Result r =
         run({"simulate", rig_.string(), "-o", unfinished.string(), "-q", "--shard", "2/3"}, {"LFSIM_FAULT_AT=8"});
-    ASSERT_EQ(r.code, 137) << r.err;
+    ASSERT_EQ(r.exit_code, 137) << r.err;
   }
   refused({shards[0], unfinished, shards[2]}, "no shard.json", "an unfinished shard");
   refused({shards[0], unfinished, shards[2]}, unfinished.string(), "an unfinished shard, named");
@@ -587,7 +528,7 @@ TEST_F(ResumeShard, ThreadCountChangesNothing) {
     auto args = simulate_args(rig_, out);
     args.insert(args.end(), {"-t", t});
     const Result r = run(args);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(same_files(ref, out)) << "-t " << t;
   }
 }
@@ -599,10 +540,10 @@ TEST_F(ResumeShard, ResumeRefusals) {
     SCOPED_TRACE("a partial run of another rig");
     const fs::path out = dir("partial-other");
     const Result killed = run(simulate_args(rig_other_, out), {"LFSIM_FAULT_AT=12"});
-    ASSERT_EQ(killed.code, 137) << killed.err;
+    ASSERT_EQ(killed.exit_code, 137) << killed.err;
     const auto before = snapshot(out, true);
     const Result r = run(simulate_args(rig_, out));
-    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(out.string()), std::string::npos) << r.err;
     EXPECT_TRUE(same_snapshot(before, snapshot(out, true))) << "the refused folder was changed";
   }
@@ -612,7 +553,7 @@ TEST_F(ResumeShard, ResumeRefusals) {
     fs::create_directories(out);
     spit(out / "notes.txt", "not a dataset\n");
     const Result r = run(simulate_args(rig_, out));
-    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(out.string()), std::string::npos) << r.err;
     EXPECT_TRUE(same_snapshot(Snapshot{{"notes.txt", "not a dataset\n"}}, snapshot(out, true)));
   }
@@ -622,12 +563,12 @@ TEST_F(ResumeShard, ResumeRefusals) {
     fs::copy(ref, out, fs::copy_options::recursive);
     const auto before = snapshot(out, true);
     const Result r = run(simulate_args(rig_, out, false));
-    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("already finished"), std::string::npos) << r.err;
     EXPECT_TRUE(same_snapshot(before, snapshot(out, true))) << "rerunning a finished dataset changed it";
     // The same folder for another rig: refused, untouched.
     const Result other = run(simulate_args(rig_other_, out));
-    EXPECT_EQ(other.code, 2) << other.err;
+    EXPECT_EQ(other.exit_code, 2) << other.err;
     EXPECT_NE(other.err.find(out.string()), std::string::npos) << other.err;
     EXPECT_TRUE(same_snapshot(before, snapshot(out, true)));
   }

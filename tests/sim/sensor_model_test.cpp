@@ -19,12 +19,11 @@
 
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
-#include <unistd.h>
-
 #include "lfsim/core/camera.h"
 #include "lfsim/core/error.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/sim/sensor_model.h"
+#include "scratch_dir.h"
 
 using lfsim::CameraModel;
 using lfsim::InputError;
@@ -521,16 +520,10 @@ TEST(SensorCheck, RejectsImpossibleValues) {
 // ---------------------------------------------------------------------------
 // PNG output
 
-namespace {
-std::filesystem::path test_dir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("lfsim_png_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return dir;
-}
-}  // namespace
 
 TEST(PngIo, RoundTripsRawSamplesAndRewritesIdentically) {
-  const auto dir = test_dir("roundtrip");
+  const lfsim::test::ScratchDir scratch("png_roundtrip");
+  const auto& dir = scratch.path();
   for (int bits : {8, 16})
     for (int channels : {1, 3}) {
       const int W = 37, H = 11, top = (1 << bits) - 1;
@@ -565,7 +558,8 @@ TEST(PngIo, RoundTripsRawSamplesAndRewritesIdentically) {
 }
 
 TEST(PngIo, EncodedSensorImageRoundTrips) {
-  const auto dir = test_dir("sensor");
+  const lfsim::test::ScratchDir scratch("png_sensor");
+  const auto& dir = scratch.path();
   SensorModelOptions o = noisy_options();
   const CameraModel cam = CameraModel::pinhole(64, 48, 60, 60);
   const ImageBuffer dn = expose(flat(64, 48, 0.4), cam, 0.01, o, 8, 2);

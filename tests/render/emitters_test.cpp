@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/image_io.h"
@@ -22,6 +21,7 @@
 #include "lfsim/render/scene.h"
 #include "lfsim/scenes/loader.h"
 
+#include "scratch_dir.h"
 #include "xml_number.h"
 
 namespace lfsim::render {
@@ -263,10 +263,7 @@ Vec3 mitsuba_dir(double u, double v) {
 
 class EnvFile {
  public:
-  EnvFile(int w, int h, const std::vector<Color>& px) {
-    static int counter = 0;
-    path_ = fs::temp_directory_path() /
-            ("lfsim_envmap_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".exr");
+  EnvFile(int w, int h, const std::vector<Color>& px) : dir_("envmap"), path_(dir_.path() / "envmap.exr") {
     ImageBuffer img;
     img.resize(w, h, {"R", "G", "B"});
     for (int y = 0; y < h; ++y)
@@ -274,16 +271,13 @@ class EnvFile {
         for (int c = 0; c < 3; ++c) img.at(c, x, y) = px[static_cast<std::size_t>(y) * w + x][c];
     write_image(path_, img);
   }
-  ~EnvFile() {
-    std::error_code ec;
-    fs::remove(path_, ec);
-  }
   std::string xml(const std::string& extra = "") const {
     return "<emitter type=\"envmap\"><string name=\"filename\" value=\"" + path_.string() + "\"/>" + extra +
            "</emitter>";
   }
 
  private:
+  test::ScratchDir dir_;  // removed with the file
   fs::path path_;
 };
 

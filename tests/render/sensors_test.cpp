@@ -13,7 +13,6 @@
 //    XYZ through the inverse of the sRGB standard's XYZ -> RGB matrix), with
 //    alpha 1, 0 and 1/2 where a pixel is covered, empty and cut in half.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -30,6 +29,7 @@
 #include "lfsim/scenes/loader.h"
 #include "lookat_frame.h"
 
+#include "scratch_dir.h"
 #include "xml_number.h"
 
 namespace lfsim::render {
@@ -492,22 +492,22 @@ TEST(PixelFormat, LuminanceAndXyzAreFunctionsOfTheRgbRender) {
 // PNG holds Y (gray) or R, G, B, each with alpha; colour sRGB-encoded, alpha
 // linear (8 bit); X, Y, Z only fit EXR.
 TEST(PixelFormat, PngHoldsLuminanceAndAlpha) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  const test::ScratchDir scratch("png_ya");
+  const std::filesystem::path& dir = scratch.path();
   ImageBuffer ya;
   ya.resize(2, 1, {"Y", "A"});
   ya.at(0, 0, 0) = 0.2, ya.at(1, 0, 0) = 1.0;
   ya.at(0, 1, 0) = 1.0, ya.at(1, 1, 0) = 0.5;
-  const std::filesystem::path png = dir / ("lfsim_sensors_test_ya_" + std::to_string(::getpid()) + ".png");
+  const std::filesystem::path png = dir / "ya.png";
   write_image(png, ya);
   const ImageBuffer back = read_image(png, true /* raw */);
-  std::filesystem::remove(png);
   ASSERT_EQ(back.channels.size(), 2u);
   EXPECT_NEAR(back.at(0, 0, 0), std::round(255 * linear_to_srgb(0.2)) / 255, 1e-6);
   EXPECT_NEAR(back.at(1, 0, 0), 1.0, 1e-6);
   EXPECT_NEAR(back.at(1, 1, 0), 128.0 / 255, 1e-6);  // round(0.5 * 255): alpha is not encoded
   ImageBuffer xyz;
   xyz.resize(1, 1, {"X", "Y", "Z"});
-  EXPECT_THROW(write_image(dir / "lfsim_sensors_test_xyz.png", xyz), InputError);
+  EXPECT_THROW(write_image(dir / "xyz.png", xyz), InputError);
 }
 
 // component_format float16: EXR samples are half floats (10 mantissa bits),
@@ -523,13 +523,12 @@ TEST(PixelFormat, Float16ExrHoldsHalfFloatsClampedToTheirRange) {
   const double values[4] = {1.0 / 3.0, 0.5, 1e6, -2e5};
   for (int x = 0; x < 4; ++x)
     for (int c = 0; c < 3; ++c) im.at(c, x, 0) = values[x];
-  const std::filesystem::path exr =
-      std::filesystem::temp_directory_path() / ("lfsim_sensors_test_half_" + std::to_string(::getpid()) + ".exr");
+  const test::ScratchDir scratch("exr_half");
+  const std::filesystem::path exr = scratch.path() / "half.exr";
   write_image(exr, im, true);
   const ImageBuffer half = read_image(exr);
   write_image(exr, im, false);
   const ImageBuffer full = read_image(exr);
-  std::filesystem::remove(exr);
   EXPECT_EQ(half.at(0, 0, 0), std::round(4096.0 / 3.0) / 4096.0);
   EXPECT_EQ(half.at(1, 1, 0), 0.5);
   EXPECT_EQ(half.at(2, 2, 0), 65504.0);

@@ -316,7 +316,8 @@ TEST(BundleCosts, AnalyticMatchesAutodiffAndNumericDerivatives) {
               manifolds[i]->PlusJacobian(blocks[i], P.data());
               J = J_amb * P;
             }
-            const Eigen::MatrixXd N = tangent_differences(*analytic, blocks, static_cast<int>(i), sizes[i], manifolds[i]);
+            const Eigen::MatrixXd N =
+                tangent_differences(*analytic, blocks, static_cast<int>(i), sizes[i], manifolds[i]);
             const double scale = 1.0 + J.cwiseAbs().maxCoeff();
             EXPECT_LT((J - N).cwiseAbs().maxCoeff(), 1e-6 * scale)
                 << where << " block " << i << "\nanalytic\n" << J << "\ndifferences\n" << N;

@@ -77,7 +77,8 @@ using test::ScratchDir;
 TEST(SpecularEdgeCases, DefineBeforeTheSceneArgumentParses) {
   const ScratchDir dir("define_first");
   const fs::path out = dir.path() / "define_first.png";
-  const auto r = run_lfsim({"render", "-q", "-D", "res=16", "-D", "spp=1", "cornellbox", "-o", out.string()}, dir.path());
+  const auto r =
+      run_lfsim({"render", "-q", "-D", "res=16", "-D", "spp=1", "cornellbox", "-o", out.string()}, dir.path());
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(out));
 }

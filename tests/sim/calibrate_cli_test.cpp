@@ -123,8 +123,8 @@ TEST(CalibrateCli, UnknownIntrinsicsAndLayoutAreEstimated) {
                  "rotation_deg_max=0.2", "--threshold", "focal_percent_max=0.3"},
                 logs);
   const Json v = read_json_file(ds / "verification.json");
-  std::printf("[calibrate cli] unknown intrinsics and layout, 8 orbit views: focal error %.4f %%, rotation median %.4f deg "
-              "(max %.4f), translation median %.3f mm (max %.3f)\n",
+  std::printf("[calibrate cli] unknown intrinsics and layout, 8 orbit views: focal error %.4f %%, "
+              "rotation median %.4f deg (max %.4f), translation median %.3f mm (max %.3f)\n",
               v["intrinsics"]["focal_error_percent"].get<double>(), v["poses"]["rotation_deg"]["median"].get<double>(),
               v["poses"]["rotation_deg"]["max"].get<double>(), v["poses"]["translation_mm"]["median"].get<double>(),
               v["poses"]["translation_mm"]["max"].get<double>());

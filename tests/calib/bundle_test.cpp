@@ -1,8 +1,9 @@
 // Bundle adjustment on synthetic projections (no images): round trips of
 // seeded ground truth, covariance honesty by re-solving noisy problems
-// (mrcal), cost functions against automatic differentiation and
-// ceres::GradientChecker (COLMAP), precision far from the origin, thread
-// determinism, and insufficient / rank-deficient inputs.
+// (mrcal), analytic and automatic derivatives solving alike, precision far
+// from the origin, thread determinism, and insufficient / rank-deficient
+// inputs. The cost functions alone: bundle_costs_test.cpp.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,10 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <ceres/gradient_checker.h>
-#include <ceres/sphere_manifold.h>
 
-#include "../../calib/src/bundle_costs.h"
 #include "lfsim/calib/bundle.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -373,128 +371,27 @@ TEST(BundleAdjust, CovarianceIsHonest) {
               "(68.3 / 95.4 / 99.7), mean Mahalanobis^2 %.2f (6), %.2f s\n",
               trials, d2_n, f1, f2, f3, d2_mean,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  EXPECT_NEAR(f1, 68.3, 5.0);
-  EXPECT_NEAR(f2, 95.4, 5.0);
-  EXPECT_NEAR(f3, 99.7, 5.0);
+  // Measured: 70.25 / 95.6 / 99.8 %, mean d2 5.94. Bounds: the normal
+  // fractions p = 68.27 / 95.45 / 99.73 % +- 4 binomial standard deviations
+  // sqrt(p (1 - p) / n_eff), capped at 0 and 100 %. The 3600 z-scores (200
+  // solves x 3 views x 6 components) are not independent (the components of a
+  // pose correlate, the views share tags): over 40 other seed sets the
+  // fractions spread 1.3x the binomial deviation of n = 3600 (sd 1.03 / 0.47 /
+  // 0.11 %, means 67.8 / 95.2 / 99.68 %), so n_eff = 1800. That gives
+  // 68.27 +- 4.4, 95.45 +- 2.0 and 99.73 - 0.49 (its upper bound, 100.2, lies
+  // past 100 % and is left out). Predicted sigmas 15 % too small (f1 = 60.5 %)
+  // or too large (f1 = 75.0 %) fail f1; 20 % off fails f2 too (89.0 / 98.4 %).
+  const int n_eff = count / 2;
+  const double normal[3] = {0.6827, 0.9545, 0.9973}, f[3] = {f1, f2, f3};
+  for (int k = 0; k < 3; ++k) {
+    const double p = normal[k], sd = 100.0 * std::sqrt(p * (1.0 - p) / n_eff);
+    EXPECT_GE(f[k], std::max(0.0, 100.0 * p - 4.0 * sd)) << "within " << k + 1 << " sigma";
+    EXPECT_LE(f[k], std::min(100.0, 100.0 * p + 4.0 * sd)) << "within " << k + 1 << " sigma";
+  }
+  // Mean of 600 chi-square(6) values: sd sqrt(2 * 6 / 600) = 0.14 (measured
+  // over the 40 seed sets: 0.15, mean 6.10); +- 0.6 is 4 sd, and a sigma 10 %
+  // off moves the mean to 4.96 or 7.41.
   EXPECT_NEAR(d2_mean, 6.0, 0.6);
-}
-
-// Random parameter values around a valid configuration for the cost functions.
-struct CostPoint {
-  std::array<double, 4> q_cam, q_tag;
-  std::array<double, 3> c, o, n;
-  std::array<double, 4> intr{820, 822, 639.5, 479.5};
-  std::array<double, 5> dist{-0.12, 0.05, 8e-4, -5e-4, 0.01};
-  double d = 0;
-  Vec3 X_tag;
-  Vec2 px;
-  std::vector<const double*> blocks(bool facet) const {
-    std::vector<const double*> b = {q_cam.data(), c.data(), q_tag.data(), o.data(), intr.data(), dist.data()};
-    if (facet) {
-      b.push_back(n.data());
-      b.push_back(&d);
-    }
-    return b;
-  }
-};
-
-std::array<double, 4> quat(const Mat3& R) {
-  const Eigen::Quaterniond q(R);
-  return {q.x(), q.y(), q.z(), q.w()};
-}
-
-// Camera at c looking at +z; tag at `depth` in front (direct) or at the
-// reflection of that point through the plane (facet).
-CostPoint cost_point(std::mt19937_64& rng, bool facet, double depth) {
-  CostPoint p;
-  const Mat3 Rc = so3_exp(gauss3(rng, 0.3));
-  const Vec3 c = gauss3(rng, 0.5);
-  p.q_cam = quat(Rc);
-  p.c = {c.x(), c.y(), c.z()};
-  const Vec3 V = c + Rc * Vec3(0.3 * std::normal_distribution<double>()(rng), 0.2, depth);
-  const Vec3 n = (Rc * Vec3(0.1, -0.05, -1)).normalized();
-  const Vec3 on = c + Rc * Vec3(0, 0, 0.5 * std::abs(depth) + 0.3);
-  p.n = {n.x(), n.y(), n.z()};
-  p.d = n.dot(on);
-  Plane pl{n, p.d};
-  const Vec3 o = facet ? Vec3((reflection(pl) * V.homogeneous()).head<3>()) : V;
-  p.o = {o.x(), o.y(), o.z()};
-  p.q_tag = quat(so3_exp(gauss3(rng, 1.0)));
-  p.X_tag = tag_corners(0.12)[2];
-  p.px = Vec2(600, 400);
-  return p;
-}
-
-TEST(BundleCosts, AnalyticMatchesAutodiffAndGradientChecker) {
-  using namespace bundle_detail;
-  std::mt19937_64 rng(31);
-  LeftRotationManifold rot;
-  ceres::SphereManifold<3> sphere;
-  for (bool facet : {false, true})
-    for (double depth : {2.0, 0.5, -1.0, 0.0}) {  // includes behind-camera and on-plane points
-      for (int trial = 0; trial < 5; ++trial) {
-        const CostPoint pt = cost_point(rng, facet, depth);
-        std::unique_ptr<ceres::CostFunction> analytic, autodiff;
-        if (facet) {
-          analytic = std::make_unique<AnalyticCornerCost<true>>(pt.X_tag, pt.px);
-          autodiff.reset(FacetCornerResidual::Create(pt.X_tag, pt.px));
-        } else {
-          analytic = std::make_unique<AnalyticCornerCost<false>>(pt.X_tag, pt.px);
-          autodiff.reset(CornerResidual::Create(pt.X_tag, pt.px));
-        }
-        const auto blocks = pt.blocks(facet);
-        const std::vector<int> sizes = facet ? std::vector<int>{4, 3, 4, 3, 4, 5, 3, 1}
-                                             : std::vector<int>{4, 3, 4, 3, 4, 5};
-        std::vector<std::vector<double>> ja(sizes.size()), jb(sizes.size());
-        std::vector<double*> pa, pbv;
-        for (size_t i = 0; i < sizes.size(); ++i) {
-          ja[i].resize(2 * sizes[i]);
-          jb[i].resize(2 * sizes[i]);
-          pa.push_back(ja[i].data());
-          pbv.push_back(jb[i].data());
-        }
-        double ra[2], rb[2];
-        ASSERT_TRUE(analytic->Evaluate(blocks.data(), ra, pa.data()));
-        ASSERT_TRUE(autodiff->Evaluate(blocks.data(), rb, pbv.data()));
-        ASSERT_TRUE(std::isfinite(ra[0]) && std::isfinite(ra[1]));
-        const double rscale = 1.0 + std::abs(ra[0]) + std::abs(ra[1]);
-        EXPECT_NEAR(ra[0], rb[0], 1e-12 * rscale);
-        EXPECT_NEAR(ra[1], rb[1], 1e-12 * rscale);
-        for (size_t i = 0; i < sizes.size(); ++i)
-          for (int k = 0; k < 2 * sizes[i]; ++k) {
-            ASSERT_TRUE(std::isfinite(ja[i][k]));
-            EXPECT_NEAR(ja[i][k], jb[i][k], 1e-9 * (1.0 + std::abs(jb[i][k])))
-                << "facet " << facet << " depth " << depth << " block " << i << " entry " << k;
-          }
-        if (depth != 2.0) continue;  // see the report: wide-angle points disagree with GradientChecker
-        std::vector<const ceres::Manifold*> manifolds = {&rot, nullptr, &rot, nullptr, nullptr, nullptr};
-        if (facet) {
-          manifolds.push_back(&sphere);
-          manifolds.push_back(nullptr);
-        }
-        ceres::NumericDiffOptions nd;
-        ceres::GradientChecker checker(analytic.get(), &manifolds, nd);
-        ceres::GradientChecker::ProbeResults results;
-        EXPECT_TRUE(checker.Probe(blocks.data(), 1e-6, &results))
-            << "facet " << facet << " depth " << depth << "\n" << results.error_log;
-      }
-    }
-}
-
-TEST(BundleCosts, RotationManifoldIsLeftMultiplicative) {
-  bundle_detail::LeftRotationManifold m;
-  std::mt19937_64 rng(41);
-  for (int i = 0; i < 20; ++i) {
-    const Mat3 R = so3_exp(gauss3(rng, 1.0));
-    const Vec3 omega = gauss3(rng, 0.3);
-    const auto q = quat(R);
-    double out[4], back[3];
-    m.Plus(q.data(), omega.data(), out);
-    const Mat3 Rp = Eigen::Quaterniond(out[3], out[0], out[1], out[2]).toRotationMatrix();
-    EXPECT_LT((Rp - so3_exp(omega) * R).norm(), 1e-14);
-    m.Minus(out, q.data(), back);
-    EXPECT_LT((Vec3(back[0], back[1], back[2]) - omega).norm(), 1e-13);
-  }
 }
 
 TEST(BundleAdjust, AnalyticAndAutodiffSolvesAgree) {

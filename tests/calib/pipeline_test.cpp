@@ -1,14 +1,17 @@
 // calibrate + verify end to end on datasets written by the test synthesiser
-// (tests/calib/synth.h), whose images lfsim's renderer did not make: a
+// (tests/support/synth.h), whose images lfsim's renderer did not make: a
 // supersampled Gaussian pixel filter, bilinear texture filtering and additive
 // noise. Truth is the synthesiser's own geometry. The baseline is a plain
 // OpenCV ArUco + solvePnP pipeline on the same images.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
@@ -18,19 +21,16 @@
 #include "lfsim/calib/verify.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
+#include "scratch_dir.h"
 #include "synth_dataset.h"
 
 namespace lfsim::calib {
 namespace {
 
 namespace fs = std::filesystem;
+using lfsim::test::ScratchDir;
 using test::PixelFilter;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("lfsim_pipeline_" + name);
-  fs::remove_all(p);
-  return p;
-}
 
 CameraModel room_camera() {
   CameraModel c = CameraModel::pinhole(1280, 960, 820, 820);
@@ -143,7 +143,8 @@ double median(std::vector<double> v) {
 // ---------------------------------------------------------------------------
 
 TEST(Pipeline, KnownMarkerMapOtherRendererBeatsArucoBaseline) {
-  const fs::path dir = scratch("room");
+  const ScratchDir scratch_dir("pipeline_room");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);
   const auto views = test::room_views(6, 1.2);
@@ -170,7 +171,8 @@ TEST(Pipeline, KnownMarkerMapOtherRendererBeatsArucoBaseline) {
 // The accuracy targets' noise-free case: exact-coverage pixels (box filter),
 // no noise, 8-bit sRGB quantisation only; intrinsics estimated as well.
 TEST(Pipeline, NoiseFreeExactCoverageMeetsTheNoiseFreeTargets) {
-  const fs::path dir = scratch("noisefree");
+  const ScratchDir scratch_dir("pipeline_noisefree");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(15, 0.16);
   const auto views = test::room_views(10, 1.8);
@@ -212,8 +214,9 @@ TEST(Pipeline, UncertaintyIsHonestOverReNoisedCopies) {
   VerifyOptions vo;
   vo.quiet = true;
   fs::path first;
+  const ScratchDir root("pipeline_renoise");
   for (int seed = 1; seed <= 12; ++seed) {
-    const fs::path dir = scratch("renoise" + std::to_string(seed));
+    const fs::path dir = root.path() / ("seed" + std::to_string(seed));
     test::SynthDatasetOptions o;
     o.image.filter = PixelFilter::kBox;
     o.image.noise_sigma = 0.01;
@@ -264,7 +267,8 @@ TEST(Pipeline, LibraryCornersTakeTheirOwnSigma) {
     t.T_world_tag.translation() = Vec3(-1.0 + 0.5 * (i % 5), 1.45 + 0.3 * (i / 5), -1.5);
     tags.push_back(t);
   }
-  const fs::path dir = scratch("library_corners");
+  const ScratchDir scratch_dir("pipeline_library_corners");
+  const fs::path& dir = scratch_dir.path();
   test::SynthDatasetOptions o;
   o.image.filter = PixelFilter::kBox;
   o.image.noise_sigma = 0.002;
@@ -320,7 +324,8 @@ TEST(Pipeline, LibraryCornersTakeTheirOwnSigma) {
 }
 
 TEST(Pipeline, BilinearTextureNoIntrinsicsInTheDataset) {
-  const fs::path dir = scratch("intrinsics");
+  const ScratchDir scratch_dir("pipeline_intrinsics");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(15, 0.16);
   const auto views = test::room_views(10, 1.8);
@@ -349,7 +354,8 @@ TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
   std::vector<test::SynthView> parallel = test::room_views(6, 1.2);
   for (test::SynthView& v : parallel) v.T_world_cam.linear() = parallel[0].T_world_cam.linear();
   for (bool turned : {false, true}) {
-    const fs::path dir = scratch(turned ? "one_orientation_turned" : "one_orientation");
+    const ScratchDir scratch_dir(turned ? "pipeline_one_orientation_turned" : "pipeline_one_orientation");
+    const fs::path& dir = scratch_dir.path();
     test::SynthDatasetOptions o;
     o.image.noise_sigma = 0.004;
     o.write_camera = false;
@@ -365,7 +371,8 @@ TEST(Pipeline, IntrinsicsFromOneOrientationAreFlaggedIllConditioned) {
 }
 
 TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
-  const fs::path dir = scratch("layout");
+  const ScratchDir scratch_dir("pipeline_layout");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(9, 0.16);
   const auto views = test::room_views(8, 1.6);
@@ -395,7 +402,8 @@ TEST(Pipeline, UnknownMarkerLayoutIsEstimatedUpToTheStatedGauge) {
 
 TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
   for (const double fx : {1400.0, 1000.0}) {
-    const fs::path dir = scratch("barrel" + std::to_string(static_cast<int>(fx)));
+    const ScratchDir scratch_dir("pipeline_barrel" + std::to_string(static_cast<int>(fx)));
+    const fs::path& dir = scratch_dir.path();
     CameraModel cam = CameraModel::pinhole(1280, 960, fx, fx);
     cam.dist = {-0.3, 0, 0, 0, 0};
     const auto tags = test::room_tags(12, 0.16);
@@ -414,37 +422,198 @@ TEST(Pipeline, StrongBarrelDistortionWithAndWithoutFullPreimage) {
   }
 }
 
+// Every null in calibration.json must be one the format allows: nlohmann
+// writes a NaN or an infinity as null, so a null where a number belongs is a
+// non-finite estimate that leaked out. Allowed: the pose of a view that is not
+// ok, the facet of a direct detection, the reprojection of an unused
+// detection, the sigma of an empty noise class and the open upper end of the
+// last class of each kind, the pose of a tag or facet that is not ok.
+void expect_only_allowed_nulls(const Json& cal) {
+  std::vector<std::string> bad;
+  std::function<void(const Json&, const std::string&)> walk = [&](const Json& j, const std::string& path) {
+    if (j.is_null()) bad.push_back(path);
+    if (j.is_object())
+      for (auto it = j.begin(); it != j.end(); ++it) walk(it.value(), path + "." + it.key());
+    if (j.is_array())
+      for (std::size_t i = 0; i < j.size(); ++i) walk(j[i], path + "[" + std::to_string(i) + "]");
+  };
+  // Walks the members of `j` except those in `nullable` that are null and
+  // those in `handled` (checked by the caller).
+  auto walk_members = [&](const Json& j, const std::string& path, std::initializer_list<std::string> nullable,
+                          std::initializer_list<std::string> handled = {}) {
+    auto in = [](std::initializer_list<std::string> keys, const std::string& k) {
+      return std::find(keys.begin(), keys.end(), k) != keys.end();
+    };
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (!(it.value().is_null() && in(nullable, it.key())) && !in(handled, it.key()))
+        walk(it.value(), path + "." + it.key());
+  };
+  for (auto it = cal.begin(); it != cal.end(); ++it) {
+    const std::string key = it.key();
+    const Json& j = it.value();
+    if (key == "views" || key == "tags" || key == "facets") {
+      for (std::size_t i = 0; i < j.size(); ++i) {
+        const std::string path = key + "[" + std::to_string(i) + "]";
+        if (j[i]["status"] == "ok" || j[i]["status"] == "gauge")
+          walk(j[i], path);
+        else
+          walk_members(j[i], path, {"T_world_cam", "covariance", "T_world_tag", "n", "d"});
+      }
+    } else if (key == "detections") {
+      for (std::size_t i = 0; i < j.size(); ++i) {
+        const std::string path = "detections[" + std::to_string(i) + "]";
+        walk_members(j[i], path, {"facet"}, {"reprojected_px"});
+        if (j[i]["mirrored"].get<bool>() == j[i]["facet"].is_null()) bad.push_back(path + ".facet");
+        if (j[i]["used"].get<bool>()) walk(j[i]["reprojected_px"], path + ".reprojected_px");
+      }
+    } else if (key == "solver") {
+      walk_members(j, "solver", {}, {"noise_model"});
+      const Json& classes = j["noise_model"];
+      for (std::size_t i = 0; i < classes.size(); ++i) {
+        const std::string path = "solver.noise_model[" + std::to_string(i) + "]";
+        const bool last_of_kind = i + 1 == classes.size() || classes[i + 1]["corners"] != classes[i]["corners"];
+        walk_members(classes[i], path, {classes[i]["detections"].get<int>() == 0 ? "sigma_px" : "",
+                                        last_of_kind ? "shortest_side_px_to" : ""});
+      }
+    } else {
+      walk(j, key);
+    }
+  }
+  EXPECT_TRUE(bad.empty()) << "null where calibration.json needs a number: " << ::testing::PrintToString(bad);
+}
+
+// Occluders that leave only tag `t` of `view` visible: four rectangles
+// around its quad with a margin of 0.6 of its shortest side (more than the
+// printed border). Returns that side in pixels, 0 when a corner is not
+// 50 px inside the image.
+double occlude_all_but(const CameraModel& cam, const test::SynthTag& t, test::SynthView* view) {
+  std::array<Vec2, 4> q;
+  for (int k = 0; k < 4; ++k) {
+    const auto p = cam.project(view->T_world_cam.inverse() * (t.T_world_tag * tag_corners(t.size)[k]));
+    if (!p || p->x() < 50 || p->y() < 50 || p->x() > cam.width - 50 || p->y() > cam.height - 50) return 0;
+    q[k] = *p;
+  }
+  double side = 1e300, x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int k = 0; k < 4; ++k) {
+    side = std::min(side, (q[k] - q[(k + 1) % 4]).norm());
+    x0 = std::min(x0, q[k].x()), y0 = std::min(y0, q[k].y());
+    x1 = std::max(x1, q[k].x()), y1 = std::max(y1, q[k].y());
+  }
+  const double m = 0.6 * side, W = cam.width - 0.5, H = cam.height - 0.5;
+  view->occluders = {{-0.5, -0.5, W, y0 - m}, {-0.5, y1 + m, W, H}, {-0.5, y0 - m, x0 - m, y1 + m},
+                     {x1 + m, y0 - m, W, y1 + m}};
+  return side;
+}
+
+// Heavy noise (sigma 0.08 in linear intensity, a tenth of the black-white
+// step) on five room views, plus three views that are harder: view_blind is
+// covered (no tag: no pose); view_across faces a side-wall tag square-on from
+// 2.8 m, occluders leaving that tag alone (a pose with a wide covariance);
+// view_single_tag is view 2 with only its smallest tag left, whose two IPPE
+// solutions its neighbours in view order cannot choose between, since
+// view_across looks 90 deg away from the rest (ill-conditioned). Statuses
+// must be honest: a view stated ok has a finite pose, a covariance that is
+// not zero and an error its covariance explains; a view that could not be
+// solved says so and has null where the estimate would be, never a number
+// made from a NaN.
 TEST(Pipeline, HeavyNoiseGivesHonestStatusesNeverNaN) {
-  const fs::path dir = scratch("heavy");
+  const ScratchDir scratch_dir("pipeline_heavy");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);
-  const auto views = test::room_views(5, 1.2);
+  std::vector<test::SynthView> views = test::room_views(5, 1.2);
+  test::SynthView blind = views[0];
+  blind.name = "view_blind";
+  blind.occluders = {{-0.5, -0.5, cam.width - 0.5, cam.height - 0.5}};
+  test::SynthView single = views[2];
+  single.name = "view_single_tag";
+  double smallest = 1e300;
+  for (const test::SynthTag& t : tags) {
+    test::SynthView v = views[2];
+    const double side = occlude_all_but(cam, t, &v);
+    if (side > 0 && side < smallest) smallest = side, single.occluders = v.occluders;
+  }
+  ASSERT_LT(smallest, 1e300);
+  const test::SynthTag& side_tag = tags[4];  // left wall, facing +x
+  ASSERT_NEAR(side_tag.T_world_tag.translation().x(), -1.6, 1e-12);
+  test::SynthView across;
+  across.name = "view_across";
+  // The tag's frame without its in-plane roll (room_tags: 0.3 (i % 5 - 2)):
+  // z into the wall, y down, so the camera is upright.
+  across.T_world_cam = side_tag.T_world_tag;
+  across.T_world_cam.linear() = side_tag.T_world_tag.linear() *
+                                Eigen::AngleAxisd(-0.3 * (4 % 5 - 2), Vec3::UnitZ()).toRotationMatrix();
+  across.T_world_cam.translation() -= 2.8 * across.T_world_cam.linear().col(2);
+  ASSERT_GT(occlude_all_but(cam, side_tag, &across), 0);
+  views.push_back(blind);
+  views.push_back(single);
+  views.push_back(across);
   test::SynthDatasetOptions o;
   o.image.filter = PixelFilter::kGaussian;
   o.image.samples = 4;
   o.image.noise_sigma = 0.08;
   test::write_synth_dataset(dir, cam, views, tags, o);
   calibrate(dir, quiet_options());
-  const std::string text = [&] {
-    std::ifstream in(dir / "calibration.json");
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }();
-  EXPECT_EQ(text.find("nan"), std::string::npos);
-  EXPECT_EQ(text.find("NaN"), std::string::npos);
+  const Json cal = read_json_file(dir / "calibration.json");
+  expect_only_allowed_nulls(cal);
+
+  std::map<std::string, int> counts;
+  std::map<std::string, Json> by_name;
+  for (const Json& v : cal["views"]) {
+    const std::string status = v["status"].get<std::string>();
+    ++counts[status];
+    by_name[v["name"].get<std::string>()] = v;
+    if (status == "ok") {
+      // stated() writes a non-finite sigma as 0: an ok view must not claim zero uncertainty.
+      ASSERT_TRUE(v["T_world_cam"].is_array()) << v.dump();
+      for (int i = 0; i < 6; ++i) EXPECT_GT(jd(v["covariance"][i][i]), 0.0) << v.dump();
+      EXPECT_GT(jd(v["sigma_position_mm"]), 0.0) << v.dump();
+      EXPECT_GT(jd(v["sigma_rotation_deg"]), 0.0) << v.dump();
+    } else {
+      EXPECT_TRUE(v.contains("note")) << v.dump();
+    }
+  }
+  // Measured: the five room views and view_across ok, view_blind insufficient,
+  // view_single_tag ill_conditioned.
+  EXPECT_EQ(counts["ok"], 6);
+  EXPECT_EQ(counts["insufficient"], 1);
+  EXPECT_EQ(counts["ill_conditioned"], 1);
+  EXPECT_EQ(counts.size(), 3u);
+  EXPECT_EQ(by_name["view_blind"]["status"], "insufficient");
+  EXPECT_TRUE(by_name["view_blind"]["T_world_cam"].is_null());
+  EXPECT_TRUE(by_name["view_blind"]["covariance"].is_null());
+  EXPECT_EQ(by_name["view_single_tag"]["status"], "ill_conditioned");
+  EXPECT_EQ(by_name["view_across"]["status"], "ok");
+
   Thresholds loose;
   loose.recall_min = 0;
   const VerifyResult r = verify_quiet(dir, loose);
   print_result("noise 8 %", r);
-  // Whatever was found must be right: a pose that is stated ok is within its error bound.
-  for (const Json& v : r.verification["poses"]["per_view"])
-    if (v["status"] == "ok") {
-      EXPECT_LT(jd(v["translation_error_mm"]), 20.0) << v.dump();
-    }
+  for (const Json& v : r.verification["poses"]["per_view"]) {
+    const std::string name = v["name"].get<std::string>();
+    const double t_mm = jd(v["translation_error_mm"]), r_deg = jd(v["rotation_error_deg"]);
+    const double d2 = jd(v["mahalanobis_d2"]), sigma_mm = jd(by_name[name]["sigma_position_mm"]);
+    std::printf("[pipeline noise 8 %%] %s %s: translation %.3f mm (sigma %.3f), rotation %.4f deg, d2 %.2f\n",
+                name.c_str(), v["status"].get<std::string>().c_str(), t_mm, sigma_mm, r_deg, d2);
+    if (v["status"] != "ok") continue;
+    // An ok view's error is one its covariance explains. Measured d2: 1.2 to
+    // 4.7 on the room views, 11.2 on view_across; the bound is chi-square(6)'s
+    // 99.9 % point. Error over the worst-direction sigma: at most 1.37
+    // (view_001: 0.97 mm, sigma 0.72 mm; view_across: 195 mm, sigma 192 mm).
+    EXPECT_LT(d2, 22.46) << name;
+    EXPECT_LT(t_mm, 3.5 * sigma_mm) << name;
+    if (name.rfind("view_0", 0) != 0) continue;
+    // The five room views see 8 or 9 tags each. Measured: translation 0.12
+    // to 0.97 mm, rotation 0.003 to 0.023 deg; a 10 mm or a 0.1 deg error fails.
+    EXPECT_LT(t_mm, 2.5) << name;
+    EXPECT_LT(r_deg, 0.06) << name;
+  }
 }
 
 // The detector's family comes from the marker map when none is given.
 TEST(Pipeline, DetectsTheMarkerMapsFamily) {
-  const fs::path dir = scratch("family");
+  const ScratchDir scratch_dir("pipeline_family");
+  const fs::path& dir = scratch_dir.path();
   auto tags = test::room_tags(9, 0.16);
   for (auto& t : tags) t.family = "tagStandard41h12";
   test::SynthDatasetOptions o;
@@ -459,7 +628,8 @@ TEST(Pipeline, DetectsTheMarkerMapsFamily) {
 }
 
 TEST(Pipeline, ThreadCountDoesNotChangeTheCalibration) {
-  const fs::path dir = scratch("threads");
+  const ScratchDir scratch_dir("pipeline_threads");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(9, 0.16);
   const auto views = test::room_views(4, 1.0);
@@ -479,7 +649,8 @@ TEST(Pipeline, ThreadCountDoesNotChangeTheCalibration) {
 }
 
 TEST(Pipeline, WithoutTruthCalibratesButDoesNotVerify) {
-  const fs::path dir = scratch("notruth");
+  const ScratchDir scratch_dir("pipeline_notruth");
+  const fs::path& dir = scratch_dir.path();
   const CameraModel cam = room_camera();
   test::SynthDatasetOptions o;
   o.write_truth = false;
@@ -495,7 +666,8 @@ TEST(Pipeline, WithoutTruthCalibratesButDoesNotVerify) {
 }
 
 TEST(Pipeline, MalformedDatasetNamesFileAndKey) {
-  const fs::path dir = scratch("bad");
+  const ScratchDir scratch_dir("pipeline_bad");
+  const fs::path& dir = scratch_dir.path();
   test::write_synth_dataset(dir, room_camera(), test::room_views(1, 0), test::room_tags(3, 0.16), {});
   Json ds = read_json_file(dir / "dataset.json");
   ds["markers"]["tags"][1].erase("size");
@@ -556,8 +728,7 @@ struct MirrorCase {
   bool empty_facet = false;  // facet 8 aimed where no tag is
 };
 
-VerifyResult run_mirror_case(const std::string& name, const MirrorCase& mc) {
-  const fs::path dir = scratch(name);
+VerifyResult run_mirror_case(const std::string& name, const fs::path& dir, const MirrorCase& mc) {
   const Vec3 target(0, 1.45, -1.5);
   std::vector<Plane> planes = test::aimed_facets(target);
   if (mc.empty_facet) {
@@ -597,7 +768,8 @@ VerifyResult run_mirror_case(const std::string& name, const MirrorCase& mc) {
 }
 
 TEST(PipelineMirrors, CameraAndFacetsFromDirectAndMirroredTags) {
-  const VerifyResult r = run_mirror_case("mirrors_direct", {});
+  const ScratchDir dir("pipeline_mirrors_direct");
+  const VerifyResult r = run_mirror_case("mirrors_direct", dir.path(), {});
   EXPECT_TRUE(r.passed) << r.table;
   EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);
 }
@@ -609,7 +781,8 @@ TEST(PipelineMirrors, CameraAndFacetsFromDirectAndMirroredTags) {
 TEST(PipelineMirrors, CameraFromMirrorViewsAloneWithHonestUncertainty) {
   MirrorCase mc;
   mc.direct_tags = false;
-  const VerifyResult r = run_mirror_case("mirrors_only", mc);
+  const ScratchDir dir("pipeline_mirrors_only");
+  const VerifyResult r = run_mirror_case("mirrors_only", dir.path(), mc);
   const Json& pv = r.verification["poses"]["per_view"][0];
   ASSERT_TRUE(pv.contains("mahalanobis_d2")) << pv.dump();
   EXPECT_LT(jd(pv["mahalanobis_d2"]), 20.06) << "error beyond the chi2(6) 99.7 % quantile of its covariance";
@@ -623,8 +796,9 @@ TEST(PipelineMirrors, FacetShowingNoTagIsReportedInsufficient) {
   MirrorCase mc;
   mc.empty_facet = true;
   mc.layout = true;
-  const VerifyResult r = run_mirror_case("mirrors_empty_facet", mc);
-  const Json cal = read_json_file(fs::path(testing::TempDir()) / "lfsim_pipeline_mirrors_empty_facet" / "calibration.json");
+  const ScratchDir dir("pipeline_mirrors_empty_facet");
+  const VerifyResult r = run_mirror_case("mirrors_empty_facet", dir.path(), mc);
+  const Json cal = read_json_file(dir.path() / "calibration.json");
   EXPECT_EQ(cal["facets"][8]["status"], "insufficient") << cal["facets"][8].dump();
   for (int f = 0; f < 8; ++f) EXPECT_EQ(cal["facets"][f]["status"], "ok") << f;
   EXPECT_EQ(r.verification["facets"]["wrong_facet_assignments"].get<int>(), 0);

@@ -1,8 +1,8 @@
 # calib: detection, PnP, bundle adjustment, mirror facets, verification.
-# Depends on core only (docs/design.md): it must run on real photos without the renderer.
+# Depends on core and formats only (docs/design.md): it must run on real photos without the renderer.
 file(GLOB LFSIM_CALIB_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(lfsim_calib ${LFSIM_CALIB_SOURCES})
 target_include_directories(lfsim_calib PUBLIC include PRIVATE src)
 target_link_libraries(lfsim_calib
-  PUBLIC lfsim_core opencv_core
+  PUBLIC lfsim_core lfsim_formats opencv_core
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d apriltag::apriltag Ceres::ceres TBB::tbb)

@@ -1,6 +1,7 @@
 // The lfsim command line: parsing and dispatch only (docs/design.md).
 // Exit codes (docs/design.md): 0 success, 1 a verification or threshold failed,
 // 2 bad input or usage, 3 an internal error (a bug to report).
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include "lfsim/calib/verify.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/truth.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/renderer.h"
@@ -222,12 +224,12 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
     Clock::time_point t0 = Clock::now();
     sim::simulate(rig, o);
     const double t_sim = since(t0);
-    const Json truth = read_json_file(o.output / "truth.json");
+    const formats::Truth truth = formats::read_truth(o.output).value();
     int full = 0;
-    for (const auto& ob : truth["observations"])
-      full += ob["visible"] == Json::array({true, true, true, true});
+    for (const formats::TruthObservation& ob : truth.observations)
+      full += ob.visible == std::array<bool, 4>{true, true, true, true};
     std::printf("dataset %s: %zu views, %zu tag observations (%d with all corners visible): %s\n", st.rig,
-                truth["views"].size(), truth["observations"].size(), full, fs::absolute(o.output).string().c_str());
+                truth.views.size(), truth.observations.size(), full, fs::absolute(o.output).string().c_str());
 
     std::fprintf(stderr, "lfsim demo: calibrating %s\n", st.rig);
     calib::CalibrateOptions co;

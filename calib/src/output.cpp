@@ -1,10 +1,12 @@
-// calibration.json writer and overlay images.
+// calibration.json (built as formats::Calibration from the pipeline's state,
+// written by lfsim_formats) and overlay images.
 #include "output.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
@@ -27,34 +29,35 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 // solve they still differed between a 1- and a 2-thread run under load
 // (tests/calib/pipeline_test.cpp, ThreadCountDoesNotChangeTheCalibration),
 // while every pose agreed to the bit. Ten digits is far beyond what an
-// uncertainty means and keeps calibration.json bit-identical.
+// uncertainty means and keeps calibration.json bit-identical. A value that
+// is not finite stays so: the writer turns it into null (the null rule).
 double stated(double x) {
-  if (!std::isfinite(x) || x == 0) return 0.0;
+  if (!std::isfinite(x)) return x;
+  if (x == 0) return 0.0;
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.10g", x);
   return std::strtod(buf, nullptr);
 }
 
 template <int N>
-Json matrix_json(const Eigen::Matrix<double, N, N>& m) {
-  Json rows = Json::array();
-  for (int i = 0; i < N; ++i) {
-    Json r = Json::array();
-    for (int k = 0; k < N; ++k) r.push_back(stated(m(i, k)));
-    rows.push_back(r);
-  }
-  return rows;
+Eigen::Matrix<double, N, N> stated(const Eigen::Matrix<double, N, N>& m) {
+  Eigen::Matrix<double, N, N> out;
+  for (int i = 0; i < N; ++i)
+    for (int k = 0; k < N; ++k) out(i, k) = stated(m(i, k));
+  return out;
+}
+
+// Standard deviation from a variance; not finite when the variance is not.
+double sigma_of(double variance) {
+  return std::isfinite(variance) ? stated(std::sqrt(std::max(0.0, variance))) : variance;
 }
 
 // Largest standard deviation of a symmetric block (worst direction, mrcal style).
 double worst_sigma(const Eigen::MatrixXd& block) {
-  if (!block.allFinite()) return 0;
+  if (!block.allFinite()) return std::numeric_limits<double>::quiet_NaN();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(block);
   return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
 }
-
-Json vec_json(const Vec2& v) { return Json::array({v.x(), v.y()}); }
-Json vec_json(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 // Pixel where the estimate puts corner k of a detection (nullopt: no projection).
 std::optional<Vec2> reprojection(const CalibrationState& st, std::size_t view, const TagDetection& d, int k) {
@@ -74,152 +77,171 @@ std::optional<Vec2> reprojection(const CalibrationState& st, std::size_t view, c
   return ba.camera.project(ba.T_world_cam[vs].inverse() * X);
 }
 
-}  // namespace
+bool solved(const CalibrationState& st) { return st.bundle->status != Status::kInsufficient; }
 
-void write_calibration_json(const CalibrationState& st, const fs::path& path, const StageTimes& times) {
-  const Dataset& ds = *st.dataset;
+formats::CameraEstimate camera_estimate(const CalibrationState& st) {
   const BundleResult& ba = *st.bundle;
-  const bool solved = ba.status != Status::kInsufficient;
-  Json j;
-  j["format"] = "lfsim-calibration";
-  j["version"] = 1;
-
-  Json cam = to_json(st.camera);
-  cam["estimated"] = st.intrinsics_estimated;
-  if (st.intrinsics_estimated) cam["status"] = status_name(solved ? st.intrinsics_status : Status::kInsufficient);
-  if (st.intrinsics_estimated && solved) {
-    cam["covariance"] = matrix_json<9>(ba.camera_covariance);
-    const char* names[9] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
-    Json sig;
-    for (int i = 0; i < 9; ++i) sig[names[i]] = stated(std::sqrt(std::max(0.0, ba.camera_covariance(i, i))));
-    cam["sigma"] = sig;
-    cam["covariance_order"] = Json::array({"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"});
+  formats::CameraEstimate c;
+  c.model = st.camera;
+  c.estimated = st.intrinsics_estimated;
+  if (st.intrinsics_estimated) c.status = solved(st) ? st.intrinsics_status : Status::kInsufficient;
+  if (st.intrinsics_estimated && solved(st)) {
+    c.covariance = stated(ba.camera_covariance);
+    std::array<double, 9> sigma;
+    for (int i = 0; i < 9; ++i) sigma[i] = sigma_of(ba.camera_covariance(i, i));
+    c.sigma = sigma;
   }
-  if (!st.intrinsics_note.empty()) cam["note"] = st.intrinsics_note;
-  j["camera"] = cam;
+  c.note = st.intrinsics_note;
+  return c;
+}
 
-  if (st.layout_estimated) {
-    j["gauge"] = {{"type", "tag"}, {"tag", st.gauge_tag_id},
-                  {"note", "marker map without poses: tag " + std::to_string(st.gauge_tag_id) +
-                               " defines the world frame (T_world_tag = identity); " + st.layout_note}};
+formats::Gauge gauge_of(const CalibrationState& st) {
+  if (!st.layout_estimated) return {"marker_map", -1, "world frame of the marker map in dataset.json"};
+  return {"tag", st.gauge_tag_id,
+          "marker map without poses: tag " + std::to_string(st.gauge_tag_id) +
+              " defines the world frame (T_world_tag = identity); " + st.layout_note};
+}
+
+formats::ViewEstimate view_estimate(const CalibrationState& st, std::size_t v) {
+  const BundleResult& ba = *st.bundle;
+  const int vs = st.view_slot[v];
+  formats::ViewEstimate e;
+  e.name = st.dataset->views[v].name;
+  e.status = st.poses[v].status;
+  e.note = st.poses[v].note;
+  if (!st.view_notes[v].empty()) e.note += (e.note.empty() ? "" : "; ") + st.view_notes[v];
+  if (vs >= 0 && solved(st)) {
+    e.status = ba.view_status[vs] == Status::kOk ? e.status : ba.view_status[vs];
+    const Mat6& c = ba.view_covariance[vs];
+    e.T_world_cam = ba.T_world_cam[vs];
+    e.covariance = stated(c);
+    e.sigma_rotation_deg = stated(worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg);
+    e.sigma_position_mm = stated(worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3);
+    e.rms_px = ba.view_rms_px[vs];
   } else {
-    j["gauge"] = {{"type", "marker_map"}, {"note", "world frame of the marker map in dataset.json"}};
+    if (e.status == Status::kOk) e.status = Status::kInsufficient;
+    if (e.note.empty()) e.note = "no pose: not enough observations";
   }
+  e.tags_used = st.poses[v].tags;
+  e.ippe_ambiguous = st.poses[v].ambiguous;
+  return e;
+}
 
-  Json views = Json::array();
-  for (std::size_t v = 0; v < ds.views.size(); ++v) {
-    const int vs = st.view_slot[v];
-    Json jv{{"name", ds.views[v].name}};
-    Status status = st.poses[v].status;
-    std::string note = st.poses[v].note;
-    if (!st.view_notes[v].empty()) note += (note.empty() ? "" : "; ") + st.view_notes[v];
-    if (vs >= 0 && solved) {
-      status = ba.view_status[vs] == Status::kOk ? status : ba.view_status[vs];
-      const Mat6& c = ba.view_covariance[vs];
-      jv["T_world_cam"] = to_json(Mat4(ba.T_world_cam[vs].matrix()));
-      jv["covariance"] = matrix_json<6>(c);
-      jv["covariance_convention"] = "delta = (omega rad, v m), world frame: R_true = Exp(omega) R_est, c_true = c_est + v";
-      jv["sigma_rotation_deg"] = stated(worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg);
-      jv["sigma_position_mm"] = stated(worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3);
-      jv["rms_px"] = ba.view_rms_px[vs];
-    } else {
-      if (status == Status::kOk) status = Status::kInsufficient;
-      jv["T_world_cam"] = nullptr;
-      jv["covariance"] = nullptr;
-      if (note.empty()) note = "no pose: not enough observations";
+formats::TagEstimate tag_estimate(const CalibrationState& st, std::size_t i) {
+  const BundleResult& ba = *st.bundle;
+  formats::TagEstimate t;
+  t.id = st.markers[i].id;
+  t.family = st.markers[i].family;
+  t.size = st.markers[i].size;
+  const int ts = st.tag_slot[i];
+  if (ts >= 0 && solved(st)) {
+    t.T_world_tag = ba.T_world_tag[ts];
+    t.covariance = stated(ba.tag_covariance[ts]);
+    t.status = Status::kOk;
+    t.gauge = st.markers[i].id == st.gauge_tag_id;
+  } else {
+    t.status = Status::kInsufficient;
+    t.note = "never detected";
+  }
+  return t;
+}
+
+formats::FacetEstimate facet_estimate(const CalibrationState& st, int f) {
+  const BundleResult& ba = *st.bundle;
+  formats::FacetEstimate e;
+  e.id = f;
+  const int slot = st.facet_slot[f];
+  if (slot >= 0 && solved(st)) {
+    e.plane = ba.facets[slot];
+    e.status = ba.facet_status[slot];
+    if (e.status != Status::kInsufficient) {
+      const Eigen::Matrix4d& c = ba.facet_covariance[slot];
+      e.covariance = stated(c);
+      const Eigen::Matrix3d cn = c.topLeftCorner<3, 3>();
+      e.sigma_normal_deg = stated(worst_sigma(cn) * kRadToDeg);
+      e.sigma_offset_mm = std::isfinite(c(3, 3)) ? stated(std::sqrt(std::max(0.0, c(3, 3))) * 1e3) : c(3, 3);
     }
-    jv["status"] = status_name(status);
-    jv["tags_used"] = st.poses[v].tags;
-    if (st.poses[v].ambiguous) jv["ippe_ambiguous"] = true;
-    if (!note.empty()) jv["note"] = note;
-    views.push_back(jv);
+  } else {
+    e.status = Status::kInsufficient;
   }
-  j["views"] = views;
+  e.note = st.facet_notes[f];
+  return e;
+}
 
-  if (st.layout_estimated) {
-    Json tags = Json::array();
-    for (std::size_t i = 0; i < st.markers.size(); ++i) {
-      Json jt{{"id", st.markers[i].id}, {"family", st.markers[i].family}, {"size", st.markers[i].size}};
-      const int ts = st.tag_slot[i];
-      if (ts >= 0 && solved) {
-        jt["T_world_tag"] = to_json(Mat4(ba.T_world_tag[ts].matrix()));
-        jt["covariance"] = matrix_json<6>(ba.tag_covariance[ts]);
-        jt["status"] = st.markers[i].id == st.gauge_tag_id ? "gauge" : "ok";
-      } else {
-        jt["T_world_tag"] = nullptr;
-        jt["status"] = status_name(Status::kInsufficient);
-        jt["note"] = "never detected";
-      }
-      tags.push_back(jt);
-    }
-    j["tags"] = tags;
-  }
-
-  Json facets = Json::array();
-  for (int f = 0; f < ds.facet_count; ++f) {
-    Json jf{{"id", f}};
-    const int fs_ = st.facet_slot[f];
-    if (fs_ >= 0 && solved) {
-      const Plane& p = ba.facets[fs_];
-      jf["n"] = vec_json(p.n);
-      jf["d"] = p.d;
-      jf["covariance"] = matrix_json<4>(ba.facet_covariance[fs_]);
-      jf["covariance_order"] = Json::array({"nx", "ny", "nz", "d"});
-      const Eigen::Matrix3d cn = ba.facet_covariance[fs_].topLeftCorner<3, 3>();
-      jf["sigma_normal_deg"] = stated(worst_sigma(cn) * kRadToDeg);
-      jf["sigma_offset_mm"] = stated(std::sqrt(std::max(0.0, ba.facet_covariance[fs_](3, 3))) * 1e3);
-      jf["status"] = status_name(ba.facet_status[fs_]);
-      if (ba.facet_status[fs_] == Status::kInsufficient) {
-        jf.erase("covariance");
-        jf.erase("sigma_normal_deg");
-        jf.erase("sigma_offset_mm");
-      }
-    } else {
-      jf["n"] = nullptr;
-      jf["d"] = nullptr;
-      jf["status"] = status_name(Status::kInsufficient);
-    }
-    if (!st.facet_notes[f].empty()) jf["note"] = st.facet_notes[f];
-    facets.push_back(jf);
-  }
-  if (ds.facet_count > 0) j["facets"] = facets;
-
-  Json dets = Json::array();
+std::vector<formats::Detection> detections_of(const CalibrationState& st) {
+  std::vector<formats::Detection> out;
   for (std::size_t v = 0; v < st.detections->size(); ++v)
     for (const TagDetection& d : (*st.detections)[v].tags) {
-      Json c = Json::array(), cl = Json::array(), rp = Json::array();
+      formats::Detection e;
+      e.view = st.dataset->views[v].name;
+      e.tag = d.id;
+      e.family = d.family;
+      e.mirrored = d.mirrored;
+      e.facet = d.facet >= 0 ? d.facet : -1;
       for (int k = 0; k < 4; ++k) {
-        c.push_back(vec_json(d.corners[k]));
-        cl.push_back(vec_json(d.corners_library[k]));
-        const auto q = reprojection(st, v, d, k);
-        rp.push_back(q ? vec_json(*q) : Json(nullptr));
+        e.corners_px[k] = d.corners[k];
+        e.library_corners_px[k] = d.corners_library[k];
+        e.reprojected_px[k] = reprojection(st, v, d, k);
       }
-      dets.push_back({{"view", ds.views[v].name}, {"tag", d.id}, {"family", d.family}, {"mirrored", d.mirrored},
-                      {"facet", d.facet >= 0 ? Json(d.facet) : Json(nullptr)}, {"corners_px", c},
-                      {"library_corners_px", cl}, {"reprojected_px", rp}, {"refined", d.refined},
-                      {"hamming", d.hamming}, {"decision_margin", d.decision_margin},
-                      {"used", !d.rejected && static_cast<bool>(reprojection(st, v, d, 0))},
-                      {"rejected_as_outlier", d.rejected}});
+      e.refined = d.refined;
+      e.hamming = d.hamming;
+      e.decision_margin = d.decision_margin;
+      e.used = !d.rejected && static_cast<bool>(reprojection(st, v, d, 0));
+      e.rejected_as_outlier = d.rejected;
+      out.push_back(e);
     }
-  j["detections"] = dets;
+  return out;
+}
 
-  j["solver"] = {{"status", status_name(ba.status)}, {"message", ba.message},      {"rms_px", ba.rms_px},
-                 {"sigma_px", ba.sigma_px},           {"iterations", ba.iterations}, {"residuals", ba.residuals},
-                 {"parameters", ba.parameters},       {"loss", st.bundle_options.loss},
-                 {"loss_scale_px", st.bundle_options.loss_scale_px},
-                 {"derivatives", st.bundle_options.analytic_derivatives ? "analytic" : "automatic"},
-                 {"noise_model", st.noise_model},
-                 {"estimated", {{"intrinsics", st.bundle_options.estimate_intrinsics},
-                                {"tags", st.bundle_options.estimate_tags},
-                                {"facets", st.bundle_options.estimate_facets}}}};
-  j["detector"] = {{"family", st.detector.family}, {"decimate", st.detector.decimate}, {"sigma", st.detector.sigma},
-                   {"max_hamming", st.detector.max_hamming}, {"mirrored", st.detector.mirrored},
-                   {"refine", st.detector.refine}};
-  j["times_s"] = {{"load", times.load},     {"detection", times.detection}, {"pnp", times.pnp},
-                  {"intrinsics", times.intrinsics}, {"bundle_adjustment", times.bundle}, {"facets", times.facets},
-                  {"write", times.write}};
-  fs::create_directories(path.parent_path().empty() ? fs::path(".") : path.parent_path());
-  write_json_file_atomic(path, j);
+formats::SolverReport solver_report(const CalibrationState& st) {
+  const BundleResult& ba = *st.bundle;
+  const BundleOptions& bo = st.bundle_options;
+  formats::SolverReport s;
+  s.status = ba.status;
+  s.message = ba.message;
+  s.rms_px = ba.rms_px;
+  s.sigma_px = ba.sigma_px;
+  s.iterations = ba.iterations;
+  s.residuals = ba.residuals;
+  s.parameters = ba.parameters;
+  s.loss = bo.loss;
+  s.loss_scale_px = bo.loss_scale_px;
+  s.derivatives = bo.analytic_derivatives ? "analytic" : "automatic";
+  for (const Json& c : st.noise_model) {
+    formats::NoiseClass n;
+    n.corners = c.at("corners").get<std::string>();
+    n.shortest_side_px_from = c.at("shortest_side_px_from").get<double>();
+    if (!c.at("shortest_side_px_to").is_null()) n.shortest_side_px_to = c["shortest_side_px_to"].get<double>();
+    n.detections = c.at("detections").get<int>();
+    if (!c.at("sigma_px").is_null()) n.sigma_px = c["sigma_px"].get<double>();
+    s.noise_model.push_back(n);
+  }
+  s.estimated_intrinsics = bo.estimate_intrinsics;
+  s.estimated_tags = bo.estimate_tags;
+  s.estimated_facets = bo.estimate_facets;
+  return s;
+}
+
+}  // namespace
+
+formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times) {
+  formats::Calibration cal;
+  cal.camera = camera_estimate(st);
+  cal.gauge = gauge_of(st);
+  for (std::size_t v = 0; v < st.dataset->views.size(); ++v) cal.views.push_back(view_estimate(st, v));
+  if (st.layout_estimated)
+    for (std::size_t i = 0; i < st.markers.size(); ++i) cal.tags.push_back(tag_estimate(st, i));
+  for (int f = 0; f < st.dataset->facet_count; ++f) cal.facets.push_back(facet_estimate(st, f));
+  cal.detections = detections_of(st);
+  cal.solver = solver_report(st);
+  const DetectorOptions& d = st.detector;
+  cal.detector = {d.family, d.decimate, d.sigma, d.max_hamming, d.mirrored, d.refine};
+  cal.times = {times.load, times.detection, times.pnp, times.intrinsics, times.bundle, times.facets, times.write};
+  return cal;
+}
+
+void write_calibration_json(const CalibrationState& st, const fs::path& path, const StageTimes& times) {
+  formats::write_calibration(path, calibration_of(st, times));
 }
 
 void write_overlays(const CalibrationState& st, const fs::path& folder, double gain) {

@@ -7,6 +7,7 @@
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/calibration.h"
 
 namespace lfsim::calib {
 
@@ -31,6 +32,9 @@ struct CalibrationState {
   BundleOptions bundle_options;
 };
 
+// calibration.json's contents: statuses, notes, covariances and sigmas to
+// 10 digits, the detections with their reprojections.
+formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times);
 void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
 // overlay/<view>.png: detected corners, reprojected estimates, residuals magnified by `gain`.
 void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain);

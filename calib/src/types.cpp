@@ -2,15 +2,6 @@
 
 namespace lfsim::calib {
 
-const char* status_name(Status s) {
-  switch (s) {
-    case Status::kOk: return "ok";
-    case Status::kIllConditioned: return "ill_conditioned";
-    case Status::kInsufficient: return "insufficient";
-  }
-  return "insufficient";
-}
-
 const MarkerInfo* find_marker(const std::vector<MarkerInfo>& markers, int id, const std::string& family) {
   for (const MarkerInfo& m : markers)
     if (m.id == id && m.family == family) return &m;

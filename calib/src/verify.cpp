@@ -19,6 +19,8 @@
 #include "lfsim/calib/dataset.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
+#include "lfsim/formats/calibration.h"
+#include "lfsim/formats/verification.h"
 
 namespace lfsim::calib {
 
@@ -58,17 +60,6 @@ double percentile(std::vector<double> v, double p) {
   return i + 1 < v.size() ? v[i] + (pos - i) * (v[i + 1] - v[i]) : v.back();
 }
 double max_of(const std::vector<double>& v) { return v.empty() ? kNaN : *std::max_element(v.begin(), v.end()); }
-Json num(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
-
-Eigen::MatrixXd matrix_from_json(const Json& j, int n, const std::string& what) {
-  if (!j.is_array() || static_cast<int>(j.size()) != n) throw InputError(what + ": expected a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
-  Eigen::MatrixXd m(n, n);
-  for (int i = 0; i < n; ++i) {
-    if (!j[i].is_array() || static_cast<int>(j[i].size()) != n) throw InputError(what + ": expected a square matrix");
-    for (int k = 0; k < n; ++k) m(i, k) = j[i][k].get<double>();
-  }
-  return m;
-}
 
 // Mahalanobis distance squared through the pseudo-inverse (pose covariances
 // may be rank-deficient when a block is held fixed).
@@ -87,28 +78,31 @@ double mahalanobis2(const Eigen::VectorXd& e, const Eigen::MatrixXd& c) {
 struct SigmaStats {
   std::vector<double> z;   // error / predicted sigma
   std::vector<double> d2;  // Mahalanobis distances squared (poses)
-  Json json() const {
-    auto frac = [&](double k) {
-      if (z.empty()) return Json(nullptr);
-      return Json(static_cast<double>(std::count_if(z.begin(), z.end(), [&](double x) { return std::abs(x) <= k; })) /
-                  z.size());
-    };
-    Json j{{"components", z.size()}, {"within_1_sigma", frac(1)}, {"within_2_sigma", frac(2)},
-           {"within_3_sigma", frac(3)}, {"expected", {0.6827, 0.9545, 0.9973}}};
-    if (!d2.empty()) {
-      auto fd = [&](double p) {
-        const double q = chi2_6_quantile(p);
-        return static_cast<double>(std::count_if(d2.begin(), d2.end(), [&](double x) { return x <= q; })) / d2.size();
-      };
-      double mean = 0;
-      for (double x : d2) mean += x;
-      j["mahalanobis"] = {{"poses", d2.size()}, {"mean_d2", mean / d2.size()}, {"expected_mean_d2", 6},
-                          {"within_chi2_6_68", fd(0.6827)}, {"within_chi2_6_95", fd(0.9545)},
-                          {"within_chi2_6_99.7", fd(0.9973)}};
-    }
-    return j;
-  }
+  formats::SigmaCheck check() const;
 };
+
+formats::SigmaCheck SigmaStats::check() const {
+  formats::SigmaCheck s;
+  s.components = z.size();
+  auto frac = [&](double k) -> std::optional<double> {
+    if (z.empty()) return std::nullopt;
+    return static_cast<double>(std::count_if(z.begin(), z.end(), [&](double x) { return std::abs(x) <= k; })) /
+           z.size();
+  };
+  s.within_1_sigma = frac(1);
+  s.within_2_sigma = frac(2);
+  s.within_3_sigma = frac(3);
+  if (!d2.empty()) {
+    auto fd = [&](double p) {
+      const double q = chi2_6_quantile(p);
+      return static_cast<double>(std::count_if(d2.begin(), d2.end(), [&](double x) { return x <= q; })) / d2.size();
+    };
+    double mean = 0;
+    for (double x : d2) mean += x;
+    s.mahalanobis = formats::MahalanobisCheck{d2.size(), mean / d2.size(), fd(0.6827), fd(0.9545), fd(0.9973)};
+  }
+  return s;
+}
 
 // Simple bar/histogram plots (OpenCV drawing), written atomically.
 void write_png_atomic(const fs::path& path, const cv::Mat& img) {
@@ -226,6 +220,391 @@ void Thresholds::load(const fs::path& file) {
 
 // ---------------------------------------------------------------------------
 
+// ---------------------------------------------------------------------------
+// Stage 1: accumulate the errors of every calibration against truth.
+
+namespace {
+
+struct TruthIndex {
+  const Truth* truth = nullptr;
+  std::map<std::string, int> view;  // name -> index into truth->views
+  std::map<int, const Truth::Tag*> tag;
+};
+
+TruthIndex index_truth(const Truth& truth) {
+  TruthIndex ix;
+  ix.truth = &truth;
+  for (std::size_t i = 0; i < truth.views.size(); ++i) ix.view[truth.views[i].name] = static_cast<int>(i);
+  for (const Truth::Tag& t : truth.tags) ix.tag[t.id] = &t;
+  return ix;
+}
+
+// Everything the checks and the report need, pooled over the calibrations
+// (per-view and per-facet rows and detections: the first calibration only).
+struct Accumulated {
+  std::vector<double> rot_deg, pos_mm, view_rms, facet_normal_deg, facet_offset_mm;
+  std::vector<double> rot_sigma_deg, pos_sigma_mm;
+  std::vector<double> corner_refined, corner_library;
+  SigmaStats pose_sigma, intrinsic_sigma, facet_sigma;
+  int eligible = 0, recalled = 0, false_det = 0, facet_wrong = 0, views_missing = 0, views_total = 0;
+  double focal_err = kNaN, cx_err = kNaN, cy_err = kNaN, reproj_rms = 0;
+  std::vector<formats::ViewError> views_out;
+  std::vector<formats::FacetError> facets_out;
+  std::map<std::string, int> status_counts;
+  bool intrinsics_estimated = false;
+};
+
+// The frames of one calibration against truth. With an estimated layout the
+// frame is the gauge tag's. The stated covariances live in that frame, so the
+// uncertainty check maps through the gauge tag's true pose (T_gauge). Errors
+// are reported after a rigid fit of every estimated tag corner onto the truth
+// (T_true_est): the gauge tag's own error would otherwise shift every pose alike.
+struct Frames {
+  Rigid3 T_true_est = Rigid3::Identity(), T_gauge = Rigid3::Identity();
+};
+
+Frames gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where) {
+  Frames fr;
+  if (cal.gauge.type != "tag") return fr;
+  const int g = cal.gauge.tag;
+  if (!ix.tag.count(g)) throw InputError(where + ": gauge tag " + std::to_string(g) + " is not in truth.json");
+  fr.T_gauge = ix.tag.at(g)->T_world_tag;
+  fr.T_true_est = fr.T_gauge;
+  std::vector<Vec3> src, dst;
+  for (const formats::TagEstimate& t : cal.tags) {
+    if (!t.T_world_tag || !ix.tag.count(t.id)) continue;
+    const Rigid3& est = *t.T_world_tag;
+    const Truth::Tag& tt = *ix.tag.at(t.id);
+    for (const Vec3& c : tag_corners(tt.size)) src.push_back(est * c), dst.push_back(tt.T_world_tag * c);
+  }
+  if (src.size() >= 8) {
+    Eigen::Matrix3Xd a(3, src.size()), b(3, dst.size());
+    for (std::size_t i = 0; i < src.size(); ++i) a.col(i) = src[i], b.col(i) = dst[i];
+    fr.T_true_est.matrix() = Eigen::umeyama(a, b, false);
+  }
+  return fr;
+}
+
+void accumulate_intrinsics(const formats::Calibration& cal, const Truth& truth, Accumulated* acc) {
+  const CameraModel& cam = cal.camera.model;
+  acc->intrinsics_estimated = cal.camera.estimated;
+  if (!acc->intrinsics_estimated) return;
+  const CameraModel& tc = truth.camera;
+  const double fe = std::max(std::abs(cam.fx - tc.fx) / tc.fx, std::abs(cam.fy - tc.fy) / tc.fy) * 100;
+  acc->focal_err = std::isfinite(acc->focal_err) ? std::max(acc->focal_err, fe) : fe;
+  acc->cx_err = std::abs(cam.cx - tc.cx);
+  acc->cy_err = std::abs(cam.cy - tc.cy);
+  if (cal.camera.covariance) {
+    const Eigen::MatrixXd c = *cal.camera.covariance;
+    const double e[9] = {tc.fx - cam.fx, tc.fy - cam.fy, tc.cx - cam.cx, tc.cy - cam.cy, tc.dist[0] - cam.dist[0],
+                         tc.dist[1] - cam.dist[1], tc.dist[2] - cam.dist[2], tc.dist[3] - cam.dist[3],
+                         tc.dist[4] - cam.dist[4]};
+    for (int i = 0; i < 9; ++i)
+      if (c(i, i) > 0) acc->intrinsic_sigma.z.push_back(e[i] / std::sqrt(c(i, i)));
+  }
+}
+
+// One view with a pose: its errors and, with a covariance, its normalised errors.
+void accumulate_pose(const formats::ViewEstimate& v, const Rigid3& tru, const Frames& fr, formats::ViewError* row,
+                     Accumulated* acc) {
+  Rigid3 est = *v.T_world_cam;
+  const Rigid3 est_gauge = fr.T_gauge * est;
+  est = fr.T_true_est * est;
+  const Vec3 omega = so3_log(tru.linear() * est.linear().transpose());
+  const Vec3 dv = tru.translation() - est.translation();
+  const Vec3 omega_g = so3_log(tru.linear() * est_gauge.linear().transpose());
+  const Vec3 dv_g = tru.translation() - est_gauge.translation();
+  acc->rot_deg.push_back(omega.norm() * kRadToDeg);
+  acc->pos_mm.push_back(dv.norm() * 1e3);
+  row->rotation_error_deg = omega.norm() * kRadToDeg;
+  row->translation_error_mm = dv.norm() * 1e3;
+  if (v.rms_px) acc->view_rms.push_back(*v.rms_px), row->rms_px = *v.rms_px;
+  if (!v.covariance) {
+    acc->rot_sigma_deg.push_back(kNaN);
+    acc->pos_sigma_mm.push_back(kNaN);
+    return;
+  }
+  const Mat3 Rg = fr.T_gauge.linear();
+  Eigen::MatrixXd c = *v.covariance;
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(6, 6);
+  G.topLeftCorner(3, 3) = Rg;
+  G.bottomRightCorner(3, 3) = Rg;
+  c = G * c * G.transpose();
+  Eigen::VectorXd e(6);
+  e << omega_g, dv_g;
+  for (int i = 0; i < 6; ++i)
+    if (c(i, i) > 0) acc->pose_sigma.z.push_back(e(i) / std::sqrt(c(i, i)));
+  if (c.diagonal().minCoeff() > 0) {
+    const double d2 = mahalanobis2(e, c);
+    acc->pose_sigma.d2.push_back(d2);
+    row->mahalanobis_d2 = d2;
+  }
+  acc->rot_sigma_deg.push_back(v.sigma_rotation_deg.value_or(kNaN));
+  acc->pos_sigma_mm.push_back(v.sigma_position_mm.value_or(kNaN));
+}
+
+void accumulate_poses(const formats::Calibration& cal, const TruthIndex& ix, const Frames& fr, bool first,
+                      const std::string& where, Accumulated* acc) {
+  for (const formats::ViewEstimate& v : cal.views) {
+    ++acc->views_total;
+    const std::string status = status_name(v.status);
+    acc->status_counts[status] += 1;
+    formats::ViewError row{v.name, status, {}, {}, {}, {}};
+    if (!ix.view.count(v.name)) throw InputError(where + ": view " + v.name + " is not in truth.json");
+    if (v.T_world_cam)
+      accumulate_pose(v, ix.truth->views[ix.view.at(v.name)].T_world_cam, fr, &row, acc);
+    else
+      ++acc->views_missing;
+    if (first) acc->views_out.push_back(row);
+  }
+}
+
+// Facets matched by id; an insufficient facet was not estimated (its nominal
+// plane may be listed): no error to report.
+void accumulate_facets(const formats::Calibration& cal, const Truth& truth, const Frames& fr, bool first,
+                       Accumulated* acc) {
+  const Mat3 Rg = fr.T_gauge.linear();
+  for (const formats::FacetEstimate& f : cal.facets) {
+    formats::FacetError row{f.id, status_name(f.status), {}, {}};
+    const formats::TruthFacet* tf = nullptr;
+    for (const formats::TruthFacet& x : truth.facets)
+      if (x.id == f.id) tf = &x;
+    if (tf && f.plane && f.status != Status::kInsufficient) {
+      // Plane in the true frame: n' = R n, d' = d + n' . t.
+      const Vec3 n = fr.T_true_est.linear() * f.plane->n;
+      const double d = f.plane->d + n.dot(fr.T_true_est.translation());
+      const double ang = std::acos(std::clamp(n.dot(tf->plane.n), -1.0, 1.0)) * kRadToDeg;
+      const double off = std::abs(d - tf->plane.d) * 1e3;
+      acc->facet_normal_deg.push_back(ang);
+      acc->facet_offset_mm.push_back(off);
+      row.normal_error_deg = ang;
+      row.offset_error_mm = off;
+      if (f.covariance) {
+        Eigen::MatrixXd c = *f.covariance;
+        Eigen::MatrixXd G = Eigen::MatrixXd::Identity(4, 4);
+        G.topLeftCorner(3, 3) = Rg;
+        c = G * c * G.transpose();
+        Eigen::Vector4d e;
+        e << tf->plane.n - n, tf->plane.d - d;
+        for (int i = 0; i < 4; ++i)
+          if (c(i, i) > 0) acc->facet_sigma.z.push_back(e(i) / std::sqrt(c(i, i)));
+      }
+    }
+    if (first) acc->facets_out.push_back(row);
+  }
+}
+
+// Detections against the truth observations: recall of the eligible ones
+// (all four corners visible, shortest side >= 20 px), false detections,
+// corner errors.
+void accumulate_detections(const formats::Calibration& cal, const Truth& truth, Accumulated* acc) {
+  std::vector<bool> obs_found(truth.observations.size(), false);
+  for (const formats::Detection& d : cal.detections) {
+    int best = -1;
+    double best_dist = 5.0;  // px, mean corner distance for a match
+    for (std::size_t i = 0; i < truth.observations.size(); ++i) {
+      const TruthObservation& o = truth.observations[i];
+      if (o.view != d.view || o.tag != d.tag || (o.facet >= 0) != d.mirrored) continue;
+      double s = 0;
+      int n = 0;
+      for (int k = 0; k < 4; ++k)
+        if (o.corners_px[k]) s += (d.corners_px[k] - *o.corners_px[k]).norm(), ++n;
+      if (n && s / n < best_dist) best_dist = s / n, best = static_cast<int>(i);
+    }
+    if (best < 0) {
+      ++acc->false_det;
+      continue;
+    }
+    obs_found[best] = true;
+    const TruthObservation& o = truth.observations[best];
+    if (d.mirrored && d.facet != o.facet) ++acc->facet_wrong;
+    for (int k = 0; k < 4; ++k)
+      if (o.corners_px[k] && o.visible[k]) {
+        acc->corner_refined.push_back((d.corners_px[k] - *o.corners_px[k]).norm());
+        acc->corner_library.push_back((d.library_corners_px[k] - *o.corners_px[k]).norm());
+      }
+  }
+  for (std::size_t i = 0; i < truth.observations.size(); ++i) {
+    const TruthObservation& o = truth.observations[i];
+    const bool all_visible = o.visible[0] && o.visible[1] && o.visible[2] && o.visible[3];
+    if (all_visible && o.shortest_side_px.value_or(0) >= 20) {
+      ++acc->eligible;
+      acc->recalled += obs_found[i];
+    }
+  }
+}
+
+Accumulated accumulate(const Truth& truth, const std::vector<fs::path>& cal_files) {
+  const TruthIndex ix = index_truth(truth);
+  Accumulated acc;
+  for (std::size_t ci = 0; ci < cal_files.size(); ++ci) {
+    const formats::Calibration cal = formats::read_calibration(cal_files[ci]);
+    const std::string where = cal_files[ci].string();
+    const bool first = ci == 0;
+    const Frames fr = gauge_frames(cal, ix, where);
+    accumulate_intrinsics(cal, truth, &acc);
+    acc.reproj_rms = std::max(acc.reproj_rms, cal.solver.rms_px);
+    accumulate_poses(cal, ix, fr, first, where, &acc);
+    accumulate_facets(cal, truth, fr, first, &acc);
+    if (first) accumulate_detections(cal, truth, &acc);
+  }
+  return acc;
+}
+
+// ---------------------------------------------------------------------------
+// Stage 2: check the thresholds.
+
+struct Checked {
+  std::vector<std::string> failures;  // "rotation_deg_median: 0.07 > 0.05"
+  double recall = kNaN;
+  bool passed() const { return failures.empty(); }
+};
+
+Checked check(const Accumulated& a, const Thresholds& th) {
+  Checked out;
+  auto limit = [&](const std::string& key, double value, double bound, bool is_min = false) {
+    if (!std::isfinite(bound) || !std::isfinite(value)) return;
+    if (is_min ? value < bound : value > bound) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s: %.6g %s %.6g", key.c_str(), value, is_min ? "<" : ">", bound);
+      out.failures.push_back(buf);
+    }
+  };
+  out.recall = a.eligible ? static_cast<double>(a.recalled) / a.eligible : kNaN;
+  limit("rotation_deg_median", median(a.rot_deg), th.rotation_deg_median);
+  limit("rotation_deg_max", max_of(a.rot_deg), th.rotation_deg_max);
+  limit("translation_mm_median", median(a.pos_mm), th.translation_mm_median);
+  limit("translation_mm_max", max_of(a.pos_mm), th.translation_mm_max);
+  if (a.intrinsics_estimated) limit("focal_percent_max", a.focal_err, th.focal_percent_max);
+  limit("facet_normal_deg_max", max_of(a.facet_normal_deg), th.facet_normal_deg_max);
+  limit("facet_offset_mm_max", max_of(a.facet_offset_mm), th.facet_offset_mm_max);
+  limit("reprojection_rms_px_max", a.reproj_rms, th.reprojection_rms_px_max);
+  limit("recall_min", out.recall, th.recall_min, true);
+  limit("false_detections_max", a.false_det, th.false_detections_max);
+  if (a.views_missing > 0) out.failures.push_back(std::to_string(a.views_missing) + " view(s) without a pose");
+  if (a.rot_deg.empty()) out.failures.push_back("no view has a pose");
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Stage 3: report (verification.json's contents, the terminal table, the
+// Markdown page and the plots).
+
+std::optional<double> finite(double x) { return std::isfinite(x) ? std::optional<double>(x) : std::nullopt; }
+
+formats::Verification verification_of(const Accumulated& a, const Checked& c, const Thresholds& th,
+                                      const std::vector<fs::path>& cal_files) {
+  formats::Verification v;
+  v.passed = c.passed();
+  v.failures = c.failures;
+  for (const fs::path& p : cal_files) v.calibrations.push_back(p.string());
+  {
+    const auto k = Thresholds::keys();
+    const double vals[] = {th.rotation_deg_median, th.rotation_deg_max,     th.translation_mm_median,
+                           th.translation_mm_max,  th.focal_percent_max,    th.facet_normal_deg_max,
+                           th.facet_offset_mm_max, th.reprojection_rms_px_max, th.recall_min,
+                           th.false_detections_max};
+    for (std::size_t i = 0; i < k.size(); ++i) v.thresholds[k[i]] = finite(vals[i]);
+  }
+  v.poses.views = a.views_total;
+  v.poses.without_pose = a.views_missing;
+  v.poses.status = a.status_counts;
+  v.poses.rotation_deg = {finite(median(a.rot_deg)), finite(percentile(a.rot_deg, 0.95)), finite(max_of(a.rot_deg))};
+  v.poses.translation_mm = {finite(median(a.pos_mm)), finite(percentile(a.pos_mm, 0.95)), finite(max_of(a.pos_mm))};
+  v.poses.per_view = a.views_out;
+  if (a.intrinsics_estimated) v.intrinsics = {finite(a.focal_err), finite(a.cx_err), finite(a.cy_err)};
+  if (!a.facets_out.empty())
+    v.facets = formats::FacetErrors{{finite(median(a.facet_normal_deg)), finite(max_of(a.facet_normal_deg))},
+                                    {finite(median(a.facet_offset_mm)), finite(max_of(a.facet_offset_mm))},
+                                    a.facet_wrong,
+                                    a.facets_out};
+  v.reprojection_rms_px = a.reproj_rms;
+  v.detection = {a.eligible, a.recalled, finite(c.recall), a.false_det,
+                 {finite(median(a.corner_refined)), finite(percentile(a.corner_refined, 0.95)),
+                  finite(median(a.corner_library)), finite(percentile(a.corner_library, 0.95)), a.corner_refined.size()}};
+  v.uncertainty = {a.pose_sigma.check(), a.intrinsic_sigma.check(), a.facet_sigma.check(),
+                   "normalised errors pooled over every view" +
+                       std::string(cal_files.size() > 1 ? " of every calibration" : "") +
+                       "; an honest Gaussian covariance gives 68.3 / 95.4 / 99.7 % and mean d2 = 6"};
+  return v;
+}
+
+std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& th, const fs::path& root,
+                     std::size_t calibrations) {
+  std::ostringstream t;
+  auto line = [&](const std::string& what, const std::string& value, const std::string& limit) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "  %-34s %-28s %s\n", what.c_str(), value.c_str(), limit.c_str());
+    t << buf;
+  };
+  t << "verification of " << root.string()
+    << (calibrations > 1 ? " (" + std::to_string(calibrations) + " calibrations pooled)" : "") << "\n";
+  line("views with a pose", std::to_string(a.views_total - a.views_missing) + " / " + std::to_string(a.views_total), "");
+  line("rotation error (deg) median / max", fmt("%.5f", median(a.rot_deg)) + " / " + fmt("%.5f", max_of(a.rot_deg)),
+       "<= " + fmt("%g", th.rotation_deg_median) + " / " + fmt("%g", th.rotation_deg_max));
+  line("translation error (mm) median / max", fmt("%.4f", median(a.pos_mm)) + " / " + fmt("%.4f", max_of(a.pos_mm)),
+       "<= " + fmt("%g", th.translation_mm_median) + " / " + fmt("%g", th.translation_mm_max));
+  if (a.intrinsics_estimated) line("focal length error (%)", fmt("%.5f", a.focal_err), "<= " + fmt("%g", th.focal_percent_max));
+  if (!a.facet_normal_deg.empty()) {
+    line("facet normal error (deg) max", fmt("%.5f", max_of(a.facet_normal_deg)), "<= " + fmt("%g", th.facet_normal_deg_max));
+    line("facet offset error (mm) max", fmt("%.4f", max_of(a.facet_offset_mm)), "<= " + fmt("%g", th.facet_offset_mm_max));
+    line("wrong facet assignments", std::to_string(a.facet_wrong), "");
+  }
+  line("reprojection RMS (px)", fmt("%.4f", a.reproj_rms), "<= " + fmt("%g", th.reprojection_rms_px_max));
+  line("detection recall", std::to_string(a.recalled) + " / " + std::to_string(a.eligible), ">= " + fmt("%g", th.recall_min));
+  line("false detections", std::to_string(a.false_det), "<= " + fmt("%g", th.false_detections_max));
+  line("corner error (px) median: refined / library",
+       fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", median(a.corner_library)), "");
+  const formats::SigmaCheck ps = a.pose_sigma.check();
+  if (!a.pose_sigma.z.empty())
+    line("pose errors within 1/2/3 sigma (%)",
+         fmt("%.1f", 100 * *ps.within_1_sigma) + " / " + fmt("%.1f", 100 * *ps.within_2_sigma) + " / " +
+             fmt("%.1f", 100 * *ps.within_3_sigma),
+         "honest: 68.3 / 95.4 / 99.7");
+  if (!a.pose_sigma.d2.empty())
+    line("pose Mahalanobis mean d2", fmt("%.3f", ps.mahalanobis->mean_d2), "honest: 6 (chi2, 6 dof)");
+  t << (c.passed() ? "PASSED\n" : "FAILED:\n");
+  for (const std::string& f : c.failures) t << "  " << f << "\n";
+  return t.str();
+}
+
+std::string markdown_of(const Accumulated& a, const Checked& c, const std::string& table, const fs::path& root) {
+  std::ostringstream md;
+  md << "# Verification: " << root.filename().string() << "\n\n**" << (c.passed() ? "PASSED" : "FAILED") << "**\n\n";
+  for (const std::string& f : c.failures) md << "- " << f << "\n";
+  md << "\n```\n" << table << "```\n\n"
+     << "![rotation error](verification/rotation_error.png)\n\n"
+     << "![translation error](verification/translation_error.png)\n\n"
+     << "![normalised errors](verification/normalised_errors.png)\n\n"
+     << "| view | status | rotation (deg) | translation (mm) | RMS (px) | d2 |\n|---|---|---|---|---|---|\n";
+  for (const formats::ViewError& r : a.views_out)
+    md << "| " << r.name << " | " << r.status << " | " << fmt("%.5f", r.rotation_error_deg.value_or(kNaN)) << " | "
+       << fmt("%.4f", r.translation_error_mm.value_or(kNaN)) << " | " << fmt("%.4f", r.rms_px.value_or(kNaN)) << " | "
+       << fmt("%.2f", r.mahalanobis_d2.value_or(kNaN)) << " |\n";
+  if (!a.facets_out.empty()) {
+    md << "\n| facet | status | normal (deg) | offset (mm) |\n|---|---|---|---|\n";
+    for (const formats::FacetError& r : a.facets_out)
+      md << "| " << r.id << " | " << r.status << " | " << fmt("%.5f", r.normal_error_deg.value_or(kNaN)) << " | "
+         << fmt("%.4f", r.offset_error_mm.value_or(kNaN)) << " |\n";
+  }
+  return md.str();
+}
+
+// verification.json, verification.md and the plots.
+void write_report(const fs::path& dir, const Accumulated& a, const Thresholds& th, const std::string& markdown,
+                  const formats::Verification& v) {
+  fs::create_directories(dir / "verification");
+  plot_bars(dir / "verification" / "rotation_error.png", "rotation error (deg)", a.rot_deg, a.rot_sigma_deg,
+            th.rotation_deg_max);
+  plot_bars(dir / "verification" / "translation_error.png", "translation error (mm)", a.pos_mm, a.pos_sigma_mm,
+            th.translation_mm_max);
+  plot_histogram(dir / "verification" / "normalised_errors.png", a.pose_sigma.z);
+  write_file_atomic(dir / "verification.md", markdown);
+  formats::write_verification(dir / "verification.json", v);
+}
+
+}  // namespace
+
 VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
   const Dataset ds = load_dataset(folder);
   const std::optional<Truth> truth = load_truth(folder);
@@ -233,347 +612,17 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
     throw InputError(folder.string() + ": no truth.json: a dataset without ground truth can be calibrated, not verified");
   std::vector<fs::path> cal_files = options.calibrations;
   if (cal_files.empty()) cal_files.push_back(ds.root / "calibration.json");
-  const Thresholds& th = options.thresholds;
 
-  std::map<std::string, int> truth_view;
-  for (std::size_t i = 0; i < truth->view_names.size(); ++i) truth_view[truth->view_names[i]] = static_cast<int>(i);
-  std::map<int, const Truth::Tag*> truth_tag;
-  for (const Truth::Tag& t : truth->tags) truth_tag[t.id] = &t;
-
-  std::vector<double> rot_deg, pos_mm, view_rms, facet_normal_deg, facet_offset_mm;
-  std::vector<double> rot_sigma_deg, pos_sigma_mm;
-  std::vector<double> corner_refined, corner_library;
-  SigmaStats pose_sigma, intrinsic_sigma, facet_sigma;
-  int eligible = 0, recalled = 0, false_det = 0, facet_wrong = 0, views_missing = 0, views_total = 0;
-  double focal_err = kNaN, cx_err = kNaN, cy_err = kNaN, reproj_rms = 0;
-  Json views_out = Json::array(), facets_out = Json::array(), status_counts = Json::object();
-  bool intrinsics_estimated = false;
-
-  for (std::size_t ci = 0; ci < cal_files.size(); ++ci) {
-    const fs::path& cf = cal_files[ci];
-    if (!fs::is_regular_file(cf)) throw InputError(cf.string() + ": no calibration (run lfsim calibrate first)");
-    const Json cal = read_json_file(cf);
-    if (!cal.is_object() || cal.value("format", "") != "lfsim-calibration")
-      throw InputError(cf.string() + ": format: expected \"lfsim-calibration\"");
-    const std::string where = cf.string();
-    const bool first = ci == 0;
-
-    // Gauge: with an estimated layout the frame is the gauge tag's. The
-    // stated covariances live in that frame, so the uncertainty check maps
-    // through the gauge tag's true pose (T_gauge). Errors are reported after
-    // a rigid fit of every estimated tag corner onto the truth (T_true_est):
-    // the gauge tag's own error would otherwise shift every pose alike.
-    Rigid3 T_true_est = Rigid3::Identity(), T_gauge = Rigid3::Identity();
-    const Json& gauge = cal.at("gauge");
-    if (gauge.value("type", "") == "tag") {
-      const int g = gauge.at("tag").get<int>();
-      if (!truth_tag.count(g)) throw InputError(where + ": gauge tag " + std::to_string(g) + " is not in truth.json");
-      T_gauge = truth_tag[g]->T_world_tag;
-      T_true_est = T_gauge;
-      std::vector<Vec3> src, dst;
-      for (const Json& t : cal.value("tags", Json::array())) {
-        if (t.at("T_world_tag").is_null() || !truth_tag.count(t.at("id").get<int>())) continue;
-        Rigid3 est;
-        if (!to_rigid(mat4_from_json(t["T_world_tag"], where + ": tags"), &est, 1e-6)) continue;
-        const Truth::Tag& tt = *truth_tag[t["id"].get<int>()];
-        for (const Vec3& c : tag_corners(tt.size)) src.push_back(est * c), dst.push_back(tt.T_world_tag * c);
-      }
-      if (src.size() >= 8) {
-        Eigen::Matrix3Xd a(3, src.size()), b(3, dst.size());
-        for (std::size_t i = 0; i < src.size(); ++i) a.col(i) = src[i], b.col(i) = dst[i];
-        T_true_est.matrix() = Eigen::umeyama(a, b, false);
-      }
-    }
-    const Mat3 Rg = T_gauge.linear();
-
-    // Intrinsics.
-    const CameraModel cam = camera_from_json(cal.at("camera"), where + ": camera");
-    intrinsics_estimated = cal["camera"].value("estimated", false);
-    if (intrinsics_estimated) {
-      const CameraModel& tc = truth->camera;
-      const double fe = std::max(std::abs(cam.fx - tc.fx) / tc.fx, std::abs(cam.fy - tc.fy) / tc.fy) * 100;
-      focal_err = std::isfinite(focal_err) ? std::max(focal_err, fe) : fe;
-      cx_err = std::abs(cam.cx - tc.cx);
-      cy_err = std::abs(cam.cy - tc.cy);
-      if (cal["camera"].contains("covariance")) {
-        const Eigen::MatrixXd c = matrix_from_json(cal["camera"]["covariance"], 9, where + ": camera.covariance");
-        const double e[9] = {tc.fx - cam.fx, tc.fy - cam.fy, tc.cx - cam.cx, tc.cy - cam.cy, tc.dist[0] - cam.dist[0],
-                             tc.dist[1] - cam.dist[1], tc.dist[2] - cam.dist[2], tc.dist[3] - cam.dist[3],
-                             tc.dist[4] - cam.dist[4]};
-        for (int i = 0; i < 9; ++i)
-          if (c(i, i) > 0) intrinsic_sigma.z.push_back(e[i] / std::sqrt(c(i, i)));
-      }
-    }
-    reproj_rms = std::max(reproj_rms, cal.at("solver").value("rms_px", 0.0));
-
-    // Poses.
-    for (const Json& v : cal.at("views")) {
-      const std::string name = v.at("name").get<std::string>();
-      ++views_total;
-      const std::string status = v.value("status", "insufficient");
-      status_counts[status] = status_counts.value(status, 0) + 1;
-      Json row{{"name", name}, {"status", status}};
-      if (!truth_view.count(name)) throw InputError(where + ": view " + name + " is not in truth.json");
-      if (v.at("T_world_cam").is_null()) {
-        ++views_missing;
-        if (first) views_out.push_back(row);
-        continue;
-      }
-      Rigid3 est;
-      if (!to_rigid(mat4_from_json(v["T_world_cam"], where + ": " + name), &est, 1e-6))
-        throw InputError(where + ": " + name + ": T_world_cam is not rigid");
-      const Rigid3& tru = truth->T_world_cam[truth_view[name]];
-      const Rigid3 est_gauge = T_gauge * est;
-      est = T_true_est * est;
-      const Vec3 omega = so3_log(tru.linear() * est.linear().transpose());
-      const Vec3 dv = tru.translation() - est.translation();
-      const Vec3 omega_g = so3_log(tru.linear() * est_gauge.linear().transpose());
-      const Vec3 dv_g = tru.translation() - est_gauge.translation();
-      rot_deg.push_back(omega.norm() * kRadToDeg);
-      pos_mm.push_back(dv.norm() * 1e3);
-      row["rotation_error_deg"] = omega.norm() * kRadToDeg;
-      row["translation_error_mm"] = dv.norm() * 1e3;
-      if (v.contains("rms_px")) view_rms.push_back(v["rms_px"].get<double>()), row["rms_px"] = v["rms_px"];
-      if (v.contains("covariance") && !v["covariance"].is_null()) {
-        Eigen::MatrixXd c = matrix_from_json(v["covariance"], 6, where + ": " + name + ".covariance");
-        Eigen::MatrixXd G = Eigen::MatrixXd::Zero(6, 6);
-        G.topLeftCorner(3, 3) = Rg;
-        G.bottomRightCorner(3, 3) = Rg;
-        c = G * c * G.transpose();
-        Eigen::VectorXd e(6);
-        e << omega_g, dv_g;
-        for (int i = 0; i < 6; ++i)
-          if (c(i, i) > 0) pose_sigma.z.push_back(e(i) / std::sqrt(c(i, i)));
-        if (c.diagonal().minCoeff() > 0) {
-          const double d2 = mahalanobis2(e, c);
-          pose_sigma.d2.push_back(d2);
-          row["mahalanobis_d2"] = d2;
-        }
-        rot_sigma_deg.push_back(v.value("sigma_rotation_deg", kNaN));
-        pos_sigma_mm.push_back(v.value("sigma_position_mm", kNaN));
-      } else {
-        rot_sigma_deg.push_back(kNaN);
-        pos_sigma_mm.push_back(kNaN);
-      }
-      if (first) views_out.push_back(row);
-    }
-
-    // Facets (matched by id).
-    if (cal.contains("facets"))
-      for (const Json& f : cal["facets"]) {
-        const int id = f.at("id").get<int>();
-        Json row{{"id", id}, {"status", f.value("status", "insufficient")}};
-        const FacetNominal* tf = nullptr;
-        for (const FacetNominal& x : truth->facets)
-          if (x.id == id) tf = &x;
-        // An insufficient facet was not estimated (its nominal plane may be listed): no error to report.
-        if (!tf || f.at("n").is_null() || f.value("status", "") == "insufficient") {
-          if (first) facets_out.push_back(row);
-          continue;
-        }
-        // Plane in the true frame: n' = R n, d' = d + n' . t.
-        const Vec3 n = T_true_est.linear() * Vec3(f["n"][0].get<double>(), f["n"][1].get<double>(), f["n"][2].get<double>());
-        const double d = f["d"].get<double>() + n.dot(T_true_est.translation());
-        const double ang = std::acos(std::clamp(n.dot(tf->plane.n), -1.0, 1.0)) * kRadToDeg;
-        const double off = std::abs(d - tf->plane.d) * 1e3;
-        facet_normal_deg.push_back(ang);
-        facet_offset_mm.push_back(off);
-        row["normal_error_deg"] = ang;
-        row["offset_error_mm"] = off;
-        if (f.contains("covariance")) {
-          Eigen::MatrixXd c = matrix_from_json(f["covariance"], 4, where + ": facet covariance");
-          Eigen::MatrixXd G = Eigen::MatrixXd::Identity(4, 4);
-          G.topLeftCorner(3, 3) = Rg;
-          c = G * c * G.transpose();
-          Eigen::Vector4d e;
-          e << tf->plane.n - n, tf->plane.d - d;
-          for (int i = 0; i < 4; ++i)
-            if (c(i, i) > 0) facet_sigma.z.push_back(e(i) / std::sqrt(c(i, i)));
-        }
-        if (first) facets_out.push_back(row);
-      }
-
-    // Detections against the truth observations (first calibration only).
-    if (first) {
-      std::vector<bool> obs_found(truth->observations.size(), false);
-      for (const Json& d : cal.at("detections")) {
-        const std::string view = d.at("view").get<std::string>();
-        const int id = d.at("tag").get<int>();
-        const bool mirrored = d.value("mirrored", false);
-        const int facet = d.at("facet").is_null() ? -1 : d["facet"].get<int>();
-        std::array<Vec2, 4> c, cl;
-        for (int k = 0; k < 4; ++k) {
-          c[k] = Vec2(d["corners_px"][k][0].get<double>(), d["corners_px"][k][1].get<double>());
-          cl[k] = Vec2(d["library_corners_px"][k][0].get<double>(), d["library_corners_px"][k][1].get<double>());
-        }
-        int best = -1;
-        double best_dist = 5.0;  // px, mean corner distance for a match
-        for (std::size_t i = 0; i < truth->observations.size(); ++i) {
-          const TruthObservation& o = truth->observations[i];
-          if (o.view != view || o.tag != id || (o.facet >= 0) != mirrored) continue;
-          double s = 0;
-          int n = 0;
-          for (int k = 0; k < 4; ++k)
-            if (o.corners_px[k]) s += (c[k] - *o.corners_px[k]).norm(), ++n;
-          if (n && s / n < best_dist) best_dist = s / n, best = static_cast<int>(i);
-        }
-        if (best < 0) {
-          ++false_det;
-          continue;
-        }
-        obs_found[best] = true;
-        const TruthObservation& o = truth->observations[best];
-        if (mirrored && facet != o.facet) ++facet_wrong;
-        for (int k = 0; k < 4; ++k)
-          if (o.corners_px[k] && o.visible[k]) {
-            corner_refined.push_back((c[k] - *o.corners_px[k]).norm());
-            corner_library.push_back((cl[k] - *o.corners_px[k]).norm());
-          }
-      }
-      for (std::size_t i = 0; i < truth->observations.size(); ++i) {
-        const TruthObservation& o = truth->observations[i];
-        const bool all_visible = o.visible[0] && o.visible[1] && o.visible[2] && o.visible[3];
-        if (all_visible && o.shortest_side_px >= 20) {
-          ++eligible;
-          recalled += obs_found[i];
-        }
-      }
-    }
-  }
-
-  // Checks.
+  const Accumulated acc = accumulate(*truth, cal_files);
+  const Checked checked = check(acc, options.thresholds);
   VerifyResult out;
-  auto check = [&](const std::string& key, double value, double limit, bool is_min = false) {
-    if (!std::isfinite(limit) || !std::isfinite(value)) return;
-    if (is_min ? value < limit : value > limit) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "%s: %.6g %s %.6g", key.c_str(), value, is_min ? "<" : ">", limit);
-      out.failures.push_back(buf);
-    }
-  };
-  const double recall = eligible ? static_cast<double>(recalled) / eligible : kNaN;
-  check("rotation_deg_median", median(rot_deg), th.rotation_deg_median);
-  check("rotation_deg_max", max_of(rot_deg), th.rotation_deg_max);
-  check("translation_mm_median", median(pos_mm), th.translation_mm_median);
-  check("translation_mm_max", max_of(pos_mm), th.translation_mm_max);
-  if (intrinsics_estimated) check("focal_percent_max", focal_err, th.focal_percent_max);
-  check("facet_normal_deg_max", max_of(facet_normal_deg), th.facet_normal_deg_max);
-  check("facet_offset_mm_max", max_of(facet_offset_mm), th.facet_offset_mm_max);
-  check("reprojection_rms_px_max", reproj_rms, th.reprojection_rms_px_max);
-  check("recall_min", recall, th.recall_min, true);
-  check("false_detections_max", false_det, th.false_detections_max);
-  if (views_missing > 0) out.failures.push_back(std::to_string(views_missing) + " view(s) without a pose");
-  if (rot_deg.empty()) out.failures.push_back("no view has a pose");
-  out.passed = out.failures.empty();
-
-  Json th_json;
-  {
-    const auto k = Thresholds::keys();
-    const double vals[] = {th.rotation_deg_median, th.rotation_deg_max,     th.translation_mm_median,
-                           th.translation_mm_max,  th.focal_percent_max,    th.facet_normal_deg_max,
-                           th.facet_offset_mm_max, th.reprojection_rms_px_max, th.recall_min,
-                           th.false_detections_max};
-    for (std::size_t i = 0; i < k.size(); ++i) th_json[k[i]] = num(vals[i]);
-  }
-  Json calibs = Json::array();
-  for (const fs::path& p : cal_files) calibs.push_back(p.string());
-  Json& v = out.verification;
-  v["format"] = "lfsim-verification";
-  v["version"] = 1;
-  v["passed"] = out.passed;
-  v["failures"] = out.failures;
-  v["calibrations"] = calibs;
-  v["thresholds"] = th_json;
-  v["poses"] = {{"views", views_total},
-                {"without_pose", views_missing},
-                {"status", status_counts},
-                {"rotation_deg", {{"median", num(median(rot_deg))}, {"p95", num(percentile(rot_deg, 0.95))}, {"max", num(max_of(rot_deg))}}},
-                {"translation_mm", {{"median", num(median(pos_mm))}, {"p95", num(percentile(pos_mm, 0.95))}, {"max", num(max_of(pos_mm))}}},
-                {"per_view", views_out}};
-  if (intrinsics_estimated)
-    v["intrinsics"] = {{"focal_error_percent", num(focal_err)}, {"cx_error_px", num(cx_err)}, {"cy_error_px", num(cy_err)}};
-  if (!facets_out.empty())
-    v["facets"] = {{"normal_error_deg", {{"median", num(median(facet_normal_deg))}, {"max", num(max_of(facet_normal_deg))}}},
-                   {"offset_error_mm", {{"median", num(median(facet_offset_mm))}, {"max", num(max_of(facet_offset_mm))}}},
-                   {"wrong_facet_assignments", facet_wrong},
-                   {"per_facet", facets_out}};
-  v["reprojection_rms_px"] = reproj_rms;
-  v["detection"] = {{"eligible", eligible}, {"recalled", recalled}, {"recall", num(recall)},
-                    {"false_detections", false_det},
-                    {"corner_error_px", {{"refined_median", num(median(corner_refined))},
-                                         {"refined_p95", num(percentile(corner_refined, 0.95))},
-                                         {"library_median", num(median(corner_library))},
-                                         {"library_p95", num(percentile(corner_library, 0.95))},
-                                         {"corners", corner_refined.size()}}}};
-  v["uncertainty"] = {{"poses", pose_sigma.json()}, {"intrinsics", intrinsic_sigma.json()},
-                      {"facets", facet_sigma.json()},
-                      {"note", "normalised errors pooled over every view" +
-                                   std::string(cal_files.size() > 1 ? " of every calibration" : "") +
-                                   "; an honest Gaussian covariance gives 68.3 / 95.4 / 99.7 % and mean d2 = 6"}};
-
-  // Terminal table.
-  std::ostringstream t;
-  auto line = [&](const std::string& what, const std::string& value, const std::string& limit) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "  %-34s %-28s %s\n", what.c_str(), value.c_str(), limit.c_str());
-    t << buf;
-  };
-  t << "verification of " << ds.root.string() << (cal_files.size() > 1 ? " (" + std::to_string(cal_files.size()) + " calibrations pooled)" : "") << "\n";
-  line("views with a pose", std::to_string(views_total - views_missing) + " / " + std::to_string(views_total), "");
-  line("rotation error (deg) median / max", fmt("%.5f", median(rot_deg)) + " / " + fmt("%.5f", max_of(rot_deg)),
-       "<= " + fmt("%g", th.rotation_deg_median) + " / " + fmt("%g", th.rotation_deg_max));
-  line("translation error (mm) median / max", fmt("%.4f", median(pos_mm)) + " / " + fmt("%.4f", max_of(pos_mm)),
-       "<= " + fmt("%g", th.translation_mm_median) + " / " + fmt("%g", th.translation_mm_max));
-  if (intrinsics_estimated) line("focal length error (%)", fmt("%.5f", focal_err), "<= " + fmt("%g", th.focal_percent_max));
-  if (!facet_normal_deg.empty()) {
-    line("facet normal error (deg) max", fmt("%.5f", max_of(facet_normal_deg)), "<= " + fmt("%g", th.facet_normal_deg_max));
-    line("facet offset error (mm) max", fmt("%.4f", max_of(facet_offset_mm)), "<= " + fmt("%g", th.facet_offset_mm_max));
-    line("wrong facet assignments", std::to_string(facet_wrong), "");
-  }
-  line("reprojection RMS (px)", fmt("%.4f", reproj_rms), "<= " + fmt("%g", th.reprojection_rms_px_max));
-  line("detection recall", std::to_string(recalled) + " / " + std::to_string(eligible), ">= " + fmt("%g", th.recall_min));
-  line("false detections", std::to_string(false_det), "<= " + fmt("%g", th.false_detections_max));
-  line("corner error (px) median: refined / library", fmt("%.4f", median(corner_refined)) + " / " + fmt("%.4f", median(corner_library)), "");
-  const Json ps = pose_sigma.json();
-  if (!pose_sigma.z.empty())
-    line("pose errors within 1/2/3 sigma (%)",
-         fmt("%.1f", 100 * ps["within_1_sigma"].get<double>()) + " / " + fmt("%.1f", 100 * ps["within_2_sigma"].get<double>()) +
-             " / " + fmt("%.1f", 100 * ps["within_3_sigma"].get<double>()),
-         "honest: 68.3 / 95.4 / 99.7");
-  if (!pose_sigma.d2.empty())
-    line("pose Mahalanobis mean d2", fmt("%.3f", ps["mahalanobis"]["mean_d2"].get<double>()), "honest: 6 (chi2, 6 dof)");
-  t << (out.passed ? "PASSED\n" : "FAILED:\n");
-  for (const std::string& f : out.failures) t << "  " << f << "\n";
-  out.table = t.str();
-
-  // Files: verification.json, verification.md and the plots.
-  const fs::path dir = options.output_dir.empty() ? ds.root : options.output_dir;
-  fs::create_directories(dir / "verification");
-  plot_bars(dir / "verification" / "rotation_error.png", "rotation error (deg)", rot_deg,
-            [&] { std::vector<double> s; for (double x : rot_sigma_deg) s.push_back(x); return s; }(), th.rotation_deg_max);
-  plot_bars(dir / "verification" / "translation_error.png", "translation error (mm)", pos_mm, pos_sigma_mm,
-            th.translation_mm_max);
-  plot_histogram(dir / "verification" / "normalised_errors.png", pose_sigma.z);
-  std::ostringstream md;
-  md << "# Verification: " << ds.root.filename().string() << "\n\n**" << (out.passed ? "PASSED" : "FAILED") << "**\n\n";
-  for (const std::string& f : out.failures) md << "- " << f << "\n";
-  md << "\n```\n" << out.table << "```\n\n"
-     << "![rotation error](verification/rotation_error.png)\n\n"
-     << "![translation error](verification/translation_error.png)\n\n"
-     << "![normalised errors](verification/normalised_errors.png)\n\n"
-     << "| view | status | rotation (deg) | translation (mm) | RMS (px) | d2 |\n|---|---|---|---|---|---|\n";
-  for (const Json& r : views_out)
-    md << "| " << r["name"].get<std::string>() << " | " << r["status"].get<std::string>() << " | "
-       << fmt("%.5f", r.value("rotation_error_deg", kNaN)) << " | " << fmt("%.4f", r.value("translation_error_mm", kNaN))
-       << " | " << fmt("%.4f", r.value("rms_px", kNaN)) << " | " << fmt("%.2f", r.value("mahalanobis_d2", kNaN)) << " |\n";
-  if (!facets_out.empty()) {
-    md << "\n| facet | status | normal (deg) | offset (mm) |\n|---|---|---|---|\n";
-    for (const Json& r : facets_out)
-      md << "| " << r["id"].get<int>() << " | " << r["status"].get<std::string>() << " | "
-         << fmt("%.5f", r.value("normal_error_deg", kNaN)) << " | " << fmt("%.4f", r.value("offset_error_mm", kNaN)) << " |\n";
-  }
-  write_file_atomic(dir / "verification.md", md.str());
-  write_json_file_atomic(dir / "verification.json", v);
+  out.failures = checked.failures;
+  out.passed = checked.passed();
+  const formats::Verification v = verification_of(acc, checked, options.thresholds, cal_files);
+  out.verification = formats::to_json(v);
+  out.table = table_of(acc, checked, options.thresholds, ds.root, cal_files.size());
+  write_report(options.output_dir.empty() ? ds.root : options.output_dir, acc, options.thresholds,
+               markdown_of(acc, checked, out.table, ds.root), v);
   return out;
 }
 

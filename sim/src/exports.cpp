@@ -43,6 +43,14 @@ namespace fs = std::filesystem;
 namespace lfsim::sim {
 namespace {
 
+using formats::Dataset;
+using formats::Truth;
+using formats::TruthFacet;
+using formats::TruthGrid;
+using formats::TruthTag;
+using formats::TruthView;
+using formats::ViewInfo;
+
 constexpr double kHciTol = 1e-9;           // pixels, metres, rotation-matrix entries
 constexpr double kHciSensorSizeMm = 35.0;  // nominal: only focal_length_mm / sensor_size_mm matters
 
@@ -75,48 +83,33 @@ struct ExportView {
   std::string name;
   std::string image;  // as in dataset.json, relative to the dataset folder
   Rigid3 T_world_cam;
-  const Json* truth_view = nullptr;
+  const TruthView* truth_view = nullptr;
 };
 
-std::string string_at(const Json& j, const std::string& key, const std::string& what) {
-  if (!j.is_object() || !j.contains(key) || !j[key].is_string())
-    throw InputError(what + ": key '" + key + "' must be a string");
-  return j[key].get<std::string>();
-}
-
 // Dataset views in dataset order, each with its truth pose (matched by name).
-std::vector<ExportView> export_views(const Json& dataset, const Json& truth) {
-  if (!dataset.contains("views") || !dataset["views"].is_array() || dataset["views"].empty())
-    throw InputError("dataset.json: 'views' must be a non-empty array");
-  if (!truth.contains("views") || !truth["views"].is_array())
-    throw InputError("truth.json: 'views' must be an array");
-  std::map<std::string, const Json*> by_name;
-  for (const Json& tv : truth["views"]) by_name[string_at(tv, "name", "truth.json: views[]")] = &tv;
+std::vector<ExportView> export_views(const Dataset& dataset, const Truth& truth) {
+  if (dataset.views.empty()) throw InputError("dataset.json: 'views' must be a non-empty array");
+  std::map<std::string, const TruthView*> by_name;
+  for (const TruthView& tv : truth.views) by_name[tv.name] = &tv;
   std::vector<ExportView> out;
   std::set<std::string> seen;
-  for (const Json& dv : dataset["views"]) {
+  for (const ViewInfo& dv : dataset.views) {
     ExportView v;
-    v.name = string_at(dv, "name", "dataset.json: views[]");
-    const std::string what = "dataset.json: view '" + v.name + "'";
-    if (!seen.insert(v.name).second) throw InputError(what + ": the name appears twice");
-    v.image = string_at(dv, "image", what);
+    v.name = dv.name;
+    if (!seen.insert(v.name).second) throw InputError("dataset.json: view '" + v.name + "': the name appears twice");
+    v.image = dv.file;
     const auto it = by_name.find(v.name);
     if (it == by_name.end()) throw InputError("truth.json: no view named '" + v.name + "'");
     v.truth_view = it->second;
-    const std::string twhat = "truth.json: view '" + v.name + "': T_world_cam";
-    if (!v.truth_view->contains("T_world_cam")) throw InputError(twhat + " is missing");
-    const Mat4 m = mat4_from_json((*v.truth_view)["T_world_cam"], twhat);
-    if (!to_rigid(m, &v.T_world_cam)) throw InputError(twhat + " is not a rigid motion");
+    v.T_world_cam = v.truth_view->T_world_cam;
     out.push_back(std::move(v));
   }
   return out;
 }
 
 // dataset.json's camera when it has one, else the truth camera.
-CameraModel export_camera(const Json& dataset, const Json& truth) {
-  if (dataset.contains("camera")) return camera_from_json(dataset["camera"], "dataset.json: camera");
-  if (truth.contains("camera")) return camera_from_json(truth["camera"], "truth.json: camera");
-  throw InputError("neither dataset.json nor truth.json holds a camera");
+CameraModel export_camera(const Dataset& dataset, const Truth& truth) {
+  return dataset.camera ? *dataset.camera : truth.camera;
 }
 
 fs::path make_dir(const fs::path& dir) {
@@ -137,10 +130,8 @@ struct HciPlan {
   std::vector<ExportView> views;
 };
 
-std::string dataset_label(const Json& truth) {
-  if (truth.contains("simulation") && truth["simulation"].is_object() &&
-      truth["simulation"].contains("rig") && truth["simulation"]["rig"].is_string())
-    return "dataset of rig '" + truth["simulation"]["rig"].get<std::string>() + "'";
+std::string dataset_label(const Truth& truth) {
+  if (truth.simulation) return "dataset of rig '" + truth.simulation->rig + "'";
   return "the dataset";
 }
 
@@ -150,37 +141,32 @@ void join(std::string* out, const std::string& reason) {
 }
 
 // Either a plan or the reasons why there is none (all that apply, "; "-separated).
-std::optional<HciPlan> hci_plan(const Json& dataset, const Json& truth, std::string* reasons) {
+std::optional<HciPlan> hci_plan(const Dataset& dataset, const Truth& truth, std::string* reasons) {
   reasons->clear();
   HciPlan plan;
-  const Json* grid = nullptr;
+  const TruthGrid* grid = nullptr;
   {
-    const Json* cap = truth.contains("capture") && truth["capture"].is_object() ? &truth["capture"] : nullptr;
-    const std::string path =
-        cap && cap->contains("path") && (*cap)["path"].is_string() ? (*cap)["path"].get<std::string>() : "";
+    const std::string path = truth.capture ? truth.capture->path : "";
     if (path != "grid")
       join(reasons, "its capture path is " + (path.empty() ? std::string("not stated") : "'" + path + "'") +
                         ", HCI needs a planar camera grid (path 'grid')");
-    else if (!cap->contains("grid") || !(*cap)["grid"].is_object())
+    else if (!truth.capture->grid)
       join(reasons, "truth.json has no capture.grid, HCI needs the grid's rows, columns and spacing");
     else
-      grid = &(*cap)["grid"];
+      grid = &*truth.capture->grid;
   }
   double dx = 0, dy = 0;
   if (grid) {
-    const Json& g = *grid;
-    const bool ok = g.contains("rows") && g["rows"].is_number_integer() && g["rows"].get<int>() >= 1 &&
-                    g.contains("columns") && g["columns"].is_number_integer() &&
-                    g["columns"].get<int>() >= 1 && g.contains("spacing") && g["spacing"].is_array() &&
-                    g["spacing"].size() == 2 && g["spacing"][0].is_number() && g["spacing"][1].is_number();
-    if (!ok) {
-      join(reasons, "capture.grid lacks rows, columns or spacing [dx, dy], HCI needs all three");
+    const TruthGrid& g = *grid;
+    if (g.rows < 1 || g.columns < 1) {
+      join(reasons, "capture.grid has " + std::to_string(g.rows) + " rows and " + std::to_string(g.columns) +
+                        " columns, HCI needs at least one of each");
       grid = nullptr;
     } else {
-      plan.rows = g["rows"].get<int>();
-      plan.columns = g["columns"].get<int>();
-      dx = g["spacing"][0].get<double>();
-      dy = g["spacing"][1].get<double>();
+      plan.rows = g.rows;
+      plan.columns = g.columns;
+      dx = g.spacing_x;
+      dy = g.spacing_y;
       if (!(dx > 0) || !(dy > 0)) {
         join(reasons, "grid spacing [" + num(dx) + ", " + num(dy) +
                           "] m is not positive, HCI needs a positive baseline");
@@ -219,13 +205,8 @@ std::optional<HciPlan> hci_plan(const Json& dataset, const Json& truth, std::str
   }
 
   {
-    const Json* im =
-        dataset.contains("images") && dataset["images"].is_object() ? &dataset["images"] : nullptr;
-    const std::string enc = im && im->contains("encoding") && (*im)["encoding"].is_string()
-                                ? (*im)["encoding"].get<std::string>()
-                                : "";
-    const int bits =
-        im && im->contains("bits") && (*im)["bits"].is_number_integer() ? (*im)["bits"].get<int>() : 0;
+    const std::string& enc = dataset.images.encoding;
+    const int bits = dataset.images.bits;
     if (enc != "srgb" || bits != 8)
       join(reasons, "images are " + (enc.empty() ? std::string("of unstated encoding") : "'" + enc + "'") +
                         " " + (bits ? std::to_string(bits) + "-bit" : std::string("of unstated depth")) +
@@ -256,14 +237,13 @@ std::optional<HciPlan> hci_plan(const Json& dataset, const Json& truth, std::str
                         std::to_string(plan.columns) + " grid, HCI needs one view per grid cell");
     for (const ExportView& v : plan.views) {
       if (!cells_ok) break;
-      const Json& tv = *v.truth_view;
-      if (!tv.contains("grid") || !tv["grid"].is_array() || tv["grid"].size() != 2 ||
-          !tv["grid"][0].is_number_integer() || !tv["grid"][1].is_number_integer()) {
+      const TruthView& tv = *v.truth_view;
+      if (!tv.grid) {
         join(reasons, "truth view '" + v.name + "' has no grid [row, column], HCI needs each view's cell");
         cells_ok = false;
         break;
       }
-      const int r = tv["grid"][0].get<int>(), c = tv["grid"][1].get<int>();
+      const int r = (*tv.grid)[0], c = (*tv.grid)[1];
       if (r < 0 || r >= plan.rows || c < 0 || c >= plan.columns || cells[r * plan.columns + c]) {
         join(reasons, "truth view '" + v.name + "' has grid cell [" + std::to_string(r) + ", " +
                           std::to_string(c) + "] outside the grid or taken twice, HCI needs each cell once");
@@ -330,14 +310,13 @@ Vec3 euler_xyz(const Mat3& R) {
   return {std::atan2(-R(1, 2), R(1, 1)), ry, 0.0};  // gimbal lock: rz folded into rx
 }
 
-void append_world_points(const Json& truth, const char* key, std::vector<Vec3>* out) {
-  if (!truth.contains(key) || !truth[key].is_array()) return;
-  for (const Json& item : truth[key]) {
-    if (!item.is_object() || !item.contains("corners_world") || !item["corners_world"].is_array()) continue;
-    for (const Json& p : item["corners_world"])
-      if (p.is_array() && p.size() == 3 && p[0].is_number() && p[1].is_number() && p[2].is_number())
-        out->emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-  }
+// The known world points of the truth: tag corners, then facet corners.
+std::vector<Vec3> world_points(const Truth& truth) {
+  std::vector<Vec3> out;
+  for (const TruthTag& t : truth.tags)
+    if (t.corners_world) out.insert(out.end(), t.corners_world->begin(), t.corners_world->end());
+  for (const TruthFacet& f : truth.facets) out.insert(out.end(), f.corners_world.begin(), f.corners_world.end());
+  return out;
 }
 
 std::string dataset_name(const fs::path& dataset_dir) {
@@ -346,7 +325,7 @@ std::string dataset_name(const fs::path& dataset_dir) {
   return p.filename().string();
 }
 
-std::string hci_parameters(const HciPlan& plan, const Json& truth, const std::string& scene) {
+std::string hci_parameters(const HciPlan& plan, const Truth& truth, const std::string& scene) {
   const CameraModel& c = plan.camera;
   const int max_res = std::max(c.width, c.height);
   // HCI: f_px = focal_length_mm / sensor_size_mm * max(W, H).
@@ -358,9 +337,7 @@ std::string hci_parameters(const HciPlan& plan, const Json& truth, const std::st
   // truth.json; the tag and facet corners in front of the centre view are
   // the known points, rounded outwards to 0.1 px with a 0.1 px margin as the
   // add-on does. Without any known point: [-0.1, 0.1].
-  std::vector<Vec3> points;
-  append_world_points(truth, "tags", &points);
-  append_world_points(truth, "facets", &points);
+  const std::vector<Vec3> points = world_points(truth);
   double dmin = INFINITY, dmax = -INFINITY;
   const Rigid3 T_centre_world = plan.T_world_centre.inverse();
   for (const Vec3& X : points) {
@@ -459,7 +436,7 @@ std::string hci_cam_name(std::size_t index) {
 
 // ---- COLMAP ----------------------------------------------------------------
 
-void export_colmap(const fs::path& dataset_dir, const Json& dataset, const Json& truth) {
+void export_colmap(const fs::path& dataset_dir, const Dataset& dataset, const Truth& truth) {
   const CameraModel c = export_camera(dataset, truth);
   const std::vector<ExportView> views = export_views(dataset, truth);
   const fs::path dir = make_dir(dataset_dir / "export" / "colmap");
@@ -510,16 +487,15 @@ void export_colmap(const fs::path& dataset_dir, const Json& dataset, const Json&
 
 // ---- TUM -------------------------------------------------------------------
 
-void export_tum(const fs::path& dataset_dir, const Json& dataset, const Json& truth) {
+void export_tum(const fs::path& dataset_dir, const Dataset& dataset, const Truth& truth) {
   const std::vector<ExportView> views = export_views(dataset, truth);
   std::string s = "# timestamp tx ty tz qx qy qz qw\n";
   for (const ExportView& v : views) {
-    const Json& tv = *v.truth_view;
-    if (!tv.contains("time_s") || !tv["time_s"].is_number())
-      throw InputError("truth.json: view '" + v.name + "': key 'time_s' must be a number");
+    const TruthView& tv = *v.truth_view;
+    if (!tv.time_s) throw InputError("truth.json: view '" + v.name + "': key 'time_s' must be a number");
     const Vec3 c = v.T_world_cam.translation();
     const Eigen::Quaterniond q = canonical_quaternion(v.T_world_cam.linear());
-    s += num(tv["time_s"].get<double>()) + " " + num(c.x()) + " " + num(c.y()) + " " + num(c.z()) + " " +
+    s += num(*tv.time_s) + " " + num(c.x()) + " " + num(c.y()) + " " + num(c.z()) + " " +
          num(q.x()) + " " + num(q.y()) + " " + num(q.z()) + " " + num(q.w()) + "\n";
   }
   const fs::path dir = make_dir(dataset_dir / "export");
@@ -528,13 +504,13 @@ void export_tum(const fs::path& dataset_dir, const Json& dataset, const Json& tr
 
 // ---- HCI -------------------------------------------------------------------
 
-std::string hci_refusal(const Json& dataset, const Json& truth) {
+std::string hci_refusal(const Dataset& dataset, const Truth& truth) {
   std::string reasons;
   hci_plan(dataset, truth, &reasons);
   return reasons;
 }
 
-void export_hci(const fs::path& dataset_dir, const Json& dataset, const Json& truth) {
+void export_hci(const fs::path& dataset_dir, const Dataset& dataset, const Truth& truth) {
   std::string reasons;
   const std::optional<HciPlan> plan = hci_plan(dataset, truth, &reasons);
   if (!plan) throw InputError(SourceLocation{dataset_dir.string()}, reasons);

@@ -17,6 +17,8 @@
 
 #include "hash.h"
 #include "lfsim/core/fault.h"
+#include "lfsim/formats/dataset.h"
+#include "lfsim/formats/truth.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/renderer.h"
@@ -184,7 +186,8 @@ struct Setup {
   std::string integrator_reason;
   std::vector<int> facet_shape;
   std::map<int, int> shape_to_facet;
-  Json dataset, truth;
+  formats::Dataset dataset;
+  formats::Truth truth;
   std::string dataset_text, truth_text;
   std::vector<std::string> exports;
 };
@@ -199,46 +202,40 @@ void set_view_sensor(Setup& s, const Rigid3& T_world_cam, std::uint64_t seed, in
   s.scene->set_sensor(sensor);
 }
 
-Json dataset_json(const Rig& rig, const Setup& s) {
-  Json d;
-  d["format"] = "lfsim-dataset";
-  d["version"] = 1;
-  if (rig.dataset.intrinsics) d["camera"] = to_json(s.camera);
-  Json images{{"encoding", rig.images.encoding}, {"bits", rig.images.bits}, {"sensor_model", rig.sensor.enabled}};
+formats::Dataset dataset_of(const Rig& rig, const Setup& s) {
+  formats::Dataset d;
+  if (rig.dataset.intrinsics) d.camera = s.camera;
+  d.images.encoding = rig.images.encoding;
+  d.images.bits = rig.images.bits;
+  d.images.sensor_model = rig.sensor.enabled;
   if (rig.sensor.enabled) {
-    images["adc_bits"] = rig.sensor.adc_bits;
-    images["black_level_dn"] = rig.sensor.black_level_dn;
-    images["gain_e_per_dn"] = rig.sensor.gain();
+    d.images.adc_bits = rig.sensor.adc_bits;
+    d.images.black_level_dn = rig.sensor.black_level_dn;
+    d.images.gain_e_per_dn = rig.sensor.gain();
   }
-  d["images"] = images;
   // Markers: the most common family is the default.
   std::map<std::string, int> families;
-  for (const auto& t : s.truth["tags"]) ++families[t["family"].get<std::string>()];
-  std::string family = "tag36h11";
+  for (const formats::TruthTag& t : s.truth.tags) ++families[t.family];
   int best = 0;
   for (const auto& [f, n] : families)
-    if (n > best) best = n, family = f;
-  Json tags = Json::array();
-  for (const auto& t : s.truth["tags"]) {
-    Json jt{{"id", t["id"]}, {"size", t["size"]}, {"family", t["family"]}};
-    if (rig.dataset.marker_map) jt["T_world_tag"] = t["T_world_tag"];
-    tags.push_back(jt);
+    if (n > best) best = n, d.default_family = f;
+  for (const formats::TruthTag& t : s.truth.tags) {
+    formats::MarkerInfo m{t.id, t.family, t.size, std::nullopt};
+    if (rig.dataset.marker_map) m.T_world_tag = t.T_world_tag;
+    d.markers.push_back(m);
   }
-  d["markers"] = {{"family", family}, {"tags", tags}};
   if (rig.mirrors) {
-    Json m{{"facets", rig.mirrors->facets.size()}};
-    if (rig.dataset.facet_layout) {
-      Json layout = Json::array();
-      for (const auto& f : s.truth["facets"])
-        layout.push_back({{"id", f["id"]}, {"n", f["n"]}, {"d", f["d"]}, {"corners_world", f["corners_world"]}});
-      m["layout"] = layout;
-    }
-    d["mirrors"] = m;
+    d.facet_count = static_cast<int>(rig.mirrors->facets.size());
+    if (rig.dataset.facet_layout)
+      for (const formats::TruthFacet& f : s.truth.facets) d.facet_layout.push_back(f);
   }
-  Json views = Json::array();
-  for (const View& v : rig.views)
-    views.push_back({{"name", v.name}, {"image", "images/" + v.name + ".png"}, {"exposure_s", rig.exposure_s}});
-  d["views"] = views;
+  for (const View& v : rig.views) {
+    formats::ViewInfo vi;
+    vi.name = v.name;
+    vi.file = "images/" + v.name + ".png";
+    vi.exposure_s = rig.exposure_s;
+    d.views.push_back(vi);
+  }
   return d;
 }
 
@@ -311,9 +308,9 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   TruthContext ctx{s.scene.get(), s.camera, &rig, s.facet_shape};
   check_camera_positions(ctx);
   s.truth = compute_truth(ctx);
-  s.dataset = dataset_json(rig, s);
-  s.dataset_text = dump(s.dataset);
-  s.truth_text = dump(s.truth);
+  s.dataset = dataset_of(rig, s);
+  s.dataset_text = formats::dataset_text(s.dataset);
+  s.truth_text = formats::truth_text(s.truth);
 
   s.exports = rig.exports;
   for (const auto& e : options.exports)
@@ -434,7 +431,9 @@ void finish_dataset(const fs::path& out, const std::string& dataset_text, const 
                     const std::vector<std::string>& exports, const Json& log) {
   remove_temporaries(out);
   write_file_atomic(out / "truth.json", truth_text);
-  const Json dataset = Json::parse(dataset_text), truth = Json::parse(truth_text);
+  const fs::path root = fs::absolute(out).lexically_normal();
+  const formats::Dataset dataset = formats::dataset_from_json(Json::parse(dataset_text), (out / "dataset.json").string(), root);
+  const formats::Truth truth = formats::truth_from_json(Json::parse(truth_text), (out / "truth.json").string());
   for (const auto& e : exports) {
     if (e == "colmap") export_colmap(out, dataset, truth);
     else if (e == "tum") export_tum(out, dataset, truth);
@@ -480,11 +479,14 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   const fs::path finished = out / (sharded ? "shard.json" : "dataset.json");
   if (fs::exists(out) && !fs::is_directory(out)) throw InputError(out.string() + ": exists and is not a folder");
   if (fs::exists(finished)) {
-    const Json j = read_json_file(finished);
-    const std::string fp = sharded ? j.value("fingerprint", "")
-                                   : (fs::exists(out / "truth.json")
-                                          ? read_json_file(out / "truth.json")["simulation"].value("fingerprint", "")
-                                          : "");
+    // shard.json is simulate's own manifest; a finished dataset is told by its truth.json.
+    const Json j = sharded ? read_json_file(finished) : Json::object();
+    std::string fp = sharded ? j.value("fingerprint", "") : "";
+    if (!sharded) {
+      formats::read_dataset(out);  // a malformed manifest is refused here
+      if (const std::optional<formats::Truth> t = formats::read_truth(out); t && t->simulation)
+        fp = t->simulation->fingerprint;
+    }
     if (fp != rig.fingerprint)
       throw InputError(out.string() + ": holds a finished dataset of another rig (or another lfsim version); "
                        "choose another -o or remove it");
@@ -617,10 +619,11 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     }
     for (const auto& l : docs[i]["log"]["views"]) logs[l["name"].get<std::string>()] = l;
   }
-  const Json dataset = Json::parse(dataset_text);
+  const formats::Dataset dataset = formats::dataset_from_json(
+      Json::parse(dataset_text), (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
   Json views = Json::array();
-  for (const auto& v : dataset["views"]) {
-    const std::string name = v["name"].get<std::string>();
+  for (const formats::ViewInfo& v : dataset.views) {
+    const std::string name = v.name;
     if (!logs.count(name)) throw InputError("merge: view " + name + " is in no shard");
     views.push_back(logs[name]);
   }

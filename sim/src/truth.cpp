@@ -8,8 +8,6 @@ namespace lfsim::sim {
 
 namespace {
 
-Json vec_json(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
 // Distance agreement for "the ray reached this point": relative to the
 // distance, far above the double-precision hit error (~1e-12 m here).
 bool reaches(const render::SurfaceInteraction& si, double dist, int shape) {
@@ -59,31 +57,22 @@ void check_camera_positions(const TruthContext& ctx) {
   }
 }
 
-Json compute_truth(const TruthContext& ctx) {
+formats::Truth compute_truth(const TruthContext& ctx) {
   const Rig& rig = *ctx.rig;
   const CameraModel& cam = ctx.camera;
   const render::Scene& scene = *ctx.scene;
-  Json truth;
-  truth["format"] = "lfsim-truth";
-  truth["version"] = 1;
-  truth["camera"] = to_json(cam);
-  Json capture;
-  capture["type"] = rig.capture;
-  capture["path"] = rig.path_type;
-  if (rig.grid) {
-    capture["grid"] = {{"rows", rig.grid->rows},
-                       {"columns", rig.grid->columns},
-                       {"spacing", Json::array({rig.grid->spacing_x, rig.grid->spacing_y})},
-                       {"parallel", rig.grid->parallel}};
-  }
-  truth["capture"] = capture;
-  Json views = Json::array();
+  formats::Truth truth;
+  truth.camera = cam;
+  formats::TruthCapture capture{rig.capture, rig.path_type, std::nullopt};
+  if (rig.grid)
+    capture.grid = formats::TruthGrid{rig.grid->rows, rig.grid->columns, rig.grid->spacing_x, rig.grid->spacing_y,
+                                      rig.grid->parallel};
+  truth.capture = capture;
   for (const View& v : rig.views) {
-    Json jv{{"name", v.name}, {"T_world_cam", to_json(v.T_world_cam.matrix())}, {"time_s", v.time_s}};
-    if (v.grid_row >= 0) jv["grid"] = Json::array({v.grid_row, v.grid_column});
-    views.push_back(jv);
+    formats::TruthView tv{v.name, v.T_world_cam, v.time_s, std::nullopt};
+    if (v.grid_row >= 0) tv.grid = std::array<int, 2>{v.grid_row, v.grid_column};
+    truth.views.push_back(tv);
   }
-  truth["views"] = views;
 
   std::vector<TagShape> tags;
   for (std::size_t s = 0; s < scene.shapes().size(); ++s)
@@ -91,34 +80,24 @@ Json compute_truth(const TruthContext& ctx) {
   std::sort(tags.begin(), tags.end(), [](const TagShape& a, const TagShape& b) {
     return a.marker->id != b.marker->id ? a.marker->id < b.marker->id : a.shape_index < b.shape_index;
   });
-  Json jtags = Json::array();
   for (const TagShape& t : tags) {
-    Json corners = Json::array();
-    for (int k = 0; k < 4; ++k) corners.push_back(vec_json(t.marker->corner_world(k)));
-    jtags.push_back({{"id", t.marker->id},
-                     {"family", t.marker->family},
-                     {"size", t.marker->size},
-                     {"T_world_tag", to_json(t.marker->T_world_tag.matrix())},
-                     {"corners_world", corners}});
+    std::array<Vec3, 4> corners;
+    for (int k = 0; k < 4; ++k) corners[k] = t.marker->corner_world(k);
+    truth.tags.push_back({t.marker->id, t.marker->family, t.marker->size, t.marker->T_world_tag, corners});
   }
-  truth["tags"] = jtags;
 
   const std::vector<Facet>* facets = rig.mirrors ? &rig.mirrors->facets : nullptr;
-  Json jfacets = Json::array();
   if (facets)
     for (const Facet& f : *facets) {
-      Json corners = Json::array();
-      for (int k = 0; k < 4; ++k) corners.push_back(vec_json(f.corner(k)));
-      jfacets.push_back({{"id", f.id},
-                         {"n", vec_json(f.n)},
-                         {"d", f.d()},
-                         {"corners_world", corners},
-                         {"size", Json::array({f.width, f.height})}});
+      formats::TruthFacet tf;
+      tf.id = f.id;
+      tf.plane = formats::Plane{f.n, f.d()};
+      for (int k = 0; k < 4; ++k) tf.corners_world[k] = f.corner(k);
+      tf.size = Vec2(f.width, f.height);
+      truth.facets.push_back(tf);
     }
-  truth["facets"] = jfacets;
 
   // Observations: one per (view, tag, facet or direct) with a visible corner.
-  Json obs = Json::array();
   for (const View& v : rig.views) {
     const Rigid3 T_cam_world = v.T_world_cam.inverse();
     const Vec3 c = v.T_world_cam.translation();
@@ -170,29 +149,22 @@ Json compute_truth(const TruthContext& ctx) {
           }
         }
         if (!(vis[0] || vis[1] || vis[2] || vis[3])) continue;
-        Json corners = Json::array(), visible = Json::array();
-        for (int k = 0; k < 4; ++k) {
-          corners.push_back(px[k] ? Json::array({px[k]->x(), px[k]->y()}) : Json());
-          visible.push_back(vis[k]);
-        }
-        Json o{{"view", v.name},
-               {"tag", t.marker->id},
-               {"facet", fi < 0 ? Json() : Json((*facets)[fi].id)},
-               {"corners_px", corners},
-               {"visible", visible}};
+        formats::TruthObservation o;
+        o.view = v.name;
+        o.tag = t.marker->id;
+        o.facet = fi < 0 ? -1 : (*facets)[fi].id;
+        o.corners_px = px;
+        o.visible = vis;
         if (px[0] && px[1] && px[2] && px[3]) {
           double side = 1e300;
           for (int k = 0; k < 4; ++k) side = std::min(side, (*px[k] - *px[(k + 1) % 4]).norm());
-          o["shortest_side_px"] = side;
-        } else {
-          o["shortest_side_px"] = Json();
+          o.shortest_side_px = side;
         }
-        obs.push_back(o);
+        truth.observations.push_back(o);
       }
     }
   }
-  truth["observations"] = obs;
-  truth["simulation"] = {{"rig", rig.name}, {"fingerprint", rig.fingerprint}};
+  truth.simulation = formats::TruthSimulation{rig.name, rig.fingerprint};
   return truth;
 }
 

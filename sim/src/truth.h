@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "lfsim/core/json.h"
+#include "lfsim/formats/truth.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/sim/rig.h"
 
@@ -17,8 +18,8 @@ struct TruthContext {
   std::vector<int> facet_shape;  // shape index of each facet (rig.mirrors order)
 };
 
-// The whole truth.json document.
-Json compute_truth(const TruthContext& ctx);
+// The whole truth.json document (written by formats::write_truth).
+formats::Truth compute_truth(const TruthContext& ctx);
 
 // Throws InputError when a view's camera sits inside an object or behind a
 // surface (most rays from it hit back faces first).

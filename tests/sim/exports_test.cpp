@@ -108,7 +108,7 @@ Synthetic make_synthetic(const CameraModel& cam, std::vector<ViewSpec> views, co
   s.dataset = {{"format", "lfsim-dataset"},
                {"version", 1},
                {"images", {{"encoding", "srgb"}, {"bits", 8}, {"sensor_model", false}}},
-               {"markers", {{"family", "tag36h11"}, {"tags", Json::array()}}},
+               {"markers", {{"family", "tag36h11"}, {"tags", {{{"id", 0}, {"size", 0.1}}}}}},
                {"views", Json::array()}};
   if (camera_in_dataset) s.dataset["camera"] = to_json(cam);
   s.truth = {{"format", "lfsim-truth"},
@@ -117,6 +117,7 @@ Synthetic make_synthetic(const CameraModel& cam, std::vector<ViewSpec> views, co
              {"capture", capture},
              {"views", Json::array()},
              {"tags", Json::array()},
+             {"observations", Json::array()},
              {"simulation", {{"rig", "exports-test"}, {"fingerprint", "0123456789abcdef"}}}};
   for (const ViewSpec& v : s.views)
     s.dataset["views"].push_back(
@@ -143,6 +144,23 @@ Synthetic hci_grid(int rows = 3, int columns = 3) {
   return make_synthetic(hci_camera(),
                         grid_views(rows, columns, s, s, tilted_rotation(), Vec3(0.7, 1.4, -2.1)),
                         grid_capture(rows, columns, s, s));
+}
+
+// The exports take the files as lfsim_formats reads them: the synthetic
+// documents go through the same readers.
+formats::Dataset typed_dataset(const Json& j) { return formats::dataset_from_json(j, "dataset.json", fs::path()); }
+formats::Truth typed_truth(const Json& j) { return formats::truth_from_json(j, "truth.json"); }
+void export_colmap(const fs::path& dir, const Json& dataset, const Json& truth) {
+  sim::export_colmap(dir, typed_dataset(dataset), typed_truth(truth));
+}
+void export_tum(const fs::path& dir, const Json& dataset, const Json& truth) {
+  sim::export_tum(dir, typed_dataset(dataset), typed_truth(truth));
+}
+void export_hci(const fs::path& dir, const Json& dataset, const Json& truth) {
+  sim::export_hci(dir, typed_dataset(dataset), typed_truth(truth));
+}
+std::string hci_refusal(const Json& dataset, const Json& truth) {
+  return sim::hci_refusal(typed_dataset(dataset), typed_truth(truth));
 }
 
 std::string read_bytes(const fs::path& p) {
@@ -533,9 +551,18 @@ TEST_F(ExportTest, HciDisparityRangeFromTagCorners) {
     const Vec3 X = c + R * p;
     corners.push_back({X.x(), X.y(), X.z()});
   }
-  const Vec3 behind = c - R.col(2) * 2.0;  // ignored: behind the cameras
-  corners.push_back({behind.x(), behind.y(), behind.z()});
-  s.truth["tags"].push_back({{"id", 0}, {"size", 0.1}, {"corners_world", corners}});
+  // Ignored: a tag behind the cameras.
+  Json behind_corners = Json::array();
+  for (const Vec3& p : {Vec3(0.1, 0.1, -2), Vec3(-0.1, 0.1, -2), Vec3(-0.1, -0.1, -2), Vec3(0.1, -0.1, -2)}) {
+    const Vec3 X = c + R * p;
+    behind_corners.push_back({X.x(), X.y(), X.z()});
+  }
+  for (const auto& [id, cs] : {std::pair<int, Json>{0, corners}, std::pair<int, Json>{1, behind_corners}})
+    s.truth["tags"].push_back({{"id", id},
+                               {"family", "tag36h11"},
+                               {"size", 0.1},
+                               {"T_world_tag", to_json(Mat4(Mat4::Identity()))},
+                               {"corners_world", cs}});
   write(s);
   export_hci(dir_, s.dataset, s.truth);
   const Ini ini = parse_ini(read_bytes(dir_ / "export/hci/parameters.cfg"));

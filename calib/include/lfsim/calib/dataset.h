@@ -1,8 +1,11 @@
-// Reading a dataset folder (docs/design.md "Dataset"): dataset.json, the images,
-// and (for verify only) truth.json. Works on real captures: everything but
-// the views and the tag sizes is optional.
+// A dataset folder as calibration sees it (docs/design.md "Files between
+// modules"): dataset.json and truth.json, read by lfsim_formats (the types
+// below are formats' own, under calibration's names), and the images,
+// linearised here. Works on real captures: everything but the views and the
+// tag sizes is optional.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -11,41 +14,15 @@
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/dataset.h"
+#include "lfsim/formats/truth.h"
 
 namespace lfsim::calib {
 
-struct FacetNominal {
-  int id = -1;
-  Plane plane;
-  std::array<Vec3, 4> corners_world;
-};
-
-struct ImageEncoding {
-  std::string encoding = "srgb";  // "srgb" or "linear"
-  int bits = 8;
-  // Sensor model datasets: black level in DN at adc_bits (0 when absent).
-  int adc_bits = 0;
-  double black_level_dn = 0;
-};
-
-struct ViewInfo {
-  std::string name;
-  std::filesystem::path image;  // absolute
-  double exposure_s = 0;
-};
-
-struct Dataset {
-  std::filesystem::path root;
-  std::optional<CameraModel> camera;   // absent: intrinsics are calibrated
-  ImageEncoding images;
-  std::string default_family = "tag36h11";
-  std::vector<MarkerInfo> markers;
-  int facet_count = 0;                 // 0: no mirror array
-  std::vector<FacetNominal> facet_layout;
-  std::vector<ViewInfo> views;
-
-  bool has_marker_map() const;  // every marker has a pose
-};
+using formats::Dataset;
+using formats::FacetNominal;
+using formats::ImageEncoding;
+using formats::ViewInfo;
 
 // Throws InputError naming dataset.json and the key for anything malformed.
 Dataset load_dataset(const std::filesystem::path& folder);
@@ -63,23 +40,8 @@ struct GreyImage {
 GreyImage load_grey(const std::filesystem::path& path, const ImageEncoding& encoding);
 
 // truth.json (read by verify and benchmarks, never by calibrate).
-struct TruthObservation {
-  std::string view;
-  int tag = -1;
-  int facet = -1;
-  std::array<std::optional<Vec2>, 4> corners_px;
-  std::array<bool, 4> visible{};
-  double shortest_side_px = 0;
-};
-struct Truth {
-  CameraModel camera;
-  std::vector<std::string> view_names;
-  std::vector<Rigid3> T_world_cam;
-  struct Tag { int id; std::string family; double size; Rigid3 T_world_tag; };
-  std::vector<Tag> tags;
-  std::vector<FacetNominal> facets;
-  std::vector<TruthObservation> observations;
-};
+using formats::Truth;
+using formats::TruthObservation;
 std::optional<Truth> load_truth(const std::filesystem::path& folder);  // nullopt: no truth.json
 
 }  // namespace lfsim::calib

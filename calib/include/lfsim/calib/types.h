@@ -10,6 +10,8 @@
 #include <Eigen/Core>
 
 #include "lfsim/core/transform.h"
+#include "lfsim/formats/calibration.h"
+#include "lfsim/formats/dataset.h"
 
 namespace lfsim::calib {
 
@@ -17,16 +19,11 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // Estimators report status rather than throw when data are merely insufficient
 // (STYLE.md). Written to calibration.json as "ok", "ill_conditioned", "insufficient".
-enum class Status { kOk, kIllConditioned, kInsufficient };
-const char* status_name(Status s);
+using formats::Status;
+using formats::status_name;
 
 // A marker of the marker map (dataset.json "markers").
-struct MarkerInfo {
-  int id = -1;
-  std::string family;
-  double size = 0;                    // metres, side of the detected quad
-  std::optional<Rigid3> T_world_tag;  // absent: the layout is estimated
-};
+using formats::MarkerInfo;
 // nullptr when (id, family) is not in the map.
 const MarkerInfo* find_marker(const std::vector<MarkerInfo>& markers, int id, const std::string& family);
 
@@ -63,10 +60,7 @@ struct ViewDetections {
 };
 
 // A mirror plane n . x = d, n unit and out of the reflecting side.
-struct Plane {
-  Vec3 n = Vec3::UnitZ();
-  double d = 0;
-};
+using formats::Plane;
 // M = [I - 2 n n^T, 2 d n; 0 0 0 1] (conventions.md "Mirrors").
 Mat4 reflection(const Plane& plane);
 

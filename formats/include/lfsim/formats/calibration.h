@@ -1,0 +1,155 @@
+// calibration.json (format "lfsim-calibration", version 1;
+// docs/calibration.md): the estimates of `lfsim calibrate` with their
+// covariances and statuses, the detections used and the solver's report.
+// One reader, one writer; verify and the light-field module read it here.
+//
+// The null rule (docs/design.md): an estimate or covariance that is not
+// finite is written as null, the entity's status becomes ill_conditioned
+// and its note says why. A calibration never states an uncertainty (zero
+// or otherwise) that it does not have.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lfsim/formats/dataset.h"
+
+namespace lfsim::formats {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
+// Estimators report status rather than throw when data are merely
+// insufficient (STYLE.md): "ok", "ill_conditioned", "insufficient".
+enum class Status { kOk, kIllConditioned, kInsufficient };
+const char* status_name(Status s);
+std::optional<Status> status_from_name(const std::string& name);
+
+struct CameraEstimate {
+  CameraModel model;
+  bool estimated = false;
+  std::optional<Status> status;        // with estimated
+  std::optional<Mat9> covariance;      // (fx, fy, cx, cy, k1, k2, p1, p2, k3)
+  std::optional<std::array<double, 9>> sigma;  // sqrt of the diagonal, same order
+  std::string note;
+};
+
+// What fixes the world frame: "marker_map" (the poses in dataset.json) or
+// "tag" (that tag's T_world_tag is the identity).
+struct Gauge {
+  std::string type = "marker_map";
+  int tag = -1;  // with type "tag"
+  std::string note;
+};
+
+struct ViewEstimate {
+  std::string name;
+  std::optional<Rigid3> T_world_cam;  // nullopt: no pose
+  // Of delta = (omega rad, v m) in the world frame: R_true = Exp(omega) R_est,
+  // c_true = c_est + v. Written (as null when absent) with every pose.
+  std::optional<Mat6> covariance;
+  std::optional<double> sigma_rotation_deg, sigma_position_mm, rms_px;  // with a pose
+  Status status = Status::kInsufficient;
+  int tags_used = 0;
+  bool ippe_ambiguous = false;
+  std::string note;
+};
+
+// An estimated tag (marker map without poses).
+struct TagEstimate {
+  int id = -1;
+  std::string family;
+  double size = 0;
+  std::optional<Rigid3> T_world_tag;  // nullopt: never detected
+  std::optional<Mat6> covariance;
+  Status status = Status::kInsufficient;
+  bool gauge = false;  // written as status "gauge"
+  std::string note;
+};
+
+struct FacetEstimate {
+  int id = -1;
+  std::optional<Plane> plane;              // nullopt: not estimated
+  std::optional<Eigen::Matrix4d> covariance;  // (nx, ny, nz, d)
+  std::optional<double> sigma_normal_deg, sigma_offset_mm;
+  Status status = Status::kInsufficient;
+  std::string note;
+};
+
+struct Detection {
+  std::string view;
+  int tag = -1;
+  std::string family;
+  bool mirrored = false;
+  int facet = -1;  // -1: direct or unassigned
+  std::array<Vec2, 4> corners_px{}, library_corners_px{};
+  std::array<std::optional<Vec2>, 4> reprojected_px;
+  bool refined = false;
+  int hamming = 0;
+  double decision_margin = 0;
+  bool used = false;
+  bool rejected_as_outlier = false;
+};
+
+// Corner noise of one class of detections (refined or library corners, a
+// range of the shortest tag side).
+struct NoiseClass {
+  std::string corners;  // "refined" or "library"
+  double shortest_side_px_from = 0;
+  std::optional<double> shortest_side_px_to;  // nullopt: unbounded
+  int detections = 0;
+  std::optional<double> sigma_px;  // nullopt: no detections
+};
+
+struct SolverReport {
+  Status status = Status::kInsufficient;
+  std::string message;
+  double rms_px = 0, sigma_px = 0;
+  int iterations = 0, residuals = 0, parameters = 0;
+  std::string loss;
+  double loss_scale_px = 0;
+  std::string derivatives;  // "analytic" or "automatic"
+  std::vector<NoiseClass> noise_model;
+  bool estimated_intrinsics = false, estimated_tags = false, estimated_facets = false;
+};
+
+struct DetectorSettings {
+  std::string family;
+  double decimate = 1, sigma = 0;
+  int max_hamming = 2;
+  bool mirrored = false, refine = true;
+};
+
+struct CalibrationTimes {
+  double load = 0, detection = 0, pnp = 0, intrinsics = 0, bundle_adjustment = 0, facets = 0, write = 0;
+};
+
+struct Calibration {
+  CameraEstimate camera;
+  Gauge gauge;
+  std::vector<ViewEstimate> views;
+  std::vector<TagEstimate> tags;      // written when not empty (estimated layout)
+  std::vector<FacetEstimate> facets;  // written when not empty (mirror array)
+  std::vector<Detection> detections;
+  SolverReport solver;
+  DetectorSettings detector;
+  CalibrationTimes times;
+};
+
+// Throws InputError naming the file and the key path for anything malformed
+// (also when the file does not exist).
+Calibration read_calibration(const std::filesystem::path& file);
+Calibration calibration_from_json(const Json& j, const std::string& file);
+
+// Applies the null rule: whatever is not finite becomes null, with its
+// entity's status ill_conditioned and a note.
+Json to_json(const Calibration& calibration);
+// Atomically; creates the folder.
+void write_calibration(const std::filesystem::path& file, const Calibration& calibration);
+
+}  // namespace lfsim::formats

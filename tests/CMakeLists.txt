@@ -16,6 +16,7 @@ function(lfsim_test_dir dir)
 endfunction()
 
 lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
+lfsim_test_dir(formats lfsim_formats lfsim_core)
 lfsim_test_dir(scenes lfsim_scenes)
 lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs
   apriltag::apriltag)

@@ -14,7 +14,15 @@ namespace lfsim::calib {
 
 namespace fs = std::filesystem;
 
-Dataset load_dataset(const fs::path& folder) { return formats::read_dataset(folder); }
+Dataset load_dataset(const fs::path& folder) {
+  Dataset ds = formats::read_dataset(folder);
+  // A dataset without markers is a valid file (a rendering, an export), but
+  // nothing to calibrate.
+  if (ds.markers.empty())
+    throw InputError(SourceLocation{(folder / "dataset.json").string(), 0, 0},
+                     "markers.tags: expected a non-empty array of tags");
+  return ds;
+}
 
 // ---------------------------------------------------------------------------
 // Images

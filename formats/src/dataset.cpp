@@ -69,7 +69,7 @@ void read_markers(const JsonReader& r, const Json& markers, Dataset* ds) {
     r.fail("markers.family", "a known tag family (" + e.detail() + ")");
   }
   const Json& tags = r.at(markers, "markers", "tags");
-  if (!tags.is_array() || tags.empty()) r.fail("markers.tags", "a non-empty array of tags");
+  r.array(tags, "markers.tags");
   for (std::size_t i = 0; i < tags.size(); ++i) {
     const std::string p = JsonReader::at_index("markers.tags", i);
     MarkerInfo m;

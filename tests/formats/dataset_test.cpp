@@ -102,6 +102,16 @@ TEST(DatasetFile, MinimalRealCaptureDefaults) {
   EXPECT_EQ(d.views[0].image, fs::path("/data/a.png"));
 }
 
+// A rendering without markers is a dataset too (exports, light fields);
+// calibration refuses it, not the reader.
+TEST(DatasetFile, NoMarkersIsAValidFile) {
+  Dataset d = sample_dataset();
+  d.markers.clear();
+  const Dataset r = dataset_from_json(to_json(d), "dataset.json", "/d");
+  EXPECT_TRUE(r.markers.empty());
+  EXPECT_FALSE(r.has_marker_map());
+}
+
 // Each case edits a valid document; the reader must name the key path.
 struct Malformed {
   const char* key_path;

@@ -59,7 +59,7 @@ struct Dataset {
   std::optional<CameraModel> camera;   // absent: intrinsics are calibrated
   ImageEncoding images;
   std::string default_family = "tag36h11";
-  std::vector<MarkerInfo> markers;     // written with every tag's family
+  std::vector<MarkerInfo> markers;     // written with every tag's family; may be empty (no markers)
   int facet_count = 0;                 // 0: no mirror array
   std::vector<FacetNominal> facet_layout;
   std::vector<ViewInfo> views;

@@ -140,86 +140,68 @@ void join(std::string* out, const std::string& reason) {
   *out += reason;
 }
 
-// Either a plan or the reasons why there is none (all that apply, "; "-separated).
-std::optional<HciPlan> hci_plan(const Dataset& dataset, const Truth& truth, std::string* reasons) {
-  reasons->clear();
-  HciPlan plan;
-  const TruthGrid* grid = nullptr;
-  {
-    const std::string path = truth.capture ? truth.capture->path : "";
-    if (path != "grid")
-      join(reasons, "its capture path is " + (path.empty() ? std::string("not stated") : "'" + path + "'") +
-                        ", HCI needs a planar camera grid (path 'grid')");
-    else if (!truth.capture->grid)
-      join(reasons, "truth.json has no capture.grid, HCI needs the grid's rows, columns and spacing");
-    else
-      grid = &*truth.capture->grid;
+// The grid of the capture: rows, columns, spacing (dx, dy) and the baseline.
+// nullptr when there is no usable grid.
+const TruthGrid* hci_grid(const Truth& truth, HciPlan* plan, double* dx, double* dy, std::string* reasons) {
+  const std::string path = truth.capture ? truth.capture->path : "";
+  if (path != "grid") {
+    join(reasons, "its capture path is " + (path.empty() ? std::string("not stated") : "'" + path + "'") +
+                      ", HCI needs a planar camera grid (path 'grid')");
+    return nullptr;
   }
-  double dx = 0, dy = 0;
-  if (grid) {
-    const TruthGrid& g = *grid;
-    if (g.rows < 1 || g.columns < 1) {
-      join(reasons, "capture.grid has " + std::to_string(g.rows) + " rows and " + std::to_string(g.columns) +
-                        " columns, HCI needs at least one of each");
-      grid = nullptr;
-    } else {
-      plan.rows = g.rows;
-      plan.columns = g.columns;
-      dx = g.spacing_x;
-      dy = g.spacing_y;
-      if (!(dx > 0) || !(dy > 0)) {
-        join(reasons, "grid spacing [" + num(dx) + ", " + num(dy) +
-                          "] m is not positive, HCI needs a positive baseline");
-        grid = nullptr;
-      } else if (plan.rows > 1 && plan.columns > 1 && std::abs(dx - dy) > kHciTol) {
-        join(reasons, "grid spacing is " + num(dx) + " m across and " + num(dy) +
-                          " m down, HCI needs one baseline for both directions");
-      }
-      // A single row or column has one spacing that matters.
-      plan.baseline_m = plan.columns > 1 ? dx : dy;
-    }
+  if (!truth.capture->grid) {
+    join(reasons, "truth.json has no capture.grid, HCI needs the grid's rows, columns and spacing");
+    return nullptr;
   }
+  const TruthGrid& g = *truth.capture->grid;
+  if (g.rows < 1 || g.columns < 1) {
+    join(reasons, "capture.grid has " + std::to_string(g.rows) + " rows and " + std::to_string(g.columns) +
+                      " columns, HCI needs at least one of each");
+    return nullptr;
+  }
+  plan->rows = g.rows;
+  plan->columns = g.columns;
+  *dx = g.spacing_x;
+  *dy = g.spacing_y;
+  if (!(*dx > 0) || !(*dy > 0)) {
+    join(reasons, "grid spacing [" + num(*dx) + ", " + num(*dy) + "] m is not positive, HCI needs a positive baseline");
+    return nullptr;
+  }
+  if (plan->rows > 1 && plan->columns > 1 && std::abs(*dx - *dy) > kHciTol)
+    join(reasons, "grid spacing is " + num(*dx) + " m across and " + num(*dy) +
+                      " m down, HCI needs one baseline for both directions");
+  // A single row or column has one spacing that matters.
+  plan->baseline_m = plan->columns > 1 ? *dx : *dy;
+  return &g;
+}
 
-  // Intrinsics: HCI's cameras are ideal pinholes with square pixels and a
-  // centred principal point (Blender, no lens shift at infinity focus).
-  std::optional<CameraModel> camera;
-  try {
-    camera = export_camera(dataset, truth);
-  } catch (const InputError& e) {
-    join(reasons, e.what());
-  }
-  if (camera) {
-    const CameraModel& c = *camera;
-    if (std::any_of(c.dist.begin(), c.dist.end(), [](double k) { return k != 0; }))
-      join(reasons, "the lens has distortion [k1, k2, p1, p2, k3] = [" + num(c.dist[0]) + ", " +
-                        num(c.dist[1]) + ", " + num(c.dist[2]) + ", " + num(c.dist[3]) + ", " +
-                        num(c.dist[4]) + "], HCI needs an undistorted pinhole");
-    if (std::abs(c.fx - c.fy) > kHciTol)
-      join(reasons, "fx = " + num(c.fx) + " differs from fy = " + num(c.fy) +
-                        " px (non-square pixels), HCI needs fx = fy");
-    const double cx0 = c.width / 2.0 - 0.5, cy0 = c.height / 2.0 - 0.5;
-    if (std::abs(c.cx - cx0) > kHciTol || std::abs(c.cy - cy0) > kHciTol)
-      join(reasons, "the principal point is (" + num(c.cx) + ", " + num(c.cy) +
-                        "), HCI needs the image centre (" + num(cx0) + ", " + num(cy0) + ")");
-    plan.camera = c;
-  }
+// Intrinsics: HCI's cameras are ideal pinholes with square pixels and a
+// centred principal point (Blender, no lens shift at infinity focus).
+void hci_camera(const CameraModel& c, std::string* reasons) {
+  if (std::any_of(c.dist.begin(), c.dist.end(), [](double k) { return k != 0; }))
+    join(reasons, "the lens has distortion [k1, k2, p1, p2, k3] = [" + num(c.dist[0]) + ", " + num(c.dist[1]) +
+                      ", " + num(c.dist[2]) + ", " + num(c.dist[3]) + ", " + num(c.dist[4]) +
+                      "], HCI needs an undistorted pinhole");
+  if (std::abs(c.fx - c.fy) > kHciTol)
+    join(reasons, "fx = " + num(c.fx) + " differs from fy = " + num(c.fy) + " px (non-square pixels), HCI needs fx = fy");
+  const double cx0 = c.width / 2.0 - 0.5, cy0 = c.height / 2.0 - 0.5;
+  if (std::abs(c.cx - cx0) > kHciTol || std::abs(c.cy - cy0) > kHciTol)
+    join(reasons, "the principal point is (" + num(c.cx) + ", " + num(c.cy) + "), HCI needs the image centre (" +
+                      num(cx0) + ", " + num(cy0) + ")");
+}
 
-  {
-    const std::string& enc = dataset.images.encoding;
-    const int bits = dataset.images.bits;
-    if (enc != "srgb" || bits != 8)
-      join(reasons, "images are " + (enc.empty() ? std::string("of unstated encoding") : "'" + enc + "'") +
-                        " " + (bits ? std::to_string(bits) + "-bit" : std::string("of unstated depth")) +
-                        ", HCI needs 8-bit sRGB PNG");
-  }
+// Images: 8-bit sRGB PNG files.
+void hci_images(const Dataset& dataset, std::string* reasons) {
+  const std::string& enc = dataset.images.encoding;
+  const int bits = dataset.images.bits;
+  if (enc != "srgb" || bits != 8)
+    join(reasons, "images are " + (enc.empty() ? std::string("of unstated encoding") : "'" + enc + "'") + " " +
+                      (bits ? std::to_string(bits) + "-bit" : std::string("of unstated depth")) +
+                      ", HCI needs 8-bit sRGB PNG");
+}
 
-  try {
-    plan.views = export_views(dataset, truth);
-  } catch (const InputError& e) {
-    join(reasons, e.what());
-    grid = nullptr;
-  }
-  for (const ExportView& v : plan.views) {
+void hci_png_files(const std::vector<ExportView>& views, std::string* reasons) {
+  for (const ExportView& v : views) {
     std::string ext = fs::path(v.image).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (ext != ".png") {
@@ -227,72 +209,94 @@ std::optional<HciPlan> hci_plan(const Dataset& dataset, const Truth& truth, std:
       break;
     }
   }
+}
 
-  if (grid) {
-    const int n = plan.rows * plan.columns;
-    std::vector<const ExportView*> cells(n, nullptr);
-    bool cells_ok = static_cast<int>(plan.views.size()) == n;
-    if (!cells_ok)
-      join(reasons, std::to_string(plan.views.size()) + " views for a " + std::to_string(plan.rows) + " x " +
-                        std::to_string(plan.columns) + " grid, HCI needs one view per grid cell");
-    for (const ExportView& v : plan.views) {
-      if (!cells_ok) break;
-      const TruthView& tv = *v.truth_view;
-      if (!tv.grid) {
-        join(reasons, "truth view '" + v.name + "' has no grid [row, column], HCI needs each view's cell");
-        cells_ok = false;
-        break;
-      }
-      const int r = (*tv.grid)[0], c = (*tv.grid)[1];
-      if (r < 0 || r >= plan.rows || c < 0 || c >= plan.columns || cells[r * plan.columns + c]) {
-        join(reasons, "truth view '" + v.name + "' has grid cell [" + std::to_string(r) + ", " +
-                          std::to_string(c) + "] outside the grid or taken twice, HCI needs each cell once");
-        cells_ok = false;
-        break;
-      }
-      cells[r * plan.columns + c] = &v;
+// Each view in its own grid cell, parallel cameras on a regular grid in
+// their image plane; fills cam_order and the grid centre.
+void hci_cells(HciPlan* plan_ptr, double dx, double dy, std::string* reasons) {
+  HciPlan& plan = *plan_ptr;
+  const int n = plan.rows * plan.columns;
+  std::vector<const ExportView*> cells(n, nullptr);
+  bool cells_ok = static_cast<int>(plan.views.size()) == n;
+  if (!cells_ok)
+    join(reasons, std::to_string(plan.views.size()) + " views for a " + std::to_string(plan.rows) + " x " +
+                      std::to_string(plan.columns) + " grid, HCI needs one view per grid cell");
+  for (const ExportView& v : plan.views) {
+    if (!cells_ok) break;
+    const TruthView& tv = *v.truth_view;
+    if (!tv.grid) {
+      join(reasons, "truth view '" + v.name + "' has no grid [row, column], HCI needs each view's cell");
+      cells_ok = false;
+      break;
     }
-    if (cells_ok) {
-      // Parallel cameras: every rotation equals the top-left view's.
-      const Mat3 R0 = cells[0]->T_world_cam.linear();
-      for (const ExportView* v : cells) {
-        const double d = (v->T_world_cam.linear() - R0).cwiseAbs().maxCoeff();
+    const int r = (*tv.grid)[0], c = (*tv.grid)[1];
+    if (r < 0 || r >= plan.rows || c < 0 || c >= plan.columns || cells[r * plan.columns + c]) {
+      join(reasons, "truth view '" + v.name + "' has grid cell [" + std::to_string(r) + ", " +
+                        std::to_string(c) + "] outside the grid or taken twice, HCI needs each cell once");
+      cells_ok = false;
+      break;
+    }
+    cells[r * plan.columns + c] = &v;
+  }
+  if (cells_ok) {
+    // Parallel cameras: every rotation equals the top-left view's.
+    const Mat3 R0 = cells[0]->T_world_cam.linear();
+    for (const ExportView* v : cells) {
+      const double d = (v->T_world_cam.linear() - R0).cwiseAbs().maxCoeff();
+      if (d > kHciTol) {
+        join(reasons, "view '" + v->name + "' is rotated against view '" + cells[0]->name + "' by " +
+                          num(rotation_angle_between(R0, v->T_world_cam.linear())) +
+                          " rad (cameras not parallel), HCI needs identical orientations");
+        cells_ok = false;
+        break;
+      }
+    }
+  }
+  if (cells_ok) {
+    // Regular grid in the cameras' x-y plane (perpendicular to the optical
+    // axis): column c steps dx along x (right), row r steps dy along y (down).
+    const Rigid3& T00 = cells[0]->T_world_cam;
+    for (int r = 0; r < plan.rows && cells_ok; ++r)
+      for (int c = 0; c < plan.columns; ++c) {
+        const ExportView* v = cells[r * plan.columns + c];
+        const Vec3 expected = T00 * Vec3(c * dx, r * dy, 0.0);
+        const double d = (v->T_world_cam.translation() - expected).cwiseAbs().maxCoeff();
         if (d > kHciTol) {
-          join(reasons, "view '" + v->name + "' is rotated against view '" + cells[0]->name + "' by " +
-                            num(rotation_angle_between(R0, v->T_world_cam.linear())) +
-                            " rad (cameras not parallel), HCI needs identical orientations");
+          join(reasons, "view '" + v->name + "' (grid cell [" + std::to_string(r) + ", " +
+                            std::to_string(c) + "]) lies " + num(d) +
+                            " m off the regular grid of the stated spacing in the image plane, HCI needs "
+                            "cameras on a regular grid perpendicular to the optical axis");
           cells_ok = false;
           break;
         }
       }
-    }
     if (cells_ok) {
-      // Regular grid in the cameras' x-y plane (perpendicular to the optical
-      // axis): column c steps dx along x (right), row r steps dy along y (down).
-      const Rigid3& T00 = cells[0]->T_world_cam;
-      for (int r = 0; r < plan.rows && cells_ok; ++r)
-        for (int c = 0; c < plan.columns; ++c) {
-          const ExportView* v = cells[r * plan.columns + c];
-          const Vec3 expected = T00 * Vec3(c * dx, r * dy, 0.0);
-          const double d = (v->T_world_cam.translation() - expected).cwiseAbs().maxCoeff();
-          if (d > kHciTol) {
-            join(reasons, "view '" + v->name + "' (grid cell [" + std::to_string(r) + ", " +
-                              std::to_string(c) + "]) lies " + num(d) +
-                              " m off the regular grid of the stated spacing in the image plane, HCI needs "
-                              "cameras on a regular grid perpendicular to the optical axis");
-            cells_ok = false;
-            break;
-          }
-        }
-      if (cells_ok) {
-        for (const ExportView* v : cells)
-          plan.cam_order.push_back(static_cast<std::size_t>(v - plan.views.data()));
-        plan.T_world_centre = T00;
-        plan.T_world_centre.translation() =
-            T00 * Vec3(0.5 * (plan.columns - 1) * dx, 0.5 * (plan.rows - 1) * dy, 0.0);
-      }
+      for (const ExportView* v : cells)
+        plan.cam_order.push_back(static_cast<std::size_t>(v - plan.views.data()));
+      plan.T_world_centre = T00;
+      plan.T_world_centre.translation() =
+          T00 * Vec3(0.5 * (plan.columns - 1) * dx, 0.5 * (plan.rows - 1) * dy, 0.0);
     }
   }
+}
+
+// Either a plan or the reasons why there is none (all that apply, "; "-separated).
+std::optional<HciPlan> hci_plan(const Dataset& dataset, const Truth& truth, std::string* reasons) {
+  reasons->clear();
+  HciPlan plan;
+  double dx = 0, dy = 0;
+  const TruthGrid* grid = hci_grid(truth, &plan, &dx, &dy, reasons);
+  plan.camera = export_camera(dataset, truth);
+  hci_camera(plan.camera, reasons);
+  hci_images(dataset, reasons);
+  try {
+    plan.views = export_views(dataset, truth);
+  } catch (const InputError& e) {
+    join(reasons, e.what());
+    grid = nullptr;
+  }
+  hci_png_files(plan.views, reasons);
+  if (grid) hci_cells(&plan, dx, dy, reasons);
   if (!reasons->empty()) {
     *reasons =
         dataset_label(truth) + " cannot be exported to the HCI 4D light field layout: " + *reasons + ".";

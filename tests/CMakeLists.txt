@@ -28,7 +28,9 @@ file(GLOB calib_srcs CONFIGURE_DEPENDS calib/*.cpp)
 add_executable(test_calib ${calib_srcs})
 target_link_libraries(test_calib PRIVATE lfsim_calib lfsim_scenes lfsim_core opencv_core opencv_calib3d
   opencv_imgproc opencv_imgcodecs opencv_aruco apriltag::apriltag Ceres::ceres TBB::tbb GTest::gtest GTest::gtest_main)
-target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common ${CMAKE_CURRENT_SOURCE_DIR}/calib)
+# calib/src: output.h (calibration.json as calibrate builds it) is tested directly.
+target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common ${CMAKE_CURRENT_SOURCE_DIR}/calib
+  ${LFSIM_SOURCE_DIR}/calib/src)
 target_compile_definitions(test_calib PRIVATE LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(test_calib DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 

@@ -1,0 +1,109 @@
+// calibration.json as calibrate writes it (calib/src/output.cpp through
+// lfsim_formats): a bundle result whose covariance is not finite must not
+// be written as zero uncertainty. The null rule: null, status
+// ill_conditioned, a note.
+#include "output.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "lfsim/core/json.h"
+
+namespace lfsim::calib {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+TEST(CalibrationOutput, NonFiniteCovarianceIsWrittenAsNullWithStatusAndNote) {
+  const CameraModel cam = CameraModel::pinhole(640, 480, 600, 600);
+  Rigid3 T = Rigid3::Identity();
+  T.translation() = Vec3(0.1, 0.2, -1.0);
+
+  Dataset ds;
+  ds.views.push_back({"v0", "images/v0.png", "/nowhere/images/v0.png", 0.01});
+  ds.markers.push_back({1, "tag36h11", 0.1, Rigid3::Identity()});
+  ds.facet_count = 1;
+  std::vector<ViewDetections> dets(1);
+  dets[0].view = "v0";
+
+  BundleResult ba;
+  ba.status = Status::kOk;
+  ba.camera = cam;
+  ba.camera_covariance = Eigen::Matrix<double, 9, 9>::Identity() * 1e-4;
+  ba.camera_covariance(0, 0) = kNaN;
+  ba.T_world_cam = {T};
+  Mat6 cv = Mat6::Identity() * 1e-6;
+  cv(1, 1) = kNaN;  // in the rotation block
+  ba.view_covariance = {cv};
+  ba.view_status = {Status::kOk};
+  ba.view_rms_px = {0.1};
+  ba.T_world_tag = {Rigid3::Identity()};
+  ba.tag_covariance = {Mat6::Zero()};
+  ba.tag_status = {Status::kOk};
+  ba.facets = {Plane{Vec3(0, 0, 1), 2.0}};
+  Eigen::Matrix4d cf = Eigen::Matrix4d::Identity() * 1e-8;
+  cf(3, 3) = std::numeric_limits<double>::infinity();
+  ba.facet_covariance = {cf};
+  ba.facet_status = {Status::kOk};
+  ba.rms_px = 0.1;
+  ba.sigma_px = 1.0;
+
+  CalibrationState st;
+  st.dataset = &ds;
+  st.detections = &dets;
+  st.camera = cam;
+  st.intrinsics_estimated = true;
+  st.intrinsics_status = Status::kOk;
+  st.markers = ds.markers;
+  ViewPose pose;
+  pose.status = Status::kOk;
+  pose.T_world_cam = T;
+  pose.tags = 1;
+  st.poses = {pose};
+  st.view_notes = {""};
+  st.facet_notes = {""};
+  st.view_slot = {0};
+  st.tag_slot = {0};
+  st.facet_slot = {0};
+  st.bundle = &ba;
+
+  const fs::path file = fs::path(testing::TempDir()) / "lfsim_calib_output_null_rule" / "calibration.json";
+  fs::remove_all(file.parent_path());
+  write_calibration_json(st, file, StageTimes{});
+  const Json j = read_json_file(file);
+
+  const Json& v = j["views"][0];
+  EXPECT_TRUE(v["covariance"].is_null()) << v.dump();
+  EXPECT_TRUE(v["sigma_rotation_deg"].is_null()) << v.dump();
+  EXPECT_TRUE(v["sigma_position_mm"].is_number()) << v.dump();  // its block is finite
+  EXPECT_EQ(v["status"], "ill_conditioned");
+  EXPECT_NE(v.value("note", "").find("not finite"), std::string::npos) << v.dump();
+  EXPECT_FALSE(v["T_world_cam"].is_null());
+
+  const Json& c = j["camera"];
+  EXPECT_TRUE(c["covariance"].is_null());
+  EXPECT_TRUE(c["sigma"]["fx"].is_null());
+  EXPECT_EQ(c["sigma"]["fy"], 0.01);
+  EXPECT_EQ(c["status"], "ill_conditioned");
+  EXPECT_NE(c.value("note", "").find("covariance"), std::string::npos) << c.dump();
+
+  const Json& f = j["facets"][0];
+  EXPECT_TRUE(f["covariance"].is_null());
+  EXPECT_TRUE(f["sigma_offset_mm"].is_null());
+  EXPECT_TRUE(f["sigma_normal_deg"].is_number());
+  EXPECT_EQ(f["status"], "ill_conditioned");
+  EXPECT_NE(f.value("note", "").find("sigma_offset_mm"), std::string::npos) << f.dump();
+
+  // The reader agrees: no covariance, and the status says why.
+  const formats::Calibration r = formats::read_calibration(file);
+  EXPECT_FALSE(r.views[0].covariance.has_value());
+  EXPECT_EQ(r.views[0].status, Status::kIllConditioned);
+  EXPECT_FALSE(r.facets[0].covariance.has_value());
+}
+
+}  // namespace
+}  // namespace lfsim::calib

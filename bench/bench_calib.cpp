@@ -31,6 +31,8 @@
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/calib/verify.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/dataset.h"
+#include "lfsim/formats/truth.h"
 #include "synth_dataset.h"
 
 namespace fs = std::filesystem;
@@ -95,24 +97,26 @@ fs::path room_dataset(int views) {
   for (std::thread& t : workers) t.join();
 
   fs::create_directories(folder / "images");
-  Json ds, truth;
+  formats::Dataset ds;
+  formats::Truth truth;
   for (int p = 0; p < kParts; ++p) {
     const fs::path pf = folder / ("part" + std::to_string(p));
-    const Json pds = read_json_file(pf / "dataset.json"), ptruth = read_json_file(pf / "truth.json");
+    const formats::Dataset pds = formats::read_dataset(pf);
+    const formats::Truth ptruth = formats::read_truth(pf).value();
     if (p == 0) {
       ds = pds;
       truth = ptruth;
     } else {
-      for (const Json& v : pds["views"]) ds["views"].push_back(v);
-      for (const Json& v : ptruth["views"]) truth["views"].push_back(v);
-      for (const Json& ob : ptruth["observations"]) truth["observations"].push_back(ob);
+      ds.views.insert(ds.views.end(), pds.views.begin(), pds.views.end());
+      truth.views.insert(truth.views.end(), ptruth.views.begin(), ptruth.views.end());
+      truth.observations.insert(truth.observations.end(), ptruth.observations.begin(), ptruth.observations.end());
     }
     for (const fs::directory_entry& e : fs::directory_iterator(pf / "images"))
       fs::rename(e.path(), folder / "images" / e.path().filename());
     fs::remove_all(pf);
   }
-  write_json_file_atomic(folder / "dataset.json", ds);
-  write_json_file_atomic(folder / "truth.json", truth);
+  formats::write_dataset(folder, ds);
+  formats::write_truth(folder, truth);
   d.by_views[views] = folder;
   return folder;
 }
@@ -138,12 +142,12 @@ struct LibraryTiming {
   int detections = 0;
 };
 LibraryTiming library_detect(const fs::path& folder) {
-  const Json ds = read_json_file(folder / "dataset.json");
+  const formats::Dataset ds = formats::read_dataset(folder);
   LibraryTiming out;
   auto t0 = Clock::now();
   std::vector<cv::Mat> images;
-  for (const Json& v : ds["views"])
-    images.push_back(cv::imread((folder / v["image"].get<std::string>()).string(), cv::IMREAD_GRAYSCALE));
+  for (const formats::ViewInfo& v : ds.views)
+    images.push_back(cv::imread((folder / v.file).string(), cv::IMREAD_GRAYSCALE));
   out.imread_s = since(t0);
 
   apriltag_family_t* family = tag36h11_create();

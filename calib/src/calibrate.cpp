@@ -22,13 +22,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "calibrate_stages.h"
+#include "lfsim/calib/internal/calibrate_stages.h"
 #include "lfsim/calib/facets.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
-#include "noise_model.h"
-#include "output.h"
+#include "lfsim/calib/internal/noise_model.h"
+#include "lfsim/calib/internal/output.h"
 
 namespace lfsim::calib {
 

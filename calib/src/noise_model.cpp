@@ -1,6 +1,6 @@
 // The corner noise model and outlier rejection (noise_model.h; stage 8 of
 // docs/calibration.md).
-#include "noise_model.h"
+#include "lfsim/calib/internal/noise_model.h"
 
 #include <algorithm>
 #include <cmath>

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../../calib/src/calibrate_stages.h"
+#include "lfsim/calib/internal/calibrate_stages.h"
 
 namespace lfsim::calib {
 namespace {

@@ -10,7 +10,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "../../calib/src/noise_model.h"
+#include "lfsim/calib/internal/noise_model.h"
 
 namespace lfsim::calib {
 namespace {

@@ -1,4 +1,7 @@
-// calibration.json and overlay images (docs/design.md "calibrate writes ...").
+// calibration.json and overlay images (docs/design.md "Files between modules").
+//
+// Internal interface of lfsim_calib (calibrate.cpp, output.cpp and
+// tests/calib/output_test.cpp); not part of the library's public API.
 #pragma once
 
 #include <filesystem>
@@ -7,6 +10,7 @@
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/calibration.h"
 
 namespace lfsim::calib {
 
@@ -31,6 +35,9 @@ struct CalibrationState {
   BundleOptions bundle_options;
 };
 
+// calibration.json's contents: statuses, notes, covariances and sigmas to
+// 10 digits, the detections with their reprojections.
+formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times);
 void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
 // overlay/<view>.png: detected corners, reprojected estimates, residuals magnified by `gain`.
 void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain);

@@ -12,6 +12,9 @@
 //
 // Units: every sigma here is relative, in units of the common sigma that the
 // bundle adjustment estimates for a weight-1 corner (BundleResult::sigma_px).
+//
+// Internal interface of lfsim_calib (calibrate.cpp and tests/calib/noise_model_test.cpp);
+// not part of the library's public API.
 #pragma once
 
 #include <array>

@@ -1,6 +1,9 @@
 // The results of the stages of the calibration pipeline (calibrate.cpp,
 // docs/calibration.md "Pipeline"), in pipeline order, and the detection
 // filter of the bundle adjustment.
+//
+// Internal interface of lfsim_calib (calibrate.cpp and
+// tests/calib/calibrate_stages_test.cpp); not part of the library's public API.
 #pragma once
 
 #include <optional>

@@ -234,14 +234,22 @@ TEST(Pipeline, UncertaintyIsHonestOverReNoisedCopies) {
   std::printf("[pipeline uncertainty] %d pose components over 12 re-noised copies: within 1/2/3 sigma %.1f / %.1f / "
               "%.1f %% (honest 68.3 / 95.4 / 99.7), mean d2 %.2f (honest 6)\n",
               u["components"].get<int>(), 100 * f1, 100 * f2, 100 * f3, d2);
-  // Measured: 67.7 / 97.6 / 100 %, d2 6.36. With every corner independent
+  // Measured (2026-12): 67.0 / 92.4 / 100 % of 288 components, d2 6.15. With every corner independent
   // (CalibrateOptions::correlated_corners = false) it was 85.4 / 100 / 100 %,
   // d2 2.46: the corners of one side share its line's angle error, which
   // moves them in opposite directions and cancels in the pose.
   std::printf("[pipeline uncertainty] honest within 5 points: %s\n",
               std::abs(f1 - 0.683) <= 0.05 && std::abs(f2 - 0.954) <= 0.05 ? "met" : "NOT met");
+  // Bounds: with n components an honest fraction p spreads by
+  // sqrt(p (1 - p) / n) (binomial; 0.027 for p = 0.683, 0.012 for p = 0.954
+  // at n = 288). f1 within 0.05 of 68.3 % rejects the independent-corner model
+  // above (85.4 %) and sigmas 25 % too small (f1 about 55 %). f2 and f3 get
+  // lower bounds only (95.4 % less 5 spreads; 98 %): their upper side lies at
+  // 100 %, and under-confidence is caught by f1 and by d2, which rejects both
+  // directions.
+  ASSERT_GE(u["components"].get<int>(), 200);
   EXPECT_NEAR(f1, 0.683, 0.05);
-  EXPECT_NEAR(f2, 0.954, 0.05);
+  EXPECT_GT(f2, 0.89);
   EXPECT_GT(f3, 0.98);
   EXPECT_GT(d2, 4.0);
   EXPECT_LT(d2, 9.0);

@@ -191,17 +191,73 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
-MeshData read_ply(const std::string& path, bool flip_tex) {
+[[noreturn]] void fail_at(const std::string& path, int line, const std::string& what) {
+  throw InputError(SourceLocation{path, line, 0}, what);
+}
+
+std::string read_file_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(SourceLocation{path, 0, 0}, "cannot open PLY file");
-  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  auto fail_at = [&](int line, const std::string& what) -> void {
-    throw InputError(SourceLocation{path, line, 0}, what);
-  };
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
 
-  // ---- Header: text lines up to end_header.
+// ---- Header: text lines up to end_header.
+
+struct PlyHeader {
+  PlyFormat format = PlyFormat::Ascii;
   std::vector<PlyElement> elements;
+  std::size_t body_start = 0;  // byte offset just past the end_header line
+  int last_line = 0;           // the end_header line (or the file's last line)
+};
+
+// `format <ascii|binary_little_endian|binary_big_endian> 1.0`
+PlyFormat parse_format_line(const std::string& path, int line_no, const std::vector<std::string>& tok) {
+  if (tok.size() != 3) fail_at(path, line_no, "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
   PlyFormat fmt = PlyFormat::Ascii;
+  if (tok[1] == "ascii") fmt = PlyFormat::Ascii;
+  else if (tok[1] == "binary_little_endian") fmt = PlyFormat::BinaryLittle;
+  else if (tok[1] == "binary_big_endian") fmt = PlyFormat::BinaryBig;
+  else fail_at(path, line_no, "unknown PLY format '" + tok[1] + "'; expected ascii, binary_little_endian or binary_big_endian");
+  if (tok[2] != "1.0") fail_at(path, line_no, "PLY version '" + tok[2] + "'; expected 1.0");
+  return fmt;
+}
+
+// `element <name> <count>`
+PlyElement parse_element_line(const std::string& path, int line_no, const std::vector<std::string>& tok) {
+  if (tok.size() != 3) fail_at(path, line_no, "expected 'element <name> <count>'");
+  PlyElement el;
+  el.name = tok[1];
+  el.line = line_no;
+  std::uint64_t count = 0;
+  auto [ptr, ec] = std::from_chars(tok[2].data(), tok[2].data() + tok[2].size(), count);
+  if (ec != std::errc() || ptr != tok[2].data() + tok[2].size())
+    fail_at(path, line_no, "element count '" + tok[2] + "' is not a non-negative integer");
+  el.count = count;
+  return el;
+}
+
+// `property <type> <name>` or `property list <count type> <item type> <name>`
+PlyProperty parse_property_line(const std::string& path, int line_no, const std::vector<std::string>& tok) {
+  PlyProperty p;
+  if (tok.size() >= 2 && tok[1] == "list") {
+    if (tok.size() != 5) fail_at(path, line_no, "expected 'property list <count type> <item type> <name>'");
+    if (!parse_type(tok[2], &p.count_type) || !is_integer(p.count_type))
+      fail_at(path, line_no, "list count type '" + tok[2] + "'; expected an integer type (uchar, ushort, uint, ...)");
+    if (!parse_type(tok[3], &p.type))
+      fail_at(path, line_no, "unknown property type '" + tok[3] + "'; expected char, uchar, short, ushort, int, uint, float or double");
+    p.list = true;
+    p.name = tok[4];
+  } else {
+    if (tok.size() != 3) fail_at(path, line_no, "expected 'property <type> <name>'");
+    if (!parse_type(tok[1], &p.type))
+      fail_at(path, line_no, "unknown property type '" + tok[1] + "'; expected char, uchar, short, ushort, int, uint, float or double");
+    p.name = tok[2];
+  }
+  return p;
+}
+
+PlyHeader parse_header(const std::string& path, const std::string& data) {
+  PlyHeader h;
   bool have_format = false, have_end = false;
   std::size_t pos = 0;
   int line_no = 0;
@@ -213,7 +269,7 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
     pos = nl == std::string::npos ? data.size() : nl + 1;
     ++line_no;
     if (line_no == 1) {
-      if (line != "ply") fail_at(1, "not a PLY file: expected 'ply' on the first line");
+      if (line != "ply") fail_at(path, 1, "not a PLY file: expected 'ply' on the first line");
       continue;
     }
     const std::vector<std::string> tok = split(line);
@@ -221,158 +277,189 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
     const std::string& key = tok[0];
     if (key == "comment" || key == "obj_info") continue;
     if (key == "format") {
-      if (have_format) fail_at(line_no, "a second format line");
-      if (tok.size() != 3) fail_at(line_no, "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
-      if (tok[1] == "ascii") fmt = PlyFormat::Ascii;
-      else if (tok[1] == "binary_little_endian") fmt = PlyFormat::BinaryLittle;
-      else if (tok[1] == "binary_big_endian") fmt = PlyFormat::BinaryBig;
-      else fail_at(line_no, "unknown PLY format '" + tok[1] + "'; expected ascii, binary_little_endian or binary_big_endian");
-      if (tok[2] != "1.0") fail_at(line_no, "PLY version '" + tok[2] + "'; expected 1.0");
+      if (have_format) fail_at(path, line_no, "a second format line");
+      h.format = parse_format_line(path, line_no, tok);
       have_format = true;
     } else if (key == "element") {
-      if (!have_format) fail_at(line_no, "an element before the format line");
-      if (tok.size() != 3) fail_at(line_no, "expected 'element <name> <count>'");
-      PlyElement el;
-      el.name = tok[1];
-      el.line = line_no;
-      std::uint64_t count = 0;
-      auto [ptr, ec] = std::from_chars(tok[2].data(), tok[2].data() + tok[2].size(), count);
-      if (ec != std::errc() || ptr != tok[2].data() + tok[2].size())
-        fail_at(line_no, "element count '" + tok[2] + "' is not a non-negative integer");
-      el.count = count;
-      elements.push_back(el);
+      if (!have_format) fail_at(path, line_no, "an element before the format line");
+      h.elements.push_back(parse_element_line(path, line_no, tok));
     } else if (key == "property") {
-      if (elements.empty()) fail_at(line_no, "a property before any element");
-      PlyProperty p;
-      if (tok.size() >= 2 && tok[1] == "list") {
-        if (tok.size() != 5) fail_at(line_no, "expected 'property list <count type> <item type> <name>'");
-        if (!parse_type(tok[2], &p.count_type) || !is_integer(p.count_type))
-          fail_at(line_no, "list count type '" + tok[2] + "'; expected an integer type (uchar, ushort, uint, ...)");
-        if (!parse_type(tok[3], &p.type))
-          fail_at(line_no, "unknown property type '" + tok[3] + "'; expected char, uchar, short, ushort, int, uint, float or double");
-        p.list = true;
-        p.name = tok[4];
-      } else {
-        if (tok.size() != 3) fail_at(line_no, "expected 'property <type> <name>'");
-        if (!parse_type(tok[1], &p.type))
-          fail_at(line_no, "unknown property type '" + tok[1] + "'; expected char, uchar, short, ushort, int, uint, float or double");
-        p.name = tok[2];
-      }
-      elements.back().props.push_back(p);
+      if (h.elements.empty()) fail_at(path, line_no, "a property before any element");
+      h.elements.back().props.push_back(parse_property_line(path, line_no, tok));
     } else if (key == "end_header") {
       have_end = true;
       break;
     } else {
-      fail_at(line_no, "unknown header keyword '" + key + "'; expected format, comment, element, property or end_header");
+      fail_at(path, line_no, "unknown header keyword '" + key + "'; expected format, comment, element, property or end_header");
     }
   }
-  if (!have_end) fail_at(line_no, "the header has no end_header line");
-  if (!have_format) fail_at(line_no, "the header has no format line");
+  if (!have_end) fail_at(path, line_no, "the header has no end_header line");
+  if (!have_format) fail_at(path, line_no, "the header has no format line");
+  h.body_start = pos;
+  h.last_line = line_no;
+  return h;
+}
 
-  PlyBody body(path, data, pos, line_no + 1, fmt);  // the body starts on the line after end_header
-  // The file's size bounds every count in the header before anything is
-  // allocated: an entry takes at least its fixed-size properties and list
-  // counts (binary), or one token per property and a separator (ASCII).
-  MeshData m;
-  std::uint64_t vertex_count = 0;
-  bool have_vertices = false, have_faces = false;
-  bool normals_ok = true;
-  for (const PlyElement& el : elements) {
-    if (el.props.empty() || el.count == 0) continue;
-    std::uint64_t min_bytes = 0;
-    for (const PlyProperty& p : el.props)
-      min_bytes += body.ascii() ? 2 : size_of(p.list ? p.count_type : p.type);
-    const std::uint64_t capacity = (body.remaining() + 1) / min_bytes;
-    if (el.count > capacity)
-      fail_at(el.line, "element '" + el.name + "' declares " + std::to_string(el.count) + " entries of at least " +
-                           std::to_string(min_bytes) + " bytes each, but only " + std::to_string(body.remaining()) +
-                           " bytes follow (room for at most " + std::to_string(capacity) + "): the file is truncated or its header is wrong");
-    const bool is_vertex = el.name == "vertex", is_face = el.name == "face";
-    int ix = -1, iy = -1, iz = -1, inx = -1, iny = -1, inz = -1, iu = -1, iv = -1, ifaces = -1;
-    if (is_vertex) {
-      if (have_vertices) fail_at(el.line, "a second vertex element");
-      ix = el.find("x"), iy = el.find("y"), iz = el.find("z");
-      if (ix < 0 || iy < 0 || iz < 0) fail_at(el.line, "element vertex lacks x, y or z; expected properties x, y, z");
-      inx = el.find("nx"), iny = el.find("ny"), inz = el.find("nz");
-      if (inx < 0 || iny < 0 || inz < 0) inx = iny = inz = -1;
-      for (const auto& [a, b] : {std::pair<const char*, const char*>{"u", "v"}, {"texture_u", "texture_v"}, {"s", "t"}}) {
-        iu = el.find(a), iv = el.find(b);
-        if (iu >= 0 && iv >= 0) break;
-        iu = iv = -1;
-      }
-      for (int i : {ix, iy, iz, inx, iny, inz, iu, iv})
-        if (i >= 0 && el.props[i].list) fail_at(el.line, "vertex property '" + el.props[i].name + "' is a list; expected a scalar");
-      if (el.count > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
-        fail_at(el.line, "more vertices than lfsim supports in one mesh (2^31 - 1)");
-      have_vertices = true;
-      vertex_count = el.count;
-      m.positions.reserve(el.count);
-      if (inx >= 0) m.normals.reserve(el.count);
-      if (iu >= 0) m.uvs.reserve(el.count);
-    } else if (is_face) {
-      if (have_faces) fail_at(el.line, "a second face element");
-      ifaces = el.find("vertex_indices");
-      if (ifaces < 0) ifaces = el.find("vertex_index");
-      if (ifaces < 0 || !el.props[ifaces].list)
-        fail_at(el.line, "element face has no list property vertex_indices (or vertex_index)");
-      have_faces = true;
-    }
-    std::vector<double> vals(el.props.size());
-    std::vector<std::int64_t> poly;
-    for (std::uint64_t e = 0; e < el.count; ++e) {
-      for (std::size_t k = 0; k < el.props.size(); ++k) {
-        const PlyProperty& p = el.props[k];
-        auto what = [&] { return el.name + " " + std::to_string(e) + ", property " + p.name; };
-        if (!p.list) {
-          vals[k] = body.value(p.type, el, what());
-          continue;
-        }
-        const double n = body.value(p.count_type, el, what() + " (list length)");
-        if (n < 0) body.fail(el, "negative list length " + std::to_string(static_cast<long long>(n)) + " in " + what());
-        const std::uint64_t len = static_cast<std::uint64_t>(n);
-        if (len > body.remaining()) body.fail(el, "list length " + std::to_string(len) + " in " + what() + " exceeds the rest of the file");
-        if (static_cast<int>(k) == ifaces) {
-          if (len < 3) body.fail(el, "face " + std::to_string(e) + " has " + std::to_string(len) + " vertices; a face needs at least 3");
-          poly.clear();
-          for (std::uint64_t j = 0; j < len; ++j) {
-            const double idx = body.value(p.type, el, what());
-            if (idx != std::floor(idx) || idx < 0 || (have_vertices && idx >= static_cast<double>(vertex_count)))
-              body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) + ", but the file has " +
-                                std::to_string(vertex_count) + " vertices (indices 0.." +
-                                std::to_string(static_cast<long long>(vertex_count) - 1) + ")");
-            poly.push_back(static_cast<std::int64_t>(idx));
-          }
-          for (std::size_t j = 1; j + 1 < poly.size(); ++j)
-            m.triangles.push_back({static_cast<int>(poly[0]), static_cast<int>(poly[j]), static_cast<int>(poly[j + 1])});
-        } else {
-          for (std::uint64_t j = 0; j < len; ++j) body.value(p.type, el, what());
-        }
-      }
-      if (is_vertex) {
-        const Vec3 p(vals[ix], vals[iy], vals[iz]);
-        if (!p.allFinite()) body.fail(el, "vertex " + std::to_string(e) + " has a position that is not finite");
-        m.positions.push_back(p);
-        if (inx >= 0) {
-          const Vec3 n(vals[inx], vals[iny], vals[inz]);
-          normals_ok = normals_ok && n.allFinite() && n.squaredNorm() > 0;
-          m.normals.push_back(n);
-        }
-        if (iu >= 0) m.uvs.emplace_back(vals[iu], flip_tex ? 1 - vals[iv] : vals[iv]);
-      }
-    }
+// ---- Element layout: which properties the mesh takes from each element.
+
+// The file's size bounds every count in the header before anything is
+// allocated: an entry takes at least its fixed-size properties and list
+// counts (binary), or one token per property and a separator (ASCII).
+void check_element_fits(const std::string& path, const PlyElement& el, const PlyBody& body) {
+  std::uint64_t min_bytes = 0;
+  for (const PlyProperty& p : el.props)
+    min_bytes += body.ascii() ? 2 : size_of(p.list ? p.count_type : p.type);
+  const std::uint64_t capacity = (body.remaining() + 1) / min_bytes;
+  if (el.count > capacity)
+    fail_at(path, el.line, "element '" + el.name + "' declares " + std::to_string(el.count) + " entries of at least " +
+                               std::to_string(min_bytes) + " bytes each, but only " + std::to_string(body.remaining()) +
+                               " bytes follow (room for at most " + std::to_string(capacity) + "): the file is truncated or its header is wrong");
+}
+
+// Property indices of one element; -1 where the element has no such property.
+struct ElementLayout {
+  bool is_vertex = false;
+  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, u = -1, v = -1;  // vertex
+  int indices = -1;                                                      // face
+};
+
+ElementLayout vertex_layout(const std::string& path, const PlyElement& el) {
+  ElementLayout l;
+  l.is_vertex = true;
+  l.x = el.find("x"), l.y = el.find("y"), l.z = el.find("z");
+  if (l.x < 0 || l.y < 0 || l.z < 0) fail_at(path, el.line, "element vertex lacks x, y or z; expected properties x, y, z");
+  l.nx = el.find("nx"), l.ny = el.find("ny"), l.nz = el.find("nz");
+  if (l.nx < 0 || l.ny < 0 || l.nz < 0) l.nx = l.ny = l.nz = -1;
+  for (const auto& [a, b] : {std::pair<const char*, const char*>{"u", "v"}, {"texture_u", "texture_v"}, {"s", "t"}}) {
+    l.u = el.find(a), l.v = el.find(b);
+    if (l.u >= 0 && l.v >= 0) break;
+    l.u = l.v = -1;
   }
+  for (int i : {l.x, l.y, l.z, l.nx, l.ny, l.nz, l.u, l.v})
+    if (i >= 0 && el.props[i].list) fail_at(path, el.line, "vertex property '" + el.props[i].name + "' is a list; expected a scalar");
+  if (el.count > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
+    fail_at(path, el.line, "more vertices than lfsim supports in one mesh (2^31 - 1)");
+  return l;
+}
+
+ElementLayout face_layout(const std::string& path, const PlyElement& el) {
+  ElementLayout l;
+  l.indices = el.find("vertex_indices");
+  if (l.indices < 0) l.indices = el.find("vertex_index");
+  if (l.indices < 0 || !el.props[l.indices].list)
+    fail_at(path, el.line, "element face has no list property vertex_indices (or vertex_index)");
+  return l;
+}
+
+// ---- Body: entries of one element, ASCII or binary alike (PlyBody).
+
+// The mesh as the elements fill it in.
+struct MeshAssembly {
+  MeshData mesh;
+  bool have_vertices = false, have_faces = false;
+  std::uint64_t vertex_count = 0;
+  bool normals_ok = true;  // every normal in the file finite and non-zero
+};
+
+// One face's index list, fan-triangulated into the mesh. Indices are checked
+// against the vertex count when the vertex element came first.
+void read_face(PlyBody& body, const PlyElement& el, const PlyProperty& p, std::uint64_t e, std::uint64_t len,
+               const std::string& what, MeshAssembly& out, std::vector<std::int64_t>& poly) {
+  if (len < 3) body.fail(el, "face " + std::to_string(e) + " has " + std::to_string(len) + " vertices; a face needs at least 3");
+  poly.clear();
+  for (std::uint64_t j = 0; j < len; ++j) {
+    const double idx = body.value(p.type, el, what);
+    if (idx != std::floor(idx) || idx < 0 || (out.have_vertices && idx >= static_cast<double>(out.vertex_count)))
+      body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) + ", but the file has " +
+                        std::to_string(out.vertex_count) + " vertices (indices 0.." +
+                        std::to_string(static_cast<long long>(out.vertex_count) - 1) + ")");
+    poly.push_back(static_cast<std::int64_t>(idx));
+  }
+  for (std::size_t j = 1; j + 1 < poly.size(); ++j)
+    out.mesh.triangles.push_back({static_cast<int>(poly[0]), static_cast<int>(poly[j]), static_cast<int>(poly[j + 1])});
+}
+
+void append_vertex(PlyBody& body, const PlyElement& el, const ElementLayout& l, std::uint64_t e,
+                   const std::vector<double>& vals, bool flip_tex, MeshAssembly& out) {
+  const Vec3 p(vals[l.x], vals[l.y], vals[l.z]);
+  if (!p.allFinite()) body.fail(el, "vertex " + std::to_string(e) + " has a position that is not finite");
+  out.mesh.positions.push_back(p);
+  if (l.nx >= 0) {
+    const Vec3 n(vals[l.nx], vals[l.ny], vals[l.nz]);
+    out.normals_ok = out.normals_ok && n.allFinite() && n.squaredNorm() > 0;
+    out.mesh.normals.push_back(n);
+  }
+  if (l.u >= 0) out.mesh.uvs.emplace_back(vals[l.u], flip_tex ? 1 - vals[l.v] : vals[l.v]);
+}
+
+// Reads every entry of `el`; properties the layout does not name are read past.
+void read_element(PlyBody& body, const PlyElement& el, const ElementLayout& l, bool flip_tex, MeshAssembly& out) {
+  std::vector<double> vals(el.props.size());
+  std::vector<std::int64_t> poly;
+  for (std::uint64_t e = 0; e < el.count; ++e) {
+    for (std::size_t k = 0; k < el.props.size(); ++k) {
+      const PlyProperty& p = el.props[k];
+      auto what = [&] { return el.name + " " + std::to_string(e) + ", property " + p.name; };
+      if (!p.list) {
+        vals[k] = body.value(p.type, el, what());
+        continue;
+      }
+      const double n = body.value(p.count_type, el, what() + " (list length)");
+      if (n < 0) body.fail(el, "negative list length " + std::to_string(static_cast<long long>(n)) + " in " + what());
+      const std::uint64_t len = static_cast<std::uint64_t>(n);
+      if (len > body.remaining()) body.fail(el, "list length " + std::to_string(len) + " in " + what() + " exceeds the rest of the file");
+      if (static_cast<int>(k) == l.indices) {
+        read_face(body, el, p, e, len, what(), out, poly);
+      } else {
+        for (std::uint64_t j = 0; j < len; ++j) body.value(p.type, el, what());
+      }
+    }
+    if (l.is_vertex) append_vertex(body, el, l, e, vals, flip_tex, out);
+  }
+}
+
+// ---- Assembly: the checks that need the whole file.
+
+MeshData finish_mesh(const std::string& path, PlyBody& body, int header_end_line, MeshAssembly& a) {
   if (body.ascii() && !body.at_end_ascii())
-    fail_at(body.line(), "data after the last element the header declares");
-  if (!have_vertices) fail_at(line_no, "the PLY file has no vertex element");
-  if (m.triangles.empty()) fail_at(line_no, "the PLY file has no faces");
+    fail_at(path, body.line(), "data after the last element the header declares");
+  if (!a.have_vertices) fail_at(path, header_end_line, "the PLY file has no vertex element");
+  if (a.mesh.triangles.empty()) fail_at(path, header_end_line, "the PLY file has no faces");
   // A face element before the vertex element: indices checked now.
-  for (std::size_t t = 0; t < m.triangles.size(); ++t)
-    for (int i : m.triangles[t])
-      if (i < 0 || static_cast<std::uint64_t>(i) >= vertex_count)
-        fail_at(line_no, "triangle " + std::to_string(t) + " refers to vertex " + std::to_string(i) + ", but the file has " +
-                             std::to_string(vertex_count) + " vertices");
-  if (!normals_ok) m.normals.clear();
-  return m;
+  for (std::size_t t = 0; t < a.mesh.triangles.size(); ++t)
+    for (int i : a.mesh.triangles[t])
+      if (i < 0 || static_cast<std::uint64_t>(i) >= a.vertex_count)
+        fail_at(path, header_end_line, "triangle " + std::to_string(t) + " refers to vertex " + std::to_string(i) +
+                                           ", but the file has " + std::to_string(a.vertex_count) + " vertices");
+  if (!a.normals_ok) a.mesh.normals.clear();
+  return std::move(a.mesh);
+}
+
+MeshData read_ply(const std::string& path, bool flip_tex) {
+  const std::string data = read_file_bytes(path);
+  const PlyHeader header = parse_header(path, data);
+  PlyBody body(path, data, header.body_start, header.last_line + 1, header.format);  // the body starts on the line after end_header
+  MeshAssembly a;
+  for (const PlyElement& el : header.elements) {
+    if (el.props.empty() || el.count == 0) continue;
+    check_element_fits(path, el, body);
+    ElementLayout layout;
+    if (el.name == "vertex") {
+      if (a.have_vertices) fail_at(path, el.line, "a second vertex element");
+      layout = vertex_layout(path, el);
+      a.have_vertices = true;
+      a.vertex_count = el.count;
+      a.mesh.positions.reserve(el.count);
+      if (layout.nx >= 0) a.mesh.normals.reserve(el.count);
+      if (layout.u >= 0) a.mesh.uvs.reserve(el.count);
+    } else if (el.name == "face") {
+      if (a.have_faces) fail_at(path, el.line, "a second face element");
+      layout = face_layout(path, el);
+      a.have_faces = true;
+    }
+    read_element(body, el, layout, flip_tex, a);
+  }
+  return finish_mesh(path, body, header.last_line, a);
 }
 
 }  // namespace

@@ -264,9 +264,8 @@ void parse_tum(const YamlMap& p, Rig& rig) {
 
 // ---- mirror arrays ----------------------------------------------------------
 
-MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
-  m.known({"rows", "columns", "facet_size", "gap", "centre", "facing", "up", "tilt", "target", "tilts_deg",
-           "reflectance", "frame_tags"});
+// rows, columns, facet_size, gap and reflectance: the array's size, no facets yet.
+MirrorArray parse_array_size(const YamlMap& m) {
   MirrorArray a;
   a.rows = m.get("rows").integer_in(1, kMaxViews);
   a.columns = m.get("columns").integer_in(1, kMaxViews);
@@ -285,29 +284,55 @@ MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
   a.gap = m.has("gap") ? m.get("gap").non_negative() : 0.0;
   a.reflectance = m.number("reflectance", 1.0);
   if (!(a.reflectance > 0 && a.reflectance <= 1)) m.get("reflectance").fail("a reflectance in (0, 1]");
-  const Vec3 centre = m.get("centre").vec3();
-  // The array's base normal faces the camera of the first view unless given.
-  const Vec3 cam = rig.views.front().T_world_cam.translation();
-  Vec3 n0;
+  return a;
+}
+
+// The untilted array's frame in world coordinates, and the camera it faces.
+struct ArrayFrame {
+  Vec3 centre;
+  Vec3 n0, up, right;  // base normal (toward the camera), up, and right as seen from the front
+  Vec3 cam;            // the first view's camera centre
+};
+
+// centre, facing and up. The base normal faces the camera of the first view
+// unless given.
+ArrayFrame parse_array_frame(const YamlMap& m, const Rig& rig) {
+  ArrayFrame f;
+  f.centre = m.get("centre").vec3();
+  f.cam = rig.views.front().T_world_cam.translation();
+  const Vec3 &centre = f.centre, &cam = f.cam;
   if (m.has("facing")) {
-    n0 = unit(m.get("facing"));
+    f.n0 = unit(m.get("facing"));
   } else {
     if ((cam - centre).norm() < 1e-9) m.fail("the array centre coincides with the camera");
-    n0 = (cam - centre).normalized();
+    f.n0 = (cam - centre).normalized();
   }
-  if ((cam - centre).dot(n0) <= 0) {
+  if ((cam - centre).dot(f.n0) <= 0) {
     const std::string msg = "the camera is behind the mirror array (its reflecting side faces away)";
     if (m.has("facing")) throw InputError(m.get("facing").where(), "mirrors.facing: " + msg);
     m.fail(msg);
   }
   Vec3 up = m.has("up") ? unit(m.get("up")) : Vec3::UnitY();
-  up -= up.dot(n0) * n0;
+  up -= up.dot(f.n0) * f.n0;
   if (up.norm() < 1e-6) m.fail("'up' is parallel to the array's normal");
   up.normalize();
-  const Vec3 right = up.cross(n0);  // right as seen from the front (camera x = up × n)
-  const std::string tilt = m.has("tilt") ? m.get("tilt").one_of({"flat", "aim", "explicit"}) : "flat";
-  std::vector<std::array<double, 2>> tilts;
-  if (tilt == "explicit") {
+  f.up = up;
+  f.right = up.cross(f.n0);  // right as seen from the front (camera x = up × n)
+  return f;
+}
+
+// How the facets turn away from the base normal.
+struct FacetTilts {
+  std::string mode;                           // flat, aim or explicit
+  std::vector<std::array<double, 2>> angles;  // explicit: [about_right_deg, about_up_deg] per facet
+  Vec3 target = Vec3::Zero();                 // aim: the point every facet reflects the camera onto
+};
+
+// tilt, tilts_deg and target; each of the last two only with its mode.
+FacetTilts parse_facet_tilts(const YamlMap& m, const MirrorArray& a) {
+  FacetTilts t;
+  t.mode = m.has("tilt") ? m.get("tilt").one_of({"flat", "aim", "explicit"}) : "flat";
+  if (t.mode == "explicit") {
     const YamlValue tv = m.get("tilts_deg");
     const auto items = tv.items();
     if (static_cast<int>(items.size()) != a.rows * a.columns)
@@ -316,75 +341,90 @@ MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
       const auto v = it.numbers();
       if (v.size() != 2 || std::abs(v[0]) >= 60 || std::abs(v[1]) >= 60)
         it.fail("[about_right_deg, about_up_deg], each within (-60, 60)");
-      tilts.push_back({v[0], v[1]});
+      t.angles.push_back({v[0], v[1]});
     }
   } else if (m.has("tilts_deg")) {
     m.get("tilts_deg").fail("no tilts_deg unless tilt: explicit");
   }
-  Vec3 target = Vec3::Zero();
-  if (tilt == "aim") target = m.get("target").vec3();
+  if (t.mode == "aim") t.target = m.get("target").vec3();
   else if (m.has("target")) m.get("target").fail("no target unless tilt: aim");
-  for (int r = 0; r < a.rows; ++r)
-    for (int c = 0; c < a.columns; ++c) {
-      Facet f;
-      f.id = r * a.columns + c;
-      f.width = a.facet_width;
-      f.height = a.facet_height;
-      f.centre = centre + (c - 0.5 * (a.columns - 1)) * (a.facet_width + a.gap) * right -
-                 (r - 0.5 * (a.rows - 1)) * (a.facet_height + a.gap) * up;
-      Mat3 R = Mat3::Identity();
-      if (tilt == "aim") {
-        // The facet normal bisects the directions to the camera and to the
-        // target, so the ray camera -> facet centre reflects onto the target.
-        const Vec3 uc = (cam - f.centre).normalized(), ut = (target - f.centre).normalized();
-        if ((uc + ut).norm() < 1e-6) m.fail("the aim target lies straight behind the camera's line of sight");
-        const Vec3 n = (uc + ut).normalized();
-        R = Eigen::Quaterniond::FromTwoVectors(n0, n).toRotationMatrix();
-      } else if (tilt == "explicit") {
-        const auto& t = tilts[f.id];
-        R = (Eigen::AngleAxisd(t[0] * kDeg, right) * Eigen::AngleAxisd(t[1] * kDeg, up)).toRotationMatrix();
-      }
-      f.n = (R * n0).normalized();
-      f.right = R * right;
-      f.right = (f.right - f.right.dot(f.n) * f.n).normalized();
-      f.up = f.n.cross(f.right);
-      if ((cam - f.centre).dot(f.n) <= 0)
-        m.fail("facet " + std::to_string(f.id) + " is tilted so far that the camera sees its back");
-      a.facets.push_back(f);
-    }
-  // Frame markers: left, right, top, bottom of the array (as the camera sees
-  // it), each centred on its side, its printed margin clear of the facets.
-  if (m.has("frame_tags")) {
-    const YamlMap ft = m.get("frame_tags").map();
-    ft.known({"ids", "size"});
-    const YamlValue idv = ft.get("ids");
-    const std::vector<double> ids = idv.numbers();
-    if (ids.empty() || ids.size() > 4) idv.fail("a list of 1 to 4 tag ids (left, right, top, bottom)");
-    const double size = ft.get("size").positive();
-    // The printed pattern spans size * 10 / 8 (tag36h11, the default family).
-    const double half_print = 0.5 * size * 10.0 / 8.0, margin = 0.25 * size;
-    const double half_w = 0.5 * (a.columns * a.facet_width + (a.columns - 1) * a.gap);
-    const double half_h = 0.5 * (a.rows * a.facet_height + (a.rows - 1) * a.gap);
-    const std::array<Vec3, 4> offsets = {-(half_w + margin + half_print) * right, (half_w + margin + half_print) * right,
-                                         (half_h + margin + half_print) * up, -(half_h + margin + half_print) * up};
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      if (ids[i] != std::floor(ids[i]) || ids[i] < 0 || ids[i] > 1e6) idv.fail("non-negative integer tag ids");
-      for (std::size_t j = 0; j < i; ++j)
-        if (ids[j] == ids[i]) idv.fail("distinct tag ids");
-      FrameTag t;
-      t.id = static_cast<int>(ids[i]);
-      t.size = size;
-      // Tag frame (docs/design.md): x right, y down, z into the tag; the printed
-      // face looks along -z, toward the camera.
-      Mat3 R;
-      R.col(2) = -n0;
-      R.col(1) = -up;
-      R.col(0) = R.col(1).cross(R.col(2));
-      t.T_world_tag.block<3, 3>(0, 0) = R;
-      t.T_world_tag.block<3, 1>(0, 3) = centre + offsets[i];
-      a.frame_tags.push_back(t);
-    }
+  return t;
+}
+
+// The facet in row r, column c (row 0 at the top as the camera sees it).
+Facet place_facet(const YamlMap& m, const MirrorArray& a, const ArrayFrame& fr, const FacetTilts& tilts, int r, int c) {
+  Facet f;
+  f.id = r * a.columns + c;
+  f.width = a.facet_width;
+  f.height = a.facet_height;
+  f.centre = fr.centre + (c - 0.5 * (a.columns - 1)) * (a.facet_width + a.gap) * fr.right -
+             (r - 0.5 * (a.rows - 1)) * (a.facet_height + a.gap) * fr.up;
+  Mat3 R = Mat3::Identity();
+  if (tilts.mode == "aim") {
+    // The facet normal bisects the directions to the camera and to the
+    // target, so the ray camera -> facet centre reflects onto the target.
+    const Vec3 uc = (fr.cam - f.centre).normalized(), ut = (tilts.target - f.centre).normalized();
+    if ((uc + ut).norm() < 1e-6) m.fail("the aim target lies straight behind the camera's line of sight");
+    const Vec3 n = (uc + ut).normalized();
+    R = Eigen::Quaterniond::FromTwoVectors(fr.n0, n).toRotationMatrix();
+  } else if (tilts.mode == "explicit") {
+    const auto& t = tilts.angles[f.id];
+    R = (Eigen::AngleAxisd(t[0] * kDeg, fr.right) * Eigen::AngleAxisd(t[1] * kDeg, fr.up)).toRotationMatrix();
   }
+  f.n = (R * fr.n0).normalized();
+  f.right = R * fr.right;
+  f.right = (f.right - f.right.dot(f.n) * f.n).normalized();
+  f.up = f.n.cross(f.right);
+  if ((fr.cam - f.centre).dot(f.n) <= 0)
+    m.fail("facet " + std::to_string(f.id) + " is tilted so far that the camera sees its back");
+  return f;
+}
+
+// Frame markers: left, right, top, bottom of the array (as the camera sees
+// it), each centred on its side, its printed margin clear of the facets.
+std::vector<FrameTag> parse_frame_tags(const YamlMap& ft, const MirrorArray& a, const ArrayFrame& fr) {
+  ft.known({"ids", "size"});
+  const YamlValue idv = ft.get("ids");
+  const std::vector<double> ids = idv.numbers();
+  if (ids.empty() || ids.size() > 4) idv.fail("a list of 1 to 4 tag ids (left, right, top, bottom)");
+  const double size = ft.get("size").positive();
+  // The printed pattern spans size * 10 / 8 (tag36h11, the default family).
+  const double half_print = 0.5 * size * 10.0 / 8.0, margin = 0.25 * size;
+  const double half_w = 0.5 * (a.columns * a.facet_width + (a.columns - 1) * a.gap);
+  const double half_h = 0.5 * (a.rows * a.facet_height + (a.rows - 1) * a.gap);
+  const Vec3 &right = fr.right, &up = fr.up;
+  const std::array<Vec3, 4> offsets = {-(half_w + margin + half_print) * right, (half_w + margin + half_print) * right,
+                                       (half_h + margin + half_print) * up, -(half_h + margin + half_print) * up};
+  std::vector<FrameTag> tags;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] != std::floor(ids[i]) || ids[i] < 0 || ids[i] > 1e6) idv.fail("non-negative integer tag ids");
+    for (std::size_t j = 0; j < i; ++j)
+      if (ids[j] == ids[i]) idv.fail("distinct tag ids");
+    FrameTag t;
+    t.id = static_cast<int>(ids[i]);
+    t.size = size;
+    // Tag frame (docs/design.md): x right, y down, z into the tag; the printed
+    // face looks along -z, toward the camera.
+    Mat3 R;
+    R.col(2) = -fr.n0;
+    R.col(1) = -up;
+    R.col(0) = R.col(1).cross(R.col(2));
+    t.T_world_tag.block<3, 3>(0, 0) = R;
+    t.T_world_tag.block<3, 1>(0, 3) = fr.centre + offsets[i];
+    tags.push_back(t);
+  }
+  return tags;
+}
+
+MirrorArray parse_mirrors(const YamlMap& m, const Rig& rig) {
+  m.known({"rows", "columns", "facet_size", "gap", "centre", "facing", "up", "tilt", "target", "tilts_deg",
+           "reflectance", "frame_tags"});
+  MirrorArray a = parse_array_size(m);
+  const ArrayFrame frame = parse_array_frame(m, rig);
+  const FacetTilts tilts = parse_facet_tilts(m, a);
+  for (int r = 0; r < a.rows; ++r)
+    for (int c = 0; c < a.columns; ++c) a.facets.push_back(place_facet(m, a, frame, tilts, r, c));
+  if (m.has("frame_tags")) a.frame_tags = parse_frame_tags(m.get("frame_tags").map(), a, frame);
   return a;
 }
 
@@ -526,8 +566,12 @@ std::string builtin_rig_summary(const std::string& name) {
   return "";
 }
 
-Rig load_rig(const std::string& rig_argument) {
-  Rig rig;
+namespace {
+
+// ---- rig file sections ------------------------------------------------------
+
+// The argument as a path, else the built-in rig of that name.
+std::filesystem::path resolve_rig_file(const std::string& rig_argument) {
   std::filesystem::path file = rig_argument;
   if (!std::filesystem::exists(file)) {
     const auto builtin = builtin_rig_path(rig_argument);
@@ -538,87 +582,100 @@ Rig load_rig(const std::string& rig_argument) {
     }
     file = builtin;
   }
-  rig.file = std::filesystem::absolute(file).lexically_normal();
-  const std::string fname = rig.file.string();
-  const YAML::Node root_node = load_yaml_file(fname);
-  if (!root_node.IsMap()) throw InputError(SourceLocation{fname, 1, 1}, "a rig file is a YAML mapping of keys (see docs/rigs.md)");
-  const YamlMap root(root_node, fname, "");
-  rig.name = root.string("name", rig.file.stem().string());
+  return std::filesystem::absolute(file).lexically_normal();
+}
 
-  // Scene: a built-in name or a path relative to the rig file.
+// scene: a built-in name or a path relative to the rig file.
+std::filesystem::path resolve_scene(const YamlMap& root, const std::filesystem::path& rig_file) {
   const YamlValue scene_v = root.get("scene");
   const std::string scene_arg = scene_v.string();
   std::filesystem::path scene_path = scene_arg;
-  if (scene_path.is_relative()) scene_path = rig.file.parent_path() / scene_path;
+  if (scene_path.is_relative()) scene_path = rig_file.parent_path() / scene_path;
   if (!std::filesystem::exists(scene_path)) {
     scene_path = scenes::builtin_scene_path(scene_arg);
     if (scene_path.empty())
       throw InputError(scene_v.where(), "scene: '" + scene_arg + "' is neither a file (relative to the rig) nor a built-in scene");
   }
-  rig.scene_path = std::filesystem::absolute(scene_path).lexically_normal();
-  if (root.has("defines")) {
-    const YAML::Node d = root.get("defines").node();
-    if (!d.IsMap()) root.get("defines").fail("a mapping of scene default names to values");
-    for (auto it = d.begin(); it != d.end(); ++it) {
-      if (!it->second.IsScalar()) YamlValue(it->second, fname, "defines." + it->first.Scalar()).fail("a value");
-      rig.defines[it->first.Scalar()] = it->second.Scalar();
-    }
-  }
-  if (root.has("render")) {
-    const YamlMap r = root.get("render").map();
-    r.known({"spp", "integrator", "seed"});
-    if (r.has("spp")) rig.render.spp = r.get("spp").integer_in(1, kMaxInt);
-    rig.render.integrator = r.string("integrator", "");
-    if (r.has("seed")) rig.render.seed = static_cast<std::uint64_t>(r.get("seed").integer_at_least(0));
-    r.check_all_read();
-  }
-  if (root.has("camera")) {
-    const YamlMap c = root.get("camera").map();
-    rig.camera = parse_camera(c);
-    if (c.has("exposure_s")) rig.exposure_s = c.get("exposure_s").positive();
-    try {
-      rig.camera->Check();
-    } catch (const InputError& e) {
-      throw InputError(c.where(), "camera: " + e.detail());
-    }
-    c.check_all_read();
-  }
-  if (root.has("exposure_s")) rig.exposure_s = root.get("exposure_s").positive();
-  if (root.has("sensor")) {
-    const YamlMap s = root.get("sensor").map();
-    rig.sensor = parse_sensor(s);
-    s.check_all_read();
-  }
-  if (root.has("images")) {
-    const YamlMap im = root.get("images").map();
-    im.known({"encoding", "bits"});
-    if (im.has("encoding")) rig.images.encoding = im.get("encoding").one_of({"srgb", "linear"});
-    if (im.has("bits")) {
-      const YamlValue b = im.get("bits");
-      const long long bits = b.integer();
-      if (bits != 8 && bits != 16) b.fail("8 or 16");
-      rig.images.bits = static_cast<int>(bits);
-    }
-    im.check_all_read();
-  }
-  if (root.has("timing")) {
-    const YamlMap t = root.get("timing").map();
-    t.known({"frame_interval_s"});
-    rig.frame_interval_s = t.get("frame_interval_s").positive();
-    t.check_all_read();
-  }
-  if (root.has("capture")) rig.capture = root.get("capture").one_of({"sequential", "array"});
-  if (root.has("motion_blur")) {
-    const YamlMap mb = root.get("motion_blur").map();
-    mb.known({"steps"});
-    rig.motion_blur.enabled = true;
-    rig.motion_blur.steps = mb.has("steps") ? mb.get("steps").integer_in(2, kMaxInt) : 8;
-    mb.check_all_read();
-    if (rig.capture == "array")
-      throw InputError(mb.where(), "motion_blur: no motion blur for a simultaneous camera array (nothing moves)");
-  }
+  return std::filesystem::absolute(scene_path).lexically_normal();
+}
 
-  // Path.
+void read_defines(const YamlMap& root, const std::string& fname, Rig& rig) {
+  if (!root.has("defines")) return;
+  const YAML::Node d = root.get("defines").node();
+  if (!d.IsMap()) root.get("defines").fail("a mapping of scene default names to values");
+  for (auto it = d.begin(); it != d.end(); ++it) {
+    if (!it->second.IsScalar()) YamlValue(it->second, fname, "defines." + it->first.Scalar()).fail("a value");
+    rig.defines[it->first.Scalar()] = it->second.Scalar();
+  }
+}
+
+void read_render(const YamlMap& root, Rig& rig) {
+  if (!root.has("render")) return;
+  const YamlMap r = root.get("render").map();
+  r.known({"spp", "integrator", "seed"});
+  if (r.has("spp")) rig.render.spp = r.get("spp").integer_in(1, kMaxInt);
+  rig.render.integrator = r.string("integrator", "");
+  if (r.has("seed")) rig.render.seed = static_cast<std::uint64_t>(r.get("seed").integer_at_least(0));
+  r.check_all_read();
+}
+
+void read_camera(const YamlMap& root, Rig& rig) {
+  if (!root.has("camera")) return;
+  const YamlMap c = root.get("camera").map();
+  rig.camera = parse_camera(c);
+  if (c.has("exposure_s")) rig.exposure_s = c.get("exposure_s").positive();
+  try {
+    rig.camera->Check();
+  } catch (const InputError& e) {
+    throw InputError(c.where(), "camera: " + e.detail());
+  }
+  c.check_all_read();
+}
+
+void read_sensor(const YamlMap& root, Rig& rig) {
+  if (!root.has("sensor")) return;
+  const YamlMap s = root.get("sensor").map();
+  rig.sensor = parse_sensor(s);
+  s.check_all_read();
+}
+
+void read_images(const YamlMap& root, Rig& rig) {
+  if (!root.has("images")) return;
+  const YamlMap im = root.get("images").map();
+  im.known({"encoding", "bits"});
+  if (im.has("encoding")) rig.images.encoding = im.get("encoding").one_of({"srgb", "linear"});
+  if (im.has("bits")) {
+    const YamlValue b = im.get("bits");
+    const long long bits = b.integer();
+    if (bits != 8 && bits != 16) b.fail("8 or 16");
+    rig.images.bits = static_cast<int>(bits);
+  }
+  im.check_all_read();
+}
+
+void read_timing(const YamlMap& root, Rig& rig) {
+  if (!root.has("timing")) return;
+  const YamlMap t = root.get("timing").map();
+  t.known({"frame_interval_s"});
+  rig.frame_interval_s = t.get("frame_interval_s").positive();
+  t.check_all_read();
+}
+
+// After capture: an array of cameras has nothing that moves.
+void read_motion_blur(const YamlMap& root, Rig& rig) {
+  if (!root.has("motion_blur")) return;
+  const YamlMap mb = root.get("motion_blur").map();
+  mb.known({"steps"});
+  rig.motion_blur.enabled = true;
+  rig.motion_blur.steps = mb.has("steps") ? mb.get("steps").integer_in(2, kMaxInt) : 8;
+  mb.check_all_read();
+  if (rig.capture == "array")
+    throw InputError(mb.where(), "motion_blur: no motion blur for a simultaneous camera array (nothing moves)");
+}
+
+// path: the views, then their names and capture times (after capture, timing
+// and motion_blur).
+void read_path(const YamlMap& root, Rig& rig) {
   const YamlMap path = root.get("path").map();
   rig.path_type = path.get("type").one_of({"grid", "orbit", "cap", "line", "poses", "tum"});
   if (rig.path_type == "grid") parse_grid(path, rig);
@@ -637,32 +694,44 @@ Rig load_rig(const std::string& rig_argument) {
   }
   if (rig.motion_blur.enabled && rig.views.size() < 2)
     throw InputError(root.get("motion_blur").where(), "motion_blur: needs a moving camera: a path of at least 2 views");
+}
 
-  if (root.has("mirrors")) {
-    const YamlMap m = root.get("mirrors").map();
-    rig.mirrors = parse_mirrors(m, rig);
-    m.check_all_read();
-  }
-  rig.aov = root.boolean("aov", false);
-  if (root.has("exports")) {
-    for (const auto& e : root.get("exports").items()) rig.exports.push_back(e.one_of({"colmap", "tum", "hci"}));
-  }
-  if (root.has("dataset")) {
-    const YamlMap d = root.get("dataset").map();
-    d.known({"intrinsics", "marker_map", "facet_layout"});
-    rig.dataset.intrinsics = d.boolean("intrinsics", true);
-    rig.dataset.marker_map = d.boolean("marker_map", true);
-    rig.dataset.facet_layout = d.boolean("facet_layout", true);
-    d.check_all_read();
-  }
+// After the path: the array's base normal faces the first view's camera.
+void read_mirrors(const YamlMap& root, Rig& rig) {
+  if (!root.has("mirrors")) return;
+  const YamlMap m = root.get("mirrors").map();
+  rig.mirrors = parse_mirrors(m, rig);
+  m.check_all_read();
+}
+
+void read_exports(const YamlMap& root, Rig& rig) {
+  if (!root.has("exports")) return;
+  for (const auto& e : root.get("exports").items()) rig.exports.push_back(e.one_of({"colmap", "tum", "hci"}));
+}
+
+void read_dataset(const YamlMap& root, Rig& rig) {
+  if (!root.has("dataset")) return;
+  const YamlMap d = root.get("dataset").map();
+  d.known({"intrinsics", "marker_map", "facet_layout"});
+  rig.dataset.intrinsics = d.boolean("intrinsics", true);
+  rig.dataset.marker_map = d.boolean("marker_map", true);
+  rig.dataset.facet_layout = d.boolean("facet_layout", true);
+  d.check_all_read();
+}
+
+// Checks across sections, once every key has been read: an unknown top-level
+// key first, then combinations no single section can refuse.
+void check_rig(const YamlMap& root, const Rig& rig) {
   root.known({"name", "scene", "defines", "render", "camera", "exposure_s", "sensor", "images", "timing",
               "capture", "motion_blur", "path", "mirrors", "aov", "exports", "dataset"});
   root.check_all_read();
   if (!rig.sensor.enabled && rig.images.encoding == "linear" && rig.images.bits == 8)
     throw InputError(root.get("images").where(),
                      "images: linear 8-bit images lose most of the dark range; use bits: 16 for linear");
+}
 
-  // Fingerprint: the rig and scene bytes and the version.
+// Fingerprint: the rig and scene bytes, the defines, the poses and the version.
+std::string rig_fingerprint(const Rig& rig) {
   Hasher h;
   h.add_file(rig.file);
   h.add_file(rig.scene_path);
@@ -679,7 +748,36 @@ Rig load_rig(const std::string& rig_argument) {
       }
   }
   h.add(LFSIM_VERSION);
-  rig.fingerprint = h.hex();
+  return h.hex();
+}
+
+}  // namespace
+
+Rig load_rig(const std::string& rig_argument) {
+  Rig rig;
+  rig.file = resolve_rig_file(rig_argument);
+  const std::string fname = rig.file.string();
+  const YAML::Node root_node = load_yaml_file(fname);
+  if (!root_node.IsMap()) throw InputError(SourceLocation{fname, 1, 1}, "a rig file is a YAML mapping of keys (see docs/rigs.md)");
+  const YamlMap root(root_node, fname, "");
+  rig.name = root.string("name", rig.file.stem().string());
+  rig.scene_path = resolve_scene(root, rig.file);
+  read_defines(root, fname, rig);
+  read_render(root, rig);
+  read_camera(root, rig);
+  if (root.has("exposure_s")) rig.exposure_s = root.get("exposure_s").positive();
+  read_sensor(root, rig);
+  read_images(root, rig);
+  read_timing(root, rig);
+  if (root.has("capture")) rig.capture = root.get("capture").one_of({"sequential", "array"});
+  read_motion_blur(root, rig);
+  read_path(root, rig);
+  read_mirrors(root, rig);
+  rig.aov = root.boolean("aov", false);
+  read_exports(root, rig);
+  read_dataset(root, rig);
+  check_rig(root, rig);
+  rig.fingerprint = rig_fingerprint(rig);
   return rig;
 }
 

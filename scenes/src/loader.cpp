@@ -601,54 +601,12 @@ class Parser {
   void parse_spectrum(const Source& src, pugi::xml_node xml, SceneNode& parent) {
     const std::string tag = xml.name();
     const bool emission = parent.category == "emitter";
-    Param p;
-    p.kind = ValueKind::Rgb;
     if (tag == "blackbody" || xml.attribute("type")) {
-      const Element e = tag == "blackbody" ? Element(*this, src, xml, {"name", "temperature", "scale"})
-                                           : Element(*this, src, xml, {"name", "type"});
-      p.name = e.require_nonempty("name");
-      p.where = e.where();
-      double kelvin = 0, scale = 1;
-      if (tag == "blackbody") {
-        e.expect_empty();
-        std::string t = e.require("temperature");
-        const std::string_view tt = trim(t);
-        const std::string number(!tt.empty() && tt.back() == 'K' ? tt.substr(0, tt.size() - 1) : tt);
-        if (parse_double(number, &kelvin) != NumberStatus::Ok)
-          e.fail("temperature", "attribute 'temperature' of " + e.label() +
-                                    ": expected a temperature in kelvin such as \"5000\" or \"5000K\", got '" + t + "'");
-        if (e.present("scale")) scale = spectrum_number(e, "scale", *e.get("scale"), "a number");
-      } else {
-        const std::string type = e.require_nonempty("type");
-        if (type != "blackbody")
-          e.fail("type", "unsupported spectrum type '" + type + "' in " + e.label() +
-                             "; expected type=\"blackbody\", or no type with value=\"...\" or filename=\"...\"");
-        bool have = false;
-        for (pugi::xml_node child : xml.children()) {
-          if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata)
-            throw InputError(src.at(child), "unexpected text inside " + e.label() + "; expected <float name=\"temperature\" value=\"...\"/>");
-          if (child.type() != pugi::node_element) continue;
-          const Element c(*this, src, child, {"name", "value"});
-          if (c.tag() != "float" || !c.present("name") || *c.get("name") != "temperature" || have)
-            c.fail("unexpected " + c.label() + " inside " + e.label() +
-                   "; a blackbody spectrum takes exactly one <float name=\"temperature\" value=\"kelvin\"/>");
-          c.expect_empty();
-          kelvin = spectrum_number(c, "value", c.require("value"), "a temperature in kelvin");
-          have = true;
-        }
-        if (!have) e.fail(e.label() + " has no temperature; expected <float name=\"temperature\" value=\"kelvin\"/> inside it");
-      }
-      if (!(kelvin > 0) || kelvin > 1e6)
-        e.fail(tag == "blackbody" ? "temperature" : "type",
-               e.label() + ": the temperature must be above 0 and at most 1e6 K, got " + std::to_string(kelvin));
-      if (scale < 0) e.fail("scale", "attribute 'scale' of " + e.label() + ": expected a non-negative number");
-      if (!emission)
-        e.fail(e.label() + " is a blackbody inside a " + parent.category +
-               "; a blackbody is an emission spectrum, expected it inside an <emitter>");
-      p.v = scale * blackbody_rgb(kelvin);
-      add_param(parent, std::move(p));
+      parse_blackbody(src, xml, parent);
       return;
     }
+    Param p;
+    p.kind = ValueKind::Rgb;
     const Element e(*this, src, xml, {"name", "value", "filename"});
     e.expect_empty();
     p.name = e.require_nonempty("name");
@@ -685,36 +643,93 @@ class Parser {
         val.push_back(v);
       }
     } else {
-      const std::string name = *e.get("filename");
-      if (trim(name).empty()) e.fail("filename", "empty filename in " + e.label() + "; expected the path of an existing .spd file");
-      const std::optional<fs::path> found = find_file(src, name);
-      if (!found) e.fail("filename", "spectrum file not found: " + searched(src, name));
-      const fs::path path = fs::absolute(*found).lexically_normal();
-      std::ifstream in(path);
-      if (!in) e.fail("filename", "cannot read spectrum file '" + path.string() + "'");
-      // Mitsuba's .spd: one "wavelength value" pair a line; '#' starts a comment.
-      std::string line;
-      for (int n = 1; std::getline(in, line); ++n) {
-        const std::string body(trim(line.substr(0, line.find('#'))));
-        if (body.empty()) continue;
-        const SourceLocation at{path.string(), n, 1};
-        std::istringstream is(body);
-        std::string a, b, extra;
-        double l = 0, v = 0;
-        if (!(is >> a >> b) || (is >> extra) || parse_double(a, &l) != NumberStatus::Ok ||
-            parse_double(b, &v) != NumberStatus::Ok)
-          throw InputError(at, "spectrum file line '" + body + "' (read for " + e.label() + " at " + e.where().str() +
-                                   "): expected two finite numbers, \"wavelength_nm value\"");
-        check_sample(at, "spectrum file (read for " + e.label() + ")", wl, l, v, "line '" + body + "'");
-        wl.push_back(l);
-        val.push_back(v);
-      }
+      read_spd_file(src, e, wl, val);
     }
     if (wl.size() < 2)
       e.fail(e.present("value") ? "value" : "filename",
              e.label() + ": a spectrum needs at least two wavelength:value pairs, got " + std::to_string(wl.size()));
     p.v = spectrum_to_rgb(wl, val, use);
     add_param(parent, std::move(p));
+  }
+
+  // <blackbody name temperature scale/> (0.5) or <spectrum type="blackbody">
+  // with a <float name="temperature"/> inside (3): an emission only.
+  void parse_blackbody(const Source& src, pugi::xml_node xml, SceneNode& parent) {
+    const std::string tag = xml.name();
+    const bool emission = parent.category == "emitter";
+    Param p;
+    p.kind = ValueKind::Rgb;
+    const Element e = tag == "blackbody" ? Element(*this, src, xml, {"name", "temperature", "scale"})
+                                         : Element(*this, src, xml, {"name", "type"});
+    p.name = e.require_nonempty("name");
+    p.where = e.where();
+    double kelvin = 0, scale = 1;
+    if (tag == "blackbody") {
+      e.expect_empty();
+      std::string t = e.require("temperature");
+      const std::string_view tt = trim(t);
+      const std::string number(!tt.empty() && tt.back() == 'K' ? tt.substr(0, tt.size() - 1) : tt);
+      if (parse_double(number, &kelvin) != NumberStatus::Ok)
+        e.fail("temperature", "attribute 'temperature' of " + e.label() +
+                                  ": expected a temperature in kelvin such as \"5000\" or \"5000K\", got '" + t + "'");
+      if (e.present("scale")) scale = spectrum_number(e, "scale", *e.get("scale"), "a number");
+    } else {
+      const std::string type = e.require_nonempty("type");
+      if (type != "blackbody")
+        e.fail("type", "unsupported spectrum type '" + type + "' in " + e.label() +
+                           "; expected type=\"blackbody\", or no type with value=\"...\" or filename=\"...\"");
+      bool have = false;
+      for (pugi::xml_node child : xml.children()) {
+        if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata)
+          throw InputError(src.at(child), "unexpected text inside " + e.label() + "; expected <float name=\"temperature\" value=\"...\"/>");
+        if (child.type() != pugi::node_element) continue;
+        const Element c(*this, src, child, {"name", "value"});
+        if (c.tag() != "float" || !c.present("name") || *c.get("name") != "temperature" || have)
+          c.fail("unexpected " + c.label() + " inside " + e.label() +
+                 "; a blackbody spectrum takes exactly one <float name=\"temperature\" value=\"kelvin\"/>");
+        c.expect_empty();
+        kelvin = spectrum_number(c, "value", c.require("value"), "a temperature in kelvin");
+        have = true;
+      }
+      if (!have) e.fail(e.label() + " has no temperature; expected <float name=\"temperature\" value=\"kelvin\"/> inside it");
+    }
+    if (!(kelvin > 0) || kelvin > 1e6)
+      e.fail(tag == "blackbody" ? "temperature" : "type",
+             e.label() + ": the temperature must be above 0 and at most 1e6 K, got " + std::to_string(kelvin));
+    if (scale < 0) e.fail("scale", "attribute 'scale' of " + e.label() + ": expected a non-negative number");
+    if (!emission)
+      e.fail(e.label() + " is a blackbody inside a " + parent.category +
+             "; a blackbody is an emission spectrum, expected it inside an <emitter>");
+    p.v = scale * blackbody_rgb(kelvin);
+    add_param(parent, std::move(p));
+  }
+
+  // A spectrum file named by filename="...": Mitsuba's .spd, one
+  // "wavelength value" pair a line; '#' starts a comment.
+  void read_spd_file(const Source& src, const Element& e, std::vector<double>& wl, std::vector<double>& val) const {
+    const std::string name = *e.get("filename");
+    if (trim(name).empty()) e.fail("filename", "empty filename in " + e.label() + "; expected the path of an existing .spd file");
+    const std::optional<fs::path> found = find_file(src, name);
+    if (!found) e.fail("filename", "spectrum file not found: " + searched(src, name));
+    const fs::path path = fs::absolute(*found).lexically_normal();
+    std::ifstream in(path);
+    if (!in) e.fail("filename", "cannot read spectrum file '" + path.string() + "'");
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+      const std::string body(trim(line.substr(0, line.find('#'))));
+      if (body.empty()) continue;
+      const SourceLocation at{path.string(), n, 1};
+      std::istringstream is(body);
+      std::string a, b, extra;
+      double l = 0, v = 0;
+      if (!(is >> a >> b) || (is >> extra) || parse_double(a, &l) != NumberStatus::Ok ||
+          parse_double(b, &v) != NumberStatus::Ok)
+        throw InputError(at, "spectrum file line '" + body + "' (read for " + e.label() + " at " + e.where().str() +
+                                 "): expected two finite numbers, \"wavelength_nm value\"");
+      check_sample(at, "spectrum file (read for " + e.label() + ")", wl, l, v, "line '" + body + "'");
+      wl.push_back(l);
+      val.push_back(v);
+    }
   }
 
   static double spectrum_number(const Element& e, const char* attr, const std::string& text, const std::string& what) {

@@ -384,6 +384,7 @@ Facet place_facet(const YamlMap& m, const MirrorArray& a, const ArrayFrame& fr, 
 // it), each centred on its side, its printed margin clear of the facets.
 std::vector<FrameTag> parse_frame_tags(const YamlMap& ft, const MirrorArray& a, const ArrayFrame& fr) {
   ft.known({"ids", "size"});
+  ft.check_all_read();
   const YamlValue idv = ft.get("ids");
   const std::vector<double> ids = idv.numbers();
   if (ids.empty() || ids.size() > 4) idv.fail("a list of 1 to 4 tag ids (left, right, top, bottom)");

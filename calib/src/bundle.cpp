@@ -16,6 +16,7 @@
 //  5. Restore the offset (plane covariances transform with d = d' + n.m).
 #include "lfsim/calib/bundle.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -56,26 +57,53 @@ constexpr double kNullShare = 1e-4;
 
 bool finite_rigid(const Rigid3& T) { return T.matrix().allFinite(); }
 
-// All parameter values, centred.
+// All parameter values, centred, in ONE buffer in a fixed order: per view
+// (q_cam, c_cam), per tag (q_tag, o_tag), intr, dist, per facet (n_facet,
+// d_facet). Ceres orders parameter blocks by their addresses in places
+// (ceres::Covariance sorts them by pointer to lay out the Jacobian's columns;
+// OrderedGroups keeps a std::set<double*> per elimination group), so blocks in
+// separate allocations made the covariances depend on where the allocator put
+// them. In one buffer, address order is this order on every run.
 struct Parameters {
-  std::vector<std::array<double, 4>> q_cam, q_tag;  // Eigen order x y z w
-  std::vector<std::array<double, 3>> c_cam, o_tag, n_facet;
-  std::vector<double> d_facet;
-  std::array<double, 4> intr{};
-  std::array<double, 5> dist{};
+  static constexpr int kPose = 7;   // quaternion (Eigen order x y z w) + position
+  static constexpr int kFacet = 4;  // unit normal + offset
+  int nv = 0, nt = 0, nf = 0;
+  std::vector<double> x;  // never resized once the problem points into it
 
-  static std::array<double, 4> quat(const Mat3& R) {
-    const Eigen::Quaterniond q = Eigen::Quaterniond(R).normalized();
-    return {q.x(), q.y(), q.z(), q.w()};
+  Parameters(int views, int tags, int facets)
+      : nv(views), nt(tags), nf(facets), x(std::size_t(kPose) * (nv + nt) + 9 + std::size_t(kFacet) * nf, 0.0) {}
+  int views() const { return nv; }
+  int tags() const { return nt; }
+  int facets() const { return nf; }
+  double* q_cam(int v) { return x.data() + kPose * v; }
+  double* c_cam(int v) { return q_cam(v) + 4; }
+  double* q_tag(int t) { return x.data() + kPose * (nv + t); }
+  double* o_tag(int t) { return q_tag(t) + 4; }
+  double* intr() { return x.data() + kPose * (nv + nt); }
+  double* dist() { return intr() + 4; }
+  double* n_facet(int f) { return intr() + 9 + kFacet * f; }
+  double* d_facet(int f) { return n_facet(f) + 3; }
+  const double* q_cam(int v) const { return const_cast<Parameters*>(this)->q_cam(v); }
+  const double* c_cam(int v) const { return const_cast<Parameters*>(this)->c_cam(v); }
+  const double* q_tag(int t) const { return const_cast<Parameters*>(this)->q_tag(t); }
+  const double* o_tag(int t) const { return const_cast<Parameters*>(this)->o_tag(t); }
+  const double* intr() const { return const_cast<Parameters*>(this)->intr(); }
+  const double* dist() const { return const_cast<Parameters*>(this)->dist(); }
+  const double* n_facet(int f) const { return const_cast<Parameters*>(this)->n_facet(f); }
+  const double* d_facet(int f) const { return const_cast<Parameters*>(this)->d_facet(f); }
+
+  static void set_quat(const Mat3& R, double* q) {
+    const Eigen::Quaterniond e = Eigen::Quaterniond(R).normalized();
+    q[0] = e.x(), q[1] = e.y(), q[2] = e.z(), q[3] = e.w();
   }
-  static Mat3 rot(const std::array<double, 4>& q) {
+  static Mat3 rot(const double* q) {
     return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
   }
-  static std::array<double, 3> arr(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
-  static Vec3 vec(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
+  static void set_vec(const Vec3& v, double* a) { a[0] = v.x(), a[1] = v.y(), a[2] = v.z(); }
+  static Vec3 vec(const double* a) { return Vec3(a[0], a[1], a[2]); }
 };
 
-Rigid3 make_rigid(const std::array<double, 4>& q, const Vec3& t) {
+Rigid3 make_rigid(const double* q, const Vec3& t) {
   Rigid3 T = Rigid3::Identity();
   T.linear() = Parameters::rot(q);
   T.translation() = t;
@@ -178,13 +206,6 @@ BundleResult initial_result(const BundleProblem& pb) {
 
 // Step 1: which views and facets have enough corners, and the observations
 // that enter the problem (in problem order).
-//
-// The corner counts are kept with it on purpose: ceres::Covariance orders
-// the parameter blocks by their addresses, so the last digits of every
-// covariance depend on where the parameter vectors land on the heap, which
-// depends on what was allocated and freed before them. Freeing these
-// vectors before the parameters are allocated changed covariances in their
-// tenth digit.
 struct Usage {
   std::vector<int> view_corners, facet_corners, tag_corners;
   std::vector<bool> view_used, facet_used;
@@ -240,22 +261,23 @@ Parameters centred_parameters(const BundleProblem& pb, Vec3* mean_out) {
   Vec3 mean = Vec3::Zero();
   for (const Rigid3& T : pb.T_world_cam) mean += T.translation();
   if (nv > 0) mean /= nv;
-  Parameters P;
-  for (const Rigid3& T : pb.T_world_cam) {
-    P.q_cam.push_back(Parameters::quat(T.linear()));
-    P.c_cam.push_back(Parameters::arr(T.translation() - mean));
+  Parameters P(nv, static_cast<int>(pb.T_world_tag.size()), static_cast<int>(pb.facets.size()));
+  for (int v = 0; v < P.views(); ++v) {
+    Parameters::set_quat(pb.T_world_cam[v].linear(), P.q_cam(v));
+    Parameters::set_vec(pb.T_world_cam[v].translation() - mean, P.c_cam(v));
   }
-  for (const Rigid3& T : pb.T_world_tag) {
-    P.q_tag.push_back(Parameters::quat(T.linear()));
-    P.o_tag.push_back(Parameters::arr(T.translation() - mean));
+  for (int t = 0; t < P.tags(); ++t) {
+    Parameters::set_quat(pb.T_world_tag[t].linear(), P.q_tag(t));
+    Parameters::set_vec(pb.T_world_tag[t].translation() - mean, P.o_tag(t));
   }
-  for (const Plane& f : pb.facets) {
-    const Vec3 n = f.n.normalized();
-    P.n_facet.push_back(Parameters::arr(n));
-    P.d_facet.push_back(f.d - n.dot(mean));
+  for (int f = 0; f < P.facets(); ++f) {
+    const Vec3 n = pb.facets[f].n.normalized();
+    Parameters::set_vec(n, P.n_facet(f));
+    *P.d_facet(f) = pb.facets[f].d - n.dot(mean);
   }
-  P.intr = {pb.camera.fx, pb.camera.fy, pb.camera.cx, pb.camera.cy};
-  for (int i = 0; i < 5; ++i) P.dist[i] = pb.camera.dist[i];
+  const double intr[4] = {pb.camera.fx, pb.camera.fy, pb.camera.cx, pb.camera.cy};
+  std::copy(intr, intr + 4, P.intr());
+  for (int i = 0; i < 5; ++i) P.dist()[i] = pb.camera.dist[i];
   *mean_out = mean;
   return P;
 }
@@ -304,11 +326,11 @@ void add_residual_blocks(const BundleProblem& pb, const BundleOptions& opt, cons
   for (int k : usage.observations) {
     const BundleObservation& o = pb.observations[k];
     if (o.group >= 0 && o.corner != 0) continue;  // added with its group's corner 0
-    std::vector<double*> blocks = {P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
-                                   P.o_tag[o.tag].data(),  P.intr.data(),          P.dist.data()};
+    std::vector<double*> blocks = {P.q_cam(o.view), P.c_cam(o.view), P.q_tag(o.tag),
+                                   P.o_tag(o.tag),  P.intr(),        P.dist()};
     if (o.facet >= 0) {
-      blocks.push_back(P.n_facet[o.facet].data());
-      blocks.push_back(&P.d_facet[o.facet]);
+      blocks.push_back(P.n_facet(o.facet));
+      blocks.push_back(P.d_facet(o.facet));
     }
     ceres::CostFunction* cost;
     if (o.group >= 0) {
@@ -325,9 +347,7 @@ void add_residual_blocks(const BundleProblem& pb, const BundleOptions& opt, cons
 
 // Which parameter blocks are free (with their manifolds) and which constant.
 void set_free_blocks(const BundleOptions& opt, const BundleResult& res, Parameters& P, CeresProblem& cp) {
-  const int nv = static_cast<int>(P.q_cam.size());
-  const int nt = static_cast<int>(P.q_tag.size());
-  const int nf = static_cast<int>(P.n_facet.size());
+  const int nv = P.views(), nt = P.tags(), nf = P.facets();
   const auto set_free = [&](double* ptr, bool free, ceres::Manifold* manifold, int tangent) {
     if (!cp.problem.HasParameterBlock(ptr)) return false;
     if (!free) {
@@ -342,26 +362,26 @@ void set_free_blocks(const BundleOptions& opt, const BundleResult& res, Paramete
   cp.tag_free.assign(nt, false);
   cp.facet_free.assign(nf, false);
   for (int v = 0; v < nv; ++v) {
-    cp.view_free[v] = set_free(P.q_cam[v].data(), opt.estimate_views, &cp.rotation_manifold, 3);
-    set_free(P.c_cam[v].data(), opt.estimate_views, nullptr, 3);
+    cp.view_free[v] = set_free(P.q_cam(v), opt.estimate_views, &cp.rotation_manifold, 3);
+    set_free(P.c_cam(v), opt.estimate_views, nullptr, 3);
   }
   for (int t = 0; t < nt; ++t) {
     const bool free = opt.estimate_tags && t != opt.gauge_tag && res.tag_status[t] == Status::kOk;
-    cp.tag_free[t] = set_free(P.q_tag[t].data(), free, &cp.rotation_manifold, 3);
-    set_free(P.o_tag[t].data(), free, nullptr, 3);
+    cp.tag_free[t] = set_free(P.q_tag(t), free, &cp.rotation_manifold, 3);
+    set_free(P.o_tag(t), free, nullptr, 3);
   }
-  cp.intr_free = set_free(P.intr.data(), opt.estimate_intrinsics, nullptr, 4);
+  cp.intr_free = set_free(P.intr(), opt.estimate_intrinsics, nullptr, 4);
   std::vector<int> dist_fixed;
   for (int i = 0; i < 5; ++i)
     if (!opt.estimate_distortion[i]) dist_fixed.push_back(i);
   const int dist_tangent = 5 - static_cast<int>(dist_fixed.size());
   if (!dist_fixed.empty() && dist_tangent > 0)
     cp.dist_manifold = std::make_unique<ceres::SubsetManifold>(5, dist_fixed);
-  cp.dist_free = set_free(P.dist.data(), opt.estimate_intrinsics && dist_tangent > 0, cp.dist_manifold.get(),
+  cp.dist_free = set_free(P.dist(), opt.estimate_intrinsics && dist_tangent > 0, cp.dist_manifold.get(),
                           dist_tangent);
   for (int f = 0; f < nf; ++f) {
-    cp.facet_free[f] = set_free(P.n_facet[f].data(), opt.estimate_facets, &cp.sphere_manifold, 2);
-    set_free(&P.d_facet[f], opt.estimate_facets, nullptr, 1);
+    cp.facet_free[f] = set_free(P.n_facet(f), opt.estimate_facets, &cp.sphere_manifold, 2);
+    set_free(P.d_facet(f), opt.estimate_facets, nullptr, 1);
   }
   for (const CeresProblem::Block& b : cp.free_blocks) cp.n_params += b.tangent;
 }
@@ -404,11 +424,10 @@ void fit_statistics(const BundleProblem& pb, const Usage& usage, const std::vect
   for (int k = 0; k < static_cast<int>(pb.observations.size()); ++k) {
     const BundleObservation& o = pb.observations[k];
     double q[2];
-    const double* n = o.facet >= 0 ? P.n_facet[o.facet].data() : nullptr;
-    const double* d = o.facet >= 0 ? &P.d_facet[o.facet] : nullptr;
-    bundle_detail::predict_t<double>(P.q_cam[o.view].data(), P.c_cam[o.view].data(), P.q_tag[o.tag].data(),
-                                     P.o_tag[o.tag].data(), P.intr.data(), P.dist.data(), n, d,
-                                     corners[o.tag][o.corner], q);
+    const double* n = o.facet >= 0 ? P.n_facet(o.facet) : nullptr;
+    const double* d = o.facet >= 0 ? P.d_facet(o.facet) : nullptr;
+    bundle_detail::predict_t<double>(P.q_cam(o.view), P.c_cam(o.view), P.q_tag(o.tag), P.o_tag(o.tag), P.intr(),
+                                     P.dist(), n, d, corners[o.tag][o.corner], q);
     const double sq = (q[0] - o.px.x()) * (q[0] - o.px.x()) + (q[1] - o.px.y()) * (q[1] - o.px.y());
     view_sq[o.view] += sq;
     ++view_n[o.view];
@@ -466,8 +485,8 @@ std::vector<bool> null_blocks(CeresProblem& cp) {
 // The intrinsics' parameter blocks that are free: fx, fy, cx, cy and the distortion.
 std::vector<const double*> intrinsics_blocks(const CeresProblem& cp, const Parameters& P) {
   std::vector<const double*> blocks;
-  if (cp.intr_free) blocks.push_back(P.intr.data());
-  if (cp.dist_free) blocks.push_back(P.dist.data());
+  if (cp.intr_free) blocks.push_back(P.intr());
+  if (cp.dist_free) blocks.push_back(P.dist());
   return blocks;
 }
 
@@ -477,9 +496,7 @@ std::vector<const double*> intrinsics_blocks(const CeresProblem& cp, const Param
 bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& cp, const Parameters& P,
                       const std::vector<bool>& block_null, const Vec3& mean, BundleResult& res,
                       std::string* message) {
-  const int nv = static_cast<int>(P.q_cam.size());
-  const int nt = static_cast<int>(P.q_tag.size());
-  const int nf = static_cast<int>(P.n_facet.size());
+  const int nv = P.views(), nt = P.tags(), nf = P.facets();
   const auto is_null = [&](const double* ptr) {
     for (size_t b = 0; b < cp.free_blocks.size(); ++b)
       if (cp.free_blocks[b].ptr == ptr) return static_cast<bool>(block_null[b]);
@@ -489,9 +506,9 @@ bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& c
   for (int v = 0; v < nv; ++v) {
     if (!cp.view_free[v]) continue;
     Mat6 C;
-    covariance.GetCovarianceMatrixInTangentSpace({P.q_cam[v].data(), P.c_cam[v].data()}, C.data());
+    covariance.GetCovarianceMatrixInTangentSpace({P.q_cam(v), P.c_cam(v)}, C.data());
     C *= var;
-    if (is_null(P.q_cam[v].data()) || is_null(P.c_cam[v].data()) || !C.allFinite())
+    if (is_null(P.q_cam(v)) || is_null(P.c_cam(v)) || !C.allFinite())
       res.view_status[v] = Status::kIllConditioned;
     else
       res.view_covariance[v] = C;
@@ -499,9 +516,9 @@ bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& c
   for (int t = 0; t < nt; ++t) {
     if (!cp.tag_free[t]) continue;
     Mat6 C;
-    covariance.GetCovarianceMatrixInTangentSpace({P.q_tag[t].data(), P.o_tag[t].data()}, C.data());
+    covariance.GetCovarianceMatrixInTangentSpace({P.q_tag(t), P.o_tag(t)}, C.data());
     C *= var;
-    if (is_null(P.q_tag[t].data()) || is_null(P.o_tag[t].data()) || !C.allFinite())
+    if (is_null(P.q_tag(t)) || is_null(P.o_tag(t)) || !C.allFinite())
       res.tag_status[t] = Status::kIllConditioned;
     else
       res.tag_covariance[t] = C;
@@ -509,12 +526,12 @@ bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& c
   for (int f = 0; f < nf; ++f) {
     if (!cp.facet_free[f]) continue;
     Eigen::Matrix4d C;
-    covariance.GetCovarianceMatrix({P.n_facet[f].data(), &P.d_facet[f]}, C.data());
+    covariance.GetCovarianceMatrix({P.n_facet(f), P.d_facet(f)}, C.data());
     // d = d' + n.m: [n; d] = A [n; d'] with A = [I 0; m^T 1].
     Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
     A.block<1, 3>(3, 0) = mean.transpose();
     C = var * A * C * A.transpose();
-    if (is_null(P.n_facet[f].data()) || is_null(&P.d_facet[f]) || !C.allFinite())
+    if (is_null(P.n_facet(f)) || is_null(P.d_facet(f)) || !C.allFinite())
       res.facet_status[f] = Status::kIllConditioned;
     else
       res.facet_covariance[f] = C;
@@ -525,7 +542,7 @@ bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& c
   Eigen::MatrixXd C(9, 9);
   C.setZero();
   int size = 0;
-  for (const double* b : intr_blocks) size += b == P.intr.data() ? 4 : 5;
+  for (const double* b : intr_blocks) size += b == P.intr() ? 4 : 5;
   Eigen::MatrixXd Cs(size, size);
   covariance.GetCovarianceMatrix(intr_blocks, Cs.data());
   if (cp.intr_free && cp.dist_free)
@@ -579,24 +596,24 @@ std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean,
     for (size_t i = 0; i < blocks.size(); ++i)
       for (size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
   };
-  for (std::size_t v = 0; v < P.q_cam.size(); ++v)
-    if (cp.view_free[v]) add_pairs({P.q_cam[v].data(), P.c_cam[v].data()});
-  for (std::size_t t = 0; t < P.q_tag.size(); ++t)
-    if (cp.tag_free[t]) add_pairs({P.q_tag[t].data(), P.o_tag[t].data()});
+  for (int v = 0; v < P.views(); ++v)
+    if (cp.view_free[v]) add_pairs({P.q_cam(v), P.c_cam(v)});
+  for (int t = 0; t < P.tags(); ++t)
+    if (cp.tag_free[t]) add_pairs({P.q_tag(t), P.o_tag(t)});
   add_pairs(intrinsics_blocks(cp, P));
-  for (std::size_t f = 0; f < P.n_facet.size(); ++f)
-    if (cp.facet_free[f]) add_pairs({P.n_facet[f].data(), &P.d_facet[f]});
+  for (int f = 0; f < P.facets(); ++f)
+    if (cp.facet_free[f]) add_pairs({P.n_facet(f), P.d_facet(f)});
   if (cov_ok && !covariance.Compute(pairs, &cp.problem)) {
     cov_ok = false;
     cov_message = "ceres::Covariance failed (rank-deficient Jacobian)";
   }
   if (cov_ok) cov_ok = read_covariances(covariance, cp, P, block_null, mean, res, &cov_message);
   if (!cov_ok) {
-    for (std::size_t v = 0; v < P.q_cam.size(); ++v)
+    for (int v = 0; v < P.views(); ++v)
       if (cp.view_free[v]) res.view_status[v] = Status::kIllConditioned, res.view_covariance[v].setZero();
-    for (std::size_t t = 0; t < P.q_tag.size(); ++t)
+    for (int t = 0; t < P.tags(); ++t)
       if (cp.tag_free[t]) res.tag_status[t] = Status::kIllConditioned, res.tag_covariance[t].setZero();
-    for (std::size_t f = 0; f < P.n_facet.size(); ++f)
+    for (int f = 0; f < P.facets(); ++f)
       if (cp.facet_free[f]) res.facet_status[f] = Status::kIllConditioned, res.facet_covariance[f].setZero();
     res.camera_covariance.setZero();
   }
@@ -605,20 +622,20 @@ std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean,
 
 // Step 5: the estimated values, uncentred.
 void restore(const CeresProblem& cp, const Parameters& P, const Vec3& mean, BundleResult& res) {
-  for (std::size_t v = 0; v < P.q_cam.size(); ++v)
-    if (cp.view_free[v]) res.T_world_cam[v] = make_rigid(P.q_cam[v], Parameters::vec(P.c_cam[v]) + mean);
-  for (std::size_t t = 0; t < P.q_tag.size(); ++t)
-    if (cp.tag_free[t]) res.T_world_tag[t] = make_rigid(P.q_tag[t], Parameters::vec(P.o_tag[t]) + mean);
-  for (std::size_t f = 0; f < P.n_facet.size(); ++f)
+  for (int v = 0; v < P.views(); ++v)
+    if (cp.view_free[v]) res.T_world_cam[v] = make_rigid(P.q_cam(v), Parameters::vec(P.c_cam(v)) + mean);
+  for (int t = 0; t < P.tags(); ++t)
+    if (cp.tag_free[t]) res.T_world_tag[t] = make_rigid(P.q_tag(t), Parameters::vec(P.o_tag(t)) + mean);
+  for (int f = 0; f < P.facets(); ++f)
     if (cp.facet_free[f]) {
-      const Vec3 n = Parameters::vec(P.n_facet[f]).normalized();
-      res.facets[f] = Plane{n, P.d_facet[f] + n.dot(mean)};
+      const Vec3 n = Parameters::vec(P.n_facet(f)).normalized();
+      res.facets[f] = Plane{n, *P.d_facet(f) + n.dot(mean)};
     }
-  res.camera.fx = P.intr[0];
-  res.camera.fy = P.intr[1];
-  res.camera.cx = P.intr[2];
-  res.camera.cy = P.intr[3];
-  for (int i = 0; i < 5; ++i) res.camera.dist[i] = P.dist[i];
+  res.camera.fx = P.intr()[0];
+  res.camera.fy = P.intr()[1];
+  res.camera.cx = P.intr()[2];
+  res.camera.cy = P.intr()[3];
+  for (int i = 0; i < 5; ++i) res.camera.dist[i] = P.dist()[i];
 }
 
 }  // namespace

@@ -17,6 +17,8 @@
 #include <set>
 
 #include <Eigen/Eigenvalues>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -567,10 +569,11 @@ IntrinsicsInit initialise_intrinsics(int width, int height, const std::vector<Vi
 
 namespace {
 
-// One planar target for cv::calibrateCamera.
+// One planar target of the intrinsics fit.
 struct Group {
   Points pts;  // in the frame of the group's first tag (z ~ 0)
   Vec3 normal_cam = Vec3::UnitZ();
+  std::optional<Rigid3> T_cam_group;  // IPPE under the guess
 };
 
 // Each view's direct detections grouped into planes (tags with known,
@@ -648,8 +651,10 @@ std::vector<Vec3> distinct_orientations(std::vector<Group>& groups, const Camera
         img.emplace_back(g.pts.image[i].x(), g.pts.image[i].y());
       }
       cv::Mat rvec, tvec;
-      if (cv::solvePnP(obj, img, camera_matrix(guess), dist_coeffs(guess), rvec, tvec, false, cv::SOLVEPNP_IPPE))
-        g.normal_cam = from_rvec_tvec(rvec, tvec).linear().col(2);
+      if (cv::solvePnP(obj, img, camera_matrix(guess), dist_coeffs(guess), rvec, tvec, false, cv::SOLVEPNP_IPPE)) {
+        g.T_cam_group = from_rvec_tvec(rvec, tvec);
+        g.normal_cam = g.T_cam_group->linear().col(2);
+      }
     } catch (const cv::Exception&) {
     }
     bool distinct = true;
@@ -660,49 +665,85 @@ std::vector<Vec3> distinct_orientations(std::vector<Group>& groups, const Camera
   return orientations;
 }
 
-// cv::calibrateCamera from the guess over an evenly spaced subset of the
-// groups (which keeps the variety of views when there are too many).
-IntrinsicsInit calibrate_from_groups(int width, int height, const std::vector<Group>& groups,
-                                     std::size_t orientations, const CameraModel& guess, const PnpOptions& options) {
+// A point of a planar group seen under intrinsics (fx, fy, cx, cy), radial
+// distortion (k1, k2) and the group's pose (angle-axis, translation):
+// the CameraModel projection with p1 = p2 = k3 = 0.
+struct GroupPointCost {
+  Vec3 X;
+  Vec2 px;
+  template <typename T>
+  bool operator()(const T* intr, const T* k, const T* rot, const T* t, T* r) const {
+    const T Xg[3] = {T(X.x()), T(X.y()), T(X.z())};
+    T p[3];
+    ceres::AngleAxisRotatePoint(rot, Xg, p);
+    for (int i = 0; i < 3; ++i) p[i] += t[i];
+    if (!(p[2] > T(0))) return false;
+    const T x = p[0] / p[2], y = p[1] / p[2];
+    const T s = x * x + y * y;
+    const T f = T(1) + k[0] * s + k[1] * s * s;
+    r[0] = intr[0] * x * f + intr[2] - px.x();
+    r[1] = intr[1] * y * f + intr[3] - px.y();
+    return true;
+  }
+};
+
+// Intrinsics and (k1, k2) from the guess over an evenly spaced subset of the
+// groups (which keeps the variety of views), each group's pose starting at
+// its IPPE pose: Levenberg-Marquardt in Ceres on one parameter buffer.
+// cv::calibrateCamera did this before, but it solves its normal equations
+// through LAPACK (ATLAS here), whose kernels round differently with the
+// alignment of the work arrays OpenCV allocates on the heap: the result
+// changed in its 8th digit from run to run.
+IntrinsicsInit calibrate_from_groups(const std::vector<Group>& groups, std::size_t orientations,
+                                     const CameraModel& guess, const PnpOptions& options) {
   IntrinsicsInit out;
   out.camera = guess;
   std::vector<const Group*> chosen;
   const size_t n = groups.size(), cap = size_t(options.max_calibration_groups);
-  for (size_t i = 0; i < std::min(n, cap); ++i) chosen.push_back(&groups[n <= cap ? i : i * n / cap]);
-
-  std::vector<std::vector<cv::Point3f>> obj;
-  std::vector<std::vector<cv::Point2f>> img;
-  for (const Group* g : chosen) {
-    obj.emplace_back();
-    img.emplace_back();
-    for (size_t i = 0; i < g->pts.object.size(); ++i) {
-      obj.back().emplace_back(float(g->pts.object[i].x()), float(g->pts.object[i].y()), float(g->pts.object[i].z()));
-      img.back().emplace_back(float(g->pts.image[i].x()), float(g->pts.image[i].y()));
-    }
+  for (size_t i = 0; i < std::min(n, cap); ++i)
+    if (groups[n <= cap ? i : i * n / cap].T_cam_group) chosen.push_back(&groups[n <= cap ? i : i * n / cap]);
+  // One buffer: intr (4), k (2), then per group angle-axis (3) and translation (3).
+  std::vector<double> x(6 + 6 * chosen.size());
+  double* intr = x.data();
+  double* k = intr + 4;
+  intr[0] = guess.fx, intr[1] = guess.fy, intr[2] = guess.cx, intr[3] = guess.cy;
+  k[0] = guess.dist[0], k[1] = guess.dist[1];
+  ceres::Problem problem;
+  int points = 0;
+  for (size_t g = 0; g < chosen.size(); ++g) {
+    double* rot = x.data() + 6 + 6 * g;
+    const Rigid3& T = *chosen[g]->T_cam_group;
+    const Eigen::AngleAxisd aa(T.linear());
+    for (int i = 0; i < 3; ++i) rot[i] = aa.angle() * aa.axis()[i], rot[3 + i] = T.translation()[i];
+    for (size_t i = 0; i < chosen[g]->pts.object.size(); ++i, ++points)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GroupPointCost, 2, 4, 2, 3, 3>(
+                                   new GroupPointCost{chosen[g]->pts.object[i], chosen[g]->pts.image[i]}),
+                               nullptr, intr, k, rot, rot + 3);
   }
-  cv::Mat K = camera_matrix(guess), dist = cv::Mat::zeros(1, 5, CV_64F);
-  std::vector<cv::Mat> rvecs, tvecs;
-  double rms = kInf;
-  try {
-    rms = cv::calibrateCamera(obj, img, cv::Size(width, height), K, dist, rvecs, tvecs,
-                              cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST,
-                              cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-10));
-  } catch (const cv::Exception& e) {
-    out.note = std::string("cv::calibrateCamera failed: ") + e.what();
+  if (points == 0) {
+    out.note = "no planar group has a pose under the initial guess";
     return out;
   }
+  ceres::Solver::Options sopt;
+  sopt.linear_solver_type = ceres::DENSE_SCHUR;  // Eigen, no LAPACK
+  sopt.max_num_iterations = 100;
+  sopt.function_tolerance = 1e-14;
+  sopt.gradient_tolerance = 1e-14;
+  sopt.parameter_tolerance = 1e-12;
+  sopt.num_threads = 1;
+  sopt.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(sopt, &problem, &summary);
+  const double rms = std::sqrt(2.0 * summary.final_cost / points);
   CameraModel cam = guess;
-  cam.fx = K.at<double>(0, 0);
-  cam.fy = K.at<double>(1, 1);
-  cam.cx = K.at<double>(0, 2);
-  cam.cy = K.at<double>(1, 2);
-  cam.dist = {dist.at<double>(0, 0), dist.at<double>(0, 1), 0.0, 0.0, 0.0};
-  bool finite = std::isfinite(rms) && std::isfinite(cam.fx) && std::isfinite(cam.fy) && std::isfinite(cam.cx) &&
-                std::isfinite(cam.cy) && std::isfinite(cam.dist[0]) && std::isfinite(cam.dist[1]) && cam.fx > 0 &&
-                cam.fy > 0;
+  cam.fx = intr[0], cam.fy = intr[1], cam.cx = intr[2], cam.cy = intr[3];
+  cam.dist = {k[0], k[1], 0.0, 0.0, 0.0};
+  bool finite = summary.IsSolutionUsable() && std::isfinite(rms) && std::isfinite(cam.fx) && std::isfinite(cam.fy) &&
+                std::isfinite(cam.cx) && std::isfinite(cam.cy) && std::isfinite(cam.dist[0]) &&
+                std::isfinite(cam.dist[1]) && cam.fx > 0 && cam.fy > 0;
   if (!finite) {
     out.status = Status::kIllConditioned;
-    out.note = "cv::calibrateCamera returned non-finite or non-positive intrinsics; keeping the initial guess";
+    out.note = "the intrinsics fit returned non-finite or non-positive intrinsics; keeping the initial guess";
     return out;
   }
   out.camera = cam;
@@ -730,7 +771,7 @@ IntrinsicsInit intrinsics_from_groups(int width, int height, const std::vector<V
                " groups, " + std::to_string(orientations.size()) + " orientations)";
     return out;
   }
-  return calibrate_from_groups(width, height, groups, orientations.size(), guess, options);
+  return calibrate_from_groups(groups, orientations.size(), guess, options);
 }
 
 }  // namespace

@@ -617,6 +617,7 @@ std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean,
       if (cp.facet_free[f]) res.facet_status[f] = Status::kIllConditioned, res.facet_covariance[f].setZero();
     res.camera_covariance.setZero();
   }
+  res.covariance_known = cov_ok;
   return cov_message;
 }
 

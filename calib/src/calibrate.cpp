@@ -2,7 +2,7 @@
 // docs/calibration.md, one function (or, for the bundle adjustment, one
 // class) each, with its inputs and outputs as types:
 //  1, 2. detect: detection and corner refinement -> Detections
-//  3. initial_intrinsics: the dataset's camera or cv::calibrateCamera -> Intrinsics
+//  3. initial_intrinsics: the dataset's camera or the planar-group fit -> Intrinsics
 //  4. initial_layout: the map's tag poses or estimated ones -> Layout
 //  5. initial_view_poses: per-view PnP, IPPE ambiguities resolved -> ViewPose per view
 //  6. initial_facets: facet assignment, virtual cameras, planes -> Facets

@@ -79,19 +79,32 @@ std::optional<Vec2> reprojection(const CalibrationState& st, std::size_t view, c
 
 bool solved(const CalibrationState& st) { return st.bundle->status != Status::kInsufficient; }
 
+// A covariance the bundle adjustment could not determine is written as null
+// with status ill_conditioned, never as the zeros BundleResult holds for it:
+// zero would state an exact estimate.
+constexpr const char* kUnknownCovariance =
+    "covariance undetermined (the data do not fix this estimate in every direction), written as null";
+
+void append_note(std::string& note, const std::string& text) { note += (note.empty() ? "" : "; ") + text; }
+
 formats::CameraEstimate camera_estimate(const CalibrationState& st) {
   const BundleResult& ba = *st.bundle;
   formats::CameraEstimate c;
   c.model = st.camera;
   c.estimated = st.intrinsics_estimated;
   if (st.intrinsics_estimated) c.status = solved(st) ? st.intrinsics_status : Status::kInsufficient;
-  if (st.intrinsics_estimated && solved(st)) {
+  if (st.intrinsics_estimated && solved(st) && !ba.covariance_known) {
+    c.status = Status::kIllConditioned;
+    append_note(c.note, kUnknownCovariance);
+  } else if (st.intrinsics_estimated && solved(st)) {
     c.covariance = stated(ba.camera_covariance);
     std::array<double, 9> sigma;
     for (int i = 0; i < 9; ++i) sigma[i] = sigma_of(ba.camera_covariance(i, i));
     c.sigma = sigma;
   }
-  c.note = st.intrinsics_note;
+  std::string note = st.intrinsics_note;
+  if (!c.note.empty()) append_note(note, c.note);
+  c.note = note;
   return c;
 }
 
@@ -112,12 +125,17 @@ formats::ViewEstimate view_estimate(const CalibrationState& st, std::size_t v) {
   if (!st.view_notes[v].empty()) e.note += (e.note.empty() ? "" : "; ") + st.view_notes[v];
   if (vs >= 0 && solved(st)) {
     e.status = ba.view_status[vs] == Status::kOk ? e.status : ba.view_status[vs];
-    const Mat6& c = ba.view_covariance[vs];
     e.T_world_cam = ba.T_world_cam[vs];
-    e.covariance = stated(c);
-    e.sigma_rotation_deg = stated(worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg);
-    e.sigma_position_mm = stated(worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3);
     e.rms_px = ba.view_rms_px[vs];
+    if (ba.view_status[vs] == Status::kIllConditioned || !ba.covariance_known) {
+      e.status = Status::kIllConditioned;
+      append_note(e.note, kUnknownCovariance);
+    } else {
+      const Mat6& c = ba.view_covariance[vs];
+      e.covariance = stated(c);
+      e.sigma_rotation_deg = stated(worst_sigma(c.topLeftCorner<3, 3>()) * kRadToDeg);
+      e.sigma_position_mm = stated(worst_sigma(c.bottomRightCorner<3, 3>()) * 1e3);
+    }
   } else {
     if (e.status == Status::kOk) e.status = Status::kInsufficient;
     if (e.note.empty()) e.note = "no pose: not enough observations";
@@ -136,9 +154,16 @@ formats::TagEstimate tag_estimate(const CalibrationState& st, std::size_t i) {
   const int ts = st.tag_slot[i];
   if (ts >= 0 && solved(st)) {
     t.T_world_tag = ba.T_world_tag[ts];
-    t.covariance = stated(ba.tag_covariance[ts]);
-    t.status = Status::kOk;
     t.gauge = st.markers[i].id == st.gauge_tag_id;
+    t.status = ba.tag_status[ts];
+    if (t.status == Status::kInsufficient) {
+      t.note = "fewer than 4 usable corners: held at its initial pose";
+    } else if (!t.gauge && (t.status == Status::kIllConditioned || !ba.covariance_known)) {
+      t.status = Status::kIllConditioned;
+      t.note = kUnknownCovariance;
+    } else {
+      t.covariance = stated(ba.tag_covariance[ts]);
+    }
   } else {
     t.status = Status::kInsufficient;
     t.note = "never detected";
@@ -150,11 +175,15 @@ formats::FacetEstimate facet_estimate(const CalibrationState& st, int f) {
   const BundleResult& ba = *st.bundle;
   formats::FacetEstimate e;
   e.id = f;
+  e.note = st.facet_notes[f];
   const int slot = st.facet_slot[f];
   if (slot >= 0 && solved(st)) {
     e.plane = ba.facets[slot];
     e.status = ba.facet_status[slot];
-    if (e.status != Status::kInsufficient) {
+    if (e.status == Status::kIllConditioned || (e.status == Status::kOk && !ba.covariance_known)) {
+      e.status = Status::kIllConditioned;
+      append_note(e.note, kUnknownCovariance);
+    } else if (e.status != Status::kInsufficient) {
       const Eigen::Matrix4d& c = ba.facet_covariance[slot];
       e.covariance = stated(c);
       const Eigen::Matrix3d cn = c.topLeftCorner<3, 3>();
@@ -164,7 +193,6 @@ formats::FacetEstimate facet_estimate(const CalibrationState& st, int f) {
   } else {
     e.status = Status::kInsufficient;
   }
-  e.note = st.facet_notes[f];
   return e;
 }
 

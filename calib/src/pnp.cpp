@@ -557,7 +557,7 @@ void resolve_ambiguities(std::vector<ViewPose>& poses, const PnpOptions& options
 // ---------------------------------------------------------------------------
 // initialise_intrinsics
 //
-// cv::calibrateCamera wants one planar target per "image": each view's direct
+// The fit takes one planar target per "image": each view's direct
 // detections are grouped into planes (tags with known, coplanar poses) or
 // used alone (no poses, tags of at least min_group_tag_px). Start: fx = fy =
 // 0.8 width, centred principal point; k3 fixed, tangential terms zero.

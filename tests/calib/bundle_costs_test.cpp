@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include "random_poses.h"
+
 #include <Eigen/Dense>
 #include <ceres/gradient_checker.h>
 #include <ceres/jet.h>
@@ -33,11 +35,7 @@ namespace {
 
 using namespace bundle_detail;
 
-Vec3 gauss3(std::mt19937_64& rng, double sigma) {
-  std::normal_distribution<double> n(0.0, sigma);
-  const double x = n(rng), y = n(rng), z = n(rng);
-  return Vec3(x, y, z);
-}
+using test::gauss3;
 
 // Distortion of the given strength: 0 none, 1 a typical lens (|k1| <= 0.15),
 // 3 strong (|k1| <= 0.45, |k2| <= 0.3, |k3| <= 0.15, |p| <= 0.03), whose

@@ -14,6 +14,8 @@
 
 #include <gtest/gtest.h>
 
+#include "random_poses.h"
+
 #include "lfsim/calib/bundle.h"
 #include "lfsim/core/apriltag.h"
 
@@ -22,29 +24,9 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-Rigid3 make_pose(const Mat3& R, const Vec3& t) {
-  Rigid3 T = Rigid3::Identity();
-  T.linear() = R;
-  T.translation() = t;
-  return T;
-}
-
-// OpenCV-style frame at `centre` looking at `target`: z forward, y along `down`.
-Mat3 look_rotation(const Vec3& centre, const Vec3& target, const Vec3& down) {
-  const Vec3 z = (target - centre).normalized();
-  const Vec3 y = (down - down.dot(z) * z).normalized();
-  Mat3 R;
-  R.col(0) = y.cross(z);
-  R.col(1) = y;
-  R.col(2) = z;
-  return R;
-}
-
-Vec3 gauss3(std::mt19937_64& rng, double sigma) {
-  std::normal_distribution<double> n(0.0, sigma);
-  const double x = n(rng), y = n(rng), z = n(rng);
-  return Vec3(x, y, z);
-}
+using test::gauss3;
+using test::look_rotation;
+using test::make_pose;
 
 // A room of tags seen by cameras near the origin, with 0.2 px noise, the
 // views and tags (but the gauge, tag 0) perturbed from the truth: the

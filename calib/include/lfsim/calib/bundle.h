@@ -87,6 +87,10 @@ struct BundleResult {
   std::vector<Status> facet_status;
   double rms_px = 0;          // all observations
   double sigma_px = 0;        // posterior scale of a weight-1 residual, sqrt(sum (w r)^2 / (m - p)); scales covariances
+  // The covariance step succeeded. Where it did not, and for a block whose
+  // status is kIllConditioned, the covariance above is unknown (its zeros
+  // state nothing): calibration.json writes null for it, never zero.
+  bool covariance_known = false;
   int iterations = 0;
   int residuals = 0, parameters = 0;
   double seconds = 0;

@@ -32,7 +32,7 @@ struct PnpOptions {
   double layout_agree_sizes = 2.0;
   // initialise_intrinsics: coplanarity of tags in one view (known map poses),
   // smallest tag side (px) used alone as a group, number of groups given to
-  // cv::calibrateCamera (its dense solver grows as the cube of the number of
+  // the initial fit (its dense solver grows as the cube of the number of
   // groups), planes whose normals in the camera differ by less than
   // distinct_plane_rad count as one orientation, and the rms above which the
   // result is reported ill-conditioned.
@@ -97,7 +97,8 @@ LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDe
 LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
                              const std::vector<MarkerInfo>& markers, const PnpOptions& options);
 
-// Intrinsics when the dataset has none: cv::calibrateCamera over planar
+// Intrinsics when the dataset has none: a Ceres fit (as cv::calibrateCamera
+// with k3 fixed and no tangential terms, but bit-reproducible) over planar
 // groups of direct detections (tags sharing a plane in one view), pinhole
 // plus k1, k2 initialisation. Refined later jointly by bundle adjustment.
 struct IntrinsicsInit {

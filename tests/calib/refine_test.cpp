@@ -176,7 +176,9 @@ TEST(RefineQuad, ForeshortenedTagRefinedAccuratelyOrNotAtAll) {
   std::printf("[refine foreshortened] refined %d, left to the library %d: median %.4f px, max %.4f px\n", refined,
               kept, err.quantile(0.5), err.max());
   EXPECT_GT(refined, 0);
-  if (refined > 0) EXPECT_LT(err.max(), 0.05);
+  if (refined > 0) {
+    EXPECT_LT(err.max(), 0.05);
+  }
 }
 
 // RefinedQuad::corner_cov_unit against a Monte Carlo over 300 noise seeds of

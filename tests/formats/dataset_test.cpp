@@ -59,7 +59,9 @@ void expect_equal(const Dataset& a, const Dataset& b) {
     EXPECT_EQ(a.markers[i].family, b.markers[i].family);
     EXPECT_EQ(a.markers[i].size, b.markers[i].size);
     ASSERT_EQ(a.markers[i].T_world_tag.has_value(), b.markers[i].T_world_tag.has_value());
-    if (a.markers[i].T_world_tag) EXPECT_EQ(a.markers[i].T_world_tag->matrix(), b.markers[i].T_world_tag->matrix());
+    if (a.markers[i].T_world_tag) {
+      EXPECT_EQ(a.markers[i].T_world_tag->matrix(), b.markers[i].T_world_tag->matrix());
+    }
   }
   EXPECT_EQ(a.facet_count, b.facet_count);
   ASSERT_EQ(a.facet_layout.size(), b.facet_layout.size());

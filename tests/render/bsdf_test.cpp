@@ -46,7 +46,9 @@ void check_furnace(const Case& c, const std::vector<double>& thetas_deg, double 
     for (int ch = 0; ch < 3; ++ch) {
       EXPECT_NEAR(a.sampled[ch], a.quadrature[ch], tol) << c.name << " at " << theta << " deg";
       EXPECT_LT(a.sampled[ch], 1 + tol) << c.name << " reflects more than it receives at " << theta << " deg";
-      if (c.lossless) EXPECT_GT(a.sampled[ch], 1 - tol) << c.name << " loses energy at " << theta << " deg";
+      if (c.lossless) {
+        EXPECT_GT(a.sampled[ch], 1 - tol) << c.name << " loses energy at " << theta << " deg";
+      }
     }
   }
 }

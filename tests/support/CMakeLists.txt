@@ -5,5 +5,5 @@
 add_library(lfsim_test_support STATIC synth.cpp synth_dataset.cpp)
 target_include_directories(lfsim_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lfsim_test_support
-  PUBLIC lfsim_calib lfsim_core
+  PUBLIC lfsim_calib lfsim_formats lfsim_core
   PRIVATE lfsim_scenes opencv_imgcodecs)

@@ -1,93 +1,115 @@
 #include "synth_dataset.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "lfsim/core/json.h"
+#include "lfsim/formats/dataset.h"
+#include "lfsim/formats/truth.h"
 
 namespace lfsim::calib::test {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// A square facet of side 0.3 m centred on the plane's closest point to the
+// origin, as the synthetic mirror arrays place them.
+formats::FacetNominal nominal_facet(const Plane& p, int id) {
+  formats::FacetNominal f;
+  f.id = id;
+  f.plane = p;
+  const Vec3 c = p.n * p.d, a = p.n.unitOrthogonal(), b = p.n.cross(a);
+  for (int k = 0; k < 4; ++k) f.corners_world[k] = c + 0.15 * ((k == 1 || k == 2) ? a : -a) + 0.15 * (k >= 2 ? b : -b);
+  return f;
+}
+
+void write_image(const fs::path& file, const SynthResult& r, int bits) {
+  cv::Mat img;
+  if (bits == 8) {
+    img = cv::Mat(r.image.height, r.image.width, CV_8UC1, const_cast<std::uint8_t*>(r.image.encoded.data())).clone();
+  } else {
+    img = cv::Mat(r.image.height, r.image.width, CV_16UC1);
+    for (int y = 0; y < r.image.height; ++y)
+      for (int x = 0; x < r.image.width; ++x)
+        img.at<std::uint16_t>(y, x) =
+            static_cast<std::uint16_t>(std::lround(65535.0 * std::clamp<double>(r.image.at(x, y), 0.0, 1.0)));
+  }
+  cv::imwrite(file.string(), img);
+}
+
+}  // namespace
+
+// dataset.json and truth.json through lfsim_formats, as simulate writes them.
 void write_synth_dataset(const fs::path& folder, const CameraModel& camera, const std::vector<SynthView>& views,
                          const std::vector<SynthTag>& tags, const SynthDatasetOptions& o) {
   fs::remove_all(folder);
   fs::create_directories(folder / "images");
-  Json ds{{"format", "lfsim-dataset"}, {"version", 1}};
-  if (o.write_camera) ds["camera"] = to_json(camera);
-  ds["images"] = {{"encoding", o.bits == 8 ? "srgb" : "linear"}, {"bits", o.bits}};
-  Json jtags = Json::array(), ttags = Json::array();
+  formats::Dataset ds;
+  formats::Truth truth;
+  if (o.write_camera) ds.camera = camera;
+  truth.camera = camera;
+  ds.images.encoding = o.bits == 8 ? "srgb" : "linear";
+  ds.images.bits = o.bits;
+  ds.default_family = tags.empty() ? "tag36h11" : tags.front().family;
   for (const SynthTag& t : tags) {
-    Json jt{{"id", t.id}, {"family", t.family}, {"size", t.size}};
-    if (o.write_marker_map) jt["T_world_tag"] = to_json(Mat4(t.T_world_tag.matrix()));
-    jtags.push_back(jt);
-    ttags.push_back({{"id", t.id}, {"family", t.family}, {"size", t.size}, {"T_world_tag", to_json(Mat4(t.T_world_tag.matrix()))}});
+    formats::MarkerInfo m{t.id, t.family, t.size, std::nullopt};
+    if (o.write_marker_map) m.T_world_tag = t.T_world_tag;
+    ds.markers.push_back(m);
+    formats::TruthTag tt;
+    tt.id = t.id;
+    tt.family = t.family;
+    tt.size = t.size;
+    tt.T_world_tag = t.T_world_tag;
+    truth.tags.push_back(tt);
   }
-  ds["markers"] = {{"family", tags.empty() ? "tag36h11" : tags.front().family}, {"tags", jtags}};
-  if (o.facet_count > 0) ds["mirrors"] = {{"facets", o.facet_count}};
-  auto facet_json = [](const Plane& p, int id) {
-    const Vec3 c = p.n * p.d, a = p.n.unitOrthogonal(), b = p.n.cross(a);
-    Json corners = Json::array();
-    for (int k = 0; k < 4; ++k) {
-      const Vec3 q = c + 0.15 * ((k == 1 || k == 2) ? a : -a) + 0.15 * (k >= 2 ? b : -b);
-      corners.push_back({q.x(), q.y(), q.z()});
-    }
-    return Json{{"id", id}, {"n", {p.n.x(), p.n.y(), p.n.z()}}, {"d", p.d}, {"corners_world", corners}};
-  };
-  if (!o.nominal_layout.empty()) {
-    Json layout = Json::array();
-    for (std::size_t f = 0; f < o.nominal_layout.size(); ++f) layout.push_back(facet_json(o.nominal_layout[f], static_cast<int>(f)));
-    ds["mirrors"]["layout"] = layout;
-  }
+  ds.facet_count = o.facet_count;
+  for (std::size_t f = 0; f < o.nominal_layout.size(); ++f)
+    ds.facet_layout.push_back(nominal_facet(o.nominal_layout[f], static_cast<int>(f)));
 
-  Json jviews = Json::array(), tviews = Json::array(), obs = Json::array();
   for (std::size_t v = 0; v < views.size(); ++v) {
     SynthOptions so = o.image;
     so.seed = o.image.seed * 1000003u + v;
     so.occluders = views[v].occluders;
     const SynthResult r = synthesize(camera, views[v].T_world_cam, tags, so);
-    cv::Mat img;
-    if (o.bits == 8) {
-      img = cv::Mat(r.image.height, r.image.width, CV_8UC1, const_cast<std::uint8_t*>(r.image.encoded.data())).clone();
-    } else {
-      img = cv::Mat(r.image.height, r.image.width, CV_16UC1);
-      for (int y = 0; y < r.image.height; ++y)
-        for (int x = 0; x < r.image.width; ++x)
-          img.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(
-              std::lround(65535.0 * std::clamp<double>(r.image.at(x, y), 0.0, 1.0)));
-    }
     const std::string image = "images/" + views[v].name + ".png";
-    cv::imwrite((folder / image).string(), img);
-    jviews.push_back({{"name", views[v].name}, {"image", image}});
-    tviews.push_back({{"name", views[v].name}, {"T_world_cam", to_json(Mat4(views[v].T_world_cam.matrix()))}});
+    write_image(folder / image, r, o.bits);
+    formats::ViewInfo vi;
+    vi.name = views[v].name;
+    vi.file = image;
+    ds.views.push_back(vi);
+    formats::TruthView tv;
+    tv.name = views[v].name;
+    tv.T_world_cam = views[v].T_world_cam;
+    truth.views.push_back(tv);
     for (const SynthTruth& t : r.truth) {
       if (!t.projected) continue;
-      Json c = Json::array(), vis = Json::array();
+      formats::TruthObservation ob;
+      ob.view = views[v].name;
+      ob.tag = t.id;
+      ob.facet = t.mirror;
       bool any = false;
       for (int k = 0; k < 4; ++k) {
-        c.push_back({t.corners_px[k].x(), t.corners_px[k].y()});
-        const bool in = t.corners_px[k].x() >= -0.5 && t.corners_px[k].x() <= camera.width - 0.5 &&
+        ob.corners_px[k] = t.corners_px[k];
+        ob.visible[k] = t.corners_px[k].x() >= -0.5 && t.corners_px[k].x() <= camera.width - 0.5 &&
                         t.corners_px[k].y() >= -0.5 && t.corners_px[k].y() <= camera.height - 0.5;
-        vis.push_back(in);
-        any = any || in;
+        any = any || ob.visible[k];
       }
       if (!any) continue;
-      obs.push_back({{"view", views[v].name}, {"tag", t.id}, {"facet", t.mirror >= 0 ? Json(t.mirror) : Json(nullptr)},
-                     {"corners_px", c}, {"visible", vis}, {"shortest_side_px", t.shortest_side_px}});
+      ob.shortest_side_px = t.shortest_side_px;
+      truth.observations.push_back(ob);
     }
   }
-  ds["views"] = jviews;
-  write_json_file_atomic(folder / "dataset.json", ds);
+  formats::write_dataset(folder, ds);
   if (!o.write_truth) return;
-  Json facets = Json::array();
-  for (std::size_t f = 0; f < o.image.mirrors.size(); ++f)
-    facets.push_back(facet_json(o.image.mirrors[f], static_cast<int>(f)));
-  const Json truth{{"format", "lfsim-truth"}, {"version", 1},        {"camera", to_json(camera)},
-                   {"views", tviews},          {"tags", ttags},       {"facets", facets},
-                   {"observations", obs}};
-  write_json_file_atomic(folder / "truth.json", truth);
+  for (std::size_t f = 0; f < o.image.mirrors.size(); ++f) {
+    formats::TruthFacet tf;
+    static_cast<formats::FacetNominal&>(tf) = nominal_facet(o.image.mirrors[f], static_cast<int>(f));
+    truth.facets.push_back(tf);
+  }
+  formats::write_truth(folder, truth);
 }
 
 Rigid3 mirror_camera_pose() {

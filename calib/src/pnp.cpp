@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <map>
@@ -86,6 +87,15 @@ Mat3 orthonormalise(const Mat3& m) {
 struct Points {
   std::vector<Vec3> object;  // in the frame whose pose is solved for
   std::vector<Vec2> image;
+
+  // The first n correspondences (all by default) as OpenCV's PnP takes them.
+  void to_cv(std::vector<cv::Point3d>* obj, std::vector<cv::Point2d>* img, std::size_t n = SIZE_MAX) const {
+    n = std::min(n, object.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      obj->emplace_back(object[i].x(), object[i].y(), object[i].z());
+      img->emplace_back(image[i].x(), image[i].y());
+    }
+  }
 };
 
 double rms_reprojection(const CameraModel& camera, const Rigid3& T_cam_obj, const Points& pts) {
@@ -172,10 +182,7 @@ Solution refine(const CameraModel& camera, const Points& pts, const Solution& st
   try {
     std::vector<cv::Point3d> obj;
     std::vector<cv::Point2d> img;
-    for (size_t i = 0; i < pts.object.size(); ++i) {
-      obj.emplace_back(pts.object[i].x(), pts.object[i].y(), pts.object[i].z());
-      img.emplace_back(pts.image[i].x(), pts.image[i].y());
-    }
+    pts.to_cv(&obj, &img);
     cv::Mat rvec, tvec;
     to_rvec_tvec(start.T_cam_obj, &rvec, &tvec);
     cv::solvePnPRefineLM(obj, img, camera_matrix(camera), dist_coeffs(camera), rvec, tvec,
@@ -209,10 +216,7 @@ std::vector<Solution> ippe_square(const CameraModel& camera, const TagDetection&
   try {
     std::vector<cv::Point3d> obj;
     std::vector<cv::Point2d> img;
-    for (int k = 0; k < 4; ++k) {
-      obj.emplace_back(pts.object[k].x(), pts.object[k].y(), pts.object[k].z());
-      img.emplace_back(pts.image[k].x(), pts.image[k].y());
-    }
+    pts.to_cv(&obj, &img, 4);
     std::vector<cv::Mat> rvecs, tvecs;
     cv::solvePnPGeneric(obj, img, camera_matrix(camera), dist_coeffs(camera), rvecs, tvecs, false,
                         cv::SOLVEPNP_IPPE_SQUARE);
@@ -303,10 +307,7 @@ ViewPose solve_view(const CameraModel& camera, const std::vector<KnownTag>& tags
   try {
     std::vector<cv::Point3d> obj;
     std::vector<cv::Point2d> img;
-    for (size_t i = 0; i < pts.object.size(); ++i) {
-      obj.emplace_back(pts.object[i].x(), pts.object[i].y(), pts.object[i].z());
-      img.emplace_back(pts.image[i].x(), pts.image[i].y());
-    }
+    pts.to_cv(&obj, &img);
     cv::Mat rvec, tvec;
     if (cv::solvePnP(obj, img, camera_matrix(camera), dist_coeffs(camera), rvec, tvec, false,
                      cv::SOLVEPNP_SQPNP)) {

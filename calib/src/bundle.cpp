@@ -401,8 +401,8 @@ ceres::Solver::Summary solve(const BundleOptions& opt, CeresProblem& cp) {
   sopt.parameter_tolerance = 1e-14;
   // One thread for the minimiser: Ceres sums cost and gradient over threads
   // in scheduling order, which changes the last bits of every iterate (measured:
-  // 1 and 2 threads differ in ~1e-16 relative). Jacobian evaluation in the
-  // covariance is per-row and deterministic, so it uses options.threads.
+  // 1 and 2 threads differ in ~1e-16 relative). The covariance runs on one
+  // thread too (covariances()).
   sopt.num_threads = 1;
   sopt.logging_type = ceres::SILENT;
   sopt.minimizer_progress_to_stdout = false;

@@ -127,7 +127,9 @@ formats::ViewEstimate view_estimate(const CalibrationState& st, std::size_t v) {
     e.status = ba.view_status[vs] == Status::kOk ? e.status : ba.view_status[vs];
     e.T_world_cam = ba.T_world_cam[vs];
     e.rms_px = ba.view_rms_px[vs];
-    if (ba.view_status[vs] == Status::kIllConditioned || !ba.covariance_known) {
+    if (ba.view_status[vs] == Status::kInsufficient) {
+      append_note(e.note, "fewer than 4 usable corners: held at its initial pose, no covariance");
+    } else if (ba.view_status[vs] == Status::kIllConditioned || !ba.covariance_known) {
       e.status = Status::kIllConditioned;
       append_note(e.note, kUnknownCovariance);
     } else {

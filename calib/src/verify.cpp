@@ -443,7 +443,9 @@ Accumulated accumulate(const Truth& truth, const std::vector<fs::path>& cal_file
     const bool first = ci == 0;
     const Frames fr = gauge_frames(cal, ix, where);
     accumulate_intrinsics(cal, truth, &acc);
-    acc.reproj_rms = std::max(acc.reproj_rms, cal.solver.rms_px);
+    // The worst of the calibrations; one without a finite RMS makes it
+    // undetermined (NaN), which check() reports as a failure, never as 0 px.
+    acc.reproj_rms = std::isfinite(cal.solver.rms_px) ? std::max(acc.reproj_rms, cal.solver.rms_px) : kNaN;
     accumulate_poses(cal, ix, fr, first, where, &acc);
     accumulate_facets(cal, truth, fr, first, &acc);
     if (first) accumulate_detections(cal, truth, &acc);
@@ -479,6 +481,8 @@ Checked check(const Accumulated& a, const Thresholds& th) {
   limit("facet_normal_deg_max", max_of(a.facet_normal_deg), th.facet_normal_deg_max);
   limit("facet_offset_mm_max", max_of(a.facet_offset_mm), th.facet_offset_mm_max);
   limit("reprojection_rms_px_max", a.reproj_rms, th.reprojection_rms_px_max);
+  if (!std::isfinite(a.reproj_rms) && std::isfinite(th.reprojection_rms_px_max))
+    out.failures.push_back("reprojection_rms_px_max: undetermined (a calibration states no finite solver.rms_px)");
   limit("recall_min", out.recall, th.recall_min, true);
   limit("false_detections_max", a.false_det, th.false_detections_max);
   if (a.views_missing > 0) out.failures.push_back(std::to_string(a.views_missing) + " view(s) without a pose");

@@ -1,6 +1,8 @@
 // verification.json reader and writer (verification.h).
 #include "lfsim/formats/verification.h"
 
+#include <limits>
+
 #include "json_reader.h"
 #include "lfsim/core/error.h"
 
@@ -217,7 +219,9 @@ Verification verification_from_json(const Json& j, const std::string& file) {
                                     r.optional_number(*i, "intrinsics", "cx_error_px"),
                                     r.optional_number(*i, "intrinsics", "cy_error_px")};
   if (const Json* f = r.find(j, "", "facets")) v.facets = read_facets(r, *f);
-  v.reprojection_rms_px = r.number_at(j, "", "reprojection_rms_px");
+  // null: undetermined (a calibration stated no finite RMS; verify failed it).
+  const Json& rms = r.at(j, "", "reprojection_rms_px");
+  v.reprojection_rms_px = rms.is_null() ? std::numeric_limits<double>::quiet_NaN() : r.number(rms, "reprojection_rms_px");
   v.detection = read_detection(r, r.at(j, "", "detection"));
   const Json& u = r.at(j, "", "uncertainty");
   v.uncertainty.poses = read_sigma(r, r.at(u, "uncertainty", "poses"), "uncertainty.poses");

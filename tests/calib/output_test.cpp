@@ -161,6 +161,17 @@ TEST(CalibrationOutput, UndeterminedCovarianceIsNullNotZero) {
     EXPECT_TRUE(j["views"][0]["covariance"].is_null());
   }
   {
+    OneViewState s;  // a view the bundle adjustment left out (fewer than 4 usable corners)
+    s.ba.view_status[0] = Status::kInsufficient;
+    s.ba.view_covariance[0].setZero();
+    const Json j = s.write("lfsim_calib_output_view_left_out");
+    const Json& v = j["views"][0];
+    EXPECT_EQ(v["status"], "insufficient") << v.dump();
+    EXPECT_TRUE(v["covariance"].is_null()) << v.dump();
+    EXPECT_TRUE(v["sigma_position_mm"].is_null()) << v.dump();
+    EXPECT_NE(v.value("note", "").find("initial pose"), std::string::npos) << v.dump();
+  }
+  {
     OneViewState s;  // everything determined: stated as computed
     s.st.layout_estimated = true;
     s.st.gauge_tag_id = 7;

@@ -5,6 +5,8 @@
 // OpenCV ArUco + solvePnP pipeline on the same images.
 #include <gtest/gtest.h>
 
+#include "lfsim/formats/verification.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -207,6 +209,37 @@ TEST(Pipeline, NoiseFreeExactCoverageMeetsTheNoiseFreeTargets) {
 // calibrate each copy, and pool the normalised errors (verify with several
 // calibrations). An honest covariance gives 68.3 / 95.4 / 99.7 % within
 // 1 / 2 / 3 sigma and a mean Mahalanobis d2 of 6.
+// A calibration whose solver.rms_px is null (the null rule: it was not
+// finite) leaves the reprojection check undetermined: a failure, never a
+// passing 0 px.
+TEST(Pipeline, VerifyFailsOnAnUndeterminedReprojectionRms) {
+  const ScratchDir scratch_dir("pipeline_null_rms");
+  const fs::path& dir = scratch_dir.path();
+  test::SynthDatasetOptions o;
+  o.image.filter = PixelFilter::kBox;
+  o.bits = 16;
+  test::write_synth_dataset(dir, room_camera(), test::room_views(3, 1.8), test::room_tags(8, 0.16), o);
+  calibrate(dir, quiet_options());
+  Thresholds th;
+  th.set("reprojection_rms_px_max", 0.5, "test");
+  const VerifyResult before = verify_quiet(dir, th);
+  for (const std::string& f : before.failures) EXPECT_EQ(f.find("reprojection"), std::string::npos) << f;
+
+  Json cal = read_json_file(dir / "calibration.json");
+  ASSERT_TRUE(cal["solver"]["rms_px"].is_number());
+  cal["solver"]["rms_px"] = nullptr;
+  write_json_file_atomic(dir / "calibration.json", cal);
+  const VerifyResult after = verify_quiet(dir, th);
+  EXPECT_FALSE(after.passed);
+  bool named = false;
+  for (const std::string& f : after.failures) named = named || f.find("reprojection_rms_px_max: undetermined") == 0;
+  EXPECT_TRUE(named) << "failures: " << ::testing::PrintToString(after.failures);
+  // Written as null (not 0), and verification.json reads back.
+  const formats::Verification written = formats::read_verification(dir / "verification.json");
+  EXPECT_TRUE(std::isnan(written.reprojection_rms_px)) << written.reprojection_rms_px;
+  EXPECT_TRUE(read_json_file(dir / "verification.json")["reprojection_rms_px"].is_null());
+}
+
 TEST(Pipeline, UncertaintyIsHonestOverReNoisedCopies) {
   const CameraModel cam = room_camera();
   const auto tags = test::room_tags(12, 0.16);

@@ -14,7 +14,7 @@
 
 #include <gtest/gtest.h>
 
-#include "random_poses.h"
+#include "bundle_problems.h"
 
 #include "lfsim/calib/bundle.h"
 #include "lfsim/core/apriltag.h"
@@ -22,53 +22,17 @@
 namespace lfsim::calib {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
-
-using test::gauss3;
-using test::look_rotation;
-using test::make_pose;
+using test::kDeg;
 
 // A room of tags seen by cameras near the origin, with 0.2 px noise, the
 // views and tags (but the gauge, tag 0) perturbed from the truth: the
 // estimated-layout problem of `lfsim calibrate` without a marker map.
 BundleProblem noisy_room(std::uint64_t seed, int n_tags, int n_views) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  BundleProblem pb;
-  pb.camera = CameraModel::pinhole(1280, 960, 820, 822);
-  for (int t = 0; t < n_tags; ++t) {
-    const Vec3 P(1.4 * u(rng), 0.9 * u(rng), 2.0 + 0.9 * u(rng));
-    const Mat3 R = so3_exp(gauss3(rng, 15 * kDeg)) * look_rotation(Vec3::Zero(), P, Vec3::UnitY());
-    pb.T_world_tag.push_back(make_pose(R, P));
-    pb.tag_size.push_back(0.13 + 0.03 * u(rng));
-  }
-  for (int v = 0; v < n_views; ++v) {
-    const Vec3 c(0.4 * u(rng), 0.3 * u(rng), 0.3 * u(rng));
-    const Vec3 target(0.5 * u(rng), 0.3 * u(rng), 2.0);
-    const Vec3 down = so3_exp(Vec3(0, 0, 10 * kDeg * u(rng))) * Vec3::UnitY();
-    pb.T_world_cam.push_back(make_pose(look_rotation(c, target, down), c));
-  }
-  std::normal_distribution<double> noise(0.0, 0.2);
-  for (int v = 0; v < n_views; ++v)
-    for (int t = 0; t < n_tags; ++t) {
-      std::array<Vec2, 4> q;
-      bool inside = true;
-      for (int k = 0; k < 4 && inside; ++k) {
-        const auto p = pb.camera.project(pb.T_world_cam[v].inverse() * (pb.T_world_tag[t] * tag_corners(pb.tag_size[t])[k]));
-        inside = p && p->x() > 5 && p->y() > 5 && p->x() < pb.camera.width - 6 && p->y() < pb.camera.height - 6;
-        if (inside) q[k] = *p;
-      }
-      if (!inside) continue;
-      for (int k = 0; k < 4; ++k) {
-        const double dx = noise(rng), dy = noise(rng);
-        pb.observations.push_back({v, t, -1, k, q[k] + Vec2(dx, dy)});
-      }
-    }
-  for (Rigid3& T : pb.T_world_cam)
-    T = make_pose(so3_exp(gauss3(rng, 1.5 * kDeg)) * T.linear(), T.translation() + gauss3(rng, 0.03));
-  for (int t = 1; t < n_tags; ++t)
-    pb.T_world_tag[t] = make_pose(so3_exp(gauss3(rng, 2 * kDeg)) * pb.T_world_tag[t].linear(),
-                                  pb.T_world_tag[t].translation() + gauss3(rng, 0.03));
+  BundleProblem pb = test::make_room(seed, n_tags, n_views);
+  std::mt19937_64 rng(seed + 1);
+  test::add_noise(pb, rng, 0.2);
+  for (Rigid3& T : pb.T_world_cam) T = test::perturb(T, rng, 1.5 * kDeg, 0.03);
+  for (int t = 1; t < n_tags; ++t) pb.T_world_tag[t] = test::perturb(pb.T_world_tag[t], rng, 2 * kDeg, 0.03);
   return pb;
 }
 

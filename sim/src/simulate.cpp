@@ -431,13 +431,17 @@ void finish_dataset(const fs::path& out, const std::string& dataset_text, const 
                     const std::vector<std::string>& exports, const Json& log) {
   remove_temporaries(out);
   write_file_atomic(out / "truth.json", truth_text);
-  const fs::path root = fs::absolute(out).lexically_normal();
-  const formats::Dataset dataset = formats::dataset_from_json(Json::parse(dataset_text), (out / "dataset.json").string(), root);
-  const formats::Truth truth = formats::truth_from_json(Json::parse(truth_text), (out / "truth.json").string());
-  for (const auto& e : exports) {
-    if (e == "colmap") export_colmap(out, dataset, truth);
-    else if (e == "tum") export_tum(out, dataset, truth);
-    else if (e == "hci") export_hci(out, dataset, truth);
+  if (!exports.empty()) {
+    // Read back as the exports' readers see the files (image paths under this folder).
+    const fs::path root = fs::absolute(out).lexically_normal();
+    const formats::Dataset dataset =
+        formats::dataset_from_json(Json::parse(dataset_text), (out / "dataset.json").string(), root);
+    const formats::Truth truth = formats::truth_from_json(Json::parse(truth_text), (out / "truth.json").string());
+    for (const auto& e : exports) {
+      if (e == "colmap") export_colmap(out, dataset, truth);
+      else if (e == "tum") export_tum(out, dataset, truth);
+      else if (e == "hci") export_hci(out, dataset, truth);
+    }
   }
   write_json_file_atomic(out / "log.json", log);
   write_file_atomic(out / "dataset.json", dataset_text);

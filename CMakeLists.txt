@@ -42,6 +42,7 @@ add_subdirectory(scenes)
 add_subdirectory(render)
 add_subdirectory(sim)
 add_subdirectory(calib)
+add_subdirectory(lightfield)
 add_subdirectory(apps/lfsim)
 
 if(LFSIM_BUILD_TESTS)

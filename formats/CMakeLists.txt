@@ -4,4 +4,4 @@
 file(GLOB LFSIM_FORMATS_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(lfsim_formats ${LFSIM_FORMATS_SOURCES})
 target_include_directories(lfsim_formats PUBLIC include PRIVATE src)
-target_link_libraries(lfsim_formats PUBLIC lfsim_core)
+target_link_libraries(lfsim_formats PUBLIC lfsim_core PRIVATE TBB::tbb)

@@ -1,0 +1,10 @@
+# lightfield: light slabs (planes, build, storage), camera-plane index,
+# novel-view rendering and evaluation (docs/lightfield.md). On core, formats
+# and render (docs/design.md); calib stays free of it and it of calib.
+file(GLOB LFSIM_LIGHTFIELD_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(lfsim_lightfield ${LFSIM_LIGHTFIELD_SOURCES})
+target_include_directories(lfsim_lightfield PUBLIC include PRIVATE src)
+target_link_libraries(lfsim_lightfield
+  PUBLIC lfsim_core lfsim_formats
+  PRIVATE lfsim_render opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
+target_compile_definitions(lfsim_lightfield PRIVATE LFSIM_VERSION="${PROJECT_VERSION}")

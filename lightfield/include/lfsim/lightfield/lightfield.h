@@ -1,0 +1,92 @@
+// An opened light slab ready for lookups (docs/lightfield.md): each view's
+// camera and pose, its pixels in the mapped file, and the camera-plane index
+// that answers which views surround a ray's (s, t).
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "lfsim/formats/slab.h"
+
+namespace lfsim::lightfield {
+
+// sRGB code value -> linear (IEC 61966-2-1), exact to float.
+const std::array<float, 256>& srgb_decode_table();
+// Linear -> sRGB code value, rounded to nearest (the inverse of the table
+// above for every code value).
+std::uint8_t srgb_encode(float linear);
+
+struct ViewData {
+  CameraModel camera;
+  bool distorted = false;
+  Mat3 R_cam_world;  // world -> camera
+  Vec3 t_cam_world;
+  Vec3 centre;       // world
+  Vec2 st;
+  const std::uint8_t* rgba = nullptr;  // width * height * 4, sRGB, alpha 0 = no data
+  const float* depth = nullptr;        // z in this camera, 0 = unknown; may be null
+
+  // World point -> pixel (OpenCV convention) through the full model;
+  // nullopt behind the camera or beyond its valid radius.
+  std::optional<Vec2> project(const Vec3& world) const;
+  // Bilinear lookup of linear RGB at pixel q (taps outside the image or
+  // masked are dropped and the rest renormalised); false when no tap has data.
+  bool bilinear(const Vec2& q, float rgb[3]) const;
+  // The nearest pixel's linear RGB; false outside the image or masked.
+  bool nearest(const Vec2& q, float rgb[3]) const;
+};
+
+ViewData view_data(const formats::SlabView& view, const std::uint8_t* rgba, const float* depth);
+
+// Views around a point of the camera plane with their weights (summing to 1).
+struct CameraWeights {
+  int count = 0;
+  std::array<int, 4> view{};
+  std::array<float, 4> weight{};
+  bool inside = true;  // false: (s, t) lay outside the views' hull and was clamped to it
+};
+
+class LightField {
+ public:
+  explicit LightField(std::shared_ptr<const formats::MappedSlab> slab);
+  static LightField open(const std::filesystem::path& slab);
+
+  const formats::SlabHeader& header() const { return slab_->header(); }
+  const formats::SlabPlanes& planes() const { return slab_->header().planes; }
+  const std::vector<ViewData>& views() const { return views_; }
+  const formats::MappedSlab& slab() const { return *slab_; }
+
+  // A world ray's crossing of the camera plane (s, t) and of the plane
+  // parallel to it at `depth` (the world point); false when the ray is
+  // parallel to the planes or meets the depth plane behind its origin.
+  bool cross(const Vec3& origin, const Vec3& direction, double depth, Vec2* st, Vec3* point) const;
+
+  int nearest_view(const Vec2& st) const;
+  // Bilinear weights on a grid; barycentric over the Delaunay triangulation
+  // of the views' st otherwise (one view: that view; two or collinear: the
+  // segment). Points outside the hull are clamped to it.
+  CameraWeights interpolation_weights(const Vec2& st) const;
+  // The k views nearest to st (k <= size), nearest first.
+  std::vector<int> nearest_views(const Vec2& st, int k) const;
+
+ private:
+  std::shared_ptr<const formats::MappedSlab> slab_;
+  std::vector<ViewData> views_;
+  struct Triangle {
+    std::array<int, 3> v;
+  };
+  std::vector<Triangle> triangles_;
+  std::vector<std::array<int, 2>> hull_;  // boundary edges of the triangulation (view pairs)
+  // A uniform raster over the views' st bounding box: per cell, the
+  // triangles overlapping it and the views that may be nearest to a point in it.
+  Vec2 lo_ = Vec2::Zero(), cell_ = Vec2::Ones();
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::vector<int>> cell_triangles_, cell_nearest_;
+  void build_index();
+  int cell_of(const Vec2& st, int* cx, int* cy) const;
+};
+
+}  // namespace lfsim::lightfield

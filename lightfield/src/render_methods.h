@@ -1,0 +1,36 @@
+// Internal to the light-field renderer: output rays and the methods
+// implemented in their own files (render.cpp dispatches).
+#pragma once
+
+#include "lfsim/lightfield/render.h"
+
+namespace lfsim::lightfield::detail {
+
+// The output camera's rays: world directions (not normalised) through each
+// pixel centre, from the camera centre.
+class OutputRays {
+ public:
+  OutputRays(const CameraModel& camera, const Rigid3& T_world_cam);
+  // false when the pixel has no preimage (beyond the valid radius).
+  bool ray(int x, int y, Vec3* direction) const;
+  const CameraModel& camera() const { return camera_; }
+  const Vec3& origin() const { return origin_; }
+
+ private:
+  CameraModel camera_;
+  Mat3 R_;
+  Vec3 origin_;
+  bool distorted_;
+};
+
+// Fills rgb for a ray no method could serve: the nearest view (on the camera
+// plane) that sees `point` with data, else the nearest view's closest pixel.
+// Returns false when not even that exists (rgb black).
+bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, float rgb[3]);
+
+// nearest-kdtree, blend, depth and refocus; fills out.rgb, out.coverage (and
+// out.depth for depth).
+void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
+                  const RenderOptions& options, NovelView& out);
+
+}  // namespace lfsim::lightfield::detail

@@ -25,6 +25,7 @@
 #include "lfsim/scenes/loader.h"
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
+#include "lightfield_cli.h"
 
 namespace fs = std::filesystem;
 using namespace lfsim;
@@ -177,20 +178,7 @@ struct VerifyArgs {
 
 int run_verify(const VerifyArgs& a) {
   calib::VerifyOptions o;
-  if (!a.thresholds_file.empty()) o.thresholds.load(a.thresholds_file);
-  for (const std::string& kv : a.thresholds) {
-    const auto eq = kv.find('=');
-    double value = 0;
-    std::size_t used = 0;
-    try {
-      if (eq == std::string::npos) throw std::invalid_argument("");
-      value = std::stod(kv.substr(eq + 1), &used);
-      if (used != kv.size() - eq - 1) throw std::invalid_argument("");
-    } catch (const std::exception&) {
-      throw InputError("--threshold " + kv + ": expected key=number, e.g. --threshold rotation_deg_median=0.01");
-    }
-    o.thresholds.set(kv.substr(0, eq), value, "--threshold");
-  }
+  o.thresholds = cli::thresholds_from_args(a.thresholds_file, a.thresholds);
   for (const std::string& c : a.calibrations) o.calibrations.push_back(c);
   o.output_dir = a.output;
   o.quiet = a.quiet;
@@ -364,6 +352,8 @@ int main(int argc, char** argv) {
   ver_cmd->add_option("-o,--output", va.output, "folder for verification.json, verification.md and plots (default: DATASET)");
   ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
 
+  const cli::LightfieldCommands lf_cmds = cli::add_lightfield_commands(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -398,6 +388,7 @@ int main(int argc, char** argv) {
     if (*ver_cmd) return run_verify(va);
     if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
     if (*bench_int) return run_bench_integrators(bi);
+    if (*lf_cmds.lightfield) return cli::run_lightfield(lf_cmds);
   } catch (const InputError& e) {
     std::fprintf(stderr, "lfsim: error: %s\n", e.what());
     return 2;

@@ -60,4 +60,24 @@ enum class PoseSource { kCalibration, kTruth };
 Capture capture_from_dataset(const std::filesystem::path& dataset, PoseSource poses,
                              const std::filesystem::path& calibration = {});
 
+// A folder that is not an lfsim dataset: a COLMAP text model (cameras.txt,
+// images.txt; images in `images` when given, else INPUT/images, else the
+// images/ folder of COLMAP's project layout) or an HCI 4D light-field
+// benchmark scene (parameters.cfg, input_Cam%03d.png). InputError naming
+// the file and what was expected otherwise.
+Capture capture_from_folder(const std::filesystem::path& folder, const std::filesystem::path& images = {});
+
+// The gate without truth (docs/lightfield.md): each view's pose covariance
+// turned into the ray error it causes at the focal plane (pixels, the
+// largest 1-sigma semi-axis over the image centre and corners). Views over
+// max_ray_error_px are refused. Returns one line per refused view (empty:
+// all passed) and records the decision in capture.gate.
+struct CovarianceGate {
+  bool passed = true;
+  std::vector<std::string> refused;  // "view_012: 0.83 px > 0.5 px"
+  double worst_px = 0;
+};
+CovarianceGate covariance_gate(const std::filesystem::path& dataset, const std::filesystem::path& calibration,
+                               double max_ray_error_px, std::optional<double> focal_depth, Capture& capture);
+
 }  // namespace lfsim::lightfield

@@ -1,0 +1,305 @@
+// `lfsim lightfield build|render|info` (docs/lightfield.md).
+#include "lightfield_cli.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+
+#include <unistd.h>
+
+#include "lfsim/core/error.h"
+#include "lfsim/formats/slab.h"
+#include "lfsim/formats/truth.h"
+#include "lfsim/lightfield/build.h"
+#include "lfsim/lightfield/capture.h"
+#include "lfsim/lightfield/lightfield.h"
+#include "lfsim/lightfield/output.h"
+#include "lfsim/lightfield/render.h"
+#include "lfsim/render/image_io.h"
+
+namespace fs = std::filesystem;
+
+namespace lfsim::cli {
+
+calib::Thresholds thresholds_from_args(const std::string& file, const std::vector<std::string>& pairs) {
+  calib::Thresholds t;
+  if (!file.empty()) t.load(file);
+  for (const std::string& kv : pairs) {
+    const auto eq = kv.find('=');
+    double value = 0;
+    std::size_t used = 0;
+    try {
+      if (eq == std::string::npos) throw std::invalid_argument("");
+      value = std::stod(kv.substr(eq + 1), &used);
+      if (used != kv.size() - eq - 1) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw InputError("--threshold " + kv + ": expected key=number, e.g. --threshold rotation_deg_median=0.01");
+    }
+    t.set(kv.substr(0, eq), value, "--threshold");
+  }
+  return t;
+}
+
+namespace {
+
+struct BuildArgs {
+  std::string input, output, poses = "calibration", calibration, images;
+  std::string thresholds_file;
+  std::vector<std::string> thresholds;
+  double focal_depth = 0;
+  double max_ray_error_px = 0.5;
+  double max_memory_gib = 0;
+  bool force = false, quiet = false;
+  int threads = 0;
+};
+
+struct RenderArgs {
+  std::string slab, output, camera, method = "quadrilinear", coverage, depth_out, depth_from = "sweep";
+  double focal_depth = 0, aperture = 0;
+  std::vector<double> depth_range;
+  int k = 4, threads = 0;
+  bool quiet = false;
+};
+
+struct InfoArgs {
+  std::string slab;
+  bool json = false;
+};
+
+BuildArgs g_build;
+RenderArgs g_render;
+InfoArgs g_info;
+
+struct GateResult {
+  bool passed = true;
+  std::string report;
+};
+
+// The gate (docs/lightfield.md): with truth, the verification of `lfsim
+// verify` (its checks and thresholds); without, the calibration's own pose
+// covariances turned into ray errors at the focal plane.
+GateResult gate_capture(const fs::path& dataset, const BuildArgs& a, lightfield::Capture& cap) {
+  GateResult g;
+  if (formats::read_truth(dataset)) {
+    calib::VerifyOptions vo;
+    vo.thresholds = thresholds_from_args(a.thresholds_file, a.thresholds);
+    if (!a.calibration.empty()) vo.calibrations.push_back(a.calibration);
+    vo.quiet = true;
+    // verify writes its report files; the gate keeps them out of the dataset.
+    const fs::path tmp = fs::temp_directory_path() / ("lfsim-gate-" + std::to_string(::getpid()));
+    fs::create_directories(tmp);
+    vo.output_dir = tmp;
+    calib::VerifyResult vr;
+    try {
+      vr = calib::verify(dataset, vo);
+    } catch (...) {
+      std::error_code ec;
+      fs::remove_all(tmp, ec);
+      throw;
+    }
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    g.passed = vr.passed;
+    Json failures = Json::array();
+    for (const std::string& f : vr.failures) {
+      failures.push_back(f);
+      g.report += "  verification failed: " + f + "\n";
+    }
+    cap.gate = Json{{"type", "verification"}, {"passed", vr.passed}, {"failures", failures}};
+    if (g.passed) g.report = "gate: verification against truth.json passed\n";
+    return g;
+  }
+  const lightfield::CovarianceGate cg = lightfield::covariance_gate(
+      dataset, a.calibration, a.max_ray_error_px, a.focal_depth > 0 ? std::optional<double>(a.focal_depth) : std::nullopt, cap);
+  g.passed = cg.passed;
+  for (const std::string& r : cg.refused) g.report += "  " + r + "\n";
+  return g;
+}
+
+bool is_lfsim_dataset(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p / "dataset.json", ec);
+}
+
+int run_build(const BuildArgs& a) {
+  if (a.output.empty()) throw InputError("lfsim lightfield build: missing -o SLAB");
+  if (a.poses != "calibration" && a.poses != "truth")
+    throw InputError("--poses " + a.poses + ": expected calibration or truth");
+  const fs::path in = a.input;
+  std::error_code ec;
+  if (!fs::exists(in, ec)) throw InputError(a.input + ": not found (an lfsim dataset, a COLMAP text model or an HCI scene folder)");
+  lightfield::Capture cap;
+  if (is_lfsim_dataset(in)) {
+    const lightfield::PoseSource src = a.poses == "truth" ? lightfield::PoseSource::kTruth : lightfield::PoseSource::kCalibration;
+    cap = lightfield::capture_from_dataset(in, src, a.calibration);
+    if (src == lightfield::PoseSource::kCalibration) {
+      const GateResult gate = gate_capture(in, a, cap);
+      if (!gate.passed) {
+        if (!a.force) {
+          std::fprintf(stderr, "lfsim lightfield build: the gate refused %s:\n%s", a.input.c_str(), gate.report.c_str());
+          std::fprintf(stderr, "nothing was built (--force builds anyway and records it in the slab)\n");
+          return 1;
+        }
+        cap.forced = true;
+        if (!a.quiet) std::fprintf(stderr, "lfsim lightfield build: the gate failed, building anyway (--force):\n%s", gate.report.c_str());
+      } else if (!a.quiet && !gate.report.empty()) {
+        std::fprintf(stderr, "%s", gate.report.c_str());
+      }
+    }
+  } else {
+    cap = lightfield::capture_from_folder(in, a.images);
+  }
+  lightfield::BuildOptions bo;
+  if (a.focal_depth > 0) bo.focal_depth = a.focal_depth;
+  bo.max_memory = a.max_memory_gib > 0 ? static_cast<std::uint64_t>(a.max_memory_gib * double(1ull << 30)) : 0;
+  bo.threads = a.threads;
+  bo.quiet = a.quiet;
+  const lightfield::BuildReport r = lightfield::build_slab(cap, a.output, bo);
+  if (!a.quiet) {
+    for (const std::string& n : cap.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
+    std::printf("built %s: %zu views, focal depth %.4f m (%s), %.1f MiB, %.2f s\n", a.output.c_str(),
+                r.header.views.size(), r.header.planes.focal_depth, r.header.planes.focal_depth_source.c_str(),
+                r.bytes / double(1 << 20), r.seconds);
+  }
+  return 0;
+}
+
+int run_render(const RenderArgs& a) {
+  if (a.output.empty()) throw InputError("lfsim lightfield render: missing -o IMAGE (or a folder for a list of cameras)");
+  if (a.camera.empty()) throw InputError("lfsim lightfield render: missing --camera CAMERA.json");
+  const std::optional<lightfield::Method> m = lightfield::method_from_name(a.method);
+  if (!m) {
+    std::string names;
+    for (lightfield::Method x : lightfield::all_methods()) names += std::string(names.empty() ? "" : ", ") + lightfield::method_name(x);
+    throw InputError("--method " + a.method + ": expected one of " + names);
+  }
+  if (a.depth_from != "sweep" && a.depth_from != "truth")
+    throw InputError("--depth-from " + a.depth_from + ": expected sweep or truth");
+  lightfield::RenderOptions o;
+  o.method = *m;
+  if (a.focal_depth > 0) o.focal_depth = a.focal_depth;
+  o.aperture = a.aperture;
+  o.k = a.k;
+  o.threads = a.threads;
+  o.depth_from_truth = a.depth_from == "truth";
+  if (!a.depth_range.empty()) {
+    if (a.depth_range.size() != 2 || !(a.depth_range[0] > 0 && a.depth_range[1] > a.depth_range[0]))
+      throw InputError("--depth-range: expected NEAR FAR with 0 < NEAR < FAR (metres)");
+    o.depth_range = std::array<double, 2>{a.depth_range[0], a.depth_range[1]};
+  }
+  const formats::NovelCameras cams = formats::read_novel_cameras(a.camera);
+  const fs::path out = a.output;
+  std::vector<fs::path> targets;
+  if (cams.list) {
+    std::error_code ec;
+    if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+      throw InputError(a.output + ": " + a.camera + " lists several cameras, so -o must be a folder");
+    for (const formats::NovelCamera& c : cams.views) targets.push_back(out / (c.name + ".png"));
+  } else {
+    render::check_image_path(out);
+    targets.push_back(out);
+  }
+  if (!a.depth_out.empty()) render::check_image_path(a.depth_out);
+  if (!a.coverage.empty()) render::check_image_path(a.coverage);
+  if (cams.list && (!a.depth_out.empty() || !a.coverage.empty()))
+    throw InputError("--depth-out and --coverage take one camera; with a list of cameras they are written per view "
+                     "only by lfsim lightfield evaluate");
+  const lightfield::LightField lf = lightfield::LightField::open(a.slab);
+  if (cams.list) fs::create_directories(out);
+  for (std::size_t i = 0; i < cams.views.size(); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const lightfield::NovelView v = lightfield::render_view(lf, cams.views[i].camera, cams.views[i].T_world_cam, o);
+    const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    lightfield::write_novel_view(targets[i], v);
+    if (!a.coverage.empty()) lightfield::write_coverage(a.coverage, v);
+    if (!a.depth_out.empty()) lightfield::write_depth(a.depth_out, v);
+    if (!a.quiet) {
+      const double frac = 100.0 * v.uncovered / std::max<std::size_t>(1, std::size_t(v.width) * v.height);
+      std::printf("%s: %dx%d, %s, %.1f ms; %llu pixels (%.2f %%) not covered by captured rays%s\n",
+                  targets[i].string().c_str(), v.width, v.height, a.method.c_str(), ms,
+                  static_cast<unsigned long long>(v.uncovered), frac,
+                  v.uncovered > 0 ? (a.coverage.empty() ? " (filled from the nearest data; --coverage FILE marks them)"
+                                                        : " (filled from the nearest data, 0 in the coverage mask)")
+                                  : "");
+    }
+  }
+  return 0;
+}
+
+int run_info(const InfoArgs& a) {
+  const lightfield::LightField lf = lightfield::LightField::open(a.slab);
+  const Json info = lightfield::slab_info(lf);
+  if (a.json)
+    std::printf("%s\n", info.dump(2).c_str());
+  else
+    std::printf("%s", lightfield::slab_info_text(info).c_str());
+  return 0;
+}
+
+}  // namespace
+
+LightfieldCommands add_lightfield_commands(CLI::App& app) {
+  LightfieldCommands c;
+  c.lightfield = app.add_subcommand("lightfield", "Light slabs: build from a posed capture, render novel views, inspect");
+  c.lightfield->require_subcommand(1);
+
+  BuildArgs& b = g_build;
+  c.build = c.lightfield->add_subcommand(
+      "build", "Build a light slab from an lfsim dataset (gated by verification), a COLMAP text model or an HCI scene");
+  c.build->add_option("input", b.input, "lfsim dataset folder, COLMAP model folder (cameras.txt, images.txt) or HCI scene folder")
+      ->required();
+  c.build->add_option("-o,--output", b.output, "slab file to write")->required();
+  c.build->add_option("--poses", b.poses, "lfsim datasets: calibration (gated) or truth (the exact poses)")->capture_default_str();
+  c.build->add_option("--calibration", b.calibration, "calibration file (default: INPUT/calibration.json)");
+  c.build->add_option("--images", b.images, "COLMAP: the images folder (default: INPUT/images, or the project's images/)");
+  c.build->add_option("--focal-depth", b.focal_depth, "metres from the camera plane (default: a plane sweep)")
+      ->check(CLI::PositiveNumber);
+  c.build->add_option("--max-ray-error-px", b.max_ray_error_px,
+                      "without truth: largest ray error a view's pose sigma may cause at the focal plane (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c.build->add_option("--max-memory", b.max_memory_gib, "GiB the build may use (default: half of physical memory)")
+      ->check(CLI::PositiveNumber);
+  c.build->add_option("--thresholds", b.thresholds_file, "the gate's verification thresholds, as lfsim verify takes them");
+  c.build->add_option("--threshold", b.thresholds, "key=limit (repeatable), as lfsim verify takes it");
+  c.build->add_flag("--force", b.force, "build even when the gate fails (recorded in the slab)");
+  c.build->add_option("-t,--threads", b.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  c.build->add_flag("-q,--quiet", b.quiet, "no progress or summary");
+
+  RenderArgs& r = g_render;
+  c.render = c.lightfield->add_subcommand("render", "Render novel views from a light slab");
+  c.render->add_option("slab", r.slab, "slab file (lfsim lightfield build)")->required();
+  c.render->add_option("-o,--output", r.output, "image (.png or .exr), or a folder for a list of cameras")->required();
+  c.render->add_option("--camera", r.camera, "camera file: {camera, T_world_cam} or {views: [...]}")->required();
+  c.render->add_option("--method", r.method,
+                       "nearest, nearest-kdtree, quadrilinear, blend, depth, refocus")->capture_default_str();
+  c.render->add_option("--focal-depth", r.focal_depth, "metres (default: the slab's)")->check(CLI::PositiveNumber);
+  c.render->add_option("--aperture", r.aperture, "refocus: aperture radius on the camera plane (m; default: the view spacing)")
+      ->check(CLI::NonNegativeNumber);
+  c.render->add_option("--k", r.k, "blend and depth: views blended")->capture_default_str()->check(CLI::Range(1, 64));
+  c.render->add_option("--depth-from", r.depth_from, "depth: sweep (estimate) or truth (the slab's depth layers)")
+      ->capture_default_str();
+  c.render->add_option("--depth-range", r.depth_range, "depth: NEAR FAR in metres (default: what the input knew)")
+      ->expected(2);
+  c.render->add_option("--depth-out", r.depth_out, "depth: write the depth map (.exr)");
+  c.render->add_option("--coverage", r.coverage, "write the coverage mask (.png: 255 covered, 0 filled)");
+  c.render->add_option("-t,--threads", r.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  c.render->add_flag("-q,--quiet", r.quiet, "no summary");
+
+  InfoArgs& i = g_info;
+  c.info = c.lightfield->add_subcommand("info", "Print a light slab's planes, views, coverage, memory and provenance");
+  c.info->add_option("slab", i.slab, "slab file")->required();
+  c.info->add_flag("--json", i.json, "as JSON");
+  return c;
+}
+
+int run_lightfield(const LightfieldCommands& c) {
+  if (*c.build) return run_build(g_build);
+  if (*c.render) return run_render(g_render);
+  if (*c.info) return run_info(g_info);
+  return 2;
+}
+
+}  // namespace lfsim::cli

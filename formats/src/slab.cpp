@@ -184,17 +184,19 @@ std::uint64_t layout_slab(SlabHeader& h, const std::vector<bool>& has_depth) {
   // Offsets take at most 20 digits each: reserve room for them all.
   // The planes and provenance may change in finish(): 4 KiB of slack.
   const std::uint64_t reserve = to_json(h).dump().size() + 2 * 2 * 21 * h.views.size() + 4096;
-  std::uint64_t at = align_up(kPrefix + reserve);
+  std::uint64_t at = align_up(kPrefix + reserve), end = at;
   for (std::size_t i = 0; i < h.views.size(); ++i) {
     const std::uint64_t bytes = std::uint64_t(h.views[i].camera.width) * h.views[i].camera.height * 4;
     h.views[i].pixels = {at, bytes};
-    at = align_up(at + bytes);
+    end = at + bytes;
+    at = align_up(end);
     if (has_depth[i]) {
       h.views[i].depth = SlabBlock{at, bytes};
-      at = align_up(at + bytes);
+      end = at + bytes;
+      at = align_up(end);
     }
   }
-  return at;
+  return end;  // no padding after the last block: a shortened file is detected
 }
 
 void write_slab(const fs::path& path, SlabHeader h, const std::vector<bool>& has_depth, const SlabFill& fill,

@@ -151,20 +151,25 @@ void LightField::build_index() {
   // Delaunay triangulation (not needed on a grid, but cheap and used when a
   // grid lookup falls outside). Vertices map back to views by position.
   if (n >= 3 && !header().grid) {
-    cv::Subdiv2D sub(cv::Rect2f(static_cast<float>(lo_.x() - size.x()), static_cast<float>(lo_.y() - size.y()),
-                                static_cast<float>(3 * size.x()), static_cast<float>(3 * size.y())));
-    // Scale to a unit box so float precision does not depend on the spacing.
-    for (const ViewData& v : views_) sub.insert(cv::Point2f(static_cast<float>(v.st.x()), static_cast<float>(v.st.y())));
+    // Subdiv2D takes an integer rectangle: triangulate in a scaled frame
+    // (the views' box mapped to [1000, 2000]^2 inside [0, 3000]^2).
+    const double scale = 1000 / std::max(size.x(), size.y());
+    auto to_sub = [&](const Vec2& x) {
+      return cv::Point2f(static_cast<float>(1000 + (x.x() - lo_.x()) * scale), static_cast<float>(1000 + (x.y() - lo_.y()) * scale));
+    };
+    cv::Subdiv2D sub(cv::Rect(0, 0, 3000, 3000));
+    for (const ViewData& v : views_) sub.insert(to_sub(v.st));
     std::vector<cv::Vec6f> tris;
     sub.getTriangleList(tris);
     auto view_at = [&](float x, float y) {
       int best = -1;
       double bd = std::numeric_limits<double>::infinity();
       for (int i = 0; i < n; ++i) {
-        const double d = (views_[i].st - Vec2(x, y)).squaredNorm();
+        const cv::Point2f p = to_sub(views_[i].st);
+        const double d = (p.x - x) * (p.x - x) + (p.y - y) * (p.y - y);
         if (d < bd) bd = d, best = i;
       }
-      return bd <= 1e-8 * (size.squaredNorm() + 1e-18) ? best : -1;
+      return bd <= 1e-4 ? best : -1;
     };
     for (const cv::Vec6f& t : tris) {
       Triangle tri{{view_at(t[0], t[1]), view_at(t[2], t[3]), view_at(t[4], t[5])}};

@@ -136,6 +136,155 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
   }
 }
 
+
+// A pinhole output camera makes everything linear in the homogeneous pixel
+// p = (x, y, 1): the ray d = B p (B = R K^-1), w = n . d, the camera-plane
+// crossing st = (A_s p, A_t p) / w, and for every undistorted view the
+// projection of the focal-plane point, q ~ H_i p with
+// H_i = K_i (R_i o + t_i) n^T B + (D - h) K_i R_i B (h: the origin's height
+// above the camera plane, D: the focal depth); the third component of H_i p
+// is w times the point's depth in view i. Distorted views project the point
+// P = o + (D - h) / w * B p through their full model.
+class PinholeKernel {
+ public:
+  PinholeKernel(const LightField& lf, const CameraModel& cam, const Rigid3& T, double depth) : lf_(lf) {
+    const formats::SlabPlanes& pl = lf.planes();
+    Mat3 Kinv = Mat3::Identity();
+    Kinv(0, 0) = 1 / cam.fx;
+    Kinv(1, 1) = 1 / cam.fy;
+    Kinv(0, 2) = -cam.cx / cam.fx;
+    Kinv(1, 2) = -cam.cy / cam.fy;
+    B_ = T.linear() * Kinv;
+    o_ = T.translation();
+    const Vec3 rel = o_ - pl.origin;
+    h_ = rel.dot(pl.normal);
+    Dh_ = depth - h_;
+    aw_ = B_.transpose() * pl.normal;
+    as_ = rel.dot(pl.s_axis) * aw_ - h_ * (B_.transpose() * pl.s_axis);
+    at_ = rel.dot(pl.t_axis) * aw_ - h_ * (B_.transpose() * pl.t_axis);
+    for (const ViewData& v : lf.views()) {
+      Mat3 K = Mat3::Identity();
+      K(0, 0) = v.camera.fx;
+      K(1, 1) = v.camera.fy;
+      K(0, 2) = v.camera.cx;
+      K(1, 2) = v.camera.cy;
+      H_.push_back(K * (v.R_cam_world * o_ + v.t_cam_world) * aw_.transpose() + Dh_ * K * v.R_cam_world * B_);
+    }
+    if (const auto& g = lf.header().grid; g && g->rows >= 2 && g->columns >= 2) grid_ = &*g;
+  }
+
+  // Inside a grid of at least 2x2 views: the four corner views of the cell
+  // and their bilinear weights (as LightField::interpolation_weights gives
+  // them, without the general case's clamping); false otherwise.
+  bool grid_weights(const Vec2& st, int view[4], float weight[4]) const {
+    if (!grid_) return false;
+    const std::vector<double>& gs = grid_->s;
+    const std::vector<double>& gt = grid_->t;
+    if (!(st.x() >= gs.front() && st.x() <= gs.back() && st.y() >= gt.front() && st.y() <= gt.back())) return false;
+    int c = 0, r = 0;
+    while (c + 2 < static_cast<int>(gs.size()) && st.x() >= gs[c + 1]) ++c;
+    while (r + 2 < static_cast<int>(gt.size()) && st.y() >= gt[r + 1]) ++r;
+    const double as = (st.x() - gs[c]) / (gs[c + 1] - gs[c]), at = (st.y() - gt[r]) / (gt[r + 1] - gt[r]);
+    const int n = grid_->columns;
+    view[0] = grid_->index[r * n + c];
+    view[1] = grid_->index[r * n + c + 1];
+    view[2] = grid_->index[(r + 1) * n + c];
+    view[3] = grid_->index[(r + 1) * n + c + 1];
+    weight[0] = static_cast<float>((1 - as) * (1 - at));
+    weight[1] = static_cast<float>(as * (1 - at));
+    weight[2] = static_cast<float>((1 - as) * at);
+    weight[3] = static_cast<float>(as * at);
+    return true;
+  }
+
+  // false: the ray misses the focal plane or runs parallel to the planes.
+  bool cross(double x, double y, Vec2* st, double* w) const {
+    const Vec3 p(x, y, 1);
+    *w = aw_.dot(p);
+    if (!(*w * Dh_ > 0)) return false;
+    *st = Vec2(as_.dot(p), at_.dot(p)) / *w;
+    return true;
+  }
+  // The focal-plane point's pixel in view i; false behind it or beyond its valid radius.
+  bool project(int i, double x, double y, double w, Vec2* q) const {
+    const ViewData& v = lf_.views()[i];
+    if (v.distorted) {
+      const Vec3 P = o_ + Dh_ / w * (B_ * Vec3(x, y, 1));
+      const std::optional<Vec2> r = v.project(P);
+      if (!r) return false;
+      *q = *r;
+      return true;
+    }
+    const Mat3& H = H_[i];
+    const double hz = H(2, 0) * x + H(2, 1) * y + H(2, 2);
+    if (!(hz * w > 0)) return false;
+    *q = Vec2(H(0, 0) * x + H(0, 1) * y + H(0, 2), H(1, 0) * x + H(1, 1) * y + H(1, 2)) / hz;
+    return true;
+  }
+
+ private:
+  const LightField& lf_;
+  Mat3 B_;
+  Vec3 o_, aw_, as_, at_;
+  double h_ = 0, Dh_ = 0;
+  std::vector<Mat3> H_;
+  const formats::SlabGrid* grid_ = nullptr;
+};
+
+// Bilinear lookup with the common case (all four taps inside and unmasked)
+// first; the general lookup otherwise.
+inline bool bilinear_fast(const ViewData& v, const Vec2& q, float rgb[3]) {
+  const double fx = std::floor(q.x()), fy = std::floor(q.y());
+  const int W = v.camera.width, H = v.camera.height;
+  if (fx >= 0 && fy >= 0 && fx < W - 1 && fy < H - 1) {
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    const std::uint8_t* p0 = v.rgba + (static_cast<std::size_t>(y0) * W + x0) * 4;
+    const std::uint8_t* p1 = p0 + static_cast<std::size_t>(W) * 4;
+    if ((p0[3] & p0[7] & p1[3] & p1[7]) == 255) {
+      const auto& lut = srgb_decode_table();
+      const float ax = static_cast<float>(q.x() - fx), ay = static_cast<float>(q.y() - fy);
+      const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+      for (int c = 0; c < 3; ++c)
+        rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
+      return true;
+    }
+  }
+  return v.bilinear(q, rgb);
+}
+
+template <bool kNearest>
+bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, float rgb[3]) {
+  Vec2 st;
+  double w;
+  if (!k.cross(x, y, &st, &w)) return false;
+  const std::vector<ViewData>& views = lf.views();
+  Vec2 q;
+  if constexpr (kNearest) {
+    const int v = lf.nearest_view(st);
+    if (k.project(v, x, y, w, &q) && views[v].nearest(q, rgb)) return true;
+    return false;
+  } else {
+    CameraWeights cw;
+    if (k.grid_weights(st, cw.view.data(), cw.weight.data()))
+      cw.count = 4;
+    else
+      cw = lf.interpolation_weights(st);
+    float acc[3] = {0, 0, 0}, wsum = 0;
+    for (int i = 0; i < cw.count; ++i) {
+      if (cw.weight[i] <= 0) continue;
+      float c[3];
+      if (!k.project(cw.view[i], x, y, w, &q) || !bilinear_fast(views[cw.view[i]], q, c)) continue;
+      acc[0] += cw.weight[i] * c[0];
+      acc[1] += cw.weight[i] * c[1];
+      acc[2] += cw.weight[i] * c[2];
+      wsum += cw.weight[i];
+    }
+    if (!(wsum > 0) || !cw.inside) return false;  // the general path fills it
+    for (int c = 0; c < 3; ++c) rgb[c] = acc[c] / wsum;
+    return true;
+  }
+}
+
 }  // namespace
 
 NovelView render_view(const LightField& lf, const CameraModel& camera, const Rigid3& T_world_cam,
@@ -156,13 +305,21 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
     case Method::kQuadrilinear: {
       const bool nearest = o.method == Method::kNearest;
       const Vec3 origin = T_world_cam.translation();
+      std::optional<PinholeKernel> kernel;
+      if (!camera.has_distortion()) kernel.emplace(lf, camera, T_world_cam, depth);
       auto body = [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y)
           for (int x = 0; x < camera.width; ++x) {
             const std::size_t i = std::size_t(y) * camera.width + x;
+            float* rgb = &out.rgb[i * 3];
+            // The linear fast path serves the covered pixels of a pinhole
+            // output camera; everything else takes the general path.
+            if (kernel && (nearest ? shade_pinhole<true>(lf, *kernel, x, y, rgb) : shade_pinhole<false>(lf, *kernel, x, y, rgb))) {
+              out.coverage[i] = 255;
+              continue;
+            }
             Vec3 dir;
             if (!rays.ray(x, y, &dir)) continue;  // no preimage: black, uncovered
-            float* rgb = &out.rgb[i * 3];
             const bool covered = nearest ? shade<true>(lf, origin, dir, depth, rgb) : shade<false>(lf, origin, dir, depth, rgb);
             out.coverage[i] = covered ? 255 : 0;
           }

@@ -295,6 +295,7 @@ BuildReport build_slab(const Capture& cap, const fs::path& output, const BuildOp
 
   std::atomic<int> done{0};
   std::mutex progress;
+  const bool show = !o.quiet && ::isatty(STDERR_FILENO);
   const int n = static_cast<int>(cap.views.size());
   tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
   arena.execute([&] {
@@ -304,7 +305,7 @@ BuildReport build_slab(const Capture& cap, const fs::path& output, const BuildOp
           load_view(cap.views[i], cap.encoding, rgba);
           if (depth) load_depth(cap.views[i], depth);
           const int k = ++done;
-          if (!o.quiet) {
+          if (show) {
             std::lock_guard<std::mutex> lock(progress);
             std::fprintf(stderr, "\rlfsim lightfield build: %d/%d views", k, n);
             if (k == n) std::fprintf(stderr, "\n");

@@ -205,6 +205,91 @@ class PinholeKernel {
     *st = Vec2(as_.dot(p), at_.dot(p)) / *w;
     return true;
   }
+  // Quadrilinear over one row of output pixels, for the pixels whose ray
+  // crosses the camera plane inside the grid and whose four views are
+  // undistorted: rgb written and served[x] = 1; the others (served[x] = 0)
+  // are left to the per-pixel paths. Along a row every linear form is
+  // evaluated as a + b x, and the cell's four views are set up once per run
+  // of pixels in the same cell.
+  void quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served) const {
+    std::fill(served, served + width, 0);
+    if (!grid_) return;
+    const std::vector<double>& gs = grid_->s;
+    const std::vector<double>& gt = grid_->t;
+    const int ncol = grid_->columns;
+    const double w0 = aw_.y() * y + aw_.z(), s0 = as_.y() * y + as_.z(), t0 = at_.y() * y + at_.z();
+    struct Tap {
+      const std::uint8_t* rgba;
+      int W, H;
+      double x0, xx, y0, yx, z0, zx;  // H p = (x0 + xx x, y0 + yx x, z0 + zx x)
+    } taps[4];
+    int cell = -1, c = 0, r = 0;
+    bool cell_ok = false;
+    const auto& lut = srgb_decode_table();
+    for (int x = 0; x < width; ++x) {
+      const double w = w0 + aw_.x() * x;
+      if (!(w * Dh_ > 0)) continue;
+      const double iw = 1 / w;
+      const double st_s = (s0 + as_.x() * x) * iw, st_t = (t0 + at_.x() * x) * iw;
+      if (!(st_s >= gs.front() && st_s <= gs.back() && st_t >= gt.front() && st_t <= gt.back())) continue;
+      while (c > 0 && st_s < gs[c]) --c;
+      while (c + 2 < static_cast<int>(gs.size()) && st_s >= gs[c + 1]) ++c;
+      while (r > 0 && st_t < gt[r]) --r;
+      while (r + 2 < static_cast<int>(gt.size()) && st_t >= gt[r + 1]) ++r;
+      if (r * ncol + c != cell) {
+        cell = r * ncol + c;
+        const int vs[4] = {grid_->index[r * ncol + c], grid_->index[r * ncol + c + 1], grid_->index[(r + 1) * ncol + c],
+                           grid_->index[(r + 1) * ncol + c + 1]};
+        cell_ok = true;
+        for (int k = 0; k < 4; ++k) {
+          const ViewData& v = lf_.views()[vs[k]];
+          if (v.distorted) cell_ok = false;
+          const Mat3& Hm = H_[vs[k]];
+          taps[k] = {v.rgba, v.camera.width, v.camera.height, Hm(0, 1) * y + Hm(0, 2), Hm(0, 0), Hm(1, 1) * y + Hm(1, 2),
+                     Hm(1, 0), Hm(2, 1) * y + Hm(2, 2), Hm(2, 0)};
+        }
+      }
+      if (!cell_ok) continue;
+      const float as = static_cast<float>((st_s - gs[c]) / (gs[c + 1] - gs[c]));
+      const float at = static_cast<float>((st_t - gt[r]) / (gt[r + 1] - gt[r]));
+      const float wk[4] = {(1 - as) * (1 - at), as * (1 - at), (1 - as) * at, as * at};
+      float acc0 = 0, acc1 = 0, acc2 = 0, wsum = 0;
+      bool general = false;
+      for (int k = 0; k < 4; ++k) {
+        if (wk[k] <= 0) continue;
+        const Tap& tp = taps[k];
+        const double hz = tp.z0 + tp.zx * x;
+        if (!(hz * w > 0)) continue;
+        const double ih = 1 / hz;
+        const double qx = (tp.x0 + tp.xx * x) * ih, qy = (tp.y0 + tp.yx * x) * ih;
+        if (!(qx >= 0 && qy >= 0 && qx < tp.W - 1 && qy < tp.H - 1)) {
+          general = true;  // near or beyond the image border: the general lookup
+          break;
+        }
+        const int ix = static_cast<int>(qx), iy = static_cast<int>(qy);
+        const std::uint8_t* p0 = tp.rgba + (static_cast<std::size_t>(iy) * tp.W + ix) * 4;
+        const std::uint8_t* p1 = p0 + static_cast<std::size_t>(tp.W) * 4;
+        if ((p0[3] & p0[7] & p1[3] & p1[7]) != 255) {
+          general = true;
+          break;
+        }
+        const float ax = static_cast<float>(qx - ix), ay = static_cast<float>(qy - iy);
+        const float b00 = wk[k] * (1 - ax) * (1 - ay), b01 = wk[k] * ax * (1 - ay), b10 = wk[k] * (1 - ax) * ay,
+                    b11 = wk[k] * ax * ay;
+        acc0 += b00 * lut[p0[0]] + b01 * lut[p0[4]] + b10 * lut[p1[0]] + b11 * lut[p1[4]];
+        acc1 += b00 * lut[p0[1]] + b01 * lut[p0[5]] + b10 * lut[p1[1]] + b11 * lut[p1[5]];
+        acc2 += b00 * lut[p0[2]] + b01 * lut[p0[6]] + b10 * lut[p1[2]] + b11 * lut[p1[6]];
+        wsum += wk[k];
+      }
+      if (general || !(wsum > 0)) continue;
+      const float inv = 1 / wsum;
+      rgb[3 * x] = acc0 * inv;
+      rgb[3 * x + 1] = acc1 * inv;
+      rgb[3 * x + 2] = acc2 * inv;
+      served[x] = 1;
+    }
+  }
+
   // The focal-plane point's pixel in view i; false behind it or beyond its valid radius.
   bool project(int i, double x, double y, double w, Vec2* q) const {
     const ViewData& v = lf_.views()[i];
@@ -260,7 +345,19 @@ bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, f
   const std::vector<ViewData>& views = lf.views();
   Vec2 q;
   if constexpr (kNearest) {
-    const int v = lf.nearest_view(st);
+    // On a grid the nearest view is the cell's corner of largest bilinear
+    // weight (the cell's quadrant that holds the point).
+    int gv[4];
+    float gw[4];
+    int v;
+    if (k.grid_weights(st, gv, gw)) {
+      v = gv[0];
+      float best = gw[0];
+      for (int i = 1; i < 4; ++i)
+        if (gw[i] > best) best = gw[i], v = gv[i];
+    } else {
+      v = lf.nearest_view(st);
+    }
     if (k.project(v, x, y, w, &q) && views[v].nearest(q, rgb)) return true;
     return false;
   } else {
@@ -308,9 +405,16 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
       std::optional<PinholeKernel> kernel;
       if (!camera.has_distortion()) kernel.emplace(lf, camera, T_world_cam, depth);
       auto body = [&](const tbb::blocked_range<int>& rows) {
-        for (int y = rows.begin(); y < rows.end(); ++y)
+        std::vector<std::uint8_t> served(camera.width, 0);
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+          const std::size_t row = std::size_t(y) * camera.width;
+          if (kernel && !nearest) kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data());
           for (int x = 0; x < camera.width; ++x) {
-            const std::size_t i = std::size_t(y) * camera.width + x;
+            const std::size_t i = row + x;
+            if (served[x]) {
+              out.coverage[i] = 255;
+              continue;
+            }
             float* rgb = &out.rgb[i * 3];
             // The linear fast path serves the covered pixels of a pinhole
             // output camera; everything else takes the general path.
@@ -323,6 +427,7 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
             const bool covered = nearest ? shade<true>(lf, origin, dir, depth, rgb) : shade<false>(lf, origin, dir, depth, rgb);
             out.coverage[i] = covered ? 255 : 0;
           }
+        }
       };
       tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
       arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, camera.height, 8), body); });

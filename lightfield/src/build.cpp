@@ -312,6 +312,10 @@ BuildReport build_slab(const Capture& cap, const fs::path& output, const BuildOp
           }
         },
         [&](formats::SlabHeader& hh, const std::uint8_t* base) {
+          // Depth blocks (a simulated dataset's AOV depth) know the scene's
+          // depth range better than the markers do.
+          if (!cap.depth_range)
+            if (const auto r = detail::depth_range_from_depth(hh, base)) hh.planes.depth_range = r;
           if (!o.focal_depth) hh.planes.focal_depth = detail::sweep_focal_depth(hh, base);
           h.planes = hh.planes;
         });

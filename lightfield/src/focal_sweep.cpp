@@ -26,6 +26,29 @@ std::optional<std::array<double, 2>> depth_range(const Capture& cap, const forma
   return std::array<double, 2>{lo, hi};
 }
 
+std::optional<std::array<double, 2>> depth_range_from_depth(const formats::SlabHeader& h, const std::uint8_t* base) {
+  std::vector<double> d;
+  for (const formats::SlabView& v : h.views) {
+    if (!v.depth) continue;
+    const float* z = reinterpret_cast<const float*>(base + v.depth->offset);
+    const std::size_t n = std::size_t(v.camera.width) * v.camera.height;
+    for (std::size_t i = 0; i < n; i += 61) {
+      if (!(z[i] > 0)) continue;
+      const Vec2 q(double(i % v.camera.width), double(i / v.camera.width));
+      const std::optional<Vec2> xy = v.camera.unproject_normalized(q);
+      if (!xy) continue;
+      const Vec3 X = v.T_world_cam * (double(z[i]) * Vec3(xy->x(), xy->y(), 1));
+      const double depth = (X - h.planes.origin).dot(h.planes.normal);
+      if (depth > 1e-6) d.push_back(depth);
+    }
+  }
+  if (d.size() < 10) return std::nullopt;
+  std::sort(d.begin(), d.end());
+  const double lo = d[d.size() / 200], hi = d[d.size() - 1 - d.size() / 200];
+  if (!(hi > lo)) return std::nullopt;
+  return std::array<double, 2>{lo, hi};
+}
+
 namespace {
 
 int central_view(const formats::SlabHeader& h) {

@@ -16,6 +16,11 @@ namespace lfsim::lightfield::detail {
 // input knows neither.
 std::optional<std::array<double, 2>> depth_range(const Capture& capture, const formats::SlabPlanes& planes);
 
+// The depth range of the points that the views' depth blocks see (a
+// simulated dataset's AOV depth), along the normal, from a sample of pixels:
+// the 0.5th to 99.5th percentile; nullopt without depth blocks.
+std::optional<std::array<double, 2>> depth_range_from_depth(const formats::SlabHeader& header, const std::uint8_t* base);
+
 // Candidate depths for a sweep, uniform in inverse depth: over the depth
 // range, or (none known) from zero disparity (infinity, taken as 1e3 times
 // the nearest depth) to the depth at which neighbouring views stop

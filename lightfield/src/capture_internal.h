@@ -19,4 +19,9 @@ std::array<Vec3, 4> tag_corners(const Rigid3& T_world_tag, double size);
 void add_mirror_views(const formats::Dataset& dataset, const formats::Truth* truth,
                       const formats::Calibration* calibration, PoseSource source, Capture& capture);
 
+// A COLMAP text model (colmap_import.cpp) and an HCI benchmark scene folder
+// (hci_import.cpp); capture_from_folder chooses between them.
+Capture capture_from_colmap(const std::filesystem::path& folder, const std::filesystem::path& images);
+Capture capture_from_hci(const std::filesystem::path& folder);
+
 }  // namespace lfsim::lightfield::detail

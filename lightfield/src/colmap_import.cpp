@@ -137,7 +137,9 @@ CameraModel colmap_camera(const std::vector<std::string>& f, const SourceLocatio
   try {
     c.Check();
   } catch (const InputError& e) {
-    throw InputError(at, "camera " + id + " (" + name + "): " + e.detail());
+    std::string why = e.detail();
+    if (why.rfind("camera: ", 0) == 0) why = why.substr(8);
+    throw InputError(at, "camera " + id + " (" + name + "): " + why);
   }
   return c;
 }

@@ -256,6 +256,11 @@ TEST(ColmapImport, ProjectLayoutAndImagesOption) {
       {"lightfield", "build", (p1 / "sparse" / "0").string(), "-o", (dir.path() / "p1.slab").string(), "-q"}, dir.path());
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::is_regular_file(dir.path() / "p1.slab"));
+  const test::LfsimRun r2 = test::run_lfsim({"lightfield", "build", (p2 / "sparse").string(), "-o",
+                                             (dir.path() / "p2.slab").string(), "-q", "--images", elsewhere.string()},
+                                            dir.path());
+  EXPECT_EQ(r2.exit_code, 0) << r2.err;
+  EXPECT_TRUE(fs::is_regular_file(dir.path() / "p2.slab"));
   expect_build_refused(p1 / "sparse" / "0", dir.path() / "out_images", "--images", "not a folder",
                        {"--images", (dir.path() / "nowhere").string()});
   // A model without any images folder names where it looked.

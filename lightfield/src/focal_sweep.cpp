@@ -11,14 +11,17 @@ namespace lfsim::lightfield::detail {
 
 std::optional<std::array<double, 2>> depth_range(const Capture& cap, const formats::SlabPlanes& p) {
   if (cap.depth_range) return cap.depth_range;
-  double lo = std::numeric_limits<double>::infinity(), hi = 0;
+  std::vector<double> d;
   for (const Vec3& x : cap.scene_points) {
-    const double d = (x - p.origin).dot(p.normal);
-    if (!(d > 1e-6) || !std::isfinite(d)) continue;
-    lo = std::min(lo, d);
-    hi = std::max(hi, d);
+    const double z = (x - p.origin).dot(p.normal);
+    if (z > 1e-6 && std::isfinite(z)) d.push_back(z);
   }
-  if (!(hi > 0)) return std::nullopt;
+  if (d.empty()) return std::nullopt;
+  // A reconstruction's points have outliers: from 100 points on, the 1st to
+  // 99th percentile; the markers' few corners are taken whole.
+  std::sort(d.begin(), d.end());
+  const std::size_t cut = d.size() >= 100 ? d.size() / 100 : 0;
+  double lo = d[cut], hi = d[d.size() - 1 - cut];
   if (!(hi > lo * 1.001)) {
     lo *= 0.9;
     hi *= 1.1;
@@ -101,8 +104,7 @@ double sweep_focal_depth(const formats::SlabHeader& h, const std::uint8_t* base)
   const ViewData& ref = views[c];
   const Rigid3 T = h.views[c].T_world_cam;
   const int lattice = 64;
-  double best = depths[depths.size() / 2], best_cost = std::numeric_limits<double>::infinity();
-  for (double depth : depths) {
+  auto consistency = [&](double depth) {
     double cost = 0;
     int samples = 0;
     for (int gy = 0; gy < lattice; ++gy)
@@ -126,7 +128,13 @@ double sweep_focal_depth(const formats::SlabHeader& h, const std::uint8_t* base)
           for (int k = 0; k < 3; ++k) sum[k] += cols[m][k];
           ++m;
         }
-        if (m < 2) continue;
+        // A sample no neighbour sees at this depth costs as much as a
+        // disagreement: depths where the views barely overlap do not win.
+        ++samples;
+        if (m < 2) {
+          cost += 0.01f;
+          continue;
+        }
         for (int j = 0; j < m; ++j)
           for (int k = 0; k < 3; ++k) {
             const float e = cols[j][k] - sum[k] / m;
@@ -134,12 +142,28 @@ double sweep_focal_depth(const formats::SlabHeader& h, const std::uint8_t* base)
           }
         // Truncated: occlusions and specular highlights do not dominate.
         cost += std::min(sq / m, 0.01f);
-        ++samples;
       }
-    if (samples < lattice * lattice / 20) continue;  // the views barely overlap at this depth
-    cost /= samples;
-    if (cost < best_cost) best_cost = cost, best = depth;
+    return samples > 0 ? cost / samples : std::numeric_limits<double>::infinity();
+  };
+  // Coarse to fine in inverse depth: the best of the candidates, then twice
+  // 16 steps between the best one's neighbours.
+  std::vector<double> inv;
+  for (double d : depths) inv.push_back(1 / d);
+  double best_inv = inv[inv.size() / 2], best_cost = std::numeric_limits<double>::infinity();
+  double step = inv.size() > 1 ? std::abs(inv[1] - inv[0]) : 0;
+  for (double x : inv)
+    if (const double c = consistency(1 / x); c < best_cost) best_cost = c, best_inv = x;
+  const double inv_lo = std::min(inv.front(), inv.back()), inv_hi = std::max(inv.front(), inv.back());
+  for (int level = 0; level < 2 && step > 0; ++level) {
+    const double centre = best_inv;
+    for (int k = -8; k <= 8; ++k) {
+      const double x = centre + k * step / 8;
+      if (k == 0 || x < inv_lo || x > inv_hi || !(x > 0)) continue;
+      if (const double c = consistency(1 / x); c < best_cost) best_cost = c, best_inv = x;
+    }
+    step /= 8;
   }
+  const double best = 1 / best_inv;
   return best;
 }
 

@@ -4,16 +4,19 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 
 #include <unistd.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/formats/dataset.h"
 #include "lfsim/formats/slab.h"
 #include "lfsim/formats/truth.h"
 #include "lfsim/lightfield/build.h"
 #include "lfsim/lightfield/capture.h"
+#include "lfsim/lightfield/evaluate.h"
 #include "lfsim/lightfield/lightfield.h"
 #include "lfsim/lightfield/output.h"
 #include "lfsim/lightfield/render.h"
@@ -238,6 +241,105 @@ int run_info(const InfoArgs& a) {
   return 0;
 }
 
+
+// ---- lfsim lightfield evaluate (docs/lightfield.md "Evaluation") ----------
+// Builds from the views not held out and compares renders of the held-out
+// views with their images. The calibration is verified against truth.json
+// when there is one, and the result recorded, but not enforced: evaluation
+// measures what a calibration costs, whether it passes or not.
+
+struct EvaluateArgs {
+  std::string dataset, holdout, output, poses, calibration, thresholds_file;
+  std::vector<std::string> methods, thresholds;
+  double focal_depth = 0;
+  int threads = 0;
+  bool quiet = false;
+};
+
+EvaluateArgs g_evaluate;
+CLI::App* g_evaluate_cmd = nullptr;
+
+void add_evaluate_command(CLI::App& lightfield) {
+  EvaluateArgs& e = g_evaluate;
+  CLI::App* c = g_evaluate_cmd = lightfield.add_subcommand(
+      "evaluate", "Hold out views of an lfsim dataset, build from the rest, render the held-out views with each "
+                  "method and compare (PSNR, SSIM, error images, report)");
+  c->add_option("dataset", e.dataset, "lfsim dataset folder (truth.json and/or calibration.json)")->required();
+  c->add_option("--holdout", e.holdout, "views held out: names, indices, ranges a-b, every:N or every:N:K (comma list)")
+      ->required();
+  c->add_option("--methods", e.methods, "methods to compare (default: all)")->delimiter(',');
+  c->add_option("-o,--output", e.output, "output folder (default: DATASET/evaluation)");
+  c->add_option("--poses", e.poses,
+                "calibration, truth or both (default: both when the dataset has calibration.json and truth.json)");
+  c->add_option("--calibration", e.calibration, "calibration file (default: DATASET/calibration.json)");
+  c->add_option("--focal-depth", e.focal_depth, "metres from the camera plane (default: the first build's plane sweep)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--thresholds", e.thresholds_file, "verification thresholds recorded in the report, as lfsim verify takes them");
+  c->add_option("--threshold", e.thresholds, "key=limit (repeatable), as lfsim verify takes it");
+  c->add_option("-t,--threads", e.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  c->add_flag("-q,--quiet", e.quiet, "no progress or summary");
+}
+
+int run_evaluate(const EvaluateArgs& a) {
+  lightfield::EvaluateOptions o;
+  o.dataset = a.dataset;
+  o.output = a.output.empty() ? fs::path(a.dataset) / "evaluation" : fs::path(a.output);
+  o.calibration = a.calibration;
+  o.holdout = a.holdout;
+  o.threads = a.threads;
+  o.quiet = a.quiet;
+  if (a.focal_depth > 0) o.focal_depth = a.focal_depth;
+  for (const std::string& name : a.methods) {
+    const std::optional<lightfield::Method> m = lightfield::method_from_name(name);
+    if (!m) {
+      std::string names;
+      for (lightfield::Method x : lightfield::all_methods()) names += std::string(names.empty() ? "" : ", ") + lightfield::method_name(x);
+      throw InputError("--methods " + name + ": expected one of " + names);
+    }
+    o.methods.push_back(*m);
+  }
+  if (a.poses == "calibration") o.poses = {lightfield::PoseSource::kCalibration};
+  else if (a.poses == "truth") o.poses = {lightfield::PoseSource::kTruth};
+  else if (a.poses == "both") o.poses = {lightfield::PoseSource::kCalibration, lightfield::PoseSource::kTruth};
+  else if (!a.poses.empty()) throw InputError("--poses " + a.poses + ": expected calibration, truth or both");
+  // The held-out list first: a bad one is refused before anything runs.
+  std::vector<std::string> names;
+  for (const formats::ViewInfo& v : formats::read_dataset(a.dataset).views) names.push_back(v.name);
+  lightfield::parse_holdout(a.holdout, names);
+  const bool calibrated = o.poses.empty() ? fs::exists(a.calibration.empty() ? fs::path(a.dataset) / "calibration.json"
+                                                                             : fs::path(a.calibration))
+                                          : o.poses.front() == lightfield::PoseSource::kCalibration;
+  if (calibrated && formats::read_truth(a.dataset)) {
+    BuildArgs b;
+    b.calibration = a.calibration;
+    b.thresholds_file = a.thresholds_file;
+    b.thresholds = a.thresholds;
+    lightfield::Capture scratch;
+    gate_capture(a.dataset, b, scratch);
+    o.verification = scratch.gate;
+  }
+  const lightfield::Evaluation ev = lightfield::evaluate(o);
+  if (a.quiet) return 0;
+  const std::map<lightfield::Method, std::optional<double>> lost(ev.calibration_loss_db.begin(), ev.calibration_loss_db.end());
+  for (std::size_t k = 0; k < ev.methods.size(); ++k) {
+    std::printf("%-15s", lightfield::method_name(ev.methods[k]));
+    for (const lightfield::PoseRun& r : ev.runs) {
+      const lightfield::MethodSummary& m = r.summary[k];
+      if (!m.available) std::printf("  %s: unavailable", lightfield::pose_source_name(r.poses));
+      else if (!m.psnr_mean_db) std::printf("  %s: identical", lightfield::pose_source_name(r.poses));
+      else std::printf("  %s: %.2f dB, SSIM %.4f, %.1f ms", lightfield::pose_source_name(r.poses), *m.psnr_mean_db, m.ssim_mean, m.render_ms_mean);
+    }
+    const auto it = lost.find(ev.methods[k]);
+    if (it != lost.end() && it->second) std::printf("  (%.3f dB lost to calibration)", *it->second);
+    std::printf("\n");
+  }
+  if (!ev.verification.is_null())
+    std::printf("verification of the calibration (recorded, not enforced): %s\n",
+                ev.verification.value("passed", false) ? "passed" : "FAILED");
+  std::printf("report: %s\n", (o.output / "evaluation.md").string().c_str());
+  return 0;
+}
+// ---- end of lfsim lightfield evaluate -------------------------------------
 }  // namespace
 
 LightfieldCommands add_lightfield_commands(CLI::App& app) {
@@ -292,6 +394,7 @@ LightfieldCommands add_lightfield_commands(CLI::App& app) {
   c.info = c.lightfield->add_subcommand("info", "Print a light slab's planes, views, coverage, memory and provenance");
   c.info->add_option("slab", i.slab, "slab file")->required();
   c.info->add_flag("--json", i.json, "as JSON");
+  add_evaluate_command(*c.lightfield);
   return c;
 }
 
@@ -299,6 +402,7 @@ int run_lightfield(const LightfieldCommands& c) {
   if (*c.build) return run_build(g_build);
   if (*c.render) return run_render(g_render);
   if (*c.info) return run_info(g_info);
+  if (g_evaluate_cmd && *g_evaluate_cmd) return run_evaluate(g_evaluate);
   return 2;
 }
 

@@ -151,20 +151,28 @@ void LightField::build_index() {
   // Delaunay triangulation (not needed on a grid, but cheap and used when a
   // grid lookup falls outside). Vertices map back to views by position.
   if (n >= 3 && !header().grid) {
-    cv::Subdiv2D sub(cv::Rect2f(static_cast<float>(lo_.x() - size.x()), static_cast<float>(lo_.y() - size.y()),
-                                static_cast<float>(3 * size.x()), static_cast<float>(3 * size.y())));
-    // Scale to a unit box so float precision does not depend on the spacing.
-    for (const ViewData& v : views_) sub.insert(cv::Point2f(static_cast<float>(v.st.x()), static_cast<float>(v.st.y())));
+    // Subdiv2D takes an integer cv::Rect (a Rect2f is truncated to it), so
+    // the views' st are scaled uniformly (Delaunay is invariant under that
+    // only) into [1024, 2048]^2, the middle of a 3072^2 box: float precision
+    // then does not depend on the spacing either.
+    constexpr double kBox = 1024;
+    const double scale = kBox / std::max(size.x(), size.y());
+    auto to_box = [&](const Vec2& st) -> Vec2 { return Vec2(kBox, kBox) + (st - lo_) * scale; };
+    cv::Subdiv2D sub(cv::Rect(0, 0, int(3 * kBox), int(3 * kBox)));
+    for (const ViewData& v : views_) {
+      const Vec2 q = to_box(v.st);
+      sub.insert(cv::Point2f(static_cast<float>(q.x()), static_cast<float>(q.y())));
+    }
     std::vector<cv::Vec6f> tris;
     sub.getTriangleList(tris);
     auto view_at = [&](float x, float y) {
       int best = -1;
       double bd = std::numeric_limits<double>::infinity();
       for (int i = 0; i < n; ++i) {
-        const double d = (views_[i].st - Vec2(x, y)).squaredNorm();
+        const double d = (to_box(views_[i].st) - Vec2(x, y)).squaredNorm();
         if (d < bd) bd = d, best = i;
       }
-      return bd <= 1e-8 * (size.squaredNorm() + 1e-18) ? best : -1;
+      return bd <= 1e-8 * 2 * kBox * kBox ? best : -1;
     };
     for (const cv::Vec6f& t : tris) {
       Triangle tri{{view_at(t[0], t[1]), view_at(t[2], t[3]), view_at(t[4], t[5])}};

@@ -1,6 +1,7 @@
 // The lfsim command line: parsing and dispatch only (docs/design.md).
 // Exit codes (docs/design.md): 0 success, 1 a verification or threshold failed,
 // 2 bad input or usage, 3 an internal error (a bug to report).
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -16,7 +17,13 @@
 #include "lfsim/calib/verify.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/dataset.h"
 #include "lfsim/formats/truth.h"
+#include "lfsim/lightfield/build.h"
+#include "lfsim/lightfield/capture.h"
+#include "lfsim/lightfield/evaluate.h"
+#include "lfsim/lightfield/lightfield.h"
+#include "lfsim/lightfield/render.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/renderer.h"
@@ -187,6 +194,85 @@ int run_verify(const VerifyArgs& a) {
   return r.passed ? 0 : 1;
 }
 
+// The demo's light-field step (docs/lightfield.md "Evaluation"): the grid's
+// light field built from its calibration (the gate is the verification just
+// run), one novel view between the grid views (the centre camera moved by
+// half a spacing in x and y) rendered from it, and the exact image of that
+// pose simulated as a one-view rig with the grid's scene and render settings.
+std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, const fs::path& out_dir,
+                             const calib::VerifyResult& verification, int threads) {
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  std::string text = "\n== light field of " + grid_rig.name + " ==\n";
+  if (!verification.passed)
+    return text + "not built: the gate refused the calibration (its verification failed, see above)\n";
+  std::fprintf(stderr, "lfsim demo: building the light field of %s\n", grid_rig.name.c_str());
+  lightfield::Capture cap = lightfield::capture_from_dataset(dataset, lightfield::PoseSource::kCalibration);
+  cap.gate = Json{{"type", "verification"}, {"passed", true}, {"failures", Json::array()}};
+  lightfield::BuildOptions bo;
+  bo.threads = threads;
+  bo.quiet = true;
+  const fs::path slab = out_dir / (grid_rig.name + ".slab");
+  const lightfield::BuildReport br = lightfield::build_slab(cap, slab, bo);
+  const lightfield::LightField lf = lightfield::LightField::open(slab);
+
+  // The novel pose: the centre view moved by half a grid spacing along its x and y.
+  const formats::Truth truth = formats::read_truth(dataset).value();
+  const formats::TruthGrid grid = truth.capture.value().grid.value();
+  const auto centre = std::find_if(truth.views.begin(), truth.views.end(), [&](const formats::TruthView& v) {
+    return v.grid == std::array<int, 2>{grid.rows / 2, grid.columns / 2};
+  });
+  LFSIM_CHECK(centre != truth.views.end());
+  Rigid3 T_world_novel = centre->T_world_cam;
+  T_world_novel.translation() += T_world_novel.linear() * Vec3(0.5 * grid.spacing_x, 0.5 * grid.spacing_y, 0);
+  const CameraModel camera = formats::read_dataset(dataset).camera.value_or(truth.camera);
+
+  std::fprintf(stderr, "lfsim demo: rendering the exact image of the novel view\n");
+  sim::Rig one = grid_rig;
+  one.views = {sim::View{"novel", T_world_novel}};
+  one.grid.reset();
+  one.path_type = "poses";
+  one.aov = false;
+  one.exports.clear();
+  one.render.seed += 1;  // noise independent of the grid's views
+  one.fingerprint += ":novel-view";
+  sim::SimulateOptions so;
+  so.output = out_dir / (grid_rig.name + "-novel-view");
+  so.threads = threads;
+  so.quiet = true;
+  Clock::time_point t0 = Clock::now();
+  sim::simulate(one, so);
+  const double t_exact = since(t0);
+  const formats::Dataset exact_ds = formats::read_dataset(so.output);
+  const lightfield::Rgb8Image exact = lightfield::read_srgb8(exact_ds.views.at(0).image, exact_ds.images.encoding);
+  lightfield::write_rgb8_png(out_dir / "novel-view-exact.png", exact);
+
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "slab %s: %zu views from the calibration (gate: verification passed), built in %.2f s, focal depth %.3f m\n",
+                slab.string().c_str(), br.header.views.size(), br.seconds, lf.planes().focal_depth);
+  text += buf;
+  std::snprintf(buf, sizeof buf, "novel view: the centre camera moved by (%.3f, %.3f) m; exact render %.1f s (%s)\n",
+                0.5 * grid.spacing_x, 0.5 * grid.spacing_y, t_exact, (out_dir / "novel-view-exact.png").string().c_str());
+  text += buf;
+  for (const lightfield::Method m : {lightfield::Method::kQuadrilinear, lightfield::Method::kNearest}) {
+    lightfield::RenderOptions ro;
+    ro.method = m;
+    ro.threads = threads;
+    t0 = Clock::now();
+    const lightfield::NovelView v = lightfield::render_view(lf, camera, T_world_novel, ro);
+    const double t_render = since(t0);
+    const lightfield::Rgb8Image img = lightfield::to_srgb8(v);
+    const std::string name = lightfield::method_name(m);
+    lightfield::write_rgb8_png(out_dir / ("novel-view-" + name + ".png"), img);
+    lightfield::write_rgb8_png(out_dir / ("novel-view-" + name + "-error.png"), lightfield::error_image(img, exact));
+    std::snprintf(buf, sizeof buf, "  %-13s PSNR %.2f dB, SSIM %.4f against the exact render, rendered in %.1f ms (%s)\n",
+                  name.c_str(), lightfield::psnr(img, exact), lightfield::ssim(img, exact), 1e3 * t_render,
+                  (out_dir / ("novel-view-" + name + ".png")).string().c_str());
+    text += buf;
+  }
+  return text;
+}
+
 // The demo: a small planar-grid capture of the tag room (direct lighting,
 // 4 spp: enough for the tags) and one mirror-array image (path, the rig's spp).
 int run_demo(const std::string& out_dir, int spp, int threads) {
@@ -239,6 +325,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
                   "%.3f, facets %.3f), verify %.2f s\n",
                   st.rig, t_sim, t_cal, cr.times.detection, cr.times.pnp, cr.times.bundle, cr.times.facets, t_ver);
     tables += buf + vr.table + "report: " + (o.output / "verification.md").string() + "\n";
+    if (rig.grid) tables += demo_light_field(rig, o.output, out_dir, vr, threads);
   }
   std::printf("%s", tables.c_str());
   // The demo's job is to run the loop and show the verification; a FAILED
@@ -295,7 +382,7 @@ int main(int argc, char** argv) {
 
   std::string demo_dir = "lfsim-demo";
   int demo_spp = 0, demo_threads = 0;
-  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline on the built-in tag room: simulate a grid capture and a mirror-array image, calibrate, verify");
+  auto* demo_cmd = app.add_subcommand("demo", "Run the demo pipeline on the built-in tag room: simulate a grid capture and a mirror-array image, calibrate, verify, build the grid's light field and render a novel view");
   demo_cmd->add_option("-o,--output", demo_dir, "output folder")->capture_default_str();
   demo_cmd->add_option("--spp", demo_spp, "samples per pixel (default: 4 for the grid, 16 for the mirrors)")->check(CLI::Range(1, 1 << 16));
   demo_cmd->add_option("-t,--threads", demo_threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));

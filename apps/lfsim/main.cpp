@@ -217,8 +217,10 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
   const lightfield::LightField lf = lightfield::LightField::open(slab);
 
   // The novel pose: the centre view moved by half a grid spacing along its x and y.
-  const formats::Truth truth = formats::read_truth(dataset).value();
-  const formats::TruthGrid grid = truth.capture.value().grid.value();
+  const std::optional<formats::Truth> truth_file = formats::read_truth(dataset);
+  LFSIM_CHECK(truth_file && truth_file->capture && truth_file->capture->grid);  // a simulated grid
+  const formats::Truth& truth = *truth_file;
+  const formats::TruthGrid grid = *truth.capture->grid;
   const auto centre = std::find_if(truth.views.begin(), truth.views.end(), [&](const formats::TruthView& v) {
     return v.grid == std::array<int, 2>{grid.rows / 2, grid.columns / 2};
   });

@@ -112,10 +112,12 @@ std::string evaluation_markdown(const Evaluation& e) {
   s << "# Light-field evaluation of " << e.dataset << "\n\n";
   std::string held;
   for (const std::string& h : e.holdout) held += (held.empty() ? "" : ", ") + h;
-  s << "Held out: " << held << " (" << e.holdout.size() << (e.holdout.size() == 1 ? " view" : " views")
-    << "), rendered at " << (e.holdout.size() == 1 ? "its " : "their ")
-    << (e.reference_poses == "truth" ? "exact poses with the truth camera" : "calibrated poses (no truth.json)")
-    << " and compared with their images.\n\n"
+  const bool one = e.holdout.size() == 1;
+  s << "Held out: " << held << " (" << e.holdout.size() << (one ? " view" : " views") << "), rendered at "
+    << (one ? "its " : "their ")
+    << (e.reference_poses == "truth" ? (one ? "exact pose with the truth camera" : "exact poses with the truth camera")
+                                     : (one ? "calibrated pose (no truth.json)" : "calibrated poses (no truth.json)"))
+    << " and compared with " << (one ? "its image" : "their images") << ".\n\n"
     << "PSNR: 8-bit sRGB over every pixel and the three channels (\"identical\": no difference, infinite PSNR). "
        "SSIM: Wang et al. 2004, 11x11 Gaussian window (sigma 1.5), per channel on the sRGB code values, mean of R, G, B. "
        "Error images: |difference| x 4 in errors/.\n\n"

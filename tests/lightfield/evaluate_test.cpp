@@ -288,6 +288,35 @@ TEST_F(EvaluateCli, SameResultWhateverTheThreadCount) {
   EXPECT_TRUE(bytes[0] == bytes[1]);
 }
 
+TEST_F(EvaluateCli, WithoutTruthTheCalibratedPosesAreTheReference) {
+  // A copy of the dataset without truth.json: the held-out view is rendered
+  // at its calibrated pose, nothing is verified, one build.
+  const fs::path copy = scratch("no_truth");
+  fs::copy(ds(), copy, fs::copy_options::recursive);
+  fs::remove(copy / "truth.json");
+  const fs::path out = scratch("eval_no_truth");
+  auto r = test::run_lfsim({"lightfield", "evaluate", copy.string(), "--holdout", "view_012", "--methods", "quadrilinear",
+                            "-o", out.string()},
+                           scratch("eval_no_truth_logs"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("quadrilinear"), std::string::npos) << r.out;
+  const Json j = read_json_file(out / "evaluation.json");
+  EXPECT_EQ(j["reference_poses"], "calibration");
+  EXPECT_TRUE(j["verification"].is_null());
+  ASSERT_EQ(j["runs"].size(), 1u);
+  EXPECT_EQ(j["runs"][0]["poses"], "calibration");
+  EXPECT_EQ(j["runs"][0]["slab_info"]["build"]["gate"]["enforced"], false);
+  EXPECT_TRUE(j["runs"][0]["views"][0]["methods"][0]["psnr_db"].is_number());
+  EXPECT_NE(test::read_text(out / "evaluation.md").find("not verified"), std::string::npos);
+  // Exact poses need truth.json.
+  const fs::path out2 = scratch("eval_no_truth_2");
+  r = test::run_lfsim({"lightfield", "evaluate", copy.string(), "--holdout", "view_012", "--poses", "truth", "-o", out2.string()},
+                      scratch("eval_no_truth_logs"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("truth.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out2));
+}
+
 TEST_F(EvaluateCli, BadInputExitsTwoWithNothingWritten) {
   const fs::path out = scratch("eval_bad");
   struct Case {

@@ -243,7 +243,7 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
   so.threads = threads;
   so.quiet = true;
   Clock::time_point t0 = Clock::now();
-  sim::simulate(one, so);
+  const sim::SimulateReport exact_run = sim::simulate(one, so);
   const double t_exact = since(t0);
   const formats::Dataset exact_ds = formats::read_dataset(so.output);
   const lightfield::Rgb8Image exact = lightfield::read_srgb8(exact_ds.views.at(0).image, exact_ds.images.encoding);
@@ -253,8 +253,12 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
   std::snprintf(buf, sizeof buf, "slab %s: %zu views from the calibration (gate: verification passed), built in %.2f s, focal depth %.3f m\n",
                 slab.string().c_str(), br.header.views.size(), br.seconds, lf.planes().focal_depth);
   text += buf;
-  std::snprintf(buf, sizeof buf, "novel view: the centre camera moved by (%.3f, %.3f) m; exact render %.1f s (%s)\n",
-                0.5 * grid.spacing_x, 0.5 * grid.spacing_y, t_exact, (out_dir / "novel-view-exact.png").string().c_str());
+  char secs[32];
+  std::snprintf(secs, sizeof secs, "%.1f s", t_exact);
+  const std::string exact_time = exact_run.views_rendered > 0 ? std::string(secs) : "reused from " + so.output.string();
+  std::snprintf(buf, sizeof buf, "novel view: the centre camera moved by (%.3f, %.3f) m; exact render %s (%s)\n",
+                0.5 * grid.spacing_x, 0.5 * grid.spacing_y, exact_time.c_str(),
+                (out_dir / "novel-view-exact.png").string().c_str());
   text += buf;
   for (const lightfield::Method m : {lightfield::Method::kQuadrilinear, lightfield::Method::kNearest}) {
     lightfield::RenderOptions ro;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -52,6 +53,50 @@ namespace detail {
 OutputRays::OutputRays(const CameraModel& camera, const Rigid3& T_world_cam)
     : camera_(camera), R_(T_world_cam.linear()), origin_(T_world_cam.translation()), distorted_(camera.has_distortion()) {
   camera_.Check();
+  if (!distorted_) return;
+  const double r = camera_.valid_radius();
+  valid_r2_ = std::isinf(r) ? std::numeric_limits<double>::infinity() : r * r;
+  nodes_x_ = (camera_.width - 1) / kStep + 2;
+  nodes_y_ = (camera_.height - 1) / kStep + 2;
+  nodes_.resize(std::size_t(nodes_x_) * nodes_y_);
+  const Vec2 nan(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN());
+  tbb::parallel_for(0, nodes_y_, [&](int j) {
+    for (int i = 0; i < nodes_x_; ++i) {
+      const std::optional<Vec2> xy = camera_.unproject_normalized(Vec2(i * kStep, j * kStep));
+      nodes_[std::size_t(j) * nodes_x_ + i] = xy ? *xy : nan;
+    }
+  });
+}
+
+bool OutputRays::undistort(int x, int y, Vec2* xy) const {
+  // Start: the bilinear interpolation of the surrounding nodes; then Newton
+  // on distort(xy) = target, which from so close converges in two or three
+  // steps. Anything unusual (a node without preimage, no convergence, beyond
+  // the valid radius) takes the full search of CameraModel::undistort.
+  const int i = x / kStep, j = y / kStep;
+  const double ax = double(x - i * kStep) / kStep, ay = double(y - j * kStep) / kStep;
+  const Vec2& n00 = nodes_[std::size_t(j) * nodes_x_ + i];
+  const Vec2& n01 = nodes_[std::size_t(j) * nodes_x_ + i + 1];
+  const Vec2& n10 = nodes_[std::size_t(j + 1) * nodes_x_ + i];
+  const Vec2& n11 = nodes_[std::size_t(j + 1) * nodes_x_ + i + 1];
+  const Vec2 target((x - camera_.cx) / camera_.fx, (y - camera_.cy) / camera_.fy);
+  if (n00.allFinite() && n01.allFinite() && n10.allFinite() && n11.allFinite()) {
+    Vec2 p = (1 - ay) * ((1 - ax) * n00 + ax * n01) + ay * ((1 - ax) * n10 + ax * n11);
+    for (int it = 0; it < 6; ++it) {
+      Mat2 J;
+      const Vec2 e = camera_.distort(p, &J) - target;
+      if (std::abs(e.x() * camera_.fx) < 1e-10 && std::abs(e.y() * camera_.fy) < 1e-10) {
+        if (!(p.squaredNorm() <= valid_r2_)) break;
+        *xy = p;
+        return true;
+      }
+      p -= J.partialPivLu().solve(e);
+    }
+  }
+  const std::optional<Vec2> u = camera_.undistort(target);
+  if (!u) return false;
+  *xy = *u;
+  return true;
 }
 
 bool OutputRays::ray(int x, int y, Vec3* direction) const {
@@ -59,9 +104,9 @@ bool OutputRays::ray(int x, int y, Vec3* direction) const {
   if (!distorted_) {
     d = Vec3((x - camera_.cx) / camera_.fx, (y - camera_.cy) / camera_.fy, 1.0);
   } else {
-    const std::optional<Vec3> u = camera_.unproject(Vec2(x, y));
-    if (!u) return false;
-    d = *u;
+    Vec2 xy;
+    if (!undistort(x, y, &xy)) return false;
+    d = Vec3(xy.x(), xy.y(), 1.0);
   }
   *direction = R_ * d;
   return true;
@@ -93,6 +138,27 @@ namespace {
 
 using detail::OutputRays;
 
+// Bilinear lookup with the common case (all four taps inside and unmasked)
+// first; the general lookup otherwise.
+inline bool bilinear_fast(const ViewData& v, const Vec2& q, float rgb[3]) {
+  const double fx = std::floor(q.x()), fy = std::floor(q.y());
+  const int W = v.camera.width, H = v.camera.height;
+  if (fx >= 0 && fy >= 0 && fx < W - 1 && fy < H - 1) {
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    const std::uint8_t* p0 = v.rgba + (static_cast<std::size_t>(y0) * W + x0) * 4;
+    const std::uint8_t* p1 = p0 + static_cast<std::size_t>(W) * 4;
+    if ((p0[3] & p0[7] & p1[3] & p1[7]) == 255) {
+      const auto& lut = srgb_decode_table();
+      const float ax = static_cast<float>(q.x() - fx), ay = static_cast<float>(q.y() - fy);
+      const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+      for (int c = 0; c < 3; ++c)
+        rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
+      return true;
+    }
+  }
+  return v.bilinear(q, rgb);
+}
+
 // One pixel of nearest or quadrilinear; returns whether captured rays cover it.
 template <bool kNearest>
 bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3]) {
@@ -121,7 +187,7 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
       const ViewData& view = views[w.view[k]];
       const std::optional<Vec2> q = view.project(point);
       float c[3];
-      if (!q || !view.bilinear(*q, c)) continue;
+      if (!q || !bilinear_fast(view, *q, c)) continue;
       acc[0] += w.weight[k] * c[0];
       acc[1] += w.weight[k] * c[1];
       acc[2] += w.weight[k] * c[2];
@@ -315,27 +381,6 @@ class PinholeKernel {
   std::vector<Mat3> H_;
   const formats::SlabGrid* grid_ = nullptr;
 };
-
-// Bilinear lookup with the common case (all four taps inside and unmasked)
-// first; the general lookup otherwise.
-inline bool bilinear_fast(const ViewData& v, const Vec2& q, float rgb[3]) {
-  const double fx = std::floor(q.x()), fy = std::floor(q.y());
-  const int W = v.camera.width, H = v.camera.height;
-  if (fx >= 0 && fy >= 0 && fx < W - 1 && fy < H - 1) {
-    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-    const std::uint8_t* p0 = v.rgba + (static_cast<std::size_t>(y0) * W + x0) * 4;
-    const std::uint8_t* p1 = p0 + static_cast<std::size_t>(W) * 4;
-    if ((p0[3] & p0[7] & p1[3] & p1[7]) == 255) {
-      const auto& lut = srgb_decode_table();
-      const float ax = static_cast<float>(q.x() - fx), ay = static_cast<float>(q.y() - fy);
-      const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
-      for (int c = 0; c < 3; ++c)
-        rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
-      return true;
-    }
-  }
-  return v.bilinear(q, rgb);
-}
 
 template <bool kNearest>
 bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, float rgb[3]) {

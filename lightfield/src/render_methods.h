@@ -21,6 +21,14 @@ class OutputRays {
   Mat3 R_;
   Vec3 origin_;
   bool distorted_;
+  // A distorted camera: the undistorted normalised coordinates at every
+  // kStep-th pixel (CameraModel::undistort), from which each pixel's Newton
+  // iteration starts; NaN where a node has no preimage.
+  static constexpr int kStep = 16;
+  int nodes_x_ = 0, nodes_y_ = 0;
+  std::vector<Vec2> nodes_;
+  double valid_r2_ = 0;
+  bool undistort(int x, int y, Vec2* xy) const;
 };
 
 // Fills rgb for a ray no method could serve: the nearest view (on the camera

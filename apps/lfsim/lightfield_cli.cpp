@@ -114,7 +114,8 @@ GateResult gate_capture(const fs::path& dataset, const BuildArgs& a, lightfield:
   const lightfield::CovarianceGate cg = lightfield::covariance_gate(
       dataset, a.calibration, a.max_ray_error_px, a.focal_depth > 0 ? std::optional<double>(a.focal_depth) : std::nullopt, cap);
   g.passed = cg.passed;
-  for (const std::string& r : cg.refused) g.report += "  " + r + "\n";
+  g.report = cg.summary + "\n";
+  for (const std::string& r : cg.refused) g.report += "  refused " + r + "\n";
   return g;
 }
 

@@ -19,4 +19,14 @@ std::array<Vec3, 4> tag_corners(const Rigid3& T_world_tag, double size);
 void add_mirror_views(const formats::Dataset& dataset, const formats::Truth* truth,
                       const formats::Calibration* calibration, PoseSource source, Capture& capture);
 
+// The ray error of the covariance gate: the largest 1-sigma semi-axis
+// (pixels) over `points` of the image of each world point in the camera
+// (T_world_cam, its 6x6 covariance of delta = (omega, v), calibration.h),
+// the worst point's. With a plane, the camera sees the points through that
+// mirror (at M P) and the plane's (nx, ny, nz, d) covariance adds,
+// uncorrelated with the pose. nullopt when a point does not project.
+std::optional<double> ray_error_px(const CameraModel& camera, const Rigid3& T_world_cam, const formats::Mat6& covariance,
+                                   const std::vector<Vec3>& points, const formats::Plane* plane,
+                                   const Eigen::Matrix4d* plane_covariance);
+
 }  // namespace lfsim::lightfield::detail

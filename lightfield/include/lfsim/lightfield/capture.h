@@ -70,12 +70,21 @@ Capture capture_from_folder(const std::filesystem::path& folder, const std::file
 // The gate without truth (docs/lightfield.md): each view's pose covariance
 // turned into the ray error it causes at the focal plane (pixels, the
 // largest 1-sigma semi-axis over the image centre and corners). Views over
-// max_ray_error_px are refused. Returns one line per refused view (empty:
-// all passed) and records the decision in capture.gate.
+// max_ray_error_px are refused, and so is a view without a covariance
+// (null: undetermined). A mirror facet's view adds its facet plane's
+// covariance. One refused view fails the gate (the command line then
+// refuses the whole build unless --force). Returns one line per refused view
+// (empty: all passed) and records the decision in capture.gate:
+// {"type": "covariance", "max_ray_error_px", "focal_depth_m",
+//  "focal_depth_source", "calibration", "views": [{name, ray_error_px or
+//  null, passed, note}], "passed"}. The focal depth: `focal_depth`, else the
+// mean depth of capture.scene_points in front of the views, else the middle
+// of capture.depth_range, else 2 m.
 struct CovarianceGate {
   bool passed = true;
-  std::vector<std::string> refused;  // "view_012: 0.83 px > 0.5 px"
+  std::vector<std::string> refused;  // "view_012: ray error 0.830 px > 0.500 px"
   double worst_px = 0;
+  std::string summary;  // one line: the focal depth, the worst error, the limit
 };
 CovarianceGate covariance_gate(const std::filesystem::path& dataset, const std::filesystem::path& calibration,
                                double max_ray_error_px, std::optional<double> focal_depth, Capture& capture);

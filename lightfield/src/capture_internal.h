@@ -13,6 +13,14 @@ namespace lfsim::lightfield::detail {
 // The four corners of a tag of side `size` (docs/conventions.md order).
 std::array<Vec3, 4> tag_corners(const Rigid3& T_world_tag, double size);
 
+// The reflection through plane n.x = d: [I - 2 n n^T, 2 d n; 0 1].
+Mat4 reflection(const formats::Plane& plane);
+// The model of the left-right flipped image: cx' = W - 1 - cx, p2' = -p2.
+CameraModel flipped_camera(const CameraModel& camera);
+// The proper pose of the flipped image seen through the mirror:
+// M T_world_cam diag(-1, 1, 1, 1) (mirror_views.cpp derives it).
+Rigid3 virtual_pose(const formats::Plane& plane, const Rigid3& T_world_cam);
+
 // A mirror-array dataset's virtual views (one per facet and photo) with the
 // facet planes of the pose source: calibration (calibration.json facets,
 // camera poses) or truth.

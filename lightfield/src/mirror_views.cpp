@@ -11,6 +11,7 @@
 // lands at W - 1 - u in the left-right flipped photo when cx' = W - 1 - cx.
 // So the flipped photo is an ordinary image of the virtual camera with
 // (fx, fy, W - 1 - cx, cy, k1, k2, p1, -p2, k3).
+#include <limits>
 #include <map>
 
 #include <Eigen/SVD>
@@ -146,7 +147,8 @@ void add_mirror_views(const formats::Dataset& ds, const formats::Truth* truth, c
       v.flip = true;
       v.facet = f.id;
       const Rigid3 T_virt_world = v.T_world_cam.inverse();
-      bool projects = true, inside = false;
+      bool projects = true;
+      Vec2 lo = Vec2::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
       for (const Vec3& c : *f.corners) {
         const std::optional<Vec2> q = virt_camera.project(T_virt_world * c);
         if (!q) {
@@ -154,9 +156,12 @@ void add_mirror_views(const formats::Dataset& ds, const formats::Truth* truth, c
           break;
         }
         v.mask.push_back(*q);
-        inside = inside || (q->x() >= -0.5 && q->y() >= -0.5 && q->x() <= camera.width - 0.5 &&
-                            q->y() <= camera.height - 0.5);
+        lo = lo.cwiseMin(*q);
+        hi = hi.cwiseMax(*q);
       }
+      // The outline's bounding box must meet the photo ([-0.5, W - 0.5] x [-0.5, H - 0.5]).
+      const bool inside = projects && hi.x() >= -0.5 && hi.y() >= -0.5 && lo.x() <= camera.width - 0.5 &&
+                          lo.y() <= camera.height - 0.5;
       if (!projects || !inside) {
         cap.notes.push_back("view " + v.name + " left out: " +
                             (projects ? std::string("the facet lies outside the photo")

@@ -14,6 +14,8 @@
 #include <fstream>
 #include <random>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -165,14 +167,16 @@ TEST(MirrorViews, VirtualCameraSeesThroughTheMirrorWhatThePhotoShowsFlipped) {
 
 // calibration.json for the synthetic dataset: the camera pose moved a little,
 // facet 0 with its plane shifted 1 cm, facet 1 as `facet1_status` says.
-void write_calibration(const fs::path& dir, const SyntheticMirrors& s, formats::Status facet1_status) {
+void write_calibration(const fs::path& dir, const SyntheticMirrors& s, formats::Status facet1_status,
+                       const formats::Mat6& pose_cov = formats::Mat6::Identity() * 1e-8,
+                       const Eigen::Matrix4d& plane_cov = Eigen::Matrix4d::Identity() * 1e-8) {
   formats::Calibration c;
   c.camera.model = s.camera;
   formats::ViewEstimate v;
   v.name = "view_000";
   v.T_world_cam = s.T_world_cam;
   v.T_world_cam->translation() += Vec3(0.002, 0, 0);
-  v.covariance = formats::Mat6::Identity() * 1e-8;
+  v.covariance = pose_cov;
   v.status = formats::Status::kOk;
   c.views.push_back(v);
   for (const formats::TruthFacet& t : s.facets) {
@@ -180,7 +184,7 @@ void write_calibration(const fs::path& dir, const SyntheticMirrors& s, formats::
     f.id = t.id;
     f.plane = t.plane;
     if (t.id == 0) f.plane->d += 0.01;
-    f.covariance = Eigen::Matrix4d::Identity() * 1e-8;
+    f.covariance = plane_cov;
     f.status = t.id == 1 ? facet1_status : formats::Status::kOk;
     if (t.id == 1 && facet1_status != formats::Status::kOk) f.note = "seen in too few views";
     c.facets.push_back(f);
@@ -213,6 +217,76 @@ TEST(MirrorViews, CalibratedPlanesCarryTheNominalCornersAndFacetsNotOkAreLeftOut
     const Vec2 q = *s.camera.project(T_cam_world * c);
     EXPECT_NEAR(v.mask[k].x(), s.camera.width - 1 - q.x(), 1e-9);
     EXPECT_NEAR(v.mask[k].y(), q.y(), 1e-9);
+  }
+}
+
+// The covariance gate of a facet's view adds the facet plane's uncertainty
+// to the camera pose's: checked against Monte Carlo sampling of both (the
+// photo's pose as R = Exp(omega) R_est, c = c_est + v; the plane as
+// (n + dn, d + dd)), each probe point seen through the sampled mirror.
+TEST(MirrorViews, GateRayErrorAgreesWithMonteCarloOverPoseAndPlane) {
+  const ScratchDir dir("mirror_gate");
+  const SyntheticMirrors s = write_synthetic(dir.path(), true);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  formats::Mat6 A;
+  Eigen::Matrix4d B;
+  for (int i = 0; i < 36; ++i) A.data()[i] = 1e-3 * normal(rng);
+  for (int i = 0; i < 16; ++i) B.data()[i] = 1e-3 * normal(rng);
+  const formats::Mat6 pose_cov = A * A.transpose();
+  const Eigen::Matrix4d plane_cov = B * B.transpose();
+  write_calibration(dir.path(), s, formats::Status::kOk, pose_cov, plane_cov);
+  fs::remove(dir.path() / "truth.json");
+  Capture cap = lightfield::capture_from_dataset(dir.path(), PoseSource::kCalibration);
+  ASSERT_EQ(cap.views.size(), 2u);
+  const double D = 3.0;
+  (void)lightfield::covariance_gate(dir.path(), {}, 0.5, D, cap);
+  const formats::Calibration cal = formats::read_calibration(dir.path() / "calibration.json");
+  const Rigid3 T = *cal.views[0].T_world_cam;
+  const Eigen::LLT<formats::Mat6> Lp(pose_cov);
+  const Eigen::LLT<Eigen::Matrix4d> Lf(plane_cov);
+  const int samples = 20000;
+  for (std::size_t vi = 0; vi < cap.views.size(); ++vi) {
+    const PosedView& v = cap.views[vi];
+    const formats::Plane plane = *cal.facets.at(v.facet).plane;
+    ASSERT_EQ(cap.gate["views"][vi]["name"], v.name);
+    const double gate_px = cap.gate["views"][vi]["ray_error_px"].get<double>();
+    std::vector<Vec2> probes = v.mask;
+    Vec2 mean_px = Vec2::Zero();
+    for (const Vec2& q : v.mask) mean_px += q / double(v.mask.size());
+    probes.push_back(mean_px);
+    double worst = 0;
+    for (const Vec2& px : probes) {
+      const Vec2 xy = *v.camera.unproject_normalized(px);
+      const Vec3 P = v.T_world_cam * Vec3(xy.x() * D, xy.y() * D, D);
+      const Vec2 q0 = *s.camera.project(T.inverse() * mirror(plane, P));
+      Vec2 m = Vec2::Zero();
+      Mat2 second = Mat2::Zero();
+      for (int k = 0; k < samples; ++k) {
+        Eigen::Matrix<double, 6, 1> z6;
+        Vec4 z4;
+        for (int i = 0; i < 6; ++i) z6(i) = normal(rng);
+        for (int i = 0; i < 4; ++i) z4(i) = normal(rng);
+        const Eigen::Matrix<double, 6, 1> dp = Lp.matrixL() * z6;
+        const Vec4 df = Lf.matrixL() * z4;
+        const double a = dp.head<3>().norm();
+        const Mat3 R = (a > 0 ? Eigen::AngleAxisd(a, dp.head<3>() / a).toRotationMatrix() : Mat3::Identity()) *
+                       T.linear();
+        const Vec3 c = T.translation() + dp.tail<3>();
+        const Vec3 n = plane.n + df.head<3>();
+        const double d = plane.d + df(3);
+        const Vec3 X = P - 2 * (n.dot(P) - d) * n;
+        const Vec2 q = *s.camera.project(R.transpose() * (X - c)) - q0;
+        m += q;
+        second += q * q.transpose();
+      }
+      m /= samples;
+      const Eigen::SelfAdjointEigenSolver<Mat2> es(second / samples - m * m.transpose());
+      worst = std::max(worst, std::sqrt(es.eigenvalues()(1)));
+    }
+    std::printf("%s: gate ray error %.4f px, Monte Carlo over pose and plane %.4f px\n", v.name.c_str(), gate_px, worst);
+    EXPECT_GT(worst, 0.5);  // the plane's share matters at this scale
+    EXPECT_NEAR(gate_px, worst, 0.05 * worst) << v.name;
   }
 }
 
@@ -311,6 +385,30 @@ TEST(MirrorViews, SmallArrayBuildsA3x3LightFieldAndRendersNovelViews) {
   EXPECT_EQ(info["views"]["masked"], 9);
   EXPECT_EQ(info["build"]["input_type"], "lfsim-mirror-dataset");
 
+  // From the calibration: the same 3x3 virtual cameras, near the exact ones
+  // (the camera pose and planes estimated from the mirrored tags alone).
+  r = run_lfsim({"calibrate", ds.string(), "-q"}, d);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Capture calibrated = lightfield::capture_from_dataset(ds, PoseSource::kCalibration);
+  ASSERT_EQ(calibrated.views.size(), 9u);
+  for (int i = 0; i < 9; ++i) {
+    const PosedView &a = calibrated.views[i], &b = cap.views[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_LT((a.T_world_cam.translation() - b.T_world_cam.translation()).norm(), 0.02) << a.name;
+    EXPECT_LT(Eigen::AngleAxisd(a.T_world_cam.linear().transpose() * b.T_world_cam.linear()).angle(), 0.5 * M_PI / 180)
+        << a.name;
+  }
+  // Built past whatever the gate says (at this size the facet offsets miss
+  // verify's 1 mm), recorded.
+  r = run_lfsim({"lightfield", "build", ds.string(), "--force", "-o", (d / "c.slab").string(), "-q"}, d);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = run_lfsim({"lightfield", "info", (d / "c.slab").string(), "--json"}, d);
+  const Json cinfo = Json::parse(r.out);
+  EXPECT_EQ(cinfo["views"]["grid"]["rows"], 3);
+  EXPECT_EQ(cinfo["views"]["grid"]["columns"], 3);
+  EXPECT_EQ(cinfo["build"]["poses"], "calibration");
+  EXPECT_EQ(cinfo["build"]["gate"]["type"], "verification");
+
   // At the centre facet's own pose, the light field gives back its image:
   // the flipped photo inside the facet.
   const PosedView& centre = cap.views[4];
@@ -366,7 +464,7 @@ TEST(MirrorViews, SmallArrayBuildsA3x3LightFieldAndRendersNovelViews) {
                .dump();
   }
   std::string ref_rig = mirror_rig();
-  ref_rig.replace(ref_rig.find("spp: 16"), 7, "spp: 64");
+  ref_rig.replace(ref_rig.find("spp: 16"), 7, "spp: 32");
   ref_rig.replace(ref_rig.find(kCamera), std::string(kCamera).size(), "camera: {width: 96, height: 96, fx: 410, fy: 410}\n");
   ref_rig.replace(ref_rig.find("up: [0, 1, 0]}]"), 15,
                   "up: [0, 1, 0]}, {T_world_cam: " + matrix_json(R[0]).dump() + "}, {T_world_cam: " +
@@ -412,7 +510,7 @@ TEST(MirrorViews, SmallArrayBuildsA3x3LightFieldAndRendersNovelViews) {
       cv::bitwise_and(covered, in_facet, mask);
       std::size_t n = 0;
       const double p = psnr(img, ref, mask, &n);
-      std::printf("mirror light field: novel view at %s (%s): %.2f dB against the 64 spp reference over %zu pixels "
+      std::printf("mirror light field: novel view at %s (%s): %.2f dB against the 32 spp reference over %zu pixels "
                   "(covered, inside facet 4)\n",
                   names[i], method, p, n);
       EXPECT_GT(n, std::size_t(N * N / 4)) << names[i] << " " << method;

@@ -288,6 +288,17 @@ TEST(MirrorViews, GateRayErrorAgreesWithMonteCarloOverPoseAndPlane) {
     EXPECT_GT(worst, 0.5);  // the plane's share matters at this scale
     EXPECT_NEAR(gate_px, worst, 0.05 * worst) << v.name;
   }
+  // A facet plane without covariance (null) refuses its view, and only its.
+  Json j = read_json_file(dir.path() / "calibration.json");
+  j["facets"][1]["covariance"] = nullptr;
+  std::ofstream(dir.path() / "calibration.json") << j.dump(2);
+  Capture cap2 = lightfield::capture_from_dataset(dir.path(), PoseSource::kCalibration);
+  const lightfield::CovarianceGate g = lightfield::covariance_gate(dir.path(), {}, 100, D, cap2);
+  EXPECT_FALSE(g.passed);
+  ASSERT_EQ(g.refused.size(), 1u);
+  EXPECT_EQ(g.refused[0], "view_000_facet1: facet 1 has no plane covariance (null: undetermined)");
+  EXPECT_TRUE(cap2.gate["views"][0]["passed"].get<bool>());
+  EXPECT_TRUE(cap2.gate["views"][1]["ray_error_px"].is_null());
 }
 
 TEST(MirrorViews, NoCornersAnywhereIsRefused) {

@@ -128,7 +128,9 @@ void expect_reproduces_position(const LightField& lf, const Vec2& x) {
     wsum += w.weight[k];
   }
   EXPECT_NEAR(wsum, 1, 1e-6);
-  if (w.inside) EXPECT_LT((sum - x).norm(), 1e-6) << x.transpose();
+  if (w.inside) {
+    EXPECT_LT((sum - x).norm(), 1e-6) << x.transpose();
+  }
 }
 
 TEST(CameraIndex, WeightsReproduceThePointOnGridsAndTriangulations) {

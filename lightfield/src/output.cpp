@@ -48,6 +48,31 @@ bool inside(const std::vector<Vec2>& poly, const Vec2& x) {
   return in;
 }
 
+// One line for the gate's record (its JSON is in `lfsim lightfield info --json`).
+std::string gate_text(const Json& g) {
+  std::ostringstream s;
+  const std::string type = g.value("type", std::string("?"));
+  const bool passed = g.value("passed", false);
+  s << "gate: " << type << (passed ? " passed" : " FAILED");
+  if (g.contains("enforced") && g["enforced"].is_boolean() && !g["enforced"].get<bool>()) s << " (recorded, not enforced)";
+  if (type == "verification" && g.contains("failures"))
+    for (const Json& f : g["failures"]) s << "; " << f.get<std::string>();
+  if (type == "covariance" && g.contains("views")) {
+    double worst = 0;
+    int refused = 0;
+    for (const Json& v : g["views"]) {
+      if (v.contains("ray_error_px") && v["ray_error_px"].is_number()) worst = std::max(worst, v["ray_error_px"].get<double>());
+      refused += !v.value("passed", true);
+    }
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ": worst ray error %.3f px (limit %.3f px) at %.3f m, %d of %zu views over", worst,
+                  g.value("max_ray_error_px", 0.0), g.value("focal_depth_m", 0.0), refused, g["views"].size());
+    s << buf;
+  }
+  s << "\n";
+  return s.str();
+}
+
 }  // namespace
 
 Json slab_info(const LightField& lf) {
@@ -176,7 +201,7 @@ std::string slab_info_text(const Json& j) {
   const Json& b = j["build"];
   s << "built from: " << b["input"].get<std::string>() << " (" << b["input_type"].get<std::string>() << "), poses "
     << b["poses"].get<std::string>() << (b["forced"].get<bool>() ? ", FORCED past a failed gate" : "") << "\n";
-  if (!b["gate"].empty()) s << "gate: " << b["gate"].dump() << "\n";
+  if (!b["gate"].empty()) s << gate_text(b["gate"]);
   for (const Json& n : b["notes"]) s << "note: " << n.get<std::string>() << "\n";
   return s.str();
 }

@@ -6,5 +6,5 @@ add_library(lfsim_lightfield ${LFSIM_LIGHTFIELD_SOURCES})
 target_include_directories(lfsim_lightfield PUBLIC include PRIVATE src)
 target_link_libraries(lfsim_lightfield
   PUBLIC lfsim_core lfsim_formats
-  PRIVATE lfsim_render opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
+  PRIVATE lfsim_render opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb flann::flann_cpp lz4)
 target_compile_definitions(lfsim_lightfield PRIVATE LFSIM_VERSION="${PROJECT_VERSION}")

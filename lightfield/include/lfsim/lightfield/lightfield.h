@@ -6,12 +6,17 @@
 #include <array>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <vector>
 
 #include "lfsim/formats/slab.h"
 
 namespace lfsim::lightfield {
+
+namespace detail {
+class RayTree;  // render_kdtree.cpp
+}
 
 // sRGB code value -> linear (IEC 61966-2-1), exact to float.
 const std::array<float, 256>& srgb_decode_table();
@@ -72,7 +77,17 @@ class LightField {
   // The k views nearest to st (k <= size), nearest first.
   std::vector<int> nearest_views(const Vec2& st, int k) const;
 
+  // The nearest-kdtree method's FLANN tree over every captured ray, built on
+  // first use (thread-safe; copies of this object share it); InputError when
+  // it would need more than max_bytes (render_kdtree.cpp).
+  const detail::RayTree& ray_tree(std::uint64_t max_bytes) const;
+
  private:
+  struct Lazy {
+    std::once_flag once;
+    std::shared_ptr<const detail::RayTree> ray_tree;
+  };
+  std::shared_ptr<Lazy> lazy_ = std::make_shared<Lazy>();
   std::shared_ptr<const formats::MappedSlab> slab_;
   std::vector<ViewData> views_;
   struct Triangle {

@@ -26,6 +26,7 @@ struct RenderOptions {
   bool depth_from_truth = false;      // depth: the slab's depth blocks instead of a plane sweep
   std::optional<std::array<double, 2>> depth_range;  // depth: near, far along the normal (default: the slab's)
   int threads = 0;                    // 0: all cores
+  std::uint64_t max_memory = 0;       // nearest-kdtree: the ray tree's limit in bytes (0: half the physical memory)
 };
 
 struct NovelView {

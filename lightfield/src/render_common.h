@@ -1,0 +1,99 @@
+// Internal to the novel-view methods nearest-kdtree, blend, depth and
+// refocus (render_other.cpp and one file per method): the tiled pixel loop,
+// the per-pixel ray, the views' index on the camera plane and the weights
+// they share. Every pixel is computed on its own, so results do not depend
+// on the thread count or the tiling order.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <vector>
+
+#include "render_methods.h"
+
+namespace lfsim::lightfield::detail {
+
+// Output tiles of kTile x kTile pixels, run in parallel on `threads` (0: all
+// cores); fn(x0, y0, x1, y1) gets the half-open pixel box.
+inline constexpr int kTile = 16;
+void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn,
+                    int tile = kTile);
+
+// One output pixel's ray and its crossings of the slab's planes.
+struct PixelRay {
+  bool has_ray = false;  // the pixel has a preimage in the output camera
+  bool crosses = false;  // the ray meets the camera plane and the focal plane ahead
+  Vec3 dir = Vec3::Zero();
+  Vec2 st = Vec2::Zero();
+  Vec3 point = Vec3::Zero();  // on the plane at the requested depth
+};
+PixelRay pixel_ray(const LightField& lf, const OutputRays& rays, int x, int y, double depth);
+
+// A pixel whose ray misses the planes (parallel to them, or looking away
+// from the focal plane): the nearest data in the ray's direction, as the
+// nearest and quadrilinear methods do; coverage 0.
+void fill_uncrossed(const LightField& lf, const OutputRays& rays, const Vec3& dir, double depth, float rgb[3]);
+
+// The views' st positions in a FLANN kd-tree (2-D, exact).
+class ViewIndex {
+ public:
+  explicit ViewIndex(const LightField& lf);
+  ~ViewIndex();
+  ViewIndex(const ViewIndex&) = delete;
+  ViewIndex& operator=(const ViewIndex&) = delete;
+  // The views within `radius` of st, in increasing index order (appended to out after clearing it).
+  void within(const Vec2& st, double radius, std::vector<int>& out) const;
+  // The distance from st to its m-th nearest view (m clamped to the views).
+  double kth_distance(const Vec2& st, int m) const;
+  int size() const { return n_; }
+
+ private:
+  struct Impl;
+  Impl* impl_;
+  int n_;
+};
+
+// The views that can be among the m nearest (on the camera plane) of any
+// pixel in a tile whose pixels' st lie within `radius` of `centre`: those
+// within the centre's m-th nearest distance plus twice the radius.
+void tile_candidates(const ViewIndex& index, const Vec2& centre, double radius, int m, std::vector<int>& out);
+
+// The centre and radius of a set of st points (their bounding box's centre
+// and half diagonal); false when the set is empty.
+bool st_bounds(const std::vector<Vec2>& st, Vec2* centre, double* radius);
+
+// Buehler et al.'s k-th nearest weighting: given `count` penalties sorted
+// increasingly and the threshold penalty p_th (the (k+1)-th smallest),
+// w_i = (1 - p_i / p_th) / p_i, normalised. A penalty at or below `zero`
+// takes all the weight (the desired ray is a captured one); equal penalties
+// at the threshold get equal weights. Writes count weights.
+void buehler_weights(const float* penalty, int count, float threshold, float zero, float* weight);
+
+// The views' mean spacing on the camera plane: the mean distance of each
+// view to its nearest neighbour (infinity with one view).
+double mean_view_spacing(const LightField& lf);
+
+// Accumulates w * rgb.
+struct ColourSum {
+  float c[3] = {0, 0, 0};
+  float w = 0;
+  void add(const float rgb[3], float weight) {
+    c[0] += weight * rgb[0];
+    c[1] += weight * rgb[1];
+    c[2] += weight * rgb[2];
+    w += weight;
+  }
+  bool write(float rgb[3]) const {
+    if (!(w > 0)) return false;
+    for (int k = 0; k < 3; ++k) rgb[k] = c[k] / w;
+    return true;
+  }
+};
+
+void render_kdtree(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
+void render_blend(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
+void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
+                  const RenderOptions& o, NovelView& out);
+void render_refocus(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
+
+}  // namespace lfsim::lightfield::detail

@@ -1,0 +1,346 @@
+// depth: depth-aware rendering. Per output pixel, the k views nearest to its
+// ray's (s, t) on the camera plane; a winner-take-all plane sweep over
+// kSweepSteps depths (uniform in inverse depth over the depth range) whose
+// cost is the colour variance across those views at the ray's point, summed
+// over a kWindow x kWindow window of output pixels; the best depth refined by
+// a parabola through its neighbours' costs. The views are then blended at the
+// point at that depth (Buehler's k-th nearest weights of their camera-plane
+// distance), leaving out those whose colour disagrees with the views' median
+// by more than kOcclusion (they see an occluder). With depth_from_truth the
+// depth comes from the slab's depth blocks instead: the ray is marched
+// through the nearest view's depth map to its first crossing of the surface,
+// and views whose depth there disagrees with the point's are left out.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "focal_sweep.h"
+#include "lfsim/core/error.h"
+#include "render_common.h"
+
+namespace lfsim::lightfield::detail {
+
+namespace {
+
+constexpr int kSweepSteps = 32;     // candidate depths of the sweep
+constexpr int kTruthSteps = 128;    // march samples along the ray (truth)
+constexpr int kWindow = 5;          // cost aggregation window (output pixels)
+constexpr int kHalo = kWindow / 2;
+constexpr int kDepthTile = 32;
+constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
+constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
+constexpr float kZeroDistance = 1e-9f;
+constexpr double kVisibleRel = 0.02;
+constexpr double kWiden = 0.05;  // truth: depth agreement that makes a view visible
+
+// A tile with its halo: per pixel the ray, the nearest views and their distances.
+struct Tile {
+  int x0, y0, x1, y1;  // the halo box
+  int w, h;
+  int k, k1;  // views sampled; views kept for the weights' threshold (k + 1 where there are that many)
+  std::vector<PixelRay> px;
+  std::vector<int> near;     // k1 per pixel, nearest first
+  std::vector<float> dist;   // k1 per pixel
+};
+
+struct Ctx {
+  const LightField& lf;
+  const OutputRays& rays;
+  const std::vector<ViewData>& views;
+  double focal_depth;
+  double h;  // the output centre's height above the camera plane
+  Vec3 normal;
+};
+
+bool point_at(const Ctx& c, const PixelRay& r, double depth, Vec3* P) {
+  const double dn = r.dir.dot(c.normal);
+  const double lambda = (depth - c.h) / dn;
+  if (!(lambda > 0) || !std::isfinite(lambda)) return false;
+  *P = c.rays.origin() + lambda * r.dir;
+  return true;
+}
+
+void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
+  std::vector<Vec2> st;
+  for (const PixelRay& r : t.px)
+    if (r.crosses) st.push_back(r.st);
+  std::vector<int> cand;
+  Vec2 centre;
+  double radius;
+  const int n = static_cast<int>(c.views.size());
+  t.k = std::min({k, n, 63});
+  t.k1 = std::min(t.k + 1, n);
+  if (st_bounds(st, &centre, &radius)) tile_candidates(index, centre, radius, t.k1, cand);
+  LFSIM_CHECK(st.empty() || cand.size() >= std::size_t(t.k1));
+  t.near.assign(t.px.size() * t.k1, 0);
+  t.dist.assign(t.px.size() * t.k1, 0.f);
+  std::vector<std::pair<float, int>> d(cand.size());
+  for (std::size_t p = 0; p < t.px.size(); ++p) {
+    if (!t.px[p].crosses) continue;
+    for (std::size_t j = 0; j < cand.size(); ++j)
+      d[j] = {static_cast<float>((c.views[cand[j]].st - t.px[p].st).norm()), cand[j]};
+    std::partial_sort(d.begin(), d.begin() + t.k1, d.end());
+    for (int j = 0; j < t.k1; ++j) {
+      t.near[p * t.k1 + j] = d[j].second;
+      t.dist[p * t.k1 + j] = d[j].first;
+    }
+  }
+}
+
+// cost[j * npix + p]: the colour variance of the pixel's k views at depth j
+// (NaN where fewer than two views see the point).
+void sweep_cost(const Ctx& c, const Tile& t, const std::vector<double>& depths, std::vector<float>& cost) {
+  const std::size_t np = t.px.size();
+  cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t p = 0; p < np; ++p) {
+    const PixelRay& r = t.px[p];
+    if (!r.crosses) continue;
+    for (std::size_t j = 0; j < depths.size(); ++j) {
+      Vec3 P;
+      if (!point_at(c, r, depths[j], &P)) continue;
+      float sum[3] = {0, 0, 0}, sq = 0;
+      int m = 0;
+      for (int v = 0; v < t.k; ++v) {
+        const ViewData& view = c.views[t.near[p * t.k1 + v]];
+        const std::optional<Vec2> q = view.project(P);
+        float col[3];
+        if (!q || !view.bilinear(*q, col)) continue;
+        for (int ch = 0; ch < 3; ++ch) {
+          sum[ch] += col[ch];
+          sq += col[ch] * col[ch];
+        }
+        ++m;
+      }
+      if (m < 2) continue;
+      const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
+      cost[j * np + p] = std::min(std::max(var, 0.f), kTruncate);
+    }
+  }
+}
+
+// Box-filters each depth's cost over the window (NaN entries left out) and
+// returns, per pixel of the inner box, the refined best depth (0: none).
+void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::vector<double>& depths,
+                 const std::vector<float>& cost, std::vector<double>& best) {
+  const int nd = static_cast<int>(depths.size());
+  const std::size_t np = t.px.size();
+  const int iw = ix1 - ix0, ih = iy1 - iy0;
+  std::vector<float> hs(np), hc(np), agg(std::size_t(nd) * iw * ih);
+  for (int j = 0; j < nd; ++j) {
+    const float* cj = &cost[j * np];
+    for (int y = 0; y < t.h; ++y)
+      for (int x = 0; x < t.w; ++x) {
+        float s = 0, n = 0;
+        for (int dx = std::max(0, x - kHalo); dx <= std::min(t.w - 1, x + kHalo); ++dx) {
+          const float v = cj[y * t.w + dx];
+          if (v == v) s += v, n += 1;
+        }
+        hs[y * t.w + x] = s;
+        hc[y * t.w + x] = n;
+      }
+    for (int y = iy0; y < iy1; ++y)
+      for (int x = ix0; x < ix1; ++x) {
+        const int lx = x - t.x0, ly = y - t.y0;
+        float s = 0, n = 0;
+        for (int dy = std::max(0, ly - kHalo); dy <= std::min(t.h - 1, ly + kHalo); ++dy) {
+          s += hs[dy * t.w + lx];
+          n += hc[dy * t.w + lx];
+        }
+        agg[(std::size_t(j) * ih + (y - iy0)) * iw + (x - ix0)] = n > 0 ? s / n : std::numeric_limits<float>::infinity();
+      }
+  }
+  best.assign(std::size_t(iw) * ih, 0.0);
+  for (std::size_t p = 0; p < best.size(); ++p) {
+    int bj = -1;
+    float bc = std::numeric_limits<float>::infinity();
+    for (int j = 0; j < nd; ++j)
+      if (agg[j * best.size() + p] < bc) bc = agg[j * best.size() + p], bj = j;
+    if (bj < 0) continue;
+    double inv = 1 / depths[bj];
+    if (bj > 0 && bj + 1 < nd) {
+      const double a = agg[(bj - 1) * best.size() + p], b = bc, cc = agg[(bj + 1) * best.size() + p];
+      const double den = a - 2 * b + cc;
+      if (den > 0 && std::isfinite(a) && std::isfinite(cc)) {
+        const double delta = std::clamp(0.5 * (a - cc) / den, -0.5, 0.5);
+        inv += delta * (delta > 0 ? 1 / depths[bj + 1] - inv : inv - 1 / depths[bj - 1]);
+      }
+    }
+    best[p] = 1 / inv;
+  }
+}
+
+// The view's depth map at the nearest pixel of q (0: none there).
+float depth_at(const ViewData& v, const Vec2& q) {
+  const double rx = std::floor(q.x() + 0.5), ry = std::floor(q.y() + 0.5);
+  if (!(rx >= 0 && ry >= 0 && rx < v.camera.width && ry < v.camera.height)) return 0;
+  return v.depth[static_cast<std::size_t>(ry) * v.camera.width + static_cast<std::size_t>(rx)];
+}
+
+// f = (the point's z in the view) - (the view's depth there); NaN when the
+// view has no depth there.
+double surface_gap(const ViewData& v, const Vec3& P) {
+  const std::optional<Vec2> q = v.project(P);
+  if (!q) return std::numeric_limits<double>::quiet_NaN();
+  const float z = depth_at(v, *q);
+  if (!(z > 0)) return std::numeric_limits<double>::quiet_NaN();
+  return (v.R_cam_world * P + v.t_cam_world).z() - z;
+}
+
+// Truth: the first depth at which the ray crosses a view's surface
+// continuously (not an occluding edge of that view), trying the nearest
+// views in turn; 0 when none does.
+double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector<double>& march) {
+  const PixelRay& r = t.px[p];
+  double fallback = 0;
+  for (int v = 0; v < t.k; ++v) {
+    const ViewData& view = c.views[t.near[p * t.k1 + v]];
+    auto gap = [&](double depth) {
+      Vec3 P;
+      return point_at(c, r, depth, &P) ? surface_gap(view, P) : std::numeric_limits<double>::quiet_NaN();
+    };
+    double prev = gap(march[0]);
+    for (std::size_t j = 1; j < march.size(); ++j) {
+      const double cur = gap(march[j]);
+      if (prev < 0 && cur >= 0) {
+        double lo = 1 / march[j - 1], hi = 1 / march[j];  // inverse depths, lo in front
+        for (int it = 0; it < 30; ++it) {
+          const double mid = 0.5 * (lo + hi), g = gap(1 / mid);
+          if (g < 0) lo = mid;
+          else hi = mid;  // NaN too: stay on the near side
+        }
+        const double d = 1 / hi;
+        const double g = gap(d);
+        if (std::abs(g) <= kVisibleRel * d) return d;
+        if (fallback == 0) fallback = d;
+      }
+      prev = cur;
+    }
+  }
+  return fallback;
+}
+
+// Blends the pixel's views at P; returns whether any view saw it.
+bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
+  float col[64][3], w[64], pen[64];
+  bool seen[64];
+  const int k = t.k;
+  for (int v = 0; v < t.k1 && v < 64; ++v) pen[v] = t.dist[p * t.k1 + v];
+  const float threshold = t.k1 > t.k ? pen[t.k] : 2 * pen[t.k - 1];
+  buehler_weights(pen, k, threshold, kZeroDistance, w);
+  int m = 0;
+  for (int v = 0; v < k; ++v) {
+    const ViewData& view = c.views[t.near[p * t.k1 + v]];
+    seen[v] = false;
+    if (!(w[v] > 0)) continue;
+    const std::optional<Vec2> q = view.project(P);
+    if (!q || !view.bilinear(*q, col[v])) continue;
+    seen[v] = true;
+    ++m;
+  }
+  if (m == 0) return false;
+  bool keep[64];
+  for (int v = 0; v < k; ++v) keep[v] = seen[v];
+  if (truth) {
+    for (int v = 0; v < k; ++v)
+      if (seen[v]) {
+        const double g = surface_gap(c.views[t.near[p * t.k1 + v]], P);
+        const double z = (c.views[t.near[p * t.k1 + v]].R_cam_world * P + c.views[t.near[p * t.k1 + v]].t_cam_world).z();
+        keep[v] = !(std::abs(g) > kVisibleRel * z);  // no depth there: kept
+      }
+  } else if (m > 2) {
+    float med[3];
+    for (int ch = 0; ch < 3; ++ch) {
+      float vals[64];
+      int nv = 0;
+      for (int v = 0; v < k; ++v)
+        if (seen[v]) vals[nv++] = col[v][ch];
+      std::nth_element(vals, vals + nv / 2, vals + nv);
+      med[ch] = vals[nv / 2];
+    }
+    for (int v = 0; v < k; ++v)
+      if (seen[v])
+        keep[v] = std::max({std::abs(col[v][0] - med[0]), std::abs(col[v][1] - med[1]), std::abs(col[v][2] - med[2])}) <=
+                  kOcclusion;
+  }
+  ColourSum sum, all;
+  for (int v = 0; v < k; ++v) {
+    if (!seen[v]) continue;
+    all.add(col[v], w[v]);
+    if (keep[v]) sum.add(col[v], w[v]);
+  }
+  return sum.write(rgb) || all.write(rgb);
+}
+
+// Candidate depths, nearest first, uniform in inverse depth over the depth
+// range (options, else the slab's) widened by kWiden of its inverse span on
+// each side, so that surfaces at its ends lie inside it.
+std::vector<double> candidate_depths(const LightField& lf, const RenderOptions& o, int steps) {
+  std::vector<double> d = o.depth_range ? std::vector<double>{(*o.depth_range)[0], (*o.depth_range)[1]}
+                                        : sweep_depths(lf.header(), 2);
+  const double inv_span = 1 / d.front() - 1 / d.back();
+  const double inv_near = 1 / d.front() + kWiden * inv_span, inv_far = std::max(1 / d.back() - kWiden * inv_span, 0.0);
+  d.clear();
+  for (int j = 0; j < steps; ++j) d.push_back(1 / (inv_near + (inv_far - inv_near) * j / (steps - 1)));
+  if (!std::isfinite(d.back())) d.back() = 1 / (1e-3 * inv_near);
+  return d;
+}
+
+}  // namespace
+
+void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
+                  const RenderOptions& o, NovelView& out) {
+  const std::vector<ViewData>& views = lf.views();
+  if (o.depth_from_truth)
+    for (std::size_t i = 0; i < views.size(); ++i)
+      if (!views[i].depth)
+        throw InputError(lf.slab().path().string() + ": --depth-from truth: view " + lf.header().views[i].name +
+                         " has no depth block; simulate the dataset with `aov: true` and build the slab again, or use "
+                         "--depth-from sweep");
+  const formats::SlabPlanes& planes = lf.planes();
+  const Ctx c{lf, rays, views, focal_depth, (rays.origin() - planes.origin).dot(planes.normal), planes.normal};
+  const std::vector<double> depths = candidate_depths(lf, o, o.depth_from_truth ? kTruthSteps : kSweepSteps);
+  const ViewIndex index(lf);
+  const Mat3 R_cam_world = T_world_cam.linear().transpose();
+  const int W = out.width, H = out.height;
+  out.depth.assign(std::size_t(W) * H, 0.f);
+  parallel_tiles(W, H, o.threads, [&](int ix0, int iy0, int ix1, int iy1) {
+    Tile t;
+    const int halo = o.depth_from_truth ? 0 : kHalo;
+    t.x0 = std::max(0, ix0 - halo), t.y0 = std::max(0, iy0 - halo);
+    t.x1 = std::min(W, ix1 + halo), t.y1 = std::min(H, iy1 + halo);
+    t.w = t.x1 - t.x0, t.h = t.y1 - t.y0;
+    t.px.reserve(std::size_t(t.w) * t.h);
+    for (int y = t.y0; y < t.y1; ++y)
+      for (int x = t.x0; x < t.x1; ++x) t.px.push_back(pixel_ray(lf, rays, x, y, focal_depth));
+    select_views(c, index, o.k, t);
+    std::vector<double> best;
+    if (!o.depth_from_truth) {
+      std::vector<float> cost;
+      sweep_cost(c, t, depths, cost);
+      best_depths(t, ix0, iy0, ix1, iy1, depths, cost, best);
+    }
+    for (int y = iy0; y < iy1; ++y)
+      for (int x = ix0; x < ix1; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        const std::size_t p = std::size_t(y - t.y0) * t.w + (x - t.x0);
+        const PixelRay& r = t.px[p];
+        float* rgb = &out.rgb[i * 3];
+        if (!r.has_ray) continue;
+        if (!r.crosses) {
+          fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
+          continue;
+        }
+        double d = o.depth_from_truth ? truth_depth(c, t, p, depths) : best[std::size_t(y - iy0) * (ix1 - ix0) + (x - ix0)];
+        if (!(d > 0)) d = focal_depth;
+        Vec3 P;
+        if (point_at(c, r, d, &P) && blend_at(c, t, p, P, o.depth_from_truth, rgb)) {
+          out.coverage[i] = 255;
+          out.depth[i] = static_cast<float>((R_cam_world * (P - rays.origin())).z());
+        } else {
+          fill_from_nearest(lf, r.st, r.point, rgb);
+        }
+      }
+  }, kDepthTile);
+}
+
+}  // namespace lfsim::lightfield::detail

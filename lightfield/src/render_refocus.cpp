@@ -1,0 +1,69 @@
+// refocus: synthetic-aperture refocusing (Isaksen, McMillan and Gortler
+// 2000). Each pixel's ray meets the camera plane at (s, t) and the focal
+// plane at P; the views within the aperture radius R of (s, t) are averaged,
+// each sampled bilinearly where it sees P, with a tent weight 1 - d / R of
+// their distance d on the camera plane. R = 0 asks for the views' mean
+// spacing: on a regular grid the neighbours then lie on the kernel's edge
+// (weight 0), so a captured pose gives back its own image.
+#include <cmath>
+#include <limits>
+
+#include "render_common.h"
+
+namespace lfsim::lightfield::detail {
+
+void render_refocus(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o,
+                    NovelView& out) {
+  const std::vector<ViewData>& views = lf.views();
+  double R = o.aperture > 0 ? o.aperture : mean_view_spacing(lf);
+  if (!(R > 0)) R = 1e-9;  // every view at one point: the nearest alone
+  const bool all = !std::isfinite(R);
+  const ViewIndex index(lf);
+  const int W = out.width;
+  parallel_tiles(out.width, out.height, o.threads, [&](int x0, int y0, int x1, int y1) {
+    std::vector<PixelRay> px;
+    px.reserve(std::size_t(x1 - x0) * (y1 - y0));
+    std::vector<Vec2> st;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        px.push_back(pixel_ray(lf, rays, x, y, focal_depth));
+        if (px.back().crosses) st.push_back(px.back().st);
+      }
+    std::vector<int> cand;
+    Vec2 centre;
+    double radius;
+    if (all) {
+      for (int i = 0; i < static_cast<int>(views.size()); ++i) cand.push_back(i);
+    } else if (st_bounds(st, &centre, &radius)) {
+      index.within(centre, R + radius, cand);
+    }
+    std::size_t k = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x, ++k) {
+        const PixelRay& r = px[k];
+        const std::size_t i = std::size_t(y) * W + x;
+        float* rgb = &out.rgb[i * 3];
+        if (!r.has_ray) continue;  // no preimage: black, uncovered
+        if (!r.crosses) {
+          fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
+          continue;
+        }
+        ColourSum sum;
+        for (int v : cand) {
+          const double d = (views[v].st - r.st).norm();
+          const float w = all ? 1.f : static_cast<float>(1 - d / R);
+          if (!(w > 0)) continue;
+          const std::optional<Vec2> q = views[v].project(r.point);
+          float c[3];
+          if (q && views[v].bilinear(*q, c)) sum.add(c, w);
+        }
+        if (sum.write(rgb)) {
+          out.coverage[i] = 255;
+        } else {
+          fill_from_nearest(lf, r.st, r.point, rgb);
+        }
+      }
+  });
+}
+
+}  // namespace lfsim::lightfield::detail

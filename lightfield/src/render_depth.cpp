@@ -186,12 +186,14 @@ double surface_gap(const ViewData& v, const Vec3& P) {
   return (v.R_cam_world * P + v.t_cam_world).z() - z;
 }
 
-// Truth: the first depth at which the ray crosses a view's surface
-// continuously (not an occluding edge of that view), trying the nearest
-// views in turn; 0 when none does.
+// Truth: the depth at which the ray first crosses a view's surface
+// continuously (not across an occluding edge of that view), the nearest of
+// those the pixel's views find (each view's depth map is sampled at its
+// pixels, so near an edge one of them may miss the front surface); 0 when
+// none does.
 double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector<double>& march) {
   const PixelRay& r = t.px[p];
-  double fallback = 0;
+  double best = std::numeric_limits<double>::infinity(), fallback = 0;
   for (int v = 0; v < t.k; ++v) {
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
     auto gap = [&](double depth) {
@@ -199,7 +201,7 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
       return point_at(c, r, depth, &P) ? surface_gap(view, P) : std::numeric_limits<double>::quiet_NaN();
     };
     double prev = gap(march[0]);
-    for (std::size_t j = 1; j < march.size(); ++j) {
+    for (std::size_t j = 1; j < march.size() && march[j - 1] < best; ++j) {
       const double cur = gap(march[j]);
       if (prev < 0 && cur >= 0) {
         double lo = 1 / march[j - 1], hi = 1 / march[j];  // inverse depths, lo in front
@@ -209,20 +211,48 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
           else hi = mid;  // NaN too: stay on the near side
         }
         const double d = 1 / hi;
-        const double g = gap(d);
-        if (std::abs(g) <= kVisibleRel * d) return d;
+        if (std::abs(gap(d)) <= kVisibleRel * d) {
+          best = std::min(best, d);
+          break;
+        }
         if (fallback == 0) fallback = d;
       }
       prev = cur;
     }
   }
-  return fallback;
+  return std::isfinite(best) ? best : fallback;
+}
+
+// Truth: bilinear lookup at q over the taps whose depth agrees with z, the
+// point's depth in the view (taps of unknown depth count as agreeing): the
+// taps across an occluding edge are left out. false: no tap agrees.
+bool bilinear_visible(const ViewData& v, const Vec2& q, double z, float rgb[3]) {
+  const int w = v.camera.width, h = v.camera.height;
+  if (!(q.x() > -1 && q.y() > -1 && q.x() < w && q.y() < h)) return false;
+  const double fx = std::floor(q.x()), fy = std::floor(q.y());
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  const double ax = q.x() - fx, ay = q.y() - fy;
+  const double wx[2] = {1 - ax, ax}, wy[2] = {1 - ay, ay};
+  const auto& lut = srgb_decode_table();
+  ColourSum sum;
+  for (int dy = 0; dy < 2; ++dy)
+    for (int dx = 0; dx < 2; ++dx) {
+      const int x = x0 + dx, y = y0 + dy;
+      if (x < 0 || y < 0 || x >= w || y >= h || wx[dx] * wy[dy] == 0) continue;
+      const std::size_t i = std::size_t(y) * w + x;
+      const std::uint8_t* p = v.rgba + i * 4;
+      const float d = v.depth[i];
+      if (p[3] == 0 || (d > 0 && std::abs(d - z) > kVisibleRel * z)) continue;
+      const float c[3] = {lut[p[0]], lut[p[1]], lut[p[2]]};
+      sum.add(c, static_cast<float>(wx[dx] * wy[dy]));
+    }
+  return sum.write(rgb);
 }
 
 // Blends the pixel's views at P; returns whether any view saw it.
 bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
   float col[64][3], w[64], pen[64];
-  bool seen[64];
+  bool seen[64], keep[64];
   const int k = t.k;
   for (int v = 0; v < t.k1 && v < 64; ++v) pen[v] = t.dist[p * t.k1 + v];
   const float threshold = t.k1 > t.k ? pen[t.k] : 2 * pen[t.k - 1];
@@ -230,23 +260,21 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
   int m = 0;
   for (int v = 0; v < k; ++v) {
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
-    seen[v] = false;
+    seen[v] = keep[v] = false;
     if (!(w[v] > 0)) continue;
     const std::optional<Vec2> q = view.project(P);
-    if (!q || !view.bilinear(*q, col[v])) continue;
-    seen[v] = true;
-    ++m;
+    if (!q) continue;
+    // Truth: a view sees P where its depth map agrees (occluded otherwise).
+    if (truth && bilinear_visible(view, *q, (view.R_cam_world * P + view.t_cam_world).z(), col[v])) {
+      seen[v] = keep[v] = true;
+    } else if (view.bilinear(*q, col[v])) {
+      seen[v] = true;
+      keep[v] = !truth;
+    }
+    if (seen[v]) ++m;
   }
   if (m == 0) return false;
-  bool keep[64];
-  for (int v = 0; v < k; ++v) keep[v] = seen[v];
   if (truth) {
-    for (int v = 0; v < k; ++v)
-      if (seen[v]) {
-        const double g = surface_gap(c.views[t.near[p * t.k1 + v]], P);
-        const double z = (c.views[t.near[p * t.k1 + v]].R_cam_world * P + c.views[t.near[p * t.k1 + v]].t_cam_world).z();
-        keep[v] = !(std::abs(g) > kVisibleRel * z);  // no depth there: kept
-      }
   } else if (m > 2) {
     float med[3];
     for (int ch = 0; ch < 3; ++ch) {
@@ -268,7 +296,16 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
     all.add(col[v], w[v]);
     if (keep[v]) sum.add(col[v], w[v]);
   }
-  return sum.write(rgb) || all.write(rgb);
+  if (sum.write(rgb)) return true;
+  if (truth) {
+    // Disoccluded: none of the pixel's views sees P; the nearest one that does.
+    for (int v : c.lf.nearest_views(t.px[p].st, static_cast<int>(c.views.size()))) {
+      const ViewData& view = c.views[v];
+      const std::optional<Vec2> q = view.project(P);
+      if (q && bilinear_visible(view, *q, (view.R_cam_world * P + view.t_cam_world).z(), rgb)) return true;
+    }
+  }
+  return all.write(rgb);
 }
 
 // Candidate depths, nearest first, uniform in inverse depth over the depth

@@ -151,20 +151,25 @@ void LightField::build_index() {
   // Delaunay triangulation (not needed on a grid, but cheap and used when a
   // grid lookup falls outside). Vertices map back to views by position.
   if (n >= 3 && !header().grid) {
-    cv::Subdiv2D sub(cv::Rect2f(static_cast<float>(lo_.x() - size.x()), static_cast<float>(lo_.y() - size.y()),
-                                static_cast<float>(3 * size.x()), static_cast<float>(3 * size.y())));
-    // Scale to a unit box so float precision does not depend on the spacing.
-    for (const ViewData& v : views_) sub.insert(cv::Point2f(static_cast<float>(v.st.x()), static_cast<float>(v.st.y())));
+    // In a unit box: Subdiv2D's tolerances are absolute, so a capture a
+    // few centimetres wide must not be triangulated in metres.
+    const double scale = std::max(size.x(), size.y());
+    auto unit = [&](const Vec2& st) { return Vec2((st - lo_) / scale); };
+    cv::Subdiv2D sub(cv::Rect2f(-1.f, -1.f, 3.f, 3.f));
+    for (const ViewData& v : views_) {
+      const Vec2 u = unit(v.st);
+      sub.insert(cv::Point2f(static_cast<float>(u.x()), static_cast<float>(u.y())));
+    }
     std::vector<cv::Vec6f> tris;
     sub.getTriangleList(tris);
     auto view_at = [&](float x, float y) {
       int best = -1;
       double bd = std::numeric_limits<double>::infinity();
       for (int i = 0; i < n; ++i) {
-        const double d = (views_[i].st - Vec2(x, y)).squaredNorm();
+        const double d = (unit(views_[i].st) - Vec2(x, y)).squaredNorm();
         if (d < bd) bd = d, best = i;
       }
-      return bd <= 1e-8 * (size.squaredNorm() + 1e-18) ? best : -1;
+      return bd <= 1e-8 ? best : -1;
     };
     for (const cv::Vec6f& t : tris) {
       Triangle tri{{view_at(t[0], t[1]), view_at(t[2], t[3]), view_at(t[4], t[5])}};

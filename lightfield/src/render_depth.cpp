@@ -23,7 +23,7 @@ namespace lfsim::lightfield::detail {
 namespace {
 
 constexpr int kSweepSteps = 32;     // candidate depths of the sweep
-constexpr int kTruthSteps = 128;    // march samples along the ray (truth)
+constexpr int kTruthSteps = 192;    // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 32;
@@ -31,7 +31,8 @@ constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at m
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
 constexpr float kZeroDistance = 1e-9f;
 constexpr double kVisibleRel = 0.02;
-constexpr double kWiden = 0.05;  // truth: depth agreement that makes a view visible
+constexpr double kWiden = 0.1;       // sweep: the depth range widened by this much of its inverse span
+constexpr double kTruthWiden = 0.75; // truth march: farther still  // truth: depth agreement that makes a view visible
 
 // A tile with its halo: per pixel the ray, the nearest views and their distances.
 struct Tile {
@@ -186,14 +187,17 @@ double surface_gap(const ViewData& v, const Vec3& P) {
   return (v.R_cam_world * P + v.t_cam_world).z() - z;
 }
 
-// Truth: the depth at which the ray first crosses a view's surface
-// continuously (not across an occluding edge of that view), the nearest of
-// those the pixel's views find (each view's depth map is sampled at its
-// pixels, so near an edge one of them may miss the front surface); 0 when
-// none does.
+// Truth: each of the pixel's views proposes the depth at which the ray first
+// crosses its surface continuously (not across one of its occluding
+// edges); the nearest proposal that the views support is taken: more of
+// them find the point on their surface (within kVisibleRel) than see
+// through it to something farther (a view that sees the point occluded is
+// neutral). Views sample their depth maps at pixels, so near an edge or on
+// a grazing surface one view alone can be wrong either way. 0: no proposal.
 double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector<double>& march) {
   const PixelRay& r = t.px[p];
-  double best = std::numeric_limits<double>::infinity(), fallback = 0;
+  double proposal[64];
+  int np = 0;
   for (int v = 0; v < t.k; ++v) {
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
     auto gap = [&](double depth) {
@@ -201,7 +205,7 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
       return point_at(c, r, depth, &P) ? surface_gap(view, P) : std::numeric_limits<double>::quiet_NaN();
     };
     double prev = gap(march[0]);
-    for (std::size_t j = 1; j < march.size() && march[j - 1] < best; ++j) {
+    for (std::size_t j = 1; j < march.size(); ++j) {
       const double cur = gap(march[j]);
       if (prev < 0 && cur >= 0) {
         double lo = 1 / march[j - 1], hi = 1 / march[j];  // inverse depths, lo in front
@@ -212,15 +216,27 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
         }
         const double d = 1 / hi;
         if (std::abs(gap(d)) <= kVisibleRel * d) {
-          best = std::min(best, d);
+          proposal[np++] = d;
           break;
         }
-        if (fallback == 0) fallback = d;
       }
       prev = cur;
     }
   }
-  return std::isfinite(best) ? best : fallback;
+  std::sort(proposal, proposal + np);
+  for (int i = 0; i < np; ++i) {
+    Vec3 P;
+    if (!point_at(c, r, proposal[i], &P)) continue;
+    int on = 0, through = 0;
+    for (int v = 0; v < t.k; ++v) {
+      const ViewData& view = c.views[t.near[p * t.k1 + v]];
+      const double g = surface_gap(view, P), z = (view.R_cam_world * P + view.t_cam_world).z();
+      if (std::abs(g) <= kVisibleRel * z) ++on;
+      else if (g < 0) ++through;
+    }
+    if (on > through) return proposal[i];
+  }
+  return np > 0 ? proposal[0] : 0.0;
 }
 
 // Truth: bilinear lookup at q over the taps whose depth agrees with z, the
@@ -309,16 +325,18 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
 }
 
 // Candidate depths, nearest first, uniform in inverse depth over the depth
-// range (options, else the slab's) widened by kWiden of its inverse span on
-// each side, so that surfaces at its ends lie inside it.
-std::vector<double> candidate_depths(const LightField& lf, const RenderOptions& o, int steps) {
+// range (options, else the slab's) widened on each side by `widen` times its
+// inverse span, so that surfaces at its ends (or somewhat past them: the
+// range an input knows may be its markers' and scene bounds', not every
+// surface's) lie inside it.
+std::vector<double> candidate_depths(const LightField& lf, const RenderOptions& o, int steps, double widen) {
   std::vector<double> d = o.depth_range ? std::vector<double>{(*o.depth_range)[0], (*o.depth_range)[1]}
                                         : sweep_depths(lf.header(), 2);
   const double inv_span = 1 / d.front() - 1 / d.back();
-  const double inv_near = 1 / d.front() + kWiden * inv_span, inv_far = std::max(1 / d.back() - kWiden * inv_span, 0.0);
+  const double inv_near = 1 / d.front() + widen * inv_span;
+  const double inv_far = std::max(1 / d.back() - widen * inv_span, 0.05 / d.back());
   d.clear();
   for (int j = 0; j < steps; ++j) d.push_back(1 / (inv_near + (inv_far - inv_near) * j / (steps - 1)));
-  if (!std::isfinite(d.back())) d.back() = 1 / (1e-3 * inv_near);
   return d;
 }
 
@@ -335,7 +353,9 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
                          "--depth-from sweep");
   const formats::SlabPlanes& planes = lf.planes();
   const Ctx c{lf, rays, views, focal_depth, (rays.origin() - planes.origin).dot(planes.normal), planes.normal};
-  const std::vector<double> depths = candidate_depths(lf, o, o.depth_from_truth ? kTruthSteps : kSweepSteps);
+  // The truth march goes well past the range (the depth maps know better).
+  const std::vector<double> depths = o.depth_from_truth ? candidate_depths(lf, o, kTruthSteps, kTruthWiden)
+                                                        : candidate_depths(lf, o, kSweepSteps, kWiden);
   const ViewIndex index(lf);
   const Mat3 R_cam_world = T_world_cam.linear().transpose();
   const int W = out.width, H = out.height;

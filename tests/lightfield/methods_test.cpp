@@ -6,10 +6,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "lf_fixture.h"
 #include "lfsim/core/error.h"
+#include "lfsim/lightfield/build.h"
+#include "lfsim/lightfield/capture.h"
+#include "lfsim/render/image_io.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -235,6 +241,76 @@ TEST(Methods, DepthFromTruthAgainstSweep) {
     EXPECT_GE(ft, fs - 0.5);
     EXPECT_GE(pt, 34.0);
   }
+}
+
+// The same comparison on simulated renders (aov depth layers): a 3x3 grid
+// at 2 cm of the tag room; the slab built from the eight outer views, the
+// centre view rendered and compared with its image.
+TEST(Methods, DepthFromTruthOnASimulatedDataset) {
+  test::ScratchDir dir("methods_sim");
+  std::ofstream(dir.path() / "rig.yaml")
+      << "scene: tagroom\nrender: {spp: 64, integrator: direct, seed: 1}\ncamera: {width: 128, height: 96, fx: 120, fy: 120}\n"
+         "path: {type: grid, rows: 3, columns: 3, spacing: 0.02, centre: [0, 1.45, 1.35], target: [0, 0.95, -0.6], "
+         "up: [0, 1, 0], aim: parallel}\naov: true\n";
+  const auto ds = dir.path() / "ds";
+  const test::LfsimRun sim = test::run_lfsim({"simulate", (dir.path() / "rig.yaml").string(), "-o", ds.string(), "-q"},
+                                             dir.path() / "sim");
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  Capture cap = capture_from_dataset(ds, PoseSource::kTruth);
+  ASSERT_EQ(cap.views.size(), 9u);
+  const std::size_t mid = 4;
+  const PosedView centre = cap.views[mid];
+  cap.views.erase(cap.views.begin() + mid);
+  BuildOptions bo;
+  bo.quiet = true;
+  const auto slab = dir.path() / "a.slab";
+  build_slab(cap, slab, bo);
+  const cv::Mat truth_img = cv::imread(centre.image.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(truth_img.empty());
+  Image8 truth;
+  truth.width = truth_img.cols;
+  truth.height = truth_img.rows;
+  for (int y = 0; y < truth.height; ++y)
+    for (int x = 0; x < truth.width; ++x)
+      for (int k = 0; k < 3; ++k) truth.rgb.push_back(truth_img.at<cv::Vec3b>(y, x)[2 - k]);
+  const LightField lf = LightField::open(slab);
+  RenderOptions o;
+  o.method = Method::kDepth;
+  o.threads = 2;
+  const auto mask = test::central(truth.width, truth.height, 0.1);
+  const NovelView vs = render_view(lf, centre.camera, centre.T_world_cam, o);
+  o.depth_from_truth = true;
+  const NovelView vt = render_view(lf, centre.camera, centre.T_world_cam, o);
+  const double ps = test::psnr(vs, truth, &mask), pt = test::psnr(vt, truth, &mask);
+  const double pq = test::psnr(render(lf, Method::kQuadrilinear, centre.camera, centre.T_world_cam), truth, &mask);
+  const double pn = test::psnr(render(lf, Method::kNearest, centre.camera, centre.T_world_cam), truth, &mask);
+  // The depth used against the centre view's own aov depth.
+  const render::ImageBuffer aov = render::read_image(*centre.depth_aov);
+  const int c = aov.channel("depth");
+  ASSERT_GE(c, 0);
+  int good_t = 0, good_s = 0, n = 0;
+  for (int y = 0; y < truth.height; ++y)
+    for (int x = 0; x < truth.width; ++x) {
+      const double z = aov.at(c, x, y);
+      if (!(z > 0)) continue;
+      ++n;
+      good_t += std::abs(vt.depth[std::size_t(y) * truth.width + x] - z) <= 0.02 * z;
+      good_s += std::abs(vs.depth[std::size_t(y) * truth.width + x] - z) <= 0.05 * z;
+    }
+  std::printf("simulated 3x3 grid, centre view from the other 8: depth from truth %.2f dB (%.1f %% of depths within 2 %%), "
+              "sweep %.2f dB (%.1f %% within 5 %%), quadrilinear %.2f dB, nearest %.2f dB\n",
+              pt, 100.0 * good_t / n, ps, 100.0 * good_s / n, pq, pn);
+  // Reached: truth 38.9 dB (99.8 % of depths within 2 %), sweep 38.1 dB,
+  // quadrilinear 41.9 dB, nearest 37.7 dB. These renders are sharp for
+  // their 128x96 pixels, so bilinear resampling dominates: warped by the
+  // exact aov depth a neighbour reproduces the centre at only ~40 dB, while
+  // the slab's focal depth (2.54 m) happens to give its neighbours a
+  // disparity of almost exactly one pixel, where bilinear lookups hit pixel
+  // centres (quadrilinear there beats the exact depth).
+  EXPECT_GE(good_t, 0.97 * n);
+  EXPECT_GE(pt, pn + 0.5);
+  EXPECT_GE(ps, pn);
+  EXPECT_GE(pt, ps - 0.5);
 }
 
 // Refusals and clamps through the command line.

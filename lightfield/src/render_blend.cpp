@@ -2,6 +2,7 @@
 // Gortler and Cohen 2001). For each pixel, P is its ray's point on the focal
 // plane; each view i gets the penalty
 //   p_i = angle(desired ray, C_i -> P) + kDistanceWeight * |st_i - st| / depth
+// (the angle taken as its chord, 2 sin(angle / 2))
 // (radians: the angular penalty plus the distance on the camera plane seen
 // from the focal plane), the k + 1 smallest are kept and the k best blended
 // with w_i = (1 - p_i / p_{k+1}) / p_i, each view sampled bilinearly where
@@ -64,9 +65,10 @@ void render_blend(const LightField& lf, const OutputRays& rays, double focal_dep
         const Vec3 a = r.dir.normalized();
         for (int c = 0; c < nc; ++c) {
           const ViewData& v = views[cand[c]];
-          const Vec3 b = r.point - v.centre;
-          const double angle = std::atan2(a.cross(b).norm(), a.dot(b));
-          pen[c] = static_cast<float>(angle + kDistanceWeight * (v.st - r.st).norm() / focal_depth);
+          // The angle through its chord 2 sin(angle / 2): monotonic, equal to
+          // the angle to 1e-4 below 2 degrees, and free of atan2.
+          const double chord = (a - (r.point - v.centre).normalized()).norm();
+          pen[c] = static_cast<float>(chord + kDistanceWeight * (v.st - r.st).norm() / focal_depth);
         }
         std::iota(order.begin(), order.end(), 0);
         const int keep = std::min(k, nc);

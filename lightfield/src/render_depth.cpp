@@ -27,6 +27,8 @@ constexpr int kTruthSteps = 192;    // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 32;
+constexpr int kCoarse = 3;          // the coarse sweep's pixel step
+constexpr int kKeep = 2;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
 constexpr float kZeroDistance = 1e-9f;
@@ -51,6 +53,7 @@ struct Ctx {
   double focal_depth;
   double h;  // the output centre's height above the camera plane
   Vec3 normal;
+  std::vector<Vec3> cam_origin;  // per view: the output centre in that view's camera frame
 };
 
 bool point_at(const Ctx& c, const PixelRay& r, double depth, Vec3* P) {
@@ -88,46 +91,102 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   }
 }
 
-// cost[j * npix + p]: the colour variance of the pixel's k views at depth j
-// (NaN where fewer than two views see the point).
-void sweep_cost(const Ctx& c, const Tile& t, const std::vector<double>& depths, std::vector<float>& cost) {
+// The colour variance of pixel p's k views at each depth j where use[j]
+// (NaN where fewer than two views see the point) into cost[j * stride].
+// Each view's camera-frame point is a + lambda b along the ray.
+void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<double>& depths,
+                const std::vector<char>& use, float* cost, std::size_t stride) {
+  const PixelRay& r = t.px[p];
+  if (!r.crosses) return;
+  const double dn = r.dir.dot(c.normal);
+  const ViewData* view[64];
+  Vec3 a[64], b[64];
+  for (int v = 0; v < t.k; ++v) {
+    view[v] = &c.views[t.near[p * t.k1 + v]];
+    a[v] = c.cam_origin[t.near[p * t.k1 + v]];
+    b[v] = view[v]->R_cam_world * r.dir;
+  }
+  for (std::size_t j = 0; j < depths.size(); ++j) {
+    if (!use[j]) continue;
+    const double lambda = (depths[j] - c.h) / dn;
+    if (!(lambda > 0)) continue;
+    float sum[3] = {0, 0, 0}, sq = 0;
+    int m = 0;
+    for (int v = 0; v < t.k; ++v) {
+      const Vec3 pc = a[v] + lambda * b[v];
+      if (!(pc.z() > 0)) continue;
+      const CameraModel& cam = view[v]->camera;
+      std::optional<Vec2> q;
+      if (!view[v]->distorted)
+        q = Vec2(cam.fx * pc.x() / pc.z() + cam.cx, cam.fy * pc.y() / pc.z() + cam.cy);
+      else
+        q = cam.project(pc);
+      float col[3];
+      if (!q || !view[v]->bilinear(*q, col)) continue;
+      for (int ch = 0; ch < 3; ++ch) {
+        sum[ch] += col[ch];
+        sq += col[ch] * col[ch];
+      }
+      ++m;
+    }
+    if (m < 2) continue;
+    const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
+    cost[j * stride] = std::min(std::max(var, 0.f), kTruncate);
+  }
+}
+
+// The depths worth sweeping in a tile: a coarse sweep over every
+// kCoarse-th pixel (all depths, cost summed over 3x3 coarse neighbours)
+// picks its winners; they and kKeep depths either side are kept. All of
+// them when no coarse pixel has a cost.
+std::vector<char> select_planes(const Ctx& c, const Tile& t, const std::vector<double>& depths) {
+  const int nd = static_cast<int>(depths.size());
+  const int cw = (t.w + kCoarse - 1) / kCoarse, ch = (t.h + kCoarse - 1) / kCoarse;
+  const std::size_t nc = std::size_t(cw) * ch;
+  std::vector<char> all(nd, 1), use(nd, 0);
+  std::vector<float> cost(nd * nc, std::numeric_limits<float>::quiet_NaN());
+  for (int cy = 0; cy < ch; ++cy)
+    for (int cx = 0; cx < cw; ++cx)
+      pixel_cost(c, t, std::size_t(cy * kCoarse) * t.w + cx * kCoarse, depths, all, &cost[std::size_t(cy) * cw + cx], nc);
+  bool any = false;
+  for (int cy = 0; cy < ch; ++cy)
+    for (int cx = 0; cx < cw; ++cx) {
+      int bj = -1;
+      float bc = std::numeric_limits<float>::infinity();
+      for (int j = 0; j < nd; ++j) {
+        float sum = 0, n = 0;
+        for (int y = std::max(0, cy - 1); y <= std::min(ch - 1, cy + 1); ++y)
+          for (int x = std::max(0, cx - 1); x <= std::min(cw - 1, cx + 1); ++x) {
+            const float v = cost[j * nc + std::size_t(y) * cw + x];
+            if (v == v) sum += v, n += 1;
+          }
+        if (n > 0 && sum / n < bc) bc = sum / n, bj = j;
+      }
+      if (bj < 0) continue;
+      any = true;
+      for (int j = std::max(0, bj - kKeep); j <= std::min(nd - 1, bj + kKeep); ++j) use[j] = 1;
+    }
+  return any ? use : all;
+}
+
+// cost[j * npix + p]: pixel_cost over the tile at the selected depths.
+void sweep_cost(const Ctx& c, const Tile& t, const std::vector<double>& depths, const std::vector<char>& use,
+                std::vector<float>& cost) {
   const std::size_t np = t.px.size();
   cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
-  for (std::size_t p = 0; p < np; ++p) {
-    const PixelRay& r = t.px[p];
-    if (!r.crosses) continue;
-    for (std::size_t j = 0; j < depths.size(); ++j) {
-      Vec3 P;
-      if (!point_at(c, r, depths[j], &P)) continue;
-      float sum[3] = {0, 0, 0}, sq = 0;
-      int m = 0;
-      for (int v = 0; v < t.k; ++v) {
-        const ViewData& view = c.views[t.near[p * t.k1 + v]];
-        const std::optional<Vec2> q = view.project(P);
-        float col[3];
-        if (!q || !view.bilinear(*q, col)) continue;
-        for (int ch = 0; ch < 3; ++ch) {
-          sum[ch] += col[ch];
-          sq += col[ch] * col[ch];
-        }
-        ++m;
-      }
-      if (m < 2) continue;
-      const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
-      cost[j * np + p] = std::min(std::max(var, 0.f), kTruncate);
-    }
-  }
+  for (std::size_t p = 0; p < np; ++p) pixel_cost(c, t, p, depths, use, &cost[p], np);
 }
 
 // Box-filters each depth's cost over the window (NaN entries left out) and
 // returns, per pixel of the inner box, the refined best depth (0: none).
 void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::vector<double>& depths,
-                 const std::vector<float>& cost, std::vector<double>& best) {
+                 const std::vector<char>& use, const std::vector<float>& cost, std::vector<double>& best) {
   const int nd = static_cast<int>(depths.size());
   const std::size_t np = t.px.size();
   const int iw = ix1 - ix0, ih = iy1 - iy0;
-  std::vector<float> hs(np), hc(np), agg(std::size_t(nd) * iw * ih);
+  std::vector<float> hs(np), hc(np), agg(std::size_t(nd) * iw * ih, std::numeric_limits<float>::infinity());
   for (int j = 0; j < nd; ++j) {
+    if (!use[j]) continue;
     const float* cj = &cost[j * np];
     for (int y = 0; y < t.h; ++y)
       for (int x = 0; x < t.w; ++x) {
@@ -352,7 +411,8 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
                          " has no depth block; simulate the dataset with `aov: true` and build the slab again, or use "
                          "--depth-from sweep");
   const formats::SlabPlanes& planes = lf.planes();
-  const Ctx c{lf, rays, views, focal_depth, (rays.origin() - planes.origin).dot(planes.normal), planes.normal};
+  Ctx c{lf, rays, views, focal_depth, (rays.origin() - planes.origin).dot(planes.normal), planes.normal, {}};
+  for (const ViewData& v : views) c.cam_origin.push_back(v.R_cam_world * rays.origin() + v.t_cam_world);
   // The truth march goes well past the range (the depth maps know better).
   const std::vector<double> depths = o.depth_from_truth ? candidate_depths(lf, o, kTruthSteps, kTruthWiden)
                                                         : candidate_depths(lf, o, kSweepSteps, kWiden);
@@ -373,8 +433,9 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
     std::vector<double> best;
     if (!o.depth_from_truth) {
       std::vector<float> cost;
-      sweep_cost(c, t, depths, cost);
-      best_depths(t, ix0, iy0, ix1, iy1, depths, cost, best);
+      const std::vector<char> use = select_planes(c, t, depths);
+      sweep_cost(c, t, depths, use, cost);
+      best_depths(t, ix0, iy0, ix1, iy1, depths, use, cost, best);
     }
     for (int y = iy0; y < iy1; ++y)
       for (int x = ix0; x < ix1; ++x) {

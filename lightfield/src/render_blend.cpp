@@ -7,7 +7,7 @@
 // from the focal plane), the k + 1 smallest are kept and the k best blended
 // with w_i = (1 - p_i / p_{k+1}) / p_i, each view sampled bilinearly where
 // it sees P. Candidates come from a FLANN query of the views' positions per
-// tile (the 2 (k + 1) nearest of any pixel in it), the penalties are exact.
+// tile (the k + 3 nearest of any pixel in it), the penalties are exact.
 // At a captured pose that view's penalty is 0 and it alone is taken.
 #include <algorithm>
 #include <cmath>
@@ -29,7 +29,7 @@ void render_blend(const LightField& lf, const OutputRays& rays, double focal_dep
   const std::vector<ViewData>& views = lf.views();
   const int n = static_cast<int>(views.size());
   const int k = std::min(o.k, n);
-  const int m = std::min(n, 2 * (k + 1));
+  const int m = std::min(n, k + 3);
   const ViewIndex index(lf);
   const int W = out.width;
   parallel_tiles(out.width, out.height, o.threads, [&](int x0, int y0, int x1, int y1) {

@@ -27,8 +27,8 @@ constexpr int kTruthSteps = 192;    // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 32;
-constexpr int kCoarse = 3;          // the coarse sweep's pixel step
-constexpr int kKeep = 2;            // depths kept either side of a coarse winner
+constexpr int kCoarse = 4;          // the coarse sweep's pixel step
+constexpr int kKeep = 1;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
 constexpr float kZeroDistance = 1e-9f;
@@ -91,6 +91,22 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   }
 }
 
+// ViewData::bilinear with a fast path for the common case (all four taps
+// inside the image and unmasked), for the sweep's many lookups.
+inline bool sample(const ViewData& v, double qx, double qy, float rgb[3]) {
+  const int w = v.camera.width, h = v.camera.height;
+  if (!(qx >= 0 && qy >= 0 && qx < w - 1 && qy < h - 1)) return v.bilinear(Vec2(qx, qy), rgb);
+  const int x0 = static_cast<int>(qx), y0 = static_cast<int>(qy);  // non-negative: truncation is floor
+  const std::uint8_t* p0 = v.rgba + (std::size_t(y0) * w + x0) * 4;
+  const std::uint8_t* p1 = p0 + std::size_t(w) * 4;
+  if ((p0[3] & p0[7] & p1[3] & p1[7]) != 255) return v.bilinear(Vec2(qx, qy), rgb);
+  const float ax = static_cast<float>(qx - x0), ay = static_cast<float>(qy - y0);
+  const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+  const auto& lut = srgb_decode_table();
+  for (int c = 0; c < 3; ++c) rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
+  return true;
+}
+
 // The colour variance of pixel p's k views at each depth j where use[j]
 // (NaN where fewer than two views see the point) into cost[j * stride].
 // Each view's camera-frame point is a + lambda b along the ray.
@@ -116,13 +132,14 @@ void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<do
       const Vec3 pc = a[v] + lambda * b[v];
       if (!(pc.z() > 0)) continue;
       const CameraModel& cam = view[v]->camera;
-      std::optional<Vec2> q;
-      if (!view[v]->distorted)
-        q = Vec2(cam.fx * pc.x() / pc.z() + cam.cx, cam.fy * pc.y() / pc.z() + cam.cy);
-      else
-        q = cam.project(pc);
       float col[3];
-      if (!q || !view[v]->bilinear(*q, col)) continue;
+      if (!view[v]->distorted) {
+        const double iz = 1 / pc.z();
+        if (!sample(*view[v], cam.fx * pc.x() * iz + cam.cx, cam.fy * pc.y() * iz + cam.cy, col)) continue;
+      } else {
+        const std::optional<Vec2> q = cam.project(pc);
+        if (!q || !sample(*view[v], q->x(), q->y(), col)) continue;
+      }
       for (int ch = 0; ch < 3; ++ch) {
         sum[ch] += col[ch];
         sq += col[ch] * col[ch];

@@ -40,7 +40,9 @@ constexpr double kTruthWiden = 0.75; // truth march: farther still  // truth: de
 struct Tile {
   int x0, y0, x1, y1;  // the halo box
   int w, h;
-  int k, k1;  // views sampled; views kept for the weights' threshold (k + 1 where there are that many)
+  int k;   // views blended
+  int kc;  // views compared by the sweep and the truth march: k, but at least two
+  int k1;  // views kept per pixel: one more than both where there are that many (the weights' threshold)
   std::vector<PixelRay> px;
   std::vector<int> near;     // k1 per pixel, nearest first
   std::vector<float> dist;   // k1 per pixel
@@ -73,7 +75,8 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   double radius;
   const int n = static_cast<int>(c.views.size());
   t.k = std::min({k, n, 63});
-  t.k1 = std::min(t.k + 1, n);
+  t.kc = std::min({std::max(k, 2), n, 63});
+  t.k1 = std::min(std::max(t.k, t.kc) + 1, n);
   if (st_bounds(st, &centre, &radius)) tile_candidates(index, centre, radius, t.k1, cand);
   LFSIM_CHECK(st.empty() || cand.size() >= std::size_t(t.k1));
   t.near.assign(t.px.size() * t.k1, 0);
@@ -117,7 +120,7 @@ void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<do
   const double dn = r.dir.dot(c.normal);
   const ViewData* view[64];
   Vec3 a[64], b[64];
-  for (int v = 0; v < t.k; ++v) {
+  for (int v = 0; v < t.kc; ++v) {
     view[v] = &c.views[t.near[p * t.k1 + v]];
     a[v] = c.cam_origin[t.near[p * t.k1 + v]];
     b[v] = view[v]->R_cam_world * r.dir;
@@ -128,7 +131,7 @@ void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<do
     if (!(lambda > 0)) continue;
     float sum[3] = {0, 0, 0}, sq = 0;
     int m = 0;
-    for (int v = 0; v < t.k; ++v) {
+    for (int v = 0; v < t.kc; ++v) {
       const Vec3 pc = a[v] + lambda * b[v];
       if (!(pc.z() > 0)) continue;
       const CameraModel& cam = view[v]->camera;
@@ -274,7 +277,7 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
   const PixelRay& r = t.px[p];
   double proposal[64];
   int np = 0;
-  for (int v = 0; v < t.k; ++v) {
+  for (int v = 0; v < t.kc; ++v) {
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
     auto gap = [&](double depth) {
       Vec3 P;
@@ -304,7 +307,7 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
     Vec3 P;
     if (!point_at(c, r, proposal[i], &P)) continue;
     int on = 0, through = 0;
-    for (int v = 0; v < t.k; ++v) {
+    for (int v = 0; v < t.kc; ++v) {
       const ViewData& view = c.views[t.near[p * t.k1 + v]];
       const double g = surface_gap(view, P), z = (view.R_cam_world * P + view.t_cam_world).z();
       if (std::abs(g) <= kVisibleRel * z) ++on;

@@ -134,6 +134,16 @@ TEST(Methods, PlaneAtTheFocalDepthFromNovelPoses) {
     EXPECT_GE(p[Method::kDepth], 40.0);
     // The nearest ray is a pixel of a neighbouring view: less sharp.
     EXPECT_LT(p[Method::kNearest], p[Method::kQuadrilinear] - 3);
+    // depth with k = 1: the sweep still compares two views, and the nearest
+    // view alone, warped by the depth found, is as sharp (not the focal
+    // depth given, which is wrong here).
+    RenderOptions o;
+    o.method = Method::kDepth;
+    o.k = 1;
+    o.focal_depth = 2.5;
+    const double p1 = test::psnr(render_view(lf, cam, T, o), truth, &mask);
+    std::printf("  depth, k = 1: %.2f dB\n", p1);
+    EXPECT_GE(p1, 45.0);
   }
 }
 

@@ -374,6 +374,28 @@ TEST(Methods, CommandLineOptions) {
   EXPECT_THROW(render_view(lf, cam, views[0].T_world_cam, o), InputError);
 }
 
+// One view, and two (collinear): every method renders, every pixel filled.
+TEST(Methods, OneAndTwoViews) {
+  const CameraModel cam = CameraModel::pinhole(40, 30, 36, 36);
+  const Scene scene = single_plane(1.5, 36, 8);
+  for (int n : {1, 2}) {
+    test::ScratchDir dir("methods_few");
+    const auto views = test::grid_views(1, n, 0.02, cam);
+    write_synth_slab(dir.path() / "a.slab", scene, views, 1.5, {1.0, 3.0}, false);
+    const LightField lf = LightField::open(dir.path() / "a.slab");
+    const Rigid3 T = pose(Vec3(0.004, 0.003, 0));
+    const Image8 truth = test::render_truth(scene, cam, T);
+    for (Method m : kAll) {
+      const NovelView v = render(lf, m, cam, T);
+      for (std::size_t i = 0; i < v.rgb.size(); i += 3)
+        ASSERT_GT(v.rgb[i] + v.rgb[i + 1] + v.rgb[i + 2], 0.01f) << n << " views, " << method_name(m) << " pixel " << i / 3;
+      // Captured pose: still exact.
+      EXPECT_GE(test::psnr(render(lf, m, cam, views[0].T_world_cam), test::render_truth(scene, cam, views[0].T_world_cam)), 50.0)
+          << n << " views, " << method_name(m);
+    }
+  }
+}
+
 // The same result whatever the number of threads.
 TEST(Methods, IndependentOfThreads) {
   test::ScratchDir dir("methods_threads");

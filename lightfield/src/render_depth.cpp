@@ -23,7 +23,7 @@ namespace lfsim::lightfield::detail {
 namespace {
 
 constexpr int kSweepSteps = 32;     // candidate depths of the sweep
-constexpr int kTruthSteps = 192;    // march samples along the ray (truth)
+constexpr int kTruthSteps = 96;     // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 48;
@@ -288,7 +288,7 @@ double truth_depth(const Ctx& c, const Tile& t, std::size_t p, const std::vector
       const double cur = gap(march[j]);
       if (prev < 0 && cur >= 0) {
         double lo = 1 / march[j - 1], hi = 1 / march[j];  // inverse depths, lo in front
-        for (int it = 0; it < 30; ++it) {
+        for (int it = 0; it < 20; ++it) {  // the bracket to 1e-6 of its width
           const double mid = 0.5 * (lo + hi), g = gap(1 / mid);
           if (g < 0) lo = mid;
           else hi = mid;  // NaN too: stay on the near side

@@ -34,7 +34,7 @@ class RayTree {
     return px * kBytesPerRay;
   }
 
-  RayTree(const LightField& lf) {
+  explicit RayTree(const LightField& lf) {
     const std::vector<ViewData>& views = lf.views();
     const std::size_t nv = views.size();
     std::vector<std::size_t> start(nv + 1, 0), used(nv, 0);
@@ -50,10 +50,8 @@ class RayTree {
       n += used[i];
     }
     if (n == 0) throw InputError(lf.slab().path().string() + ": nearest-kdtree: the slab has no unmasked pixel");
-    points_.resize(n * 4);
+    points_.resize(n * 4);  // no shrink_to_fit: that would copy, doubling the peak
     colour_.resize(n);
-    points_.shrink_to_fit();
-    colour_.shrink_to_fit();
     index_ = std::make_unique<flann::Index<flann::L2<float>>>(flann::Matrix<float>(points_.data(), n, 4),
                                                               flann::KDTreeSingleIndexParams(10, false));
     index_->buildIndex();

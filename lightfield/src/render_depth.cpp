@@ -6,10 +6,13 @@
 // a parabola through its neighbours' costs. The views are then blended at the
 // point at that depth (Buehler's k-th nearest weights of their camera-plane
 // distance), leaving out those whose colour disagrees with the views' median
-// by more than kOcclusion (they see an occluder). With depth_from_truth the
-// depth comes from the slab's depth blocks instead: the ray is marched
-// through the nearest view's depth map to its first crossing of the surface,
-// and views whose depth there disagrees with the point's are left out.
+// by more than kOcclusion (they see an occluder). The sweep only visits the
+// depths a coarse sweep of the tile (every kCoarse-th pixel) finds best.
+// With depth_from_truth the depth comes from the slab's depth blocks
+// instead: the ray is marched through the views' depth maps, each proposes
+// its first continuous crossing of its surface, the nearest proposal the
+// views support is taken, and each view contributes only the bilinear taps
+// whose depth agrees with the point's.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -32,9 +35,9 @@ constexpr int kKeep = 1;            // depths kept either side of a coarse winne
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
 constexpr float kZeroDistance = 1e-9f;
-constexpr double kVisibleRel = 0.02;
-constexpr double kWiden = 0.1;       // sweep: the depth range widened by this much of its inverse span
-constexpr double kTruthWiden = 0.75; // truth march: farther still  // truth: depth agreement that makes a view visible
+constexpr double kVisibleRel = 0.02;  // truth: relative depth agreement that puts a point on a view's surface
+constexpr double kWiden = 0.1;        // sweep: the depth range widened by this much of its inverse span
+constexpr double kTruthWiden = 0.75;  // truth march: farther still
 
 // A tile with its halo: per pixel the ray, the nearest views and their distances.
 struct Tile {

@@ -87,7 +87,7 @@ void render_blend(const LightField& lf, const OutputRays& rays, double focal_dep
           const ViewData& v = views[cand[order[j]]];
           const std::optional<Vec2> q = v.project(r.point);
           float c[3];
-          if (q && v.bilinear(*q, c)) sum.add(c, weight[j]);
+          if (q && sample(v, q->x(), q->y(), c)) sum.add(c, weight[j]);
         }
         if (sum.write(rgb)) {
           out.coverage[i] = 255;

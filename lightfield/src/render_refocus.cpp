@@ -55,7 +55,7 @@ void render_refocus(const LightField& lf, const OutputRays& rays, double focal_d
           if (!(w > 0)) continue;
           const std::optional<Vec2> q = views[v].project(r.point);
           float c[3];
-          if (q && views[v].bilinear(*q, c)) sum.add(c, w);
+          if (q && sample(views[v], q->x(), q->y(), c)) sum.add(c, w);
         }
         if (sum.write(rgb)) {
           out.coverage[i] = 255;

@@ -374,6 +374,43 @@ TEST(Methods, CommandLineOptions) {
   EXPECT_THROW(render_view(lf, cam, views[0].T_world_cam, o), InputError);
 }
 
+// An irregular capture (no grid: views jittered off a 5x5 lattice, some
+// tilted), where quadrilinear goes through the Delaunay triangulation and
+// blend is at home.
+TEST(Methods, IrregularCapture) {
+  test::ScratchDir dir("methods_irregular");
+  const CameraModel cam = CameraModel::pinhole(192, 192, 180, 180);
+  auto views = test::grid_views(5, 5, 0.02, cam);
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const double a = 0.37 * i, b = 1.3 * i;
+    views[i].T_world_cam = pose(views[i].T_world_cam.translation() + Vec3(0.006 * std::sin(a * 7), 0.006 * std::cos(b * 3), 0),
+                                3 * std::sin(b), 2 * std::cos(a));
+  }
+  for (bool layered : {false, true}) {
+    const Scene scene = layered ? layered_scene(180, 5) : single_plane(1.5, 180, 10);
+    const auto slab = dir.path() / (layered ? "layered.slab" : "plane.slab");
+    write_synth_slab(slab, scene, views, 1.5, {1.0, 3.0}, false);
+    const LightField lf = LightField::open(slab);
+    ASSERT_FALSE(lf.header().grid);
+    const Rigid3 T = pose(Vec3(0.003, -0.008, 0.005));
+    const Image8 truth = test::render_truth(scene, cam, T);
+    const auto mask = test::central(cam.width, cam.height, 0.1);
+    std::map<Method, double> p;
+    for (Method m : kAll) {
+      p[m] = test::psnr(render(lf, m, cam, T), truth, &mask);
+      std::printf("irregular, %s: %-14s %.2f dB\n", layered ? "planes at 1-3 m" : "plane at the focal depth", method_name(m), p[m]);
+    }
+    if (!layered) {
+      for (Method m : {Method::kQuadrilinear, Method::kBlend, Method::kRefocus}) EXPECT_GE(p[m], 45.0) << method_name(m);
+      EXPECT_GE(p[Method::kDepth], 40.0);
+    } else {
+      // Reached: nearest 29.4, blend 33.4, quadrilinear 34.1, depth 38.0 dB.
+      EXPECT_GE(p[Method::kBlend], p[Method::kNearest] + 3);
+      EXPECT_GE(p[Method::kDepth], p[Method::kBlend] + 3);
+    }
+  }
+}
+
 // One view, and two (collinear): every method renders, every pixel filled.
 TEST(Methods, OneAndTwoViews) {
   const CameraModel cam = CameraModel::pinhole(40, 30, 36, 36);

@@ -31,6 +31,7 @@ find_package(pugixml 1.13 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(hwy 1.0 REQUIRED)
 
 set(LFSIM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(LFSIM_SCENE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/scenes/data)

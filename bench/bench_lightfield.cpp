@@ -7,8 +7,10 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <string>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -99,11 +101,13 @@ void BM_Open(benchmark::State& state) {
   }
 }
 
-void BM_Render(benchmark::State& state) {
+void render_bench(benchmark::State& state, lightfield::Method method, bool simd) {
   Fixture& f = fixture();
   lightfield::RenderOptions o;
-  o.method = lightfield::all_methods()[state.range(0)];
-  state.SetLabel(lightfield::method_name(o.method));
+  o.method = method;
+  o.simd = simd;
+  if (const char* e = std::getenv("LFSIM_BENCH_THREADS")) o.threads = std::atoi(e);  // TEMP
+  state.SetLabel(std::string(lightfield::method_name(o.method)) + (simd ? "" : " (scalar kernel)"));
   // Between the four central views, 1 cm towards the plane.
   Rigid3 T = Rigid3::Identity();
   T.translation() = Vec3(0.5 * kSpacing, 0.5 * kSpacing, 0.01);
@@ -116,8 +120,14 @@ void BM_Render(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(lightfield::render_view(*f.lf, f.camera, T, o).rgb.data());
 }
 
+void BM_Render(benchmark::State& state) { render_bench(state, lightfield::all_methods()[state.range(0)], true); }
+
+// The quadrilinear kernel without SIMD (RenderOptions::simd off), for comparison.
+void BM_RenderScalar(benchmark::State& state) { render_bench(state, lightfield::Method::kQuadrilinear, false); }
+
 }  // namespace
 
 BENCHMARK(BM_Build)->Name("LightField/BuildFromPng25x1000")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Open)->Name("LightField/Open25x1000")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Render)->Name("LightField/Render1000")->DenseRange(0, 5)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderScalar)->Name("LightField/Render1000ScalarQuadrilinear")->Unit(benchmark::kMillisecond)->UseRealTime();

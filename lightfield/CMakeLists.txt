@@ -8,3 +8,8 @@ target_link_libraries(lfsim_lightfield
   PUBLIC lfsim_core lfsim_formats
   PRIVATE lfsim_render opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
 target_compile_definitions(lfsim_lightfield PRIVATE LFSIM_VERSION="${PROJECT_VERSION}")
+# The quadrilinear kernel's SIMD version (Highway, runtime dispatch) must
+# round every multiply and add on its own to equal the scalar kernel bit for
+# bit: no contraction into fused multiply-adds in either.
+target_link_libraries(lfsim_lightfield PRIVATE hwy::hwy)
+set_source_files_properties(src/render.cpp src/render_simd.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -12,6 +12,7 @@ pkgs=(
   libembree-dev
   libopenimageio-dev
   libflann-dev liblz4-dev zlib1g-dev
+  libhwy-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libpugixml-dev libcli11-dev libyaml-cpp-dev
   # Debian 12's Imath and OpenImageIO CMake configs reference the Imath Python

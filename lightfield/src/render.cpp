@@ -11,6 +11,7 @@
 
 #include "lfsim/core/error.h"
 #include "render_methods.h"
+#include "render_simd.h"
 
 namespace lfsim::lightfield {
 
@@ -208,29 +209,53 @@ class PinholeKernel {
   // Quadrilinear over one row of output pixels, for the pixels whose ray
   // crosses the camera plane inside the grid and whose four views are
   // undistorted: rgb written and served[x] = 1; the others (served[x] = 0)
-  // are left to the per-pixel paths. Along a row every linear form is
-  // evaluated as a + b x, and the cell's four views are set up once per run
-  // of pixels in the same cell.
-  void quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served) const {
-    std::fill(served, served + width, 0);
-    if (!grid_) return;
+  // are left to the per-pixel paths. With simd, the vectorised kernel takes
+  // the runs of pixels that share a cell (render_simd.h) and the scalar one
+  // below the rest; both decide and compute alike, bit for bit.
+  void quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
+    if (!grid_) {
+      std::fill(served, served + width, 0);
+      return;
+    }
+    detail::QuadRow row;
+    row.y = y;
+    row.width = width;
+    row.w0 = aw_.y() * y + aw_.z();
+    row.s0 = as_.y() * y + as_.z();
+    row.t0 = at_.y() * y + at_.z();
+    row.wx = aw_.x();
+    row.sx = as_.x();
+    row.tx = at_.x();
+    row.Dh = Dh_;
+    row.grid = grid_;
+    row.views = &lf_.views();
+    row.H = &H_;
+    if (simd) {
+      detail::quadrilinear_row_simd(row, rgb, served);
+    } else {
+      std::fill(served, served + width, detail::kRowScalar);
+    }
+    quadrilinear_row_scalar(row, rgb, served);
+  }
+
+  // The scalar row kernel for the pixels marked kRowScalar. Along a row
+  // every linear form is evaluated as a + b x, and the cell's four views are
+  // set up once per run of pixels in the same cell.
+  void quadrilinear_row_scalar(const detail::QuadRow& row, float* rgb, std::uint8_t* served) const {
     const std::vector<double>& gs = grid_->s;
     const std::vector<double>& gt = grid_->t;
     const int ncol = grid_->columns;
-    const double w0 = aw_.y() * y + aw_.z(), s0 = as_.y() * y + as_.z(), t0 = at_.y() * y + at_.z();
-    struct Tap {
-      const std::uint8_t* rgba;
-      int W, H;
-      double x0, xx, y0, yx, z0, zx;  // H p = (x0 + xx x, y0 + yx x, z0 + zx x)
-    } taps[4];
+    detail::RowTap taps[4];
     int cell = -1, c = 0, r = 0;
     bool cell_ok = false;
     const auto& lut = srgb_decode_table();
-    for (int x = 0; x < width; ++x) {
-      const double w = w0 + aw_.x() * x;
+    for (int x = 0; x < row.width; ++x) {
+      if (served[x] != detail::kRowScalar) continue;
+      served[x] = detail::kRowNotServed;
+      const double w = row.w0 + row.wx * x;
       if (!(w * Dh_ > 0)) continue;
       const double iw = 1 / w;
-      const double st_s = (s0 + as_.x() * x) * iw, st_t = (t0 + at_.x() * x) * iw;
+      const double st_s = (row.s0 + row.sx * x) * iw, st_t = (row.t0 + row.tx * x) * iw;
       if (!(st_s >= gs.front() && st_s <= gs.back() && st_t >= gt.front() && st_t <= gt.back())) continue;
       while (c > 0 && st_s < gs[c]) --c;
       while (c + 2 < static_cast<int>(gs.size()) && st_s >= gs[c + 1]) ++c;
@@ -238,16 +263,7 @@ class PinholeKernel {
       while (r + 2 < static_cast<int>(gt.size()) && st_t >= gt[r + 1]) ++r;
       if (r * ncol + c != cell) {
         cell = r * ncol + c;
-        const int vs[4] = {grid_->index[r * ncol + c], grid_->index[r * ncol + c + 1], grid_->index[(r + 1) * ncol + c],
-                           grid_->index[(r + 1) * ncol + c + 1]};
-        cell_ok = true;
-        for (int k = 0; k < 4; ++k) {
-          const ViewData& v = lf_.views()[vs[k]];
-          if (v.distorted) cell_ok = false;
-          const Mat3& Hm = H_[vs[k]];
-          taps[k] = {v.rgba, v.camera.width, v.camera.height, Hm(0, 1) * y + Hm(0, 2), Hm(0, 0), Hm(1, 1) * y + Hm(1, 2),
-                     Hm(1, 0), Hm(2, 1) * y + Hm(2, 2), Hm(2, 0)};
-        }
+        cell_ok = detail::cell_taps(row, r, c, taps);
       }
       if (!cell_ok) continue;
       const float as = static_cast<float>((st_s - gs[c]) / (gs[c + 1] - gs[c]));
@@ -257,7 +273,7 @@ class PinholeKernel {
       bool general = false;
       for (int k = 0; k < 4; ++k) {
         if (wk[k] <= 0) continue;
-        const Tap& tp = taps[k];
+        const detail::RowTap& tp = taps[k];
         const double hz = tp.z0 + tp.zx * x;
         if (!(hz * w > 0)) continue;
         const double ih = 1 / hz;
@@ -286,7 +302,7 @@ class PinholeKernel {
       rgb[3 * x] = acc0 * inv;
       rgb[3 * x + 1] = acc1 * inv;
       rgb[3 * x + 2] = acc2 * inv;
-      served[x] = 1;
+      served[x] = detail::kRowServed;
     }
   }
 
@@ -408,7 +424,7 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
         std::vector<std::uint8_t> served(camera.width, 0);
         for (int y = rows.begin(); y < rows.end(); ++y) {
           const std::size_t row = std::size_t(y) * camera.width;
-          if (kernel && !nearest) kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data());
+          if (kernel && !nearest) kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data(), o.simd);
           for (int x = 0; x < camera.width; ++x) {
             const std::size_t i = row + x;
             if (served[x]) {

@@ -26,6 +26,7 @@ struct RenderOptions {
   bool depth_from_truth = false;      // depth: the slab's depth blocks instead of a plane sweep
   std::optional<std::array<double, 2>> depth_range;  // depth: near, far along the normal (default: the slab's)
   int threads = 0;                    // 0: all cores
+  bool simd = true;                   // quadrilinear: false runs the scalar kernel alone (the same result, slower)
 };
 
 struct NovelView {

@@ -1,0 +1,221 @@
+// The quadrilinear row kernel with SIMD (render_simd.h): Highway, compiled
+// for every x86 target Highway knows (SSSE3, SSE4, AVX2, AVX-512, and the
+// portable EMU128 for the SSE2 baseline) and dispatched at run time to the
+// best one the CPU has.
+//
+// A vector holds N consecutive output pixels of a row (N doubles: 8 with
+// AVX-512, 4 with AVX2, 2 with SSE). When all of them cross the camera plane
+// inside one grid cell, the four views are looked up for all lanes at once:
+// the plane homography in double (as the scalar kernel does it, so q is the
+// same to the last bit), the in-image and alpha checks as masks, the two
+// RGBA8 pixel pairs of each bilinear footprint gathered as 64-bit words, the
+// channels' sRGB codes decoded by gathers from the 256-entry float table, and
+// the bilinear and cell weights in float, summed in the scalar kernel's
+// order. Lanes whose lookup the fast path cannot take (near a border, a
+// masked tap) are not served, as in the scalar kernel; vectors it cannot
+// take whole are left to the scalar kernel.
+//
+// Exactness needs every multiply and add rounded on its own: this file is
+// compiled with -ffp-contract=off (lightfield/CMakeLists.txt), since GCC
+// would otherwise fuse the intrinsics' multiplies and adds on FMA targets.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "render_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+
+#include "render_simd.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace lfsim::lightfield::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+#if HWY_TARGET == HWY_SCALAR
+// Vectors of one lane (the SSE2 baseline with GCC before 12.3, where
+// Highway's EMU128 is unavailable): the scalar kernel does it all.
+void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT, std::uint8_t* HWY_RESTRICT status) {
+  std::fill(status, status + row.width, kRowScalar);
+}
+#else
+using DD = hn::ScalableTag<double>;
+using DF = hn::Rebind<float, DD>;              // N floats (half a vector)
+using DF2 = hn::Repartition<float, DD>;        // 2N floats
+using DU32 = hn::Repartition<std::uint32_t, DD>;
+using DI32 = hn::Repartition<std::int32_t, DD>;
+using DU64 = hn::RebindToUnsigned<DD>;
+using DI64 = hn::RebindToSigned<DD>;
+using VD = hn::Vec<DD>;
+using VF = hn::Vec<DF>;
+using MD = hn::Mask<DD>;
+
+// The accumulated colour and weight of a vector of pixels over the cell's views.
+struct Accum {
+  VF r, g, b, wsum;
+  MD good;  // false: a view's lookup left the fast path (border, masked tap)
+};
+
+// One view's bilinear lookup for all lanes, added to acc with cell weight wk.
+HWY_INLINE void add_view(const RowTap& tp, const float* HWY_RESTRICT lut, VD xv, VD w, VF wk, Accum& acc) {
+  const DD dd;
+  const DF df;
+  const DF2 df2;
+  const DU32 du32;
+  const DI32 di32;
+  const DU64 du64;
+  const DI64 di64;
+  const VD zero = hn::Zero(dd);
+  const VD hz = hn::Add(hn::Set(dd, tp.z0), hn::Mul(hn::Set(dd, tp.zx), xv));
+  // The scalar kernel skips a view of weight 0 and one that sees the point behind it.
+  const MD active = hn::And(hn::Gt(hn::PromoteTo(dd, wk), zero), hn::Gt(hn::Mul(hz, w), zero));
+  if (hn::AllFalse(dd, active)) return;
+  const VD ih = hn::Div(hn::Set(dd, 1.0), hz);
+  const VD qx = hn::Mul(hn::Add(hn::Set(dd, tp.x0), hn::Mul(hn::Set(dd, tp.xx), xv)), ih);
+  const VD qy = hn::Mul(hn::Add(hn::Set(dd, tp.y0), hn::Mul(hn::Set(dd, tp.yx), xv)), ih);
+  const MD inside = hn::And(hn::And(hn::Ge(qx, zero), hn::Ge(qy, zero)),
+                            hn::And(hn::Lt(qx, hn::Set(dd, tp.W - 1.0)), hn::Lt(qy, hn::Set(dd, tp.H - 1.0))));
+  acc.good = hn::AndNot(hn::AndNot(inside, active), acc.good);
+  const MD use = hn::And(active, inside);
+  // Lanes not used read pixel (0, 0) and get weight 0.
+  const VD qxu = hn::IfThenElseZero(use, qx), qyu = hn::IfThenElseZero(use, qy);
+  const VD ix = hn::Trunc(qxu), iy = hn::Trunc(qyu);  // >= 0: the floor
+  const auto off = hn::ConvertTo(di64, hn::Mul(hn::Add(hn::Mul(iy, hn::Set(dd, tp.W)), ix), hn::Set(dd, 4.0)));
+  // Each 64-bit word: the footprint's left and right pixel of one image row.
+  const std::uint64_t* base = reinterpret_cast<const std::uint64_t*>(tp.rgba);
+  const auto p0 = hn::GatherOffset(du64, base, off);
+  const auto p1 = hn::GatherOffset(du64, base, hn::Add(off, hn::Set(di64, std::int64_t{4} * tp.W)));
+  const auto alpha = hn::Set(du64, 0xFF000000FF000000ull);
+  const MD opaque = hn::RebindMask(dd, hn::Eq(hn::And(hn::And(p0, p1), alpha), alpha));
+  acc.good = hn::AndNot(hn::AndNot(opaque, use), acc.good);
+  // [row 0 | row 1] of the left and of the right pixels, as 2N words.
+  const auto left = hn::ConcatEven(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
+  const auto right = hn::ConcatOdd(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
+  const auto byte = hn::Set(du32, 0xFF);
+  const auto decode = [&](auto words, int shift) {
+    const auto code = hn::And(hn::ShiftRightSame(words, shift), byte);
+    return hn::GatherIndex(df2, lut, hn::BitCast(di32, code));
+  };
+  const VF one = hn::Set(df, 1.f);
+  const VF usef = hn::DemoteTo(df, hn::IfThenElseZero(use, hn::Set(dd, 1.0)));
+  const auto usem = hn::Gt(usef, hn::Zero(df));
+  const VF ax = hn::DemoteTo(df, hn::Sub(qxu, ix)), ay = hn::DemoteTo(df, hn::Sub(qyu, iy));
+  const VF b00 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, hn::Sub(one, ax)), hn::Sub(one, ay)));
+  const VF b01 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, ax), hn::Sub(one, ay)));
+  const VF b10 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, hn::Sub(one, ax)), ay));
+  const VF b11 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, ax), ay));
+  const auto channel = [&](int shift) {
+    const auto l = decode(left, shift), r = decode(right, shift);
+    const VF s = hn::Add(hn::Mul(b00, hn::LowerHalf(df, l)), hn::Mul(b01, hn::LowerHalf(df, r)));
+    return hn::Add(hn::Add(s, hn::Mul(b10, hn::UpperHalf(df, l))), hn::Mul(b11, hn::UpperHalf(df, r)));
+  };
+  acc.r = hn::Add(acc.r, channel(0));
+  acc.g = hn::Add(acc.g, channel(8));
+  acc.b = hn::Add(acc.b, channel(16));
+  acc.wsum = hn::Add(acc.wsum, hn::IfThenElseZero(usem, wk));
+}
+
+// The grid column (or row) of each lane: how many interior lines lie at or below it.
+HWY_INLINE VD grid_index(const std::vector<double>& lines, VD v) {
+  const DD dd;
+  VD n = hn::Zero(dd);
+  for (std::size_t j = 1; j + 1 < lines.size(); ++j)
+    n = hn::Add(n, hn::IfThenElseZero(hn::Ge(v, hn::Set(dd, lines[j])), hn::Set(dd, 1.0)));
+  return n;
+}
+
+void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* HWY_RESTRICT status) {
+  const DD dd;
+  const DF df;
+  const int N = static_cast<int>(hn::Lanes(dd));
+  const formats::SlabGrid& g = *row.grid;
+  const std::vector<double>& gs = g.s;
+  const std::vector<double>& gt = g.t;
+  const VD zero = hn::Zero(dd);
+  const VD s_lo = hn::Set(dd, gs.front()), s_hi = hn::Set(dd, gs.back());
+  const VD t_lo = hn::Set(dd, gt.front()), t_hi = hn::Set(dd, gt.back());
+  const float* lut = srgb_decode_table().data();
+  RowTap taps[4];
+  int cell = -1;
+  bool cell_ok = false;
+  int x = 0;
+  for (; x + N <= row.width; x += N) {
+    const VD xv = hn::Iota(dd, static_cast<double>(x));
+    const VD w = hn::Add(hn::Set(dd, row.w0), hn::Mul(hn::Set(dd, row.wx), xv));
+    const VD iw = hn::Div(hn::Set(dd, 1.0), w);
+    const VD st_s = hn::Mul(hn::Add(hn::Set(dd, row.s0), hn::Mul(hn::Set(dd, row.sx), xv)), iw);
+    const VD st_t = hn::Mul(hn::Add(hn::Set(dd, row.t0), hn::Mul(hn::Set(dd, row.tx), xv)), iw);
+    const MD in_grid = hn::And(hn::And(hn::Ge(st_s, s_lo), hn::Le(st_s, s_hi)), hn::And(hn::Ge(st_t, t_lo), hn::Le(st_t, t_hi)));
+    const MD ok = hn::And(hn::Gt(hn::Mul(w, hn::Set(dd, row.Dh)), zero), in_grid);
+    const VD cv = grid_index(gs, st_s), rv = grid_index(gt, st_t);
+    const double c0 = hn::GetLane(cv), r0 = hn::GetLane(rv);
+    if (!hn::AllTrue(dd, hn::And(ok, hn::And(hn::Eq(cv, hn::Set(dd, c0)), hn::Eq(rv, hn::Set(dd, r0)))))) {
+      std::fill(status + x, status + x + N, kRowScalar);
+      continue;
+    }
+    const int c = static_cast<int>(c0), r = static_cast<int>(r0);
+    if (r * g.columns + c != cell) {
+      cell = r * g.columns + c;
+      cell_ok = cell_taps(row, r, c, taps);
+    }
+    if (!cell_ok) {
+      std::fill(status + x, status + x + N, kRowNotServed);
+      continue;
+    }
+    const VF as = hn::DemoteTo(df, hn::Div(hn::Sub(st_s, hn::Set(dd, gs[c])), hn::Set(dd, gs[c + 1] - gs[c])));
+    const VF at = hn::DemoteTo(df, hn::Div(hn::Sub(st_t, hn::Set(dd, gt[r])), hn::Set(dd, gt[r + 1] - gt[r])));
+    const VF one = hn::Set(df, 1.f);
+    const VF wk[4] = {hn::Mul(hn::Sub(one, as), hn::Sub(one, at)), hn::Mul(as, hn::Sub(one, at)),
+                      hn::Mul(hn::Sub(one, as), at), hn::Mul(as, at)};
+    Accum acc{hn::Zero(df), hn::Zero(df), hn::Zero(df), hn::Zero(df), ok};
+    for (int k = 0; k < 4; ++k) add_view(taps[k], lut, xv, w, wk[k], acc);
+    const MD served = hn::And(acc.good, hn::Gt(hn::PromoteTo(dd, acc.wsum), zero));
+    const VF inv = hn::Div(one, acc.wsum);
+    const VF r_out = hn::Mul(acc.r, inv), g_out = hn::Mul(acc.g, inv), b_out = hn::Mul(acc.b, inv);
+    if (hn::AllTrue(dd, served)) {
+      hn::StoreInterleaved3(r_out, g_out, b_out, df, rgb + 3 * x);
+      std::fill(status + x, status + x + N, kRowServed);
+      continue;
+    }
+    HWY_ALIGN float out[3][hn::MaxLanes(df)];
+    hn::Store(r_out, df, out[0]);
+    hn::Store(g_out, df, out[1]);
+    hn::Store(b_out, df, out[2]);
+    HWY_ALIGN double lane_served[hn::MaxLanes(dd)];
+    hn::Store(hn::IfThenElseZero(served, hn::Set(dd, 1.0)), dd, lane_served);
+    for (int i = 0; i < N; ++i) {
+      status[x + i] = lane_served[i] != 0 ? kRowServed : kRowNotServed;
+      if (lane_served[i] != 0)
+        for (int ch = 0; ch < 3; ++ch) rgb[3 * (x + i) + ch] = out[ch][i];
+    }
+  }
+  std::fill(status + x, status + row.width, kRowScalar);
+}
+
+#endif  // HWY_TARGET == HWY_SCALAR
+
+}  // namespace HWY_NAMESPACE
+}  // namespace lfsim::lightfield::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace lfsim::lightfield::detail {
+
+HWY_EXPORT(QuadrilinearRow);
+
+void quadrilinear_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status) {
+  static const bool once = [] { if (const char* e = std::getenv("LFSIM_HWY_DISABLE")) hwy::DisableTargets(std::strtoll(e, nullptr, 0)); return true; }();
+  (void)once;
+  HWY_DYNAMIC_DISPATCH(QuadrilinearRow)(row, rgb, status);
+}
+
+const char* simd_target_name() {
+  const std::int64_t targets = hwy::SupportedTargets() & HWY_TARGETS;
+  return hwy::TargetName(targets & -targets);
+}
+
+}  // namespace lfsim::lightfield::detail
+#endif

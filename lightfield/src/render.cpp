@@ -3,6 +3,7 @@
 #include "lfsim/lightfield/render.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include <tbb/blocked_range.h>
@@ -212,10 +213,11 @@ class PinholeKernel {
   // are left to the per-pixel paths. With simd, the vectorised kernel takes
   // the runs of pixels that share a cell (render_simd.h) and the scalar one
   // below the rest; both decide and compute alike, bit for bit.
-  void quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
+  // Returns how many pixels the vectorised kernel served.
+  int quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
     if (!grid_) {
       std::fill(served, served + width, 0);
-      return;
+      return 0;
     }
     detail::QuadRow row;
     row.y = y;
@@ -230,12 +232,15 @@ class PinholeKernel {
     row.grid = grid_;
     row.views = &lf_.views();
     row.H = &H_;
+    int simd_served = 0;
     if (simd) {
       detail::quadrilinear_row_simd(row, rgb, served);
+      simd_served = static_cast<int>(std::count(served, served + width, detail::kRowServed));
     } else {
       std::fill(served, served + width, detail::kRowScalar);
     }
     quadrilinear_row_scalar(row, rgb, served);
+    return simd_served;
   }
 
   // The scalar row kernel for the pixels marked kRowScalar. Along a row
@@ -420,11 +425,13 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
       const Vec3 origin = T_world_cam.translation();
       std::optional<PinholeKernel> kernel;
       if (!camera.has_distortion()) kernel.emplace(lf, camera, T_world_cam, depth);
+      std::atomic<std::uint64_t> simd_served{0};
       auto body = [&](const tbb::blocked_range<int>& rows) {
         std::vector<std::uint8_t> served(camera.width, 0);
+        std::uint64_t by_simd = 0;
         for (int y = rows.begin(); y < rows.end(); ++y) {
           const std::size_t row = std::size_t(y) * camera.width;
-          if (kernel && !nearest) kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data(), o.simd);
+          if (kernel && !nearest) by_simd += kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data(), o.simd);
           for (int x = 0; x < camera.width; ++x) {
             const std::size_t i = row + x;
             if (served[x]) {
@@ -444,9 +451,11 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
             out.coverage[i] = covered ? 255 : 0;
           }
         }
+        simd_served += by_simd;
       };
       tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
       arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, camera.height, 8), body); });
+      out.simd_pixels = simd_served;
       break;
     }
     default:

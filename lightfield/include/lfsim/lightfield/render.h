@@ -35,6 +35,7 @@ struct NovelView {
   std::vector<std::uint8_t> coverage;  // 255: covered by captured rays; 0: filled from the nearest data
   std::vector<float> depth;        // the depth method's depth map (z in the output camera), else empty
   std::uint64_t uncovered = 0;     // pixels with coverage 0
+  std::uint64_t simd_pixels = 0;   // pixels the SIMD quadrilinear kernel served (the rest took the scalar paths)
 };
 
 // Throws InputError for a method the slab cannot serve (depth_from_truth

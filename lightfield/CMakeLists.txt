@@ -13,3 +13,6 @@ target_compile_definitions(lfsim_lightfield PRIVATE LFSIM_VERSION="${PROJECT_VER
 # bit: no contraction into fused multiply-adds in either.
 target_link_libraries(lfsim_lightfield PRIVATE hwy::hwy)
 set_source_files_properties(src/render.cpp src/render_simd.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# Highway leaves AVX-512 with VBMI (Ice Lake, Zen 4) out unless asked: its
+# byte permutes decode sRGB faster than gathers.
+set_source_files_properties(src/render_simd.cpp PROPERTIES COMPILE_DEFINITIONS HWY_WANT_AVX3_DL)

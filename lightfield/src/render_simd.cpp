@@ -27,6 +27,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 
 #include "render_simd.h"
 
@@ -52,6 +53,93 @@ using DI64 = hn::RebindToSigned<DD>;
 using VD = hn::Vec<DD>;
 using VF = hn::Vec<DF>;
 using MD = hn::Mask<DD>;
+using VF2 = hn::Vec<DF2>;
+using VU64 = hn::Vec<DU64>;
+
+// sRGB decoding of the 4 RGBA8 taps of N bilinear footprints, given as two
+// 64-bit words per footprint (p0: the left and right pixel of the upper
+// image row, p1: of the lower one): left[ch] holds the left taps' linear
+// channel ch, the upper row's N in the lower half and the lower row's in the
+// upper half; right[ch] the right taps'. The values are the table's
+// (srgb_decode_table), whichever way they are looked up.
+#if HWY_TARGET == HWY_AVX3_DL
+// AVX-512 VBMI: the table's 256 floats as four planes of bytes (byte j of
+// every entry), each plane in four registers; a two-register byte permute
+// (vpermi2b) looks up 64 codes in 128 entries, the code's top bit picks the
+// half, and byte unpacks reassemble the floats. 16 permutes, 8 blends and 12
+// unpacks decode the 128 bytes of 8 footprints, against 96 gathered floats.
+struct Decoder {
+  __m512i plane[4][4];  // [byte of the float][64 entries]
+  __m512i order[2];     // the codes' arrangement before the lookup (below)
+  Decoder() {
+    alignas(64) std::uint8_t bytes[4][256];
+    const auto& lut = srgb_decode_table();
+    for (int c = 0; c < 256; ++c) {
+      std::uint32_t bits;
+      std::memcpy(&bits, &lut[c], 4);
+      for (int j = 0; j < 4; ++j) bytes[j][c] = static_cast<std::uint8_t>(bits >> (8 * j));
+    }
+    for (int j = 0; j < 4; ++j)
+      for (int q = 0; q < 4; ++q) plane[j][q] = _mm512_load_si512(bytes[j] + 64 * q);
+    // The unpacks below put byte 16 l + 4 k + m of the looked-up planes into
+    // float 4 l + m of output k. Float e of an output is lane e & 7 of row
+    // e >> 3; outputs (left, right) x (r, g) from the first arrangement,
+    // (left, right) x b (twice) from the second. The source byte of lane i,
+    // row rho, side sigma, channel ch is 64 rho + 8 i + 4 sigma + ch.
+    alignas(64) std::uint8_t idx[2][64];
+    for (int a = 0; a < 2; ++a)
+      for (int l = 0; l < 4; ++l)
+        for (int k = 0; k < 4; ++k)
+          for (int m = 0; m < 4; ++m) {
+            const int e = 4 * l + m, sigma = k & 1, ch = a == 0 ? k >> 1 : 2;
+            idx[a][16 * l + 4 * k + m] = static_cast<std::uint8_t>(64 * (e >> 3) + 8 * (e & 7) + 4 * sigma + ch);
+          }
+    order[0] = _mm512_load_si512(idx[0]);
+    order[1] = _mm512_load_si512(idx[1]);
+  }
+  // 64 codes -> the four byte planes of their floats, reassembled.
+  HWY_INLINE void lookup(__m512i codes, __m512 out[4]) const {
+    const __mmask64 high = _mm512_movepi8_mask(codes);
+    __m512i b[4];
+    for (int j = 0; j < 4; ++j)
+      b[j] = _mm512_mask_blend_epi8(high, _mm512_permutex2var_epi8(plane[j][0], codes, plane[j][1]),
+                                    _mm512_permutex2var_epi8(plane[j][2], codes, plane[j][3]));
+    const __m512i lo01 = _mm512_unpacklo_epi8(b[0], b[1]), hi01 = _mm512_unpackhi_epi8(b[0], b[1]);
+    const __m512i lo23 = _mm512_unpacklo_epi8(b[2], b[3]), hi23 = _mm512_unpackhi_epi8(b[2], b[3]);
+    out[0] = _mm512_castsi512_ps(_mm512_unpacklo_epi16(lo01, lo23));
+    out[1] = _mm512_castsi512_ps(_mm512_unpackhi_epi16(lo01, lo23));
+    out[2] = _mm512_castsi512_ps(_mm512_unpacklo_epi16(hi01, hi23));
+    out[3] = _mm512_castsi512_ps(_mm512_unpackhi_epi16(hi01, hi23));
+  }
+};
+
+HWY_INLINE void decode_footprints(const Decoder& dec, VU64 p0, VU64 p1, VF2 left[3], VF2 right[3]) {
+  __m512 f[4];
+  dec.lookup(_mm512_permutex2var_epi8(p0.raw, dec.order[0], p1.raw), f);
+  left[0] = VF2{f[0]}, right[0] = VF2{f[1]}, left[1] = VF2{f[2]}, right[1] = VF2{f[3]};
+  dec.lookup(_mm512_permutex2var_epi8(p0.raw, dec.order[1], p1.raw), f);
+  left[2] = VF2{f[0]}, right[2] = VF2{f[1]};
+}
+#else
+// Gathers from the float table: six of 2N lanes.
+struct Decoder {
+  const float* lut = srgb_decode_table().data();
+};
+
+HWY_INLINE void decode_footprints(const Decoder& dec, VU64 p0, VU64 p1, VF2 left[3], VF2 right[3]) {
+  const DF2 df2;
+  const DU32 du32;
+  const DI32 di32;
+  // [row 0 | row 1] of the left and of the right pixels, as 2N words.
+  const auto l = hn::ConcatEven(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
+  const auto r = hn::ConcatOdd(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
+  const auto byte = hn::Set(du32, 0xFF);
+  for (int ch = 0; ch < 3; ++ch) {
+    left[ch] = hn::GatherIndex(df2, dec.lut, hn::BitCast(di32, hn::And(hn::ShiftRightSame(l, 8 * ch), byte)));
+    right[ch] = hn::GatherIndex(df2, dec.lut, hn::BitCast(di32, hn::And(hn::ShiftRightSame(r, 8 * ch), byte)));
+  }
+}
+#endif
 
 // The accumulated colour and weight of a vector of pixels over the cell's views.
 struct Accum {
@@ -59,13 +147,45 @@ struct Accum {
   MD good;  // false: a view's lookup left the fast path (border, masked tap)
 };
 
-// One view's bilinear lookup for all lanes, added to acc with cell weight wk.
-HWY_INLINE void add_view(const RowTap& tp, const float* HWY_RESTRICT lut, VD xv, VD w, VF wk, Accum& acc) {
+// The common case of a view seen at about its own scale without much
+// rotation: all lanes' footprints lie on the same two image rows within 2N
+// consecutive pixels. Two unaligned loads of 2N pixels and two lane permutes
+// then replace the gathers. false: not the case (the caller gathers).
+HWY_INLINE bool span_footprints(const RowTap& tp, MD use, VD ix, VD iy, VU64* p0, VU64* p1) {
   const DD dd;
-  const DF df;
-  const DF2 df2;
   const DU32 du32;
   const DI32 di32;
+  const DI64 di64;
+  const int n2 = static_cast<int>(hn::Lanes(du32));
+  if (!hn::AllTrue(dd, use)) return false;
+  const double y = hn::GetLane(iy);
+  // ix is monotonic along the row (a ratio of linear forms without a pole
+  // between the lanes), up to rounding, which the range check below catches.
+  const double x = std::min(hn::GetLane(ix), hn::ExtractLane(ix, hn::Lanes(dd) - 1));
+  const VD j = hn::Sub(ix, hn::Set(dd, x));
+  if (!hn::AllTrue(dd, hn::And(hn::Eq(iy, hn::Set(dd, y)), hn::And(hn::Ge(j, hn::Zero(dd)),
+                                                                  hn::Le(j, hn::Set(dd, n2 - 2.0))))))
+    return false;
+  // The loads must stay inside the image: the row after the footprint's
+  // lower row exists, or the 2N pixels end inside the row.
+  if (!(y + 2 < tp.H || x + n2 <= tp.W)) return false;
+  const std::uint32_t* row0 = reinterpret_cast<const std::uint32_t*>(tp.rgba) +
+                              static_cast<std::size_t>(y) * tp.W + static_cast<std::size_t>(x);
+  const auto r0 = hn::LoadU(du32, row0), r1 = hn::LoadU(du32, row0 + tp.W);
+  // Word lanes 2i, 2i + 1 of the result: pixels j_i, j_i + 1 of the span.
+  const auto ji = hn::ConvertTo(di64, j);
+  const auto pair = hn::Or(ji, hn::ShiftLeft<32>(hn::Add(ji, hn::Set(di64, 1))));
+  const auto idx = hn::IndicesFromVec(du32, hn::BitCast(di32, pair));
+  const DU64 du64;
+  *p0 = hn::BitCast(du64, hn::TableLookupLanes(r0, idx));
+  *p1 = hn::BitCast(du64, hn::TableLookupLanes(r1, idx));
+  return true;
+}
+
+// One view's bilinear lookup for all lanes, added to acc with cell weight wk.
+HWY_INLINE void add_view(const RowTap& tp, const Decoder& dec, VD xv, VD w, VF wk, Accum& acc) {
+  const DD dd;
+  const DF df;
   const DU64 du64;
   const DI64 di64;
   const VD zero = hn::Zero(dd);
@@ -83,22 +203,19 @@ HWY_INLINE void add_view(const RowTap& tp, const float* HWY_RESTRICT lut, VD xv,
   // Lanes not used read pixel (0, 0) and get weight 0.
   const VD qxu = hn::IfThenElseZero(use, qx), qyu = hn::IfThenElseZero(use, qy);
   const VD ix = hn::Trunc(qxu), iy = hn::Trunc(qyu);  // >= 0: the floor
-  const auto off = hn::ConvertTo(di64, hn::Mul(hn::Add(hn::Mul(iy, hn::Set(dd, tp.W)), ix), hn::Set(dd, 4.0)));
   // Each 64-bit word: the footprint's left and right pixel of one image row.
-  const std::uint64_t* base = reinterpret_cast<const std::uint64_t*>(tp.rgba);
-  const auto p0 = hn::GatherOffset(du64, base, off);
-  const auto p1 = hn::GatherOffset(du64, base, hn::Add(off, hn::Set(di64, std::int64_t{4} * tp.W)));
+  VU64 p0, p1;
+  if (!span_footprints(tp, use, ix, iy, &p0, &p1)) {
+    const auto off = hn::ConvertTo(di64, hn::Mul(hn::Add(hn::Mul(iy, hn::Set(dd, tp.W)), ix), hn::Set(dd, 4.0)));
+    const std::uint64_t* base = reinterpret_cast<const std::uint64_t*>(tp.rgba);
+    p0 = hn::GatherOffset(du64, base, off);
+    p1 = hn::GatherOffset(du64, base, hn::Add(off, hn::Set(di64, std::int64_t{4} * tp.W)));
+  }
   const auto alpha = hn::Set(du64, 0xFF000000FF000000ull);
   const MD opaque = hn::RebindMask(dd, hn::Eq(hn::And(hn::And(p0, p1), alpha), alpha));
   acc.good = hn::AndNot(hn::AndNot(opaque, use), acc.good);
-  // [row 0 | row 1] of the left and of the right pixels, as 2N words.
-  const auto left = hn::ConcatEven(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
-  const auto right = hn::ConcatOdd(du32, hn::BitCast(du32, p1), hn::BitCast(du32, p0));
-  const auto byte = hn::Set(du32, 0xFF);
-  const auto decode = [&](auto words, int shift) {
-    const auto code = hn::And(hn::ShiftRightSame(words, shift), byte);
-    return hn::GatherIndex(df2, lut, hn::BitCast(di32, code));
-  };
+  VF2 left[3], right[3];
+  decode_footprints(dec, p0, p1, left, right);
   const VF one = hn::Set(df, 1.f);
   const VF usef = hn::DemoteTo(df, hn::IfThenElseZero(use, hn::Set(dd, 1.0)));
   const auto usem = hn::Gt(usef, hn::Zero(df));
@@ -107,14 +224,14 @@ HWY_INLINE void add_view(const RowTap& tp, const float* HWY_RESTRICT lut, VD xv,
   const VF b01 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, ax), hn::Sub(one, ay)));
   const VF b10 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, hn::Sub(one, ax)), ay));
   const VF b11 = hn::IfThenElseZero(usem, hn::Mul(hn::Mul(wk, ax), ay));
-  const auto channel = [&](int shift) {
-    const auto l = decode(left, shift), r = decode(right, shift);
+  const auto channel = [&](int ch) {
+    const VF2 l = left[ch], r = right[ch];
     const VF s = hn::Add(hn::Mul(b00, hn::LowerHalf(df, l)), hn::Mul(b01, hn::LowerHalf(df, r)));
     return hn::Add(hn::Add(s, hn::Mul(b10, hn::UpperHalf(df, l))), hn::Mul(b11, hn::UpperHalf(df, r)));
   };
   acc.r = hn::Add(acc.r, channel(0));
-  acc.g = hn::Add(acc.g, channel(8));
-  acc.b = hn::Add(acc.b, channel(16));
+  acc.g = hn::Add(acc.g, channel(1));
+  acc.b = hn::Add(acc.b, channel(2));
   acc.wsum = hn::Add(acc.wsum, hn::IfThenElseZero(usem, wk));
 }
 
@@ -137,7 +254,11 @@ void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* 
   const VD zero = hn::Zero(dd);
   const VD s_lo = hn::Set(dd, gs.front()), s_hi = hn::Set(dd, gs.back());
   const VD t_lo = hn::Set(dd, gt.front()), t_hi = hn::Set(dd, gt.back());
-  const float* lut = srgb_decode_table().data();
+#if HWY_TARGET == HWY_AVX3_DL
+  static const Decoder dec;
+#else
+  const Decoder dec;
+#endif
   RowTap taps[4];
   int cell = -1;
   bool cell_ok = false;
@@ -171,7 +292,7 @@ void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* 
     const VF wk[4] = {hn::Mul(hn::Sub(one, as), hn::Sub(one, at)), hn::Mul(as, hn::Sub(one, at)),
                       hn::Mul(hn::Sub(one, as), at), hn::Mul(as, at)};
     Accum acc{hn::Zero(df), hn::Zero(df), hn::Zero(df), hn::Zero(df), ok};
-    for (int k = 0; k < 4; ++k) add_view(taps[k], lut, xv, w, wk[k], acc);
+    for (int k = 0; k < 4; ++k) add_view(taps[k], dec, xv, w, wk[k], acc);
     const MD served = hn::And(acc.good, hn::Gt(hn::PromoteTo(dd, acc.wsum), zero));
     const VF inv = hn::Div(one, acc.wsum);
     const VF r_out = hn::Mul(acc.r, inv), g_out = hn::Mul(acc.g, inv), b_out = hn::Mul(acc.b, inv);

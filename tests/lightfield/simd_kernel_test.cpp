@@ -5,6 +5,8 @@
 // thread count; and exactness at the captured poses.
 #include <gtest/gtest.h>
 
+// As lightfield/CMakeLists.txt compiles the kernel: with AVX-512 VBMI.
+#define HWY_WANT_AVX3_DL
 #include <hwy/targets.h>
 
 #include <algorithm>

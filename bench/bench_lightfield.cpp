@@ -7,7 +7,6 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -106,7 +105,6 @@ void render_bench(benchmark::State& state, lightfield::Method method, bool simd)
   lightfield::RenderOptions o;
   o.method = method;
   o.simd = simd;
-  if (const char* e = std::getenv("LFSIM_BENCH_THREADS")) o.threads = std::atoi(e);  // TEMP
   state.SetLabel(std::string(lightfield::method_name(o.method)) + (simd ? "" : " (scalar kernel)"));
   // Between the four central views, 1 cm towards the plane.
   Rigid3 T = Rigid3::Identity();

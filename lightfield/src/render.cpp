@@ -271,8 +271,9 @@ class PinholeKernel {
         cell_ok = detail::cell_taps(row, r, c, taps);
       }
       if (!cell_ok) continue;
-      const float as = static_cast<float>((st_s - gs[c]) / (gs[c + 1] - gs[c]));
-      const float at = static_cast<float>((st_t - gt[r]) / (gt[r + 1] - gt[r]));
+      // The cell's fractions through the reciprocal of its size, as the SIMD kernel does.
+      const float as = static_cast<float>((st_s - gs[c]) * (1 / (gs[c + 1] - gs[c])));
+      const float at = static_cast<float>((st_t - gt[r]) * (1 / (gt[r + 1] - gt[r])));
       const float wk[4] = {(1 - as) * (1 - at), as * (1 - at), (1 - as) * at, as * at};
       float acc0 = 0, acc1 = 0, acc2 = 0, wsum = 0;
       bool general = false;

@@ -1,19 +1,23 @@
 // The quadrilinear row kernel with SIMD (render_simd.h): Highway, compiled
-// for every x86 target Highway knows (SSSE3, SSE4, AVX2, AVX-512, and the
-// portable EMU128 for the SSE2 baseline) and dispatched at run time to the
-// best one the CPU has.
+// for the x86 targets Highway knows (SSSE3, SSE4, AVX2, AVX-512 and AVX-512
+// with VBMI, over the SSE2 baseline) and dispatched at run time to the best
+// one the CPU has. Only the AVX-512 targets vectorise (below: the others lost
+// to the scalar kernel where measured); the others leave every pixel to the
+// scalar kernel.
 //
-// A vector holds N consecutive output pixels of a row (N doubles: 8 with
-// AVX-512, 4 with AVX2, 2 with SSE). When all of them cross the camera plane
-// inside one grid cell, the four views are looked up for all lanes at once:
-// the plane homography in double (as the scalar kernel does it, so q is the
-// same to the last bit), the in-image and alpha checks as masks, the two
-// RGBA8 pixel pairs of each bilinear footprint gathered as 64-bit words, the
-// channels' sRGB codes decoded by gathers from the 256-entry float table, and
-// the bilinear and cell weights in float, summed in the scalar kernel's
-// order. Lanes whose lookup the fast path cannot take (near a border, a
-// masked tap) are not served, as in the scalar kernel; vectors it cannot
-// take whole are left to the scalar kernel.
+// A vector holds N = 8 consecutive output pixels of a row. When all of them
+// cross the camera plane inside one grid cell, the four views are looked up
+// for all lanes at once: the plane homography in double (as the scalar
+// kernel does it, so q is the same to the last bit), the in-image and alpha
+// checks as masks, the two RGBA8 pixel pairs of each bilinear footprint as
+// 64-bit words (two contiguous loads and a lane permute when the footprints
+// lie on two image rows within one vector's span, gathers otherwise), the
+// sRGB codes decoded to the table's floats (byte permutes with VBMI,
+// gathers without), and the bilinear and cell weights in float, summed in
+// the scalar kernel's order. Lanes whose lookup the fast path cannot take
+// (near a border, a masked tap) are not served, as in the scalar kernel;
+// vectors it cannot take whole (a cell or grid edge inside, the row's tail)
+// are left to the scalar kernel.
 //
 // Exactness needs every multiply and add rounded on its own: this file is
 // compiled with -ffp-contract=off (lightfield/CMakeLists.txt), since GCC
@@ -26,7 +30,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 
 #include "render_simd.h"
@@ -36,9 +39,11 @@ namespace lfsim::lightfield::detail {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-#if HWY_TARGET == HWY_SCALAR
-// Vectors of one lane (the SSE2 baseline with GCC before 12.3, where
-// Highway's EMU128 is unavailable): the scalar kernel does it all.
+#if HWY_TARGET != HWY_AVX3 && HWY_TARGET != HWY_AVX3_DL
+// Below AVX-512 the scalar kernel does it all: with AVX2 the vector code
+// below (it compiles for every target) took 47-50 ms single-threaded
+// against the scalar kernel's 41 ms on the machine measured (AMD Zen 4,
+// whose gathers are slow), with SSE4 65 ms (docs/lightfield.md, Speed).
 void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT, std::uint8_t* HWY_RESTRICT status) {
   std::fill(status, status + row.width, kRowScalar);
 }
@@ -286,8 +291,8 @@ void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* 
       std::fill(status + x, status + x + N, kRowNotServed);
       continue;
     }
-    const VF as = hn::DemoteTo(df, hn::Div(hn::Sub(st_s, hn::Set(dd, gs[c])), hn::Set(dd, gs[c + 1] - gs[c])));
-    const VF at = hn::DemoteTo(df, hn::Div(hn::Sub(st_t, hn::Set(dd, gt[r])), hn::Set(dd, gt[r + 1] - gt[r])));
+    const VF as = hn::DemoteTo(df, hn::Mul(hn::Sub(st_s, hn::Set(dd, gs[c])), hn::Set(dd, 1 / (gs[c + 1] - gs[c]))));
+    const VF at = hn::DemoteTo(df, hn::Mul(hn::Sub(st_t, hn::Set(dd, gt[r])), hn::Set(dd, 1 / (gt[r + 1] - gt[r]))));
     const VF one = hn::Set(df, 1.f);
     const VF wk[4] = {hn::Mul(hn::Sub(one, as), hn::Sub(one, at)), hn::Mul(as, hn::Sub(one, at)),
                       hn::Mul(hn::Sub(one, as), at), hn::Mul(as, at)};
@@ -316,7 +321,7 @@ void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* 
   std::fill(status + x, status + row.width, kRowScalar);
 }
 
-#endif  // HWY_TARGET == HWY_SCALAR
+#endif  // below AVX-512
 
 }  // namespace HWY_NAMESPACE
 }  // namespace lfsim::lightfield::detail
@@ -328,8 +333,6 @@ namespace lfsim::lightfield::detail {
 HWY_EXPORT(QuadrilinearRow);
 
 void quadrilinear_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status) {
-  static const bool once = [] { if (const char* e = std::getenv("LFSIM_HWY_DISABLE")) hwy::DisableTargets(std::strtoll(e, nullptr, 0)); return true; }();
-  (void)once;
   HWY_DYNAMIC_DISPATCH(QuadrilinearRow)(row, rgb, status);
 }
 

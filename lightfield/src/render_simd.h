@@ -57,10 +57,10 @@ enum : std::uint8_t { kRowNotServed = 0, kRowServed = 1, kRowScalar = 2 };
 // vector that share one grid cell: status[x] = kRowServed (rgb written) or
 // kRowNotServed exactly as the scalar row kernel decides them, and
 // kRowScalar for the pixels it leaves to the scalar row kernel (vectors
-// that straddle a cell boundary or the grid's edge, the row's tail). The
-// arithmetic is the scalar kernel's, operation for operation (double
-// geometry, float weights, no fused multiply-add): the results are equal to
-// the scalar kernel's bit for bit, on every instruction set.
+// that straddle a cell boundary or the grid's edge, the row's tail; every
+// pixel on CPUs without AVX-512). The arithmetic is the scalar kernel's,
+// operation for operation (double geometry, float weights, no fused
+// multiply-add): the results equal the scalar kernel's bit for bit.
 void quadrilinear_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status);
 
 // The instruction set the SIMD kernel dispatches to on this CPU (Highway's

@@ -171,9 +171,8 @@ HWY_INLINE bool span_footprints(const RowTap& tp, MD use, VD ix, VD iy, VU64* p0
   if (!hn::AllTrue(dd, hn::And(hn::Eq(iy, hn::Set(dd, y)), hn::And(hn::Ge(j, hn::Zero(dd)),
                                                                   hn::Le(j, hn::Set(dd, n2 - 2.0))))))
     return false;
-  // The loads must stay inside the image: the row after the footprint's
-  // lower row exists, or the 2N pixels end inside the row.
-  if (!(y + 2 < tp.H || x + n2 <= tp.W)) return false;
+  // The loads (2N pixels from the footprints' first, on both rows) must end inside the image.
+  if (!((y + 1) * tp.W + x + n2 <= static_cast<double>(tp.W) * tp.H)) return false;
   const std::uint32_t* row0 = reinterpret_cast<const std::uint32_t*>(tp.rgba) +
                               static_cast<std::size_t>(y) * tp.W + static_cast<std::size_t>(x);
   const auto r0 = hn::LoadU(du32, row0), r1 = hn::LoadU(du32, row0 + tp.W);
@@ -198,6 +197,10 @@ HWY_INLINE void add_view(const RowTap& tp, const Decoder& dec, VD xv, VD w, VF w
   // The scalar kernel skips a view of weight 0 and one that sees the point behind it.
   const MD active = hn::And(hn::Gt(hn::PromoteTo(dd, wk), zero), hn::Gt(hn::Mul(hz, w), zero));
   if (hn::AllFalse(dd, active)) return;
+  if (tp.W < 2 || tp.H < 2) {  // no footprint fits (the scalar kernel's border test fails)
+    acc.good = hn::AndNot(active, acc.good);
+    return;
+  }
   const VD ih = hn::Div(hn::Set(dd, 1.0), hz);
   const VD qx = hn::Mul(hn::Add(hn::Set(dd, tp.x0), hn::Mul(hn::Set(dd, tp.xx), xv)), ih);
   const VD qy = hn::Mul(hn::Add(hn::Set(dd, tp.y0), hn::Mul(hn::Set(dd, tp.yx), xv)), ih);

@@ -23,8 +23,8 @@
 namespace lfsim::lightfield {
 namespace {
 
-constexpr int kGrid = 5, kW = 200, kH = 160;
-constexpr double kF = 180, kSpacing = 0.02, kDepth = 2.0;
+constexpr int kGrid = 5;
+constexpr double kSpacing = 0.02, kDepth = 2.0;
 
 // Texture of the plane z = kDepth (as bench/bench_lightfield.cpp): smooth
 // waves, a fine grating and a checkerboard's sharp edges.
@@ -39,7 +39,10 @@ Vec3 centre_of(int r, int c) { return Vec3((c - 2) * kSpacing, (r - 2) * kSpacin
 // the textured plane, each image the texture through its pixel centres,
 // focal plane at the texture's depth. Options: view 0 distorted (its cells
 // leave the row kernels), a patch of the central view masked (alpha 0).
-LightField grid_slab(const test::ScratchDir& dir, const std::string& name, bool distorted_corner, bool masked_patch) {
+// Views of kW x kH pixels (default 200 x 160, focal length 0.9 kW).
+LightField grid_slab(const test::ScratchDir& dir, const std::string& name, bool distorted_corner, bool masked_patch,
+                     int kW = 200, int kH = 160) {
+  const double kF = 0.9 * kW;
   formats::SlabHeader h;
   h.planes.focal_depth = kDepth;
   h.planes.focal_depth_source = "option";
@@ -70,7 +73,8 @@ LightField grid_slab(const test::ScratchDir& dir, const std::string& name, bool 
                             const double u = o.x() + kDepth * (x - cam.cx) / cam.fx;
                             const double w = o.y() + kDepth * (y - cam.cy) / cam.fy;
                             const std::uint8_t g = srgb_encode(static_cast<float>(texture(u, w)));
-                            const bool hole = masked_patch && i == 12 && x >= 90 && x < 110 && y >= 70 && y < 85;
+                            const bool hole = masked_patch && i == 12 && x >= kW * 9 / 20 && x < kW * 11 / 20 &&
+                                              y >= kH * 7 / 16 && y < kH * 17 / 32;
                             p[0] = g;
                             p[1] = static_cast<std::uint8_t>(255 - g);
                             p[2] = static_cast<std::uint8_t>((g * 7) & 255);
@@ -112,9 +116,9 @@ double psnr_against_captured(const NovelView& v, const ViewData& captured, bool*
   return mse == 0 ? 999 : 10 * std::log10(255.0 * 255.0 / mse);
 }
 
-TEST(SimdKernel, EqualsTheScalarKernelBitForBitOnEveryTarget) {
-  test::ScratchDir dir("simd_kernel");
-  const LightField lf = grid_slab(dir, "grid", true /* distorted view 0 */, true /* masked patch */);
+// Renders random poses of `lf` with and without SIMD on every target; the
+// output cameras are `scale` times the views' size.
+void expect_simd_equals_scalar(const LightField& lf, double scale, double min_simd_fraction) {
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
   ASSERT_FALSE(targets.empty());
   int vector_targets = 0;
@@ -129,7 +133,8 @@ TEST(SimdKernel, EqualsTheScalarKernelBitForBitOnEveryTarget) {
                       Eigen::AngleAxisd(angle(rng), Vec3::UnitX()))
                          .toRotationMatrix();
       const Rigid3 T = pose(Vec3(st(rng), st(rng), z(rng)), R);
-      const CameraModel cam = CameraModel::pinhole(171 + trial, 133, 140 + 5 * trial, 150);
+      const CameraModel cam = CameraModel::pinhole(int(scale * (171 + trial)), int(scale * 133), scale * (140 + 5 * trial),
+                                                   scale * 150);
       const NovelView a = render(lf, cam, T, Method::kQuadrilinear, true, 2);
       const NovelView b = render(lf, cam, T, Method::kQuadrilinear, false, 2);
       ASSERT_EQ(a.rgb.size(), b.rgb.size());
@@ -153,13 +158,25 @@ TEST(SimdKernel, EqualsTheScalarKernelBitForBitOnEveryTarget) {
       // Many pixels of these poses (the others see past the grid or the
       // views' borders) lie in one cell with their vector neighbours: the
       // comparison above is about the SIMD kernel's values.
-      EXPECT_GT(simd_pixels, pixels / 4) << name;
+      EXPECT_GT(simd_pixels, min_simd_fraction * pixels) << name;
     } else {
       EXPECT_EQ(simd_pixels, 0u) << name << ": the kernel vectorises with AVX-512 only";
     }
   }
   hwy::SetSupportedTargetsForTest(0);
   if (vector_targets == 0) std::printf("no AVX-512 on this CPU: the SIMD kernel was not exercised\n");
+}
+
+TEST(SimdKernel, EqualsTheScalarKernelBitForBitOnEveryTarget) {
+  test::ScratchDir dir("simd_kernel");
+  expect_simd_equals_scalar(grid_slab(dir, "grid", true /* distorted view 0 */, true /* masked patch */), 1, 0.25);
+}
+
+// Views narrower than a vector's span of pixels: the contiguous loads must
+// not leave the image (and the gathers take over).
+TEST(SimdKernel, EqualsTheScalarKernelOnTinyViews) {
+  test::ScratchDir dir("simd_tiny");
+  expect_simd_equals_scalar(grid_slab(dir, "tiny", false, true, 14, 10), 0.3, 0.01);
 }
 
 TEST(SimdKernel, ResultIsIndependentOfTheThreadCount) {

@@ -26,6 +26,7 @@
 #define HWY_TARGET_INCLUDE "render_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
+#include <hwy/cache_control.h>
 #include <hwy/highway.h>
 
 #include <algorithm>
@@ -176,6 +177,9 @@ HWY_INLINE bool span_footprints(const RowTap& tp, MD use, VD ix, VD iy, VU64* p0
   const std::uint32_t* row0 = reinterpret_cast<const std::uint32_t*>(tp.rgba) +
                               static_cast<std::size_t>(y) * tp.W + static_cast<std::size_t>(x);
   const auto r0 = hn::LoadU(du32, row0), r1 = hn::LoadU(du32, row0 + tp.W);
+  // The next output row reads about the next image row: ask for it early
+  // (a prefetch never faults, past the image's end included).
+  hwy::Prefetch(row0 + 2 * tp.W);
   // Word lanes 2i, 2i + 1 of the result: pixels j_i, j_i + 1 of the span.
   const auto ji = hn::ConvertTo(di64, j);
   const auto pair = hn::Or(ji, hn::ShiftLeft<32>(hn::Add(ji, hn::Set(di64, 1))));

@@ -200,11 +200,13 @@ class PinholeKernel {
   }
 
   // false: the ray misses the focal plane or runs parallel to the planes.
+  // In the row kernels' order of operations (a + b x along the row, times
+  // 1 / w), so that the SIMD nearest kernel can equal this path bit for bit.
   bool cross(double x, double y, Vec2* st, double* w) const {
-    const Vec3 p(x, y, 1);
-    *w = aw_.dot(p);
+    *w = (aw_.y() * y + aw_.z()) + aw_.x() * x;
     if (!(*w * Dh_ > 0)) return false;
-    *st = Vec2(as_.dot(p), at_.dot(p)) / *w;
+    const double iw = 1 / *w;
+    *st = Vec2(((as_.y() * y + as_.z()) + as_.x() * x) * iw, ((at_.y() * y + at_.z()) + at_.x() * x) * iw);
     return true;
   }
   // Quadrilinear over one row of output pixels, for the pixels whose ray
@@ -213,12 +215,7 @@ class PinholeKernel {
   // are left to the per-pixel paths. With simd, the vectorised kernel takes
   // the runs of pixels that share a cell (render_simd.h) and the scalar one
   // below the rest; both decide and compute alike, bit for bit.
-  // Returns how many pixels the vectorised kernel served.
-  int quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
-    if (!grid_) {
-      std::fill(served, served + width, 0);
-      return 0;
-    }
+  detail::QuadRow row_forms(int y, int width) const {
     detail::QuadRow row;
     row.y = y;
     row.width = width;
@@ -232,6 +229,32 @@ class PinholeKernel {
     row.grid = grid_;
     row.views = &lf_.views();
     row.H = &H_;
+    return row;
+  }
+
+  // Nearest on the grid for a row (the SIMD kernel, render_simd.h): served[x]
+  // = 1 where it wrote rgb, 0 for the per-pixel paths; returns how many it served.
+  int nearest_row(int y, int width, float* rgb, std::uint8_t* served) const {
+    if (!grid_) {
+      std::fill(served, served + width, 0);
+      return 0;
+    }
+    detail::nearest_row_simd(row_forms(y, width), rgb, served);
+    int n = 0;
+    for (int x = 0; x < width; ++x) {
+      if (served[x] != detail::kRowServed) served[x] = 0;
+      n += served[x];
+    }
+    return n;
+  }
+
+  // Returns how many pixels the vectorised kernel served.
+  int quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
+    if (!grid_) {
+      std::fill(served, served + width, 0);
+      return 0;
+    }
+    const detail::QuadRow row = row_forms(y, width);
     int simd_served = 0;
     if (simd) {
       detail::quadrilinear_row_simd(row, rgb, served);
@@ -433,6 +456,7 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
         for (int y = rows.begin(); y < rows.end(); ++y) {
           const std::size_t row = std::size_t(y) * camera.width;
           if (kernel && !nearest) by_simd += kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data(), o.simd);
+          if (kernel && nearest && o.simd) by_simd += kernel->nearest_row(y, camera.width, &out.rgb[row * 3], served.data());
           for (int x = 0; x < camera.width; ++x) {
             const std::size_t i = row + x;
             if (served[x]) {

@@ -48,6 +48,9 @@ namespace hn = hwy::HWY_NAMESPACE;
 void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT, std::uint8_t* HWY_RESTRICT status) {
   std::fill(status, status + row.width, kRowScalar);
 }
+void NearestRow(const QuadRow& row, float* HWY_RESTRICT, std::uint8_t* HWY_RESTRICT status) {
+  std::fill(status, status + row.width, kRowNotServed);
+}
 #else
 using DD = hn::ScalableTag<double>;
 using DF = hn::Rebind<float, DD>;              // N floats (half a vector)
@@ -328,6 +331,95 @@ void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* 
   std::fill(status + x, status + row.width, kRowScalar);
 }
 
+// Nearest on the grid, as shade_pinhole<true> (render.cpp) does it per
+// pixel: the cell's view of largest bilinear weight (the first of equal
+// ones), its homography chosen per lane by a lane permute, the pixel
+// nearest to q; the pixels' fetch and decode stay scalar (one tap each).
+void NearestRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* HWY_RESTRICT status) {
+  const DD dd;
+  const DF df;
+  const DI64 di64;
+  constexpr int N = static_cast<int>(hn::MaxLanes(DD()));
+  static_assert(N >= 4, "a lane per view of the cell");
+  const formats::SlabGrid& g = *row.grid;
+  const std::vector<double>& gs = g.s;
+  const std::vector<double>& gt = g.t;
+  const std::vector<ViewData>& views = *row.views;
+  const float* lut = srgb_decode_table().data();
+  const VD zero = hn::Zero(dd), one = hn::Set(dd, 1.0);
+  // Per view of the cell (lanes 0-3): H00, H01 y, H02, H10, H11 y, H12, H20, H21 y, H22, W, H.
+  HWY_ALIGN double coef[11][N] = {};
+  const ViewData* cell_views[4] = {};
+  int cell = -1;
+  bool cell_ok = false;
+  std::fill(status, status + row.width, kRowNotServed);
+  for (int x = 0; x + N <= row.width; x += N) {
+    const VD xv = hn::Iota(dd, static_cast<double>(x));
+    const VD w = hn::Add(hn::Set(dd, row.w0), hn::Mul(hn::Set(dd, row.wx), xv));
+    const VD iw = hn::Div(one, w);
+    const VD st_s = hn::Mul(hn::Add(hn::Set(dd, row.s0), hn::Mul(hn::Set(dd, row.sx), xv)), iw);
+    const VD st_t = hn::Mul(hn::Add(hn::Set(dd, row.t0), hn::Mul(hn::Set(dd, row.tx), xv)), iw);
+    const MD in_grid = hn::And(hn::And(hn::Ge(st_s, hn::Set(dd, gs.front())), hn::Le(st_s, hn::Set(dd, gs.back()))),
+                               hn::And(hn::Ge(st_t, hn::Set(dd, gt.front())), hn::Le(st_t, hn::Set(dd, gt.back()))));
+    const MD ok = hn::And(hn::Gt(hn::Mul(w, hn::Set(dd, row.Dh)), zero), in_grid);
+    const VD cv = grid_index(gs, st_s), rv = grid_index(gt, st_t);
+    const double c0 = hn::GetLane(cv), r0 = hn::GetLane(rv);
+    if (!hn::AllTrue(dd, hn::And(ok, hn::And(hn::Eq(cv, hn::Set(dd, c0)), hn::Eq(rv, hn::Set(dd, r0)))))) continue;
+    const int c = static_cast<int>(c0), r = static_cast<int>(r0);
+    if (r * g.columns + c != cell) {
+      cell = r * g.columns + c;
+      const int n = g.columns;
+      const int vs[4] = {g.index[r * n + c], g.index[r * n + c + 1], g.index[(r + 1) * n + c], g.index[(r + 1) * n + c + 1]};
+      cell_ok = true;
+      for (int k = 0; k < 4; ++k) {
+        const ViewData& v = views[vs[k]];
+        cell_ok = cell_ok && !v.distorted;
+        cell_views[k] = &v;
+        const Mat3& H = (*row.H)[vs[k]];
+        const double y = row.y;
+        const double c11[11] = {H(0, 0), H(0, 1) * y, H(0, 2), H(1, 0), H(1, 1) * y, H(1, 2),
+                                H(2, 0), H(2, 1) * y, H(2, 2), double(v.camera.width), double(v.camera.height)};
+        for (int j = 0; j < 11; ++j) coef[j][k] = c11[j];
+      }
+    }
+    if (!cell_ok) continue;
+    // The bilinear weights as grid_weights gives them (double, then float).
+    const VD as = hn::Div(hn::Sub(st_s, hn::Set(dd, gs[c])), hn::Set(dd, gs[c + 1] - gs[c]));
+    const VD at = hn::Div(hn::Sub(st_t, hn::Set(dd, gt[r])), hn::Set(dd, gt[r + 1] - gt[r]));
+    const auto to_float = [&](VD v) { return hn::PromoteTo(dd, hn::DemoteTo(df, v)); };
+    const VD gw[4] = {to_float(hn::Mul(hn::Sub(one, as), hn::Sub(one, at))), to_float(hn::Mul(as, hn::Sub(one, at))),
+                      to_float(hn::Mul(hn::Sub(one, as), at)), to_float(hn::Mul(as, at))};
+    VD best = gw[0], sel = zero;
+    for (int k = 1; k < 4; ++k) {
+      const MD m = hn::Gt(gw[k], best);
+      best = hn::IfThenElse(m, gw[k], best);
+      sel = hn::IfThenElse(m, hn::Set(dd, double(k)), sel);
+    }
+    const auto idx = hn::IndicesFromVec(dd, hn::ConvertTo(di64, sel));
+    const auto pick = [&](int j) { return hn::TableLookupLanes(hn::Load(dd, coef[j]), idx); };
+    const VD hz = hn::Add(hn::Add(hn::Mul(pick(6), xv), pick(7)), pick(8));
+    const VD qx = hn::Div(hn::Add(hn::Add(hn::Mul(pick(0), xv), pick(1)), pick(2)), hz);
+    const VD qy = hn::Div(hn::Add(hn::Add(hn::Mul(pick(3), xv), pick(4)), pick(5)), hz);
+    const VD rx = hn::Floor(hn::Add(qx, hn::Set(dd, 0.5))), ry = hn::Floor(hn::Add(qy, hn::Set(dd, 0.5)));
+    const VD W = pick(9);
+    const MD good = hn::And(hn::Gt(hn::Mul(hz, w), zero),
+                            hn::And(hn::And(hn::Ge(rx, zero), hn::Ge(ry, zero)), hn::And(hn::Lt(rx, W), hn::Lt(ry, pick(10)))));
+    HWY_ALIGN double pixel[N], view[N];
+    hn::Store(hn::IfThenElse(good, hn::Add(hn::Mul(ry, W), rx), hn::Set(dd, -1.0)), dd, pixel);
+    hn::Store(sel, dd, view);
+    for (int i = 0; i < N; ++i) {
+      if (pixel[i] < 0) continue;
+      const std::uint8_t* p = cell_views[static_cast<int>(view[i])]->rgba + static_cast<std::size_t>(pixel[i]) * 4;
+      if (p[3] == 0) continue;
+      float* out = rgb + 3 * (x + i);
+      out[0] = lut[p[0]];
+      out[1] = lut[p[1]];
+      out[2] = lut[p[2]];
+      status[x + i] = kRowServed;
+    }
+  }
+}
+
 #endif  // below AVX-512
 
 }  // namespace HWY_NAMESPACE
@@ -338,6 +430,11 @@ HWY_AFTER_NAMESPACE();
 namespace lfsim::lightfield::detail {
 
 HWY_EXPORT(QuadrilinearRow);
+HWY_EXPORT(NearestRow);
+
+void nearest_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status) {
+  HWY_DYNAMIC_DISPATCH(NearestRow)(row, rgb, status);
+}
 
 void quadrilinear_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status) {
   HWY_DYNAMIC_DISPATCH(QuadrilinearRow)(row, rgb, status);

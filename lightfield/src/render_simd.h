@@ -63,6 +63,13 @@ enum : std::uint8_t { kRowNotServed = 0, kRowServed = 1, kRowScalar = 2 };
 // multiply-add): the results equal the scalar kernel's bit for bit.
 void quadrilinear_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status);
 
+// Nearest on the grid for the row's pixels whose vector lies in one cell of
+// undistorted views: status[x] = kRowServed (rgb written) where the per-pixel
+// nearest path (shade_pinhole<true>) would serve the pixel, with the same
+// value; kRowNotServed elsewhere (left to the per-pixel paths). With
+// AVX-512 only; elsewhere nothing is served.
+void nearest_row_simd(const QuadRow& row, float* rgb, std::uint8_t* status);
+
 // The instruction set the SIMD kernel dispatches to on this CPU (Highway's
 // target name: "AVX3", "AVX2", "SSE4", "SSSE3", "EMU128").
 const char* simd_target_name();

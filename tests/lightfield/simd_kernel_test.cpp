@@ -118,7 +118,7 @@ double psnr_against_captured(const NovelView& v, const ViewData& captured, bool*
 
 // Renders random poses of `lf` with and without SIMD on every target; the
 // output cameras are `scale` times the views' size.
-void expect_simd_equals_scalar(const LightField& lf, double scale, double min_simd_fraction) {
+void expect_simd_equals_scalar(const LightField& lf, Method method, double scale, double min_simd_fraction) {
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
   ASSERT_FALSE(targets.empty());
   int vector_targets = 0;
@@ -135,8 +135,8 @@ void expect_simd_equals_scalar(const LightField& lf, double scale, double min_si
       const Rigid3 T = pose(Vec3(st(rng), st(rng), z(rng)), R);
       const CameraModel cam = CameraModel::pinhole(int(scale * (171 + trial)), int(scale * 133), scale * (140 + 5 * trial),
                                                    scale * 150);
-      const NovelView a = render(lf, cam, T, Method::kQuadrilinear, true, 2);
-      const NovelView b = render(lf, cam, T, Method::kQuadrilinear, false, 2);
+      const NovelView a = render(lf, cam, T, method, true, 2);
+      const NovelView b = render(lf, cam, T, method, false, 2);
       ASSERT_EQ(a.rgb.size(), b.rgb.size());
       for (std::size_t i = 0; i < a.rgb.size(); ++i) {
         max_diff = std::max(max_diff, std::abs(a.rgb[i] - b.rgb[i]));
@@ -147,11 +147,11 @@ void expect_simd_equals_scalar(const LightField& lf, double scale, double min_si
       simd_pixels += a.simd_pixels;
       pixels += a.coverage.size();
     }
-    const std::string name = hwy::TargetName(target);
+    const std::string name = std::string(hwy::TargetName(target)) + " " + method_name(method);
     EXPECT_EQ(differing, 0u) << name << ": max |SIMD - scalar| = " << max_diff;
     EXPECT_LE(max_diff, 1e-5f) << name;
     EXPECT_EQ(coverage_differs, 0u) << name;
-    std::printf("%-7s SIMD served %.1f %% of %llu pixels, max |SIMD - scalar| = %g\n", name.c_str(),
+    std::printf("%-20s SIMD served %.1f %% of %llu pixels, max |SIMD - scalar| = %g\n", name.c_str(),
                 100.0 * simd_pixels / pixels, static_cast<unsigned long long>(pixels), max_diff);
     if (target == HWY_AVX3 || target == HWY_AVX3_DL) {
       ++vector_targets;
@@ -169,14 +169,18 @@ void expect_simd_equals_scalar(const LightField& lf, double scale, double min_si
 
 TEST(SimdKernel, EqualsTheScalarKernelBitForBitOnEveryTarget) {
   test::ScratchDir dir("simd_kernel");
-  expect_simd_equals_scalar(grid_slab(dir, "grid", true /* distorted view 0 */, true /* masked patch */), 1, 0.25);
+  const LightField lf = grid_slab(dir, "grid", true /* distorted view 0 */, true /* masked patch */);
+  expect_simd_equals_scalar(lf, Method::kQuadrilinear, 1, 0.25);
+  expect_simd_equals_scalar(lf, Method::kNearest, 1, 0.25);
 }
 
 // Views narrower than a vector's span of pixels: the contiguous loads must
 // not leave the image (and the gathers take over).
 TEST(SimdKernel, EqualsTheScalarKernelOnTinyViews) {
   test::ScratchDir dir("simd_tiny");
-  expect_simd_equals_scalar(grid_slab(dir, "tiny", false, true, 14, 10), 0.3, 0.01);
+  const LightField lf = grid_slab(dir, "tiny", false, true, 14, 10);
+  expect_simd_equals_scalar(lf, Method::kQuadrilinear, 0.3, 0.01);
+  expect_simd_equals_scalar(lf, Method::kNearest, 0.3, 0.01);
 }
 
 TEST(SimdKernel, ResultIsIndependentOfTheThreadCount) {
@@ -184,15 +188,18 @@ TEST(SimdKernel, ResultIsIndependentOfTheThreadCount) {
   const LightField lf = grid_slab(dir, "grid", false, true);
   const Rigid3 T = pose(Vec3(0.013, -0.007, 0.02), Eigen::AngleAxisd(0.05, Vec3(0.3, 1, 0.2).normalized()).toRotationMatrix());
   const CameraModel cam = CameraModel::pinhole(257, 190, 200, 200);
-  const NovelView one = render(lf, cam, T, Method::kQuadrilinear, true, 1);
-  if (avx512()) {
-    EXPECT_GT(one.simd_pixels, one.coverage.size() / 2);
-  }
-  for (int threads : {2, 3, 7}) {
-    const NovelView n = render(lf, cam, T, Method::kQuadrilinear, true, threads);
-    EXPECT_EQ(std::memcmp(one.rgb.data(), n.rgb.data(), one.rgb.size() * sizeof(float)), 0) << threads << " threads";
-    EXPECT_EQ(one.coverage, n.coverage) << threads << " threads";
-    EXPECT_EQ(one.simd_pixels, n.simd_pixels);
+  for (Method m : {Method::kQuadrilinear, Method::kNearest}) {
+    const NovelView one = render(lf, cam, T, m, true, 1);
+    if (avx512()) {
+      EXPECT_GT(one.simd_pixels, one.coverage.size() / 2) << method_name(m);
+    }
+    for (int threads : {2, 3, 7}) {
+      const NovelView n = render(lf, cam, T, m, true, threads);
+      EXPECT_EQ(std::memcmp(one.rgb.data(), n.rgb.data(), one.rgb.size() * sizeof(float)), 0)
+          << method_name(m) << ", " << threads << " threads";
+      EXPECT_EQ(one.coverage, n.coverage) << method_name(m) << ", " << threads << " threads";
+      EXPECT_EQ(one.simd_pixels, n.simd_pixels);
+    }
   }
 }
 
@@ -209,14 +216,19 @@ TEST(SimdKernel, CapturedPosesReproduceTheirImages) {
     if (avx512()) {
       EXPECT_GT(q.simd_pixels, q.coverage.size() / 2) << "view " << v;
     }
-    // nearest does not use the vectorised kernel: bit-exact, SIMD on or off.
+    // nearest: bit-exact, SIMD on or off.
     const NovelView n = render(lf, view.camera, T, Method::kNearest, true, 2);
     const NovelView ns = render(lf, view.camera, T, Method::kNearest, false, 2);
     EXPECT_EQ(n.rgb, ns.rgb);
+    if (avx512()) {
+      EXPECT_GT(n.simd_pixels, n.coverage.size() / 2) << "view " << v;
+    }
     psnr_against_captured(n, view, &exact);
     EXPECT_TRUE(exact) << "nearest at view " << v;
-    std::printf("view %2d: quadrilinear %.1f dB (SIMD %.1f %%), nearest bit-exact\n", v, db,
-                100.0 * q.simd_pixels / q.coverage.size());
+    psnr_against_captured(ns, view, &exact);
+    EXPECT_TRUE(exact) << "nearest (scalar) at view " << v;
+    std::printf("view %2d: quadrilinear %.1f dB (SIMD %.1f %%), nearest bit-exact (SIMD %.1f %%)\n", v, db,
+                100.0 * q.simd_pixels / q.coverage.size(), 100.0 * n.simd_pixels / n.coverage.size());
   }
 }
 

@@ -105,7 +105,7 @@ void render_bench(benchmark::State& state, lightfield::Method method, bool simd)
   lightfield::RenderOptions o;
   o.method = method;
   o.simd = simd;
-  state.SetLabel(std::string(lightfield::method_name(o.method)) + (simd ? "" : " (scalar kernel)"));
+  state.SetLabel(std::string(lightfield::method_name(o.method)) + (simd ? std::string(" SIMD ") + lightfield::simd_target() : " (scalar kernel)"));
   // Between the four central views, 1 cm towards the plane.
   Rigid3 T = Rigid3::Identity();
   T.translation() = Vec3(0.5 * kSpacing, 0.5 * kSpacing, 0.01);
@@ -120,7 +120,8 @@ void render_bench(benchmark::State& state, lightfield::Method method, bool simd)
 
 void BM_Render(benchmark::State& state) { render_bench(state, lightfield::all_methods()[state.range(0)], true); }
 
-// The quadrilinear kernel without SIMD (RenderOptions::simd off), for comparison.
+// The quadrilinear kernel without SIMD (RenderOptions::simd off), for comparison;
+// the labels name the SIMD instruction set (lightfield::simd_target()).
 void BM_RenderScalar(benchmark::State& state) { render_bench(state, lightfield::Method::kQuadrilinear, false); }
 
 }  // namespace

@@ -40,6 +40,8 @@ std::optional<Method> method_from_name(const std::string& name) {
   return std::nullopt;
 }
 
+const char* simd_target() { return detail::simd_target_name(); }
+
 const std::vector<Method>& all_methods() {
   static const std::vector<Method> all = [] {
     std::vector<Method> v;

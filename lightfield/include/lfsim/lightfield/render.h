@@ -38,6 +38,11 @@ struct NovelView {
   std::uint64_t simd_pixels = 0;   // pixels the SIMD quadrilinear kernel served (the rest took the scalar paths)
 };
 
+// The instruction set the SIMD kernels of nearest and quadrilinear run with
+// on this CPU (Highway's name: "AVX3_DL" for AVX-512 with VBMI, "AVX3"); below
+// AVX-512 ("AVX2", "SSE4", ...) they leave every pixel to the scalar kernels.
+const char* simd_target();
+
 // Throws InputError for a method the slab cannot serve (depth_from_truth
 // without depth blocks) or an invalid option.
 NovelView render_view(const LightField& lf, const CameraModel& camera, const Rigid3& T_world_cam,

@@ -41,10 +41,10 @@ namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 #if HWY_TARGET != HWY_AVX3 && HWY_TARGET != HWY_AVX3_DL
-// Below AVX-512 the scalar kernel does it all: with AVX2 the vector code
-// below (it compiles for every target) took 47-50 ms single-threaded
-// against the scalar kernel's 41 ms on the machine measured (AMD Zen 4,
-// whose gathers are slow), with SSE4 65 ms (docs/lightfield.md, Speed).
+// Below AVX-512 the scalar kernels do it all: compiled for AVX2, the
+// quadrilinear code below (portable Highway code) took 47-50 ms
+// single-threaded against the scalar kernel's 41 ms on the machine measured
+// (AMD Zen 4, whose gathers are slow), for SSE4 65 ms (docs/lightfield.md).
 void QuadrilinearRow(const QuadRow& row, float* HWY_RESTRICT, std::uint8_t* HWY_RESTRICT status) {
   std::fill(status, status + row.width, kRowScalar);
 }

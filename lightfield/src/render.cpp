@@ -211,12 +211,7 @@ class PinholeKernel {
     *st = Vec2(((as_.y() * y + as_.z()) + as_.x() * x) * iw, ((at_.y() * y + at_.z()) + at_.x() * x) * iw);
     return true;
   }
-  // Quadrilinear over one row of output pixels, for the pixels whose ray
-  // crosses the camera plane inside the grid and whose four views are
-  // undistorted: rgb written and served[x] = 1; the others (served[x] = 0)
-  // are left to the per-pixel paths. With simd, the vectorised kernel takes
-  // the runs of pixels that share a cell (render_simd.h) and the scalar one
-  // below the rest; both decide and compute alike, bit for bit.
+  // Row y's linear forms (render_simd.h).
   detail::QuadRow row_forms(int y, int width) const {
     detail::QuadRow row;
     row.y = y;
@@ -250,7 +245,13 @@ class PinholeKernel {
     return n;
   }
 
-  // Returns how many pixels the vectorised kernel served.
+  // Quadrilinear over one row of output pixels, for the pixels whose ray
+  // crosses the camera plane inside the grid and whose four views are
+  // undistorted: rgb written and served[x] = 1; the others (served[x] = 0)
+  // are left to the per-pixel paths. With simd, the vectorised kernel takes
+  // the runs of pixels that share a cell (render_simd.h) and the scalar one
+  // below the rest; both decide and compute alike, bit for bit. Returns how
+  // many pixels the vectorised kernel served.
   int quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
     if (!grid_) {
       std::fill(served, served + width, 0);

@@ -1,8 +1,9 @@
-// The SIMD quadrilinear kernel against the scalar one, on every Highway
-// target this CPU supports: the same pixels served and the same values to the
-// last bit, on random poses over a synthetic 5x5 slab (with a masked patch and
-// a distorted view, so every fallback is taken); results independent of the
-// thread count; and exactness at the captured poses.
+// The SIMD quadrilinear and nearest kernels against the scalar ones, on
+// every Highway target this CPU supports: the same pixels served and the same
+// values to the last bit, on random poses over a synthetic 5x5 slab (with a
+// masked patch and a distorted view, so every fallback is taken) and over
+// views narrower than a vector's span; results independent of the thread
+// count; and exactness at the captured poses.
 #include <gtest/gtest.h>
 
 // As lightfield/CMakeLists.txt compiles the kernel: with AVX-512 VBMI.

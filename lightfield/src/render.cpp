@@ -3,6 +3,7 @@
 #include "lfsim/lightfield/render.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -12,6 +13,7 @@
 
 #include "lfsim/core/error.h"
 #include "render_methods.h"
+#include "render_simd.h"
 
 namespace lfsim::lightfield {
 
@@ -38,6 +40,8 @@ std::optional<Method> method_from_name(const std::string& name) {
     if (name == k.name) return k.m;
   return std::nullopt;
 }
+
+const char* simd_target() { return detail::simd_target_name(); }
 
 const std::vector<Method>& all_methods() {
   static const std::vector<Method> all = [] {
@@ -264,39 +268,91 @@ class PinholeKernel {
   }
 
   // false: the ray misses the focal plane or runs parallel to the planes.
+  // In the row kernels' order of operations (a + b x along the row, times
+  // 1 / w), so that the SIMD nearest kernel can equal this path bit for bit.
   bool cross(double x, double y, Vec2* st, double* w) const {
-    const Vec3 p(x, y, 1);
-    *w = aw_.dot(p);
+    *w = (aw_.y() * y + aw_.z()) + aw_.x() * x;
     if (!(*w * Dh_ > 0)) return false;
-    *st = Vec2(as_.dot(p), at_.dot(p)) / *w;
+    const double iw = 1 / *w;
+    *st = Vec2(((as_.y() * y + as_.z()) + as_.x() * x) * iw, ((at_.y() * y + at_.z()) + at_.x() * x) * iw);
     return true;
   }
+  // Row y's linear forms (render_simd.h).
+  detail::QuadRow row_forms(int y, int width) const {
+    detail::QuadRow row;
+    row.y = y;
+    row.width = width;
+    row.w0 = aw_.y() * y + aw_.z();
+    row.s0 = as_.y() * y + as_.z();
+    row.t0 = at_.y() * y + at_.z();
+    row.wx = aw_.x();
+    row.sx = as_.x();
+    row.tx = at_.x();
+    row.Dh = Dh_;
+    row.grid = grid_;
+    row.views = &lf_.views();
+    row.H = &H_;
+    return row;
+  }
+
+  // Nearest on the grid for a row (the SIMD kernel, render_simd.h): served[x]
+  // = 1 where it wrote rgb, 0 for the per-pixel paths; returns how many it served.
+  int nearest_row(int y, int width, float* rgb, std::uint8_t* served) const {
+    if (!grid_) {
+      std::fill(served, served + width, 0);
+      return 0;
+    }
+    detail::nearest_row_simd(row_forms(y, width), rgb, served);
+    int n = 0;
+    for (int x = 0; x < width; ++x) {
+      if (served[x] != detail::kRowServed) served[x] = 0;
+      n += served[x];
+    }
+    return n;
+  }
+
   // Quadrilinear over one row of output pixels, for the pixels whose ray
   // crosses the camera plane inside the grid and whose four views are
   // undistorted: rgb written and served[x] = 1; the others (served[x] = 0)
-  // are left to the per-pixel paths. Along a row every linear form is
-  // evaluated as a + b x, and the cell's four views are set up once per run
-  // of pixels in the same cell.
-  void quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served) const {
-    std::fill(served, served + width, 0);
-    if (!grid_) return;
+  // are left to the per-pixel paths. With simd, the vectorised kernel takes
+  // the runs of pixels that share a cell (render_simd.h) and the scalar one
+  // below the rest; both decide and compute alike, bit for bit. Returns how
+  // many pixels the vectorised kernel served.
+  int quadrilinear_row(int y, int width, float* rgb, std::uint8_t* served, bool simd) const {
+    if (!grid_) {
+      std::fill(served, served + width, 0);
+      return 0;
+    }
+    const detail::QuadRow row = row_forms(y, width);
+    int simd_served = 0;
+    if (simd) {
+      detail::quadrilinear_row_simd(row, rgb, served);
+      simd_served = static_cast<int>(std::count(served, served + width, detail::kRowServed));
+    } else {
+      std::fill(served, served + width, detail::kRowScalar);
+    }
+    quadrilinear_row_scalar(row, rgb, served);
+    return simd_served;
+  }
+
+  // The scalar row kernel for the pixels marked kRowScalar. Along a row
+  // every linear form is evaluated as a + b x, and the cell's four views are
+  // set up once per run of pixels in the same cell.
+  void quadrilinear_row_scalar(const detail::QuadRow& row, float* rgb, std::uint8_t* served) const {
     const std::vector<double>& gs = grid_->s;
     const std::vector<double>& gt = grid_->t;
     const int ncol = grid_->columns;
-    const double w0 = aw_.y() * y + aw_.z(), s0 = as_.y() * y + as_.z(), t0 = at_.y() * y + at_.z();
-    struct Tap {
-      const std::uint8_t* rgba;
-      int W, H;
-      double x0, xx, y0, yx, z0, zx;  // H p = (x0 + xx x, y0 + yx x, z0 + zx x)
-    } taps[4];
+    detail::RowTap taps[4];
     int cell = -1, c = 0, r = 0;
     bool cell_ok = false;
     const auto& lut = srgb_decode_table();
-    for (int x = 0; x < width; ++x) {
-      const double w = w0 + aw_.x() * x;
+    for (int x = 0; x < row.width; ++x) {
+      if (served[x] != detail::kRowScalar) continue;
+      served[x] = detail::kRowNotServed;
+      const double w = row.w0 + row.wx * x;
       if (!(w * Dh_ > 0)) continue;
       const double iw = 1 / w;
-      const double st_s = (s0 + as_.x() * x) * iw, st_t = (t0 + at_.x() * x) * iw;
+      const double st_s = (row.s0 + row.sx * x) * iw, st_t = (row.t0 + row.tx * x) * iw;
       if (!(st_s >= gs.front() && st_s <= gs.back() && st_t >= gt.front() && st_t <= gt.back())) continue;
       while (c > 0 && st_s < gs[c]) --c;
       while (c + 2 < static_cast<int>(gs.size()) && st_s >= gs[c + 1]) ++c;
@@ -304,26 +360,18 @@ class PinholeKernel {
       while (r + 2 < static_cast<int>(gt.size()) && st_t >= gt[r + 1]) ++r;
       if (r * ncol + c != cell) {
         cell = r * ncol + c;
-        const int vs[4] = {grid_->index[r * ncol + c], grid_->index[r * ncol + c + 1], grid_->index[(r + 1) * ncol + c],
-                           grid_->index[(r + 1) * ncol + c + 1]};
-        cell_ok = true;
-        for (int k = 0; k < 4; ++k) {
-          const ViewData& v = lf_.views()[vs[k]];
-          if (v.distorted) cell_ok = false;
-          const Mat3& Hm = H_[vs[k]];
-          taps[k] = {v.rgba, v.camera.width, v.camera.height, Hm(0, 1) * y + Hm(0, 2), Hm(0, 0), Hm(1, 1) * y + Hm(1, 2),
-                     Hm(1, 0), Hm(2, 1) * y + Hm(2, 2), Hm(2, 0)};
-        }
+        cell_ok = detail::cell_taps(row, r, c, taps);
       }
       if (!cell_ok) continue;
-      const float as = static_cast<float>((st_s - gs[c]) / (gs[c + 1] - gs[c]));
-      const float at = static_cast<float>((st_t - gt[r]) / (gt[r + 1] - gt[r]));
+      // The cell's fractions through the reciprocal of its size, as the SIMD kernel does.
+      const float as = static_cast<float>((st_s - gs[c]) * (1 / (gs[c + 1] - gs[c])));
+      const float at = static_cast<float>((st_t - gt[r]) * (1 / (gt[r + 1] - gt[r])));
       const float wk[4] = {(1 - as) * (1 - at), as * (1 - at), (1 - as) * at, as * at};
       float acc0 = 0, acc1 = 0, acc2 = 0, wsum = 0;
       bool general = false;
       for (int k = 0; k < 4; ++k) {
         if (wk[k] <= 0) continue;
-        const Tap& tp = taps[k];
+        const detail::RowTap& tp = taps[k];
         const double hz = tp.z0 + tp.zx * x;
         if (!(hz * w > 0)) continue;
         const double ih = 1 / hz;
@@ -352,7 +400,7 @@ class PinholeKernel {
       rgb[3 * x] = acc0 * inv;
       rgb[3 * x + 1] = acc1 * inv;
       rgb[3 * x + 2] = acc2 * inv;
-      served[x] = 1;
+      served[x] = detail::kRowServed;
     }
   }
 
@@ -449,11 +497,14 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
       const Vec3 origin = T_world_cam.translation();
       std::optional<PinholeKernel> kernel;
       if (!camera.has_distortion()) kernel.emplace(lf, camera, T_world_cam, depth);
+      std::atomic<std::uint64_t> simd_served{0};
       auto body = [&](const tbb::blocked_range<int>& rows) {
         std::vector<std::uint8_t> served(camera.width, 0);
+        std::uint64_t by_simd = 0;
         for (int y = rows.begin(); y < rows.end(); ++y) {
           const std::size_t row = std::size_t(y) * camera.width;
-          if (kernel && !nearest) kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data());
+          if (kernel && !nearest) by_simd += kernel->quadrilinear_row(y, camera.width, &out.rgb[row * 3], served.data(), o.simd);
+          if (kernel && nearest && o.simd) by_simd += kernel->nearest_row(y, camera.width, &out.rgb[row * 3], served.data());
           for (int x = 0; x < camera.width; ++x) {
             const std::size_t i = row + x;
             if (served[x]) {
@@ -473,9 +524,11 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
             out.coverage[i] = covered ? 255 : 0;
           }
         }
+        simd_served += by_simd;
       };
       tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
       arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, camera.height, 8), body); });
+      out.simd_pixels = simd_served;
       break;
     }
     default:

@@ -27,6 +27,7 @@ struct RenderOptions {
   std::optional<std::array<double, 2>> depth_range;  // depth: near, far along the normal (default: the slab's)
   int threads = 0;                    // 0: all cores
   std::uint64_t max_memory = 0;       // nearest-kdtree: the ray tree's limit in bytes (0: half the physical memory)
+  bool simd = true;                   // quadrilinear: false runs the scalar kernel alone (the same result, slower)
 };
 
 struct NovelView {
@@ -35,7 +36,13 @@ struct NovelView {
   std::vector<std::uint8_t> coverage;  // 255: covered by captured rays; 0: filled from the nearest data
   std::vector<float> depth;        // the depth method's depth map (z in the output camera), else empty
   std::uint64_t uncovered = 0;     // pixels with coverage 0
+  std::uint64_t simd_pixels = 0;   // pixels the SIMD quadrilinear kernel served (the rest took the scalar paths)
 };
+
+// The instruction set the SIMD kernels of nearest and quadrilinear run with
+// on this CPU (Highway's name: "AVX3_DL" for AVX-512 with VBMI, "AVX3"); below
+// AVX-512 ("AVX2", "SSE4", ...) they leave every pixel to the scalar kernels.
+const char* simd_target();
 
 // Throws InputError for a method the slab cannot serve (depth_from_truth
 // without depth blocks) or an invalid option.

@@ -248,6 +248,16 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
   const formats::Dataset exact_ds = formats::read_dataset(so.output);
   const lightfield::Rgb8Image exact = lightfield::read_srgb8(exact_ds.views.at(0).image, exact_ds.images.encoding);
   lightfield::write_rgb8_png(out_dir / "novel-view-exact.png", exact);
+  // The render noise floor: the same pose rendered again with another seed.
+  // Every PSNR below is measured against a render that is itself this noisy.
+  sim::Rig again = one;
+  again.render.seed += 1;
+  again.fingerprint += ":second-seed";
+  so.output = out_dir / (grid_rig.name + "-novel-view-second-seed");
+  sim::simulate(again, so);
+  const formats::Dataset again_ds = formats::read_dataset(so.output);
+  const double floor_db =
+      lightfield::psnr(lightfield::read_srgb8(again_ds.views.at(0).image, again_ds.images.encoding), exact);
 
   char buf[512];
   std::snprintf(buf, sizeof buf, "slab %s: %zu views from the calibration (gate: verification passed), built in %.2f s, focal depth %.3f m\n",
@@ -260,7 +270,12 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
                 0.5 * grid.spacing_x, 0.5 * grid.spacing_y, exact_time.c_str(),
                 (out_dir / "novel-view-exact.png").string().c_str());
   text += buf;
-  for (const lightfield::Method m : {lightfield::Method::kQuadrilinear, lightfield::Method::kNearest}) {
+  std::snprintf(buf, sizeof buf,
+                "render noise floor: the exact render and a second one with another seed differ by %.2f dB "
+                "(%s: the PSNRs below are capped near it)\n",
+                floor_db, one.render.spp > 0 ? (std::to_string(one.render.spp) + " spp").c_str() : "the scene's spp");
+  text += buf;
+  for (const lightfield::Method m : {lightfield::Method::kDepth, lightfield::Method::kQuadrilinear, lightfield::Method::kNearest}) {
     lightfield::RenderOptions ro;
     ro.method = m;
     ro.threads = threads;
@@ -277,6 +292,30 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
     text += buf;
   }
   return text;
+}
+
+// The mirror array's light field: every facet a virtual view of the one photo.
+std::string demo_mirror_light_field(const sim::Rig& rig, const fs::path& dataset, const fs::path& out_dir,
+                                    const calib::VerifyResult& verification, int threads) {
+  std::string text = "\n== light field of " + rig.name + " ==\n";
+  if (!verification.passed)
+    return text + "not built: the gate refused the calibration (its verification failed, see above)\n";
+  lightfield::Capture cap = lightfield::capture_from_dataset(dataset, lightfield::PoseSource::kCalibration);
+  cap.gate = Json{{"type", "verification"}, {"passed", true}, {"failures", Json::array()}};
+  lightfield::BuildOptions bo;
+  bo.threads = threads;
+  bo.quiet = true;
+  const fs::path slab = out_dir / (rig.name + ".slab");
+  const lightfield::BuildReport br = lightfield::build_slab(cap, slab, bo);
+  const formats::SlabHeader& h = br.header;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "slab %s: %zu virtual views (one per facet, flipped and masked)%s from the calibration, built in "
+                "%.2f s, focal depth %.3f m (lfsim lightfield info %s)\n",
+                slab.string().c_str(), h.views.size(),
+                h.grid ? (" on a " + std::to_string(h.grid->rows) + "x" + std::to_string(h.grid->columns) + " grid").c_str() : "",
+                br.seconds, h.planes.focal_depth, slab.string().c_str());
+  return text + buf;
 }
 
 // The demo: a small planar-grid capture of the tag room (direct lighting,
@@ -332,6 +371,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
                   st.rig, t_sim, t_cal, cr.times.detection, cr.times.pnp, cr.times.bundle, cr.times.facets, t_ver);
     tables += buf + vr.table + "report: " + (o.output / "verification.md").string() + "\n";
     if (rig.grid) tables += demo_light_field(rig, o.output, out_dir, vr, threads);
+    if (rig.mirrors) tables += demo_mirror_light_field(rig, o.output, out_dir, vr, threads);
   }
   std::printf("%s", tables.c_str());
   // The demo's job is to run the loop and show the verification; a FAILED

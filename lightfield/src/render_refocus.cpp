@@ -4,7 +4,11 @@
 // each sampled bilinearly where it sees P, with a tent weight 1 - d / R of
 // their distance d on the camera plane. R = 0 asks for the views' mean
 // spacing: on a regular grid the neighbours then lie on the kernel's edge
-// (weight 0), so a captured pose gives back its own image.
+// (weight 0), so a captured pose gives back its own image. Where no view lies
+// within R (a pose midway between grid views, or outside the views), the
+// kernel grows continuously to R_eff = max(R, 1.5 d_min), d_min the nearest
+// view's distance, so the nearest views are averaged rather than dropped.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -35,7 +39,11 @@ void render_refocus(const LightField& lf, const OutputRays& rays, double focal_d
     if (all) {
       for (int i = 0; i < static_cast<int>(views.size()); ++i) cand.push_back(i);
     } else if (st_bounds(st, &centre, &radius)) {
-      index.within(centre, R + radius, cand);
+      // Every view the grown kernel can reach from some pixel of the tile:
+      // d_min <= (distance of the view nearest the tile's centre) + radius.
+      double reach = std::numeric_limits<double>::infinity();
+      for (const ViewData& v : views) reach = std::min(reach, (v.st - centre).norm());
+      index.within(centre, std::max(R, 1.5 * (reach + radius)) + radius, cand);
     }
     std::size_t k = 0;
     for (int y = y0; y < y1; ++y)
@@ -49,9 +57,12 @@ void render_refocus(const LightField& lf, const OutputRays& rays, double focal_d
           continue;
         }
         ColourSum sum;
+        double d_min = std::numeric_limits<double>::infinity();
+        for (int v : cand) d_min = std::min(d_min, (views[v].st - r.st).norm());
+        const double R_eff = std::max(R, 1.5 * d_min);
         for (int v : cand) {
           const double d = (views[v].st - r.st).norm();
-          const float w = all ? 1.f : static_cast<float>(1 - d / R);
+          const float w = all ? 1.f : static_cast<float>(1 - d / R_eff);
           if (!(w > 0)) continue;
           const std::optional<Vec2> q = views[v].project(r.point);
           float c[3];

@@ -7,13 +7,23 @@
 // from the focal plane), the k + 1 smallest are kept and the k best blended
 // with w_i = (1 - p_i / p_{k+1}) / p_i, each view sampled bilinearly where
 // it sees P. Candidates come from a FLANN query of the views' positions per
-// tile (the k + 3 nearest of any pixel in it), the penalties are exact.
+// tile (the k + 3 nearest of any pixel in it).
+// As in Buehler et al.'s own renderer (which evaluates its "camera blending
+// field" at the vertices of a screen mesh and interpolates it), a pinhole
+// output camera evaluates the penalties exactly at the corners of each
+// kTile x kTile tile and interpolates them bilinearly inside it (they vary
+// smoothly with the pixel); the candidates that cannot be among a pixel's
+// k + 1 best anywhere in the tile are dropped first (bounded by their corner
+// values), and the undistorted views are sampled through the focal plane's
+// homography (render_linear.h). A distorted output camera, or a tile whose
+// corners do not all see the focal plane, takes exact per-pixel penalties.
 // At a captured pose that view's penalty is 0 and it alone is taken.
 #include <algorithm>
 #include <cmath>
-#include <numeric>
+#include <optional>
 
 #include "render_common.h"
+#include "render_linear.h"
 
 namespace lfsim::lightfield::detail {
 
@@ -22,79 +32,217 @@ namespace {
 constexpr double kDistanceWeight = 0.5;
 constexpr float kZeroPenalty = 1e-7f;
 
+struct Blend {
+  const LightField& lf;
+  const OutputRays& rays;
+  const std::vector<ViewData>& views;
+  double focal_depth;
+  int k, m;
+  std::optional<LinearCamera> lin;  // a pinhole output camera
+  std::vector<Mat3> H;              // per view: the focal plane's homography
+};
+
+// The candidates' penalties for a ray of direction `dir` (any length) whose
+// focal-plane point is P and camera-plane crossing st.
+void penalties(const Blend& b, const std::vector<int>& cand, const Vec3& dir, const Vec3& P, const Vec2& st,
+               double* pen) {
+  const Vec3 a = dir.normalized();
+  for (std::size_t c = 0; c < cand.size(); ++c) {
+    const ViewData& v = b.views[cand[c]];
+    // The angle through its chord 2 sin(angle / 2): monotonic, equal to
+    // the angle to 1e-4 below 2 degrees, and free of atan2.
+    const double chord = (a - (P - v.centre).normalized()).norm();
+    pen[c] = chord + kDistanceWeight * (v.st - st).norm() / b.focal_depth;
+  }
+}
+
+// Picks the `top` smallest of the nc penalties (ties: the lower candidate,
+// candidates coming in increasing view order) into sorted / order by insertion.
+int smallest(const float* pen, int nc, int top, float* sorted, int* order) {
+  int nt = 0;
+  for (int c = 0; c < nc; ++c) {
+    const float pc = pen[c];
+    if (nt == top && !(pc < sorted[nt - 1])) continue;
+    int j = nt < top ? nt++ : nt - 1;
+    while (j > 0 && pc < sorted[j - 1]) {
+      sorted[j] = sorted[j - 1];
+      order[j] = order[j - 1];
+      --j;
+    }
+    sorted[j] = pc;
+    order[j] = c;
+  }
+  return nt;
+}
+
+// One pixel from its candidates' penalties: the k best blended with
+// Buehler's weights; `look(view, rgb)` samples a view where it sees the
+// pixel's focal-plane point. false: no view had data.
+template <typename Look>
+bool blend_pixel(const Blend& b, const int* cand, const float* pen, int nc, Look&& look, float rgb[3]) {
+  float sorted[64], weight[64];
+  int order[64];
+  const int keep = std::min(b.k, nc);
+  const int top = std::min(keep + 1, nc);
+  smallest(pen, nc, top, sorted, order);
+  // The (k+1)-th penalty; with no (k+1)-th view, twice the largest so
+  // that every view keeps a weight.
+  const float threshold = top > keep ? sorted[keep] : 2 * sorted[keep - 1];
+  buehler_weights(sorted, keep, threshold, kZeroPenalty, weight);
+  ColourSum sum;
+  for (int j = 0; j < keep; ++j) {
+    if (!(weight[j] > 0)) continue;
+    float c[3];
+    if (look(cand[order[j]], c)) sum.add(c, weight[j]);
+  }
+  return sum.write(rgb);
+}
+
+// A tile with exact per-pixel penalties (any output camera).
+void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, int y1, NovelView& out) {
+  std::vector<PixelRay> px;
+  px.reserve(std::size_t(x1 - x0) * (y1 - y0));
+  std::vector<Vec2> st;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      px.push_back(pixel_ray(b.lf, b.rays, x, y, b.focal_depth));
+      if (px.back().crosses) st.push_back(px.back().st);
+    }
+  std::vector<int> cand;
+  Vec2 centre;
+  double radius;
+  if (st_bounds(st, &centre, &radius)) tile_candidates(index, centre, radius, b.m, cand);
+  cand.resize(std::min<std::size_t>(cand.size(), 64));
+  const int nc = static_cast<int>(cand.size());
+  double pd[64];
+  float pen[64];
+  std::size_t idx = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x, ++idx) {
+      const PixelRay& r = px[idx];
+      const std::size_t i = std::size_t(y) * out.width + x;
+      float* rgb = &out.rgb[i * 3];
+      if (!r.has_ray) continue;
+      if (!r.crosses) {
+        fill_uncrossed(b.lf, b.rays, r.dir, b.focal_depth, rgb);
+        continue;
+      }
+      penalties(b, cand, r.dir, r.point, r.st, pd);
+      for (int c = 0; c < nc; ++c) pen[c] = static_cast<float>(pd[c]);
+      auto look = [&](int v, float c[3]) {
+        const std::optional<Vec2> q = b.views[v].project(r.point);
+        return q && sample(b.views[v], q->x(), q->y(), c);
+      };
+      if (blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
+        out.coverage[i] = 255;
+      } else {
+        fill_from_nearest(b.lf, r.st, r.point, rgb);
+      }
+    }
+}
+
+// A pinhole output camera's tile: penalties interpolated from the tile's
+// corners (x0, y0) + {0, kTile}^2. false: a corner does not see the focal
+// plane (the tile is left to tile_exact).
+bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, int y1, NovelView& out) {
+  const LinearCamera& L = *b.lin;
+  const double Dh = b.focal_depth - L.h;
+  struct Corner {
+    Vec3 dir, P;
+    Vec2 st;
+  } corner[4];
+  std::vector<Vec2> st;
+  for (int j = 0; j < 4; ++j) {
+    const Vec3 p(x0 + (j & 1) * kTile, y0 + (j >> 1) * kTile, 1);
+    const double w = L.aw.dot(p);
+    if (!(std::abs(w) > 1e-12) || !(Dh / w > 0)) return false;
+    corner[j].dir = L.B * p;
+    corner[j].st = Vec2(L.as.dot(p), L.at.dot(p)) / w;
+    corner[j].P = L.o + Dh / w * corner[j].dir;
+    st.push_back(corner[j].st);
+  }
+  // w is linear in the pixel: positive (times Dh) at the corners, so everywhere in the tile.
+  std::vector<int> all, cand;
+  Vec2 centre;
+  double radius;
+  st_bounds(st, &centre, &radius);
+  tile_candidates(index, centre, radius, b.m, all);
+  all.resize(std::min<std::size_t>(all.size(), 64));
+  const int na = static_cast<int>(all.size());
+  std::vector<double> pc(4 * std::size_t(na));
+  for (int j = 0; j < 4; ++j) penalties(b, all, corner[j].dir, corner[j].P, corner[j].st, &pc[j * na]);
+  // A candidate whose smallest corner penalty exceeds the top-th smallest of
+  // the largest corner penalties is never among a pixel's top (bilinear
+  // interpolation stays between the corner values).
+  const int top = std::min(std::min(b.k, na) + 1, na);
+  std::vector<double> hi(na), lo(na);
+  for (int c = 0; c < na; ++c) {
+    lo[c] = std::min({pc[c], pc[na + c], pc[2 * na + c], pc[3 * na + c]});
+    hi[c] = std::max({pc[c], pc[na + c], pc[2 * na + c], pc[3 * na + c]});
+  }
+  std::vector<double> hs = hi;
+  std::nth_element(hs.begin(), hs.begin() + (top - 1), hs.end());
+  const double bound = hs[top - 1];
+  std::vector<float> p00, p10, p01, p11;
+  for (int c = 0; c < na; ++c)
+    if (lo[c] <= bound) {
+      cand.push_back(all[c]);
+      p00.push_back(static_cast<float>(pc[c]));
+      p10.push_back(static_cast<float>(pc[na + c]));
+      p01.push_back(static_cast<float>(pc[2 * na + c]));
+      p11.push_back(static_cast<float>(pc[3 * na + c]));
+    }
+  const int nc = static_cast<int>(cand.size());
+  float left[64], slope[64], pen[64];
+  constexpr float inv_tile = 1.f / kTile;
+  for (int y = y0; y < y1; ++y) {
+    const float ay = (y - y0) * inv_tile;
+    for (int c = 0; c < nc; ++c) {
+      left[c] = p00[c] + ay * (p01[c] - p00[c]);
+      slope[c] = (p10[c] + ay * (p11[c] - p10[c]) - left[c]) * inv_tile;
+    }
+    for (int x = x0; x < x1; ++x) {
+      const std::size_t i = std::size_t(y) * out.width + x;
+      float* rgb = &out.rgb[i * 3];
+      const float dx = static_cast<float>(x - x0);
+      for (int c = 0; c < nc; ++c) pen[c] = left[c] + dx * slope[c];
+      const Vec3 p(x, y, 1);
+      const double w = L.aw.dot(p);
+      auto point = [&] { return Vec3(L.o + Dh / w * (L.B * p)); };
+      auto look = [&](int v, float c[3]) {
+        const ViewData& view = b.views[v];
+        if (!view.distorted) {
+          double qx, qy;
+          return apply_homography(b.H[v], x, y, w, &qx, &qy) && sample(view, qx, qy, c);
+        }
+        const std::optional<Vec2> q = view.project(point());
+        return q && sample(view, q->x(), q->y(), c);
+      };
+      if (blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
+        out.coverage[i] = 255;
+      } else {
+        fill_from_nearest(b.lf, Vec2(L.as.dot(p), L.at.dot(p)) / w, point(), rgb);
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
-void render_blend(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o,
-                  NovelView& out) {
+void render_blend(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
+                  const RenderOptions& o, NovelView& out) {
   const std::vector<ViewData>& views = lf.views();
   const int n = static_cast<int>(views.size());
-  const int k = std::min(o.k, n);
-  const int m = std::min(n, k + 3);
+  Blend b{lf, rays, views, focal_depth, std::min({o.k, n, 63}), 0, std::nullopt, {}};
+  b.m = std::min(n, b.k + 3);
+  if (!rays.camera().has_distortion()) {
+    b.lin.emplace(lf, rays.camera(), T_world_cam);
+    for (const ViewData& v : views) b.H.push_back(b.lin->homography(v, focal_depth));
+  }
   const ViewIndex index(lf);
-  const int W = out.width;
   parallel_tiles(out.width, out.height, o.threads, [&](int x0, int y0, int x1, int y1) {
-    std::vector<PixelRay> px;
-    px.reserve(std::size_t(x1 - x0) * (y1 - y0));
-    std::vector<Vec2> st;
-    for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x) {
-        px.push_back(pixel_ray(lf, rays, x, y, focal_depth));
-        if (px.back().crosses) st.push_back(px.back().st);
-      }
-    std::vector<int> cand, order;
-    std::vector<float> pen, sorted_pen, weight;
-    Vec2 centre;
-    double radius;
-    if (st_bounds(st, &centre, &radius)) tile_candidates(index, centre, radius, m, cand);
-    const int nc = static_cast<int>(cand.size());
-    pen.resize(nc);
-    order.resize(nc);
-    sorted_pen.resize(nc);
-    weight.resize(nc);
-    std::size_t idx = 0;
-    for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x, ++idx) {
-        const PixelRay& r = px[idx];
-        const std::size_t i = std::size_t(y) * W + x;
-        float* rgb = &out.rgb[i * 3];
-        if (!r.has_ray) continue;
-        if (!r.crosses) {
-          fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
-          continue;
-        }
-        const Vec3 a = r.dir.normalized();
-        for (int c = 0; c < nc; ++c) {
-          const ViewData& v = views[cand[c]];
-          // The angle through its chord 2 sin(angle / 2): monotonic, equal to
-          // the angle to 1e-4 below 2 degrees, and free of atan2.
-          const double chord = (a - (r.point - v.centre).normalized()).norm();
-          pen[c] = static_cast<float>(chord + kDistanceWeight * (v.st - r.st).norm() / focal_depth);
-        }
-        std::iota(order.begin(), order.end(), 0);
-        const int keep = std::min(k, nc);
-        const int top = std::min(keep + 1, nc);
-        std::partial_sort(order.begin(), order.begin() + top, order.end(), [&](int p, int q) {
-          return pen[p] < pen[q] || (pen[p] == pen[q] && cand[p] < cand[q]);
-        });
-        for (int j = 0; j < top; ++j) sorted_pen[j] = pen[order[j]];
-        // The (k+1)-th penalty; with no (k+1)-th view, twice the largest so
-        // that every view keeps a weight.
-        const float threshold = top > keep ? sorted_pen[keep] : 2 * sorted_pen[keep - 1];
-        buehler_weights(sorted_pen.data(), keep, threshold, kZeroPenalty, weight.data());
-        ColourSum sum;
-        for (int j = 0; j < keep; ++j) {
-          if (!(weight[j] > 0)) continue;
-          const ViewData& v = views[cand[order[j]]];
-          const std::optional<Vec2> q = v.project(r.point);
-          float c[3];
-          if (q && sample(v, q->x(), q->y(), c)) sum.add(c, weight[j]);
-        }
-        if (sum.write(rgb)) {
-          out.coverage[i] = 255;
-        } else {
-          fill_from_nearest(lf, r.st, r.point, rgb);
-        }
-      }
+    if (!b.lin || !tile_linear(b, index, x0, y0, x1, y1, out)) tile_exact(b, index, x0, y0, x1, y1, out);
   });
 }
 

@@ -107,7 +107,7 @@ struct ColourSum {
 };
 
 void render_kdtree(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
-void render_blend(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
+void render_blend(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth, const RenderOptions& o, NovelView& out);
 void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
                   const RenderOptions& o, NovelView& out);
 void render_refocus(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);

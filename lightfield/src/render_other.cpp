@@ -21,7 +21,7 @@ void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_
     throw InputError("--aperture " + std::to_string(o.aperture) + ": expected a radius >= 0 in metres (0: the view spacing)");
   switch (o.method) {
     case Method::kNearestKdtree: return render_kdtree(lf, rays, focal_depth, o, out);
-    case Method::kBlend: return render_blend(lf, rays, focal_depth, o, out);
+    case Method::kBlend: return render_blend(lf, rays, T_world_cam, focal_depth, o, out);
     case Method::kDepth: return render_depth(lf, rays, T_world_cam, focal_depth, o, out);
     case Method::kRefocus: return render_refocus(lf, rays, focal_depth, o, out);
     default: LFSIM_CHECK(false);

@@ -5,6 +5,7 @@
 // on the thread count or the tiling order.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <vector>
@@ -67,7 +68,27 @@ bool st_bounds(const std::vector<Vec2>& st, Vec2* centre, double* radius);
 // w_i = (1 - p_i / p_th) / p_i, normalised. A penalty at or below `zero`
 // takes all the weight (the desired ray is a captured one); equal penalties
 // at the threshold get equal weights. Writes count weights.
-void buehler_weights(const float* penalty, int count, float threshold, float zero, float* weight);
+inline void buehler_weights(const float* penalty, int count, float threshold, float zero, float* weight) {
+  if (count <= 0) return;
+  if (penalty[0] <= zero) {
+    weight[0] = 1;
+    for (int i = 1; i < count; ++i) weight[i] = 0;
+    return;
+  }
+  // (1 - p / p_th) / p = 1 / p - 1 / p_th: one division per view.
+  const float inv_threshold = 1 / threshold;
+  float sum = 0;
+  for (int i = 0; i < count; ++i) {
+    weight[i] = std::max(0.f, 1 / penalty[i] - inv_threshold);
+    sum += weight[i];
+  }
+  if (!(sum > 0)) {  // every penalty at the threshold: equal weights
+    for (int i = 0; i < count; ++i) weight[i] = 1.f / count;
+    return;
+  }
+  const float inv = 1 / sum;
+  for (int i = 0; i < count; ++i) weight[i] *= inv;
+}
 
 // The views' mean spacing on the camera plane: the mean distance of each
 // view to its nearest neighbour (infinity with one view).

@@ -31,6 +31,8 @@ constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 48;
 constexpr int kCoarse = 4;          // the coarse sweep's pixel step
+constexpr int kFine = 2;            // the fine sweep's pixel step (its nodes)
+constexpr int kNodeHalo = kHalo / kFine;  // the window in nodes either side
 constexpr int kKeep = 1;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
@@ -176,56 +178,67 @@ std::vector<char> select_planes(const Ctx& c, const Tile& t, const std::vector<d
   return any ? use : all;
 }
 
-// cost[j * npix + p]: pixel_cost over the tile at the selected depths.
-void sweep_cost(const Ctx& c, const Tile& t, const std::vector<double>& depths, const std::vector<char>& use,
-                std::vector<float>& cost) {
-  const std::size_t np = t.px.size();
-  cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
-  for (std::size_t p = 0; p < np; ++p) pixel_cost(c, t, p, depths, use, &cost[p], np);
+// The fine sweep's nodes: every kFine-th pixel of the tile with its halo.
+struct Nodes {
+  int w, h;
+  std::size_t count() const { return std::size_t(w) * h; }
+  std::size_t pixel(const Tile& t, int nx, int ny) const { return std::size_t(ny * kFine) * t.w + nx * kFine; }
+};
+
+Nodes nodes_of(const Tile& t) { return {(t.w + kFine - 1) / kFine, (t.h + kFine - 1) / kFine}; }
+
+// cost[j * nodes + n]: pixel_cost over the nodes at the selected depths.
+void sweep_cost(const Ctx& c, const Tile& t, const Nodes& g, const std::vector<double>& depths,
+                const std::vector<char>& use, std::vector<float>& cost) {
+  const std::size_t nn = g.count();
+  cost.assign(depths.size() * nn, std::numeric_limits<float>::quiet_NaN());
+  for (int ny = 0; ny < g.h; ++ny)
+    for (int nx = 0; nx < g.w; ++nx)
+      pixel_cost(c, t, g.pixel(t, nx, ny), depths, use, &cost[std::size_t(ny) * g.w + nx], nn);
 }
 
-// Box-filters each depth's cost over the window (NaN entries left out) and
-// returns, per pixel of the inner box, the refined best depth (0: none).
-void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::vector<double>& depths,
-                 const std::vector<char>& use, const std::vector<float>& cost, std::vector<double>& best) {
+// Box-filters each depth's node cost over the window (2 kNodeHalo + 1 nodes
+// a side, NaN entries left out) and returns per node the best depth refined
+// by a parabola through its neighbours' costs (0: none).
+std::vector<double> node_depths(const Nodes& g, const std::vector<double>& depths, const std::vector<char>& use,
+                                const std::vector<float>& cost) {
   const int nd = static_cast<int>(depths.size());
-  const std::size_t np = t.px.size();
-  const int iw = ix1 - ix0, ih = iy1 - iy0;
-  std::vector<float> hs(np), hc(np), agg(std::size_t(nd) * iw * ih, std::numeric_limits<float>::infinity());
+  const std::size_t nn = g.count();
+  std::vector<float> hs(nn), hc(nn), agg(std::size_t(nd) * nn, std::numeric_limits<float>::infinity());
   for (int j = 0; j < nd; ++j) {
     if (!use[j]) continue;
-    const float* cj = &cost[j * np];
-    for (int y = 0; y < t.h; ++y)
-      for (int x = 0; x < t.w; ++x) {
-        float s = 0, n = 0;
-        for (int dx = std::max(0, x - kHalo); dx <= std::min(t.w - 1, x + kHalo); ++dx) {
-          const float v = cj[y * t.w + dx];
-          if (v == v) s += v, n += 1;
+    const float* cj = &cost[j * nn];
+    for (int y = 0; y < g.h; ++y)
+      for (int x = 0; x < g.w; ++x) {
+        float sum = 0, n = 0;
+        for (int dx = std::max(0, x - kNodeHalo); dx <= std::min(g.w - 1, x + kNodeHalo); ++dx) {
+          const float v = cj[y * g.w + dx];
+          if (v == v) sum += v, n += 1;
         }
-        hs[y * t.w + x] = s;
-        hc[y * t.w + x] = n;
+        hs[y * g.w + x] = sum;
+        hc[y * g.w + x] = n;
       }
-    for (int y = iy0; y < iy1; ++y)
-      for (int x = ix0; x < ix1; ++x) {
-        const int lx = x - t.x0, ly = y - t.y0;
-        float s = 0, n = 0;
-        for (int dy = std::max(0, ly - kHalo); dy <= std::min(t.h - 1, ly + kHalo); ++dy) {
-          s += hs[dy * t.w + lx];
-          n += hc[dy * t.w + lx];
+    float* aj = &agg[j * nn];
+    for (int y = 0; y < g.h; ++y)
+      for (int x = 0; x < g.w; ++x) {
+        float sum = 0, n = 0;
+        for (int dy = std::max(0, y - kNodeHalo); dy <= std::min(g.h - 1, y + kNodeHalo); ++dy) {
+          sum += hs[dy * g.w + x];
+          n += hc[dy * g.w + x];
         }
-        agg[(std::size_t(j) * ih + (y - iy0)) * iw + (x - ix0)] = n > 0 ? s / n : std::numeric_limits<float>::infinity();
+        if (n > 0) aj[y * g.w + x] = sum / n;
       }
   }
-  best.assign(std::size_t(iw) * ih, 0.0);
-  for (std::size_t p = 0; p < best.size(); ++p) {
+  std::vector<double> best(nn, 0.0);
+  for (std::size_t p = 0; p < nn; ++p) {
     int bj = -1;
     float bc = std::numeric_limits<float>::infinity();
     for (int j = 0; j < nd; ++j)
-      if (agg[j * best.size() + p] < bc) bc = agg[j * best.size() + p], bj = j;
+      if (agg[j * nn + p] < bc) bc = agg[j * nn + p], bj = j;
     if (bj < 0) continue;
     double inv = 1 / depths[bj];
     if (bj > 0 && bj + 1 < nd) {
-      const double a = agg[(bj - 1) * best.size() + p], b = bc, cc = agg[(bj + 1) * best.size() + p];
+      const double a = agg[(bj - 1) * nn + p], b = bc, cc = agg[(bj + 1) * nn + p];
       const double den = a - 2 * b + cc;
       if (den > 0 && std::isfinite(a) && std::isfinite(cc)) {
         const double delta = std::clamp(0.5 * (a - cc) / den, -0.5, 0.5);
@@ -234,6 +247,45 @@ void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::v
     }
     best[p] = 1 / inv;
   }
+  return best;
+}
+
+// A pixel's depth from the nodes around it: where they agree (their inverse
+// depths within one sweep step `step_inv`), bilinear in inverse depth; at a
+// depth edge (they disagree, or some have none), the node depth at which the
+// pixel's own views agree best (edge-aware upsampling). 0: none.
+double pixel_depth(const Ctx& c, const Tile& t, const Nodes& g, const std::vector<double>& node, int lx, int ly,
+                   double step_inv) {
+  const int nx0 = lx / kFine, ny0 = ly / kFine;
+  const int nx1 = std::min(nx0 + (lx % kFine != 0), g.w - 1), ny1 = std::min(ny0 + (ly % kFine != 0), g.h - 1);
+  const double ax = nx1 > nx0 ? double(lx - nx0 * kFine) / kFine : 0, ay = ny1 > ny0 ? double(ly - ny0 * kFine) / kFine : 0;
+  const double d[4] = {node[std::size_t(ny0) * g.w + nx0], node[std::size_t(ny0) * g.w + nx1],
+                       node[std::size_t(ny1) * g.w + nx0], node[std::size_t(ny1) * g.w + nx1]};
+  const double wt[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo, inv = 0;
+  bool all = true;
+  for (int i = 0; i < 4; ++i) {
+    if (!(wt[i] > 0)) continue;
+    if (!(d[i] > 0)) {
+      all = false;
+      continue;
+    }
+    lo = std::min(lo, 1 / d[i]);
+    hi = std::max(hi, 1 / d[i]);
+    inv += wt[i] / d[i];
+  }
+  if (all && hi - lo <= step_inv) return 1 / inv;
+  std::vector<double> cand;
+  for (int i = 0; i < 4; ++i)
+    if (wt[i] > 0 && d[i] > 0 && std::find(cand.begin(), cand.end(), d[i]) == cand.end()) cand.push_back(d[i]);
+  if (cand.empty()) return 0;
+  float cost[4];
+  std::fill(cost, cost + 4, std::numeric_limits<float>::quiet_NaN());
+  pixel_cost(c, t, std::size_t(ly) * t.w + lx, cand, std::vector<char>(cand.size(), 1), cost, 1);
+  int best = 0;
+  for (int i = 1; i < static_cast<int>(cand.size()); ++i)
+    if (cost[i] < cost[best] || (cost[best] != cost[best] && cost[i] == cost[i])) best = i;
+  return cand[best];
 }
 
 // The view's depth map at the nearest pixel of q (0: none there).
@@ -333,7 +385,7 @@ bool bilinear_visible(const ViewData& v, const Vec2& q, double z, float rgb[3]) 
 
 // Blends the pixel's views at P; returns whether any view saw it.
 bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
-  float col[64][3], w[64], pen[64];
+  float col[64][3], w[64], pen[64] = {};
   bool seen[64], keep[64];
   const int k = t.k;
   for (int v = 0; v < t.k1 && v < 64; ++v) pen[v] = t.dist[p * t.k1 + v];
@@ -344,12 +396,19 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
     seen[v] = keep[v] = false;
     if (!(w[v] > 0)) continue;
-    const std::optional<Vec2> q = view.project(P);
+    const Vec3 pc = view.R_cam_world * P + view.t_cam_world;
+    if (!(pc.z() > 0)) continue;
+    const CameraModel& cam = view.camera;
+    std::optional<Vec2> q;
+    if (!view.distorted)
+      q = Vec2(cam.fx * pc.x() / pc.z() + cam.cx, cam.fy * pc.y() / pc.z() + cam.cy);
+    else
+      q = cam.project(pc);
     if (!q) continue;
     // Truth: a view sees P where its depth map agrees (occluded otherwise).
-    if (truth && bilinear_visible(view, *q, (view.R_cam_world * P + view.t_cam_world).z(), col[v])) {
+    if (truth && bilinear_visible(view, *q, pc.z(), col[v])) {
       seen[v] = keep[v] = true;
-    } else if (view.bilinear(*q, col[v])) {
+    } else if (sample(view, q->x(), q->y(), col[v])) {
       seen[v] = true;
       keep[v] = !truth;
     }
@@ -423,6 +482,7 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   // The truth march goes well past the range (the depth maps know better).
   const std::vector<double> depths = o.depth_from_truth ? candidate_depths(lf, o, kTruthSteps, kTruthWiden)
                                                         : candidate_depths(lf, o, kSweepSteps, kWiden);
+  const double step_inv = 1 / depths[0] - 1 / depths[1];
   const ViewIndex index(lf);
   const Mat3 R_cam_world = T_world_cam.linear().transpose();
   const int W = out.width, H = out.height;
@@ -437,12 +497,13 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
     for (int y = t.y0; y < t.y1; ++y)
       for (int x = t.x0; x < t.x1; ++x) t.px.push_back(pixel_ray(lf, rays, x, y, focal_depth));
     select_views(c, index, o.k, t);
-    std::vector<double> best;
+    std::vector<double> node;
+    const Nodes g = nodes_of(t);
     if (!o.depth_from_truth) {
       std::vector<float> cost;
       const std::vector<char> use = select_planes(c, t, depths);
-      sweep_cost(c, t, depths, use, cost);
-      best_depths(t, ix0, iy0, ix1, iy1, depths, use, cost, best);
+      sweep_cost(c, t, g, depths, use, cost);
+      node = node_depths(g, depths, use, cost);
     }
     for (int y = iy0; y < iy1; ++y)
       for (int x = ix0; x < ix1; ++x) {
@@ -455,7 +516,8 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
           fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
           continue;
         }
-        double d = o.depth_from_truth ? truth_depth(c, t, p, depths) : best[std::size_t(y - iy0) * (ix1 - ix0) + (x - ix0)];
+        double d = o.depth_from_truth ? truth_depth(c, t, p, depths)
+                                      : pixel_depth(c, t, g, node, x - t.x0, y - t.y0, step_inv);
         if (!(d > 0)) d = focal_depth;
         Vec3 P;
         if (point_at(c, r, d, &P) && blend_at(c, t, p, P, o.depth_from_truth, rgb)) {

@@ -114,25 +114,6 @@ bool st_bounds(const std::vector<Vec2>& st, Vec2* centre, double* radius) {
   return true;
 }
 
-void buehler_weights(const float* penalty, int count, float threshold, float zero, float* weight) {
-  if (count <= 0) return;
-  if (penalty[0] <= zero) {
-    weight[0] = 1;
-    for (int i = 1; i < count; ++i) weight[i] = 0;
-    return;
-  }
-  float sum = 0;
-  for (int i = 0; i < count; ++i) {
-    weight[i] = std::max(0.f, 1 - penalty[i] / threshold) / penalty[i];
-    sum += weight[i];
-  }
-  if (!(sum > 0)) {  // every penalty at the threshold: equal weights
-    for (int i = 0; i < count; ++i) weight[i] = 1.f / count;
-    return;
-  }
-  for (int i = 0; i < count; ++i) weight[i] /= sum;
-}
-
 double mean_view_spacing(const LightField& lf) {
   const std::vector<ViewData>& v = lf.views();
   if (v.size() < 2) return std::numeric_limits<double>::infinity();

@@ -30,9 +30,9 @@ constexpr int kTruthSteps = 96;     // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 48;
-constexpr int kCoarse = 4;          // the coarse sweep's pixel step
-constexpr int kFine = 2;            // the fine sweep's pixel step (its nodes)
-constexpr int kNodeHalo = kHalo / kFine;  // the window in nodes either side
+constexpr int kCoarse = 8;          // the coarse sweep's pixel step
+constexpr int kFine = 3;            // the fine sweep's pixel step (its nodes)
+constexpr int kNodeHalo = 1;  // the window in nodes either side
 constexpr int kKeep = 1;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
@@ -86,15 +86,27 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   LFSIM_CHECK(st.empty() || cand.size() >= std::size_t(t.k1));
   t.near.assign(t.px.size() * t.k1, 0);
   t.dist.assign(t.px.size() * t.k1, 0.f);
-  std::vector<std::pair<float, int>> d(cand.size());
+  // Per pixel the k1 nearest candidates by squared distance (ties: the
+  // lower view, candidates coming in increasing order), by insertion.
+  std::vector<double> cs, ct;
+  for (int v : cand) cs.push_back(c.views[v].st.x()), ct.push_back(c.views[v].st.y());
+  double d2[64];
+  int id[64];
   for (std::size_t p = 0; p < t.px.size(); ++p) {
     if (!t.px[p].crosses) continue;
-    for (std::size_t j = 0; j < cand.size(); ++j)
-      d[j] = {static_cast<float>((c.views[cand[j]].st - t.px[p].st).norm()), cand[j]};
-    std::partial_sort(d.begin(), d.begin() + t.k1, d.end());
+    const double s = t.px[p].st.x(), tt = t.px[p].st.y();
+    int nt = 0;
+    for (std::size_t j = 0; j < cand.size(); ++j) {
+      const double e = (cs[j] - s) * (cs[j] - s) + (ct[j] - tt) * (ct[j] - tt);
+      if (nt == t.k1 && !(e < d2[nt - 1])) continue;
+      int q = nt < t.k1 ? nt++ : nt - 1;
+      for (; q > 0 && e < d2[q - 1]; --q) d2[q] = d2[q - 1], id[q] = id[q - 1];
+      d2[q] = e;
+      id[q] = cand[j];
+    }
     for (int j = 0; j < t.k1; ++j) {
-      t.near[p * t.k1 + j] = d[j].second;
-      t.dist[p * t.k1 + j] = d[j].first;
+      t.near[p * t.k1 + j] = id[j];
+      t.dist[p * t.k1 + j] = static_cast<float>(std::sqrt(d2[j]));
     }
   }
 }
@@ -489,7 +501,7 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   out.depth.assign(std::size_t(W) * H, 0.f);
   parallel_tiles(W, H, o.threads, [&](int ix0, int iy0, int ix1, int iy1) {
     Tile t;
-    const int halo = o.depth_from_truth ? 0 : kHalo;
+    const int halo = o.depth_from_truth ? 0 : kNodeHalo * kFine;
     t.x0 = std::max(0, ix0 - halo), t.y0 = std::max(0, iy0 - halo);
     t.x1 = std::min(W, ix1 + halo), t.y1 = std::min(H, iy1 + halo);
     t.w = t.x1 - t.x0, t.h = t.y1 - t.y0;

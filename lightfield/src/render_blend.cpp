@@ -11,7 +11,7 @@
 // As in Buehler et al.'s own renderer (which evaluates its "camera blending
 // field" at the vertices of a screen mesh and interpolates it), a pinhole
 // output camera evaluates the penalties exactly at the corners of each
-// kTile x kTile tile and interpolates them bilinearly inside it (they vary
+// kBlendTileW x kBlendTileH tile and interpolates them bilinearly inside it (they vary
 // smoothly with the pixel); the candidates that cannot be among a pixel's
 // k + 1 best anywhere in the tile are dropped first (bounded by their corner
 // values), and the undistorted views are sampled through the focal plane's
@@ -31,6 +31,8 @@ namespace {
 
 constexpr double kDistanceWeight = 0.5;
 constexpr float kZeroPenalty = 1e-7f;
+// The tiles: wide, so that each view's pixels are read along rows.
+constexpr int kBlendTileW = 128, kBlendTileH = 8;
 
 struct Blend {
   const LightField& lf;
@@ -98,6 +100,29 @@ bool blend_pixel(const Blend& b, const int* cand, const float* pen, int nc, Look
   return sum.write(rgb);
 }
 
+// blend_pixel for a known ranking: pen[0..keep) the k views' penalties (in
+// increasing view order), pen[keep] the (k+1)-th's.
+template <typename Look>
+bool blend_fixed(const int* cand, const float* pen, int keep, Look&& look, float rgb[3]) {
+  float weight[64];
+  int zero = -1;  // a captured ray: the smallest penalty at or below kZeroPenalty takes all
+  for (int j = 0; j < keep; ++j)
+    if (pen[j] <= kZeroPenalty && (zero < 0 || pen[j] < pen[zero])) zero = j;
+  if (zero >= 0) {
+    std::fill(weight, weight + keep, 0.f);
+    weight[zero] = 1;
+  } else {
+    buehler_weights(pen, keep, pen[keep], -1, weight);
+  }
+  ColourSum sum;
+  for (int j = 0; j < keep; ++j) {
+    if (!(weight[j] > 0)) continue;
+    float c[3];
+    if (look(cand[j], c)) sum.add(c, weight[j]);
+  }
+  return sum.write(rgb);
+}
+
 // A tile with exact per-pixel penalties (any output camera).
 void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, int y1, NovelView& out) {
   std::vector<PixelRay> px;
@@ -141,8 +166,34 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
     }
 }
 
+// When every corner ranks the same k views first (in any order) and the
+// same view (k+1)-th, each with a relative margin, so does every pixel of the
+// tile: bilinear interpolation keeps strict inequalities between the corner
+// values. The pixels then need no ranking and no other candidate. Writes the
+// k views' indices into cand (increasing) and the (k+1)-th's into *next.
+bool fixed_ranking(const std::vector<float>* corner, int nc, int keep, int* best, int* next) {
+  constexpr float kMargin = 1 + 1e-4f;
+  if (keep + 1 > nc || keep > 62) return false;
+  const int top = std::min(keep + 2, nc);
+  for (int j = 0; j < 4; ++j) {
+    float sorted[64];
+    int order[64];
+    smallest(corner[j].data(), nc, top, sorted, order);
+    if (!(sorted[keep - 1] * kMargin < sorted[keep])) return false;
+    if (top > keep + 1 && !(sorted[keep] * kMargin < sorted[keep + 1])) return false;
+    std::sort(order, order + keep);
+    if (j == 0) {
+      std::copy(order, order + keep, best);
+      *next = order[keep];
+    } else if (!std::equal(order, order + keep, best) || order[keep] != *next) {
+      return false;
+    }
+  }
+  return true;
+}
+
 // A pinhole output camera's tile: penalties interpolated from the tile's
-// corners (x0, y0) + {0, kTile}^2. false: a corner does not see the focal
+// corners (x0, y0) + {0, kBlendTileW} x {0, kBlendTileH}. false: a corner does not see the focal
 // plane (the tile is left to tile_exact).
 bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, int y1, NovelView& out) {
   const LinearCamera& L = *b.lin;
@@ -153,7 +204,7 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
   } corner[4];
   std::vector<Vec2> st;
   for (int j = 0; j < 4; ++j) {
-    const Vec3 p(x0 + (j & 1) * kTile, y0 + (j >> 1) * kTile, 1);
+    const Vec3 p(x0 + (j & 1) * kBlendTileW, y0 + (j >> 1) * kBlendTileH, 1);
     const double w = L.aw.dot(p);
     if (!(std::abs(w) > 1e-12) || !(Dh / w > 0)) return false;
     corner[j].dir = L.B * p;
@@ -193,19 +244,35 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
       p11.push_back(static_cast<float>(pc[3 * na + c]));
     }
   const int nc = static_cast<int>(cand.size());
+  const std::vector<float> cp[4] = {p00, p10, p01, p11};
+  const int keep = std::min(b.k, nc);
+  int best[64], next = -1;
+  const bool fixed = fixed_ranking(cp, nc, keep, best, &next);
+  if (fixed) {  // the k views then the (k+1)-th first: the pixels interpolate only those
+    std::vector<int> sel(best, best + keep);
+    sel.push_back(next);
+    std::vector<float> q[4];
+    for (int j = 0; j < 4; ++j)
+      for (int c : sel) q[j].push_back(cp[j][c]);
+    std::vector<int> ids;
+    for (int c : sel) ids.push_back(cand[c]);
+    cand = ids;
+    p00 = q[0], p10 = q[1], p01 = q[2], p11 = q[3];
+  }
+  const int ni = fixed ? keep + 1 : nc;  // penalties interpolated per pixel
   float left[64], slope[64], pen[64];
-  constexpr float inv_tile = 1.f / kTile;
+  constexpr float inv_w = 1.f / kBlendTileW, inv_h = 1.f / kBlendTileH;
   for (int y = y0; y < y1; ++y) {
-    const float ay = (y - y0) * inv_tile;
-    for (int c = 0; c < nc; ++c) {
+    const float ay = (y - y0) * inv_h;
+    for (int c = 0; c < ni; ++c) {
       left[c] = p00[c] + ay * (p01[c] - p00[c]);
-      slope[c] = (p10[c] + ay * (p11[c] - p10[c]) - left[c]) * inv_tile;
+      slope[c] = (p10[c] + ay * (p11[c] - p10[c]) - left[c]) * inv_w;
     }
     for (int x = x0; x < x1; ++x) {
       const std::size_t i = std::size_t(y) * out.width + x;
       float* rgb = &out.rgb[i * 3];
       const float dx = static_cast<float>(x - x0);
-      for (int c = 0; c < nc; ++c) pen[c] = left[c] + dx * slope[c];
+      for (int c = 0; c < ni; ++c) pen[c] = left[c] + dx * slope[c];
       const Vec3 p(x, y, 1);
       const double w = L.aw.dot(p);
       auto point = [&] { return Vec3(L.o + Dh / w * (L.B * p)); };
@@ -218,7 +285,7 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
         const std::optional<Vec2> q = view.project(point());
         return q && sample(view, q->x(), q->y(), c);
       };
-      if (blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
+      if (fixed ? blend_fixed(cand.data(), pen, keep, look, rgb) : blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
         out.coverage[i] = 255;
       } else {
         fill_from_nearest(b.lf, Vec2(L.as.dot(p), L.at.dot(p)) / w, point(), rgb);
@@ -243,7 +310,7 @@ void render_blend(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   const ViewIndex index(lf);
   parallel_tiles(out.width, out.height, o.threads, [&](int x0, int y0, int x1, int y1) {
     if (!b.lin || !tile_linear(b, index, x0, y0, x1, y1, out)) tile_exact(b, index, x0, y0, x1, y1, out);
-  });
+  }, kBlendTileW, kBlendTileH);
 }
 
 }  // namespace lfsim::lightfield::detail

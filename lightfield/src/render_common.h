@@ -14,11 +14,11 @@
 
 namespace lfsim::lightfield::detail {
 
-// Output tiles of kTile x kTile pixels, run in parallel on `threads` (0: all
-// cores); fn(x0, y0, x1, y1) gets the half-open pixel box.
+// Output tiles of kTile x kTile pixels (or tile x tile_h), run in parallel on
+// `threads` (0: all cores); fn(x0, y0, x1, y1) gets the half-open pixel box.
 inline constexpr int kTile = 16;
 void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn,
-                    int tile = kTile);
+                    int tile = kTile, int tile_h = 0);
 
 // One output pixel's ray and its crossings of the slab's planes.
 struct PixelRay {

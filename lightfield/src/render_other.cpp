@@ -28,12 +28,14 @@ void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   }
 }
 
-void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn, int tile) {
-  const int tx = (width + tile - 1) / tile, ty = (height + tile - 1) / tile;
+void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn, int tile,
+                    int tile_h) {
+  if (tile_h <= 0) tile_h = tile;
+  const int tx = (width + tile - 1) / tile, ty = (height + tile_h - 1) / tile_h;
   auto body = [&](const tbb::blocked_range<int>& r) {
     for (int t = r.begin(); t < r.end(); ++t) {
-      const int x0 = (t % tx) * tile, y0 = (t / tx) * tile;
-      fn(x0, y0, std::min(width, x0 + tile), std::min(height, y0 + tile));
+      const int x0 = (t % tx) * tile, y0 = (t / tx) * tile_h;
+      fn(x0, y0, std::min(width, x0 + tile), std::min(height, y0 + tile_h));
     }
   };
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);

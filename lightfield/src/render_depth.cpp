@@ -29,7 +29,7 @@ constexpr int kSweepSteps = 32;     // candidate depths of the sweep
 constexpr int kTruthSteps = 96;     // march samples along the ray (truth)
 constexpr int kWindow = 5;          // cost aggregation window (output pixels)
 constexpr int kHalo = kWindow / 2;
-constexpr int kDepthTile = 48;
+constexpr int kDepthTileW = 48, kDepthTileH = 48;  // wide: each view is read along rows
 constexpr int kCoarse = 8;          // the coarse sweep's pixel step
 constexpr int kFine = 3;            // the fine sweep's pixel step (its nodes)
 constexpr int kNodeHalo = 1;  // the window in nodes either side
@@ -111,6 +111,34 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   }
 }
 
+// The truncated colour variance of kc views at the point a_v + lambda b_v
+// (each view's camera frame); NaN where fewer than two views see it.
+inline float variance(const ViewData* const* view, const Vec3* a, const Vec3* b, int kc, double lambda) {
+  float sum[3] = {0, 0, 0}, sq = 0;
+  int m = 0;
+  for (int v = 0; v < kc; ++v) {
+    const Vec3 pc = a[v] + lambda * b[v];
+    if (!(pc.z() > 0)) continue;
+    const CameraModel& cam = view[v]->camera;
+    float col[3];
+    if (!view[v]->distorted) {
+      const double iz = 1 / pc.z();
+      if (!sample(*view[v], cam.fx * pc.x() * iz + cam.cx, cam.fy * pc.y() * iz + cam.cy, col)) continue;
+    } else {
+      const std::optional<Vec2> q = cam.project(pc);
+      if (!q || !sample(*view[v], q->x(), q->y(), col)) continue;
+    }
+    for (int ch = 0; ch < 3; ++ch) {
+      sum[ch] += col[ch];
+      sq += col[ch] * col[ch];
+    }
+    ++m;
+  }
+  if (m < 2) return std::numeric_limits<float>::quiet_NaN();
+  const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
+  return std::min(std::max(var, 0.f), kTruncate);
+}
+
 // The colour variance of pixel p's k views at each depth j where use[j]
 // (NaN where fewer than two views see the point) into cost[j * stride].
 // Each view's camera-frame point is a + lambda b along the ray.
@@ -130,29 +158,41 @@ void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<do
     if (!use[j]) continue;
     const double lambda = (depths[j] - c.h) / dn;
     if (!(lambda > 0)) continue;
-    float sum[3] = {0, 0, 0}, sq = 0;
-    int m = 0;
-    for (int v = 0; v < t.kc; ++v) {
-      const Vec3 pc = a[v] + lambda * b[v];
-      if (!(pc.z() > 0)) continue;
-      const CameraModel& cam = view[v]->camera;
-      float col[3];
-      if (!view[v]->distorted) {
-        const double iz = 1 / pc.z();
-        if (!sample(*view[v], cam.fx * pc.x() * iz + cam.cx, cam.fy * pc.y() * iz + cam.cy, col)) continue;
-      } else {
-        const std::optional<Vec2> q = cam.project(pc);
-        if (!q || !sample(*view[v], q->x(), q->y(), col)) continue;
-      }
-      for (int ch = 0; ch < 3; ++ch) {
-        sum[ch] += col[ch];
-        sq += col[ch] * col[ch];
-      }
-      ++m;
+    const float var = variance(view, a, b, t.kc, lambda);
+    if (var == var) cost[j * stride] = var;
+  }
+}
+
+// cost[j * pixels.size() + i]: pixel_cost of pixels[i] at the depths j in
+// use, depth by depth (each depth reads its views' images along rows, which
+// is kinder to the caches than all depths pixel by pixel).
+void costs(const Ctx& c, const Tile& t, const std::vector<std::size_t>& pixels, const std::vector<double>& depths,
+           const std::vector<char>& use, std::vector<float>& cost) {
+  const std::size_t np = pixels.size();
+  const int kc = t.kc;
+  cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
+  std::vector<const ViewData*> view(np * kc);
+  std::vector<Vec3> a(np * kc), b(np * kc);
+  std::vector<double> dn(np, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < np; ++i) {
+    const PixelRay& r = t.px[pixels[i]];
+    if (!r.crosses) continue;
+    dn[i] = r.dir.dot(c.normal);
+    for (int v = 0; v < kc; ++v) {
+      const int vi = t.near[pixels[i] * t.k1 + v];
+      view[i * kc + v] = &c.views[vi];
+      a[i * kc + v] = c.cam_origin[vi];
+      b[i * kc + v] = c.views[vi].R_cam_world * r.dir;
     }
-    if (m < 2) continue;
-    const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
-    cost[j * stride] = std::min(std::max(var, 0.f), kTruncate);
+  }
+  for (std::size_t j = 0; j < depths.size(); ++j) {
+    if (!use[j]) continue;
+    for (std::size_t i = 0; i < np; ++i) {
+      const double lambda = (depths[j] - c.h) / dn[i];
+      if (!(lambda > 0)) continue;  // NaN too: no crossing
+      const float var = variance(&view[i * kc], &a[i * kc], &b[i * kc], kc, lambda);
+      if (var == var) cost[j * np + i] = var;
+    }
   }
 }
 
@@ -165,10 +205,11 @@ std::vector<char> select_planes(const Ctx& c, const Tile& t, const std::vector<d
   const int cw = (t.w + kCoarse - 1) / kCoarse, ch = (t.h + kCoarse - 1) / kCoarse;
   const std::size_t nc = std::size_t(cw) * ch;
   std::vector<char> all(nd, 1), use(nd, 0);
-  std::vector<float> cost(nd * nc, std::numeric_limits<float>::quiet_NaN());
+  std::vector<std::size_t> pixels;
   for (int cy = 0; cy < ch; ++cy)
-    for (int cx = 0; cx < cw; ++cx)
-      pixel_cost(c, t, std::size_t(cy * kCoarse) * t.w + cx * kCoarse, depths, all, &cost[std::size_t(cy) * cw + cx], nc);
+    for (int cx = 0; cx < cw; ++cx) pixels.push_back(std::size_t(cy * kCoarse) * t.w + cx * kCoarse);
+  std::vector<float> cost;
+  costs(c, t, pixels, depths, all, cost);
   bool any = false;
   for (int cy = 0; cy < ch; ++cy)
     for (int cx = 0; cx < cw; ++cx) {
@@ -202,11 +243,10 @@ Nodes nodes_of(const Tile& t) { return {(t.w + kFine - 1) / kFine, (t.h + kFine 
 // cost[j * nodes + n]: pixel_cost over the nodes at the selected depths.
 void sweep_cost(const Ctx& c, const Tile& t, const Nodes& g, const std::vector<double>& depths,
                 const std::vector<char>& use, std::vector<float>& cost) {
-  const std::size_t nn = g.count();
-  cost.assign(depths.size() * nn, std::numeric_limits<float>::quiet_NaN());
+  std::vector<std::size_t> pixels;
   for (int ny = 0; ny < g.h; ++ny)
-    for (int nx = 0; nx < g.w; ++nx)
-      pixel_cost(c, t, g.pixel(t, nx, ny), depths, use, &cost[std::size_t(ny) * g.w + nx], nn);
+    for (int nx = 0; nx < g.w; ++nx) pixels.push_back(g.pixel(t, nx, ny));
+  costs(c, t, pixels, depths, use, cost);
 }
 
 // Box-filters each depth's node cost over the window (2 kNodeHalo + 1 nodes
@@ -539,7 +579,7 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
           fill_from_nearest(lf, r.st, r.point, rgb);
         }
       }
-  }, kDepthTile);
+  }, kDepthTileW, kDepthTileH);
 }
 
 }  // namespace lfsim::lightfield::detail

@@ -6,9 +6,11 @@
 //   lfsim_bench --benchmark_filter=LightField
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <string>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -104,6 +106,12 @@ void BM_Render(benchmark::State& state) {
   lightfield::RenderOptions o;
   o.method = lightfield::all_methods()[state.range(0)];
   state.SetLabel(lightfield::method_name(o.method));
+  // 1: the depth range given around the plane (the slab itself knows none,
+  // so the sweep otherwise spans zero disparity to the views' overlap limit).
+  if (state.range(1)) {
+    o.depth_range = std::array<double, 2>{1.0, 3.0};
+    state.SetLabel(std::string(lightfield::method_name(o.method)) + ", depth range 1-3 m");
+  }
   // Between the four central views, 1 cm towards the plane.
   Rigid3 T = Rigid3::Identity();
   T.translation() = Vec3(0.5 * kSpacing, 0.5 * kSpacing, 0.01);
@@ -120,4 +128,4 @@ void BM_Render(benchmark::State& state) {
 
 BENCHMARK(BM_Build)->Name("LightField/BuildFromPng25x1000")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Open)->Name("LightField/Open25x1000")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Render)->Name("LightField/Render1000")->DenseRange(0, 5)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Render)->Name("LightField/Render1000")->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0}})->Args({4, 1})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -435,6 +435,16 @@ bool bilinear_visible(const ViewData& v, const Vec2& q, double z, float rgb[3]) 
   return sum.write(rgb);
 }
 
+// Whether the seen views' colours span at most kOcclusion in every channel:
+// then each lies within kOcclusion of their median, and none is occluded.
+bool within_spread(const float (*col)[3], const bool* seen, int k) {
+  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+  for (int v = 0; v < k; ++v)
+    if (seen[v])
+      for (int ch = 0; ch < 3; ++ch) lo[ch] = std::min(lo[ch], col[v][ch]), hi[ch] = std::max(hi[ch], col[v][ch]);
+  return hi[0] - lo[0] <= kOcclusion && hi[1] - lo[1] <= kOcclusion && hi[2] - lo[2] <= kOcclusion;
+}
+
 // Blends the pixel's views at P; returns whether any view saw it.
 bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
   float col[64][3], w[64], pen[64] = {};
@@ -468,7 +478,7 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
   }
   if (m == 0) return false;
   if (truth) {
-  } else if (m > 2) {
+  } else if (m > 2 && !within_spread(col, seen, k)) {
     float med[3];
     for (int ch = 0; ch < 3; ++ch) {
       float vals[64];

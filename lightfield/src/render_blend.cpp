@@ -192,6 +192,25 @@ bool fixed_ranking(const std::vector<float>* corner, int nc, int keep, int* best
   return true;
 }
 
+// Asks the caches for the two rows of an undistorted view's pixels that the
+// output row y, pixels [x0, x1), will read (their homography's ends).
+void prefetch_row(const ViewData& v, const Mat3& H, int x0, int x1, int y, const Vec3& aw) {
+  if (v.distorted) return;
+  double ax, ay, bx, by;
+  if (!apply_homography(H, x0, y, aw.dot(Vec3(x0, y, 1)), &ax, &ay) ||
+      !apply_homography(H, x1 - 1, y, aw.dot(Vec3(x1 - 1, y, 1)), &bx, &by))
+    return;
+  const int W = v.camera.width, Hh = v.camera.height;
+  const double lo = std::floor(std::min(ax, bx)), hi = std::floor(std::max(ax, bx)) + 1;
+  const double row = std::floor(0.5 * (ay + by));
+  if (!(lo >= 0 && hi < W && row >= 0 && row + 1 < Hh) || hi - lo > 4 * (x1 - x0)) return;
+  for (int r = 0; r < 2; ++r) {
+    const std::uint8_t* p = v.rgba + ((std::size_t(row) + r) * W + std::size_t(lo)) * 4;
+    const std::uint8_t* e = v.rgba + ((std::size_t(row) + r) * W + std::size_t(hi)) * 4;
+    for (; p <= e + 63; p += 64) __builtin_prefetch(p);
+  }
+}
+
 // A pinhole output camera's tile: penalties interpolated from the tile's
 // corners (x0, y0) + {0, kBlendTileW} x {0, kBlendTileH}. false: a corner does not see the focal
 // plane (the tile is left to tile_exact).
@@ -268,6 +287,8 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
       left[c] = p00[c] + ay * (p01[c] - p00[c]);
       slope[c] = (p10[c] + ay * (p11[c] - p10[c]) - left[c]) * inv_w;
     }
+    if (fixed)
+      for (int j = 0; j < keep; ++j) prefetch_row(b.views[cand[j]], b.H[cand[j]], x0, x1, y + 2, L.aw);
     for (int x = x0; x < x1; ++x) {
       const std::size_t i = std::size_t(y) * out.width + x;
       float* rgb = &out.rgb[i * 3];

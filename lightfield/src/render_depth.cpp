@@ -32,7 +32,8 @@ constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTileW = 48, kDepthTileH = 48;  // wide: each view is read along rows
 constexpr int kCoarse = 8;          // the coarse sweep's pixel step
 constexpr int kFine = 3;            // the fine sweep's pixel step (its nodes)
-constexpr int kNodeHalo = 1;  // the window in nodes either side
+constexpr int kNodeHalo = 1;        // the cost window in nodes either side (7x7 pixels)
+constexpr double kAgree = 2;        // sweep steps within which the nodes around a pixel agree
 constexpr int kKeep = 1;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
@@ -544,7 +545,7 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   // The truth march goes well past the range (the depth maps know better).
   const std::vector<double> depths = o.depth_from_truth ? candidate_depths(lf, o, kTruthSteps, kTruthWiden)
                                                         : candidate_depths(lf, o, kSweepSteps, kWiden);
-  const double step_inv = 1 / depths[0] - 1 / depths[1];
+  const double step_inv = kAgree * (1 / depths[0] - 1 / depths[1]);
   const ViewIndex index(lf);
   const Mat3 R_cam_world = T_world_cam.linear().transpose();
   const int W = out.width, H = out.height;

@@ -1,13 +1,18 @@
 // depth: depth-aware rendering. Per output pixel, the k views nearest to its
 // ray's (s, t) on the camera plane; a winner-take-all plane sweep over
 // kSweepSteps depths (uniform in inverse depth over the depth range) whose
-// cost is the colour variance across those views at the ray's point, summed
-// over a kWindow x kWindow window of output pixels; the best depth refined by
-// a parabola through its neighbours' costs. The views are then blended at the
-// point at that depth (Buehler's k-th nearest weights of their camera-plane
+// cost is the colour variance across those views at the ray's point,
+// averaged over a window. The sweep runs coarse to fine: a coarse sweep of
+// the tile (every kCoarse-th pixel, all depths) picks the depths worth
+// sweeping; the fine sweep evaluates them on nodes every kFine-th pixel,
+// averages each node's cost over its 3x3 nodes (7x7 pixels) and takes the
+// best depth, refined by a parabola through its neighbours' costs. A pixel
+// takes its depth from the nodes around it: interpolated where they agree,
+// and where they do not (a depth edge) the one of their depths on which the
+// pixel's own views agree best. The views are then blended at the point at
+// that depth (Buehler's k-th nearest weights of their camera-plane
 // distance), leaving out those whose colour disagrees with the views' median
-// by more than kOcclusion (they see an occluder). The sweep only visits the
-// depths a coarse sweep of the tile (every kCoarse-th pixel) finds best.
+// by more than kOcclusion (they see an occluder).
 // With depth_from_truth the depth comes from the slab's depth blocks
 // instead: the ray is marched through the views' depth maps, each proposes
 // its first continuous crossing of its surface, the nearest proposal the
@@ -27,9 +32,7 @@ namespace {
 
 constexpr int kSweepSteps = 32;     // candidate depths of the sweep
 constexpr int kTruthSteps = 96;     // march samples along the ray (truth)
-constexpr int kWindow = 5;          // cost aggregation window (output pixels)
-constexpr int kHalo = kWindow / 2;
-constexpr int kDepthTileW = 48, kDepthTileH = 48;  // wide: each view is read along rows
+constexpr int kDepthTile = 48;
 constexpr int kCoarse = 8;          // the coarse sweep's pixel step
 constexpr int kFine = 3;            // the fine sweep's pixel step (its nodes)
 constexpr int kNodeHalo = 1;        // the cost window in nodes either side (7x7 pixels)
@@ -311,7 +314,8 @@ double pixel_depth(const Ctx& c, const Tile& t, const Nodes& g, const std::vecto
                    double step_inv) {
   const int nx0 = lx / kFine, ny0 = ly / kFine;
   const int nx1 = std::min(nx0 + (lx % kFine != 0), g.w - 1), ny1 = std::min(ny0 + (ly % kFine != 0), g.h - 1);
-  const double ax = nx1 > nx0 ? double(lx - nx0 * kFine) / kFine : 0, ay = ny1 > ny0 ? double(ly - ny0 * kFine) / kFine : 0;
+  const double ax = nx1 > nx0 ? double(lx - nx0 * kFine) / kFine : 0;
+  const double ay = ny1 > ny0 ? double(ly - ny0 * kFine) / kFine : 0;
   const double d[4] = {node[std::size_t(ny0) * g.w + nx0], node[std::size_t(ny0) * g.w + nx1],
                        node[std::size_t(ny1) * g.w + nx0], node[std::size_t(ny1) * g.w + nx1]};
   const double wt[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
@@ -590,7 +594,7 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
           fill_from_nearest(lf, r.st, r.point, rgb);
         }
       }
-  }, kDepthTileW, kDepthTileH);
+  }, kDepthTile);
 }
 
 }  // namespace lfsim::lightfield::detail

@@ -137,10 +137,9 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
   Vec2 centre;
   double radius;
   if (st_bounds(st, &centre, &radius)) tile_candidates(index, centre, radius, b.m, cand);
-  cand.resize(std::min<std::size_t>(cand.size(), 64));
   const int nc = static_cast<int>(cand.size());
-  double pd[64];
-  float pen[64];
+  std::vector<double> pd(nc);
+  std::vector<float> pen(nc);
   std::size_t idx = 0;
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x, ++idx) {
@@ -152,13 +151,13 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
         fill_uncrossed(b.lf, b.rays, r.dir, b.focal_depth, rgb);
         continue;
       }
-      penalties(b, cand, r.dir, r.point, r.st, pd);
+      penalties(b, cand, r.dir, r.point, r.st, pd.data());
       for (int c = 0; c < nc; ++c) pen[c] = static_cast<float>(pd[c]);
       auto look = [&](int v, float c[3]) {
         const std::optional<Vec2> q = b.views[v].project(r.point);
         return q && sample(b.views[v], q->x(), q->y(), c);
       };
-      if (blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
+      if (blend_pixel(b, cand.data(), pen.data(), nc, look, rgb)) {
         out.coverage[i] = 255;
       } else {
         fill_from_nearest(b.lf, r.st, r.point, rgb);
@@ -170,10 +169,10 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
 // same view (k+1)-th, each with a relative margin, so does every pixel of the
 // tile: bilinear interpolation keeps strict inequalities between the corner
 // values. The pixels then need no ranking and no other candidate. Writes the
-// k views' indices into cand (increasing) and the (k+1)-th's into *next.
+// k views' indices into best (increasing) and the (k+1)-th's into *next.
 bool fixed_ranking(const std::vector<float>* corner, int nc, int keep, int* best, int* next) {
   constexpr float kMargin = 1 + 1e-4f;
-  if (keep + 1 > nc || keep > 62) return false;
+  if (keep < 1 || keep + 1 > nc || keep > 62) return false;
   const int top = std::min(keep + 2, nc);
   for (int j = 0; j < 4; ++j) {
     float sorted[64];
@@ -237,7 +236,6 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
   double radius;
   st_bounds(st, &centre, &radius);
   tile_candidates(index, centre, radius, b.m, all);
-  all.resize(std::min<std::size_t>(all.size(), 64));
   const int na = static_cast<int>(all.size());
   std::vector<double> pc(4 * std::size_t(na));
   for (int j = 0; j < 4; ++j) penalties(b, all, corner[j].dir, corner[j].P, corner[j].st, &pc[j * na]);
@@ -279,7 +277,7 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
     p00 = q[0], p10 = q[1], p01 = q[2], p11 = q[3];
   }
   const int ni = fixed ? keep + 1 : nc;  // penalties interpolated per pixel
-  float left[64], slope[64], pen[64];
+  std::vector<float> left(ni), slope(ni), pen(ni);
   constexpr float inv_w = 1.f / kBlendTileW, inv_h = 1.f / kBlendTileH;
   for (int y = y0; y < y1; ++y) {
     const float ay = (y - y0) * inv_h;
@@ -306,7 +304,8 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
         const std::optional<Vec2> q = view.project(point());
         return q && sample(view, q->x(), q->y(), c);
       };
-      if (fixed ? blend_fixed(cand.data(), pen, keep, look, rgb) : blend_pixel(b, cand.data(), pen, nc, look, rgb)) {
+      if (fixed ? blend_fixed(cand.data(), pen.data(), keep, look, rgb)
+                : blend_pixel(b, cand.data(), pen.data(), nc, look, rgb)) {
         out.coverage[i] = 255;
       } else {
         fill_from_nearest(b.lf, Vec2(L.as.dot(p), L.at.dot(p)) / w, point(), rgb);

@@ -452,11 +452,12 @@ bool within_spread(const float (*col)[3], const bool* seen, int k) {
 
 // Blends the pixel's views at P; returns whether any view saw it.
 bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
-  float col[64][3], w[64], pen[64] = {};
+  float col[64][3], w[64], pen[64];
   bool seen[64], keep[64];
-  const int k = t.k;
-  for (int v = 0; v < t.k1 && v < 64; ++v) pen[v] = t.dist[p * t.k1 + v];
-  const float threshold = t.k1 > t.k ? pen[t.k] : 2 * pen[t.k - 1];
+  const int k = t.k;  // 1 <= k <= k1 <= 64
+  const float* dist = &t.dist[p * t.k1];
+  std::copy(dist, dist + k, pen);
+  const float threshold = t.k1 > k ? dist[k] : 2 * dist[k - 1];
   buehler_weights(pen, k, threshold, kZeroDistance, w);
   int m = 0;
   for (int v = 0; v < k; ++v) {

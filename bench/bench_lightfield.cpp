@@ -6,6 +6,7 @@
 //   lfsim_bench --benchmark_filter=LightField
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -105,7 +106,15 @@ void render_bench(benchmark::State& state, lightfield::Method method, bool simd)
   lightfield::RenderOptions o;
   o.method = method;
   o.simd = simd;
-  state.SetLabel(std::string(lightfield::method_name(o.method)) + (simd ? std::string(" SIMD ") + lightfield::simd_target() : " (scalar kernel)"));
+  std::string label = std::string(lightfield::method_name(o.method)) + (simd ? std::string(" SIMD ") + lightfield::simd_target() : " (scalar kernel)");
+  // range(1) = 1: the depth range given around the plane (the slab itself
+  // knows none, so the sweep otherwise spans zero disparity to the views'
+  // overlap limit).
+  if (state.range(1)) {
+    o.depth_range = std::array<double, 2>{1.0, 3.0};
+    label += ", depth range 1-3 m";
+  }
+  state.SetLabel(label);
   // Between the four central views, 1 cm towards the plane.
   Rigid3 T = Rigid3::Identity();
   T.translation() = Vec3(0.5 * kSpacing, 0.5 * kSpacing, 0.01);
@@ -128,5 +137,5 @@ void BM_RenderScalar(benchmark::State& state) { render_bench(state, lightfield::
 
 BENCHMARK(BM_Build)->Name("LightField/BuildFromPng25x1000")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Open)->Name("LightField/Open25x1000")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Render)->Name("LightField/Render1000")->DenseRange(0, 5)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RenderScalar)->Name("LightField/Render1000ScalarQuadrilinear")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Render)->Name("LightField/Render1000")->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0}})->Args({4, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderScalar)->Name("LightField/Render1000ScalarQuadrilinear")->Args({2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();

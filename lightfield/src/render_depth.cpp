@@ -1,13 +1,18 @@
 // depth: depth-aware rendering. Per output pixel, the k views nearest to its
 // ray's (s, t) on the camera plane; a winner-take-all plane sweep over
 // kSweepSteps depths (uniform in inverse depth over the depth range) whose
-// cost is the colour variance across those views at the ray's point, summed
-// over a kWindow x kWindow window of output pixels; the best depth refined by
-// a parabola through its neighbours' costs. The views are then blended at the
-// point at that depth (Buehler's k-th nearest weights of their camera-plane
+// cost is the colour variance across those views at the ray's point,
+// averaged over a window. The sweep runs coarse to fine: a coarse sweep of
+// the tile (every kCoarse-th pixel, all depths) picks the depths worth
+// sweeping; the fine sweep evaluates them on nodes every kFine-th pixel,
+// averages each node's cost over its 3x3 nodes (7x7 pixels) and takes the
+// best depth, refined by a parabola through its neighbours' costs. A pixel
+// takes its depth from the nodes around it: interpolated where they agree,
+// and where they do not (a depth edge) the one of their depths on which the
+// pixel's own views agree best. The views are then blended at the point at
+// that depth (Buehler's k-th nearest weights of their camera-plane
 // distance), leaving out those whose colour disagrees with the views' median
-// by more than kOcclusion (they see an occluder). The sweep only visits the
-// depths a coarse sweep of the tile (every kCoarse-th pixel) finds best.
+// by more than kOcclusion (they see an occluder).
 // With depth_from_truth the depth comes from the slab's depth blocks
 // instead: the ray is marched through the views' depth maps, each proposes
 // its first continuous crossing of its surface, the nearest proposal the
@@ -27,10 +32,11 @@ namespace {
 
 constexpr int kSweepSteps = 32;     // candidate depths of the sweep
 constexpr int kTruthSteps = 96;     // march samples along the ray (truth)
-constexpr int kWindow = 5;          // cost aggregation window (output pixels)
-constexpr int kHalo = kWindow / 2;
 constexpr int kDepthTile = 48;
-constexpr int kCoarse = 4;          // the coarse sweep's pixel step
+constexpr int kCoarse = 8;          // the coarse sweep's pixel step
+constexpr int kFine = 3;            // the fine sweep's pixel step (its nodes)
+constexpr int kNodeHalo = 1;        // the cost window in nodes either side (7x7 pixels)
+constexpr double kAgree = 2;        // sweep steps within which the nodes around a pixel agree
 constexpr int kKeep = 1;            // depths kept either side of a coarse winner
 constexpr float kTruncate = 0.02f;  // variance cap: an occluded view costs at most this
 constexpr float kOcclusion = 0.08f; // linear colour distance from the median that marks a view occluded
@@ -84,17 +90,57 @@ void select_views(const Ctx& c, const ViewIndex& index, int k, Tile& t) {
   LFSIM_CHECK(st.empty() || cand.size() >= std::size_t(t.k1));
   t.near.assign(t.px.size() * t.k1, 0);
   t.dist.assign(t.px.size() * t.k1, 0.f);
-  std::vector<std::pair<float, int>> d(cand.size());
+  // Per pixel the k1 nearest candidates by squared distance (ties: the
+  // lower view, candidates coming in increasing order), by insertion.
+  std::vector<double> cs, ct;
+  for (int v : cand) cs.push_back(c.views[v].st.x()), ct.push_back(c.views[v].st.y());
+  double d2[64];
+  int id[64];
   for (std::size_t p = 0; p < t.px.size(); ++p) {
     if (!t.px[p].crosses) continue;
-    for (std::size_t j = 0; j < cand.size(); ++j)
-      d[j] = {static_cast<float>((c.views[cand[j]].st - t.px[p].st).norm()), cand[j]};
-    std::partial_sort(d.begin(), d.begin() + t.k1, d.end());
+    const double s = t.px[p].st.x(), tt = t.px[p].st.y();
+    int nt = 0;
+    for (std::size_t j = 0; j < cand.size(); ++j) {
+      const double e = (cs[j] - s) * (cs[j] - s) + (ct[j] - tt) * (ct[j] - tt);
+      if (nt == t.k1 && !(e < d2[nt - 1])) continue;
+      int q = nt < t.k1 ? nt++ : nt - 1;
+      for (; q > 0 && e < d2[q - 1]; --q) d2[q] = d2[q - 1], id[q] = id[q - 1];
+      d2[q] = e;
+      id[q] = cand[j];
+    }
     for (int j = 0; j < t.k1; ++j) {
-      t.near[p * t.k1 + j] = d[j].second;
-      t.dist[p * t.k1 + j] = d[j].first;
+      t.near[p * t.k1 + j] = id[j];
+      t.dist[p * t.k1 + j] = static_cast<float>(std::sqrt(d2[j]));
     }
   }
+}
+
+// The truncated colour variance of kc views at the point a_v + lambda b_v
+// (each view's camera frame); NaN where fewer than two views see it.
+inline float variance(const ViewData* const* view, const Vec3* a, const Vec3* b, int kc, double lambda) {
+  float sum[3] = {0, 0, 0}, sq = 0;
+  int m = 0;
+  for (int v = 0; v < kc; ++v) {
+    const Vec3 pc = a[v] + lambda * b[v];
+    if (!(pc.z() > 0)) continue;
+    const CameraModel& cam = view[v]->camera;
+    float col[3];
+    if (!view[v]->distorted) {
+      const double iz = 1 / pc.z();
+      if (!sample(*view[v], cam.fx * pc.x() * iz + cam.cx, cam.fy * pc.y() * iz + cam.cy, col)) continue;
+    } else {
+      const std::optional<Vec2> q = cam.project(pc);
+      if (!q || !sample(*view[v], q->x(), q->y(), col)) continue;
+    }
+    for (int ch = 0; ch < 3; ++ch) {
+      sum[ch] += col[ch];
+      sq += col[ch] * col[ch];
+    }
+    ++m;
+  }
+  if (m < 2) return std::numeric_limits<float>::quiet_NaN();
+  const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
+  return std::min(std::max(var, 0.f), kTruncate);
 }
 
 // The colour variance of pixel p's k views at each depth j where use[j]
@@ -116,29 +162,41 @@ void pixel_cost(const Ctx& c, const Tile& t, std::size_t p, const std::vector<do
     if (!use[j]) continue;
     const double lambda = (depths[j] - c.h) / dn;
     if (!(lambda > 0)) continue;
-    float sum[3] = {0, 0, 0}, sq = 0;
-    int m = 0;
-    for (int v = 0; v < t.kc; ++v) {
-      const Vec3 pc = a[v] + lambda * b[v];
-      if (!(pc.z() > 0)) continue;
-      const CameraModel& cam = view[v]->camera;
-      float col[3];
-      if (!view[v]->distorted) {
-        const double iz = 1 / pc.z();
-        if (!sample(*view[v], cam.fx * pc.x() * iz + cam.cx, cam.fy * pc.y() * iz + cam.cy, col)) continue;
-      } else {
-        const std::optional<Vec2> q = cam.project(pc);
-        if (!q || !sample(*view[v], q->x(), q->y(), col)) continue;
-      }
-      for (int ch = 0; ch < 3; ++ch) {
-        sum[ch] += col[ch];
-        sq += col[ch] * col[ch];
-      }
-      ++m;
+    const float var = variance(view, a, b, t.kc, lambda);
+    if (var == var) cost[j * stride] = var;
+  }
+}
+
+// cost[j * pixels.size() + i]: pixel_cost of pixels[i] at the depths j in
+// use, depth by depth (each depth reads its views' images along rows, which
+// is kinder to the caches than all depths pixel by pixel).
+void costs(const Ctx& c, const Tile& t, const std::vector<std::size_t>& pixels, const std::vector<double>& depths,
+           const std::vector<char>& use, std::vector<float>& cost) {
+  const std::size_t np = pixels.size();
+  const int kc = t.kc;
+  cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
+  std::vector<const ViewData*> view(np * kc);
+  std::vector<Vec3> a(np * kc), b(np * kc);
+  std::vector<double> dn(np, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < np; ++i) {
+    const PixelRay& r = t.px[pixels[i]];
+    if (!r.crosses) continue;
+    dn[i] = r.dir.dot(c.normal);
+    for (int v = 0; v < kc; ++v) {
+      const int vi = t.near[pixels[i] * t.k1 + v];
+      view[i * kc + v] = &c.views[vi];
+      a[i * kc + v] = c.cam_origin[vi];
+      b[i * kc + v] = c.views[vi].R_cam_world * r.dir;
     }
-    if (m < 2) continue;
-    const float var = (sq - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / m) / m;
-    cost[j * stride] = std::min(std::max(var, 0.f), kTruncate);
+  }
+  for (std::size_t j = 0; j < depths.size(); ++j) {
+    if (!use[j]) continue;
+    for (std::size_t i = 0; i < np; ++i) {
+      const double lambda = (depths[j] - c.h) / dn[i];
+      if (!(lambda > 0)) continue;  // NaN too: no crossing
+      const float var = variance(&view[i * kc], &a[i * kc], &b[i * kc], kc, lambda);
+      if (var == var) cost[j * np + i] = var;
+    }
   }
 }
 
@@ -151,10 +209,11 @@ std::vector<char> select_planes(const Ctx& c, const Tile& t, const std::vector<d
   const int cw = (t.w + kCoarse - 1) / kCoarse, ch = (t.h + kCoarse - 1) / kCoarse;
   const std::size_t nc = std::size_t(cw) * ch;
   std::vector<char> all(nd, 1), use(nd, 0);
-  std::vector<float> cost(nd * nc, std::numeric_limits<float>::quiet_NaN());
+  std::vector<std::size_t> pixels;
   for (int cy = 0; cy < ch; ++cy)
-    for (int cx = 0; cx < cw; ++cx)
-      pixel_cost(c, t, std::size_t(cy * kCoarse) * t.w + cx * kCoarse, depths, all, &cost[std::size_t(cy) * cw + cx], nc);
+    for (int cx = 0; cx < cw; ++cx) pixels.push_back(std::size_t(cy * kCoarse) * t.w + cx * kCoarse);
+  std::vector<float> cost;
+  costs(c, t, pixels, depths, all, cost);
   bool any = false;
   for (int cy = 0; cy < ch; ++cy)
     for (int cx = 0; cx < cw; ++cx) {
@@ -176,56 +235,66 @@ std::vector<char> select_planes(const Ctx& c, const Tile& t, const std::vector<d
   return any ? use : all;
 }
 
-// cost[j * npix + p]: pixel_cost over the tile at the selected depths.
-void sweep_cost(const Ctx& c, const Tile& t, const std::vector<double>& depths, const std::vector<char>& use,
-                std::vector<float>& cost) {
-  const std::size_t np = t.px.size();
-  cost.assign(depths.size() * np, std::numeric_limits<float>::quiet_NaN());
-  for (std::size_t p = 0; p < np; ++p) pixel_cost(c, t, p, depths, use, &cost[p], np);
+// The fine sweep's nodes: every kFine-th pixel of the tile with its halo.
+struct Nodes {
+  int w, h;
+  std::size_t count() const { return std::size_t(w) * h; }
+  std::size_t pixel(const Tile& t, int nx, int ny) const { return std::size_t(ny * kFine) * t.w + nx * kFine; }
+};
+
+Nodes nodes_of(const Tile& t) { return {(t.w + kFine - 1) / kFine, (t.h + kFine - 1) / kFine}; }
+
+// cost[j * nodes + n]: pixel_cost over the nodes at the selected depths.
+void sweep_cost(const Ctx& c, const Tile& t, const Nodes& g, const std::vector<double>& depths,
+                const std::vector<char>& use, std::vector<float>& cost) {
+  std::vector<std::size_t> pixels;
+  for (int ny = 0; ny < g.h; ++ny)
+    for (int nx = 0; nx < g.w; ++nx) pixels.push_back(g.pixel(t, nx, ny));
+  costs(c, t, pixels, depths, use, cost);
 }
 
-// Box-filters each depth's cost over the window (NaN entries left out) and
-// returns, per pixel of the inner box, the refined best depth (0: none).
-void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::vector<double>& depths,
-                 const std::vector<char>& use, const std::vector<float>& cost, std::vector<double>& best) {
+// Box-filters each depth's node cost over the window (2 kNodeHalo + 1 nodes
+// a side, NaN entries left out) and returns per node the best depth refined
+// by a parabola through its neighbours' costs (0: none).
+std::vector<double> node_depths(const Nodes& g, const std::vector<double>& depths, const std::vector<char>& use,
+                                const std::vector<float>& cost) {
   const int nd = static_cast<int>(depths.size());
-  const std::size_t np = t.px.size();
-  const int iw = ix1 - ix0, ih = iy1 - iy0;
-  std::vector<float> hs(np), hc(np), agg(std::size_t(nd) * iw * ih, std::numeric_limits<float>::infinity());
+  const std::size_t nn = g.count();
+  std::vector<float> hs(nn), hc(nn), agg(std::size_t(nd) * nn, std::numeric_limits<float>::infinity());
   for (int j = 0; j < nd; ++j) {
     if (!use[j]) continue;
-    const float* cj = &cost[j * np];
-    for (int y = 0; y < t.h; ++y)
-      for (int x = 0; x < t.w; ++x) {
-        float s = 0, n = 0;
-        for (int dx = std::max(0, x - kHalo); dx <= std::min(t.w - 1, x + kHalo); ++dx) {
-          const float v = cj[y * t.w + dx];
-          if (v == v) s += v, n += 1;
+    const float* cj = &cost[j * nn];
+    for (int y = 0; y < g.h; ++y)
+      for (int x = 0; x < g.w; ++x) {
+        float sum = 0, n = 0;
+        for (int dx = std::max(0, x - kNodeHalo); dx <= std::min(g.w - 1, x + kNodeHalo); ++dx) {
+          const float v = cj[y * g.w + dx];
+          if (v == v) sum += v, n += 1;
         }
-        hs[y * t.w + x] = s;
-        hc[y * t.w + x] = n;
+        hs[y * g.w + x] = sum;
+        hc[y * g.w + x] = n;
       }
-    for (int y = iy0; y < iy1; ++y)
-      for (int x = ix0; x < ix1; ++x) {
-        const int lx = x - t.x0, ly = y - t.y0;
-        float s = 0, n = 0;
-        for (int dy = std::max(0, ly - kHalo); dy <= std::min(t.h - 1, ly + kHalo); ++dy) {
-          s += hs[dy * t.w + lx];
-          n += hc[dy * t.w + lx];
+    float* aj = &agg[j * nn];
+    for (int y = 0; y < g.h; ++y)
+      for (int x = 0; x < g.w; ++x) {
+        float sum = 0, n = 0;
+        for (int dy = std::max(0, y - kNodeHalo); dy <= std::min(g.h - 1, y + kNodeHalo); ++dy) {
+          sum += hs[dy * g.w + x];
+          n += hc[dy * g.w + x];
         }
-        agg[(std::size_t(j) * ih + (y - iy0)) * iw + (x - ix0)] = n > 0 ? s / n : std::numeric_limits<float>::infinity();
+        if (n > 0) aj[y * g.w + x] = sum / n;
       }
   }
-  best.assign(std::size_t(iw) * ih, 0.0);
-  for (std::size_t p = 0; p < best.size(); ++p) {
+  std::vector<double> best(nn, 0.0);
+  for (std::size_t p = 0; p < nn; ++p) {
     int bj = -1;
     float bc = std::numeric_limits<float>::infinity();
     for (int j = 0; j < nd; ++j)
-      if (agg[j * best.size() + p] < bc) bc = agg[j * best.size() + p], bj = j;
+      if (agg[j * nn + p] < bc) bc = agg[j * nn + p], bj = j;
     if (bj < 0) continue;
     double inv = 1 / depths[bj];
     if (bj > 0 && bj + 1 < nd) {
-      const double a = agg[(bj - 1) * best.size() + p], b = bc, cc = agg[(bj + 1) * best.size() + p];
+      const double a = agg[(bj - 1) * nn + p], b = bc, cc = agg[(bj + 1) * nn + p];
       const double den = a - 2 * b + cc;
       if (den > 0 && std::isfinite(a) && std::isfinite(cc)) {
         const double delta = std::clamp(0.5 * (a - cc) / den, -0.5, 0.5);
@@ -234,6 +303,46 @@ void best_depths(const Tile& t, int ix0, int iy0, int ix1, int iy1, const std::v
     }
     best[p] = 1 / inv;
   }
+  return best;
+}
+
+// A pixel's depth from the nodes around it: where they agree (their inverse
+// depths within one sweep step `step_inv`), bilinear in inverse depth; at a
+// depth edge (they disagree, or some have none), the node depth at which the
+// pixel's own views agree best (edge-aware upsampling). 0: none.
+double pixel_depth(const Ctx& c, const Tile& t, const Nodes& g, const std::vector<double>& node, int lx, int ly,
+                   double step_inv) {
+  const int nx0 = lx / kFine, ny0 = ly / kFine;
+  const int nx1 = std::min(nx0 + (lx % kFine != 0), g.w - 1), ny1 = std::min(ny0 + (ly % kFine != 0), g.h - 1);
+  const double ax = nx1 > nx0 ? double(lx - nx0 * kFine) / kFine : 0;
+  const double ay = ny1 > ny0 ? double(ly - ny0 * kFine) / kFine : 0;
+  const double d[4] = {node[std::size_t(ny0) * g.w + nx0], node[std::size_t(ny0) * g.w + nx1],
+                       node[std::size_t(ny1) * g.w + nx0], node[std::size_t(ny1) * g.w + nx1]};
+  const double wt[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo, inv = 0;
+  bool all = true;
+  for (int i = 0; i < 4; ++i) {
+    if (!(wt[i] > 0)) continue;
+    if (!(d[i] > 0)) {
+      all = false;
+      continue;
+    }
+    lo = std::min(lo, 1 / d[i]);
+    hi = std::max(hi, 1 / d[i]);
+    inv += wt[i] / d[i];
+  }
+  if (all && hi - lo <= step_inv) return 1 / inv;
+  std::vector<double> cand;
+  for (int i = 0; i < 4; ++i)
+    if (wt[i] > 0 && d[i] > 0 && std::find(cand.begin(), cand.end(), d[i]) == cand.end()) cand.push_back(d[i]);
+  if (cand.empty()) return 0;
+  float cost[4];
+  std::fill(cost, cost + 4, std::numeric_limits<float>::quiet_NaN());
+  pixel_cost(c, t, std::size_t(ly) * t.w + lx, cand, std::vector<char>(cand.size(), 1), cost, 1);
+  int best = 0;
+  for (int i = 1; i < static_cast<int>(cand.size()); ++i)
+    if (cost[i] < cost[best] || (cost[best] != cost[best] && cost[i] == cost[i])) best = i;
+  return cand[best];
 }
 
 // The view's depth map at the nearest pixel of q (0: none there).
@@ -331,25 +440,43 @@ bool bilinear_visible(const ViewData& v, const Vec2& q, double z, float rgb[3]) 
   return sum.write(rgb);
 }
 
+// Whether the seen views' colours span at most kOcclusion in every channel:
+// then each lies within kOcclusion of their median, and none is occluded.
+bool within_spread(const float (*col)[3], const bool* seen, int k) {
+  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+  for (int v = 0; v < k; ++v)
+    if (seen[v])
+      for (int ch = 0; ch < 3; ++ch) lo[ch] = std::min(lo[ch], col[v][ch]), hi[ch] = std::max(hi[ch], col[v][ch]);
+  return hi[0] - lo[0] <= kOcclusion && hi[1] - lo[1] <= kOcclusion && hi[2] - lo[2] <= kOcclusion;
+}
+
 // Blends the pixel's views at P; returns whether any view saw it.
 bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool truth, float rgb[3]) {
   float col[64][3], w[64], pen[64];
   bool seen[64], keep[64];
-  const int k = t.k;
-  for (int v = 0; v < t.k1 && v < 64; ++v) pen[v] = t.dist[p * t.k1 + v];
-  const float threshold = t.k1 > t.k ? pen[t.k] : 2 * pen[t.k - 1];
+  const int k = t.k;  // 1 <= k <= k1 <= 64
+  const float* dist = &t.dist[p * t.k1];
+  std::copy(dist, dist + k, pen);
+  const float threshold = t.k1 > k ? dist[k] : 2 * dist[k - 1];
   buehler_weights(pen, k, threshold, kZeroDistance, w);
   int m = 0;
   for (int v = 0; v < k; ++v) {
     const ViewData& view = c.views[t.near[p * t.k1 + v]];
     seen[v] = keep[v] = false;
     if (!(w[v] > 0)) continue;
-    const std::optional<Vec2> q = view.project(P);
+    const Vec3 pc = view.R_cam_world * P + view.t_cam_world;
+    if (!(pc.z() > 0)) continue;
+    const CameraModel& cam = view.camera;
+    std::optional<Vec2> q;
+    if (!view.distorted)
+      q = Vec2(cam.fx * pc.x() / pc.z() + cam.cx, cam.fy * pc.y() / pc.z() + cam.cy);
+    else
+      q = cam.project(pc);
     if (!q) continue;
     // Truth: a view sees P where its depth map agrees (occluded otherwise).
-    if (truth && bilinear_visible(view, *q, (view.R_cam_world * P + view.t_cam_world).z(), col[v])) {
+    if (truth && bilinear_visible(view, *q, pc.z(), col[v])) {
       seen[v] = keep[v] = true;
-    } else if (view.bilinear(*q, col[v])) {
+    } else if (sample(view, q->x(), q->y(), col[v])) {
       seen[v] = true;
       keep[v] = !truth;
     }
@@ -357,7 +484,7 @@ bool blend_at(const Ctx& c, const Tile& t, std::size_t p, const Vec3& P, bool tr
   }
   if (m == 0) return false;
   if (truth) {
-  } else if (m > 2) {
+  } else if (m > 2 && !within_spread(col, seen, k)) {
     float med[3];
     for (int ch = 0; ch < 3; ++ch) {
       float vals[64];
@@ -423,13 +550,14 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   // The truth march goes well past the range (the depth maps know better).
   const std::vector<double> depths = o.depth_from_truth ? candidate_depths(lf, o, kTruthSteps, kTruthWiden)
                                                         : candidate_depths(lf, o, kSweepSteps, kWiden);
+  const double step_inv = kAgree * (1 / depths[0] - 1 / depths[1]);
   const ViewIndex index(lf);
   const Mat3 R_cam_world = T_world_cam.linear().transpose();
   const int W = out.width, H = out.height;
   out.depth.assign(std::size_t(W) * H, 0.f);
   parallel_tiles(W, H, o.threads, [&](int ix0, int iy0, int ix1, int iy1) {
     Tile t;
-    const int halo = o.depth_from_truth ? 0 : kHalo;
+    const int halo = o.depth_from_truth ? 0 : kNodeHalo * kFine;
     t.x0 = std::max(0, ix0 - halo), t.y0 = std::max(0, iy0 - halo);
     t.x1 = std::min(W, ix1 + halo), t.y1 = std::min(H, iy1 + halo);
     t.w = t.x1 - t.x0, t.h = t.y1 - t.y0;
@@ -437,12 +565,13 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
     for (int y = t.y0; y < t.y1; ++y)
       for (int x = t.x0; x < t.x1; ++x) t.px.push_back(pixel_ray(lf, rays, x, y, focal_depth));
     select_views(c, index, o.k, t);
-    std::vector<double> best;
+    std::vector<double> node;
+    const Nodes g = nodes_of(t);
     if (!o.depth_from_truth) {
       std::vector<float> cost;
       const std::vector<char> use = select_planes(c, t, depths);
-      sweep_cost(c, t, depths, use, cost);
-      best_depths(t, ix0, iy0, ix1, iy1, depths, use, cost, best);
+      sweep_cost(c, t, g, depths, use, cost);
+      node = node_depths(g, depths, use, cost);
     }
     for (int y = iy0; y < iy1; ++y)
       for (int x = ix0; x < ix1; ++x) {
@@ -455,7 +584,8 @@ void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_
           fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
           continue;
         }
-        double d = o.depth_from_truth ? truth_depth(c, t, p, depths) : best[std::size_t(y - iy0) * (ix1 - ix0) + (x - ix0)];
+        double d = o.depth_from_truth ? truth_depth(c, t, p, depths)
+                                      : pixel_depth(c, t, g, node, x - t.x0, y - t.y0, step_inv);
         if (!(d > 0)) d = focal_depth;
         Vec3 P;
         if (point_at(c, r, d, &P) && blend_at(c, t, p, P, o.depth_from_truth, rgb)) {

@@ -21,19 +21,21 @@ void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_
     throw InputError("--aperture " + std::to_string(o.aperture) + ": expected a radius >= 0 in metres (0: the view spacing)");
   switch (o.method) {
     case Method::kNearestKdtree: return render_kdtree(lf, rays, focal_depth, o, out);
-    case Method::kBlend: return render_blend(lf, rays, focal_depth, o, out);
+    case Method::kBlend: return render_blend(lf, rays, T_world_cam, focal_depth, o, out);
     case Method::kDepth: return render_depth(lf, rays, T_world_cam, focal_depth, o, out);
     case Method::kRefocus: return render_refocus(lf, rays, focal_depth, o, out);
     default: LFSIM_CHECK(false);
   }
 }
 
-void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn, int tile) {
-  const int tx = (width + tile - 1) / tile, ty = (height + tile - 1) / tile;
+void parallel_tiles(int width, int height, int threads, const std::function<void(int, int, int, int)>& fn, int tile,
+                    int tile_h) {
+  if (tile_h <= 0) tile_h = tile;
+  const int tx = (width + tile - 1) / tile, ty = (height + tile_h - 1) / tile_h;
   auto body = [&](const tbb::blocked_range<int>& r) {
     for (int t = r.begin(); t < r.end(); ++t) {
-      const int x0 = (t % tx) * tile, y0 = (t / tx) * tile;
-      fn(x0, y0, std::min(width, x0 + tile), std::min(height, y0 + tile));
+      const int x0 = (t % tx) * tile, y0 = (t / tx) * tile_h;
+      fn(x0, y0, std::min(width, x0 + tile), std::min(height, y0 + tile_h));
     }
   };
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
@@ -112,25 +114,6 @@ bool st_bounds(const std::vector<Vec2>& st, Vec2* centre, double* radius) {
   *centre = 0.5 * (lo + hi);
   *radius = 0.5 * (hi - lo).norm();
   return true;
-}
-
-void buehler_weights(const float* penalty, int count, float threshold, float zero, float* weight) {
-  if (count <= 0) return;
-  if (penalty[0] <= zero) {
-    weight[0] = 1;
-    for (int i = 1; i < count; ++i) weight[i] = 0;
-    return;
-  }
-  float sum = 0;
-  for (int i = 0; i < count; ++i) {
-    weight[i] = std::max(0.f, 1 - penalty[i] / threshold) / penalty[i];
-    sum += weight[i];
-  }
-  if (!(sum > 0)) {  // every penalty at the threshold: equal weights
-    for (int i = 0; i < count; ++i) weight[i] = 1.f / count;
-    return;
-  }
-  for (int i = 0; i < count; ++i) weight[i] /= sum;
 }
 
 double mean_view_spacing(const LightField& lf) {

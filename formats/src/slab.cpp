@@ -152,12 +152,16 @@ SlabHeader slab_header_from_json(const Json& j, const std::string& file) {
     if (idx.size() != std::size_t(grid.rows) * grid.columns)
       r.fail("grid.index", std::to_string(grid.rows * grid.columns) + " view indices (rows * columns)");
     std::vector<bool> seen(h.views.size(), false);
+    std::size_t placed = 0;
     for (std::size_t k = 0; k < idx.size(); ++k) {
-      const int v = r.integer(idx[k], JsonReader::at_index("grid.index", k), 0, long(h.views.size()) - 1);
+      const int v = r.integer(idx[k], JsonReader::at_index("grid.index", k), -1, long(h.views.size()) - 1);
+      grid.index.push_back(v);
+      if (v < 0) continue;  // a hole: no view at this lattice point
       if (seen[v]) r.fail(JsonReader::at_index("grid.index", k), "each view at most once");
       seen[v] = true;
-      grid.index.push_back(v);
+      ++placed;
     }
+    if (placed != h.views.size()) r.fail("grid.index", "every view at one lattice point (-1 for a hole)");
     h.grid = std::move(grid);
   }
   const Json& b = r.at(j, "", "build");

@@ -99,17 +99,30 @@ std::optional<formats::SlabGrid> find_grid(const std::vector<Vec2>& st, double t
   clusters(1, &g.t, &row);
   g.columns = static_cast<int>(g.s.size());
   g.rows = static_cast<int>(g.t.size());
-  if (g.rows * g.columns != n) return std::nullopt;
+  // Every lattice point filled, or (a grid of at least 2x2) at least half of
+  // them: an HCI folder with absent views, a grid with views held out.
+  const bool full = g.rows * g.columns == n;
+  if (!full && !(g.rows >= 2 && g.columns >= 2 && 2 * n >= g.rows * g.columns)) return std::nullopt;
   double spacing = std::numeric_limits<double>::infinity();
   for (std::size_t k = 1; k < g.s.size(); ++k) spacing = std::min(spacing, g.s[k] - g.s[k - 1]);
   for (std::size_t k = 1; k < g.t.size(); ++k) spacing = std::min(spacing, g.t[k] - g.t[k - 1]);
   if (!std::isfinite(spacing) || spacing <= 0) return std::nullopt;
-  g.index.assign(n, -1);
+  g.index.assign(std::size_t(g.rows) * g.columns, -1);
   for (int i = 0; i < n; ++i) {
     if ((st[i] - Vec2(g.s[col[i]], g.t[row[i]])).norm() > tolerance * spacing) return std::nullopt;
     int& slot = g.index[row[i] * g.columns + col[i]];
     if (slot >= 0) return std::nullopt;
     slot = i;
+  }
+  if (!full) {
+    // A lattice line that holds a single view is no grid structure (a view
+    // off the lattice forms a column or row of its own).
+    std::vector<int> per_row(g.rows, 0), per_col(g.columns, 0);
+    for (int i = 0; i < n; ++i) ++per_row[row[i]], ++per_col[col[i]];
+    for (int k : per_row)
+      if (k < 2) return std::nullopt;
+    for (int k : per_col)
+      if (k < 2) return std::nullopt;
   }
   return g;
 }

@@ -150,22 +150,46 @@ void LightField::build_index() {
 
   // Delaunay triangulation (not needed on a grid, but cheap and used when a
   // grid lookup falls outside). Vertices map back to views by position.
-  if (n >= 3 && !header().grid) {
+  // A grid with holes interpolates bilinearly where a cell has its four
+  // views and through the triangulation elsewhere.
+  const auto& grid = header().grid;
+  const bool holes = grid && std::find(grid->index.begin(), grid->index.end(), -1) != grid->index.end();
+  if (n >= 3 && (!grid || holes)) {
+    // The points triangulated: the views' st, or on a grid with holes their
+    // lattice coordinates (column, row) with a small fixed perturbation. A
+    // lattice is full of co-circular quadruples, whose Delaunay diagonal
+    // would otherwise follow the noise of calibrated positions (two builds
+    // of one capture from calibrated and exact poses interpolated between
+    // different views); the lattice's integer coordinates make the choice
+    // canonical. Weights are still barycentric in the views' true st.
+    std::vector<Vec2> at;
+    for (const ViewData& v : views_) at.push_back(v.st);
+    Vec2 alo = lo_, asize = size;
+    if (grid) {
+      for (int k = 0; k < static_cast<int>(grid->index.size()); ++k) {
+        const int v = grid->index[k];
+        if (v < 0) continue;
+        const int r = k / grid->columns, c = k % grid->columns;
+        at[v] = Vec2(c + 1e-3 * ((7 * c + 13 * r) % 11) / 11.0, r + 1e-3 * ((11 * c + 3 * r) % 13) / 13.0);
+      }
+      alo = Vec2(0, 0);
+      asize = Vec2(grid->columns, grid->rows);
+    }
     // Subdiv2D takes an integer rectangle: triangulate in a scaled frame
-    // (the views' box mapped to [1000, 2000]^2 inside [0, 3000]^2).
-    const double scale = 1000 / std::max(size.x(), size.y());
+    // (the points' box mapped to [1000, 2000]^2 inside [0, 3000]^2).
+    const double scale = 1000 / std::max(asize.x(), asize.y());
     auto to_sub = [&](const Vec2& x) {
-      return cv::Point2f(static_cast<float>(1000 + (x.x() - lo_.x()) * scale), static_cast<float>(1000 + (x.y() - lo_.y()) * scale));
+      return cv::Point2f(static_cast<float>(1000 + (x.x() - alo.x()) * scale), static_cast<float>(1000 + (x.y() - alo.y()) * scale));
     };
     cv::Subdiv2D sub(cv::Rect(0, 0, 3000, 3000));
-    for (const ViewData& v : views_) sub.insert(to_sub(v.st));
+    for (const Vec2& p : at) sub.insert(to_sub(p));
     std::vector<cv::Vec6f> tris;
     sub.getTriangleList(tris);
     auto view_at = [&](float x, float y) {
       int best = -1;
       double bd = std::numeric_limits<double>::infinity();
       for (int i = 0; i < n; ++i) {
-        const cv::Point2f p = to_sub(views_[i].st);
+        const cv::Point2f p = to_sub(at[i]);
         const double d = (p.x - x) * (p.x - x) + (p.y - y) * (p.y - y);
         if (d < bd) bd = d, best = i;
       }
@@ -294,6 +318,9 @@ CameraWeights LightField::interpolation_weights(const Vec2& st) const {
     const int vs[4] = {grid->index[r0 * grid->columns + c0], grid->index[r0 * grid->columns + c1],
                        grid->index[r1 * grid->columns + c0], grid->index[r1 * grid->columns + c1]};
     const double ws[4] = {(1 - as) * (1 - at), as * (1 - at), (1 - as) * at, as * at};
+    bool complete = true;
+    for (int k = 0; k < 4; ++k) complete = complete && (vs[k] >= 0 || ws[k] <= 0);
+    if (!complete) return triangulated_weights(st);
     for (int k = 0; k < 4; ++k) {
       if (ws[k] <= 0) continue;
       int slot = -1;
@@ -308,6 +335,12 @@ CameraWeights LightField::interpolation_weights(const Vec2& st) const {
     }
     return w;
   }
+  return triangulated_weights(st);
+}
+
+CameraWeights LightField::triangulated_weights(const Vec2& st) const {
+  CameraWeights w;
+  const int n = static_cast<int>(views_.size());
   if (!triangles_.empty()) {
     int cx, cy;
     const int c = cell_of(st, &cx, &cy);

@@ -117,7 +117,10 @@ Json slab_info(const LightField& lf) {
                 {"camera_plane_extent_m", Json::array({hi.x() - lo.x(), hi.y() - lo.y()})},
                 {"off_plane_max_m", off_max},
                 {"off_plane_rms_m", off_rms},
-                {"grid", h.grid ? Json{{"rows", h.grid->rows}, {"columns", h.grid->columns}} : Json(nullptr)}};
+                {"grid", h.grid ? Json{{"rows", h.grid->rows},
+                                       {"columns", h.grid->columns},
+                                       {"holes", std::count(h.grid->index.begin(), h.grid->index.end(), -1)}}
+                                : Json(nullptr)}};
   Json names = Json::array();
   for (const formats::SlabView& v : h.views) names.push_back(v.name);
   j["views"]["names"] = names;
@@ -179,7 +182,11 @@ std::string slab_info_text(const Json& j) {
   std::snprintf(buf, sizeof buf, "views: %d (%s), camera-plane extent %.4f x %.4f m", v["count"].get<int>(),
                 v["grid"].is_null() ? "not a grid: barycentric over a triangulation"
                                     : (std::to_string(v["grid"]["rows"].get<int>()) + "x" +
-                                       std::to_string(v["grid"]["columns"].get<int>()) + " grid")
+                                       std::to_string(v["grid"]["columns"].get<int>()) + " grid" +
+                                       (v["grid"]["holes"].get<int>() > 0
+                                            ? " with " + std::to_string(v["grid"]["holes"].get<int>()) +
+                                                  " holes (barycentric around them)"
+                                            : std::string()))
                                           .c_str(),
                 v["camera_plane_extent_m"][0].get<double>(), v["camera_plane_extent_m"][1].get<double>());
   s << buf << "\n";

@@ -260,6 +260,7 @@ class PinholeKernel {
     view[1] = grid_->index[r * n + c + 1];
     view[2] = grid_->index[(r + 1) * n + c];
     view[3] = grid_->index[(r + 1) * n + c + 1];
+    if (view[0] < 0 || view[1] < 0 || view[2] < 0 || view[3] < 0) return false;  // a hole: the triangulation
     weight[0] = static_cast<float>((1 - as) * (1 - at));
     weight[1] = static_cast<float>(as * (1 - at));
     weight[2] = static_cast<float>((1 - as) * at);

@@ -370,8 +370,8 @@ void NearestRow(const QuadRow& row, float* HWY_RESTRICT rgb, std::uint8_t* HWY_R
       cell = r * g.columns + c;
       const int n = g.columns;
       const int vs[4] = {g.index[r * n + c], g.index[r * n + c + 1], g.index[(r + 1) * n + c], g.index[(r + 1) * n + c + 1]};
-      cell_ok = true;
-      for (int k = 0; k < 4; ++k) {
+      cell_ok = vs[0] >= 0 && vs[1] >= 0 && vs[2] >= 0 && vs[3] >= 0;  // a hole: the per-pixel paths
+      for (int k = 0; k < 4 && cell_ok; ++k) {
         const ViewData& v = views[vs[k]];
         cell_ok = cell_ok && !v.distorted;
         cell_views[k] = &v;

@@ -31,13 +31,15 @@ struct QuadRow {
 };
 
 // The four views of grid cell (r, c) (row-major corners: (r, c), (r, c + 1),
-// (r + 1, c), (r + 1, c + 1)) along the row; false when one is distorted
-// (those pixels are left to the per-pixel paths).
+// (r + 1, c), (r + 1, c + 1)) along the row; false when one is distorted or
+// missing (a hole of the grid): those pixels are left to the per-pixel paths.
 inline bool cell_taps(const QuadRow& row, int r, int c, RowTap taps[4]) {
   const formats::SlabGrid& g = *row.grid;
   const int n = g.columns;
   const int vs[4] = {g.index[r * n + c], g.index[r * n + c + 1], g.index[(r + 1) * n + c],
                      g.index[(r + 1) * n + c + 1]};
+  for (int k = 0; k < 4; ++k)
+    if (vs[k] < 0) return false;
   bool ok = true;
   for (int k = 0; k < 4; ++k) {
     const ViewData& v = (*row.views)[vs[k]];

@@ -83,9 +83,18 @@ TEST(FindGrid, FindsShuffledNoisyGridsAndRejectsOthers) {
   EXPECT_EQ(g->columns, 6);
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 6; ++c) EXPECT_EQ(rc[perm[g->index[r * 6 + c]]], (std::array<int, 2>{r, c}));
-  // One view missing, or one moved half a spacing: not a grid.
+  // One view missing: a grid with a hole where it was; one moved half a
+  // spacing: not a grid.
   std::vector<Vec2> holed(st.begin(), st.end() - 1);
-  EXPECT_FALSE(find_grid(holed));
+  const auto gh = find_grid(holed);
+  ASSERT_TRUE(gh);
+  EXPECT_EQ(gh->rows * gh->columns, 24);
+  EXPECT_EQ(gh->index[23], -1);
+  EXPECT_EQ(std::count(gh->index.begin(), gh->index.end(), -1), 1);
+  // The first row and the first column: 9 of 24 lattice points, not a grid.
+  std::vector<Vec2> sparse(st.begin(), st.begin() + 6);
+  for (int r = 1; r < 4; ++r) sparse.push_back(st[r * 6]);
+  EXPECT_FALSE(find_grid(sparse));
   std::vector<Vec2> moved = st;
   moved[7].x() += 0.025;
   EXPECT_FALSE(find_grid(moved));
@@ -146,10 +155,18 @@ TEST(CameraIndex, WeightsReproduceThePointOnGridsAndTriangulations) {
   const LightField lg = slab_at(dir, "grid", grid), ls = slab_at(dir, "scattered", scattered);
   ASSERT_TRUE(lg.header().grid);
   ASSERT_FALSE(ls.header().grid);
+  // The grid without an interior view: bilinear where a cell is complete,
+  // barycentric around the hole, both exact for linear functions.
+  std::vector<Vec2> holed = grid;
+  holed.erase(holed.begin() + 5);
+  const LightField lh = slab_at(dir, "holed", holed);
+  ASSERT_TRUE(lh.header().grid);
+  EXPECT_EQ(std::count(lh.header().grid->index.begin(), lh.header().grid->index.end(), -1), 1);
   int inside = 0;
   for (int i = 0; i < 400; ++i) {
     const Vec2 a(u(rng) * 0.5 + 0.15, u(rng) * 0.2 + 0.07), b(u(rng) * 1.2, u(rng) * 1.2);
     expect_reproduces_position(lg, a);
+    expect_reproduces_position(lh, a);
     expect_reproduces_position(ls, b);
     inside += ls.interpolation_weights(b).inside;
   }

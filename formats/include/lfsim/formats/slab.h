@@ -61,7 +61,8 @@ struct SlabView {
 };
 
 // A regular grid of the views' st positions (rows along t, columns along s):
-// index[r * columns + c] is the view at row r and column c.
+// index[r * columns + c] is the view at row r and column c, -1 where the
+// lattice has a hole (a view absent or held out).
 struct SlabGrid {
   int rows = 0, columns = 0;
   std::vector<double> s, t;  // the columns' s and the rows' t, increasing

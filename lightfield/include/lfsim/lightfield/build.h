@@ -23,7 +23,8 @@ formats::SlabPlanes fit_planes(const std::vector<Rigid3>& T_world_cam);
 
 // The views' st positions as a regular grid (rows along t, columns along s,
 // any spacing per row and column) when they form one within `tolerance` of
-// the smallest spacing; nullopt otherwise.
+// the smallest spacing; nullopt otherwise. A grid of at least 2x2 may have
+// holes (index -1) when at least half of its lattice points hold a view.
 std::optional<formats::SlabGrid> find_grid(const std::vector<Vec2>& st, double tolerance = 0.05);
 
 struct BuildOptions {

@@ -101,6 +101,7 @@ class LightField {
   int nx_ = 1, ny_ = 1;
   std::vector<std::vector<int>> cell_triangles_, cell_nearest_;
   void build_index();
+  CameraWeights triangulated_weights(const Vec2& st) const;
   int cell_of(const Vec2& st, int* cx, int* cy) const;
 };
 

@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "lfsim/core/error.h"
+#include "render_linear.h"
 #include "render_methods.h"
 #include "render_simd.h"
 
@@ -218,28 +219,16 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
 class PinholeKernel {
  public:
   PinholeKernel(const LightField& lf, const CameraModel& cam, const Rigid3& T, double depth) : lf_(lf) {
-    const formats::SlabPlanes& pl = lf.planes();
-    Mat3 Kinv = Mat3::Identity();
-    Kinv(0, 0) = 1 / cam.fx;
-    Kinv(1, 1) = 1 / cam.fy;
-    Kinv(0, 2) = -cam.cx / cam.fx;
-    Kinv(1, 2) = -cam.cy / cam.fy;
-    B_ = T.linear() * Kinv;
-    o_ = T.translation();
-    const Vec3 rel = o_ - pl.origin;
-    h_ = rel.dot(pl.normal);
+    // The linear forms (render_linear.h, shared with blend and depth).
+    const detail::LinearCamera lin(lf, cam, T);
+    B_ = lin.B;
+    o_ = lin.o;
+    h_ = lin.h;
     Dh_ = depth - h_;
-    aw_ = B_.transpose() * pl.normal;
-    as_ = rel.dot(pl.s_axis) * aw_ - h_ * (B_.transpose() * pl.s_axis);
-    at_ = rel.dot(pl.t_axis) * aw_ - h_ * (B_.transpose() * pl.t_axis);
-    for (const ViewData& v : lf.views()) {
-      Mat3 K = Mat3::Identity();
-      K(0, 0) = v.camera.fx;
-      K(1, 1) = v.camera.fy;
-      K(0, 2) = v.camera.cx;
-      K(1, 2) = v.camera.cy;
-      H_.push_back(K * (v.R_cam_world * o_ + v.t_cam_world) * aw_.transpose() + Dh_ * K * v.R_cam_world * B_);
-    }
+    aw_ = lin.aw;
+    as_ = lin.as;
+    at_ = lin.at;
+    for (const ViewData& v : lf.views()) H_.push_back(lin.homography(v, depth));
     if (const auto& g = lf.header().grid; g && g->rows >= 2 && g->columns >= 2) grid_ = &*g;
   }
 

@@ -380,6 +380,45 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
   return 0;
 }
 
+// `lfsim calibrate` options into `ca`.
+CLI::App* add_calibrate_command(CLI::App& app, CalibrateArgs& ca) {
+  auto* cal_cmd = app.add_subcommand("calibrate", "Recover camera poses, intrinsics and mirror facets from a dataset's images");
+  cal_cmd->add_option("dataset", ca.dataset, "dataset folder (dataset.json + images; truth.json is never read)")->required();
+  cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json)");
+  cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's default family)");
+  cal_cmd->add_option("--decimate", ca.o.detector.decimate, "AprilTag quad_decimate")->capture_default_str();
+  cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
+  cal_cmd->add_option("--max-hamming", ca.o.detector.max_hamming, "largest number of corrected bits")->capture_default_str();
+  cal_cmd->add_option("-t,--threads", ca.o.detector.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  cal_cmd->add_flag("--no-refine", ca.no_refine, "keep the AprilTag library's corners (no edge refinement)");
+  cal_cmd->add_flag("--intrinsics", ca.o.estimate_intrinsics, "estimate intrinsics even when dataset.json has a camera");
+  cal_cmd->add_flag("--k3", ca.o.estimate_k3, "with intrinsics: also estimate k3");
+  cal_cmd->add_option("--loss", ca.o.bundle.loss, "robust loss: none, huber, cauchy")->capture_default_str();
+  cal_cmd->add_option("--loss-scale", ca.o.bundle.loss_scale_px, "robust loss scale (px)")->capture_default_str();
+  cal_cmd->add_flag("--autodiff", ca.autodiff, "automatic instead of analytic derivatives");
+  cal_cmd->add_flag("--no-overlays", ca.no_overlays, "do not write overlay/<view>.png");
+  cal_cmd->add_option("--residual-gain", ca.o.overlay_residual_gain, "overlay residual magnification")->capture_default_str();
+  cal_cmd->add_flag("-q,--quiet", ca.o.quiet, "no progress or summary");
+  return cal_cmd;
+}
+
+// `lfsim verify` options into `va`.
+CLI::App* add_verify_command(CLI::App& app, VerifyArgs& va) {
+  auto* ver_cmd = app.add_subcommand("verify", "Check calibration.json against truth.json; exit 1 when a threshold is exceeded");
+  ver_cmd->add_option("dataset", va.dataset, "dataset folder with truth.json")->required();
+  ver_cmd->add_option("--calibration", va.calibrations,
+                      "calibration file(s); several (e.g. of re-noised copies) are pooled for the uncertainty check")->take_all();
+  ver_cmd->add_option("--thresholds", va.thresholds_file, "JSON file {\"key\": limit, ...}");
+  ver_cmd->add_option("--threshold", va.thresholds, "key=limit (repeatable), keys: " + [] {
+    std::string k;
+    for (const auto& s : calib::Thresholds::keys()) k += (k.empty() ? "" : ", ") + s;
+    return k;
+  }());
+  ver_cmd->add_option("-o,--output", va.output, "folder for verification.json, verification.md and plots (default: DATASET)");
+  ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
+  return ver_cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -453,37 +492,9 @@ int main(int argc, char** argv) {
   bench_int->add_flag("-q,--quiet", bi.quiet, "no progress or table");
 
   CalibrateArgs ca;
-  auto* cal_cmd = app.add_subcommand("calibrate", "Recover camera poses, intrinsics and mirror facets from a dataset's images");
-  cal_cmd->add_option("dataset", ca.dataset, "dataset folder (dataset.json + images; truth.json is never read)")->required();
-  cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json)");
-  cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's default family)");
-  cal_cmd->add_option("--decimate", ca.o.detector.decimate, "AprilTag quad_decimate")->capture_default_str();
-  cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
-  cal_cmd->add_option("--max-hamming", ca.o.detector.max_hamming, "largest number of corrected bits")->capture_default_str();
-  cal_cmd->add_option("-t,--threads", ca.o.detector.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
-  cal_cmd->add_flag("--no-refine", ca.no_refine, "keep the AprilTag library's corners (no edge refinement)");
-  cal_cmd->add_flag("--intrinsics", ca.o.estimate_intrinsics, "estimate intrinsics even when dataset.json has a camera");
-  cal_cmd->add_flag("--k3", ca.o.estimate_k3, "with intrinsics: also estimate k3");
-  cal_cmd->add_option("--loss", ca.o.bundle.loss, "robust loss: none, huber, cauchy")->capture_default_str();
-  cal_cmd->add_option("--loss-scale", ca.o.bundle.loss_scale_px, "robust loss scale (px)")->capture_default_str();
-  cal_cmd->add_flag("--autodiff", ca.autodiff, "automatic instead of analytic derivatives");
-  cal_cmd->add_flag("--no-overlays", ca.no_overlays, "do not write overlay/<view>.png");
-  cal_cmd->add_option("--residual-gain", ca.o.overlay_residual_gain, "overlay residual magnification")->capture_default_str();
-  cal_cmd->add_flag("-q,--quiet", ca.o.quiet, "no progress or summary");
-
+  CLI::App* cal_cmd = add_calibrate_command(app, ca);
   VerifyArgs va;
-  auto* ver_cmd = app.add_subcommand("verify", "Check calibration.json against truth.json; exit 1 when a threshold is exceeded");
-  ver_cmd->add_option("dataset", va.dataset, "dataset folder with truth.json")->required();
-  ver_cmd->add_option("--calibration", va.calibrations,
-                      "calibration file(s); several (e.g. of re-noised copies) are pooled for the uncertainty check")->take_all();
-  ver_cmd->add_option("--thresholds", va.thresholds_file, "JSON file {\"key\": limit, ...}");
-  ver_cmd->add_option("--threshold", va.thresholds, "key=limit (repeatable), keys: " + [] {
-    std::string k;
-    for (const auto& s : calib::Thresholds::keys()) k += (k.empty() ? "" : ", ") + s;
-    return k;
-  }());
-  ver_cmd->add_option("-o,--output", va.output, "folder for verification.json, verification.md and plots (default: DATASET)");
-  ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
+  CLI::App* ver_cmd = add_verify_command(app, va);
 
   const cli::LightfieldCommands lf_cmds = cli::add_lightfield_commands(app);
 

@@ -10,24 +10,21 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/core/error.h"
+#include "lfsim/render/image_io.h"
 
 namespace lfsim::lightfield {
 
 const std::array<float, 256>& srgb_decode_table() {
   static const std::array<float, 256> table = [] {
     std::array<float, 256> t{};
-    for (int i = 0; i < 256; ++i) {
-      const double c = i / 255.0;
-      t[i] = static_cast<float>(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
-    }
+    for (int i = 0; i < 256; ++i) t[i] = static_cast<float>(render::srgb_to_linear(i / 255.0));
     return t;
   }();
   return table;
 }
 
 std::uint8_t srgb_encode(float linear) {
-  const double v = std::clamp(static_cast<double>(linear), 0.0, 1.0);
-  const double c = v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+  const double c = render::linear_to_srgb(std::clamp(static_cast<double>(linear), 0.0, 1.0));
   return static_cast<std::uint8_t>(std::lround(std::clamp(c, 0.0, 1.0) * 255.0));
 }
 

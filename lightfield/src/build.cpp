@@ -18,6 +18,7 @@
 
 #include "focal_sweep.h"
 #include "lfsim/core/error.h"
+#include "lfsim/lightfield/evaluate.h"
 #include "lfsim/lightfield/lightfield.h"
 #include "lfsim/render/image_io.h"
 
@@ -153,72 +154,26 @@ std::string bytes_text(std::uint64_t b) {
   return buf;
 }
 
-// Linear [0, 1] -> sRGB code value for every 16-bit input value.
-const std::vector<std::uint8_t>& linear16_to_srgb8() {
-  static const std::vector<std::uint8_t> t = [] {
-    std::vector<std::uint8_t> v(65536);
-    for (int i = 0; i < 65536; ++i) v[i] = srgb_encode(static_cast<float>(i / 65535.0));
-    return v;
-  }();
-  return t;
-}
-
-// One view's photo as RGBA8 sRGB into `rgba`, flipped and masked as the view says.
+// One view's photo as RGBA8 sRGB into `rgba` (the decoding of read_srgb8,
+// evaluate.h, which the evaluation's reference images share), flipped and
+// masked as the view says.
 void load_view(const PosedView& v, const std::string& encoding, std::uint8_t* rgba) {
   const int W = v.camera.width, H = v.camera.height;
   const std::string file = v.image.string();
   std::error_code ec;
   if (!fs::is_regular_file(v.image, ec)) throw InputError(file + ": image not found (view " + v.name + ")");
-  std::string ext = v.image.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  cv::Mat out(H, W, CV_8UC4, rgba);
-  if (ext == ".exr" || ext == ".hdr") {
-    const render::ImageBuffer im = render::read_image(v.image);
-    if (im.width != W || im.height != H)
-      throw InputError(file + ": " + std::to_string(im.width) + "x" + std::to_string(im.height) +
-                       " pixels, but the view's camera is " + std::to_string(W) + "x" + std::to_string(H));
-    const int nc = static_cast<int>(im.channels.size());
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        std::uint8_t* p = rgba + (std::size_t(y) * W + x) * 4;
-        for (int c = 0; c < 3; ++c) p[c] = srgb_encode(static_cast<float>(im.at(std::min(c, nc - 1), x, y)));
-        p[3] = 255;
-      }
-  } else {
-    cv::Mat img = cv::imread(file, cv::IMREAD_UNCHANGED);
-    if (img.empty()) throw InputError(file + ": cannot read the image (not a PNG, JPEG or other format OpenCV reads?)");
-    if (img.cols != W || img.rows != H)
-      throw InputError(file + ": " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                       " pixels, but the view's camera is " + std::to_string(W) + "x" + std::to_string(H));
-    const bool linear = encoding == "linear";
-    if (img.depth() == CV_16U) {
-      if (linear) {
-        const auto& lut = linear16_to_srgb8();
-        cv::Mat m8(img.size(), CV_8UC(img.channels()));
-        const int n = img.rows * img.cols * img.channels();
-        const std::uint16_t* src = img.ptr<std::uint16_t>();
-        std::uint8_t* dst = m8.ptr<std::uint8_t>();
-        for (int i = 0; i < n; ++i) dst[i] = lut[src[i]];
-        img = m8;
-      } else {
-        img.convertTo(img, CV_8U, 1 / 257.0);
-      }
-    } else if (img.depth() != CV_8U) {
-      throw InputError(file + ": unsupported sample type (expected 8- or 16-bit integers, or EXR)");
-    } else if (linear) {
-      cv::Mat lut(1, 256, CV_8U);
-      for (int i = 0; i < 256; ++i) lut.at<std::uint8_t>(i) = srgb_encode(static_cast<float>(i / 255.0));
-      cv::LUT(img, lut, img);
-    }
-    switch (img.channels()) {
-      case 1: cv::cvtColor(img, out, cv::COLOR_GRAY2RGBA); break;
-      case 3: cv::cvtColor(img, out, cv::COLOR_BGR2RGBA); break;
-      case 4: cv::cvtColor(img, out, cv::COLOR_BGRA2RGBA); break;
-      default: throw InputError(file + ": " + std::to_string(img.channels()) + " channels (expected 1, 3 or 4)");
-    }
-    // Alpha from the file is not a coverage mask: every pixel has data.
-    for (std::size_t i = 0; i < std::size_t(W) * H; ++i) rgba[i * 4 + 3] = 255;
+  const Rgb8Image im = read_srgb8(v.image, encoding);
+  if (im.width != W || im.height != H)
+    throw InputError(file + ": " + std::to_string(im.width) + "x" + std::to_string(im.height) +
+                     " pixels, but the view's camera is " + std::to_string(W) + "x" + std::to_string(H));
+  // Alpha from the file is not a coverage mask: every pixel has data.
+  for (std::size_t i = 0; i < std::size_t(W) * H; ++i) {
+    rgba[i * 4] = im.rgb[i * 3];
+    rgba[i * 4 + 1] = im.rgb[i * 3 + 1];
+    rgba[i * 4 + 2] = im.rgb[i * 3 + 2];
+    rgba[i * 4 + 3] = 255;
   }
+  cv::Mat out(H, W, CV_8UC4, rgba);
   if (v.flip) cv::flip(out, out, 1);
   if (!v.mask.empty()) {
     cv::Mat m = cv::Mat::zeros(H, W, CV_8U);

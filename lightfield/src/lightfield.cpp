@@ -35,7 +35,8 @@ std::optional<Vec2> ViewData::project(const Vec3& world) const {
   return camera.project(p);
 }
 
-bool ViewData::bilinear(const Vec2& q, float rgb[3]) const {
+bool ViewData::bilinear_general(double qx, double qy, float rgb[3]) const {
+  const Vec2 q(qx, qy);
   const int w = camera.width, h = camera.height;
   if (!(q.x() > -1 && q.y() > -1 && q.x() < w && q.y() < h)) return false;
   const double fx = std::floor(q.x()), fy = std::floor(q.y());

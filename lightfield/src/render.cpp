@@ -143,27 +143,6 @@ namespace {
 
 using detail::OutputRays;
 
-// Bilinear lookup with the common case (all four taps inside and unmasked)
-// first; the general lookup otherwise.
-inline bool bilinear_fast(const ViewData& v, const Vec2& q, float rgb[3]) {
-  const double fx = std::floor(q.x()), fy = std::floor(q.y());
-  const int W = v.camera.width, H = v.camera.height;
-  if (fx >= 0 && fy >= 0 && fx < W - 1 && fy < H - 1) {
-    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-    const std::uint8_t* p0 = v.rgba + (static_cast<std::size_t>(y0) * W + x0) * 4;
-    const std::uint8_t* p1 = p0 + static_cast<std::size_t>(W) * 4;
-    if ((p0[3] & p0[7] & p1[3] & p1[7]) == 255) {
-      const auto& lut = srgb_decode_table();
-      const float ax = static_cast<float>(q.x() - fx), ay = static_cast<float>(q.y() - fy);
-      const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
-      for (int c = 0; c < 3; ++c)
-        rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
-      return true;
-    }
-  }
-  return v.bilinear(q, rgb);
-}
-
 // One pixel of nearest or quadrilinear; returns whether captured rays cover it.
 template <bool kNearest>
 bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3]) {
@@ -192,7 +171,7 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
       const ViewData& view = views[w.view[k]];
       const std::optional<Vec2> q = view.project(point);
       float c[3];
-      if (!q || !bilinear_fast(view, *q, c)) continue;
+      if (!q || !view.bilinear(*q, c)) continue;
       acc[0] += w.weight[k] * c[0];
       acc[1] += w.weight[k] * c[1];
       acc[2] += w.weight[k] * c[2];
@@ -453,7 +432,7 @@ bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, f
     for (int i = 0; i < cw.count; ++i) {
       if (cw.weight[i] <= 0) continue;
       float c[3];
-      if (!k.project(cw.view[i], x, y, w, &q) || !bilinear_fast(views[cw.view[i]], q, c)) continue;
+      if (!k.project(cw.view[i], x, y, w, &q) || !views[cw.view[i]].bilinear(q, c)) continue;
       acc[0] += cw.weight[i] * c[0];
       acc[1] += cw.weight[i] * c[1];
       acc[2] += cw.weight[i] * c[2];

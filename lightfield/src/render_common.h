@@ -94,21 +94,8 @@ inline void buehler_weights(const float* penalty, int count, float threshold, fl
 // view to its nearest neighbour (infinity with one view).
 double mean_view_spacing(const LightField& lf);
 
-// ViewData::bilinear with a fast path for the common case (all four taps
-// inside the image and unmasked).
-inline bool sample(const ViewData& v, double qx, double qy, float rgb[3]) {
-  const int w = v.camera.width, h = v.camera.height;
-  if (!(qx >= 0 && qy >= 0 && qx < w - 1 && qy < h - 1)) return v.bilinear(Vec2(qx, qy), rgb);
-  const int x0 = static_cast<int>(qx), y0 = static_cast<int>(qy);  // non-negative: truncation is floor
-  const std::uint8_t* p0 = v.rgba + (std::size_t(y0) * w + x0) * 4;
-  const std::uint8_t* p1 = p0 + std::size_t(w) * 4;
-  if ((p0[3] & p0[7] & p1[3] & p1[7]) != 255) return v.bilinear(Vec2(qx, qy), rgb);
-  const float ax = static_cast<float>(qx - x0), ay = static_cast<float>(qy - y0);
-  const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
-  const auto& lut = srgb_decode_table();
-  for (int c = 0; c < 3; ++c) rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
-  return true;
-}
+// The bilinear lookup of the methods (ViewData::bilinear, fast path inline).
+inline bool sample(const ViewData& v, double qx, double qy, float rgb[3]) { return v.bilinear(qx, qy, rgb); }
 
 // Accumulates w * rgb.
 struct ColourSum {

@@ -39,7 +39,27 @@ struct ViewData {
   std::optional<Vec2> project(const Vec3& world) const;
   // Bilinear lookup of linear RGB at pixel q (taps outside the image or
   // masked are dropped and the rest renormalised); false when no tap has data.
-  bool bilinear(const Vec2& q, float rgb[3]) const;
+  // The common case (all four taps inside and unmasked) inline, the rest in
+  // bilinear_general.
+  bool bilinear(const Vec2& q, float rgb[3]) const { return bilinear(q.x(), q.y(), rgb); }
+  bool bilinear(double qx, double qy, float rgb[3]) const {
+    const int w = camera.width, h = camera.height;
+    if (qx >= 0 && qy >= 0 && qx < w - 1 && qy < h - 1) {
+      const int x0 = static_cast<int>(qx), y0 = static_cast<int>(qy);  // non-negative: truncation is floor
+      const std::uint8_t* p0 = rgba + (std::size_t(y0) * w + x0) * 4;
+      const std::uint8_t* p1 = p0 + std::size_t(w) * 4;
+      if ((p0[3] & p0[7] & p1[3] & p1[7]) == 255) {
+        const float ax = static_cast<float>(qx - x0), ay = static_cast<float>(qy - y0);
+        const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+        const auto& lut = srgb_decode_table();
+        for (int c = 0; c < 3; ++c)
+          rgb[c] = w00 * lut[p0[c]] + w01 * lut[p0[4 + c]] + w10 * lut[p1[c]] + w11 * lut[p1[4 + c]];
+        return true;
+      }
+    }
+    return bilinear_general(qx, qy, rgb);
+  }
+  bool bilinear_general(double qx, double qy, float rgb[3]) const;
   // The nearest pixel's linear RGB; false outside the image or masked.
   bool nearest(const Vec2& q, float rgb[3]) const;
 };

@@ -396,7 +396,23 @@ PoseRun run_poses(const EvaluateOptions& o, PoseSource src, const fs::path& cali
   if (!focal_depth) focal_depth = br.header.planes.focal_depth;  // the next build uses the same focal plane
   const LightField lf = LightField::open(o.output / run.slab);
   run.slab_info = slab_info(lf);
-  for (const Reference& ref : refs) {
+  // A calibration whose world frame is a tag's (no marker map): the
+  // reference poses, truth's, are taken into that frame through the gauge
+  // tag's truth pose (the tag is the identity in the calibration's frame).
+  std::vector<Reference> in_frame = refs;
+  if (src == PoseSource::kCalibration)
+    if (const std::optional<formats::Truth> truth = formats::read_truth(o.dataset)) {
+      const formats::Calibration cal = formats::read_calibration(calibration_file);
+      if (cal.gauge.type == "tag") {
+        const auto t = std::find_if(truth->tags.begin(), truth->tags.end(), [&](const auto& x) { return x.id == cal.gauge.tag; });
+        if (t == truth->tags.end())
+          throw InputError(calibration_file.string() + ": gauge tag " + std::to_string(cal.gauge.tag) + " is not in truth.json");
+        for (Reference& r : in_frame) r.T_world_cam = t->T_world_tag.inverse() * r.T_world_cam;
+        run.notes.push_back("calibration frame: gauge tag " + std::to_string(cal.gauge.tag) +
+                            "; held-out truth poses taken into it");
+      }
+    }
+  for (const Reference& ref : in_frame) {
     ViewScores vs;
     vs.view = ref.name;
     for (Method m : methods) {

@@ -317,6 +317,35 @@ TEST_F(EvaluateCli, WithoutTruthTheCalibratedPosesAreTheReference) {
   EXPECT_FALSE(fs::exists(out2));
 }
 
+// Without a marker map the calibration's world is its gauge tag's frame:
+// the held-out truth poses must be taken into it. In the wrong frame the
+// calibrated run's novel views miss the scene (measured: 10.5 dB against
+// 24.6 dB from exact poses; in its own frame 21.3 dB, the rest being this
+// small grid's calibration error of about 18 mm).
+TEST(EvaluateFrames, CalibrationInAGaugeTagFrame) {
+  test::ScratchDir dir("evaluate_gauge_frame");
+  const fs::path d = dir.path();
+  std::ofstream(d / "rig.yaml") << "scene: tagroom\n"
+                                   "render: {spp: 4, integrator: direct, seed: 1}\n"
+                                   "camera: {width: 320, height: 240, fx: 300, fy: 300}\n"
+                                   "path: {type: grid, rows: 5, columns: 5, spacing: 0.02, centre: [0, 1.45, 1.35],"
+                                   " target: [0, 0.95, -0.6], up: [0, 1, 0], aim: parallel}\n"
+                                   "dataset: {marker_map: false}\n";
+  auto r = test::run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d / "sim");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_lfsim({"calibrate", (d / "ds").string(), "-q", "--no-overlays"}, d / "cal");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(read_json_file(d / "ds" / "calibration.json")["gauge"]["type"], "tag");
+  r = test::run_lfsim({"lightfield", "evaluate", (d / "ds").string(), "--holdout", "view_012", "--methods", "quadrilinear",
+                       "-o", (d / "ev").string(), "-q"},
+                      d / "ev_logs");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Json j = read_json_file(d / "ev" / "evaluation.json");
+  double psnr[2] = {0, 0};
+  for (const Json& run : j["runs"]) psnr[run["poses"] == "truth"] = run["views"][0]["methods"][0]["psnr_db"].get<double>();
+  EXPECT_GT(psnr[0], psnr[1] - 6.0) << "calibrated " << psnr[0] << " dB, exact " << psnr[1] << " dB";
+}
+
 TEST_F(EvaluateCli, BadInputExitsTwoWithNothingWritten) {
   const fs::path out = scratch("eval_bad");
   struct Case {

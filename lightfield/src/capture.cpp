@@ -4,6 +4,7 @@
 #include <map>
 
 #include "capture_internal.h"
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/formats/calibration.h"
 #include "lfsim/formats/dataset.h"
@@ -16,10 +17,8 @@ namespace fs = std::filesystem;
 namespace detail {
 
 std::array<Vec3, 4> tag_corners(const Rigid3& T_world_tag, double size) {
-  const double h = size / 2;
-  const Vec3 local[4] = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};
-  std::array<Vec3, 4> out;
-  for (int k = 0; k < 4; ++k) out[k] = T_world_tag * local[k];
+  std::array<Vec3, 4> out = lfsim::tag_corners(size);  // docs/conventions.md order
+  for (Vec3& c : out) c = T_world_tag * c;
   return out;
 }
 

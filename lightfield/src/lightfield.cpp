@@ -213,6 +213,15 @@ void LightField::build_index() {
       i = j;
     }
   }
+  if (triangles_.empty() && n >= 2 && !grid) {
+    // Collinear views (or two): the "hull" is the chain of consecutive views
+    // along their line.
+    const Vec2 axis = (views_[nearest_views(views_[0].st, n).back()].st - views_[0].st).normalized();
+    std::vector<int> order(n);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return views_[a].st.dot(axis) < views_[b].st.dot(axis); });
+    for (int i = 0; i + 1 < n; ++i) hull_.push_back({order[i], order[i + 1]});
+  }
   cell_triangles_.assign(std::size_t(nx_) * ny_, {});
   cell_nearest_.assign(std::size_t(nx_) * ny_, {});
   for (int cy = 0; cy < ny_; ++cy)
@@ -338,7 +347,6 @@ CameraWeights LightField::interpolation_weights(const Vec2& st) const {
 
 CameraWeights LightField::triangulated_weights(const Vec2& st) const {
   CameraWeights w;
-  const int n = static_cast<int>(views_.size());
   if (!triangles_.empty()) {
     int cx, cy;
     const int c = cell_of(st, &cx, &cy);
@@ -359,17 +367,9 @@ CameraWeights LightField::triangulated_weights(const Vec2& st) const {
       }
   }
   // Outside the hull (or no triangulation: collinear views): the nearest
-  // point of the hull's edges (all consecutive pairs along the line).
-  std::vector<std::array<int, 2>> edges = hull_;
-  if (triangles_.empty()) {
-    const Vec2 axis = (views_[nearest_views(views_[0].st, n).back()].st - views_[0].st).normalized();
-    std::vector<int> order(n);
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return views_[a].st.dot(axis) < views_[b].st.dot(axis); });
-    for (int i = 0; i + 1 < n; ++i) edges.push_back({order[i], order[i + 1]});
-  }
+  // point of the hull's edges (build_index: the chain along the line).
   double bd = std::numeric_limits<double>::infinity();
-  for (const auto& e : edges) {
+  for (const auto& e : hull_) {
     const Vec2 a = views_[e[0]].st, b = views_[e[1]].st, ab = b - a;
     const double len2 = ab.squaredNorm();
     const double u = len2 > 0 ? std::clamp((st - a).dot(ab) / len2, 0.0, 1.0) : 0.0;

@@ -5,7 +5,6 @@
 // (exact single tree) holds them all, built once per LightField on first
 // use; each output pixel takes the colour of the single nearest ray.
 // Queries run concurrently (FLANN's searches are const), one batch per tile.
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -16,6 +15,7 @@
 #include <tbb/parallel_for.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/lightfield/build.h"
 #include "render_common.h"
 
 namespace lfsim::lightfield {
@@ -110,15 +110,6 @@ class RayTree {
   }
 };
 
-namespace {
-
-std::uint64_t default_tree_limit() {
-  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-  return pages > 0 && page > 0 ? std::uint64_t(pages) * std::uint64_t(page) / 2 : std::uint64_t(8) << 30;
-}
-
-}  // namespace
-
 }  // namespace detail
 
 const detail::RayTree& LightField::ray_tree(std::uint64_t max_bytes) const {
@@ -128,7 +119,7 @@ const detail::RayTree& LightField::ray_tree(std::uint64_t max_bytes) const {
       char buf[256];
       std::snprintf(buf, sizeof buf,
                     ": nearest-kdtree: the tree over every captured ray would need %.2f GiB, above the limit of "
-                    "%.2f GiB (half the physical memory); --method nearest finds the same rays without a tree",
+                    "%.2f GiB (RenderOptions::max_memory, default half the physical memory); --method nearest finds the same rays without a tree",
                     need / 1073741824.0, max_bytes / 1073741824.0);
       throw InputError(slab().path().string() + buf);
     }
@@ -140,7 +131,7 @@ const detail::RayTree& LightField::ray_tree(std::uint64_t max_bytes) const {
 namespace detail {
 
 void render_kdtree(const LightField& lf, const OutputRays& rays, double, const RenderOptions& o, NovelView& out) {
-  const RayTree& tree = lf.ray_tree(o.max_memory > 0 ? o.max_memory : default_tree_limit());
+  const RayTree& tree = lf.ray_tree(o.max_memory > 0 ? o.max_memory : physical_memory() / 2);
   const std::vector<ViewData>& views = lf.views();
   const double depth = lf.planes().focal_depth;
   const auto& lut = srgb_decode_table();

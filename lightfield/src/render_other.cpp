@@ -19,6 +19,9 @@ void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_
   if (o.k < 1) throw InputError("--k " + std::to_string(o.k) + ": expected at least 1 view");
   if (!(o.aperture >= 0) || !std::isfinite(o.aperture))
     throw InputError("--aperture " + std::to_string(o.aperture) + ": expected a radius >= 0 in metres (0: the view spacing)");
+  if (o.depth_range && !((*o.depth_range)[0] > 0 && (*o.depth_range)[1] > (*o.depth_range)[0] &&
+                        std::isfinite((*o.depth_range)[1])))
+    throw InputError("--depth-range: expected NEAR FAR with 0 < NEAR < FAR (metres)");
   switch (o.method) {
     case Method::kNearestKdtree: return render_kdtree(lf, rays, focal_depth, o, out);
     case Method::kBlend: return render_blend(lf, rays, T_world_cam, focal_depth, o, out);

@@ -122,13 +122,14 @@ bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, 
   // sees the point with data, else the nearest view's closest pixel.
   const std::vector<ViewData>& views = lf.views();
   const std::vector<int> order = lf.nearest_views(st, static_cast<int>(views.size()));
-  for (int v : order) {
-    const std::optional<Vec2> q = views[v].project(point);
-    if (q && views[v].bilinear(*q, rgb)) return true;
+  std::vector<std::optional<Vec2>> qs(order.size());  // each view projects the point once
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    qs[k] = views[order[k]].project(point);
+    if (qs[k] && views[order[k]].bilinear(*qs[k], rgb)) return true;
   }
-  for (int v : order) {
-    const ViewData& view = views[v];
-    std::optional<Vec2> q = view.project(point);
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const ViewData& view = views[order[k]];
+    const std::optional<Vec2>& q = qs[k];
     if (!q) continue;
     const Vec2 c(std::clamp(q->x(), 0.0, view.camera.width - 1.0), std::clamp(q->y(), 0.0, view.camera.height - 1.0));
     if (view.nearest(c, rgb)) return true;
@@ -399,11 +400,14 @@ class PinholeKernel {
   const formats::SlabGrid* grid_ = nullptr;
 };
 
+// What the linear fast path made of a pixel.
+enum class Shaded { kMiss, kFilled, kCovered };  // miss: the general path decides
+
 template <bool kNearest>
-bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, float rgb[3]) {
+Shaded shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, float rgb[3]) {
   Vec2 st;
   double w;
-  if (!k.cross(x, y, &st, &w)) return false;
+  if (!k.cross(x, y, &st, &w)) return Shaded::kMiss;
   const std::vector<ViewData>& views = lf.views();
   Vec2 q;
   if constexpr (kNearest) {
@@ -420,8 +424,8 @@ bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, f
     } else {
       v = lf.nearest_view(st);
     }
-    if (k.project(v, x, y, w, &q) && views[v].nearest(q, rgb)) return true;
-    return false;
+    if (k.project(v, x, y, w, &q) && views[v].nearest(q, rgb)) return Shaded::kCovered;
+    return Shaded::kMiss;
   } else {
     CameraWeights cw;
     if (k.grid_weights(st, cw.view.data(), cw.weight.data()))
@@ -438,9 +442,10 @@ bool shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y, f
       acc[2] += cw.weight[i] * c[2];
       wsum += cw.weight[i];
     }
-    if (!(wsum > 0) || !cw.inside) return false;  // the general path fills it
+    if (!(wsum > 0)) return Shaded::kMiss;  // the general path fills it from the nearest data
     for (int c = 0; c < 3; ++c) rgb[c] = acc[c] / wsum;
-    return true;
+    // Outside the views' hull the weights were clamped to it: filled, not covered.
+    return cw.inside ? Shaded::kCovered : Shaded::kFilled;
   }
 }
 
@@ -483,8 +488,11 @@ NovelView render_view(const LightField& lf, const CameraModel& camera, const Rig
             float* rgb = &out.rgb[i * 3];
             // The linear fast path serves the covered pixels of a pinhole
             // output camera; everything else takes the general path.
-            if (kernel && (nearest ? shade_pinhole<true>(lf, *kernel, x, y, rgb) : shade_pinhole<false>(lf, *kernel, x, y, rgb))) {
-              out.coverage[i] = 255;
+            const Shaded fast = !kernel ? Shaded::kMiss
+                                : nearest ? shade_pinhole<true>(lf, *kernel, x, y, rgb)
+                                          : shade_pinhole<false>(lf, *kernel, x, y, rgb);
+            if (fast != Shaded::kMiss) {
+              out.coverage[i] = fast == Shaded::kCovered ? 255 : 0;
               continue;
             }
             Vec3 dir;

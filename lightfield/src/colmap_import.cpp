@@ -320,6 +320,7 @@ Capture capture_from_colmap(const fs::path& folder, const fs::path& images) {
   const std::vector<ColmapImage> list = read_images(images_file, cameras, cameras_file);
   if (fs::is_regular_file(points_file, ec)) cap.scene_points = read_points3d(points_file);
   const fs::path dir = images_folder(folder, images);
+  std::map<std::string, std::string> view_names;  // view name (NAME without extension) -> NAME
   for (const ColmapImage& im : list) {
     PosedView v;
     v.image = dir / im.name;
@@ -327,6 +328,10 @@ Capture capture_from_colmap(const fs::path& folder, const fs::path& images) {
       throw InputError(SourceLocation{images_file.string(), im.line},
                        "image " + std::to_string(im.id) + ": file '" + im.name + "' not found in " + dir.string());
     v.name = fs::path(im.name).replace_extension().generic_string();
+    if (const auto [it, fresh] = view_names.emplace(v.name, im.name); !fresh)
+      throw InputError(SourceLocation{images_file.string(), im.line},
+                       "image NAME '" + im.name + "' and '" + it->second + "' would both be view '" + v.name +
+                           "' (names differ only in their extension)");
     v.camera = cameras.at(im.camera_id);
     v.T_world_cam = im.T_world_cam;
     cap.views.push_back(std::move(v));

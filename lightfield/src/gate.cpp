@@ -133,13 +133,7 @@ std::string px_text(double v) {
 std::optional<Uncertain> uncertainty_of(const PosedView& v, const formats::Calibration& cal,
                                         const std::map<std::string, const formats::ViewEstimate*>& views,
                                         std::string* why) {
-  std::string photo = v.name;
-  if (v.facet >= 0) {
-    const std::string suffix = "_facet" + std::to_string(v.facet);
-    if (photo.size() > suffix.size() && photo.compare(photo.size() - suffix.size(), suffix.size(), suffix) == 0)
-      photo.resize(photo.size() - suffix.size());
-  }
-  const auto it = views.find(photo);
+  const auto it = views.find(v.facet >= 0 ? v.photo : v.name);
   if (it == views.end() || !it->second->T_world_cam) {
     *why = "no calibrated pose";
     return std::nullopt;

@@ -141,6 +141,7 @@ void add_mirror_views(const formats::Dataset& ds, const formats::Truth* truth, c
     for (const Facet& f : facets) {
       PosedView v;
       v.name = photo.name + "_facet" + std::to_string(f.id);
+      v.photo = photo.name;
       v.camera = virt_camera;
       v.T_world_cam = virtual_pose(f.plane, it->second);
       v.image = photo.image;

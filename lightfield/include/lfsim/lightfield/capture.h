@@ -27,6 +27,7 @@ struct PosedView {
   bool flip = false;        // flip the photo left-right (a mirror facet's virtual view)
   std::vector<Vec2> mask;   // polygon in the stored (flipped) image's pixels; empty: the whole image
   int facet = -1;           // the mirror facet of a virtual view, else -1
+  std::string photo;        // a virtual view: the dataset view of its photo
   // An EXR with a "depth" channel (z in this camera's frame, 0 for misses),
   // e.g. a simulated dataset's aov/<view>.exr; for `--depth-from truth`.
   std::optional<std::filesystem::path> depth_aov;

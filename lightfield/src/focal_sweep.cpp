@@ -104,20 +104,33 @@ double sweep_focal_depth(const formats::SlabHeader& h, const std::uint8_t* base)
   const ViewData& ref = views[c];
   const Rigid3 T = h.views[c].T_world_cam;
   const int lattice = 64;
+  // The central view's lattice: each sample's ray and colour, which do not
+  // depend on the depth.
+  struct Sample {
+    Vec3 d;
+    double dn;
+    float rc[3];
+  };
+  std::vector<Sample> lat;
+  const Vec3 o = T.translation();
+  const double h_o = (o - h.planes.origin).dot(h.planes.normal);
+  for (int gy = 0; gy < lattice; ++gy)
+    for (int gx = 0; gx < lattice; ++gx) {
+      const Vec2 q((gx + 0.5) * ref.camera.width / lattice - 0.5, (gy + 0.5) * ref.camera.height / lattice - 0.5);
+      const std::optional<Vec3> d_cam = ref.camera.unproject(q);
+      if (!d_cam) continue;
+      Sample s;
+      s.d = T.linear() * *d_cam;
+      s.dn = s.d.dot(h.planes.normal);
+      if (!(s.dn > 1e-9) || !ref.bilinear(q, s.rc)) continue;
+      lat.push_back(s);
+    }
   auto consistency = [&](double depth) {
     double cost = 0;
     int samples = 0;
-    for (int gy = 0; gy < lattice; ++gy)
-      for (int gx = 0; gx < lattice; ++gx) {
-        const Vec2 q((gx + 0.5) * ref.camera.width / lattice - 0.5, (gy + 0.5) * ref.camera.height / lattice - 0.5);
-        const std::optional<Vec3> d_cam = ref.camera.unproject(q);
-        if (!d_cam) continue;
-        const Vec3 d = T.linear() * *d_cam, o = T.translation();
-        const double dn = d.dot(h.planes.normal);
-        if (!(dn > 1e-9)) continue;
-        const Vec3 P = o + (depth - (o - h.planes.origin).dot(h.planes.normal)) / dn * d;
-        float rc[3];
-        if (!ref.bilinear(q, rc)) continue;
+    for (const Sample& s : lat) {
+        const Vec3 P = o + (depth - h_o) / s.dn * s.d;
+        const float* rc = s.rc;
         float sum[3] = {rc[0], rc[1], rc[2]}, sq = 0;
         int m = 1;
         float cols[5][3];

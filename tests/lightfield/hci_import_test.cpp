@@ -27,6 +27,7 @@
 #include "lfsim/formats/slab.h"
 #include "lfsim/formats/truth.h"
 #include "lfsim/lightfield/capture.h"
+#include "lfsim/lightfield/evaluate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -40,12 +41,10 @@ using test::ScratchDir;
 using test::write_test_png;
 using test::write_text;
 
-// PSNR (dB) of two 8-bit images over all channels; +inf when identical.
-double psnr(const cv::Mat& a, const cv::Mat& b) {
-  EXPECT_EQ(a.size(), b.size());
-  EXPECT_EQ(a.type(), b.type());
-  const double mse = cv::norm(a, b, cv::NORM_L2SQR) / (double(a.total()) * a.channels());
-  return mse == 0 ? INFINITY : 10 * std::log10(255.0 * 255.0 / mse);
+// PSNR (dB) of two 8-bit image files (lightfield::psnr, tested against
+// hand-derived values in evaluate_test.cpp); +inf when identical.
+double psnr(const fs::path& a, const fs::path& b) {
+  return lightfield::psnr(lightfield::read_srgb8(a, "srgb"), lightfield::read_srgb8(b, "srgb"));
 }
 
 std::string cam_name(int index) {
@@ -118,14 +117,13 @@ TEST(HciImport, OwnExportGivesTheTruthAndReproducesTheImages) {
     const PosedView& v = cap.views[index];
     const fs::path cam_file = dir.path() / (v.name + ".json");
     formats::write_novel_cameras(cam_file, {false, {{"", tc, by_cell.at(v.name)->T_world_cam}}});
-    const cv::Mat captured = cv::imread(v.image.string(), cv::IMREAD_COLOR);
     for (const std::string method : {"nearest", "quadrilinear"}) {
       const fs::path out = dir.path() / (v.name + "_" + method + ".png");
       r = run_lfsim({"lightfield", "render", slab.string(), "-o", out.string(), "--camera", cam_file.string(),
                      "--method", method, "-q"},
                     dir.path());
       ASSERT_EQ(r.exit_code, 0) << r.err;
-      const double db = psnr(cv::imread(out.string(), cv::IMREAD_COLOR), captured);
+      const double db = psnr(out, v.image);
       std::printf("%s at its captured pose, %s: %.2f dB\n", v.name.c_str(), method.c_str(), db);
       if (method == "nearest")
         EXPECT_EQ(db, INFINITY) << v.name;

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/core/json.h"
+#include "lfsim/lightfield/evaluate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -59,9 +60,9 @@ path: {type: grid, rows: 3, columns: 3, spacing: 0.02, centre: [0, 1.45, 1.35], 
   static inline Json centre_pose_, camera_;
 };
 
-double psnr(const cv::Mat& a, const cv::Mat& b) {
-  const double mse = cv::norm(a, b, cv::NORM_L2SQR) / (double(a.total()) * a.channels());
-  return mse == 0 ? INFINITY : 10 * std::log10(255.0 * 255.0 / mse);
+// lightfield::psnr (tested against hand-derived values in evaluate_test.cpp).
+double psnr(const fs::path& a, const fs::path& b) {
+  return lightfield::psnr(lightfield::read_srgb8(a, "srgb"), lightfield::read_srgb8(b, "srgb"));
 }
 
 TEST_F(LightfieldCli, CapturedPoseIsReproducedAndRendersAreDeterministic) {
@@ -79,7 +80,7 @@ TEST_F(LightfieldCli, CapturedPoseIsReproducedAndRendersAreDeterministic) {
     if (std::string(m) == "nearest")
       EXPECT_EQ(cv::norm(img, captured, cv::NORM_INF), 0) << "nearest is bit-exact at a captured pose";
     else
-      EXPECT_GE(psnr(img, captured), 50.0);
+      EXPECT_GE(psnr(out1, root_ / "ds" / "images" / "view_004.png"), 50.0);
   }
 }
 

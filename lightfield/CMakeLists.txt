@@ -16,3 +16,12 @@ set_source_files_properties(src/render.cpp src/render_simd.cpp PROPERTIES COMPIL
 # Highway leaves AVX-512 with VBMI (Ice Lake, Zen 4) out unless asked: its
 # byte permutes decode sRGB faster than gathers.
 set_source_files_properties(src/render_simd.cpp PROPERTIES COMPILE_DEFINITIONS HWY_WANT_AVX3_DL)
+# The light-field emitter (src/emitters) registers itself in render's plugin
+# registry through a static object nothing refers to (render/registry.h):
+# like render's plugins it lives in an archive that executables link whole,
+# through lfsim_lightfield_plugins.
+add_library(lfsim_lightfield_emitter_archive STATIC src/emitters/lightfield.cpp)
+target_link_libraries(lfsim_lightfield_emitter_archive PRIVATE lfsim_lightfield lfsim_render)
+add_library(lfsim_lightfield_plugins INTERFACE)
+target_link_libraries(lfsim_lightfield_plugins INTERFACE
+  "$<LINK_LIBRARY:WHOLE_ARCHIVE,lfsim_lightfield_emitter_archive>" lfsim_lightfield)

@@ -23,7 +23,7 @@ lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_ca
   apriltag::apriltag)
 lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc
   apriltag::apriltag)
-lfsim_test_dir(lightfield lfsim_lightfield lfsim_formats lfsim_render lfsim_core opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
+lfsim_test_dir(lightfield lfsim_lightfield_plugins lfsim_lightfield lfsim_formats lfsim_render lfsim_core opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
 # simd_kernel_test runs the SIMD kernel on each Highway target in turn.
 target_link_libraries(test_lightfield PRIVATE hwy::hwy)
 # calib unit tests: no renderer, no lfsim binary (images come from the test

@@ -145,14 +145,17 @@ namespace {
 using detail::OutputRays;
 
 // One pixel of nearest or quadrilinear; returns whether captured rays cover it.
+// fill = false leaves rgb unset where the ray is not covered (single-ray
+// callers that replace it).
 template <bool kNearest>
-bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3]) {
+bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3], bool fill = true) {
   Vec2 st;
   Vec3 point;
   if (!lf.cross(origin, dir, depth, &st, &point)) {
     // Parallel to the planes or looking away from the focal plane: no
     // captured ray is near; the nearest view in the ray's direction.
-    detail::fill_from_nearest(lf, Vec2((origin - lf.planes().origin).dot(lf.planes().s_axis),
+    if (fill)
+      detail::fill_from_nearest(lf, Vec2((origin - lf.planes().origin).dot(lf.planes().s_axis),
                                        (origin - lf.planes().origin).dot(lf.planes().t_axis)),
                               origin + dir * depth, rgb);
     return false;
@@ -162,7 +165,7 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
     const int v = lf.nearest_view(st);
     const std::optional<Vec2> q = views[v].project(point);
     if (q && views[v].nearest(*q, rgb)) return true;
-    detail::fill_from_nearest(lf, st, point, rgb);
+    if (fill) detail::fill_from_nearest(lf, st, point, rgb);
     return false;
   } else {
     const CameraWeights w = lf.interpolation_weights(st);
@@ -182,7 +185,7 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
       for (int c = 0; c < 3; ++c) rgb[c] = acc[c] / wsum;
       return w.inside;
     }
-    detail::fill_from_nearest(lf, st, point, rgb);
+    if (fill) detail::fill_from_nearest(lf, st, point, rgb);
     return false;
   }
 }
@@ -450,6 +453,11 @@ Shaded shade_pinhole(const LightField& lf, const PinholeKernel& k, int x, int y,
 }
 
 }  // namespace
+
+bool detail::shade_ray(const LightField& lf, bool nearest, const Vec3& origin, const Vec3& dir, double depth,
+                       float rgb[3], bool fill) {
+  return nearest ? shade<true>(lf, origin, dir, depth, rgb, fill) : shade<false>(lf, origin, dir, depth, rgb, fill);
+}
 
 NovelView render_view(const LightField& lf, const CameraModel& camera, const Rigid3& T_world_cam,
                       const RenderOptions& o) {

@@ -36,7 +36,7 @@ constexpr int kBlendTileW = 128, kBlendTileH = 8;
 
 struct Blend {
   const LightField& lf;
-  const OutputRays& rays;
+  const OutputRays* rays;  // null for single rays (blend_ray)
   const std::vector<ViewData>& views;
   double focal_depth;
   int k, m;
@@ -130,7 +130,7 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
   std::vector<Vec2> st;
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
-      px.push_back(pixel_ray(b.lf, b.rays, x, y, b.focal_depth));
+      px.push_back(pixel_ray(b.lf, *b.rays, x, y, b.focal_depth));
       if (px.back().crosses) st.push_back(px.back().st);
     }
   std::vector<int> cand;
@@ -148,7 +148,7 @@ void tile_exact(const Blend& b, const ViewIndex& index, int x0, int y0, int x1, 
       float* rgb = &out.rgb[i * 3];
       if (!r.has_ray) continue;
       if (!r.crosses) {
-        fill_uncrossed(b.lf, b.rays, r.dir, b.focal_depth, rgb);
+        fill_uncrossed(b.lf, *b.rays, r.dir, b.focal_depth, rgb);
         continue;
       }
       penalties(b, cand, r.dir, r.point, r.st, pd.data());
@@ -317,11 +317,33 @@ bool tile_linear(const Blend& b, const ViewIndex& index, int x0, int y0, int x1,
 
 }  // namespace
 
+bool blend_ray(const LightField& lf, const ViewIndex& index, double focal_depth, int k, const Vec3& dir,
+               const Vec2& st, const Vec3& point, float rgb[3]) {
+  const std::vector<ViewData>& views = lf.views();
+  const int n = static_cast<int>(views.size());
+  Blend b{lf, nullptr, views, focal_depth, std::min({k, n, 63}), 0, std::nullopt, {}};
+  b.m = std::min(n, b.k + 3);
+  thread_local std::vector<int> cand;
+  thread_local std::vector<double> pd;
+  thread_local std::vector<float> pen;
+  tile_candidates(index, st, 0, b.m, cand);
+  const int nc = static_cast<int>(cand.size());
+  pd.resize(nc);
+  pen.resize(nc);
+  penalties(b, cand, dir, point, st, pd.data());
+  for (int c = 0; c < nc; ++c) pen[c] = static_cast<float>(pd[c]);
+  auto look = [&](int v, float c[3]) {
+    const std::optional<Vec2> q = views[v].project(point);
+    return q && sample(views[v], q->x(), q->y(), c);
+  };
+  return blend_pixel(b, cand.data(), pen.data(), nc, look, rgb);
+}
+
 void render_blend(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,
                   const RenderOptions& o, NovelView& out) {
   const std::vector<ViewData>& views = lf.views();
   const int n = static_cast<int>(views.size());
-  Blend b{lf, rays, views, focal_depth, std::min({o.k, n, 63}), 0, std::nullopt, {}};
+  Blend b{lf, &rays, views, focal_depth, std::min({o.k, n, 63}), 0, std::nullopt, {}};
   b.m = std::min(n, b.k + 3);
   if (!rays.camera().has_distortion()) {
     b.lin.emplace(lf, rays.camera(), T_world_cam);

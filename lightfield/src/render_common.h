@@ -114,6 +114,27 @@ struct ColourSum {
   }
 };
 
+// The per-ray kernels the image methods share with RayLookup (ray_lookup.h),
+// for a ray that crosses the planes at st and meets the focal plane at point.
+// refocus: the tent-weighted views within the grown radius (R from
+// refocus_radius; infinite: every view, weight 1); `cand` must hold every view
+// within max(R, 1.5 d_min) of st.
+double refocus_radius(const LightField& lf, const RenderOptions& o);
+bool refocus_sum(const LightField& lf, const std::vector<int>& cand, double R, bool all, const Vec2& st,
+                 const Vec3& point, float rgb[3]);
+bool refocus_ray(const LightField& lf, const ViewIndex& index, double R, const Vec2& st, const Vec3& point,
+                 float rgb[3]);
+// blend: Buehler et al.'s k best of the (k + 3) nearest views, exact penalties.
+bool blend_ray(const LightField& lf, const ViewIndex& index, double focal_depth, int k, const Vec3& dir,
+               const Vec2& st, const Vec3& point, float rgb[3]);
+// nearest-kdtree: the colour of the nearest captured ray; false when the ray
+// misses the planes or the nearest view does not see its focal-plane point
+// (the method's coverage rule). fill = false: an uncovered ray is not
+// looked up (rgb unset), which also spares the tree the queries far from
+// every captured ray, its slowest.
+bool kdtree_ray(const LightField& lf, const RayTree& tree, const Vec3& origin, const Vec3& dir, float rgb[3],
+                bool fill);
+
 void render_kdtree(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o, NovelView& out);
 void render_blend(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth, const RenderOptions& o, NovelView& out);
 void render_depth(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,

@@ -74,6 +74,18 @@ class RayTree {
     return true;
   }
 
+  // The nearest ray's RGBA for one point (4 floats).
+  std::uint32_t query_one(float pt[4]) const {
+    std::size_t idx = 0;
+    float dist = 0;
+    flann::Matrix<std::size_t> im(&idx, 1, 1);
+    flann::Matrix<float> dm(&dist, 1, 1);
+    flann::SearchParams sp(flann::FLANN_CHECKS_UNLIMITED);
+    sp.cores = 1;
+    index_->knnSearch(flann::Matrix<float>(pt, 1, 4), im, dm, 1, sp);
+    return colour_[idx];
+  }
+
   // Nearest ray of each of `count` points (4 floats each): its RGBA.
   void query(float* pts, std::size_t count, std::vector<std::size_t>& idx, std::vector<float>& dist,
              std::uint32_t* rgba) const {
@@ -129,6 +141,30 @@ const detail::RayTree& LightField::ray_tree(std::uint64_t max_bytes) const {
 }
 
 namespace detail {
+
+bool kdtree_ray(const LightField& lf, const RayTree& tree, const Vec3& origin, const Vec3& dir, float rgb[3],
+                bool fill) {
+  float pt[4];
+  Vec2 st;
+  Vec3 P;
+  if (!RayTree::point(lf, origin, dir, pt, &st, &P)) {
+    const formats::SlabPlanes& p = lf.planes();
+    if (fill)
+      fill_from_nearest(lf, Vec2((origin - p.origin).dot(p.s_axis), (origin - p.origin).dot(p.t_axis)),
+                        origin + dir * p.focal_depth, rgb);
+    return false;
+  }
+  const ViewData& v = lf.views()[lf.nearest_view(st)];
+  const std::optional<Vec2> q = v.project(P);
+  float tmp[3];
+  const bool covered = q && v.nearest(*q, tmp);
+  if (!covered && !fill) return false;
+  const std::uint32_t c = tree.query_one(pt);
+  const std::uint8_t* b = reinterpret_cast<const std::uint8_t*>(&c);
+  const auto& lut = srgb_decode_table();
+  for (int k = 0; k < 3; ++k) rgb[k] = lut[b[k]];
+  return covered;
+}
 
 void render_kdtree(const LightField& lf, const OutputRays& rays, double, const RenderOptions& o, NovelView& out) {
   const RayTree& tree = lf.ray_tree(o.max_memory > 0 ? o.max_memory : physical_memory() / 2);

@@ -36,6 +36,12 @@ class OutputRays {
 // Returns false when not even that exists (rgb black).
 bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, float rgb[3]);
 
+// One ray of nearest or quadrilinear through their general path (any
+// camera); true when captured rays cover it (ray_lookup.h). fill = false
+// leaves rgb unset for a ray that is not covered.
+bool shade_ray(const LightField& lf, bool nearest, const Vec3& origin, const Vec3& dir, double depth, float rgb[3],
+               bool fill);
+
 // nearest-kdtree, blend, depth and refocus; fills out.rgb, out.coverage (and
 // out.depth for depth).
 void render_other(const LightField& lf, const OutputRays& rays, const Rigid3& T_world_cam, double focal_depth,

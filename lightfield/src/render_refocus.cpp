@@ -16,11 +16,47 @@
 
 namespace lfsim::lightfield::detail {
 
+bool refocus_sum(const LightField& lf, const std::vector<int>& cand, double R, bool all, const Vec2& st,
+                 const Vec3& point, float rgb[3]) {
+  const std::vector<ViewData>& views = lf.views();
+  ColourSum sum;
+  double d_min = std::numeric_limits<double>::infinity();
+  for (int v : cand) d_min = std::min(d_min, (views[v].st - st).norm());
+  const double R_eff = std::max(R, 1.5 * d_min);
+  for (int v : cand) {
+    const double d = (views[v].st - st).norm();
+    const float w = all ? 1.f : static_cast<float>(1 - d / R_eff);
+    if (!(w > 0)) continue;
+    const std::optional<Vec2> q = views[v].project(point);
+    float c[3];
+    if (q && sample(views[v], q->x(), q->y(), c)) sum.add(c, w);
+  }
+  return sum.write(rgb);
+}
+
+double refocus_radius(const LightField& lf, const RenderOptions& o) {
+  const double R = o.aperture > 0 ? o.aperture : mean_view_spacing(lf);
+  return R > 0 ? R : 1e-9;  // every view at one point: the nearest alone
+}
+
+bool refocus_ray(const LightField& lf, const ViewIndex& index, double R, const Vec2& st, const Vec3& point,
+                 float rgb[3]) {
+  thread_local std::vector<int> cand;
+  const bool all = !std::isfinite(R);
+  if (all) {
+    cand.resize(lf.views().size());
+    for (std::size_t i = 0; i < cand.size(); ++i) cand[i] = static_cast<int>(i);
+  } else {
+    // The views the grown kernel reaches: within max(R, 1.5 d_min), d_min the nearest view's distance.
+    index.within(st, std::max(R, 1.5 * index.kth_distance(st, 1)), cand);
+  }
+  return refocus_sum(lf, cand, R, all, st, point, rgb);
+}
+
 void render_refocus(const LightField& lf, const OutputRays& rays, double focal_depth, const RenderOptions& o,
                     NovelView& out) {
   const std::vector<ViewData>& views = lf.views();
-  double R = o.aperture > 0 ? o.aperture : mean_view_spacing(lf);
-  if (!(R > 0)) R = 1e-9;  // every view at one point: the nearest alone
+  const double R = refocus_radius(lf, o);
   const bool all = !std::isfinite(R);
   const ViewIndex index(lf);
   const int W = out.width;
@@ -56,19 +92,7 @@ void render_refocus(const LightField& lf, const OutputRays& rays, double focal_d
           fill_uncrossed(lf, rays, r.dir, focal_depth, rgb);
           continue;
         }
-        ColourSum sum;
-        double d_min = std::numeric_limits<double>::infinity();
-        for (int v : cand) d_min = std::min(d_min, (views[v].st - r.st).norm());
-        const double R_eff = std::max(R, 1.5 * d_min);
-        for (int v : cand) {
-          const double d = (views[v].st - r.st).norm();
-          const float w = all ? 1.f : static_cast<float>(1 - d / R_eff);
-          if (!(w > 0)) continue;
-          const std::optional<Vec2> q = views[v].project(r.point);
-          float c[3];
-          if (q && sample(views[v], q->x(), q->y(), c)) sum.add(c, w);
-        }
-        if (sum.write(rgb)) {
+        if (refocus_sum(lf, cand, R, all, r.st, r.point, rgb)) {
           out.coverage[i] = 255;
         } else {
           fill_from_nearest(lf, r.st, r.point, rgb);

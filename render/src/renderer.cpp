@@ -91,6 +91,7 @@ std::string RenderResult::summary() const {
   if (nonfinite) s += "; warning: " + std::to_string(nonfinite) + " non-finite samples were dropped";
   if (no_preimage)
     s += "; " + std::to_string(no_preimage) + " pixels lie outside the camera model's valid radius (black)";
+  for (const std::string& note : notes) s += "; " + note;
   return s;
 }
 
@@ -127,6 +128,7 @@ void render_into(const Scene& scene, const Integrator& integrator, const RenderO
   for (int y = y0; y < y1; y += ts)
     for (int x = x0; x < x1; x += ts) tiles.push_back(Tile{x, y, std::min(x + ts, x1), std::min(y + ts, y1)});
   RenderStats stats;
+  for (const auto& e : scene.emitters()) e->take_note();  // forget what a pilot render left
   const auto t0 = std::chrono::steady_clock::now();
   {
     ProgressBar bar(options.progress, tiles.size(), integrator.name());
@@ -146,6 +148,9 @@ void render_into(const Scene& scene, const Integrator& integrator, const RenderO
   result.samples = stats.samples;
   result.nonfinite = stats.nonfinite;
   result.no_preimage = stats.no_preimage;
+  result.notes.clear();
+  for (const auto& e : scene.emitters())
+    if (std::string note = e->take_note(); !note.empty()) result.notes.push_back(std::move(note));
 }
 
 RenderResult render(const Scene& scene, const RenderOptions& options) {

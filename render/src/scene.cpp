@@ -210,7 +210,7 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
       shape->name = !c->id.empty() ? c->id : c->type + "#" + std::to_string(scene->shapes().size());
       if (shape->emitter) {
         try {
-          bind_area_emitter(*shape->emitter, shape.get());
+          shape->emitter->bind(shape.get());
         } catch (const InputError& e) {
           c->fail(e.detail());
         }
@@ -218,8 +218,9 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
       }
       scene->add_shape(shape);
     } else if (c->category == "emitter") {
-      if (c->type == "area") c->fail("an area emitter must be nested in the shape that emits");
-      scene->add_emitter(builder.create<Emitter>(c));
+      auto emitter = builder.create<Emitter>(c);
+      if (emitter->on_shape()) c->fail("an emitter of type '" + c->type + "' must be nested in the shape that emits");
+      scene->add_emitter(std::move(emitter));
     } else if (c->category == "sensor") {
       if (sensor_node) c->fail("a second sensor; this version renders one sensor per scene (first at " + sensor_node->where.str() + ")");
       sensor_node = c;

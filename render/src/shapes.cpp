@@ -231,8 +231,9 @@ std::shared_ptr<Shape> file_mesh_shape(const scenes::SceneNode& node, Builder& b
 void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape) {
   shape.bsdf = builder.bsdf_child(node);
   if (auto e = node.child_of("emitter")) {
-    if (e->type != "area") e->fail("a shape can only carry an 'area' emitter, got '" + e->type + "'");
     shape.emitter = builder.create<Emitter>(e);
+    if (!shape.emitter->on_shape())
+      e->fail("a '" + e->type + "' emitter does not emit from a shape; a shape carries an area or lightfield emitter");
   }
 }
 

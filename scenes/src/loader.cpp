@@ -576,7 +576,11 @@ class Parser {
     } else if (tag == "string") {
       p.kind = ValueKind::String;
       p.s = e.require("value");
-      if (p.name == "filename") p.s = resolve_filename(src, e, p.s);
+      if (p.name == "filename") {
+        // A light-field emitter's light field may be a folder (a dataset).
+        const bool folder = parent.category == "emitter" && parent.type == "lightfield";
+        p.s = resolve_filename(src, e, p.s, folder);
+      }
     } else if (tag == "rgb") {
       p.kind = ValueKind::Rgb;
       const std::vector<double> v =
@@ -759,22 +763,24 @@ class Parser {
   // Mitsuba looks: its own scenes name meshes relative to the main file from
   // fragments in subfolders.
 
-  std::optional<fs::path> find_file(const Source& src, const std::string& name) const {
+  // `folders`: a folder is found as well as a file.
+  std::optional<fs::path> find_file(const Source& src, const std::string& name, bool folders = false) const {
     std::error_code ec;
+    const auto found = [&](const fs::path& p) { return fs::is_regular_file(p, ec) || (folders && fs::is_directory(p, ec)); };
     const fs::path given(name);
     if (given.is_absolute()) {
       const fs::path path = given.lexically_normal();
-      return fs::is_regular_file(path, ec) ? std::optional<fs::path>(path) : std::nullopt;
+      return found(path) ? std::optional<fs::path>(path) : std::nullopt;
     }
     for (const SearchPath& sp : search_paths_) {
       const fs::path path = (sp.dir / given).lexically_normal();
-      if (fs::is_regular_file(path, ec)) return path;
+      if (found(path)) return path;
     }
     const fs::path path = (src.dir / given).lexically_normal();
-    if (fs::is_regular_file(path, ec)) return path;
+    if (found(path)) return path;
     if (main_dir_ != src.dir) {
       const fs::path in_main = (main_dir_ / given).lexically_normal();
-      if (fs::is_regular_file(in_main, ec)) return in_main;
+      if (found(in_main)) return in_main;
     }
     return std::nullopt;
   }
@@ -794,10 +800,18 @@ class Parser {
     return s;
   }
 
-  std::string resolve_filename(const Source& src, const Element& e, const std::string& value) {
+  // `folders` (a light-field emitter's filename): a folder is found too, and
+  // an absolute name that does not exist is looked for relative to the
+  // scene's folders as well: the 2016 study's scenes name their light field
+  // "/Lightfield", a folder beside the scene in its own set-up.
+  std::string resolve_filename(const Source& src, const Element& e, const std::string& value, bool folders = false) {
     if (value.empty()) e.fail("value", "empty filename; expected the path of an existing file");
-    const std::optional<fs::path> path = find_file(src, value);
-    if (!path) e.fail("value", "file not found: " + searched(src, value));
+    std::optional<fs::path> path = find_file(src, value, folders);
+    const fs::path relative = fs::path(value).relative_path();
+    if (!path && folders && fs::path(value).is_absolute() && !relative.empty()) path = find_file(src, relative.string(), true);
+    if (!path)
+      e.fail("value", std::string(folders ? "file or folder" : "file") + " not found: " + searched(src, value) +
+                          (folders && fs::path(value).is_absolute() && !relative.empty() ? ", nor " + searched(src, relative.string()) : ""));
     return fs::absolute(*path).lexically_normal().string();
   }
 

@@ -14,8 +14,13 @@ namespace {
 class AreaEmitter final : public Emitter {
  public:
   explicit AreaEmitter(Color radiance) : radiance_(radiance) {}
-  void bind(const Shape* shape) { shape_ = shape; }
-  const Shape* bound() const { return shape_; }
+  bool on_shape() const override { return true; }
+  void bind(const Shape* shape) override {
+    if (shape_ && shape_ != shape)
+      throw InputError("shape '" + shape->name + "' references an area emitter that already belongs to shape '" +
+                       shape_->name + "'; an area emitter emits from one shape only");
+    shape_ = shape;
+  }
 
   std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
     const AreaSample a = shape_->sample_area(u);
@@ -49,15 +54,6 @@ class AreaEmitter final : public Emitter {
 };
 
 }  // namespace
-
-void bind_area_emitter(Emitter& emitter, const Shape* shape) {
-  auto* area = dynamic_cast<AreaEmitter*>(&emitter);
-  LFSIM_CHECK(area != nullptr);
-  if (area->bound() && area->bound() != shape)
-    throw InputError("shape '" + shape->name + "' references an area emitter that already belongs to shape '" +
-                     area->bound()->name + "'; an area emitter emits from one shape only");
-  area->bind(shape);
-}
 
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "area", kDoc, [](const scenes::SceneNode& n, Builder&) {
   if (!n.has("radiance")) n.fail("missing parameter 'radiance' (W / (m^2 sr))");

@@ -6,7 +6,9 @@ Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), nor
   position.X/Y/Z (world), shape_id (scene order, -1 on a miss), tag_id (AprilTag id or -1),
   mirror_id (shape id of the mirror of the first specular bounce, -1 if the first hit is not a mirror),
   through.position.X/Y/Z, through.shape_id, through.tag_id (the first non-specular hit after
-  following mirrors and refraction through glass: the unfolded point).
+  following mirrors and refraction through glass: the unfolded point), emitter.coverage (at that
+  hit, a lightfield emitter's coverage of the ray: 1 covered by captured rays, 0 given its
+  fallback; -1 for anything else).
 Example: <integrator type="aov"/>)";
 
 #include <cmath>
@@ -26,13 +28,13 @@ const std::vector<std::string>& aov_channels() {
       "depth",      "normal.X",   "normal.Y",         "normal.Z",         "position.X",
       "position.Y", "position.Z", "shape_id",         "tag_id",           "mirror_id",
       "through.position.X", "through.position.Y", "through.position.Z", "through.shape_id",
-      "through.tag_id"};
+      "through.tag_id", "emitter.coverage"};
   return names;
 }
 
 namespace {
 
-enum Channel { kDepth, kNx, kNy, kNz, kPx, kPy, kPz, kShape, kTag, kMirror, kTPx, kTPy, kTPz, kTShape, kTTag };
+enum Channel { kDepth, kNx, kNy, kNz, kPx, kPy, kPz, kShape, kTag, kMirror, kTPx, kTPy, kTPz, kTShape, kTTag, kCoverage };
 constexpr int kMaxSpecular = 16;
 
 class AovIntegrator final : public Integrator {
@@ -135,7 +137,7 @@ class AovIntegrator final : public Integrator {
   static void write_miss(ImageBuffer& out, int x, int y) {
     for (int c = 0; c < static_cast<int>(out.channels.size()); ++c) out.at(c, x, y) = 0;
     out.at(kShape, x, y) = out.at(kTag, x, y) = out.at(kMirror, x, y) = -1;
-    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
+    out.at(kTShape, x, y) = out.at(kTTag, x, y) = out.at(kCoverage, x, y) = -1;
   }
 
   static void write_hit(const Scene& scene, ImageBuffer& out, int x, int y, const SurfaceInteraction& si,
@@ -161,6 +163,7 @@ class AovIntegrator final : public Integrator {
         for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = cur.p[k];
         out.at(kTShape, x, y) = cur.shape_index;
         out.at(kTTag, x, y) = cur.shape->tag_id;
+        out.at(kCoverage, x, y) = cur.shape->emitter ? cur.shape->emitter->coverage(cur) : -1;
         return;
       }
       if (!bs) break;
@@ -181,7 +184,7 @@ class AovIntegrator final : public Integrator {
     }
     // The chain ended nowhere (escaped, a dead end, or too many bounces).
     for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = 0;
-    out.at(kTShape, x, y) = out.at(kTTag, x, y) = -1;
+    out.at(kTShape, x, y) = out.at(kTTag, x, y) = out.at(kCoverage, x, y) = -1;
   }
 };
 

@@ -11,8 +11,8 @@
 
 namespace lfsim::render {
 
-// Attaches the shape's bsdf child (or the default diffuse) and its area
-// emitter child, if any.
+// Attaches the shape's bsdf child (or the default diffuse) and its emitter
+// child (one that emits from a shape: area, lightfield), if any.
 void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape);
 
 // A triangle mesh read from a file (obj, ply, serialized): to_world,
@@ -20,8 +20,5 @@ void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape)
 // `node`, then finish_shape.
 std::shared_ptr<Shape> file_mesh_shape(const scenes::SceneNode& node, Builder& builder, MeshData mesh,
                                        bool flat = false);
-
-// Area emitters are created before their shape exists; this binds them.
-void bind_area_emitter(Emitter& emitter, const Shape* shape);
 
 }  // namespace lfsim::render

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "lfsim/render/base/integrator.h"
 #include "lfsim/render/scene.h"
@@ -24,6 +25,7 @@ struct RenderResult {
   std::string reason;         // why (auto's explanation)
   double seconds = 0;
   std::uint64_t rays = 0, samples = 0, nonfinite = 0, no_preimage = 0;
+  std::vector<std::string> notes;  // what emitters reported about this render (Emitter::take_note)
   std::string summary() const;
 };
 

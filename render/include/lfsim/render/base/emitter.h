@@ -3,6 +3,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 
 #include "lfsim/render/types.h"
 
@@ -16,9 +17,15 @@ struct EmitterSample {
   bool delta = false;
 };
 
+class Shape;
+
 class Emitter {
  public:
   virtual ~Emitter() = default;
+  // Emitters nested in a shape (area, lightfield) emit from its surface; the
+  // shape is made after them and binds itself here. Others are top-level.
+  virtual bool on_shape() const { return false; }
+  virtual void bind(const Shape* shape) {}
   virtual std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const = 0;
   // Solid-angle pdf of sample() producing the point `on_light` seen from ref_p
   // (area lights) or direction `dir` (environments).
@@ -34,6 +41,15 @@ class Emitter {
   virtual bool is_delta() const { return false; }
   // Total emitted power proxy (heuristics and the "no light" check).
   virtual bool emits() const = 0;
+  // Whether captured data covers the ray that reached on_light (the
+  // light-field emitter's coverage: 1 covered, 0 given its fallback), or -1
+  // for emitters that have no such notion (aov's emitter.coverage channel).
+  virtual int coverage(const SurfaceInteraction& on_light) const { return -1; }
+  // What the emitter has to report about the rays it served since the last
+  // call (e.g. how many fell outside its coverage), then forgets them; empty
+  // when there is nothing to say. The renderer calls it before and after
+  // every render and adds the note to its summary.
+  virtual std::string take_note() const { return {}; }
 };
 
 }  // namespace lfsim::render

@@ -1,0 +1,241 @@
+// lightfield: an emitter on a shape whose radiance is a captured light field
+// (docs/lightfield.md "The light-field emitter"). A ray that reaches the
+// shape's front side gets the slab's radiance for that ray, looked up by a
+// novel-view method; a ray outside the captured rays' coverage gets
+// `fallback`. The slab is opened once per file and shared (mapped, read
+// only); lookups take no lock.
+static const char* kDoc = R"(lightfield  (emitter, nested in a shape)
+  filename     string   a light slab (lfsim lightfield build), or a folder: an lfsim dataset (truth
+                        poses, else its calibration gated by the pose covariances), a COLMAP text
+                        model or an HCI benchmark scene, built into a slab when the scene loads   required
+  method       string   nearest, nearest-kdtree, quadrilinear, blend or refocus (the methods of
+                        lfsim lightfield render that need no pass over a whole image)   default quadrilinear
+  scale        float    factor on the slab's radiance (its pixels decoded to linear)     default 1
+  fallback     rgb | float  radiance of rays outside the captured rays' coverage (counted and
+                        reported after the render)                                        default 0
+  focal_depth  float    the focal plane's depth along the slab's normal, metres            default the slab's
+A ray (origin o, direction d) that reaches the shape from its front is the line o + t d: its
+crossings of the slab's camera plane and focal plane give (s, t, u, v), whatever the shape's
+place and the camera's pose. Light sampling samples the shape's area, with the slab's radiance
+along the line from the shading point through the sampled point.
+Example: <shape type="rectangle"><emitter type="lightfield"><string name="filename" value="redball.slab"/>
+  <string name="method" value="quadrilinear"/></emitter></shape>)";
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <string>
+#include <unistd.h>
+
+#include "lfsim/core/error.h"
+#include "lfsim/lightfield/build.h"
+#include "lfsim/lightfield/capture.h"
+#include "lfsim/lightfield/ray_lookup.h"
+#include "lfsim/render/base/emitter.h"
+#include "lfsim/render/base/shape.h"
+#include "lfsim/render/registry.h"
+
+namespace lfsim::lightfield {
+namespace {
+
+namespace fs = std::filesystem;
+using render::Color;
+using render::Emitter;
+using render::EmitterSample;
+using render::SurfaceInteraction;
+
+// A folder becomes a slab in the system's temporary folder, opened and
+// unlinked at once: the mapping keeps its pages, nothing is left behind.
+std::shared_ptr<const LightField> slab_from_folder(const fs::path& folder, std::optional<double> focal_depth) {
+  const bool dataset = fs::exists(folder / "dataset.json");
+  Capture capture;
+  if (dataset && fs::exists(folder / "truth.json")) {
+    capture = capture_from_dataset(folder, PoseSource::kTruth);
+  } else if (dataset) {
+    capture = capture_from_dataset(folder, PoseSource::kCalibration);
+    const CovarianceGate g = covariance_gate(folder, {}, 0.5, focal_depth, capture);
+    if (!g.passed) {
+      std::string why;
+      for (const std::string& r : g.refused) why += "\n  " + r;
+      throw InputError(folder.string() + ": the calibration's pose uncertainty is too large for a light field (" +
+                       g.summary + "):" + why + "\nbuild the slab with `lfsim lightfield build` to choose otherwise");
+    }
+  } else {
+    capture = capture_from_folder(folder);
+  }
+  char name[] = "/tmp/lfsim-emitter-XXXXXX";
+  const int fd = mkstemp(name);
+  if (fd < 0) throw InputError(std::string("cannot create a temporary file for the light field of ") + folder.string());
+  close(fd);
+  const fs::path tmp = std::string(name) + ".slab";
+  fs::rename(name, tmp);
+  try {
+    BuildOptions o;
+    o.focal_depth = focal_depth;
+    build_slab(capture, tmp, o);
+    auto lf = std::make_shared<const LightField>(LightField::open(tmp));
+    fs::remove(tmp);
+    return lf;
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+// One LightField per file and focal depth for the whole process while any
+// scene holds it.
+std::shared_ptr<const LightField> open_shared(const fs::path& path, std::optional<double> focal_depth) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const LightField>> cache;
+  std::error_code ec;
+  const fs::file_time_type mtime = fs::last_write_time(path, ec);
+  const std::string key = fs::weakly_canonical(path, ec).string() + "|" +
+                          std::to_string(mtime.time_since_epoch().count()) + "|" +
+                          (focal_depth && fs::is_directory(path) ? std::to_string(*focal_depth) : "");
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto lf = cache[key].lock()) return lf;
+  std::shared_ptr<const LightField> lf =
+      fs::is_directory(path) ? slab_from_folder(path, focal_depth) : std::make_shared<const LightField>(LightField::open(path));
+  cache[key] = lf;
+  return lf;
+}
+
+class LightFieldEmitter final : public Emitter {
+ public:
+  LightFieldEmitter(std::shared_ptr<const LightField> lf, const RayOptions& options, double scale, Color fallback,
+                    std::string label)
+      : lookup_(std::move(lf), options), scale_(scale), fallback_(fallback), label_(std::move(label)) {
+    // The slab's mean radiance over its unmasked pixels, for emits().
+    const auto& lut = srgb_decode_table();
+    double sum = 0;
+    std::uint64_t n = 0;
+    for (const ViewData& v : lookup_.light_field().views())
+      for (std::size_t i = 0; i < std::size_t(v.camera.width) * v.camera.height; i += 7)
+        if (v.rgba[i * 4 + 3]) {
+          sum += lut[v.rgba[i * 4]] + lut[v.rgba[i * 4 + 1]] + lut[v.rgba[i * 4 + 2]];
+          ++n;
+        }
+    mean_radiance_ = n ? scale_ * sum / (3.0 * n) : 0.0;
+  }
+
+  bool on_shape() const override { return true; }
+  void bind(const render::Shape* shape) override {
+    if (shape_ && shape_ != shape)
+      throw InputError("shape '" + shape->name + "' references a lightfield emitter that already belongs to shape '" +
+                       shape_->name + "'; an emitter emits from one shape only");
+    shape_ = shape;
+  }
+
+  std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
+    const render::AreaSample a = shape_->sample_area(u);
+    Vec3 d = a.p - ref_p;
+    const double dist2 = d.squaredNorm();
+    if (dist2 == 0) return std::nullopt;
+    const double dist = std::sqrt(dist2);
+    d /= dist;
+    const double cos_l = -a.n.dot(d);
+    // One-sided: the back does not emit. A point on the shape's own plane
+    // sees it edge-on (cos_l zero to rounding): no light, and no lookup.
+    if (cos_l <= 1e-9) return std::nullopt;
+    EmitterSample s;
+    s.wo = d;
+    s.dist = dist;
+    s.radiance = radiance(a.p, d, true, nullptr);
+    s.pdf = a.pdf * dist2 / cos_l;
+    return s;
+  }
+  double pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& l) const override {
+    const double cos_l = l.ng.dot(l.wi);
+    if (cos_l <= 0) return 0.0;
+    return (l.p - ref_p).squaredNorm() / (cos_l * shape_->area());
+  }
+  Color eval_surface(const SurfaceInteraction& l) const override {
+    return l.ng.dot(l.wi) > 0 ? radiance(l.p, -l.wi, true, nullptr) : Color::Zero();
+  }
+  int coverage(const SurfaceInteraction& l) const override {
+    if (l.ng.dot(l.wi) <= 0) return -1;
+    bool covered = false;
+    radiance(l.p, -l.wi, false, &covered);
+    return covered ? 1 : 0;
+  }
+  bool emits() const override {
+    return (mean_radiance_ > 0 || (fallback_ > 0).any()) && shape_ && shape_->area() > 0;
+  }
+  std::string take_note() const override {
+    const std::uint64_t n = rays_.exchange(0), out = uncovered_.exchange(0);
+    if (out == 0) return {};
+    char buf[512];
+    std::snprintf(buf, sizeof buf, "lightfield emitter '%s' on shape '%s': %llu of %llu rays (%.2f %%) lay outside the "
+                  "captured rays and got the fallback radiance", label_.c_str(), shape_ ? shape_->name.c_str() : "?",
+                  static_cast<unsigned long long>(out), static_cast<unsigned long long>(n), 100.0 * out / std::max<std::uint64_t>(n, 1));
+    return buf;
+  }
+
+ private:
+  RayLookup lookup_;
+  double scale_;
+  Color fallback_;
+  std::string label_;
+  double mean_radiance_ = 0;
+  const render::Shape* shape_ = nullptr;
+  mutable std::atomic<std::uint64_t> rays_{0}, uncovered_{0};
+
+  // The slab's radiance along the line through p with direction d. The
+  // lookup starts the line on the camera plane, so that the focal plane lies
+  // ahead wherever the shape is; a line that does not run toward the focal
+  // plane (parallel to the planes or backwards) holds no captured ray.
+  Color radiance(const Vec3& p, const Vec3& d, bool count, bool* covered_out) const {
+    const formats::SlabPlanes& planes = lookup_.light_field().planes();
+    const double dn = d.dot(planes.normal);
+    bool covered = false;
+    float rgb[3] = {0, 0, 0};
+    if (dn > 1e-12) {
+      const Vec3 o = p - d * ((p - planes.origin).dot(planes.normal) / dn);
+      covered = lookup_.radiance(o, d, rgb, false);
+    }
+    if (covered_out) *covered_out = covered;
+    if (count) {
+      rays_.fetch_add(1, std::memory_order_relaxed);
+      if (!covered) uncovered_.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (!covered) return fallback_;
+    return Color(rgb[0], rgb[1], rgb[2]) * scale_;
+  }
+};
+
+}  // namespace
+
+LFSIM_EXPORT_PLUGIN(render::Emitter, "emitter", "lightfield", kDoc, [](const scenes::SceneNode& n, render::Builder&) {
+  const scenes::Param* file = n.find("filename");
+  if (!file) n.fail("missing parameter 'filename': a light slab or a dataset folder");
+  if (file->kind != scenes::ValueKind::String) n.fail(*file, "expected <string name=\"filename\" value=\"...\"/>");
+  RayOptions o;
+  const std::string method = n.get_string("method", "quadrilinear");
+  const std::optional<Method> m = method_from_name(method);
+  if (!m || *m == Method::kDepth)
+    n.fail(*n.find("method"), "method '" + method + "': expected nearest, nearest-kdtree, quadrilinear, blend or "
+                              "refocus (depth estimates a depth map per image, which single rays do not have)");
+  o.method = *m;
+  if (n.has("focal_depth")) {
+    o.focal_depth = n.get_float("focal_depth");
+    if (!(*o.focal_depth > 0) || !std::isfinite(*o.focal_depth))
+      n.fail(*n.find("focal_depth"), "focal_depth must be a positive depth in metres");
+  }
+  const double scale = n.get_float("scale", 1.0);
+  if (!(scale >= 0) || !std::isfinite(scale)) n.fail(*n.find("scale"), "scale must be finite and non-negative");
+  const Color fallback = n.get_rgb("fallback", Color::Zero());
+  if ((fallback < 0).any() || !fallback.isFinite().all())
+    n.fail(*n.find("fallback"), "fallback must be finite and non-negative");
+  try {
+    auto lf = open_shared(file->s, o.focal_depth);
+    return std::make_shared<LightFieldEmitter>(std::move(lf), o, scale, fallback, fs::path(file->s).filename().string());
+  } catch (const InputError& e) {
+    n.fail(*file, e.detail());
+  }
+});
+
+}  // namespace lfsim::lightfield

@@ -105,6 +105,7 @@ struct SimulateArgs {
   bool list = false;
   int spp = 0;
   std::string integrator;
+  std::vector<std::string> parameters;  // -D name=value: the rig's parameters
 };
 
 void list_rigs() {
@@ -129,7 +130,7 @@ int run_simulate(const SimulateArgs& a) {
     throw InputError("--shard " + a.shard + ": expected K/N, e.g. --shard 3/8");
   }
   o.Check();
-  sim::Rig rig = sim::load_rig(a.rig);
+  sim::Rig rig = sim::load_rig(a.rig, parse_defines(a.parameters));
   sim::apply_overrides(rig, a.spp, a.integrator);
   sim::simulate(rig, o);
   if (!a.quiet) std::printf("dataset: %s\n", fs::absolute(a.output).string().c_str());
@@ -456,6 +457,9 @@ int main(int argc, char** argv) {
   sim_cmd->add_flag("--list-rigs", sa.list, "list the built-in rigs");
   sim_cmd->add_option("--spp", sa.spp, "override the rig's samples per pixel")->check(CLI::Range(1, 1 << 16));
   sim_cmd->add_option("--integrator", sa.integrator, "override the rig's integrator (auto, path, direct)");
+  sim_cmd->add_option("-D,--define", sa.parameters, "set a rig parameter (its `parameters:`), e.g. -D side=3")
+      ->take_all()
+      ->allow_extra_args(false);
 
   std::vector<std::string> merge_in;
   std::string merge_out;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -720,10 +721,102 @@ void read_dataset(const YamlMap& root, Rig& rig) {
   d.check_all_read();
 }
 
+// ---- parameters --------------------------------------------------------------
+
+bool is_parameter_name(const std::string& s) {
+  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+}
+
+std::string parameter_list(const std::map<std::string, std::string>& params) {
+  if (params.empty()) return "the rig declares no parameters";
+  std::string list;
+  for (const auto& [k, v] : params) list += (list.empty() ? "" : ", ") + k + " (default " + v + ")";
+  return "its parameters: " + list;
+}
+
+// parameters: name -> default scalar, then the command line's values (-D),
+// each of which must name a declared parameter.
+std::map<std::string, std::string> read_parameters(const YAML::Node& root, const std::string& fname,
+                                                   const std::map<std::string, std::string>& overrides) {
+  std::map<std::string, std::string> params;
+  if (const YAML::Node p = root["parameters"]) {
+    if (!p.IsMap()) YamlValue(p, fname, "parameters").fail("a mapping of parameter names to default values");
+    for (auto it = p.begin(); it != p.end(); ++it) {
+      const std::string name = it->first.Scalar();
+      const YamlValue v(it->second, fname, "parameters." + name);
+      if (!is_parameter_name(name))
+        throw InputError(YamlValue(it->first, fname, "parameters").where(),
+                         "parameters: '" + name + "' is not a parameter name (letters, digits and _, not first a digit)");
+      if (!it->second.IsScalar()) v.fail("a default value (a number or a word)");
+      if (!params.emplace(name, it->second.Scalar()).second)
+        throw InputError(v.where(), "parameters: '" + name + "' given twice");
+    }
+  }
+  const std::map<std::string, std::string> defaults = params;
+  for (const auto& [name, value] : overrides) {
+    const auto it = params.find(name);
+    if (it == params.end())
+      throw InputError(fname + ": -D " + name + "=" + value + ": not a parameter of this rig (" +
+                       parameter_list(defaults) + ")");
+    it->second = value;
+  }
+  return params;
+}
+
+// Replaces $name and ${name} in one scalar; `key` and the node's mark for errors.
+// A '$' not followed by a name is kept as it is.
+std::string substituted(const YAML::Node& n, const std::string& fname, const std::string& key,
+                        const std::map<std::string, std::string>& params) {
+  const std::string& s = n.Scalar();
+  std::string out;
+  std::size_t i = 0;
+  while (i < s.size()) {
+    if (s[i] != '$') {
+      out += s[i++];
+      continue;
+    }
+    const bool braced = i + 1 < s.size() && s[i + 1] == '{';
+    const std::size_t start = i + (braced ? 2 : 1);
+    std::size_t end = start;
+    while (end < s.size() && (std::isalnum(static_cast<unsigned char>(s[end])) || s[end] == '_')) ++end;
+    const std::string name = s.substr(start, end - start);
+    if (!is_parameter_name(name) || (braced && (end >= s.size() || s[end] != '}'))) {
+      out += s[i++];
+      continue;
+    }
+    const auto it = params.find(name);
+    if (it == params.end())
+      throw InputError(YamlValue(n, fname, key).where(),
+                       key + ": '$" + name + "' names no declared parameter (" + parameter_list(params) + ")");
+    out += it->second;
+    i = end + (braced ? 1 : 0);
+  }
+  return out;
+}
+
+// Substitutes the parameters into every scalar value of the tree (not into
+// keys, and not into the parameters mapping itself).
+void substitute_parameters(YAML::Node node, const std::string& fname, const std::string& key,
+                           const std::map<std::string, std::string>& params) {
+  if (node.IsScalar()) {
+    if (node.Scalar().find('$') != std::string::npos) node = substituted(node, fname, key, params);
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      substitute_parameters(node[i], fname, key + "[" + std::to_string(i) + "]", params);
+  } else if (node.IsMap()) {
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      const std::string k = it->first.Scalar();
+      if (key.empty() && k == "parameters") continue;
+      substitute_parameters(it->second, fname, key.empty() ? k : key + "." + k, params);
+    }
+  }
+}
+
 // Checks across sections, once every key has been read: an unknown top-level
 // key first, then combinations no single section can refuse.
 void check_rig(const YamlMap& root, const Rig& rig) {
-  root.known({"name", "scene", "defines", "render", "camera", "exposure_s", "sensor", "images", "timing",
+  root.known({"name", "parameters", "scene", "defines", "render", "camera", "exposure_s", "sensor", "images", "timing",
               "capture", "motion_blur", "path", "mirrors", "aov", "exports", "dataset"});
   root.check_all_read();
   if (!rig.sensor.enabled && rig.images.encoding == "linear" && rig.images.bits == 8)
@@ -737,6 +830,7 @@ std::string rig_fingerprint(const Rig& rig) {
   h.add_file(rig.file);
   h.add_file(rig.scene_path);
   for (const auto& [k, v] : rig.defines) h.add(k + "=" + v);
+  for (const auto& [k, v] : rig.parameters) h.add("parameter:" + k + "=" + v);
   // The poses too: a TUM trajectory file is outside the rig file.
   for (const View& v : rig.views) {
     char buf[64];
@@ -754,12 +848,14 @@ std::string rig_fingerprint(const Rig& rig) {
 
 }  // namespace
 
-Rig load_rig(const std::string& rig_argument) {
+Rig load_rig(const std::string& rig_argument, const std::map<std::string, std::string>& parameters) {
   Rig rig;
   rig.file = resolve_rig_file(rig_argument);
   const std::string fname = rig.file.string();
   const YAML::Node root_node = load_yaml_file(fname);
   if (!root_node.IsMap()) throw InputError(SourceLocation{fname, 1, 1}, "a rig file is a YAML mapping of keys (see docs/rigs.md)");
+  rig.parameters = read_parameters(root_node, fname, parameters);
+  substitute_parameters(root_node, fname, "", rig.parameters);
   const YamlMap root(root_node, fname, "");
   rig.name = root.string("name", rig.file.stem().string());
   rig.scene_path = resolve_scene(root, rig.file);

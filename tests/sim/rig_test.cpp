@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -727,6 +728,149 @@ TEST(RigFingerprint, FollowsTheFileAndOverrides) {
   EXPECT_EQ(e.render.integrator, "path");
   EXPECT_NE(e.fingerprint, a.fingerprint);
   EXPECT_NE(e.fingerprint, d.fingerprint);
+}
+
+// ---- parameters -------------------------------------------------------------
+
+// A grid whose size and spacing are parameters, and a name built from one.
+const char* kParamRig = R"(scene: tagroom
+name: grid_${side}x${side}
+parameters:
+  side: 3
+  spacing: 0.05
+  spp: 2
+render: {spp: $spp}
+path:
+  type: grid
+  rows: $side
+  columns: $side
+  spacing: $spacing
+  centre: [0, $y_not_used_here_is_an_error, 1.35]
+  target: [0, 0.95, -0.6]
+)";
+
+// kParamRig with its one deliberate error (an undeclared $name) fixed.
+std::string param_rig_text() {
+  std::string t = kParamRig;
+  const std::string bad = "$y_not_used_here_is_an_error";
+  t.replace(t.find(bad), bad.size(), "1.45");
+  return t;
+}
+
+// Neighbouring cameras of row 0: their distance, from the generated centres.
+double first_row_step(const Rig& rig) { return (centre_of(rig.views[1]) - centre_of(rig.views[0])).norm(); }
+
+TEST(RigParameters, DefaultsAreSubstitutedIntoScalars) {
+  ScratchDir dir("params");
+  const Rig rig = sim::load_rig(dir.write("rig.yaml", param_rig_text()).string());
+  ASSERT_EQ(rig.views.size(), 9u);
+  ASSERT_TRUE(rig.grid);
+  EXPECT_EQ(rig.grid->rows, 3);
+  EXPECT_EQ(rig.grid->columns, 3);
+  EXPECT_NEAR(first_row_step(rig), 0.05, 1e-12);
+  EXPECT_EQ(rig.render.spp, 2);
+  EXPECT_EQ(rig.name, "grid_3x3");
+  EXPECT_EQ(rig.parameters, (std::map<std::string, std::string>{{"side", "3"}, {"spacing", "0.05"}, {"spp", "2"}}));
+  // An odd grid has a camera at the centre: the middle view sits on it.
+  EXPECT_LT((centre_of(rig.views[4]) - Vec3(0, 1.45, 1.35)).norm(), 1e-12);
+}
+
+TEST(RigParameters, CommandLineValuesOverrideDefaults) {
+  ScratchDir dir("params_override");
+  const std::string file = dir.write("rig.yaml", param_rig_text()).string();
+  const Rig rig = sim::load_rig(file, {{"side", "4"}, {"spacing", "0.1"}});
+  ASSERT_EQ(rig.views.size(), 16u);
+  EXPECT_EQ(rig.grid->rows, 4);
+  EXPECT_NEAR(first_row_step(rig), 0.1, 1e-12);
+  EXPECT_EQ(rig.render.spp, 2);  // not overridden: its default
+  EXPECT_EQ(rig.name, "grid_4x4");
+  EXPECT_EQ(rig.parameters.at("side"), "4");
+  // An even grid has no centre camera, but stays centred on `centre`.
+  Vec3 mean = Vec3::Zero();
+  for (const auto& v : rig.views) mean += centre_of(v) / rig.views.size();
+  EXPECT_LT((mean - Vec3(0, 1.45, 1.35)).norm(), 1e-12);
+  for (const auto& v : rig.views) EXPECT_GT((centre_of(v) - Vec3(0, 1.45, 1.35)).norm(), 0.07) << v.name;
+  // A '$' not followed by a name is text.
+  const Rig text = load_text("scene: tagroom\nname: \"cost $ 5 $9\"\nparameters: {a: 1}\n"
+                             "path: {type: poses, poses: [{position: [0, 1.45, 1.35], target: [0, 0.95, -0.6]}]}\n");
+  EXPECT_EQ(text.name, "cost $ 5 $9");
+}
+
+TEST(RigParameters, UnknownCommandLineNameIsRefusedNamingFileAndParameters) {
+  ScratchDir dir("params_unknown");
+  const std::string file = dir.write("rig.yaml", param_rig_text()).string();
+  try {
+    sim::load_rig(file, {{"sides", "4"}});
+    ADD_FAILURE() << "accepted -D sides=4";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind(file + ": -D sides=4", 0), 0u) << msg;
+    for (const char* name : {"side (default 3)", "spacing (default 0.05)", "spp (default 2)"})
+      EXPECT_NE(msg.find(name), std::string::npos) << msg;
+  }
+  // A rig without parameters says so.
+  const std::string plain = dir.write("plain.yaml", "scene: tagroom\npath: {type: poses, poses: "
+                                                    "[{position: [0, 1.45, 1.35], target: [0, 0.95, -0.6]}]}\n").string();
+  try {
+    sim::load_rig(plain, {{"side", "4"}});
+    ADD_FAILURE() << "accepted -D side=4 for a rig without parameters";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("the rig declares no parameters"), std::string::npos) << e.what();
+  }
+  // Through the command line: exit 2, nothing written.
+  const fs::path out = dir.path() / "out";
+  const test::LfsimRun r = test::run_lfsim({"simulate", file, "-D", "sides=4", "-o", out.string(), "-q"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(file + ": -D sides=4: not a parameter of this rig"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("spacing (default 0.05)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(RigParameters, UndeclaredNameIsRefusedAtItsLineAndColumn) {
+  ScratchDir dir("params_undeclared");
+  const std::string file = dir.write("rig.yaml", kParamRig).string();
+  try {
+    sim::load_rig(file);
+    ADD_FAILURE() << "accepted an undeclared $name";
+  } catch (const InputError& e) {
+    // Line 13 of kParamRig: "  centre: [0, $y_not_used_here_is_an_error, 1.35]"; the scalar starts at column 15.
+    EXPECT_EQ(e.where().file, file);
+    EXPECT_EQ(e.where().line, 13) << e.what();
+    EXPECT_EQ(e.where().column, 15) << e.what();
+    EXPECT_NE(std::string(e.what()).find("path.centre[1]: '$y_not_used_here_is_an_error' names no declared parameter"),
+              std::string::npos) << e.what();
+  }
+}
+
+TEST(RigParameters, ValuesEnterTheFingerprint) {
+  ScratchDir dir("params_fp");
+  const std::string file = dir.write("rig.yaml", param_rig_text()).string();
+  const Rig def = sim::load_rig(file);
+  EXPECT_EQ(sim::load_rig(file, {{"side", "3"}}).fingerprint, def.fingerprint);  // the default, given
+  const Rig spp = sim::load_rig(file, {{"spp", "3"}});
+  EXPECT_NE(spp.fingerprint, def.fingerprint);
+  EXPECT_NE(sim::load_rig(file, {{"spacing", "0.050001"}}).fingerprint, def.fingerprint);
+  EXPECT_NE(sim::load_rig(file, {{"spp", "4"}}).fingerprint, spp.fingerprint);
+
+  // A finished dataset of one value is refused to a run with another: resume
+  // and merge compare fingerprints.
+  const std::string tiny = dir.write("tiny.yaml", R"(scene: cornellbox
+parameters: {spp: 1, seed: 0}
+render: {spp: $spp, seed: $seed}
+camera: {width: 16, height: 12, fx: 14, fy: 14}
+path:
+  type: poses
+  poses:
+    - {position: [0, 0, 3.9], target: [0, 0, 0]}
+)").string();
+  const fs::path out = dir.path() / "out";
+  const test::LfsimRun a = test::run_lfsim({"simulate", tiny, "-D", "seed=1", "-o", out.string(), "-t", "1", "-q"}, dir.path());
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const test::LfsimRun same = test::run_lfsim({"simulate", tiny, "-D", "seed=1", "-o", out.string(), "-t", "1", "-q"}, dir.path());
+  EXPECT_EQ(same.exit_code, 0) << same.err;  // the same run: already finished
+  const test::LfsimRun other = test::run_lfsim({"simulate", tiny, "-D", "seed=2", "-o", out.string(), "-t", "1", "-q"}, dir.path());
+  EXPECT_EQ(other.exit_code, 2) << other.err;
+  EXPECT_NE(other.err.find("holds a finished dataset of another rig"), std::string::npos) << other.err;
 }
 
 // ---- built-in rigs ----------------------------------------------------------

@@ -84,6 +84,8 @@ struct Rig {
   std::string name;                   // rig name (file stem, or `name:`)
   std::filesystem::path scene_path;   // resolved scene file
   std::map<std::string, std::string> defines;
+  // The rig's `parameters:` with the values in force (defaults, or -D).
+  std::map<std::string, std::string> parameters;
   RenderSettings render;
   std::optional<CameraModel> camera;  // nullopt = the scene sensor's
   double exposure_s = 0.01;
@@ -100,15 +102,17 @@ struct Rig {
   std::vector<std::string> exports;   // colmap, tum, hci
   DatasetSettings dataset;
   // Fingerprint of everything that determines the output (rig file, scene
-  // file, lfsim version): resume and merge refuse outputs of another rig.
+  // file, parameter values, lfsim version): resume and merge refuse outputs of another rig.
   std::string fingerprint;
 };
 
 // Reads a rig file or the name of a built-in rig (sim/rigs/<name>.yaml).
 // InputError (exit 2) at file:line:col for unknown keys, wrong types and
-// impossible values. The camera is resolved against the scene later
+// impossible values. `parameters` (the command line's -D name=value) set the
+// rig's declared `parameters:`; a name the rig does not declare is an
+// InputError naming the rig file and listing its parameters. The camera is resolved against the scene later
 // (resolve_camera), since intrinsics may come from the scene's sensor.
-Rig load_rig(const std::string& rig_argument);
+Rig load_rig(const std::string& rig_argument, const std::map<std::string, std::string>& parameters = {});
 
 // Command-line overrides of the rig's render settings (spp > 0, integrator
 // non-empty); they enter the fingerprint, so a resumed run must repeat them.

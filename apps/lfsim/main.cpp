@@ -143,7 +143,24 @@ struct BenchIntegratorsArgs {
   bool quiet = false;
 };
 
+// The study's default scenes: every built-in scene that loads as it is. The
+// light-field scenes (redball-lightfield*) name a slab the user builds first
+// (-D slab=...), so they are left out, and said so.
+std::vector<std::string> self_contained_builtin_scenes(bool quiet) {
+  std::vector<std::string> names;
+  for (const std::string& name : scenes::builtin_scene_names()) {
+    try {
+      scenes::load_scene_file(scenes::builtin_scene_path(name));
+      names.push_back(name);
+    } catch (const InputError& e) {
+      if (!quiet) std::fprintf(stderr, "bench integrators: leaving out %s (it needs an input: %s)\n", name.c_str(), e.what());
+    }
+  }
+  return names;
+}
+
 int run_bench_integrators(BenchIntegratorsArgs& a) {
+  if (a.o.scenes.empty()) a.o.scenes = self_contained_builtin_scenes(a.quiet);
   a.o.progress = !a.quiet;
   a.o.Check();
   const fs::path dir = a.output;
@@ -482,7 +499,7 @@ int main(int argc, char** argv) {
   auto* bench_int = bench_cmd->add_subcommand(
       "integrators", "Render every scene with every integrator at several sample counts against a reference: "
                      "time, relMSE, efficiency, and whether auto picks the most efficient");
-  bench_int->add_option("--scenes", bi.o.scenes, "scene files or built-in names (default: every built-in scene)")
+  bench_int->add_option("--scenes", bi.o.scenes, "scene files or built-in names (default: every built-in scene that needs no input)")
       ->delimiter(',');
   bench_int->add_option("--integrators", bi.o.integrators, "integrators to compare")->delimiter(',')->capture_default_str();
   bench_int->add_option("--spp", bi.o.spp, "sample counts")->delimiter(',')->capture_default_str();

@@ -1,5 +1,9 @@
 // Loader: defaults and $name substitution, include, id/ref, filename
 // resolution and the built-in scene lookup.
+#include <fstream>
+#include <iterator>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "lfsim/scenes/loader.h"
@@ -426,8 +430,14 @@ TEST(BuiltinScenes, NamesMatchTheSceneFolderAndResolve) {
     const fs::path path = builtin_scene_path(name);
     EXPECT_EQ(path, fs::path(LFSIM_SCENE_DIR) / (name + ".xml"));
     EXPECT_EQ(resolve_scene_argument(name), path);
-    // Every built-in scene is valid input for the loader.
-    EXPECT_NO_THROW(load_scene_file(path)) << name;
+    // Every built-in scene is valid input for the loader. The light-field
+    // scenes name a slab the user builds (-D slab=...); the loader only
+    // resolves that name to an existing file, so any existing file will do.
+    LoadOptions options;
+    std::ifstream in(path);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find("<default name=\"slab\"") != std::string::npos) options.defines["slab"] = path.string();
+    EXPECT_NO_THROW(load_scene_file(path, options)) << name;
   }
 }
 

@@ -22,6 +22,7 @@
 #include "scratch_dir.h"
 #include "run_lfsim.h"
 #include "lfsim/core/error.h"
+#include "lfsim/render/scene.h"
 #include "lfsim/sim/rig.h"
 
 
@@ -879,7 +880,7 @@ TEST(RigBuiltin, NamesLoadWithExpectedViewCounts) {
   const auto names = sim::builtin_rig_names();
   const std::vector<std::pair<std::string, std::size_t>> expected = {
       {"tagroom-grid", 25}, {"tagroom-orbit", 12}, {"tagroom-mirrors", 1}, {"cornellbox", 9},
-      {"mybox-grid", 9},    {"balls-grid", 9},     {"matpreview-grid", 9}};
+      {"mybox-grid", 9},    {"balls-grid", 9},     {"matpreview-grid", 9}, {"redball-grid", 25}};
   for (const auto& [name, views] : expected) {
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
     try {
@@ -897,6 +898,35 @@ TEST(RigBuiltin, NamesLoadWithExpectedViewCounts) {
     } catch (const InputError& e) {
       ADD_FAILURE() << name << ": " << e.what();
     }
+  }
+}
+
+// The 2016 study's grids: 1, 4, 9, 16 and 25 views around the red-ball
+// scene's own camera (read from the scene file, not the rig), all parallel
+// to it; the even grids have no view at the centre.
+TEST(RigBuiltin, RedballGridIsCentredOnTheScenesCamera) {
+  render::SceneOptions so;
+  so.load.defines = {{"res", "40"}};
+  const Rigid3 scene_cam = render::load_scene("redball", so)->sensor().T_world_cam();
+  const Vec3 c = scene_cam.translation();
+  for (int side = 1; side <= 5; ++side) {
+    const Rig rig = sim::load_rig("redball-grid", {{"side", std::to_string(side)}, {"res", "40"}});
+    ASSERT_EQ(rig.views.size(), static_cast<std::size_t>(side * side)) << side;
+    EXPECT_EQ(rig.render.integrator, "path");
+    EXPECT_TRUE(rig.aov);
+    EXPECT_EQ(rig.defines.at("res"), "40");
+    Vec3 mean = Vec3::Zero();
+    double nearest = 1e9;
+    for (const auto& v : rig.views) {
+      mean += centre_of(v) / static_cast<double>(rig.views.size());
+      nearest = std::min(nearest, (centre_of(v) - c).norm());
+      EXPECT_LT((axis_of(v) - scene_cam.linear().col(2)).norm(), 1e-12) << v.name;
+      EXPECT_NEAR((centre_of(v) - c).dot(axis_of(v)), 0, 1e-12) << v.name << ": off the grid plane";
+    }
+    EXPECT_LT((mean - c).norm(), 1e-12) << side;
+    // Odd: a view on the scene's camera; even: the nearest is half a diagonal
+    // of the 0.02 m grid cell away.
+    EXPECT_NEAR(nearest, side % 2 ? 0.0 : 0.01 * std::sqrt(2.0), 1e-12) << side;
   }
 }
 

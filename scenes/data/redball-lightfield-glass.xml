@@ -6,7 +6,8 @@
      (radius 0.1 m, bk7) between the camera and the rectangle, 0.5 m in
      front of the camera, right of and below the view's centre: the light
      field seen directly and through glass (path follows the refraction).
-     Rays the glass bends off the rectangle, or outside the slab's coverage,
+     Rays the glass bends off the rectangle, or outside the slab's coverage
+     (cameras within the grid's extent, +-0.04 m for the default 5x5 grid),
      get no light. The same sensor as redball.xml (a camera at (0, 1, 2.2)
      looking along -z, 50 degrees across).
      Defines: slab (a slab file or a simulated dataset folder, relative to

@@ -11,6 +11,8 @@
      moved up to 0.2 m sideways. What a ray gets does not depend on where it
      meets the rectangle: the emitter looks up the ray's (s, t, u, v) in the
      slab's own planes; a ray outside the slab's coverage gets the fallback (0).
+     The slab covers cameras within the grid's extent only: +-0.04 m around
+     (0, 1, 2.2) for the default 5x5 grid at 0.02 m.
      Defines: slab (a slab file or a simulated dataset folder, relative to
      this file; default redball.slab), method (nearest, nearest-kdtree,
      quadrilinear, blend, refocus; default quadrilinear), res, spp,

@@ -547,7 +547,8 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
 
   Json logs = Json::array();
   for (std::size_t i : mine) logs.push_back(read_json_file(log_path(i)));
-  const Json log = log_document(rig.name, s.integrator->name(), s.integrator_reason, report.setup_s, logs);
+  Json log = log_document(rig.name, s.integrator->name(), s.integrator_reason, report.setup_s, logs);
+  if (!rig.parameters.empty()) log["parameters"] = rig.parameters;  // the rig's parameter values in force
   if (!sharded) {
     finish_dataset(out, s.dataset_text, s.truth_text, s.exports, log);
   } else {

@@ -22,6 +22,7 @@
 #include "scratch_dir.h"
 #include "run_lfsim.h"
 #include "lfsim/core/error.h"
+#include "lfsim/core/json.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/sim/rig.h"
 
@@ -867,6 +868,7 @@ path:
   const fs::path out = dir.path() / "out";
   const test::LfsimRun a = test::run_lfsim({"simulate", tiny, "-D", "seed=1", "-o", out.string(), "-t", "1", "-q"}, dir.path());
   ASSERT_EQ(a.exit_code, 0) << a.err;
+  EXPECT_EQ(read_json_file(out / "log.json").at("parameters"), (Json{{"seed", "1"}, {"spp", "1"}}));
   const test::LfsimRun same = test::run_lfsim({"simulate", tiny, "-D", "seed=1", "-o", out.string(), "-t", "1", "-q"}, dir.path());
   EXPECT_EQ(same.exit_code, 0) << same.err;  // the same run: already finished
   const test::LfsimRun other = test::run_lfsim({"simulate", tiny, "-D", "seed=2", "-o", out.string(), "-t", "1", "-q"}, dir.path());

@@ -17,6 +17,9 @@
   <default name="spp" value="16"/>
   <default name="res" value="1000"/>
   <default name="integrator" value="auto"/>
+  <default name="dx" value="0"/>
+  <default name="dy" value="0"/>
+  <default name="dz" value="0"/>
 
   <integrator type="$integrator"/>
 
@@ -24,6 +27,7 @@
     <float name="fov" value="50"/>
     <transform name="to_world">
       <lookat origin="0, 1, 2.2" target="0, 1, 0" up="0, 1, 0"/>
+      <translate x="$dx" y="$dy" z="$dz"/>  <!-- a camera moved by (dx, dy, dz) m, its orientation kept -->
     </transform>
     <sampler type="independent">
       <integer name="sample_count" value="$spp"/>

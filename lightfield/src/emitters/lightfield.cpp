@@ -11,8 +11,9 @@ static const char* kDoc = R"(lightfield  (emitter, nested in a shape)
   method       string   nearest, nearest-kdtree, quadrilinear, blend or refocus (the methods of
                         lfsim lightfield render that need no pass over a whole image)   default quadrilinear
   scale        float    factor on the slab's radiance (its pixels decoded to linear)     default 1
-  fallback     rgb | float  radiance of rays outside the captured rays' coverage (counted and
-                        reported after the render)                                        default 0
+  fallback     rgb | float | "nearest"  radiance of rays outside the captured rays' coverage, or
+                        the string nearest: the nearest captured data, as lfsim lightfield render
+                        fills such pixels (either way counted and reported after the render)  default 0
   focal_depth  float    the focal plane's depth along the slab's normal, metres            default the slab's
 A ray (origin o, direction d) that reaches the shape from its front is the line o + t d: its
 crossings of the slab's camera plane and focal plane give (s, t, u, v), whatever the shape's
@@ -106,9 +107,10 @@ std::shared_ptr<const LightField> open_shared(const fs::path& path, std::optiona
 
 class LightFieldEmitter final : public Emitter {
  public:
+  // fill: uncovered rays get the nearest data (scaled) instead of `fallback`.
   LightFieldEmitter(std::shared_ptr<const LightField> lf, const RayOptions& options, double scale, Color fallback,
-                    std::string label)
-      : lookup_(std::move(lf), options), scale_(scale), fallback_(fallback), label_(std::move(label)) {
+                    bool fill, std::string label)
+      : lookup_(std::move(lf), options), scale_(scale), fallback_(fallback), fill_(fill), label_(std::move(label)) {
     // The slab's mean radiance over its unmasked pixels, for emits().
     const auto& lut = srgb_decode_table();
     double sum = 0;
@@ -163,15 +165,16 @@ class LightFieldEmitter final : public Emitter {
     return covered ? 1 : 0;
   }
   bool emits() const override {
-    return (mean_radiance_ > 0 || (fallback_ > 0).any()) && shape_ && shape_->area() > 0;
+    return (mean_radiance_ > 0 || (!fill_ && (fallback_ > 0).any())) && shape_ && shape_->area() > 0;
   }
   std::string take_note() const override {
     const std::uint64_t n = rays_.exchange(0), out = uncovered_.exchange(0);
     if (out == 0) return {};
     char buf[512];
     std::snprintf(buf, sizeof buf, "lightfield emitter '%s' on shape '%s': %llu of %llu rays (%.2f %%) lay outside the "
-                  "captured rays and got the fallback radiance", label_.c_str(), shape_ ? shape_->name.c_str() : "?",
-                  static_cast<unsigned long long>(out), static_cast<unsigned long long>(n), 100.0 * out / std::max<std::uint64_t>(n, 1));
+                  "captured rays and got %s", label_.c_str(), shape_ ? shape_->name.c_str() : "?",
+                  static_cast<unsigned long long>(out), static_cast<unsigned long long>(n), 100.0 * out / std::max<std::uint64_t>(n, 1),
+                  fill_ ? "the nearest captured data (fallback nearest)" : "the fallback radiance");
     return buf;
   }
 
@@ -179,6 +182,7 @@ class LightFieldEmitter final : public Emitter {
   RayLookup lookup_;
   double scale_;
   Color fallback_;
+  bool fill_;
   std::string label_;
   double mean_radiance_ = 0;
   const render::Shape* shape_ = nullptr;
@@ -195,14 +199,16 @@ class LightFieldEmitter final : public Emitter {
     float rgb[3] = {0, 0, 0};
     if (dn > 1e-12) {
       const Vec3 o = p - d * ((p - planes.origin).dot(planes.normal) / dn);
-      covered = lookup_.radiance(o, d, rgb, false);
+      covered = lookup_.radiance(o, d, rgb, fill_);
+    } else if (fill_) {
+      lookup_.radiance(p, d, rgb, true);  // the nearest view's data in the ray's direction
     }
     if (covered_out) *covered_out = covered;
     if (count) {
       rays_.fetch_add(1, std::memory_order_relaxed);
       if (!covered) uncovered_.fetch_add(1, std::memory_order_relaxed);
     }
-    if (!covered) return fallback_;
+    if (!covered && !fill_) return fallback_;
     return Color(rgb[0], rgb[1], rgb[2]) * scale_;
   }
 };
@@ -227,12 +233,18 @@ LFSIM_EXPORT_PLUGIN(render::Emitter, "emitter", "lightfield", kDoc, [](const sce
   }
   const double scale = n.get_float("scale", 1.0);
   if (!(scale >= 0) || !std::isfinite(scale)) n.fail(*n.find("scale"), "scale must be finite and non-negative");
-  const Color fallback = n.get_rgb("fallback", Color::Zero());
-  if ((fallback < 0).any() || !fallback.isFinite().all())
-    n.fail(*n.find("fallback"), "fallback must be finite and non-negative");
+  Color fallback = Color::Zero();
+  bool fill = false;
+  if (const scenes::Param* f = n.find("fallback"); f && f->kind == scenes::ValueKind::String) {
+    if (f->s != "nearest") n.fail(*f, "fallback '" + f->s + "': expected a radiance (rgb or float) or the string nearest");
+    fill = true;
+  } else if (f) {
+    fallback = n.get_rgb("fallback", Color::Zero());
+    if ((fallback < 0).any() || !fallback.isFinite().all()) n.fail(*f, "fallback must be finite and non-negative");
+  }
   try {
     auto lf = open_shared(file->s, o.focal_depth);
-    return std::make_shared<LightFieldEmitter>(std::move(lf), o, scale, fallback, fs::path(file->s).filename().string());
+    return std::make_shared<LightFieldEmitter>(std::move(lf), o, scale, fallback, fill, fs::path(file->s).filename().string());
   } catch (const InputError& e) {
     n.fail(*file, e.detail());
   }

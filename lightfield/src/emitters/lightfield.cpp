@@ -22,6 +22,7 @@ along the line from the shading point through the sampled point.
 Example: <shape type="rectangle"><emitter type="lightfield"><string name="filename" value="redball.slab"/>
   <string name="method" value="quadrilinear"/></emitter></shape>)";
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -168,7 +169,11 @@ class LightFieldEmitter final : public Emitter {
     return (mean_radiance_ > 0 || (!fill_ && (fallback_ > 0).any())) && shape_ && shape_->area() > 0;
   }
   std::string take_note() const override {
-    const std::uint64_t n = rays_.exchange(0), out = uncovered_.exchange(0);
+    std::uint64_t n = 0, out = 0;
+    for (Counts& c : counts_) {
+      n += c.rays.exchange(0);
+      out += c.uncovered.exchange(0);
+    }
     if (out == 0) return {};
     char buf[512];
     std::snprintf(buf, sizeof buf, "lightfield emitter '%s' on shape '%s': %llu of %llu rays (%.2f %%) lay outside the "
@@ -186,7 +191,18 @@ class LightFieldEmitter final : public Emitter {
   std::string label_;
   double mean_radiance_ = 0;
   const render::Shape* shape_ = nullptr;
-  mutable std::atomic<std::uint64_t> rays_{0}, uncovered_{0};
+  // The rays served and those given the fallback, one pair per thread slot on
+  // its own cache line: relaxed increments that threads do not contend for.
+  struct alignas(64) Counts {
+    std::atomic<std::uint64_t> rays{0}, uncovered{0};
+  };
+  static constexpr std::size_t kSlots = 32;
+  mutable std::array<Counts, kSlots> counts_;
+  static std::size_t slot() {
+    static std::atomic<std::size_t> next{0};
+    thread_local const std::size_t s = next.fetch_add(1, std::memory_order_relaxed) % kSlots;
+    return s;
+  }
 
   // The slab's radiance along the line through p with direction d. The
   // lookup starts the line on the camera plane, so that the focal plane lies
@@ -205,8 +221,9 @@ class LightFieldEmitter final : public Emitter {
     }
     if (covered_out) *covered_out = covered;
     if (count) {
-      rays_.fetch_add(1, std::memory_order_relaxed);
-      if (!covered) uncovered_.fetch_add(1, std::memory_order_relaxed);
+      Counts& c = counts_[slot()];
+      c.rays.fetch_add(1, std::memory_order_relaxed);
+      if (!covered) c.uncovered.fetch_add(1, std::memory_order_relaxed);
     }
     if (!covered && !fill_) return fallback_;
     return Color(rgb[0], rgb[1], rgb[2]) * scale_;

@@ -40,6 +40,7 @@ class Diffuse final : public Bsdf {
   }
   bool is_delta() const override { return false; }
   Color albedo_estimate() const override { return reflectance_->mean(); }
+  bool reflects_nothing() const override { return reflectance_->is_constant() && (reflectance_->mean() == 0).all(); }
 
  private:
   std::shared_ptr<const Texture> reflectance_;

@@ -42,6 +42,7 @@ class DirectIntegrator final : public SamplingIntegrator {
     Color L = Color::Zero();
     if (si.shape->emitter && !p_.hide_emitters) L += si.shape->emitter->eval_surface(si);
     const Bsdf& bsdf = *si.shape->bsdf;
+    if (bsdf.reflects_nothing()) return L;  // nothing is reflected: its emission alone
     const double nl = p_.emitter_samples, nb = p_.bsdf_samples;
     for (int k = 0; k < p_.emitter_samples; ++k) L += estimate_direct_light(scene, si, bsdf, sampler, rays, nl, nb);
     for (int k = 0; k < p_.bsdf_samples; ++k) {

@@ -70,6 +70,7 @@ class PathIntegrator final : public SamplingIntegrator {
       }
       if (max_depth >= 0 && depth + 2 > max_depth) break;
       const Bsdf& bsdf = *si.shape->bsdf;
+      if (bsdf.reflects_nothing()) break;  // nothing leaves this surface but its emission
       if (!bsdf.is_delta()) L += beta * estimate_direct_light(scene, si, bsdf, sampler, rays);
       const double u1 = sampler.get1d();
       const Vec2 u2 = sampler.get2d();

@@ -38,6 +38,10 @@ class Bsdf {
   virtual bool is_mirror_at(const SurfaceInteraction& si) const { return is_mirror(); }
   // Average albedo (heuristics only).
   virtual Color albedo_estimate() const = 0;
+  // True when the surface reflects and transmits nothing anywhere (a
+  // constant zero reflectance: a display that only emits): integrators
+  // stop there instead of sampling lights and directions that carry nothing.
+  virtual bool reflects_nothing() const { return false; }
 };
 
 }  // namespace lfsim::render

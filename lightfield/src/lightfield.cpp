@@ -312,8 +312,9 @@ CameraWeights LightField::interpolation_weights(const Vec2& st) const {
       }
       if (x < axis.front() || x > axis.back()) *inside = false;
       const double xc = std::clamp(x, axis.front(), axis.back());
-      int i = static_cast<int>(std::upper_bound(axis.begin(), axis.end(), xc) - axis.begin()) - 1;
-      i = std::clamp(i, 0, m - 2);
+      // The last node at or below xc, at most m - 2 (grids are small: a scan).
+      int i = 0;
+      while (i < m - 2 && axis[i + 1] <= xc) ++i;
       *i0 = i;
       *a = (xc - axis[i]) / (axis[i + 1] - axis[i]);
     };

@@ -74,10 +74,16 @@ std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {
-  const std::optional<Vec3> d_cam = model_.unproject(pixel);
-  if (!d_cam) return std::nullopt;
   Ray r;
   r.o = T_world_cam_.translation();
+  if (!model_.has_distortion()) {
+    // The pinhole's ray, normalised once (unproject normalises too).
+    r.d = (T_world_cam_.linear() * Vec3((pixel.x() - model_.cx) / model_.fx, (pixel.y() - model_.cy) / model_.fy, 1.0))
+              .normalized();
+    return r;
+  }
+  const std::optional<Vec3> d_cam = model_.unproject(pixel);
+  if (!d_cam) return std::nullopt;
   r.d = (T_world_cam_.linear() * *d_cam).normalized();
   return r;
 }

@@ -45,8 +45,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using render::Color;
-using render::Emitter;
-using render::EmitterSample;
 using render::SurfaceInteraction;
 
 // A folder becomes a slab in the system's temporary folder, opened and
@@ -106,7 +104,7 @@ std::shared_ptr<const LightField> open_shared(const fs::path& path, std::optiona
   return lf;
 }
 
-class LightFieldEmitter final : public Emitter {
+class LightFieldEmitter final : public render::ShapeEmitter {
  public:
   // fill: uncovered rays get the nearest data (scaled) instead of `fallback`.
   LightFieldEmitter(std::shared_ptr<const LightField> lf, const RayOptions& options, double scale, Color fallback,
@@ -125,48 +123,16 @@ class LightFieldEmitter final : public Emitter {
     mean_radiance_ = n ? scale_ * sum / (3.0 * n) : 0.0;
   }
 
-  bool on_shape() const override { return true; }
-  void bind(const render::Shape* shape) override {
-    if (shape_ && shape_ != shape)
-      throw InputError("shape '" + shape->name + "' references a lightfield emitter that already belongs to shape '" +
-                       shape_->name + "'; an emitter emits from one shape only");
-    shape_ = shape;
-  }
-
-  std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
-    const render::AreaSample a = shape_->sample_area(u);
-    Vec3 d = a.p - ref_p;
-    const double dist2 = d.squaredNorm();
-    if (dist2 == 0) return std::nullopt;
-    const double dist = std::sqrt(dist2);
-    d /= dist;
-    const double cos_l = -a.n.dot(d);
-    // One-sided: the back does not emit. A point on the shape's own plane
-    // sees it edge-on (cos_l zero to rounding): no light, and no lookup.
-    if (cos_l <= 1e-9) return std::nullopt;
-    EmitterSample s;
-    s.wo = d;
-    s.dist = dist;
-    s.radiance = radiance(a.p, d, true, nullptr);
-    s.pdf = a.pdf * dist2 / cos_l;
-    return s;
-  }
-  double pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& l) const override {
-    const double cos_l = l.ng.dot(l.wi);
-    if (cos_l <= 0) return 0.0;
-    return (l.p - ref_p).squaredNorm() / (cos_l * shape_->area());
-  }
-  Color eval_surface(const SurfaceInteraction& l) const override {
-    return l.ng.dot(l.wi) > 0 ? radiance(l.p, -l.wi, true, nullptr) : Color::Zero();
-  }
+  std::string what() const override { return "a lightfield emitter"; }
+  Color radiance(const Vec3& p, const Vec3& d) const override { return lookup(p, d, true, nullptr); }
   int coverage(const SurfaceInteraction& l) const override {
     if (l.ng.dot(l.wi) <= 0) return -1;
     bool covered = false;
-    radiance(l.p, -l.wi, false, &covered);
+    lookup(l.p, -l.wi, false, &covered);
     return covered ? 1 : 0;
   }
   bool emits() const override {
-    return (mean_radiance_ > 0 || (!fill_ && (fallback_ > 0).any())) && shape_ && shape_->area() > 0;
+    return (mean_radiance_ > 0 || (!fill_ && (fallback_ > 0).any())) && shape() && shape()->area() > 0;
   }
   std::string take_note() const override {
     std::uint64_t n = 0, out = 0;
@@ -177,7 +143,7 @@ class LightFieldEmitter final : public Emitter {
     if (out == 0) return {};
     char buf[512];
     std::snprintf(buf, sizeof buf, "lightfield emitter '%s' on shape '%s': %llu of %llu rays (%.2f %%) lay outside the "
-                  "captured rays and got %s", label_.c_str(), shape_ ? shape_->name.c_str() : "?",
+                  "captured rays and got %s", label_.c_str(), shape() ? shape()->name.c_str() : "?",
                   static_cast<unsigned long long>(out), static_cast<unsigned long long>(n), 100.0 * out / std::max<std::uint64_t>(n, 1),
                   fill_ ? "the nearest captured data (fallback nearest)" : "the fallback radiance");
     return buf;
@@ -190,7 +156,6 @@ class LightFieldEmitter final : public Emitter {
   bool fill_;
   std::string label_;
   double mean_radiance_ = 0;
-  const render::Shape* shape_ = nullptr;
   // The rays served and those given the fallback, one pair per thread slot on
   // its own cache line: relaxed increments that threads do not contend for.
   struct alignas(64) Counts {
@@ -208,7 +173,7 @@ class LightFieldEmitter final : public Emitter {
   // lookup starts the line on the camera plane, so that the focal plane lies
   // ahead wherever the shape is; a line that does not run toward the focal
   // plane (parallel to the planes or backwards) holds no captured ray.
-  Color radiance(const Vec3& p, const Vec3& d, bool count, bool* covered_out) const {
+  Color lookup(const Vec3& p, const Vec3& d, bool count, bool* covered_out) const {
     const formats::SlabPlanes& planes = lookup_.light_field().planes();
     const double dn = d.dot(planes.normal);
     bool covered = false;

@@ -52,4 +52,28 @@ class Emitter {
   virtual std::string take_note() const { return {}; }
 };
 
+// An emitter on the surface of the shape it is nested in, one-sided (its
+// front emits, along the shape's normal side): area, lightfield. It samples
+// the shape's area uniformly; subclasses give the radiance a ray of
+// direction d carries where it meets the shape at p.
+class ShapeEmitter : public Emitter {
+ public:
+  bool on_shape() const override { return true; }
+  // InputError when another shape already holds this emitter.
+  void bind(const Shape* shape) override;
+  std::optional<EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override;
+  double pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& on_light) const override;
+  Color eval_surface(const SurfaceInteraction& on_light) const override;
+
+ protected:
+  // d: unit direction of the ray arriving at the point p of the shape's front.
+  virtual Color radiance(const Vec3& p, const Vec3& d) const = 0;
+  // "an area emitter", for messages.
+  virtual std::string what() const = 0;
+  const Shape* shape() const { return shape_; }
+
+ private:
+  const Shape* shape_ = nullptr;
+};
+
 }  // namespace lfsim::render

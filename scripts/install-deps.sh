@@ -4,6 +4,8 @@
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 pkgs=(
+  # gnuplot draws the plots of lfsim bench lightfield (without it: tables only)
+  gnuplot-nox
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libtbb-dev
   libopencv-dev libopencv-contrib-dev

@@ -13,7 +13,9 @@ function(lfsim_test_dir dir)
     LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     LFSIM_BINARY="$<TARGET_FILE:lfsim>")
   add_dependencies(test_${dir} lfsim)
-  gtest_discover_tests(test_${dir} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  # Suites named *Slow run for minutes: ctest label `slow` (ctest -LE slow leaves them out).
+  gtest_discover_tests(test_${dir} TEST_FILTER "-*Slow.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(test_${dir} TEST_FILTER "*Slow.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 endfunction()
 
 lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)

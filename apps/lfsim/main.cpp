@@ -32,6 +32,7 @@
 #include "lfsim/scenes/loader.h"
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
+#include "bench_lightfield_cli.h"
 #include "lightfield_cli.h"
 
 namespace fs = std::filesystem;
@@ -472,7 +473,7 @@ int main(int argc, char** argv) {
   demo_cmd->add_option("--spp", demo_spp, "samples per pixel (default: 4 for the grid, 16 for the mirrors)")->check(CLI::Range(1, 1 << 16));
   demo_cmd->add_option("-t,--threads", demo_threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
 
-  auto* bench_cmd = app.add_subcommand("bench", "Benchmarks: `bench integrators` (the integrator study)");
+  auto* bench_cmd = app.add_subcommand("bench", "Benchmarks: `bench integrators` (the integrator study), `bench lightfield` (the light-field studies)");
   bench_cmd->require_subcommand(1);
   BenchIntegratorsArgs bi;
   auto* bench_int = bench_cmd->add_subcommand(
@@ -490,6 +491,8 @@ int main(int argc, char** argv) {
   bench_int->add_option("-o,--output", bi.output, "output folder (integrators.md, integrators.json, images/)")
       ->capture_default_str();
   bench_int->add_flag("-q,--quiet", bi.quiet, "no progress or table");
+  cli::BenchLightfieldArgs bl;
+  CLI::App* bench_lf = cli::add_bench_lightfield_command(*bench_cmd, bl);
 
   CalibrateArgs ca;
   CLI::App* cal_cmd = add_calibrate_command(app, ca);
@@ -532,6 +535,7 @@ int main(int argc, char** argv) {
     if (*ver_cmd) return run_verify(va);
     if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
     if (*bench_int) return run_bench_integrators(bi);
+    if (*bench_lf) return cli::run_bench_lightfield(bl);
     if (*lf_cmds.lightfield) return cli::run_lightfield(lf_cmds);
   } catch (const InputError& e) {
     std::fprintf(stderr, "lfsim: error: %s\n", e.what());

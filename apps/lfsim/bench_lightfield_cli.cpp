@@ -248,7 +248,11 @@ int run_bench_lightfield(const BenchLightfieldArgs& a) {
     if (!why.empty() && plot_note.empty()) plot_note = why;
   }
   std::string md = "# lfsim bench lightfield\n\n`lfsim bench lightfield" + std::string(a.quick ? " --quick" : "") +
-                   " --scene " + a.scene + "`: " + num(wall, "%.0f") + " s wall time, " +
+                   " --scene " + a.scene + (a.methods.empty() ? "" : " --methods " + [&] {
+                     std::string m;
+                     for (const std::string& x : a.methods) m += (m.empty() ? "" : ",") + x;
+                     return m;
+                   }()) + "`: " + num(wall, "%.0f") + " s wall time, " +
                    (a.threads ? std::to_string(a.threads) : std::string("all")) + " threads. Every number is in "
                    "lightfield-bench.json; the rigs simulated are in rigs/, their datasets in data/.\n\n";
   md += study1_markdown(s1) + study2_markdown(s2);

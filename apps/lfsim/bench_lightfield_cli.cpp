@@ -82,9 +82,9 @@ std::optional<double> loss(const StudyMethodSummary& t, const StudyMethodSummary
   return *t.psnr_db - *c.psnr_db;
 }
 
-std::optional<double> covered_loss(const StudyMethodSummary& t, const StudyMethodSummary& c) {
-  if (!t.psnr_covered_db || !c.psnr_covered_db) return std::nullopt;
-  return *t.psnr_covered_db - *c.psnr_covered_db;
+std::optional<double> footprint_loss(const StudyMethodSummary& t, const StudyMethodSummary& c) {
+  if (!t.psnr_footprint_db || !c.psnr_footprint_db) return std::nullopt;
+  return *t.psnr_footprint_db - *c.psnr_footprint_db;
 }
 
 std::string study2_markdown(const Study2& st) {
@@ -98,9 +98,11 @@ std::string study2_markdown(const Study2& st) {
        std::to_string(su["spp"].get<int>()) + " spp path tracing for both. Each is calibrated from its own images and "
        "verified against the truth (recorded, not enforced). Four held-out views between the viewpoints, looking at the "
        "back wall, rendered exactly by two cameras: `wide` (the grid's camera) and `narrow` (the grid's size at the "
-       "photo's focal length: the mirror views' resolution). PSNR over every pixel (the uncovered ones filled from the "
-       "nearest data) and over the covered pixels only; calibration loss = PSNR with exact poses minus with calibrated "
-       "ones.\n\n";
+       "photo's focal length: the mirror views' resolution). PSNR over every pixel (uncovered ones as the method fills "
+       "them) and over the mirrors' footprint (the pixels the mirrors' exact-pose light field covers with quadrilinear: "
+       "the same pixels for both designs); calibration loss = PSNR with exact poses minus with calibrated ones. Render "
+       "noise floor (one held-out pose rendered twice): " + num(su["noise_floor_db"]["wide"].get<double>(), "%.2f") +
+       " dB wide, " + num(su["noise_floor_db"]["narrow"].get<double>(), "%.2f") + " dB narrow.\n\n";
   s += "| design | views | view size | captured pixels | calibrated views | reprojection RMS (px) | verification |\n"
        "|---|---:|---|---:|---:|---:|---|\n";
   for (const Design& d : st.designs) {
@@ -120,20 +122,20 @@ std::string study2_markdown(const Study2& st) {
          verdict + " |\n";
   }
   s += "\n| design | camera | method | PSNR truth (dB) | PSNR calibrated (dB) | calibration loss (dB) | "
-       "PSNR covered, truth (dB) | PSNR covered, calibrated (dB) | calibration loss, covered (dB) | coverage truth (%) | "
-       "coverage calibrated (%) |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+       "PSNR in footprint, truth (dB) | PSNR in footprint, calibrated (dB) | calibration loss in footprint (dB) | "
+       "coverage truth (%) | coverage calibrated (%) |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const Design& d : st.designs)
     for (std::size_t k = 0; k < d.truth.size(); ++k)
       for (std::size_t m = 0; m < d.truth[k].summary.size(); ++m) {
         const StudyMethodSummary& t = d.truth[k].summary[m];
         const StudyMethodSummary* c = k < d.calibrated.size() ? &d.calibrated[k].summary[m] : nullptr;
-        auto cal = [&](const std::string& v) { return c ? v : std::string("-"); };
+        auto cal = [&](const std::optional<double>& v) { return c ? lightfield::format_db(v) : std::string("-"); };
         s += "| " + d.name + " | " + st.cameras[k] + " | " + lightfield::method_name(t.method) + " | " +
-             lightfield::format_db(t.psnr_db) + " | " + cal(lightfield::format_db(c ? c->psnr_db : std::nullopt)) + " | " +
-             cal(lightfield::format_db(c ? loss(t, *c) : std::nullopt)) + " | " + lightfield::format_db(t.psnr_covered_db) +
-             " | " + cal(lightfield::format_db(c ? c->psnr_covered_db : std::nullopt)) + " | " +
-             cal(lightfield::format_db(c ? covered_loss(t, *c) : std::nullopt)) + " | " + num(100 * t.coverage, "%.1f") +
-             " | " + cal(num(c ? 100 * c->coverage : 0, "%.1f")) + " |\n";
+             lightfield::format_db(t.psnr_db) + " | " + cal(c ? c->psnr_db : std::nullopt) + " | " +
+             cal(c ? loss(t, *c) : std::nullopt) + " | " + lightfield::format_db(t.psnr_footprint_db) + " | " +
+             cal(c ? c->psnr_footprint_db : std::nullopt) + " | " + cal(c ? footprint_loss(t, *c) : std::nullopt) +
+             " | " + num(100 * t.coverage, "%.1f") + " | " + (c ? num(100 * c->coverage, "%.1f") : std::string("-")) +
+             " |\n";
       }
   return s + "\n";
 }
@@ -165,13 +167,13 @@ std::vector<lightfield::Plot> plots(const Study1& s1, const Study2& s2) {
     lightfield::Plot p;
     p.title = "Grid and mirror array at equal capture cost (" + s2.cameras[k] + " held-out camera)";
     p.xlabel = "method";
-    p.ylabel = "PSNR over the covered pixels (dB)";
+    p.ylabel = "PSNR in the mirrors' footprint (dB)";
     for (const auto& m : s2.designs.front().truth[k].summary) p.categories.push_back(lightfield::method_name(m.method));
     for (const Design& d : s2.designs)
       for (const auto* runs : {&d.truth, &d.calibrated}) {
         if (runs->size() <= k) continue;
         lightfield::PlotSeries ser{d.name + (runs == &d.truth ? ", exact poses" : ", calibrated"), {}};
-        for (const auto& m : (*runs)[k].summary) ser.y.push_back(or_nan(m.psnr_covered_db));
+        for (const auto& m : (*runs)[k].summary) ser.y.push_back(or_nan(m.psnr_footprint_db));
         p.series.push_back(ser);
       }
     out.push_back(p);
@@ -188,9 +190,9 @@ Json study2_json(const Study2& st) {
     for (std::size_t k = 0; k < d.calibrated.size(); ++k)
       for (std::size_t m = 0; m < d.truth[k].summary.size(); ++m) {
         const std::optional<double> l = loss(d.truth[k].summary[m], d.calibrated[k].summary[m]);
-        const std::optional<double> lc = covered_loss(d.truth[k].summary[m], d.calibrated[k].summary[m]);
+        const std::optional<double> lf = footprint_loss(d.truth[k].summary[m], d.calibrated[k].summary[m]);
         losses[st.cameras[k]][lightfield::method_name(d.truth[k].summary[m].method)] = {
-            {"all_pixels", l ? Json(*l) : Json(nullptr)}, {"covered_pixels", lc ? Json(*lc) : Json(nullptr)}};
+            {"all_pixels", l ? Json(*l) : Json(nullptr)}, {"mirror_footprint", lf ? Json(*lf) : Json(nullptr)}};
       }
     designs.push_back({{"design", d.name}, {"capture", d.capture}, {"truth", t}, {"calibrated", c}, {"calibration_loss_db", losses}});
   }

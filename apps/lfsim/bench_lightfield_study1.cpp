@@ -191,7 +191,7 @@ StudyRun study1_case(Context& c, const lightfield::Capture& dense, const std::ma
   StudyRun r = lightfield::run_study(lightfield::subset_capture(dense, views), slab, refs, o);
   std::error_code ec;
   fs::remove(slab, ec);  // a by-product: the numbers are the result
-  r.label = std::to_string(n * n) + " views, spacing " + num(1e3 * stride * c.sizes.spacing, "%.0f") + " mm";
+  r.label = std::to_string(n * n) + (n == 1 ? " view" : " views") + ", spacing " + num(1e3 * stride * c.sizes.spacing, "%.0f") + " mm";
   r.params = {{"views", n * n}, {"grid", {n, n}}, {"stride", stride}, {"spacing_m", stride * c.sizes.spacing}};
   std::string line = "study 1: " + r.label + ":";
   for (const auto& m : r.summary) line += std::string(" ") + lightfield::method_name(m.method) + " " + lightfield::format_db(m.psnr_db);

@@ -53,7 +53,8 @@ sim::Rig poses_rig(Context& c, const std::string& name, const std::string& what,
 // The held-out poses: around the central virtual camera, in fractions of the
 // virtual cameras' spacing, each looking at the target.
 std::vector<Rigid3> novel_poses(const Rigid3& centre, double spacing) {
-  const double offs[][3] = {{0.25, 0.25, 0}, {-0.35, 0.15, 0}, {0.2, -0.3, 0.3}, {-0.15, -0.4, 0}};
+  // The last repeats the first: two exact renders of one pose give the render noise floor.
+  const double offs[][3] = {{0.25, 0.25, 0}, {-0.35, 0.15, 0}, {0.2, -0.3, 0.3}, {-0.15, -0.4, 0}, {0.25, 0.25, 0}};
   std::vector<Rigid3> out;
   for (const auto& o : offs) {
     const Vec3 p = centre.translation() + centre.linear() * Vec3(o[0] * spacing, o[1] * spacing, o[2]);
@@ -186,13 +187,29 @@ Study2 run_study2(Context& c) {
   narrow.fy = photo.fy;
   st.cameras = {"wide", "narrow"};
   std::vector<std::vector<StudyReference>> refs;
+  Json floors = Json::object();
   int seed = 7;
   for (const auto& [cam_name, cam] : {std::pair<std::string, CameraModel>{"wide", binned}, {"narrow", narrow}}) {
     const std::string n = "study2-novel-" + cam_name;
     refs.push_back(references_of(simulate(c, poses_rig(c, n, "the held-out views (" + cam_name + ")", cam, novel, seed), n),
                                  cam_name + "-"));
+    floors[cam_name] = lightfield::psnr(refs.back().front().image, refs.back().back().image);
+    refs.back().pop_back();
     seed += 2;
   }
+  // The mirrors' footprint in each held-out view: the pixels their light
+  // field (exact poses, quadrilinear) covers. Both designs are also scored
+  // over it: the same pixels for both.
+  lightfield::StudyRunOptions fo;
+  fo.methods = {lightfield::Method::kQuadrilinear};
+  fo.threads = c.args.threads;
+  fs::create_directories(c.out / "slabs");
+  for (std::vector<StudyReference>& rk : refs) {
+    const StudyRun f = lightfield::run_study(virt, c.out / "slabs" / "study2-footprint.slab", rk, fo);
+    for (std::size_t r = 0; r < rk.size(); ++r) rk[r].footprint = f.scores[r][0].coverage_mask;
+  }
+  std::error_code ec;
+  fs::remove(c.out / "slabs" / "study2-footprint.slab", ec);
   st.designs.push_back(score_design(c, "grid", grid_ds, st.cameras, refs));
   st.designs.push_back(score_design(c, "mirrors", mirror_ds, st.cameras, refs));
   st.setup = {{"scene", "tagroom"},
@@ -201,6 +218,7 @@ Study2 run_study2(Context& c) {
               {"spp", s.mirror_spp},
               {"integrator", "path"},
               {"viewpoint_spacing_m", spacing},
+              {"noise_floor_db", floors},
               {"cameras",
                {{"wide", {{"size", {binned.width, binned.height}}, {"fx", binned.fx}}},
                 {"narrow", {{"size", {narrow.width, narrow.height}}, {"fx", narrow.fx}}}}},

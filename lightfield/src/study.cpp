@@ -84,6 +84,8 @@ StudyScore score_one(const LightField& lf, const StudyReference& ref, Method m, 
   const Rgb8Image img = to_srgb8(v);
   s.psnr_db = psnr(img, ref.image);
   s.psnr_covered_db = psnr_masked(img, ref.image, v.coverage);
+  if (!ref.footprint.empty()) s.psnr_footprint_db = psnr_masked(img, ref.image, ref.footprint);
+  s.coverage_mask = std::move(v.coverage);
   s.ssim = ssim(img, ref.image);
   s.coverage = 1.0 - double(v.uncovered) / double(std::max<std::size_t>(1, std::size_t(v.width) * v.height));
   if (!o.image_dir.empty())
@@ -114,7 +116,7 @@ std::vector<StudyMethodSummary> summarise(const StudyRun& run, const std::vector
     StudyMethodSummary m;
     m.method = methods[k];
     m.available = true;
-    Mean p, pc, cap;
+    Mean p, pc, pf, cap;
     int novel = 0;
     for (std::size_t r = 0; r < refs.size(); ++r) {
       const StudyScore& s = run.scores[r][k];
@@ -127,6 +129,7 @@ std::vector<StudyMethodSummary> summarise(const StudyRun& run, const std::vector
       ++novel;
       p.add(s.psnr_db);
       pc.add(s.psnr_covered_db);
+      if (s.psnr_footprint_db) pf.add(*s.psnr_footprint_db);
       m.ssim += s.ssim;
       m.coverage += s.coverage;
       m.render_ms += s.render_ms;
@@ -134,6 +137,7 @@ std::vector<StudyMethodSummary> summarise(const StudyRun& run, const std::vector
     if (m.available) {
       m.psnr_db = p.get();
       m.psnr_covered_db = pc.get();
+      m.psnr_footprint_db = pf.get();
       m.captured_psnr_db = cap.get();
       if (novel > 0) m.ssim /= novel, m.coverage /= novel, m.render_ms /= novel;
     }
@@ -196,6 +200,7 @@ Json to_json(const StudyRun& r) {
       if (s.available) {
         j["psnr_db"] = db_json(s.psnr_db);
         j["psnr_covered_db"] = db_json(s.psnr_covered_db);
+        if (s.psnr_footprint_db) j["psnr_footprint_db"] = db_json(*s.psnr_footprint_db);
         j["ssim"] = s.ssim;
         j["coverage"] = s.coverage;
         j["render_ms"] = s.render_ms;
@@ -212,6 +217,7 @@ Json to_json(const StudyRun& r) {
     if (m.available) {
       j["psnr_db"] = opt_json(m.psnr_db);
       j["psnr_covered_db"] = opt_json(m.psnr_covered_db);
+      j["psnr_footprint_db"] = opt_json(m.psnr_footprint_db);
       j["captured_psnr_db"] = opt_json(m.captured_psnr_db);
       j["ssim"] = m.ssim;
       j["coverage"] = m.coverage;

@@ -188,6 +188,15 @@ TEST(BenchLightfieldSlow, QuickRunWritesAConsistentReport) {
   const double mirror_cov = summary_of(designs[1]["truth"][0], "quadrilinear")["coverage"].get<double>();
   EXPECT_GT(grid_cov, 0.9);  // each grid view sees the whole wide field
   EXPECT_LT(mirror_cov, 0.5);
+  // The footprint is the mirrors' exact-pose quadrilinear coverage: over it
+  // their quadrilinear renders score what they score over their covered pixels.
+  for (const Json& ref : designs[1]["truth"][0]["references"])
+    for (const Json& m : ref["methods"])
+      if (m["method"] == "quadrilinear") {
+        EXPECT_EQ(db(m["psnr_footprint_db"]), db(m["psnr_covered_db"])) << ref["reference"];
+      }
+  EXPECT_TRUE(std::isfinite(db(summary_of(designs[0]["truth"][0], "quadrilinear")["psnr_footprint_db"])));
+  EXPECT_GT(j["study2"]["setup"]["noise_floor_db"]["wide"].get<double>(), 10.0);
   for (const Json& d : designs) {
     EXPECT_TRUE(d["capture"]["calibration"].contains("verification") || d["capture"]["calibration"].contains("error"));
     if (!d["calibrated"].empty()) {

@@ -30,6 +30,10 @@ struct StudyReference {
   // The pose (and image) of a captured view: a consistency check, kept out
   // of the novel-view means.
   bool captured = false;
+  // Optional, one byte per pixel (non-zero: inside): a region the renders
+  // are also scored over, e.g. another capture's coverage, so that two
+  // captures can be compared on the same pixels.
+  std::vector<std::uint8_t> footprint;
 };
 
 struct StudyScore {
@@ -39,8 +43,10 @@ struct StudyScore {
   double psnr_db = 0;          // every pixel; +infinity: identical
   double psnr_covered_db = 0;  // the pixels captured rays cover; +infinity: identical there (or none covered)
   double ssim = 0;
+  std::optional<double> psnr_footprint_db;  // over the reference's footprint, when it has one
   double coverage = 0;         // fraction of the pixels covered by captured rays
   double render_ms = 0;
+  std::vector<std::uint8_t> coverage_mask;  // the render's (255 covered, 0 filled); not in to_json
 };
 
 struct StudyMethodSummary {
@@ -49,7 +55,7 @@ struct StudyMethodSummary {
   // Means over the novel (not captured) references; PSNR means leave out
   // identical images (+infinity) and are +infinity when all were, nullopt
   // when there were none. captured_psnr_db: the same over the captured ones.
-  std::optional<double> psnr_db, psnr_covered_db, captured_psnr_db;
+  std::optional<double> psnr_db, psnr_covered_db, psnr_footprint_db, captured_psnr_db;
   double ssim = 0, coverage = 0, render_ms = 0;
 };
 

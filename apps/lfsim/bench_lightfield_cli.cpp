@@ -210,6 +210,9 @@ CLI::App* add_bench_lightfield_command(CLI::App& bench, BenchLightfieldArgs& a) 
   c->add_option("--scene", a.scene, "study 1's scene: a file or a built-in name (study 2 is the tag room's)")
       ->capture_default_str();
   c->add_option("--methods", a.methods, "methods to compare (default: all)")->delimiter(',');
+  c->add_option("--spacing", a.spacing, "study 1: metres between neighbouring views of the dense 9x9 grid (default 0.05; "
+                                        "the sub-grids take 1, 2 and 4 times it)")
+      ->check(CLI::PositiveNumber);
   c->add_flag("--quick", a.quick, "small images and few samples (a few minutes on 2 cores)");
   c->add_option("-t,--threads", a.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
   c->add_flag("-q,--quiet", a.quiet, "no progress or table");
@@ -234,8 +237,10 @@ int run_bench_lightfield(const BenchLightfieldArgs& a) {
   const std::vector<std::string> builtin = scenes::builtin_scene_names();
   if (std::find(builtin.begin(), builtin.end(), a.scene) == builtin.end() && !fs::is_regular_file(a.scene, ec))
     throw InputError("--scene " + a.scene + ": neither a scene file nor a built-in scene");
+  const SceneCamera cam = scene_camera(a.scene);  // a bad scene is refused before anything is written
   fs::create_directories(out);
-  Context c{a, sizes_for(a.quick), out, methods};
+  Context c{a, sizes_for(a.quick), out, methods, cam};
+  if (a.spacing > 0) c.sizes.spacing = a.spacing;
   const Study1 s1 = run_study1(c);
   const Study2 s2 = run_study2(c);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - c.t0).count();
@@ -250,7 +255,8 @@ int run_bench_lightfield(const BenchLightfieldArgs& a) {
     if (!why.empty() && plot_note.empty()) plot_note = why;
   }
   std::string md = "# lfsim bench lightfield\n\n`lfsim bench lightfield" + std::string(a.quick ? " --quick" : "") +
-                   " --scene " + a.scene + (a.methods.empty() ? "" : " --methods " + [&] {
+                   " --scene " + a.scene + (a.spacing > 0 ? " --spacing " + num(a.spacing) : std::string()) +
+                   (a.methods.empty() ? "" : " --methods " + [&] {
                      std::string m;
                      for (const std::string& x : a.methods) m += (m.empty() ? "" : ",") + x;
                      return m;

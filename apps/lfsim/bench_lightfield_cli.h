@@ -15,6 +15,7 @@ struct BenchLightfieldArgs {
   std::string output = "lfsim-bench-lightfield";
   std::string scene = "tagroom";      // study 1's scene (study 2 is the tag room's)
   std::vector<std::string> methods;   // empty: every method
+  double spacing = 0;                 // study 1's dense spacing in metres; 0: Sizes' default (5 cm)
   bool quick = false;                 // small images, few samples (what the tests run)
   bool quiet = false;
   int threads = 0;

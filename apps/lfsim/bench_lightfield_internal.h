@@ -29,11 +29,20 @@ struct Sizes {
 };
 Sizes sizes_for(bool quick);
 
+// Study 1's scene camera: the dense grid is centred on it.
+struct SceneCamera {
+  CameraModel model;
+  Rigid3 T_world_cam = Rigid3::Identity();
+};
+// Loads the scene (InputError for a bad one, or one without a camera model).
+SceneCamera scene_camera(const std::string& scene_argument);
+
 struct Context {
   const BenchLightfieldArgs& args;
   Sizes sizes;
   std::filesystem::path out;
   std::vector<lightfield::Method> methods;
+  SceneCamera scene_camera;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   // One line on stderr (unless quiet), with the seconds since the start.
   void progress(const std::string& what) const {

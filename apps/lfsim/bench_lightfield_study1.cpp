@@ -150,12 +150,16 @@ std::vector<std::pair<std::string, Rigid3>> holdout_poses(const Rigid3& centre, 
 
 }  // namespace
 
-sim::Rig study1_grid_rig(Context& c) {
-  const std::unique_ptr<render::Scene> scene = render::load_scene(c.args.scene);
+SceneCamera scene_camera(const std::string& scene_argument) {
+  const std::unique_ptr<render::Scene> scene = render::load_scene(scene_argument);
   const CameraModel* model = scene->sensor().camera_model();
-  if (!model) throw InputError("--scene " + c.args.scene + ": its sensor has no camera model to place the grid with");
-  const CameraModel cam = scaled(*model, c.sizes.width);
-  const Rigid3 T = scene->sensor().T_world_cam();
+  if (!model) throw InputError("--scene " + scene_argument + ": its sensor has no camera model to place the grid with");
+  return {*model, scene->sensor().T_world_cam()};
+}
+
+sim::Rig study1_grid_rig(Context& c) {
+  const CameraModel cam = scaled(c.scene_camera.model, c.sizes.width);
+  const Rigid3 T = c.scene_camera.T_world_cam;
   const Vec3 p = T.translation(), z = T.linear().col(2), y = T.linear().col(1);
   const Sizes& s = c.sizes;
   const std::string yaml = "# lfsim bench lightfield, study 1: the dense grid every capture is taken from\nscene: " +

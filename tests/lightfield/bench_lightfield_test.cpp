@@ -103,6 +103,7 @@ TEST(BenchLightfieldCli, BadOptionsExitTwoAndWriteNothing) {
       {{"--methods", "quadrilinear,bogus"}, "bogus"},
       {{"--scene", "no-such-scene"}, "no-such-scene"},
       {{"--threads", "-1"}, "threads"},
+      {{"--spacing", "0"}, "spacing"},
       {{"--bogus-option"}, "bogus-option"},
   };
   int k = 0;
@@ -114,6 +115,13 @@ TEST(BenchLightfieldCli, BadOptionsExitTwoAndWriteNothing) {
     EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.args.front();
   }
+  // A scene file that does not parse: refused before the output folder is made.
+  std::ofstream(dir.path() / "bad.xml") << "<scene version=\"3.0.0\"><shape type=\"nosuchshape\"/></scene>\n";
+  const LfsimRun bad = run_lfsim({"bench", "lightfield", "--quick", "-o", out.string(), "--scene", (dir.path() / "bad.xml").string()},
+                                 dir.path() / "logs_bad_scene");
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("bad.xml"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(out));
   // An output that is a file.
   std::ofstream(dir.path() / "file") << "x";
   const LfsimRun r = run_lfsim({"bench", "lightfield", "--quick", "-o", (dir.path() / "file").string()}, dir.path() / "logs_file");

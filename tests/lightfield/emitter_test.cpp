@@ -124,6 +124,48 @@ TEST_F(LightFieldEmitter, FromAMovedPositionItMatchesTheNovelViewAgainstTheExact
   }
 }
 
+TEST_F(LightFieldEmitter, SeenInAMirrorItGivesTheCapturedViewFlipped) {
+  // A mirror in the plane z = 1.8 facing -z, and a camera at (0, 1, 1.4)
+  // looking +z into it: its mirror image is the capture's centre camera at
+  // (0, 1, 2.2) looking -z, so the reflected rays are that view's rays and
+  // the image is that view left-right flipped.
+  spit(root_ / "mirror.xml", R"(<scene version="3.0.0">
+  <integrator type="path"/>
+  <sensor type="perspective">
+    <float name="fov" value="50"/>
+    <transform name="to_world"><lookat origin="0, 1, 1.4" target="0, 1, 3" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+    <film type="hdrfilm"><integer name="width" value=")" + std::to_string(kRes) + R"("/><integer name="height" value=")" +
+                                   std::to_string(kRes) + R"("/>
+      <rfilter type="gaussian"><float name="stddev" value="0.01"/></rfilter></film>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate y="1" angle="180"/><translate y="1" z="1.8"/></transform>
+    <bsdf type="conductor"/>
+  </shape>
+  <shape type="rectangle">
+    <transform name="to_world"><scale value="0.7"/><translate y="1" z="1.2"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+    <emitter type="lightfield"><string name="filename" value=")" + slab().string() + R"("/></emitter>
+  </shape>
+</scene>
+)");
+  render::RenderOptions ro;
+  ro.quiet = true;
+  ro.progress = false;
+  const auto r = render::render(*render::load_scene((root_ / "mirror.xml").string()), ro);
+  render::write_image(root_ / "mirror.png", r.image);
+  lightfield::Rgb8Image flipped = srgb8(root_ / "ds" / "images" / "view_004.png");
+  const lightfield::Rgb8Image orig = flipped;
+  for (int y = 0; y < flipped.height; ++y)
+    for (int x = 0; x < flipped.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        flipped.rgb[(std::size_t(y) * flipped.width + x) * 3 + c] =
+            orig.rgb[(std::size_t(y) * orig.width + (orig.width - 1 - x)) * 3 + c];
+  EXPECT_GE(lightfield::psnr(srgb8(root_ / "mirror.png"), flipped), 45.0);
+  EXPECT_LT(lightfield::psnr(srgb8(root_ / "mirror.png"), orig), 30.0);  // the flip is real
+}
+
 TEST_F(LightFieldEmitter, TheSameImageWhateverTheThreadCount) {
   const Rendered one = render_scene("redball-lightfield-glass", {{"integrator", "path"}}, "t1", 1);
   const Rendered two = render_scene("redball-lightfield-glass", {{"integrator", "path"}}, "t2", 2);

@@ -98,7 +98,38 @@ LightField::LightField(std::shared_ptr<const formats::MappedSlab> slab) : slab_(
   const formats::SlabHeader& h = slab_->header();
   views_.reserve(h.views.size());
   for (std::size_t i = 0; i < h.views.size(); ++i) views_.push_back(view_data(h.views[i], slab_->pixels(i), slab_->depth(i)));
+  lazy_->nearest_once = std::make_unique<std::once_flag[]>(views_.size());
+  lazy_->nearest_pixel.resize(views_.size());
   build_index();
+}
+
+bool LightField::nearest_data(int v, const Vec2& q, float rgb[3]) const {
+  const ViewData& view = views_[v];
+  const int w = view.camera.width, h = view.camera.height;
+  const int x = static_cast<int>(std::clamp(std::floor(q.x() + 0.5), 0.0, w - 1.0));
+  const int y = static_cast<int>(std::clamp(std::floor(q.y() + 0.5), 0.0, h - 1.0));
+  std::size_t i = std::size_t(y) * w + x;
+  if (view.rgba[i * 4 + 3] == 0) {
+    std::call_once(lazy_->nearest_once[v], [&] {
+      // distanceTransform measures to the zero pixels: the unmasked ones.
+      cv::Mat masked(h, w, CV_8U), distance, labels;
+      for (std::size_t k = 0; k < std::size_t(w) * h; ++k) masked.data[k] = view.rgba[k * 4 + 3] == 0 ? 255 : 0;
+      if (cv::countNonZero(masked) == w * h) return;  // no data at all: the map stays empty
+      cv::distanceTransform(masked, distance, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+      std::vector<std::int32_t> pixel_of_label(std::size_t(w) * h + 1, -1);
+      for (int k = 0; k < w * h; ++k)
+        if (masked.data[k] == 0) pixel_of_label[labels.at<int>(k)] = k;
+      std::vector<std::int32_t>& map = lazy_->nearest_pixel[v];
+      map.resize(std::size_t(w) * h);
+      for (int k = 0; k < w * h; ++k) map[k] = pixel_of_label[labels.at<int>(k)];
+    });
+    const std::vector<std::int32_t>& map = lazy_->nearest_pixel[v];
+    if (map.empty() || map[i] < 0) return false;
+    i = static_cast<std::size_t>(map[i]);
+  }
+  const auto& lut = srgb_decode_table();
+  for (int c = 0; c < 3; ++c) rgb[c] = lut[view.rgba[i * 4 + c]];
+  return true;
 }
 
 LightField LightField::open(const std::filesystem::path& slab) { return LightField(formats::MappedSlab::open(slab)); }

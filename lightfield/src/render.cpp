@@ -128,11 +128,8 @@ bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, 
     if (qs[k] && views[order[k]].bilinear(*qs[k], rgb)) return true;
   }
   for (std::size_t k = 0; k < order.size(); ++k) {
-    const ViewData& view = views[order[k]];
     const std::optional<Vec2>& q = qs[k];
-    if (!q) continue;
-    const Vec2 c(std::clamp(q->x(), 0.0, view.camera.width - 1.0), std::clamp(q->y(), 0.0, view.camera.height - 1.0));
-    if (view.nearest(c, rgb)) return true;
+    if (q && lf.nearest_data(order[k], *q, rgb)) return true;
   }
   rgb[0] = rgb[1] = rgb[2] = 0;
   return false;

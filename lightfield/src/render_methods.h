@@ -32,7 +32,8 @@ class OutputRays {
 };
 
 // Fills rgb for a ray no method could serve: the nearest view (on the camera
-// plane) that sees `point` with data, else the nearest view's closest pixel.
+// plane) that sees `point` with data, else the nearest view's closest pixel
+// that has data (in a masked view, the nearest unmasked one).
 // Returns false when not even that exists (rgb black).
 bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, float rgb[3]);
 

@@ -101,11 +101,21 @@ class LightField {
   // first use (thread-safe; copies of this object share it); InputError when
   // it would need more than max_bytes (render_kdtree.cpp).
   const detail::RayTree& ray_tree(std::uint64_t max_bytes) const;
+  // The colour of view v's unmasked pixel nearest to pixel q (rounded, and
+  // clamped into the image): q's own pixel where it has data. false when the
+  // view has no unmasked pixel. For a masked view (a mirror facet's) the
+  // nearest-pixel map is made on first use (OpenCV's labelled distance
+  // transform), once, whichever thread asks first.
+  bool nearest_data(int v, const Vec2& q, float rgb[3]) const;
 
  private:
   struct Lazy {
     std::once_flag once;
     std::shared_ptr<const detail::RayTree> ray_tree;
+    // Per view: each pixel's nearest unmasked pixel (row-major index; empty:
+    // the view has no mask, every pixel is its own), made on first use.
+    std::unique_ptr<std::once_flag[]> nearest_once;
+    std::vector<std::vector<std::int32_t>> nearest_pixel;
   };
   std::shared_ptr<Lazy> lazy_ = std::make_shared<Lazy>();
   std::shared_ptr<const formats::MappedSlab> slab_;

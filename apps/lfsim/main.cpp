@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <string>
@@ -213,6 +214,68 @@ int run_verify(const VerifyArgs& a) {
   return r.passed ? 0 : 1;
 }
 
+// The demo's light field inside a scene: the slab on a rectangle carrying the
+// lightfield emitter, in the focal plane across the novel camera's view, and
+// that camera (the dataset's model, distortion included) as the scene's
+// sensor, sampling pixel centres. Rendered as any scene (auto), it gives the
+// novel view again: its PSNR against the exact render and the novel view's.
+std::string demo_emitter(const fs::path& slab, const lightfield::LightField& lf, const CameraModel& camera,
+                         const Rigid3& T_world_novel, const lightfield::Rgb8Image& exact,
+                         const lightfield::Rgb8Image& quadrilinear, const fs::path& out_dir, int spp, int threads) {
+  const formats::SlabPlanes& p = lf.planes();
+  const Vec3 o = T_world_novel.translation(), forward = T_world_novel.linear().col(2);
+  const Vec3 centre = o + forward * ((p.focal_depth - (o - p.origin).dot(p.normal)) / forward.dot(p.normal));
+  const double half = p.focal_depth * std::max(camera.width / camera.fx, camera.height / camera.fy);  // twice the view
+  const Vec3 z = -p.normal, x = p.s_axis * half, y = z.cross(p.s_axis) * half;
+  auto row = [](double a, double b, double c, double d) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g  ", a, b, c, d);
+    return std::string(buf);
+  };
+  const Mat4 T = T_world_novel.matrix();
+  std::string sensor_m, rect_m;
+  for (int r = 0; r < 4; ++r) sensor_m += row(T(r, 0), T(r, 1), T(r, 2), T(r, 3));
+  for (int r = 0; r < 3; ++r) rect_m += row(x[r], y[r], z[r], centre[r]);
+  rect_m += row(0, 0, 0, 1);
+  char cam[512];
+  std::snprintf(cam, sizeof cam,
+                "<float name=\"fx\" value=\"%.17g\"/><float name=\"fy\" value=\"%.17g\"/><float name=\"cx\" value=\"%.17g\"/>"
+                "<float name=\"cy\" value=\"%.17g\"/><float name=\"k1\" value=\"%.17g\"/><float name=\"k2\" value=\"%.17g\"/>"
+                "<float name=\"p1\" value=\"%.17g\"/><float name=\"p2\" value=\"%.17g\"/><float name=\"k3\" value=\"%.17g\"/>",
+                camera.fx, camera.fy, camera.cx, camera.cy, camera.dist[0], camera.dist[1], camera.dist[2], camera.dist[3],
+                camera.dist[4]);
+  const fs::path scene_file = out_dir / "emitter-scene.xml";
+  {
+    std::ofstream f(scene_file);
+    f << "<scene version=\"3.0.0\">\n  <!-- the light field of the demo's grid on a rectangle, seen by the novel camera -->\n"
+      << "  <sensor type=\"opencv\">" << cam << "\n    <transform name=\"to_world\"><matrix value=\"" << sensor_m
+      << "\"/></transform>\n    <sampler type=\"independent\"><integer name=\"sample_count\" value=\"" << spp
+      << "\"/></sampler>\n    <film type=\"hdrfilm\"><integer name=\"width\" value=\"" << camera.width
+      << "\"/><integer name=\"height\" value=\"" << camera.height
+      << "\"/><rfilter type=\"gaussian\"><float name=\"stddev\" value=\"0.01\"/></rfilter></film>\n  </sensor>\n"
+      << "  <shape type=\"rectangle\">\n    <transform name=\"to_world\"><matrix value=\"" << rect_m << "\"/></transform>\n"
+      << "    <bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0\"/></bsdf>\n"
+      << "    <emitter type=\"lightfield\"><string name=\"filename\" value=\"" << fs::absolute(slab).string()
+      << "\"/></emitter>\n  </shape>\n</scene>\n";
+  }
+  std::fprintf(stderr, "lfsim demo: rendering the light field inside a scene (the lightfield emitter)\n");
+  render::RenderOptions ro;
+  ro.threads = threads;
+  ro.quiet = true;
+  const auto scene = render::load_scene(scene_file.string());
+  const render::RenderResult r = render::render(*scene, ro);
+  const fs::path png = out_dir / "novel-view-emitter.png";
+  render::write_image(png, r.image);
+  const lightfield::Rgb8Image img = lightfield::read_srgb8(png, "srgb");
+  char buf[640];
+  std::snprintf(buf, sizeof buf,
+                "light field in a scene (%s, the lightfield emitter on a rectangle): %s at %d spp in %.2f s, PSNR %.2f dB "
+                "against the exact render, %.2f dB against the quadrilinear novel view (%s)\n",
+                scene_file.string().c_str(), r.integrator.c_str(), spp, r.seconds, lightfield::psnr(img, exact),
+                lightfield::psnr(img, quadrilinear), png.string().c_str());
+  return buf;
+}
+
 // The demo's light-field step (docs/lightfield.md "Evaluation"): the grid's
 // light field built from its calibration (the gate is the verification just
 // run), one novel view between the grid views (the centre camera moved by
@@ -294,6 +357,7 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
                 "(%s: the PSNRs below are capped near it)\n",
                 floor_db, one.render.spp > 0 ? (std::to_string(one.render.spp) + " spp").c_str() : "the scene's spp");
   text += buf;
+  lightfield::Rgb8Image quadrilinear;
   for (const lightfield::Method m : {lightfield::Method::kDepth, lightfield::Method::kQuadrilinear, lightfield::Method::kNearest}) {
     lightfield::RenderOptions ro;
     ro.method = m;
@@ -309,8 +373,10 @@ std::string demo_light_field(const sim::Rig& grid_rig, const fs::path& dataset, 
                   name.c_str(), lightfield::psnr(img, exact), lightfield::ssim(img, exact), 1e3 * t_render,
                   (out_dir / ("novel-view-" + name + ".png")).string().c_str());
     text += buf;
+    if (m == lightfield::Method::kQuadrilinear) quadrilinear = img;
   }
-  return text;
+  return text + demo_emitter(slab, lf, camera, T_world_novel, exact, quadrilinear, out_dir,
+                             one.render.spp > 0 ? one.render.spp : 16, threads);
 }
 
 // The mirror array's light field: every facet a virtual view of the one photo.

@@ -36,7 +36,7 @@ std::optional<EmitterSample> ShapeEmitter::sample(const Vec3& ref_p, const Vec2&
 
 double ShapeEmitter::pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& l) const {
   const double cos_l = l.ng.dot(l.wi);
-  if (cos_l <= 0) return 0.0;
+  if (cos_l <= 1e-9) return 0.0;  // where sample() gives no light either
   return (l.p - ref_p).squaredNorm() / (cos_l * shape_->area());
 }
 

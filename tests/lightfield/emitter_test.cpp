@@ -279,28 +279,56 @@ TEST_F(LightFieldEmitter, RaysOutsideTheCaptureGetTheFallbackExactlyAndAreCounte
   EXPECT_TRUE(render::render(*render::load_scene((root_ / "covered.xml").string()), ro).notes.empty());
 }
 
-TEST_F(LightFieldEmitter, LightSamplingAgreesWithBsdfSamplingOnAFloorItLights) {
+TEST_F(LightFieldEmitter, LightSamplingAgreesWithBsdfSamplingOnAPatchItLights) {
   // direct with light samples only and with BSDF samples only: two
-  // estimators of the same light, one through sample()/pdf, one through
-  // eval_surface() of the rays that happen to hit the screen.
+  // estimators of the same light, one through sample() and the pdf, one
+  // through eval_surface() of the rays that happen to hit the screen. The
+  // patch lies at the capture's camera plane, inside the grid, facing the
+  // screen: nearly half the lines from it to the screen are captured rays,
+  // so both estimators see the slab's radiance as well as its fallback.
   const std::string params = R"(<rgb name="fallback" value="0.3"/>)";
   double mean[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
-    const std::string integrator = std::string(R"(<integrator type="direct"><integer name="emitter_samples" value=")") +
-                                   (k == 0 ? "1" : "0") + R"("/><integer name="bsdf_samples" value=")" +
-                                   (k == 0 ? "0" : "1") + R"("/></integrator>)";
-    spit(root_ / "floor.xml", screen_scene(slab(), params, true, integrator));
-    render::SceneOptions so;
-    so.spp_override = 256;
+    const std::string xml = std::string(R"(<scene version="3.0.0">
+  <integrator type="direct"><integer name="emitter_samples" value=")") + (k == 0 ? "1" : "0") +
+                            R"("/><integer name="bsdf_samples" value=")" + (k == 0 ? "0" : "1") + R"("/></integrator>
+  <sensor type="perspective">
+    <float name="fov" value="8"/>
+    <transform name="to_world"><lookat origin="0, 1, 2.0" target="0, 1, 3" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="256"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+  </sensor>
+  <shape type="rectangle" id="screen">
+    <transform name="to_world"><scale value="0.7"/><translate y="1" z="1.2"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+    <emitter type="lightfield"><string name="filename" value=")" + slab().string() + R"("/>)" + params + R"(</emitter>
+  </shape>
+  <shape type="rectangle" id="patch">
+    <transform name="to_world"><scale value="0.015"/><rotate y="1" angle="180"/><translate y="1" z="2.19"/></transform>
+  </shape>
+</scene>
+)";
+    spit(root_ / "patch.xml", xml);
     render::RenderOptions ro;
     ro.quiet = true;
     ro.progress = false;
-    const auto r = render::render(*render::load_scene((root_ / "floor.xml").string(), so), ro);
+    const auto r = render::render(*render::load_scene((root_ / "patch.xml").string()), ro);
     double sum = 0;
     for (double v : r.image.data) sum += v;
     mean[k] = sum / r.image.data.size();
+    if (k == 0) {
+      // The light samples' share outside the capture, from the render's note.
+      double share = 0;
+      if (!r.notes.empty()) {
+        const std::string& note = r.notes[0];
+        const std::size_t at = note.find("light samples toward shading points (");
+        ASSERT_NE(at, std::string::npos) << note;
+        share = std::stod(note.substr(at + std::string("light samples toward shading points (").size()));
+      }
+      EXPECT_LT(share, 75.0) << "a good part of the light samples must be captured rays";  // measured: 55 % outside
+    }
   }
-  ASSERT_GT(mean[0], 0.01);
+  ASSERT_GT(mean[0], 0.005);
   EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.03) << mean[0] << " " << mean[1];
 }
 
@@ -364,6 +392,17 @@ TEST_F(LightFieldEmitter, BadParametersAreRefusedAtTheirLine) {
       EXPECT_NE(what.find("bad.xml:"), std::string::npos) << what;  // file and line
     }
   }
+  // A folder whose dataset.json is broken: the message names that file.
+  fs::create_directories(root_ / "broken");
+  spit(root_ / "broken" / "dataset.json", "{\n  \"format\": ");
+  spit(root_ / "broken.xml", screen_scene(root_ / "broken", "", false));
+  try {
+    render::load_scene((root_ / "broken.xml").string());
+    ADD_FAILURE() << "a broken dataset folder was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dataset.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("broken.xml:"), std::string::npos) << e.what();
+  }
   // Not a slab: the file is named with what was expected; exit 2 from the command line.
   spit(root_ / "not.slab", "hello");
   spit(root_ / "notslab.xml", screen_scene(root_ / "not.slab", "", false));
@@ -389,7 +428,7 @@ TEST_F(LightFieldEmitter, RayLookupGivesTheNovelViewsPixels) {
   Rigid3 T = lf->header().views[4].T_world_cam;
   T.translation() += Vec3(0.007, -0.004, 0);
   for (const auto m : {lightfield::Method::kNearest, lightfield::Method::kQuadrilinear, lightfield::Method::kRefocus,
-                       lightfield::Method::kNearestKdtree}) {
+                       lightfield::Method::kBlend, lightfield::Method::kNearestKdtree}) {
     lightfield::RenderOptions o;
     o.method = m;
     const lightfield::NovelView v = lightfield::render_view(*lf, cam, T, o);

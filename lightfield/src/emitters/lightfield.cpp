@@ -31,6 +31,7 @@ Example: <shape type="rectangle"><emitter type="lightfield"><string name="filena
 #include <mutex>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 #include "lfsim/core/error.h"
 #include "lfsim/lightfield/build.h"
@@ -66,40 +67,69 @@ std::shared_ptr<const LightField> slab_from_folder(const fs::path& folder, std::
   } else {
     capture = capture_from_folder(folder);
   }
-  char name[] = "/tmp/lfsim-emitter-XXXXXX";
-  const int fd = mkstemp(name);
-  if (fd < 0) throw InputError(std::string("cannot create a temporary file for the light field of ") + folder.string());
+  std::error_code ec;
+  const std::string pattern = (fs::temp_directory_path(ec) / "lfsim-emitter-XXXXXX").string();
+  std::vector<char> name(pattern.begin(), pattern.end());
+  name.push_back('\0');
+  const int fd = mkstemp(name.data());
+  if (fd < 0)
+    throw InputError(folder.string() + ": cannot create a temporary file in " + fs::temp_directory_path(ec).string() +
+                     " for its light field");
   close(fd);
-  const fs::path tmp = std::string(name) + ".slab";
-  fs::rename(name, tmp);
+  const fs::path made(name.data()), tmp = made.string() + ".slab";
   try {
+    fs::rename(made, tmp);
     BuildOptions o;
     o.focal_depth = focal_depth;
     build_slab(capture, tmp, o);
     auto lf = std::make_shared<const LightField>(LightField::open(tmp));
-    fs::remove(tmp);
+    fs::remove(tmp);  // the mapping keeps the pages
     return lf;
   } catch (...) {
-    std::error_code ec;
+    fs::remove(made, ec);
     fs::remove(tmp, ec);
     throw;
   }
 }
 
-// One LightField per file and focal depth for the whole process while any
-// scene holds it.
+// What identifies a light field's input: its path, and the modification
+// times and sizes of the file or of a folder's files that the build reads.
+std::string input_key(const fs::path& path, std::optional<double> focal_depth) {
+  std::error_code ec;
+  fs::path canonical = fs::weakly_canonical(path, ec);
+  if (ec || canonical.empty()) canonical = fs::absolute(path, ec).lexically_normal();
+  std::string key = canonical.string();
+  const auto stamp = [&](const fs::path& f) {
+    std::error_code e;
+    const auto t = fs::last_write_time(f, e);
+    const auto n = fs::is_regular_file(f, e) ? fs::file_size(f, e) : 0;
+    key += "|" + f.filename().string() + ":" + std::to_string(t.time_since_epoch().count()) + ":" + std::to_string(n);
+  };
+  stamp(canonical);
+  if (fs::is_directory(canonical, ec)) {
+    for (const char* f : {"dataset.json", "truth.json", "calibration.json", "cameras.txt", "images.txt", "parameters.cfg"})
+      stamp(canonical / f);
+    char depth[64];
+    std::snprintf(depth, sizeof depth, "|focal %.17g", focal_depth.value_or(-1.0));
+    key += depth;
+  }
+  return key;
+}
+
+// One LightField per input (and focal depth, for folders) for the whole
+// process while any scene holds it. Loading happens when a scene is built,
+// never while rendering: the lock is not on the render path.
 std::shared_ptr<const LightField> open_shared(const fs::path& path, std::optional<double> focal_depth) {
   static std::mutex mutex;
   static std::map<std::string, std::weak_ptr<const LightField>> cache;
-  std::error_code ec;
-  const fs::file_time_type mtime = fs::last_write_time(path, ec);
-  const std::string key = fs::weakly_canonical(path, ec).string() + "|" +
-                          std::to_string(mtime.time_since_epoch().count()) + "|" +
-                          (focal_depth && fs::is_directory(path) ? std::to_string(*focal_depth) : "");
+  const std::string key = input_key(path, focal_depth);
   std::lock_guard<std::mutex> lock(mutex);
-  if (auto lf = cache[key].lock()) return lf;
-  std::shared_ptr<const LightField> lf =
-      fs::is_directory(path) ? slab_from_folder(path, focal_depth) : std::make_shared<const LightField>(LightField::open(path));
+  for (auto it = cache.begin(); it != cache.end();) it = it->second.expired() ? cache.erase(it) : std::next(it);
+  if (auto it = cache.find(key); it != cache.end())
+    if (auto lf = it->second.lock()) return lf;
+  std::error_code ec;
+  std::shared_ptr<const LightField> lf = fs::is_directory(path, ec) ? slab_from_folder(path, focal_depth)
+                                                                    : std::make_shared<const LightField>(LightField::open(path));
   cache[key] = lf;
   return lf;
 }
@@ -124,29 +154,43 @@ class LightFieldEmitter final : public render::ShapeEmitter {
   }
 
   std::string what() const override { return "a lightfield emitter"; }
-  Color radiance(const Vec3& p, const Vec3& d) const override { return lookup(p, d, true, nullptr); }
+  // Light samples (toward a shading point) and rays that reached the shape
+  // are counted apart: the note speaks of each.
+  std::optional<render::EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
+    sampling_ = true;
+    auto s = ShapeEmitter::sample(ref_p, u);
+    sampling_ = false;
+    return s;
+  }
+  Color radiance(const Vec3& p, const Vec3& d) const override { return lookup(p, d, sampling_ ? 1 : 0, nullptr); }
   int coverage(const SurfaceInteraction& l) const override {
     if (l.ng.dot(l.wi) <= 0) return -1;
     bool covered = false;
-    lookup(l.p, -l.wi, false, &covered);
+    lookup(l.p, -l.wi, -1, &covered);
     return covered ? 1 : 0;
   }
   bool emits() const override {
     return (mean_radiance_ > 0 || (!fill_ && (fallback_ > 0).any())) && shape() && shape()->area() > 0;
   }
   std::string take_note() const override {
-    std::uint64_t n = 0, out = 0;
-    for (Counts& c : counts_) {
-      n += c.rays.exchange(0);
-      out += c.uncovered.exchange(0);
-    }
-    if (out == 0) return {};
-    char buf[512];
-    std::snprintf(buf, sizeof buf, "lightfield emitter '%s' on shape '%s': %llu of %llu rays (%.2f %%) lay outside the "
-                  "captured rays and got %s", label_.c_str(), shape() ? shape()->name.c_str() : "?",
-                  static_cast<unsigned long long>(out), static_cast<unsigned long long>(n), 100.0 * out / std::max<std::uint64_t>(n, 1),
-                  fill_ ? "the nearest captured data (fallback nearest)" : "the fallback radiance");
-    return buf;
+    std::uint64_t n[2] = {0, 0}, out[2] = {0, 0};
+    for (Counts& c : counts_)
+      for (int k = 0; k < 2; ++k) {
+        n[k] += c.rays[k].exchange(0);
+        out[k] += c.uncovered[k].exchange(0);
+      }
+    if (out[0] == 0 && out[1] == 0) return {};
+    const char* given = fill_ ? "the nearest captured data (fallback nearest)" : "the fallback radiance";
+    std::string note = "lightfield emitter '" + label_ + "' on shape '" + (shape() ? shape()->name : "?") + "': ";
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%llu of %llu rays that reached it (%.2f %%)", static_cast<unsigned long long>(out[0]),
+                  static_cast<unsigned long long>(n[0]), 100.0 * out[0] / std::max<std::uint64_t>(n[0], 1));
+    note += buf;
+    std::snprintf(buf, sizeof buf, " and %llu of %llu light samples toward shading points (%.2f %%)",
+                  static_cast<unsigned long long>(out[1]), static_cast<unsigned long long>(n[1]),
+                  100.0 * out[1] / std::max<std::uint64_t>(n[1], 1));
+    if (n[1]) note += buf;
+    return note + " lay outside the captured rays and got " + given;
   }
 
  private:
@@ -159,10 +203,11 @@ class LightFieldEmitter final : public render::ShapeEmitter {
   // The rays served and those given the fallback, one pair per thread slot on
   // its own cache line: relaxed increments that threads do not contend for.
   struct alignas(64) Counts {
-    std::atomic<std::uint64_t> rays{0}, uncovered{0};
+    std::atomic<std::uint64_t> rays[2] = {0, 0}, uncovered[2] = {0, 0};  // [0] rays that reached it, [1] light samples
   };
   static constexpr std::size_t kSlots = 32;
   mutable std::array<Counts, kSlots> counts_;
+  static inline thread_local bool sampling_ = false;  // within sample(): the lookup is a light sample
   static std::size_t slot() {
     static std::atomic<std::size_t> next{0};
     thread_local const std::size_t s = next.fetch_add(1, std::memory_order_relaxed) % kSlots;
@@ -173,7 +218,8 @@ class LightFieldEmitter final : public render::ShapeEmitter {
   // lookup starts the line on the camera plane, so that the focal plane lies
   // ahead wherever the shape is; a line that does not run toward the focal
   // plane (parallel to the planes or backwards) holds no captured ray.
-  Color lookup(const Vec3& p, const Vec3& d, bool count, bool* covered_out) const {
+  // kind: 0 a ray that reached the shape, 1 a light sample (both counted), -1 not counted.
+  Color lookup(const Vec3& p, const Vec3& d, int kind, bool* covered_out) const {
     const formats::SlabPlanes& planes = lookup_.light_field().planes();
     const double dn = d.dot(planes.normal);
     bool covered = false;
@@ -185,10 +231,10 @@ class LightFieldEmitter final : public render::ShapeEmitter {
       lookup_.radiance(p, d, rgb, true);  // the nearest view's data in the ray's direction
     }
     if (covered_out) *covered_out = covered;
-    if (count) {
+    if (kind >= 0) {
       Counts& c = counts_[slot()];
-      c.rays.fetch_add(1, std::memory_order_relaxed);
-      if (!covered) c.uncovered.fetch_add(1, std::memory_order_relaxed);
+      c.rays[kind].fetch_add(1, std::memory_order_relaxed);
+      if (!covered) c.uncovered[kind].fetch_add(1, std::memory_order_relaxed);
     }
     if (!covered && !fill_) return fallback_;
     return Color(rgb[0], rgb[1], rgb[2]) * scale_;
@@ -209,6 +255,8 @@ LFSIM_EXPORT_PLUGIN(render::Emitter, "emitter", "lightfield", kDoc, [](const sce
                               "refocus (depth estimates a depth map per image, which single rays do not have)");
   o.method = *m;
   if (n.has("focal_depth")) {
+    if (o.method == Method::kNearestKdtree)
+      n.fail(*n.find("focal_depth"), "nearest-kdtree finds the nearest ray in the slab's own planes; focal_depth does not apply to it");
     o.focal_depth = n.get_float("focal_depth");
     if (!(*o.focal_depth > 0) || !std::isfinite(*o.focal_depth))
       n.fail(*n.find("focal_depth"), "focal_depth must be a positive depth in metres");
@@ -228,7 +276,9 @@ LFSIM_EXPORT_PLUGIN(render::Emitter, "emitter", "lightfield", kDoc, [](const sce
     auto lf = open_shared(file->s, o.focal_depth);
     return std::make_shared<LightFieldEmitter>(std::move(lf), o, scale, fallback, fill, fs::path(file->s).filename().string());
   } catch (const InputError& e) {
-    n.fail(*file, e.detail());
+    n.fail(*file, e.where().known() ? e.where().str() + ": " + e.detail() : e.detail());
+  } catch (const std::exception& e) {  // a file system or OpenCV error while reading or building it
+    n.fail(*file, std::string("cannot load the light field: ") + e.what());
   }
 });
 

@@ -102,7 +102,8 @@ class LightField {
   // it would need more than max_bytes (render_kdtree.cpp).
   const detail::RayTree& ray_tree(std::uint64_t max_bytes) const;
   // The colour of view v's unmasked pixel nearest to pixel q (rounded, and
-  // clamped into the image): q's own pixel where it has data. false when the
+  // clamped into the image; nearest to the accuracy of OpenCV's 5x5 distance
+  // metric, within about a pixel): q's own pixel where it has data. false when the
   // view has no unmasked pixel. For a masked view (a mirror facet's) the
   // nearest-pixel map is made on first use (OpenCV's labelled distance
   // transform), once, whichever thread asks first.

@@ -191,7 +191,9 @@ int run_calibrate(CalibrateArgs& a) {
   a.o.output = a.output;
   const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
   if (!a.o.quiet) std::printf("%s\n", r.summary().c_str());
-  return 0;
+  if (r.failure.empty()) return 0;
+  std::fprintf(stderr, "lfsim calibrate: calibration failed: %s\n", r.failure.c_str());
+  return 1;
 }
 
 struct VerifyArgs {

@@ -17,12 +17,14 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <tuple>
 #include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/calib/internal/calibrate_stages.h"
+#include "lfsim/calib/internal/consistency.h"
 #include "lfsim/calib/facets.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -68,6 +70,65 @@ Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet
       out.mirrored += d.mirrored;
     }
   return out;
+}
+
+bool any_map_tag(const Detections& dets, const std::vector<MarkerInfo>& markers) {
+  for (const ViewDetections& v : dets.views)
+    for (const TagDetection& d : v.tags)
+      if (marker_index(markers, d) >= 0) return true;
+  return false;
+}
+
+// No detection names a tag of the marker map: the usual cause is the tag
+// family (dataset.json or --family). The detector's other families are
+// tried on the first few images, exact codes only (no false decodes), and
+// the one that decodes the most tags of the map's ids is named.
+std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector, const Detections& dets) {
+  constexpr std::size_t kTrialImages = 3;
+  std::string text = "no " + detector.family + " tag of the marker map found in " + std::to_string(ds.views.size()) +
+                     (ds.views.size() == 1 ? " image" : " images");
+  if (dets.count > 0) text += " (" + std::to_string(dets.count) + " detections of ids the map does not list)";
+  std::vector<GreyImage> images;
+  for (std::size_t v = 0; v < std::min(kTrialImages, ds.views.size()); ++v)
+    images.push_back(load_grey(ds.views[v].image, ds.images));
+  struct Best {
+    std::string family;
+    std::size_t view = 0;
+    int in_map = 0, tags = 0;
+  } best;
+  std::string others;
+  for (const std::string& f : tag_family_names()) {
+    if (f == detector.family) continue;
+    others += (others.empty() ? "" : ", ") + f;
+    DetectorOptions o = detector;
+    o.family = f;
+    o.refine = false;
+    o.max_hamming = 0;
+    const TagDetector trial(o);
+    for (std::size_t v = 0; v < images.size(); ++v) {
+      const std::vector<TagDetection> found = trial.detect(images[v]);
+      int in_map = 0;
+      for (const TagDetection& d : found)
+        in_map += std::any_of(ds.markers.begin(), ds.markers.end(), [&](const MarkerInfo& m) { return m.id == d.id; });
+      const int n = static_cast<int>(found.size());
+      if (std::tie(in_map, n) > std::tie(best.in_map, best.tags)) best = {f, v, in_map, n};
+    }
+  }
+  const std::string first = std::to_string(images.size()) + (images.size() == 1 ? " image" : " images");
+  if (best.tags == 0)
+    return text + "; no other family (" + others + ") decodes a tag in the first " + first +
+           " either: are the tags in view, large and sharp enough (--decimate, --sigma)?";
+  text += "; " + best.family + " decodes " + std::to_string(best.tags) + (best.tags == 1 ? " tag" : " tags") +
+          " in " + ds.views[best.view].file + ": ";
+  const bool map_family = std::any_of(ds.markers.begin(), ds.markers.end(),
+                                      [&](const MarkerInfo& m) { return m.family == best.family; });
+  const bool given = detector.family != ds.default_family;
+  if (map_family)
+    text += "use --family " + best.family;
+  else
+    text += "set markers.family (and any markers.tags[k].family) in dataset.json to \"" + best.family + "\"" +
+            (given ? " and drop --family " + detector.family : "");
+  return text;
 }
 
 // 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
@@ -189,6 +250,9 @@ class Adjustment {
   const BundleOptions& options() const { return bo_; }
   const BundleResult& result() const { return ba_; }
   const NoiseModel& noise() const { return noise_; }
+  // Every view's fit against the noise model, dataset order (unchecked:
+  // views outside the problem, or an unsolved problem).
+  std::vector<ViewConsistency> Consistency() const;
 
  private:
   void Setup(const CameraModel& camera, const std::vector<ViewPose>& poses, const Facets& facets);
@@ -355,9 +419,22 @@ void Adjustment::Resolve() {
   ba_ = bundle_adjust(bp_, bo_);
 }
 
+std::vector<ViewConsistency> Adjustment::Consistency() const {
+  std::vector<ViewConsistency> out(ds_.views.size());
+  if (ba_.status == Status::kInsufficient) return out;
+  std::vector<std::vector<DetectionResidual>> per_view(ds_.views.size());
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
+    per_view[v].push_back({&d, v, Residuals(v, m, d)});
+  });
+  for (std::size_t v = 0; v < per_view.size(); ++v)
+    if (!per_view[v].empty()) out[v] = check_view_consistency(per_view[v], noise_, ba_.sigma_px);
+  return out;
+}
+
 void Adjustment::Run() {
   if (bp_.T_world_cam.empty() || bp_.observations.empty()) {
     ba_.status = Status::kInsufficient;
+    ba_.rms_px = std::nan("");  // no residual: undetermined, never a perfect 0
     ba_.message = "no view has a pose: nothing to adjust";
     return;
   }
@@ -405,6 +482,37 @@ std::string one_orientation_warning(const BundleSlots& slots, const BundleResult
                 "understate the error; add views turned by %.0f deg or more",
                 used, spread * 180.0 / M_PI, kMinSpreadDeg, kMinSpreadDeg);
   return buf;
+}
+
+// The note of every view whose fit contradicts the noise model (empty:
+// consistent), with the evident cause where the marker map is known and a
+// second method can name it.
+std::vector<std::string> inconsistent_views(const Layout& layout, const Adjustment& adjustment,
+                                            const Detections& dets) {
+  const std::vector<ViewConsistency> c = adjustment.Consistency();
+  std::vector<std::string> out(c.size());
+  for (std::size_t v = 0; v < c.size(); ++v) {
+    if (c[v].consistent) continue;
+    out[v] = c[v].note;
+    if (layout.estimated) continue;
+    const std::string cause =
+        diagnose_inconsistent_view(adjustment.result().camera, dets.views[v].tags, layout.markers);
+    if (!cause.empty()) out[v] += "; " + cause;
+  }
+  return out;
+}
+
+// Why nothing was calibrated (empty when some view was): the command line
+// exits 1 with it.
+std::string failure_of(const Dataset& ds, const CalibrationReport& r, const BundleResult& ba,
+                       const std::vector<std::string>& inconsistency) {
+  if (r.views_ok > 0) return "";
+  for (std::size_t v = 0; v < inconsistency.size(); ++v)
+    if (!inconsistency[v].empty())
+      return "no view is consistent with the corner noise model (" + std::to_string(r.views_inconsistent) + " of " +
+             std::to_string(r.views) + " inconsistent); view " + ds.views[v].name + ": " + inconsistency[v];
+  return "no view calibrated (" + std::to_string(r.detections) + " detections): " +
+         (ba.message.empty() ? std::string("no view has a pose") : ba.message);
 }
 
 // Everything the writers need (output.h).
@@ -461,13 +569,17 @@ void CalibrateOptions::Check() const {
 std::string CalibrationReport::summary() const {
   std::ostringstream os;
   char buf[512];
+  char rms[64] = "undetermined";
+  if (std::isfinite(rms_px)) std::snprintf(rms, sizeof rms, "%.4f px", rms_px);
+  const std::string inconsistent =
+      views_inconsistent > 0 ? ", " + std::to_string(views_inconsistent) + " inconsistent" : std::string();
   std::snprintf(buf, sizeof buf,
-                "calibrated %d of %d views (%d detections, %d through mirrors), reprojection RMS %.4f px\n"
+                "calibrated %d of %d views (%d detections, %d through mirrors%s), reprojection RMS %s\n"
                 "time: load %.2f s, detection %.2f s, PnP %.3f s, intrinsics %.3f s, bundle adjustment %.3f s, "
-                "facets %.3f s, write %.2f s, total %.2f s\nwrote %s",
-                views_ok, views, detections, mirrored, rms_px, times.load, times.detection, times.pnp,
-                times.intrinsics, times.bundle, times.facets, times.write, times.total(),
-                calibration_json.string().c_str());
+                "facets %.3f s, write %.2f s, total %.2f s\n%s%s",
+                views_ok, views, detections, mirrored, inconsistent.c_str(), rms, times.load, times.detection,
+                times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total(),
+                calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
   for (const std::string& w : warnings) os << "\nwarning: " << w;
   return os.str();
@@ -480,6 +592,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationReport report;
   Clock::time_point t0 = Clock::now();
   const Dataset ds = load_dataset(folder);
+  check_image_sizes(ds);
   const DetectorOptions detector = detector_options(options, ds);
   report.times.load = seconds_since(t0);
   report.views = static_cast<int>(ds.views.size());
@@ -489,6 +602,11 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
+  if (!any_map_tag(dets, ds.markers)) {
+    report.failure = family_diagnosis(ds, detector, dets);
+    report.rms_px = std::nan("");
+    return report;
+  }
 
   t0 = Clock::now();
   const Intrinsics intrinsics = initial_intrinsics(ds, dets, options.estimate_intrinsics);  // 3
@@ -509,16 +627,25 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   report.times.bundle = seconds_since(t0);
 
   t0 = Clock::now();  // 9
-  const CalibrationState st =
+  CalibrationState st =
       calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
+  st.inconsistency = inconsistent_views(layout, adjustment, dets);
   report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);
   report.times.write = seconds_since(t0);  // calibration.json itself takes milliseconds
   write_calibration_json(st, report.calibration_json, report.times);
   const BundleResult& ba = adjustment.result();
-  for (const int slot : adjustment.slots().view)
-    report.views_ok += slot >= 0 && ba.status != Status::kInsufficient && ba.view_status[slot] != Status::kInsufficient;
-  report.rms_px = ba.rms_px;
+  for (std::size_t v = 0; v < ds.views.size(); ++v) {
+    const int slot = adjustment.slots().view[v];
+    if (slot < 0 || ba.status == Status::kInsufficient || ba.view_status[slot] == Status::kInsufficient) continue;
+    if (st.inconsistency[v].empty())
+      ++report.views_ok;
+    else
+      ++report.views_inconsistent;
+  }
+  // Zero residual degrees of freedom fit exactly: an RMS of 0 would say nothing.
+  report.rms_px = ba.status != Status::kInsufficient && ba.residuals > ba.parameters ? ba.rms_px : std::nan("");
+  report.failure = failure_of(ds, report, ba, st.inconsistency);
   return report;
 }
 

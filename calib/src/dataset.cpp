@@ -4,7 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <optional>
+#include <string>
 
+#include <OpenImageIO/imageio.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -22,6 +26,46 @@ Dataset load_dataset(const fs::path& folder) {
     throw InputError(SourceLocation{(folder / "dataset.json").string(), 0, 0},
                      "markers.tags: expected a non-empty array of tags");
   return ds;
+}
+
+namespace {
+struct ImageSize {
+  int width = 0, height = 0;
+};
+ImageSize image_size_from_header(const fs::path& path) {
+  if (!fs::is_regular_file(path)) throw InputError(path.string() + ": image file not found");
+  std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path.string());
+  if (!in) {
+    OIIO::geterror();  // cleared: the message below says what was expected
+    throw InputError(path.string() + ": cannot read the image header (expected PNG, 8 or 16 bit)");
+  }
+  const OIIO::ImageSpec& spec = in->spec();
+  return {spec.width, spec.height};
+}
+std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
+}  // namespace
+
+void check_image_sizes(const Dataset& ds) {
+  const std::string manifest = (ds.root / "dataset.json").string();
+  std::optional<ImageSize> first;
+  for (const ViewInfo& v : ds.views) {
+    const ImageSize s = image_size_from_header(v.image);
+    if (ds.camera) {
+      if (s.width != ds.camera->width || s.height != ds.camera->height)
+        throw InputError(SourceLocation{manifest, 0, 0},
+                         std::string(s.width != ds.camera->width ? "camera.width" : "camera.height") +
+                             ": the camera is declared " + size_text(ds.camera->width, ds.camera->height) +
+                             " px (camera.width x camera.height) but " + v.file + " (view " + v.name + ") is " +
+                             size_text(s.width, s.height) + " px; the declared camera must be the images' camera");
+    } else if (!first) {
+      first = s;
+    } else if (s.width != first->width || s.height != first->height) {
+      throw InputError(SourceLocation{manifest, 0, 0},
+                       "views: " + v.file + " (view " + v.name + ") is " + size_text(s.width, s.height) + " px but " +
+                           ds.views.front().file + " is " + size_text(first->width, first->height) +
+                           " px; every view of one camera must have the same size");
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------

@@ -142,6 +142,10 @@ formats::ViewEstimate view_estimate(const CalibrationState& st, std::size_t v) {
     if (e.status == Status::kOk) e.status = Status::kInsufficient;
     if (e.note.empty()) e.note = "no pose: not enough observations";
   }
+  if (v < st.inconsistency.size() && !st.inconsistency[v].empty()) {
+    e.status = Status::kInconsistent;
+    append_note(e.note, st.inconsistency[v]);
+  }
   e.tags_used = st.poses[v].tags;
   e.ippe_ambiguous = st.poses[v].ambiguous;
   return e;

@@ -27,12 +27,13 @@ const char* status_name(Status s) {
     case Status::kOk: return "ok";
     case Status::kIllConditioned: return "ill_conditioned";
     case Status::kInsufficient: return "insufficient";
+    case Status::kInconsistent: return "inconsistent";
   }
   return "insufficient";
 }
 
 std::optional<Status> status_from_name(const std::string& name) {
-  for (Status s : {Status::kOk, Status::kIllConditioned, Status::kInsufficient})
+  for (Status s : {Status::kOk, Status::kIllConditioned, Status::kInsufficient, Status::kInconsistent})
     if (name == status_name(s)) return s;
   return std::nullopt;
 }
@@ -252,7 +253,7 @@ namespace {
 Status read_status(const JsonReader& r, const Json& j, const std::string& p) {
   const std::string s = r.string_at(j, p, "status");
   const std::optional<Status> st = status_from_name(s);
-  if (!st) r.fail(JsonReader::at_key(p, "status"), "\"ok\", \"ill_conditioned\" or \"insufficient\"");
+  if (!st) r.fail(JsonReader::at_key(p, "status"), "\"ok\", \"ill_conditioned\", \"insufficient\" or \"inconsistent\"");
   return *st;
 }
 

@@ -41,8 +41,16 @@ struct StageTimes {
 
 struct CalibrationReport {
   std::filesystem::path calibration_json;
-  int views = 0, views_ok = 0, detections = 0, mirrored = 0;
-  double rms_px = 0;
+  // views_ok: calibrated and consistent with the noise model; views_inconsistent:
+  // calibrated, status inconsistent (docs/calibration.md "Consistency check").
+  int views = 0, views_ok = 0, views_inconsistent = 0, detections = 0, mirrored = 0;
+  double rms_px = 0;  // NaN: undetermined (nothing solved, or no residual degree of freedom)
+  // Empty on success. Otherwise why the calibration failed, with the
+  // evident cause: no tag of the marker map detected (the family tried
+  // against the detector's others; calibration.json is then not written,
+  // calibration_json empty), no view calibrated, or no view consistent.
+  // `lfsim calibrate` prints it and exits 1.
+  std::string failure;
   StageTimes times;
   std::vector<std::string> warnings;  // also in calibration.json (notes and statuses)
   std::string summary() const;  // a few lines for the terminal

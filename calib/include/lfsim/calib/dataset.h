@@ -27,6 +27,13 @@ using formats::ViewInfo;
 // Throws InputError naming dataset.json and the key for anything malformed.
 Dataset load_dataset(const std::filesystem::path& folder);
 
+// Every view's image size, read from its file header (no pixel is decoded),
+// against the declared camera (camera.width / camera.height), or, without a
+// camera, against the first view's image: one set of intrinsics cannot
+// describe images of different sizes. Throws InputError naming dataset.json,
+// the key, the image and both sizes; also for an image that cannot be read.
+void check_image_sizes(const Dataset& dataset);
+
 // A grey image in linear intensity (0 black .. 1 white of the encoding range)
 // plus the 8-bit encoded grey the detector sees.
 struct GreyImage {

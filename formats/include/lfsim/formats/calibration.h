@@ -25,8 +25,10 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 
 // Estimators report status rather than throw when data are merely
-// insufficient (STYLE.md): "ok", "ill_conditioned", "insufficient".
-enum class Status { kOk, kIllConditioned, kInsufficient };
+// insufficient (STYLE.md): "ok", "ill_conditioned", "insufficient", and,
+// for a view whose residuals contradict the corner noise model by orders of
+// magnitude (docs/calibration.md "Consistency check"), "inconsistent".
+enum class Status { kOk, kIllConditioned, kInsufficient, kInconsistent };
 const char* status_name(Status s);
 std::optional<Status> status_from_name(const std::string& name);
 

@@ -29,6 +29,9 @@ struct CalibrationState {
   std::vector<MarkerInfo> markers;   // with initial or given poses
   std::vector<ViewPose> poses;       // initial estimates
   std::vector<std::string> view_notes, facet_notes;
+  // Per view: why its residuals contradict the noise model (status
+  // inconsistent), empty for a consistent view.
+  std::vector<std::string> inconsistency;
   std::vector<int> view_slot, tag_slot, facet_slot;  // index into the bundle result, -1: not estimated
   const BundleResult* bundle = nullptr;
   Json noise_model = Json::array();  // corner sigma per class of tag side (px)

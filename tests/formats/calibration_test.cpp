@@ -84,6 +84,22 @@ Calibration sample_calibration() {
   return c;
 }
 
+// A view whose residuals contradict the noise model: "inconsistent" is
+// written, read back and kept (the null rule changes only ok statuses).
+TEST(CalibrationFile, InconsistentViewStatusRoundTrips) {
+  const fs::path file = test::scratch("calibration_inconsistent") / "calibration.json";
+  Calibration c = sample_calibration();
+  c.views[0].status = Status::kInconsistent;
+  c.views[0].note = "residuals contradict the corner noise model";
+  write_calibration(file, c);
+  EXPECT_EQ(read_json_file(file)["views"][0]["status"], "inconsistent");
+  const Calibration r = read_calibration(file);
+  EXPECT_EQ(r.views[0].status, Status::kInconsistent);
+  EXPECT_EQ(r.views[0].note, c.views[0].note);
+  EXPECT_EQ(status_from_name("inconsistent"), Status::kInconsistent);
+  EXPECT_STREQ(status_name(Status::kInconsistent), "inconsistent");
+}
+
 TEST(CalibrationFile, RoundTrip) {
   const fs::path file = test::scratch("calibration_round_trip") / "sub" / "calibration.json";
   const Calibration c = sample_calibration();
@@ -193,7 +209,7 @@ TEST(CalibrationFile, MalformedInputsNameFileAndKey) {
   const std::vector<Malformed> cases = {
       {"format", "\"lfsim-calibration\"", [](Json& j) { j["format"] = "calibration"; }},
       {"version", "1", [](Json& j) { j["version"] = 3; }},
-      {"views[0].status", "\"ok\", \"ill_conditioned\" or \"insufficient\"", [](Json& j) { j["views"][0]["status"] = "great"; }},
+      {"views[0].status", "\"ok\", \"ill_conditioned\", \"insufficient\" or \"inconsistent\"", [](Json& j) { j["views"][0]["status"] = "great"; }},
       {"views[0].covariance", "a 6x6 matrix", [](Json& j) { j["views"][0]["covariance"].erase(5); }},
       {"views[0].T_world_cam", "a rigid motion", [](Json& j) { j["views"][0]["T_world_cam"][0][1] = 0.5; }},
       {"views[1].tags_used", "a value", [](Json& j) { j["views"][1].erase("tags_used"); }},

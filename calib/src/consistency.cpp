@@ -72,24 +72,31 @@ std::string diagnose_inconsistent_view(const CameraModel& camera, const std::vec
   if (base.status == Status::kInsufficient || base.tags < 2 || !(base.rms_px > 0)) return "";
   constexpr double kGain = 10;  // a hypothesis must lower the RMS this many times
   char buf[500];
-  // Scale: sizes entered in another unit than metres.
+  // Scale: sizes entered in another unit than metres, every size or only
+  // those of a metre or more (a map that mixes units).
   const struct {
     double factor;
     const char* unit;
     const char* abbreviation;
-  } units[] = {{1e-3, "millimetres", "mm"}, {1e-2, "centimetres", "cm"}};
+    double from_m;  // sizes of at least this many metres are scaled
+  } units[] = {{1e-3, "millimetres", "mm", 0}, {1e-2, "centimetres", "cm", 0}, {1e-3, "millimetres", "mm", 1}};
   for (const auto& u : units) {
     std::vector<MarkerInfo> scaled = markers;
-    for (MarkerInfo& m : scaled) m.size *= u.factor;
+    int k = -1;  // the first scaled tag this view sees
+    for (std::size_t i = 0; i < scaled.size(); ++i) {
+      if (scaled[i].size < u.from_m) continue;
+      scaled[i].size *= u.factor;
+      for (const TagDetection& d : direct)
+        if (k < 0 && d.id == markers[i].id && d.family == markers[i].family) k = static_cast<int>(i);
+    }
+    if (k < 0) continue;
     const ViewPose p = estimate_view_pose(camera, direct, scaled);
     if (p.status == Status::kInsufficient || !(p.rms_px * kGain < base.rms_px)) continue;
-    int k = 0;
-    for (std::size_t i = 0; i < markers.size(); ++i)
-      if (markers[i].id == direct.front().id && markers[i].family == direct.front().family) k = static_cast<int>(i);
     std::snprintf(buf, sizeof buf,
-                  "sizes in %s? with every tag size divided by %g this view's PnP RMS falls from %.3g px to %.3g px "
+                  "sizes in %s? with %s divided by %g this view's PnP RMS falls from %.3g px to %.3g px "
                   "(dataset.json markers.tags[%d].size = %g looks like %s; sizes are in metres)",
-                  u.unit, 1 / u.factor, base.rms_px, p.rms_px, k, markers[k].size, u.abbreviation);
+                  u.unit, u.from_m > 0 ? "the sizes of 1 m or more" : "every tag size", 1 / u.factor, base.rms_px,
+                  p.rms_px, k, markers[k].size, u.abbreviation);
     return buf;
   }
   // Tag frame axes: every tag's corners renumbered by one symmetry of the square.

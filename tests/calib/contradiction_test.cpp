@@ -186,6 +186,40 @@ TEST(Contradiction, TagSizesInMillimetresMakeEveryViewInconsistent) {
   }
 }
 
+// One tag's size in millimetres among sizes in metres: the views that keep
+// its detection are inconsistent and the note names that tag.
+TEST(Contradiction, OneTagSizeInMillimetresIsNamed) {
+  const ScratchDir scratch("contra_one_mm");
+  write_room(scratch.path());
+  // The tag most views see (the outlier step drops at most a few detections).
+  const Json truth = read_json_file(scratch.path() / "truth.json");
+  std::map<int, int> views_of;
+  for (const Json& ob : truth["observations"]) ++views_of[ob["tag"].get<int>()];
+  int tag = -1;
+  for (const auto& [id, n] : views_of)
+    if (tag < 0 || n > views_of[tag]) tag = id;
+  ASSERT_GE(views_of[tag], 3);
+  int index = -1;
+  edit_dataset(scratch.path(), [&](Json& j) {
+    Json& tags = j["markers"]["tags"];
+    for (std::size_t i = 0; i < tags.size(); ++i)
+      if (tags[i]["id"] == tag) tags[i]["size"] = tags[i]["size"].get<double>() * 1000, index = static_cast<int>(i);
+  });
+  const CalibrationReport r = calibrate(scratch.path(), quiet_options());
+  EXPECT_GE(r.views_inconsistent, 1);
+  const std::string named = "markers.tags[" + std::to_string(index) + "].size = ";
+  int noted = 0;
+  for (const formats::ViewEstimate& v : written(scratch.path()).views)
+    if (v.status == Status::kInconsistent) {
+      EXPECT_TRUE(contains(v.note, "the sizes of 1 m or more divided by 1000")) << v.note;
+      EXPECT_TRUE(contains(v.note, named)) << v.note;
+      noted += contains(v.note, named);
+    }
+  EXPECT_EQ(noted, r.views_inconsistent);
+  std::printf("[contradiction] tag %d (markers.tags[%d]) in mm: %d of 3 views inconsistent\n", tag, index,
+              r.views_inconsistent);
+}
+
 // Every tag frame turned by 180 deg about its z axis: the corners' world
 // positions are renumbered k -> k + 2, which no camera pose can fit once a
 // view sees several tags.

@@ -51,7 +51,8 @@ ViewConsistency check_view_consistency(const std::vector<DetectionResidual>& res
 
 // The evident cause of an inconsistent view with a known marker map, or ""
 // when none is: the view's multi-tag PnP redone with every tag size divided
-// by 1000 (millimetres) or 100 (centimetres), and with every tag's corners
+// by 1000 (millimetres) or 100 (centimetres), with the sizes of 1 m or more
+// divided by 1000 (a map that mixes units), and with every tag's corners
 // renumbered by each symmetry of the square (tag frame axes turned or
 // flipped); a hypothesis that lowers the PnP RMS tenfold is named.
 // `markers` is the dataset's list (its index k names markers.tags[k]).

@@ -72,6 +72,26 @@ Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet
   return out;
 }
 
+// Tag sizes are in metres. A size of kImplausibleSizeM or more is almost
+// certainly in another unit; with a known map the consistency check shows
+// it, but an estimated layout absorbs any scale, so it is a warning.
+std::string implausible_size_warning(const Dataset& ds) {
+  constexpr double kImplausibleSizeM = 5.0;
+  int count = 0, first = -1;
+  for (std::size_t i = 0; i < ds.markers.size(); ++i)
+    if (ds.markers[i].size >= kImplausibleSizeM) {
+      ++count;
+      if (first < 0) first = static_cast<int>(i);
+    }
+  if (count == 0) return "";
+  char buf[300];
+  std::snprintf(buf, sizeof buf,
+                "dataset.json markers.tags[%d].size = %g: sizes are in metres (%d of %zu tags are %g m or larger: "
+                "sizes in millimetres?)",
+                first, ds.markers[first].size, count, ds.markers.size(), kImplausibleSizeM);
+  return buf;
+}
+
 bool any_map_tag(const Detections& dets, const std::vector<MarkerInfo>& markers) {
   for (const ViewDetections& v : dets.views)
     for (const TagDetection& d : v.tags)
@@ -593,6 +613,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   Clock::time_point t0 = Clock::now();
   const Dataset ds = load_dataset(folder);
   check_image_sizes(ds);
+  if (const std::string w = implausible_size_warning(ds); !w.empty()) report.warnings.push_back(w);
   const DetectorOptions detector = detector_options(options, ds);
   report.times.load = seconds_since(t0);
   report.views = static_cast<int>(ds.views.size());

@@ -186,6 +186,25 @@ TEST(Contradiction, TagSizesInMillimetresMakeEveryViewInconsistent) {
   }
 }
 
+// Without a marker map the layout absorbs any scale (every position 1000
+// times too large fits as well): the implausible sizes are a warning.
+TEST(Contradiction, SizesInMillimetresWithEstimatedLayoutWarn) {
+  const ScratchDir scratch("contra_mm_layout");
+  write_room(scratch.path());
+  edit_dataset(scratch.path(), [](Json& j) {
+    for (Json& t : j["markers"]["tags"]) {
+      t["size"] = t["size"].get<double>() * 1000;
+      t.erase("T_world_tag");
+    }
+  });
+  const CalibrationReport r = calibrate(scratch.path(), quiet_options());
+  bool warned = false;
+  for (const std::string& w : r.warnings)
+    warned = warned || (contains(w, "markers.tags[0].size = 300") && contains(w, "sizes in millimetres?"));
+  EXPECT_TRUE(warned) << ::testing::PrintToString(r.warnings);
+  EXPECT_TRUE(contains(r.summary(), "warning: dataset.json markers.tags[0].size = 300")) << r.summary();
+}
+
 // One tag's size in millimetres among sizes in metres: the views that keep
 // its detection are inconsistent and the note names that tag.
 TEST(Contradiction, OneTagSizeInMillimetresIsNamed) {

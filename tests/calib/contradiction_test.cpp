@@ -261,6 +261,24 @@ TEST(Contradiction, TagFramesTurnedByPiMakeEveryViewInconsistent) {
   for (const formats::ViewEstimate& v : written(scratch.path()).views) EXPECT_EQ(v.status, Status::kInconsistent);
 }
 
+// Every tag frame turned by 180 deg about its x axis (y and z negated: the
+// printed face taken for the back): the corners are renumbered in reverse.
+TEST(Contradiction, TagFramesFlippedAboutXAreNamed) {
+  const ScratchDir scratch("contra_flip_x");
+  write_room(scratch.path());
+  edit_dataset(scratch.path(), [](Json& j) {
+    for (Json& t : j["markers"]["tags"]) {
+      Json& T = t["T_world_tag"];
+      for (int r = 0; r < 3; ++r)
+        for (int c = 1; c < 3; ++c) T[r][c] = -T[r][c].get<double>();  // Rx(pi)
+    }
+  });
+  const CalibrationReport r = calibrate(scratch.path(), quiet_options());
+  EXPECT_EQ(r.views_ok, 0);
+  EXPECT_TRUE(contains(r.failure, "tag frame axes?")) << r.failure;
+  EXPECT_TRUE(contains(r.failure, "the tag frame flipped")) << r.failure;
+}
+
 // One tag of the map misplaced by 0.5 m (in world y): a view that does not see it stays
 // ok and the run succeeds; only views that see it may be inconsistent (the
 // outlier step may also drop its detection instead).

@@ -52,6 +52,17 @@ std::map<std::string, std::string> parse_defines(const std::vector<std::string>&
   return out;
 }
 
+// An output that is one of the command's inputs would destroy that input:
+// refused before anything is written. Only an existing output can be one.
+void refuse_overwriting_inputs(const fs::path& output, const std::vector<fs::path>& inputs, const std::string& option) {
+  std::error_code ec;
+  if (!fs::exists(output, ec)) return;
+  for (const fs::path& input : inputs)
+    if (fs::equivalent(output, input, ec))
+      throw InputError(output.string() + " (" + option + "): is one of this command's inputs (" + input.string() +
+                       "); refusing to overwrite it, expected another output path");
+}
+
 void list_plugins() {
   std::string category, last_doc;
   for (const render::PluginInfo* p : render::Registry::instance().all()) {
@@ -82,7 +93,9 @@ int run_render(const RenderArgs& a) {
   so.integrator_override = a.integrator;
   so.spp_override = a.spp;
   so.seed_override = a.seed;
-  auto scene = render::load_scene(a.scene, so);
+  const scenes::NodePtr root = scenes::load_scene_file(scenes::resolve_scene_argument(a.scene), so.load);
+  refuse_overwriting_inputs(a.output, root->files, "-o");
+  auto scene = render::build_scene(*root, so);
   const std::string ext = fs::path(a.output).extension().string();
   if ((ext == ".png" || ext == ".PNG") && scene->integrator->channels().size() != 3)
     throw InputError(a.output + ": the " + scene->integrator->name() + " integrator writes " +
@@ -134,6 +147,7 @@ int run_simulate(const SimulateArgs& a) {
   o.Check();
   sim::Rig rig = sim::load_rig(a.rig, parse_defines(a.parameters));
   sim::apply_overrides(rig, a.spp, a.integrator);
+  refuse_overwriting_inputs(a.output, {rig.file, rig.scene_path}, "-o");
   sim::simulate(rig, o);
   if (!a.quiet) std::printf("dataset: %s\n", fs::absolute(a.output).string().c_str());
   return 0;
@@ -189,6 +203,17 @@ int run_calibrate(CalibrateArgs& a) {
   a.o.bundle.analytic_derivatives = !a.autodiff;
   a.o.bundle.threads = a.o.detector.threads > 0 ? a.o.detector.threads : 2;
   a.o.output = a.output;
+  {
+    // The dataset's files: what calibrate reads (and truth.json, never read but never to lose).
+    const formats::Dataset ds = formats::read_dataset(a.dataset);
+    std::vector<fs::path> inputs{ds.root / "dataset.json", ds.root / "truth.json"};
+    for (const formats::ViewInfo& v : ds.views) inputs.push_back(v.image);
+    const fs::path json = a.output.empty() ? ds.root / "calibration.json" : fs::path(a.output);
+    refuse_overwriting_inputs(json, inputs, a.output.empty() ? "the default output" : "-o");
+    if (a.o.overlays)
+      for (const formats::ViewInfo& v : ds.views)
+        refuse_overwriting_inputs(json.parent_path() / "overlay" / (v.name + ".png"), inputs, "overlay of -o");
+  }
   const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
   if (!a.o.quiet) std::printf("%s\n", r.summary().c_str());
   return 0;
@@ -209,6 +234,14 @@ int run_verify(const VerifyArgs& a) {
   for (const std::string& c : a.calibrations) o.calibrations.push_back(c);
   o.output_dir = a.output;
   o.quiet = a.quiet;
+  {
+    const fs::path out = a.output.empty() ? fs::path(a.dataset) : fs::path(a.output);
+    std::vector<fs::path> inputs{fs::path(a.dataset) / "dataset.json", fs::path(a.dataset) / "truth.json"};
+    inputs.insert(inputs.end(), a.calibrations.begin(), a.calibrations.end());
+    if (a.calibrations.empty()) inputs.push_back(fs::path(a.dataset) / "calibration.json");
+    for (const char* name : {"verification.json", "verification.md"})
+      refuse_overwriting_inputs(out / name, inputs, a.output.empty() ? "the default output" : "-o");
+  }
   const calib::VerifyResult r = calib::verify(a.dataset, o);
   if (!a.quiet) std::printf("%s", r.table.c_str());
   return r.passed ? 0 : 1;

@@ -268,6 +268,7 @@ class Parser {
 
   NodePtr parse(std::unique_ptr<Source> src, const fs::path& canonical) {
     if (!canonical.empty()) include_stack_.push_back(canonical);
+    if (!canonical.empty()) add_file(canonical);
     main_dir_ = src->dir;
     src->serial = ++serial_;
     const pugi::xml_node root = scene_root(*src, std::nullopt);
@@ -277,6 +278,7 @@ class Parser {
     scene->version = root.attribute("version").value();
     parse_children(*src, root, *scene);
     check_defines();
+    scene->files = files_;
     return scene;
   }
 
@@ -537,6 +539,7 @@ class Parser {
     inc->serial = ++serial_;
     const pugi::xml_node root = scene_root(*inc, e.where());
     include_stack_.push_back(canonical);
+    add_file(path);
     parse_children(*inc, root, parent);
     include_stack_.pop_back();
   }
@@ -710,7 +713,7 @@ class Parser {
 
   // A spectrum file named by filename="...": Mitsuba's .spd, one
   // "wavelength value" pair a line; '#' starts a comment.
-  void read_spd_file(const Source& src, const Element& e, std::vector<double>& wl, std::vector<double>& val) const {
+  void read_spd_file(const Source& src, const Element& e, std::vector<double>& wl, std::vector<double>& val) {
     const std::string name = *e.get("filename");
     if (trim(name).empty()) e.fail("filename", "empty filename in " + e.label() + "; expected the path of an existing .spd file");
     const std::optional<fs::path> found = find_file(src, name);
@@ -718,6 +721,7 @@ class Parser {
     const fs::path path = fs::absolute(*found).lexically_normal();
     std::ifstream in(path);
     if (!in) e.fail("filename", "cannot read spectrum file '" + path.string() + "'");
+    add_file(path);
     std::string line;
     for (int n = 1; std::getline(in, line); ++n) {
       const std::string body(trim(line.substr(0, line.find('#'))));
@@ -812,7 +816,14 @@ class Parser {
     if (!path)
       e.fail("value", std::string(folders ? "file or folder" : "file") + " not found: " + searched(src, value) +
                           (folders && fs::path(value).is_absolute() && !relative.empty() ? ", nor " + searched(src, relative.string()) : ""));
-    return fs::absolute(*path).lexically_normal().string();
+    const fs::path resolved = fs::absolute(*path).lexically_normal();
+    add_file(resolved);
+    return resolved.string();
+  }
+
+  void add_file(const fs::path& path) {
+    const fs::path p = fs::absolute(path).lexically_normal();
+    if (std::find(files_.begin(), files_.end(), p) == files_.end()) files_.push_back(p);
   }
 
   // <path value="folder"/>: a folder for find_file(), relative to the file
@@ -940,6 +951,7 @@ class Parser {
   };
   std::vector<SearchPath> search_paths_;  // the latest <path> first
   fs::path main_dir_;                     // the main scene file's folder
+  std::vector<fs::path> files_;           // SceneNode::files of the scene
   int serial_ = 0;
 };
 

@@ -9,6 +9,7 @@
 // read), naming its file and line.
 #pragma once
 
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -47,6 +48,11 @@ struct SceneNode {
   std::string type;      // plugin name (the type attribute); empty for scene
   std::string id;        // the id attribute, if any
   std::string version;   // the scene's version attribute (category scene only)
+  // Category scene only: every file the loader read or resolved for the scene
+  // (the scene file, its includes, spectrum files, every `filename`
+  // parameter), absolute, in the order met: the scene's inputs, which no
+  // output may overwrite.
+  std::vector<std::filesystem::path> files;
   SourceLocation where;
   std::vector<Param> params;       // named values and named objects, document order
   std::vector<NodePtr> children;   // unnamed nested or referenced objects, document order

@@ -19,6 +19,7 @@
 #include <string_view>
 #include <unordered_map>
 
+#include <Eigen/SVD>
 #include <pugixml.hpp>
 
 #include "legacy.h"
@@ -865,6 +866,19 @@ class Parser {
       if (child.type() != pugi::node_element) continue;
       m = transform_op(src, child, e) * m;
     }
+    // A singular to_world flattens its object (or a camera's rays) into a
+    // plane, a line or a point: nothing a scene means, so refused.
+    if (p.name == "to_world") {
+      const Eigen::Vector3d sv = Eigen::JacobiSVD<Mat3>(m.topLeftCorner<3, 3>()).singularValues();
+      const int rank = static_cast<int>((sv.array() > 1e-12 * sv[0]).count());
+      if (rank < 3) {
+        std::ostringstream os;
+        os << e.label() << ": the 3x3 part of the composed transform has rank " << rank
+           << " (singular values " << sv[0] << ", " << sv[1] << ", " << sv[2]
+           << "); expected an invertible transform (a scale of 0 or a degenerate <matrix>?)";
+        e.fail(os.str());
+      }
+    }
     p.m = m;
     add_param(parent, std::move(p));
   }
@@ -899,6 +913,16 @@ class Parser {
       const int n = v.size() == 16 ? 4 : 3;
       for (int r = 0; r < n; ++r)
         for (int c = 0; c < n; ++c) op(r, c) = v[static_cast<size_t>(r * n + c)];
+      if (std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0; }))
+        e.fail("value", "attribute 'value' of <matrix> in " + parent.label() +
+                            " is all zero; expected an affine transform, e.g. the identity \"1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1\"");
+      if (n == 4 && op.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
+        std::ostringstream os;
+        os << "attribute 'value' of <matrix> in " << parent.label() << ": the last row is " << op(3, 0) << " "
+           << op(3, 1) << " " << op(3, 2) << " " << op(3, 3)
+           << "; expected 0 0 0 1 (an affine transform; projective matrices are not supported)";
+        e.fail("value", os.str());
+      }
     } else if (tag == "lookat") {
       const Element e(*this, src, xml, {"origin", "target", "up"});
       e.expect_empty();

@@ -364,20 +364,21 @@ TEST(LoaderTransform, ScaleDefaultsMissingComponentsToOne) {
 }
 
 TEST(LoaderTransform, MatrixIsRowMajor) {
+  // Invertible (a to_world must be): 1..12 with 10 and 11 swapped.
   Mat4 expected;
   expected << 1, 2, 3, 4,  //
       5, 6, 7, 8,          //
-      9, 10, 11, 12,       //
+      9, 11, 10, 12,       //
       0, 0, 0, 1;
-  expect_matrix_near(to_world(R"(<matrix value="1 2 3 4 5 6 7 8 9 10 11 12 0 0 0 1"/>)"),
+  expect_matrix_near(to_world(R"(<matrix value="1 2 3 4 5 6 7 8 9 11 10 12 0 0 0 1"/>)"),
                      expected, 0);
   Mat4 m3 = Mat4::Identity();
-  m3.topLeftCorner<3, 3>() << 1, 2, 3, 4, 5, 6, 7, 8, 9;
-  expect_matrix_near(to_world(R"(<matrix value="1, 2, 3, 4, 5, 6, 7, 8, 9"/>)"), m3, 0);
+  m3.topLeftCorner<3, 3>() << 1, 2, 3, 4, 5, 6, 7, 8, 10;
+  expect_matrix_near(to_world(R"(<matrix value="1, 2, 3, 4, 5, 6, 7, 8, 10"/>)"), m3, 0);
   // Then translated: T * M.
   Mat4 tm = m3;
   tm.block<3, 1>(0, 3) = Vec3(0, 0, 1);
-  expect_matrix_near(to_world(R"(<matrix value="1 2 3 4 5 6 7 8 9"/><translate z="1"/>)"), tm, 0);
+  expect_matrix_near(to_world(R"(<matrix value="1 2 3 4 5 6 7 8 10"/><translate z="1"/>)"), tm, 0);
 }
 
 TEST(LoaderTransform, LookatGivesMitsubaColumns) {

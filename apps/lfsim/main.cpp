@@ -16,6 +16,7 @@
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/calib/verify.h"
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
 #include "lfsim/formats/dataset.h"
@@ -203,6 +204,13 @@ int run_calibrate(CalibrateArgs& a) {
   a.o.bundle.analytic_derivatives = !a.autodiff;
   a.o.bundle.threads = a.o.detector.threads > 0 ? a.o.detector.threads : 2;
   a.o.output = a.output;
+  if (!a.o.detector.family.empty()) {
+    try {
+      tag_family(a.o.detector.family);
+    } catch (const InputError& e) {
+      throw InputError("--family " + a.o.detector.family + ": " + e.detail());
+    }
+  }
   {
     // The dataset's files: what calibrate reads (and truth.json, never read but never to lose).
     const formats::Dataset ds = formats::read_dataset(a.dataset);

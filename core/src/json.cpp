@@ -1,6 +1,7 @@
 #include "lfsim/core/json.h"
 #include "lfsim/core/fault.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -99,6 +100,23 @@ Json read_json_file(const std::filesystem::path& path) {
       }
     }
     throw InputError(where, std::string("invalid JSON: ") + e.what());
+  } catch (const Json::exception& e) {
+    // A number beyond double range ("number overflow parsing '1e400'") has no
+    // offset: locate its first occurrence in the text.
+    const std::string what = e.what(), text = ss.str();
+    SourceLocation where{path.string(), 0, 0};
+    const std::size_t q = what.find('\''), q2 = q == std::string::npos ? q : what.find('\'', q + 1);
+    if (q2 != std::string::npos) {
+      const std::size_t at = text.find(what.substr(q + 1, q2 - q - 1));
+      if (at != std::string::npos) {
+        const std::size_t line_start = at == 0 ? 0 : text.rfind('\n', at - 1) + 1;  // npos + 1 == 0
+        where.line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+        where.column = static_cast<int>(at - line_start) + 1;
+      }
+    }
+    const std::size_t bracket = what.find("] ");
+    throw InputError(where, "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)) +
+                                "; expected finite numbers within double range");
   }
 }
 

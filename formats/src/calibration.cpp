@@ -266,13 +266,49 @@ double number_or_nan(const JsonReader& r, const Json& j, const std::string& p) {
   return j.is_null() ? std::numeric_limits<double>::quiet_NaN() : r.number(j, p);
 }
 
+// A stated covariance must be one: symmetric, variances not negative, no
+// correlation beyond +-1 (a necessary condition of positive
+// semi-definiteness). A zero variance claims an exact estimate, which the
+// null rule forbids (undetermined is written as null), except for a
+// coefficient held fixed, whose whole row and column are zero: the camera's
+// coefficients not estimated, a facet's, and a tag's (the gauge tag, or the
+// marker map's given poses, are all zero). A view's pose is never held.
+enum class Held { kNone, kSome, kAll };
+
+Eigen::MatrixXd read_covariance(const JsonReader& r, const Json& j, const std::string& p, int n, Held held) {
+  const Eigen::MatrixXd c = r.square(j, p, n);
+  const double scale = c.cwiseAbs().maxCoeff();
+  auto at = [&](int i, int k) { return JsonReader::at_index(JsonReader::at_index(p, i), k); };
+  int held_rows = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!(c(i, i) >= 0)) r.fail(at(i, i), "a variance >= 0, got " + std::to_string(c(i, i)));
+    if (c(i, i) == 0) {
+      if (held == Held::kNone)
+        r.fail(at(i, i), "a variance > 0 (an undetermined covariance is written as null)");
+      if (!c.row(i).isZero(0) || !c.col(i).isZero(0))
+        r.fail(at(i, i), "a variance > 0, or 0 with its whole row and column 0 (a coefficient held fixed)");
+      ++held_rows;
+    }
+    for (int k = 0; k < i; ++k) {
+      if (std::abs(c(i, k) - c(k, i)) > 1e-9 * scale)
+        r.fail(at(i, k), "a symmetric matrix (" + at(k, i) + " differs)");
+      if (std::abs(c(i, k)) > std::sqrt(c(i, i) * c(k, k)) * (1 + 1e-9))
+        r.fail(at(i, k), "a covariance: |c_ik| <= sqrt(c_ii c_kk) (a correlation beyond +-1 is impossible)");
+    }
+  }
+  if (held_rows == n && held != Held::kAll)
+    r.fail(p, "a covariance that is not all zero (an estimate with no uncertainty at all; an undetermined "
+              "covariance is written as null)");
+  return c;
+}
+
 CameraEstimate read_camera(const JsonReader& r, const Json& j) {
   const std::string p = "camera";
   CameraEstimate c;
   c.model = r.camera(j, p);
   c.estimated = r.boolean_at(j, p, "estimated");
   if (r.find(j, p, "status")) c.status = read_status(r, j, p);
-  if (const Json* cov = r.find_value(j, p, "covariance")) c.covariance = r.square(*cov, p + ".covariance", 9);
+  if (const Json* cov = r.find_value(j, p, "covariance")) c.covariance = read_covariance(r, *cov, p + ".covariance", 9, Held::kSome);
   if (const Json* s = r.find(j, p, "sigma")) {
     std::array<double, 9> sig{};
     for (int i = 0; i < 9; ++i)
@@ -296,7 +332,7 @@ ViewEstimate read_view(const JsonReader& r, const Json& j, const std::string& p)
   ViewEstimate v;
   v.name = r.string_at(j, p, "name");
   if (const Json* T = r.find_value(j, p, "T_world_cam")) v.T_world_cam = r.pose(*T, p + ".T_world_cam");
-  if (const Json* c = r.find_value(j, p, "covariance")) v.covariance = r.square(*c, p + ".covariance", 6);
+  if (const Json* c = r.find_value(j, p, "covariance")) v.covariance = read_covariance(r, *c, p + ".covariance", 6, Held::kNone);
   v.sigma_rotation_deg = r.optional_number(j, p, "sigma_rotation_deg");
   v.sigma_position_mm = r.optional_number(j, p, "sigma_position_mm");
   v.rms_px = r.optional_number(j, p, "rms_px");
@@ -313,7 +349,7 @@ TagEstimate read_tag(const JsonReader& r, const Json& j, const std::string& p) {
   t.family = r.string_at(j, p, "family");
   t.size = r.number_at(j, p, "size");
   if (const Json* T = r.find_value(j, p, "T_world_tag")) t.T_world_tag = r.pose(*T, p + ".T_world_tag");
-  if (const Json* c = r.find_value(j, p, "covariance")) t.covariance = r.square(*c, p + ".covariance", 6);
+  if (const Json* c = r.find_value(j, p, "covariance")) t.covariance = read_covariance(r, *c, p + ".covariance", 6, Held::kAll);
   if (r.string_at(j, p, "status") == "gauge") {
     t.gauge = true;
     t.status = Status::kOk;
@@ -328,7 +364,7 @@ FacetEstimate read_facet(const JsonReader& r, const Json& j, const std::string& 
   FacetEstimate f;
   f.id = r.integer_at(j, p, "id", 0, 1 << 20);
   if (const Json* n = r.find_value(j, p, "n")) f.plane = Plane{r.vec3(*n, p + ".n"), r.number_at(j, p, "d")};
-  if (const Json* c = r.find_value(j, p, "covariance")) f.covariance = r.square(*c, p + ".covariance", 4);
+  if (const Json* c = r.find_value(j, p, "covariance")) f.covariance = read_covariance(r, *c, p + ".covariance", 4, Held::kSome);
   f.sigma_normal_deg = r.optional_number(j, p, "sigma_normal_deg");
   f.sigma_offset_mm = r.optional_number(j, p, "sigma_offset_mm");
   f.status = read_status(r, j, p);

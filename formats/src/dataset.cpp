@@ -58,6 +58,15 @@ ImageEncoding read_images(const JsonReader& r, const Json& im) {
     if (e.black_level_dn < 0) r.fail("images.black_level_dn", "a number >= 0");
   }
   if (const Json* v = r.find(im, p, "gain_e_per_dn")) e.gain_e_per_dn = r.number(*v, "images.gain_e_per_dn");
+  // The black level is subtracted from ADC codes (docs/dataset.md): at or above
+  // the largest code no signal is left, and without adc_bits it is never read.
+  if (e.black_level_dn > 0 && e.adc_bits == 0)
+    r.fail("images.black_level_dn", "images.adc_bits beside it (a black level is in ADC codes; without adc_bits "
+                                    "nothing reads it)");
+  if (e.adc_bits > 0 && e.black_level_dn >= std::ldexp(1.0, e.adc_bits) - 1)
+    r.fail("images.black_level_dn", "a number below " + std::to_string(static_cast<long>(std::ldexp(1.0, e.adc_bits) - 1)) +
+                                        ", the largest code of a " + std::to_string(e.adc_bits) +
+                                        "-bit ADC (images.adc_bits); got " + std::to_string(e.black_level_dn));
   return e;
 }
 

@@ -1,6 +1,8 @@
 // truth.json reader and writer (truth.h).
 #include "lfsim/formats/truth.h"
 
+#include <map>
+
 #include "facet_io.h"
 #include "json_reader.h"
 #include "lfsim/core/error.h"
@@ -82,7 +84,14 @@ Truth truth_from_json(const Json& j, const std::string& file) {
   t.camera = r.camera(r.at(j, "", "camera"), "camera");
   if (const Json* c = r.find(j, "", "capture")) t.capture = read_capture(r, *c);
   const Json& views = r.array(r.at(j, "", "views"), "views");
-  for (std::size_t i = 0; i < views.size(); ++i) t.views.push_back(read_view(r, views[i], JsonReader::at_index("views", i)));
+  std::map<std::string, std::size_t> view_index;  // a later view of the same name would silently win
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    t.views.push_back(read_view(r, views[i], JsonReader::at_index("views", i)));
+    const auto [it, added] = view_index.emplace(t.views[i].name, i);
+    if (!added)
+      r.fail(JsonReader::at_index("views", i) + ".name", "a name no other view has (\"" + t.views[i].name +
+                                                             "\" is also views[" + std::to_string(it->second) + "])");
+  }
   const Json& tags = r.array(r.at(j, "", "tags"), "tags");
   for (std::size_t i = 0; i < tags.size(); ++i) t.tags.push_back(read_tag(r, tags[i], JsonReader::at_index("tags", i)));
   if (const Json* facets = r.find(j, "", "facets")) {

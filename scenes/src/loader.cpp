@@ -65,6 +65,17 @@ bool is_identifier(std::string_view s) {
   return std::all_of(s.begin(), s.end(), is_identifier_char);
 }
 
+// ---- Messages --------------------------------------------------------------
+// A value echoed in a message is cut to its first 200 characters: a 100 MB
+// attribute must not end up whole on stderr.
+std::string clip(std::string_view s) {
+  constexpr std::size_t kMax = 200;
+  if (s.size() <= kMax) return std::string(s);
+  std::size_t cut = kMax;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // not inside a UTF-8 character
+  return std::string(s.substr(0, cut)) + "\u2026 (" + std::to_string(s.size()) + " characters)";
+}
+
 // ---- Numbers ---------------------------------------------------------------
 // parse_double (text.h): the whole (trimmed) text must be one finite number.
 
@@ -297,7 +308,7 @@ class Parser {
       const std::string name = raw.substr(k + 1, end - k - 1);
       const auto it = defaults_.find(name);
       if (it == defaults_.end()) {
-        throw InputError(where, "attribute '" + attr + "' uses undefined $" + name +
+        throw InputError(where, "attribute '" + attr + "' uses undefined $" + clip(name) +
                                     "; expected a <default name=\"" + name +
                                     "\" value=\"...\"/> before this line (declared so far: " +
                                     declared_list() + ")");
@@ -364,7 +375,7 @@ class Parser {
       if (child.type() == pugi::node_pcdata || child.type() == pugi::node_cdata) {
         std::string text(trim(child.value()));
         if (text.size() > 20) text = text.substr(0, 20) + "...";
-        throw InputError(src.at(child), "unexpected text '" + text + "' inside <" +
+        throw InputError(src.at(child), "unexpected text '" + clip(text) + "' inside <" +
                                             std::string(xml.name()) + ">; expected only elements");
       }
       if (child.type() != pugi::node_element) continue;  // comments, declarations
@@ -408,7 +419,7 @@ class Parser {
         if (const std::string old = legacy::tag_hint(tag); !old.empty())
           hint = " (" + old + "; a Mitsuba 0.5 or 0.6 scene is upgraded when its version says so, "
                  "e.g. <scene version=\"0.5.0\">)";
-        throw InputError(src.at(child), "unknown tag <" + tag + "> inside <" +
+        throw InputError(src.at(child), "unknown tag <" + clip(tag) + "> inside <" +
                                             std::string(xml.name()) + ">" + hint +
                                             "; expected one of: " + allowed);
       }
@@ -488,7 +499,7 @@ class Parser {
         e.fail("id", "<ref id=\"" + id + "\"> refers to an object defined later, at " +
                          src.at_offset(later->second).str() +
                          "; expected the object to be defined before it is referenced");
-      e.fail("id", "unknown id '" + id + "' in <ref>; expected one of the ids defined so far: " +
+      e.fail("id", "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined so far: " +
                        (id_order_.empty() ? std::string("none") : join(id_order_)));
     }
     if (!it->second.node)
@@ -511,7 +522,7 @@ class Parser {
       // As in Mitsuba the first declaration wins, so that an included file can
       // carry a fallback; twice in one file is a mistake.
       if (it->second.serial == src.serial)
-        e.fail("name", "default '" + name + "' declared twice; first at " +
+        e.fail("name", "default '" + clip(name) + "' declared twice; first at " +
                            it->second.where.str());
       return;
     }
@@ -568,14 +579,14 @@ class Parser {
                             text + "'");
       if (ec == std::errc::result_out_of_range)
         e.fail("value", "attribute 'value' of " + e.label() +
-                            ": expected an integer within 64 bits, got '" + text + "'");
+                            ": expected an integer within 64 bits, got '" + clip(text) + "'");
       p.f = static_cast<double>(p.i);
     } else if (tag == "boolean") {
       p.kind = ValueKind::Boolean;
       const std::string text = e.require("value");
       if (text != "true" && text != "false")
         e.fail("value", "attribute 'value' of " + e.label() +
-                            ": expected true or false, got '" + text + "'");
+                            ": expected true or false, got '" + clip(text) + "'");
       p.b = text == "true";
     } else if (tag == "string") {
       p.kind = ValueKind::String;
@@ -641,12 +652,12 @@ class Parser {
       for (const std::string& t : tokens) {
         const size_t colon = t.find(':');
         if (colon == std::string::npos || t.find(':', colon + 1) != std::string::npos)
-          e.fail("value", "attribute 'value' of " + e.label() + ": expected " + expected + ", got '" + t + "' in '" + text + "'");
+          e.fail("value", "attribute 'value' of " + e.label() + ": expected " + expected + ", got '" + clip(t) + "' in '" + clip(text) + "'");
         double l = 0, v = 0;
         if (parse_double(t.substr(0, colon), &l) != NumberStatus::Ok || parse_double(t.substr(colon + 1), &v) != NumberStatus::Ok)
           e.fail("value", "attribute 'value' of " + e.label() + ": expected " + expected +
-                              " (finite numbers), got '" + t + "' in '" + text + "'");
-        check_sample(e.where("value"), e.label() + " attribute 'value'", wl, l, v, "'" + t + "'");
+                              " (finite numbers), got '" + clip(t) + "' in '" + clip(text) + "'");
+        check_sample(e.where("value"), e.label() + " attribute 'value'", wl, l, v, "'" + clip(t) + "'");
         wl.push_back(l);
         val.push_back(v);
       }
@@ -679,7 +690,7 @@ class Parser {
       const std::string number(!tt.empty() && tt.back() == 'K' ? tt.substr(0, tt.size() - 1) : tt);
       if (parse_double(number, &kelvin) != NumberStatus::Ok)
         e.fail("temperature", "attribute 'temperature' of " + e.label() +
-                                  ": expected a temperature in kelvin such as \"5000\" or \"5000K\", got '" + t + "'");
+                                  ": expected a temperature in kelvin such as \"5000\" or \"5000K\", got '" + clip(t) + "'");
       if (e.present("scale")) scale = spectrum_number(e, "scale", *e.get("scale"), "a number");
     } else {
       const std::string type = e.require_nonempty("type");
@@ -733,9 +744,9 @@ class Parser {
       double l = 0, v = 0;
       if (!(is >> a >> b) || (is >> extra) || parse_double(a, &l) != NumberStatus::Ok ||
           parse_double(b, &v) != NumberStatus::Ok)
-        throw InputError(at, "spectrum file line '" + body + "' (read for " + e.label() + " at " + e.where().str() +
+        throw InputError(at, "spectrum file line '" + clip(body) + "' (read for " + e.label() + " at " + e.where().str() +
                                  "): expected two finite numbers, \"wavelength_nm value\"");
-      check_sample(at, "spectrum file (read for " + e.label() + ")", wl, l, v, "line '" + body + "'");
+      check_sample(at, "spectrum file (read for " + e.label() + ")", wl, l, v, "line '" + clip(body) + "'");
       wl.push_back(l);
       val.push_back(v);
     }
@@ -744,7 +755,7 @@ class Parser {
   static double spectrum_number(const Element& e, const char* attr, const std::string& text, const std::string& what) {
     double v = 0;
     if (parse_double(text, &v) != NumberStatus::Ok)
-      e.fail(attr, "attribute '" + std::string(attr) + "' of " + e.label() + ": expected " + what + " (finite), got '" + text + "'");
+      e.fail(attr, "attribute '" + std::string(attr) + "' of " + e.label() + ": expected " + what + " (finite), got '" + clip(text) + "'");
     return v;
   }
 
@@ -792,12 +803,12 @@ class Parser {
 
   // Where find_file() looked, for messages.
   std::string searched(const Source& src, const std::string& name) const {
-    if (fs::path(name).is_absolute()) return "'" + name + "'";
+    if (fs::path(name).is_absolute()) return "'" + clip(name) + "'";
     const bool main_too = main_dir_ != src.dir;
     if (search_paths_.empty() && !main_too)
       return "'" + fs::absolute(src.dir / name).lexically_normal().string() + "' ('" + name +
              "' relative to '" + src.dir.string() + "')";
-    std::string s = "'" + name + "' in any of the folders searched, in order: ";
+    std::string s = "'" + clip(name) + "' in any of the folders searched, in order: ";
     for (const SearchPath& sp : search_paths_)
       s += "'" + sp.dir.string() + "' (<path> at " + sp.where.str() + "), ";
     s += "'" + src.dir.string() + "' (the folder of this file)";
@@ -845,7 +856,7 @@ class Parser {
       }
     }
     if (!fs::is_directory(dir, ec))
-      e.fail("value", "<path> folder not found: '" + dir.string() + "' ('" + value + "' relative to '" +
+      e.fail("value", "<path> folder not found: '" + dir.string() + "' ('" + clip(value) + "' relative to '" +
                           src.dir.string() + "'); expected an existing folder");
     search_paths_.insert(search_paths_.begin(), SearchPath{dir, e.where()});
   }
@@ -988,7 +999,7 @@ Element::Element(const Parser& parser, const Source& src, pugi::xml_node node,
   for (pugi::xml_attribute a : node.attributes()) {
     const std::string_view name = a.name();
     if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
-      throw InputError(src.at(node, a), "unknown attribute '" + std::string(name) + "' on <" +
+      throw InputError(src.at(node, a), "unknown attribute '" + clip(std::string(name)) + "' on <" +
                                             tag_ + ">; expected " +
                                             (allowed.size() ? "one of: " + join(allowed)
                                                             : std::string("no attributes")));
@@ -1030,8 +1041,8 @@ std::string Element::require_nonempty(const char* attr) const {
 
 std::string Element::label() const {
   const pugi::xml_attribute name = node_.attribute("name");
-  if (!name) return "<" + tag_ + ">";
-  return "<" + tag_ + " name=\"" + name.value() + "\">";
+  if (!name) return "<" + clip(tag_) + ">";
+  return "<" + clip(tag_) + " name=\"" + clip(name.value()) + "\">";
 }
 
 void Element::expect_empty() const {
@@ -1052,10 +1063,10 @@ double Element::number_from(const char* attr, const std::string& text,
     case NumberStatus::Ok: return v;
     case NumberStatus::NotANumber:
       fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " + what +
-                     ", got '" + text + "'");
+                     ", got '" + clip(text) + "'");
     case NumberStatus::NotFinite:
       fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected a finite " +
-                     what.substr(what.find(' ') + 1) + ", got '" + text + "'");
+                     what.substr(what.find(' ') + 1) + ", got '" + clip(text) + "'");
   }
   return v;
 }
@@ -1070,7 +1081,7 @@ std::vector<double> Element::numbers(const char* attr, std::initializer_list<siz
   const std::vector<std::string> tokens = split_list(text);
   if (std::find(counts.begin(), counts.end(), tokens.size()) == counts.end())
     fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " + expected +
-                   ", got " + std::to_string(tokens.size()) + " value(s) in '" + text + "'");
+                   ", got " + std::to_string(tokens.size()) + " value(s) in '" + clip(text) + "'");
   std::vector<double> out;
   for (const std::string& t : tokens) {
     double v = 0;
@@ -1078,10 +1089,10 @@ std::vector<double> Element::numbers(const char* attr, std::initializer_list<siz
       case NumberStatus::Ok: out.push_back(v); break;
       case NumberStatus::NotANumber:
         fail(attr, "attribute '" + std::string(attr) + "' of " + label() + ": expected " +
-                       expected + ", got '" + t + "' in '" + text + "'");
+                       expected + ", got '" + clip(t) + "' in '" + clip(text) + "'");
       case NumberStatus::NotFinite:
         fail(attr, "attribute '" + std::string(attr) + "' of " + label() +
-                       ": expected finite numbers, got '" + t + "' in '" + text + "'");
+                       ": expected finite numbers, got '" + clip(t) + "' in '" + clip(text) + "'");
     }
   }
   return out;

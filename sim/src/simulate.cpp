@@ -576,6 +576,24 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   return report;
 }
 
+namespace {
+
+// One key of a shard.json, of type T: an InputError naming the file and the
+// key when it is missing or of another type (a shard folder edited by hand).
+template <typename T>
+T shard_field(const Json& doc, const fs::path& dir, const std::string& key, const char* expected) {
+  const fs::path file = dir / "shard.json";
+  const auto it = doc.find(key);
+  if (it == doc.end()) throw InputError(file.string() + ": key '" + key + "' is missing; expected " + expected);
+  try {
+    return it->get<T>();
+  } catch (const Json::exception&) {
+    throw InputError(file.string() + ": key '" + key + "': expected " + expected + ", got " + it->type_name());
+  }
+}
+
+}  // namespace
+
 void merge(const std::vector<fs::path>& shards, const fs::path& output, bool quiet) {
   if (shards.empty()) throw InputError("merge: no shard folders given");
   std::vector<Json> docs;
@@ -587,14 +605,15 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     if (j.value("format", "") != "lfsim-shard") throw InputError(f.string() + ": not an lfsim shard manifest");
     docs.push_back(j);
   }
-  const int n = docs[0]["shard_count"].get<int>();
-  const std::string fp = docs[0]["fingerprint"].get<std::string>();
+  const int n = shard_field<int>(docs[0], shards[0], "shard_count", "an integer");
+  const std::string fp = shard_field<std::string>(docs[0], shards[0], "fingerprint", "a string");
   std::map<int, std::size_t> by_index;
   for (std::size_t i = 0; i < docs.size(); ++i) {
     const std::string where = (shards[i] / "shard.json").string();
-    if (docs[i]["fingerprint"] != fp || docs[i]["shard_count"].get<int>() != n)
+    if (shard_field<std::string>(docs[i], shards[i], "fingerprint", "a string") != fp ||
+        shard_field<int>(docs[i], shards[i], "shard_count", "an integer") != n)
       throw InputError(where + ": a shard of another rig or another split than " + (shards[0] / "shard.json").string());
-    const int k = docs[i]["shard"].get<int>();
+    const int k = shard_field<int>(docs[i], shards[i], "shard", "an integer");
     if (by_index.count(k))
       throw InputError(where + ": shard " + std::to_string(k) + "/" + std::to_string(n) + " given twice (also " +
                        shards[by_index[k]].string() + ")");
@@ -608,10 +627,30 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     if (!fs::exists(output / "dataset.json"))
       throw InputError(output.string() + ": exists and is not empty; merge writes into a new folder");
   }
+  const std::string dataset_text = shard_field<std::string>(docs[0], shards[0], "dataset_json", "a string");
+  const std::string truth_text = shard_field<std::string>(docs[0], shards[0], "truth_json", "a string");
+  const bool aov = shard_field<bool>(docs[0], shards[0], "aov", "true or false");
+  // Every key read below, checked before anything is written.
+  for (std::size_t i = 0; i < docs.size(); ++i) {
+    shard_field<std::vector<std::string>>(docs[i], shards[i], "views", "an array of view names");
+    const Json log = shard_field<Json>(docs[i], shards[i], "log", "the run's log");
+    if (!log.is_object() || !log.contains("views") || !log["views"].is_array())
+      throw InputError((shards[i] / "shard.json").string() + ": key 'log.views': expected an array");
+    for (const Json& l : log["views"])
+      if (!l.is_object() || !l.contains("name") || !l["name"].is_string())
+        throw InputError((shards[i] / "shard.json").string() + ": key 'log.views[].name': expected a string");
+  }
+  shard_field<std::vector<std::string>>(docs[0], shards[0], "exports", "an array of export names");
+  Json dataset_doc;
+  try {
+    dataset_doc = Json::parse(dataset_text);
+  } catch (const Json::exception& e) {
+    throw InputError((shards[0] / "shard.json").string() + ": key 'dataset_json': expected the text of a dataset.json (" +
+                     e.what() + ")");
+  }
+  const formats::Dataset dataset =
+      formats::dataset_from_json(dataset_doc, (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
   fs::create_directories(output / "images");
-  const std::string dataset_text = docs[0]["dataset_json"].get<std::string>();
-  const std::string truth_text = docs[0]["truth_json"].get<std::string>();
-  const bool aov = docs[0]["aov"].get<bool>();
   if (aov) fs::create_directories(output / "aov");
   std::map<std::string, Json> logs;
   for (const auto& [k, i] : by_index) {
@@ -624,8 +663,6 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     }
     for (const auto& l : docs[i]["log"]["views"]) logs[l["name"].get<std::string>()] = l;
   }
-  const formats::Dataset dataset = formats::dataset_from_json(
-      Json::parse(dataset_text), (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
   Json views = Json::array();
   for (const formats::ViewInfo& v : dataset.views) {
     const std::string name = v.name;

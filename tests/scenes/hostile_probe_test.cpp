@@ -62,6 +62,20 @@ TEST(HostileProbeScene, SingularToWorldIsRefusedWithItsRank) {
   EXPECT_DOUBLE_EQ(linear.determinant(), 1.0);
 }
 
+TEST(HostileProbeScene, HugeAttributeValueIsCutInTheMessage) {
+  const std::string huge = "x" + std::string(100000, '7');
+  for (const std::string& body : {"<float name=\"radius\" value=\"" + huge + "\"/>",
+                                  "<rgb name=\"r\" value=\"1, 2, " + huge + "\"/>",
+                                  "<boolean name=\"b\" value=\"" + huge + "\"/>",
+                                  "<float name=\"" + huge + "\" value=\"x\"/>"}) {
+    const InputError e = expect_input_error([&] { shape_with(body); });
+    const std::string m = e.what();
+    EXPECT_LT(m.size(), 1000u) << m.substr(0, 2000);
+    EXPECT_NE(m.find("\u2026 (100001 characters)"), std::string::npos) << m.substr(0, 2000);
+    EXPECT_EQ(e.where().line, 3) << m.substr(0, 2000);
+  }
+}
+
 TEST(HostileProbeScene, SceneListsEveryFileItReads) {
   const TempDir dir("hostile_scene_files");
   const fs::path d = fs::absolute(dir.path());

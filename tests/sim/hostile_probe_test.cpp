@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "lfsim/core/json.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -116,6 +117,65 @@ TEST(HostileProbe, SimulateOutputOntoTheRigOrSceneIsRefused) {
     EXPECT_NE(r.err.find(victim), std::string::npos) << r.err;
     EXPECT_EQ(read_text(d / victim), before);
   }
+}
+
+TEST(HostileProbe, BlackLevelAtTheAdcMaximumIsRefusedInARig) {
+  const ScratchDir dir("hostile_black_level");
+  const fs::path d = dir.path();
+  for (const char* level : {"4095", "5000"}) {
+    std::ofstream(d / "rig.yaml") << kTinyRig << "sensor: {adc_bits: 12, black_level_dn: " << level << "}\n";
+    const auto r = run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("rig.yaml"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("black_level_dn"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("12-bit ADC"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(d / "ds"));
+  }
+}
+
+TEST(HostileProbe, UnknownFamilyOptionNamesTheOptionAndTheKnownFamilies) {
+  const ScratchDir dir("hostile_family");
+  const fs::path ds = simulate_tiny(dir.path());
+  const auto r = run_lfsim({"calibrate", ds.string(), "--family", "tag99h9", "-q"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--family tag99h9: unknown AprilTag family"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tag36h11, tag25h9"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(ds / "calibration.json"));
+}
+
+TEST(HostileProbe, MalformedShardManifestNamesFileAndKeyBeforeWriting) {
+  const ScratchDir dir("hostile_shard");
+  const fs::path d = dir.path();
+  std::ofstream(d / "rig.yaml") << kTinyRig;
+  for (const char* k : {"1/2", "2/2"}) {
+    const std::string name = std::string("s") + k[0];
+    const auto r = run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / name).string(), "--shard", k, "-q"}, d);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const Json good = read_json_file(d / "s2" / "shard.json");
+  struct Case {
+    const char* key;
+    std::function<void(Json&)> edit;
+  };
+  const std::vector<Case> cases = {{"shard_count", [](Json& j) { j.erase("shard_count"); }},
+                                   {"shard", [](Json& j) { j["shard"] = "two"; }},
+                                   {"views", [](Json& j) { j["views"] = 3; }},
+                                   {"log.views", [](Json& j) { j["log"].erase("views"); }},
+                                   {"fingerprint", [](Json& j) { j["fingerprint"] = 5; }}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.key);
+    Json j = good;
+    c.edit(j);
+    std::ofstream(d / "s2" / "shard.json") << j.dump(2);
+    const auto r = run_lfsim({"merge", (d / "s1").string(), (d / "s2").string(), "-o", (d / "merged").string()}, d);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("shard.json: key '" + std::string(c.key) + "'"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("json.exception"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(d / "merged"));
+  }
+  std::ofstream(d / "s2" / "shard.json") << good.dump(2);
+  const auto r = run_lfsim({"merge", (d / "s1").string(), (d / "s2").string(), "-o", (d / "merged").string(), "-q"}, d);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
 }  // namespace

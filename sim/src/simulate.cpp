@@ -130,6 +130,19 @@ bool unstarted(const fs::path& out) {
   return true;
 }
 
+// Undoes the folders and the state file of a run that rendered no view:
+// all of `out` when the run created it, else what it added to an empty one.
+void discard_new_run(const fs::path& out, bool existed) {
+  std::error_code ec;
+  if (!existed) {
+    fs::remove_all(out, ec);
+    return;
+  }
+  fs::remove_all(out / kPartial, ec);
+  remove_temporaries(out);
+  for (const char* sub : {"images", "aov"}) fs::remove(out / sub, ec);  // only when empty
+}
+
 void copy_atomic(const fs::path& from, const fs::path& to) {
   if (!fs::is_regular_file(from))
     throw InputError(from.string() + ": missing (the shard folder was changed after it finished)");
@@ -239,6 +252,20 @@ formats::Dataset dataset_of(const Rig& rig, const Setup& s) {
   return d;
 }
 
+// The film alone holds three doubles a pixel (render/base/integrator.h): a
+// camera whose film cannot fit in this machine's memory is refused before
+// anything is written, instead of failing in the first view's allocation.
+void check_film_fits(const Rig& rig, const CameraModel& camera) {
+  const double film_bytes = 24.0 * camera.width * camera.height;
+  const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+  if (memory > 0 && film_bytes > memory) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "camera %dx%d: its film alone takes %.1f GB, more than this machine's %.1f GB",
+                  camera.width, camera.height, film_bytes / 1e9, memory / 1e9);
+    throw InputError(rig.file.string() + ": " + buf + "; expected a smaller camera (width, height)");
+  }
+}
+
 Setup prepare(const Rig& rig, const SimulateOptions& options) {
   Setup s;
   render::SceneOptions so;
@@ -263,6 +290,7 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
     throw InputError(rig.file.string() + ": the scene's sensor '" + scene_sensor.plugin +
                      "' has no pinhole camera model for ground truth; give the rig a 'camera'");
   }
+  check_film_fits(rig, s.camera);
   // Every view is rendered through the rig's pinhole camera: what the
   // scene's sensor adds beyond its camera model would be dropped silently.
   {
@@ -328,6 +356,11 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   arena.execute([&] { choice = render::choose_integrator(*s.scene); });
   s.integrator = choice.integrator;
   s.integrator_reason = choice.reason;
+  if (s.integrator->channels() != std::vector<std::string>{"R", "G", "B"})
+    throw InputError(rig.file.string() + ": integrator '" + s.integrator->name() + "' (render.integrator, the scene's "
+                     "or --integrator) writes " + std::to_string(s.integrator->channels().size()) +
+                     " channels; simulate renders RGB images: expected auto, path or direct (the rig's `aov: true` "
+                     "writes the AOVs beside the images)");
   s.integrator->check_scene(*s.scene);
   return s;
 }
@@ -514,6 +547,8 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }
+  // A run that starts here and fails before any view is done removes what it made.
+  const bool existed = fs::exists(out), started_here = !fs::exists(state);
   // The state file first: until it exists, the folder holds nothing else.
   fs::create_directories(out / kPartial);
   if (!fs::exists(state)) write_file_atomic(state, state_text);
@@ -538,7 +573,13 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   ViewProgress progress(options.progress && !options.quiet, report.views_shard, done);
   for (std::size_t i : mine) {
     if (fs::exists(log_path(i))) continue;
-    const Json log = render_view(rig, s, i, out, options.threads);
+    Json log;
+    try {
+      log = render_view(rig, s, i, out, options.threads);
+    } catch (...) {
+      if (started_here && done == 0 && report.views_rendered == 0) discard_new_run(out, existed);
+      throw;
+    }
     report.render_s += log["seconds"].get<double>();
     ++report.views_rendered;
     progress.view_done();

@@ -178,5 +178,43 @@ TEST(HostileProbe, MalformedShardManifestNamesFileAndKeyBeforeWriting) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
+// Failures found in set-up leave no output folder behind (no
+// .lfsim-partial/state.json that a later run would have to resume).
+TEST(HostileProbe, SimulateSetupFailuresWriteNothing) {
+  const ScratchDir dir("hostile_sim_setup");
+  const fs::path d = dir.path();
+  struct Case {
+    const char* what;
+    std::string rig;
+    std::vector<std::string> extra;
+    const char* message;
+  };
+  std::string aov_rig = kTinyRig, big_rig = kTinyRig;
+  aov_rig.replace(aov_rig.find("direct"), 6, "aov");
+  big_rig.replace(big_rig.find("width: 64, height: 48"), 21, "width: 100000, height: 100000");
+  const std::vector<Case> cases = {
+      {"aov on the command line", kTinyRig, {"--integrator", "aov"}, "integrator 'aov'"},
+      {"aov in the rig", aov_rig, {}, "writes 16 channels; simulate renders RGB images"},
+      {"a 100000x100000 camera", big_rig, {}, "camera 100000x100000: its film alone takes 240.0 GB"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    std::ofstream(d / "rig.yaml") << c.rig;
+    std::vector<std::string> args = {"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"};
+    args.insert(args.end(), c.extra.begin(), c.extra.end());
+    auto r = run_lfsim(args, d);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("rig.yaml"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(d / "ds")) << "left behind";
+    // Into an existing empty folder: it stays empty.
+    fs::create_directories(d / "empty");
+    args[3] = (d / "empty").string();
+    r = run_lfsim(args, d);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(fs::is_empty(d / "empty"));
+  }
+}
+
 }  // namespace
 }  // namespace lfsim

@@ -947,8 +947,12 @@ class Parser {
       const Vec3 origin = vec("origin");
       const Vec3 target = vec("target");
       const Vec3 up = vec("up");
+      // The renderer works in float: a point beyond its range would vanish.
+      for (const char* attr : {"origin", "target"})
+        if (const Vec3 p = attr[0] == 'o' ? origin : target; p.cwiseAbs().maxCoeff() > 3.4e38)
+          e.fail(attr, "<lookat> " + std::string(attr) + " beyond the renderer's float range; expected |x|, |y|, |z| < 3.4e38");
       const Vec3 dir = target - origin;
-      if (dir.norm() <= 1e-12 * std::max(1.0, origin.norm()))
+      if (dir.stableNorm() <= 1e-12 * std::max(1.0, origin.stableNorm()))
         e.fail("target", "<lookat> target equals origin; expected a target away from the origin");
       if (up.norm() == 0.0 || up.normalized().cross(dir.normalized()).norm() < 1e-9)
         e.fail("up", "<lookat> up is zero or parallel to the viewing direction; expected an up "

@@ -76,6 +76,22 @@ TEST(HostileProbeScene, HugeAttributeValueIsCutInTheMessage) {
   }
 }
 
+TEST(HostileProbeScene, LookatFarAwayIsNotTakenForTargetEqualsOrigin) {
+  // Norms of 1e308 overflow a plain norm: the old test said "target equals origin".
+  expect_refused("<transform name=\"to_world\"><lookat origin=\"1e308, 0, 0\" target=\"0, 0, 0\" up=\"0, 1, 0\"/>"
+                 "</transform>", 3, "<lookat> origin beyond the renderer's float range");
+  const InputError e = expect_input_error([] {
+    shape_with("<transform name=\"to_world\"><lookat origin=\"1e30, 0, 0\" target=\"1e30, 0, 0\" up=\"0, 1, 0\"/></transform>");
+  });
+  EXPECT_NE(std::string(e.what()).find("target equals origin"), std::string::npos) << e.what();
+  // Far but within range, and distinct: accepted, the direction exact.
+  const NodePtr s = shape_with(
+      "<transform name=\"to_world\"><lookat origin=\"1e30, 0, 0\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform>");
+  const Mat4 m = s->children.at(0)->params.at(0).m;
+  EXPECT_EQ(m(0, 2), -1.0);
+  EXPECT_EQ(m(0, 3), 1e30);
+}
+
 TEST(HostileProbeScene, SceneListsEveryFileItReads) {
   const TempDir dir("hostile_scene_files");
   const fs::path d = fs::absolute(dir.path());

@@ -15,6 +15,8 @@ Example: <shape type="instance"><ref id="chair"/>
 
 #include <cmath>
 
+#include <Eigen/SVD>
+
 #include "common.h"
 
 #include "lfsim/core/error.h"
@@ -106,9 +108,11 @@ LFSIM_EXPORT_PLUGIN(Shape, "shape", "instance", kDoc, [](const scenes::SceneNode
   if (where) {
     if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0)
       n.fail(*where, "an instance's to_world must be affine (last row 0, 0, 0, 1)");
-    const Mat3 lin = m.topLeftCorner<3, 3>();
-    const double scale = lin.cwiseAbs().maxCoeff();
-    if (!(std::abs(lin.determinant()) > 1e-12 * scale * scale * scale))
+    // Singular by its singular values (as the scene loader judges a to_world):
+    // a determinant against the largest entry cubed calls diag(1e5, 1e-5, 1),
+    // of determinant 1, singular.
+    const Eigen::Vector3d sv = Eigen::JacobiSVD<Mat3>(m.topLeftCorner<3, 3>()).singularValues();
+    if (!(sv[2] > 1e-12 * sv[0]))
       n.fail(*where, "an instance's to_world must be invertible (its linear part is singular)");
   }
   auto group = std::dynamic_pointer_cast<const ShapeGroup>(b.create<Shape>(group_node));

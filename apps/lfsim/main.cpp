@@ -217,6 +217,10 @@ int run_calibrate(CalibrateArgs& a) {
     std::vector<fs::path> inputs{ds.root / "dataset.json", ds.root / "truth.json"};
     for (const formats::ViewInfo& v : ds.views) inputs.push_back(v.image);
     const fs::path json = a.output.empty() ? ds.root / "calibration.json" : fs::path(a.output);
+    std::error_code ec;
+    if (fs::is_directory(json, ec))
+      throw InputError(a.output + " (-o): is a folder; expected the name of the calibration file to write, e.g. " +
+                       (fs::path(a.output) / "calibration.json").string());
     refuse_overwriting_inputs(json, inputs, a.output.empty() ? "the default output" : "-o");
     if (a.o.overlays)
       for (const formats::ViewInfo& v : ds.views)

@@ -63,8 +63,17 @@ TEST(HostileProbe, CalibrateOutputOntoItsDatasetIsRefused) {
   fs::create_hard_link(ds / "dataset.json", dir.path() / "linked.json");
   expect_refused_onto({"calibrate", ds.string(), "-o", (dir.path() / "linked.json").string(), "-q"},
                       ds / "dataset.json", logs);
+  // A folder as -o: refused before the overlays or a temporary file are written beside it.
+  fs::create_directories(dir.path() / "out");
+  auto r = run_lfsim({"calibrate", ds.string(), "-o", (dir.path() / "out").string(), "-q"}, logs);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("is a folder"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::is_empty(dir.path() / "out"));
+  EXPECT_FALSE(fs::exists(dir.path() / "overlay"));
+  for (const auto& e : fs::directory_iterator(dir.path()))
+    EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos) << e.path();
   // A new output beside the inputs is fine.
-  const auto r = run_lfsim({"calibrate", ds.string(), "-o", (ds / "cal.json").string(), "-q", "--no-overlays"}, logs);
+  r = run_lfsim({"calibrate", ds.string(), "-o", (ds / "cal.json").string(), "-q", "--no-overlays"}, logs);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(ds / "cal.json"));
 }

@@ -130,6 +130,19 @@ bool unstarted(const fs::path& out) {
   return true;
 }
 
+// Undoes the folders and the state file of a run that rendered no view:
+// all of `out` when the run created it, else what it added to an empty one.
+void discard_new_run(const fs::path& out, bool existed) {
+  std::error_code ec;
+  if (!existed) {
+    fs::remove_all(out, ec);
+    return;
+  }
+  fs::remove_all(out / kPartial, ec);
+  remove_temporaries(out);
+  for (const char* sub : {"images", "aov"}) fs::remove(out / sub, ec);  // only when empty
+}
+
 void copy_atomic(const fs::path& from, const fs::path& to) {
   if (!fs::is_regular_file(from))
     throw InputError(from.string() + ": missing (the shard folder was changed after it finished)");
@@ -239,6 +252,20 @@ formats::Dataset dataset_of(const Rig& rig, const Setup& s) {
   return d;
 }
 
+// The film alone holds three doubles a pixel (render/base/integrator.h): a
+// camera whose film cannot fit in this machine's memory is refused before
+// anything is written, instead of failing in the first view's allocation.
+void check_film_fits(const Rig& rig, const CameraModel& camera) {
+  const double film_bytes = 24.0 * camera.width * camera.height;
+  const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+  if (memory > 0 && film_bytes > memory) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "camera %dx%d: its film alone takes %.1f GB, more than this machine's %.1f GB",
+                  camera.width, camera.height, film_bytes / 1e9, memory / 1e9);
+    throw InputError(rig.file.string() + ": " + buf + "; expected a smaller camera (width, height)");
+  }
+}
+
 Setup prepare(const Rig& rig, const SimulateOptions& options) {
   Setup s;
   render::SceneOptions so;
@@ -263,6 +290,7 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
     throw InputError(rig.file.string() + ": the scene's sensor '" + scene_sensor.plugin +
                      "' has no pinhole camera model for ground truth; give the rig a 'camera'");
   }
+  check_film_fits(rig, s.camera);
   // Every view is rendered through the rig's pinhole camera: what the
   // scene's sensor adds beyond its camera model would be dropped silently.
   {
@@ -328,6 +356,11 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   arena.execute([&] { choice = render::choose_integrator(*s.scene); });
   s.integrator = choice.integrator;
   s.integrator_reason = choice.reason;
+  if (s.integrator->channels() != std::vector<std::string>{"R", "G", "B"})
+    throw InputError(rig.file.string() + ": integrator '" + s.integrator->name() + "' (render.integrator, the scene's "
+                     "or --integrator) writes " + std::to_string(s.integrator->channels().size()) +
+                     " channels; simulate renders RGB images: expected auto, path or direct (the rig's `aov: true` "
+                     "writes the AOVs beside the images)");
   s.integrator->check_scene(*s.scene);
   return s;
 }
@@ -514,6 +547,8 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }
+  // A run that starts here and fails before any view is done removes what it made.
+  const bool existed = fs::exists(out), started_here = !fs::exists(state);
   // The state file first: until it exists, the folder holds nothing else.
   fs::create_directories(out / kPartial);
   if (!fs::exists(state)) write_file_atomic(state, state_text);
@@ -538,7 +573,13 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   ViewProgress progress(options.progress && !options.quiet, report.views_shard, done);
   for (std::size_t i : mine) {
     if (fs::exists(log_path(i))) continue;
-    const Json log = render_view(rig, s, i, out, options.threads);
+    Json log;
+    try {
+      log = render_view(rig, s, i, out, options.threads);
+    } catch (...) {
+      if (started_here && done == 0 && report.views_rendered == 0) discard_new_run(out, existed);
+      throw;
+    }
     report.render_s += log["seconds"].get<double>();
     ++report.views_rendered;
     progress.view_done();
@@ -576,6 +617,24 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   return report;
 }
 
+namespace {
+
+// One key of a shard.json, of type T: an InputError naming the file and the
+// key when it is missing or of another type (a shard folder edited by hand).
+template <typename T>
+T shard_field(const Json& doc, const fs::path& dir, const std::string& key, const char* expected) {
+  const fs::path file = dir / "shard.json";
+  const auto it = doc.find(key);
+  if (it == doc.end()) throw InputError(file.string() + ": key '" + key + "' is missing; expected " + expected);
+  try {
+    return it->get<T>();
+  } catch (const Json::exception&) {
+    throw InputError(file.string() + ": key '" + key + "': expected " + expected + ", got " + it->type_name());
+  }
+}
+
+}  // namespace
+
 void merge(const std::vector<fs::path>& shards, const fs::path& output, bool quiet) {
   if (shards.empty()) throw InputError("merge: no shard folders given");
   std::vector<Json> docs;
@@ -587,14 +646,15 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     if (j.value("format", "") != "lfsim-shard") throw InputError(f.string() + ": not an lfsim shard manifest");
     docs.push_back(j);
   }
-  const int n = docs[0]["shard_count"].get<int>();
-  const std::string fp = docs[0]["fingerprint"].get<std::string>();
+  const int n = shard_field<int>(docs[0], shards[0], "shard_count", "an integer");
+  const std::string fp = shard_field<std::string>(docs[0], shards[0], "fingerprint", "a string");
   std::map<int, std::size_t> by_index;
   for (std::size_t i = 0; i < docs.size(); ++i) {
     const std::string where = (shards[i] / "shard.json").string();
-    if (docs[i]["fingerprint"] != fp || docs[i]["shard_count"].get<int>() != n)
+    if (shard_field<std::string>(docs[i], shards[i], "fingerprint", "a string") != fp ||
+        shard_field<int>(docs[i], shards[i], "shard_count", "an integer") != n)
       throw InputError(where + ": a shard of another rig or another split than " + (shards[0] / "shard.json").string());
-    const int k = docs[i]["shard"].get<int>();
+    const int k = shard_field<int>(docs[i], shards[i], "shard", "an integer");
     if (by_index.count(k))
       throw InputError(where + ": shard " + std::to_string(k) + "/" + std::to_string(n) + " given twice (also " +
                        shards[by_index[k]].string() + ")");
@@ -608,10 +668,30 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     if (!fs::exists(output / "dataset.json"))
       throw InputError(output.string() + ": exists and is not empty; merge writes into a new folder");
   }
+  const std::string dataset_text = shard_field<std::string>(docs[0], shards[0], "dataset_json", "a string");
+  const std::string truth_text = shard_field<std::string>(docs[0], shards[0], "truth_json", "a string");
+  const bool aov = shard_field<bool>(docs[0], shards[0], "aov", "true or false");
+  // Every key read below, checked before anything is written.
+  for (std::size_t i = 0; i < docs.size(); ++i) {
+    shard_field<std::vector<std::string>>(docs[i], shards[i], "views", "an array of view names");
+    const Json log = shard_field<Json>(docs[i], shards[i], "log", "the run's log");
+    if (!log.is_object() || !log.contains("views") || !log["views"].is_array())
+      throw InputError((shards[i] / "shard.json").string() + ": key 'log.views': expected an array");
+    for (const Json& l : log["views"])
+      if (!l.is_object() || !l.contains("name") || !l["name"].is_string())
+        throw InputError((shards[i] / "shard.json").string() + ": key 'log.views[].name': expected a string");
+  }
+  shard_field<std::vector<std::string>>(docs[0], shards[0], "exports", "an array of export names");
+  Json dataset_doc;
+  try {
+    dataset_doc = Json::parse(dataset_text);
+  } catch (const Json::exception& e) {
+    throw InputError((shards[0] / "shard.json").string() + ": key 'dataset_json': expected the text of a dataset.json (" +
+                     e.what() + ")");
+  }
+  const formats::Dataset dataset =
+      formats::dataset_from_json(dataset_doc, (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
   fs::create_directories(output / "images");
-  const std::string dataset_text = docs[0]["dataset_json"].get<std::string>();
-  const std::string truth_text = docs[0]["truth_json"].get<std::string>();
-  const bool aov = docs[0]["aov"].get<bool>();
   if (aov) fs::create_directories(output / "aov");
   std::map<std::string, Json> logs;
   for (const auto& [k, i] : by_index) {
@@ -624,8 +704,6 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
     }
     for (const auto& l : docs[i]["log"]["views"]) logs[l["name"].get<std::string>()] = l;
   }
-  const formats::Dataset dataset = formats::dataset_from_json(
-      Json::parse(dataset_text), (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
   Json views = Json::array();
   for (const formats::ViewInfo& v : dataset.views) {
     const std::string name = v.name;

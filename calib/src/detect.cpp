@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 
@@ -114,12 +115,27 @@ TagDetector::~TagDetector() {
   apriltag_detector_destroy(impl_->detector);  // before the family it references (released with impl_)
 }
 
+int TagDetector::min_image_side() const {
+  return static_cast<int>(std::ceil(impl_->family->total_width * impl_->options.decimate));
+}
+
 std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
   const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
   if (image.width <= 0 || image.height <= 0 || image.encoded.size() != n)
     throw InputError("detect: image of " + std::to_string(image.width) + " x " + std::to_string(image.height) +
                      " px with " + std::to_string(image.encoded.size()) + " encoded pixels");
   const DetectorOptions& o = impl_->options;
+  // No tag fits in fewer pixels than its printed cells, and the library
+  // crashes on images only a few pixels high (its threshold tiles).
+  const int min_side = min_image_side();
+  if (image.width < min_side || image.height < min_side) {
+    char decimate[32];
+    std::snprintf(decimate, sizeof decimate, "%g", o.decimate);
+    throw InputError("image of " + std::to_string(image.width) + " x " + std::to_string(image.height) +
+                     " px is too small to hold a " + o.family + " tag: at least " + std::to_string(min_side) +
+                     " x " + std::to_string(min_side) + " px (the family's " +
+                     std::to_string(impl_->family->total_width) + " cells at decimate " + decimate + ")");
+  }
   std::vector<Impl::Raw> raw = impl_->run(image.encoded.data(), image.width, image.height, false);
   if (o.mirrored) {
     std::vector<std::uint8_t> flipped(n);
@@ -197,7 +213,11 @@ std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorO
       const GreyImage image = load_grey(view.image, dataset.images);
       ViewDetections& v = out[i];
       v.view = view.name;
-      v.tags = det->detect(image);
+      try {
+        v.tags = det->detect(image);
+      } catch (const InputError& e) {
+        throw InputError(view.image.string() + ": " + e.what());
+      }
       v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const std::size_t k = ++done;
       if (progress) {

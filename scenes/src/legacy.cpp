@@ -93,11 +93,18 @@ class Upgrade {
   }
 
  private:
-  static void collect(pugi::xml_node node, std::vector<pugi::xml_node>& out) {
-    for (pugi::xml_node child : node.children()) {
-      if (child.type() != pugi::node_element) continue;
-      out.push_back(child);
-      collect(child, out);
+  // Every element below `root` in document order, without recursion (a file
+  // may nest elements arbitrarily deep before the loader limits it).
+  static void collect(pugi::xml_node root, std::vector<pugi::xml_node>& out) {
+    pugi::xml_node n = root.first_child();
+    while (n && n != root) {
+      if (n.type() == pugi::node_element) out.push_back(n);
+      if (n.first_child()) {
+        n = n.first_child();
+        continue;
+      }
+      while (n != root && !n.next_sibling()) n = n.parent();
+      if (n != root) n = n.next_sibling();
     }
   }
 

@@ -454,6 +454,9 @@ class Parser {
              " type=\"plugin name\">");
     node->type = e.require_nonempty("type");
     node->where = e.where();
+    if (depth_ >= kMaxObjectDepth)
+      e.fail("<" + e.tag() + " type=\"" + node->type + "\"> is nested " + std::to_string(depth_ + 1) +
+             " objects deep; expected at most " + std::to_string(kMaxObjectDepth) + " nested objects");
     if (e.present("id")) {
       node->id = e.require_nonempty("id");
       const auto it = ids_.find(node->id);
@@ -462,7 +465,9 @@ class Parser {
                          "; expected every id to be unique");
       ids_.emplace(node->id, IdEntry{nullptr, e.where()});
     }
+    ++depth_;
     parse_children(src, xml, *node);
+    --depth_;
     if (!node->id.empty()) {
       ids_[node->id].node = node;
       id_order_.push_back(node->id);
@@ -934,6 +939,7 @@ class Parser {
   std::map<std::string, IdEntry> ids_;
   std::vector<std::string> id_order_;
   std::vector<fs::path> include_stack_;
+  int depth_ = 0;  // objects open around the one being parsed
   struct SearchPath {
     fs::path dir;  // absolute
     SourceLocation where;

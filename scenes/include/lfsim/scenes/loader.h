@@ -9,6 +9,12 @@
 
 namespace lfsim::scenes {
 
+// At most this many objects (shape, bsdf, texture, ...) nest inside one
+// another, counting the outermost one below <scene> and through includes:
+// deeper nesting is an InputError at the first object too deep (every later
+// stage walks the tree recursively).
+constexpr int kMaxObjectDepth = 64;
+
 struct LoadOptions {
   // -D name=value overrides of the scene's <default> parameters. Naming a
   // default the scene does not declare is an InputError.
@@ -21,7 +27,7 @@ struct LoadOptions {
 // InputError naming file, line and column and what was expected for: XML
 // syntax errors, unknown tags, missing/unknown attributes, malformed numbers,
 // undefined $names, unknown ref ids, duplicate ids, include cycles, missing
-// files.
+// files, objects nested deeper than kMaxObjectDepth.
 NodePtr load_scene_file(const std::filesystem::path& path, const LoadOptions& options = {});
 NodePtr load_scene_string(const std::string& xml, const std::filesystem::path& base_dir,
                           const LoadOptions& options = {});

@@ -32,7 +32,18 @@ double gray(const Color& c) { return c[0] == c[1] && c[1] == c[2] ? c[0] : lumin
 class BlendBsdf final : public Bsdf {
  public:
   BlendBsdf(std::shared_ptr<const Texture> weight, std::shared_ptr<const Bsdf> a, std::shared_ptr<const Bsdf> b)
-      : weight_(std::move(weight)), a_(std::move(a)), b_(std::move(b)) {}
+      : weight_(std::move(weight)),
+        a_(std::move(a)),
+        b_(std::move(b)),
+        // Computed once (asking the children on every call is exponential
+        // in the depth of blends that share a child by reference).
+        is_delta_(a_->is_delta() && b_->is_delta()),
+        has_delta_(a_->has_delta() || b_->has_delta()),
+        is_mirror_(a_->is_mirror() && b_->is_mirror()),
+        eval_cost_(1 + a_->eval_cost() + b_->eval_cost()) {
+    const double w = std::clamp(gray(weight_->mean()), 0.0, 1.0);
+    albedo_ = (1 - w) * a_->albedo_estimate() + w * b_->albedo_estimate();
+  }
 
   std::optional<BsdfSample> sample(const SurfaceInteraction& si, double u1, const Vec2& u2) const override {
     const double w = weight(si);
@@ -65,16 +76,14 @@ class BlendBsdf final : public Bsdf {
     if (w > 0) p += w * b_->pdf(si, wo);
     return p;
   }
-  bool is_delta() const override { return a_->is_delta() && b_->is_delta(); }
-  bool has_delta() const override { return a_->has_delta() || b_->has_delta(); }
-  bool is_mirror() const override { return a_->is_mirror() && b_->is_mirror(); }
+  bool is_delta() const override { return is_delta_; }
+  bool has_delta() const override { return has_delta_; }
+  bool is_mirror() const override { return is_mirror_; }
   bool is_mirror_at(const SurfaceInteraction& si) const override {
     return a_->is_mirror_at(si) && b_->is_mirror_at(si);
   }
-  Color albedo_estimate() const override {
-    const double w = std::clamp(gray(weight_->mean()), 0.0, 1.0);
-    return (1 - w) * a_->albedo_estimate() + w * b_->albedo_estimate();
-  }
+  Color albedo_estimate() const override { return albedo_; }
+  double eval_cost() const override { return eval_cost_; }
 
  private:
   static constexpr double kOneMinusEpsilon = 0x1.fffffffffffffp-1;
@@ -82,6 +91,9 @@ class BlendBsdf final : public Bsdf {
 
   std::shared_ptr<const Texture> weight_;
   std::shared_ptr<const Bsdf> a_, b_;
+  bool is_delta_, has_delta_, is_mirror_;
+  double eval_cost_;
+  Color albedo_;
 };
 
 }  // namespace
@@ -93,7 +105,12 @@ LFSIM_EXPORT_PLUGIN(Bsdf, "bsdf", "blendbsdf", kDoc, [](const scenes::SceneNode&
   auto kids = n.children_of("bsdf");
   if (kids.size() != 2)
     n.fail("blendbsdf needs exactly two nested BSDFs, got " + std::to_string(kids.size()));
-  return std::make_shared<BlendBsdf>(weight, b.create<Bsdf>(kids[0]), b.create<Bsdf>(kids[1]));
+  auto blend = std::make_shared<BlendBsdf>(weight, b.create<Bsdf>(kids[0]), b.create<Bsdf>(kids[1]));
+  if (blend->eval_cost() > kMaxBsdfEvalCost)
+    n.fail("blendbsdf reaches " + std::to_string(static_cast<long long>(std::min(blend->eval_cost(), 1e18))) +
+           " nested BSDFs per evaluation (its BSDFs share nested blends by reference); expected at most " +
+           std::to_string(static_cast<int>(kMaxBsdfEvalCost)));
+  return blend;
 });
 
 }  // namespace lfsim::render

@@ -13,6 +13,9 @@
 
 namespace lfsim::render {
 
+// The largest Bsdf::eval_cost() a composite BSDF accepts (docs/scene-format.md).
+constexpr double kMaxBsdfEvalCost = 4096;
+
 std::shared_ptr<const Bsdf> make_diffuse(std::shared_ptr<const Texture> reflectance);
 
 // Unpolarised Fresnel reflectance of a conductor with complex IOR eta + i k.

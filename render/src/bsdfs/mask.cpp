@@ -61,6 +61,7 @@ class Mask final : public Bsdf {
     return a > 0 ? a * nested_->pdf(si, wo) : 0.0;
   }
   bool is_delta() const override { return nested_->is_delta(); }
+  double eval_cost() const override { return 1 + nested_->eval_cost(); }
   bool has_delta() const override { return !opaque_ || nested_->has_delta(); }
   bool is_mirror() const override { return opaque_ && nested_->is_mirror(); }
   bool is_mirror_at(const SurfaceInteraction& si) const override {

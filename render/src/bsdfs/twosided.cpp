@@ -4,6 +4,8 @@ static const char* kDoc = R"(twosided  (bsdf)
   (nested bsdf)      one BSDF used on both sides, or two: front side first, back side second
 Example: <bsdf type="twosided"><bsdf type="diffuse"/></bsdf>)";
 
+#include <algorithm>
+
 #include "bsdfs.h"
 
 #include "lfsim/render/registry.h"
@@ -14,7 +16,16 @@ namespace {
 class TwoSided final : public Bsdf {
  public:
   TwoSided(std::shared_ptr<const Bsdf> front, std::shared_ptr<const Bsdf> back)
-      : front_(std::move(front)), back_(std::move(back)) {}
+      : front_(std::move(front)),
+        back_(std::move(back)),
+        // Computed once: asking the children on every call costs 2^depth
+        // for a chain of twosided sharing one child for both sides.
+        is_delta_(front_->is_delta() && (back_ == front_ || back_->is_delta())),
+        has_delta_(front_->has_delta() || (back_ != front_ && back_->has_delta())),
+        is_mirror_(front_->is_mirror() && (back_ == front_ || back_->is_mirror())),
+        albedo_(back_ == front_ ? front_->albedo_estimate()
+                                : Color(0.5 * (front_->albedo_estimate() + back_->albedo_estimate()))),
+        eval_cost_(1 + std::max(front_->eval_cost(), back_->eval_cost())) {}
 
   std::optional<BsdfSample> sample(const SurfaceInteraction& si, double u1,
                                    const Vec2& u2) const override {
@@ -29,15 +40,14 @@ class TwoSided final : public Bsdf {
     if (si.sh.n.dot(si.wi) >= 0) return front_->pdf(si, wo);
     return back_->pdf(flipped(si), wo);
   }
-  bool is_delta() const override { return front_->is_delta() && back_->is_delta(); }
-  bool has_delta() const override { return front_->has_delta() || back_->has_delta(); }
-  bool is_mirror() const override { return front_->is_mirror() && back_->is_mirror(); }
+  bool is_delta() const override { return is_delta_; }
+  bool has_delta() const override { return has_delta_; }
+  bool is_mirror() const override { return is_mirror_; }
   bool is_mirror_at(const SurfaceInteraction& si) const override {
     return si.sh.n.dot(si.wi) >= 0 ? front_->is_mirror_at(si) : back_->is_mirror_at(flipped(si));
   }
-  Color albedo_estimate() const override {
-    return 0.5 * (front_->albedo_estimate() + back_->albedo_estimate());
-  }
+  Color albedo_estimate() const override { return albedo_; }
+  double eval_cost() const override { return eval_cost_; }
 
  private:
   static SurfaceInteraction flipped(const SurfaceInteraction& si) {
@@ -47,6 +57,9 @@ class TwoSided final : public Bsdf {
     return f;
   }
   std::shared_ptr<const Bsdf> front_, back_;
+  bool is_delta_, has_delta_, is_mirror_;
+  Color albedo_;
+  double eval_cost_;
 };
 
 }  // namespace

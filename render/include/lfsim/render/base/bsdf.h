@@ -42,6 +42,11 @@ class Bsdf {
   // constant zero reflectance: a display that only emits): integrators
   // stop there instead of sampling lights and directions that carry nothing.
   virtual bool reflects_nothing() const { return false; }
+  // How many BSDFs one eval() or pdf() call of this one reaches, itself
+  // included: 1 for a leaf; a blend adds both children's, twosided the
+  // larger side's. Composites refuse a cost that would make shading
+  // exponential in the nesting (a blend of a blend shared by reference).
+  virtual double eval_cost() const { return 1; }
 };
 
 }  // namespace lfsim::render

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <functional>
 #include <unistd.h>
 
@@ -86,6 +87,17 @@ constexpr double kHalfMax = 65504.0;
 
 void write_image(const std::filesystem::path& path, const ImageBuffer& image, bool exr_half) {
   check_image_path(path);
+  // No infinity or NaN reaches a file: a sample beyond float's range would
+  // be stored as infinity in an EXR and as white in a PNG.
+  for (int c = 0; c < static_cast<int>(image.channels.size()); ++c)
+    for (int y = 0; y < image.height; ++y)
+      for (int x = 0; x < image.width; ++x) {
+        const double v = image.at(c, x, y);
+        if (!(std::abs(v) <= std::numeric_limits<float>::max()))
+          throw InputError(path.string() + ": pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") channel " +
+                           image.channels[c] + " is " + std::to_string(v) +
+                           ", not a finite float (radiance overflowed?); nothing written");
+      }
   const std::string ext = lower_extension(path);
   const int W = image.width, H = image.height;
   write_atomically(path, [&](OIIO::ImageOutput& out, const std::string& tmp) {

@@ -27,7 +27,7 @@ class AreaEmitter final : public ShapeEmitter {
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "area", kDoc, [](const scenes::SceneNode& n, Builder&) {
   if (!n.has("radiance")) n.fail("missing parameter 'radiance' (W / (m^2 sr))");
   const Color r = n.get_rgb("radiance", Color::Zero());
-  if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
+  if (!emission_in_range(r)) n.fail(*n.find("radiance"), "radiance must be finite, non-negative and at most 1e30 per channel");
   return std::make_shared<AreaEmitter>(r);
 });
 

@@ -34,7 +34,7 @@ class ConstantEmitter final : public Emitter {
 
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "constant", kDoc, [](const scenes::SceneNode& n, Builder&) {
   const Color r = n.get_rgb("radiance", Color::Ones());
-  if ((r < 0).any() || !r.isFinite().all()) n.fail(*n.find("radiance"), "radiance must be finite and non-negative");
+  if (!emission_in_range(r)) n.fail(*n.find("radiance"), "radiance must be finite, non-negative and at most 1e30 per channel");
   return std::make_shared<ConstantEmitter>(r);
 });
 

@@ -41,7 +41,7 @@ class DirectionalEmitter final : public Emitter {
 
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "directional", kDoc, [](const scenes::SceneNode& n, Builder&) {
   const Color e = n.get_rgb("irradiance", Color::Ones());
-  if ((e < 0).any() || !e.isFinite().all()) n.fail(*n.find("irradiance"), "irradiance must be finite and non-negative");
+  if (!emission_in_range(e)) n.fail(*n.find("irradiance"), "irradiance must be finite, non-negative and at most 1e30 per channel");
   Vec3 d(0, 0, 1);
   if (n.has("direction") && n.has("to_world"))
     n.fail(*n.find("to_world"), "give either 'direction' or 'to_world', not both (as in Mitsuba 3)");

@@ -165,7 +165,8 @@ class EnvmapEmitter final : public Emitter {
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "envmap", kDoc, [](const scenes::SceneNode& n, Builder&) {
   const std::string file = n.get_filename("filename");
   const double scale = n.get_float("scale", 1.0);
-  if (!(scale >= 0) || !std::isfinite(scale)) n.fail(*n.find("scale"), "scale must be finite and non-negative");
+  if (!(scale >= 0 && scale <= kMaxEmission))
+    n.fail(*n.find("scale"), "scale must be finite, non-negative and at most 1e30");
   const Mat4 m = n.get_transform("to_world", Mat4::Identity());
   const Mat3 r = m.topLeftCorner<3, 3>();
   if (!((r.transpose() * r - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6) || !(r.determinant() > 0))
@@ -188,6 +189,10 @@ LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "envmap", kDoc, [](const scenes::SceneNo
         n.fail(*n.find("filename"), "'" + file + "' pixel (" + std::to_string(x) + ", " + std::to_string(y) +
                                         ") is negative or not finite; expected finite non-negative radiance");
       rgb[static_cast<std::size_t>(y) * img.width + x] = scale * c;
+      if (!emission_in_range(scale * c))
+        n.fail(*n.find(n.has("scale") ? "scale" : "filename"),
+               "'" + file + "' pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                   ") times scale exceeds 1e30; expected radiance at most 1e30 per channel");
     }
   return std::make_shared<EnvmapEmitter>(img.width, img.height, std::move(rgb), r);
 });

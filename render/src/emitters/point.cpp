@@ -39,7 +39,7 @@ class PointEmitter final : public Emitter {
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "point", kDoc, [](const scenes::SceneNode& n, Builder&) {
   if (!n.has("intensity")) n.fail("missing parameter 'intensity' (W / sr)");
   const Color i = n.get_rgb("intensity", Color::Zero());
-  if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
+  if (!emission_in_range(i)) n.fail(*n.find("intensity"), "intensity must be finite, non-negative and at most 1e30 per channel");
   const Mat4 m = n.get_transform("to_world", Mat4::Identity());
   const Vec3 p = n.get_point("position", Vec3::Zero());
   const Vec4 pw = m * Vec4(p.x(), p.y(), p.z(), 1.0);

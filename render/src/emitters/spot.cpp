@@ -78,7 +78,7 @@ class SpotEmitter final : public Emitter {
 
 LFSIM_EXPORT_PLUGIN(Emitter, "emitter", "spot", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const Color i = n.get_rgb("intensity", Color::Ones());
-  if ((i < 0).any() || !i.isFinite().all()) n.fail(*n.find("intensity"), "intensity must be finite and non-negative");
+  if (!emission_in_range(i)) n.fail(*n.find("intensity"), "intensity must be finite, non-negative and at most 1e30 per channel");
   const double cutoff_deg = n.get_float("cutoff_angle", 20.0);
   if (!(cutoff_deg > 0 && cutoff_deg <= 180))
     n.fail(*n.find("cutoff_angle"), "cutoff_angle must be in (0, 180] degrees");

@@ -9,6 +9,13 @@
 
 namespace lfsim::render {
 
+// The largest radiance, intensity or irradiance (per channel, times any
+// scale) an emitter accepts: the integrators multiply it by BSDF values and
+// inverse pdfs and distances, and images store float (at most 3.4e38).
+constexpr double kMaxEmission = 1e30;
+// True when every channel lies in [0, kMaxEmission] (false for NaN).
+inline bool emission_in_range(const Eigen::Array3d& c) { return ((c >= 0) && (c <= kMaxEmission)).all(); }
+
 struct EmitterSample {
   Vec3 wo = Vec3::Zero();         // unit direction from the reference point to the light
   double dist = kInf;             // distance to the light point (kInf for environments)

@@ -2,13 +2,20 @@
 // truth), then one render per view, each finished by its log entry.
 #include "lfsim/sim/simulate.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -33,6 +40,62 @@ namespace lfsim::sim {
 namespace {
 
 constexpr const char* kPartial = ".lfsim-partial";
+constexpr const char* kLock = ".lfsim-lock";
+
+// An advisory lock (flock) on OUTPUT/.lfsim-lock, held while simulate writes
+// into OUTPUT, with the holder's pid in the file: a second simulate on the
+// same folder is refused naming it. The file is removed on release; a file
+// left by a killed run holds no lock and is taken over.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& out) : path_(out / kLock) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+      if (fd_ < 0) throw InputError(path_.string() + ": cannot create the lock file: " + std::strerror(errno));
+      if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+        const int err = errno;
+        std::string pid = read_pid();
+        ::close(fd_);
+        fd_ = -1;
+        if (err == EWOULDBLOCK)
+          throw InputError(out.string() + ": another lfsim simulate" + (pid.empty() ? "" : " (pid " + pid + ")") +
+                           " is writing into this folder (it holds " + path_.string() +
+                           "); wait for it to finish, or choose another -o");
+        throw InputError(path_.string() + ": cannot lock: " + std::strerror(err));
+      }
+      // The holder before us may have removed the file between our open and
+      // our lock: then we locked a file nobody else can see; try again.
+      struct stat a{}, b{};
+      if (::fstat(fd_, &a) == 0 && ::stat(path_.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev) {
+        const std::string text = std::to_string(::getpid()) + "\n";
+        if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size()))
+          throw InputError(path_.string() + ": cannot write the lock file: " + std::strerror(errno));
+        return;
+      }
+      ::close(fd_);
+      fd_ = -1;
+    }
+    throw InputError(path_.string() + ": cannot take the lock (the file keeps changing)");
+  }
+  ~FolderLock() {
+    if (fd_ < 0) return;
+    ::unlink(path_.c_str());  // still holding the lock: nobody else writes meanwhile
+    ::close(fd_);
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  std::string read_pid() const {
+    char buf[32] = {};
+    const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+    std::string pid(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
+    while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+    return pid.find_first_not_of("0123456789") == std::string::npos ? pid : std::string();
+  }
+  fs::path path_;
+  int fd_ = -1;
+};
 
 std::uint64_t mix64(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ull;
@@ -123,8 +186,8 @@ void remove_temporaries(const fs::path& dir) {
 // .lfsim-partial (empty folders, a temporary file): the folder is still new.
 bool unstarted(const fs::path& out) {
   for (const auto& e : fs::directory_iterator(out))
-    if (e.path().filename() != kPartial) return false;
-  if (!fs::is_directory(out / kPartial)) return false;
+    if (e.path().filename() != kPartial && e.path().filename() != kLock) return false;
+  if (!fs::is_directory(out / kPartial)) return true;  // the lock file alone
   for (const auto& e : fs::recursive_directory_iterator(out / kPartial))
     if (e.is_regular_file() && !is_temporary(e.path())) return false;
   return true;
@@ -482,6 +545,17 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   const fs::path state = out / kPartial / "state.json";
   const fs::path finished = out / (sharded ? "shard.json" : "dataset.json");
   if (fs::exists(out) && !fs::is_directory(out)) throw InputError(out.string() + ": exists and is not a folder");
+  // Taken before the folder is looked at: two runs on one folder would both
+  // take it for their own partial run.
+  const bool created = fs::create_directories(out);
+  std::optional<FolderLock> lock;
+  try {
+    lock.emplace(out);
+  } catch (const InputError&) {
+    std::error_code ec;
+    if (created) fs::remove(out, ec);
+    throw;
+  }
   if (fs::exists(finished)) {
     // shard.json is simulate's own manifest; a finished dataset is told by its truth.json.
     const Json j = sharded ? read_json_file(finished) : Json::object();
@@ -510,7 +584,7 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     if (read_file(state) != state_text)
       throw InputError(out.string() + ": holds a partial run of another rig or shard (" + state.string() +
                        "); rerun that command, or choose another -o");
-  } else if (fs::exists(out) && !fs::is_empty(out) && !unstarted(out)) {
+  } else if (!unstarted(out)) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }

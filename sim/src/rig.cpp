@@ -615,7 +615,7 @@ void read_render(const YamlMap& root, Rig& rig) {
   if (!root.has("render")) return;
   const YamlMap r = root.get("render").map();
   r.known({"spp", "integrator", "seed"});
-  if (r.has("spp")) rig.render.spp = r.get("spp").integer_in(1, kMaxInt);
+  if (r.has("spp")) rig.render.spp = r.get("spp").integer_in(1, kMaxRigSpp);
   rig.render.integrator = r.string("integrator", "");
   if (r.has("seed")) rig.render.seed = static_cast<std::uint64_t>(r.get("seed").integer_at_least(0));
   r.check_all_read();
@@ -669,8 +669,14 @@ void read_motion_blur(const YamlMap& root, Rig& rig) {
   const YamlMap mb = root.get("motion_blur").map();
   mb.known({"steps"});
   rig.motion_blur.enabled = true;
-  rig.motion_blur.steps = mb.has("steps") ? mb.get("steps").integer_in(2, kMaxInt) : 8;
+  rig.motion_blur.steps = mb.has("steps") ? mb.get("steps").integer_in(2, kMaxRigSpp) : 8;
+  rig.motion_blur.where = mb.has("steps") ? mb.get("steps").where() : mb.where();
   mb.check_all_read();
+  // read_render came first; a scene's own spp is checked by simulate.
+  if (rig.render.spp > 0 && rig.motion_blur.steps > rig.render.spp)
+    throw InputError(rig.motion_blur.where, "motion_blur: " + std::to_string(rig.motion_blur.steps) +
+                                                " steps exceed render.spp " + std::to_string(rig.render.spp) +
+                                                "; expected at most one step per sample (each sub-frame takes spp / steps)");
   if (rig.capture == "array")
     throw InputError(mb.where(), "motion_blur: no motion blur for a simultaneous camera array (nothing moves)");
 }

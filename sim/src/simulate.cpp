@@ -42,19 +42,25 @@ namespace {
 constexpr const char* kPartial = ".lfsim-partial";
 constexpr const char* kLock = ".lfsim-lock";
 
-// An advisory lock (flock) on OUTPUT/.lfsim-lock, held while simulate writes
-// into OUTPUT, with the holder's pid in the file: a second simulate on the
-// same folder is refused naming it. The file is removed on release; a file
-// left by a killed run holds no lock and is taken over.
+// An advisory lock (flock) on OUTPUT/.lfsim-lock, held while simulate works
+// on OUTPUT, with the holder's pid in the file: a second simulate on the same
+// folder is refused naming it. A file left by a killed run holds no lock and
+// is taken over; it is rewritten (claim) only once the folder is accepted,
+// so that a refused run leaves the folder as it found it. The file is
+// removed on release when this run created or claimed it.
 class FolderLock {
  public:
   explicit FolderLock(const fs::path& out) : path_(out / kLock) {
     for (int attempt = 0; attempt < 100; ++attempt) {
-      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-      if (fd_ < 0) throw InputError(path_.string() + ": cannot create the lock file: " + std::strerror(errno));
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+      created_ = fd_ >= 0;
+      if (fd_ < 0 && errno == EEXIST) fd_ = ::open(path_.c_str(), O_RDWR | O_CLOEXEC);
+      if (fd_ < 0 && errno == ENOENT) continue;  // removed by its holder meanwhile
+      if (fd_ < 0) throw InputError(path_.string() + ": cannot open the lock file: " + std::strerror(errno));
       if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
         const int err = errno;
-        std::string pid = read_pid();
+        const std::string pid = read_pid();
+        if (created_) ::unlink(path_.c_str());
         ::close(fd_);
         fd_ = -1;
         if (err == EWOULDBLOCK)
@@ -67,9 +73,7 @@ class FolderLock {
       // our lock: then we locked a file nobody else can see; try again.
       struct stat a{}, b{};
       if (::fstat(fd_, &a) == 0 && ::stat(path_.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev) {
-        const std::string text = std::to_string(::getpid()) + "\n";
-        if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size()))
-          throw InputError(path_.string() + ": cannot write the lock file: " + std::strerror(errno));
+        if (created_) claim();
         return;
       }
       ::close(fd_);
@@ -79,11 +83,19 @@ class FolderLock {
   }
   ~FolderLock() {
     if (fd_ < 0) return;
-    ::unlink(path_.c_str());  // still holding the lock: nobody else writes meanwhile
+    if (created_ || claimed_) ::unlink(path_.c_str());  // still locked: nobody else writes meanwhile
     ::close(fd_);
   }
   FolderLock(const FolderLock&) = delete;
   FolderLock& operator=(const FolderLock&) = delete;
+
+  // Writes this process's pid into the file.
+  void claim() {
+    const std::string text = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size()))
+      throw InputError(path_.string() + ": cannot write the lock file: " + std::strerror(errno));
+    claimed_ = true;
+  }
 
  private:
   std::string read_pid() const {
@@ -95,6 +107,7 @@ class FolderLock {
   }
   fs::path path_;
   int fd_ = -1;
+  bool created_ = false, claimed_ = false;
 };
 
 std::uint64_t mix64(std::uint64_t x) {
@@ -343,6 +356,12 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   }
   s.filter = scene_sensor.film.filter;
   s.spp = scene_sensor.sampler.sample_count;
+  if (rig.motion_blur.enabled && rig.motion_blur.steps > s.spp)
+    throw InputError(rig.motion_blur.where, "motion_blur: " + std::to_string(rig.motion_blur.steps) +
+                                                " steps exceed the " + std::to_string(s.spp) +
+                                                " samples per pixel of each view (" +
+                                                (rig.render.spp > 0 ? "render.spp or --spp" : "the scene's sampler") +
+                                                "); expected at most one step per sample");
   if (rig.mirrors) {
     s.facet_shape.assign(rig.mirrors->facets.size(), -1);
     for (std::size_t i = 0; i < s.scene->shapes().size(); ++i)
@@ -407,7 +426,6 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
   render::ImageBuffer radiance;
   std::uint64_t rays = 0, samples = 0;
   const int steps = rig.motion_blur.enabled ? rig.motion_blur.steps : 1;
-  const int spp_step = std::max(1, (s.spp + steps - 1) / steps);
   for (int step = 0; step < steps; ++step) {
     Rigid3 T = view.T_world_cam;
     if (rig.motion_blur.enabled) {
@@ -415,7 +433,9 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
       const double t = view.time_s + rig.exposure_s * ((step + 0.5) / steps - 0.5);
       T = pose_at_time(rig.views, t);
     }
-    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), steps > 1 ? spp_step : s.spp);
+    // spp / steps each (prepare() refused steps > spp): each sub-frame's
+    // mean weighs its equal share of the exposure.
+    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), sub_frame_spp(s.spp, steps, step));
     render::render_into(*s.scene, *s.integrator, ro, result);
     rays += result.rays;
     samples += result.samples;
@@ -474,7 +494,7 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
            {"seconds", seconds},
            {"samples", samples},
            {"rays", rays},
-           {"spp", steps > 1 ? spp_step * steps : s.spp},
+           {"spp", s.spp},
            {"exposure_steps", steps},
            {"integrator", s.integrator->name()},
            {"seed", view_seed(rig.render.seed, index, 0)}};
@@ -572,7 +592,9 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
       throw InputError(out.string() + ": holds finished shard " + std::to_string(j.value("shard", 0)) + "/" +
                        std::to_string(j.value("shard_count", 0)) + ", not " + std::to_string(options.shard) + "/" +
                        std::to_string(options.shard_count) + "; choose another -o");
-    // A run killed after its manifest, before its cleanup, left these.
+    // A run killed after its manifest, before its cleanup, left these (and
+    // its lock file, removed on release once claimed).
+    lock->claim();
     std::error_code ec;
     fs::remove_all(out / kPartial, ec);
     remove_temporaries(out);
@@ -588,6 +610,7 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }
+  lock->claim();
   // The state file first: until it exists, the folder holds nothing else.
   fs::create_directories(out / kPartial);
   if (!fs::exists(state)) write_file_atomic(state, state_text);

@@ -1,4 +1,4 @@
-# expect-line: 4 ; expect-message: an integer >= 2 ; one sub-frame is no motion blur
+# expect-line: 4 ; expect-message: an integer in 2..65536 ; one sub-frame is no motion blur
 scene: tagroom
 motion_blur:
   steps: 1

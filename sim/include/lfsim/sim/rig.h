@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "lfsim/core/camera.h"
+#include "lfsim/core/error.h"
 #include "lfsim/core/transform.h"
 #include "lfsim/sim/sensor_model.h"
 
@@ -64,8 +65,18 @@ struct MirrorArray {
 
 struct MotionBlur {
   bool enabled = false;
-  int steps = 8;  // exposure-time sub-frames, stratified
+  int steps = 8;  // exposure-time sub-frames, stratified; at most the view's spp
+  SourceLocation where;  // the rig's motion_blur (steps) entry, for messages
 };
+
+// The largest samples per pixel a rig's render.spp (or --spp) may ask for,
+// as the command line and the scenes' samplers allow.
+constexpr int kMaxRigSpp = 65536;
+
+// Samples of motion-blur sub-frame `step` of `steps` for a view of `spp`
+// samples (steps <= spp): spp / steps each, the remainder to the first
+// sub-frames, so that a view has exactly spp samples.
+inline int sub_frame_spp(int spp, int steps, int step) { return spp / steps + (step < spp % steps ? 1 : 0); }
 
 struct RenderSettings {
   int spp = 0;                  // 0 = the scene's

@@ -15,7 +15,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
-#include <optional>
+#include <memory>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -177,6 +177,19 @@ class ViewProgress {
   int total_, done_, start_done_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
+
+// Creates OUTPUT when needed and locks it; a folder made here is removed
+// again when the lock is refused.
+std::unique_ptr<FolderLock> lock_output(const fs::path& out) {
+  const bool created = fs::create_directories(out);
+  try {
+    return std::make_unique<FolderLock>(out);
+  } catch (const InputError&) {
+    std::error_code ec;
+    if (created) fs::remove(out, ec);
+    throw;
+  }
+}
 
 // Temporary files of atomic writers (".<name>.tmp<pid>...").
 bool is_temporary(const fs::path& p) {
@@ -567,15 +580,7 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   if (fs::exists(out) && !fs::is_directory(out)) throw InputError(out.string() + ": exists and is not a folder");
   // Taken before the folder is looked at: two runs on one folder would both
   // take it for their own partial run.
-  const bool created = fs::create_directories(out);
-  std::optional<FolderLock> lock;
-  try {
-    lock.emplace(out);
-  } catch (const InputError&) {
-    std::error_code ec;
-    if (created) fs::remove(out, ec);
-    throw;
-  }
+  const std::unique_ptr<FolderLock> lock = lock_output(out);
   if (fs::exists(finished)) {
     // shard.json is simulate's own manifest; a finished dataset is told by its truth.json.
     const Json j = sharded ? read_json_file(finished) : Json::object();

@@ -2,13 +2,20 @@
 // truth), then one render per view, each finished by its log entry.
 #include "lfsim/sim/simulate.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -33,6 +40,75 @@ namespace lfsim::sim {
 namespace {
 
 constexpr const char* kPartial = ".lfsim-partial";
+constexpr const char* kLock = ".lfsim-lock";
+
+// An advisory lock (flock) on OUTPUT/.lfsim-lock, held while simulate works
+// on OUTPUT, with the holder's pid in the file: a second simulate on the same
+// folder is refused naming it. A file left by a killed run holds no lock and
+// is taken over; it is rewritten (claim) only once the folder is accepted,
+// so that a refused run leaves the folder as it found it. The file is
+// removed on release when this run created or claimed it.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& out) : path_(out / kLock) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+      created_ = fd_ >= 0;
+      if (fd_ < 0 && errno == EEXIST) fd_ = ::open(path_.c_str(), O_RDWR | O_CLOEXEC);
+      if (fd_ < 0 && errno == ENOENT) continue;  // removed by its holder meanwhile
+      if (fd_ < 0) throw InputError(path_.string() + ": cannot open the lock file: " + std::strerror(errno));
+      if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+        const int err = errno;
+        const std::string pid = read_pid();
+        if (created_) ::unlink(path_.c_str());
+        ::close(fd_);
+        fd_ = -1;
+        if (err == EWOULDBLOCK)
+          throw InputError(out.string() + ": another lfsim simulate" + (pid.empty() ? "" : " (pid " + pid + ")") +
+                           " is writing into this folder (it holds " + path_.string() +
+                           "); wait for it to finish, or choose another -o");
+        throw InputError(path_.string() + ": cannot lock: " + std::strerror(err));
+      }
+      // The holder before us may have removed the file between our open and
+      // our lock: then we locked a file nobody else can see; try again.
+      struct stat a{}, b{};
+      if (::fstat(fd_, &a) == 0 && ::stat(path_.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev) {
+        if (created_) claim();
+        return;
+      }
+      ::close(fd_);
+      fd_ = -1;
+    }
+    throw InputError(path_.string() + ": cannot take the lock (the file keeps changing)");
+  }
+  ~FolderLock() {
+    if (fd_ < 0) return;
+    if (created_ || claimed_) ::unlink(path_.c_str());  // still locked: nobody else writes meanwhile
+    ::close(fd_);
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+  // Writes this process's pid into the file.
+  void claim() {
+    const std::string text = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size()))
+      throw InputError(path_.string() + ": cannot write the lock file: " + std::strerror(errno));
+    claimed_ = true;
+  }
+
+ private:
+  std::string read_pid() const {
+    char buf[32] = {};
+    const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+    std::string pid(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
+    while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+    return pid.find_first_not_of("0123456789") == std::string::npos ? pid : std::string();
+  }
+  fs::path path_;
+  int fd_ = -1;
+  bool created_ = false, claimed_ = false;
+};
 
 std::uint64_t mix64(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ull;
@@ -102,6 +178,19 @@ class ViewProgress {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
+// Creates OUTPUT when needed and locks it; a folder made here is removed
+// again when the lock is refused.
+std::unique_ptr<FolderLock> lock_output(const fs::path& out) {
+  const bool created = fs::create_directories(out);
+  try {
+    return std::make_unique<FolderLock>(out);
+  } catch (const InputError&) {
+    std::error_code ec;
+    if (created) fs::remove(out, ec);
+    throw;
+  }
+}
+
 // Temporary files of atomic writers (".<name>.tmp<pid>...").
 bool is_temporary(const fs::path& p) {
   static const std::regex tmp(R"(^\..+\.tmp[0-9]+(\.[a-z]+)?$)");
@@ -123,8 +212,8 @@ void remove_temporaries(const fs::path& dir) {
 // .lfsim-partial (empty folders, a temporary file): the folder is still new.
 bool unstarted(const fs::path& out) {
   for (const auto& e : fs::directory_iterator(out))
-    if (e.path().filename() != kPartial) return false;
-  if (!fs::is_directory(out / kPartial)) return false;
+    if (e.path().filename() != kPartial && e.path().filename() != kLock) return false;
+  if (!fs::is_directory(out / kPartial)) return true;  // the lock file alone
   for (const auto& e : fs::recursive_directory_iterator(out / kPartial))
     if (e.is_regular_file() && !is_temporary(e.path())) return false;
   return true;
@@ -308,6 +397,12 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   }
   s.filter = scene_sensor.film.filter;
   s.spp = scene_sensor.sampler.sample_count;
+  if (rig.motion_blur.enabled && rig.motion_blur.steps > s.spp)
+    throw InputError(rig.motion_blur.where, "motion_blur: " + std::to_string(rig.motion_blur.steps) +
+                                                " steps exceed the " + std::to_string(s.spp) +
+                                                " samples per pixel of each view (" +
+                                                (rig.render.spp > 0 ? "render.spp or --spp" : "the scene's sampler") +
+                                                "); expected at most one step per sample");
   if (rig.mirrors) {
     s.facet_shape.assign(rig.mirrors->facets.size(), -1);
     for (std::size_t i = 0; i < s.scene->shapes().size(); ++i)
@@ -377,7 +472,6 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
   render::ImageBuffer radiance;
   std::uint64_t rays = 0, samples = 0;
   const int steps = rig.motion_blur.enabled ? rig.motion_blur.steps : 1;
-  const int spp_step = std::max(1, (s.spp + steps - 1) / steps);
   for (int step = 0; step < steps; ++step) {
     Rigid3 T = view.T_world_cam;
     if (rig.motion_blur.enabled) {
@@ -385,7 +479,9 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
       const double t = view.time_s + rig.exposure_s * ((step + 0.5) / steps - 0.5);
       T = pose_at_time(rig.views, t);
     }
-    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), steps > 1 ? spp_step : s.spp);
+    // spp / steps each (prepare() refused steps > spp): each sub-frame's
+    // mean weighs its equal share of the exposure.
+    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), sub_frame_spp(s.spp, steps, step));
     render::render_into(*s.scene, *s.integrator, ro, result);
     rays += result.rays;
     samples += result.samples;
@@ -444,7 +540,7 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
            {"seconds", seconds},
            {"samples", samples},
            {"rays", rays},
-           {"spp", steps > 1 ? spp_step * steps : s.spp},
+           {"spp", s.spp},
            {"exposure_steps", steps},
            {"integrator", s.integrator->name()},
            {"seed", view_seed(rig.render.seed, index, 0)}};
@@ -515,6 +611,10 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   const fs::path state = out / kPartial / "state.json";
   const fs::path finished = out / (sharded ? "shard.json" : "dataset.json");
   if (fs::exists(out) && !fs::is_directory(out)) throw InputError(out.string() + ": exists and is not a folder");
+  // Taken before the folder is looked at: two runs on one folder would both
+  // take it for their own partial run.
+  const bool existed = fs::exists(out);
+  const std::unique_ptr<FolderLock> lock = lock_output(out);
   if (fs::exists(finished)) {
     // shard.json is simulate's own manifest; a finished dataset is told by its truth.json.
     const Json j = sharded ? read_json_file(finished) : Json::object();
@@ -531,7 +631,9 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
       throw InputError(out.string() + ": holds finished shard " + std::to_string(j.value("shard", 0)) + "/" +
                        std::to_string(j.value("shard_count", 0)) + ", not " + std::to_string(options.shard) + "/" +
                        std::to_string(options.shard_count) + "; choose another -o");
-    // A run killed after its manifest, before its cleanup, left these.
+    // A run killed after its manifest, before its cleanup, left these (and
+    // its lock file, removed on release once claimed).
+    lock->claim();
     std::error_code ec;
     fs::remove_all(out / kPartial, ec);
     remove_temporaries(out);
@@ -543,12 +645,14 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     if (read_file(state) != state_text)
       throw InputError(out.string() + ": holds a partial run of another rig or shard (" + state.string() +
                        "); rerun that command, or choose another -o");
-  } else if (fs::exists(out) && !fs::is_empty(out) && !unstarted(out)) {
+  } else if (!unstarted(out)) {
     throw InputError(out.string() + ": exists and is not empty; simulate writes only into a new folder or "
                      "resumes its own partial run");
   }
-  // A run that starts here and fails before any view is done removes what it made.
-  const bool existed = fs::exists(out), started_here = !fs::exists(state);
+  // A run that starts here and fails before any view is done removes what it
+  // made (the folder too when the lock made it).
+  const bool started_here = !fs::exists(state);
+  lock->claim();
   // The state file first: until it exists, the folder holds nothing else.
   fs::create_directories(out / kPartial);
   if (!fs::exists(state)) write_file_atomic(state, state_text);

@@ -72,10 +72,12 @@ TEST(HostileProbe, CalibrateOutputOntoItsDatasetIsRefused) {
   EXPECT_FALSE(fs::exists(dir.path() / "overlay"));
   for (const auto& e : fs::directory_iterator(dir.path()))
     EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos) << e.path();
-  // A new output beside the inputs is fine.
+  // A new output beside the inputs is not refused as one of them: the
+  // calibration runs (and fails on its own terms: at 64x48 no tag is found).
   r = run_lfsim({"calibrate", ds.string(), "-o", (ds / "cal.json").string(), "-q", "--no-overlays"}, logs);
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(fs::exists(ds / "cal.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.find("is one of this command's inputs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no tag36h11 tag of the marker map found"), std::string::npos) << r.err;
 }
 
 TEST(HostileProbe, RenderOutputOntoTheScenesOwnFilesIsRefused) {

@@ -221,15 +221,7 @@ CLI::App* add_bench_lightfield_command(CLI::App& bench, BenchLightfieldArgs& a) 
 
 int run_bench_lightfield(const BenchLightfieldArgs& a) {
   std::vector<lightfield::Method> methods;
-  for (const std::string& name : a.methods) {
-    const std::optional<lightfield::Method> m = lightfield::method_from_name(name);
-    if (!m) {
-      std::string names;
-      for (lightfield::Method x : lightfield::all_methods()) names += std::string(names.empty() ? "" : ", ") + lightfield::method_name(x);
-      throw InputError("--methods " + name + ": expected one of " + names);
-    }
-    methods.push_back(*m);
-  }
+  for (const std::string& name : a.methods) methods.push_back(lightfield::parse_method(name, "--methods"));
   if (methods.empty()) methods = lightfield::all_methods();
   const fs::path out = a.output;
   std::error_code ec;

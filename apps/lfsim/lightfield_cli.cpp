@@ -173,16 +173,11 @@ int run_build(const BuildArgs& a) {
 int run_render(const RenderArgs& a) {
   if (a.output.empty()) throw InputError("lfsim lightfield render: missing -o IMAGE (or a folder for a list of cameras)");
   if (a.camera.empty()) throw InputError("lfsim lightfield render: missing --camera CAMERA.json");
-  const std::optional<lightfield::Method> m = lightfield::method_from_name(a.method);
-  if (!m) {
-    std::string names;
-    for (lightfield::Method x : lightfield::all_methods()) names += std::string(names.empty() ? "" : ", ") + lightfield::method_name(x);
-    throw InputError("--method " + a.method + ": expected one of " + names);
-  }
+  const lightfield::Method method = lightfield::parse_method(a.method, "--method");
   if (a.depth_from != "sweep" && a.depth_from != "truth")
     throw InputError("--depth-from " + a.depth_from + ": expected sweep or truth");
   lightfield::RenderOptions o;
-  o.method = *m;
+  o.method = method;
   if (a.focal_depth > 0) o.focal_depth = a.focal_depth;
   o.aperture = a.aperture;
   o.k = a.k;
@@ -290,15 +285,7 @@ int run_evaluate(const EvaluateArgs& a) {
   o.threads = a.threads;
   o.quiet = a.quiet;
   if (a.focal_depth > 0) o.focal_depth = a.focal_depth;
-  for (const std::string& name : a.methods) {
-    const std::optional<lightfield::Method> m = lightfield::method_from_name(name);
-    if (!m) {
-      std::string names;
-      for (lightfield::Method x : lightfield::all_methods()) names += std::string(names.empty() ? "" : ", ") + lightfield::method_name(x);
-      throw InputError("--methods " + name + ": expected one of " + names);
-    }
-    o.methods.push_back(*m);
-  }
+  for (const std::string& name : a.methods) o.methods.push_back(lightfield::parse_method(name, "--methods"));
   if (a.poses == "calibration") o.poses = {lightfield::PoseSource::kCalibration};
   else if (a.poses == "truth") o.poses = {lightfield::PoseSource::kTruth};
   else if (a.poses == "both") o.poses = {lightfield::PoseSource::kCalibration, lightfield::PoseSource::kTruth};

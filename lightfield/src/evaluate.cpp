@@ -250,6 +250,23 @@ std::vector<std::string> parse_holdout(const std::string& spec, const std::vecto
 
 // ---------------------------------------------------------------- driver
 
+std::optional<TimedView> render_timed(const LightField& lf, const CameraModel& camera, const Rigid3& T_world_cam,
+                                      Method m, int threads, std::string* reason) {
+  RenderOptions ro;
+  ro.method = m;
+  ro.threads = threads;
+  TimedView t;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    t.view = render_view(lf, camera, T_world_cam, ro);
+  } catch (const InputError& e) {
+    if (reason) *reason = e.what();
+    return std::nullopt;
+  }
+  t.ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return t;
+}
+
 namespace {
 
 // What a held-out view is compared with: its image, camera and pose.
@@ -314,18 +331,10 @@ std::vector<PoseSource> resolve_poses(const EvaluateOptions& o, bool has_truth, 
 MethodScore score(const LightField& lf, const Reference& ref, Method m, PoseSource src, const EvaluateOptions& o) {
   MethodScore s;
   s.method = m;
-  RenderOptions ro;
-  ro.method = m;
-  ro.threads = o.threads;
-  NovelView v;
-  const auto t0 = std::chrono::steady_clock::now();
-  try {
-    v = render_view(lf, ref.camera, ref.T_world_cam, ro);
-  } catch (const InputError& e) {
-    s.reason = e.what();
-    return s;
-  }
-  s.render_ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::optional<TimedView> t = render_timed(lf, ref.camera, ref.T_world_cam, m, o.threads, &s.reason);
+  if (!t) return s;
+  const NovelView& v = t->view;
+  s.render_ms = t->ms;
   s.available = true;
   s.uncovered = v.uncovered;
   const Rgb8Image img = to_srgb8(v);

@@ -61,10 +61,7 @@ bool RayLookup::radiance(const Vec3& origin, const Vec3& direction, float rgb[3]
   Vec2 st;
   Vec3 point;
   if (!lf.cross(origin, direction, focal_depth_, &st, &point)) {
-    if (!fill) return false;
-    const formats::SlabPlanes& p = lf.planes();
-    detail::fill_from_nearest(lf, Vec2((origin - p.origin).dot(p.s_axis), (origin - p.origin).dot(p.t_axis)),
-                              origin + direction * focal_depth_, rgb);
+    if (fill) detail::fill_uncrossed(lf, origin, direction, focal_depth_, rgb);
     return false;
   }
   const bool covered = options_.method == Method::kRefocus

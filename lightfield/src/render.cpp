@@ -42,6 +42,13 @@ std::optional<Method> method_from_name(const std::string& name) {
   return std::nullopt;
 }
 
+Method parse_method(const std::string& name, const std::string& what) {
+  if (const std::optional<Method> m = method_from_name(name)) return *m;
+  std::string names;
+  for (const Method x : all_methods()) names += std::string(names.empty() ? "" : ", ") + method_name(x);
+  throw InputError(what + " " + name + ": expected one of " + names);
+}
+
 const char* simd_target() { return detail::simd_target_name(); }
 
 const std::vector<Method>& all_methods() {
@@ -135,6 +142,11 @@ bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, 
   return false;
 }
 
+void fill_uncrossed(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3]) {
+  const formats::SlabPlanes& p = lf.planes();
+  fill_from_nearest(lf, Vec2((origin - p.origin).dot(p.s_axis), (origin - p.origin).dot(p.t_axis)), origin + dir * depth, rgb);
+}
+
 }  // namespace detail
 
 namespace {
@@ -151,10 +163,7 @@ bool shade(const LightField& lf, const Vec3& origin, const Vec3& dir, double dep
   if (!lf.cross(origin, dir, depth, &st, &point)) {
     // Parallel to the planes or looking away from the focal plane: no
     // captured ray is near; the nearest view in the ray's direction.
-    if (fill)
-      detail::fill_from_nearest(lf, Vec2((origin - lf.planes().origin).dot(lf.planes().s_axis),
-                                       (origin - lf.planes().origin).dot(lf.planes().t_axis)),
-                              origin + dir * depth, rgb);
+    if (fill) detail::fill_uncrossed(lf, origin, dir, depth, rgb);
     return false;
   }
   const std::vector<ViewData>& views = lf.views();

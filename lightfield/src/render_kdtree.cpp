@@ -148,10 +148,7 @@ bool kdtree_ray(const LightField& lf, const RayTree& tree, const Vec3& origin, c
   Vec2 st;
   Vec3 P;
   if (!RayTree::point(lf, origin, dir, pt, &st, &P)) {
-    const formats::SlabPlanes& p = lf.planes();
-    if (fill)
-      fill_from_nearest(lf, Vec2((origin - p.origin).dot(p.s_axis), (origin - p.origin).dot(p.t_axis)),
-                        origin + dir * p.focal_depth, rgb);
+    if (fill) fill_uncrossed(lf, origin, dir, lf.planes().focal_depth, rgb);
     return false;
   }
   const ViewData& v = lf.views()[lf.nearest_view(st)];

@@ -36,6 +36,10 @@ class OutputRays {
 // that has data (in a masked view, the nearest unmasked one).
 // Returns false when not even that exists (rgb black).
 bool fill_from_nearest(const LightField& lf, const Vec2& st, const Vec3& point, float rgb[3]);
+// The same for a ray from `origin` that misses the planes (parallel to them,
+// or looking away from the focal plane): the nearest data in the ray's
+// direction, at the origin's own (s, t).
+void fill_uncrossed(const LightField& lf, const Vec3& origin, const Vec3& dir, double depth, float rgb[3]);
 
 // One ray of nearest or quadrilinear through their general path (any
 // camera); true when captured rays cover it (ray_lookup.h). fill = false

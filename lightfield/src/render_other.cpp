@@ -53,9 +53,7 @@ PixelRay pixel_ray(const LightField& lf, const OutputRays& rays, int x, int y, d
 }
 
 void fill_uncrossed(const LightField& lf, const OutputRays& rays, const Vec3& dir, double depth, float rgb[3]) {
-  const formats::SlabPlanes& p = lf.planes();
-  const Vec3 o = rays.origin();
-  fill_from_nearest(lf, Vec2((o - p.origin).dot(p.s_axis), (o - p.origin).dot(p.t_axis)), o + dir * depth, rgb);
+  fill_uncrossed(lf, rays.origin(), dir, depth, rgb);
 }
 
 struct ViewIndex::Impl {

@@ -68,18 +68,10 @@ namespace {
 StudyScore score_one(const LightField& lf, const StudyReference& ref, Method m, const StudyRunOptions& o) {
   StudyScore s;
   s.method = m;
-  RenderOptions ro;
-  ro.method = m;
-  ro.threads = o.threads;
-  NovelView v;
-  const auto t0 = std::chrono::steady_clock::now();
-  try {
-    v = render_view(lf, ref.camera, ref.T_world_cam, ro);
-  } catch (const InputError& e) {
-    s.reason = e.what();
-    return s;
-  }
-  s.render_ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::optional<TimedView> t = render_timed(lf, ref.camera, ref.T_world_cam, m, o.threads, &s.reason);
+  if (!t) return s;
+  NovelView& v = t->view;
+  s.render_ms = t->ms;
   s.available = true;
   const Rgb8Image img = to_srgb8(v);
   s.psnr_db = psnr(img, ref.image);

@@ -29,7 +29,7 @@ std::optional<EmitterSample> ShapeEmitter::sample(const Vec3& ref_p, const Vec2&
   EmitterSample s;
   s.wo = d;
   s.dist = dist;
-  s.radiance = radiance(a.p, d);
+  s.radiance = radiance(a.p, d, true);
   s.pdf = a.pdf * dist2 / cos_l;
   return s;
 }
@@ -41,7 +41,7 @@ double ShapeEmitter::pdf_area_hit(const Vec3& ref_p, const SurfaceInteraction& l
 }
 
 Color ShapeEmitter::eval_surface(const SurfaceInteraction& l) const {
-  return l.ng.dot(l.wi) > 0 ? radiance(l.p, -l.wi) : Color::Zero();
+  return l.ng.dot(l.wi) > 0 ? radiance(l.p, -l.wi, false) : Color::Zero();
 }
 
 }  // namespace lfsim::render

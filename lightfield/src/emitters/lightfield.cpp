@@ -156,13 +156,9 @@ class LightFieldEmitter final : public render::ShapeEmitter {
   std::string what() const override { return "a lightfield emitter"; }
   // Light samples (toward a shading point) and rays that reached the shape
   // are counted apart: the note speaks of each.
-  std::optional<render::EmitterSample> sample(const Vec3& ref_p, const Vec2& u) const override {
-    sampling_ = true;
-    auto s = ShapeEmitter::sample(ref_p, u);
-    sampling_ = false;
-    return s;
+  Color radiance(const Vec3& p, const Vec3& d, bool light_sample) const override {
+    return lookup(p, d, light_sample ? 1 : 0, nullptr);
   }
-  Color radiance(const Vec3& p, const Vec3& d) const override { return lookup(p, d, sampling_ ? 1 : 0, nullptr); }
   int coverage(const SurfaceInteraction& l) const override {
     if (l.ng.dot(l.wi) <= 0) return -1;
     bool covered = false;
@@ -207,7 +203,6 @@ class LightFieldEmitter final : public render::ShapeEmitter {
   };
   static constexpr std::size_t kSlots = 32;
   mutable std::array<Counts, kSlots> counts_;
-  static inline thread_local bool sampling_ = false;  // within sample(): the lookup is a light sample
   static std::size_t slot() {
     static std::atomic<std::size_t> next{0};
     thread_local const std::size_t s = next.fetch_add(1, std::memory_order_relaxed) % kSlots;

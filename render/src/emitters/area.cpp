@@ -14,7 +14,7 @@ namespace {
 class AreaEmitter final : public ShapeEmitter {
  public:
   explicit AreaEmitter(Color radiance) : radiance_(radiance) {}
-  Color radiance(const Vec3&, const Vec3&) const override { return radiance_; }
+  Color radiance(const Vec3&, const Vec3&, bool) const override { return radiance_; }
   std::string what() const override { return "an area emitter"; }
   bool emits() const override { return (radiance_ > 0).any() && shape() && shape()->area() > 0; }
 

@@ -34,6 +34,16 @@ Rgb8Image read_srgb8(const std::filesystem::path& image, const std::string& enco
 
 // PSNR in dB of 8-bit sRGB over all pixels and all three channels:
 // 10 log10(255^2 / MSE). +infinity for identical images (MSE 0).
+// A novel view by method m, timed; nullopt, with the method's refusal in
+// *reason, when the method cannot serve the slab (an InputError of
+// render_view, e.g. depth from truth without depth layers).
+struct TimedView {
+  NovelView view;
+  double ms = 0;
+};
+std::optional<TimedView> render_timed(const LightField& lf, const CameraModel& camera, const Rigid3& T_world_cam,
+                                      Method m, int threads, std::string* reason);
+
 double psnr(const Rgb8Image& a, const Rgb8Image& b);
 // SSIM (Wang, Bovik, Sheikh, Simoncelli 2004) on the sRGB code values of
 // each channel (L = 255, K1 = 0.01, K2 = 0.03, an 11x11 Gaussian window of

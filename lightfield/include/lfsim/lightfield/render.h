@@ -16,6 +16,9 @@ namespace lfsim::lightfield {
 enum class Method { kNearest, kNearestKdtree, kQuadrilinear, kBlend, kDepth, kRefocus };
 const char* method_name(Method m);
 std::optional<Method> method_from_name(const std::string& name);
+// method_from_name, or InputError "<what> <name>: expected one of nearest, ..."
+// (what: the option or key that gave it, e.g. "--methods").
+Method parse_method(const std::string& name, const std::string& what);
 const std::vector<Method>& all_methods();
 
 struct RenderOptions {

@@ -73,8 +73,10 @@ class ShapeEmitter : public Emitter {
   Color eval_surface(const SurfaceInteraction& on_light) const override;
 
  protected:
-  // d: unit direction of the ray arriving at the point p of the shape's front.
-  virtual Color radiance(const Vec3& p, const Vec3& d) const = 0;
+  // d: unit direction of the ray arriving at the point p of the shape's
+  // front; light_sample: asked by sample() (a ray toward a shading point),
+  // not by a ray that reached the shape.
+  virtual Color radiance(const Vec3& p, const Vec3& d, bool light_sample) const = 0;
   // "an area emitter", for messages.
   virtual std::string what() const = 0;
   const Shape* shape() const { return shape_; }

@@ -135,6 +135,9 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
   if (opt.estimate_tags && opt.gauge_tag >= nt)
     throw InputError("bundle: gauge_tag " + std::to_string(opt.gauge_tag) + " but only " +
                      std::to_string(nt) + " tags");
+  for (int t : opt.held_tags)
+    if (t < 0 || t >= nt)
+      throw InputError("bundle: held tag " + std::to_string(t) + " but only " + std::to_string(nt) + " tags");
   for (size_t k = 0; k < pb.observations.size(); ++k) {
     const BundleObservation& o = pb.observations[k];
     const std::string where = "bundle: observation " + std::to_string(k) + ": ";
@@ -170,9 +173,11 @@ void BundleOptions::Check() const {
     throw InputError("bundle: loss must be \"none\", \"huber\" or \"cauchy\", got \"" + loss + "\"");
   if (!(std::isfinite(loss_scale_px) && loss_scale_px > 0))
     throw InputError("bundle: loss_scale_px must be positive and finite");
-  if (estimate_tags && gauge_tag < 0)
-    throw InputError("bundle: estimate_tags needs a gauge_tag (a tag whose pose is held fixed), "
+  if (estimate_tags && gauge_tag < 0 && held_tags.empty())
+    throw InputError("bundle: estimate_tags needs a gauge_tag or held_tags (tags whose poses are held fixed), "
                      "otherwise the world frame is not determined");
+  if (!(std::isfinite(fixed_sigma_px) && fixed_sigma_px >= 0))
+    throw InputError("bundle: fixed_sigma_px must be >= 0 and finite");
   if (!estimate_intrinsics)
     for (bool e : estimate_distortion)
       if (e) throw InputError("bundle: estimate_distortion needs estimate_intrinsics");
@@ -202,6 +207,11 @@ BundleResult initial_result(const BundleProblem& pb) {
   res.facet_covariance.assign(nf, Eigen::Matrix4d::Zero());
   res.facet_status.assign(nf, Status::kOk);
   return res;
+}
+
+// The gauge tag and the tags of a partial map keep their poses.
+bool held_tag(const BundleOptions& opt, int t) {
+  return t == opt.gauge_tag || std::find(opt.held_tags.begin(), opt.held_tags.end(), t) != opt.held_tags.end();
 }
 
 // Step 1: which views and facets have enough corners, and the observations
@@ -251,7 +261,7 @@ Usage select_observations(const BundleProblem& pb, const BundleOptions& opt, Bun
   }
   if (opt.estimate_tags)
     for (int t = 0; t < nt; ++t)
-      if (t != opt.gauge_tag && tag_corners_seen[t] < kMinCorners) res.tag_status[t] = Status::kInsufficient;
+      if (!held_tag(opt, t) && tag_corners_seen[t] < kMinCorners) res.tag_status[t] = Status::kInsufficient;
   return u;
 }
 
@@ -366,7 +376,7 @@ void set_free_blocks(const BundleOptions& opt, const BundleResult& res, Paramete
     set_free(P.c_cam(v), opt.estimate_views, nullptr, 3);
   }
   for (int t = 0; t < nt; ++t) {
-    const bool free = opt.estimate_tags && t != opt.gauge_tag && res.tag_status[t] == Status::kOk;
+    const bool free = opt.estimate_tags && !held_tag(opt, t) && res.tag_status[t] == Status::kOk;
     cp.tag_free[t] = set_free(P.q_tag(t), free, &cp.rotation_manifold, 3);
     set_free(P.o_tag(t), free, nullptr, 3);
   }
@@ -494,15 +504,16 @@ std::vector<const double*> intrinsics_blocks(const CeresProblem& cp, const Param
 // (plane covariances transformed back to the uncentred d = d' + n.m).
 // Returns false (with a message) when the intrinsics are not determined.
 bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& cp, const Parameters& P,
-                      const std::vector<bool>& block_null, const Vec3& mean, BundleResult& res,
-                      std::string* message) {
+                      const std::vector<bool>& block_null, const Vec3& mean, double fixed_sigma_px,
+                      BundleResult& res, std::string* message) {
   const int nv = P.views(), nt = P.tags(), nf = P.facets();
   const auto is_null = [&](const double* ptr) {
     for (size_t b = 0; b < cp.free_blocks.size(); ++b)
       if (cp.free_blocks[b].ptr == ptr) return static_cast<bool>(block_null[b]);
     return false;
   };
-  const double var = res.sigma_px * res.sigma_px;
+  const double sigma = fixed_sigma_px > 0 ? fixed_sigma_px : res.sigma_px;
+  const double var = sigma * sigma;
   for (int v = 0; v < nv; ++v) {
     if (!cp.view_free[v]) continue;
     Mat6 C;
@@ -562,14 +573,17 @@ bool read_covariances(const ceres::Covariance& covariance, const CeresProblem& c
   return true;
 }
 
-// Step 4: covariances of the free blocks, scaled by the posterior variance.
+// Step 4: covariances of the free blocks, scaled by the posterior variance
+// (or by fixed_sigma_px^2).
 // Returns the message of a failure (every estimated block is then
 // kIllConditioned with a zero covariance), empty on success.
-std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean, int dof, BundleResult& res) {
+std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean, int dof, double fixed_sigma_px,
+                        BundleResult& res) {
   bool cov_ok = true;
   std::string cov_message;
-  // (Exact data give sigma = 0 and zero covariances, which is honest.)
-  if (dof <= 0) {
+  // (Exact data give sigma = 0 and zero covariances, which is honest.) A
+  // fixed sigma needs no residual degree of freedom.
+  if (dof <= 0 && !(fixed_sigma_px > 0)) {
     cov_ok = false;
     cov_message = "fewer residuals than free parameters";
   }
@@ -607,7 +621,7 @@ std::string covariances(CeresProblem& cp, const Parameters& P, const Vec3& mean,
     cov_ok = false;
     cov_message = "ceres::Covariance failed (rank-deficient Jacobian)";
   }
-  if (cov_ok) cov_ok = read_covariances(covariance, cp, P, block_null, mean, res, &cov_message);
+  if (cov_ok) cov_ok = read_covariances(covariance, cp, P, block_null, mean, fixed_sigma_px, res, &cov_message);
   if (!cov_ok) {
     for (int v = 0; v < P.views(); ++v)
       if (cp.view_free[v]) res.view_status[v] = Status::kIllConditioned, res.view_covariance[v].setZero();
@@ -673,7 +687,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   fit_statistics(pb, usage, corners, P, dof, res);
 
   std::string cov_message;
-  if (opt.covariance && cp.n_params > 0) cov_message = covariances(cp, P, mean, dof, res);
+  if (opt.covariance && cp.n_params > 0) cov_message = covariances(cp, P, mean, dof, opt.fixed_sigma_px, res);
   restore(cp, P, mean, res);
 
   const bool all_finite = std::isfinite(res.rms_px) && std::isfinite(res.sigma_px);

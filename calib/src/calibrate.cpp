@@ -151,6 +151,8 @@ std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector,
   return text;
 }
 
+void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
+
 // 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
 Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool estimate_intrinsics) {
   Intrinsics out;
@@ -171,14 +173,42 @@ Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool es
 
 // 4. Layout: the map's tag poses, or tag poses chained through views that
 // see several tags (layout.cpp).
+// A partial map (some tags with T_world_tag) keeps the given poses: they
+// fix the world frame and are held in the bundle adjustment, and only the
+// other tags are estimated, chained from views that see a given tag. When
+// no tag with a given pose is seen, the given poses cannot fix the frame:
+// the layout is then estimated from the lowest observed tag, as without a
+// map, and the note says so.
 Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detections& dets) {
   Layout out;
   out.markers = ds.markers;
-  if (ds.has_marker_map()) return out;
+  out.given.assign(ds.markers.size(), false);
+  if (ds.has_marker_map()) {
+    out.given.assign(ds.markers.size(), true);
+    return out;
+  }
+  std::vector<bool> seen(ds.markers.size(), false);
+  for (const ViewDetections& v : dets.views)
+    for (const TagDetection& d : v.tags)
+      if (const int m = marker_index(ds.markers, d); m >= 0 && !d.mirrored) seen[m] = true;
+  int given = 0, given_seen = 0;
+  for (std::size_t i = 0; i < ds.markers.size(); ++i)
+    if (ds.markers[i].T_world_tag) ++given, given_seen += seen[i];
+  std::string dropped;
+  if (given > 0 && given_seen == 0) {
+    for (MarkerInfo& m : out.markers) m.T_world_tag.reset();
+    dropped = std::to_string(given) + " tag(s) with T_world_tag in dataset.json but none of them seen directly: "
+              "their poses cannot fix the world frame, which the gauge tag defines instead";
+  }
   const LayoutInit layout = initialise_layout(camera, dets.views, out.markers);
   out.note = layout.note;
-  out.gauge_tag_id = layout.gauge_tag_id;
+  if (!dropped.empty()) append_note(out.note, dropped);
   out.estimated = true;
+  if (given_seen > 0) {
+    for (std::size_t i = 0; i < out.markers.size(); ++i) out.given[i] = out.markers[i].T_world_tag.has_value();
+  } else {
+    out.gauge_tag_id = layout.gauge_tag_id;
+  }
   for (std::size_t i = 0; i < out.markers.size(); ++i)
     if (!out.markers[i].T_world_tag && layout.T_world_tag[i]) out.markers[i].T_world_tag = layout.T_world_tag[i];
   return out;
@@ -193,8 +223,6 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
   resolve_ambiguities(poses);
   return poses;
 }
-
-void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
 
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
 // facet), each facet's virtual camera, the planes from the real and virtual
@@ -287,6 +315,7 @@ class Adjustment {
   const Dataset& ds_;
   const DetectorOptions& detector_;
   const std::vector<MarkerInfo>& markers_;
+  const std::vector<bool>& given_;  // Layout::given
   std::vector<ViewDetections>& dets_;
   bool estimate_intrinsics_;
   BundleProblem bp_;
@@ -302,6 +331,7 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
     : ds_(ds),
       detector_(detector),
       markers_(layout.markers),
+      given_(layout.given),
       dets_(dets.views),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
@@ -335,7 +365,8 @@ void Adjustment::Setup(const CameraModel& camera, const std::vector<ViewPose>& p
 }
 
 // What is estimated follows the dataset: intrinsics when unknown (or asked
-// for), tag poses without a map (the gauge tag fixed), planes with facets.
+// for), tag poses without a map (the gauge tag fixed) or missing from a
+// partial one (the given tags held), planes with facets.
 BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate_intrinsics,
                                   const Layout& layout) const {
   BundleOptions bo = options.bundle;
@@ -344,8 +375,11 @@ BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate
     bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
   bo.estimate_tags = layout.estimated;
   if (bo.estimate_tags) {
-    for (std::size_t i = 0; i < markers_.size(); ++i)
-      if (markers_[i].id == layout.gauge_tag_id && slots_.tag[i] >= 0) bo.gauge_tag = slots_.tag[i];
+    for (std::size_t i = 0; i < markers_.size(); ++i) {
+      if (slots_.tag[i] < 0) continue;
+      if (layout.gauge_tag_id >= 0 && markers_[i].id == layout.gauge_tag_id) bo.gauge_tag = slots_.tag[i];
+      if (layout.given[i]) bo.held_tags.push_back(slots_.tag[i]);
+    }
   }
   bo.estimate_facets = !bp_.facets.empty();
   return bo;
@@ -415,11 +449,16 @@ void Adjustment::EstimateNoiseModel() {
   noise_.estimate(res);
 }
 
-// 8. Outliers (TagDetection::rejected) under the current solution and noise model.
+// 8. Outliers (TagDetection::rejected) under the current solution and noise
+// model. In a partial map the detections of the tags with given poses are
+// never candidates: a given pose that the images contradict would otherwise
+// be dropped view by view (the estimated tags absorbing the rest) and the
+// answer look consistent; kept, it shows in the consistency check.
 int Adjustment::RejectOutliers() {
   std::vector<DetectionResidual> res;
   std::vector<TagDetection*> det;
   slots_.for_each_usable(dets_, markers_, [&](int v, int m, TagDetection& d) {
+    if (bo_.estimate_tags && given_[m]) return;
     res.push_back({&d, v, Residuals(v, m, d)});
     det.push_back(&d);
   });
@@ -551,6 +590,7 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   st.layout_note = layout.note;
   st.gauge_tag_id = layout.gauge_tag_id;
   st.layout_estimated = layout.estimated;
+  st.tag_given = layout.given;
   st.camera = ba.status != Status::kInsufficient ? ba.camera : intrinsics.camera;
   st.intrinsics_estimated = intrinsics.estimated;
   if (intrinsics.estimated) st.intrinsics_status = ba.status;  // ill_conditioned when the covariance failed

@@ -110,6 +110,13 @@ formats::CameraEstimate camera_estimate(const CalibrationState& st) {
 
 formats::Gauge gauge_of(const CalibrationState& st) {
   if (!st.layout_estimated) return {"marker_map", -1, "world frame of the marker map in dataset.json"};
+  if (st.gauge_tag_id < 0) {
+    const auto given = std::count(st.tag_given.begin(), st.tag_given.end(), true);
+    std::string note = "world frame of the marker map in dataset.json: the " + std::to_string(given) +
+                       " tag(s) with T_world_tag keep their given poses (held), the others are estimated";
+    if (!st.layout_note.empty()) note += "; " + st.layout_note;
+    return {"marker_map", -1, note};
+  }
   return {"tag", st.gauge_tag_id,
           "marker map without poses: tag " + std::to_string(st.gauge_tag_id) +
               " defines the world frame (T_world_tag = identity); " + st.layout_note};
@@ -162,7 +169,12 @@ formats::TagEstimate tag_estimate(const CalibrationState& st, std::size_t i) {
     t.T_world_tag = ba.T_world_tag[ts];
     t.gauge = st.markers[i].id == st.gauge_tag_id;
     t.status = ba.tag_status[ts];
-    if (t.status == Status::kInsufficient) {
+    const bool given = i < st.tag_given.size() && st.tag_given[i];
+    if (given) {
+      t.status = Status::kOk;
+      t.note = "pose given by dataset.json, held";
+      t.covariance = Mat6::Zero();
+    } else if (t.status == Status::kInsufficient) {
       t.note = "fewer than 4 usable corners: held at its initial pose";
     } else if (!t.gauge && (t.status == Status::kIllConditioned || !ba.covariance_known)) {
       t.status = Status::kIllConditioned;

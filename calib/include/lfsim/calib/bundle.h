@@ -55,7 +55,14 @@ struct BundleOptions {
   // Which of (k1, k2, p1, p2, k3) are estimated (only with estimate_intrinsics).
   std::array<bool, 5> estimate_distortion{false, false, false, false, false};
   bool estimate_tags = false;  // tag poses (unknown marker map)
-  int gauge_tag = -1;          // with estimate_tags: this tag's pose is held fixed (required)
+  int gauge_tag = -1;          // with estimate_tags: this tag's pose is held fixed (or held_tags)
+  // With estimate_tags: tags whose poses are given (a partial marker map),
+  // held fixed; they fix the world frame, so no gauge_tag is needed.
+  std::vector<int> held_tags;
+  // > 0: covariances are scaled by fixed_sigma_px^2 instead of the posterior
+  // variance: the observation weights are absolute (a weight-1 corner has
+  // this sigma), as when the noise model takes its priors (noise_model.h).
+  double fixed_sigma_px = 0;
   bool estimate_facets = false;
   bool estimate_views = true;  // false: camera poses fixed (e.g. facet-only refinement)
   std::string loss = "huber";  // "none", "huber", "cauchy"
@@ -80,7 +87,7 @@ struct BundleResult {
   std::vector<Rigid3> T_world_tag;
   std::vector<Mat6> tag_covariance;
   // kInsufficient: an estimated tag with fewer than 4 usable corners (held at
-  // its initial pose); the gauge tag and fixed tags report kOk.
+  // its initial pose); the gauge tag and held or fixed tags report kOk.
   std::vector<Status> tag_status;
   std::vector<Plane> facets;
   std::vector<Eigen::Matrix4d> facet_covariance;

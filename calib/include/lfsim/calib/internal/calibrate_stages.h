@@ -35,11 +35,14 @@ struct Intrinsics {
   std::string note;        // of the initialisation
 };
 
-// 4: the marker map with the estimated tag poses filled in.
+// 4: the marker map with the estimated tag poses filled in. A partial map
+// (some tags with T_world_tag, some seen) keeps its given poses, which fix
+// the world frame: gauge_tag_id is then -1 and the given tags are held.
 struct Layout {
   std::vector<MarkerInfo> markers;
   bool estimated = false;
   int gauge_tag_id = -1;
+  std::vector<bool> given;  // per marker: dataset.json gave its pose, held fixed
   std::string note;
 };
 

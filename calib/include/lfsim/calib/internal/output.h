@@ -24,7 +24,8 @@ struct CalibrationState {
   Status intrinsics_status = Status::kOk;  // with intrinsics_estimated
   std::string intrinsics_note;
   bool layout_estimated = false;
-  int gauge_tag_id = -1;
+  int gauge_tag_id = -1;  // -1 with layout_estimated: a partial map's given poses fix the frame
+  std::vector<bool> tag_given;  // per marker: pose given by dataset.json (held)
   std::string layout_note;
   std::vector<MarkerInfo> markers;   // with initial or given poses
   std::vector<ViewPose> poses;       // initial estimates

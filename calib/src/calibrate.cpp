@@ -298,6 +298,8 @@ class Adjustment {
   const BundleOptions& options() const { return bo_; }
   const BundleResult& result() const { return ba_; }
   const NoiseModel& noise() const { return noise_; }
+  // Set when the gauge tag's print scale was added to the covariances.
+  const std::string& gauge_scale_note() const { return gauge_scale_note_; }
   // Every view's fit against the noise model, dataset order (unchecked:
   // views outside the problem, or an unsolved problem).
   std::vector<ViewConsistency> Consistency() const;
@@ -309,6 +311,8 @@ class Adjustment {
   Vec8 Residuals(int v, int m, const TagDetection& d) const;
   void RefitCorners();
   void EstimateNoiseModel();
+  NoiseModel::Redundancy ClassRedundancy() const;
+  void AddGaugeScale();
   int RejectOutliers();
   void Resolve();
 
@@ -323,6 +327,7 @@ class Adjustment {
   NoiseModel noise_;
   BundleOptions bo_;
   BundleResult ba_;
+  std::string gauge_scale_note_;
 };
 
 Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
@@ -440,13 +445,51 @@ void Adjustment::RefitCorners() {
   }
 }
 
-// 8. The noise model from the residuals of the current solution.
+// 8. The noise model from the residuals of the current solution, or its
+// priors where they leave too few degrees of freedom (noise_model.h).
 void Adjustment::EstimateNoiseModel() {
   std::vector<DetectionResidual> res;
   slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
     res.push_back({&d, v, Residuals(v, m, d)});
   });
   noise_.estimate(res);
+  noise_.apply_priors(res, ClassRedundancy());
+  bo_.fixed_sigma_px = noise_.prior_mode() ? noise_.common_sigma_px(0) : 0.0;
+}
+
+// Each class's residual degrees of freedom: a detection's 8 residuals less
+// its share of every free block it depends on (the block's parameters in
+// proportion to the residuals on it: an equal-leverage approximation whose
+// sum over all detections is the problem's residuals minus parameters).
+NoiseModel::Redundancy Adjustment::ClassRedundancy() const {
+  struct Use {
+    int view, tag, facet, cls;
+  };
+  std::vector<Use> uses;
+  std::vector<double> view_res(slots_.view.size(), 0), tag_res(markers_.size(), 0), facet_res(slots_.facet.size(), 0);
+  double all_res = 0;
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
+    uses.push_back({v, m, d.mirrored ? d.facet : -1, NoiseModel::class_of(d)});
+    view_res[v] += 8, tag_res[m] += 8, all_res += 8;
+    if (d.mirrored) facet_res[d.facet] += 8;
+  });
+  double intrinsics = 0;
+  if (bo_.estimate_intrinsics) {
+    intrinsics = 4;
+    for (bool e : bo_.estimate_distortion) intrinsics += e;
+  }
+  const auto tag_free = [&](int m) {
+    if (!bo_.estimate_tags || given_[m]) return false;
+    return slots_.tag[m] != bo_.gauge_tag;
+  };
+  NoiseModel::Redundancy r;
+  for (const Use& u : uses) {
+    double share = (bo_.estimate_views ? 6.0 / view_res[u.view] : 0.0) + (tag_free(u.tag) ? 6.0 / tag_res[u.tag] : 0.0) +
+                   (u.facet >= 0 && bo_.estimate_facets ? 3.0 / facet_res[u.facet] : 0.0) + intrinsics / all_res;
+    r.dof[u.cls] += 8.0 * (1.0 - share);
+    r.residuals[u.cls] += 8.0;
+  }
+  return r;
 }
 
 // 8. Outliers (TagDetection::rejected) under the current solution and noise
@@ -486,7 +529,7 @@ std::vector<ViewConsistency> Adjustment::Consistency() const {
     per_view[v].push_back({&d, v, Residuals(v, m, d)});
   });
   for (std::size_t v = 0; v < per_view.size(); ++v)
-    if (!per_view[v].empty()) out[v] = check_view_consistency(per_view[v], noise_, ba_.sigma_px);
+    if (!per_view[v].empty()) out[v] = check_view_consistency(per_view[v], noise_, noise_.common_sigma_px(ba_.sigma_px));
   return out;
 }
 
@@ -508,6 +551,32 @@ void Adjustment::Run() {
     RejectOutliers();
     Resolve();
   }
+  AddGaugeScale();
+}
+
+// The gauge tag's printed size is part of its single-tag uncertainty: a
+// gauge printed (1 + e) times its stated size scales every position in its
+// frame by (1 + e) about its origin (rotations unchanged), which no residual
+// shows when the data have too little redundancy to check the tag against
+// others (the noise model on its priors). Then every view and estimated tag
+// gets the print-scale term kPrintScaleSigma^2 p p^T on its position block
+// (p its position in the gauge frame, the Jacobian of that frame change).
+// 0.5 %: a tag printed 1 % too large, as office printers scale, is 2 sigma.
+void Adjustment::AddGaugeScale() {
+  constexpr double kPrintScaleSigma = 0.005;
+  if (!noise_.prior_mode() || bo_.gauge_tag < 0 || ba_.status == Status::kInsufficient || !ba_.covariance_known)
+    return;
+  const double var = kPrintScaleSigma * kPrintScaleSigma;
+  for (std::size_t i = 0; i < ba_.view_covariance.size(); ++i) {
+    const Vec3 p = ba_.T_world_cam[i].translation();
+    ba_.view_covariance[i].bottomRightCorner<3, 3>() += var * p * p.transpose();
+  }
+  for (std::size_t t = 0; t < ba_.tag_covariance.size(); ++t) {
+    if (static_cast<int>(t) == bo_.gauge_tag) continue;
+    const Vec3 p = ba_.T_world_tag[t].translation();
+    ba_.tag_covariance[t].bottomRightCorner<3, 3>() += var * p * p.transpose();
+  }
+  gauge_scale_note_ = "the gauge tag's print scale (sigma 0.5 % of its size) added to every position in its frame";
 }
 
 // ---------------------------------------------------------------------------
@@ -608,7 +677,13 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   st.facet_slot = adjustment.slots().facet;
   st.markers = layout.markers;
   st.bundle = &ba;
-  st.noise_model = adjustment.noise().to_json(ba.sigma_px);
+  st.noise_model = adjustment.noise().to_json(adjustment.noise().common_sigma_px(ba.sigma_px));
+  if (const std::string& prior = adjustment.noise().prior_note(); !prior.empty()) {
+    warnings.push_back(prior);
+    for (std::size_t v = 0; v < st.view_notes.size(); ++v)
+      if (adjustment.slots().view[v] >= 0) append_note(st.view_notes[v], prior);
+  }
+  if (!adjustment.gauge_scale_note().empty()) append_note(st.layout_note, adjustment.gauge_scale_note());
   st.bundle_options = adjustment.options();
   return st;
 }

@@ -19,6 +19,7 @@
 
 #include <array>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -98,11 +99,51 @@ class NoiseModel {
   // px for the common sigma `sigma_px` (null for an empty class).
   Json to_json(double sigma_px) const;
 
+  // Priors (noise_prior.cpp). Residuals estimate the corner noise only where
+  // the data leave enough residual degrees of freedom: when a detection's
+  // six pose parameters are its own (a tag of an estimated layout seen in
+  // one view), its residuals keep 2 of its 8 dimensions and any corner bias
+  // that looks like a pose (a print scale, a blur that moves every edge
+  // alike) is absorbed whole. A class (or the pooled classes of fewer than
+  // kMinClassDetections) whose residual dof is under kMinClassDof or under
+  // kMinRedundancy of its residuals takes the conservative prior sigma
+  // kPriorSigmaPx (refined classes by shortest side, then library ones), or
+  // its dof-corrected estimate when larger. The prior is the corner error
+  // (RMS per coordinate, px) of hard renders, with margin: refined corners
+  // 0.02-0.05 px under a 0.8 px Gaussian filter, bilinear texture lookups
+  // and image noise on the test synthesiser, 0.063 px median on path-traced
+  // images with a 1.5 px Blackman-Harris filter (other renderer), and a tag
+  // printed 1 % too large moves a 45 px tag's corners by 0.16 px; library
+  // corners 0.13-0.15 px on the rendered grid.
+  static constexpr double kPriorSigmaPx[kClasses] = {0.2, 0.15, 0.12, 0.1, 0.6, 0.5, 0.4, 0.3};
+  static constexpr double kMinClassDof = 16;
+  static constexpr double kMinRedundancy = 0.5;
+  // Per class: the residual degrees of freedom of its detections (each
+  // detection's 8 residuals minus its share of the free parameters it
+  // depends on) and its residual count.
+  struct Redundancy {
+    std::array<double, kClasses> dof{}, residuals{};
+  };
+  // After estimate(), from the same residuals. With any class on its prior
+  // every class sigma becomes absolute (px, the dof-corrected estimate or the
+  // prior) and common_sigma_px() is 1: the bundle adjustment's covariances are
+  // then scaled by 1 (BundleOptions::fixed_sigma_px), not by the posterior.
+  void apply_priors(const std::vector<DetectionResidual>& residuals, const Redundancy& redundancy);
+  bool prior_mode() const { return prior_mode_; }
+  bool on_prior(int c) const { return on_prior_[c]; }
+  // The px sigma of a weight-1 corner: 1 in prior mode, else the posterior.
+  double common_sigma_px(double posterior_px) const { return prior_mode_ ? 1.0 : posterior_px; }
+  // Why the priors were taken (empty without): for calibration.json and the summary.
+  const std::string& prior_note() const { return prior_note_; }
+
  private:
   bool correlated_corners_;
   std::array<double, kClasses> class_sigma_;
   std::array<int, kClasses> class_count_{};
   double shape_scale_ = 1.0;
+  bool prior_mode_ = false;
+  std::array<bool, kClasses> on_prior_{};
+  std::string prior_note_;
 };
 
 }  // namespace lfsim::calib

@@ -1,0 +1,160 @@
+// Honest uncertainty where the residuals cannot show the corner error:
+// single-view captures with an estimated layout (each tag's pose is then
+// free, so a corner bias of the gauge tag moves the camera and leaves no
+// residual). The stated covariance must cover the error against truth (pose
+// Mahalanobis d2 of the order of its 6 degrees of freedom), or the view must
+// not be `ok`. Corner errors: additive image noise, a pixel filter other than
+// an area-exact box (supersampled Gaussian, bilinear texture lookups), and
+// every tag printed 1 % too large. Datasets from the test synthesiser
+// (tests/support); the d2 is computed here from truth.json's poses in the
+// gauge tag's frame, independently of verify.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "lfsim/calib/calibrate.h"
+#include "lfsim/core/json.h"
+#include "lfsim/formats/calibration.h"
+#include "lfsim/formats/truth.h"
+#include "scratch_dir.h"
+#include "synth_dataset.h"
+
+namespace lfsim::calib {
+namespace {
+
+namespace fs = std::filesystem;
+using lfsim::test::ScratchDir;
+using test::PixelFilter;
+
+CalibrateOptions quiet_options() {
+  CalibrateOptions o;
+  o.quiet = true;
+  o.overlays = false;
+  o.detector.threads = 2;
+  o.bundle.threads = 2;
+  return o;
+}
+
+CameraModel camera() { return CameraModel::pinhole(640, 480, 410, 410); }
+
+// One camera in front of the back wall of the synthetic room, 9 tags of
+// 0.3 m (about 45 px), the layout unknown.
+void write_single_view(const fs::path& dir, const test::SynthOptions& image, double printed_scale = 1.0,
+                       const char* declared_encoding = nullptr) {
+  test::SynthDatasetOptions o;
+  o.image = image;
+  o.write_marker_map = false;
+  std::vector<test::SynthTag> tags = test::room_tags(9, 0.3);
+  for (test::SynthTag& t : tags) t.size *= printed_scale;
+  test::write_synth_dataset(dir, camera(), test::room_views(1, 1.2), tags, o);
+  Json j = read_json_file(dir / "dataset.json");
+  // The map states the nominal sizes: every tag is printed too large.
+  for (Json& t : j["markers"]["tags"]) t["size"] = t["size"].get<double>() / printed_scale;
+  if (declared_encoding) j["images"]["encoding"] = declared_encoding;
+  write_json_file_atomic(dir / "dataset.json", j);
+}
+
+struct ViewCheck {
+  Status status = Status::kInsufficient;
+  double d2 = NAN;
+  std::string note;
+};
+
+// The view's pose error in the gauge tag's frame (truth mapped into it)
+// against its stated covariance (docs/calibration.md: delta = (omega, v) in
+// the world frame, R_true = Exp(omega) R_est, c_true = c_est + v).
+ViewCheck check_view(const fs::path& dir) {
+  const formats::Calibration cal = formats::read_calibration(dir / "calibration.json");
+  const formats::Truth truth = *formats::read_truth(dir);
+  ViewCheck out;
+  if (cal.views.empty()) return out;
+  const formats::ViewEstimate& v = cal.views.front();
+  out.status = v.status;
+  out.note = v.note;
+  if (!v.T_world_cam || !v.covariance) return out;
+  Rigid3 T_world_gauge = Rigid3::Identity();
+  if (cal.gauge.type == "tag")
+    for (const formats::TruthTag& t : truth.tags)
+      if (t.id == cal.gauge.tag) T_world_gauge = t.T_world_tag;
+  const Rigid3 tru = T_world_gauge.inverse() * truth.views.front().T_world_cam;
+  const Rigid3& est = *v.T_world_cam;
+  Eigen::Matrix<double, 6, 1> e;
+  e << so3_log(tru.linear() * est.linear().transpose()), tru.translation() - est.translation();
+  const Mat6 C = *v.covariance;
+  out.d2 = e.dot(C.ldlt().solve(e));
+  std::printf("  error %.3g deg %.3g mm, stated %.3g deg %.3g mm, sigma_px %.3g, rms %.3g, res %d par %d\n",
+              e.head<3>().norm() * 180 / M_PI, e.tail<3>().norm() * 1e3, v.sigma_rotation_deg.value_or(NAN),
+              v.sigma_position_mm.value_or(NAN), cal.solver.sigma_px, cal.solver.rms_px, cal.solver.residuals,
+              cal.solver.parameters);
+  std::printf("  gauge: %s\n", cal.gauge.note.c_str());
+  for (const auto& n : cal.solver.noise_model)
+    if (n.detections) std::printf("  class %s %g: %d det, sigma %.3g\n", n.corners.c_str(), n.shortest_side_px_from, n.detections, n.sigma_px.value_or(NAN));
+  return out;
+}
+
+ViewCheck run(const std::string& name, const test::SynthOptions& image, double printed_scale = 1.0,
+              const char* declared_encoding = nullptr) {
+  const ScratchDir scratch(name);
+  write_single_view(scratch.path(), image, printed_scale, declared_encoding);
+  calibrate(scratch.path(), quiet_options());
+  const ViewCheck c = check_view(scratch.path());
+  std::printf("%s: status %s, d2 %.4g, note: %s\n", name.c_str(), std::string(status_name(c.status)).c_str(), c.d2,
+              c.note.c_str());
+  return c;
+}
+
+// d2 against chi2(6): below 30 happens with probability 4e-5; the errors
+// before the prior were 10^2-10^4 times the dof.
+constexpr double kMaxD2 = 30;
+
+void expect_honest(const ViewCheck& c) {
+  if (c.status == Status::kOk) {
+    EXPECT_TRUE(std::isfinite(c.d2));
+    EXPECT_LT(c.d2, kMaxD2) << c.note;
+  }
+}
+
+TEST(HonestSigma, SingleViewNoise) {
+  test::SynthOptions o;
+  o.filter = PixelFilter::kBox;
+  o.noise_sigma = 0.02;
+  expect_honest(run("honest_noise", o));
+}
+
+TEST(HonestSigma, SingleViewGaussianFilter) {
+  test::SynthOptions o;
+  o.filter = PixelFilter::kGaussian;
+  o.gaussian_sigma_px = 0.8;
+  o.noise_sigma = 0.004;
+  expect_honest(run("honest_gauss", o));
+}
+
+TEST(HonestSigma, SingleViewBilinearTexture) {
+  test::SynthOptions o;
+  o.filter = PixelFilter::kBilinear;
+  o.texels_per_cell = 2;
+  expect_honest(run("honest_bilinear", o));
+}
+
+TEST(HonestSigma, SingleViewTagsPrintedOnePercentLarge) {
+  test::SynthOptions o;
+  o.filter = PixelFilter::kBox;
+  o.noise_sigma = 0.004;
+  expect_honest(run("honest_scale", o, 1.01));
+}
+
+// A blurred edge read through the wrong tone curve (sRGB images declared
+// linear) moves every edge of a tag alike: the tags look smaller or larger.
+TEST(HonestSigma, SingleViewBlurThroughWrongToneCurve) {
+  test::SynthOptions o;
+  o.filter = PixelFilter::kGaussian;
+  o.gaussian_sigma_px = 1.0;
+  o.noise_sigma = 0.004;
+  expect_honest(run("honest_tone", o, 1.0, "linear"));
+}
+
+}  // namespace
+}  // namespace lfsim::calib

@@ -202,6 +202,7 @@ Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detect
   }
   const LayoutInit layout = initialise_layout(camera, dets.views, out.markers);
   out.note = layout.note;
+  out.forced = layout.forced;
   if (!dropped.empty()) append_note(out.note, dropped);
   out.estimated = true;
   if (given_seen > 0) {
@@ -630,6 +631,52 @@ std::vector<std::string> inconsistent_views(const Layout& layout, const Adjustme
   return out;
 }
 
+// A layout that rests on an IPPE choice made by reprojection error alone is
+// not trustworthy unless the other solution's error is clearly out of reach
+// of the corner noise: at least kClearRatio times the chosen one's and
+// kClearSigmas times the detection's corner sigma (the larger of its class's
+// prior and its estimate; with 4 corners P(correct rms > F) = exp(-2 F^2 /
+// sigma^2), 2e-22 at 5 sigma). Otherwise the view posed from that tag, and
+// every estimated tag it sees (placed through it), or the tag placed from
+// it, is ill_conditioned with a note. Per view and per marker: the note,
+// empty when not affected.
+struct AmbiguousLayout {
+  std::vector<std::string> view, tag;
+};
+AmbiguousLayout ambiguous_layout(const Layout& layout, const Detections& dets, const Adjustment& adjustment) {
+  constexpr double kClearRatio = 4, kClearSigmas = 5;
+  AmbiguousLayout out;
+  out.view.assign(dets.views.size(), "");
+  out.tag.assign(layout.markers.size(), "");
+  const NoiseModel& noise = adjustment.noise();
+  const double common = noise.common_sigma_px(adjustment.result().sigma_px);
+  for (const ForcedIppeChoice& f : layout.forced) {
+    const TagDetection* det = nullptr;
+    for (const TagDetection& d : dets.views[f.view].tags)
+      if (!d.mirrored && marker_index(layout.markers, d) == f.marker) det = &d;
+    if (!det) continue;
+    const int c = NoiseModel::class_of(*det);
+    const double sigma = std::max(NoiseModel::kPriorSigmaPx[c], noise.class_sigma(c) * common);
+    const double needed = std::max(kClearRatio * f.chosen_rms_px, kClearSigmas * sigma);
+    if (f.other_rms_px >= needed) continue;
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "layout rests on an IPPE choice made by residual alone (tag %d in view %s: rms %.3g px against "
+                  "%.3g px for the other solution, under the %.3g px that would decide it)",
+                  layout.markers[f.marker].id, dets.views[f.view].view.c_str(), f.chosen_rms_px, f.other_rms_px,
+                  needed);
+    if (f.posed_view) {
+      append_note(out.view[f.view], buf);
+      for (const TagDetection& d : dets.views[f.view].tags)
+        if (const int m = marker_index(layout.markers, d); m >= 0 && !layout.given[m] && m != f.marker)
+          if (out.tag[m].empty()) out.tag[m] = buf;
+    } else if (out.tag[f.marker].empty()) {
+      out.tag[f.marker] = buf;
+    }
+  }
+  return out;
+}
+
 // Why nothing was calibrated (empty when some view was): the command line
 // exits 1 with it.
 std::string failure_of(const Dataset& ds, const CalibrationReport& r, const BundleResult& ba,
@@ -671,6 +718,13 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
       warnings.push_back(warning);
     }
   }
+  const AmbiguousLayout ambiguous = ambiguous_layout(layout, dets, adjustment);
+  for (std::size_t v = 0; v < poses.size(); ++v)
+    if (!ambiguous.view[v].empty()) {
+      if (poses[v].status == Status::kOk) poses[v].status = Status::kIllConditioned;
+      append_note(poses[v].note, ambiguous.view[v]);
+    }
+  st.tag_notes = ambiguous.tag;
   st.poses = std::move(poses);
   st.view_slot = adjustment.slots().view;
   st.tag_slot = adjustment.slots().tag;

@@ -261,6 +261,11 @@ bool LayoutSearch::ForceView() {
   if (pick < 0) return false;
   T_world_cam_[pick] = pick_pose.T_world_cam;
   ++forced_;
+  const std::vector<KnownTag> tags = known_tags_of(pick);
+  int marker = -1;
+  for (int oi : g_.obs_of_view[pick])
+    if (g_.obs[oi].det == tags.front().det) marker = g_.obs[oi].marker;
+  out_.forced.push_back({pick, marker, true, pick_pose.candidates[0].rms_px, pick_pose.candidates[1].rms_px});
   if (forced_note_.empty()) forced_note_ = "view '" + views_[pick].view + "': " + pick_pose.note;
   return true;
 }
@@ -276,6 +281,7 @@ bool LayoutSearch::ForceTag() {
   const Observation& o = g_.obs[pick_obs];
   out_.T_world_tag[o.marker] = *T_world_cam_[o.view] * o.sols[0].T_cam_obj;
   ++forced_;
+  out_.forced.push_back({o.view, o.marker, false, o.sols[0].rms, o.sols.size() > 1 ? o.sols[1].rms : kInf});
   if (forced_note_.empty())
     forced_note_ = "tag " + std::to_string(markers_[o.marker].id) + " seen in one view only (" +
                    views_[o.view].view + "), IPPE ambiguous";

@@ -182,6 +182,10 @@ formats::TagEstimate tag_estimate(const CalibrationState& st, std::size_t i) {
     } else {
       t.covariance = stated(ba.tag_covariance[ts]);
     }
+    if (!given && !t.gauge && i < st.tag_notes.size() && !st.tag_notes[i].empty() && t.status != Status::kInsufficient) {
+      if (t.status == Status::kOk) t.status = Status::kIllConditioned;
+      append_note(t.note, st.tag_notes[i]);
+    }
   } else {
     t.status = Status::kInsufficient;
     t.note = "never detected";

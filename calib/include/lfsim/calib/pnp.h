@@ -86,11 +86,21 @@ void resolve_ambiguities(std::vector<ViewPose>& poses, const PnpOptions& options
 // (per-tag IPPE in each view, chained through a spanning tree of views and
 // tags), gauge fixed by `gauge` (the tag id whose pose is the identity, or
 // keeps its given pose when some poses are known).
+// An IPPE choice the layout search made by reprojection error alone (no
+// other view decided): a view posed from one tag (`posed_view`), or a tag
+// placed from one view, with the RMS of the chosen and of the other solution.
+struct ForcedIppeChoice {
+  int view = -1;    // index into views
+  int marker = -1;  // index into markers: the tag the choice was made on
+  bool posed_view = false;
+  double chosen_rms_px = 0, other_rms_px = 0;
+};
 struct LayoutInit {
   Status status = Status::kInsufficient;
   std::vector<std::optional<Rigid3>> T_world_tag;  // aligned with `markers`; nullopt: never seen
   int gauge_tag_id = -1;
   std::string note;
+  std::vector<ForcedIppeChoice> forced;
 };
 LayoutInit initialise_layout(const CameraModel& camera, const std::vector<ViewDetections>& views,
                              const std::vector<MarkerInfo>& markers);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "lfsim/calib/pnp.h"
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
 
@@ -44,6 +45,7 @@ struct Layout {
   int gauge_tag_id = -1;
   std::vector<bool> given;  // per marker: dataset.json gave its pose, held fixed
   std::string note;
+  std::vector<ForcedIppeChoice> forced;  // IPPE choices made by residual alone (LayoutInit)
 };
 
 // 6: each facet's initial plane (nullopt: not seen), with notes, and the

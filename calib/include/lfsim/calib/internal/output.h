@@ -26,6 +26,9 @@ struct CalibrationState {
   bool layout_estimated = false;
   int gauge_tag_id = -1;  // -1 with layout_estimated: a partial map's given poses fix the frame
   std::vector<bool> tag_given;  // per marker: pose given by dataset.json (held)
+  // Per marker: why an estimated tag is ill_conditioned although the bundle
+  // adjustment determined it (an ambiguous layout choice), empty otherwise.
+  std::vector<std::string> tag_notes;
   std::string layout_note;
   std::vector<MarkerInfo> markers;   // with initial or given poses
   std::vector<ViewPose> poses;       // initial estimates

@@ -634,9 +634,10 @@ std::vector<std::string> inconsistent_views(const Layout& layout, const Adjustme
 // A layout that rests on an IPPE choice made by reprojection error alone is
 // not trustworthy unless the other solution's error is clearly out of reach
 // of the corner noise: at least kClearRatio times the chosen one's and
-// kClearSigmas times the detection's corner sigma (the larger of its class's
-// prior and its estimate; with 4 corners P(correct rms > F) = exp(-2 F^2 /
-// sigma^2), 2e-22 at 5 sigma). Otherwise the view posed from that tag, and
+// kClearSigmas times the detection's corner sigma as the noise model uses it
+// (its class's prior when on the prior, else the estimate; with 4 corners
+// P(correct rms > F) = exp(-2 F^2 / sigma^2), 1.5e-8 at 3 sigma; a
+// conservative prior makes it stricter). Otherwise the view posed from that tag, and
 // every estimated tag it sees (placed through it), or the tag placed from
 // it, is ill_conditioned with a note. Per view and per marker: the note,
 // empty when not affected.
@@ -644,7 +645,7 @@ struct AmbiguousLayout {
   std::vector<std::string> view, tag;
 };
 AmbiguousLayout ambiguous_layout(const Layout& layout, const Detections& dets, const Adjustment& adjustment) {
-  constexpr double kClearRatio = 4, kClearSigmas = 5;
+  constexpr double kClearRatio = 4, kClearSigmas = 3;
   AmbiguousLayout out;
   out.view.assign(dets.views.size(), "");
   out.tag.assign(layout.markers.size(), "");
@@ -656,7 +657,7 @@ AmbiguousLayout ambiguous_layout(const Layout& layout, const Detections& dets, c
       if (!d.mirrored && marker_index(layout.markers, d) == f.marker) det = &d;
     if (!det) continue;
     const int c = NoiseModel::class_of(*det);
-    const double sigma = std::max(NoiseModel::kPriorSigmaPx[c], noise.class_sigma(c) * common);
+    const double sigma = noise.class_sigma(c) * common;
     const double needed = std::max(kClearRatio * f.chosen_rms_px, kClearSigmas * sigma);
     if (f.other_rms_px >= needed) continue;
     char buf[300];

@@ -87,13 +87,9 @@ ViewCheck check_view(const fs::path& dir) {
   e << so3_log(tru.linear() * est.linear().transpose()), tru.translation() - est.translation();
   const Mat6 C = *v.covariance;
   out.d2 = e.dot(C.ldlt().solve(e));
-  std::printf("  error %.3g deg %.3g mm, stated %.3g deg %.3g mm, sigma_px %.3g, rms %.3g, res %d par %d\n",
+  std::printf("  error %.3g deg %.3g mm, stated sigma (worst direction) %.3g deg %.3g mm\n",
               e.head<3>().norm() * 180 / M_PI, e.tail<3>().norm() * 1e3, v.sigma_rotation_deg.value_or(NAN),
-              v.sigma_position_mm.value_or(NAN), cal.solver.sigma_px, cal.solver.rms_px, cal.solver.residuals,
-              cal.solver.parameters);
-  std::printf("  gauge: %s\n", cal.gauge.note.c_str());
-  for (const auto& n : cal.solver.noise_model)
-    if (n.detections) std::printf("  class %s %g: %d det, sigma %.3g\n", n.corners.c_str(), n.shortest_side_px_from, n.detections, n.sigma_px.value_or(NAN));
+              v.sigma_position_mm.value_or(NAN));
   return out;
 }
 
@@ -172,8 +168,8 @@ TEST(HonestSigma, LayoutOnAnUnclearIppeChoiceIsIllConditioned) {
   EXPECT_NE(c.note.find("IPPE choice made by residual alone"), std::string::npos) << c.note;
 }
 
-// Large tags: the IPPE choice is clear (0.84 px against 0.05 px, over 5
-// prior sigmas), so nothing is flagged for it.
+// Large tags: the IPPE choice is clear (0.84 px against 0.05 px, over 3
+// prior sigmas of 0.12 px), so nothing is flagged for it.
 TEST(HonestSigma, ClearIppeChoiceStaysOk) {
   test::SynthOptions o;
   o.filter = PixelFilter::kBox;

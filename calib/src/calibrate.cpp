@@ -569,11 +569,12 @@ void Adjustment::AddGaugeScale() {
     return;
   const double var = kPrintScaleSigma * kPrintScaleSigma;
   for (std::size_t i = 0; i < ba_.view_covariance.size(); ++i) {
+    if (ba_.view_status[i] != Status::kOk) continue;
     const Vec3 p = ba_.T_world_cam[i].translation();
     ba_.view_covariance[i].bottomRightCorner<3, 3>() += var * p * p.transpose();
   }
   for (std::size_t t = 0; t < ba_.tag_covariance.size(); ++t) {
-    if (static_cast<int>(t) == bo_.gauge_tag) continue;
+    if (static_cast<int>(t) == bo_.gauge_tag || ba_.tag_status[t] != Status::kOk) continue;
     const Vec3 p = ba_.T_world_tag[t].translation();
     ba_.tag_covariance[t].bottomRightCorner<3, 3>() += var * p * p.transpose();
   }

@@ -142,5 +142,20 @@ TEST(PartialLayout, ContradictingGivenTagsAreNotOk) {
   EXPECT_GE(r.views_inconsistent, contradicted);
 }
 
+// Given poses only for tags no view sees (1 and 4 face away from every
+// camera here): they cannot fix the world frame. The layout is then
+// estimated from a gauge tag, and the note says why.
+TEST(PartialLayout, GivenTagsNeverSeenFallBackOnAGaugeTag) {
+  const ScratchDir scratch("partial_layout_unseen");
+  write_partial(scratch.path(), {1, 4});
+  const CalibrationReport r = calibrate(scratch.path(), quiet_options());
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  const formats::Calibration cal = formats::read_calibration(scratch.path() / "calibration.json");
+  for (const formats::Detection& d : cal.detections) ASSERT_TRUE(d.tag != 1 && d.tag != 4) << d.view;
+  EXPECT_EQ(cal.gauge.type, "tag");
+  EXPECT_NE(cal.gauge.note.find("none of them seen directly"), std::string::npos) << cal.gauge.note;
+  EXPECT_EQ(r.views_ok, 5);
+}
+
 }  // namespace
 }  // namespace lfsim::calib

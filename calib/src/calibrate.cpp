@@ -151,6 +151,8 @@ std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector,
   return text;
 }
 
+void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
+
 // 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
 Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool estimate_intrinsics) {
   Intrinsics out;
@@ -171,14 +173,43 @@ Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool es
 
 // 4. Layout: the map's tag poses, or tag poses chained through views that
 // see several tags (layout.cpp).
+// A partial map (some tags with T_world_tag) keeps the given poses: they
+// fix the world frame and are held in the bundle adjustment, and only the
+// other tags are estimated, chained from views that see a given tag. When
+// no tag with a given pose is seen, the given poses cannot fix the frame:
+// the layout is then estimated from the lowest observed tag, as without a
+// map, and the note says so.
 Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detections& dets) {
   Layout out;
   out.markers = ds.markers;
-  if (ds.has_marker_map()) return out;
+  out.given.assign(ds.markers.size(), false);
+  if (ds.has_marker_map()) {
+    out.given.assign(ds.markers.size(), true);
+    return out;
+  }
+  std::vector<bool> seen(ds.markers.size(), false);
+  for (const ViewDetections& v : dets.views)
+    for (const TagDetection& d : v.tags)
+      if (const int m = marker_index(ds.markers, d); m >= 0 && !d.mirrored) seen[m] = true;
+  int given = 0, given_seen = 0;
+  for (std::size_t i = 0; i < ds.markers.size(); ++i)
+    if (ds.markers[i].T_world_tag) ++given, given_seen += seen[i];
+  std::string dropped;
+  if (given > 0 && given_seen == 0) {
+    for (MarkerInfo& m : out.markers) m.T_world_tag.reset();
+    dropped = std::to_string(given) + " tag(s) with T_world_tag in dataset.json but none of them seen directly: "
+              "their poses cannot fix the world frame, which the gauge tag defines instead";
+  }
   const LayoutInit layout = initialise_layout(camera, dets.views, out.markers);
   out.note = layout.note;
-  out.gauge_tag_id = layout.gauge_tag_id;
+  out.forced = layout.forced;
+  if (!dropped.empty()) append_note(out.note, dropped);
   out.estimated = true;
+  if (given_seen > 0) {
+    for (std::size_t i = 0; i < out.markers.size(); ++i) out.given[i] = out.markers[i].T_world_tag.has_value();
+  } else {
+    out.gauge_tag_id = layout.gauge_tag_id;
+  }
   for (std::size_t i = 0; i < out.markers.size(); ++i)
     if (!out.markers[i].T_world_tag && layout.T_world_tag[i]) out.markers[i].T_world_tag = layout.T_world_tag[i];
   return out;
@@ -193,8 +224,6 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
   resolve_ambiguities(poses);
   return poses;
 }
-
-void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
 
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
 // facet), each facet's virtual camera, the planes from the real and virtual
@@ -270,6 +299,8 @@ class Adjustment {
   const BundleOptions& options() const { return bo_; }
   const BundleResult& result() const { return ba_; }
   const NoiseModel& noise() const { return noise_; }
+  // Set when the gauge tag's print scale was added to the covariances.
+  const std::string& gauge_scale_note() const { return gauge_scale_note_; }
   // Every view's fit against the noise model, dataset order (unchecked:
   // views outside the problem, or an unsolved problem).
   std::vector<ViewConsistency> Consistency() const;
@@ -281,12 +312,15 @@ class Adjustment {
   Vec8 Residuals(int v, int m, const TagDetection& d) const;
   void RefitCorners();
   void EstimateNoiseModel();
+  NoiseModel::Redundancy ClassRedundancy() const;
+  void AddGaugeScale();
   int RejectOutliers();
   void Resolve();
 
   const Dataset& ds_;
   const DetectorOptions& detector_;
   const std::vector<MarkerInfo>& markers_;
+  const std::vector<bool>& given_;  // Layout::given
   std::vector<ViewDetections>& dets_;
   bool estimate_intrinsics_;
   BundleProblem bp_;
@@ -294,6 +328,7 @@ class Adjustment {
   NoiseModel noise_;
   BundleOptions bo_;
   BundleResult ba_;
+  std::string gauge_scale_note_;
 };
 
 Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
@@ -302,6 +337,7 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
     : ds_(ds),
       detector_(detector),
       markers_(layout.markers),
+      given_(layout.given),
       dets_(dets.views),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
@@ -335,7 +371,8 @@ void Adjustment::Setup(const CameraModel& camera, const std::vector<ViewPose>& p
 }
 
 // What is estimated follows the dataset: intrinsics when unknown (or asked
-// for), tag poses without a map (the gauge tag fixed), planes with facets.
+// for), tag poses without a map (the gauge tag fixed) or missing from a
+// partial one (the given tags held), planes with facets.
 BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate_intrinsics,
                                   const Layout& layout) const {
   BundleOptions bo = options.bundle;
@@ -344,8 +381,11 @@ BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate
     bo.estimate_distortion = {true, true, true, true, options.estimate_k3};
   bo.estimate_tags = layout.estimated;
   if (bo.estimate_tags) {
-    for (std::size_t i = 0; i < markers_.size(); ++i)
-      if (markers_[i].id == layout.gauge_tag_id && slots_.tag[i] >= 0) bo.gauge_tag = slots_.tag[i];
+    for (std::size_t i = 0; i < markers_.size(); ++i) {
+      if (slots_.tag[i] < 0) continue;
+      if (layout.gauge_tag_id >= 0 && markers_[i].id == layout.gauge_tag_id) bo.gauge_tag = slots_.tag[i];
+      if (layout.given[i]) bo.held_tags.push_back(slots_.tag[i]);
+    }
   }
   bo.estimate_facets = !bp_.facets.empty();
   return bo;
@@ -406,20 +446,63 @@ void Adjustment::RefitCorners() {
   }
 }
 
-// 8. The noise model from the residuals of the current solution.
+// 8. The noise model from the residuals of the current solution, or its
+// priors where they leave too few degrees of freedom (noise_model.h).
 void Adjustment::EstimateNoiseModel() {
   std::vector<DetectionResidual> res;
   slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
     res.push_back({&d, v, Residuals(v, m, d)});
   });
   noise_.estimate(res);
+  noise_.apply_priors(res, ClassRedundancy());
+  bo_.fixed_sigma_px = noise_.prior_mode() ? noise_.common_sigma_px(0) : 0.0;
 }
 
-// 8. Outliers (TagDetection::rejected) under the current solution and noise model.
+// Each class's residual degrees of freedom: a detection's 8 residuals less
+// its share of every free block it depends on (the block's parameters in
+// proportion to the residuals on it: an equal-leverage approximation whose
+// sum over all detections is the problem's residuals minus parameters).
+NoiseModel::Redundancy Adjustment::ClassRedundancy() const {
+  struct Use {
+    int view, tag, facet, cls;
+  };
+  std::vector<Use> uses;
+  std::vector<double> view_res(slots_.view.size(), 0), tag_res(markers_.size(), 0), facet_res(slots_.facet.size(), 0);
+  double all_res = 0;
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int v, int m, const TagDetection& d) {
+    uses.push_back({v, m, d.mirrored ? d.facet : -1, NoiseModel::class_of(d)});
+    view_res[v] += 8, tag_res[m] += 8, all_res += 8;
+    if (d.mirrored) facet_res[d.facet] += 8;
+  });
+  double intrinsics = 0;
+  if (bo_.estimate_intrinsics) {
+    intrinsics = 4;
+    for (bool e : bo_.estimate_distortion) intrinsics += e;
+  }
+  const auto tag_free = [&](int m) {
+    if (!bo_.estimate_tags || given_[m]) return false;
+    return slots_.tag[m] != bo_.gauge_tag;
+  };
+  NoiseModel::Redundancy r;
+  for (const Use& u : uses) {
+    double share = (bo_.estimate_views ? 6.0 / view_res[u.view] : 0.0) + (tag_free(u.tag) ? 6.0 / tag_res[u.tag] : 0.0) +
+                   (u.facet >= 0 && bo_.estimate_facets ? 3.0 / facet_res[u.facet] : 0.0) + intrinsics / all_res;
+    r.dof[u.cls] += 8.0 * (1.0 - share);
+    r.residuals[u.cls] += 8.0;
+  }
+  return r;
+}
+
+// 8. Outliers (TagDetection::rejected) under the current solution and noise
+// model. In a partial map the detections of the tags with given poses are
+// never candidates: a given pose that the images contradict would otherwise
+// be dropped view by view (the estimated tags absorbing the rest) and the
+// answer look consistent; kept, it shows in the consistency check.
 int Adjustment::RejectOutliers() {
   std::vector<DetectionResidual> res;
   std::vector<TagDetection*> det;
   slots_.for_each_usable(dets_, markers_, [&](int v, int m, TagDetection& d) {
+    if (bo_.estimate_tags && given_[m]) return;
     res.push_back({&d, v, Residuals(v, m, d)});
     det.push_back(&d);
   });
@@ -447,7 +530,7 @@ std::vector<ViewConsistency> Adjustment::Consistency() const {
     per_view[v].push_back({&d, v, Residuals(v, m, d)});
   });
   for (std::size_t v = 0; v < per_view.size(); ++v)
-    if (!per_view[v].empty()) out[v] = check_view_consistency(per_view[v], noise_, ba_.sigma_px);
+    if (!per_view[v].empty()) out[v] = check_view_consistency(per_view[v], noise_, noise_.common_sigma_px(ba_.sigma_px));
   return out;
 }
 
@@ -469,6 +552,33 @@ void Adjustment::Run() {
     RejectOutliers();
     Resolve();
   }
+  AddGaugeScale();
+}
+
+// The gauge tag's printed size is part of its single-tag uncertainty: a
+// gauge printed (1 + e) times its stated size scales every position in its
+// frame by (1 + e) about its origin (rotations unchanged), which no residual
+// shows when the data have too little redundancy to check the tag against
+// others (the noise model on its priors). Then every view and estimated tag
+// gets the print-scale term kPrintScaleSigma^2 p p^T on its position block
+// (p its position in the gauge frame, the Jacobian of that frame change).
+// 0.5 %: a tag printed 1 % too large, as office printers scale, is 2 sigma.
+void Adjustment::AddGaugeScale() {
+  constexpr double kPrintScaleSigma = 0.005;
+  if (!noise_.prior_mode() || bo_.gauge_tag < 0 || ba_.status == Status::kInsufficient || !ba_.covariance_known)
+    return;
+  const double var = kPrintScaleSigma * kPrintScaleSigma;
+  for (std::size_t i = 0; i < ba_.view_covariance.size(); ++i) {
+    if (ba_.view_status[i] != Status::kOk) continue;
+    const Vec3 p = ba_.T_world_cam[i].translation();
+    ba_.view_covariance[i].bottomRightCorner<3, 3>() += var * p * p.transpose();
+  }
+  for (std::size_t t = 0; t < ba_.tag_covariance.size(); ++t) {
+    if (static_cast<int>(t) == bo_.gauge_tag || ba_.tag_status[t] != Status::kOk) continue;
+    const Vec3 p = ba_.T_world_tag[t].translation();
+    ba_.tag_covariance[t].bottomRightCorner<3, 3>() += var * p * p.transpose();
+  }
+  gauge_scale_note_ = "the gauge tag's print scale (sigma 0.5 % of its size) added to every position in its frame";
 }
 
 // ---------------------------------------------------------------------------
@@ -522,6 +632,53 @@ std::vector<std::string> inconsistent_views(const Layout& layout, const Adjustme
   return out;
 }
 
+// A layout that rests on an IPPE choice made by reprojection error alone is
+// not trustworthy unless the other solution's error is clearly out of reach
+// of the corner noise: at least kClearRatio times the chosen one's and
+// kClearSigmas times the detection's corner sigma as the noise model uses it
+// (its class's prior when on the prior, else the estimate; with 4 corners
+// P(correct rms > F) = exp(-2 F^2 / sigma^2), 1.5e-8 at 3 sigma; a
+// conservative prior makes it stricter). Otherwise the view posed from that tag, and
+// every estimated tag it sees (placed through it), or the tag placed from
+// it, is ill_conditioned with a note. Per view and per marker: the note,
+// empty when not affected.
+struct AmbiguousLayout {
+  std::vector<std::string> view, tag;
+};
+AmbiguousLayout ambiguous_layout(const Layout& layout, const Detections& dets, const Adjustment& adjustment) {
+  constexpr double kClearRatio = 4, kClearSigmas = 3;
+  AmbiguousLayout out;
+  out.view.assign(dets.views.size(), "");
+  out.tag.assign(layout.markers.size(), "");
+  const NoiseModel& noise = adjustment.noise();
+  const double common = noise.common_sigma_px(adjustment.result().sigma_px);
+  for (const ForcedIppeChoice& f : layout.forced) {
+    const TagDetection* det = nullptr;
+    for (const TagDetection& d : dets.views[f.view].tags)
+      if (!d.mirrored && marker_index(layout.markers, d) == f.marker) det = &d;
+    if (!det) continue;
+    const int c = NoiseModel::class_of(*det);
+    const double sigma = noise.class_sigma(c) * common;
+    const double needed = std::max(kClearRatio * f.chosen_rms_px, kClearSigmas * sigma);
+    if (f.other_rms_px >= needed) continue;
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "layout rests on an IPPE choice made by residual alone (tag %d in view %s: rms %.3g px against "
+                  "%.3g px for the other solution, under the %.3g px that would decide it)",
+                  layout.markers[f.marker].id, dets.views[f.view].view.c_str(), f.chosen_rms_px, f.other_rms_px,
+                  needed);
+    if (f.posed_view) {
+      append_note(out.view[f.view], buf);
+      for (const TagDetection& d : dets.views[f.view].tags)
+        if (const int m = marker_index(layout.markers, d); m >= 0 && !layout.given[m] && m != f.marker)
+          if (out.tag[m].empty()) out.tag[m] = buf;
+    } else if (out.tag[f.marker].empty()) {
+      out.tag[f.marker] = buf;
+    }
+  }
+  return out;
+}
+
 // Why nothing was calibrated (empty when some view was): the command line
 // exits 1 with it.
 std::string failure_of(const Dataset& ds, const CalibrationReport& r, const BundleResult& ba,
@@ -551,6 +708,7 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   st.layout_note = layout.note;
   st.gauge_tag_id = layout.gauge_tag_id;
   st.layout_estimated = layout.estimated;
+  st.tag_given = layout.given;
   st.camera = ba.status != Status::kInsufficient ? ba.camera : intrinsics.camera;
   st.intrinsics_estimated = intrinsics.estimated;
   if (intrinsics.estimated) st.intrinsics_status = ba.status;  // ill_conditioned when the covariance failed
@@ -562,13 +720,26 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
       warnings.push_back(warning);
     }
   }
+  const AmbiguousLayout ambiguous = ambiguous_layout(layout, dets, adjustment);
+  for (std::size_t v = 0; v < poses.size(); ++v)
+    if (!ambiguous.view[v].empty()) {
+      if (poses[v].status == Status::kOk) poses[v].status = Status::kIllConditioned;
+      append_note(poses[v].note, ambiguous.view[v]);
+    }
+  st.tag_notes = ambiguous.tag;
   st.poses = std::move(poses);
   st.view_slot = adjustment.slots().view;
   st.tag_slot = adjustment.slots().tag;
   st.facet_slot = adjustment.slots().facet;
   st.markers = layout.markers;
   st.bundle = &ba;
-  st.noise_model = adjustment.noise().to_json(ba.sigma_px);
+  st.noise_model = adjustment.noise().to_json(adjustment.noise().common_sigma_px(ba.sigma_px));
+  if (const std::string& prior = adjustment.noise().prior_note(); !prior.empty()) {
+    warnings.push_back(prior);
+    for (std::size_t v = 0; v < st.view_notes.size(); ++v)
+      if (adjustment.slots().view[v] >= 0) append_note(st.view_notes[v], prior);
+  }
+  if (!adjustment.gauge_scale_note().empty()) append_note(st.layout_note, adjustment.gauge_scale_note());
   st.bundle_options = adjustment.options();
   return st;
 }

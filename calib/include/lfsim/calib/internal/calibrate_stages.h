@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "lfsim/calib/pnp.h"
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
 
@@ -35,12 +36,16 @@ struct Intrinsics {
   std::string note;        // of the initialisation
 };
 
-// 4: the marker map with the estimated tag poses filled in.
+// 4: the marker map with the estimated tag poses filled in. A partial map
+// (some tags with T_world_tag, some seen) keeps its given poses, which fix
+// the world frame: gauge_tag_id is then -1 and the given tags are held.
 struct Layout {
   std::vector<MarkerInfo> markers;
   bool estimated = false;
   int gauge_tag_id = -1;
+  std::vector<bool> given;  // per marker: dataset.json gave its pose, held fixed
   std::string note;
+  std::vector<ForcedIppeChoice> forced;  // IPPE choices made by residual alone (LayoutInit)
 };
 
 // 6: each facet's initial plane (nullopt: not seen), with notes, and the

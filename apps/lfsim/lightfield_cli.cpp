@@ -147,7 +147,9 @@ int run_build(const BuildArgs& a) {
           return 1;
         }
         cap.forced = true;
-        if (!a.quiet) std::fprintf(stderr, "lfsim lightfield build: the gate failed, building anyway (--force):\n%s", gate.report.c_str());
+        // A warning: printed with -q too.
+        std::fprintf(stderr, "lfsim lightfield build: warning: the gate failed, building anyway (--force):\n%s",
+                     gate.report.c_str());
       } else if (!a.quiet && !gate.report.empty()) {
         std::fprintf(stderr, "%s", gate.report.c_str());
       }
@@ -161,8 +163,9 @@ int run_build(const BuildArgs& a) {
   bo.threads = a.threads;
   bo.quiet = a.quiet;
   const lightfield::BuildReport r = lightfield::build_slab(cap, a.output, bo);
+  // Notes (views left out, import caveats) are warnings: printed with -q too.
+  for (const std::string& n : cap.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
   if (!a.quiet) {
-    for (const std::string& n : cap.notes) std::fprintf(stderr, "note: %s\n", n.c_str());
     std::printf("built %s: %zu views, focal depth %.4f m (%s), %.1f MiB, %.2f s\n", a.output.c_str(),
                 r.header.views.size(), r.header.planes.focal_depth, r.header.planes.focal_depth_source.c_str(),
                 r.bytes / double(1 << 20), r.seconds);

@@ -107,7 +107,18 @@ int run_render(const RenderArgs& a) {
   ro.quiet = a.quiet;
   const render::RenderResult r = render::render(*scene, ro);
   render::write_image(a.output, r.image, scene->sensor().film.exr_half);
-  if (!a.quiet) std::fprintf(stderr, "%s\nwrote %s\n", r.summary().c_str(), a.output.c_str());
+  if (!a.quiet) {
+    std::fprintf(stderr, "%s\nwrote %s\n", r.summary().c_str(), a.output.c_str());
+    return 0;
+  }
+  // -q hides the summary, not its warnings.
+  if (r.nonfinite)
+    std::fprintf(stderr, "lfsim render: warning: %llu non-finite samples were dropped\n",
+                 static_cast<unsigned long long>(r.nonfinite));
+  if (r.no_preimage)
+    std::fprintf(stderr, "lfsim render: warning: %llu pixels lie outside the camera model's valid radius (black)\n",
+                 static_cast<unsigned long long>(r.no_preimage));
+  for (const std::string& note : r.notes) std::fprintf(stderr, "lfsim render: warning: %s\n", note.c_str());
   return 0;
 }
 
@@ -163,21 +174,21 @@ struct BenchIntegratorsArgs {
 // The study's default scenes: every built-in scene that loads as it is. The
 // light-field scenes (redball-lightfield*) name a slab the user builds first
 // (-D slab=...), so they are left out, and said so.
-std::vector<std::string> self_contained_builtin_scenes(bool quiet) {
+std::vector<std::string> self_contained_builtin_scenes() {
   std::vector<std::string> names;
   for (const std::string& name : scenes::builtin_scene_names()) {
     try {
       scenes::load_scene_file(scenes::builtin_scene_path(name));
       names.push_back(name);
     } catch (const InputError& e) {
-      if (!quiet) std::fprintf(stderr, "bench integrators: leaving out %s (it needs an input: %s)\n", name.c_str(), e.what());
+      std::fprintf(stderr, "bench integrators: warning: leaving out %s (it needs an input: %s)\n", name.c_str(), e.what());
     }
   }
   return names;
 }
 
 int run_bench_integrators(BenchIntegratorsArgs& a) {
-  if (a.o.scenes.empty()) a.o.scenes = self_contained_builtin_scenes(a.quiet);
+  if (a.o.scenes.empty()) a.o.scenes = self_contained_builtin_scenes();
   a.o.progress = !a.quiet;
   a.o.Check();
   const fs::path dir = a.output;
@@ -194,6 +205,7 @@ int run_bench_integrators(BenchIntegratorsArgs& a) {
 struct CalibrateArgs {
   std::string dataset;
   std::string output;
+  std::string overlay_dir;
   calib::CalibrateOptions o;
   bool no_refine = false, no_overlays = false, autodiff = false;
 };
@@ -204,6 +216,7 @@ int run_calibrate(CalibrateArgs& a) {
   a.o.bundle.analytic_derivatives = !a.autodiff;
   a.o.bundle.threads = a.o.detector.threads > 0 ? a.o.detector.threads : 2;
   a.o.output = a.output;
+  a.o.overlay_dir = a.overlay_dir;
   if (!a.o.detector.family.empty()) {
     try {
       tag_family(a.o.detector.family);
@@ -216,18 +229,18 @@ int run_calibrate(CalibrateArgs& a) {
     const formats::Dataset ds = formats::read_dataset(a.dataset);
     std::vector<fs::path> inputs{ds.root / "dataset.json", ds.root / "truth.json"};
     for (const formats::ViewInfo& v : ds.views) inputs.push_back(v.image);
+    // A folder as -o, or one that does not exist, calibrate refuses itself.
     const fs::path json = a.output.empty() ? ds.root / "calibration.json" : fs::path(a.output);
-    std::error_code ec;
-    if (fs::is_directory(json, ec))
-      throw InputError(a.output + " (-o): is a folder; expected the name of the calibration file to write, e.g. " +
-                       (fs::path(a.output) / "calibration.json").string());
     refuse_overwriting_inputs(json, inputs, a.output.empty() ? "the default output" : "-o");
+    const fs::path overlays = a.overlay_dir.empty() ? ds.root / "overlay" : fs::path(a.overlay_dir);
     if (a.o.overlays)
       for (const formats::ViewInfo& v : ds.views)
-        refuse_overwriting_inputs(json.parent_path() / "overlay" / (v.name + ".png"), inputs, "overlay of -o");
+        refuse_overwriting_inputs(overlays / (v.name + ".png"), inputs, a.overlay_dir.empty() ? "overlay" : "--overlay");
   }
   const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
-  if (!a.o.quiet) std::printf("%s\n", r.summary().c_str());
+  // -q hides the summary, never a warning.
+  if (!a.o.quiet) std::printf("%s\n", r.summary(false).c_str());
+  for (const std::string& w : r.warnings) std::fprintf(stderr, "lfsim calibrate: warning: %s\n", w.c_str());
   if (r.failure.empty()) return 0;
   std::fprintf(stderr, "lfsim calibrate: calibration failed: %s\n", r.failure.c_str());
   return 1;
@@ -516,7 +529,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
 CLI::App* add_calibrate_command(CLI::App& app, CalibrateArgs& ca) {
   auto* cal_cmd = app.add_subcommand("calibrate", "Recover camera poses, intrinsics and mirror facets from a dataset's images");
   cal_cmd->add_option("dataset", ca.dataset, "dataset folder (dataset.json + images; truth.json is never read)")->required();
-  cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json)");
+  cal_cmd->add_option("-o,--output", ca.output, "calibration.json to write (default: DATASET/calibration.json); its folder must exist. The overlays stay in DATASET/overlay (--overlay)");
   cal_cmd->add_option("--family", ca.o.detector.family, "tag family to detect (default: the marker map's default family)");
   cal_cmd->add_option("--decimate", ca.o.detector.decimate, "AprilTag quad_decimate")->capture_default_str();
   cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
@@ -529,8 +542,10 @@ CLI::App* add_calibrate_command(CLI::App& app, CalibrateArgs& ca) {
   cal_cmd->add_option("--loss-scale", ca.o.bundle.loss_scale_px, "robust loss scale (px)")->capture_default_str();
   cal_cmd->add_flag("--autodiff", ca.autodiff, "automatic instead of analytic derivatives");
   cal_cmd->add_flag("--no-overlays", ca.no_overlays, "do not write overlay/<view>.png");
+  cal_cmd->add_option("--overlay", ca.overlay_dir,
+                      "folder of the overlay images (default: DATASET/overlay, also with -o; created, its parent must exist)");
   cal_cmd->add_option("--residual-gain", ca.o.overlay_residual_gain, "overlay residual magnification")->capture_default_str();
-  cal_cmd->add_flag("-q,--quiet", ca.o.quiet, "no progress or summary");
+  cal_cmd->add_flag("-q,--quiet", ca.o.quiet, "no progress or summary (warnings are still printed)");
   return cal_cmd;
 }
 

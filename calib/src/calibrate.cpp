@@ -573,6 +573,54 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   return st;
 }
 
+// Where calibrate writes: calibration.json (options.output, default
+// <dataset>/calibration.json) and the overlays (options.overlay_dir, default
+// <dataset>/overlay whatever options.output says). Refused before anything
+// is computed or written: an output that is a folder, in a folder that does
+// not exist (never created here), an overlay folder that is a file or whose
+// parent does not exist.
+struct Outputs {
+  fs::path json, overlays;
+};
+Outputs check_outputs(const CalibrateOptions& options, const Dataset& ds) {
+  Outputs out;
+  out.json = options.output.empty() ? ds.root / "calibration.json" : options.output;
+  out.overlays = options.overlay_dir.empty() ? ds.root / "overlay" : options.overlay_dir;
+  auto folder_of = [](const fs::path& p) { return p.parent_path().empty() ? fs::path(".") : p.parent_path(); };
+  std::error_code ec;
+  if (fs::is_directory(out.json, ec))
+    throw InputError(out.json.string() + " (-o): is a folder; expected the name of the calibration file to write, e.g. " +
+                     (out.json / "calibration.json").string());
+  if (!fs::is_directory(folder_of(out.json), ec))
+    throw InputError(out.json.string() + " (-o): its folder " + folder_of(out.json).string() +
+                     " does not exist; calibrate creates no folders, expected a file in an existing folder");
+  if (!options.overlays) return out;
+  const std::string which = options.overlay_dir.empty() ? " (the overlay folder)" : " (--overlay)";
+  if (fs::exists(out.overlays, ec) && !fs::is_directory(out.overlays, ec))
+    throw InputError(out.overlays.string() + which + ": is not a folder; expected the folder of the overlay images");
+  if (!fs::exists(out.overlays, ec) && !fs::is_directory(folder_of(out.overlays), ec))
+    throw InputError(out.overlays.string() + which + ": its parent folder " + folder_of(out.overlays).string() +
+                     " does not exist; expected a folder to create in an existing one");
+  return out;
+}
+
+// 9. The overlays, then calibration.json. On a failure, an overlay folder
+// made here is removed again (calibration.json is written atomically, last).
+// times.write (from t0) covers the overlays; calibration.json itself takes milliseconds.
+void write_outputs(const CalibrationState& st, const CalibrateOptions& options, const Outputs& out,
+                   Clock::time_point t0, StageTimes& times) {
+  std::error_code ec;
+  const bool made_overlays = options.overlays && !fs::exists(out.overlays, ec);
+  try {
+    if (options.overlays) write_overlays(st, out.overlays, options.overlay_residual_gain);
+    times.write = seconds_since(t0);
+    write_calibration_json(st, out.json, times);
+  } catch (...) {
+    if (made_overlays) fs::remove_all(out.overlays, ec);
+    throw;
+  }
+}
+
 }  // namespace
 
 void CalibrateOptions::Check() const {
@@ -586,7 +634,7 @@ void CalibrateOptions::Check() const {
   if (!(overlay_residual_gain > 0)) throw InputError("--residual-gain: expected a positive number");
 }
 
-std::string CalibrationReport::summary() const {
+std::string CalibrationReport::summary(bool with_warnings) const {
   std::ostringstream os;
   char buf[512];
   char rms[64] = "undetermined";
@@ -601,7 +649,8 @@ std::string CalibrationReport::summary() const {
                 times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total(),
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
-  for (const std::string& w : warnings) os << "\nwarning: " << w;
+  if (with_warnings)
+    for (const std::string& w : warnings) os << "\nwarning: " << w;
   return os.str();
 }
 
@@ -612,6 +661,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationReport report;
   Clock::time_point t0 = Clock::now();
   const Dataset ds = load_dataset(folder);
+  const Outputs outputs = check_outputs(options, ds);
   check_image_sizes(ds);
   if (const std::string w = implausible_size_warning(ds); !w.empty()) report.warnings.push_back(w);
   const DetectorOptions detector = detector_options(options, ds);
@@ -651,10 +701,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationState st =
       calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
   st.inconsistency = inconsistent_views(layout, adjustment, dets);
-  report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
-  if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);
-  report.times.write = seconds_since(t0);  // calibration.json itself takes milliseconds
-  write_calibration_json(st, report.calibration_json, report.times);
+  report.calibration_json = outputs.json;
+  write_outputs(st, options, outputs, t0, report.times);
   const BundleResult& ba = adjustment.result();
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     const int slot = adjustment.slots().view[v];

@@ -175,13 +175,15 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
     d.corners = r.cv;
     d.hamming = r.hamming;
     d.decision_margin = r.margin;
-    if (o.refine && !image.linear.empty()) {
-      if (std::optional<RefinedQuad> q = refine_quad(image, r.cv, refine_options)) {
-        d.corners = q->corners;
-        d.edge_rms_px = q->edge_rms_px;
-        d.corner_cov_unit = q->corner_cov_unit;
-        d.refined = true;
-      }
+    if (!o.refine) {
+      d.refine_note = "refinement off (--no-refine)";
+    } else if (image.linear.empty()) {
+      d.refine_note = "no linear image to refine on";
+    } else if (std::optional<RefinedQuad> q = refine_quad(image, r.cv, refine_options, &d.refine_note)) {
+      d.corners = q->corners;
+      d.edge_rms_px = q->edge_rms_px;
+      d.corner_cov_unit = q->corner_cov_unit;
+      d.refined = true;
     }
     out.push_back(d);
   }

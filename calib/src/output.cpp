@@ -218,6 +218,7 @@ std::vector<formats::Detection> detections_of(const CalibrationState& st) {
         e.reprojected_px[k] = reprojection(st, v, d, k);
       }
       e.refined = d.refined;
+      e.refine_note = d.refine_note;
       e.hamming = d.hamming;
       e.decision_margin = d.decision_margin;
       e.used = !d.rejected && static_cast<bool>(reprojection(st, v, d, 0));

@@ -34,6 +34,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -190,6 +193,16 @@ Illumination fit_illumination(const std::vector<LevelSample>& s) {
   return out;
 }
 
+// printf into a std::string (the reasons of a refinement that gave up).
+std::string format(const char* f, ...) {
+  char buf[256];
+  va_list ap;
+  va_start(ap, f);
+  std::vsnprintf(buf, sizeof buf, f, ap);
+  va_end(ap);
+  return buf;
+}
+
 double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
@@ -240,11 +253,18 @@ class SideRefiner {
     }
     std::vector<Vec2> pts;
     const double half = o_.search_px;
+    int outside = 0, flat = 0;
     for (const Profile& p : prof) {
       const std::size_t n = p.v.size();
-      if (n < 5) continue;
+      if (n < 5) {
+        ++outside;
+        continue;
+      }
       const double lo = *std::min_element(p.v.begin(), p.v.end()), hi = *std::max_element(p.v.begin(), p.v.end());
-      if (hi - lo < o_.min_contrast) continue;
+      if (hi - lo < o_.min_contrast) {
+        ++flat;
+        continue;
+      }
       std::size_t best = 1;
       for (std::size_t i = 1; i + 1 < n; ++i)
         if (p.v[i + 1] - p.v[i - 1] > p.v[best + 1] - p.v[best - 1]) best = i;
@@ -265,7 +285,21 @@ class SideRefiner {
     }
     double rms = 0;
     std::size_t inl = 0;
-    return fit_line(pts, 0.1 / space_.px_per_unit(), min_points(count), line, &rms, &inl);
+    if (fit_line(pts, 0.1 / space_.px_per_unit(), min_points(count), line, &rms, &inl)) return true;
+    const std::size_t need = min_points(count);
+    if (pts.size() >= need)
+      failure_ = format("coarse search: its edge points scatter too much (%zu of %zu left after outlier rejection, "
+                        "%zu needed)", inl, pts.size(), need);
+    else if (static_cast<std::size_t>(count - outside) < need)
+      failure_ = format("at the image border: %d of %d profiles (+-%.2g px across) leave the image, %zu inside needed",
+                        outside, count, o_.search_px, need);
+    else if (flat > 0 && static_cast<std::size_t>(count - outside - flat) < need)
+      failure_ = format("too little contrast: %d of %d profiles span less than min_contrast %.2g", flat, count,
+                        o_.min_contrast);
+    else
+      failure_ = format("coarse search: a dark-to-bright step on only %zu of %d profiles, %zu needed", pts.size(),
+                        count, need);
+    return false;
   }
 
   // Stage 2 on the side a-b, window half-width w. False: unreliable.
@@ -292,9 +326,12 @@ class SideRefiner {
       brights.push_back(b2 / end);
       valid.push_back(&p);
     }
-    if (darks.size() < min_points(count)) return false;
+    if (darks.size() < min_points(count))
+      return fail(format("at the image border: %zu of %d profiles (+-%.2f px across) inside the image, %zu needed",
+                         darks.size(), count, w, min_points(count)));
     const double contrast0 = median(brights) - median(darks);
-    if (!(contrast0 >= o_.min_contrast)) return false;
+    if (!(contrast0 >= o_.min_contrast))
+      return fail(format("too little contrast: %.3g between the plateaus, min_contrast %.2g", contrast0, o_.min_contrast));
     // Profiles whose ends are off the levels (an occluder, a neighbouring
     // cell inside the window) are left out of the fit and of the edge.
     std::vector<bool> use(ts.size(), true);
@@ -305,7 +342,10 @@ class SideRefiner {
       for (std::size_t i = 0; i < ts.size(); ++i)
         use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= 0.25 * contrast0 &&
                  std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= 0.25 * contrast0;
-      if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count)) return false;
+      if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count))
+        return fail(format("plateaus uneven: %td of %zu profiles have both ends on the fitted levels, %zu needed "
+                           "(an occluder or a neighbouring cell inside the window)",
+                           std::count(use.begin(), use.end(), true), use.size(), min_points(count)));
       dark_fit = fit_level(ts, darks, use);
       bright_fit = fit_level(ts, brights, use);
     }
@@ -335,7 +375,9 @@ class SideRefiner {
     }
     std::size_t inl = 0;
     double rms = 0;
-    if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl)) return false;
+    if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl))
+      return fail(format("fine fit failed: %zu edge points (%zu after outlier rejection), %zu needed", pts.size(), inl,
+                         min_points(count)));
     *rms_px = rms * space_.px_per_unit();
     *points = inl;
     return true;
@@ -343,13 +385,19 @@ class SideRefiner {
 
   double polarity() const { return polarity_; }
   void set_polarity(double p) { polarity_ = p; }
+  const std::string& failure() const { return failure_; }  // why the last coarse() or fine() returned false
 
  private:
+  bool fail(std::string why) {
+    failure_ = std::move(why);
+    return false;
+  }
   static std::size_t min_points(int count) { return static_cast<std::size_t>(std::max(5, (6 * count + 9) / 10)); }
   const GreyImage& im_;
   const Space& space_;
   const RefineOptions& o_;
   double polarity_ = 1;
+  std::string failure_;
 };
 
 // Homography taking the unit square (0,0) (1,0) (1,1) (0,1) to the quad;
@@ -443,39 +491,49 @@ Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, cons
 }  // namespace
 
 std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
-                                       const RefineOptions& options) {
+                                       const RefineOptions& options, std::string* why) {
+  auto give_up = [why](std::string reason) {
+    if (why) *why = std::move(reason);
+    return std::nullopt;
+  };
   LFSIM_CHECK_EQ(image.linear.size(), static_cast<std::size_t>(image.width) * image.height);
-  if (image.width < 2 || image.height < 2) return std::nullopt;
+  if (image.width < 2 || image.height < 2) return give_up("image smaller than 2x2 px");
   Space space;
   space.cam = options.camera;
-  if (space.cam && (space.cam->width != image.width || space.cam->height != image.height)) return std::nullopt;
+  if (space.cam && (space.cam->width != image.width || space.cam->height != image.height))
+    return give_up("the camera model's size is not the image's");
 
   std::array<Vec2, 4> q;  // corners in fit space
   for (int k = 0; k < 4; ++k) {
-    if (!corners[k].allFinite()) return std::nullopt;
+    if (!corners[k].allFinite()) return give_up(format("library corner %d not finite", k));
     const std::optional<Vec2> f = space.from_px(corners[k]);
-    if (!f) return std::nullopt;
+    if (!f) return give_up(format("library corner %d beyond the camera model's valid radius", k));
     q[k] = *f;
   }
   std::array<int, 4> count{};
   for (int k = 0; k < 4; ++k) {
     const double len = (corners[(k + 1) % 4] - corners[k]).norm();
-    if (len < options.min_side_px) return std::nullopt;
+    if (len < options.min_side_px)
+      return give_up(format("too small: side %d is %.1f px, under min_side_px %g", k, len, options.min_side_px));
     count[k] = options.profiles_per_side > 0 ? options.profiles_per_side
                                              : std::max(8, static_cast<int>(std::lround(len)));
   }
   // Fine window per side: both ends on plateaus. A side whose cells are too
   // narrow for that is not refined (the library corners are kept).
   const std::optional<Mat3> H = square_to_quad(q);
-  if (!H) return std::nullopt;
+  if (!H) return give_up("degenerate quad (no homography from the unit square)");
   std::array<double, 4> w{};
   for (int k = 0; k < 4; ++k) {
     // Half a cell: the window ends sit mid-cell, as far from this edge's blur
     // as from the next edge's, and span a whole number of samples (the
     // profile must cover exactly [-w, w] for the area to locate the edge).
-    w[k] = std::min(0.5 * border_cell_px(*H, space, k), options.search_px);
+    const double cell = border_cell_px(*H, space, k);
+    w[k] = std::min(0.5 * cell, options.search_px);
     w[k] = std::floor(w[k] / kStep + 1e-9) * kStep;
-    if (!(w[k] >= 1.25)) return std::nullopt;
+    if (!(w[k] >= 1.25))
+      return give_up(format("too small: side %d's border cells are %.2f px across, the fine window needs half a "
+                            "cell of at least 1.25 px (a cell of 2.5 px, a quad side of about 20 px)",
+                            k, cell));
   }
 
   SideRefiner side(image, space, options);
@@ -483,7 +541,7 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   RefinedQuad out;
   std::array<double, 4> polarity{};
   for (int k = 0; k < 4; ++k) {
-    if (!side.coarse(q[k], q[(k + 1) % 4], count[k], &lines[k])) return std::nullopt;
+    if (!side.coarse(q[k], q[(k + 1) % 4], count[k], &lines[k])) return give_up(format("side %d: ", k) + side.failure());
     polarity[k] = side.polarity();
   }
   // Four rounds; from the second on, the illumination plane of the previous
@@ -493,25 +551,34 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   for (int round = 0; round < 4; ++round) {
     std::array<Vec2, 4> cq;
     for (int k = 0; k < 4; ++k)
-      if (!intersect(lines[(k + 3) % 4], lines[k], &cq[k])) return std::nullopt;
+      if (!intersect(lines[(k + 3) % 4], lines[k], &cq[k]))
+        return give_up(format("corner %d: sides %d and %d within 3 degrees of parallel", k, (k + 3) % 4, k));
     std::vector<LevelSample> bright;
     for (int k = 0; k < 4; ++k) {
       side.set_polarity(polarity[k]);
       if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
                      &points[k]))
-        return std::nullopt;
+        return give_up(format("side %d: ", k) + side.failure());
     }
     illum = fit_illumination(bright);
   }
   for (int k = 0; k < 4; ++k) {
     Vec2 x;
-    if (!intersect(lines[(k + 3) % 4], lines[k], &x)) return std::nullopt;
+    if (!intersect(lines[(k + 3) % 4], lines[k], &x))
+      return give_up(format("corner %d: sides %d and %d within 3 degrees of parallel", k, (k + 3) % 4, k));
     const std::optional<Vec2> px = space.to_px(x);
-    if (!px || !px->allFinite()) return std::nullopt;
-    if ((*px - corners[k]).norm() > options.max_shift_px) return std::nullopt;
+    if (!px || !px->allFinite()) return give_up(format("corner %d: the refined corner has no pixel", k));
+    const double shift = (*px - corners[k]).norm();
+    if (shift > options.max_shift_px)
+      return give_up(format("fit failed: corner %d moved %.2f px from the library's, over max_shift_px %g", k, shift,
+                            options.max_shift_px));
     if (px->x() < -0.5 || px->y() < -0.5 || px->x() > image.width - 0.5 || px->y() > image.height - 0.5)
-      return std::nullopt;
-    if (out.edge_rms_px[k] > options.max_edge_rms_px) return std::nullopt;
+      return give_up(format("at the image border: refined corner %d (%.1f, %.1f) lies outside the image", k, px->x(),
+                            px->y()));
+    if (out.edge_rms_px[k] > options.max_edge_rms_px)
+      return give_up(format("edge too rough: side %d's edge points scatter %.3f px RMS about its line, over "
+                            "max_edge_rms_px %g (occluded or broken side)",
+                            k, out.edge_rms_px[k], options.max_edge_rms_px));
     out.corners[k] = *px;
   }
   out.corner_cov_unit = corner_covariance(out.corners, points);

@@ -166,19 +166,21 @@ Json detection_json(const Detection& d) {
     cl.push_back(detail::to_json(d.library_corners_px[k]));
     rp.push_back(d.reprojected_px[k] ? detail::to_json(*d.reprojected_px[k]) : Json(nullptr));
   }
-  return Json{{"view", d.view},
-              {"tag", d.tag},
-              {"family", d.family},
-              {"mirrored", d.mirrored},
-              {"facet", d.facet >= 0 ? Json(d.facet) : Json(nullptr)},
-              {"corners_px", c},
-              {"library_corners_px", cl},
-              {"reprojected_px", rp},
-              {"refined", d.refined},
-              {"hamming", d.hamming},
-              {"decision_margin", d.decision_margin},
-              {"used", d.used},
-              {"rejected_as_outlier", d.rejected_as_outlier}};
+  Json j{{"view", d.view},
+          {"tag", d.tag},
+          {"family", d.family},
+          {"mirrored", d.mirrored},
+          {"facet", d.facet >= 0 ? Json(d.facet) : Json(nullptr)},
+          {"corners_px", c},
+          {"library_corners_px", cl},
+          {"reprojected_px", rp},
+          {"refined", d.refined},
+          {"hamming", d.hamming},
+          {"decision_margin", d.decision_margin},
+          {"used", d.used},
+          {"rejected_as_outlier", d.rejected_as_outlier}};
+  if (!d.refined && !d.refine_note.empty()) j["refine_note"] = d.refine_note;
+  return j;
 }
 
 Json solver_json(const SolverReport& s) {
@@ -391,6 +393,7 @@ Detection read_detection(const JsonReader& r, const Json& j, const std::string& 
   four("library_corners_px", false, [&](int k, const Vec2& q) { d.library_corners_px[k] = q; });
   four("reprojected_px", true, [&](int k, const Vec2& q) { d.reprojected_px[k] = q; });
   d.refined = r.boolean_at(j, p, "refined");
+  d.refine_note = optional_string(r, j, p, "refine_note");
   d.hamming = r.integer_at(j, p, "hamming", 0, 64);
   d.decision_margin = r.number_at(j, p, "decision_margin");
   d.used = r.boolean_at(j, p, "used");

@@ -795,19 +795,20 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
   }
   const formats::Dataset dataset =
       formats::dataset_from_json(dataset_doc, (shards[0] / "shard.json").string() + ": dataset_json", fs::path());
-  fs::create_directories(output / "images");
-  if (aov) fs::create_directories(output / "aov");
+  // Every file to copy, and every view's log, found before anything is written.
+  std::vector<std::pair<fs::path, fs::path>> copies;  // shard file, merged file
   std::map<std::string, Json> logs;
   for (const auto& [k, i] : by_index) {
     for (const auto& name_j : docs[i]["views"]) {
       const std::string name = name_j.get<std::string>();
-      const fs::path img = shards[i] / "images" / (name + ".png");
-      if (!fs::exists(img)) throw InputError(img.string() + ": missing (the shard folder was changed after it finished)");
-      copy_atomic(img, output / "images" / (name + ".png"));
-      if (aov) copy_atomic(shards[i] / "aov" / (name + ".exr"), output / "aov" / (name + ".exr"));
+      copies.emplace_back(shards[i] / "images" / (name + ".png"), output / "images" / (name + ".png"));
+      if (aov) copies.emplace_back(shards[i] / "aov" / (name + ".exr"), output / "aov" / (name + ".exr"));
     }
     for (const auto& l : docs[i]["log"]["views"]) logs[l["name"].get<std::string>()] = l;
   }
+  for (const auto& c : copies)
+    if (!fs::is_regular_file(c.first))
+      throw InputError(c.first.string() + ": missing (the shard folder was changed after it finished)");
   Json views = Json::array();
   for (const formats::ViewInfo& v : dataset.views) {
     const std::string name = v.name;
@@ -818,7 +819,25 @@ void merge(const std::vector<fs::path>& shards, const fs::path& output, bool qui
   log["views"] = views;
   log["merged_from"] = n;
   std::vector<std::string> exports = docs[0]["exports"].get<std::vector<std::string>>();
-  finish_dataset(output, dataset_text, truth_text, exports, log);
+  // A failure while writing (a shard file changed under the merge, a full
+  // disk) removes what the merge made: the folder when it made it, its
+  // contents when it was empty. A merge over an earlier merged dataset
+  // leaves it to be merged again.
+  std::error_code ec;
+  const bool existed = fs::exists(output, ec), was_empty = existed && fs::is_empty(output, ec);
+  try {
+    for (const auto& [from, to] : copies) copy_atomic(from, to);
+    finish_dataset(output, dataset_text, truth_text, exports, log);
+  } catch (...) {
+    if (!existed) {
+      fs::remove_all(output, ec);
+    } else if (was_empty) {
+      std::vector<fs::path> made;
+      for (const auto& e : fs::directory_iterator(output, ec)) made.push_back(e.path());
+      for (const fs::path& p : made) fs::remove_all(p, ec);
+    }
+    throw;
+  }
   if (!quiet) std::fprintf(stderr, "merged %d shards into %s (%zu views)\n", n, output.string().c_str(), views.size());
 }
 

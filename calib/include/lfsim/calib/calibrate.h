@@ -27,9 +27,14 @@ struct CalibrateOptions {
   // points: the stated covariances are then honest (measured: 1-sigma
   // fractions near 68 % instead of 85 %). false: independent corners.
   bool correlated_corners = true;
-  bool overlays = true;               // overlay/<view>.png
+  bool overlays = true;               // <overlay_dir>/<view>.png
   double overlay_residual_gain = 50;  // residual vectors drawn this many times longer
-  std::filesystem::path output;       // calibration.json path (default <dataset>/calibration.json)
+  // calibration.json path (default <dataset>/calibration.json). Its folder
+  // must exist: calibrate never creates it (InputError naming it).
+  std::filesystem::path output;
+  // Folder of the overlays (default <dataset>/overlay, wherever `output`
+  // goes); created when missing, but its parent must exist.
+  std::filesystem::path overlay_dir;
   bool quiet = false;
   void Check() const;
 };
@@ -53,7 +58,8 @@ struct CalibrationReport {
   std::string failure;
   StageTimes times;
   std::vector<std::string> warnings;  // also in calibration.json (notes and statuses)
-  std::string summary() const;  // a few lines for the terminal
+  // A few lines for the terminal; with_warnings: and "warning: ..." lines.
+  std::string summary(bool with_warnings = true) const;
 };
 
 CalibrationReport calibrate(const std::filesystem::path& dataset_folder, const CalibrateOptions& options);

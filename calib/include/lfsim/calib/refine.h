@@ -7,6 +7,7 @@
 
 #include <array>
 #include <optional>
+#include <string>
 
 #include <Eigen/Core>
 
@@ -57,8 +58,10 @@ struct RefinedQuad {
 
 // `corners` in OpenCV pixels (any winding). Returns nullopt when a side
 // cannot be located (too short, too few valid profiles, out of the image,
-// or the result moved too far); the caller keeps the library corners.
+// or the result moved too far); the caller keeps the library corners. With
+// `why`, a failure writes there the reason in a few words, naming the side
+// or corner and the limit it broke (calibration.json's `refine_note`).
 std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
-                                       const RefineOptions& options);
+                                       const RefineOptions& options, std::string* why = nullptr);
 
 }  // namespace lfsim::calib

@@ -41,6 +41,8 @@ struct TagDetection {
   std::array<Vec2, 4> corners;
   std::array<Vec2, 4> corners_library;  // library corners mapped to OpenCV pixels
   bool refined = false;
+  // Not refined: why (refine_quad's reason, or refinement switched off).
+  std::string refine_note;
   // RMS distance (px) of the edge points to each fitted side line (refined only).
   std::array<double, 4> edge_rms_px{0, 0, 0, 0};
   // Refined only: the corners' correlation structure from the side fits

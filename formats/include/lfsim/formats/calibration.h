@@ -92,6 +92,7 @@ struct Detection {
   std::array<Vec2, 4> corners_px{}, library_corners_px{};
   std::array<std::optional<Vec2>, 4> reprojected_px;
   bool refined = false;
+  std::string refine_note;  // not refined: why (empty when refined)
   int hamming = 0;
   double decision_margin = 0;
   bool used = false;

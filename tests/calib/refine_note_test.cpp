@@ -100,17 +100,15 @@ TEST(RefineNote, MovedTooFar) {
   EXPECT_NE(why.find("over max_shift_px 0.5"), std::string::npos) << why;
 }
 
-// A grey bar across the middle of the bottom side, inside the fine window:
-// its profiles' ends leave the fitted levels or scatter the edge points.
+// A grey bar hiding most of the bottom side (side 0, corner 0 to corner 1):
+// its profiles are flat, too few show an edge, and the reason names the side.
 TEST(RefineNote, OccludedSideNamesTheSide) {
   SynthOptions o;
-  // The quad spans y in [210, 270]; the bar covers x in [315, 325] across the bottom side y = 270.
-  o.occluders.push_back({315, 262, 325, 278, 0.35});
+  // The quad spans y in [210, 270]; the profiles of the bottom side lie at x in [296, 344].
+  o.occluders.push_back({300, 262, 340, 278, 0.35});
   const std::string why = reason(one_tag(60, 320, 240, o));
-  const bool side_reason = why.find("plateaus uneven") != std::string::npos ||
-                           why.find("edge too rough") != std::string::npos ||
-                           why.find("fit failed") != std::string::npos;
-  EXPECT_TRUE(side_reason) << why;
+  EXPECT_TRUE(starts_with(why, "side 0: too little contrast")) << why;
+  EXPECT_NE(why.find("profiles span less than min_contrast"), std::string::npos) << why;
 }
 
 // TagDetector: every detection that is not refined says why.
@@ -139,7 +137,7 @@ TEST(RefineNote, DetectorFillsTheNote) {
 
 // calibration.json: refine_note written for an unrefined detection only, and read back.
 TEST(RefineNote, CalibrationFileRoundTrip) {
-  const test::ScratchDir dir("refine_note_file");
+  const lfsim::test::ScratchDir dir("refine_note_file");
   formats::Calibration c;
   c.camera.model = camera();
   formats::Detection unrefined;

@@ -39,11 +39,12 @@ const char* kTinyRig =
     "path: {type: grid, rows: 1, columns: 2, spacing: 0.1, centre: [0, 1.4, 1.2], target: [0, 1.0, -1.5],"
     " aim: target}\n";
 
-// Two views at 640x480 that calibrate (direct lighting, 2 spp).
+// Two views at 800x600 that calibrate (direct lighting, 4 spp): 20
+// detections, 12 refined, the others too small or too rough to refine.
 const char* kCalibratableRig =
     "scene: tagroom\n"
-    "render: {spp: 2, integrator: direct, seed: 5}\n"
-    "camera: {width: 640, height: 480, fx: 500, fy: 500}\n"
+    "render: {spp: 4, integrator: direct, seed: 5}\n"
+    "camera: {width: 800, height: 600, fx: 620, fy: 620}\n"
     "path: {type: grid, rows: 1, columns: 2, spacing: 0.15, centre: [0, 1.4, 1.2], target: [0, 1.0, -1.5],"
     " aim: target}\n";
 
@@ -132,17 +133,19 @@ TEST_F(CalibrateOutputs, OverlaysStayWithTheDatasetOrGoToOverlayDir) {
   EXPECT_FALSE(fs::exists(ds() / "calibration.json"));
   for (const char* v : {"view_000.png", "view_001.png"}) EXPECT_TRUE(fs::exists(ds() / "overlay" / v)) << v;
   const Json cal = read_json_file(d() / "elsewhere" / "cal.json");
-  int refined = 0;
+  int refined = 0, unrefined = 0;
   for (const Json& det : cal["detections"]) {
     if (det["refined"].get<bool>()) {
       ++refined;
       EXPECT_FALSE(det.contains("refine_note")) << det.dump();
     } else {
+      ++unrefined;
       ASSERT_TRUE(det.contains("refine_note")) << det.dump();
       EXPECT_FALSE(det["refine_note"].get<std::string>().empty()) << det.dump();
     }
   }
   EXPECT_GT(refined, 0);
+  EXPECT_GT(unrefined, 0);  // the case under test occurs
 
   fs::remove_all(ds() / "overlay");
   r = run_lfsim({"calibrate", ds().string(), "-o", (d() / "elsewhere" / "cal2.json").string(), "--overlay",

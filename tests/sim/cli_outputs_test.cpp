@@ -2,7 +2,7 @@
 // it leaves after a failure: calibrate's -o and --overlay (overlays stay in
 // the dataset's folder; an -o in a missing folder or onto a folder is exit 2
 // with nothing written), -q hiding progress and summaries but never a
-// warning (calibrate, render), merge refusing a changed shard before it
+// warning or note (calibrate, render, lightfield build), merge refusing a changed shard before it
 // writes, and refine_note in calibration.json.
 #include <gtest/gtest.h>
 
@@ -211,6 +211,27 @@ TEST(CliQuiet, RenderWarningsSurviveQuiet) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(has(r.err, "rendered 32x32")) << r.err;
   EXPECT_TRUE(has(r.err, "pixels lie outside the camera model's valid radius")) << r.err;
+}
+
+// lightfield build -q: no summary, but a view left out (no pose for it in
+// truth.json) is still noted.
+TEST(CliQuiet, LightfieldBuildNotesSurviveQuiet) {
+  const ScratchDir dir("cli_quiet_lf");
+  std::string rig = kTinyRig;
+  rig.replace(rig.find("columns: 2"), 10, "columns: 3");
+  const fs::path ds = simulate(dir.path(), rig, "ds");
+  Json truth = read_json_file(ds / "truth.json");
+  Json kept = Json::array();
+  for (const Json& v : truth["views"])
+    if (v["name"] != "view_002") kept.push_back(v);
+  ASSERT_EQ(kept.size(), 2u);
+  truth["views"] = kept;
+  std::ofstream(ds / "truth.json") << truth.dump(2);
+  const auto r = run_lfsim(
+      {"lightfield", "build", ds.string(), "--poses", "truth", "-o", (dir.path() / "a.slab").string(), "-q"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(has(r.err, "note: view view_002 left out: truth.json has no pose for it")) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;  // no "built ..." summary
 }
 
 // A shard changed after it finished (an image or an AOV file removed):

@@ -1,0 +1,140 @@
+// The images' tone curve checked against the tags' edges (docs/calibration.md
+// "Encoding check"): dataset.json images.encoding says how code values map
+// to linear intensity, and edge refinement (refine.h) is only unbiased on a
+// correctly linearised image. Across a printed black-white edge, such an
+// image holds the pixel filter / blur integrated against a step: a profile
+// odd-symmetric about the edge, crossing the mean of its dark and bright
+// plateaus at the edge itself. A wrong tone curve bends that profile: the
+// mid-level crossing moves towards the dark or the bright side of the edge
+// that the profile's area locates (the one refinement uses). Their offset,
+// signed along dark -> bright,
+//   A = crossing - area edge = integral_0^w [f(c + s) + f(c - s) - 1] ds
+// (f the profile normalised between its plateaus, c the crossing), is the
+// profile's integrated odd asymmetry. It is measured, per tone curve, on
+// profiles across the refined sides of a sample of detections, and pooled
+// robustly; the curve whose profiles are the most symmetric is the likely
+// encoding.
+//
+// Internal interface of lfsim_calib (calibrate.cpp and
+// tests/calib/encoding_test.cpp); not part of the library's public API.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lfsim/calib/dataset.h"
+#include "lfsim/calib/types.h"
+
+namespace lfsim::calib {
+
+// The tone curves compared: the two of dataset.json, and a plain 2.2 power
+// (what many cameras and other renderers write without saying so; close to
+// sRGB except in the shadows).
+enum class ToneCurve { kSrgb, kLinear, kGamma22 };
+constexpr std::array<ToneCurve, 3> kToneCurves = {ToneCurve::kSrgb, ToneCurve::kLinear, ToneCurve::kGamma22};
+const char* tone_curve_name(ToneCurve c);  // "srgb", "linear", "gamma2.2"
+
+// An image's code values as stored (8 or 16 bit, grey, RGB or RGBA;
+// interleaved R, G, B in that order), before any tone curve.
+struct CodeImage {
+  int width = 0, height = 0, channels = 1, bits = 8;
+  std::vector<std::uint16_t> codes;
+};
+// Throws InputError naming the file (as load_grey).
+CodeImage load_codes(const std::filesystem::path& path);
+// Linear luminance (Rec. 709 weights on linear R, G, B) of every pixel under `curve`,
+// codes normalised to [0, 1] first. An affine map of the codes (a black
+// level, a gain) does not change a profile normalised between its plateaus,
+// so "linear" needs no black level here.
+std::vector<float> linearise(const CodeImage& image, ToneCurve curve);
+
+struct EncodingCheckOptions {
+  int max_views = 6;             // views sampled, spread evenly over the dataset
+  int max_tags = 120;            // refined detections measured in all
+  double min_side_px = 10;       // shorter sides: no profile asymmetry
+  int min_boundaries = 24;       // cell boundaries a tag needs for its edge bias
+  // Tags needed before the check says anything (each tag gives one edge
+  // bias, so this is the sample size of the pooled value).
+  int min_tags = 4;
+  // A declared encoding is contradicted when the likely one's edge bias is
+  // smaller by more than z_margin standard errors of the difference and by
+  // at least floor_px. Measured (docs/calibration.md "Encoding check"): the
+  // right curve's |bias| stays below 0.02 px, the wrong one's is 0.1-0.6 px.
+  double z_margin = 6;
+  double floor_px = 0.05;
+};
+
+// What the check measures under one tone curve.
+struct CurveMeasures {
+  ToneCurve curve = ToneCurve::kSrgb;
+  // Edge bias: the shift (px, along dark -> bright) common to every
+  // black-white boundary of the tags' printed patterns, against the
+  // positions the detected quad predicts for them (a correctly linearised
+  // image has none: for a symmetric blur the area edge is the edge).
+  // < 0: black cells look narrower, white ones wider.
+  double bias_px = 0, bias_stderr_px = 0;
+  // Profile asymmetry A (encoding_check.h's header comment) of the quad's
+  // sides; a weaker, blur-dependent measure, reported beside the bias.
+  double asymmetry_px = 0, asymmetry_stderr_px = 0;
+};
+
+struct EncodingCheck {
+  std::string declared;  // images.encoding as dataset.json states it ("srgb", "linear", "auto")
+  int views = 0, tags = 0, sides = 0;
+  std::vector<CurveMeasures> curves;  // in kToneCurves order; empty: nothing measured
+  // The declarable encoding ("srgb" or "linear") with the smaller |edge
+  // bias|; empty when fewer than min_tags tags were measured.
+  std::string likely;
+  // The declared encoding ("srgb" or "linear") is clearly contradicted by
+  // the images: likely differs and the margin test passes.
+  bool contradicted = false;
+  std::string summary;  // one line: the measures, for the note and the terminal
+};
+
+// Per-tag edge biases and per-side profile asymmetries, one vector per
+// curve of kToneCurves.
+struct EdgeSamples {
+  std::array<std::vector<double>, 3> tag_bias, side_asymmetry;
+};
+
+// Per-side profile asymmetry A (px) of one quad's sides (corners in OpenCV
+// pixels, detection order), one vector per curve (a side enters all or
+// none). Sides too short, too faint, off the image or within a few degrees
+// of a pixel row or column are skipped.
+std::array<std::vector<double>, 3> side_asymmetries(const std::array<std::vector<float>, 3>& linear, int width,
+                                                    int height, const std::array<Vec2, 4>& corners,
+                                                    const EncodingCheckOptions& options);
+
+// Edge bias of one detection per curve: the area edge of every black-white
+// boundary of its printed pattern (tag_pattern) at 30, 50 and 70 % of the
+// boundary, against its position through the quad's homography, fitted as
+// one common shift plus one offset per quad side (the quad's own sides are
+// located under the declared curve, so each may be shifted). nullopt: too
+// few boundaries measured.
+std::optional<std::array<double, 3>> tag_edge_bias(const std::array<std::vector<float>, 3>& linear, int width,
+                                                   int height, const TagDetection& detection,
+                                                   const EncodingCheckOptions& options);
+
+// Both measures of one detection appended to `samples`.
+void measure_detection(const std::array<std::vector<float>, 3>& linear, int width, int height,
+                       const TagDetection& detection, const EncodingCheckOptions& options, EdgeSamples* samples);
+
+// Pools the samples (20 % trimmed means; standard errors from the median
+// absolute deviation) and decides (likely, contradicted) for `declared`.
+EncodingCheck decide_encoding(const std::string& declared, const EdgeSamples& samples,
+                              const EncodingCheckOptions& options);
+
+// The check on a dataset: the refined detections of up to max_views views
+// (images read again as codes), decided against dataset.images.encoding.
+EncodingCheck check_encoding(const Dataset& dataset, const std::vector<ViewDetections>& detections,
+                             const EncodingCheckOptions& options);
+
+// The warning for a contradicted encoding (empty otherwise), naming the
+// likely encoding and the measured asymmetries.
+std::string encoding_warning(const EncodingCheck& check);
+
+}  // namespace lfsim::calib

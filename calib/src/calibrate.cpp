@@ -25,6 +25,7 @@
 
 #include "lfsim/calib/internal/calibrate_stages.h"
 #include "lfsim/calib/internal/consistency.h"
+#include "lfsim/calib/internal/encoding_check.h"
 #include "lfsim/calib/facets.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -69,6 +70,40 @@ Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet
       ++out.count;
       out.mirrored += d.mirrored;
     }
+  return out;
+}
+
+// 2b. The images' encoding against the tags' edges (encoding_check.h). With
+// images.encoding "auto" the views were detected with a provisional
+// encoding (provisional_encoding), which the check confirms or replaces,
+// the views then detected again. A declared encoding that the images
+// clearly contradict is a warning naming the likely one; it is still used.
+std::string provisional_encoding(const Dataset& ds) { return ds.images.bits == 16 ? "linear" : "srgb"; }
+
+formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const DetectorOptions& detector,
+                                              bool quiet, Detections& dets, CalibrationReport& report) {
+  const EncodingCheck check = check_encoding(ds, dets.views, EncodingCheckOptions{});
+  formats::EncodingReport out;
+  out.declared = declared;
+  out.likely = check.likely;
+  out.tags = check.tags;
+  for (const CurveMeasures& c : check.curves) out.edge_bias_px.emplace_back(tone_curve_name(c.curve), c.bias_px);
+  if (declared == "auto") {
+    if (!check.likely.empty() && check.likely != ds.images.encoding) {
+      ds.images.encoding = check.likely;
+      dets = detect(ds, detector, quiet);
+    }
+    out.note = "images.encoding \"auto\": " +
+               (check.likely.empty() ? "undetermined, " + ds.images.encoding + " assumed" : "chose " + check.likely) +
+               " (" + check.summary + ")";
+    report.encoding_note = out.note;
+  } else {
+    out.contradicted = check.contradicted;
+    const std::string warning = encoding_warning(check);
+    out.note = warning.empty() ? check.summary : warning;
+    if (!warning.empty()) report.warnings.push_back(warning);
+  }
+  out.used = ds.images.encoding;
   return out;
 }
 
@@ -601,6 +636,7 @@ std::string CalibrationReport::summary() const {
                 times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total(),
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
+  if (!encoding_note.empty()) os << "\n" << encoding_note;
   for (const std::string& w : warnings) os << "\nwarning: " << w;
   return os.str();
 }
@@ -611,8 +647,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   options.Check();
   CalibrationReport report;
   Clock::time_point t0 = Clock::now();
-  const Dataset ds = load_dataset(folder);
+  Dataset ds = load_dataset(folder);
   check_image_sizes(ds);
+  const std::string declared_encoding = ds.images.encoding;
+  if (declared_encoding == "auto") ds.images.encoding = provisional_encoding(ds);
   if (const std::string w = implausible_size_warning(ds); !w.empty()) report.warnings.push_back(w);
   const DetectorOptions detector = detector_options(options, ds);
   report.times.load = seconds_since(t0);
@@ -620,6 +658,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
 
   t0 = Clock::now();
   Detections dets = detect(ds, detector, options.quiet);  // 1, 2
+  const formats::EncodingReport encoding =
+      check_images_encoding(ds, declared_encoding, detector, options.quiet, dets, report);  // 2b
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
@@ -651,6 +691,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationState st =
       calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
   st.inconsistency = inconsistent_views(layout, adjustment, dets);
+  st.encoding = encoding;
+  st.warnings = report.warnings;
   report.calibration_json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   if (options.overlays) write_overlays(st, report.calibration_json.parent_path() / "overlay", options.overlay_residual_gain);
   report.times.write = seconds_since(t0);  // calibration.json itself takes milliseconds

@@ -76,6 +76,8 @@ double srgb_to_linear(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e 
 }  // namespace
 
 GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
+  // "auto" is resolved by calibrate (encoding_check.h) before any image is linearised.
+  LFSIM_CHECK(enc.encoding == "srgb" || enc.encoding == "linear");
   if (!fs::is_regular_file(path)) throw InputError(path.string() + ": image file not found");
   cv::Mat m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");

@@ -271,6 +271,8 @@ formats::Calibration calibration_of(const CalibrationState& st, const StageTimes
   const DetectorOptions& d = st.detector;
   cal.detector = {d.family, d.decimate, d.sigma, d.max_hamming, d.mirrored, d.refine};
   cal.times = {times.load, times.detection, times.pnp, times.intrinsics, times.bundle, times.facets, times.write};
+  cal.images = st.encoding;
+  cal.warnings = st.warnings;
   return cal;
 }
 

@@ -237,6 +237,19 @@ Json to_json(const Calibration& c) {
                   {"pnp", t.pnp},           {"intrinsics", t.intrinsics},
                   {"bundle_adjustment", t.bundle_adjustment}, {"facets", t.facets},
                   {"write", t.write}};
+  if (c.images) {
+    const EncodingReport& e = *c.images;
+    Json bias = Json::object();
+    for (const auto& [curve, b] : e.edge_bias_px) bias[curve] = number_or_null(b);
+    j["images"] = {{"encoding_declared", e.declared},
+                   {"encoding_used", e.used},
+                   {"encoding_likely", e.likely.empty() ? Json(nullptr) : Json(e.likely)},
+                   {"contradicted", e.contradicted},
+                   {"tags_measured", e.tags},
+                   {"edge_bias_px", bias},
+                   {"note", e.note}};
+  }
+  j["warnings"] = c.warnings;
   return j;
 }
 
@@ -449,6 +462,22 @@ CalibrationTimes read_times(const JsonReader& r, const Json& j) {
                           r.number_at(j, p, "write")};
 }
 
+EncodingReport read_encoding_report(const JsonReader& r, const Json& j) {
+  const std::string p = "images";
+  EncodingReport e;
+  e.declared = r.string_at(j, p, "encoding_declared");
+  e.used = r.string_at(j, p, "encoding_used");
+  if (const Json* l = r.find_value(j, p, "encoding_likely")) e.likely = r.string(*l, p + ".encoding_likely");
+  e.contradicted = r.boolean_at(j, p, "contradicted");
+  e.tags = r.integer_at(j, p, "tags_measured", 0, 1 << 30);
+  const Json& bias = r.at(j, p, "edge_bias_px");
+  r.object(bias, p + ".edge_bias_px");
+  for (auto it = bias.begin(); it != bias.end(); ++it)
+    e.edge_bias_px.emplace_back(it.key(), it->is_null() ? std::nan("") : r.number(*it, p + ".edge_bias_px." + it.key()));
+  e.note = r.string_at(j, p, "note");
+  return e;
+}
+
 template <typename T, typename Read>
 std::vector<T> read_list(const JsonReader& r, const Json& j, const std::string& key, Read read) {
   std::vector<T> out;
@@ -472,6 +501,11 @@ Calibration calibration_from_json(const Json& j, const std::string& file) {
   c.solver = read_solver(r, r.at(j, "", "solver"));
   c.detector = read_detector(r, r.at(j, "", "detector"));
   c.times = read_times(r, r.at(j, "", "times_s"));
+  if (const Json* im = r.find(j, "", "images")) c.images = read_encoding_report(r, *im);
+  if (const Json* w = r.find(j, "", "warnings")) {
+    const Json& a = r.array(*w, "warnings");
+    for (std::size_t i = 0; i < a.size(); ++i) c.warnings.push_back(r.string(a[i], JsonReader::at_index("warnings", i)));
+  }
   return c;
 }
 

@@ -45,7 +45,8 @@ ImageEncoding read_images(const JsonReader& r, const Json& im) {
   ImageEncoding e;
   if (const Json* v = r.find(im, p, "encoding")) {
     e.encoding = r.string(*v, "images.encoding");
-    if (e.encoding != "srgb" && e.encoding != "linear") r.fail("images.encoding", "\"srgb\" or \"linear\"");
+    if (e.encoding != "srgb" && e.encoding != "linear" && e.encoding != "auto")
+      r.fail("images.encoding", "\"srgb\", \"linear\" or \"auto\" (estimated from the tags by calibrate)");
   }
   if (const Json* v = r.find(im, p, "bits")) {
     e.bits = r.integer(*v, "images.bits", 8, 16);

@@ -118,5 +118,155 @@ TEST(EncodingCheck, ProfilesAreSymmetricUnderTheirOwnCurveOnly) {
   }
 }
 
+// The right declaration on noisy images: never contradicted, over seeds
+// and both pixel filters (noise of 2/255 in linear intensity, about 1.5
+// codes of an 8-bit sRGB file in the mid-tones).
+TEST(EncodingCheck, NoisyImagesWithTheRightDeclarationAreNotContradicted) {
+  for (const test::PixelFilter filter : {test::PixelFilter::kBox, test::PixelFilter::kGaussian})
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+      test::SynthOptions so;
+      so.filter = filter;
+      so.gaussian_sigma_px = 0.7;
+      so.noise_sigma = 2.0 / 255;
+      so.seed = seed;
+      for (const ToneCurve written : {ToneCurve::kSrgb, ToneCurve::kLinear}) {
+        const Measured right = measure(so, written, 8, tone_curve_name(written));
+        EXPECT_FALSE(right.check.contradicted) << right.check.summary;
+        EXPECT_EQ(right.check.likely, tone_curve_name(written)) << right.check.summary;
+        const char* other = written == ToneCurve::kSrgb ? "linear" : "srgb";
+        const Measured wrong = measure(so, written, 8, other);
+        EXPECT_TRUE(wrong.check.contradicted) << wrong.check.summary;
+        if (seed == 1)
+          std::printf("noisy, filter %d, written %s, declared %s: %s\n", static_cast<int>(filter),
+                      tone_curve_name(written), other, wrong.check.summary.c_str());
+      }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// End to end: calibrate on synthesised datasets re-encoded here.
+
+CalibrateOptions quiet_options() {
+  CalibrateOptions o;
+  o.quiet = true;
+  o.overlays = false;
+  o.detector.threads = 2;
+  o.bundle.threads = 2;
+  return o;
+}
+
+CameraModel room_camera() { return CameraModel::pinhole(640, 480, 410, 410); }
+
+// A room of 9 tags in 3 views, Gaussian pixel filter, written as 16-bit
+// linear PNGs (made once; each test copies it).
+const fs::path& base_dataset() {
+  static ScratchDir dir("encoding_base");
+  static bool made = false;
+  if (!made) {
+    test::SynthDatasetOptions o;
+    o.image.filter = test::PixelFilter::kGaussian;
+    o.image.gaussian_sigma_px = 0.8;
+    o.image.samples = 6;
+    o.image.noise_sigma = 1.0 / 255;
+    o.bits = 16;
+    test::write_synth_dataset(dir.path(), room_camera(), test::room_views(3, 1.2), test::room_tags(9, 0.3), o);
+    made = true;
+  }
+  return dir.path();
+}
+
+// A copy of the base dataset with its images written under `written` at
+// `bits` bits and dataset.json declaring `declared`.
+void write_encoded(const fs::path& dir, ToneCurve written, int bits, const std::string& declared) {
+  fs::remove_all(dir);
+  fs::copy(base_dataset(), dir, fs::copy_options::recursive);
+  Json j = read_json_file(dir / "dataset.json");
+  for (const Json& v : j.at("views")) {
+    const fs::path file = dir / v.at("image").get<std::string>();
+    const cv::Mat in = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(in.depth(), CV_16U);
+    cv::Mat out(in.rows, in.cols, bits == 8 ? CV_8UC1 : CV_16UC1);
+    const double code_max = std::ldexp(1.0, bits) - 1;
+    for (int y = 0; y < in.rows; ++y)
+      for (int x = 0; x < in.cols; ++x) {
+        const double code = std::lround(code_max * encode(written, in.at<std::uint16_t>(y, x) / 65535.0));
+        if (bits == 8)
+          out.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(code);
+        else
+          out.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(code);
+      }
+    ASSERT_TRUE(cv::imwrite(file.string(), out));
+  }
+  j["images"]["encoding"] = declared;
+  j["images"]["bits"] = bits;
+  write_json_file_atomic(dir / "dataset.json", j);
+}
+
+// RMS distance (px) of the calibrated detections' corners from the truth.
+double corner_rms_px(const fs::path& dir) {
+  const formats::Calibration cal = formats::read_calibration(dir / "calibration.json");
+  const std::optional<formats::Truth> truth = formats::read_truth(dir);
+  double ss = 0;
+  int n = 0;
+  for (const formats::Detection& d : cal.detections) {
+    if (!d.refined) continue;
+    for (const formats::TruthObservation& o : truth->observations)
+      if (o.view == d.view && o.tag == d.tag && o.facet < 0)
+        for (int k = 0; k < 4; ++k)
+          if (o.corners_px[k]) {
+            ss += (d.corners_px[k] - *o.corners_px[k]).squaredNorm();
+            ++n;
+          }
+  }
+  EXPECT_GT(n, 40);
+  return std::sqrt(ss / std::max(n, 1));
+}
+
+struct Case {
+  ToneCurve written;
+  int bits;
+  const char* right;
+  const char* wrong;
+};
+
+TEST(EncodingCalibrate, WrongDeclarationWarnsAndAutoMatchesTheRightOne) {
+  for (const Case c : {Case{ToneCurve::kSrgb, 8, "srgb", "linear"}, Case{ToneCurve::kLinear, 16, "linear", "srgb"}}) {
+    SCOPED_TRACE(std::string("written ") + c.right);
+    ScratchDir scratch("encoding");
+    double rms[3];
+    const std::string declared[3] = {c.wrong, c.right, "auto"};
+    std::vector<std::array<Vec2, 4>> corners[3];
+    for (int i = 0; i < 3; ++i) {
+      const fs::path dir = scratch.path() / declared[i];
+      write_encoded(dir, c.written, c.bits, declared[i]);
+      const CalibrationReport r = calibrate(dir, quiet_options());
+      ASSERT_TRUE(r.failure.empty()) << r.failure;
+      const formats::Calibration cal = formats::read_calibration(dir / "calibration.json");
+      ASSERT_TRUE(cal.images.has_value());
+      EXPECT_EQ(cal.images->declared, declared[i]);
+      EXPECT_EQ(cal.images->used, i == 0 ? c.wrong : c.right);
+      EXPECT_EQ(cal.images->likely, c.right) << cal.images->note;
+      bool warned = false;
+      for (const std::string& w : r.warnings)
+        warned = warned || (contains(w, "images.encoding") && contains(w, std::string("likely \"") + c.right + "\""));
+      EXPECT_EQ(warned, i == 0) << r.summary();
+      EXPECT_EQ(cal.images->contradicted, i == 0);
+      EXPECT_EQ(cal.warnings.size(), r.warnings.size());
+      if (i == 2) EXPECT_TRUE(contains(r.encoding_note, std::string("chose ") + c.right)) << r.encoding_note;
+      rms[i] = corner_rms_px(dir);
+      for (const formats::Detection& d : cal.detections) corners[i].push_back(d.corners_px);
+      std::printf("written %s, declared %s: corner RMS against truth %.4f px, reprojection RMS %.4f px; %s\n",
+                  c.right, declared[i].c_str(), rms[i], r.rms_px, cal.images->note.c_str());
+    }
+    // The wrong declaration biases the corners; auto gives exactly the
+    // right declaration's corners.
+    EXPECT_GT(rms[0], 3 * rms[1]);
+    ASSERT_EQ(corners[2].size(), corners[1].size());
+    for (std::size_t i = 0; i < corners[1].size(); ++i)
+      for (int k = 0; k < 4; ++k) EXPECT_EQ(corners[2][i][k], corners[1][i][k]);
+    EXPECT_DOUBLE_EQ(rms[2], rms[1]);
+  }
+}
+
 }  // namespace
 }  // namespace lfsim::calib

@@ -52,7 +52,10 @@ struct CalibrationReport {
   // `lfsim calibrate` prints it and exits 1.
   std::string failure;
   StageTimes times;
-  std::vector<std::string> warnings;  // also in calibration.json (notes and statuses)
+  std::vector<std::string> warnings;  // also in calibration.json ("warnings", notes and statuses)
+  // dataset.json images.encoding "auto": what the encoding check chose and
+  // why (docs/calibration.md "Encoding check"); empty otherwise.
+  std::string encoding_note;
   std::string summary() const;  // a few lines for the terminal
 };
 

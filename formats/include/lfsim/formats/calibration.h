@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -127,6 +128,19 @@ struct DetectorSettings {
   bool mirrored = false, refine = true;
 };
 
+// The images' encoding as calibrate checked it against the tags' edges
+// (docs/calibration.md "Encoding check"); "images" in calibration.json.
+struct EncodingReport {
+  std::string declared;  // dataset.json images.encoding: "srgb", "linear" or "auto"
+  std::string used;      // the encoding the images were linearised with
+  std::string likely;    // the encoding the edges indicate; empty: undetermined
+  bool contradicted = false;  // declared srgb or linear, the images say otherwise
+  int tags = 0;               // detections measured
+  // Edge bias (px) per tone curve ("srgb", "linear", "gamma2.2"); empty: nothing measured.
+  std::vector<std::pair<std::string, double>> edge_bias_px;
+  std::string note;
+};
+
 struct CalibrationTimes {
   double load = 0, detection = 0, pnp = 0, intrinsics = 0, bundle_adjustment = 0, facets = 0, write = 0;
 };
@@ -141,6 +155,8 @@ struct Calibration {
   SolverReport solver;
   DetectorSettings detector;
   CalibrationTimes times;
+  std::optional<EncodingReport> images;  // written when present
+  std::vector<std::string> warnings;     // as printed by calibrate; written always
 };
 
 // Throws InputError naming the file and the key path for anything malformed

@@ -38,7 +38,9 @@ struct FacetNominal {
 };
 
 struct ImageEncoding {
-  std::string encoding = "srgb";  // "srgb" or "linear"
+  // "srgb", "linear" or "auto" (docs/dataset.md: calibrate estimates it from
+  // the tags' edges; other readers take "auto" as "srgb").
+  std::string encoding = "srgb";
   int bits = 8;                   // 8 or 16
   std::optional<bool> sensor_model;  // simulated through the sensor model
   // Sensor model datasets: ADC resolution and black level in DN (0 when absent).

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,8 @@ struct CalibrationState {
   const BundleResult* bundle = nullptr;
   Json noise_model = Json::array();  // corner sigma per class of tag side (px)
   BundleOptions bundle_options;
+  std::optional<formats::EncodingReport> encoding;  // the encoding check (encoding_check.h)
+  std::vector<std::string> warnings;                // CalibrationReport::warnings
 };
 
 // calibration.json's contents: statuses, notes, covariances and sigmas to

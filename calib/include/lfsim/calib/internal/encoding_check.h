@@ -1,19 +1,19 @@
 // The images' tone curve checked against the tags' edges (docs/calibration.md
 // "Encoding check"): dataset.json images.encoding says how code values map
 // to linear intensity, and edge refinement (refine.h) is only unbiased on a
-// correctly linearised image. Across a printed black-white edge, such an
-// image holds the pixel filter / blur integrated against a step: a profile
-// odd-symmetric about the edge, crossing the mean of its dark and bright
-// plateaus at the edge itself. A wrong tone curve bends that profile: the
-// mid-level crossing moves towards the dark or the bright side of the edge
-// that the profile's area locates (the one refinement uses). Their offset,
-// signed along dark -> bright,
-//   A = crossing - area edge = integral_0^w [f(c + s) + f(c - s) - 1] ds
-// (f the profile normalised between its plateaus, c the crossing), is the
-// profile's integrated odd asymmetry. It is measured, per tone curve, on
-// profiles across the refined sides of a sample of detections, and pooled
-// robustly; the curve whose profiles are the most symmetric is the likely
-// encoding.
+// correctly linearised image. Across a printed black-white edge such an
+// image holds the pixel filter / blur integrated against a step, symmetric
+// about the edge, so the profile's area edge (refinement's estimate) is the
+// edge. A wrong tone curve moves every edge towards its dark or bright side.
+// Two measures per candidate curve:
+//  - edge bias (decisive): the shift common to every black-white cell
+//    boundary of a tag's printed pattern against where the detected quad's
+//    homography puts it (black cells narrower or wider than printed);
+//  - profile asymmetry A = crossing - area edge
+//    = integral_0^w [f(c + s) + f(c - s) - 1] ds of each side's edge spread
+//    function (f normalised between its plateaus, c its mid-level
+//    crossing): the integrated odd part; weaker and blur-dependent.
+// The curve with the smaller |edge bias| is the likely encoding.
 //
 // Internal interface of lfsim_calib (calibrate.cpp and
 // tests/calib/encoding_test.cpp); not part of the library's public API.

@@ -522,6 +522,8 @@ CLI::App* add_calibrate_command(CLI::App& app, CalibrateArgs& ca) {
   cal_cmd->add_option("--sigma", ca.o.detector.sigma, "AprilTag quad_sigma (px)")->capture_default_str();
   cal_cmd->add_option("--max-hamming", ca.o.detector.max_hamming, "largest number of corrected bits")->capture_default_str();
   cal_cmd->add_option("-t,--threads", ca.o.detector.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  cal_cmd->add_option("--encoding", ca.o.encoding,
+                      "images' tone curve: srgb, linear or auto (estimated from the tags); default: dataset.json images.encoding");
   cal_cmd->add_flag("--no-refine", ca.no_refine, "keep the AprilTag library's corners (no edge refinement)");
   cal_cmd->add_flag("--intrinsics", ca.o.estimate_intrinsics, "estimate intrinsics even when dataset.json has a camera");
   cal_cmd->add_flag("--k3", ca.o.estimate_k3, "with intrinsics: also estimate k3");

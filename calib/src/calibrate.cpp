@@ -80,8 +80,9 @@ Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet
 // clearly contradict is a warning naming the likely one; it is still used.
 std::string provisional_encoding(const Dataset& ds) { return ds.images.bits == 16 ? "linear" : "srgb"; }
 
-formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const DetectorOptions& detector,
-                                              bool quiet, Detections& dets, CalibrationReport& report) {
+formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const std::string& source,
+                                              const DetectorOptions& detector, bool quiet, Detections& dets,
+                                              CalibrationReport& report) {
   const EncodingCheck check = check_encoding(ds, dets.views, EncodingCheckOptions{});
   formats::EncodingReport out;
   out.declared = declared;
@@ -93,13 +94,13 @@ formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& de
       ds.images.encoding = check.likely;
       dets = detect(ds, detector, quiet);
     }
-    out.note = "images.encoding \"auto\": " +
+    out.note = source + " \"auto\": " +
                (check.likely.empty() ? "undetermined, " + ds.images.encoding + " assumed" : "chose " + check.likely) +
                " (" + check.summary + ")";
     report.encoding_note = out.note;
   } else {
     out.contradicted = check.contradicted;
-    const std::string warning = encoding_warning(check);
+    const std::string warning = encoding_warning(check, source);
     out.note = warning.empty() ? check.summary : warning;
     if (!warning.empty()) report.warnings.push_back(warning);
   }
@@ -619,6 +620,8 @@ void CalibrateOptions::Check() const {
     d.Check();
   }
   if (!(overlay_residual_gain > 0)) throw InputError("--residual-gain: expected a positive number");
+  if (!encoding.empty() && encoding != "srgb" && encoding != "linear" && encoding != "auto")
+    throw InputError("--encoding: expected srgb, linear or auto, got \"" + encoding + "\"");
 }
 
 std::string CalibrationReport::summary() const {
@@ -649,7 +652,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   Clock::time_point t0 = Clock::now();
   Dataset ds = load_dataset(folder);
   check_image_sizes(ds);
+  if (!options.encoding.empty()) ds.images.encoding = options.encoding;
   const std::string declared_encoding = ds.images.encoding;
+  const std::string encoding_source = options.encoding.empty() ? "dataset.json images.encoding" : "--encoding";
   if (declared_encoding == "auto") ds.images.encoding = provisional_encoding(ds);
   if (const std::string w = implausible_size_warning(ds); !w.empty()) report.warnings.push_back(w);
   const DetectorOptions detector = detector_options(options, ds);
@@ -659,7 +664,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   t0 = Clock::now();
   Detections dets = detect(ds, detector, options.quiet);  // 1, 2
   const formats::EncodingReport encoding =
-      check_images_encoding(ds, declared_encoding, detector, options.quiet, dets, report);  // 2b
+      check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, report);  // 2b
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);

@@ -482,12 +482,12 @@ EncodingCheck check_encoding(const Dataset& ds, const std::vector<ViewDetections
   return out;
 }
 
-std::string encoding_warning(const EncodingCheck& c) {
+std::string encoding_warning(const EncodingCheck& c, const std::string& source) {
   if (!c.contradicted) return "";
-  return "dataset.json images.encoding = \"" + c.declared + "\" is contradicted by the images, which are likely \"" +
+  return source + " = \"" + c.declared + "\" is contradicted by the images, which are likely \"" +
          c.likely + "\": under \"" + c.declared +
          "\" the tags' black cells and white cells do not have the widths of their printed pattern, as they do under \"" +
-         c.likely + "\" (" + c.summary + "); set images.encoding to \"" + c.likely +
+         c.likely + "\" (" + c.summary + "); set " + source + " to \"" + c.likely +
          "\" or \"auto\" (a wrong encoding biases every refined corner although the reprojection RMS looks fine)";
 }
 

@@ -268,5 +268,52 @@ TEST(EncodingCalibrate, WrongDeclarationWarnsAndAutoMatchesTheRightOne) {
   }
 }
 
+// --encoding (CalibrateOptions::encoding) overrides dataset.json: auto
+// corrects a wrong declaration, a wrong override is the warning, naming the
+// option; an unknown value is refused.
+TEST(EncodingCalibrate, OptionOverridesTheDataset) {
+  ScratchDir scratch("encoding_option");
+  const fs::path dir = scratch.path() / "ds";
+  write_encoded(dir, ToneCurve::kLinear, 16, "srgb");
+  CalibrateOptions o = quiet_options();
+  o.encoding = "auto";
+  CalibrationReport r = calibrate(dir, o);
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  EXPECT_TRUE(r.warnings.empty()) << r.summary();
+  EXPECT_TRUE(contains(r.encoding_note, "--encoding \"auto\": chose linear")) << r.encoding_note;
+  EXPECT_EQ(formats::read_calibration(dir / "calibration.json").images->used, "linear");
+
+  o.encoding = "srgb";
+  r = calibrate(dir, o);
+  ASSERT_EQ(r.warnings.size(), 1u) << r.summary();
+  EXPECT_TRUE(contains(r.warnings[0], "--encoding = \"srgb\" is contradicted")) << r.warnings[0];
+  EXPECT_TRUE(contains(r.warnings[0], "likely \"linear\"")) << r.warnings[0];
+
+  o.encoding = "gamma";
+  try {
+    calibrate(dir, o);
+    ADD_FAILURE() << "--encoding gamma accepted";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(contains(e.what(), "--encoding")) << e.what();
+  }
+}
+
+// dataset.json accepts "auto" and refuses other names, naming the key.
+TEST(EncodingCalibrate, DatasetAcceptsAutoOnly) {
+  ScratchDir scratch("encoding_json");
+  const fs::path dir = scratch.path() / "ds";
+  write_encoded(dir, ToneCurve::kSrgb, 8, "auto");
+  EXPECT_EQ(load_dataset(dir).images.encoding, "auto");
+  Json j = read_json_file(dir / "dataset.json");
+  j["images"]["encoding"] = "gamma2.2";
+  write_json_file_atomic(dir / "dataset.json", j);
+  try {
+    load_dataset(dir);
+    ADD_FAILURE() << "images.encoding gamma2.2 accepted";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(contains(e.what(), "images.encoding") && contains(e.what(), "auto")) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace lfsim::calib

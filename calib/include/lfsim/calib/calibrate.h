@@ -31,6 +31,9 @@ struct CalibrateOptions {
   double overlay_residual_gain = 50;  // residual vectors drawn this many times longer
   std::filesystem::path output;       // calibration.json path (default <dataset>/calibration.json)
   bool quiet = false;
+  // The images' encoding instead of dataset.json images.encoding: "srgb",
+  // "linear" or "auto" (docs/dataset.md); empty: the dataset's.
+  std::string encoding;
   void Check() const;
 };
 

@@ -133,8 +133,9 @@ EncodingCheck decide_encoding(const std::string& declared, const EdgeSamples& sa
 EncodingCheck check_encoding(const Dataset& dataset, const std::vector<ViewDetections>& detections,
                              const EncodingCheckOptions& options);
 
-// The warning for a contradicted encoding (empty otherwise), naming the
-// likely encoding and the measured asymmetries.
-std::string encoding_warning(const EncodingCheck& check);
+// The warning for a contradicted encoding (empty otherwise), naming where
+// it was declared (`source`: "dataset.json images.encoding", "--encoding"),
+// the likely encoding and the measured figures.
+std::string encoding_warning(const EncodingCheck& check, const std::string& source);
 
 }  // namespace lfsim::calib

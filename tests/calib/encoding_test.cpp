@@ -58,10 +58,11 @@ CodeImage to_codes(const GreyImage& im, ToneCurve c, int bits) {
 
 // Tags at several distances, angles and in-plane rotations (so that the
 // sides' phases against the pixel grid differ).
-std::vector<test::SynthTag> wall_tags() {
+std::vector<test::SynthTag> wall_tags(const std::string& family = "tag36h11") {
   std::vector<test::SynthTag> tags;
   for (int i = 0; i < 6; ++i) {
     test::SynthTag t;
+    t.family = family;
     t.id = i;
     t.size = 0.12;
     const double x = -0.24 + 0.24 * (i % 3), y = i < 3 ? -0.12 : 0.12;
@@ -80,8 +81,9 @@ struct Measured {
 
 // The check on one synthesised image of wall_tags written with `written`
 // and declared `declared`, measured at the true corners.
-Measured measure(const test::SynthOptions& so, ToneCurve written, int bits, const std::string& declared) {
-  const test::SynthResult r = test::synthesize(wall_camera(), Rigid3::Identity(), wall_tags(), so);
+Measured measure(const test::SynthOptions& so, ToneCurve written, int bits, const std::string& declared,
+                 const std::string& family = "tag36h11") {
+  const test::SynthResult r = test::synthesize(wall_camera(), Rigid3::Identity(), wall_tags(family), so);
   const CodeImage codes = to_codes(r.image, written, bits);
   std::array<std::vector<float>, 3> linear;
   for (std::size_t c = 0; c < 3; ++c) linear[c] = linearise(codes, kToneCurves[c]);
@@ -116,6 +118,40 @@ TEST(EncodingCheck, ProfilesAreSymmetricUnderTheirOwnCurveOnly) {
       EXPECT_EQ(m.check.likely, tone_curve_name(written)) << m.check.summary;
     }
   }
+}
+
+// The edge bias reads any family's printed pattern (tag_pattern), also
+// those whose detected quad is not the outer border (tagStandard41h12's
+// border is reversed, white inside black).
+TEST(EncodingCheck, OtherFamilies) {
+  test::SynthOptions so;
+  so.filter = test::PixelFilter::kGaussian;
+  so.gaussian_sigma_px = 0.7;
+  for (const std::string family : {"tag25h9", "tagStandard41h12", "tagCircle21h7"})
+    for (const ToneCurve written : {ToneCurve::kSrgb, ToneCurve::kLinear}) {
+      const char* other = written == ToneCurve::kSrgb ? "linear" : "srgb";
+      const Measured m = measure(so, written, 16, other, family);
+      std::printf("%s written %s: %s\n", family.c_str(), tone_curve_name(written), m.check.summary.c_str());
+      EXPECT_EQ(m.check.tags, 6) << family;
+      EXPECT_EQ(m.check.likely, tone_curve_name(written)) << family << ": " << m.check.summary;
+      EXPECT_TRUE(m.check.contradicted) << family << ": " << m.check.summary;
+    }
+}
+
+// Images under a plain 2.2 power (neither of dataset.json's curves): the
+// power's own bias is the smallest, sRGB (the nearer declarable curve) is
+// the likely encoding, and "linear" is contradicted.
+TEST(EncodingCheck, PowerCurveImagesAreNearestToSrgb) {
+  test::SynthOptions so;
+  so.filter = test::PixelFilter::kGaussian;
+  so.gaussian_sigma_px = 0.7;
+  const Measured m = measure(so, ToneCurve::kGamma22, 16, "linear");
+  std::printf("written gamma2.2: %s\n", m.check.summary.c_str());
+  ASSERT_EQ(m.check.curves.size(), 3u);
+  EXPECT_LT(std::abs(m.check.curves[2].bias_px), 0.002) << m.check.summary;
+  EXPECT_LT(std::abs(m.check.curves[2].bias_px), std::abs(m.check.curves[0].bias_px)) << m.check.summary;
+  EXPECT_EQ(m.check.likely, "srgb");
+  EXPECT_TRUE(m.check.contradicted);
 }
 
 // The right declaration on noisy images: never contradicted, over seeds

@@ -25,6 +25,7 @@
 
 #include "lfsim/calib/internal/calibrate_stages.h"
 #include "lfsim/calib/internal/consistency.h"
+#include "lfsim/calib/internal/encoding_check.h"
 #include "lfsim/calib/facets.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -69,6 +70,41 @@ Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet
       ++out.count;
       out.mirrored += d.mirrored;
     }
+  return out;
+}
+
+// 2b. The images' encoding against the tags' edges (encoding_check.h). With
+// images.encoding "auto" the views were detected with a provisional
+// encoding (provisional_encoding), which the check confirms or replaces,
+// the views then detected again. A declared encoding that the images
+// clearly contradict is a warning naming the likely one; it is still used.
+std::string provisional_encoding(const Dataset& ds) { return ds.images.bits == 16 ? "linear" : "srgb"; }
+
+formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const std::string& source,
+                                              const DetectorOptions& detector, bool quiet, Detections& dets,
+                                              CalibrationReport& report) {
+  const EncodingCheck check = check_encoding(ds, dets.views, EncodingCheckOptions{});
+  formats::EncodingReport out;
+  out.declared = declared;
+  out.likely = check.likely;
+  out.tags = check.tags;
+  for (const CurveMeasures& c : check.curves) out.edge_bias_px.emplace_back(tone_curve_name(c.curve), c.bias_px);
+  if (declared == "auto") {
+    if (!check.likely.empty() && check.likely != ds.images.encoding) {
+      ds.images.encoding = check.likely;
+      dets = detect(ds, detector, quiet);
+    }
+    out.note = source + " \"auto\": " +
+               (check.likely.empty() ? "undetermined, " + ds.images.encoding + " assumed" : "chose " + check.likely) +
+               " (" + check.summary + ")";
+    report.encoding_note = out.note;
+  } else {
+    out.contradicted = check.contradicted;
+    const std::string warning = encoding_warning(check, source);
+    out.note = warning.empty() ? check.summary : warning;
+    if (!warning.empty()) report.warnings.push_back(warning);
+  }
+  out.used = ds.images.encoding;
   return out;
 }
 
@@ -803,6 +839,8 @@ void CalibrateOptions::Check() const {
     d.Check();
   }
   if (!(overlay_residual_gain > 0)) throw InputError("--residual-gain: expected a positive number");
+  if (!encoding.empty() && encoding != "srgb" && encoding != "linear" && encoding != "auto")
+    throw InputError("--encoding: expected srgb, linear or auto, got \"" + encoding + "\"");
 }
 
 std::string CalibrationReport::summary(bool with_warnings) const {
@@ -820,6 +858,7 @@ std::string CalibrationReport::summary(bool with_warnings) const {
                 times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total(),
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
+  if (!encoding_note.empty()) os << "\n" << encoding_note;
   if (with_warnings)
     for (const std::string& w : warnings) os << "\nwarning: " << w;
   return os.str();
@@ -831,9 +870,13 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   options.Check();
   CalibrationReport report;
   Clock::time_point t0 = Clock::now();
-  const Dataset ds = load_dataset(folder);
+  Dataset ds = load_dataset(folder);
   const Outputs outputs = check_outputs(options, ds);
   check_image_sizes(ds);
+  if (!options.encoding.empty()) ds.images.encoding = options.encoding;
+  const std::string declared_encoding = ds.images.encoding;
+  const std::string encoding_source = options.encoding.empty() ? "dataset.json images.encoding" : "--encoding";
+  if (declared_encoding == "auto") ds.images.encoding = provisional_encoding(ds);
   if (const std::string w = implausible_size_warning(ds); !w.empty()) report.warnings.push_back(w);
   const DetectorOptions detector = detector_options(options, ds);
   report.times.load = seconds_since(t0);
@@ -841,6 +884,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
 
   t0 = Clock::now();
   Detections dets = detect(ds, detector, options.quiet);  // 1, 2
+  const formats::EncodingReport encoding =
+      check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, report);  // 2b
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
@@ -872,6 +917,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationState st =
       calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
   st.inconsistency = inconsistent_views(layout, adjustment, dets);
+  st.encoding = encoding;
+  st.warnings = report.warnings;
   report.calibration_json = outputs.json;
   write_outputs(st, options, outputs, t0, report.times);
   const BundleResult& ba = adjustment.result();

@@ -36,6 +36,9 @@ struct CalibrateOptions {
   // goes); created when missing, but its parent must exist.
   std::filesystem::path overlay_dir;
   bool quiet = false;
+  // The images' encoding instead of dataset.json images.encoding: "srgb",
+  // "linear" or "auto" (docs/dataset.md); empty: the dataset's.
+  std::string encoding;
   void Check() const;
 };
 
@@ -57,7 +60,10 @@ struct CalibrationReport {
   // `lfsim calibrate` prints it and exits 1.
   std::string failure;
   StageTimes times;
-  std::vector<std::string> warnings;  // also in calibration.json (notes and statuses)
+  std::vector<std::string> warnings;  // also in calibration.json ("warnings", notes and statuses)
+  // dataset.json images.encoding "auto": what the encoding check chose and
+  // why (docs/calibration.md "Encoding check"); empty otherwise.
+  std::string encoding_note;
   // A few lines for the terminal; with_warnings: and "warning: ..." lines.
   std::string summary(bool with_warnings = true) const;
 };

@@ -10,7 +10,7 @@ static const char* kDoc = R"(hdrfilm  (film)
                             0.2126 R + 0.7152 G + 0.0722 B of linear sRGB; X, Y, Z: CIE 1931, D65)
   component_format string   float16 | float32: EXR sample type (float16 clamps to +-65504)  default float32
   file_format     string    openexr (lfsim picks EXR or PNG from -o)        default openexr
-  (nested)        rfilter (box, tent, gaussian)                         default gaussian
+  (nested)        rfilter (box, tent, gaussian, blackmanharris)                       default gaussian
 Example: <film type="hdrfilm"><integer name="width" value="1280"/><integer name="height" value="960"/>
            <string name="pixel_format" value="rgba"/><rfilter type="box"/></film>)";
 

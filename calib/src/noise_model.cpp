@@ -74,7 +74,32 @@ void NoiseModel::estimate(const std::vector<DetectionResidual>& residuals) {
   for (int c = 0; c < kClasses; ++c)
     class_sigma_[c] = class_count_[c] >= kMinClassDetections && sq[c] > 0
                           ? std::sqrt(sq[c] / (4.0 * class_count_[c])) / pooled
-                          : 1.0;
+                          : small_class_sigma(c, sq, pooled);
+}
+
+// A class with too few detections of its own takes the pooled sigma of its
+// kind (refined or library corners, all sizes); when the kind itself has too
+// few, the other kind's times the ratio between the kinds
+// (kLibraryToRefinedSigma). The pooled sigma of all detections is no
+// stand-in: it is the refined corners' wherever they are the many, and a few
+// library detections (tags the refinement gave up on) then took a refined
+// corner's weight, 10x too much, and were rejected as outliers (measured on a
+// 17-view render with a Blackman-Harris filter: all 7 of them).
+double NoiseModel::small_class_sigma(int c, const std::array<double, kClasses>& sq, double pooled) const {
+  std::array<double, 2> kind_sq{}, kind_n{};
+  for (int k = 0; k < kClasses; ++k) {
+    kind_sq[k / kSizes] += sq[k];
+    kind_n[k / kSizes] += class_count_[k];
+  }
+  const auto kind_sigma = [&](int kind) -> std::optional<double> {
+    if (kind_n[kind] < kMinClassDetections || !(kind_sq[kind] > 0)) return std::nullopt;
+    return std::sqrt(kind_sq[kind] / (4.0 * kind_n[kind])) / pooled;
+  };
+  const int kind = c / kSizes;  // 0 refined, 1 library
+  if (const std::optional<double> s = kind_sigma(kind)) return *s;
+  if (const std::optional<double> s = kind_sigma(1 - kind))
+    return kind == 1 ? *s * kLibraryToRefinedSigma : *s / kLibraryToRefinedSigma;
+  return 1.0;
 }
 
 std::vector<int> NoiseModel::select_outliers(const std::vector<DetectionResidual>& residuals) const {

@@ -106,19 +106,54 @@ TEST(NoiseModel, SmallClassTakesThePooledSigmaAndEmptyClassHasNone) {
   NoiseModel model(true);
   model.estimate(res);
   EXPECT_EQ(model.class_count(4), NoiseModel::kMinClassDetections - 1);
-  EXPECT_EQ(model.class_sigma(4), 1.0);  // too few: pooled, however noisy
+  // Too few: the pooled sigma of its kind (here every detection is a library one), however noisy.
+  EXPECT_NEAR(model.class_sigma(4), 1.0, 1e-12);
   EXPECT_NE(model.class_sigma(7), 1.0);
   const Json j = model.to_json(0.5);
   ASSERT_EQ(j.size(), 8u);
   EXPECT_TRUE(j[0]["sigma_px"].is_null());  // refined, < 30 px: empty
   EXPECT_EQ(j[0]["corners"], "refined");
   EXPECT_EQ(j[4]["corners"], "library");
-  EXPECT_DOUBLE_EQ(j[4]["sigma_px"].get<double>(), 0.5);
+  EXPECT_NEAR(j[4]["sigma_px"].get<double>(), 0.5, 1e-12);
   EXPECT_DOUBLE_EQ(j[7]["sigma_px"].get<double>(), 0.5 * model.class_sigma(7));
   EXPECT_EQ(j[7]["detections"], 100);
   EXPECT_EQ(j[5]["shortest_side_px_from"], 30.0);
   EXPECT_EQ(j[5]["shortest_side_px_to"], 40.0);
   EXPECT_TRUE(j[7]["shortest_side_px_to"].is_null());
+}
+
+// A few library detections (tags whose refinement failed) among many
+// refined ones: their classes are too small for a sigma of their own, and
+// the pooled sigma of all detections is the refined corners'. They take the
+// library-to-refined ratio instead, so they are neither weighted as refined
+// corners nor rejected as outliers for being library corners.
+TEST(NoiseModel, FewLibraryDetectionsAmongRefinedTakeTheLibraryRatio) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double refined_sigma = 0.04, library_sigma = 0.4;  // 10x, as on the Blackman-Harris renders
+  std::vector<TagDetection> dets;
+  for (int i = 0; i < 200; ++i) dets.push_back(square(i % 2 ? 35 : 70, true));  // classes 1 and 3
+  const int few = NoiseModel::kMinClassDetections - 1;
+  for (int i = 0; i < few; ++i) dets.push_back(square(25, false));  // class 4
+  std::vector<DetectionResidual> res;
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    Vec8 r;
+    for (int j = 0; j < 8; ++j) r(j) = (dets[i].refined ? refined_sigma : library_sigma) * n(rng);
+    res.push_back({&dets[i], static_cast<int>(i % 17), r});
+  }
+  NoiseModel model(false);
+  model.estimate(res);
+  ASSERT_EQ(model.class_count(4), few);
+  const double refined = model.class_sigma(1) * model.class_sigma(3);  // both ~ the refined pooled value
+  EXPECT_NEAR(model.class_sigma(1), model.class_sigma(3), 0.15 * model.class_sigma(1));
+  // Before: 1.0, the pooled sigma, which is the refined corners' (about 1.07 here).
+  const double ratio = model.class_sigma(4) / std::sqrt(refined);
+  EXPECT_NEAR(ratio, NoiseModel::kLibraryToRefinedSigma, 0.1 * NoiseModel::kLibraryToRefinedSigma);
+  EXPECT_GT(model.class_sigma(4), 5.0);
+  // Their residuals, 10x the refined ones, are what library corners have: not outliers.
+  for (int i : model.select_outliers(res)) EXPECT_TRUE(dets[res[i].detection - dets.data()].refined) << i;
+  // Empty refined classes (none < 30 px or 40-60 px here) take the refined kind's pooled sigma.
+  EXPECT_NEAR(model.class_sigma(0), std::sqrt(refined), 0.1 * std::sqrt(refined));
 }
 
 TEST(NoiseModel, NoResidualsKeepTheSigmas) {

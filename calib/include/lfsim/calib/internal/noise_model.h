@@ -46,8 +46,13 @@ class NoiseModel {
   static constexpr int kSizes = 4;
   static constexpr int kClasses = 2 * kSizes;
   static constexpr double kSideClassPx[kSizes + 1] = {0, 30, 40, 60, 1e300};
-  // A class with fewer detections takes the pooled sigma.
+  // A class with fewer detections takes the pooled sigma of its kind
+  // (refined or library, all sizes); a kind with fewer takes the other
+  // kind's, times (library) or divided by (refined) this ratio (measured:
+  // library corners 15x noisier on lfsim's renders, 10x on renders with a
+  // Blackman-Harris filter); with neither, the pooled sigma.
   static constexpr int kMinClassDetections = 8;
+  static constexpr double kLibraryToRefinedSigma = 15.0;
 
   // correlated_corners: refined detections carry the 8 x 8 shape of their
   // side fits (CalibrateOptions::correlated_corners); false: every corner
@@ -83,7 +88,8 @@ class NoiseModel {
   std::array<double, 4> corner_scores(const TagDetection& d, const Vec8& r) const;
 
   // Each class's sigma from the residuals of the previous solution (in
-  // units of the pooled sigma of all of them). Counts are always updated;
+  // units of the pooled sigma of all of them; a small class: see
+  // kMinClassDetections). Counts are always updated;
   // with no or all-zero residuals the sigmas are kept.
   void estimate(const std::vector<DetectionResidual>& residuals);
 
@@ -99,6 +105,8 @@ class NoiseModel {
   Json to_json(double sigma_px) const;
 
  private:
+  double small_class_sigma(int c, const std::array<double, kClasses>& sq, double pooled) const;
+
   bool correlated_corners_;
   std::array<double, kClasses> class_sigma_;
   std::array<int, kClasses> class_count_{};

@@ -1,7 +1,8 @@
 // The blackmanharris pixel filter (render/src/filters/blackmanharris.cpp):
 // its samples follow the analytic 4-term Blackman-Harris window on
 // [-radius, radius], a constant scene renders the constant, and a rendered
-// step edge has the window's integral as its profile.
+// step edge has the window's integral as its profile. And the apriltag
+// shape's texture lookups (exact, nearest, bilinear).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -161,6 +162,47 @@ TEST(BlackmanHarrisFilter, RadiusOutOfRangeIsRefused) {
                            R"("/></rfilter>)";
     EXPECT_THROW(scene_from_xml(scene_xml(rf, 1, 4, 4, 1.0, nullptr)), InputError) << r;
   }
+}
+
+// One tag36h11 tag filling most of a 40 x 40 orthographic view, lit by a
+// constant environment, gaussian pixel filter (point lookups, no footprints).
+std::string tag_xml(const std::string& texture_params) {
+  return R"(<scene version="3.0.0">
+  <integrator type="direct"/>
+  <sensor type="orthographic">
+    <transform name="to_world"><scale x="0.07" y="0.07"/><lookat origin="0, 0, -1" target="0, 0, 0" up="0, -1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="40"/><rfilter type="gaussian"/></film>
+  </sensor>
+  <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+  <shape type="apriltag"><integer name="id" value="3"/><float name="size" value="0.1"/>)" +
+         texture_params + R"(</shape>
+</scene>)";
+}
+
+TEST(AprilTagTexture, NearestTexelsEqualTheExactPatternAndBilinearBlursIt) {
+  const ImageBuffer exact = render_image(*scene_from_xml(tag_xml("")));
+  // Texels nest in cells: a nearest lookup returns the cell's value at every point.
+  const ImageBuffer nearest =
+      render_image(*scene_from_xml(tag_xml(R"(<string name="texture" value="nearest"/><integer name="texels_per_cell" value="3"/>)")));
+  const ImageBuffer bilinear = render_image(*scene_from_xml(tag_xml(R"(<string name="texture" value="bilinear"/>)")));
+  double diff_nearest = 0, diff_bilinear = 0, lo = 1e300, hi = -1e300;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 40; ++x) {
+      diff_nearest = std::max(diff_nearest, std::abs(nearest.at(1, x, y) - exact.at(1, x, y)));
+      diff_bilinear = std::max(diff_bilinear, std::abs(bilinear.at(1, x, y) - exact.at(1, x, y)));
+      lo = std::min(lo, bilinear.at(1, x, y)), hi = std::max(hi, bilinear.at(1, x, y));
+    }
+  std::printf("tag texture: nearest - exact %.3g, bilinear - exact up to %.3f, bilinear in [%.3f, %.3f]\n",
+              diff_nearest, diff_bilinear, lo, hi);
+  EXPECT_EQ(diff_nearest, 0.0);
+  EXPECT_GT(diff_bilinear, 0.005);  // the blur of a quarter cell shows at the edges
+}
+
+TEST(AprilTagTexture, UnknownLookupOrTexelCountIsRefused) {
+  EXPECT_THROW(scene_from_xml(tag_xml(R"(<string name="texture" value="cubic"/>)")), InputError);
+  EXPECT_THROW(scene_from_xml(tag_xml(R"(<integer name="texels_per_cell" value="0"/>)")), InputError);
+  EXPECT_THROW(scene_from_xml(tag_xml(R"(<integer name="texels_per_cell" value="65"/>)")), InputError);
 }
 
 }  // namespace

@@ -1,4 +1,7 @@
 include(GoogleTest)
+# OFF: the test executables build without the lfsim binary (their tests that run
+# it then fail); scripts/sanitize.sh uses it to test one module without the rest.
+option(LFSIM_TESTS_NEED_BINARY "Each test executable depends on the lfsim binary" ON)
 add_subdirectory(support)
 # One test executable per module folder; each file is a translation unit.
 function(lfsim_test_dir dir)
@@ -12,7 +15,9 @@ function(lfsim_test_dir dir)
   target_compile_definitions(test_${dir} PRIVATE
     LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     LFSIM_BINARY="$<TARGET_FILE:lfsim>")
-  add_dependencies(test_${dir} lfsim)
+  if(LFSIM_TESTS_NEED_BINARY)
+    add_dependencies(test_${dir} lfsim)
+  endif()
   # Suites named *Slow run for minutes: ctest label `slow` (ctest -LE slow leaves them out).
   gtest_discover_tests(test_${dir} TEST_FILTER "-*Slow.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   gtest_discover_tests(test_${dir} TEST_FILTER "*Slow.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)

@@ -5,8 +5,8 @@
 #
 # address (default): AddressSanitizer + UndefinedBehaviorSanitizer (leaks too) in
 #   build-asan, over every test executable. Tests labelled `slow` are left out:
-#   they take minutes in Release and would take hours here (add `-L slow` to run
-#   only them).
+#   they take minutes in Release and would take hours here (LFSIM_SAN_SLOW=1
+#   keeps them).
 # thread: ThreadSanitizer in build-tsan, over the tests of the renderer, `simulate`
 #   and `calibrate`: the suites of test_render, test_sim and test_calib.
 #
@@ -18,6 +18,7 @@
 #   LFSIM_SAN_BINARY=0  do not build the lfsim binary (tests that run it then fail)
 #   LFSIM_SAN_JOBS      build and ctest jobs (default 2)
 #   LFSIM_SAN_NO_BUILD=1  skip configure and build
+#   LFSIM_SAN_SLOW=1    run the tests labelled slow as well
 # The first finding stops its process (halt_on_error); the script fails if any
 # sanitizer report was written, whatever ctest said.
 set -euo pipefail
@@ -75,7 +76,8 @@ export UBSAN_OPTIONS="$common:print_stacktrace=1:suppressions=$supp/ubsan.supp"
 export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
 
 # Sanitized code runs 2-20x slower; the tests keep their 900 s limit (TIMEOUT).
-ctest_args=(--test-dir "$dir" --output-on-failure -j "$jobs" -LE slow)
+ctest_args=(--test-dir "$dir" --output-on-failure -j "$jobs")
+[[ ${LFSIM_SAN_SLOW:-0} == 1 ]] || ctest_args+=(-LE slow)
 if [[ $exes != "$all_exes" ]]; then
   # ctest names tests Suite.Name: select the suites of the chosen executables (a
   # suite of the same name in another executable comes along).

@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <new>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -677,6 +678,12 @@ int main(int argc, char** argv) {
   } catch (const InternalError& e) {
     std::fprintf(stderr, "lfsim: internal error (please report): %s\n", e.what());
     return 3;
+  } catch (const std::bad_alloc&) {
+    // Inputs are bounded before allocation (docs/design.md, Limits); what is
+    // left is a machine with less memory than the input needs.
+    std::fprintf(stderr, "lfsim: error: out of memory: the input needs more memory than this machine could give "
+                         "(docs/design.md, Limits, lists the sizes lfsim accepts); try a smaller image, film or mesh\n");
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lfsim: error: %s\n", e.what());
     return 2;

@@ -1,4 +1,5 @@
 #include "lfsim/core/json.h"
+
 #include "lfsim/core/fault.h"
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <unistd.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/limits.h"
 
 namespace lfsim {
 
@@ -81,15 +83,11 @@ CameraModel camera_from_json(const Json& j, const std::string& what) {
 }
 
 Json read_json_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path.string() + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = read_input_file(path, "JSON file");
   try {
-    return Json::parse(ss.str());
+    return Json::parse(text);
   } catch (const Json::parse_error& e) {
     // nlohmann reports a byte offset; turn it into line:column.
-    const std::string text = ss.str();
     SourceLocation where{path.string(), 1, 1};
     for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
       if (text[k] == '\n') {
@@ -103,7 +101,7 @@ Json read_json_file(const std::filesystem::path& path) {
   } catch (const Json::exception& e) {
     // A number beyond double range ("number overflow parsing '1e400'") has no
     // offset: locate its first occurrence in the text.
-    const std::string what = e.what(), text = ss.str();
+    const std::string what = e.what();
     SourceLocation where{path.string(), 0, 0};
     const std::size_t q = what.find('\''), q2 = q == std::string::npos ? q : what.find('\'', q + 1);
     if (q2 != std::string::npos) {

@@ -10,6 +10,7 @@
 
 #include "lfsim/core/error.h"
 #include "lfsim/core/fault.h"
+#include "lfsim/core/limits.h"
 
 namespace lfsim::render {
 
@@ -208,10 +209,16 @@ void convert_pixel_format(ImageBuffer& image, PixelFormat format) {
 }
 
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
+  // A regular file of any size (the pixels are bounded below), never a device.
+  check_input_file(path, "image", std::numeric_limits<std::uintmax_t>::max());
   auto in = OIIO::ImageInput::open(path.string());
   if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   const int W = spec.width, H = spec.height, nc = spec.nchannels;
+  // The header says how much the pixels take (a float copy while reading, then
+  // double): refused before that is allocated.
+  if (const std::string why = image_size_problem(W, H, nc, 12); !why.empty())
+    throw InputError(path.string() + ": the image header declares " + why);
   std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
   if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
     throw InputError(path.string() + ": cannot read image: " + in->geterror());

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
+#include <sstream>
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/base/bsdf.h"
@@ -195,6 +197,25 @@ bool Scene::occluded(const Ray& ray) const {
   return r.tfar < 0;  // Embree sets tfar = -inf on a hit
 }
 
+namespace {
+// Embree holds geometry in float: a vertex, centre, radius or instance
+// transform beyond float range would become infinite and the shape vanish
+// from the image without a word. Refused at the shape's line instead (the
+// bounding box is in world space, so to_world and instances count).
+void check_float_range(const scenes::SceneNode& node, const Shape& shape) {
+  const Vec3 lo = shape.bbox_min(), hi = shape.bbox_max();
+  if ((lo.array() > hi.array()).any()) return;  // empty: refused by the shape itself when it matters
+  constexpr double kFloatMax = std::numeric_limits<float>::max();
+  const auto within = [&](const Vec3& p) { return (p.array().abs() <= kFloatMax).all(); };
+  if (within(lo) && within(hi)) return;
+  std::ostringstream os;
+  os << "the shape reaches beyond the renderer's float range: its bounding box is [" << lo.x() << ", " << hi.x()
+     << "] x [" << lo.y() << ", " << hi.y() << "] x [" << lo.z() << ", " << hi.z()
+     << "]; expected coordinates within +-3.4e38 (vertices, centre, radius and transform)";
+  node.fail(os.str());
+}
+}  // namespace
+
 std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOptions& options) {
   auto scene = std::make_unique<Scene>();
   scene->source = root.where.file;
@@ -206,6 +227,7 @@ std::unique_ptr<Scene> build_scene(const scenes::SceneNode& root, const SceneOpt
     if (c->category == "shape") {
       auto shape = builder.create<Shape>(c);
       if (dynamic_cast<const ShapeGroup*>(shape.get())) continue;  // rendered only through instances
+      check_float_range(*c, *shape);
       shape->type = c->type;
       shape->name = !c->id.empty() ? c->id : c->type + "#" + std::to_string(scene->shapes().size());
       if (shape->emitter) {

@@ -13,6 +13,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -23,6 +24,7 @@
 #include <pugixml.hpp>
 
 #include "legacy.h"
+#include "lfsim/core/limits.h"
 #include "lfsim/scenes/spectrum.h"
 #include "text.h"
 
@@ -35,6 +37,7 @@ using text::kCategories;
 using text::NumberStatus;
 using text::parse_double;
 using text::trim;
+constexpr double kFloatMax = std::numeric_limits<float>::max();
 constexpr std::array<std::string_view, 7> kValueTags = {"float", "integer", "boolean", "string",
                                                        "rgb",   "point",   "vector"};
 constexpr std::array<std::string_view, 5> kTransformOps = {"translate", "rotate", "scale",
@@ -210,13 +213,19 @@ void keep_offsets(Source& src, pugi::xml_node root) {
   }
 }
 
-std::string read_file(const fs::path& path, const SourceLocation& where) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(where, "cannot read scene file '" + path.string() + "'");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
+// Every file the loader reads: a regular file within the size limit
+// (core/limits.h), never a device such as /dev/zero.
+std::string read_file(const fs::path& path, const std::string& what, const SourceLocation& where) {
+  return read_input_file(path, what, kMaxTextFileBytes, where);
 }
+
+// $name substitution (docs/scene-format.md, Limits): a chain of defaults, each
+// naming the one before several times, grows exponentially. Every value is
+// bounded after substitution, and so is all substituted text of one load.
+constexpr std::size_t kMaxSubstitutedValueBytes = std::size_t{1} << 20;
+constexpr std::size_t kMaxSubstitutedTotalBytes = std::size_t{64} << 20;
+// All XML read by one load, the main file and every inclusion of a file.
+constexpr std::uintmax_t kMaxSceneTotalBytes = kMaxTextFileBytes;
 
 // ---- Parser ----------------------------------------------------------------
 
@@ -283,6 +292,7 @@ class Parser {
     if (!canonical.empty()) add_file(canonical);
     main_dir_ = src->dir;
     src->serial = ++serial_;
+    count_bytes(src->text.size(), src->at_offset(0));
     const pugi::xml_node root = scene_root(*src, std::nullopt);
     auto scene = std::make_shared<SceneNode>();
     scene->category = "scene";
@@ -314,10 +324,38 @@ class Parser {
                                     declared_list() + ")");
       }
       const auto define = options_.defines.find(name);
-      out += define != options_.defines.end() ? define->second : it->second.value;
+      const std::string& value = define != options_.defines.end() ? define->second : it->second.value;
+      if (out.size() + value.size() > kMaxSubstitutedValueBytes)
+        throw InputError(where, "attribute '" + attr + "' grows beyond " +
+                                    byte_size_text(static_cast<double>(kMaxSubstitutedValueBytes)) +
+                                    " by $name substitution (" + byte_size_text(static_cast<double>(out.size())) +
+                                    " so far, then $" + clip(name) + " of " +
+                                    byte_size_text(static_cast<double>(value.size())) +
+                                    "); expected values of at most " +
+                                    byte_size_text(static_cast<double>(kMaxSubstitutedValueBytes)) +
+                                    " after substitution (defaults that name each other many times?)");
+      out += value;
       k = end;
     }
+    substituted_bytes_ += out.size();
+    if (substituted_bytes_ > kMaxSubstitutedTotalBytes)
+      throw InputError(where, "$name substitution has produced " +
+                                  byte_size_text(static_cast<double>(substituted_bytes_)) +
+                                  " of attribute text by attribute '" + attr + "'; expected at most " +
+                                  byte_size_text(static_cast<double>(kMaxSubstitutedTotalBytes)) +
+                                  " in one scene (docs/scene-format.md, Limits)");
     return out;
+  }
+
+  // All XML of one load, the main file and every inclusion, is bounded too:
+  // a file included twice by a file included twice ... grows exponentially.
+  void count_bytes(std::size_t bytes, const SourceLocation& where) {
+    scene_bytes_ += bytes;
+    if (scene_bytes_ > kMaxSceneTotalBytes)
+      throw InputError(where, "the scene and its inclusions hold " +
+                                  byte_size_text(static_cast<double>(scene_bytes_)) + " of XML; expected at most " +
+                                  byte_size_text(static_cast<double>(kMaxSceneTotalBytes)) +
+                                  " in all (docs/scene-format.md, Limits)");
   }
 
  private:
@@ -551,8 +589,9 @@ class Parser {
       e.fail("filename", "include cycle: " + chain + canonical.filename().string() +
                              "; expected files that do not include themselves");
     }
-    const std::unique_ptr<Source> inc =
-        parse_source(read_file(path, e.where("filename")), path.string(), path.parent_path());
+    const std::string text = read_file(path, "included scene file", e.where("filename"));
+    count_bytes(text.size(), e.where("filename"));
+    const std::unique_ptr<Source> inc = parse_source(text, path.string(), path.parent_path());
     inc->serial = ++serial_;
     const pugi::xml_node root = scene_root(*inc, e.where());
     include_stack_.push_back(canonical);
@@ -736,8 +775,7 @@ class Parser {
     const std::optional<fs::path> found = find_file(src, name);
     if (!found) e.fail("filename", "spectrum file not found: " + searched(src, name));
     const fs::path path = fs::absolute(*found).lexically_normal();
-    std::ifstream in(path);
-    if (!in) e.fail("filename", "cannot read spectrum file '" + path.string() + "'");
+    std::istringstream in(read_file(path, "spectrum file", e.where("filename")));
     add_file(path);
     std::string line;
     for (int n = 1; std::getline(in, line); ++n) {
@@ -895,6 +933,14 @@ class Parser {
         e.fail(os.str());
       }
     }
+    // The renderer (Embree) works in float: an entry beyond its range would
+    // make the object vanish without a word.
+    if (const double big = m.cwiseAbs().maxCoeff(); !(big <= kFloatMax)) {
+      std::ostringstream os;
+      os << e.label() << ": the composed transform has an entry of " << big
+         << ", beyond the renderer's float range; expected entries within +-3.4e38";
+      e.fail(os.str());
+    }
     p.m = m;
     add_param(parent, std::move(p));
   }
@@ -954,7 +1000,7 @@ class Parser {
       const Vec3 up = vec("up");
       // The renderer works in float: a point beyond its range would vanish.
       for (const char* attr : {"origin", "target"})
-        if (const Vec3 p = attr[0] == 'o' ? origin : target; p.cwiseAbs().maxCoeff() > 3.4e38)
+        if (const Vec3 p = attr[0] == 'o' ? origin : target; p.cwiseAbs().maxCoeff() > kFloatMax)
           e.fail(attr, "<lookat> " + std::string(attr) + " beyond the renderer's float range; expected |x|, |y|, |z| < 3.4e38");
       const Vec3 dir = target - origin;
       if (dir.stableNorm() <= 1e-12 * std::max(1.0, origin.stableNorm()))
@@ -985,6 +1031,8 @@ class Parser {
 
   const LoadOptions& options_;
   std::map<std::string, DefaultDecl> defaults_;
+  mutable std::size_t substituted_bytes_ = 0;  // by substitute(), which Element calls through a const Parser
+  std::uintmax_t scene_bytes_ = 0;
   std::vector<std::string> default_order_;
   std::map<std::string, IdEntry> ids_;
   std::vector<std::string> id_order_;
@@ -1134,7 +1182,7 @@ NodePtr load_scene_file(const fs::path& path, const LoadOptions& options) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
     throw InputError("scene file not found: '" + path.string() + "'");
-  const std::string text = read_file(path, SourceLocation{path.string(), 0, 0});
+  const std::string text = read_file(path, "scene file", SourceLocation{});
   Parser parser(options);
   return parser.parse(parse_source(text, path.string(), path.parent_path()),
                       fs::weakly_canonical(path, ec));

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "hash.h"
+#include "lfsim/core/limits.h"
 #include "lfsim/scenes/loader.h"
 #include "yaml_reader.h"
 
@@ -231,8 +232,7 @@ void parse_tum(const YamlMap& p, Rig& rig) {
   if (file.is_relative()) file = rig.file.parent_path() / file;
   const int every = p.has("every") ? p.get("every").integer_in(1, kMaxInt) : 1;
   const long long max_views = p.has("max_views") ? p.get("max_views").integer_at_least(1) : -1;
-  std::ifstream in(file);
-  if (!in) throw InputError(fv.where(), "path.file: cannot open the TUM trajectory '" + file.string() + "'");
+  std::istringstream in(read_input_file(file, "the TUM trajectory", kMaxTextFileBytes, fv.where()));
   std::string line;
   int line_no = 0, index = 0;
   while (std::getline(in, line)) {
@@ -471,6 +471,9 @@ CameraModel parse_camera(const YamlMap& m) {
   CameraModel c;
   c.width = m.get("width").integer_in(1, kMaxInt);
   c.height = m.get("height").integer_in(1, kMaxInt);
+  // Each view is rendered as R, G, B in double before the sensor model.
+  if (const std::string why = image_size_problem(c.width, c.height, 3, 8); !why.empty())
+    throw InputError(m.get("width").where(), "camera: " + why);
   c.fx = m.get("fx").positive();
   c.fy = m.get("fy").positive();
   c.cx = m.number("cx", 0.5 * c.width - 0.5);
@@ -598,6 +601,7 @@ std::filesystem::path resolve_scene(const YamlMap& root, const std::filesystem::
     if (scene_path.empty())
       throw InputError(scene_v.where(), "scene: '" + scene_arg + "' is neither a file (relative to the rig) nor a built-in scene");
   }
+  check_input_file(scene_path, "the scene file", kMaxTextFileBytes, scene_v.where());
   return std::filesystem::absolute(scene_path).lexically_normal();
 }
 

@@ -1,5 +1,7 @@
 #include "yaml_reader.h"
 
+#include "lfsim/core/limits.h"
+
 #include <cerrno>
 #include <cmath>
 #include <fstream>
@@ -192,12 +194,9 @@ void YamlMap::check_all_read() const {
 }
 
 YAML::Node load_yaml_file(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file + ": cannot open the rig file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = read_input_file(file, "rig file");
   try {
-    YAML::Node root = YAML::Load(ss.str());
+    YAML::Node root = YAML::Load(text);
     return root;
   } catch (const YAML::Exception& e) {
     SourceLocation loc = mark_location(file, e.mark);

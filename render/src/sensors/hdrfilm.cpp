@@ -15,6 +15,7 @@ Example: <film type="hdrfilm"><integer name="width" value="1280"/><integer name=
            <string name="pixel_format" value="rgba"/><rfilter type="box"/></film>)";
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/limits.h"
 #include "sensors.h"
 
 namespace lfsim::render {
@@ -68,6 +69,14 @@ LFSIM_EXPORT_PLUGIN(FilmSpec, "film", "hdrfilm", kDoc, [](const scenes::SceneNod
                                         "' is not supported; expected rgb, rgba, luminance, luminance_alpha, "
                                         "xyz or xyza");
   if (const scenes::Param* p = n.find("pixel_format")) f->pixel_format_where = p->where;
+  // The crop window is rendered into memory as R, G, B (and A) in double:
+  // refused before anything is allocated (core/limits.h).
+  if (const std::string why = image_size_problem(cw, ch, has_alpha(f->pixel_format) ? 4 : 3, 8); !why.empty()) {
+    const scenes::Param* at = n.find(cw != w ? "crop_width" : "width");
+    const std::string msg = "the film" + std::string(cw != w || ch != h ? "'s crop window" : "") + " has " + why;
+    if (at) n.fail(*at, msg);
+    n.fail(msg);
+  }
   const std::string cf = n.get_string("component_format", "float32");
   if (cf == "float16") f->exr_half = true;
   else if (cf != "float32")

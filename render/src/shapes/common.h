@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include "lfsim/core/limits.h"
 #include "lfsim/render/base/emitter.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/shapes.h"
@@ -20,5 +21,13 @@ void finish_shape(const scenes::SceneNode& node, Builder& builder, Shape& shape)
 // `node`, then finish_shape.
 std::shared_ptr<Shape> file_mesh_shape(const scenes::SceneNode& node, Builder& builder, MeshData mesh,
                                        bool flat = false);
+
+// A mesh file named by the node's filename is a regular file within
+// kMaxMeshFileBytes (core/limits.h): refused at the filename's line before
+// it is read.
+inline void check_mesh_file(const scenes::SceneNode& node, const std::string& file, const std::string& what) {
+  const scenes::Param* p = node.find("filename");
+  check_input_file(file, what, kMaxMeshFileBytes, p ? p->where : node.where);
+}
 
 }  // namespace lfsim::render

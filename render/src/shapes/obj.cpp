@@ -124,6 +124,7 @@ MeshData read_obj(const std::string& path, bool flip_tex) {
 
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "obj", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
+  check_mesh_file(n, file, "OBJ file");
   return file_mesh_shape(n, b, read_obj(file, n.get_boolean("flip_tex_coords", true)));
 });
 

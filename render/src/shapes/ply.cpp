@@ -466,6 +466,7 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
 
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "ply", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
+  check_mesh_file(n, file, "PLY file");
   return file_mesh_shape(n, b, read_ply(file, n.get_boolean("flip_tex_coords", false)));
 });
 

@@ -255,6 +255,7 @@ MeshData read_serialized(const std::string& path, long long shape_index, bool* f
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "serialized", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
   const long long index = n.get_integer("shape_index", 0);
+  check_mesh_file(n, file, "serialized file");
   bool file_face_normals = false;
   MeshData m;
   try {

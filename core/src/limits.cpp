@@ -43,7 +43,8 @@ namespace {
 std::string too_big(std::uintmax_t size, std::uintmax_t max_bytes) {
   return "it holds " + (size == 0 ? std::string("more than ") + byte_size_text(static_cast<double>(max_bytes))
                                   : byte_size_text(static_cast<double>(size)) + " (" + std::to_string(size) + " bytes)") +
-         "; expected at most " + byte_size_text(static_cast<double>(max_bytes)) + " (docs/design.md, Limits)";
+         "; expected at most " + byte_size_text(static_cast<double>(max_bytes)) + " (" + std::to_string(max_bytes) +
+         " bytes; docs/design.md, Limits)";
 }
 }  // namespace
 

@@ -776,8 +776,14 @@ std::map<std::string, std::string> read_parameters(const YAML::Node& root, const
 
 // Replaces $name and ${name} in one scalar; `key` and the node's mark for errors.
 // A '$' not followed by a name is kept as it is.
+// Substitution is bounded (docs/rigs.md, Parameters): a value of at most
+// 1 MiB after substitution, and 64 MiB of substituted values in one rig, so
+// that a long parameter named many times cannot exhaust memory.
+constexpr std::size_t kMaxSubstitutedValueBytes = std::size_t{1} << 20;
+constexpr std::size_t kMaxSubstitutedTotalBytes = std::size_t{64} << 20;
+
 std::string substituted(const YAML::Node& n, const std::string& fname, const std::string& key,
-                        const std::map<std::string, std::string>& params) {
+                        const std::map<std::string, std::string>& params, std::size_t& total) {
   const std::string& s = n.Scalar();
   std::string out;
   std::size_t i = 0;
@@ -799,26 +805,37 @@ std::string substituted(const YAML::Node& n, const std::string& fname, const std
     if (it == params.end())
       throw InputError(YamlValue(n, fname, key).where(),
                        key + ": '$" + name + "' names no declared parameter (" + parameter_list(params) + ")");
+    if (out.size() + it->second.size() > kMaxSubstitutedValueBytes)
+      throw InputError(YamlValue(n, fname, key).where(),
+                       key + ": the value grows beyond " + byte_size_text(kMaxSubstitutedValueBytes) +
+                           " by parameter substitution ($" + name + " holds " +
+                           byte_size_text(static_cast<double>(it->second.size())) + "); expected values of at most " +
+                           byte_size_text(kMaxSubstitutedValueBytes) + " after substitution");
     out += it->second;
     i = end + (braced ? 1 : 0);
   }
+  total += out.size();
+  if (total > kMaxSubstitutedTotalBytes)
+    throw InputError(YamlValue(n, fname, key).where(),
+                     key + ": parameter substitution has produced " + byte_size_text(static_cast<double>(total)) +
+                         " of values; expected at most " + byte_size_text(kMaxSubstitutedTotalBytes) + " in one rig");
   return out;
 }
 
 // Substitutes the parameters into every scalar value of the tree (not into
 // keys, and not into the parameters mapping itself).
 void substitute_parameters(YAML::Node node, const std::string& fname, const std::string& key,
-                           const std::map<std::string, std::string>& params) {
+                           const std::map<std::string, std::string>& params, std::size_t& total) {
   if (node.IsScalar()) {
-    if (node.Scalar().find('$') != std::string::npos) node = substituted(node, fname, key, params);
+    if (node.Scalar().find('$') != std::string::npos) node = substituted(node, fname, key, params, total);
   } else if (node.IsSequence()) {
     for (std::size_t i = 0; i < node.size(); ++i)
-      substitute_parameters(node[i], fname, key + "[" + std::to_string(i) + "]", params);
+      substitute_parameters(node[i], fname, key + "[" + std::to_string(i) + "]", params, total);
   } else if (node.IsMap()) {
     for (auto it = node.begin(); it != node.end(); ++it) {
       const std::string k = it->first.Scalar();
       if (key.empty() && k == "parameters") continue;
-      substitute_parameters(it->second, fname, key.empty() ? k : key + "." + k, params);
+      substitute_parameters(it->second, fname, key.empty() ? k : key + "." + k, params, total);
     }
   }
 }
@@ -865,7 +882,8 @@ Rig load_rig(const std::string& rig_argument, const std::map<std::string, std::s
   const YAML::Node root_node = load_yaml_file(fname);
   if (!root_node.IsMap()) throw InputError(SourceLocation{fname, 1, 1}, "a rig file is a YAML mapping of keys (see docs/rigs.md)");
   rig.parameters = read_parameters(root_node, fname, parameters);
-  substitute_parameters(root_node, fname, "", rig.parameters);
+  std::size_t substituted_bytes = 0;
+  substitute_parameters(root_node, fname, "", rig.parameters, substituted_bytes);
   const YamlMap root(root_node, fname, "");
   rig.name = root.string("name", rig.file.stem().string());
   rig.scene_path = resolve_scene(root, rig.file);

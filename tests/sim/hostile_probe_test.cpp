@@ -206,7 +206,7 @@ TEST(HostileProbe, SimulateSetupFailuresWriteNothing) {
   const std::vector<Case> cases = {
       {"aov on the command line", kTinyRig, {"--integrator", "aov"}, "integrator 'aov'"},
       {"aov in the rig", aov_rig, {}, "writes 16 channels; simulate renders RGB images"},
-      {"a 100000x100000 camera", big_rig, {}, "camera 100000x100000: its film alone takes 240.0 GB"},
+      {"a 100000x100000 camera", big_rig, {}, "camera: 100000x100000 pixels x 3 channels, which would take 224 GiB"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);

@@ -59,8 +59,15 @@ CameraModel camera_from_json(const Json& j, const std::string& what) {
   if (j.contains("model") && j["model"] != "opencv")
     throw InputError(what + ": key 'model' must be \"opencv\"");
   CameraModel c;
-  c.width = static_cast<int>(number_at(j, "width", what));
-  c.height = static_cast<int>(number_at(j, "height", what));
+  // Range-checked before the cast: a width of 1e12 does not fit an int.
+  const auto size_at = [&](const char* key) {
+    const double v = number_at(j, key, what);
+    if (!(v >= 1 && v <= (1 << 20) && v == std::floor(v)))
+      throw InputError(what + ": key '" + key + "' must be an integer in 1..1048576");
+    return static_cast<int>(v);
+  };
+  c.width = size_at("width");
+  c.height = size_at("height");
   c.fx = number_at(j, "fx", what);
   c.fy = number_at(j, "fy", what);
   c.cx = number_at(j, "cx", what);

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/limits.h"
 
 namespace lfsim::lightfield::detail {
 
@@ -33,8 +34,8 @@ inline std::string trim(std::string_view s) {
 // Every line of a text file (blank ones included, so that line numbers and
 // COLMAP's possibly empty 2-D points lines survive).
 inline std::vector<TextLine> read_lines(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string() + ": cannot be read");
+  // A regular file within the text limit (core/limits.h), never a device.
+  std::istringstream in(read_input_file(file, "text file"));
   std::vector<TextLine> out;
   int n = 0;
   for (std::string line; std::getline(in, line);) out.push_back({++n, trim(line)});

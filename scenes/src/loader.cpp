@@ -920,6 +920,17 @@ class Parser {
       if (child.type() != pugi::node_element) continue;
       m = transform_op(src, child, e) * m;
     }
+    // The renderer (Embree) works in float: an entry beyond its range would
+    // make the object vanish without a word (and one that overflowed to
+    // infinity or NaN would pass for a singular matrix below).
+    if (!(m.array().abs() <= kFloatMax).all()) {
+      std::ostringstream os;
+      os << e.label() << ": the composed transform has an entry of ";
+      if (m.allFinite()) os << m.cwiseAbs().maxCoeff();
+      else os << "infinite magnitude (the operations' product overflows)";
+      os << ", beyond the renderer's float range; expected entries within +-3.4e38";
+      e.fail(os.str());
+    }
     // A singular to_world flattens its object (or a camera's rays) into a
     // plane, a line or a point: nothing a scene means, so refused.
     if (p.name == "to_world") {
@@ -932,14 +943,6 @@ class Parser {
            << "); expected an invertible transform (a scale of 0 or a degenerate <matrix>?)";
         e.fail(os.str());
       }
-    }
-    // The renderer (Embree) works in float: an entry beyond its range would
-    // make the object vanish without a word.
-    if (const double big = m.cwiseAbs().maxCoeff(); !(big <= kFloatMax)) {
-      std::ostringstream os;
-      os << e.label() << ": the composed transform has an entry of " << big
-         << ", beyond the renderer's float range; expected entries within +-3.4e38";
-      e.fail(os.str());
     }
     p.m = m;
     add_param(parent, std::move(p));

@@ -8,6 +8,7 @@
 #include <functional>
 #include <string>
 
+#include "lfsim/core/camera.h"
 #include "lfsim/core/json.h"
 #include "lfsim/core/limits.h"
 #include "scratch_dir.h"
@@ -91,6 +92,22 @@ TEST(MemoryLimits, FileAboveTheLimitIsRefusedByItsSize) {
   const fs::path ok = dir.write("ok.txt", std::string(1000, 'a'));
   EXPECT_EQ(read_input_file(ok, "text", 1000), std::string(1000, 'a'));
   EXPECT_NE(refusal([&] { read_input_file(ok, "text", 999); }).find("expected at most 999 bytes"), std::string::npos);
+}
+
+TEST(MemoryLimits, CameraSizesAreBounded) {
+  // 16384^2 = 2^28 pixels fits, 20000^2 = 4e8 does not.
+  EXPECT_NO_THROW(CameraModel::pinhole(16384, 16384, 1000, 1000).Check());
+  const std::string m = refusal([] { CameraModel::pinhole(20000, 20000, 1000, 1000).Check(); });
+  EXPECT_NE(m.find("20000x20000 pixels"), std::string::npos) << m;
+  // A width beyond int range is refused by value, not cast.
+  Json j = to_json(CameraModel::pinhole(64, 48, 50, 50));
+  j["width"] = 1e12;
+  EXPECT_NE(refusal([&] { camera_from_json(j, "truth.json: camera"); }).find("key 'width' must be an integer in 1..1048576"),
+            std::string::npos);
+  j["width"] = 64.5;
+  EXPECT_NE(refusal([&] { camera_from_json(j, "truth.json: camera"); }).find("key 'width'"), std::string::npos);
+  j["width"] = 64;
+  EXPECT_EQ(camera_from_json(j, "truth.json: camera").width, 64);
 }
 
 }  // namespace

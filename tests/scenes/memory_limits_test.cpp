@@ -136,6 +136,8 @@ NodePtr shape_with(const std::string& transform_ops) {
 TEST(MemoryLimitsScene, TransformsBeyondFloatRangeAreRefusedAtTheirLine) {
   for (const std::string ops : {"<scale value=\"1e39\"/>", "<translate x=\"-4e38\"/>",
                                 "<scale value=\"1e20\"/><scale value=\"1e20\"/>",
+                                // Composed to infinity: not taken for a singular matrix.
+                                "<scale value=\"1e200\"/><scale value=\"1e200\"/>",
                                 "<matrix value=\"1 0 0 1e300  0 1 0 0  0 0 1 0  0 0 0 1\"/>"}) {
     const InputError e = expect_input_error([&] { shape_with(ops); });
     EXPECT_EQ(e.where().line, 3) << ops << ": " << e.what();

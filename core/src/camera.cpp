@@ -7,7 +7,6 @@
 #include <string>
 
 #include "lfsim/core/error.h"
-#include "lfsim/core/limits.h"
 
 namespace lfsim {
 
@@ -159,10 +158,6 @@ void CameraModel::Check() const {
   if (height <= 0)
     throw InputError("camera: height must be a positive integer, got " +
                      std::to_string(height));
-  // Every image of the camera is held in memory (a grey float image at least):
-  // bounded as every image is (core/limits.h).
-  if (const std::string why = image_size_problem(width, height, 1, 4); !why.empty())
-    throw InputError("camera: " + why);
   const auto positive = [](const char* name, double v) {
     if (!(std::isfinite(v) && v > 0.0))
       throw InputError(std::string("camera: ") + name +

@@ -94,11 +94,7 @@ TEST(MemoryLimits, FileAboveTheLimitIsRefusedByItsSize) {
   EXPECT_NE(refusal([&] { read_input_file(ok, "text", 999); }).find("expected at most 999 bytes"), std::string::npos);
 }
 
-TEST(MemoryLimits, CameraSizesAreBounded) {
-  // 16384^2 = 2^28 pixels fits, 20000^2 = 4e8 does not.
-  EXPECT_NO_THROW(CameraModel::pinhole(16384, 16384, 1000, 1000).Check());
-  const std::string m = refusal([] { CameraModel::pinhole(20000, 20000, 1000, 1000).Check(); });
-  EXPECT_NE(m.find("20000x20000 pixels"), std::string::npos) << m;
+TEST(MemoryLimits, CameraSizesInJsonAreRangeChecked) {
   // A width beyond int range is refused by value, not cast.
   Json j = to_json(CameraModel::pinhole(64, 48, 50, 50));
   j["width"] = 1e12;

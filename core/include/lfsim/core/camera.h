@@ -30,8 +30,7 @@ struct CameraModel {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   std::array<double, 5> dist{0, 0, 0, 0, 0};  // k1, k2, p1, p2, k3
 
-  // Throws InputError unless width, height > 0 with at most 2^28 pixels
-  // (core/limits.h), fx, fy > 0 and finite values.
+  // Throws InputError unless width, height > 0, fx, fy > 0 and finite values.
   void Check() const;
   bool has_distortion() const;
 

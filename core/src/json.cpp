@@ -1,4 +1,5 @@
 #include "lfsim/core/json.h"
+
 #include "lfsim/core/fault.h"
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <unistd.h>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/limits.h"
 
 namespace lfsim {
 
@@ -57,8 +59,15 @@ CameraModel camera_from_json(const Json& j, const std::string& what) {
   if (j.contains("model") && j["model"] != "opencv")
     throw InputError(what + ": key 'model' must be \"opencv\"");
   CameraModel c;
-  c.width = static_cast<int>(number_at(j, "width", what));
-  c.height = static_cast<int>(number_at(j, "height", what));
+  // Range-checked before the cast: a width of 1e12 does not fit an int.
+  const auto size_at = [&](const char* key) {
+    const double v = number_at(j, key, what);
+    if (!(v >= 1 && v <= (1 << 20) && v == std::floor(v)))
+      throw InputError(what + ": key '" + key + "' must be an integer in 1..1048576");
+    return static_cast<int>(v);
+  };
+  c.width = size_at("width");
+  c.height = size_at("height");
   c.fx = number_at(j, "fx", what);
   c.fy = number_at(j, "fy", what);
   c.cx = number_at(j, "cx", what);
@@ -81,15 +90,11 @@ CameraModel camera_from_json(const Json& j, const std::string& what) {
 }
 
 Json read_json_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path.string() + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = read_input_file(path, "JSON file");
   try {
-    return Json::parse(ss.str());
+    return Json::parse(text);
   } catch (const Json::parse_error& e) {
     // nlohmann reports a byte offset; turn it into line:column.
-    const std::string text = ss.str();
     SourceLocation where{path.string(), 1, 1};
     for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
       if (text[k] == '\n') {
@@ -103,7 +108,7 @@ Json read_json_file(const std::filesystem::path& path) {
   } catch (const Json::exception& e) {
     // A number beyond double range ("number overflow parsing '1e400'") has no
     // offset: locate its first occurrence in the text.
-    const std::string what = e.what(), text = ss.str();
+    const std::string what = e.what();
     SourceLocation where{path.string(), 0, 0};
     const std::size_t q = what.find('\''), q2 = q == std::string::npos ? q : what.find('\'', q + 1);
     if (q2 != std::string::npos) {

@@ -16,6 +16,20 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict -fno-fast-
 
 option(LFSIM_BUILD_TESTS "Build the test suite" ON)
 option(LFSIM_BUILD_BENCH "Build the benchmarks" ON)
+# libFuzzer harnesses (fuzz/, docs/testing.md; scripts/fuzz.sh configures
+# build-fuzz with clang): every library under AddressSanitizer and UBSan with
+# libFuzzer's coverage; no tests, no benchmarks.
+option(LFSIM_FUZZ "Build the libFuzzer harnesses instead of the tests (clang only)" OFF)
+if(LFSIM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LFSIM_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang)")
+  endif()
+  set(LFSIM_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+  set(LFSIM_BUILD_BENCH OFF CACHE BOOL "" FORCE)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -Wno-unknown-warning-option)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Dependencies: Debian 12 packages only (scripts/install-deps.sh).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -50,6 +64,9 @@ if(LFSIM_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(LFSIM_FUZZ OR LFSIM_BUILD_TESTS)
+  add_subdirectory(fuzz)
 endif()
 if(LFSIM_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -20,6 +20,9 @@ pkgs=(
   # Debian 12's Imath and OpenImageIO CMake configs reference the Imath Python
   # bindings and the OpenImageIO tools; without them find_package(OpenImageIO) fails.
   python3-imath openimageio-tools
+  # clang and libFuzzer build the fuzz harnesses (scripts/fuzz.sh, -DLFSIM_FUZZ=ON);
+  # the normal build and its tests need neither
+  clang libfuzzer-14-dev
 )
 missing=()
 for p in "${pkgs[@]}"; do

@@ -18,15 +18,13 @@ Example: <shape type="obj"><string name="filename" value="bunny.obj"/></shape>)"
 #include <sstream>
 
 #include "common.h"
+#include "lfsim/render/internal/mesh_readers.h"
 
 #include "lfsim/core/error.h"
 
 namespace lfsim::render {
-namespace {
 
-MeshData read_obj(const std::string& path, bool flip_tex) {
-  std::ifstream in(path);
-  if (!in) throw InputError(SourceLocation{path, 0, 0}, "cannot open OBJ file");
+MeshData parse_obj(const std::string& path, std::istream& in, bool flip_tex) {
   std::vector<Vec3> v, vn;
   std::vector<Vec2> vt;
   MeshData m;
@@ -120,11 +118,11 @@ MeshData read_obj(const std::string& path, bool flip_tex) {
   return m;
 }
 
-}  // namespace
-
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "obj", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
-  return file_mesh_shape(n, b, read_obj(file, n.get_boolean("flip_tex_coords", true)));
+  std::ifstream in(file);
+  if (!in) throw InputError(SourceLocation{file, 0, 0}, "cannot open OBJ file");
+  return file_mesh_shape(n, b, parse_obj(file, in, n.get_boolean("flip_tex_coords", true)));
 });
 
 }  // namespace lfsim::render

@@ -27,6 +27,7 @@ Example: <shape type="ply"><string name="filename" value="bunny.ply"/></shape>)"
 #include <vector>
 
 #include "common.h"
+#include "lfsim/render/internal/mesh_readers.h"
 
 #include "lfsim/core/error.h"
 
@@ -435,8 +436,9 @@ MeshData finish_mesh(const std::string& path, PlyBody& body, int header_end_line
   return std::move(a.mesh);
 }
 
-MeshData read_ply(const std::string& path, bool flip_tex) {
-  const std::string data = read_file_bytes(path);
+}  // namespace
+
+MeshData parse_ply(const std::string& path, const std::string& data, bool flip_tex) {
   const PlyHeader header = parse_header(path, data);
   PlyBody body(path, data, header.body_start, header.last_line + 1, header.format);  // the body starts on the line after end_header
   MeshAssembly a;
@@ -462,11 +464,9 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
   return finish_mesh(path, body, header.last_line, a);
 }
 
-}  // namespace
-
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "ply", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
-  return file_mesh_shape(n, b, read_ply(file, n.get_boolean("flip_tex_coords", false)));
+  return file_mesh_shape(n, b, parse_ply(file, read_file_bytes(file), n.get_boolean("flip_tex_coords", false)));
 });
 
 }  // namespace lfsim::render

@@ -28,6 +28,7 @@ Example: <shape type="serialized"><string name="filename" value="scene.serialize
 #include <vector>
 
 #include "common.h"
+#include "lfsim/render/internal/mesh_readers.h"
 
 #include "lfsim/core/error.h"
 
@@ -139,10 +140,7 @@ void read_reals(Inflater& z, bool dbl, std::uint64_t count, const std::string& w
   }
 }
 
-MeshData read_serialized(const std::string& path, long long shape_index, bool* file_face_normals) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("cannot open the file");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+MeshData read_serialized(const std::string& bytes, long long shape_index, bool* file_face_normals) {
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
   const std::size_t size = bytes.size();
   if (size < 4) fail("the file has " + std::to_string(size) + " bytes, too few for the 4-byte header");
@@ -250,7 +248,22 @@ MeshData read_serialized(const std::string& path, long long shape_index, bool* f
   return m;
 }
 
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail("cannot open the file");
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 }  // namespace
+
+MeshData parse_serialized(const std::string& path, const std::string& bytes, long long shape_index,
+                          bool* file_face_normals) {
+  try {
+    return read_serialized(bytes, shape_index, file_face_normals);
+  } catch (const SerializedError& e) {
+    throw InputError(SourceLocation{path, 0, 0}, "serialized file: " + e.what);
+  }
+}
 
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "serialized", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
@@ -258,7 +271,7 @@ LFSIM_EXPORT_PLUGIN(Shape, "shape", "serialized", kDoc, [](const scenes::SceneNo
   bool file_face_normals = false;
   MeshData m;
   try {
-    m = read_serialized(file, index, &file_face_normals);
+    m = read_serialized(file_bytes(file), index, &file_face_normals);
   } catch (const SerializedError& e) {
     const scenes::Param* p = n.find(e.shape_index ? "shape_index" : "filename");
     const std::string msg = "serialized file '" + file + "': " + e.what;

@@ -1,0 +1,8 @@
+<!-- expect-line: 5 ; expect-message: attribute 'origin' of <lookat>: expected three numbers ; an origin with two components -->
+<scene version="3.0.0">
+    <sensor type="perspective">
+        <transform name="to_world">
+            <lookat origin="0, 0" target="0, 0, 5" up="0, 1, 0"/>
+        </transform>
+    </sensor>
+</scene>

@@ -1,0 +1,10 @@
+<!-- expect-line: 7 ; an area emitter directly in the scene (it must be nested in a shape) -->
+<scene version="3.0.0">
+  <sensor type="perspective">
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+  </sensor>
+  <shape type="rectangle"/>
+  <emitter type="area">
+    <rgb name="radiance" value="1"/>
+  </emitter>
+</scene>

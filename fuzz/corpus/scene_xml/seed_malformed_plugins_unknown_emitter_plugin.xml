@@ -1,0 +1,8 @@
+<!-- expect-line: 7 ; an emitter plugin lfsim does not have (sunsky) -->
+<scene version="3.0.0">
+  <sensor type="perspective">
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+  </sensor>
+  <shape type="rectangle"/>
+  <emitter type="sunsky"/>
+</scene>

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses (fuzz/; clang, AddressSanitizer + UBSan) in
 # build-fuzz and runs each in turn for a given time, then prints per harness
-# the executions, executions per second and findings (docs/testing.md).
+# the executions, executions per second and findings (docs/fuzzing.md).
 #
 #   scripts/fuzz.sh [SECONDS_PER_HARNESS] [HARNESS...]     default: 60 s, every harness
 #
@@ -12,7 +12,8 @@
 # and its log in build-fuzz/logs/<harness>.log. Once fixed, copy the input into
 # fuzz/corpus/<harness>/ so that ctest's fuzz_<harness> re-checks it.
 # Environment: LFSIM_FUZZ_JOBS (build jobs, default 2), LFSIM_FUZZ_NICE
-# (niceness of the runs, default 10), LFSIM_FUZZ_ARGS (extra libFuzzer flags).
+# (niceness of the runs, default 10), LFSIM_FUZZ_ARGS (extra libFuzzer flags),
+# LFSIM_FUZZ_NO_BUILD=1 (run what build-fuzz already holds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -36,13 +37,15 @@ for h in "${harnesses[@]}"; do
   fi
 done
 
-launcher=()
-command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
-cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DLFSIM_FUZZ=ON "${launcher[@]}" >/dev/null
-targets=()
-for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done
-ninja -C build-fuzz -j "${LFSIM_FUZZ_JOBS:-2}" "${targets[@]}"
+if [ -z "${LFSIM_FUZZ_NO_BUILD:-}" ]; then
+  launcher=()
+  command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DLFSIM_FUZZ=ON "${launcher[@]}" >/dev/null
+  targets=()
+  for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done
+  ninja -C build-fuzz -j "${LFSIM_FUZZ_JOBS:-2}" "${targets[@]}"
+fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}

@@ -156,7 +156,11 @@ void parse_cap(const YamlMap& p, Rig& rig) {
   if (1 + static_cast<long long>(rings) * per_ring > kMaxViews)
     p.get("views_per_ring").fail("1 + rings x views_per_ring at most " + std::to_string(kMaxViews) + " views");
   const double roll = p.number("roll_deg", 0) * kDeg;
-  const auto [a, b] = basis_around(axis, front);
+  // Not a structured binding: the lambda below captures a and b, which clang
+  // before 16 refuses for bindings (the fuzz build uses clang 14).
+  const std::pair<Vec3, Vec3> basis = basis_around(axis, front);
+  const Vec3& a = basis.first;
+  const Vec3& b = basis.second;
   // Up for look-at: the cap's front direction, never parallel to a view.
   auto add = [&](const Vec3& dir) {
     View v;

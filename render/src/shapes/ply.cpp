@@ -62,6 +62,20 @@ std::size_t size_of(PlyType t) {
 
 bool is_integer(PlyType t) { return t != PlyType::F32 && t != PlyType::F64; }
 
+std::string number(double x);  // %.17g
+
+// The range of an integer type (what a binary value of it can hold).
+std::pair<double, double> integer_range(PlyType t) {
+  switch (t) {
+    case PlyType::I8: return {-128, 127};
+    case PlyType::U8: return {0, 255};
+    case PlyType::I16: return {-32768, 32767};
+    case PlyType::U16: return {0, 65535};
+    case PlyType::I32: return {-2147483648.0, 2147483647.0};
+    default: return {0, 4294967295.0};
+  }
+}
+
 struct PlyProperty {
   std::string name;
   PlyType type = PlyType::F32;  // the item type for lists
@@ -139,6 +153,9 @@ class PlyBody {
       fail(el, "malformed number '" + std::string(first, last) + "' for " + what);
     if (is_integer(t) && x != std::floor(x))
       fail(el, "'" + std::string(first, last) + "' for " + what + " is not an integer, as its type requires");
+    if (is_integer(t) && (x < integer_range(t).first || x > integer_range(t).second))
+      fail(el, "'" + std::string(first, last) + "' for " + what + " is outside the range of its type (" +
+                   number(integer_range(t).first) + " to " + number(integer_range(t).second) + ")");
     return x;
   }
 
@@ -374,6 +391,10 @@ void read_face(PlyBody& body, const PlyElement& el, const PlyProperty& p, std::u
       body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) + ", but the file has " +
                         std::to_string(out.vertex_count) + " vertices (indices 0.." +
                         std::to_string(static_cast<long long>(out.vertex_count) - 1) + ")");
+    // Faces before the vertex element are checked at the end, as int indices.
+    if (idx > std::numeric_limits<int>::max())
+      body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) +
+                        "; lfsim supports at most 2^31 - 1 vertices in one mesh");
     poly.push_back(static_cast<std::int64_t>(idx));
   }
   for (std::size_t j = 1; j + 1 < poly.size(); ++j)
@@ -406,9 +427,12 @@ void read_element(PlyBody& body, const PlyElement& el, const ElementLayout& l, b
         continue;
       }
       const double n = body.value(p.count_type, el, what() + " (list length)");
-      if (n < 0) body.fail(el, "negative list length " + std::to_string(static_cast<long long>(n)) + " in " + what());
+      // Compared as a double first: an ASCII length such as 4e114 has no uint64 value.
+      if (n < 0) body.fail(el, "negative list length " + number(n) + " in " + what());
+      if (n != std::floor(n)) body.fail(el, "list length " + number(n) + " in " + what() + " is not an integer");
+      if (n > static_cast<double>(body.remaining()))
+        body.fail(el, "list length " + number(n) + " in " + what() + " exceeds the rest of the file");
       const std::uint64_t len = static_cast<std::uint64_t>(n);
-      if (len > body.remaining()) body.fail(el, "list length " + std::to_string(len) + " in " + what() + " exceeds the rest of the file");
       if (static_cast<int>(k) == l.indices) {
         read_face(body, el, p, e, len, what(), out, poly);
       } else {

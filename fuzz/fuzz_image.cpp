@@ -7,9 +7,20 @@
 //    linear sensor-model images with a black level.
 #include <cstring>
 
+#include <OpenImageIO/imageio.h>
+
 #include "harness.h"
 #include "lfsim/calib/dataset.h"
 #include "lfsim/render/image_io.h"
+
+// Fuzz-only setting: OpenImageIO tries only the reader the extension names
+// (by default it tries every format it knows on a file its reader refuses,
+// which is most of a fuzzer's inputs and costs about 0.1 s each); one thread.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  OIIO::attribute("try_all_readers", 0);
+  OIIO::attribute("threads", 1);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace lfsim;

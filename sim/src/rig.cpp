@@ -548,7 +548,8 @@ void apply_overrides(Rig& rig, int spp, const std::string& integrator) {
 
 std::filesystem::path builtin_rig_path(const std::string& name) {
   const std::filesystem::path p = std::filesystem::path(LFSIM_RIG_DIR) / (name + ".yaml");
-  return std::filesystem::exists(p) ? p : std::filesystem::path();
+  std::error_code ec;  // a name too long for a path is no rig, not an exception
+  return std::filesystem::exists(p, ec) ? p : std::filesystem::path();
 }
 
 std::vector<std::string> builtin_rig_names() {
@@ -579,7 +580,8 @@ namespace {
 // The argument as a path, else the built-in rig of that name.
 std::filesystem::path resolve_rig_file(const std::string& rig_argument) {
   std::filesystem::path file = rig_argument;
-  if (!std::filesystem::exists(file)) {
+  std::error_code ec;  // an argument too long for a path: no such file
+  if (!std::filesystem::exists(file, ec)) {
     const auto builtin = builtin_rig_path(rig_argument);
     if (builtin.empty()) {
       std::string names;
@@ -597,7 +599,8 @@ std::filesystem::path resolve_scene(const YamlMap& root, const std::filesystem::
   const std::string scene_arg = scene_v.string();
   std::filesystem::path scene_path = scene_arg;
   if (scene_path.is_relative()) scene_path = rig_file.parent_path() / scene_path;
-  if (!std::filesystem::exists(scene_path)) {
+  std::error_code ec;  // a name too long for a path (ENAMETOOLONG): no such file
+  if (!std::filesystem::exists(scene_path, ec)) {
     scene_path = scenes::builtin_scene_path(scene_arg);
     if (scene_path.empty())
       throw InputError(scene_v.where(), "scene: '" + scene_arg + "' is neither a file (relative to the rig) nor a built-in scene");

@@ -157,7 +157,11 @@ void parse_cap(const YamlMap& p, Rig& rig) {
   if (1 + static_cast<long long>(rings) * per_ring > kMaxViews)
     p.get("views_per_ring").fail("1 + rings x views_per_ring at most " + std::to_string(kMaxViews) + " views");
   const double roll = p.number("roll_deg", 0) * kDeg;
-  const auto [a, b] = basis_around(axis, front);
+  // Not a structured binding: the lambda below captures a and b, which clang
+  // before 16 refuses for bindings (the fuzz build uses clang 14).
+  const std::pair<Vec3, Vec3> basis = basis_around(axis, front);
+  const Vec3& a = basis.first;
+  const Vec3& b = basis.second;
   // Up for look-at: the cap's front direction, never parallel to a view.
   auto add = [&](const Vec3& dir) {
     View v;
@@ -547,7 +551,8 @@ void apply_overrides(Rig& rig, int spp, const std::string& integrator) {
 
 std::filesystem::path builtin_rig_path(const std::string& name) {
   const std::filesystem::path p = std::filesystem::path(LFSIM_RIG_DIR) / (name + ".yaml");
-  return std::filesystem::exists(p) ? p : std::filesystem::path();
+  std::error_code ec;  // a name too long for a path is no rig, not an exception
+  return std::filesystem::exists(p, ec) ? p : std::filesystem::path();
 }
 
 std::vector<std::string> builtin_rig_names() {
@@ -578,7 +583,8 @@ namespace {
 // The argument as a path, else the built-in rig of that name.
 std::filesystem::path resolve_rig_file(const std::string& rig_argument) {
   std::filesystem::path file = rig_argument;
-  if (!std::filesystem::exists(file)) {
+  std::error_code ec;  // an argument too long for a path: no such file
+  if (!std::filesystem::exists(file, ec)) {
     const auto builtin = builtin_rig_path(rig_argument);
     if (builtin.empty()) {
       std::string names;
@@ -596,7 +602,8 @@ std::filesystem::path resolve_scene(const YamlMap& root, const std::filesystem::
   const std::string scene_arg = scene_v.string();
   std::filesystem::path scene_path = scene_arg;
   if (scene_path.is_relative()) scene_path = rig_file.parent_path() / scene_path;
-  if (!std::filesystem::exists(scene_path)) {
+  std::error_code ec;  // a name too long for a path (ENAMETOOLONG): no such file
+  if (!std::filesystem::exists(scene_path, ec)) {
     scene_path = scenes::builtin_scene_path(scene_arg);
     if (scene_path.empty())
       throw InputError(scene_v.where(), "scene: '" + scene_arg + "' is neither a file (relative to the rig) nor a built-in scene");

@@ -27,6 +27,7 @@ Example: <shape type="ply"><string name="filename" value="bunny.ply"/></shape>)"
 #include <vector>
 
 #include "common.h"
+#include "lfsim/render/internal/mesh_readers.h"
 
 #include "lfsim/core/error.h"
 
@@ -60,6 +61,20 @@ std::size_t size_of(PlyType t) {
 }
 
 bool is_integer(PlyType t) { return t != PlyType::F32 && t != PlyType::F64; }
+
+std::string number(double x);  // %.17g
+
+// The range of an integer type (what a binary value of it can hold).
+std::pair<double, double> integer_range(PlyType t) {
+  switch (t) {
+    case PlyType::I8: return {-128, 127};
+    case PlyType::U8: return {0, 255};
+    case PlyType::I16: return {-32768, 32767};
+    case PlyType::U16: return {0, 65535};
+    case PlyType::I32: return {-2147483648.0, 2147483647.0};
+    default: return {0, 4294967295.0};
+  }
+}
 
 struct PlyProperty {
   std::string name;
@@ -138,6 +153,9 @@ class PlyBody {
       fail(el, "malformed number '" + std::string(first, last) + "' for " + what);
     if (is_integer(t) && x != std::floor(x))
       fail(el, "'" + std::string(first, last) + "' for " + what + " is not an integer, as its type requires");
+    if (is_integer(t) && (x < integer_range(t).first || x > integer_range(t).second))
+      fail(el, "'" + std::string(first, last) + "' for " + what + " is outside the range of its type (" +
+                   number(integer_range(t).first) + " to " + number(integer_range(t).second) + ")");
     return x;
   }
 
@@ -373,6 +391,10 @@ void read_face(PlyBody& body, const PlyElement& el, const PlyProperty& p, std::u
       body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) + ", but the file has " +
                         std::to_string(out.vertex_count) + " vertices (indices 0.." +
                         std::to_string(static_cast<long long>(out.vertex_count) - 1) + ")");
+    // Faces before the vertex element are checked at the end, as int indices.
+    if (idx > std::numeric_limits<int>::max())
+      body.fail(el, "face " + std::to_string(e) + " refers to vertex " + number(idx) +
+                        "; lfsim supports at most 2^31 - 1 vertices in one mesh");
     poly.push_back(static_cast<std::int64_t>(idx));
   }
   for (std::size_t j = 1; j + 1 < poly.size(); ++j)
@@ -405,9 +427,12 @@ void read_element(PlyBody& body, const PlyElement& el, const ElementLayout& l, b
         continue;
       }
       const double n = body.value(p.count_type, el, what() + " (list length)");
-      if (n < 0) body.fail(el, "negative list length " + std::to_string(static_cast<long long>(n)) + " in " + what());
+      // Compared as a double first: an ASCII length such as 4e114 has no uint64 value.
+      if (n < 0) body.fail(el, "negative list length " + number(n) + " in " + what());
+      if (n != std::floor(n)) body.fail(el, "list length " + number(n) + " in " + what() + " is not an integer");
+      if (n > static_cast<double>(body.remaining()))
+        body.fail(el, "list length " + number(n) + " in " + what() + " exceeds the rest of the file");
       const std::uint64_t len = static_cast<std::uint64_t>(n);
-      if (len > body.remaining()) body.fail(el, "list length " + std::to_string(len) + " in " + what() + " exceeds the rest of the file");
       if (static_cast<int>(k) == l.indices) {
         read_face(body, el, p, e, len, what(), out, poly);
       } else {
@@ -435,8 +460,9 @@ MeshData finish_mesh(const std::string& path, PlyBody& body, int header_end_line
   return std::move(a.mesh);
 }
 
-MeshData read_ply(const std::string& path, bool flip_tex) {
-  const std::string data = read_file_bytes(path);
+}  // namespace
+
+MeshData parse_ply(const std::string& path, const std::string& data, bool flip_tex) {
   const PlyHeader header = parse_header(path, data);
   PlyBody body(path, data, header.body_start, header.last_line + 1, header.format);  // the body starts on the line after end_header
   MeshAssembly a;
@@ -462,12 +488,10 @@ MeshData read_ply(const std::string& path, bool flip_tex) {
   return finish_mesh(path, body, header.last_line, a);
 }
 
-}  // namespace
-
 LFSIM_EXPORT_PLUGIN(Shape, "shape", "ply", kDoc, [](const scenes::SceneNode& n, Builder& b) {
   const std::string file = n.get_filename("filename");
   check_mesh_file(n, file, "PLY file");
-  return file_mesh_shape(n, b, read_ply(file, n.get_boolean("flip_tex_coords", false)));
+  return file_mesh_shape(n, b, parse_ply(file, read_file_bytes(file), n.get_boolean("flip_tex_coords", false)));
 });
 
 }  // namespace lfsim::render

@@ -121,14 +121,7 @@ fs::path room_dataset(int views) {
   return folder;
 }
 
-CalibrateOptions quiet_options() {
-  CalibrateOptions o;
-  o.quiet = true;
-  o.overlays = false;
-  o.detector.threads = 2;
-  o.bundle.threads = 2;
-  return o;
-}
+using test::quiet_options;
 
 VerifyResult verify_quiet(const fs::path& ds) {
   VerifyOptions vo;

@@ -78,9 +78,9 @@ void NoiseModel::estimate(const std::vector<DetectionResidual>& residuals) {
 }
 
 // A class with too few detections of its own takes the pooled sigma of its
-// kind (refined or library corners, all sizes); when the kind itself has too
-// few, the other kind's times the ratio between the kinds
-// (kLibraryToRefinedSigma). The pooled sigma of all detections is no
+// kind (refined or library corners, all sizes); when library corners have too
+// few, the refined corners' times the ratio between the kinds
+// (kLibraryToRefinedSigma), and refined corners the pooled sigma. The pooled sigma of all detections is no
 // stand-in: it is the refined corners' wherever they are the many, and a few
 // library detections (tags the refinement gave up on) then took a refined
 // corner's weight, 10x too much, and were rejected as outliers (measured on a
@@ -97,8 +97,13 @@ double NoiseModel::small_class_sigma(int c, const std::array<double, kClasses>& 
   };
   const int kind = c / kSizes;  // 0 refined, 1 library
   if (const std::optional<double> s = kind_sigma(kind)) return *s;
-  if (const std::optional<double> s = kind_sigma(1 - kind))
-    return kind == 1 ? *s * kLibraryToRefinedSigma : *s / kLibraryToRefinedSigma;
+  // Library corners without a kind estimate of their own: the refined
+  // corners' times the ratio. Refined corners without one keep the pooled
+  // sigma: a ratio would trust a few refined corners 15x more than the data
+  // show, and where library corners are the many (small tags, mirror
+  // images) that let two refined frame tags pull the facets by centimetres.
+  if (kind == 1)
+    if (const std::optional<double> s = kind_sigma(0)) return *s * kLibraryToRefinedSigma;
   return 1.0;
 }
 

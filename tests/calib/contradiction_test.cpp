@@ -30,14 +30,7 @@ using lfsim::test::ScratchDir;
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-CalibrateOptions quiet_options() {
-  CalibrateOptions o;
-  o.quiet = true;
-  o.overlays = false;
-  o.detector.threads = 2;
-  o.bundle.threads = 2;
-  return o;
-}
+using test::quiet_options;
 
 // Half the resolution of the room camera (same field of view), 0.3 m tags:
 // about 45 px tags, 3 views, each seeing several tags of the known map.

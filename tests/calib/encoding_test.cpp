@@ -182,14 +182,7 @@ TEST(EncodingCheck, NoisyImagesWithTheRightDeclarationAreNotContradicted) {
 // ---------------------------------------------------------------------------
 // End to end: calibrate on synthesised datasets re-encoded here.
 
-CalibrateOptions quiet_options() {
-  CalibrateOptions o;
-  o.quiet = true;
-  o.overlays = false;
-  o.detector.threads = 2;
-  o.bundle.threads = 2;
-  return o;
-}
+using test::quiet_options;
 
 CameraModel room_camera() { return CameraModel::pinhole(640, 480, 410, 410); }
 

@@ -31,14 +31,7 @@ namespace fs = std::filesystem;
 using lfsim::test::ScratchDir;
 using test::PixelFilter;
 
-CalibrateOptions quiet_options() {
-  CalibrateOptions o;
-  o.quiet = true;
-  o.overlays = false;
-  o.detector.threads = 2;
-  o.bundle.threads = 2;
-  return o;
-}
+using test::quiet_options;
 
 CameraModel camera() { return CameraModel::pinhole(640, 480, 410, 410); }
 

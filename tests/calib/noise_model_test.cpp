@@ -156,6 +156,31 @@ TEST(NoiseModel, FewLibraryDetectionsAmongRefinedTakeTheLibraryRatio) {
   EXPECT_NEAR(model.class_sigma(0), std::sqrt(refined), 0.1 * std::sqrt(refined));
 }
 
+// The reverse: a few refined detections (frame tags large enough to refine)
+// among many small library ones, as in mirror images. The refined kind is
+// too small for a sigma of its own and keeps the pooled one: dividing the
+// library sigma by the ratio would trust those few corners 15x more than
+// the data show (measured: facet poses 3-5 cm off on a 3x3 mirror array).
+TEST(NoiseModel, FewRefinedDetectionsAmongLibraryKeepThePooledSigma) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<TagDetection> dets;
+  for (int i = 0; i < 200; ++i) dets.push_back(square(25, false));  // class 4
+  dets.push_back(square(70, true));                                 // class 3
+  dets.push_back(square(70, true));
+  std::vector<DetectionResidual> res;
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    Vec8 r;
+    for (int j = 0; j < 8; ++j) r(j) = (dets[i].refined ? 0.1 : 0.4) * n(rng);
+    res.push_back({&dets[i], static_cast<int>(i % 17), r});
+  }
+  NoiseModel model(false);
+  model.estimate(res);
+  EXPECT_DOUBLE_EQ(model.class_sigma(3), 1.0);  // the pooled sigma, the library corners' here
+  EXPECT_NEAR(model.class_sigma(4), 1.0, 0.05);
+  for (int i : model.select_outliers(res)) EXPECT_FALSE(dets[res[i].detection - dets.data()].refined) << i;
+}
+
 TEST(NoiseModel, NoResidualsKeepTheSigmas) {
   NoiseModel model(true);
   model.estimate({});

@@ -40,14 +40,7 @@ CameraModel room_camera() {
   return c;
 }
 
-CalibrateOptions quiet_options() {
-  CalibrateOptions o;
-  o.quiet = true;
-  o.overlays = false;
-  o.detector.threads = 2;
-  o.bundle.threads = 2;
-  return o;
-}
+using test::quiet_options;
 
 VerifyResult verify_quiet(const fs::path& ds, Thresholds th = {}) {
   VerifyOptions vo;

@@ -7,9 +7,21 @@
 #include <string>
 #include <vector>
 
+#include "lfsim/calib/calibrate.h"
 #include "synth.h"
 
 namespace lfsim::calib::test {
+
+// Options for calibrating these datasets in tests and benchmarks: no
+// progress, no overlays, two threads.
+inline CalibrateOptions quiet_options() {
+  CalibrateOptions o;
+  o.quiet = true;
+  o.overlays = false;
+  o.detector.threads = 2;
+  o.bundle.threads = 2;
+  return o;
+}
 
 struct SynthView {
   std::string name;

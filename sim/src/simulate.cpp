@@ -591,6 +591,30 @@ void SimulateOptions::Check() const {
       throw InputError("--export " + e + ": expected colmap, tum or hci");
 }
 
+namespace {
+
+// A finished shard: its views' log and shard.json (what merge reads), and
+// the partial run's state removed.
+void finish_shard(const Rig& rig, const SimulateOptions& options, const Setup& s, const std::vector<std::size_t>& mine,
+                  const Json& log) {
+  const fs::path out = options.output;
+  Json names = Json::array();
+  for (std::size_t i : mine) names.push_back(rig.views[i].name);
+  Json shard{{"format", "lfsim-shard"},   {"version", 1},
+             {"shard", options.shard},    {"shard_count", options.shard_count},
+             {"fingerprint", rig.fingerprint}, {"views", names},
+             {"aov", rig.aov},            {"exports", s.exports},
+             {"log", log},                {"dataset_json", s.dataset_text},
+             {"truth_json", s.truth_text}};
+  remove_temporaries(out);
+  write_json_file_atomic(out / "log.json", log);
+  write_json_file_atomic(out / "shard.json", shard);
+  std::error_code ec;
+  fs::remove_all(out / kPartial, ec);
+}
+
+}  // namespace
+
 SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   options.Check();
   const auto t_setup = std::chrono::steady_clock::now();
@@ -697,19 +721,7 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   if (!sharded) {
     finish_dataset(out, s.dataset_text, s.truth_text, s.exports, log);
   } else {
-    Json names = Json::array();
-    for (std::size_t i : mine) names.push_back(rig.views[i].name);
-    Json shard{{"format", "lfsim-shard"},   {"version", 1},
-               {"shard", options.shard},    {"shard_count", options.shard_count},
-               {"fingerprint", rig.fingerprint}, {"views", names},
-               {"aov", rig.aov},            {"exports", s.exports},
-               {"log", log},                {"dataset_json", s.dataset_text},
-               {"truth_json", s.truth_text}};
-    remove_temporaries(out);
-    write_json_file_atomic(out / "log.json", log);
-    write_json_file_atomic(out / "shard.json", shard);
-    std::error_code ec;
-    fs::remove_all(out / kPartial, ec);
+    finish_shard(rig, options, s, mine, log);
   }
   report.complete = true;
   if (!options.quiet) {

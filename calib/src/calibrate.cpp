@@ -197,8 +197,9 @@ Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool es
     out.camera = *ds.camera;
     return out;
   }
-  const cv::Mat first = cv::imread(ds.views.front().image.string(), cv::IMREAD_UNCHANGED);
-  const IntrinsicsInit init = initialise_intrinsics(first.cols, first.rows, dets.views, ds.markers);
+  // The header's size (checked): no need to decode the image for it.
+  const ImageSize first = checked_image_size(ds.views.front().image);
+  const IntrinsicsInit init = initialise_intrinsics(first.width, first.height, dets.views, ds.markers);
   out.note = init.note;
   if (init.status == Status::kInsufficient)
     throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +

@@ -13,6 +13,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/core/error.h"
+#include "lfsim/core/image_header.h"
+#include "lfsim/core/limits.h"
 
 namespace lfsim::calib {
 
@@ -28,20 +30,26 @@ Dataset load_dataset(const fs::path& folder) {
   return ds;
 }
 
-namespace {
-struct ImageSize {
-  int width = 0, height = 0;
-};
-ImageSize image_size_from_header(const fs::path& path) {
+
+ImageSize checked_image_size(const fs::path& path) {
   if (!fs::is_regular_file(path)) throw InputError(path.string() + ": image file not found");
+  // OpenEXR and PNG headers are walked by hand first (no decoder allocates on
+  // their word); other formats through OpenImageIO's header. 4 bytes a
+  // sample: OpenCV's copy plus the linear float and 8-bit copies of load_grey.
+  if (const std::optional<ImageHeaderSize> h = check_image_header(path, 4))
+    return {static_cast<int>(h->width), static_cast<int>(h->height)};
   std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path.string());
   if (!in) {
     OIIO::geterror();  // cleared: the message below says what was expected
     throw InputError(path.string() + ": cannot read the image header (expected PNG, 8 or 16 bit)");
   }
   const OIIO::ImageSpec& spec = in->spec();
+  if (const std::string why = image_size_problem(spec.width, spec.height, spec.nchannels, 4); !why.empty())
+    throw InputError(path.string() + ": the image header declares " + why);
   return {spec.width, spec.height};
 }
+
+namespace {
 std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 }  // namespace
 
@@ -49,7 +57,7 @@ void check_image_sizes(const Dataset& ds) {
   const std::string manifest = (ds.root / "dataset.json").string();
   std::optional<ImageSize> first;
   for (const ViewInfo& v : ds.views) {
-    const ImageSize s = image_size_from_header(v.image);
+    const ImageSize s = checked_image_size(v.image);
     if (ds.camera) {
       if (s.width != ds.camera->width || s.height != ds.camera->height)
         throw InputError(SourceLocation{manifest, 0, 0},
@@ -78,7 +86,7 @@ double srgb_to_linear(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e 
 GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
   // "auto" is resolved by calibrate (encoding_check.h) before any image is linearised.
   LFSIM_CHECK(enc.encoding == "srgb" || enc.encoding == "linear");
-  if (!fs::is_regular_file(path)) throw InputError(path.string() + ": image file not found");
+  checked_image_size(path);  // before OpenCV decodes what the header asks for
   cv::Mat m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");
   if (m.depth() != CV_8U && m.depth() != CV_16U)

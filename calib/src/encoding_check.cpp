@@ -40,7 +40,7 @@ const char* tone_curve_name(ToneCurve c) {
 }
 
 CodeImage load_codes(const fs::path& path) {
-  if (!fs::is_regular_file(path)) throw InputError(path.string() + ": image file not found");
+  checked_image_size(path);  // before OpenCV decodes what the header asks for
   const cv::Mat m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");
   if (m.depth() != CV_8U && m.depth() != CV_16U) throw InputError(path.string() + ": expected an 8- or 16-bit image");

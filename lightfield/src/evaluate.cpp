@@ -89,6 +89,7 @@ Rgb8Image read_srgb8(const fs::path& image, const std::string& encoding) {
           out.rgb[(std::size_t(y) * im.width + x) * 3 + c] = srgb_encode(static_cast<float>(im.at(std::min(c, nc - 1), x, y)));
     return out;
   }
+  render::check_image_size(image, 2);  // before OpenCV decodes what the header asks for
   cv::Mat img = cv::imread(file, cv::IMREAD_UNCHANGED);
   if (img.empty()) throw InputError(file + ": cannot read the image (not a PNG, JPEG or other format OpenCV reads?)");
   img = integer_to_srgb8(img, file, encoding == "linear");

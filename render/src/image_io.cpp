@@ -10,6 +10,7 @@
 
 #include "lfsim/core/error.h"
 #include "lfsim/core/fault.h"
+#include "lfsim/core/image_header.h"
 #include "lfsim/core/limits.h"
 
 namespace lfsim::render {
@@ -208,9 +209,20 @@ void convert_pixel_format(ImageBuffer& image, PixelFormat format) {
   image.channels = names;
 }
 
+void check_image_size(const std::filesystem::path& path, int bytes_per_sample) {
+  if (check_image_header(path, bytes_per_sample)) return;
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  if (const std::string why = image_size_problem(spec.width, spec.height, spec.nchannels, bytes_per_sample);
+      !why.empty())
+    throw InputError(path.string() + ": the image header declares " + why);
+}
+
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
-  // A regular file of any size (the pixels are bounded below), never a device.
-  check_input_file(path, "image", std::numeric_limits<std::uintmax_t>::max());
+  // A regular file of any size (the pixels are bounded below), never a
+  // device; an OpenEXR or PNG header is checked before OpenImageIO reads it.
+  check_image_header(path, 12);
   auto in = OIIO::ImageInput::open(path.string());
   if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();

@@ -34,6 +34,16 @@ Dataset load_dataset(const std::filesystem::path& folder);
 // the key, the image and both sizes; also for an image that cannot be read.
 void check_image_sizes(const Dataset& dataset);
 
+struct ImageSize {
+  int width = 0, height = 0;
+};
+// The size an image file's header declares, checked before any decoder reads
+// the file: a damaged OpenEXR or PNG header, or one declaring more than
+// kMaxImageSamples (core/limits.h, core/image_header.h), is an InputError
+// naming the file, the size and the memory it would take. Every read of a
+// dataset image (OpenCV or OpenImageIO) calls it first.
+ImageSize checked_image_size(const std::filesystem::path& path);
+
 // A grey image in linear intensity (0 black .. 1 white of the encoding range)
 // plus the 8-bit encoded grey the detector sees.
 struct GreyImage {

@@ -27,8 +27,14 @@ void write_png(const std::filesystem::path& path, int width, int height, int cha
 // Checks up front (before any rendering) that write_image can write `path`:
 // a known extension and an existing folder. InputError otherwise.
 void check_image_path(const std::filesystem::path& path);
+// Refuses (InputError naming the file) an image whose header is damaged or
+// declares more than kMaxImageSamples (core/image_header.h; other formats
+// than OpenEXR and PNG through OpenImageIO's header), before anything decodes
+// its pixels. For readers other than read_image (OpenCV).
+void check_image_size(const std::filesystem::path& path, int bytes_per_sample);
 // Reads any OpenImageIO format as linear float channels (sRGB PNG/JPEG
-// decoded to linear unless raw).
+// decoded to linear unless raw); the header is checked first as by
+// check_image_size.
 ImageBuffer read_image(const std::filesystem::path& path, bool raw = false);
 
 // Converts a rendered R, G, B (, A) image to a film pixel format in place:

@@ -178,7 +178,7 @@ ImageHeaderSize check_png(HeaderReader& r, int bytes_per_sample) {
   const int channels = colour == 0 ? 1 : colour == 2 ? 3 : colour == 3 ? 3 : colour == 4 ? 2 : colour == 6 ? 4 : 0;
   if (channels == 0) r.fail("PNG colour type " + std::to_string(colour) + " in IHDR; expected 0, 2, 3, 4 or 6");
   if (const std::string why = image_size_problem(w, hh, channels, bytes_per_sample); !why.empty())
-    r.fail("the PNG header (IHDR) declares " + why);
+    r.fail("the image header declares " + why + " (PNG IHDR)");
   return {"PNG", static_cast<long long>(w), static_cast<long long>(hh), channels};
 }
 

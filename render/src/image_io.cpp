@@ -231,9 +231,23 @@ ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
   // double): refused before that is allocated.
   if (const std::string why = image_size_problem(W, H, nc, 12); !why.empty())
     throw InputError(path.string() + ": the image header declares " + why);
-  std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
-  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
+  const std::size_t n_samples = static_cast<std::size_t>(W) * H * nc;
+  std::vector<float> px(n_samples);
+  if (spec.channelformats.empty() && spec.tile_width == 0 && !spec.deep) {
+    // Scanlines in the file's own sample type, then converted as OpenImageIO
+    // converts: its read_image allocates a scratch buffer of 64 MiB per call
+    // whatever the image's size (most of a small file's reading time).
+    std::vector<unsigned char> native(n_samples * spec.format.size());
+    in->lock();
+    const bool ok = in->read_native_scanlines(0, 0, spec.y, spec.y + H, spec.z, 0, nc, native.data());
+    in->unlock();
+    if (!ok) throw InputError(path.string() + ": cannot read image: " + in->geterror());
+    if (!OIIO::convert_pixel_values(spec.format, native.data(), OIIO::TypeDesc::FLOAT, px.data(),
+                                    static_cast<int>(n_samples)))
+      throw InputError(path.string() + ": cannot convert the image's samples to float");
+  } else if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data())) {
     throw InputError(path.string() + ": cannot read image: " + in->geterror());
+  }
   const bool integer = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
   const bool decode = integer && !raw;
   ImageBuffer img;

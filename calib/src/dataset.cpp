@@ -49,6 +49,18 @@ ImageSize checked_image_size(const fs::path& path) {
   return {spec.width, spec.height};
 }
 
+cv::Mat read_image_checked(const fs::path& path, int flags) {
+  checked_image_size(path);  // before OpenCV decodes what the header asks for
+  cv::Mat m;
+  try {
+    m = cv::imread(path.string(), flags);
+  } catch (const cv::Exception& e) {
+    throw InputError(path.string() + ": cannot read the image: " + e.err);
+  }
+  if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");
+  return m;
+}
+
 namespace {
 std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 }  // namespace
@@ -86,9 +98,7 @@ double srgb_to_linear(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e 
 GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
   // "auto" is resolved by calibrate (encoding_check.h) before any image is linearised.
   LFSIM_CHECK(enc.encoding == "srgb" || enc.encoding == "linear");
-  checked_image_size(path);  // before OpenCV decodes what the header asks for
-  cv::Mat m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");
+  cv::Mat m = read_image_checked(path, cv::IMREAD_UNCHANGED);
   if (m.depth() != CV_8U && m.depth() != CV_16U)
     throw InputError(path.string() + ": expected an 8- or 16-bit image");
   const int file_bits = m.depth() == CV_8U ? 8 : 16;

@@ -40,9 +40,7 @@ const char* tone_curve_name(ToneCurve c) {
 }
 
 CodeImage load_codes(const fs::path& path) {
-  checked_image_size(path);  // before OpenCV decodes what the header asks for
-  const cv::Mat m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (m.empty()) throw InputError(path.string() + ": cannot read the image (expected PNG, 8 or 16 bit)");
+  const cv::Mat m = read_image_checked(path, cv::IMREAD_UNCHANGED);
   if (m.depth() != CV_8U && m.depth() != CV_16U) throw InputError(path.string() + ": expected an 8- or 16-bit image");
   const int ch = m.channels();
   if (ch != 1 && ch != 3 && ch != 4)

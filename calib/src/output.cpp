@@ -301,9 +301,7 @@ void write_overlays(const CalibrationState& st, const fs::path& folder, double g
   fs::create_directories(folder);
   const Dataset& ds = *st.dataset;
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
-    checked_image_size(ds.views[v].image);  // before OpenCV decodes what the header asks for
-    cv::Mat img = cv::imread(ds.views[v].image.string(), cv::IMREAD_COLOR);
-    if (img.empty()) continue;
+    cv::Mat img = read_image_checked(ds.views[v].image, cv::IMREAD_COLOR);  // read before: cannot fail here
     if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
     // Dim the photo so the marks stand out.
     img = img * 0.6;

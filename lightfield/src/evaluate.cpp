@@ -90,7 +90,12 @@ Rgb8Image read_srgb8(const fs::path& image, const std::string& encoding) {
     return out;
   }
   render::check_image_size(image, 2);  // before OpenCV decodes what the header asks for
-  cv::Mat img = cv::imread(file, cv::IMREAD_UNCHANGED);
+  cv::Mat img;
+  try {
+    img = cv::imread(file, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(file + ": cannot read the image: " + e.err);
+  }
   if (img.empty()) throw InputError(file + ": cannot read the image (not a PNG, JPEG or other format OpenCV reads?)");
   img = integer_to_srgb8(img, file, encoding == "linear");
   cv::Mat rgb;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
 #include "lfsim/core/json.h"
@@ -43,6 +45,10 @@ struct ImageSize {
 // naming the file, the size and the memory it would take. Every read of a
 // dataset image (OpenCV or OpenImageIO) calls it first.
 ImageSize checked_image_size(const std::filesystem::path& path);
+// checked_image_size, then cv::imread(path, flags); an image OpenCV refuses
+// (an empty result or a cv::Exception, e.g. a width beyond its own limit) is
+// an InputError naming the file.
+cv::Mat read_image_checked(const std::filesystem::path& path, int flags);
 
 // A grey image in linear intensity (0 black .. 1 white of the encoding range)
 // plus the 8-bit encoded grey the detector sees.

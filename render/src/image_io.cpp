@@ -10,6 +10,7 @@
 
 #include "lfsim/core/error.h"
 #include "lfsim/core/fault.h"
+#include "lfsim/core/image_header.h"
 #include "lfsim/core/limits.h"
 
 namespace lfsim::render {
@@ -208,9 +209,20 @@ void convert_pixel_format(ImageBuffer& image, PixelFormat format) {
   image.channels = names;
 }
 
+void check_image_size(const std::filesystem::path& path, int bytes_per_sample) {
+  if (check_image_header(path, bytes_per_sample)) return;
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  if (const std::string why = image_size_problem(spec.width, spec.height, spec.nchannels, bytes_per_sample);
+      !why.empty())
+    throw InputError(path.string() + ": the image header declares " + why);
+}
+
 ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
-  // A regular file of any size (the pixels are bounded below), never a device.
-  check_input_file(path, "image", std::numeric_limits<std::uintmax_t>::max());
+  // A regular file of any size (the pixels are bounded below), never a
+  // device; an OpenEXR or PNG header is checked before OpenImageIO reads it.
+  check_image_header(path, 12);
   auto in = OIIO::ImageInput::open(path.string());
   if (!in) throw InputError(path.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
@@ -219,9 +231,23 @@ ImageBuffer read_image(const std::filesystem::path& path, bool raw) {
   // double): refused before that is allocated.
   if (const std::string why = image_size_problem(W, H, nc, 12); !why.empty())
     throw InputError(path.string() + ": the image header declares " + why);
-  std::vector<float> px(static_cast<std::size_t>(W) * H * nc);
-  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
+  const std::size_t n_samples = static_cast<std::size_t>(W) * H * nc;
+  std::vector<float> px(n_samples);
+  if (spec.channelformats.empty() && spec.tile_width == 0 && !spec.deep) {
+    // Scanlines in the file's own sample type, then converted as OpenImageIO
+    // converts: its read_image allocates a scratch buffer of 64 MiB per call
+    // whatever the image's size (most of a small file's reading time).
+    std::vector<unsigned char> native(n_samples * spec.format.size());
+    in->lock();
+    const bool ok = in->read_native_scanlines(0, 0, spec.y, spec.y + H, spec.z, 0, nc, native.data());
+    in->unlock();
+    if (!ok) throw InputError(path.string() + ": cannot read image: " + in->geterror());
+    if (!OIIO::convert_pixel_values(spec.format, native.data(), OIIO::TypeDesc::FLOAT, px.data(),
+                                    static_cast<int>(n_samples)))
+      throw InputError(path.string() + ": cannot convert the image's samples to float");
+  } else if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data())) {
     throw InputError(path.string() + ": cannot read image: " + in->geterror());
+  }
   const bool integer = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
   const bool decode = integer && !raw;
   ImageBuffer img;

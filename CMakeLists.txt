@@ -16,7 +16,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict -fno-fast-
 
 option(LFSIM_BUILD_TESTS "Build the test suite" ON)
 option(LFSIM_BUILD_BENCH "Build the benchmarks" ON)
-# libFuzzer harnesses (fuzz/, docs/fuzzing.md; scripts/fuzz.sh configures
+# libFuzzer harnesses (fuzz/, docs/testing.md, "Fuzzing"; scripts/fuzz.sh configures
 # build-fuzz with clang): every library under AddressSanitizer and UBSan with
 # libFuzzer's coverage; no tests, no benchmarks.
 option(LFSIM_FUZZ "Build the libFuzzer harnesses instead of the tests (clang only)" OFF)

@@ -1,4 +1,4 @@
-# Fuzz harnesses, one per input kind (docs/fuzzing.md). Each harness file
+# Fuzz harnesses, one per input kind (docs/testing.md, "Fuzzing"). Each harness file
 # defines LLVMFuzzerTestOneInput and is built one of two ways:
 #  - LFSIM_FUZZ (clang, its own build folder; scripts/fuzz.sh): fuzz_<name>,
 #    a libFuzzer executable under AddressSanitizer and UBSan;

@@ -1,4 +1,4 @@
-// Shared by the fuzz harnesses (one per input kind, docs/fuzzing.md). Each
+// Shared by the fuzz harnesses (one per input kind, docs/testing.md, "Fuzzing"). Each
 // harness defines LLVMFuzzerTestOneInput, which libFuzzer calls in the fuzz
 // build (-DLFSIM_FUZZ=ON) and regression_main.cpp calls once per corpus file
 // in the normal build. A documented refusal (InputError) is a normal outcome;

@@ -1,6 +1,6 @@
 // Runs every file of a regression corpus through a harness's
 // LLVMFuzzerTestOneInput once, without libFuzzer (the normal build's ctest
-// cases fuzz_<harness>; docs/fuzzing.md). Arguments: files or folders (every
+// cases fuzz_<harness>; docs/testing.md, "Fuzzing"). Arguments: files or folders (every
 // regular file below them, in name order). Exit 1 at the first input that
 // throws anything but a refusal, naming it; a crash or hang fails the test too.
 #include <algorithm>

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses (fuzz/; clang, AddressSanitizer + UBSan) in
 # build-fuzz and runs each in turn for a given time, then prints per harness
-# the executions, executions per second and findings (docs/fuzzing.md).
+# the executions, executions per second and findings (docs/testing.md, "Fuzzing").
 #
 #   scripts/fuzz.sh [SECONDS_PER_HARNESS] [HARNESS...]     default: 60 s, every harness
 #

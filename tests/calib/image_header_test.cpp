@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "hostile_input.h"
 #include "lfsim/calib/dataset.h"
 #include "lfsim/core/error.h"
 #include "scratch_dir.h"
@@ -24,34 +25,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return {};
-}
+using lfsim::test::refusal;
 
-// CRC-32 of PNG chunks (ISO 3309), bit by bit.
-std::uint32_t crc32(const unsigned char* p, std::size_t n) {
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) {
-    c ^= p[i];
-    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-  }
-  return c ^ 0xFFFFFFFFu;
-}
-void put_be32(std::string& s, std::size_t at, std::uint32_t v) {
-  for (int k = 0; k < 4; ++k) s[at + k] = static_cast<char>((v >> (24 - 8 * k)) & 0xFF);
-}
+using lfsim::test::crc32;
+using lfsim::test::put_be32;
 
 // A 16x12 grey 8-bit PNG with a ramp of codes.
 cv::Mat ramp() {

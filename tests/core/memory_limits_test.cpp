@@ -8,6 +8,7 @@
 #include <functional>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/camera.h"
 #include "lfsim/core/json.h"
 #include "lfsim/core/limits.h"
@@ -18,15 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return {};
-}
+using lfsim::test::refusal;
 
 long peak_rss_kib() {
   rusage ru{};

@@ -9,6 +9,7 @@
 #include <functional>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/limits.h"
 #include "lfsim/formats/calibration.h"
 #include "lfsim/formats/dataset.h"
@@ -21,21 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return {};
-}
+using lfsim::test::refusal;
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
 TEST(MemoryLimitsFormats, OversizedJsonFilesAreRefusedUnread) {
   const test::ScratchDir dir("formats_big");

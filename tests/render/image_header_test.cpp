@@ -13,6 +13,7 @@
 #include <functional>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/image_header.h"
 #include "lfsim/render/image_io.h"
@@ -23,21 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return {};
-}
+using lfsim::test::refusal;
 
 std::string bytes_of(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/limits.h"
 #include "lfsim/render/image_io.h"
@@ -23,11 +24,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
 std::string refusal(const std::function<void()>& f, SourceLocation* where = nullptr) {
   try {
@@ -50,9 +47,7 @@ std::uint32_t crc32(const unsigned char* p, std::size_t n) {
   return c ^ 0xFFFFFFFFu;
 }
 
-void put_be32(std::string& s, std::size_t at, std::uint32_t v) {
-  for (int k = 0; k < 4; ++k) s[at + k] = static_cast<char>((v >> (24 - 8 * k)) & 0xFF);
-}
+using lfsim::test::put_be32;
 
 // A valid 2x2 RGB PNG whose IHDR then claims width x height (CRC fixed), so
 // that a reader trusting the header would allocate for the claimed size.

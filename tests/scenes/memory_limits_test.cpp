@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/limits.h"
 #include "lfsim/scenes/loader.h"
 #include "scene_test_util.h"
@@ -23,11 +24,7 @@ using testing::TempDir;
 constexpr std::size_t kValueLimit = std::size_t{1} << 20;   // docs/scene-format.md
 constexpr std::size_t kTotalLimit = std::size_t{64} << 20;  // docs/scene-format.md
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
 // a0 holds 10 characters, a_k names a_(k-1) ten times: 10^(k+1) characters.
 std::string bomb(int levels) {

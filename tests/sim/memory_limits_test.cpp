@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <string>
 
+#include "hostile_input.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/limits.h"
 #include "lfsim/sim/rig.h"
@@ -20,11 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::ScratchDir;
 
-long peak_rss_mib() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
+using lfsim::test::peak_rss_mib;
 
 InputError refusal(const fs::path& rig) {
   try {

@@ -2,16 +2,20 @@
 // says why (logged with every render).
 static const char* kDoc = R"(auto  (integrator, the default)
   max_depth, rr_depth, hide_emitters   passed to the integrator chosen (see path)
-Rules, in order: mirrors or glass in the scene -> path (specular chains);
-  max_depth = 2 -> direct; otherwise a pilot render (a sparse 80 x 60 grid of pixels, 16 spp,
-  both integrators on the same samples) measures the share of indirect light: below 0.5 % -> direct;
-  else the one with the smaller expected relMSE x cost at the render's sample count: path's
-  relMSE is its variance / spp, direct's the indirect light it leaves out (squared) plus its
-  variance / spp; cost is rays per sample (counted, not timed, so the choice is reproducible).
-  Few samples favour direct, many favour path.
+Rules, in order: max_depth = 2 in a scene without mirrors or glass -> direct; max_depth = 1 -> path;
+  otherwise a pilot render (a sparse 80 x 60 grid of pixels, 16 spp, both integrators on the same
+  samples) measures the share of indirect light: below 0.5 % -> direct; else the one with the
+  smaller expected relMSE x cost at the render's sample count: path's relMSE is its variance / spp,
+  direct's the indirect light it leaves out (squared) plus its variance / spp; cost is rays per
+  sample (counted, not timed, so the choice is reproducible). Few samples favour direct, many
+  favour path. Mirrors and glass go through the same pilot: direct follows their specular chains
+  (max_specular, see direct; at most max_depth - 2 when max_depth is set), and what it leaves out
+  there (caustics, chains behind mixed surfaces) is indirect light the pilot measures.
 Example: <integrator type="auto"/>)";
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -110,23 +114,32 @@ IntegratorChoice choose_integrator(const Scene& scene) {
   const PathParams& pp = a->params();
   DirectParams dp;
   dp.hide_emitters = pp.hide_emitters;
+  // direct's paths: up to max_specular delta vertices, a diffuse one and the
+  // light, so max_specular + 2 segments; never longer than path would trace.
+  if (pp.max_depth >= 0) dp.max_specular = std::max(0, std::min(dp.max_specular, pp.max_depth - 2));
+  const Shape* specular = nullptr;
   for (const auto& s : scene.shapes())
-    if (s->bsdf && s->bsdf->has_delta())
-      return {make_path(pp), "auto chose path: shape '" + s->name +
-                                 "' is a mirror or smooth glass, whose light needs specular chains"};
-  if (pp.max_depth == 2) return {make_direct(dp), "auto chose direct: max_depth = 2 asks for direct light only"};
+    if (s->bsdf && s->bsdf->has_delta()) {
+      specular = s.get();
+      break;
+    }
+  if (pp.max_depth == 2 && !specular)
+    return {make_direct(dp), "auto chose direct: max_depth = 2 asks for direct light only"};
   if (pp.max_depth == 1) return {make_path(pp), "auto chose path: max_depth = 1 (emitters seen directly)"};
   require_emitters(scene, "auto");
   auto direct = std::static_pointer_cast<SamplingIntegrator>(make_direct(dp));
   auto path = std::static_pointer_cast<SamplingIntegrator>(make_path(pp));
   const PilotSums m = pilot(scene, *direct, *path);
   const double share = m.lum_path > 0 ? std::max(0.0, (m.lum_path - m.lum_direct) / m.lum_path) : 0.0;
-  char pilot_desc[96];
-  std::snprintf(pilot_desc, sizeof pilot_desc, "pilot: %dx%d pixels, %d spp", kPilotW, kPilotH, kPilotSpp);
-  char buf[512];
+  std::string pilot_desc = "pilot: " + std::to_string(kPilotW) + "x" + std::to_string(kPilotH) + " pixels, " +
+                           std::to_string(kPilotSpp) + " spp";
+  if (specular)
+    pilot_desc += "; direct follows the specular chains of mirrors and glass (shape '" + specular->name +
+                  "' is one), and the caustics it leaves out count as indirect light";
+  char buf[768];
   if (share < kIndirectThreshold) {
     std::snprintf(buf, sizeof buf, "auto chose direct: indirect light is %.2f %% of the image (%s; threshold %.1f %%)",
-                  100 * share, pilot_desc, 100 * kIndirectThreshold);
+                  100 * share, pilot_desc.c_str(), 100 * kIndirectThreshold);
     return {direct, buf};
   }
   // Expected error and cost of each at the render's sample count N: path is
@@ -147,7 +160,7 @@ IntegratorChoice choose_integrator(const Scene& scene) {
                 "(indirect light %.1f %% of the image, which direct leaves out; %s)",
                 pick_direct ? "direct" : "path", N, pick_direct ? err_direct : err_path,
                 pick_direct ? cost_direct : cost_path, pick_direct ? "path" : "direct",
-                pick_direct ? err_path : err_direct, pick_direct ? cost_path : cost_direct, 100 * share, pilot_desc);
+                pick_direct ? err_path : err_direct, pick_direct ? cost_path : cost_direct, 100 * share, pilot_desc.c_str());
   if (pick_direct) return {direct, buf};
   return {path, buf};
 }

@@ -1,12 +1,27 @@
 // direct: direct illumination only (one diffuse bounce), with light and BSDF
-// sampling combined by multiple importance sampling.
+// sampling combined by multiple importance sampling, seen through chains of
+// mirrors and smooth glass.
 static const char* kDoc = R"(direct  (integrator)
-  emitter_samples  integer   light samples per camera sample         default 1
-  bsdf_samples     integer   BSDF samples per camera sample          default 1
-  hide_emitters    boolean   emitters seen directly render black     default false
-Refuses scenes with mirrors or glass (exit 2): light through them needs path.
+  emitter_samples  integer   light samples per camera sample                          default 1
+  bsdf_samples     integer   BSDF samples per camera sample                           default 1
+  max_specular     integer   delta surfaces (mirror, smooth or thin glass) followed   default 8
+                             from the camera before the first non-delta one; 0: none
+  hide_emitters    boolean   emitters seen directly render black                      default false
+Camera paths continue through surfaces whose BSDF is delta only (conductor,
+dielectric, thindielectric) with the lobe's weight, adding the emission they
+reach (weight 1: light sampling cannot produce those paths). At the first
+non-delta surface, direct light as without mirrors: emitter and BSDF samples
+combined by MIS. A surface with delta and non-delta lobes (plastic, a mirror
+with a painted back, a cut-out mask) gets direct light on its non-delta lobes,
+and a BSDF sample that picks a delta lobe adds the emitter it hits with weight
+1; the chain ends there. Left out, as all indirect light: caustics (light
+reaching a diffuse surface through a mirror or glass) and what lies behind a
+mixed surface's delta lobe or beyond max_specular (black). The default 8 holds
+a mirror seen in a mirror through a glass pane (2 interfaces each) with room
+for internal reflections; it costs only where chains are that long.
 Example: <integrator type="direct"><integer name="emitter_samples" value="4"/></integrator>)";
 
+#include "footprint.h"
 #include "light_sampling.h"
 
 #include "lfsim/core/error.h"
@@ -20,31 +35,57 @@ class DirectIntegrator final : public SamplingIntegrator {
  public:
   explicit DirectIntegrator(DirectParams p) : p_(p) {}
   std::string name() const override { return "direct"; }
-  void check_scene(const Scene& scene) const override {
-    require_emitters(scene, "direct");
-    for (const auto& s : scene.shapes())
-      if (s->bsdf && s->bsdf->has_delta())
-        throw InputError(scene.source.string() + ": integrator 'direct' cannot render shape '" + s->name +
-                         "': its BSDF is a mirror or smooth glass, whose light arrives along specular paths "
-                         "that direct illumination does not follow; use 'path' or 'auto'");
+  void check_scene(const Scene& scene) const override { require_emitters(scene, "direct"); }
+
+  Color Li(const Scene& scene, const Ray& camera_ray, Sampler& sampler, std::uint64_t& rays,
+           bool* camera_hit) const override {
+    Color L = Color::Zero(), beta = Color::Ones();
+    Ray ray = camera_ray;
+    PixelFootprint reflected[2];  // footprints after planar-mirror bounces (alternating)
+    for (int depth = 0;; ++depth) {
+      SurfaceInteraction si;
+      ++rays;
+      const bool hit = scene.intersect(ray, &si);
+      if (depth == 0 && camera_hit) *camera_hit = hit;
+      const bool show_emitters = depth > 0 || !p_.hide_emitters;
+      if (!hit) {
+        if (scene.environment() && show_emitters) L += beta * scene.environment()->eval_environment(ray.d);
+        return L;
+      }
+      if (si.shape->emitter && show_emitters) L += beta * si.shape->emitter->eval_surface(si);
+      const Bsdf& bsdf = *si.shape->bsdf;
+      if (bsdf.reflects_nothing()) return L;  // nothing is reflected: its emission alone
+      if (!bsdf.is_delta()) {
+        add_direct_light(scene, si, bsdf, beta, sampler, rays, L);
+        return L;
+      }
+      // A delta surface: one sampled lobe (reflection or refraction by its
+      // Fresnel weight) continues the chain.
+      if (depth >= p_.max_specular) return L;
+      const double u1 = sampler.get1d();
+      const Vec2 u2 = sampler.get2d();
+      const auto bs = bsdf.sample(si, u1, u2);
+      if (!bs) return L;
+      beta *= bs->weight;
+      if (is_black(beta)) return L;
+      const PixelFootprint* fp = nullptr;
+      if (ray.footprint && !bs->transmission && bsdf.is_mirror_at(si))
+        fp = reflect_footprint(*ray.footprint, si, reflected[depth & 1]);
+      ray = Ray{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf, fp};
+    }
   }
 
-  Color Li(const Scene& scene, const Ray& ray, Sampler& sampler, std::uint64_t& rays,
-           bool* camera_hit) const override {
-    SurfaceInteraction si;
-    ++rays;
-    const bool hit = scene.intersect(ray, &si);
-    if (camera_hit) *camera_hit = hit;
-    if (!hit) {
-      if (scene.environment() && !p_.hide_emitters) return scene.environment()->eval_environment(ray.d);
-      return Color::Zero();
-    }
-    Color L = Color::Zero();
-    if (si.shape->emitter && !p_.hide_emitters) L += si.shape->emitter->eval_surface(si);
-    const Bsdf& bsdf = *si.shape->bsdf;
-    if (bsdf.reflects_nothing()) return L;  // nothing is reflected: its emission alone
+ private:
+  // Light arriving at si straight from the emitters: emitter and BSDF
+  // samples, MIS-weighted; a BSDF sample in a delta lobe (of a mixed
+  // surface) adds what it hits with weight 1. Each term is added to L
+  // times beta (the chain's weight; exactly 1 without a chain, so that
+  // scenes without delta surfaces render as they did before chains).
+  void add_direct_light(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf, const Color& beta,
+                        Sampler& sampler, std::uint64_t& rays, Color& L) const {
     const double nl = p_.emitter_samples, nb = p_.bsdf_samples;
-    for (int k = 0; k < p_.emitter_samples; ++k) L += estimate_direct_light(scene, si, bsdf, sampler, rays, nl, nb);
+    for (int k = 0; k < p_.emitter_samples; ++k)
+      L += beta * estimate_direct_light(scene, si, bsdf, sampler, rays, nl, nb);
     for (int k = 0; k < p_.bsdf_samples; ++k) {
       const double u1 = sampler.get1d();
       const Vec2 u2 = sampler.get2d();
@@ -55,23 +96,21 @@ class DirectIntegrator final : public SamplingIntegrator {
       const Ray r{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
       if (!scene.intersect(r, &hit)) {
         if (scene.environment()) {
-          const double w = mis_power(nb * bs->pdf, nl * light_pdf_env(scene, r.d));
-          L += bs->weight * scene.environment()->eval_environment(r.d) * (w / nb);
+          const double w = bs->delta ? 1.0 : mis_power(nb * bs->pdf, nl * light_pdf_env(scene, r.d));
+          L += beta * (bs->weight * scene.environment()->eval_environment(r.d) * (w / nb));
         }
         continue;
       }
       if (hit.shape->emitter) {
         const Color Le = hit.shape->emitter->eval_surface(hit);
         if (!is_black(Le)) {
-          const double w = mis_power(nb * bs->pdf, nl * light_pdf_area(scene, si.p, hit));
-          L += bs->weight * Le * (w / nb);
+          const double w = bs->delta ? 1.0 : mis_power(nb * bs->pdf, nl * light_pdf_area(scene, si.p, hit));
+          L += beta * (bs->weight * Le * (w / nb));
         }
       }
     }
-    return L;
   }
 
- private:
   DirectParams p_;
 };
 
@@ -92,6 +131,8 @@ LFSIM_EXPORT_PLUGIN(Integrator, "integrator", "direct", kDoc, [](const scenes::S
   p.bsdf_samples = static_cast<int>(n.get_integer("bsdf_samples", 1));
   if (p.emitter_samples < 0 || p.bsdf_samples < 0 || p.emitter_samples + p.bsdf_samples == 0)
     n.fail("emitter_samples and bsdf_samples must be >= 0 and not both 0");
+  p.max_specular = static_cast<int>(n.get_integer("max_specular", p.max_specular));
+  if (p.max_specular < 0) n.fail(*n.find("max_specular"), "max_specular must be >= 0");
   p.hide_emitters = n.get_boolean("hide_emitters", false);
   return make_direct(p);
 });

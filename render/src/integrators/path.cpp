@@ -7,6 +7,7 @@ static const char* kDoc = R"(path  (integrator)
   hide_emitters  boolean   emitters seen directly render black                                      default false
 Example: <integrator type="path"><integer name="max_depth" value="8"/></integrator>)";
 
+#include "footprint.h"
 #include "light_sampling.h"
 
 #include "lfsim/core/error.h"
@@ -15,22 +16,6 @@ Example: <integrator type="path"><integer name="max_depth" value="8"/></integrat
 
 namespace lfsim::render {
 namespace {
-
-// The pixel's corner rays reflected in the mirror's tangent plane at the
-// hit (exact for flat mirrors); nullptr when a corner ray misses the plane.
-const PixelFootprint* reflect_footprint(const PixelFootprint& in, const SurfaceInteraction& si,
-                                        PixelFootprint& out) {
-  const Vec3& n = si.ng;
-  for (int k = 0; k < 4; ++k) {
-    const double denom = in.d[k].dot(n);
-    if (std::abs(denom) < 1e-12) return nullptr;
-    const double t = (si.p - in.o[k]).dot(n) / denom;
-    if (!(t > 0)) return nullptr;
-    out.o[k] = in.o[k] + t * in.d[k];
-    out.d[k] = in.d[k] - 2 * denom * n;
-  }
-  return &out;
-}
 
 class PathIntegrator final : public SamplingIntegrator {
  public:

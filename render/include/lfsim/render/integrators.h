@@ -16,6 +16,7 @@ struct PathParams {
 struct DirectParams {
   int emitter_samples = 1;
   int bsdf_samples = 1;
+  int max_specular = 8;  // delta surfaces followed from the camera (direct.cpp)
   bool hide_emitters = false;
 };
 

@@ -1,7 +1,7 @@
 # tagroom-mirrors: one camera looking into a 3x3 array of flat mirror facets aimed at the tags on the back wall,
 # with two tags on the array's frame that the camera sees directly (as real rigs mount them)
 scene: tagroom
-render: {spp: 16, integrator: auto, seed: 3}
+render: {spp: 64, integrator: direct, seed: 3}   # direct: the facets as specular chains; 64 spp for corner noise at the grid's level
 path:
   type: poses
   poses:

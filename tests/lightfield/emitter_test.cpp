@@ -206,19 +206,15 @@ TEST_F(LightFieldEmitter, TheGlassBallSceneIsFiniteAndItsNoiseFallsAsOneOverRoot
   EXPECT_LE(var[1] / var[2], 16.0);
 }
 
-TEST_F(LightFieldEmitter, TheGlassBallSceneRendersWithPathAndAutoAndDirectRefusesItByName) {
-  for (const std::string integrator : {"path", "auto"}) {
+// direct follows the glass ball's refraction as a specular chain, so all
+// three integrators render it (auto by its pilot).
+TEST_F(LightFieldEmitter, TheGlassBallSceneRendersWithPathAutoAndDirect) {
+  for (const std::string integrator : {"path", "auto", "direct"}) {
     const Rendered r = render_scene("redball-lightfield-glass", {{"integrator", integrator}}, "glass_" + integrator);
     double mean = 0;
     for (double v : r.result.image.data) mean += v;
     EXPECT_GT(mean / r.result.image.data.size(), 0.05) << integrator;  // not black
-    EXPECT_EQ(r.result.integrator, "path") << integrator;
-  }
-  try {
-    render_scene("redball-lightfield-glass", {{"integrator", "direct"}}, "glass_direct");
-    ADD_FAILURE() << "direct rendered smooth glass";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("glass_ball"), std::string::npos) << e.what();
+    if (integrator != "auto") EXPECT_EQ(r.result.integrator, integrator);
   }
 }
 

@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -476,10 +477,13 @@ std::string no_emitter_xml() {
          "</scene>";
 }
 
-TEST(PhysicsIntegratorChoice, DirectRefusesMirrorsAndLightTransportRefusesDarkScenes) {
+TEST(PhysicsIntegratorChoice, DirectFollowsMirrorsAndLightTransportRefusesDarkScenes) {
+  // direct follows the mirror (a specular chain) to the emitter behind the
+  // camera: every pixel shows the emitter's radiance, as with path (section 7).
   auto mirror = make_scene(mirror_xml(4));
-  EXPECT_THROW(render_with(*mirror, *make_direct(DirectParams{}), options()), InputError);
-  EXPECT_THROW(render(*make_scene(mirror_xml(4), "direct"), options()), InputError);
+  const ImageBuffer img = render(*make_scene(mirror_xml(4), "direct"), options()).image;
+  const std::array<double, 3> Le = {1.7, 2.3, 0.31};
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(img.at(c, 5, 7), Le[c], 1e-9) << "channel " << c;
   EXPECT_NO_THROW(render_with(*mirror, *make_path(PathParams{}), options()));
 
   auto dark = make_scene(no_emitter_xml());
@@ -491,11 +495,13 @@ TEST(PhysicsIntegratorChoice, DirectRefusesMirrorsAndLightTransportRefusesDarkSc
   EXPECT_NEAR(aov.at(aov.channel("depth"), 8, 8), 3.0, 0.05) << "the sphere's front is 3 m away";
 }
 
-TEST(PhysicsIntegratorChoice, AutoPicksPathForSpecularOrIndirectLightElseDirect) {
+TEST(PhysicsIntegratorChoice, AutoPicksPathForIndirectLightElseDirect) {
   struct Case {
     std::string name, xml, expected;
   };
-  const std::vector<Case> cases = {{"mirror", mirror_xml(4), "path"},
+  // The mirror reflects the emitter and nothing else: direct (following the
+  // mirror) renders all of it, so auto picks direct.
+  const std::vector<Case> cases = {{"mirror", mirror_xml(4), "direct"},
                                    {"furnace sphere", furnace_sphere_xml(0.8, 4), "direct"},
                                    {"closed box", furnace_box_xml(4), "path"}};
   for (const Case& c : cases) {

@@ -60,15 +60,19 @@ TEST(SpecularEdgeCases, EscapingMirrorReflectionsReadAsMissesInTheUnfoldedLayer)
   EXPECT_GT(mirror_pixels, 900) << "most reflections escape";
 }
 
-// twosided(conductor, diffuse): a mirror with a painted back. Direct light
-// cannot render its mirror side, so direct refuses and auto picks path.
+// twosided(conductor, diffuse): a mirror with a painted back. It has a delta
+// lobe on one side only, so direct treats it as a mixed surface (direct light
+// on the painted side, reflected emitters on the mirror side) and auto weighs
+// direct against path in its pilot instead of sending the scene to path.
 TEST(SpecularEdgeCases, MirrorWithPaintedBackCountsAsSpecular) {
   auto scene = scene_from(R"(
   <shape type="rectangle"><transform name="to_world"><rotate y="1" angle="180"/><translate z="1"/></transform>
     <bsdf type="twosided"><bsdf type="conductor"/><bsdf type="diffuse"/></bsdf></shape>)");
   EXPECT_TRUE(scene->has_delta_bsdf());
-  EXPECT_THROW(make_direct(DirectParams{})->check_scene(*scene), InputError);
-  EXPECT_EQ(choose_integrator(*scene).integrator->name(), "path");
+  EXPECT_NO_THROW(make_direct(DirectParams{})->check_scene(*scene));
+  const IntegratorChoice choice = choose_integrator(*scene);
+  EXPECT_NE(choice.reason.find("pilot"), std::string::npos) << choice.reason;
+  EXPECT_NE(choice.reason.find("specular chains"), std::string::npos) << choice.reason;
 }
 
 using test::run_lfsim;

@@ -108,9 +108,9 @@ TEST(IntegratorStudy, AutoPicksTheIntegratorWithTheBetterMeasuredErrorPerRay) {
   EXPECT_EQ(decided, 2) << "both budgets are clear cases on the Cornell box";
 }
 
-// A scene with a mirror: direct refuses it (specular chains), and the study
-// records the refusal instead of a number.
-TEST(IntegratorStudy, RefusalIsACellThatFailsWithItsReason) {
+// A scene with a mirror: direct follows it (specular chains) and is a cell
+// with a number like path; nothing refuses the scene.
+TEST(IntegratorStudy, MirrorSceneIsACellOfDirectToo) {
   const fs::path dir = fs::path(testing::TempDir()) / "lfsim_study_mirror";
   fs::create_directories(dir);
   const fs::path scene = dir / "mirror.xml";
@@ -136,11 +136,14 @@ TEST(IntegratorStudy, RefusalIsACellThatFailsWithItsReason) {
   const StudyCell* d = cell(s, "direct", 4);
   const StudyCell* p = cell(s, "path", 4);
   ASSERT_TRUE(d && p);
-  EXPECT_FALSE(d->success);
-  EXPECT_NE(d->failure.find("refuses the scene"), std::string::npos) << d->failure;
+  EXPECT_TRUE(d->success) << d->failure;
   EXPECT_TRUE(p->success) << p->failure;
-  EXPECT_EQ(s.auto_choice.at(0), "path");
-  EXPECT_NE(r.markdown().find("**no**: refuses the scene"), std::string::npos);
+  // The mirror sphere shows the emitter behind it, which direct renders
+  // exactly; what it leaves out (the emitter's own diffuse surface lit
+  // through the sphere) is small, so its error is of path's order.
+  EXPECT_GT(d->rel_mse, 0.0);
+  EXPECT_LT(d->rel_mse, 0.1) << "direct misses the mirror sphere's reflection";
+  EXPECT_EQ(r.markdown().find("refuses the scene"), std::string::npos);
 }
 
 TEST(IntegratorStudy, ImpossibleOptionsAreRefused) {

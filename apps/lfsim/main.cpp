@@ -465,7 +465,8 @@ std::string demo_mirror_light_field(const sim::Rig& rig, const fs::path& dataset
 }
 
 // The demo: a small planar-grid capture of the tag room (direct lighting,
-// 4 spp: enough for the tags) and one mirror-array image (path, the rig's spp).
+// 4 spp: enough for the tags) and one mirror-array image (direct lighting
+// through the facets' specular chains, 16 spp).
 int run_demo(const std::string& out_dir, int spp, int threads) {
   fs::create_directories(out_dir);
   using Clock = std::chrono::steady_clock;
@@ -477,7 +478,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
     int spp;
     const char* integrator;
   };
-  const Step steps[] = {{"tagroom-grid", spp > 0 ? spp : 4, "direct"}, {"tagroom-mirrors", spp > 0 ? spp : 16, ""}};
+  const Step steps[] = {{"tagroom-grid", spp > 0 ? spp : 4, "direct"}, {"tagroom-mirrors", spp > 0 ? spp : 16, "direct"}};
   for (const Step& st : steps) {
     std::fprintf(stderr, "lfsim demo: simulating %s\n", st.rig);
     sim::Rig rig = sim::load_rig(st.rig);

@@ -301,5 +301,18 @@ TEST(SpecularChain, SmoothPlasticAddsTheReflectedEmitterAndMatchesPath) {
   EXPECT_NEAR(sd / sp, 1.0, 0.03) << "direct " << num(sd) << " vs path " << num(sp);
 }
 
+// A negative chain length is bad input, refused at its parameter.
+TEST(SpecularChain, NegativeMaxSpecularIsRefused) {
+  const std::string xml = "<scene version=\"3.0.0\"><integrator type=\"direct\"><integer name=\"max_specular\" "
+                          "value=\"-1\"/></integrator><sensor type=\"perspective\">" +
+                          sampler_film(8, 8, 1, "") + "</sensor><emitter type=\"constant\"/></scene>";
+  try {
+    make_scene(xml);
+    ADD_FAILURE() << "max_specular -1 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_specular"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace lfsim::render

@@ -4,6 +4,7 @@
 // simulate choose the integrator without rendering a view.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
 
 #include "lfsim/sim/rig.h"
@@ -26,6 +27,8 @@ SimulateReport choice_only(const std::string& rig_name, const std::string& integ
   o.shard = o.shard_count;
   const SimulateReport r = simulate(rig, o);
   EXPECT_EQ(r.views_rendered, 0);
+  std::printf("[specular chain] %s, %s at %d spp: %s -> %s\n", rig_name.c_str(), integrator.c_str(),
+              rig.render.spp, r.reason.c_str(), r.integrator.c_str());
   return r;
 }
 

@@ -127,7 +127,8 @@ TEST(SpecularChain, MirrorSeenTagIsTheVirtualCamerasFlippedImageTimesReflectance
   EXPECT_LT(lo, 0.2 * hi) << "the view should contain black cells and the white margin";
   double unflipped = 0;
   for (int y = 0; y < s.kH; ++y)
-    for (int x = 0; x < s.kW; ++x) unflipped = std::max(unflipped, std::abs(a.at(0, x, y) - s.kReflectance * b.at(0, x, y)));
+    for (int x = 0; x < s.kW; ++x)
+      unflipped = std::max(unflipped, std::abs(a.at(0, x, y) - s.kReflectance * b.at(0, x, y)));
   EXPECT_GT(unflipped, 0.1 * hi);
   std::printf("[specular chain] mirror vs virtual camera: worst |difference| %.2e (pixel values %.3g..%.3g)\n", worst,
               lo, hi);
@@ -190,7 +191,8 @@ TEST(SpecularChain, GlassSlabShiftsTheLitRegionAsSnellPredicts) {
   const std::string xml =
       "<scene version=\"3.0.0\"><integrator type=\"direct\"/>"
       "<sensor type=\"opencv\"><float name=\"fx\" value=\"" + num(kF) + "\"/><float name=\"fy\" value=\"" + num(kF) +
-      "\"/>" + sampler_film(kW, kH, kSpp, "<rfilter type=\"gaussian\"><float name=\"stddev\" value=\"1e-7\"/></rfilter>") +
+      "\"/>" +
+      sampler_film(kW, kH, kSpp, "<rfilter type=\"gaussian\"><float name=\"stddev\" value=\"1e-7\"/></rfilter>") +
       "</sensor>"
       "<shape type=\"cube\"><transform name=\"to_world\"><scale x=\"3\" y=\"3\" z=\"" + num(kThickness / 2) +
       "\"/><rotate y=\"1\" angle=\"" + num(kTiltDeg) + "\"/><translate x=\"" + num(centre.x()) + "\" y=\"" +
@@ -227,7 +229,8 @@ TEST(SpecularChain, GlassSlabShiftsTheLitRegionAsSnellPredicts) {
   ASSERT_GT(deep, 100);
   const double mean = sum_ratio / deep, sd = std::sqrt(std::max(0.0, sum_ratio2 / deep - mean * mean));
   const double se = sd / std::sqrt(static_cast<double>(deep));
-  EXPECT_LT(std::abs(mean - 1), 4 * se + 1e-12) << "rendered / Le (1 - F) / (1 + F): mean " << num(mean) << " +- " << num(se);
+  EXPECT_LT(std::abs(mean - 1), 4 * se + 1e-12)
+      << "rendered / Le (1 - F) / (1 + F): mean " << num(mean) << " +- " << num(se);
   EXPECT_LT(se, 0.005) << "the check must tell the Fresnel loss (about 8 %) from none";
   std::printf("[specular chain] glass slab: %d lit pixels, the edge column flips by Snell; far from the edge "
               "rendered / Le (1-F)/(1+F) = %.4f +- %.4f\n", lit, mean, se);

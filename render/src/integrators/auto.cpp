@@ -160,7 +160,8 @@ IntegratorChoice choose_integrator(const Scene& scene) {
                 "(indirect light %.1f %% of the image, which direct leaves out; %s)",
                 pick_direct ? "direct" : "path", N, pick_direct ? err_direct : err_path,
                 pick_direct ? cost_direct : cost_path, pick_direct ? "path" : "direct",
-                pick_direct ? err_path : err_direct, pick_direct ? cost_path : cost_direct, 100 * share, pilot_desc.c_str());
+                pick_direct ? err_path : err_direct, pick_direct ? cost_path : cost_direct, 100 * share,
+                pilot_desc.c_str());
   if (pick_direct) return {direct, buf};
   return {path, buf};
 }

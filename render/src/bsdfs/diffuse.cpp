@@ -41,6 +41,11 @@ class Diffuse final : public Bsdf {
   bool is_delta() const override { return false; }
   Color albedo_estimate() const override { return reflectance_->mean(); }
   bool reflects_nothing() const override { return reflectance_->is_constant() && (reflectance_->mean() == 0).all(); }
+  bool constant_diffuse(Color* reflectance) const override {
+    if (!reflectance_->is_constant() || reflects_nothing()) return false;
+    *reflectance = reflectance_->mean();
+    return true;
+  }
 
  private:
   std::shared_ptr<const Texture> reflectance_;

@@ -16,6 +16,7 @@ class AreaEmitter final : public ShapeEmitter {
   explicit AreaEmitter(Color radiance) : radiance_(radiance) {}
   Color radiance(const Vec3&, const Vec3&, bool) const override { return radiance_; }
   std::string what() const override { return "an area emitter"; }
+  EmitterParams batch_params() const override { return {EmitterParams::Kind::kArea, radiance_, Vec3::Zero()}; }
   bool emits() const override { return (radiance_ > 0).any() && shape() && shape()->area() > 0; }
 
  private:

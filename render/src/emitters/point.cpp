@@ -27,6 +27,7 @@ class PointEmitter final : public Emitter {
     return s;
   }
   bool is_delta() const override { return true; }
+  EmitterParams batch_params() const override { return {EmitterParams::Kind::kPoint, intensity_, p_}; }
   bool emits() const override { return (intensity_ > 0).any(); }
 
  private:

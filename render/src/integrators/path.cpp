@@ -8,6 +8,7 @@ static const char* kDoc = R"(path  (integrator)
 Example: <integrator type="path"><integer name="max_depth" value="8"/></integrator>)";
 
 #include "light_sampling.h"
+#include "wavefront.h"
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/integrators.h"
@@ -32,66 +33,86 @@ const PixelFootprint* reflect_footprint(const PixelFootprint& in, const SurfaceI
   return &out;
 }
 
+}  // namespace
+
+// One vertex of the path tracer: the ray `ray` (depth `depth`) hit si.
+// Adds the emission seen there and next-event estimation to st.L, samples
+// the BSDF and returns the continuation ray, or nullopt where the path ends.
+// Li's loop and the batched tracer's scalar lanes (wavefront.cpp) share it.
+std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ray& ray,
+                               const SurfaceInteraction& si, int depth, PathState& st, Sampler& sampler,
+                               std::uint64_t& rays, PixelFootprint* reflected) {
+  const int max_depth = p.max_depth;
+  // A vertex at `depth` closes a path of depth + 1 segments.
+  const bool emission_allowed = max_depth < 0 || depth < max_depth;
+  if (si.shape->emitter && emission_allowed && !(depth == 0 && p.hide_emitters)) {
+    const Color Le = si.shape->emitter->eval_surface(si);
+    if (!is_black(Le)) {
+      const double w = st.specular ? 1.0 : mis_power(st.prev_pdf, light_pdf_area(scene, st.prev_p, si));
+      st.L += st.beta * Le * w;
+    }
+  }
+  if (max_depth >= 0 && depth + 2 > max_depth) return std::nullopt;
+  const Bsdf& bsdf = *si.shape->bsdf;
+  if (bsdf.reflects_nothing()) return std::nullopt;  // nothing leaves this surface but its emission
+  if (!bsdf.is_delta()) st.L += st.beta * estimate_direct_light(scene, si, bsdf, sampler, rays);
+  const double u1 = sampler.get1d();
+  const Vec2 u2 = sampler.get2d();
+  const auto bs = bsdf.sample(si, u1, u2);
+  if (!bs) return std::nullopt;
+  st.beta *= bs->weight;
+  if (is_black(st.beta)) return std::nullopt;
+  st.specular = bs->delta;
+  st.prev_pdf = bs->pdf;
+  st.prev_p = si.p;
+  if (depth + 1 >= p.rr_depth) {
+    const double q = std::min(st.beta.maxCoeff(), 0.95);
+    if (sampler.get1d() >= q) return std::nullopt;
+    st.beta /= q;
+  }
+  const PixelFootprint* fp = nullptr;
+  if (ray.footprint && bs->delta && !bs->transmission && bsdf.is_mirror_at(si))
+    fp = reflect_footprint(*ray.footprint, si, *reflected);
+  return Ray{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf, fp};
+}
+
+namespace {
+
 class PathIntegrator final : public SamplingIntegrator {
  public:
   explicit PathIntegrator(PathParams p) : p_(p) {}
   std::string name() const override { return "path"; }
   void check_scene(const Scene& scene) const override { require_emitters(scene, "path"); }
 
+  // Scenes the batched tracer serves (wavefront.h) go through it; the
+  // others, and auto's pilot (which calls Li), through the scalar loop.
+  void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
+    if (!render_tile_wavefront(p_, scene, tile, out, stats)) SamplingIntegrator::render_tile(scene, tile, out, stats);
+  }
+
   Color Li(const Scene& scene, const Ray& camera_ray, Sampler& sampler, std::uint64_t& rays,
            bool* camera_hit) const override {
-    Color L = Color::Zero(), beta = Color::Ones();
+    PathState st;
     Ray ray = camera_ray;
-    bool specular = true;  // the camera "vertex" counts as specular: no MIS
-    double prev_pdf = 0;
-    Vec3 prev_p = ray.o;
-    const int max_depth = p_.max_depth;
     PixelFootprint reflected[2];  // footprints after planar-mirror bounces (alternating)
     for (int depth = 0;; ++depth) {
-      // A vertex at `depth` closes a path of depth + 1 segments.
-      const bool emission_allowed = max_depth < 0 || depth < max_depth;
       SurfaceInteraction si;
       ++rays;
       const bool hit = scene.intersect(ray, &si);
       if (depth == 0 && camera_hit) *camera_hit = hit;
       if (!hit) {
+        const bool emission_allowed = p_.max_depth < 0 || depth < p_.max_depth;
         if (scene.environment() && emission_allowed && !(depth == 0 && p_.hide_emitters)) {
-          const double w = specular ? 1.0 : mis_power(prev_pdf, light_pdf_env(scene, ray.d));
-          L += beta * scene.environment()->eval_environment(ray.d) * w;
+          const double w = st.specular ? 1.0 : mis_power(st.prev_pdf, light_pdf_env(scene, ray.d));
+          st.L += st.beta * scene.environment()->eval_environment(ray.d) * w;
         }
         break;
       }
-      if (si.shape->emitter && emission_allowed && !(depth == 0 && p_.hide_emitters)) {
-        const Color Le = si.shape->emitter->eval_surface(si);
-        if (!is_black(Le)) {
-          const double w = specular ? 1.0 : mis_power(prev_pdf, light_pdf_area(scene, prev_p, si));
-          L += beta * Le * w;
-        }
-      }
-      if (max_depth >= 0 && depth + 2 > max_depth) break;
-      const Bsdf& bsdf = *si.shape->bsdf;
-      if (bsdf.reflects_nothing()) break;  // nothing leaves this surface but its emission
-      if (!bsdf.is_delta()) L += beta * estimate_direct_light(scene, si, bsdf, sampler, rays);
-      const double u1 = sampler.get1d();
-      const Vec2 u2 = sampler.get2d();
-      const auto bs = bsdf.sample(si, u1, u2);
-      if (!bs) break;
-      beta *= bs->weight;
-      if (is_black(beta)) break;
-      specular = bs->delta;
-      prev_pdf = bs->pdf;
-      prev_p = si.p;
-      if (depth + 1 >= p_.rr_depth) {
-        const double q = std::min(beta.maxCoeff(), 0.95);
-        if (sampler.get1d() >= q) break;
-        beta /= q;
-      }
-      const PixelFootprint* fp = nullptr;
-      if (ray.footprint && bs->delta && !bs->transmission && bsdf.is_mirror_at(si))
-        fp = reflect_footprint(*ray.footprint, si, reflected[depth & 1]);
-      ray = Ray{si.spawn_origin(bs->wo), bs->wo, 0.0, kInf, fp};
+      const auto next = path_vertex(p_, scene, ray, si, depth, st, sampler, rays, &reflected[depth & 1]);
+      if (!next) break;
+      ray = *next;
     }
-    return L;
+    return st.L;
   }
 
  private:

@@ -22,6 +22,9 @@ class Sampler {
   double get1d();
   Vec2 get2d();
   int sample_count() const { return spp_; }
+  // The next dimension get1d / get2d draws (a path resumed elsewhere).
+  int dimension() const { return dim_; }
+  void set_dimension(int dim) { dim_ = dim; }
 
  private:
   std::uint64_t seed_;

@@ -38,6 +38,13 @@ class TriangleMesh : public Shape {
   Vec3 bbox_max() const override;
   unsigned primitive_count() const override { return static_cast<unsigned>(data_.triangles.size()); }
   const MeshData& data() const { return data_; }
+  // Flat shading (no vertex normals): the shading frame is face_frame(prim),
+  // around the front-side unit normal.
+  bool flat() const { return data_.normals.empty(); }
+  const Vec3& unit_normal(unsigned prim) const { return unit_normal_[prim]; }
+  const Frame& face_frame(unsigned prim) const { return face_frame_[prim]; }
+  // Cumulative triangle areas (sample_area picks a triangle by them).
+  const std::vector<double>& area_cdf() const { return cdf_; }
 
  private:
   MeshData data_;

@@ -47,6 +47,11 @@ class Bsdf {
   // larger side's. Composites refuse a cost that would make shading
   // exponential in the nesting (a blend of a blend shared by reference).
   virtual double eval_cost() const { return 1; }
+  // True for a one-sided Lambertian reflector of constant, non-black
+  // reflectance (set in *reflectance): the batched path tracer
+  // (integrators/wavefront.h) shades it itself, every other BSDF through
+  // sample() / eval() / pdf().
+  virtual bool constant_diffuse(Color* reflectance) const { return false; }
 };
 
 }  // namespace lfsim::render

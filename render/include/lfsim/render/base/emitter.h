@@ -26,6 +26,14 @@ struct EmitterSample {
 
 class Shape;
 
+// What the batched path tracer (integrators/wavefront.h) needs to sample an
+// emitter itself; kOther: it leaves such scenes to the scalar path tracer.
+struct EmitterParams {
+  enum class Kind { kOther, kArea, kPoint } kind = Kind::kOther;
+  Color value = Color::Zero();     // area: radiance; point: intensity
+  Vec3 position = Vec3::Zero();    // point
+};
+
 class Emitter {
  public:
   virtual ~Emitter() = default;
@@ -57,6 +65,7 @@ class Emitter {
   // when there is nothing to say. The renderer calls it before and after
   // every render and adds the note to its summary.
   virtual std::string take_note() const { return {}; }
+  virtual EmitterParams batch_params() const { return {}; }
 };
 
 // An emitter on the surface of the shape it is nested in, one-sided (its
@@ -79,6 +88,8 @@ class ShapeEmitter : public Emitter {
   virtual Color radiance(const Vec3& p, const Vec3& d, bool light_sample) const = 0;
   // "an area emitter", for messages.
   virtual std::string what() const = 0;
+
+ public:
   const Shape* shape() const { return shape_; }
 
  private:

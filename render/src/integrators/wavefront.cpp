@@ -1,0 +1,556 @@
+// The path tracer's batched core (wavefront.h): per tile, batches of whole
+// pixels whose paths advance bounce by bounce. A bounce traces every live
+// path's ray, completes the hits (flat triangle meshes with a constant
+// diffuse BSDF in float, for the SIMD kernels; any other surface through
+// the scalar path_vertex, in double), runs the shading kernel, traces the
+// shadow rays and drops the paths that ended. Pixels are summed in sample
+// order once all their paths have ended, so the image does not depend on
+// the batch, the tile or the thread.
+#include "integrators/wavefront.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "lfsim/render/base/bsdf.h"
+#include "lfsim/render/base/emitter.h"
+#include "lfsim/render/base/filter.h"
+#include "lfsim/render/shapes.h"
+
+namespace lfsim::render {
+namespace {
+
+using wavefront::kPad;
+
+constexpr int kBatchPaths = 1024;  // paths per batch (whole pixels, at least one)
+constexpr int kCachedDims = 64;    // dimension hashes kept per pixel
+
+// What a hit on top-level shape i needs.
+struct ShapeInfo {
+  const TriangleMesh* mesh = nullptr;  // non-null: the kernels shade it
+  float kr = 0, kg = 0, kb = 0;        // diffuse reflectance
+  float ler = 0, leg = 0, leb = 0;     // area emission (0: none)
+  float inv_area = 0;
+};
+
+// The scene as the kernels see it; built per tile (linear in the shapes and
+// the light triangles, no per-triangle work for the shapes).
+struct Tables {
+  std::vector<ShapeInfo> shapes;
+  std::vector<std::int32_t> kind, tri_first, tri_count;
+  std::vector<float> vr, vg, vb, px, py, pz, total_area;
+  std::vector<float> p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y, e2z, nx, ny, nz, cdf;
+  wavefront::Lights lights;
+};
+
+template <typename T>
+void pad(std::vector<T>& v) {
+  v.resize(std::max<std::size_t>(kPad, (v.size() + kPad - 1) / kPad * kPad), T{});
+}
+
+bool add_light(const Emitter& e, Tables& t) {
+  const EmitterParams ep = e.batch_params();
+  int first = static_cast<int>(t.cdf.size()), count = 1;
+  double total = 0;
+  if (ep.kind == EmitterParams::Kind::kArea) {
+    const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
+    const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
+    if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return false;
+    const MeshData& m = mesh->data();
+    count = static_cast<int>(mesh->primitive_count());
+    total = mesh->area();
+    for (unsigned k = 0; k < mesh->primitive_count(); ++k) {
+      const auto& tri = m.triangles[k];
+      const Vec3 &a = m.positions[tri[0]], e1 = m.positions[tri[1]] - a, e2 = m.positions[tri[2]] - a;
+      const Vec3& n = mesh->unit_normal(k);
+      t.p0x.push_back(float(a.x())), t.p0y.push_back(float(a.y())), t.p0z.push_back(float(a.z()));
+      t.e1x.push_back(float(e1.x())), t.e1y.push_back(float(e1.y())), t.e1z.push_back(float(e1.z()));
+      t.e2x.push_back(float(e2.x())), t.e2y.push_back(float(e2.y())), t.e2z.push_back(float(e2.z()));
+      t.nx.push_back(float(n.x())), t.ny.push_back(float(n.y())), t.nz.push_back(float(n.z()));
+      t.cdf.push_back(float(mesh->area_cdf()[k]));
+    }
+  } else if (ep.kind == EmitterParams::Kind::kPoint) {
+    first = 0;
+  } else {
+    return false;
+  }
+  t.kind.push_back(ep.kind == EmitterParams::Kind::kPoint ? 1 : 0);
+  t.tri_first.push_back(first), t.tri_count.push_back(count);
+  t.vr.push_back(float(ep.value[0])), t.vg.push_back(float(ep.value[1])), t.vb.push_back(float(ep.value[2]));
+  t.px.push_back(float(ep.position.x())), t.py.push_back(float(ep.position.y())), t.pz.push_back(float(ep.position.z()));
+  t.total_area.push_back(float(total));
+  t.lights.max_tris = std::max(t.lights.max_tris, count);
+  return true;
+}
+
+bool build_tables(const Scene& scene, Tables& t) {
+  if (scene.environment() || scene.emitters().empty() || scene.has_delta_bsdf()) return false;
+  for (const auto& e : scene.emitters())
+    if (!add_light(*e, t)) return false;
+  t.lights.count = static_cast<int>(scene.emitters().size());
+  for (auto* v : {&t.kind, &t.tri_first, &t.tri_count}) pad(*v);
+  for (auto* v : {&t.vr, &t.vg, &t.vb, &t.px, &t.py, &t.pz, &t.total_area, &t.p0x, &t.p0y, &t.p0z, &t.e1x, &t.e1y,
+                  &t.e1z, &t.e2x, &t.e2y, &t.e2z, &t.nx, &t.ny, &t.nz, &t.cdf})
+    pad(*v);
+  wavefront::Lights& l = t.lights;
+  l.kind = t.kind.data(), l.tri_first = t.tri_first.data(), l.tri_count = t.tri_count.data();
+  l.vr = t.vr.data(), l.vg = t.vg.data(), l.vb = t.vb.data();
+  l.px = t.px.data(), l.py = t.py.data(), l.pz = t.pz.data(), l.total_area = t.total_area.data();
+  l.p0x = t.p0x.data(), l.p0y = t.p0y.data(), l.p0z = t.p0z.data();
+  l.e1x = t.e1x.data(), l.e1y = t.e1y.data(), l.e1z = t.e1z.data();
+  l.e2x = t.e2x.data(), l.e2y = t.e2y.data(), l.e2z = t.e2z.data();
+  l.nx = t.nx.data(), l.ny = t.ny.data(), l.nz = t.nz.data(), l.cdf = t.cdf.data();
+  t.shapes.resize(scene.shapes().size());
+  for (std::size_t i = 0; i < scene.shapes().size(); ++i) {
+    const Shape& s = *scene.shapes()[i];
+    const auto* mesh = dynamic_cast<const TriangleMesh*>(&s);
+    Color kd;
+    if (!mesh || !mesh->flat() || !s.bsdf || !s.bsdf->constant_diffuse(&kd)) continue;
+    ShapeInfo& info = t.shapes[i];
+    if (s.emitter) {
+      const EmitterParams ep = s.emitter->batch_params();
+      if (ep.kind != EmitterParams::Kind::kArea) continue;
+      info.ler = float(ep.value[0]), info.leg = float(ep.value[1]), info.leb = float(ep.value[2]);
+      info.inv_area = float(1.0 / mesh->area());
+    }
+    info.mesh = mesh;
+    info.kr = float(kd[0]), info.kg = float(kd[1]), info.kb = float(kd[2]);
+  }
+  return true;
+}
+
+// The dimension hashes of one pixel (Sampler::dimension_hash), computed as
+// its paths first ask for them.
+struct PixelHashes {
+  std::uint64_t pixel_hash = 0;
+  int count = 0;
+  std::uint64_t h[kCachedDims];
+  std::uint64_t get(int dim) {
+    if (dim >= kCachedDims) return mix_hash(pixel_hash, static_cast<std::uint64_t>(dim));
+    for (; count <= dim; ++count) h[count] = mix_hash(pixel_hash, static_cast<std::uint64_t>(count));
+    return h[dim];
+  }
+};
+
+// Sampler::get1d / get2d for any sample count, truncated to 24 bits as the
+// SIMD draws are.
+void scalar_draw(std::uint64_t h, std::uint32_t sample, std::uint32_t spp, float* u, float* v) {
+  using namespace sampler_detail;
+  const auto hi = static_cast<std::uint32_t>(h);
+  const std::uint32_t idx = (spp & (spp - 1)) == 0 ? reverse_bits(laine_karras(reverse_bits(sample), hi)) & (spp - 1)
+                                                   : permute(sample, spp, hi);
+  *u = float(reverse_bits(laine_karras(idx, static_cast<std::uint32_t>(h >> 32))) >> 8) * 0x1p-24f;
+  if (v)
+    *v = float(reverse_bits(laine_karras(sobol1_reversed(idx), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu)) >> 8) *
+         0x1p-24f;
+}
+
+// Per-lane arrays of a batch. State columns move when paths are dropped;
+// the others hold one bounce's values.
+struct Lanes {
+  enum F {
+    // state
+    ox, oy, oz, dx, dy, dz, br, bg, bb, Lr, Lg, Lb, prev_pdf, ppx, ppy, ppz,
+    kStateF,
+    // bounce
+    px = kStateF, py, pz, nx, ny, nz, sx, sy, sz, tx, ty, tz, kr, kg, kb, ler, leg, leb, le_inv_area,
+    u_pick, u_lx, u_ly, u_bx, u_by, u_rr, nox, noy, noz, ndx, ndy, ndz,
+    sox, soy, soz, sdx, sdy, sdz, stmax, scr, scg, scb, kNumF
+  };
+  enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, kNumI };
+  enum U { h_pick, s_pick, h_l, s_l, s2_l, h_b, s_b, s2_b, h_rr, s_rr, usample, kNumU };
+  int cap = 0;
+  std::vector<float> f;
+  std::vector<std::int32_t> i;
+  std::vector<std::uint32_t> u;
+  void reserve(int n) {
+    cap = n;
+    f.assign(static_cast<std::size_t>(kNumF) * n, 0.0f);
+    i.assign(static_cast<std::size_t>(kNumI) * n, 0);
+    u.assign(static_cast<std::size_t>(kNumU) * n, 0u);
+  }
+  float* F_(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
+  std::int32_t* I_(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
+  std::uint32_t* U_(int c) { return u.data() + static_cast<std::size_t>(c) * cap; }
+};
+
+struct TileRenderer {
+  const PathParams& p;
+  const Scene& scene;
+  const Tables& tables;
+  std::uint64_t rays = 0;
+  int spp;
+  bool pow2;
+  Lanes lanes;
+  // per path of the batch
+  std::vector<Ray> camera;  // the camera ray in double (a scalar lane's first hit)
+  std::vector<float> L;     // 3 per path
+  std::vector<char> has_ray, camera_hit;
+  // per pixel of the batch
+  std::vector<PixelHashes> hashes;
+  std::vector<PixelFootprint> footprints;
+  std::vector<char> have_fp;
+  std::vector<std::uint64_t> pixel_index;
+  Sampler scalar_sampler;
+
+  TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
+      : p(p_), scene(s), tables(t), spp(s.sensor().sampler.sample_count),
+        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp) {}
+
+  void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
+  int start_paths(int x0, int y, int npix);
+  void trace_bounce(int n);
+  bool complete_hit(int k, const RTCRayHit& rh);
+  void scalar_vertex(int k, const RTCRayHit& rh);
+  void draw_numbers(int n);
+  void shadow_rays(int n);
+  int compact(int n);
+};
+
+// Camera rays of npix pixels from (x0, y): the batch's lanes, in pixel and
+// sample order. Returns the number of lanes.
+int TileRenderer::start_paths(int x0, int y, int npix) {
+  const Sensor& sensor = scene.sensor();
+  const Filter& filter = *sensor.film.filter;
+  const bool lens = sensor.needs_lens_sample();
+  const bool fps = scene.has_markers() && filter.name() == "box" && filter.radius() == 0.5;
+  const std::size_t paths = static_cast<std::size_t>(npix) * spp;
+  camera.assign(paths, Ray{});
+  L.assign(3 * paths, 0.0f);
+  has_ray.assign(paths, 0);
+  camera_hit.assign(paths, 0);
+  hashes.assign(npix, PixelHashes{});
+  footprints.resize(npix);
+  have_fp.assign(npix, 0);
+  pixel_index.assign(npix, 0);
+  int n = 0;
+  Sampler sampler(sensor.sampler.seed, spp);
+  for (int j = 0; j < npix; ++j) {
+    const int x = x0 + j;
+    const std::uint64_t pixel = static_cast<std::uint64_t>(y) * sensor.film.width + x;
+    hashes[j].pixel_hash = mix_hash(sensor.sampler.seed, pixel);
+    pixel_index[j] = pixel;
+    if (fps) have_fp[j] = sensor.pixel_footprint(x, y, &footprints[j]);
+    for (int s = 0; s < spp; ++s) {
+      sampler.start(pixel, s);
+      const Vec2 offset = filter.sample(sampler.get2d());
+      auto ray = lens ? sensor.ray_for_sample(Vec2(x, y) + offset, sampler.get2d())
+                      : sensor.ray_for_pixel(Vec2(x, y) + offset);
+      if (!ray) continue;
+      const int path = j * spp + s;
+      if (have_fp[j]) ray->footprint = &footprints[j];
+      camera[path] = *ray;
+      has_ray[path] = 1;
+      float* const o[6] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz),
+                           lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
+      for (int c = 0; c < 3; ++c) o[c][n] = float(ray->o[c]), o[3 + c][n] = float(ray->d[c]);
+      for (int c : {Lanes::br, Lanes::bg, Lanes::bb}) lanes.F_(c)[n] = 1.0f;
+      for (int c : {Lanes::Lr, Lanes::Lg, Lanes::Lb, Lanes::prev_pdf, Lanes::ppx, Lanes::ppy, Lanes::ppz})
+        lanes.F_(c)[n] = 0.0f;
+      lanes.I_(Lanes::path)[n] = path;
+      lanes.I_(Lanes::slot)[n] = j;
+      lanes.I_(Lanes::sample)[n] = s;
+      lanes.I_(Lanes::dim)[n] = sampler.dimension();
+      lanes.I_(Lanes::depth)[n] = 0;
+      lanes.I_(Lanes::specular)[n] = 1;
+      ++n;
+    }
+  }
+  return n;
+}
+
+// A hit the kernels shade: the exact plane of the triangle (float Embree
+// found it), the face frame, the material, the random numbers' hashes.
+bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
+  const ShapeInfo& info = tables.shapes[rh.hit.geomID];
+  const TriangleMesh& mesh = *info.mesh;
+  const unsigned prim = rh.hit.primID;
+  const Vec3 o(lanes.F_(Lanes::ox)[k], lanes.F_(Lanes::oy)[k], lanes.F_(Lanes::oz)[k]);
+  const Vec3 d(lanes.F_(Lanes::dx)[k], lanes.F_(Lanes::dy)[k], lanes.F_(Lanes::dz)[k]);
+  const Vec3& n = mesh.unit_normal(prim);
+  const Vec3& p0 = mesh.data().positions[mesh.data().triangles[prim][0]];
+  const double denom = d.dot(n);
+  const double t_plane = (p0 - o).dot(n) / denom;
+  const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : double(rh.ray.tfar);
+  if (!std::isfinite(t)) return false;
+  const Vec3 pt = o + t * d;
+  const Frame& fr = mesh.face_frame(prim);
+  float* F[] = {lanes.F_(Lanes::px), lanes.F_(Lanes::py), lanes.F_(Lanes::pz), lanes.F_(Lanes::nx),
+                lanes.F_(Lanes::ny), lanes.F_(Lanes::nz), lanes.F_(Lanes::sx), lanes.F_(Lanes::sy),
+                lanes.F_(Lanes::sz), lanes.F_(Lanes::tx), lanes.F_(Lanes::ty), lanes.F_(Lanes::tz)};
+  for (int c = 0; c < 3; ++c) {
+    F[c][k] = float(pt[c]);
+    F[3 + c][k] = float(n[c]);
+    F[6 + c][k] = float(fr.s[c]);
+    F[9 + c][k] = float(fr.t[c]);
+  }
+  lanes.F_(Lanes::kr)[k] = info.kr, lanes.F_(Lanes::kg)[k] = info.kg, lanes.F_(Lanes::kb)[k] = info.kb;
+  lanes.F_(Lanes::ler)[k] = info.ler, lanes.F_(Lanes::leg)[k] = info.leg, lanes.F_(Lanes::leb)[k] = info.leb;
+  lanes.F_(Lanes::le_inv_area)[k] = info.inv_area;
+  const int depth = lanes.I_(Lanes::depth)[k];
+  std::int32_t fl = wavefront::kShade;
+  const bool emission_allowed = p.max_depth < 0 || depth < p.max_depth;
+  if (emission_allowed && !(depth == 0 && p.hide_emitters)) fl |= wavefront::kEmission;
+  if (lanes.I_(Lanes::specular)[k]) fl |= wavefront::kSpecular;
+  if (!(p.max_depth >= 0 && depth + 2 > p.max_depth)) {
+    fl |= wavefront::kContinue;
+    if (depth + 1 >= p.rr_depth) fl |= wavefront::kRoulette;
+    // Dimensions in path_vertex's order: light pick, light 2-D, BSDF 1-D
+    // (unused by diffuse), BSDF 2-D, roulette.
+    PixelHashes& ph = hashes[lanes.I_(Lanes::slot)[k]];
+    const int dim = lanes.I_(Lanes::dim)[k];
+    const std::uint64_t h[4] = {ph.get(dim), ph.get(dim + 1), ph.get(dim + 4), (fl & wavefront::kRoulette) ? ph.get(dim + 6) : 0};
+    const int cols[4][3] = {{Lanes::h_pick, Lanes::s_pick, -1}, {Lanes::h_l, Lanes::s_l, Lanes::s2_l},
+                            {Lanes::h_b, Lanes::s_b, Lanes::s2_b}, {Lanes::h_rr, Lanes::s_rr, -1}};
+    for (int q = 0; q < 4; ++q) {
+      lanes.U_(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
+      lanes.U_(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
+      if (cols[q][2] >= 0) lanes.U_(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
+    }
+    lanes.U_(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.I_(Lanes::sample)[k]);
+    if (!pow2) {
+      const auto s = static_cast<std::uint32_t>(lanes.I_(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
+      scalar_draw(h[0], s, n_, &lanes.F_(Lanes::u_pick)[k], nullptr);
+      scalar_draw(h[1], s, n_, &lanes.F_(Lanes::u_lx)[k], &lanes.F_(Lanes::u_ly)[k]);
+      scalar_draw(h[2], s, n_, &lanes.F_(Lanes::u_bx)[k], &lanes.F_(Lanes::u_by)[k]);
+      if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.F_(Lanes::u_rr)[k], nullptr);
+    }
+  }
+  lanes.I_(Lanes::flags)[k] = fl;
+  return true;
+}
+
+// Any other surface: path_vertex in double, shadow ray and all.
+void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
+  const int path = lanes.I_(Lanes::path)[k], depth = lanes.I_(Lanes::depth)[k];
+  Ray ray;
+  if (depth == 0) {
+    ray = camera[path];
+  } else {
+    ray.o = Vec3(lanes.F_(Lanes::ox)[k], lanes.F_(Lanes::oy)[k], lanes.F_(Lanes::oz)[k]);
+    ray.d = Vec3(lanes.F_(Lanes::dx)[k], lanes.F_(Lanes::dy)[k], lanes.F_(Lanes::dz)[k]);
+  }
+  SurfaceInteraction si;
+  if (!scene.finish_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, &si)) return;
+  si.footprint = ray.footprint;
+  if (depth == 0) camera_hit[path] = 1;
+  PathState st;
+  st.L = Color(lanes.F_(Lanes::Lr)[k], lanes.F_(Lanes::Lg)[k], lanes.F_(Lanes::Lb)[k]);
+  st.beta = Color(lanes.F_(Lanes::br)[k], lanes.F_(Lanes::bg)[k], lanes.F_(Lanes::bb)[k]);
+  st.specular = lanes.I_(Lanes::specular)[k] != 0;
+  st.prev_pdf = lanes.F_(Lanes::prev_pdf)[k];
+  st.prev_p = Vec3(lanes.F_(Lanes::ppx)[k], lanes.F_(Lanes::ppy)[k], lanes.F_(Lanes::ppz)[k]);
+  scalar_sampler.start(pixel_index[lanes.I_(Lanes::slot)[k]], lanes.I_(Lanes::sample)[k]);
+  scalar_sampler.set_dimension(lanes.I_(Lanes::dim)[k]);
+  PixelFootprint reflected;
+  const auto next = path_vertex(p, scene, ray, si, depth, st, scalar_sampler, rays, &reflected);
+  float* const Lc[3] = {lanes.F_(Lanes::Lr), lanes.F_(Lanes::Lg), lanes.F_(Lanes::Lb)};
+  float* const Bc[3] = {lanes.F_(Lanes::br), lanes.F_(Lanes::bg), lanes.F_(Lanes::bb)};
+  for (int c = 0; c < 3; ++c) Lc[c][k] = float(st.L[c]), Bc[c][k] = float(st.beta[c]);
+  if (!next) return;
+  lanes.I_(Lanes::alive)[k] = 1;
+  lanes.I_(Lanes::specular)[k] = st.specular;
+  lanes.I_(Lanes::dim)[k] = scalar_sampler.dimension();
+  lanes.F_(Lanes::prev_pdf)[k] = float(st.prev_pdf);
+  float* const P[3] = {lanes.F_(Lanes::ppx), lanes.F_(Lanes::ppy), lanes.F_(Lanes::ppz)};
+  float* const O[3] = {lanes.F_(Lanes::nox), lanes.F_(Lanes::noy), lanes.F_(Lanes::noz)};
+  float* const D[3] = {lanes.F_(Lanes::ndx), lanes.F_(Lanes::ndy), lanes.F_(Lanes::ndz)};
+  for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
+}
+
+// Traces every lane's ray and completes its hit: kernel lanes get their
+// inputs, the others are shaded here.
+void TileRenderer::trace_bounce(int n) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  const float* O[6] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz),
+                       lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
+  std::int32_t* flags = lanes.I_(Lanes::flags);
+  std::int32_t* alive = lanes.I_(Lanes::alive);
+  const int npad = (n + kPad - 1) / kPad * kPad;
+  std::fill(flags, flags + npad, 0);
+  std::fill(alive, alive + npad, 0);
+  for (int k = 0; k < n; ++k) {
+    RTCRayHit rh;
+    rh.ray.org_x = O[0][k], rh.ray.org_y = O[1][k], rh.ray.org_z = O[2][k];
+    rh.ray.dir_x = O[3][k], rh.ray.dir_y = O[4][k], rh.ray.dir_z = O[5][k];
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.flags = 0;
+    rh.ray.time = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene.embree_scene(), &ctx, &rh);
+    ++rays;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
+    if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
+      if (complete_hit(k, rh) && lanes.I_(Lanes::depth)[k] == 0) camera_hit[lanes.I_(Lanes::path)[k]] = 1;
+    } else {
+      scalar_vertex(k, rh);
+    }
+  }
+}
+
+void TileRenderer::draw_numbers(int n) {
+  if (!pow2) return;  // drawn per lane (complete_hit)
+  const int npad = (n + kPad - 1) / kPad * kPad;
+  wavefront::Draws d;
+  d.n = npad;
+  d.mask = static_cast<std::uint32_t>(spp - 1);
+  d.sample = lanes.U_(Lanes::usample);
+  const int cols[4][5] = {{Lanes::h_pick, Lanes::s_pick, Lanes::s_pick, Lanes::u_pick, -1},
+                          {Lanes::h_l, Lanes::s_l, Lanes::s2_l, Lanes::u_lx, Lanes::u_ly},
+                          {Lanes::h_b, Lanes::s_b, Lanes::s2_b, Lanes::u_bx, Lanes::u_by},
+                          {Lanes::h_rr, Lanes::s_rr, Lanes::s_rr, Lanes::u_rr, -1}};
+  for (const auto& c : cols) {
+    d.idx_hash = lanes.U_(c[0]), d.seed = lanes.U_(c[1]), d.seed2 = lanes.U_(c[2]);
+    d.u = lanes.F_(c[3]);
+    d.v = c[4] >= 0 ? lanes.F_(c[4]) : nullptr;
+    wavefront::draw(d);
+  }
+}
+
+// Shadow rays of the kernel lanes; the light they carry when unblocked.
+void TileRenderer::shadow_rays(int n) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  const std::int32_t* flags = lanes.I_(Lanes::flags);
+  const float* tmax = lanes.F_(Lanes::stmax);
+  for (int k = 0; k < n; ++k) {
+    if (!(flags[k] & wavefront::kShade)) continue;
+    if (lanes.I_(Lanes::alive)[k]) {
+      lanes.I_(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
+      lanes.I_(Lanes::specular)[k] = 0;
+    }
+    if (!(tmax[k] > 0)) continue;
+    RTCRay r;
+    r.org_x = lanes.F_(Lanes::sox)[k], r.org_y = lanes.F_(Lanes::soy)[k], r.org_z = lanes.F_(Lanes::soz)[k];
+    r.dir_x = lanes.F_(Lanes::sdx)[k], r.dir_y = lanes.F_(Lanes::sdy)[k], r.dir_z = lanes.F_(Lanes::sdz)[k];
+    r.tnear = 0.0f;
+    r.tfar = tmax[k];
+    r.mask = 0xFFFFFFFFu;
+    r.flags = 0;
+    r.time = 0;
+    ++rays;
+    rtcOccluded1(scene.embree_scene(), &ctx, &r);
+    if (r.tfar < 0) continue;  // blocked
+    lanes.F_(Lanes::Lr)[k] += lanes.F_(Lanes::scr)[k];
+    lanes.F_(Lanes::Lg)[k] += lanes.F_(Lanes::scg)[k];
+    lanes.F_(Lanes::Lb)[k] += lanes.F_(Lanes::scb)[k];
+  }
+}
+
+// Keeps the live lanes (in order), their new rays in place; records the
+// radiance of the paths that ended. Returns the number of live lanes.
+int TileRenderer::compact(int n) {
+  const std::int32_t* alive = lanes.I_(Lanes::alive);
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
+    if (!alive[k]) {
+      const int path = lanes.I_(Lanes::path)[k];
+      L[3 * path] = lanes.F_(Lanes::Lr)[k];
+      L[3 * path + 1] = lanes.F_(Lanes::Lg)[k];
+      L[3 * path + 2] = lanes.F_(Lanes::Lb)[k];
+      continue;
+    }
+    for (int c = 0; c < Lanes::kStateF; ++c) lanes.F_(c)[m] = lanes.F_(c)[k];
+    for (int c = 0; c < Lanes::kStateI; ++c) lanes.I_(c)[m] = lanes.I_(c)[k];
+    lanes.F_(Lanes::ox)[m] = lanes.F_(Lanes::nox)[k];
+    lanes.F_(Lanes::oy)[m] = lanes.F_(Lanes::noy)[k];
+    lanes.F_(Lanes::oz)[m] = lanes.F_(Lanes::noz)[k];
+    lanes.F_(Lanes::dx)[m] = lanes.F_(Lanes::ndx)[k];
+    lanes.F_(Lanes::dy)[m] = lanes.F_(Lanes::ndy)[k];
+    lanes.F_(Lanes::dz)[m] = lanes.F_(Lanes::ndz)[k];
+    lanes.I_(Lanes::depth)[m] += 1;
+    ++m;
+  }
+  return m;
+}
+
+void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage) {
+  const Sensor& sensor = scene.sensor();
+  const int ox = sensor.film.crop_x, oy = sensor.film.crop_y;
+  const bool alpha = out.channels.size() == 4;
+  const int batch_pixels = std::max(1, std::min(tile.x1 - tile.x0, kBatchPaths / std::max(1, spp)));
+  lanes.reserve((batch_pixels * spp + kPad - 1) / kPad * kPad);
+  wavefront::Bounce b;
+  b.sel = float(1.0 / static_cast<double>(scene.emitters().size()));
+  b.lights = &tables.lights;
+  b.flags = lanes.I_(Lanes::flags);
+  b.alive = lanes.I_(Lanes::alive);
+  b.dx = lanes.F_(Lanes::dx), b.dy = lanes.F_(Lanes::dy), b.dz = lanes.F_(Lanes::dz);
+  b.px = lanes.F_(Lanes::px), b.py = lanes.F_(Lanes::py), b.pz = lanes.F_(Lanes::pz);
+  b.nx = lanes.F_(Lanes::nx), b.ny = lanes.F_(Lanes::ny), b.nz = lanes.F_(Lanes::nz);
+  b.sx = lanes.F_(Lanes::sx), b.sy = lanes.F_(Lanes::sy), b.sz = lanes.F_(Lanes::sz);
+  b.tx = lanes.F_(Lanes::tx), b.ty = lanes.F_(Lanes::ty), b.tz = lanes.F_(Lanes::tz);
+  b.kr = lanes.F_(Lanes::kr), b.kg = lanes.F_(Lanes::kg), b.kb = lanes.F_(Lanes::kb);
+  b.ler = lanes.F_(Lanes::ler), b.leg = lanes.F_(Lanes::leg), b.leb = lanes.F_(Lanes::leb);
+  b.le_inv_area = lanes.F_(Lanes::le_inv_area);
+  b.u_pick = lanes.F_(Lanes::u_pick), b.u_lx = lanes.F_(Lanes::u_lx), b.u_ly = lanes.F_(Lanes::u_ly);
+  b.u_bx = lanes.F_(Lanes::u_bx), b.u_by = lanes.F_(Lanes::u_by), b.u_rr = lanes.F_(Lanes::u_rr);
+  b.br = lanes.F_(Lanes::br), b.bg = lanes.F_(Lanes::bg), b.bb = lanes.F_(Lanes::bb);
+  b.Lr = lanes.F_(Lanes::Lr), b.Lg = lanes.F_(Lanes::Lg), b.Lb = lanes.F_(Lanes::Lb);
+  b.prev_pdf = lanes.F_(Lanes::prev_pdf);
+  b.ppx = lanes.F_(Lanes::ppx), b.ppy = lanes.F_(Lanes::ppy), b.ppz = lanes.F_(Lanes::ppz);
+  b.ox = lanes.F_(Lanes::nox), b.oy = lanes.F_(Lanes::noy), b.oz = lanes.F_(Lanes::noz);
+  b.ndx = lanes.F_(Lanes::ndx), b.ndy = lanes.F_(Lanes::ndy), b.ndz = lanes.F_(Lanes::ndz);
+  b.sox = lanes.F_(Lanes::sox), b.soy = lanes.F_(Lanes::soy), b.soz = lanes.F_(Lanes::soz);
+  b.sdx = lanes.F_(Lanes::sdx), b.sdy = lanes.F_(Lanes::sdy), b.sdz = lanes.F_(Lanes::sdz);
+  b.stmax = lanes.F_(Lanes::stmax);
+  b.scr = lanes.F_(Lanes::scr), b.scg = lanes.F_(Lanes::scg), b.scb = lanes.F_(Lanes::scb);
+  for (int y = tile.y0; y < tile.y1; ++y) {
+    for (int x0 = tile.x0; x0 < tile.x1; x0 += batch_pixels) {
+      const int npix = std::min(batch_pixels, tile.x1 - x0);
+      for (int n = start_paths(x0, y, npix); n > 0; n = compact(n)) {
+        trace_bounce(n);
+        draw_numbers(n);
+        b.n = (n + kPad - 1) / kPad * kPad;
+        wavefront::shade(b);
+        shadow_rays(n);
+      }
+      for (int j = 0; j < npix; ++j) {
+        Color sum = Color::Zero();
+        int missing = 0, hits = 0;
+        for (int s = 0; s < spp; ++s) {
+          const int path = j * spp + s;
+          if (!has_ray[path]) {
+            ++missing;
+            continue;
+          }
+          hits += camera_hit[path];
+          const Color v(L[3 * path], L[3 * path + 1], L[3 * path + 2]);
+          if (!v.isFinite().all()) {
+            ++nonfinite;
+            continue;
+          }
+          sum += v;
+        }
+        if (missing == spp) ++no_preimage;
+        const Color v = missing < spp ? Color(sum / (spp - missing)) : Color(Color::Zero());
+        const int x = x0 + j;
+        for (int c = 0; c < 3; ++c) out.at(c, x - ox, y - oy) = v[c];
+        if (alpha) out.at(3, x - ox, y - oy) = missing < spp ? double(hits) / (spp - missing) : 0.0;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
+                           RenderStats& stats) {
+  Tables tables;
+  if (!build_tables(scene, tables)) return false;
+  TileRenderer r(p, scene, tables);
+  std::uint64_t nonfinite = 0, no_preimage = 0;
+  r.render(tile, out, nonfinite, no_preimage);
+  stats.rays += r.rays;
+  stats.samples += static_cast<std::uint64_t>(r.spp) * (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
+  stats.nonfinite += nonfinite;
+  stats.no_preimage += no_preimage;
+  return true;
+}
+
+}  // namespace lfsim::render

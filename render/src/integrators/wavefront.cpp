@@ -155,20 +155,21 @@ struct Lanes {
     kStateF,
     // bounce
     px = kStateF, py, pz, nx, ny, nz, sx, sy, sz, tx, ty, tz, kr, kg, kb, ler, leg, leb, le_inv_area,
-    u_pick, u_lx, u_ly, u_bx, u_by, u_rr, nox, noy, noz, ndx, ndy, ndz,
+    u_pick, u_lx, u_ly, u_bx, u_by, u_rr,
     sox, soy, soz, sdx, sdy, sdz, stmax, scr, scg, scb, kNumF
   };
   enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, kNumI };
   enum U { h_pick, s_pick, h_l, s_l, s2_l, h_b, s_b, s2_b, h_rr, s_rr, usample, kNumU };
-  int cap = 0;
+  int cap = 0;  // column stride: one cache line more than the lanes, so that
+                // columns do not all fall into the same cache sets
   std::vector<float> f;
   std::vector<std::int32_t> i;
   std::vector<std::uint32_t> u;
   void reserve(int n) {
-    cap = n;
-    f.assign(static_cast<std::size_t>(kNumF) * n, 0.0f);
-    i.assign(static_cast<std::size_t>(kNumI) * n, 0);
-    u.assign(static_cast<std::size_t>(kNumU) * n, 0u);
+    cap = n + kPad;
+    f.assign(static_cast<std::size_t>(kNumF) * cap, 0.0f);
+    i.assign(static_cast<std::size_t>(kNumI) * cap, 0);
+    u.assign(static_cast<std::size_t>(kNumU) * cap, 0u);
   }
   float* F_(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
   std::int32_t* I_(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
@@ -354,8 +355,8 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
   lanes.I_(Lanes::dim)[k] = scalar_sampler.dimension();
   lanes.F_(Lanes::prev_pdf)[k] = float(st.prev_pdf);
   float* const P[3] = {lanes.F_(Lanes::ppx), lanes.F_(Lanes::ppy), lanes.F_(Lanes::ppz)};
-  float* const O[3] = {lanes.F_(Lanes::nox), lanes.F_(Lanes::noy), lanes.F_(Lanes::noz)};
-  float* const D[3] = {lanes.F_(Lanes::ndx), lanes.F_(Lanes::ndy), lanes.F_(Lanes::ndz)};
+  float* const O[3] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz)};
+  float* const D[3] = {lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
   for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
@@ -442,29 +443,28 @@ void TileRenderer::shadow_rays(int n) {
   }
 }
 
-// Keeps the live lanes (in order), their new rays in place; records the
-// radiance of the paths that ended. Returns the number of live lanes.
+// Records the radiance of the paths that ended and fills their lanes with
+// live ones from the end (lane order does not matter: every lane's
+// arithmetic is its own). Returns the number of live lanes.
 int TileRenderer::compact(int n) {
-  const std::int32_t* alive = lanes.I_(Lanes::alive);
-  int m = 0;
-  for (int k = 0; k < n; ++k) {
-    if (!alive[k]) {
-      const int path = lanes.I_(Lanes::path)[k];
-      L[3 * path] = lanes.F_(Lanes::Lr)[k];
-      L[3 * path + 1] = lanes.F_(Lanes::Lg)[k];
-      L[3 * path + 2] = lanes.F_(Lanes::Lb)[k];
+  std::int32_t* alive = lanes.I_(Lanes::alive);
+  std::int32_t* depth = lanes.I_(Lanes::depth);
+  int m = n;
+  for (int k = 0; k < m;) {
+    if (alive[k]) {
+      ++depth[k];
+      ++k;
       continue;
     }
-    for (int c = 0; c < Lanes::kStateF; ++c) lanes.F_(c)[m] = lanes.F_(c)[k];
-    for (int c = 0; c < Lanes::kStateI; ++c) lanes.I_(c)[m] = lanes.I_(c)[k];
-    lanes.F_(Lanes::ox)[m] = lanes.F_(Lanes::nox)[k];
-    lanes.F_(Lanes::oy)[m] = lanes.F_(Lanes::noy)[k];
-    lanes.F_(Lanes::oz)[m] = lanes.F_(Lanes::noz)[k];
-    lanes.F_(Lanes::dx)[m] = lanes.F_(Lanes::ndx)[k];
-    lanes.F_(Lanes::dy)[m] = lanes.F_(Lanes::ndy)[k];
-    lanes.F_(Lanes::dz)[m] = lanes.F_(Lanes::ndz)[k];
-    lanes.I_(Lanes::depth)[m] += 1;
-    ++m;
+    const int path = lanes.I_(Lanes::path)[k];
+    L[3 * path] = lanes.F_(Lanes::Lr)[k];
+    L[3 * path + 1] = lanes.F_(Lanes::Lg)[k];
+    L[3 * path + 2] = lanes.F_(Lanes::Lb)[k];
+    if (k != --m) {
+      for (int c = 0; c < Lanes::kStateF; ++c) lanes.F_(c)[k] = lanes.F_(c)[m];
+      for (int c = 0; c < Lanes::kStateI; ++c) lanes.I_(c)[k] = lanes.I_(c)[m];
+      alive[k] = alive[m];
+    }
   }
   return m;
 }
@@ -494,8 +494,9 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   b.Lr = lanes.F_(Lanes::Lr), b.Lg = lanes.F_(Lanes::Lg), b.Lb = lanes.F_(Lanes::Lb);
   b.prev_pdf = lanes.F_(Lanes::prev_pdf);
   b.ppx = lanes.F_(Lanes::ppx), b.ppy = lanes.F_(Lanes::ppy), b.ppz = lanes.F_(Lanes::ppz);
-  b.ox = lanes.F_(Lanes::nox), b.oy = lanes.F_(Lanes::noy), b.oz = lanes.F_(Lanes::noz);
-  b.ndx = lanes.F_(Lanes::ndx), b.ndy = lanes.F_(Lanes::ndy), b.ndz = lanes.F_(Lanes::ndz);
+  // The continuation ray replaces the lane's ray in place.
+  b.ox = lanes.F_(Lanes::ox), b.oy = lanes.F_(Lanes::oy), b.oz = lanes.F_(Lanes::oz);
+  b.ndx = lanes.F_(Lanes::dx), b.ndy = lanes.F_(Lanes::dy), b.ndz = lanes.F_(Lanes::dz);
   b.sox = lanes.F_(Lanes::sox), b.soy = lanes.F_(Lanes::soy), b.soz = lanes.F_(Lanes::soz);
   b.sdx = lanes.F_(Lanes::sdx), b.sdy = lanes.F_(Lanes::sdy), b.sdz = lanes.F_(Lanes::sdz);
   b.stmax = lanes.F_(Lanes::stmax);

@@ -87,7 +87,8 @@ struct Bounce {
   const float *u_pick, *u_lx, *u_ly, *u_bx, *u_by, *u_rr;  // the bounce's random numbers
   // state (in / out)
   float *br, *bg, *bb, *Lr, *Lg, *Lb, *prev_pdf, *ppx, *ppy, *ppz;
-  // out: the continuation ray (alive != 0) and the shadow ray (its
+  // out: the continuation ray (alive != 0; ox.. and ndx.. may be the
+  // arrays of the incoming ray, read before they are written) and the shadow ray (its
   // contribution, already times beta, 0 when there is none)
   std::int32_t* alive;
   float *ox, *oy, *oz, *ndx, *ndy, *ndz;

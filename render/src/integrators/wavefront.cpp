@@ -193,6 +193,7 @@ struct TileRenderer {
   std::vector<PixelFootprint> footprints;
   std::vector<char> have_fp;
   std::vector<std::uint64_t> pixel_index;
+  std::vector<int> lane_of_path, order, pixel_start;  // sort_lanes
   Sampler scalar_sampler;
 
   TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
@@ -201,11 +202,14 @@ struct TileRenderer {
 
   void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
   int start_paths(int x0, int y, int npix);
-  void trace_bounce(int n);
+  void sort_lanes(int n, int npix);
+  template <typename Want, typename Fn>
+  void packets(int npix, Want want, Fn fn);
+  void trace_bounce(int n, int npix);
   bool complete_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
   void draw_numbers(int n);
-  void shadow_rays(int n);
+  void shadow_rays(int n, int npix);
   int compact(int n);
 };
 
@@ -221,6 +225,7 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
   L.assign(3 * paths, 0.0f);
   has_ray.assign(paths, 0);
   camera_hit.assign(paths, 0);
+  lane_of_path.assign(paths, -1);
   hashes.assign(npix, PixelHashes{});
   footprints.resize(npix);
   have_fp.assign(npix, 0);
@@ -360,9 +365,44 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
   for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
+// The live lanes by path (pixel, then sample): order[pixel_start[j] ..
+// pixel_start[j + 1]) are pixel j's.
+void TileRenderer::sort_lanes(int n, int npix) {
+  std::fill(lane_of_path.begin(), lane_of_path.end(), -1);
+  for (int k = 0; k < n; ++k) lane_of_path[lanes.I_(Lanes::path)[k]] = k;
+  order.clear();
+  pixel_start.assign(npix + 1, 0);
+  for (int j = 0; j < npix; ++j) {
+    pixel_start[j] = static_cast<int>(order.size());
+    for (int s = 0; s < spp; ++s)
+      if (const int k = lane_of_path[j * spp + s]; k >= 0) order.push_back(k);
+  }
+  pixel_start[npix] = static_cast<int>(order.size());
+}
+
+// Calls fn(lanes, count) for packets of at most 16 lanes among those with
+// want(k), each of one pixel's lanes in sample order: a packet holds the
+// same rays however the pixels are batched, so Embree (which may trace a
+// packet's rays together or one by one, by how many are active) gives the
+// same hits whatever the tile size.
+template <typename Want, typename Fn>
+void TileRenderer::packets(int npix, Want want, Fn fn) {
+  int lanes_of[16];
+  for (int j = 0; j < npix; ++j) {
+    int m = 0;
+    for (int q = pixel_start[j]; q < pixel_start[j + 1]; ++q) {
+      const int k = order[q];
+      if (!want(k)) continue;
+      lanes_of[m++] = k;
+      if (m == 16) fn(lanes_of, m), m = 0;
+    }
+    if (m) fn(lanes_of, m);
+  }
+}
+
 // Traces every lane's ray and completes its hit: kernel lanes get their
 // inputs, the others are shaded here.
-void TileRenderer::trace_bounce(int n) {
+void TileRenderer::trace_bounce(int n, int npix) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   const float* O[6] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz),
@@ -372,26 +412,40 @@ void TileRenderer::trace_bounce(int n) {
   const int npad = (n + kPad - 1) / kPad * kPad;
   std::fill(flags, flags + npad, 0);
   std::fill(alive, alive + npad, 0);
-  for (int k = 0; k < n; ++k) {
-    RTCRayHit rh;
-    rh.ray.org_x = O[0][k], rh.ray.org_y = O[1][k], rh.ray.org_z = O[2][k];
-    rh.ray.dir_x = O[3][k], rh.ray.dir_y = O[4][k], rh.ray.dir_z = O[5][k];
-    rh.ray.tnear = 0.0f;
-    rh.ray.tfar = std::numeric_limits<float>::infinity();
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.flags = 0;
-    rh.ray.time = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene.embree_scene(), &ctx, &rh);
-    ++rays;
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
-    if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-      if (complete_hit(k, rh) && lanes.I_(Lanes::depth)[k] == 0) camera_hit[lanes.I_(Lanes::path)[k]] = 1;
-    } else {
-      scalar_vertex(k, rh);
+  sort_lanes(n, npix);
+  packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    for (int q = 0; q < 16; ++q) {
+      const int k = ks[q < m ? q : 0];
+      valid[q] = q < m ? -1 : 0;
+      packet.ray.org_x[q] = O[0][k], packet.ray.org_y[q] = O[1][k], packet.ray.org_z[q] = O[2][k];
+      packet.ray.dir_x[q] = O[3][k], packet.ray.dir_y[q] = O[4][k], packet.ray.dir_z[q] = O[5][k];
+      packet.ray.tnear[q] = 0.0f;
+      packet.ray.tfar[q] = std::numeric_limits<float>::infinity();
+      packet.ray.mask[q] = 0xFFFFFFFFu;
+      packet.ray.flags[q] = 0;
+      packet.ray.time[q] = 0;
+      packet.hit.geomID[q] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][q] = RTC_INVALID_GEOMETRY_ID;
     }
-  }
+    rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
+    rays += m;
+    for (int q = 0; q < m; ++q) {
+      const int k = ks[q];
+      RTCRayHit rh;
+      rh.ray.tfar = packet.ray.tfar[q];
+      rh.hit.geomID = packet.hit.geomID[q];
+      rh.hit.primID = packet.hit.primID[q];
+      rh.hit.instID[0] = packet.hit.instID[0][q];
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
+      if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
+        if (complete_hit(k, rh) && lanes.I_(Lanes::depth)[k] == 0) camera_hit[lanes.I_(Lanes::path)[k]] = 1;
+      } else {
+        scalar_vertex(k, rh);
+      }
+    }
+  });
 }
 
 void TileRenderer::draw_numbers(int n) {
@@ -414,33 +468,43 @@ void TileRenderer::draw_numbers(int n) {
 }
 
 // Shadow rays of the kernel lanes; the light they carry when unblocked.
-void TileRenderer::shadow_rays(int n) {
+void TileRenderer::shadow_rays(int n, int npix) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   const std::int32_t* flags = lanes.I_(Lanes::flags);
   const float* tmax = lanes.F_(Lanes::stmax);
   for (int k = 0; k < n; ++k) {
-    if (!(flags[k] & wavefront::kShade)) continue;
-    if (lanes.I_(Lanes::alive)[k]) {
-      lanes.I_(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
-      lanes.I_(Lanes::specular)[k] = 0;
-    }
-    if (!(tmax[k] > 0)) continue;
-    RTCRay r;
-    r.org_x = lanes.F_(Lanes::sox)[k], r.org_y = lanes.F_(Lanes::soy)[k], r.org_z = lanes.F_(Lanes::soz)[k];
-    r.dir_x = lanes.F_(Lanes::sdx)[k], r.dir_y = lanes.F_(Lanes::sdy)[k], r.dir_z = lanes.F_(Lanes::sdz)[k];
-    r.tnear = 0.0f;
-    r.tfar = tmax[k];
-    r.mask = 0xFFFFFFFFu;
-    r.flags = 0;
-    r.time = 0;
-    ++rays;
-    rtcOccluded1(scene.embree_scene(), &ctx, &r);
-    if (r.tfar < 0) continue;  // blocked
-    lanes.F_(Lanes::Lr)[k] += lanes.F_(Lanes::scr)[k];
-    lanes.F_(Lanes::Lg)[k] += lanes.F_(Lanes::scg)[k];
-    lanes.F_(Lanes::Lb)[k] += lanes.F_(Lanes::scb)[k];
+    if (!(flags[k] & wavefront::kShade) || !lanes.I_(Lanes::alive)[k]) continue;
+    lanes.I_(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
+    lanes.I_(Lanes::specular)[k] = 0;
   }
+  const float* S[6] = {lanes.F_(Lanes::sox), lanes.F_(Lanes::soy), lanes.F_(Lanes::soz),
+                       lanes.F_(Lanes::sdx), lanes.F_(Lanes::sdy), lanes.F_(Lanes::sdz)};
+  const auto want = [&](int k) { return (flags[k] & wavefront::kShade) && tmax[k] > 0; };
+  packets(npix, want, [&](const int* ks, int m) {
+    alignas(64) RTCRay16 packet;
+    alignas(64) int valid[16];
+    for (int q = 0; q < 16; ++q) {
+      const int k = ks[q < m ? q : 0];
+      valid[q] = q < m ? -1 : 0;
+      packet.org_x[q] = S[0][k], packet.org_y[q] = S[1][k], packet.org_z[q] = S[2][k];
+      packet.dir_x[q] = S[3][k], packet.dir_y[q] = S[4][k], packet.dir_z[q] = S[5][k];
+      packet.tnear[q] = 0.0f;
+      packet.tfar[q] = tmax[k];
+      packet.mask[q] = 0xFFFFFFFFu;
+      packet.flags[q] = 0;
+      packet.time[q] = 0;
+    }
+    rtcOccluded16(valid, scene.embree_scene(), &ctx, &packet);
+    rays += m;
+    for (int q = 0; q < m; ++q) {
+      if (packet.tfar[q] < 0) continue;  // blocked
+      const int k = ks[q];
+      lanes.F_(Lanes::Lr)[k] += lanes.F_(Lanes::scr)[k];
+      lanes.F_(Lanes::Lg)[k] += lanes.F_(Lanes::scg)[k];
+      lanes.F_(Lanes::Lb)[k] += lanes.F_(Lanes::scb)[k];
+    }
+  });
 }
 
 // Records the radiance of the paths that ended and fills their lanes with
@@ -505,11 +569,11 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
     for (int x0 = tile.x0; x0 < tile.x1; x0 += batch_pixels) {
       const int npix = std::min(batch_pixels, tile.x1 - x0);
       for (int n = start_paths(x0, y, npix); n > 0; n = compact(n)) {
-        trace_bounce(n);
+        trace_bounce(n, npix);
         draw_numbers(n);
         b.n = (n + kPad - 1) / kPad * kPad;
         wavefront::shade(b);
-        shadow_rays(n);
+        shadow_rays(n, npix);
       }
       for (int j = 0; j < npix; ++j) {
         Color sum = Color::Zero();

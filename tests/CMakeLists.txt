@@ -31,7 +31,9 @@ lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_ca
 lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc
   apriltag::apriltag)
 lfsim_test_dir(lightfield lfsim_lightfield_plugins lfsim_lightfield lfsim_formats lfsim_render lfsim_core opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
-# simd_kernel_test runs the SIMD kernel on each Highway target in turn.
+# path_batched_test (render) and simd_kernel_test (lightfield) run their SIMD
+# kernels on each Highway target in turn.
+target_link_libraries(test_render PRIVATE hwy::hwy)
 target_link_libraries(test_lightfield PRIVATE hwy::hwy)
 # calib unit tests: no renderer, no lfsim binary (images come from the test
 # synthesiser, tests/support/synth.h), so `ninja test_calib` builds only core,

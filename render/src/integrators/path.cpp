@@ -87,7 +87,8 @@ class PathIntegrator final : public SamplingIntegrator {
   // Scenes the batched tracer serves (wavefront.h) go through it; the
   // others, and auto's pilot (which calls Li), through the scalar loop.
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
-    if (!render_tile_wavefront(p_, scene, tile, out, stats)) SamplingIntegrator::render_tile(scene, tile, out, stats);
+    if (!p_.batched || !render_tile_wavefront(p_, scene, tile, out, stats))
+      SamplingIntegrator::render_tile(scene, tile, out, stats);
   }
 
   Color Li(const Scene& scene, const Ray& camera_ray, Sampler& sampler, std::uint64_t& rays,

@@ -604,6 +604,11 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
 
 }  // namespace
 
+bool path_is_batched(const Scene& scene) {
+  Tables tables;
+  return build_tables(scene, tables);
+}
+
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
                            RenderStats& stats) {
   Tables tables;

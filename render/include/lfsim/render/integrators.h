@@ -12,6 +12,9 @@ struct PathParams {
   int max_depth = -1;      // longest path in segments (Mitsuba), -1 = unlimited
   int rr_depth = 5;        // Russian roulette from this depth on
   bool hide_emitters = false;
+  // Scenes the batched core serves (path_is_batched) go through it; false:
+  // always the scalar loop (comparisons between the two).
+  bool batched = true;
 };
 struct DirectParams {
   int emitter_samples = 1;
@@ -20,6 +23,11 @@ struct DirectParams {
 };
 
 std::shared_ptr<Integrator> make_path(const PathParams& p);
+// Whether path renders this scene with its batched core (SIMD shading of
+// flat diffuse meshes under area and point lights): no mirrors or glass, no
+// environment, only area lights on meshes of at most 16 triangles and point
+// lights. The image is the scalar loop's up to float rounding.
+bool path_is_batched(const Scene& scene);
 std::shared_ptr<Integrator> make_direct(const DirectParams& p);
 // packets: trace primary rays as 16-ray packets (default) or one by one.
 std::shared_ptr<Integrator> make_aov(bool packets = true);

@@ -1,0 +1,154 @@
+// The path tracer's batched core (render/src/integrators/wavefront.h):
+// byte-identical output across threads and tile sizes, the scalar path
+// tracer's image up to float rounding (both draw the same random numbers in
+// the same dimension order, so most pixels agree to float precision and the
+// image mean to much better than its noise), and a bounded difference
+// between Highway's SIMD targets.
+#include <gtest/gtest.h>
+
+#include <hwy/targets.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include "lfsim/render/integrators.h"
+#include "lfsim/render/renderer.h"
+#include "lfsim/render/scene.h"
+#include "lfsim/scenes/loader.h"
+
+namespace lfsim::render {
+namespace {
+
+// A room of constant diffuse walls (the kernels' surfaces), an AprilTag and
+// a two-sided board (shaded by the scalar vertex), a ceiling panel and a
+// point light; box filter, so camera rays carry pixel footprints to the tag.
+std::string room_xml(int spp, int seed,
+                     const std::string& board = "<bsdf type=\"twosided\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" "
+                                                "value=\"0.5\"/></bsdf></bsdf>") {
+  const std::string wall = "<bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.7, 0.6, 0.5\"/></bsdf>";
+  return "<scene version=\"3.0.0\">"
+         "<sensor type=\"perspective\"><float name=\"fov\" value=\"60\"/>"
+         "<transform name=\"to_world\"><lookat origin=\"0, 0, 2.5\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform>"
+         "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"" + std::to_string(spp) +
+         "\"/><integer name=\"seed\" value=\"" + std::to_string(seed) +
+         "\"/></sampler><film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/>"
+         "<integer name=\"height\" value=\"30\"/><rfilter type=\"box\"/></film></sensor>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"-90\"/><translate y=\"-1\"/></transform>" + wall + "</shape>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"90\"/><translate y=\"1\"/></transform>" + wall + "</shape>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><translate z=\"-1\"/></transform>" + wall + "</shape>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate y=\"1\" angle=\"90\"/><translate x=\"-1\"/></transform>"
+         "<bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.6, 0.1, 0.1\"/></bsdf></shape>"
+         "<shape type=\"cube\"><transform name=\"to_world\"><scale value=\"0.25\"/><rotate y=\"1\" angle=\"20\"/>"
+         "<translate x=\"0.4\" y=\"-0.75\" z=\"-0.2\"/></transform>" + wall + "</shape>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"0.3\"/><rotate y=\"1\" angle=\"-40\"/>"
+         "<translate x=\"-0.4\" y=\"-0.3\" z=\"-0.5\"/></transform>"
+         + board + "</shape>"
+         "<shape type=\"apriltag\"><integer name=\"id\" value=\"3\"/><float name=\"size\" value=\"0.5\"/>"
+         "<transform name=\"to_world\"><lookat origin=\"0.2, 0.2, -0.999\" target=\"0.2, 0.2, -2\" up=\"0, -1, 0\"/></transform></shape>"
+         "<shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"0.3\"/><rotate x=\"1\" angle=\"90\"/>"
+         "<translate y=\"0.99\"/></transform><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.8\"/></bsdf>"
+         "<emitter type=\"area\"><rgb name=\"radiance\" value=\"9, 8, 7\"/></emitter></shape>"
+         "<emitter type=\"point\"><point name=\"position\" x=\"0.6\" y=\"0.5\" z=\"0.5\"/>"
+         "<rgb name=\"intensity\" value=\"0.4, 0.5, 0.6\"/></emitter>"
+         "</scene>";
+}
+
+std::unique_ptr<Scene> make_scene(const std::string& xml) {
+  const scenes::NodePtr root = scenes::load_scene_string(xml, std::filesystem::temp_directory_path());
+  return build_scene(*root, SceneOptions{});
+}
+
+RenderOptions options(int threads, int tile_size) {
+  RenderOptions o;
+  o.threads = threads;
+  o.tile_size = tile_size;
+  o.progress = false;
+  o.quiet = true;
+  return o;
+}
+
+ImageBuffer render_path(const Scene& scene, bool batched, int threads = 2, int tile = 32) {
+  PathParams p;
+  p.batched = batched;
+  return render_with(scene, *make_path(p), options(threads, tile)).image;
+}
+
+bool identical(const ImageBuffer& a, const ImageBuffer& b) {
+  return a.data.size() == b.data.size() &&
+         std::memcmp(a.data.data(), b.data.data(), a.data.size() * sizeof(double)) == 0;
+}
+
+struct Difference {
+  double mean_a = 0, mean_b = 0;  // image means
+  double close = 0;               // fraction of values within rel of each other
+};
+Difference compare(const ImageBuffer& a, const ImageBuffer& b, double rel) {
+  Difference d;
+  std::size_t n_close = 0;
+  for (std::size_t i = 0; i < a.data.size(); ++i) {
+    d.mean_a += a.data[i], d.mean_b += b.data[i];
+    n_close += std::abs(a.data[i] - b.data[i]) <= rel * std::max(std::abs(a.data[i]), 1e-3);
+  }
+  d.mean_a /= a.data.size(), d.mean_b /= b.data.size();
+  d.close = double(n_close) / a.data.size();
+  return d;
+}
+
+TEST(PathBatched, ServesDiffuseScenesAndLeavesMirrorsToTheScalarLoop) {
+  EXPECT_TRUE(path_is_batched(*make_scene(room_xml(4, 1))));
+  EXPECT_FALSE(path_is_batched(*make_scene(room_xml(4, 1, "<bsdf type=\"conductor\"/>"))));
+}
+
+TEST(PathBatched, BitIdenticalAcrossThreadsAndTiles) {
+  for (int spp : {16, 12}) {  // a power of two (SIMD draws) and not (Kensler's permutation)
+    auto scene = make_scene(room_xml(spp, 3));
+    const ImageBuffer ref = render_path(*scene, true, 1, 32);
+    for (int threads : {1, 2})
+      for (int tile : {32, 7, 1}) {
+        EXPECT_TRUE(identical(render_path(*scene, true, threads, tile), ref))
+            << spp << " spp, " << threads << " threads, tile " << tile;
+      }
+    auto other = make_scene(room_xml(spp, 4));  // the comparison can fail
+    EXPECT_FALSE(identical(render_path(*other, true), ref));
+  }
+}
+
+TEST(PathBatched, MatchesTheScalarPathTracer) {
+  for (int spp : {16, 12}) {
+    auto scene = make_scene(room_xml(spp, 5));
+    const ImageBuffer batched = render_path(*scene, true), scalar = render_path(*scene, false);
+    EXPECT_FALSE(identical(batched, scalar));  // float, not double: not the same bits
+    const Difference d = compare(batched, scalar, 1e-4);
+    std::printf("[path batched] %d spp: image mean %.6f (scalar %.6f), %.1f %% of values within 1e-4\n", spp,
+                d.mean_a, d.mean_b, 100 * d.close);
+    // Same random numbers: paths only part where float rounding flips a
+    // decision (a roulette draw, a shadow ray grazing an edge).
+    EXPECT_GT(d.close, 0.95) << spp << " spp";
+    EXPECT_NEAR(d.mean_a / d.mean_b, 1.0, 5e-4) << spp << " spp";
+  }
+}
+
+TEST(PathBatched, HighwayTargetsAgree) {
+  auto scene = make_scene(room_xml(16, 6));
+  const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  ASSERT_GE(targets.size(), 2u);  // x86-64: at least SSE4 (or SSSE3) and the scalar fallback
+  hwy::SetSupportedTargetsForTest(targets.back());  // the narrowest vectors
+  const ImageBuffer base = render_path(*scene, true);
+  for (const std::int64_t target : targets) {
+    hwy::SetSupportedTargetsForTest(target);
+    const ImageBuffer img = render_path(*scene, true);
+    const Difference d = compare(img, base, 1e-4);
+    std::printf("[path batched] %-8s against %-8s: image mean %.6f vs %.6f, %.1f %% of values within 1e-4\n",
+                hwy::TargetName(target), hwy::TargetName(targets.back()), d.mean_a, d.mean_b, 100 * d.close);
+    EXPECT_GT(d.close, 0.95) << hwy::TargetName(target);
+    EXPECT_NEAR(d.mean_a / d.mean_b, 1.0, 5e-4) << hwy::TargetName(target);
+  }
+  hwy::SetSupportedTargetsForTest(0);
+}
+
+}  // namespace
+}  // namespace lfsim::render

@@ -1,6 +1,9 @@
 // path: unidirectional path tracer with next-event estimation, multiple
 // importance sampling (power heuristic), Russian roulette and specular
-// chains through mirrors and glass.
+// chains through mirrors and glass. Scenes without mirrors, glass or an
+// environment, lit by area and point lights, go through the batched core
+// (wavefront.h: Embree packets, SIMD shading of constant diffuse flat
+// meshes, the scalar vertex below for every other surface).
 static const char* kDoc = R"(path  (integrator)
   max_depth      integer   longest path, segments (1: emitters seen, 2: direct light); -1 unlimited   default -1
   rr_depth       integer   Russian roulette from this depth on                                      default 5

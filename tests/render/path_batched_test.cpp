@@ -71,8 +71,7 @@ RenderOptions options(int threads, int tile_size) {
   return o;
 }
 
-ImageBuffer render_path(const Scene& scene, bool batched, int threads = 2, int tile = 32) {
-  PathParams p;
+ImageBuffer render_path(const Scene& scene, bool batched, int threads = 2, int tile = 32, PathParams p = {}) {
   p.batched = batched;
   return render_with(scene, *make_path(p), options(threads, tile)).image;
 }
@@ -85,16 +84,19 @@ bool identical(const ImageBuffer& a, const ImageBuffer& b) {
 struct Difference {
   double mean_a = 0, mean_b = 0;  // image means
   double close = 0;               // fraction of values within rel of each other
+  double same = 0;                // fraction of values bit for bit equal
 };
 Difference compare(const ImageBuffer& a, const ImageBuffer& b, double rel) {
   Difference d;
-  std::size_t n_close = 0;
+  std::size_t n_close = 0, n_same = 0;
   for (std::size_t i = 0; i < a.data.size(); ++i) {
+    n_same += std::memcmp(&a.data[i], &b.data[i], sizeof(double)) == 0;
     d.mean_a += a.data[i], d.mean_b += b.data[i];
     n_close += std::abs(a.data[i] - b.data[i]) <= rel * std::max(std::abs(a.data[i]), 1e-3);
   }
   d.mean_a /= a.data.size(), d.mean_b /= b.data.size();
   d.close = double(n_close) / a.data.size();
+  d.same = double(n_same) / a.data.size();
   return d;
 }
 
@@ -132,6 +134,22 @@ TEST(PathBatched, MatchesTheScalarPathTracer) {
   }
 }
 
+// max_depth and hide_emitters as the scalar loop has them (max_depth 2:
+// direct light only; 3: one indirect bounce, with the roulette from depth 1).
+TEST(PathBatched, MatchesTheScalarPathTracerWithMaxDepthAndHiddenEmitters) {
+  auto scene = make_scene(room_xml(16, 8));
+  for (const PathParams& p : {PathParams{2, 5, false}, PathParams{3, 1, true}, PathParams{1, 5, false}}) {
+    const ImageBuffer batched = render_path(*scene, true, 2, 32, p), scalar = render_path(*scene, false, 2, 32, p);
+    const Difference d = compare(batched, scalar, 1e-4);
+    EXPECT_GT(d.close, 0.95) << "max_depth " << p.max_depth;
+    EXPECT_NEAR(d.mean_a / d.mean_b, 1.0, 5e-4) << "max_depth " << p.max_depth;
+  }
+  // hide_emitters blackens the panel seen directly: fewer bright pixels.
+  const Difference shown = compare(render_path(*scene, true, 2, 32, PathParams{3, 1, false}),
+                                   render_path(*scene, true, 2, 32, PathParams{3, 1, true}), 1e-4);
+  EXPECT_GT(shown.mean_a, shown.mean_b);
+}
+
 TEST(PathBatched, HighwayTargetsAgree) {
   auto scene = make_scene(room_xml(16, 6));
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
@@ -142,8 +160,10 @@ TEST(PathBatched, HighwayTargetsAgree) {
     hwy::SetSupportedTargetsForTest(target);
     const ImageBuffer img = render_path(*scene, true);
     const Difference d = compare(img, base, 1e-4);
-    std::printf("[path batched] %-8s against %-8s: image mean %.6f vs %.6f, %.1f %% of values within 1e-4\n",
-                hwy::TargetName(target), hwy::TargetName(targets.back()), d.mean_a, d.mean_b, 100 * d.close);
+    std::printf("[path batched] %-8s against %-8s: image mean %.6f vs %.6f, %.1f %% of values within 1e-4, "
+                "%.1f %% bit-identical\n",
+                hwy::TargetName(target), hwy::TargetName(targets.back()), d.mean_a, d.mean_b, 100 * d.close,
+                100 * d.same);
     EXPECT_GT(d.close, 0.95) << hwy::TargetName(target);
     EXPECT_NEAR(d.mean_a / d.mean_b, 1.0, 5e-4) << hwy::TargetName(target);
   }

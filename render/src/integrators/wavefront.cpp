@@ -171,9 +171,9 @@ struct Lanes {
     i.assign(static_cast<std::size_t>(kNumI) * cap, 0);
     u.assign(static_cast<std::size_t>(kNumU) * cap, 0u);
   }
-  float* F_(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
-  std::int32_t* I_(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
-  std::uint32_t* U_(int c) { return u.data() + static_cast<std::size_t>(c) * cap; }
+  float* fcol(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
+  std::int32_t* icol(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
+  std::uint32_t* ucol(int c) { return u.data() + static_cast<std::size_t>(c) * cap; }
 };
 
 struct TileRenderer {
@@ -248,18 +248,18 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
       if (have_fp[j]) ray->footprint = &footprints[j];
       camera[path] = *ray;
       has_ray[path] = 1;
-      float* const o[6] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz),
-                           lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
+      float* const o[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
+                           lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
       for (int c = 0; c < 3; ++c) o[c][n] = float(ray->o[c]), o[3 + c][n] = float(ray->d[c]);
-      for (int c : {Lanes::br, Lanes::bg, Lanes::bb}) lanes.F_(c)[n] = 1.0f;
+      for (int c : {Lanes::br, Lanes::bg, Lanes::bb}) lanes.fcol(c)[n] = 1.0f;
       for (int c : {Lanes::Lr, Lanes::Lg, Lanes::Lb, Lanes::prev_pdf, Lanes::ppx, Lanes::ppy, Lanes::ppz})
-        lanes.F_(c)[n] = 0.0f;
-      lanes.I_(Lanes::path)[n] = path;
-      lanes.I_(Lanes::slot)[n] = j;
-      lanes.I_(Lanes::sample)[n] = s;
-      lanes.I_(Lanes::dim)[n] = sampler.dimension();
-      lanes.I_(Lanes::depth)[n] = 0;
-      lanes.I_(Lanes::specular)[n] = 1;
+        lanes.fcol(c)[n] = 0.0f;
+      lanes.icol(Lanes::path)[n] = path;
+      lanes.icol(Lanes::slot)[n] = j;
+      lanes.icol(Lanes::sample)[n] = s;
+      lanes.icol(Lanes::dim)[n] = sampler.dimension();
+      lanes.icol(Lanes::depth)[n] = 0;
+      lanes.icol(Lanes::specular)[n] = 1;
       ++n;
     }
   }
@@ -272,8 +272,8 @@ bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
   const ShapeInfo& info = tables.shapes[rh.hit.geomID];
   const TriangleMesh& mesh = *info.mesh;
   const unsigned prim = rh.hit.primID;
-  const Vec3 o(lanes.F_(Lanes::ox)[k], lanes.F_(Lanes::oy)[k], lanes.F_(Lanes::oz)[k]);
-  const Vec3 d(lanes.F_(Lanes::dx)[k], lanes.F_(Lanes::dy)[k], lanes.F_(Lanes::dz)[k]);
+  const Vec3 o(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
+  const Vec3 d(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
   const Vec3& n = mesh.unit_normal(prim);
   const Vec3& p0 = mesh.data().positions[mesh.data().triangles[prim][0]];
   const double denom = d.dot(n);
@@ -282,86 +282,86 @@ bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
   if (!std::isfinite(t)) return false;
   const Vec3 pt = o + t * d;
   const Frame& fr = mesh.face_frame(prim);
-  float* F[] = {lanes.F_(Lanes::px), lanes.F_(Lanes::py), lanes.F_(Lanes::pz), lanes.F_(Lanes::nx),
-                lanes.F_(Lanes::ny), lanes.F_(Lanes::nz), lanes.F_(Lanes::sx), lanes.F_(Lanes::sy),
-                lanes.F_(Lanes::sz), lanes.F_(Lanes::tx), lanes.F_(Lanes::ty), lanes.F_(Lanes::tz)};
+  float* F[] = {lanes.fcol(Lanes::px), lanes.fcol(Lanes::py), lanes.fcol(Lanes::pz), lanes.fcol(Lanes::nx),
+                lanes.fcol(Lanes::ny), lanes.fcol(Lanes::nz), lanes.fcol(Lanes::sx), lanes.fcol(Lanes::sy),
+                lanes.fcol(Lanes::sz), lanes.fcol(Lanes::tx), lanes.fcol(Lanes::ty), lanes.fcol(Lanes::tz)};
   for (int c = 0; c < 3; ++c) {
     F[c][k] = float(pt[c]);
     F[3 + c][k] = float(n[c]);
     F[6 + c][k] = float(fr.s[c]);
     F[9 + c][k] = float(fr.t[c]);
   }
-  lanes.F_(Lanes::kr)[k] = info.kr, lanes.F_(Lanes::kg)[k] = info.kg, lanes.F_(Lanes::kb)[k] = info.kb;
-  lanes.F_(Lanes::ler)[k] = info.ler, lanes.F_(Lanes::leg)[k] = info.leg, lanes.F_(Lanes::leb)[k] = info.leb;
-  lanes.F_(Lanes::le_inv_area)[k] = info.inv_area;
-  const int depth = lanes.I_(Lanes::depth)[k];
+  lanes.fcol(Lanes::kr)[k] = info.kr, lanes.fcol(Lanes::kg)[k] = info.kg, lanes.fcol(Lanes::kb)[k] = info.kb;
+  lanes.fcol(Lanes::ler)[k] = info.ler, lanes.fcol(Lanes::leg)[k] = info.leg, lanes.fcol(Lanes::leb)[k] = info.leb;
+  lanes.fcol(Lanes::le_inv_area)[k] = info.inv_area;
+  const int depth = lanes.icol(Lanes::depth)[k];
   std::int32_t fl = wavefront::kShade;
   const bool emission_allowed = p.max_depth < 0 || depth < p.max_depth;
   if (emission_allowed && !(depth == 0 && p.hide_emitters)) fl |= wavefront::kEmission;
-  if (lanes.I_(Lanes::specular)[k]) fl |= wavefront::kSpecular;
+  if (lanes.icol(Lanes::specular)[k]) fl |= wavefront::kSpecular;
   if (!(p.max_depth >= 0 && depth + 2 > p.max_depth)) {
     fl |= wavefront::kContinue;
     if (depth + 1 >= p.rr_depth) fl |= wavefront::kRoulette;
     // Dimensions in path_vertex's order: light pick, light 2-D, BSDF 1-D
     // (unused by diffuse), BSDF 2-D, roulette.
-    PixelHashes& ph = hashes[lanes.I_(Lanes::slot)[k]];
-    const int dim = lanes.I_(Lanes::dim)[k];
+    PixelHashes& ph = hashes[lanes.icol(Lanes::slot)[k]];
+    const int dim = lanes.icol(Lanes::dim)[k];
     const std::uint64_t h[4] = {ph.get(dim), ph.get(dim + 1), ph.get(dim + 4), (fl & wavefront::kRoulette) ? ph.get(dim + 6) : 0};
     const int cols[4][3] = {{Lanes::h_pick, Lanes::s_pick, -1}, {Lanes::h_l, Lanes::s_l, Lanes::s2_l},
                             {Lanes::h_b, Lanes::s_b, Lanes::s2_b}, {Lanes::h_rr, Lanes::s_rr, -1}};
     for (int q = 0; q < 4; ++q) {
-      lanes.U_(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
-      lanes.U_(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
-      if (cols[q][2] >= 0) lanes.U_(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
+      lanes.ucol(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
+      lanes.ucol(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
+      if (cols[q][2] >= 0) lanes.ucol(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
     }
-    lanes.U_(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.I_(Lanes::sample)[k]);
+    lanes.ucol(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]);
     if (!pow2) {
-      const auto s = static_cast<std::uint32_t>(lanes.I_(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
-      scalar_draw(h[0], s, n_, &lanes.F_(Lanes::u_pick)[k], nullptr);
-      scalar_draw(h[1], s, n_, &lanes.F_(Lanes::u_lx)[k], &lanes.F_(Lanes::u_ly)[k]);
-      scalar_draw(h[2], s, n_, &lanes.F_(Lanes::u_bx)[k], &lanes.F_(Lanes::u_by)[k]);
-      if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.F_(Lanes::u_rr)[k], nullptr);
+      const auto s = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
+      scalar_draw(h[0], s, n_, &lanes.fcol(Lanes::u_pick)[k], nullptr);
+      scalar_draw(h[1], s, n_, &lanes.fcol(Lanes::u_lx)[k], &lanes.fcol(Lanes::u_ly)[k]);
+      scalar_draw(h[2], s, n_, &lanes.fcol(Lanes::u_bx)[k], &lanes.fcol(Lanes::u_by)[k]);
+      if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.fcol(Lanes::u_rr)[k], nullptr);
     }
   }
-  lanes.I_(Lanes::flags)[k] = fl;
+  lanes.icol(Lanes::flags)[k] = fl;
   return true;
 }
 
 // Any other surface: path_vertex in double, shadow ray and all.
 void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
-  const int path = lanes.I_(Lanes::path)[k], depth = lanes.I_(Lanes::depth)[k];
+  const int path = lanes.icol(Lanes::path)[k], depth = lanes.icol(Lanes::depth)[k];
   Ray ray;
   if (depth == 0) {
     ray = camera[path];
   } else {
-    ray.o = Vec3(lanes.F_(Lanes::ox)[k], lanes.F_(Lanes::oy)[k], lanes.F_(Lanes::oz)[k]);
-    ray.d = Vec3(lanes.F_(Lanes::dx)[k], lanes.F_(Lanes::dy)[k], lanes.F_(Lanes::dz)[k]);
+    ray.o = Vec3(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
+    ray.d = Vec3(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
   }
   SurfaceInteraction si;
   if (!scene.finish_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, &si)) return;
   si.footprint = ray.footprint;
   if (depth == 0) camera_hit[path] = 1;
   PathState st;
-  st.L = Color(lanes.F_(Lanes::Lr)[k], lanes.F_(Lanes::Lg)[k], lanes.F_(Lanes::Lb)[k]);
-  st.beta = Color(lanes.F_(Lanes::br)[k], lanes.F_(Lanes::bg)[k], lanes.F_(Lanes::bb)[k]);
-  st.specular = lanes.I_(Lanes::specular)[k] != 0;
-  st.prev_pdf = lanes.F_(Lanes::prev_pdf)[k];
-  st.prev_p = Vec3(lanes.F_(Lanes::ppx)[k], lanes.F_(Lanes::ppy)[k], lanes.F_(Lanes::ppz)[k]);
-  scalar_sampler.start(pixel_index[lanes.I_(Lanes::slot)[k]], lanes.I_(Lanes::sample)[k]);
-  scalar_sampler.set_dimension(lanes.I_(Lanes::dim)[k]);
+  st.L = Color(lanes.fcol(Lanes::Lr)[k], lanes.fcol(Lanes::Lg)[k], lanes.fcol(Lanes::Lb)[k]);
+  st.beta = Color(lanes.fcol(Lanes::br)[k], lanes.fcol(Lanes::bg)[k], lanes.fcol(Lanes::bb)[k]);
+  st.specular = lanes.icol(Lanes::specular)[k] != 0;
+  st.prev_pdf = lanes.fcol(Lanes::prev_pdf)[k];
+  st.prev_p = Vec3(lanes.fcol(Lanes::ppx)[k], lanes.fcol(Lanes::ppy)[k], lanes.fcol(Lanes::ppz)[k]);
+  scalar_sampler.start(pixel_index[lanes.icol(Lanes::slot)[k]], lanes.icol(Lanes::sample)[k]);
+  scalar_sampler.set_dimension(lanes.icol(Lanes::dim)[k]);
   PixelFootprint reflected;
   const auto next = path_vertex(p, scene, ray, si, depth, st, scalar_sampler, rays, &reflected);
-  float* const Lc[3] = {lanes.F_(Lanes::Lr), lanes.F_(Lanes::Lg), lanes.F_(Lanes::Lb)};
-  float* const Bc[3] = {lanes.F_(Lanes::br), lanes.F_(Lanes::bg), lanes.F_(Lanes::bb)};
+  float* const Lc[3] = {lanes.fcol(Lanes::Lr), lanes.fcol(Lanes::Lg), lanes.fcol(Lanes::Lb)};
+  float* const Bc[3] = {lanes.fcol(Lanes::br), lanes.fcol(Lanes::bg), lanes.fcol(Lanes::bb)};
   for (int c = 0; c < 3; ++c) Lc[c][k] = float(st.L[c]), Bc[c][k] = float(st.beta[c]);
   if (!next) return;
-  lanes.I_(Lanes::alive)[k] = 1;
-  lanes.I_(Lanes::specular)[k] = st.specular;
-  lanes.I_(Lanes::dim)[k] = scalar_sampler.dimension();
-  lanes.F_(Lanes::prev_pdf)[k] = float(st.prev_pdf);
-  float* const P[3] = {lanes.F_(Lanes::ppx), lanes.F_(Lanes::ppy), lanes.F_(Lanes::ppz)};
-  float* const O[3] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz)};
-  float* const D[3] = {lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
+  lanes.icol(Lanes::alive)[k] = 1;
+  lanes.icol(Lanes::specular)[k] = st.specular;
+  lanes.icol(Lanes::dim)[k] = scalar_sampler.dimension();
+  lanes.fcol(Lanes::prev_pdf)[k] = float(st.prev_pdf);
+  float* const P[3] = {lanes.fcol(Lanes::ppx), lanes.fcol(Lanes::ppy), lanes.fcol(Lanes::ppz)};
+  float* const O[3] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz)};
+  float* const D[3] = {lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
   for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
@@ -369,7 +369,7 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
 // pixel_start[j + 1]) are pixel j's.
 void TileRenderer::sort_lanes(int n, int npix) {
   std::fill(lane_of_path.begin(), lane_of_path.end(), -1);
-  for (int k = 0; k < n; ++k) lane_of_path[lanes.I_(Lanes::path)[k]] = k;
+  for (int k = 0; k < n; ++k) lane_of_path[lanes.icol(Lanes::path)[k]] = k;
   order.clear();
   pixel_start.assign(npix + 1, 0);
   for (int j = 0; j < npix; ++j) {
@@ -405,10 +405,10 @@ void TileRenderer::packets(int npix, Want want, Fn fn) {
 void TileRenderer::trace_bounce(int n, int npix) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  const float* O[6] = {lanes.F_(Lanes::ox), lanes.F_(Lanes::oy), lanes.F_(Lanes::oz),
-                       lanes.F_(Lanes::dx), lanes.F_(Lanes::dy), lanes.F_(Lanes::dz)};
-  std::int32_t* flags = lanes.I_(Lanes::flags);
-  std::int32_t* alive = lanes.I_(Lanes::alive);
+  const float* O[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
+                       lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
+  std::int32_t* flags = lanes.icol(Lanes::flags);
+  std::int32_t* alive = lanes.icol(Lanes::alive);
   const int npad = (n + kPad - 1) / kPad * kPad;
   std::fill(flags, flags + npad, 0);
   std::fill(alive, alive + npad, 0);
@@ -440,7 +440,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
       rh.hit.instID[0] = packet.hit.instID[0][q];
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
       if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-        if (complete_hit(k, rh) && lanes.I_(Lanes::depth)[k] == 0) camera_hit[lanes.I_(Lanes::path)[k]] = 1;
+        if (complete_hit(k, rh) && lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
       } else {
         scalar_vertex(k, rh);
       }
@@ -454,15 +454,15 @@ void TileRenderer::draw_numbers(int n) {
   wavefront::Draws d;
   d.n = npad;
   d.mask = static_cast<std::uint32_t>(spp - 1);
-  d.sample = lanes.U_(Lanes::usample);
+  d.sample = lanes.ucol(Lanes::usample);
   const int cols[4][5] = {{Lanes::h_pick, Lanes::s_pick, Lanes::s_pick, Lanes::u_pick, -1},
                           {Lanes::h_l, Lanes::s_l, Lanes::s2_l, Lanes::u_lx, Lanes::u_ly},
                           {Lanes::h_b, Lanes::s_b, Lanes::s2_b, Lanes::u_bx, Lanes::u_by},
                           {Lanes::h_rr, Lanes::s_rr, Lanes::s_rr, Lanes::u_rr, -1}};
   for (const auto& c : cols) {
-    d.idx_hash = lanes.U_(c[0]), d.seed = lanes.U_(c[1]), d.seed2 = lanes.U_(c[2]);
-    d.u = lanes.F_(c[3]);
-    d.v = c[4] >= 0 ? lanes.F_(c[4]) : nullptr;
+    d.idx_hash = lanes.ucol(c[0]), d.seed = lanes.ucol(c[1]), d.seed2 = lanes.ucol(c[2]);
+    d.u = lanes.fcol(c[3]);
+    d.v = c[4] >= 0 ? lanes.fcol(c[4]) : nullptr;
     wavefront::draw(d);
   }
 }
@@ -471,15 +471,15 @@ void TileRenderer::draw_numbers(int n) {
 void TileRenderer::shadow_rays(int n, int npix) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  const std::int32_t* flags = lanes.I_(Lanes::flags);
-  const float* tmax = lanes.F_(Lanes::stmax);
+  const std::int32_t* flags = lanes.icol(Lanes::flags);
+  const float* tmax = lanes.fcol(Lanes::stmax);
   for (int k = 0; k < n; ++k) {
-    if (!(flags[k] & wavefront::kShade) || !lanes.I_(Lanes::alive)[k]) continue;
-    lanes.I_(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
-    lanes.I_(Lanes::specular)[k] = 0;
+    if (!(flags[k] & wavefront::kShade) || !lanes.icol(Lanes::alive)[k]) continue;
+    lanes.icol(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
+    lanes.icol(Lanes::specular)[k] = 0;
   }
-  const float* S[6] = {lanes.F_(Lanes::sox), lanes.F_(Lanes::soy), lanes.F_(Lanes::soz),
-                       lanes.F_(Lanes::sdx), lanes.F_(Lanes::sdy), lanes.F_(Lanes::sdz)};
+  const float* S[6] = {lanes.fcol(Lanes::sox), lanes.fcol(Lanes::soy), lanes.fcol(Lanes::soz),
+                       lanes.fcol(Lanes::sdx), lanes.fcol(Lanes::sdy), lanes.fcol(Lanes::sdz)};
   const auto want = [&](int k) { return (flags[k] & wavefront::kShade) && tmax[k] > 0; };
   packets(npix, want, [&](const int* ks, int m) {
     alignas(64) RTCRay16 packet;
@@ -500,9 +500,9 @@ void TileRenderer::shadow_rays(int n, int npix) {
     for (int q = 0; q < m; ++q) {
       if (packet.tfar[q] < 0) continue;  // blocked
       const int k = ks[q];
-      lanes.F_(Lanes::Lr)[k] += lanes.F_(Lanes::scr)[k];
-      lanes.F_(Lanes::Lg)[k] += lanes.F_(Lanes::scg)[k];
-      lanes.F_(Lanes::Lb)[k] += lanes.F_(Lanes::scb)[k];
+      lanes.fcol(Lanes::Lr)[k] += lanes.fcol(Lanes::scr)[k];
+      lanes.fcol(Lanes::Lg)[k] += lanes.fcol(Lanes::scg)[k];
+      lanes.fcol(Lanes::Lb)[k] += lanes.fcol(Lanes::scb)[k];
     }
   });
 }
@@ -511,8 +511,8 @@ void TileRenderer::shadow_rays(int n, int npix) {
 // live ones from the end (lane order does not matter: every lane's
 // arithmetic is its own). Returns the number of live lanes.
 int TileRenderer::compact(int n) {
-  std::int32_t* alive = lanes.I_(Lanes::alive);
-  std::int32_t* depth = lanes.I_(Lanes::depth);
+  std::int32_t* alive = lanes.icol(Lanes::alive);
+  std::int32_t* depth = lanes.icol(Lanes::depth);
   int m = n;
   for (int k = 0; k < m;) {
     if (alive[k]) {
@@ -520,13 +520,13 @@ int TileRenderer::compact(int n) {
       ++k;
       continue;
     }
-    const int path = lanes.I_(Lanes::path)[k];
-    L[3 * path] = lanes.F_(Lanes::Lr)[k];
-    L[3 * path + 1] = lanes.F_(Lanes::Lg)[k];
-    L[3 * path + 2] = lanes.F_(Lanes::Lb)[k];
+    const int path = lanes.icol(Lanes::path)[k];
+    L[3 * path] = lanes.fcol(Lanes::Lr)[k];
+    L[3 * path + 1] = lanes.fcol(Lanes::Lg)[k];
+    L[3 * path + 2] = lanes.fcol(Lanes::Lb)[k];
     if (k != --m) {
-      for (int c = 0; c < Lanes::kStateF; ++c) lanes.F_(c)[k] = lanes.F_(c)[m];
-      for (int c = 0; c < Lanes::kStateI; ++c) lanes.I_(c)[k] = lanes.I_(c)[m];
+      for (int c = 0; c < Lanes::kStateF; ++c) lanes.fcol(c)[k] = lanes.fcol(c)[m];
+      for (int c = 0; c < Lanes::kStateI; ++c) lanes.icol(c)[k] = lanes.icol(c)[m];
       alive[k] = alive[m];
     }
   }
@@ -542,29 +542,29 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   wavefront::Bounce b;
   b.sel = float(1.0 / static_cast<double>(scene.emitters().size()));
   b.lights = &tables.lights;
-  b.flags = lanes.I_(Lanes::flags);
-  b.alive = lanes.I_(Lanes::alive);
-  b.dx = lanes.F_(Lanes::dx), b.dy = lanes.F_(Lanes::dy), b.dz = lanes.F_(Lanes::dz);
-  b.px = lanes.F_(Lanes::px), b.py = lanes.F_(Lanes::py), b.pz = lanes.F_(Lanes::pz);
-  b.nx = lanes.F_(Lanes::nx), b.ny = lanes.F_(Lanes::ny), b.nz = lanes.F_(Lanes::nz);
-  b.sx = lanes.F_(Lanes::sx), b.sy = lanes.F_(Lanes::sy), b.sz = lanes.F_(Lanes::sz);
-  b.tx = lanes.F_(Lanes::tx), b.ty = lanes.F_(Lanes::ty), b.tz = lanes.F_(Lanes::tz);
-  b.kr = lanes.F_(Lanes::kr), b.kg = lanes.F_(Lanes::kg), b.kb = lanes.F_(Lanes::kb);
-  b.ler = lanes.F_(Lanes::ler), b.leg = lanes.F_(Lanes::leg), b.leb = lanes.F_(Lanes::leb);
-  b.le_inv_area = lanes.F_(Lanes::le_inv_area);
-  b.u_pick = lanes.F_(Lanes::u_pick), b.u_lx = lanes.F_(Lanes::u_lx), b.u_ly = lanes.F_(Lanes::u_ly);
-  b.u_bx = lanes.F_(Lanes::u_bx), b.u_by = lanes.F_(Lanes::u_by), b.u_rr = lanes.F_(Lanes::u_rr);
-  b.br = lanes.F_(Lanes::br), b.bg = lanes.F_(Lanes::bg), b.bb = lanes.F_(Lanes::bb);
-  b.Lr = lanes.F_(Lanes::Lr), b.Lg = lanes.F_(Lanes::Lg), b.Lb = lanes.F_(Lanes::Lb);
-  b.prev_pdf = lanes.F_(Lanes::prev_pdf);
-  b.ppx = lanes.F_(Lanes::ppx), b.ppy = lanes.F_(Lanes::ppy), b.ppz = lanes.F_(Lanes::ppz);
+  b.flags = lanes.icol(Lanes::flags);
+  b.alive = lanes.icol(Lanes::alive);
+  b.dx = lanes.fcol(Lanes::dx), b.dy = lanes.fcol(Lanes::dy), b.dz = lanes.fcol(Lanes::dz);
+  b.px = lanes.fcol(Lanes::px), b.py = lanes.fcol(Lanes::py), b.pz = lanes.fcol(Lanes::pz);
+  b.nx = lanes.fcol(Lanes::nx), b.ny = lanes.fcol(Lanes::ny), b.nz = lanes.fcol(Lanes::nz);
+  b.sx = lanes.fcol(Lanes::sx), b.sy = lanes.fcol(Lanes::sy), b.sz = lanes.fcol(Lanes::sz);
+  b.tx = lanes.fcol(Lanes::tx), b.ty = lanes.fcol(Lanes::ty), b.tz = lanes.fcol(Lanes::tz);
+  b.kr = lanes.fcol(Lanes::kr), b.kg = lanes.fcol(Lanes::kg), b.kb = lanes.fcol(Lanes::kb);
+  b.ler = lanes.fcol(Lanes::ler), b.leg = lanes.fcol(Lanes::leg), b.leb = lanes.fcol(Lanes::leb);
+  b.le_inv_area = lanes.fcol(Lanes::le_inv_area);
+  b.u_pick = lanes.fcol(Lanes::u_pick), b.u_lx = lanes.fcol(Lanes::u_lx), b.u_ly = lanes.fcol(Lanes::u_ly);
+  b.u_bx = lanes.fcol(Lanes::u_bx), b.u_by = lanes.fcol(Lanes::u_by), b.u_rr = lanes.fcol(Lanes::u_rr);
+  b.br = lanes.fcol(Lanes::br), b.bg = lanes.fcol(Lanes::bg), b.bb = lanes.fcol(Lanes::bb);
+  b.Lr = lanes.fcol(Lanes::Lr), b.Lg = lanes.fcol(Lanes::Lg), b.Lb = lanes.fcol(Lanes::Lb);
+  b.prev_pdf = lanes.fcol(Lanes::prev_pdf);
+  b.ppx = lanes.fcol(Lanes::ppx), b.ppy = lanes.fcol(Lanes::ppy), b.ppz = lanes.fcol(Lanes::ppz);
   // The continuation ray replaces the lane's ray in place.
-  b.ox = lanes.F_(Lanes::ox), b.oy = lanes.F_(Lanes::oy), b.oz = lanes.F_(Lanes::oz);
-  b.ndx = lanes.F_(Lanes::dx), b.ndy = lanes.F_(Lanes::dy), b.ndz = lanes.F_(Lanes::dz);
-  b.sox = lanes.F_(Lanes::sox), b.soy = lanes.F_(Lanes::soy), b.soz = lanes.F_(Lanes::soz);
-  b.sdx = lanes.F_(Lanes::sdx), b.sdy = lanes.F_(Lanes::sdy), b.sdz = lanes.F_(Lanes::sdz);
-  b.stmax = lanes.F_(Lanes::stmax);
-  b.scr = lanes.F_(Lanes::scr), b.scg = lanes.F_(Lanes::scg), b.scb = lanes.F_(Lanes::scb);
+  b.ox = lanes.fcol(Lanes::ox), b.oy = lanes.fcol(Lanes::oy), b.oz = lanes.fcol(Lanes::oz);
+  b.ndx = lanes.fcol(Lanes::dx), b.ndy = lanes.fcol(Lanes::dy), b.ndz = lanes.fcol(Lanes::dz);
+  b.sox = lanes.fcol(Lanes::sox), b.soy = lanes.fcol(Lanes::soy), b.soz = lanes.fcol(Lanes::soz);
+  b.sdx = lanes.fcol(Lanes::sdx), b.sdy = lanes.fcol(Lanes::sdy), b.sdz = lanes.fcol(Lanes::sdz);
+  b.stmax = lanes.fcol(Lanes::stmax);
+  b.scr = lanes.fcol(Lanes::scr), b.scg = lanes.fcol(Lanes::scg), b.scb = lanes.fcol(Lanes::scb);
   for (int y = tile.y0; y < tile.y1; ++y) {
     for (int x0 = tile.x0; x0 < tile.x1; x0 += batch_pixels) {
       const int npix = std::min(batch_pixels, tile.x1 - x0);

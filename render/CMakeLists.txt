@@ -11,7 +11,7 @@ target_link_libraries(lfsim_render_archive
 # static archive: every executable links the archive whole.
 add_library(lfsim_render INTERFACE)
 target_link_libraries(lfsim_render INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,lfsim_render_archive>")
-# The batched path tracer's kernels (src/integrators/wavefront_kernels.cpp):
+# The batched path tracer's kernels (src/path_wavefront_kernels.cpp):
 # Highway's vector types and run-time dispatch between SSE4, AVX2 and
 # AVX-512.
 target_link_libraries(lfsim_render_archive PRIVATE hwy::hwy)

@@ -1,4 +1,4 @@
-// The path tracer's batched core (render/src/integrators/wavefront.h):
+// The path tracer's batched core (render/src/path_wavefront.h):
 // byte-identical output across threads and tile sizes, the scalar path
 // tracer's image up to float rounding (both draw the same random numbers in
 // the same dimension order, so most pixels agree to float precision and the
@@ -26,6 +26,8 @@ namespace {
 // A room of constant diffuse walls (the kernels' surfaces), an AprilTag and
 // a two-sided board (shaded by the scalar vertex), a ceiling panel and a
 // point light; box filter, so camera rays carry pixel footprints to the tag.
+// No right or front wall: some camera rays miss (the alpha channel, compared
+// with the colours).
 std::string room_xml(int spp, int seed,
                      const std::string& board = "<bsdf type=\"twosided\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" "
                                                 "value=\"0.5\"/></bsdf></bsdf>") {
@@ -36,7 +38,8 @@ std::string room_xml(int spp, int seed,
          "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"" + std::to_string(spp) +
          "\"/><integer name=\"seed\" value=\"" + std::to_string(seed) +
          "\"/></sampler><film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/>"
-         "<integer name=\"height\" value=\"30\"/><rfilter type=\"box\"/></film></sensor>"
+         "<integer name=\"height\" value=\"30\"/><string name=\"pixel_format\" value=\"rgba\"/>"
+         "<rfilter type=\"box\"/></film></sensor>"
          "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"-90\"/><translate y=\"-1\"/></transform>" + wall + "</shape>"
          "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"90\"/><translate y=\"1\"/></transform>" + wall + "</shape>"
          "<shape type=\"rectangle\"><transform name=\"to_world\"><translate z=\"-1\"/></transform>" + wall + "</shape>"

@@ -2,7 +2,7 @@
 // importance sampling (power heuristic), Russian roulette and specular
 // chains through mirrors and glass. Scenes without mirrors, glass or an
 // environment, lit by area and point lights, go through the batched core
-// (wavefront.h: Embree packets, SIMD shading of constant diffuse flat
+// (path_wavefront.h: Embree packets, SIMD shading of constant diffuse flat
 // meshes, the scalar vertex below for every other surface).
 static const char* kDoc = R"(path  (integrator)
   max_depth      integer   longest path, segments (1: emitters seen, 2: direct light); -1 unlimited   default -1
@@ -11,7 +11,7 @@ static const char* kDoc = R"(path  (integrator)
 Example: <integrator type="path"><integer name="max_depth" value="8"/></integrator>)";
 
 #include "light_sampling.h"
-#include "wavefront.h"
+#include "path_wavefront.h"
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/integrators.h"
@@ -41,7 +41,7 @@ const PixelFootprint* reflect_footprint(const PixelFootprint& in, const SurfaceI
 // One vertex of the path tracer: the ray `ray` (depth `depth`) hit si.
 // Adds the emission seen there and next-event estimation to st.L, samples
 // the BSDF and returns the continuation ray, or nullopt where the path ends.
-// Li's loop and the batched tracer's scalar lanes (wavefront.cpp) share it.
+// Li's loop and the batched tracer's scalar lanes (path_wavefront.cpp) share it.
 std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ray& ray,
                                const SurfaceInteraction& si, int depth, PathState& st, Sampler& sampler,
                                std::uint64_t& rays, PixelFootprint* reflected) {
@@ -87,7 +87,7 @@ class PathIntegrator final : public SamplingIntegrator {
   std::string name() const override { return "path"; }
   void check_scene(const Scene& scene) const override { require_emitters(scene, "path"); }
 
-  // Scenes the batched tracer serves (wavefront.h) go through it; the
+  // Scenes the batched tracer serves (path_wavefront.h) go through it; the
   // others, and auto's pilot (which calls Li), through the scalar loop.
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
     if (!p_.batched || !render_tile_wavefront(p_, scene, tile, out, stats))

@@ -49,7 +49,7 @@ class Bsdf {
   virtual double eval_cost() const { return 1; }
   // True for a one-sided Lambertian reflector of constant, non-black
   // reflectance (set in *reflectance): the batched path tracer
-  // (integrators/wavefront.h) shades it itself, every other BSDF through
+  // (render/src/path_wavefront.h) shades it itself, every other BSDF through
   // sample() / eval() / pdf().
   virtual bool constant_diffuse(Color* reflectance) const { return false; }
 };

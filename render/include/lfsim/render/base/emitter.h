@@ -26,7 +26,7 @@ struct EmitterSample {
 
 class Shape;
 
-// What the batched path tracer (integrators/wavefront.h) needs to sample an
+// What the batched path tracer (render/src/path_wavefront.h) needs to sample an
 // emitter itself; kOther: it leaves such scenes to the scalar path tracer.
 struct EmitterParams {
   enum class Kind { kOther, kArea, kPoint } kind = Kind::kOther;

@@ -1,4 +1,4 @@
-// The path tracer's batched core (wavefront.h): per tile, batches of whole
+// The path tracer's batched core (path_wavefront.h): per tile, batches of whole
 // pixels whose paths advance bounce by bounce. A bounce traces every live
 // path's ray, completes the hits (flat triangle meshes with a constant
 // diffuse BSDF in float, for the SIMD kernels; any other surface through
@@ -6,7 +6,7 @@
 // shadow rays and drops the paths that ended. Pixels are summed in sample
 // order once all their paths have ended, so the image does not depend on
 // the batch, the tile or the thread.
-#include "integrators/wavefront.h"
+#include "path_wavefront.h"
 
 #include <algorithm>
 #include <cmath>

@@ -2,7 +2,7 @@
 // wavefront: all paths of a batch of pixels advance one bounce at a time,
 // their state in arrays of single-precision floats (one array per
 // quantity), so that the shading of a bounce runs over many paths at once in
-// SIMD (wavefront_kernels.cpp: Highway, the widest vector unit the CPU has,
+// SIMD (path_wavefront_kernels.cpp: Highway, the widest vector unit the CPU has,
 // chosen at run time). Surfaces the kernels do not shade (anything but a
 // flat triangle mesh with a constant diffuse BSDF) are shaded per path by
 // the scalar path tracer's own vertex (path_vertex), in double precision.
@@ -35,7 +35,7 @@ std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ra
                                const SurfaceInteraction& si, int depth, PathState& st, Sampler& sampler,
                                std::uint64_t& rays, PixelFootprint* reflected);
 
-// wavefront.cpp: renders the tile and returns true when the batched core
+// path_wavefront.cpp: renders the tile and returns true when the batched core
 // serves the scene (no delta BSDFs, no environment, only area lights on flat
 // meshes of at most kWfMaxLightTriangles triangles and point lights); false
 // (nothing rendered) otherwise.

@@ -1,4 +1,4 @@
-// The batched path tracer's SIMD kernels (wavefront.h): one bounce of
+// The batched path tracer's SIMD kernels (path_wavefront.h): one bounce of
 // diffuse shading with next-event estimation, and the sampler's scrambles.
 // Highway compiles them for each x86 target it knows (SSE4, AVX2, AVX-512,
 // over the SSE2 baseline) and dispatches to the best one the CPU has, so a
@@ -7,7 +7,7 @@
 // depend on how paths are batched; it can differ in the last bits between
 // targets (fused multiply-adds on AVX2 and AVX-512, Highway's sin / cos).
 #undef HWY_TARGET_INCLUDE
-#define HWY_TARGET_INCLUDE "integrators/wavefront_kernels.cpp"
+#define HWY_TARGET_INCLUDE "path_wavefront_kernels.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
 #include <hwy/highway.h>
@@ -15,7 +15,7 @@
 
 #include <cstdint>
 
-#include "integrators/wavefront.h"
+#include "path_wavefront.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace lfsim::render::wavefront {

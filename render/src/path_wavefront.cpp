@@ -1,0 +1,626 @@
+// The path tracer's batched core (path_wavefront.h): per tile, batches of whole
+// pixels whose paths advance bounce by bounce. A bounce traces every live
+// path's ray, completes the hits (flat triangle meshes with a constant
+// diffuse BSDF in float, for the SIMD kernels; any other surface through
+// the scalar path_vertex, in double), runs the shading kernel, traces the
+// shadow rays and drops the paths that ended. Pixels are summed in sample
+// order once all their paths have ended, so the image does not depend on
+// the batch, the tile or the thread.
+#include "path_wavefront.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "lfsim/render/base/bsdf.h"
+#include "lfsim/render/base/emitter.h"
+#include "lfsim/render/base/filter.h"
+#include "lfsim/render/shapes.h"
+
+namespace lfsim::render {
+namespace {
+
+using wavefront::kPad;
+
+constexpr int kBatchPaths = 1024;  // paths per batch (whole pixels, at least one)
+constexpr int kCachedDims = 64;    // dimension hashes kept per pixel
+
+// What a hit on top-level shape i needs.
+struct ShapeInfo {
+  const TriangleMesh* mesh = nullptr;  // non-null: the kernels shade it
+  float kr = 0, kg = 0, kb = 0;        // diffuse reflectance
+  float ler = 0, leg = 0, leb = 0;     // area emission (0: none)
+  float inv_area = 0;
+};
+
+// The scene as the kernels see it; built per tile (linear in the shapes and
+// the light triangles, no per-triangle work for the shapes).
+struct Tables {
+  std::vector<ShapeInfo> shapes;
+  std::vector<std::int32_t> kind, tri_first, tri_count;
+  std::vector<float> vr, vg, vb, px, py, pz, total_area;
+  std::vector<float> p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y, e2z, nx, ny, nz, cdf;
+  wavefront::Lights lights;
+};
+
+template <typename T>
+void pad(std::vector<T>& v) {
+  v.resize(std::max<std::size_t>(kPad, (v.size() + kPad - 1) / kPad * kPad), T{});
+}
+
+bool add_light(const Emitter& e, Tables& t) {
+  const EmitterParams ep = e.batch_params();
+  int first = static_cast<int>(t.cdf.size()), count = 1;
+  double total = 0;
+  if (ep.kind == EmitterParams::Kind::kArea) {
+    const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
+    const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
+    if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return false;
+    const MeshData& m = mesh->data();
+    count = static_cast<int>(mesh->primitive_count());
+    total = mesh->area();
+    for (unsigned k = 0; k < mesh->primitive_count(); ++k) {
+      const auto& tri = m.triangles[k];
+      const Vec3 &a = m.positions[tri[0]], e1 = m.positions[tri[1]] - a, e2 = m.positions[tri[2]] - a;
+      const Vec3& n = mesh->unit_normal(k);
+      t.p0x.push_back(float(a.x())), t.p0y.push_back(float(a.y())), t.p0z.push_back(float(a.z()));
+      t.e1x.push_back(float(e1.x())), t.e1y.push_back(float(e1.y())), t.e1z.push_back(float(e1.z()));
+      t.e2x.push_back(float(e2.x())), t.e2y.push_back(float(e2.y())), t.e2z.push_back(float(e2.z()));
+      t.nx.push_back(float(n.x())), t.ny.push_back(float(n.y())), t.nz.push_back(float(n.z()));
+      t.cdf.push_back(float(mesh->area_cdf()[k]));
+    }
+  } else if (ep.kind == EmitterParams::Kind::kPoint) {
+    first = 0;
+  } else {
+    return false;
+  }
+  t.kind.push_back(ep.kind == EmitterParams::Kind::kPoint ? 1 : 0);
+  t.tri_first.push_back(first), t.tri_count.push_back(count);
+  t.vr.push_back(float(ep.value[0])), t.vg.push_back(float(ep.value[1])), t.vb.push_back(float(ep.value[2]));
+  t.px.push_back(float(ep.position.x())), t.py.push_back(float(ep.position.y())), t.pz.push_back(float(ep.position.z()));
+  t.total_area.push_back(float(total));
+  t.lights.max_tris = std::max(t.lights.max_tris, count);
+  return true;
+}
+
+bool build_tables(const Scene& scene, Tables& t) {
+  if (scene.environment() || scene.emitters().empty() || scene.has_delta_bsdf()) return false;
+  for (const auto& e : scene.emitters())
+    if (!add_light(*e, t)) return false;
+  t.lights.count = static_cast<int>(scene.emitters().size());
+  for (auto* v : {&t.kind, &t.tri_first, &t.tri_count}) pad(*v);
+  for (auto* v : {&t.vr, &t.vg, &t.vb, &t.px, &t.py, &t.pz, &t.total_area, &t.p0x, &t.p0y, &t.p0z, &t.e1x, &t.e1y,
+                  &t.e1z, &t.e2x, &t.e2y, &t.e2z, &t.nx, &t.ny, &t.nz, &t.cdf})
+    pad(*v);
+  wavefront::Lights& l = t.lights;
+  l.kind = t.kind.data(), l.tri_first = t.tri_first.data(), l.tri_count = t.tri_count.data();
+  l.vr = t.vr.data(), l.vg = t.vg.data(), l.vb = t.vb.data();
+  l.px = t.px.data(), l.py = t.py.data(), l.pz = t.pz.data(), l.total_area = t.total_area.data();
+  l.p0x = t.p0x.data(), l.p0y = t.p0y.data(), l.p0z = t.p0z.data();
+  l.e1x = t.e1x.data(), l.e1y = t.e1y.data(), l.e1z = t.e1z.data();
+  l.e2x = t.e2x.data(), l.e2y = t.e2y.data(), l.e2z = t.e2z.data();
+  l.nx = t.nx.data(), l.ny = t.ny.data(), l.nz = t.nz.data(), l.cdf = t.cdf.data();
+  t.shapes.resize(scene.shapes().size());
+  for (std::size_t i = 0; i < scene.shapes().size(); ++i) {
+    const Shape& s = *scene.shapes()[i];
+    const auto* mesh = dynamic_cast<const TriangleMesh*>(&s);
+    Color kd;
+    if (!mesh || !mesh->flat() || !s.bsdf || !s.bsdf->constant_diffuse(&kd)) continue;
+    ShapeInfo& info = t.shapes[i];
+    if (s.emitter) {
+      const EmitterParams ep = s.emitter->batch_params();
+      if (ep.kind != EmitterParams::Kind::kArea) continue;
+      info.ler = float(ep.value[0]), info.leg = float(ep.value[1]), info.leb = float(ep.value[2]);
+      info.inv_area = float(1.0 / mesh->area());
+    }
+    info.mesh = mesh;
+    info.kr = float(kd[0]), info.kg = float(kd[1]), info.kb = float(kd[2]);
+  }
+  return true;
+}
+
+// The dimension hashes of one pixel (Sampler::dimension_hash), computed as
+// its paths first ask for them.
+struct PixelHashes {
+  std::uint64_t pixel_hash = 0;
+  int count = 0;
+  std::uint64_t h[kCachedDims];
+  std::uint64_t get(int dim) {
+    if (dim >= kCachedDims) return mix_hash(pixel_hash, static_cast<std::uint64_t>(dim));
+    for (; count <= dim; ++count) h[count] = mix_hash(pixel_hash, static_cast<std::uint64_t>(count));
+    return h[dim];
+  }
+};
+
+// Sampler::get1d / get2d for any sample count, truncated to 24 bits as the
+// SIMD draws are.
+void scalar_draw(std::uint64_t h, std::uint32_t sample, std::uint32_t spp, float* u, float* v) {
+  using namespace sampler_detail;
+  const auto hi = static_cast<std::uint32_t>(h);
+  const std::uint32_t idx = (spp & (spp - 1)) == 0 ? reverse_bits(laine_karras(reverse_bits(sample), hi)) & (spp - 1)
+                                                   : permute(sample, spp, hi);
+  *u = float(reverse_bits(laine_karras(idx, static_cast<std::uint32_t>(h >> 32))) >> 8) * 0x1p-24f;
+  if (v)
+    *v = float(reverse_bits(laine_karras(sobol1_reversed(idx), static_cast<std::uint32_t>(h >> 16) ^ 0x68bc21ebu)) >> 8) *
+         0x1p-24f;
+}
+
+// Per-lane arrays of a batch. State columns move when paths are dropped;
+// the others hold one bounce's values.
+struct Lanes {
+  enum F {
+    // state
+    ox, oy, oz, dx, dy, dz, br, bg, bb, Lr, Lg, Lb, prev_pdf, ppx, ppy, ppz,
+    kStateF,
+    // bounce
+    px = kStateF, py, pz, nx, ny, nz, sx, sy, sz, tx, ty, tz, kr, kg, kb, ler, leg, leb, le_inv_area,
+    u_pick, u_lx, u_ly, u_bx, u_by, u_rr,
+    sox, soy, soz, sdx, sdy, sdz, stmax, scr, scg, scb, kNumF
+  };
+  enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, kNumI };
+  enum U { h_pick, s_pick, h_l, s_l, s2_l, h_b, s_b, s2_b, h_rr, s_rr, usample, kNumU };
+  int cap = 0;  // column stride: one cache line more than the lanes, so that
+                // columns do not all fall into the same cache sets
+  std::vector<float> f;
+  std::vector<std::int32_t> i;
+  std::vector<std::uint32_t> u;
+  void reserve(int n) {
+    cap = n + kPad;
+    f.assign(static_cast<std::size_t>(kNumF) * cap, 0.0f);
+    i.assign(static_cast<std::size_t>(kNumI) * cap, 0);
+    u.assign(static_cast<std::size_t>(kNumU) * cap, 0u);
+  }
+  float* fcol(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
+  std::int32_t* icol(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
+  std::uint32_t* ucol(int c) { return u.data() + static_cast<std::size_t>(c) * cap; }
+};
+
+struct TileRenderer {
+  const PathParams& p;
+  const Scene& scene;
+  const Tables& tables;
+  std::uint64_t rays = 0;
+  int spp;
+  bool pow2;
+  Lanes lanes;
+  // per path of the batch
+  std::vector<Ray> camera;  // the camera ray in double (a scalar lane's first hit)
+  std::vector<float> L;     // 3 per path
+  std::vector<char> has_ray, camera_hit;
+  // per pixel of the batch
+  std::vector<PixelHashes> hashes;
+  std::vector<PixelFootprint> footprints;
+  std::vector<char> have_fp;
+  std::vector<std::uint64_t> pixel_index;
+  std::vector<int> lane_of_path, order, pixel_start;  // sort_lanes
+  Sampler scalar_sampler;
+
+  TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
+      : p(p_), scene(s), tables(t), spp(s.sensor().sampler.sample_count),
+        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp) {}
+
+  void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
+  int start_paths(int x0, int y, int npix);
+  void sort_lanes(int n, int npix);
+  template <typename Want, typename Fn>
+  void packets(int npix, Want want, Fn fn);
+  void trace_bounce(int n, int npix);
+  bool complete_hit(int k, const RTCRayHit& rh);
+  void scalar_vertex(int k, const RTCRayHit& rh);
+  void draw_numbers(int n);
+  void shadow_rays(int n, int npix);
+  int compact(int n);
+};
+
+// Camera rays of npix pixels from (x0, y): the batch's lanes, in pixel and
+// sample order. Returns the number of lanes.
+int TileRenderer::start_paths(int x0, int y, int npix) {
+  const Sensor& sensor = scene.sensor();
+  const Filter& filter = *sensor.film.filter;
+  const bool lens = sensor.needs_lens_sample();
+  const bool fps = scene.has_markers() && filter.name() == "box" && filter.radius() == 0.5;
+  const std::size_t paths = static_cast<std::size_t>(npix) * spp;
+  camera.assign(paths, Ray{});
+  L.assign(3 * paths, 0.0f);
+  has_ray.assign(paths, 0);
+  camera_hit.assign(paths, 0);
+  lane_of_path.assign(paths, -1);
+  hashes.assign(npix, PixelHashes{});
+  footprints.resize(npix);
+  have_fp.assign(npix, 0);
+  pixel_index.assign(npix, 0);
+  int n = 0;
+  Sampler sampler(sensor.sampler.seed, spp);
+  for (int j = 0; j < npix; ++j) {
+    const int x = x0 + j;
+    const std::uint64_t pixel = static_cast<std::uint64_t>(y) * sensor.film.width + x;
+    hashes[j].pixel_hash = mix_hash(sensor.sampler.seed, pixel);
+    pixel_index[j] = pixel;
+    if (fps) have_fp[j] = sensor.pixel_footprint(x, y, &footprints[j]);
+    for (int s = 0; s < spp; ++s) {
+      sampler.start(pixel, s);
+      const Vec2 offset = filter.sample(sampler.get2d());
+      auto ray = lens ? sensor.ray_for_sample(Vec2(x, y) + offset, sampler.get2d())
+                      : sensor.ray_for_pixel(Vec2(x, y) + offset);
+      if (!ray) continue;
+      const int path = j * spp + s;
+      if (have_fp[j]) ray->footprint = &footprints[j];
+      camera[path] = *ray;
+      has_ray[path] = 1;
+      float* const o[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
+                           lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
+      for (int c = 0; c < 3; ++c) o[c][n] = float(ray->o[c]), o[3 + c][n] = float(ray->d[c]);
+      for (int c : {Lanes::br, Lanes::bg, Lanes::bb}) lanes.fcol(c)[n] = 1.0f;
+      for (int c : {Lanes::Lr, Lanes::Lg, Lanes::Lb, Lanes::prev_pdf, Lanes::ppx, Lanes::ppy, Lanes::ppz})
+        lanes.fcol(c)[n] = 0.0f;
+      lanes.icol(Lanes::path)[n] = path;
+      lanes.icol(Lanes::slot)[n] = j;
+      lanes.icol(Lanes::sample)[n] = s;
+      lanes.icol(Lanes::dim)[n] = sampler.dimension();
+      lanes.icol(Lanes::depth)[n] = 0;
+      lanes.icol(Lanes::specular)[n] = 1;
+      ++n;
+    }
+  }
+  return n;
+}
+
+// A hit the kernels shade: the exact plane of the triangle (float Embree
+// found it), the face frame, the material, the random numbers' hashes.
+bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
+  const ShapeInfo& info = tables.shapes[rh.hit.geomID];
+  const TriangleMesh& mesh = *info.mesh;
+  const unsigned prim = rh.hit.primID;
+  const Vec3 o(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
+  const Vec3 d(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
+  const Vec3& n = mesh.unit_normal(prim);
+  const Vec3& p0 = mesh.data().positions[mesh.data().triangles[prim][0]];
+  const double denom = d.dot(n);
+  const double t_plane = (p0 - o).dot(n) / denom;
+  const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : double(rh.ray.tfar);
+  if (!std::isfinite(t)) return false;
+  const Vec3 pt = o + t * d;
+  const Frame& fr = mesh.face_frame(prim);
+  float* F[] = {lanes.fcol(Lanes::px), lanes.fcol(Lanes::py), lanes.fcol(Lanes::pz), lanes.fcol(Lanes::nx),
+                lanes.fcol(Lanes::ny), lanes.fcol(Lanes::nz), lanes.fcol(Lanes::sx), lanes.fcol(Lanes::sy),
+                lanes.fcol(Lanes::sz), lanes.fcol(Lanes::tx), lanes.fcol(Lanes::ty), lanes.fcol(Lanes::tz)};
+  for (int c = 0; c < 3; ++c) {
+    F[c][k] = float(pt[c]);
+    F[3 + c][k] = float(n[c]);
+    F[6 + c][k] = float(fr.s[c]);
+    F[9 + c][k] = float(fr.t[c]);
+  }
+  lanes.fcol(Lanes::kr)[k] = info.kr, lanes.fcol(Lanes::kg)[k] = info.kg, lanes.fcol(Lanes::kb)[k] = info.kb;
+  lanes.fcol(Lanes::ler)[k] = info.ler, lanes.fcol(Lanes::leg)[k] = info.leg, lanes.fcol(Lanes::leb)[k] = info.leb;
+  lanes.fcol(Lanes::le_inv_area)[k] = info.inv_area;
+  const int depth = lanes.icol(Lanes::depth)[k];
+  std::int32_t fl = wavefront::kShade;
+  const bool emission_allowed = p.max_depth < 0 || depth < p.max_depth;
+  if (emission_allowed && !(depth == 0 && p.hide_emitters)) fl |= wavefront::kEmission;
+  if (lanes.icol(Lanes::specular)[k]) fl |= wavefront::kSpecular;
+  if (!(p.max_depth >= 0 && depth + 2 > p.max_depth)) {
+    fl |= wavefront::kContinue;
+    if (depth + 1 >= p.rr_depth) fl |= wavefront::kRoulette;
+    // Dimensions in path_vertex's order: light pick, light 2-D, BSDF 1-D
+    // (unused by diffuse), BSDF 2-D, roulette.
+    PixelHashes& ph = hashes[lanes.icol(Lanes::slot)[k]];
+    const int dim = lanes.icol(Lanes::dim)[k];
+    const std::uint64_t h[4] = {ph.get(dim), ph.get(dim + 1), ph.get(dim + 4), (fl & wavefront::kRoulette) ? ph.get(dim + 6) : 0};
+    const int cols[4][3] = {{Lanes::h_pick, Lanes::s_pick, -1}, {Lanes::h_l, Lanes::s_l, Lanes::s2_l},
+                            {Lanes::h_b, Lanes::s_b, Lanes::s2_b}, {Lanes::h_rr, Lanes::s_rr, -1}};
+    for (int q = 0; q < 4; ++q) {
+      lanes.ucol(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
+      lanes.ucol(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
+      if (cols[q][2] >= 0) lanes.ucol(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
+    }
+    lanes.ucol(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]);
+    if (!pow2) {
+      const auto s = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
+      scalar_draw(h[0], s, n_, &lanes.fcol(Lanes::u_pick)[k], nullptr);
+      scalar_draw(h[1], s, n_, &lanes.fcol(Lanes::u_lx)[k], &lanes.fcol(Lanes::u_ly)[k]);
+      scalar_draw(h[2], s, n_, &lanes.fcol(Lanes::u_bx)[k], &lanes.fcol(Lanes::u_by)[k]);
+      if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.fcol(Lanes::u_rr)[k], nullptr);
+    }
+  }
+  lanes.icol(Lanes::flags)[k] = fl;
+  return true;
+}
+
+// Any other surface: path_vertex in double, shadow ray and all.
+void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
+  const int path = lanes.icol(Lanes::path)[k], depth = lanes.icol(Lanes::depth)[k];
+  Ray ray;
+  if (depth == 0) {
+    ray = camera[path];
+  } else {
+    ray.o = Vec3(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
+    ray.d = Vec3(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
+  }
+  SurfaceInteraction si;
+  if (!scene.finish_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, &si)) return;
+  si.footprint = ray.footprint;
+  if (depth == 0) camera_hit[path] = 1;
+  PathState st;
+  st.L = Color(lanes.fcol(Lanes::Lr)[k], lanes.fcol(Lanes::Lg)[k], lanes.fcol(Lanes::Lb)[k]);
+  st.beta = Color(lanes.fcol(Lanes::br)[k], lanes.fcol(Lanes::bg)[k], lanes.fcol(Lanes::bb)[k]);
+  st.specular = lanes.icol(Lanes::specular)[k] != 0;
+  st.prev_pdf = lanes.fcol(Lanes::prev_pdf)[k];
+  st.prev_p = Vec3(lanes.fcol(Lanes::ppx)[k], lanes.fcol(Lanes::ppy)[k], lanes.fcol(Lanes::ppz)[k]);
+  scalar_sampler.start(pixel_index[lanes.icol(Lanes::slot)[k]], lanes.icol(Lanes::sample)[k]);
+  scalar_sampler.set_dimension(lanes.icol(Lanes::dim)[k]);
+  PixelFootprint reflected;
+  const auto next = path_vertex(p, scene, ray, si, depth, st, scalar_sampler, rays, &reflected);
+  float* const Lc[3] = {lanes.fcol(Lanes::Lr), lanes.fcol(Lanes::Lg), lanes.fcol(Lanes::Lb)};
+  float* const Bc[3] = {lanes.fcol(Lanes::br), lanes.fcol(Lanes::bg), lanes.fcol(Lanes::bb)};
+  for (int c = 0; c < 3; ++c) Lc[c][k] = float(st.L[c]), Bc[c][k] = float(st.beta[c]);
+  if (!next) return;
+  lanes.icol(Lanes::alive)[k] = 1;
+  lanes.icol(Lanes::specular)[k] = st.specular;
+  lanes.icol(Lanes::dim)[k] = scalar_sampler.dimension();
+  lanes.fcol(Lanes::prev_pdf)[k] = float(st.prev_pdf);
+  float* const P[3] = {lanes.fcol(Lanes::ppx), lanes.fcol(Lanes::ppy), lanes.fcol(Lanes::ppz)};
+  float* const O[3] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz)};
+  float* const D[3] = {lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
+  for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
+}
+
+// The live lanes by path (pixel, then sample): order[pixel_start[j] ..
+// pixel_start[j + 1]) are pixel j's.
+void TileRenderer::sort_lanes(int n, int npix) {
+  std::fill(lane_of_path.begin(), lane_of_path.end(), -1);
+  for (int k = 0; k < n; ++k) lane_of_path[lanes.icol(Lanes::path)[k]] = k;
+  order.clear();
+  pixel_start.assign(npix + 1, 0);
+  for (int j = 0; j < npix; ++j) {
+    pixel_start[j] = static_cast<int>(order.size());
+    for (int s = 0; s < spp; ++s)
+      if (const int k = lane_of_path[j * spp + s]; k >= 0) order.push_back(k);
+  }
+  pixel_start[npix] = static_cast<int>(order.size());
+}
+
+// Calls fn(lanes, count) for packets of at most 16 lanes among those with
+// want(k), each of one pixel's lanes in sample order: a packet holds the
+// same rays however the pixels are batched, so Embree (which may trace a
+// packet's rays together or one by one, by how many are active) gives the
+// same hits whatever the tile size.
+template <typename Want, typename Fn>
+void TileRenderer::packets(int npix, Want want, Fn fn) {
+  int lanes_of[16];
+  for (int j = 0; j < npix; ++j) {
+    int m = 0;
+    for (int q = pixel_start[j]; q < pixel_start[j + 1]; ++q) {
+      const int k = order[q];
+      if (!want(k)) continue;
+      lanes_of[m++] = k;
+      if (m == 16) fn(lanes_of, m), m = 0;
+    }
+    if (m) fn(lanes_of, m);
+  }
+}
+
+// Traces every lane's ray and completes its hit: kernel lanes get their
+// inputs, the others are shaded here.
+void TileRenderer::trace_bounce(int n, int npix) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  const float* O[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
+                       lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
+  std::int32_t* flags = lanes.icol(Lanes::flags);
+  std::int32_t* alive = lanes.icol(Lanes::alive);
+  const int npad = (n + kPad - 1) / kPad * kPad;
+  std::fill(flags, flags + npad, 0);
+  std::fill(alive, alive + npad, 0);
+  sort_lanes(n, npix);
+  packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    for (int q = 0; q < 16; ++q) {
+      const int k = ks[q < m ? q : 0];
+      valid[q] = q < m ? -1 : 0;
+      packet.ray.org_x[q] = O[0][k], packet.ray.org_y[q] = O[1][k], packet.ray.org_z[q] = O[2][k];
+      packet.ray.dir_x[q] = O[3][k], packet.ray.dir_y[q] = O[4][k], packet.ray.dir_z[q] = O[5][k];
+      packet.ray.tnear[q] = 0.0f;
+      packet.ray.tfar[q] = std::numeric_limits<float>::infinity();
+      packet.ray.mask[q] = 0xFFFFFFFFu;
+      packet.ray.flags[q] = 0;
+      packet.ray.time[q] = 0;
+      packet.hit.geomID[q] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][q] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
+    rays += m;
+    for (int q = 0; q < m; ++q) {
+      const int k = ks[q];
+      RTCRayHit rh;
+      rh.ray.tfar = packet.ray.tfar[q];
+      rh.hit.geomID = packet.hit.geomID[q];
+      rh.hit.primID = packet.hit.primID[q];
+      rh.hit.instID[0] = packet.hit.instID[0][q];
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
+      if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
+        if (complete_hit(k, rh) && lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
+      } else {
+        scalar_vertex(k, rh);
+      }
+    }
+  });
+}
+
+void TileRenderer::draw_numbers(int n) {
+  if (!pow2) return;  // drawn per lane (complete_hit)
+  const int npad = (n + kPad - 1) / kPad * kPad;
+  wavefront::Draws d;
+  d.n = npad;
+  d.mask = static_cast<std::uint32_t>(spp - 1);
+  d.sample = lanes.ucol(Lanes::usample);
+  const int cols[4][5] = {{Lanes::h_pick, Lanes::s_pick, Lanes::s_pick, Lanes::u_pick, -1},
+                          {Lanes::h_l, Lanes::s_l, Lanes::s2_l, Lanes::u_lx, Lanes::u_ly},
+                          {Lanes::h_b, Lanes::s_b, Lanes::s2_b, Lanes::u_bx, Lanes::u_by},
+                          {Lanes::h_rr, Lanes::s_rr, Lanes::s_rr, Lanes::u_rr, -1}};
+  for (const auto& c : cols) {
+    d.idx_hash = lanes.ucol(c[0]), d.seed = lanes.ucol(c[1]), d.seed2 = lanes.ucol(c[2]);
+    d.u = lanes.fcol(c[3]);
+    d.v = c[4] >= 0 ? lanes.fcol(c[4]) : nullptr;
+    wavefront::draw(d);
+  }
+}
+
+// Shadow rays of the kernel lanes; the light they carry when unblocked.
+void TileRenderer::shadow_rays(int n, int npix) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  const std::int32_t* flags = lanes.icol(Lanes::flags);
+  const float* tmax = lanes.fcol(Lanes::stmax);
+  for (int k = 0; k < n; ++k) {
+    if (!(flags[k] & wavefront::kShade) || !lanes.icol(Lanes::alive)[k]) continue;
+    lanes.icol(Lanes::dim)[k] += (flags[k] & wavefront::kRoulette) ? 7 : 6;
+    lanes.icol(Lanes::specular)[k] = 0;
+  }
+  const float* S[6] = {lanes.fcol(Lanes::sox), lanes.fcol(Lanes::soy), lanes.fcol(Lanes::soz),
+                       lanes.fcol(Lanes::sdx), lanes.fcol(Lanes::sdy), lanes.fcol(Lanes::sdz)};
+  const auto want = [&](int k) { return (flags[k] & wavefront::kShade) && tmax[k] > 0; };
+  packets(npix, want, [&](const int* ks, int m) {
+    alignas(64) RTCRay16 packet;
+    alignas(64) int valid[16];
+    for (int q = 0; q < 16; ++q) {
+      const int k = ks[q < m ? q : 0];
+      valid[q] = q < m ? -1 : 0;
+      packet.org_x[q] = S[0][k], packet.org_y[q] = S[1][k], packet.org_z[q] = S[2][k];
+      packet.dir_x[q] = S[3][k], packet.dir_y[q] = S[4][k], packet.dir_z[q] = S[5][k];
+      packet.tnear[q] = 0.0f;
+      packet.tfar[q] = tmax[k];
+      packet.mask[q] = 0xFFFFFFFFu;
+      packet.flags[q] = 0;
+      packet.time[q] = 0;
+    }
+    rtcOccluded16(valid, scene.embree_scene(), &ctx, &packet);
+    rays += m;
+    for (int q = 0; q < m; ++q) {
+      if (packet.tfar[q] < 0) continue;  // blocked
+      const int k = ks[q];
+      lanes.fcol(Lanes::Lr)[k] += lanes.fcol(Lanes::scr)[k];
+      lanes.fcol(Lanes::Lg)[k] += lanes.fcol(Lanes::scg)[k];
+      lanes.fcol(Lanes::Lb)[k] += lanes.fcol(Lanes::scb)[k];
+    }
+  });
+}
+
+// Records the radiance of the paths that ended and fills their lanes with
+// live ones from the end (lane order does not matter: every lane's
+// arithmetic is its own). Returns the number of live lanes.
+int TileRenderer::compact(int n) {
+  std::int32_t* alive = lanes.icol(Lanes::alive);
+  std::int32_t* depth = lanes.icol(Lanes::depth);
+  int m = n;
+  for (int k = 0; k < m;) {
+    if (alive[k]) {
+      ++depth[k];
+      ++k;
+      continue;
+    }
+    const int path = lanes.icol(Lanes::path)[k];
+    L[3 * path] = lanes.fcol(Lanes::Lr)[k];
+    L[3 * path + 1] = lanes.fcol(Lanes::Lg)[k];
+    L[3 * path + 2] = lanes.fcol(Lanes::Lb)[k];
+    if (k != --m) {
+      for (int c = 0; c < Lanes::kStateF; ++c) lanes.fcol(c)[k] = lanes.fcol(c)[m];
+      for (int c = 0; c < Lanes::kStateI; ++c) lanes.icol(c)[k] = lanes.icol(c)[m];
+      alive[k] = alive[m];
+    }
+  }
+  return m;
+}
+
+void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage) {
+  const Sensor& sensor = scene.sensor();
+  const int ox = sensor.film.crop_x, oy = sensor.film.crop_y;
+  const bool alpha = out.channels.size() == 4;
+  const int batch_pixels = std::max(1, std::min(tile.x1 - tile.x0, kBatchPaths / std::max(1, spp)));
+  lanes.reserve((batch_pixels * spp + kPad - 1) / kPad * kPad);
+  wavefront::Bounce b;
+  b.sel = float(1.0 / static_cast<double>(scene.emitters().size()));
+  b.lights = &tables.lights;
+  b.flags = lanes.icol(Lanes::flags);
+  b.alive = lanes.icol(Lanes::alive);
+  b.dx = lanes.fcol(Lanes::dx), b.dy = lanes.fcol(Lanes::dy), b.dz = lanes.fcol(Lanes::dz);
+  b.px = lanes.fcol(Lanes::px), b.py = lanes.fcol(Lanes::py), b.pz = lanes.fcol(Lanes::pz);
+  b.nx = lanes.fcol(Lanes::nx), b.ny = lanes.fcol(Lanes::ny), b.nz = lanes.fcol(Lanes::nz);
+  b.sx = lanes.fcol(Lanes::sx), b.sy = lanes.fcol(Lanes::sy), b.sz = lanes.fcol(Lanes::sz);
+  b.tx = lanes.fcol(Lanes::tx), b.ty = lanes.fcol(Lanes::ty), b.tz = lanes.fcol(Lanes::tz);
+  b.kr = lanes.fcol(Lanes::kr), b.kg = lanes.fcol(Lanes::kg), b.kb = lanes.fcol(Lanes::kb);
+  b.ler = lanes.fcol(Lanes::ler), b.leg = lanes.fcol(Lanes::leg), b.leb = lanes.fcol(Lanes::leb);
+  b.le_inv_area = lanes.fcol(Lanes::le_inv_area);
+  b.u_pick = lanes.fcol(Lanes::u_pick), b.u_lx = lanes.fcol(Lanes::u_lx), b.u_ly = lanes.fcol(Lanes::u_ly);
+  b.u_bx = lanes.fcol(Lanes::u_bx), b.u_by = lanes.fcol(Lanes::u_by), b.u_rr = lanes.fcol(Lanes::u_rr);
+  b.br = lanes.fcol(Lanes::br), b.bg = lanes.fcol(Lanes::bg), b.bb = lanes.fcol(Lanes::bb);
+  b.Lr = lanes.fcol(Lanes::Lr), b.Lg = lanes.fcol(Lanes::Lg), b.Lb = lanes.fcol(Lanes::Lb);
+  b.prev_pdf = lanes.fcol(Lanes::prev_pdf);
+  b.ppx = lanes.fcol(Lanes::ppx), b.ppy = lanes.fcol(Lanes::ppy), b.ppz = lanes.fcol(Lanes::ppz);
+  // The continuation ray replaces the lane's ray in place.
+  b.ox = lanes.fcol(Lanes::ox), b.oy = lanes.fcol(Lanes::oy), b.oz = lanes.fcol(Lanes::oz);
+  b.ndx = lanes.fcol(Lanes::dx), b.ndy = lanes.fcol(Lanes::dy), b.ndz = lanes.fcol(Lanes::dz);
+  b.sox = lanes.fcol(Lanes::sox), b.soy = lanes.fcol(Lanes::soy), b.soz = lanes.fcol(Lanes::soz);
+  b.sdx = lanes.fcol(Lanes::sdx), b.sdy = lanes.fcol(Lanes::sdy), b.sdz = lanes.fcol(Lanes::sdz);
+  b.stmax = lanes.fcol(Lanes::stmax);
+  b.scr = lanes.fcol(Lanes::scr), b.scg = lanes.fcol(Lanes::scg), b.scb = lanes.fcol(Lanes::scb);
+  for (int y = tile.y0; y < tile.y1; ++y) {
+    for (int x0 = tile.x0; x0 < tile.x1; x0 += batch_pixels) {
+      const int npix = std::min(batch_pixels, tile.x1 - x0);
+      for (int n = start_paths(x0, y, npix); n > 0; n = compact(n)) {
+        trace_bounce(n, npix);
+        draw_numbers(n);
+        b.n = (n + kPad - 1) / kPad * kPad;
+        wavefront::shade(b);
+        shadow_rays(n, npix);
+      }
+      for (int j = 0; j < npix; ++j) {
+        Color sum = Color::Zero();
+        int missing = 0, hits = 0;
+        for (int s = 0; s < spp; ++s) {
+          const int path = j * spp + s;
+          if (!has_ray[path]) {
+            ++missing;
+            continue;
+          }
+          hits += camera_hit[path];
+          const Color v(L[3 * path], L[3 * path + 1], L[3 * path + 2]);
+          if (!v.isFinite().all()) {
+            ++nonfinite;
+            continue;
+          }
+          sum += v;
+        }
+        if (missing == spp) ++no_preimage;
+        const Color v = missing < spp ? Color(sum / (spp - missing)) : Color(Color::Zero());
+        const int x = x0 + j;
+        for (int c = 0; c < 3; ++c) out.at(c, x - ox, y - oy) = v[c];
+        if (alpha) out.at(3, x - ox, y - oy) = missing < spp ? double(hits) / (spp - missing) : 0.0;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool path_is_batched(const Scene& scene) {
+  Tables tables;
+  return build_tables(scene, tables);
+}
+
+bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
+                           RenderStats& stats) {
+  Tables tables;
+  if (!build_tables(scene, tables)) return false;
+  TileRenderer r(p, scene, tables);
+  std::uint64_t nonfinite = 0, no_preimage = 0;
+  r.render(tile, out, nonfinite, no_preimage);
+  stats.rays += r.rays;
+  stats.samples += static_cast<std::uint64_t>(r.spp) * (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
+  stats.nonfinite += nonfinite;
+  stats.no_preimage += no_preimage;
+  return true;
+}
+
+}  // namespace lfsim::render

@@ -14,6 +14,21 @@
 //     from dataset.json) and estimated; the bundle stage time of each.
 //   Calib/SpeedVsError/<decimate>/<refine>: 20 views; per_image_ms is the
 //     detection stage (PNG load + detection + refinement) per image.
+//   Calib/CalibrateVsLibrary: rendered images (the tag room, 100 views on an
+//     orbit, 1280x960, `direct` at 4 spp; kRenderedRig), rendered once into
+//     <temp>/lfsim_bench_calib_cache/orbit100 and kept there for later runs
+//     (a changed rig text renders again). Each iteration runs, back to
+//     back, the AprilTag library alone and then calibrate() as
+//     `lfsim calibrate -t 2` runs it (overlays and calibration.json written
+//     into a temp folder). The library's baseline detects the very 8-bit
+//     images calibrate gives it (load_grey, decoded before timing) with
+//     calibrate's settings (family, max_hamming, quad_decimate, quad_sigma,
+//     refine_edges 1) on 2 threads, two ways: one detector with nthreads 2
+//     over the images in turn, and 2 TBB workers with a detector each
+//     (nthreads 1, as calibrate runs it); library_s is the faster.
+//     ratio = calibrate_s / library_s (target <= 1.5); cpu_ratio the same
+//     for process CPU time. The stage times and their parts
+//     (StageTimes::Parts) follow.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -21,18 +36,27 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <fstream>
+#include <sstream>
 #include <thread>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 #include <opencv2/imgcodecs.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/calib/verify.h"
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/json.h"
 #include "lfsim/formats/dataset.h"
 #include "lfsim/formats/truth.h"
+#include "lfsim/sim/rig.h"
+#include "lfsim/sim/simulate.h"
 #include "synth_dataset.h"
 
 namespace fs = std::filesystem;
@@ -224,8 +248,172 @@ void BM_SpeedVsError(benchmark::State& state) {
   state.counters["recall"] = jd(d["recall"]);
 }
 
+// The rendered capture of Calib/CalibrateVsLibrary.
+constexpr const char* kRenderedRig =
+    "# tagroom-orbit100: 100 views on an arc around the table, rising and rolling (-20 to 20 deg), 1280x960, "
+    "direct lighting at 4 spp\n"
+    "parameters: {views: 100, spp: 4}\n"
+    "scene: tagroom\n"
+    "render: {spp: $spp, integrator: direct, seed: 2}\n"
+    "path:\n"
+    "  type: orbit\n"
+    "  target: [0, 1.0, -0.7]\n"
+    "  radius: 2.0\n"
+    "  views: $views\n"
+    "  azimuth_deg: [-35, 35]\n"
+    "  elevation_deg: [15, 30]\n"
+    "  roll_deg: [-20, 20]\n";
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+// The cached rendered dataset: rendered (or a killed render resumed) when
+// dataset.json is missing; rendered anew when the rig text changed.
+fs::path rendered_dataset() {
+  const fs::path cache = fs::temp_directory_path() / "lfsim_bench_calib_cache";
+  const fs::path rig_file = cache / "orbit100.yaml", folder = cache / "orbit100";
+  fs::create_directories(cache);
+  if (!fs::exists(rig_file) || read_text(rig_file) != kRenderedRig) {
+    fs::remove_all(folder);
+    std::ofstream(rig_file, std::ios::binary) << kRenderedRig;
+  }
+  if (fs::exists(folder / "dataset.json")) return folder;
+  sim::SimulateOptions so;
+  so.output = folder;
+  so.threads = 2;
+  so.quiet = true;
+  std::fprintf(stderr, "rendering %s (100 views, minutes; cached for later runs)\n", folder.string().c_str());
+  sim::simulate(sim::load_rig(rig_file.string()), so);
+  return folder;
+}
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// One AprilTag detector with calibrate's settings (detect.cpp).
+struct LibraryDetector {
+  std::shared_ptr<apriltag_family_t> family;
+  apriltag_detector_t* det = nullptr;
+  LibraryDetector(const DetectorOptions& o, int nthreads) : family(make_apriltag_family(o.family)) {
+    det = apriltag_detector_create();
+    apriltag_detector_add_family_bits(det, family.get(), o.max_hamming);
+    det->quad_decimate = static_cast<float>(o.decimate);
+    det->quad_sigma = static_cast<float>(o.sigma);
+    det->refine_edges = 1;
+    det->nthreads = nthreads;
+  }
+  ~LibraryDetector() { apriltag_detector_destroy(det); }
+  int detect(const GreyImage& g) const {
+    image_u8_t im{g.width, g.height, g.width, const_cast<std::uint8_t*>(g.encoded.data())};
+    zarray_t* dets = apriltag_detector_detect(det, &im);
+    const int n = zarray_size(dets);
+    apriltag_detections_destroy(dets);
+    return n;
+  }
+};
+
+struct Timed {
+  double wall = 0, cpu = 0;
+  int detections = 0;
+};
+
+// The library over `images` on `threads` threads: one detector with
+// nthreads = threads (workers = false), or `threads` TBB workers with one
+// single-threaded detector each. The detectors are made before timing.
+Timed library_pass(const std::vector<GreyImage>& images, const DetectorOptions& o, int threads, bool workers) {
+  Timed t;
+  if (!workers) {
+    const LibraryDetector det(o, threads);
+    const double c0 = cpu_seconds();
+    const auto t0 = Clock::now();
+    for (const GreyImage& g : images) t.detections += det.detect(g);
+    t.wall = since(t0);
+    t.cpu = cpu_seconds() - c0;
+    return t;
+  }
+  tbb::task_arena arena(threads);
+  std::vector<std::unique_ptr<LibraryDetector>> dets;
+  for (int i = 0; i < threads; ++i) dets.push_back(std::make_unique<LibraryDetector>(o, 1));
+  std::vector<int> found(images.size(), 0);
+  const double c0 = cpu_seconds();
+  const auto t0 = Clock::now();
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, images.size(), [&](std::size_t i) {
+      found[i] = dets[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())]->detect(images[i]);
+    });
+  });
+  t.wall = since(t0);
+  t.cpu = cpu_seconds() - c0;
+  for (int n : found) t.detections += n;
+  return t;
+}
+
+void BM_CalibrateVsLibrary(benchmark::State& state) {
+  constexpr int kThreads = 2;
+  const fs::path ds = rendered_dataset();
+  const fs::path out = datasets().root / "vs_library";
+  fs::create_directories(out);
+  CalibrateOptions o;  // as `lfsim calibrate -t 2 -o ... --overlay ...` sets them
+  o.quiet = true;
+  o.detector.threads = kThreads;
+  o.bundle.threads = kThreads;
+  o.output = out / "calibration.json";
+  o.overlay_dir = out / "overlay";
+  // The detector settings calibrate uses on this dataset.
+  const Dataset dataset = load_dataset(ds);
+  DetectorOptions lib = o.detector;
+  lib.family = dataset.default_family;
+  std::vector<GreyImage> images;
+  for (const ViewInfo& v : dataset.views) images.push_back(load_grey(v.image, dataset.images));
+
+  Timed one, workers, cal;
+  CalibrationReport rep;
+  for (auto _ : state) {
+    one = library_pass(images, lib, kThreads, false);
+    workers = library_pass(images, lib, kThreads, true);
+    const double c0 = cpu_seconds();
+    const auto t0 = Clock::now();
+    rep = calibrate(ds, o);
+    cal.wall = since(t0);
+    cal.cpu = cpu_seconds() - c0;
+  }
+  const Timed& base = one.wall <= workers.wall ? one : workers;
+  const StageTimes& t = rep.times;
+  state.counters["views"] = rep.views;
+  state.counters["views_ok"] = rep.views_ok;
+  state.counters["detections"] = rep.detections;
+  state.counters["library_detections"] = base.detections;
+  state.counters["library_nthreads2_s"] = one.wall;
+  state.counters["library_workers2_s"] = workers.wall;
+  state.counters["library_s"] = base.wall;
+  state.counters["calibrate_s"] = cal.wall;
+  state.counters["ratio"] = cal.wall / base.wall;
+  state.counters["cpu_ratio"] = cal.cpu / base.cpu;
+  state.counters["detection_s"] = t.detection;
+  state.counters["pnp_s"] = t.pnp;
+  state.counters["bundle_s"] = t.bundle;
+  state.counters["write_s"] = t.write;
+  state.counters["read_cpu_s"] = t.parts.read_cpu;
+  state.counters["library_cpu_s"] = t.parts.library_cpu;
+  state.counters["refine_cpu_s"] = t.parts.refine_cpu;
+  state.counters["encoding_check_s"] = t.parts.encoding_check;
+  state.counters["solves"] = t.parts.solves;
+  state.counters["solve_s"] = t.parts.solve;
+  state.counters["covariance_s"] = t.parts.covariance;
+  state.counters["overlays_s"] = t.parts.overlays;
+  state.counters["json_s"] = t.parts.json;
+}
+
 }  // namespace
 
+BENCHMARK(BM_CalibrateVsLibrary)->Name("Calib/CalibrateVsLibrary")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_Calibrate100Views)->Name("Calib/Calibrate100Views")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_BundleAdjust)->Name("Calib/BundleAdjust")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_SpeedVsError)

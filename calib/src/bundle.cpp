@@ -680,14 +680,18 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   res.residuals = n_residuals;
   res.parameters = cp.n_params;
 
+  auto t_part = std::chrono::steady_clock::now();
   const ceres::Solver::Summary summary = solve(opt, cp);
+  res.solve_seconds = seconds_since(t_part);
   res.iterations = cp.n_params > 0 ? static_cast<int>(summary.iterations.size()) - 1 : 0;
   const bool converged = cp.n_params == 0 || summary.termination_type == ceres::CONVERGENCE;
   const int dof = n_residuals - cp.n_params;
   fit_statistics(pb, usage, corners, P, dof, res);
 
   std::string cov_message;
+  t_part = std::chrono::steady_clock::now();
   if (opt.covariance && cp.n_params > 0) cov_message = covariances(cp, P, mean, dof, opt.fixed_sigma_px, res);
+  res.covariance_seconds = seconds_since(t_part);
   restore(cp, P, mean, res);
 
   const bool all_finite = std::isfinite(res.rms_px) && std::isfinite(res.sigma_px);

@@ -22,6 +22,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "lfsim/calib/internal/calibrate_stages.h"
 #include "lfsim/calib/internal/consistency.h"
@@ -62,9 +64,16 @@ DetectorOptions detector_options(const CalibrateOptions& options, const Dataset&
 
 // 1, 2. Detection and corner refinement (detect.cpp, refine.cpp). Ids the
 // map does not list are kept and reported, not used.
-Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet) {
+// The per-view times are added to `parts`.
+Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet, StageTimes::Parts& parts) {
   Detections out;
   out.views = detect_views(ds, detector, quiet);
+  ++parts.detection_passes;
+  for (const ViewDetections& v : out.views) {
+    parts.read_cpu += v.read_seconds;
+    parts.library_cpu += v.library_seconds;
+    parts.refine_cpu += v.refine_seconds;
+  }
   for (const ViewDetections& v : out.views)
     for (const TagDetection& d : v.tags) {
       ++out.count;
@@ -83,7 +92,11 @@ std::string provisional_encoding(const Dataset& ds) { return ds.images.bits == 1
 formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const std::string& source,
                                               const DetectorOptions& detector, bool quiet, Detections& dets,
                                               CalibrationReport& report) {
-  const EncodingCheck check = check_encoding(ds, dets.views, EncodingCheckOptions{});
+  const Clock::time_point t0 = Clock::now();
+  EncodingCheckOptions check_options;
+  check_options.threads = detector.threads;
+  const EncodingCheck check = check_encoding(ds, dets.views, check_options);
+  report.times.parts.encoding_check = seconds_since(t0);
   formats::EncodingReport out;
   out.declared = declared;
   out.likely = check.likely;
@@ -92,7 +105,7 @@ formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& de
   if (declared == "auto") {
     if (!check.likely.empty() && check.likely != ds.images.encoding) {
       ds.images.encoding = check.likely;
-      dets = detect(ds, detector, quiet);
+      dets = detect(ds, detector, quiet, report.times.parts);
     }
     out.note = source + " \"auto\": " +
                (check.likely.empty() ? "undetermined, " + ds.images.encoding + " assumed" : "chose " + check.likely) +
@@ -252,12 +265,17 @@ Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detect
   return out;
 }
 
-// 5. View poses: one PnP per view, IPPE ambiguities resolved across views.
+// 5. View poses: one PnP per view (each on its own, the views on `threads`
+// threads), IPPE ambiguities resolved across views.
 std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detections& dets,
-                                         const std::vector<MarkerInfo>& markers) {
+                                         const std::vector<MarkerInfo>& markers, int threads) {
   std::vector<ViewPose> poses(dets.views.size());
-  for (std::size_t v = 0; v < dets.views.size(); ++v)
-    poses[v] = estimate_view_pose(camera, dets.views[v].tags, markers);
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, dets.views.size(), [&](std::size_t v) {
+      poses[v] = estimate_view_pose(camera, dets.views[v].tags, markers);
+    });
+  });
   resolve_ambiguities(poses);
   return poses;
 }
@@ -341,8 +359,11 @@ class Adjustment {
   // Every view's fit against the noise model, dataset order (unchecked:
   // views outside the problem, or an unsolved problem).
   std::vector<ViewConsistency> Consistency() const;
+  // The bundle stage's parts (solves, solve, covariance, refit).
+  void AddTimes(StageTimes::Parts& parts) const;
 
  private:
+  void Solve();  // bundle_adjust(bp_, bo_) into ba_, timed
   void Setup(const CameraModel& camera, const std::vector<ViewPose>& poses, const Facets& facets);
   BundleOptions Options(const CalibrateOptions& options, bool estimate_intrinsics, const Layout& layout) const;
   void FillObservations();
@@ -366,6 +387,8 @@ class Adjustment {
   BundleOptions bo_;
   BundleResult ba_;
   std::string gauge_scale_note_;
+  int solves_ = 0;
+  double solve_s_ = 0, covariance_s_ = 0, refit_s_ = 0;
 };
 
 Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
@@ -556,7 +579,21 @@ void Adjustment::Resolve() {
   bp_.T_world_cam = ba_.T_world_cam;
   if (bo_.estimate_tags) bp_.T_world_tag = ba_.T_world_tag;
   if (bo_.estimate_facets) bp_.facets = ba_.facets;
+  Solve();
+}
+
+void Adjustment::Solve() {
   ba_ = bundle_adjust(bp_, bo_);
+  ++solves_;
+  solve_s_ += ba_.solve_seconds;
+  covariance_s_ += ba_.covariance_seconds;
+}
+
+void Adjustment::AddTimes(StageTimes::Parts& parts) const {
+  parts.solves += solves_;
+  parts.solve += solve_s_;
+  parts.covariance += covariance_s_;
+  parts.refit += refit_s_;
 }
 
 std::vector<ViewConsistency> Adjustment::Consistency() const {
@@ -578,17 +615,27 @@ void Adjustment::Run() {
     ba_.message = "no view has a pose: nothing to adjust";
     return;
   }
-  ba_ = bundle_adjust(bp_, bo_);
+  // Only the last solve's covariances are read: the solves before it feed
+  // the next one their values, residuals and whether anything was solved
+  // (kInsufficient), none of which the covariance step changes, so they skip it.
+  const bool covariance = bo_.covariance;
+  bo_.covariance = false;
+  Solve();
   if (estimate_intrinsics_ && detector_.refine && ba_.status != Status::kInsufficient) {
+    const Clock::time_point t0 = Clock::now();
     RefitCorners();
+    refit_s_ += seconds_since(t0);
     Resolve();
   }
   // Twice: the model and the rejection each use the previous solution.
-  for (int pass = 0; pass < 2 && ba_.status != Status::kInsufficient; ++pass) {
+  constexpr int kPasses = 2;
+  for (int pass = 0; pass < kPasses && ba_.status != Status::kInsufficient; ++pass) {
     EstimateNoiseModel();
     RejectOutliers();
+    bo_.covariance = covariance && pass == kPasses - 1;
     Resolve();
   }
+  bo_.covariance = covariance;
   AddGaugeScale();
 }
 
@@ -820,9 +867,13 @@ void write_outputs(const CalibrationState& st, const CalibrateOptions& options, 
   std::error_code ec;
   const bool made_overlays = options.overlays && !fs::exists(out.overlays, ec);
   try {
-    if (options.overlays) write_overlays(st, out.overlays, options.overlay_residual_gain);
+    const Clock::time_point t_overlays = Clock::now();
+    if (options.overlays) write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads);
+    times.parts.overlays = seconds_since(t_overlays);
     times.write = seconds_since(t0);
+    const Clock::time_point t_json = Clock::now();
     write_calibration_json(st, out.json, times);
+    times.parts.json = seconds_since(t_json);
   } catch (...) {
     if (made_overlays) fs::remove_all(out.overlays, ec);
     throw;
@@ -854,9 +905,17 @@ std::string CalibrationReport::summary(bool with_warnings) const {
   std::snprintf(buf, sizeof buf,
                 "calibrated %d of %d views (%d detections, %d through mirrors%s), reprojection RMS %s\n"
                 "time: load %.2f s, detection %.2f s, PnP %.3f s, intrinsics %.3f s, bundle adjustment %.3f s, "
-                "facets %.3f s, write %.2f s, total %.2f s\n%s%s",
+                "facets %.3f s, write %.2f s, total %.2f s\n",
                 views_ok, views, detections, mirrored, inconsistent.c_str(), rms, times.load, times.detection,
-                times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total(),
+                times.pnp, times.intrinsics, times.bundle, times.facets, times.write, times.total());
+  os << buf;
+  const StageTimes::Parts& p = times.parts;
+  std::snprintf(buf, sizeof buf,
+                "stages: detection thread-seconds over %d pass(es): read %.2f, AprilTag %.2f, refinement %.2f; "
+                "encoding check %.2f s; bundle: %d solves %.3f s, covariance %.3f s, corner refit %.2f s; "
+                "write: overlays %.2f s, calibration.json %.3f s\n%s%s",
+                p.detection_passes, p.read_cpu, p.library_cpu, p.refine_cpu, p.encoding_check, p.solves, p.solve,
+                p.covariance, p.refit, p.overlays, p.json,
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
   if (!encoding_note.empty()) os << "\n" << encoding_note;
@@ -884,7 +943,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   report.views = static_cast<int>(ds.views.size());
 
   t0 = Clock::now();
-  Detections dets = detect(ds, detector, options.quiet);  // 1, 2
+  Detections dets = detect(ds, detector, options.quiet, report.times.parts);  // 1, 2
   const formats::EncodingReport encoding =
       check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, report);  // 2b
   report.detections = dets.count;
@@ -902,7 +961,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
 
   t0 = Clock::now();
   const Layout layout = initial_layout(ds, intrinsics.camera, dets);                         // 4
-  std::vector<ViewPose> poses = initial_view_poses(intrinsics.camera, dets, layout.markers);  // 5
+  std::vector<ViewPose> poses =
+      initial_view_poses(intrinsics.camera, dets, layout.markers, options.detector.threads);  // 5
   report.times.pnp = seconds_since(t0);
 
   t0 = Clock::now();
@@ -913,6 +973,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8
   adjustment.Run();
   report.times.bundle = seconds_since(t0);
+  adjustment.AddTimes(report.times.parts);
 
   t0 = Clock::now();  // 9
   CalibrationState st =

@@ -3,6 +3,9 @@
 #include "lfsim/calib/dataset.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -93,6 +96,70 @@ void check_image_sizes(const Dataset& ds) {
 
 namespace {
 double srgb_to_linear(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e + 0.055) / 1.055, 2.4); }
+
+// The detector's 8-bit code of a linear luminance: L re-encoded the way the
+// file is encoded.
+std::uint8_t encode8(double L, bool srgb) {
+  const double e = std::clamp(L, 0.0, 1.0);
+  const double enc8 = srgb ? (e <= 0.0031308 ? 12.92 * e : 1.055 * std::pow(e, 1 / 2.4) - 0.055) : e;
+  return static_cast<std::uint8_t>(std::lround(255.0 * enc8));
+}
+
+// encode8 without a pow per pixel, to the bit: code k is reached at t[k],
+// the smallest double with encode8(t[k]) >= k, found by bisection over the
+// ordered bit patterns of the doubles in [0, 1] (encode8 is monotonic). A
+// luminance within kGuard of a threshold is encoded directly, so no
+// rounding in pow near a threshold can make the two differ.
+class Encoder8 {
+ public:
+  explicit Encoder8(bool srgb) : srgb_(srgb) {
+    t_[0] = -HUGE_VAL;
+    const std::uint64_t one = std::bit_cast<std::uint64_t>(1.0);
+    for (int k = 1; k < 256; ++k) {
+      std::uint64_t lo = 0, hi = one;  // encode8(lo) < k <= encode8(hi)
+      while (hi - lo > 1) {
+        const std::uint64_t mid = lo + (hi - lo) / 2;
+        (encode8(std::bit_cast<double>(mid), srgb) >= k ? hi : lo) = mid;
+      }
+      t_[k] = std::bit_cast<double>(hi);
+    }
+  }
+  std::uint8_t operator()(double L) const {
+    constexpr double kGuard = 1e-12;
+    const int k = static_cast<int>(std::upper_bound(t_.begin() + 1, t_.end(), L) - t_.begin()) - 1;
+    if ((k < 255 && t_[k + 1] - L < kGuard) || (k > 0 && L - t_[k] < kGuard)) return encode8(L, srgb_);
+    return static_cast<std::uint8_t>(k);
+  }
+
+ private:
+  bool srgb_;
+  std::array<double, 256> t_;
+};
+
+const Encoder8& encoder8(bool srgb) {
+  static const Encoder8 srgb_encoder(true), linear_encoder(false);
+  return srgb ? srgb_encoder : linear_encoder;
+}
+
+// Luminance (Rec. 709) in linear light of each pixel of m (grey, BGR or
+// BGRA; T the sample type) through the code table `lut`, into g.
+template <typename T>
+void linearise_into(const cv::Mat& m, const std::vector<float>& lut, const Encoder8& encode, GreyImage& g) {
+  const int ch = m.channels();
+  for (int y = 0; y < g.height; ++y) {
+    const T* row = m.ptr<T>(y);
+    float* lin = g.linear.data() + static_cast<std::size_t>(y) * g.width;
+    std::uint8_t* enc = g.encoded.data() + static_cast<std::size_t>(y) * g.width;
+    for (int x = 0; x < g.width; ++x) {
+      const T* p = row + static_cast<std::size_t>(x) * ch;
+      // OpenCV stores BGR.
+      const double L = ch == 1 ? double{lut[p[0]]}
+                               : 0.2126 * double{lut[p[2]]} + 0.7152 * double{lut[p[1]]} + 0.0722 * double{lut[p[0]]};
+      lin[x] = static_cast<float>(L);
+      enc[x] = encode(L);
+    }
+  }
+}
 }  // namespace
 
 GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
@@ -135,26 +202,11 @@ GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
   g.encoded.resize(n);
   // Luminance (Rec. 709) in linear light; the detector's 8-bit copy re-encodes
   // it the way the file is encoded.
-  const bool srgb = enc.encoding == "srgb";
-  for (int y = 0; y < g.height; ++y)
-    for (int x = 0; x < g.width; ++x) {
-      double L;
-      if (ch == 1) {
-        L = file_bits == 8 ? lut[m.at<std::uint8_t>(y, x)] : lut[m.at<std::uint16_t>(y, x)];
-      } else {
-        double rgb[3];
-        for (int c = 0; c < 3; ++c) {  // OpenCV stores BGR
-          const int code = file_bits == 8 ? m.ptr<std::uint8_t>(y)[x * ch + c] : m.ptr<std::uint16_t>(y)[x * ch + c];
-          rgb[2 - c] = lut[code];
-        }
-        L = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
-      }
-      const std::size_t i = static_cast<std::size_t>(y) * g.width + x;
-      g.linear[i] = static_cast<float>(L);
-      const double e = std::clamp(L, 0.0, 1.0);
-      const double enc8 = srgb ? (e <= 0.0031308 ? 12.92 * e : 1.055 * std::pow(e, 1 / 2.4) - 0.055) : e;
-      g.encoded[i] = static_cast<std::uint8_t>(std::lround(255.0 * enc8));
-    }
+  const Encoder8& encode = encoder8(enc.encoding == "srgb");
+  if (file_bits == 8)
+    linearise_into<std::uint8_t>(m, lut, encode, g);
+  else
+    linearise_into<std::uint16_t>(m, lut, encode, g);
   return g;
 }
 

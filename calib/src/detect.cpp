@@ -119,7 +119,7 @@ int TagDetector::min_image_side() const {
   return static_cast<int>(std::ceil(impl_->family->total_width * impl_->options.decimate));
 }
 
-std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
+std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetections* times) const {
   const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
   if (image.width <= 0 || image.height <= 0 || image.encoded.size() != n)
     throw InputError("detect: image of " + std::to_string(image.width) + " x " + std::to_string(image.height) +
@@ -136,6 +136,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
                      " x " + std::to_string(min_side) + " px (the family's " +
                      std::to_string(impl_->family->total_width) + " cells at decimate " + decimate + ")");
   }
+  const auto t_library = std::chrono::steady_clock::now();
   std::vector<Impl::Raw> raw = impl_->run(image.encoded.data(), image.width, image.height, false);
   if (o.mirrored) {
     std::vector<std::uint8_t> flipped(n);
@@ -163,6 +164,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
       if (!drop_mirrored[j]) kept.push_back(mirrored[j]);
     raw.swap(kept);
   }
+  const auto t_refine = std::chrono::steady_clock::now();
   RefineOptions refine_options = o.refine_options;
   std::vector<TagDetection> out;
   out.reserve(raw.size());
@@ -186,6 +188,10 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
       d.refined = true;
     }
     out.push_back(d);
+  }
+  if (times) {
+    times->library_seconds = std::chrono::duration<double>(t_refine - t_library).count();
+    times->refine_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_refine).count();
   }
   // Deterministic order: direct before mirrored, then id, then position.
   std::sort(out.begin(), out.end(), [](const TagDetection& a, const TagDetection& b) {
@@ -215,8 +221,9 @@ std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorO
       const GreyImage image = load_grey(view.image, dataset.images);
       ViewDetections& v = out[i];
       v.view = view.name;
+      v.read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       try {
-        v.tags = det->detect(image);
+        v.tags = det->detect(image, &v);
       } catch (const InputError& e) {
         throw InputError(view.image.string() + ": " + e.what());
       }

@@ -22,6 +22,8 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -461,22 +463,44 @@ EncodingCheck check_encoding(const Dataset& ds, const std::vector<ViewDetections
   const std::size_t n = std::min<std::size_t>(candidates.size(), static_cast<std::size_t>(std::max(1, o.max_views)));
   for (std::size_t i = 0; i < n; ++i) chosen.push_back(candidates[i * candidates.size() / n]);
 
-  EdgeSamples samples;
-  int views = 0, tags = 0;
+  // The views measured and how many of their refined detections (o.max_tags
+  // in all, in view order); each view is then decoded and measured on its
+  // own, the views in parallel, and the samples joined in view order.
+  std::vector<std::pair<std::size_t, int>> used;
+  int tags = 0;
   for (std::size_t v : chosen) {
     if (tags >= o.max_tags) break;
-    const CodeImage codes = load_codes(ds.views[v].image);
-    std::array<std::vector<float>, 3> linear;
-    for (std::size_t c = 0; c < 3; ++c) linear[c] = linearise(codes, kToneCurves[c]);
-    ++views;
-    for (const TagDetection& d : dets[v].tags) {
-      if (!d.refined) continue;
-      measure_detection(linear, codes.width, codes.height, d, o, &samples);
-      if (++tags >= o.max_tags) break;
-    }
+    const int refined = static_cast<int>(
+        std::count_if(dets[v].tags.begin(), dets[v].tags.end(), [](const TagDetection& d) { return d.refined; }));
+    const int take = std::min(refined, o.max_tags - tags);
+    used.emplace_back(v, take);
+    tags += take;
   }
+  std::vector<EdgeSamples> per_view(used.size());
+  tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, used.size(), [&](std::size_t i) {
+      const auto [v, take] = used[i];
+      const CodeImage codes = load_codes(ds.views[v].image);
+      std::array<std::vector<float>, 3> linear;
+      for (std::size_t c = 0; c < 3; ++c) linear[c] = linearise(codes, kToneCurves[c]);
+      int measured = 0;
+      for (const TagDetection& d : dets[v].tags) {
+        if (!d.refined || measured >= take) continue;
+        measure_detection(linear, codes.width, codes.height, d, o, &per_view[i]);
+        ++measured;
+      }
+    });
+  });
+  EdgeSamples samples;
+  for (const EdgeSamples& s : per_view)
+    for (std::size_t c = 0; c < 3; ++c) {
+      samples.tag_bias[c].insert(samples.tag_bias[c].end(), s.tag_bias[c].begin(), s.tag_bias[c].end());
+      samples.side_asymmetry[c].insert(samples.side_asymmetry[c].end(), s.side_asymmetry[c].begin(),
+                                       s.side_asymmetry[c].end());
+    }
   EncodingCheck out = decide_encoding(ds.images.encoding, samples, o);
-  out.views = views;
+  out.views = static_cast<int>(used.size());
   return out;
 }
 

@@ -11,6 +11,8 @@
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
@@ -297,43 +299,59 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
   formats::write_calibration(path, calibration_of(st, times));
 }
 
-void write_overlays(const CalibrationState& st, const fs::path& folder, double gain) {
+namespace {
+
+// View v's overlay, PNG-encoded.
+std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v, double gain) {
+  const Dataset& ds = *st.dataset;
+  cv::Mat img = read_image_checked(ds.views[v].image, cv::IMREAD_COLOR);  // read before: cannot fail here
+  if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
+  // Dim the photo so the marks stand out.
+  img = img * 0.6;
+  const int shift = 4, one = 1 << shift;
+  auto P = [&](const Vec2& q) { return cv::Point(static_cast<int>(std::lround((q.x()) * one)),
+                                                 static_cast<int>(std::lround((q.y()) * one))); };
+  for (const TagDetection& d : (*st.detections)[v].tags) {
+    const cv::Scalar det_colour = d.mirrored ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 255, 0);
+    for (int k = 0; k < 4; ++k)
+      cv::line(img, P(d.corners[k]), P(d.corners[(k + 1) % 4]), det_colour, 1, cv::LINE_AA, shift);
+    for (int k = 0; k < 4; ++k) {
+      cv::circle(img, P(d.corners[k]), 3 * one, det_colour, 1, cv::LINE_AA, shift);
+      if (const auto q = reprojection(st, v, d, k)) {
+        const Vec2 tip = d.corners[k] + gain * (*q - d.corners[k]);
+        cv::line(img, P(d.corners[k]), P(tip), cv::Scalar(0, 220, 255), 1, cv::LINE_AA, shift);
+        cv::drawMarker(img, cv::Point(static_cast<int>(std::lround(q->x())), static_cast<int>(std::lround(q->y()))),
+                       cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6, 1);
+      }
+    }
+    const Vec2 c = (d.corners[0] + d.corners[2]) * 0.5;
+    const std::string label = std::to_string(d.id) + (d.mirrored ? " f" + std::to_string(d.facet) : "");
+    cv::putText(img, label, cv::Point(static_cast<int>(c.x()) - 8, static_cast<int>(c.y()) + 4),
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, det_colour, 1, cv::LINE_AA);
+  }
+  char legend[200];
+  std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
+                ds.views[v].name.c_str(), gain);
+  cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  std::vector<unsigned char> png;
+  cv::imencode(".png", img, png);
+  return png;
+}
+
+}  // namespace
+
+void write_overlays(const CalibrationState& st, const fs::path& folder, double gain, int threads) {
   fs::create_directories(folder);
   const Dataset& ds = *st.dataset;
-  for (std::size_t v = 0; v < ds.views.size(); ++v) {
-    cv::Mat img = read_image_checked(ds.views[v].image, cv::IMREAD_COLOR);  // read before: cannot fail here
-    if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
-    // Dim the photo so the marks stand out.
-    img = img * 0.6;
-    const int shift = 4, one = 1 << shift;
-    auto P = [&](const Vec2& q) { return cv::Point(static_cast<int>(std::lround((q.x()) * one)),
-                                                   static_cast<int>(std::lround((q.y()) * one))); };
-    for (const TagDetection& d : (*st.detections)[v].tags) {
-      const cv::Scalar det_colour = d.mirrored ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 255, 0);
-      for (int k = 0; k < 4; ++k)
-        cv::line(img, P(d.corners[k]), P(d.corners[(k + 1) % 4]), det_colour, 1, cv::LINE_AA, shift);
-      for (int k = 0; k < 4; ++k) {
-        cv::circle(img, P(d.corners[k]), 3 * one, det_colour, 1, cv::LINE_AA, shift);
-        if (const auto q = reprojection(st, v, d, k)) {
-          const Vec2 tip = d.corners[k] + gain * (*q - d.corners[k]);
-          cv::line(img, P(d.corners[k]), P(tip), cv::Scalar(0, 220, 255), 1, cv::LINE_AA, shift);
-          cv::drawMarker(img, cv::Point(static_cast<int>(std::lround(q->x())), static_cast<int>(std::lround(q->y()))),
-                         cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6, 1);
-        }
-      }
-      const Vec2 c = (d.corners[0] + d.corners[2]) * 0.5;
-      const std::string label = std::to_string(d.id) + (d.mirrored ? " f" + std::to_string(d.facet) : "");
-      cv::putText(img, label, cv::Point(static_cast<int>(c.x()) - 8, static_cast<int>(c.y()) + 4),
-                  cv::FONT_HERSHEY_SIMPLEX, 0.4, det_colour, 1, cv::LINE_AA);
-    }
-    char legend[200];
-    std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
-                  ds.views[v].name.c_str(), gain);
-    cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-    std::vector<unsigned char> png;
-    cv::imencode(".png", img, png);
-    write_file_atomic(folder / (ds.views[v].name + ".png"), std::string(png.begin(), png.end()));
-  }
+  // Each view's overlay is its own file (decode, draw, encode, write): the
+  // views in parallel, every file the same whatever the thread count.
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, ds.views.size(), [&](std::size_t v) {
+      const std::vector<unsigned char> png = overlay_png(st, v, gain);
+      write_file_atomic(folder / (ds.views[v].name + ".png"), std::string(png.begin(), png.end()));
+    });
+  });
 }
 
 }  // namespace lfsim::calib

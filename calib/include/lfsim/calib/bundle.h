@@ -101,6 +101,7 @@ struct BundleResult {
   int iterations = 0;
   int residuals = 0, parameters = 0;
   double seconds = 0;
+  double solve_seconds = 0, covariance_seconds = 0;  // parts of seconds
 };
 
 // Precision: the problem is centred (the mean camera centre subtracted from

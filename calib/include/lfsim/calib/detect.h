@@ -45,7 +45,8 @@ class TagDetector {
   // tagStandard41h12 code can decode as a valid id with corrected bits) the
   // reading with fewer corrected bits wins; ties keep neither.
   // Throws InputError for an image narrower or lower than min_image_side().
-  std::vector<TagDetection> detect(const GreyImage& image) const;
+  // With `times`, its library_seconds and refine_seconds are set.
+  std::vector<TagDetection> detect(const GreyImage& image, ViewDetections* times = nullptr) const;
   // The family's printed width in cells times the decimation, in pixels: no
   // tag fits in a smaller image.
   int min_image_side() const;

@@ -55,6 +55,7 @@ std::vector<float> linearise(const CodeImage& image, ToneCurve curve);
 struct EncodingCheckOptions {
   int max_views = 6;             // views sampled, spread evenly over the dataset
   int max_tags = 120;            // refined detections measured in all
+  int threads = 0;               // views decoded and measured in parallel (0: all cores)
   double min_side_px = 10;       // shorter sides: no profile asymmetry
   int min_boundaries = 24;       // cell boundaries a tag needs for its edge bias
   // Tags needed before the check says anything (each tag gives one edge

@@ -49,7 +49,8 @@ struct CalibrationState {
 // 10 digits, the detections with their reprojections.
 formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times);
 void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
-// overlay/<view>.png: detected corners, reprojected estimates, residuals magnified by `gain`.
-void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain);
+// overlay/<view>.png: detected corners, reprojected estimates, residuals
+// magnified by `gain`; the views on `threads` threads (0: all cores).
+void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain, int threads);
 
 }  // namespace lfsim::calib

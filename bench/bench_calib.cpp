@@ -27,8 +27,11 @@
 //     over the images in turn, and 2 TBB workers with a detector each
 //     (nthreads 1, as calibrate runs it); library_s is the faster.
 //     ratio = calibrate_s / library_s (target <= 1.5); cpu_ratio the same
-//     for process CPU time. The stage times and their parts
-//     (StageTimes::Parts) follow.
+//     for process CPU time; *_no_overlays for calibrate --no-overlays. The
+//     argument is the number of rounds (library, library, calibrate,
+//     calibrate --no-overlays, back to back); each time is the fastest of
+//     its rounds. The stage times and their parts (StageTimes::Parts) are
+//     those of the fastest calibrate, also printed as its summary.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -373,16 +376,32 @@ void BM_CalibrateVsLibrary(benchmark::State& state) {
   std::vector<GreyImage> images;
   for (const ViewInfo& v : dataset.views) images.push_back(load_grey(v.image, dataset.images));
 
-  Timed one, workers, cal;
-  CalibrationReport rep;
+  // Rounds of the four runs back to back; each time is the fastest of its
+  // rounds (the machine is shared: the minimum is the least disturbed).
+  const int rounds = static_cast<int>(state.range(0));
+  Timed one, workers, cal, bare;
+  CalibrationReport rep, rep_bare;
+  const auto keep_min = [](Timed& best, const Timed& t) {
+    if (best.wall == 0 || t.wall < best.wall) best = t;
+  };
   for (auto _ : state) {
-    one = library_pass(images, lib, kThreads, false);
-    workers = library_pass(images, lib, kThreads, true);
-    const double c0 = cpu_seconds();
-    const auto t0 = Clock::now();
-    rep = calibrate(ds, o);
-    cal.wall = since(t0);
-    cal.cpu = cpu_seconds() - c0;
+    for (int r = 0; r < rounds; ++r) {
+      keep_min(one, library_pass(images, lib, kThreads, false));
+      keep_min(workers, library_pass(images, lib, kThreads, true));
+      for (const bool overlays : {true, false}) {
+        CalibrateOptions oo = o;
+        oo.overlays = overlays;
+        Timed t;
+        const double c0 = cpu_seconds();
+        const auto t0 = Clock::now();
+        CalibrationReport r = calibrate(ds, oo);
+        t.wall = since(t0);
+        t.cpu = cpu_seconds() - c0;
+        Timed& best = overlays ? cal : bare;
+        if (best.wall == 0 || t.wall < best.wall) (overlays ? rep : rep_bare) = r;
+        keep_min(best, t);
+      }
+    }
   }
   const Timed& base = one.wall <= workers.wall ? one : workers;
   const StageTimes& t = rep.times;
@@ -394,8 +413,11 @@ void BM_CalibrateVsLibrary(benchmark::State& state) {
   state.counters["library_workers2_s"] = workers.wall;
   state.counters["library_s"] = base.wall;
   state.counters["calibrate_s"] = cal.wall;
+  state.counters["calibrate_no_overlays_s"] = bare.wall;
   state.counters["ratio"] = cal.wall / base.wall;
+  state.counters["ratio_no_overlays"] = bare.wall / base.wall;
   state.counters["cpu_ratio"] = cal.cpu / base.cpu;
+  state.counters["cpu_ratio_no_overlays"] = bare.cpu / base.cpu;
   state.counters["detection_s"] = t.detection;
   state.counters["pnp_s"] = t.pnp;
   state.counters["bundle_s"] = t.bundle;
@@ -409,11 +431,20 @@ void BM_CalibrateVsLibrary(benchmark::State& state) {
   state.counters["covariance_s"] = t.parts.covariance;
   state.counters["overlays_s"] = t.parts.overlays;
   state.counters["json_s"] = t.parts.json;
+  std::printf("Calib/CalibrateVsLibrary (fastest of %d rounds): library %.2f s (nthreads 2: %.2f s, 2 workers: %.2f s), "
+              "calibrate %.2f s (ratio %.2f, CPU %.2f), without overlays %.2f s (ratio %.2f, CPU %.2f)\n%s\n",
+              rounds, base.wall, one.wall, workers.wall, cal.wall, cal.wall / base.wall, cal.cpu / base.cpu, bare.wall,
+              bare.wall / base.wall, bare.cpu / base.cpu, rep.summary(false).c_str());
 }
 
 }  // namespace
 
-BENCHMARK(BM_CalibrateVsLibrary)->Name("Calib/CalibrateVsLibrary")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_CalibrateVsLibrary)
+    ->Name("Calib/CalibrateVsLibrary")
+    ->Arg(3)  // rounds
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 BENCHMARK(BM_Calibrate100Views)->Name("Calib/Calibrate100Views")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_BundleAdjust)->Name("Calib/BundleAdjust")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_SpeedVsError)

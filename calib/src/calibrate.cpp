@@ -867,9 +867,11 @@ void write_outputs(const CalibrationState& st, const CalibrateOptions& options, 
   std::error_code ec;
   const bool made_overlays = options.overlays && !fs::exists(out.overlays, ec);
   try {
-    const Clock::time_point t_overlays = Clock::now();
-    if (options.overlays) write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads);
-    times.parts.overlays = seconds_since(t_overlays);
+    if (options.overlays) {
+      const Clock::time_point t_overlays = Clock::now();
+      write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads);
+      times.parts.overlays = seconds_since(t_overlays);
+    }
     times.write = seconds_since(t0);
     const Clock::time_point t_json = Clock::now();
     write_calibration_json(st, out.json, times);

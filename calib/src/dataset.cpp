@@ -109,11 +109,15 @@ std::uint8_t encode8(double L, bool srgb) {
 // the smallest double with encode8(t[k]) >= k, found by bisection over the
 // ordered bit patterns of the doubles in [0, 1] (encode8 is monotonic). A
 // luminance within kGuard of a threshold is encoded directly, so no
-// rounding in pow near a threshold can make the two differ.
+// rounding in pow near a threshold can make the two differ. The luminances
+// in (0, 1) are split into kBuckets equal buckets (L * kBuckets is exact): a
+// bucket without a threshold within kGuard holds its one code, the few
+// others (-1) search the thresholds.
 class Encoder8 {
  public:
   explicit Encoder8(bool srgb) : srgb_(srgb) {
     t_[0] = -HUGE_VAL;
+    t_[256] = HUGE_VAL;
     const std::uint64_t one = std::bit_cast<std::uint64_t>(1.0);
     for (int k = 1; k < 256; ++k) {
       std::uint64_t lo = 0, hi = one;  // encode8(lo) < k <= encode8(hi)
@@ -123,17 +127,33 @@ class Encoder8 {
       }
       t_[k] = std::bit_cast<double>(hi);
     }
+    for (int b = 0; b < kBuckets; ++b) {
+      const double lo = static_cast<double>(b) / kBuckets, hi = static_cast<double>(b + 1) / kBuckets;
+      const int k = code_of_threshold(lo);
+      const bool clean = t_[k + 1] >= hi + kGuard && lo - t_[k] >= kGuard;
+      bucket_[b] = static_cast<std::int16_t>(clean ? k : -1);
+    }
   }
   std::uint8_t operator()(double L) const {
-    constexpr double kGuard = 1e-12;
-    const int k = static_cast<int>(std::upper_bound(t_.begin() + 1, t_.end(), L) - t_.begin()) - 1;
+    if (!(L > 0)) return 0;   // clamped to 0 (L is finite: a table value)
+    if (L >= 1) return 255;   // clamped to 1
+    const int b = bucket_[static_cast<std::size_t>(L * kBuckets)];
+    if (b >= 0) return static_cast<std::uint8_t>(b);
+    const int k = code_of_threshold(L);
     if ((k < 255 && t_[k + 1] - L < kGuard) || (k > 0 && L - t_[k] < kGuard)) return encode8(L, srgb_);
     return static_cast<std::uint8_t>(k);
   }
 
  private:
+  static constexpr double kGuard = 1e-12;
+  static constexpr int kBuckets = 1 << 14;
+  // The number of thresholds t[1..255] at or below L.
+  int code_of_threshold(double L) const {
+    return static_cast<int>(std::upper_bound(t_.begin() + 1, t_.begin() + 256, L) - t_.begin()) - 1;
+  }
   bool srgb_;
-  std::array<double, 256> t_;
+  std::array<double, 257> t_;
+  std::array<std::int16_t, kBuckets> bucket_;
 };
 
 const Encoder8& encoder8(bool srgb) {

@@ -27,7 +27,10 @@
 //     over the images in turn, and 2 TBB workers with a detector each
 //     (nthreads 1, as calibrate runs it); library_s is the faster.
 //     ratio = calibrate_s / library_s (target <= 1.5); cpu_ratio the same
-//     for process CPU time; *_no_overlays for calibrate --no-overlays. The
+//     for process CPU time; *_no_overlays for calibrate --no-overlays;
+//     cpu_over_own_library: calibrate's CPU time over the CPU time of the
+//     library's detection inside it (StageTimes::Parts), the measure a busy
+//     machine disturbs least (both parts of one run). The
 //     argument is the number of rounds (library, library, calibrate,
 //     calibrate --no-overlays, back to back); each time is the fastest of
 //     its rounds. The stage times and their parts (StageTimes::Parts) are
@@ -431,10 +434,21 @@ void BM_CalibrateVsLibrary(benchmark::State& state) {
   state.counters["covariance_s"] = t.parts.covariance;
   state.counters["overlays_s"] = t.parts.overlays;
   state.counters["json_s"] = t.parts.json;
-  std::printf("Calib/CalibrateVsLibrary (fastest of %d rounds): library %.2f s (nthreads 2: %.2f s, 2 workers: %.2f s), "
-              "calibrate %.2f s (ratio %.2f, CPU %.2f), without overlays %.2f s (ratio %.2f, CPU %.2f)\n%s\n",
-              rounds, base.wall, one.wall, workers.wall, cal.wall, cal.wall / base.wall, cal.cpu / base.cpu, bare.wall,
-              bare.wall / base.wall, bare.cpu / base.cpu, rep.summary(false).c_str());
+  state.counters["overlays_cpu_s"] = t.parts.overlays_cpu;
+  state.counters["library_cpu_baseline_s"] = base.cpu;
+  state.counters["calibrate_cpu_s"] = cal.cpu;
+  // Within the one calibrate run: its CPU time over its own AprilTag CPU
+  // time (both under the same load), with and without the overlays' part.
+  state.counters["cpu_over_own_library"] = t.parts.cpu / t.parts.library_cpu;
+  state.counters["cpu_over_own_library_no_overlays"] = (t.parts.cpu - t.parts.overlays_cpu) / t.parts.library_cpu;
+  std::printf("Calib/CalibrateVsLibrary (fastest of %d rounds): library %.2f s, CPU %.2f s (nthreads 2: %.2f s, "
+              "2 workers: %.2f s), calibrate %.2f s, CPU %.2f s (ratio %.2f, CPU ratio %.2f), without overlays %.2f s, "
+              "CPU %.2f s (ratio %.2f, CPU ratio %.2f); within calibrate: CPU / its AprilTag CPU %.2f, "
+              "less the overlays %.2f\n%s\n",
+              rounds, base.wall, base.cpu, one.wall, workers.wall, cal.wall, cal.cpu, cal.wall / base.wall,
+              cal.cpu / base.cpu, bare.wall, bare.cpu, bare.wall / base.wall, bare.cpu / base.cpu,
+              t.parts.cpu / t.parts.library_cpu, (t.parts.cpu - t.parts.overlays_cpu) / t.parts.library_cpu,
+              rep.summary(false).c_str());
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <sys/resource.h>
 #include <tuple>
 #include <utility>
 
@@ -44,6 +45,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// CPU time of the process, all threads (user and system).
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 // ---------------------------------------------------------------------------
@@ -869,8 +878,10 @@ void write_outputs(const CalibrationState& st, const CalibrateOptions& options, 
   try {
     if (options.overlays) {
       const Clock::time_point t_overlays = Clock::now();
+      const double c_overlays = process_cpu_seconds();
       write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads);
       times.parts.overlays = seconds_since(t_overlays);
+      times.parts.overlays_cpu = process_cpu_seconds() - c_overlays;
     }
     times.write = seconds_since(t0);
     const Clock::time_point t_json = Clock::now();
@@ -913,11 +924,11 @@ std::string CalibrationReport::summary(bool with_warnings) const {
   os << buf;
   const StageTimes::Parts& p = times.parts;
   std::snprintf(buf, sizeof buf,
-                "stages: detection thread-seconds over %d pass(es): read %.2f, AprilTag %.2f, refinement %.2f; "
+                "stages: detection CPU over %d pass(es): read %.2f s, AprilTag %.2f s, refinement %.2f s; "
                 "encoding check %.2f s; bundle: %d solves %.3f s, covariance %.3f s, corner refit %.2f s; "
-                "write: overlays %.2f s, calibration.json %.3f s\n%s%s",
+                "write: overlays %.2f s (CPU %.2f s), calibration.json %.3f s; CPU in all %.2f s\n%s%s",
                 p.detection_passes, p.read_cpu, p.library_cpu, p.refine_cpu, p.encoding_check, p.solves, p.solve,
-                p.covariance, p.refit, p.overlays, p.json,
+                p.covariance, p.refit, p.overlays, p.overlays_cpu, p.json, p.cpu,
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
   if (!encoding_note.empty()) os << "\n" << encoding_note;
@@ -931,6 +942,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrateOptions options = options_in;
   options.Check();
   CalibrationReport report;
+  const double cpu0 = process_cpu_seconds();
   Clock::time_point t0 = Clock::now();
   Dataset ds = load_dataset(folder);
   const Outputs outputs = check_outputs(options, ds);
@@ -954,6 +966,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   if (!any_map_tag(dets, ds.markers)) {
     report.failure = family_diagnosis(ds, detector, dets);
     report.rms_px = std::nan("");
+    report.times.parts.cpu = process_cpu_seconds() - cpu0;
     return report;
   }
 
@@ -997,6 +1010,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   // Zero residual degrees of freedom fit exactly: an RMS of 0 would say nothing.
   report.rms_px = ba.status != Status::kInsufficient && ba.residuals > ba.parameters ? ba.rms_px : std::nan("");
   report.failure = failure_of(ds, report, ba, st.inconsistency);
+  report.times.parts.cpu = process_cpu_seconds() - cpu0;
   return report;
 }
 

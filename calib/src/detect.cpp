@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <mutex>
 
+#include <time.h>
 #include <unistd.h>
 
 #include <apriltag/apriltag.h>
@@ -40,6 +41,14 @@ bool same_quad(const std::array<Vec2, 4>& a, const std::array<Vec2, 4>& b, doubl
     if (best > tol) return false;
   }
   return true;
+}
+
+// CPU time of the calling thread: the per-view parts are timed with it, so
+// that a thread waiting for a core on a busy machine does not count.
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 double shortest_side(const std::array<Vec2, 4>& c) {
@@ -136,7 +145,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetect
                      " x " + std::to_string(min_side) + " px (the family's " +
                      std::to_string(impl_->family->total_width) + " cells at decimate " + decimate + ")");
   }
-  const auto t_library = std::chrono::steady_clock::now();
+  const double t_library = thread_cpu_seconds();
   std::vector<Impl::Raw> raw = impl_->run(image.encoded.data(), image.width, image.height, false);
   if (o.mirrored) {
     std::vector<std::uint8_t> flipped(n);
@@ -164,7 +173,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetect
       if (!drop_mirrored[j]) kept.push_back(mirrored[j]);
     raw.swap(kept);
   }
-  const auto t_refine = std::chrono::steady_clock::now();
+  const double t_refine = thread_cpu_seconds();
   RefineOptions refine_options = o.refine_options;
   std::vector<TagDetection> out;
   out.reserve(raw.size());
@@ -190,8 +199,8 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetect
     out.push_back(d);
   }
   if (times) {
-    times->library_seconds = std::chrono::duration<double>(t_refine - t_library).count();
-    times->refine_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_refine).count();
+    times->library_seconds = t_refine - t_library;
+    times->refine_seconds = thread_cpu_seconds() - t_refine;
   }
   // Deterministic order: direct before mirrored, then id, then position.
   std::sort(out.begin(), out.end(), [](const TagDetection& a, const TagDetection& b) {
@@ -218,10 +227,11 @@ std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorO
       if (!det) det = std::make_unique<TagDetector>(options);
       const ViewInfo& view = dataset.views[i];
       const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = thread_cpu_seconds();
       const GreyImage image = load_grey(view.image, dataset.images);
       ViewDetections& v = out[i];
       v.view = view.name;
-      v.read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      v.read_seconds = thread_cpu_seconds() - c0;
       try {
         v.tags = det->detect(image, &v);
       } catch (const InputError& e) {

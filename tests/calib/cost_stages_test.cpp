@@ -88,9 +88,12 @@ TEST(CostStages, PartsCountTheStagesThatRan) {
   EXPECT_GT(p.refine_cpu, 0.0);
   EXPECT_GT(p.overlays, 0.0);
   EXPECT_GT(p.json, 0.0);
+  EXPECT_GT(p.overlays_cpu, 0.0);
+  // The process's CPU time holds its threads' parts.
+  EXPECT_GE(p.cpu, p.read_cpu + p.library_cpu + p.refine_cpu + p.overlays_cpu);
   EXPECT_LE(p.overlays, known.times.write);
   EXPECT_LE(p.solve + p.covariance, known.times.bundle);
-  EXPECT_NE(known.summary(false).find("stages: detection"), std::string::npos) << known.summary(false);
+  EXPECT_NE(known.summary(false).find("stages: detection CPU"), std::string::npos) << known.summary(false);
   // The covariance of the last solve is the one written.
   const Json cal = read_json_file(o.output);
   ASSERT_TRUE(cal["views"][0]["covariance"].is_array()) << cal["views"][0].dump();

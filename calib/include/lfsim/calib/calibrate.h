@@ -46,19 +46,22 @@ struct StageTimes {
   double load = 0, detection = 0, pnp = 0, intrinsics = 0, bundle = 0, facets = 0, write = 0;
   double total() const { return load + detection + pnp + intrinsics + bundle + facets + write; }
   // Where the stages above spend their time (not in total(), not in
-  // calibration.json; summary() prints them). The per-view parts run on
-  // the detector's threads: read_cpu, library_cpu and refine_cpu are
-  // thread-seconds summed over views and detection passes, whose wall time
-  // is about their sum over the thread count.
+  // calibration.json; summary() prints them). The per-view parts of
+  // detection run on the detector's threads: read_cpu, library_cpu and
+  // refine_cpu are those threads' CPU seconds summed over views and
+  // detection passes (a thread waiting for a core does not count). cpu is
+  // the process's CPU time over the whole calibrate, overlays_cpu over the
+  // overlays; the rest are wall times.
   struct Parts {
     int detection_passes = 0;  // 2 when images.encoding "auto" chose another encoding
     double read_cpu = 0;       // PNG decode and linearisation (load_grey)
     double library_cpu = 0;    // the AprilTag library's detection
     double refine_cpu = 0;     // edge refinement
-    double encoding_check = 0; // the encoding check (wall)
+    double encoding_check = 0; // the encoding check
     int solves = 0;            // bundle adjustments run
-    double solve = 0, covariance = 0, refit = 0;  // within bundle (wall)
-    double overlays = 0, json = 0;  // within write (wall)
+    double solve = 0, covariance = 0, refit = 0;  // within bundle
+    double overlays = 0, overlays_cpu = 0, json = 0;  // within write
+    double cpu = 0;
   } parts;
 };
 

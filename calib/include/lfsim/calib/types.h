@@ -59,8 +59,9 @@ struct ViewDetections {
   std::string view;
   std::vector<TagDetection> tags;
   double seconds = 0;  // detection + refinement wall time for this image
-  // Its parts: decoding and linearising the image (load_grey), the AprilTag
-  // library's detection (both passes with mirrored tags), refinement.
+  // CPU time of its parts (the worker thread's): decoding and linearising
+  // the image (load_grey), the AprilTag library's detection (both passes
+  // with mirrored tags), refinement.
   double read_seconds = 0, library_seconds = 0, refine_seconds = 0;
 };
 

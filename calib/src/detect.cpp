@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <mutex>
 
+#include <time.h>
 #include <unistd.h>
 
 #include <apriltag/apriltag.h>
@@ -40,6 +41,14 @@ bool same_quad(const std::array<Vec2, 4>& a, const std::array<Vec2, 4>& b, doubl
     if (best > tol) return false;
   }
   return true;
+}
+
+// CPU time of the calling thread: the per-view parts are timed with it, so
+// that a thread waiting for a core on a busy machine does not count.
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 double shortest_side(const std::array<Vec2, 4>& c) {
@@ -119,7 +128,7 @@ int TagDetector::min_image_side() const {
   return static_cast<int>(std::ceil(impl_->family->total_width * impl_->options.decimate));
 }
 
-std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
+std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetections* times) const {
   const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
   if (image.width <= 0 || image.height <= 0 || image.encoded.size() != n)
     throw InputError("detect: image of " + std::to_string(image.width) + " x " + std::to_string(image.height) +
@@ -136,6 +145,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
                      " x " + std::to_string(min_side) + " px (the family's " +
                      std::to_string(impl_->family->total_width) + " cells at decimate " + decimate + ")");
   }
+  const double t_library = thread_cpu_seconds();
   std::vector<Impl::Raw> raw = impl_->run(image.encoded.data(), image.width, image.height, false);
   if (o.mirrored) {
     std::vector<std::uint8_t> flipped(n);
@@ -163,6 +173,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
       if (!drop_mirrored[j]) kept.push_back(mirrored[j]);
     raw.swap(kept);
   }
+  const double t_refine = thread_cpu_seconds();
   RefineOptions refine_options = o.refine_options;
   std::vector<TagDetection> out;
   out.reserve(raw.size());
@@ -186,6 +197,10 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image) const {
       d.refined = true;
     }
     out.push_back(d);
+  }
+  if (times) {
+    times->library_seconds = t_refine - t_library;
+    times->refine_seconds = thread_cpu_seconds() - t_refine;
   }
   // Deterministic order: direct before mirrored, then id, then position.
   std::sort(out.begin(), out.end(), [](const TagDetection& a, const TagDetection& b) {
@@ -212,11 +227,13 @@ std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorO
       if (!det) det = std::make_unique<TagDetector>(options);
       const ViewInfo& view = dataset.views[i];
       const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = thread_cpu_seconds();
       const GreyImage image = load_grey(view.image, dataset.images);
       ViewDetections& v = out[i];
       v.view = view.name;
+      v.read_seconds = thread_cpu_seconds() - c0;
       try {
-        v.tags = det->detect(image);
+        v.tags = det->detect(image, &v);
       } catch (const InputError& e) {
         throw InputError(view.image.string() + ": " + e.what());
       }

@@ -15,13 +15,19 @@
 
 namespace lfsim::render {
 
+// Camera-frame directions through the W x H pixel centres.
 struct CameraSensor::CentreTable {
-  // Built on first use under the mutex; `ready` makes later calls a single
-  // acquire load (std::call_once sets up thread-local state on every call).
-  std::atomic<bool> ready{false};
-  std::mutex mutex;
-  std::vector<Vec3> dirs;     // world frame, unit
+  int width = 0;
+  std::vector<Vec3> dirs;  // unit (unproject normalises)
   std::vector<char> valid;
+};
+
+struct CameraSensor::CentreState {
+  // Set once under the mutex; later calls are a single acquire load
+  // (std::call_once sets up thread-local state on every call).
+  std::atomic<const CentreTable*> table{nullptr};
+  std::shared_ptr<const CentreTable> owner;
+  std::mutex mutex;
 };
 
 // Camera-frame directions through the (W + 1) x (H + 1) pixel corners.
@@ -38,39 +44,61 @@ struct CameraSensor::CornerState {
 };
 
 CameraSensor::CameraSensor(const CameraModel& model, const Rigid3& T_world_cam)
-    : model_(model), T_world_cam_(T_world_cam), centres_(std::make_shared<CentreTable>()),
+    : model_(model), T_world_cam_(T_world_cam), centres_(std::make_shared<CentreState>()),
       corners_(std::make_shared<CornerState>()) {
   model_.Check();
-}
-
-void CameraSensor::build_centre_table() const {
-  CentreTable& t = *centres_;
-  const std::size_t n = static_cast<std::size_t>(model_.width) * model_.height;
-  t.dirs.resize(n);
-  t.valid.resize(n);
-  for (int yy = 0; yy < model_.height; ++yy)
-    for (int xx = 0; xx < model_.width; ++xx) {
-      const auto d = model_.unproject(Vec2(xx, yy));
-      const std::size_t k = static_cast<std::size_t>(yy) * model_.width + xx;
-      t.valid[k] = d.has_value();
-      if (d) t.dirs[k] = T_world_cam_.linear() * *d;
-    }
-  t.ready.store(true, std::memory_order_release);
+  distorted_ = model_.has_distortion();
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
-  if (!model_.has_distortion()) return ray_for_pixel(Vec2(x, y));
-  CentreTable& t = *centres_;
-  if (!t.ready.load(std::memory_order_acquire)) {
-    std::lock_guard<std::mutex> lock(t.mutex);
-    if (!t.ready.load(std::memory_order_relaxed)) build_centre_table();
-  }
-  const std::size_t k = static_cast<std::size_t>(y) * model_.width + x;
+  if (!distorted_) return ray_for_pixel(Vec2(x, y));
+  const CentreTable& t = centre_table();
+  const std::size_t k = static_cast<std::size_t>(y) * t.width + x;
   if (!t.valid[k]) return std::nullopt;
   Ray r;
   r.o = T_world_cam_.translation();
-  r.d = t.dirs[k];
+  r.d = T_world_cam_.linear() * t.dirs[k];
   return r;
+}
+
+void CameraSensor::rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const {
+  // The same arithmetic as ray_for_pixel(_centre), term for term: the rays
+  // are bit-identical. (Neither a Matrix3d nor the 3x3 block of the pose
+  // vectorises a 3-row product: each coefficient is the same scalar sum.)
+  const Vec3 o = T_world_cam_.translation();
+  const Mat3 R = T_world_cam_.linear();
+  if (!distorted_) {
+    const double v = (y - model_.cy) / model_.fy;
+    for (int x = x0; x < x1; ++x, ++rays, ++ok) {
+      rays->o = o;
+      rays->d = (R * Vec3((x - model_.cx) / model_.fx, v, 1.0)).normalized();
+      rays->tmin = 0;
+      rays->tmax = kInf;
+      rays->footprint = nullptr;
+      *ok = true;
+    }
+    return;
+  }
+  const CentreTable& t = centre_table();
+  const std::size_t row = static_cast<std::size_t>(y) * t.width;
+  const Vec3* dirs = t.dirs.data() + row;
+  const char* valid = t.valid.data() + row;
+  for (int x = x0; x < x1; ++x, ++rays, ++ok) {
+    *ok = valid[x];
+    rays->o = o;
+    rays->d = *ok ? Vec3(R * dirs[x]) : Vec3(Vec3::UnitZ());
+    rays->tmin = 0;
+    rays->tmax = kInf;
+    rays->footprint = nullptr;
+  }
+}
+
+void Sensor::rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const {
+  for (int x = x0; x < x1; ++x, ++rays, ++ok) {
+    const auto r = ray_for_pixel_centre(x, y);
+    *ok = r.has_value();
+    *rays = r ? *r : Ray();
+  }
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {
@@ -140,7 +168,53 @@ std::shared_ptr<const CameraSensor::CornerTable> shared_corner_table(const Camer
   return cache[key] = build_corner_table(m);
 }
 
+std::shared_ptr<CameraSensor::CentreTable> build_centre_table(const CameraModel& m) {
+  auto table = std::make_shared<CameraSensor::CentreTable>();
+  table->width = m.width;
+  const std::size_t n = static_cast<std::size_t>(m.width) * m.height;
+  table->dirs.resize(n);
+  table->valid.resize(n);
+  // Isolated, as the corner table: no other tile is picked up under the locks.
+  tbb::this_task_arena::isolate([&] {
+    tbb::parallel_for(0, m.height, [&](int yy) {
+      for (int xx = 0; xx < m.width; ++xx) {
+        const auto d = m.unproject(Vec2(xx, yy));
+        const std::size_t k = static_cast<std::size_t>(yy) * m.width + xx;
+        table->valid[k] = d.has_value();
+        if (d) table->dirs[k] = *d;
+      }
+    });
+  });
+  return table;
+}
+
+std::shared_ptr<const CameraSensor::CentreTable> shared_centre_table(const CameraModel& m) {
+  static std::mutex mutex;
+  static std::map<CornerKey, std::shared_ptr<CameraSensor::CentreTable>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  const CornerKey key = corner_key(m);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  if (cache.size() >= 4) cache.clear();
+  return cache[key] = build_centre_table(m);
+}
+
 }  // namespace
+
+const CameraSensor::CentreTable& CameraSensor::centre_table() const {
+  CentreState& st = *centres_;
+  const CentreTable* t = st.table.load(std::memory_order_acquire);
+  if (!t) {
+    std::lock_guard<std::mutex> lock(st.mutex);
+    t = st.table.load(std::memory_order_relaxed);
+    if (!t) {
+      st.owner = shared_centre_table(model_);
+      t = st.owner.get();
+      st.table.store(t, std::memory_order_release);
+    }
+  }
+  return *t;
+}
 
 bool CameraSensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {
   CornerState& st = *corners_;

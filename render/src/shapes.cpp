@@ -104,13 +104,12 @@ bool TriangleMesh::interaction(const Ray& ray, unsigned prim, double t_hint,
   const Vec3 e1 = p1 - p0, e2 = p2 - p0;
   const Vec3& n = unit_normal_[prim];
   const Vec3& nb = bary_normal_[prim];
-  const double denom = ray.d.dot(n);
   // Exact (double) intersection with the triangle's plane; barycentrics of
   // that point. Embree already decided that the primitive is hit; a ray in
   // the plane itself keeps Embree's distance.
-  const double t_plane = (p0 - ray.o).dot(n) / denom;
-  const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : t_hint;
-  const Vec3 p = ray.o + t * ray.d;
+  double t;
+  Vec3 p;
+  hit_point(ray, prim, t_hint, &t, &p);
   const Vec3 q = p - p0;
   const double b1 = q.cross(e2).dot(nb);
   const double b2 = e1.cross(q).dot(nb);

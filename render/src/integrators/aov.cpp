@@ -11,15 +11,26 @@ Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), nor
   fallback; -1 for anything else).
 Example: <integrator type="aov"/>)";
 
+#include <algorithm>
+#include <bit>
+#include <cstddef>
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <typeinfo>
+#include <vector>
 
 #include <embree3/rtcore.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/base/bsdf.h"
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/scene.h"
+#include "lfsim/render/shapes.h"
 
 namespace lfsim::render {
 
@@ -34,8 +45,356 @@ const std::vector<std::string>& aov_channels() {
 
 namespace {
 
-enum Channel { kDepth, kNx, kNy, kNz, kPx, kPy, kPz, kShape, kTag, kMirror, kTPx, kTPy, kTPz, kTShape, kTTag, kCoverage };
+enum Channel { kDepth, kNx, kNy, kNz, kPx, kPy, kPz, kShape, kTag, kMirror, kTPx, kTPy, kTPz, kTShape, kTTag, kCoverage, kChannels };
 constexpr int kMaxSpecular = 16;
+
+void write_through(double* px, const SurfaceInteraction& cur) {
+  for (int k = 0; k < 3; ++k) px[kTPx + k] = cur.p[k];
+  px[kTShape] = cur.shape_index;
+  px[kTTag] = cur.shape->tag_id;
+  px[kCoverage] = cur.shape->emitter ? cur.shape->emitter->coverage(cur) : -1;
+}
+
+// Unfold specular chains: mirrors reflect; glass refracts unless the light
+// is totally reflected (u1 just below 1 selects refraction). The chain ends
+// where the lobe sampled is not a delta (e.g. the painted back of a twosided
+// mirror).
+void follow_specular_chain(const Scene& scene, double* px, const SurfaceInteraction& si, std::uint64_t& rays) {
+  SurfaceInteraction cur = si;
+  for (int bounce = 0; bounce < kMaxSpecular; ++bounce) {
+    const Bsdf* b = cur.shape->bsdf.get();
+    const auto bs = b && b->has_delta() ? b->sample(cur, 1.0 - 1e-12, Vec2(0.5, 0.5)) : std::nullopt;
+    if (!b || !b->has_delta() || (bs && !bs->delta)) {
+      write_through(px, cur);
+      return;
+    }
+    if (!bs) break;
+    const Ray r{cur.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
+    ++rays;
+    SurfaceInteraction next;
+    if (!scene.intersect(r, &next)) break;
+    // Ground truth must not depend on spawn_origin's margins (near grazing
+    // it pushes the origin off the ray's line along the normal, by up to
+    // 2e-5 (1 + |p|) m: 0.01 px at 4 m): Embree's hit names the primitive,
+    // the point is recomputed on the exact ray from cur.p.
+    const Ray exact{cur.p, bs->wo, 0.0, kInf};
+    SurfaceInteraction refined;
+    if (scene.finish_hit(exact, static_cast<unsigned>(next.shape_index), static_cast<unsigned>(next.prim_index),
+                         static_cast<float>(next.t), &refined))
+      next = refined;
+    cur = next;
+  }
+  // The chain ended nowhere (escaped, a dead end, or too many bounces).
+  for (int k = 0; k < 3; ++k) px[kTPx + k] = 0;
+  px[kTShape] = px[kTTag] = px[kCoverage] = -1;
+}
+
+void write_hit(const Scene& scene, double* px, const SurfaceInteraction& si, const Rigid3& T_cam_world,
+               std::uint64_t& rays) {
+  px[kDepth] = (T_cam_world * si.p).z();
+  for (int k = 0; k < 3; ++k) {
+    px[kNx + k] = si.ng[k];
+    px[kPx + k] = si.p[k];
+  }
+  px[kShape] = si.shape_index;
+  px[kTag] = si.shape->tag_id;
+  const Bsdf* bsdf = si.shape->bsdf.get();
+  px[kMirror] = bsdf && bsdf->is_mirror_at(si) && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
+  // A surface without a delta lobe ends the chain where it starts.
+  if (!bsdf || !bsdf->has_delta()) write_through(px, si);
+  else follow_specular_chain(scene, px, si, rays);
+}
+
+// Pixels are stored two channels at a time from registers (a pixel's 16
+// doubles are 8 SSE2 stores; SSE2 is the x86-64 baseline, no dispatch),
+// never through a copy on the stack that a 16-byte load would read back
+// from two 8-byte stores.
+struct PixelOut {
+  double* dst;
+  bool stream;
+#if defined(__SSE2__)
+  void pair(int c, double a, double b) const {
+    const __m128d v = _mm_set_pd(b, a);
+    if (stream) _mm_stream_pd(dst + c, v);
+    else _mm_storeu_pd(dst + c, v);
+  }
+#else
+  void pair(int c, double a, double b) const {
+    dst[c] = a;
+    dst[c + 1] = b;
+  }
+#endif
+  void all(const double* v) const {
+    for (int c = 0; c < kChannels; c += 2) pair(c, v[c], v[c + 1]);
+  }
+  void miss() const {
+    pair(kDepth, 0, 0);
+    pair(kNy, 0, 0);
+    pair(kPx, 0, 0);
+    pair(kPz, 0, -1);
+    pair(kTag, -1, -1);
+    pair(kTPx, 0, 0);
+    pair(kTPz, 0, -1);
+    pair(kTTag, -1, -1);
+  }
+  // A hit whose layers need only the exact point and the geometric normal:
+  // on a triangle mesh without delta lobes (so no mirror either: a mirror
+  // side is a delta lobe, bsdf.h) and without an emitter, the specular chain
+  // ends where it starts. interaction()'s own hit_point gives the same bits.
+  void plain_hit(const Vec3& p, const Vec3& ng, double shape_index, double tag_id, const Rigid3& T_cam_world) const {
+    pair(kDepth, (T_cam_world * p).z(), ng.x());
+    pair(kNy, ng.y(), ng.z());
+    pair(kPx, p.x(), p.y());
+    pair(kPz, p.z(), shape_index);
+    pair(kTag, tag_id, -1);
+    pair(kTPx, p.x(), p.y());
+    pair(kTPz, p.z(), shape_index);
+    pair(kTTag, tag_id, -1);
+  }
+};
+static_assert(kDepth == 0 && kNy == 2 && kPx == 4 && kPz == 6 && kTag == 8 && kTPx == 10 && kTPz == 12 &&
+              kTTag == 14 && kChannels == 16);
+
+// What a tile's pass shares: the scene, the sensor, where pixels go, and
+// which shapes take the plain path (decided on their first hit).
+struct TilePass {
+  const Scene& scene;
+  const Sensor& sensor;
+  ImageBuffer& out;
+  Rigid3 T_cam_world;
+  int ox, oy;  // tiles are in film pixels, the image is the crop window
+  std::uint64_t rays = 0, no_preimage = 0;
+  std::vector<const TriangleMesh*> plain_mesh;
+  std::vector<char> classified;
+
+  TilePass(const Scene& s, ImageBuffer& o)
+      : scene(s), sensor(s.sensor()), out(o), T_cam_world(sensor.T_world_cam().inverse()),
+        ox(sensor.film.crop_x), oy(sensor.film.crop_y), plain_mesh(s.shapes().size(), nullptr),
+        classified(s.shapes().size(), 0) {
+    LFSIM_CHECK_EQ(out.channels.size(), static_cast<std::size_t>(kChannels));
+  }
+  // Streaming needs 16-byte aligned pixels (a pixel is 128 bytes).
+  const bool stream = reinterpret_cast<std::uintptr_t>(out.data.data()) % 16 == 0;
+  PixelOut pixel(int x, int y) {
+    return {out.data.data() + (static_cast<std::size_t>(y - oy) * out.width + (x - ox)) * kChannels, stream};
+  }
+  // Makes the streamed pixels visible to whoever reads them after the tile.
+  void done() const {
+#if defined(__SSE2__)
+    if (stream) _mm_sfence();
+#endif
+  }
+  const TriangleMesh* plain(unsigned geom_id) {
+    LFSIM_CHECK_LT(geom_id, classified.size());
+    if (!classified[geom_id]) {
+      classified[geom_id] = 1;
+      const Shape& sh = *scene.shapes()[geom_id];
+      // Exactly a TriangleMesh: a subclass might compute its hits otherwise.
+      if (typeid(sh) == typeid(TriangleMesh) && !sh.emitter && (!sh.bsdf || !sh.bsdf->has_delta()))
+        plain_mesh[geom_id] = static_cast<const TriangleMesh*>(&sh);
+    }
+    return plain_mesh[geom_id];
+  }
+  // Embree's hit (or miss: geom_id invalid) of the exact ray, completed.
+  void finish(const PixelOut& px, const Ray& ray, unsigned inst_id, unsigned geom_id, unsigned prim_id, float tfar) {
+    if (geom_id == RTC_INVALID_GEOMETRY_ID) {
+      px.miss();
+      return;
+    }
+    if (inst_id == RTC_INVALID_GEOMETRY_ID)
+      if (const TriangleMesh* mesh = plain(geom_id)) {
+        double t;
+        Vec3 p;
+        mesh->hit_point(ray, prim_id, tfar, &t, &p);
+        if (!std::isfinite(t)) px.miss();
+        else px.plain_hit(p, mesh->unit_normal(prim_id), static_cast<int>(geom_id), mesh->tag_id, T_cam_world);
+        return;
+      }
+    SurfaceInteraction si;
+    if (!scene.finish_hit(ray, inst_id, geom_id, prim_id, tfar, &si)) {
+      px.miss();
+      return;
+    }
+    double v[kChannels];
+    write_hit(scene, v, si, T_cam_world, rays);
+    px.all(v);
+  }
+
+  // The ray as Scene::intersect passes it to Embree, written 16 bytes at a
+  // time: Embree loads a ray as 16-byte vectors, and a load that spans
+  // several smaller stores still in flight waits for them to reach the cache
+  // instead of being forwarded (that wait cost more than the hit's exact
+  // recomputation). ray.id and the hit's other fields are not read.
+  static void set_ray(RTCRayHit& rh, const Ray& r) {
+    static_assert(RTC_INVALID_GEOMETRY_ID == ~0u && RTC_MAX_INSTANCE_LEVEL_COUNT == 1);
+    static_assert(sizeof(RTCRay) == 48 && sizeof(RTCHit) == 32 && offsetof(RTCRay, tnear) == 12 &&
+                  offsetof(RTCRay, time) == 28 && offsetof(RTCRay, flags) == 44 && offsetof(RTCHit, instID) == 28);
+    const float tfar = std::isinf(r.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(r.tmax);
+#if defined(__SSE2__)
+    _mm_store_ps(&rh.ray.org_x, _mm_setr_ps(static_cast<float>(r.o.x()), static_cast<float>(r.o.y()),
+                                            static_cast<float>(r.o.z()), static_cast<float>(r.tmin)));
+    _mm_store_ps(&rh.ray.dir_x, _mm_setr_ps(static_cast<float>(r.d.x()), static_cast<float>(r.d.y()),
+                                            static_cast<float>(r.d.z()), 0.f));
+    _mm_store_si128(reinterpret_cast<__m128i*>(&rh.ray.tfar),
+                    _mm_setr_epi32(std::bit_cast<int>(tfar), -1, 0, 0));  // tfar, mask, id, flags
+    _mm_store_si128(reinterpret_cast<__m128i*>(&rh.hit.v),
+                    _mm_setr_epi32(0, 0, -1, -1));  // v, primID, geomID, instID[0] (both invalid)
+    _mm_store_ps(&rh.hit.Ng_x, _mm_setzero_ps());
+#else
+    rh = RTCRayHit{};
+    rh.ray.org_x = static_cast<float>(r.o.x());
+    rh.ray.org_y = static_cast<float>(r.o.y());
+    rh.ray.org_z = static_cast<float>(r.o.z());
+    rh.ray.dir_x = static_cast<float>(r.d.x());
+    rh.ray.dir_y = static_cast<float>(r.d.y());
+    rh.ray.dir_z = static_cast<float>(r.d.z());
+    rh.ray.tnear = static_cast<float>(r.tmin);
+    rh.ray.tfar = tfar;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+#endif
+  }
+
+  // One ray at a time (rtcIntersect1, the ray as Scene::intersect passes
+  // it), rays made a row chunk at a time.
+  void single(const Tile& tile) {
+    constexpr int kChunk = 64;
+    Ray ray[kChunk];
+    bool ok[kChunk];
+    RTCIntersectContext ctx;
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int xs = tile.x0; xs < tile.x1; xs += kChunk) {
+        const int xe = std::min(xs + kChunk, tile.x1);
+        sensor.rays_for_pixel_centres(y, xs, xe, ray, ok);
+        for (int x = xs; x < xe; ++x) {
+          const PixelOut px = pixel(x, y);
+          const Ray& r = ray[x - xs];
+          if (!ok[x - xs]) {
+            ++no_preimage;
+            px.miss();
+            continue;
+          }
+          ++rays;
+          RTCRayHit rh;
+          set_ray(rh, r);
+          rtcInitIntersectContext(&ctx);
+          rtcIntersect1(scene.embree_scene(), &ctx, &rh);
+          finish(px, r, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
+        }
+      }
+  }
+
+  // Packets of up to 16 pixel-centre rays: the tile's pixels in 4x4 blocks
+  // (the most coherent 16-ray packets), scanned in tile order, block by
+  // block and row by row inside a block, cut into runs of 16.
+  struct Packet {
+    RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    const Ray* ray[16];  // into the band's rays; own[] when a packet outlives its band
+    Ray own[16];
+    PixelOut px[16];
+    int count = 0;
+    Packet() {
+      // What Embree never writes is set once.
+      for (int k = 0; k < 16; ++k) {
+        rh.ray.time[k] = 0;
+        rh.ray.mask[k] = 0xFFFFFFFFu;
+        rh.ray.id[k] = k;
+        rh.ray.flags[k] = 0;
+      }
+    }
+    void set(int k, const Ray& r) {
+      valid[k] = -1;
+      rh.ray.org_x[k] = static_cast<float>(r.o.x());
+      rh.ray.org_y[k] = static_cast<float>(r.o.y());
+      rh.ray.org_z[k] = static_cast<float>(r.o.z());
+      rh.ray.dir_x[k] = static_cast<float>(r.d.x());
+      rh.ray.dir_y[k] = static_cast<float>(r.d.y());
+      rh.ray.dir_z[k] = static_cast<float>(r.d.z());
+      rh.ray.tnear[k] = static_cast<float>(r.tmin);
+      rh.ray.tfar[k] = std::isinf(r.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(r.tmax);
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    void set_inactive(int k) {
+      valid[k] = 0;
+      rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
+      rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
+      rh.ray.dir_z[k] = 1;
+      rh.ray.tnear[k] = 0;
+      rh.ray.tfar[k] = -1;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+  };
+  void trace(Packet& p) {
+    for (int k = p.count; k < 16; ++k) p.set_inactive(k);
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect16(p.valid, scene.embree_scene(), &ctx, &p.rh);
+    rays += p.count;
+    for (int k = 0; k < p.count; ++k) {
+      if (p.valid[k])
+        finish(p.px[k], *p.ray[k], p.rh.hit.instID[0][k], p.rh.hit.geomID[k], p.rh.hit.primID[k], p.rh.ray.tfar[k]);
+      else
+        p.px[k].miss();
+    }
+    p.count = 0;
+  }
+  // Packets are traced one behind the one being filled: Embree loads each
+  // lane array as one vector, and only stores made well before reach the
+  // cache in time (as with set_ray); the order of tracing is unchanged.
+  void packets(const Tile& tile) {
+    // The rays of a band of 4 rows, kChunk columns at a time (a multiple of
+    // 4: no block straddles two chunks).
+    constexpr int kChunk = 64;
+    Packet pk[2];
+    Packet* fill = &pk[0];
+    Packet* full = nullptr;  // filled, not yet traced
+    Ray ray[4][kChunk];
+    bool ok[4][kChunk];
+    for (int by = tile.y0; by < tile.y1; by += 4) {
+      const int ye = std::min(by + 4, tile.y1);
+      for (int xs = tile.x0; xs < tile.x1; xs += kChunk) {
+        const int xce = std::min(xs + kChunk, tile.x1);
+        for (int y = by; y < ye; ++y) sensor.rays_for_pixel_centres(y, xs, xce, ray[y - by], ok[y - by]);
+        for (int bx = xs; bx < xce; bx += 4) {
+          const int xe = std::min(bx + 4, xce);
+          for (int y = by; y < ye; ++y)
+            for (int x = bx; x < xe; ++x) {
+              Packet& p = *fill;
+              const int k = p.count++;
+              p.px[k] = pixel(x, y);
+              if (ok[y - by][x - xs]) {
+                p.ray[k] = &ray[y - by][x - xs];
+                p.set(k, *p.ray[k]);
+              } else {
+                ++no_preimage;
+                p.set_inactive(k);
+              }
+              if (p.count == 16) {
+                if (full) trace(*full);
+                full = fill;
+                fill = fill == &pk[0] ? &pk[1] : &pk[0];
+              }
+            }
+        }
+        // The next chunk overwrites the band's rays: packets not yet traced
+        // keep copies.
+        for (Packet* p : {full, fill})
+          for (int k = 0; p && k < p->count; ++k)
+            if (p->valid[k]) {
+              p->own[k] = *p->ray[k];
+              p->ray[k] = &p->own[k];
+            }
+      }
+    }
+    if (full) trace(*full);
+    if (fill->count > 0) trace(*fill);
+  }
+
+};
 
 class AovIntegrator final : public Integrator {
  public:
@@ -44,148 +403,17 @@ class AovIntegrator final : public Integrator {
   std::vector<std::string> channels() const override { return aov_channels(); }
 
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
-    const Sensor& sensor = scene.sensor();
-    const Rigid3 T_cam_world = sensor.T_world_cam().inverse();
-    const int ox = sensor.film.crop_x, oy = sensor.film.crop_y;  // tiles in film pixels, image = crop window
-    std::uint64_t rays = 0, no_preimage = 0;
-    if (!packets_) {
-      for (int y = tile.y0; y < tile.y1; ++y)
-        for (int x = tile.x0; x < tile.x1; ++x) {
-          const auto r = sensor.ray_for_pixel_centre(x, y);
-          if (!r) {
-            ++no_preimage;
-            write_miss(out, x - ox, y - oy);
-            continue;
-          }
-          ++rays;
-          SurfaceInteraction si;
-          if (scene.intersect(*r, &si)) write_hit(scene, out, x - ox, y - oy, si, T_cam_world, rays);
-          else write_miss(out, x - ox, y - oy);
-        }
-      stats.rays += rays;
-      stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);
-      stats.no_preimage += no_preimage;
-      return;
-    }
-    RTCIntersectContext ctx;
-    // Packets of up to 16 pixel-centre rays, scanned in tile order.
-    // 4x4 pixel blocks: the most coherent 16-ray packets.
-    std::vector<std::pair<int, int>> pix;
-    pix.reserve(static_cast<std::size_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0));
-    for (int by = tile.y0; by < tile.y1; by += 4)
-      for (int bx = tile.x0; bx < tile.x1; bx += 4)
-        for (int y = by; y < std::min(by + 4, tile.y1); ++y)
-          for (int x = bx; x < std::min(bx + 4, tile.x1); ++x) pix.emplace_back(x, y);
-    for (std::size_t start = 0; start < pix.size(); start += 16) {
-      const std::size_t count = std::min<std::size_t>(16, pix.size() - start);
-      RTCRayHit16 packet;
-      alignas(64) int valid[16];
-      Ray rays_d[16];
-      for (int k = 0; k < 16; ++k) {
-        valid[k] = 0;
-        packet.ray.org_x[k] = packet.ray.org_y[k] = packet.ray.org_z[k] = 0;
-        packet.ray.dir_x[k] = packet.ray.dir_y[k] = 0;
-        packet.ray.dir_z[k] = 1;
-        packet.ray.tnear[k] = 0;
-        packet.ray.tfar[k] = -1;
-        packet.ray.time[k] = 0;
-        packet.ray.mask[k] = 0xFFFFFFFFu;
-        packet.ray.id[k] = k;
-        packet.ray.flags[k] = 0;
-        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-        if (static_cast<std::size_t>(k) >= count) continue;
-        const auto [x, y] = pix[start + k];
-        const auto r = sensor.ray_for_pixel_centre(x, y);
-        if (!r) {
-          ++no_preimage;
-          continue;
-        }
-        rays_d[k] = *r;
-        valid[k] = -1;
-        packet.ray.org_x[k] = static_cast<float>(r->o.x());
-        packet.ray.org_y[k] = static_cast<float>(r->o.y());
-        packet.ray.org_z[k] = static_cast<float>(r->o.z());
-        packet.ray.dir_x[k] = static_cast<float>(r->d.x());
-        packet.ray.dir_y[k] = static_cast<float>(r->d.y());
-        packet.ray.dir_z[k] = static_cast<float>(r->d.z());
-        packet.ray.tnear[k] = static_cast<float>(r->tmin);
-        packet.ray.tfar[k] = std::isinf(r->tmax) ? std::numeric_limits<float>::infinity()
-                                                 : static_cast<float>(r->tmax);
-      }
-      rtcInitIntersectContext(&ctx);
-      rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
-      rays += count;
-      for (std::size_t k = 0; k < count; ++k) {
-        const auto [x, y] = pix[start + k];
-        SurfaceInteraction si;
-        if (valid[k] && packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID &&
-            scene.finish_hit(rays_d[k], packet.hit.instID[0][k], packet.hit.geomID[k], packet.hit.primID[k], packet.ray.tfar[k], &si))
-          write_hit(scene, out, x - ox, y - oy, si, T_cam_world, rays);
-        else
-          write_miss(out, x - ox, y - oy);
-      }
-    }
-    stats.rays += rays;
+    TilePass pass(scene, out);
+    if (packets_) pass.packets(tile);
+    else pass.single(tile);
+    pass.done();
+    stats.rays += pass.rays;
     stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);
-    stats.no_preimage += no_preimage;
+    stats.no_preimage += pass.no_preimage;
   }
 
  private:
   bool packets_;
-
-  static void write_miss(ImageBuffer& out, int x, int y) {
-    for (int c = 0; c < static_cast<int>(out.channels.size()); ++c) out.at(c, x, y) = 0;
-    out.at(kShape, x, y) = out.at(kTag, x, y) = out.at(kMirror, x, y) = -1;
-    out.at(kTShape, x, y) = out.at(kTTag, x, y) = out.at(kCoverage, x, y) = -1;
-  }
-
-  static void write_hit(const Scene& scene, ImageBuffer& out, int x, int y, const SurfaceInteraction& si,
-                        const Rigid3& T_cam_world, std::uint64_t& rays) {
-    out.at(kDepth, x, y) = (T_cam_world * si.p).z();
-    for (int k = 0; k < 3; ++k) {
-      out.at(kNx + k, x, y) = si.ng[k];
-      out.at(kPx + k, x, y) = si.p[k];
-    }
-    out.at(kShape, x, y) = si.shape_index;
-    out.at(kTag, x, y) = si.shape->tag_id;
-    const Bsdf* bsdf = si.shape->bsdf.get();
-    out.at(kMirror, x, y) = bsdf && bsdf->is_mirror_at(si) && si.sh.n.dot(si.wi) > 0 ? si.shape_index : -1;
-    // Unfold specular chains: mirrors reflect; glass refracts unless the
-    // light is totally reflected (u1 just below 1 selects refraction). The
-    // chain ends where the lobe sampled is not a delta (e.g. the painted back
-    // of a twosided mirror).
-    SurfaceInteraction cur = si;
-    for (int bounce = 0; bounce < kMaxSpecular; ++bounce) {
-      const Bsdf* b = cur.shape->bsdf.get();
-      const auto bs = b && b->has_delta() ? b->sample(cur, 1.0 - 1e-12, Vec2(0.5, 0.5)) : std::nullopt;
-      if (!b || !b->has_delta() || (bs && !bs->delta)) {
-        for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = cur.p[k];
-        out.at(kTShape, x, y) = cur.shape_index;
-        out.at(kTTag, x, y) = cur.shape->tag_id;
-        out.at(kCoverage, x, y) = cur.shape->emitter ? cur.shape->emitter->coverage(cur) : -1;
-        return;
-      }
-      if (!bs) break;
-      const Ray r{cur.spawn_origin(bs->wo), bs->wo, 0.0, kInf};
-      ++rays;
-      SurfaceInteraction next;
-      if (!scene.intersect(r, &next)) break;
-      // Ground truth must not depend on spawn_origin's margins (near grazing
-      // it pushes the origin off the ray's line along the normal, by up to
-      // 2e-5 (1 + |p|) m: 0.01 px at 4 m): Embree's hit names the primitive,
-      // the point is recomputed on the exact ray from cur.p.
-      const Ray exact{cur.p, bs->wo, 0.0, kInf};
-      SurfaceInteraction refined;
-      if (scene.finish_hit(exact, static_cast<unsigned>(next.shape_index), static_cast<unsigned>(next.prim_index),
-                           static_cast<float>(next.t), &refined))
-        next = refined;
-      cur = next;
-    }
-    // The chain ended nowhere (escaped, a dead end, or too many bounces).
-    for (int k = 0; k < 3; ++k) out.at(kTPx + k, x, y) = 0;
-    out.at(kTShape, x, y) = out.at(kTTag, x, y) = out.at(kCoverage, x, y) = -1;
-  }
 };
 
 }  // namespace

@@ -22,6 +22,11 @@ class ProjectiveSensor final : public Sensor {
   std::optional<Ray> ray_for_pixel_centre(int x, int y) const override {
     return clip(inner_.ray_for_pixel_centre(x, y));
   }
+  void rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const override {
+    inner_.rays_for_pixel_centres(y, x0, x1, rays, ok);
+    for (int i = 0; i < x1 - x0; ++i)
+      if (ok[i]) rays[i] = *clip(rays[i]);
+  }
   bool needs_lens_sample() const override { return aperture_ > 0; }
   std::optional<Ray> ray_for_sample(const Vec2& pixel, const Vec2& lens) const override;
   // Corner rays through the lens centre bound the pixel only for a pinhole

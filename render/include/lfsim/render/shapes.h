@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -38,6 +39,21 @@ class TriangleMesh : public Shape {
   Vec3 bbox_max() const override;
   unsigned primitive_count() const override { return static_cast<unsigned>(data_.triangles.size()); }
   const MeshData& data() const { return data_; }
+  // The first half of interaction(): the exact (double) distance t to the
+  // plane of triangle prim and the point p there (Embree's distance for a
+  // ray in the plane itself). interaction() computes its hit with this very
+  // function, so a caller that needs only the point and the geometric
+  // normal (the aov pass) gets the same bits.
+  void hit_point(const Ray& ray, unsigned prim, double t_hint, double* t, Vec3* p) const {
+    const Vec3& p0 = data_.positions[data_.triangles[prim][0]];
+    const Vec3& n = unit_normal_[prim];
+    const double denom = ray.d.dot(n);
+    const double t_plane = (p0 - ray.o).dot(n) / denom;
+    *t = denom != 0 && std::isfinite(t_plane) ? t_plane : t_hint;
+    *p = ray.o + *t * ray.d;
+  }
+  // The unit front-side normal of triangle prim (SurfaceInteraction::ng).
+  const Vec3& unit_normal(unsigned prim) const { return unit_normal_[prim]; }
 
  private:
   MeshData data_;

@@ -65,6 +65,10 @@ class Sensor {
   virtual std::optional<Ray> ray_for_pixel_centre(int x, int y) const {
     return ray_for_pixel(Vec2(x, y));
   }
+  // The rays through the centres of pixels x0 .. x1 - 1 of row y, exactly
+  // as ray_for_pixel_centre gives them one by one (ok[i] false where there
+  // is none): one virtual call per row of a tile (the aov pass).
+  virtual void rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const;
   // The rays through the four corners of pixel (x, y) (types.h); false when
   // a corner has no preimage.
   virtual bool pixel_footprint(int x, int y, PixelFootprint* fp) const;
@@ -89,19 +93,24 @@ class CameraSensor final : public Sensor {
   // Pixel-centre directions are unprojected once per sensor (the Newton
   // solve of a distorted model costs more than tracing the ray).
   std::optional<Ray> ray_for_pixel_centre(int x, int y) const override;
+  void rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const override;
   // Corner directions come from a table shared by every sensor with the
   // same intrinsics (a rig's views), built once in parallel.
   bool pixel_footprint(int x, int y, PixelFootprint* fp) const override;
   struct CornerTable;
+  struct CentreTable;
   const CameraModel* camera_model() const override { return &model_; }
   Rigid3 T_world_cam() const override { return T_world_cam_; }
 
  private:
   CameraModel model_;
   Rigid3 T_world_cam_;
-  struct CentreTable;
-  std::shared_ptr<CentreTable> centres_;
-  void build_centre_table() const;
+  // Camera-frame centre directions, shared (like the corner table) by every
+  // sensor with the same intrinsics: a rig's views unproject them once.
+  struct CentreState;
+  std::shared_ptr<CentreState> centres_;
+  const CentreTable& centre_table() const;
+  bool distorted_;  // model_.has_distortion(), asked once
   struct CornerState;
   std::shared_ptr<CornerState> corners_;
 };

@@ -2,12 +2,15 @@
 // baseline measured in the same run:
 //  - the aov pass against raw Embree on the same scene and the same rays,
 //    single rays against rtcIntersect1, 16-ray packets against rtcIntersect16
-//    (one thread each: a per-core comparison);
+//    (one thread each: a per-core comparison), run one after the other
+//    (ratios printed at the end) and interleaved pass by pass (AovVsEmbree:
+//    robust to other work on the machine);
 //  - whole renders (tagroom 1280x960 16 spp auto; cornellbox 600x600 path
 //    64 spp) in seconds per image on all cores.
 // Run: build/bench/lfsim_bench [--benchmark_filter=...]
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <map>
 #include <memory>
 #include <string>
@@ -135,6 +138,54 @@ void aov_pass(benchmark::State& state, bool packets) {
 void BM_AovPass_Single(benchmark::State& state) { aov_pass(state, false); }
 void BM_AovPass_Packet16(benchmark::State& state) { aov_pass(state, true); }
 
+// The same comparison with the two passes interleaved, each timed on this
+// thread's CPU clock: on a machine shared with other work, both see the
+// same conditions. Reports aov_vs_embree = Embree's time / the aov pass's
+// time (the ratio of their ray rates).
+double thread_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+void interleaved(benchmark::State& state, bool packets) {
+  PrimaryRays& p = primary_rays();
+  auto integrator = make_aov(packets);
+  RenderOptions opt;
+  opt.threads = 1;
+  opt.progress = false;
+  RenderResult result;
+  render_into(*p.scene, *integrator, opt, result);
+  std::vector<RTCRayHit> single = p.single;
+  std::vector<RTCRayHit16> work = p.packets;
+  RTCIntersectContext ctx;
+  double embree_s = 0, aov_s = 0;
+  for (auto _ : state) {
+    if (packets) work = p.packets;
+    else single = p.single;
+    const double t0 = thread_seconds();
+    rtcInitIntersectContext(&ctx);
+    if (packets) {
+      for (std::size_t i = 0; i < work.size(); ++i)
+        rtcIntersect16(p.valid[i].v, p.scene->embree_scene(), &ctx, &work[i]);
+    } else {
+      for (RTCRayHit& h : single) rtcIntersect1(p.scene->embree_scene(), &ctx, &h);
+    }
+    const double t1 = thread_seconds();
+    render_into(*p.scene, *integrator, opt, result);
+    const double t2 = thread_seconds();
+    embree_s += t1 - t0;
+    aov_s += t2 - t1;
+    benchmark::DoNotOptimize(work.data());
+    benchmark::DoNotOptimize(single.data());
+    benchmark::DoNotOptimize(result.image.data.data());
+  }
+  state.counters["aov_vs_embree"] = embree_s / aov_s;
+  state.counters["embree_ms"] = 1e3 * embree_s / state.iterations();
+  state.counters["aov_ms"] = 1e3 * aov_s / state.iterations();
+}
+void BM_AovVsEmbree_Single(benchmark::State& state) { interleaved(state, false); }
+void BM_AovVsEmbree_Packet16(benchmark::State& state) { interleaved(state, true); }
+
 void whole_render(benchmark::State& state, const char* scene_name, const char* integrator, int spp) {
   SceneOptions so;
   so.integrator_override = integrator;
@@ -156,6 +207,8 @@ BENCHMARK(BM_EmbreeRaw_Single)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_AovPass_Single)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_EmbreeRaw_Packet16)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_AovPass_Packet16)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_AovVsEmbree_Single)->Unit(benchmark::kMillisecond)->MinTime(4.0);
+BENCHMARK(BM_AovVsEmbree_Packet16)->Unit(benchmark::kMillisecond)->MinTime(4.0);
 BENCHMARK(BM_Render_Tagroom_1280x960_16spp_auto)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_Render_Cornellbox_600x600_64spp_path)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 

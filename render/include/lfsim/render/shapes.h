@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -41,10 +42,24 @@ class TriangleMesh : public Shape {
   // Flat shading (no vertex normals): the shading frame is face_frame(prim),
   // around the front-side unit normal.
   bool flat() const { return data_.normals.empty(); }
+  // The unit front-side normal of triangle prim (SurfaceInteraction::ng).
   const Vec3& unit_normal(unsigned prim) const { return unit_normal_[prim]; }
   const Frame& face_frame(unsigned prim) const { return face_frame_[prim]; }
   // Cumulative triangle areas (sample_area picks a triangle by them).
   const std::vector<double>& area_cdf() const { return cdf_; }
+  // The first half of interaction(): the exact (double) distance t to the
+  // plane of triangle prim and the point p there (Embree's distance for a
+  // ray in the plane itself). interaction() computes its hit with this very
+  // function, so a caller that needs only the point and the geometric
+  // normal (the aov pass) gets the same bits.
+  void hit_point(const Ray& ray, unsigned prim, double t_hint, double* t, Vec3* p) const {
+    const Vec3& p0 = data_.positions[data_.triangles[prim][0]];
+    const Vec3& n = unit_normal_[prim];
+    const double denom = ray.d.dot(n);
+    const double t_plane = (p0 - ray.o).dot(n) / denom;
+    *t = denom != 0 && std::isfinite(t_plane) ? t_plane : t_hint;
+    *p = ray.o + *t * ray.d;
+  }
 
  private:
   MeshData data_;

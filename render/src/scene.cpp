@@ -9,6 +9,7 @@
 #include "lfsim/core/error.h"
 #include "lfsim/render/base/bsdf.h"
 #include "lfsim/render/integrators.h"
+#include "lfsim/render/internal/embree_ray.h"
 #include "lfsim/render/registry.h"
 #include "lfsim/render/shapes.h"
 #include "shapes/common.h"
@@ -154,19 +155,7 @@ bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(ray.o.x());
-  rh.ray.org_y = static_cast<float>(ray.o.y());
-  rh.ray.org_z = static_cast<float>(ray.o.z());
-  rh.ray.dir_x = static_cast<float>(ray.d.x());
-  rh.ray.dir_y = static_cast<float>(ray.d.y());
-  rh.ray.dir_z = static_cast<float>(ray.d.z());
-  rh.ray.tnear = static_cast<float>(ray.tmin);
-  rh.ray.tfar = std::isinf(ray.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(ray.tmax);
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.flags = 0;
-  rh.ray.time = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  set_embree_ray(rh, ray);
   rtcIntersect1(scene_, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
   if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID) {
@@ -182,17 +171,7 @@ bool Scene::occluded(const Ray& ray) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRay r;
-  r.org_x = static_cast<float>(ray.o.x());
-  r.org_y = static_cast<float>(ray.o.y());
-  r.org_z = static_cast<float>(ray.o.z());
-  r.dir_x = static_cast<float>(ray.d.x());
-  r.dir_y = static_cast<float>(ray.d.y());
-  r.dir_z = static_cast<float>(ray.d.z());
-  r.tnear = static_cast<float>(ray.tmin);
-  r.tfar = std::isinf(ray.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(ray.tmax);
-  r.mask = 0xFFFFFFFFu;
-  r.flags = 0;
-  r.time = 0;
+  set_embree_ray(r, ray);
   rtcOccluded1(scene_, &ctx, &r);
   return r.tfar < 0;  // Embree sets tfar = -inf on a hit
 }

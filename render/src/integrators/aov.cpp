@@ -26,6 +26,7 @@ Example: <integrator type="aov"/>)";
 #endif
 
 #include "lfsim/core/error.h"
+#include "lfsim/render/internal/embree_ray.h"
 #include "lfsim/render/base/bsdf.h"
 #include "lfsim/render/integrators.h"
 #include "lfsim/render/registry.h"
@@ -220,42 +221,6 @@ struct TilePass {
     px.all(v);
   }
 
-  // The ray as Scene::intersect passes it to Embree, written 16 bytes at a
-  // time: Embree loads a ray as 16-byte vectors, and a load that spans
-  // several smaller stores still in flight waits for them to reach the cache
-  // instead of being forwarded (that wait cost more than the hit's exact
-  // recomputation). ray.id and the hit's other fields are not read.
-  static void set_ray(RTCRayHit& rh, const Ray& r) {
-    static_assert(RTC_INVALID_GEOMETRY_ID == ~0u && RTC_MAX_INSTANCE_LEVEL_COUNT == 1);
-    static_assert(sizeof(RTCRay) == 48 && sizeof(RTCHit) == 32 && offsetof(RTCRay, tnear) == 12 &&
-                  offsetof(RTCRay, time) == 28 && offsetof(RTCRay, flags) == 44 && offsetof(RTCHit, instID) == 28);
-    const float tfar = std::isinf(r.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(r.tmax);
-#if defined(__SSE2__)
-    _mm_store_ps(&rh.ray.org_x, _mm_setr_ps(static_cast<float>(r.o.x()), static_cast<float>(r.o.y()),
-                                            static_cast<float>(r.o.z()), static_cast<float>(r.tmin)));
-    _mm_store_ps(&rh.ray.dir_x, _mm_setr_ps(static_cast<float>(r.d.x()), static_cast<float>(r.d.y()),
-                                            static_cast<float>(r.d.z()), 0.f));
-    _mm_store_si128(reinterpret_cast<__m128i*>(&rh.ray.tfar),
-                    _mm_setr_epi32(std::bit_cast<int>(tfar), -1, 0, 0));  // tfar, mask, id, flags
-    _mm_store_si128(reinterpret_cast<__m128i*>(&rh.hit.v),
-                    _mm_setr_epi32(0, 0, -1, -1));  // v, primID, geomID, instID[0] (both invalid)
-    _mm_store_ps(&rh.hit.Ng_x, _mm_setzero_ps());
-#else
-    rh = RTCRayHit{};
-    rh.ray.org_x = static_cast<float>(r.o.x());
-    rh.ray.org_y = static_cast<float>(r.o.y());
-    rh.ray.org_z = static_cast<float>(r.o.z());
-    rh.ray.dir_x = static_cast<float>(r.d.x());
-    rh.ray.dir_y = static_cast<float>(r.d.y());
-    rh.ray.dir_z = static_cast<float>(r.d.z());
-    rh.ray.tnear = static_cast<float>(r.tmin);
-    rh.ray.tfar = tfar;
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-#endif
-  }
-
   // One ray at a time (rtcIntersect1, the ray as Scene::intersect passes
   // it), rays made a row chunk at a time.
   void single(const Tile& tile) {
@@ -277,7 +242,7 @@ struct TilePass {
           }
           ++rays;
           RTCRayHit rh;
-          set_ray(rh, r);
+          set_embree_ray(rh, r);
           rtcInitIntersectContext(&ctx);
           rtcIntersect1(scene.embree_scene(), &ctx, &rh);
           finish(px, r, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
@@ -344,7 +309,7 @@ struct TilePass {
   }
   // Packets are traced one behind the one being filled: Embree loads each
   // lane array as one vector, and only stores made well before reach the
-  // cache in time (as with set_ray); the order of tracing is unchanged.
+  // cache in time (as with set_embree_ray); the order of tracing is unchanged.
   void packets(const Tile& tile) {
     // The rays of a band of 4 rows, kChunk columns at a time (a multiple of
     // 4: no block straddles two chunks).

@@ -62,7 +62,7 @@ namespace fs = std::filesystem;
 constexpr int kSpp = 4;
 constexpr const char* kIntegrator = "direct";
 constexpr int kMirrorSpp = 16;  // at 4 spp the 0.1 m tags (~23 px) in the facets are missed
-constexpr const char* kMirrorIntegrator = "path";
+constexpr const char* kMirrorIntegrator = "direct";  // as the rig: direct follows the mirrors
 constexpr int kThreads = 2;
 constexpr int kPictureViews = 3;  // pictures of the first views of each rig
 // The library's default: no blur before quad finding. (Blur applies to quad
@@ -80,7 +80,7 @@ constexpr float kQuadSigma = 0;
 constexpr double kMinSidePx = 20;
 constexpr double kTargetDirectPx = 0.08, kTargetMirrorPx = 0.1;
 constexpr double kMedianDirectPx = 0.18;   // bound at kSpp (measured 0.146 grid, 0.121 orbit)
-constexpr double kMedianMirrorPx = 0.15;   // bound at kMirrorSpp (measured 0.118)
+constexpr double kMedianMirrorPx = 0.15;   // bound at kMirrorSpp (measured 0.118 path, 0.137 direct: darker without indirect light)
 
 int spp_or_override(int spp) {
   const char* s = std::getenv("LFSIM_DETECTION_SPP");

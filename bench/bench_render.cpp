@@ -90,16 +90,28 @@ PrimaryRays& primary_rays() {
   return p;
 }
 
+// The raw-Embree baseline: the rays traced with nothing else, one call per
+// ray or per 16-ray packet.
+void trace_raw(const PrimaryRays& p, std::vector<RTCRayHit>& rays) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  for (RTCRayHit& h : rays) rtcIntersect1(p.scene->embree_scene(), &ctx, &h);
+}
+void trace_raw(const PrimaryRays& p, std::vector<RTCRayHit16>& packets) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  for (std::size_t i = 0; i < packets.size(); ++i)
+    rtcIntersect16(p.valid[i].v, p.scene->embree_scene(), &ctx, &packets[i]);
+}
+
 void BM_EmbreeRaw_Single(benchmark::State& state) {
   PrimaryRays& p = primary_rays();
   std::vector<RTCRayHit> work = p.single;
-  RTCIntersectContext ctx;
   for (auto _ : state) {
     state.PauseTiming();
     work = p.single;
     state.ResumeTiming();
-    rtcInitIntersectContext(&ctx);
-    for (RTCRayHit& h : work) rtcIntersect1(p.scene->embree_scene(), &ctx, &h);
+    trace_raw(p, work);
     benchmark::DoNotOptimize(work.data());
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * p.count));
@@ -108,14 +120,11 @@ void BM_EmbreeRaw_Single(benchmark::State& state) {
 void BM_EmbreeRaw_Packet16(benchmark::State& state) {
   PrimaryRays& p = primary_rays();
   std::vector<RTCRayHit16> work = p.packets;
-  RTCIntersectContext ctx;
   for (auto _ : state) {
     state.PauseTiming();
     work = p.packets;
     state.ResumeTiming();
-    rtcInitIntersectContext(&ctx);
-    for (std::size_t i = 0; i < work.size(); ++i)
-      rtcIntersect16(p.valid[i].v, p.scene->embree_scene(), &ctx, &work[i]);
+    trace_raw(p, work);
     benchmark::DoNotOptimize(work.data());
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * p.count));
@@ -157,19 +166,13 @@ void interleaved(benchmark::State& state, bool packets) {
   render_into(*p.scene, *integrator, opt, result);
   std::vector<RTCRayHit> single = p.single;
   std::vector<RTCRayHit16> work = p.packets;
-  RTCIntersectContext ctx;
   double embree_s = 0, aov_s = 0;
   for (auto _ : state) {
     if (packets) work = p.packets;
     else single = p.single;
     const double t0 = thread_seconds();
-    rtcInitIntersectContext(&ctx);
-    if (packets) {
-      for (std::size_t i = 0; i < work.size(); ++i)
-        rtcIntersect16(p.valid[i].v, p.scene->embree_scene(), &ctx, &work[i]);
-    } else {
-      for (RTCRayHit& h : single) rtcIntersect1(p.scene->embree_scene(), &ctx, &h);
-    }
+    if (packets) trace_raw(p, work);
+    else trace_raw(p, single);
     const double t1 = thread_seconds();
     render_into(*p.scene, *integrator, opt, result);
     const double t2 = thread_seconds();

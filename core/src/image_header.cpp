@@ -90,10 +90,9 @@ struct ExrPart {
 
 // One header: attributes until an empty name; false for an empty header
 // (which ends a multi-part file's list of headers).
-bool read_exr_header(HeaderReader& r, bool long_names, int index, ExrPart& part) {
+bool read_exr_header(HeaderReader& r, int index, ExrPart& part) {
   // OpenEXR allows 31 characters without the long-names flag and 255 with
   // it; 255 either way here (the library refuses the rest itself).
-  (void)long_names;
   const std::size_t max_name = 255;
   const std::string where = index > 0 ? " (part " + std::to_string(index) + ")" : "";
   bool any = false;
@@ -139,12 +138,12 @@ ImageHeaderSize check_exr(HeaderReader& r, int bytes_per_sample) {
   const int version = v[0];
   const std::uint32_t flags = std::uint32_t{v[1]} << 8 | std::uint32_t{v[2]} << 16 | std::uint32_t{v[3]} << 24;
   if (version != 2) r.fail("OpenEXR file format version " + std::to_string(version) + "; expected 2");
-  const bool long_names = flags & 0x400, multipart = flags & 0x1000;
+  const bool multipart = flags & 0x1000;
   ImageHeaderSize first;
   first.format = "OpenEXR";
   for (int index = 0;; ++index) {
     ExrPart part;
-    const bool any = read_exr_header(r, long_names, multipart ? index : 0, part);
+    const bool any = read_exr_header(r, multipart ? index : 0, part);
     if (!any) {
       if (index == 0) r.fail("an OpenEXR header without attributes");
       break;  // the empty header that ends a multi-part file's headers

@@ -275,12 +275,10 @@ bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
   const Vec3 o(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
   const Vec3 d(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
   const Vec3& n = mesh.unit_normal(prim);
-  const Vec3& p0 = mesh.data().positions[mesh.data().triangles[prim][0]];
-  const double denom = d.dot(n);
-  const double t_plane = (p0 - o).dot(n) / denom;
-  const double t = denom != 0 && std::isfinite(t_plane) ? t_plane : double(rh.ray.tfar);
+  double t;
+  Vec3 pt;
+  mesh.hit_point(Ray{o, d, 0.0, kInf}, prim, rh.ray.tfar, &t, &pt);
   if (!std::isfinite(t)) return false;
-  const Vec3 pt = o + t * d;
   const Frame& fr = mesh.face_frame(prim);
   float* F[] = {lanes.fcol(Lanes::px), lanes.fcol(Lanes::py), lanes.fcol(Lanes::pz), lanes.fcol(Lanes::nx),
                 lanes.fcol(Lanes::ny), lanes.fcol(Lanes::nz), lanes.fcol(Lanes::sx), lanes.fcol(Lanes::sy),

@@ -37,7 +37,7 @@ std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ra
 
 // path_wavefront.cpp: renders the tile and returns true when the batched core
 // serves the scene (no delta BSDFs, no environment, only area lights on flat
-// meshes of at most kWfMaxLightTriangles triangles and point lights); false
+// meshes of at most kMaxLightTriangles triangles and point lights); false
 // (nothing rendered) otherwise.
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
                            RenderStats& stats);

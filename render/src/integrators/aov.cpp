@@ -12,7 +12,6 @@ Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), nor
 Example: <integrator type="aov"/>)";
 
 #include <algorithm>
-#include <bit>
 #include <cstddef>
 #include <cmath>
 #include <cstdint>

@@ -380,7 +380,7 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
   const fs::path ref = dir("kill-ref");
   const auto t0 = std::chrono::steady_clock::now();
   const Result r = run(simulate_args(rig_kill_, ref));
-  const double T = seconds_since(t0);
+  double T = seconds_since(t0);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::printf("kill rig, uninterrupted: %.2f s\n", T);
 
@@ -391,8 +391,10 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
   int kills = 0, partial_kills = 0, runs = 0;
   int done_before = 0;
   std::string history;
+  int remeasured = 0;
   for (;;) {
     ++runs;
+    const auto run_start = std::chrono::steady_clock::now();
     const auto args = simulate_args(rig_kill_, out, false);
     LfsimProcess process(args, g_log_dir);
     ASSERT_TRUE(process.started());
@@ -413,6 +415,16 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
     const Result finished = process.wait();
     const int code = finished.exit_code;
     const std::string& err = finished.err;
+    // The first run finished before its kill was due: the uninterrupted
+    // time was measured at a slower moment of a shared machine. Take this
+    // run's time instead and start again on an empty folder (a few times).
+    if (code == 0 && kills == 0 && remeasured < 5) {
+      T = seconds_since(run_start);
+      ++remeasured;
+      std::printf("kill rig finished before the first kill: uninterrupted time now %.2f s\n", T);
+      fs::remove_all(out);
+      continue;
+    }
     // Whatever the run got to, it saw the views done before it.
     const int seen = already_done(err);
     if (seen >= 0) {

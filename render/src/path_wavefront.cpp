@@ -9,6 +9,8 @@
 #include "path_wavefront.h"
 
 #include <algorithm>
+#include <atomic>
+#include <climits>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -17,6 +19,7 @@
 #include "lfsim/render/base/emitter.h"
 #include "lfsim/render/base/filter.h"
 #include "lfsim/render/shapes.h"
+#include "integrators/light_sampling.h"
 
 namespace lfsim::render {
 namespace {
@@ -25,6 +28,8 @@ using wavefront::kPad;
 
 constexpr int kBatchPaths = 1024;  // paths per batch (whole pixels, at least one)
 constexpr int kCachedDims = 64;    // dimension hashes kept per pixel
+
+std::atomic<std::uint64_t> g_kernel_lanes{0};  // batched_kernel_lanes()
 
 // What a hit on top-level shape i needs.
 struct ShapeInfo {
@@ -84,8 +89,10 @@ bool add_light(const Emitter& e, Tables& t) {
   return true;
 }
 
+// Delta BSDFs are not in the tables (their shapes get no ShapeInfo::mesh):
+// path refuses scenes with them, direct follows them per path.
 bool build_tables(const Scene& scene, Tables& t) {
-  if (scene.environment() || scene.emitters().empty() || scene.has_delta_bsdf()) return false;
+  if (scene.environment() || scene.emitters().empty()) return false;
   for (const auto& e : scene.emitters())
     if (!add_light(*e, t)) return false;
   t.lights.count = static_cast<int>(scene.emitters().size());
@@ -180,12 +187,15 @@ struct TileRenderer {
   const PathParams& p;
   const Scene& scene;
   const Tables& tables;
-  std::uint64_t rays = 0;
+  const DirectParams* direct = nullptr;  // non-null: the direct integrator (render_tile_wavefront_direct)
+  std::uint64_t rays = 0, kernel_lanes = 0;
   int spp;
   bool pow2;
   Lanes lanes;
   // per path of the batch
-  std::vector<Ray> camera;  // the camera ray in double (a scalar lane's first hit)
+  std::vector<Ray> camera;  // the camera ray in double (a scalar lane's first hit;
+                            // direct: the chain's current ray)
+  std::vector<PixelFootprint> chain_fp;  // direct: 2 per path, footprints reflected in mirrors
   std::vector<float> L;     // 3 per path
   std::vector<char> has_ray, camera_hit;
   // per pixel of the batch
@@ -208,6 +218,8 @@ struct TileRenderer {
   void trace_bounce(int n, int npix);
   bool complete_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
+  void direct_kernel_hit(int k);
+  void direct_scalar_vertex(int k, const RTCRayHit& rh);
   void draw_numbers(int n);
   void shadow_rays(int n, int npix);
   int compact(int n);
@@ -363,6 +375,61 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
   for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
+// ---- direct ----------------------------------------------------------------
+// A direct camera path is in its chain (Lanes::specular set: the camera and
+// delta surfaces so far) until its first non-delta surface, which gets the
+// light sample and the BSDF sample; the BSDF sample's ray then only
+// collects the emission it reaches (MIS against the light sample), exactly
+// path's last segment with max_depth. DirectIntegrator::Li's dimension
+// order is path_vertex's without roulette, so complete_hit's draws serve.
+
+// A kernel surface: the first non-delta one shades (complete_hit's flags
+// with no roulette, PathParams of render_tile_wavefront_direct); after it,
+// emission only.
+void TileRenderer::direct_kernel_hit(int k) {
+  if (!lanes.icol(Lanes::specular)[k]) lanes.icol(Lanes::flags)[k] &= ~wavefront::kContinue;
+}
+
+// Any other surface: in the chain, direct_vertex in double on the chain's
+// exact ray (mirrors, glass, AprilTags and every surface the kernels do not
+// shade, whose direct light it traces itself); after the kernels' BSDF
+// sample, the emission reached, MIS-weighted as path_vertex weighs it.
+void TileRenderer::direct_scalar_vertex(int k, const RTCRayHit& rh) {
+  const int path = lanes.icol(Lanes::path)[k], depth = lanes.icol(Lanes::depth)[k];
+  float* const Lc[3] = {lanes.fcol(Lanes::Lr), lanes.fcol(Lanes::Lg), lanes.fcol(Lanes::Lb)};
+  float* const Bc[3] = {lanes.fcol(Lanes::br), lanes.fcol(Lanes::bg), lanes.fcol(Lanes::bb)};
+  Color L(Lc[0][k], Lc[1][k], Lc[2][k]), beta(Bc[0][k], Bc[1][k], Bc[2][k]);
+  SurfaceInteraction si;
+  if (!lanes.icol(Lanes::specular)[k]) {
+    const Ray ray{Vec3(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]),
+                  Vec3(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]), 0.0, kInf};
+    if (!scene.finish_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, &si)) return;
+    if (!si.shape->emitter) return;
+    const Color Le = si.shape->emitter->eval_surface(si);
+    if (is_black(Le)) return;
+    const Vec3 prev_p(lanes.fcol(Lanes::ppx)[k], lanes.fcol(Lanes::ppy)[k], lanes.fcol(Lanes::ppz)[k]);
+    L += beta * Le * mis_power(lanes.fcol(Lanes::prev_pdf)[k], light_pdf_area(scene, prev_p, si));
+    for (int c = 0; c < 3; ++c) Lc[c][k] = float(L[c]);
+    return;
+  }
+  const Ray& ray = camera[path];
+  if (!scene.finish_hit(ray, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, &si)) return;
+  si.footprint = ray.footprint;
+  if (depth == 0) camera_hit[path] = 1;
+  scalar_sampler.start(pixel_index[lanes.icol(Lanes::slot)[k]], lanes.icol(Lanes::sample)[k]);
+  scalar_sampler.set_dimension(lanes.icol(Lanes::dim)[k]);
+  const auto next = direct_vertex(*direct, scene, ray, si, depth, beta, L, scalar_sampler, rays,
+                                  &chain_fp[2 * static_cast<std::size_t>(path) + (depth & 1)]);
+  for (int c = 0; c < 3; ++c) Lc[c][k] = float(L[c]), Bc[c][k] = float(beta[c]);
+  if (!next) return;
+  lanes.icol(Lanes::alive)[k] = 1;
+  lanes.icol(Lanes::dim)[k] = scalar_sampler.dimension();
+  camera[path] = *next;
+  float* const O[3] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz)};
+  float* const D[3] = {lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
+  for (int c = 0; c < 3; ++c) O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
+}
+
 // The live lanes by path (pixel, then sample): order[pixel_start[j] ..
 // pixel_start[j + 1]) are pixel j's.
 void TileRenderer::sort_lanes(int n, int npix) {
@@ -438,7 +505,12 @@ void TileRenderer::trace_bounce(int n, int npix) {
       rh.hit.instID[0] = packet.hit.instID[0][q];
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
       if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-        if (complete_hit(k, rh) && lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
+        if (!complete_hit(k, rh)) continue;
+        ++kernel_lanes;
+        if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
+        if (direct) direct_kernel_hit(k);
+      } else if (direct) {
+        direct_scalar_vertex(k, rh);
       } else {
         scalar_vertex(k, rh);
       }
@@ -600,24 +672,59 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   }
 }
 
-}  // namespace
-
-bool path_is_batched(const Scene& scene) {
-  Tables tables;
-  return build_tables(scene, tables);
-}
-
-bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
-                           RenderStats& stats) {
-  Tables tables;
-  if (!build_tables(scene, tables)) return false;
-  TileRenderer r(p, scene, tables);
+void run_tile(TileRenderer& r, const Tile& tile, ImageBuffer& out, RenderStats& stats) {
   std::uint64_t nonfinite = 0, no_preimage = 0;
   r.render(tile, out, nonfinite, no_preimage);
   stats.rays += r.rays;
   stats.samples += static_cast<std::uint64_t>(r.spp) * (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
   stats.nonfinite += nonfinite;
   stats.no_preimage += no_preimage;
+  g_kernel_lanes += r.kernel_lanes;
+}
+
+bool direct_served(const Scene& scene, const DirectParams& p, Tables& tables) {
+  return p.emitter_samples == 1 && p.bsdf_samples == 1 && build_tables(scene, tables);
+}
+
+}  // namespace
+
+bool path_is_batched(const Scene& scene) {
+  Tables tables;
+  return !scene.has_delta_bsdf() && build_tables(scene, tables);
+}
+
+bool direct_is_batched(const Scene& scene, const DirectParams& p) {
+  Tables tables;
+  return direct_served(scene, p, tables);
+}
+
+std::uint64_t batched_kernel_lanes() { return g_kernel_lanes.load(); }
+
+bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
+                           RenderStats& stats) {
+  Tables tables;
+  if (scene.has_delta_bsdf() || !build_tables(scene, tables)) return false;
+  TileRenderer r(p, scene, tables);
+  run_tile(r, tile, out, stats);
+  return true;
+}
+
+// direct as path's core sees it: every emitter seen (but the camera's with
+// hide_emitters), no roulette; direct_kernel_hit ends paths after their
+// first non-delta surface.
+bool render_tile_wavefront_direct(const DirectParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
+                                  RenderStats& stats) {
+  Tables tables;
+  if (!direct_served(scene, p, tables)) return false;
+  PathParams pp;
+  pp.max_depth = -1;
+  pp.rr_depth = INT_MAX;
+  pp.hide_emitters = p.hide_emitters;
+  TileRenderer r(pp, scene, tables);
+  r.direct = &p;
+  // A batch holds at most max(spp, kBatchPaths) paths (TileRenderer::render).
+  r.chain_fp.resize(2 * static_cast<std::size_t>(std::max(r.spp, kBatchPaths)));
+  run_tile(r, tile, out, stats);
   return true;
 }
 

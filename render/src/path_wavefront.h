@@ -7,6 +7,13 @@
 // flat triangle mesh with a constant diffuse BSDF) are shaded per path by
 // the scalar path tracer's own vertex (path_vertex), in double precision.
 //
+// The direct integrator runs on the same core: its camera paths follow
+// delta surfaces (mirrors, glass) per path through its scalar vertex
+// (direct_vertex, in double, so that pixel footprints reflected in mirrors
+// stay exact), and at the first non-delta surface the kernels shade one
+// bounce (light sample and BSDF sample, MIS) whose continuation ray only
+// collects the emission it reaches.
+//
 // Every random number comes from (seed, pixel, sample, dimension) in the
 // scalar path tracer's dimension order, so the two converge to the same
 // image; the float arithmetic changes the noise, not the mean.
@@ -35,12 +42,21 @@ std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ra
                                const SurfaceInteraction& si, int depth, PathState& st, Sampler& sampler,
                                std::uint64_t& rays, PixelFootprint* reflected);
 
+// direct.cpp: one vertex of the direct integrator's camera path (see there).
+std::optional<Ray> direct_vertex(const DirectParams& p, const Scene& scene, const Ray& ray,
+                                 const SurfaceInteraction& si, int depth, Color& beta, Color& L, Sampler& sampler,
+                                 std::uint64_t& rays, PixelFootprint* reflected);
+
 // path_wavefront.cpp: renders the tile and returns true when the batched core
 // serves the scene (no delta BSDFs, no environment, only area lights on flat
 // meshes of at most kMaxLightTriangles triangles and point lights); false
 // (nothing rendered) otherwise.
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
                            RenderStats& stats);
+// The same for the direct integrator (direct_is_batched): delta surfaces
+// are allowed, and followed per path by direct_vertex in double precision.
+bool render_tile_wavefront_direct(const DirectParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
+                                  RenderStats& stats);
 
 namespace wavefront {
 

@@ -1,6 +1,7 @@
 // The built-in integrators and auto's choice between them.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -21,6 +22,9 @@ struct DirectParams {
   int bsdf_samples = 1;
   int max_specular = 8;  // delta surfaces followed from the camera (direct.cpp)
   bool hide_emitters = false;
+  // Scenes the batched core serves (direct_is_batched) go through it;
+  // false: always the scalar loop (comparisons between the two).
+  bool batched = true;
 };
 
 std::shared_ptr<Integrator> make_path(const PathParams& p);
@@ -30,6 +34,16 @@ std::shared_ptr<Integrator> make_path(const PathParams& p);
 // lights. The image is the scalar loop's up to float rounding.
 bool path_is_batched(const Scene& scene);
 std::shared_ptr<Integrator> make_direct(const DirectParams& p);
+// Whether direct renders this scene with the batched core: the scenes
+// path_is_batched accepts, and mirrors and glass as well (followed per path
+// in double precision, so that pixel footprints stay exact), with one
+// emitter and one BSDF sample. The image is the scalar loop's up to float
+// rounding.
+bool direct_is_batched(const Scene& scene, const DirectParams& p);
+// Camera-path vertices the batched core's SIMD kernels have shaded in this
+// process (all integrators, all threads): tests tell by it whether the
+// kernels ran.
+std::uint64_t batched_kernel_lanes();
 // packets: trace primary rays as 16-ray packets (default) or one by one.
 std::shared_ptr<Integrator> make_aov(bool packets = true);
 

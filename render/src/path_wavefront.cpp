@@ -196,6 +196,7 @@ struct TileRenderer {
   std::vector<Ray> camera;  // the camera ray in double (a scalar lane's first hit;
                             // direct: the chain's current ray)
   std::vector<PixelFootprint> chain_fp;  // direct: 2 per path, footprints reflected in mirrors
+  std::vector<Color> chain_L, chain_beta;  // direct: per path, what direct_vertex added and its weight (double)
   std::vector<float> L;     // 3 per path
   std::vector<char> has_ray, camera_hit;
   // per pixel of the batch
@@ -217,6 +218,7 @@ struct TileRenderer {
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
   bool complete_hit(int k, const RTCRayHit& rh);
+  bool direct_scalar_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
   void direct_kernel_hit(int k);
   void direct_scalar_vertex(int k, const RTCRayHit& rh);
@@ -234,6 +236,7 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
   const bool fps = scene.has_markers() && filter.name() == "box" && filter.radius() == 0.5;
   const std::size_t paths = static_cast<std::size_t>(npix) * spp;
   camera.assign(paths, Ray{});
+  if (direct) chain_L.assign(paths, Color::Zero()), chain_beta.assign(paths, Color::Ones());
   L.assign(3 * paths, 0.0f);
   has_ray.assign(paths, 0);
   camera_hit.assign(paths, 0);
@@ -382,6 +385,16 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
 // collects the emission it reaches (MIS against the light sample), exactly
 // path's last segment with max_depth. DirectIntegrator::Li's dimension
 // order is path_vertex's without roulette, so complete_hit's draws serve.
+// What the scalar vertex adds is kept per path in double (chain_L, with the
+// chain's weight chain_beta), so that a path the kernels never shade (an
+// emitter seen through mirrors) has the scalar loop's value to the bit.
+
+// An emitter met in the chain goes to the scalar vertex (its emission at
+// weight 1, in double); the kernels shade the other hits on their surfaces.
+bool TileRenderer::direct_scalar_hit(int k, const RTCRayHit& rh) {
+  const ShapeInfo& info = tables.shapes[rh.hit.geomID];
+  return lanes.icol(Lanes::specular)[k] && (info.ler != 0 || info.leg != 0 || info.leb != 0);
+}
 
 // A kernel surface: the first non-delta one shades (complete_hit's flags
 // with no roulette, PathParams of render_tile_wavefront_direct); after it,
@@ -391,14 +404,13 @@ void TileRenderer::direct_kernel_hit(int k) {
 }
 
 // Any other surface: in the chain, direct_vertex in double on the chain's
-// exact ray (mirrors, glass, AprilTags and every surface the kernels do not
-// shade, whose direct light it traces itself); after the kernels' BSDF
-// sample, the emission reached, MIS-weighted as path_vertex weighs it.
+// exact ray (mirrors, glass, AprilTags, emitters and every surface the
+// kernels do not shade, whose direct light it traces itself); after the
+// kernels' BSDF sample, the emission reached, MIS-weighted as path_vertex
+// weighs it.
 void TileRenderer::direct_scalar_vertex(int k, const RTCRayHit& rh) {
   const int path = lanes.icol(Lanes::path)[k], depth = lanes.icol(Lanes::depth)[k];
-  float* const Lc[3] = {lanes.fcol(Lanes::Lr), lanes.fcol(Lanes::Lg), lanes.fcol(Lanes::Lb)};
-  float* const Bc[3] = {lanes.fcol(Lanes::br), lanes.fcol(Lanes::bg), lanes.fcol(Lanes::bb)};
-  Color L(Lc[0][k], Lc[1][k], Lc[2][k]), beta(Bc[0][k], Bc[1][k], Bc[2][k]);
+  Color& L = chain_L[path];
   SurfaceInteraction si;
   if (!lanes.icol(Lanes::specular)[k]) {
     const Ray ray{Vec3(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]),
@@ -408,8 +420,8 @@ void TileRenderer::direct_scalar_vertex(int k, const RTCRayHit& rh) {
     const Color Le = si.shape->emitter->eval_surface(si);
     if (is_black(Le)) return;
     const Vec3 prev_p(lanes.fcol(Lanes::ppx)[k], lanes.fcol(Lanes::ppy)[k], lanes.fcol(Lanes::ppz)[k]);
+    const Color beta(lanes.fcol(Lanes::br)[k], lanes.fcol(Lanes::bg)[k], lanes.fcol(Lanes::bb)[k]);
     L += beta * Le * mis_power(lanes.fcol(Lanes::prev_pdf)[k], light_pdf_area(scene, prev_p, si));
-    for (int c = 0; c < 3; ++c) Lc[c][k] = float(L[c]);
     return;
   }
   const Ray& ray = camera[path];
@@ -418,16 +430,17 @@ void TileRenderer::direct_scalar_vertex(int k, const RTCRayHit& rh) {
   if (depth == 0) camera_hit[path] = 1;
   scalar_sampler.start(pixel_index[lanes.icol(Lanes::slot)[k]], lanes.icol(Lanes::sample)[k]);
   scalar_sampler.set_dimension(lanes.icol(Lanes::dim)[k]);
+  Color& beta = chain_beta[path];
   const auto next = direct_vertex(*direct, scene, ray, si, depth, beta, L, scalar_sampler, rays,
                                   &chain_fp[2 * static_cast<std::size_t>(path) + (depth & 1)]);
-  for (int c = 0; c < 3; ++c) Lc[c][k] = float(L[c]), Bc[c][k] = float(beta[c]);
   if (!next) return;
   lanes.icol(Lanes::alive)[k] = 1;
   lanes.icol(Lanes::dim)[k] = scalar_sampler.dimension();
   camera[path] = *next;
+  float* const B[3] = {lanes.fcol(Lanes::br), lanes.fcol(Lanes::bg), lanes.fcol(Lanes::bb)};
   float* const O[3] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz)};
   float* const D[3] = {lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
-  for (int c = 0; c < 3; ++c) O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
+  for (int c = 0; c < 3; ++c) B[c][k] = float(beta[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
 // The live lanes by path (pixel, then sample): order[pixel_start[j] ..
@@ -504,7 +517,8 @@ void TileRenderer::trace_bounce(int n, int npix) {
       rh.hit.primID = packet.hit.primID[q];
       rh.hit.instID[0] = packet.hit.instID[0][q];
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
-      if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
+      if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh &&
+          !(direct && direct_scalar_hit(k, rh))) {
         if (!complete_hit(k, rh)) continue;
         ++kernel_lanes;
         if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
@@ -655,7 +669,8 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
             continue;
           }
           hits += camera_hit[path];
-          const Color v(L[3 * path], L[3 * path + 1], L[3 * path + 2]);
+          Color v(L[3 * path], L[3 * path + 1], L[3 * path + 2]);
+          if (direct) v += chain_L[path];
           if (!v.isFinite().all()) {
             ++nonfinite;
             continue;

@@ -218,9 +218,8 @@ struct TileRenderer {
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
   bool complete_hit(int k, const RTCRayHit& rh);
-  bool direct_scalar_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
-  void direct_kernel_hit(int k);
+  void direct_hit(int k, const RTCRayHit& rh);
   void direct_scalar_vertex(int k, const RTCRayHit& rh);
   void draw_numbers(int n);
   void shadow_rays(int n, int npix);
@@ -389,18 +388,28 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
 // chain's weight chain_beta), so that a path the kernels never shade (an
 // emitter seen through mirrors) has the scalar loop's value to the bit.
 
-// An emitter met in the chain goes to the scalar vertex (its emission at
-// weight 1, in double); the kernels shade the other hits on their surfaces.
-bool TileRenderer::direct_scalar_hit(int k, const RTCRayHit& rh) {
-  const ShapeInfo& info = tables.shapes[rh.hit.geomID];
-  return lanes.icol(Lanes::specular)[k] && (info.ler != 0 || info.leg != 0 || info.leb != 0);
-}
-
-// A kernel surface: the first non-delta one shades (complete_hit's flags
-// with no roulette, PathParams of render_tile_wavefront_direct); after it,
-// emission only.
-void TileRenderer::direct_kernel_hit(int k) {
-  if (!lanes.icol(Lanes::specular)[k]) lanes.icol(Lanes::flags)[k] &= ~wavefront::kContinue;
+// Where a hit is shaded. In the chain: on the kernels' surfaces by the
+// kernels (complete_hit's flags, with no roulette: PathParams of
+// render_tile_wavefront_direct), but emitters, which go to the scalar
+// vertex (their emission at weight 1, in double), as every other surface
+// does. After the first non-delta surface: only an emitter's surface
+// matters (the kernels' emission, or the scalar vertex's), and the path ends.
+void TileRenderer::direct_hit(int k, const RTCRayHit& rh) {
+  const bool top = rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID;
+  const ShapeInfo* info = top ? &tables.shapes[rh.hit.geomID] : nullptr;
+  const bool kernel = info && info->mesh;
+  if (lanes.icol(Lanes::specular)[k]) {
+    if (!kernel || info->ler != 0 || info->leg != 0 || info->leb != 0) return direct_scalar_vertex(k, rh);
+    if (!complete_hit(k, rh)) return;
+    ++kernel_lanes;
+    if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
+    return;
+  }
+  if (top && !scene.shapes()[rh.hit.geomID]->emitter) return;  // no light reached
+  if (!kernel) return direct_scalar_vertex(k, rh);
+  if (!complete_hit(k, rh)) return;
+  ++kernel_lanes;
+  lanes.icol(Lanes::flags)[k] &= ~wavefront::kContinue;
 }
 
 // Any other surface: in the chain, direct_vertex in double on the chain's
@@ -517,14 +526,12 @@ void TileRenderer::trace_bounce(int n, int npix) {
       rh.hit.primID = packet.hit.primID[q];
       rh.hit.instID[0] = packet.hit.instID[0][q];
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
-      if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh &&
-          !(direct && direct_scalar_hit(k, rh))) {
+      if (direct) {
+        direct_hit(k, rh);
+      } else if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
         if (!complete_hit(k, rh)) continue;
         ++kernel_lanes;
         if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
-        if (direct) direct_kernel_hit(k);
-      } else if (direct) {
-        direct_scalar_vertex(k, rh);
       } else {
         scalar_vertex(k, rh);
       }
@@ -725,7 +732,7 @@ bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& 
 }
 
 // direct as path's core sees it: every emitter seen (but the camera's with
-// hide_emitters), no roulette; direct_kernel_hit ends paths after their
+// hide_emitters), no roulette; direct_hit ends paths after their
 // first non-delta surface.
 bool render_tile_wavefront_direct(const DirectParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
                                   RenderStats& stats) {

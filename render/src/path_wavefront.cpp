@@ -386,7 +386,8 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
 // order is path_vertex's without roulette, so complete_hit's draws serve.
 // What the scalar vertex adds is kept per path in double (chain_L, with the
 // chain's weight chain_beta), so that a path the kernels never shade (an
-// emitter seen through mirrors) has the scalar loop's value to the bit.
+// emitter or a tag seen through mirrors) is summed as the scalar loop sums
+// it: the closed-form mirror tests hold to 1e-12.
 
 // Where a hit is shaded. In the chain: on the kernels' surfaces by the
 // kernels (complete_hit's flags, with no roulette: PathParams of

@@ -48,6 +48,10 @@ CameraSensor::CameraSensor(const CameraModel& model, const Rigid3& T_world_cam)
       corners_(std::make_shared<CornerState>()) {
   model_.Check();
   distorted_ = model_.has_distortion();
+  // A margin inside the valid radius: there valid_radius()'s rounding cannot
+  // decide what CameraModel::undistort's exact test would reject.
+  const double r = distorted_ ? model_.valid_radius() : kInf;
+  s_local_ = 0.999 * r * r;
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
@@ -114,6 +118,70 @@ std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {
   if (!d_cam) return std::nullopt;
   r.d = (T_world_cam_.linear() * *d_cam).normalized();
   return r;
+}
+
+void Sensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const {
+  for (int i = 0; i < n; ++i) rays[i] = ray_for_pixel(Vec2(x, y) + offsets[i]);
+}
+
+namespace {
+
+// Newton on distort(xy) = target from a seed near the root, with
+// CameraModel::undistort's stopping rule (1e-12 px through fx, fy): the
+// same root to the solvers' tolerance. nullopt when the residual does not
+// fall at every step or has not reached 1e-12 px after 6 steps (the caller
+// then asks the full solver).
+std::optional<Vec2> newton_near(const CameraModel& m, double s_lim, const Vec2& target, Vec2 xy) {
+  constexpr double kAimPx2 = 1e-24;
+  double cost = kInf;
+  for (int it = 0; it < 6; ++it) {
+    Mat2 J;
+    const Vec2 f = m.distort(xy, &J) - target;
+    const double ex = m.fx * f.x(), ey = m.fy * f.y();
+    const double c = ex * ex + ey * ey;
+    if (!(c < cost)) return std::nullopt;
+    if (c <= kAimPx2) {
+      if (!(xy.squaredNorm() < s_lim)) return std::nullopt;
+      return xy;
+    }
+    cost = c;
+    const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+    if (!std::isfinite(det) || det == 0.0) return std::nullopt;
+    xy -= Vec2(J(1, 1) * f.x() - J(0, 1) * f.y(), J(0, 0) * f.y() - J(1, 0) * f.x()) / det;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const {
+  if (!distorted_) return Sensor::rays_for_pixel_samples(x, y, offsets, n, rays);
+  // The centre's preimage and the inverse Jacobian there: a first-order
+  // seed, within (offset)^2 times the distortion's curvature of the root.
+  const Vec2 centre = Vec2(x, y);
+  const Vec2 target_c((centre.x() - model_.cx) / model_.fx, (centre.y() - model_.cy) / model_.fy);
+  const std::optional<Vec2> xy_c = model_.undistort(target_c);
+  Mat2 J = Mat2::Zero();
+  if (xy_c) model_.distort(*xy_c, &J);
+  const double det = J.determinant();
+  const bool seeded = xy_c && std::isfinite(det) && det != 0.0;
+  const Mat2 J_inv = seeded ? Mat2(J.inverse()) : Mat2(Mat2::Zero());
+  const Vec3 o = T_world_cam_.translation();
+  for (int i = 0; i < n; ++i) {
+    // unproject's arithmetic: the same target, the same normalisations.
+    const Vec2 pixel = centre + offsets[i];
+    const Vec2 target((pixel.x() - model_.cx) / model_.fx, (pixel.y() - model_.cy) / model_.fy);
+    const std::optional<Vec2> xy =
+        seeded ? newton_near(model_, s_local_, target, *xy_c + J_inv * (target - target_c)) : std::nullopt;
+    if (!xy) {
+      rays[i] = ray_for_pixel(pixel);
+      continue;
+    }
+    Ray r;
+    r.o = o;
+    r.d = (T_world_cam_.linear() * Vec3(xy->x(), xy->y(), 1.0).normalized()).normalized();
+    rays[i] = r;
+  }
 }
 
 bool Sensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {

@@ -194,11 +194,16 @@ struct TileRenderer {
   std::vector<char> have_fp;
   std::vector<std::uint64_t> pixel_index;
   std::vector<int> lane_of_path, order, pixel_start;  // sort_lanes
+  // per sample of one pixel (start_paths)
+  std::vector<Vec2> offsets;
+  std::vector<std::optional<Ray>> pixel_rays;
+  std::vector<int> dims;
   Sampler scalar_sampler;
 
   TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
       : p(p_), scene(s), tables(t), spp(s.sensor().sampler.sample_count),
-        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp) {}
+        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp), offsets(spp),
+        pixel_rays(spp), dims(spp) {}
 
   void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
   int start_paths(int x0, int y, int npix);
@@ -240,13 +245,17 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
     if (fps) have_fp[j] = sensor.pixel_footprint(x, y, &footprints[j]);
     for (int s = 0; s < spp; ++s) {
       sampler.start(pixel, s);
-      const Vec2 offset = filter.sample(sampler.get2d());
-      auto ray = lens ? sensor.ray_for_sample(Vec2(x, y) + offset, sampler.get2d())
-                      : sensor.ray_for_pixel(Vec2(x, y) + offset);
+      offsets[s] = filter.sample(sampler.get2d());
+      if (lens) pixel_rays[s] = sensor.ray_for_sample(Vec2(x, y) + offsets[s], sampler.get2d());
+      dims[s] = sampler.dimension();
+    }
+    if (!lens) sensor.rays_for_pixel_samples(x, y, offsets.data(), spp, pixel_rays.data());
+    for (int s = 0; s < spp; ++s) {
+      const std::optional<Ray>& ray = pixel_rays[s];
       if (!ray) continue;
       const int path = j * spp + s;
-      if (have_fp[j]) ray->footprint = &footprints[j];
       camera[path] = *ray;
+      if (have_fp[j]) camera[path].footprint = &footprints[j];
       has_ray[path] = 1;
       float* const o[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
                            lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
@@ -257,7 +266,7 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
       lanes.icol(Lanes::path)[n] = path;
       lanes.icol(Lanes::slot)[n] = j;
       lanes.icol(Lanes::sample)[n] = s;
-      lanes.icol(Lanes::dim)[n] = sampler.dimension();
+      lanes.icol(Lanes::dim)[n] = dims[s];
       lanes.icol(Lanes::depth)[n] = 0;
       lanes.icol(Lanes::specular)[n] = 1;
       ++n;

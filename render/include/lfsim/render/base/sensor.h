@@ -61,6 +61,10 @@ class Sensor {
   virtual std::optional<Ray> ray_for_sample(const Vec2& pixel, const Vec2& lens) const {
     return ray_for_pixel(pixel);
   }
+  // The rays through (x, y) + offsets[i] for i < n, as ray_for_pixel gives
+  // them (rays[i] nullopt where it gives none): the camera samples of one
+  // pixel (offsets within the filter's radius), solved for together.
+  virtual void rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const;
   // The ray through the centre of pixel (x, y); sensors may cache these.
   virtual std::optional<Ray> ray_for_pixel_centre(int x, int y) const {
     return ray_for_pixel(Vec2(x, y));
@@ -90,6 +94,11 @@ class CameraSensor final : public Sensor {
  public:
   CameraSensor(const CameraModel& model, const Rigid3& T_world_cam);
   std::optional<Ray> ray_for_pixel(const Vec2& pixel) const override;
+  // With distortion: Newton from the pixel centre's preimage and its
+  // Jacobian to the same 1e-12 px as CameraModel::undistort (whose radial
+  // seed and damped search cost several times more), one full undistortion
+  // per pixel; where that does not converge, ray_for_pixel.
+  void rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const override;
   // Pixel-centre directions are unprojected once per sensor (the Newton
   // solve of a distorted model costs more than tracing the ray).
   std::optional<Ray> ray_for_pixel_centre(int x, int y) const override;
@@ -111,6 +120,7 @@ class CameraSensor final : public Sensor {
   std::shared_ptr<CentreState> centres_;
   const CentreTable& centre_table() const;
   bool distorted_;  // model_.has_distortion(), asked once
+  double s_local_;  // rays_for_pixel_samples' Newton accepts x^2 + y^2 below this (inside the valid radius)
   struct CornerState;
   std::shared_ptr<CornerState> corners_;
 };

@@ -9,6 +9,7 @@
 #include "path_wavefront.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -34,9 +35,16 @@ struct ShapeInfo {
   float inv_area = 0;
 };
 
-// The scene as the kernels see it; built per tile (linear in the shapes and
-// the light triangles, no per-triangle work for the shapes).
-struct Tables {
+}  // namespace
+
+// The scene as the kernels see it, built once per scene (WavefrontCache):
+// linear in the shapes and the light triangles. It holds the scene's shapes
+// and emitters, so that their addresses identify the scene it was built for.
+struct wavefront::SceneTables {
+  const Scene* scene = nullptr;
+  std::vector<std::shared_ptr<Shape>> scene_shapes;
+  std::vector<std::shared_ptr<Emitter>> scene_emitters;
+  bool served = false;  // the batched core renders this scene
   std::vector<ShapeInfo> shapes;
   std::vector<std::int32_t> kind, tri_first, tri_count;
   std::vector<float> vr, vg, vb, px, py, pz, total_area;
@@ -44,9 +52,32 @@ struct Tables {
   wavefront::Lights lights;
 };
 
+namespace {
+
+using Tables = wavefront::SceneTables;
+
 template <typename T>
 void pad(std::vector<T>& v) {
   v.resize(std::max<std::size_t>(kPad, (v.size() + kPad - 1) / kPad * kPad), T{});
+}
+
+// The mesh of an area light the kernels sample (at most kMaxLightTriangles
+// triangles), or nullptr.
+const TriangleMesh* light_mesh(const Emitter& e) {
+  const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
+  const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
+  if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return nullptr;
+  return mesh;
+}
+
+// What build_tables accepts, without building anything.
+bool serves(const Scene& scene) {
+  if (scene.environment() || scene.emitters().empty() || scene.has_delta_bsdf()) return false;
+  for (const auto& e : scene.emitters()) {
+    const EmitterParams::Kind kind = e->batch_params().kind;
+    if (kind != EmitterParams::Kind::kPoint && !(kind == EmitterParams::Kind::kArea && light_mesh(*e))) return false;
+  }
+  return true;
 }
 
 bool add_light(const Emitter& e, Tables& t) {
@@ -54,9 +85,8 @@ bool add_light(const Emitter& e, Tables& t) {
   int first = static_cast<int>(t.cdf.size()), count = 1;
   double total = 0;
   if (ep.kind == EmitterParams::Kind::kArea) {
-    const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
-    const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
-    if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return false;
+    const TriangleMesh* mesh = light_mesh(e);
+    if (!mesh) return false;
     const MeshData& m = mesh->data();
     count = static_cast<int>(mesh->primitive_count());
     total = mesh->area();
@@ -85,7 +115,7 @@ bool add_light(const Emitter& e, Tables& t) {
 }
 
 bool build_tables(const Scene& scene, Tables& t) {
-  if (scene.environment() || scene.emitters().empty() || scene.has_delta_bsdf()) return false;
+  if (!serves(scene)) return false;
   for (const auto& e : scene.emitters())
     if (!add_light(*e, t)) return false;
   t.lights.count = static_cast<int>(scene.emitters().size());
@@ -180,7 +210,7 @@ struct TileRenderer {
   const PathParams& p;
   const Scene& scene;
   const Tables& tables;
-  std::uint64_t rays = 0;
+  std::uint64_t rays = 0, kernel_lanes = 0;
   int spp;
   bool pow2;
   Lanes lanes;
@@ -202,8 +232,8 @@ struct TileRenderer {
 
   TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
       : p(p_), scene(s), tables(t), spp(s.sensor().sampler.sample_count),
-        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp), offsets(spp),
-        pixel_rays(spp), dims(spp) {}
+        pow2((spp & (spp - 1)) == 0), offsets(spp), pixel_rays(spp), dims(spp),
+        scalar_sampler(s.sensor().sampler.seed, spp) {}
 
   void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
   int start_paths(int x0, int y, int npix);
@@ -447,7 +477,9 @@ void TileRenderer::trace_bounce(int n, int npix) {
       rh.hit.instID[0] = packet.hit.instID[0][q];
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
       if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-        if (complete_hit(k, rh) && lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
+        if (!complete_hit(k, rh)) continue;
+        ++kernel_lanes;
+        if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
       } else {
         scalar_vertex(k, rh);
       }
@@ -611,22 +643,43 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
 
 }  // namespace
 
-bool path_is_batched(const Scene& scene) {
-  Tables tables;
-  return build_tables(scene, tables);
+bool path_is_batched(const Scene& scene) { return serves(scene); }
+
+namespace {
+std::atomic<std::uint64_t> g_kernel_lanes{0};
+}
+
+std::uint64_t path_kernel_lanes() { return g_kernel_lanes.load(); }
+
+WavefrontCache::WavefrontCache() = default;
+WavefrontCache::~WavefrontCache() = default;
+
+std::shared_ptr<const wavefront::SceneTables> WavefrontCache::tables(const Scene& scene) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (tables_ && tables_->scene == &scene && tables_->scene_shapes == scene.shapes() &&
+      tables_->scene_emitters == scene.emitters())
+    return tables_;
+  auto t = std::make_shared<wavefront::SceneTables>();
+  t->scene = &scene;
+  t->scene_shapes = scene.shapes();
+  t->scene_emitters = scene.emitters();
+  t->served = build_tables(scene, *t);
+  tables_ = t;
+  return t;
 }
 
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
-                           RenderStats& stats) {
-  Tables tables;
-  if (!build_tables(scene, tables)) return false;
-  TileRenderer r(p, scene, tables);
+                           RenderStats& stats, const WavefrontCache& cache) {
+  const std::shared_ptr<const wavefront::SceneTables> tables = cache.tables(scene);
+  if (!tables->served) return false;
+  TileRenderer r(p, scene, *tables);
   std::uint64_t nonfinite = 0, no_preimage = 0;
   r.render(tile, out, nonfinite, no_preimage);
   stats.rays += r.rays;
   stats.samples += static_cast<std::uint64_t>(r.spp) * (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
   stats.nonfinite += nonfinite;
   stats.no_preimage += no_preimage;
+  g_kernel_lanes += r.kernel_lanes;
   return true;
 }
 

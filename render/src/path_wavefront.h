@@ -13,6 +13,8 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <optional>
 
 #include "lfsim/render/base/integrator.h"
@@ -35,12 +37,31 @@ std::optional<Ray> path_vertex(const PathParams& p, const Scene& scene, const Ra
                                const SurfaceInteraction& si, int depth, PathState& st, Sampler& sampler,
                                std::uint64_t& rays, PixelFootprint* reflected);
 
+namespace wavefront {
+struct SceneTables;
+}
+
+// The batched core's tables of a scene (shape and light lookups, light
+// CDFs): built by the first tile that asks, shared by the others
+// (thread-safe), rebuilt when asked for another scene. A path integrator
+// holds one.
+class WavefrontCache {
+ public:
+  WavefrontCache();
+  ~WavefrontCache();
+  std::shared_ptr<const wavefront::SceneTables> tables(const Scene& scene) const;
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::shared_ptr<const wavefront::SceneTables> tables_;
+};
+
 // path_wavefront.cpp: renders the tile and returns true when the batched core
 // serves the scene (no delta BSDFs, no environment, only area lights on flat
 // meshes of at most kMaxLightTriangles triangles and point lights); false
 // (nothing rendered) otherwise.
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
-                           RenderStats& stats);
+                           RenderStats& stats, const WavefrontCache& cache);
 
 namespace wavefront {
 

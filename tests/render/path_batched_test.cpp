@@ -108,6 +108,48 @@ TEST(PathBatched, ServesDiffuseScenesAndLeavesMirrorsToTheScalarLoop) {
   EXPECT_FALSE(path_is_batched(*make_scene(room_xml(4, 1, "<bsdf type=\"conductor\"/>"))));
 }
 
+// The camera inside a closed cube of constant diffuse faces (the kernels'
+// surfaces, normals inward) with a point light: every ray hits a face.
+std::string closed_box_xml(int spp) {
+  return "<scene version=\"3.0.0\">"
+         "<sensor type=\"perspective\"><float name=\"fov\" value=\"70\"/>"
+         "<transform name=\"to_world\"><lookat origin=\"0.1, 0.2, 0.3\" target=\"0.5, 0, -1\" up=\"0, 1, 0\"/></transform>"
+         "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"" + std::to_string(spp) +
+         "\"/></sampler><film type=\"hdrfilm\"><integer name=\"width\" value=\"10\"/>"
+         "<integer name=\"height\" value=\"7\"/><rfilter type=\"box\"/></film></sensor>"
+         "<shape type=\"cube\"><boolean name=\"flip_normals\" value=\"true\"/>"
+         "<transform name=\"to_world\"><scale value=\"2\"/></transform>"
+         "<bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.5\"/></bsdf></shape>"
+         "<emitter type=\"point\"><point name=\"position\" x=\"0\" y=\"0.5\" z=\"0\"/>"
+         "<rgb name=\"intensity\" value=\"1\"/></emitter>"
+         "</scene>";
+}
+
+// The SIMD kernels shade every hit on a constant diffuse mesh: with
+// max_depth 1 (emission only, no bounce) one lane per camera sample, with
+// longer paths more; the scalar loop never calls them.
+TEST(PathBatched, KernelsShadeTheDiffuseMeshHits) {
+  auto box = make_scene(closed_box_xml(4));
+  ASSERT_TRUE(path_is_batched(*box));
+  std::uint64_t before = path_kernel_lanes();
+  render_path(*box, true, 2, 4, PathParams{1, 5, false});
+  EXPECT_EQ(path_kernel_lanes() - before, 10u * 7u * 4u);
+  before = path_kernel_lanes();
+  render_path(*box, true, 2, 4, PathParams{3, 5, false});  // camera hit, one bounce hit, one more
+  EXPECT_EQ(path_kernel_lanes() - before, 3u * 10u * 7u * 4u);  // nothing escapes; no roulette before depth 5
+  before = path_kernel_lanes();
+  render_path(*box, false, 2, 4);
+  EXPECT_EQ(path_kernel_lanes(), before);
+  // The room: the walls go to the kernels, the tag and the board to the
+  // scalar vertex, and some camera rays miss.
+  auto room = make_scene(room_xml(4, 1));
+  before = path_kernel_lanes();
+  render_path(*room, true, 2, 8, PathParams{1, 5, false});
+  const std::uint64_t room_lanes = path_kernel_lanes() - before;
+  EXPECT_GT(room_lanes, 40u * 30u * 4u / 2);
+  EXPECT_LT(room_lanes, 40u * 30u * 4u);
+}
+
 TEST(PathBatched, BitIdenticalAcrossThreadsAndTiles) {
   for (int spp : {16, 12}) {  // a power of two (SIMD draws) and not (Kensler's permutation)
     auto scene = make_scene(room_xml(spp, 3));

@@ -72,7 +72,7 @@ class PathIntegrator final : public SamplingIntegrator {
   // Scenes the batched tracer serves (path_wavefront.h) go through it; the
   // others, and auto's pilot (which calls Li), through the scalar loop.
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
-    if (!p_.batched || !render_tile_wavefront(p_, scene, tile, out, stats))
+    if (!p_.batched || !render_tile_wavefront(p_, scene, tile, out, stats, tables_))
       SamplingIntegrator::render_tile(scene, tile, out, stats);
   }
 
@@ -103,6 +103,7 @@ class PathIntegrator final : public SamplingIntegrator {
 
  private:
   PathParams p_;
+  WavefrontCache tables_;  // the batched core's tables of the scene it renders
 };
 
 }  // namespace

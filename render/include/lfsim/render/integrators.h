@@ -1,6 +1,7 @@
 // The built-in integrators and auto's choice between them.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -29,6 +30,8 @@ std::shared_ptr<Integrator> make_path(const PathParams& p);
 // environment, only area lights on meshes of at most 16 triangles and point
 // lights. The image is the scalar loop's up to float rounding.
 bool path_is_batched(const Scene& scene);
+// Lanes the batched core's SIMD kernels have shaded in this process (tests).
+std::uint64_t path_kernel_lanes();
 std::shared_ptr<Integrator> make_direct(const DirectParams& p);
 // packets: trace primary rays as 16-ray packets (default) or one by one.
 std::shared_ptr<Integrator> make_aov(bool packets = true);

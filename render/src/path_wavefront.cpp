@@ -223,7 +223,7 @@ struct TileRenderer {
   std::vector<PixelFootprint> footprints;
   std::vector<char> have_fp;
   std::vector<std::uint64_t> pixel_index;
-  std::vector<int> lane_of_path, order, pixel_start;  // sort_lanes
+  std::vector<int> pixel_start, keep;  // index_pixels, compact
   // per sample of one pixel (start_paths)
   std::vector<Vec2> offsets;
   std::vector<std::optional<Ray>> pixel_rays;
@@ -237,7 +237,7 @@ struct TileRenderer {
 
   void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
   int start_paths(int x0, int y, int npix);
-  void sort_lanes(int n, int npix);
+  void index_pixels(int n, int npix);
   template <typename Want, typename Fn>
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
@@ -260,7 +260,6 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
   L.assign(3 * paths, 0.0f);
   has_ray.assign(paths, 0);
   camera_hit.assign(paths, 0);
-  lane_of_path.assign(paths, -1);
   hashes.assign(npix, PixelHashes{});
   footprints.resize(npix);
   have_fp.assign(npix, 0);
@@ -402,19 +401,18 @@ void TileRenderer::scalar_vertex(int k, const RTCRayHit& rh) {
   for (int c = 0; c < 3; ++c) P[c][k] = float(st.prev_p[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
-// The live lanes by path (pixel, then sample): order[pixel_start[j] ..
-// pixel_start[j + 1]) are pixel j's.
-void TileRenderer::sort_lanes(int n, int npix) {
-  std::fill(lane_of_path.begin(), lane_of_path.end(), -1);
-  for (int k = 0; k < n; ++k) lane_of_path[lanes.icol(Lanes::path)[k]] = k;
-  order.clear();
-  pixel_start.assign(npix + 1, 0);
+// The live lanes are in path order (pixel, then sample): start_paths makes
+// them so and compact keeps it. Lanes pixel_start[j] .. pixel_start[j + 1]
+// - 1 are pixel j's.
+void TileRenderer::index_pixels(int n, int npix) {
+  const std::int32_t* slot = lanes.icol(Lanes::slot);
+  pixel_start.resize(npix + 1);
+  int k = 0;
   for (int j = 0; j < npix; ++j) {
-    pixel_start[j] = static_cast<int>(order.size());
-    for (int s = 0; s < spp; ++s)
-      if (const int k = lane_of_path[j * spp + s]; k >= 0) order.push_back(k);
+    pixel_start[j] = k;
+    while (k < n && slot[k] == j) ++k;
   }
-  pixel_start[npix] = static_cast<int>(order.size());
+  pixel_start[npix] = n;
 }
 
 // Calls fn(lanes, count) for packets of at most 16 lanes among those with
@@ -427,8 +425,7 @@ void TileRenderer::packets(int npix, Want want, Fn fn) {
   int lanes_of[16];
   for (int j = 0; j < npix; ++j) {
     int m = 0;
-    for (int q = pixel_start[j]; q < pixel_start[j + 1]; ++q) {
-      const int k = order[q];
+    for (int k = pixel_start[j]; k < pixel_start[j + 1]; ++k) {
       if (!want(k)) continue;
       lanes_of[m++] = k;
       if (m == 16) fn(lanes_of, m), m = 0;
@@ -449,7 +446,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
   const int npad = (n + kPad - 1) / kPad * kPad;
   std::fill(flags, flags + npad, 0);
   std::fill(alive, alive + npad, 0);
-  sort_lanes(n, npix);
+  index_pixels(n, npix);
   packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[16];
@@ -546,29 +543,35 @@ void TileRenderer::shadow_rays(int n, int npix) {
   });
 }
 
-// Records the radiance of the paths that ended and fills their lanes with
-// live ones from the end (lane order does not matter: every lane's
-// arithmetic is its own). Returns the number of live lanes.
+// Records the radiance of the paths that ended and moves the live lanes
+// down over them, in order (index_pixels relies on it). Returns the number
+// of live lanes.
 int TileRenderer::compact(int n) {
-  std::int32_t* alive = lanes.icol(Lanes::alive);
-  std::int32_t* depth = lanes.icol(Lanes::depth);
-  int m = n;
-  for (int k = 0; k < m;) {
+  const std::int32_t* alive = lanes.icol(Lanes::alive);
+  const std::int32_t* path = lanes.icol(Lanes::path);
+  keep.resize(n);
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
     if (alive[k]) {
-      ++depth[k];
-      ++k;
+      keep[m++] = k;
       continue;
     }
-    const int path = lanes.icol(Lanes::path)[k];
-    L[3 * path] = lanes.fcol(Lanes::Lr)[k];
-    L[3 * path + 1] = lanes.fcol(Lanes::Lg)[k];
-    L[3 * path + 2] = lanes.fcol(Lanes::Lb)[k];
-    if (k != --m) {
-      for (int c = 0; c < Lanes::kStateF; ++c) lanes.fcol(c)[k] = lanes.fcol(c)[m];
-      for (int c = 0; c < Lanes::kStateI; ++c) lanes.icol(c)[k] = lanes.icol(c)[m];
-      alive[k] = alive[m];
+    float* const out = &L[3 * static_cast<std::size_t>(path[k])];
+    out[0] = lanes.fcol(Lanes::Lr)[k], out[1] = lanes.fcol(Lanes::Lg)[k], out[2] = lanes.fcol(Lanes::Lb)[k];
+  }
+  if (m < n) {
+    // keep[i] >= i: copying upwards in place reads each lane before it is overwritten.
+    for (int c = 0; c < Lanes::kStateF; ++c) {
+      float* col = lanes.fcol(c);
+      for (int i = 0; i < m; ++i) col[i] = col[keep[i]];
+    }
+    for (int c = 0; c < Lanes::kStateI; ++c) {
+      std::int32_t* col = lanes.icol(c);
+      for (int i = 0; i < m; ++i) col[i] = col[keep[i]];
     }
   }
+  std::int32_t* depth = lanes.icol(Lanes::depth);
+  for (int i = 0; i < m; ++i) ++depth[i];
   return m;
 }
 

@@ -39,9 +39,16 @@ struct ShapeInfo {
   float inv_area = 0;
 };
 
-// The scene as the kernels see it; built per tile (linear in the shapes and
-// the light triangles, no per-triangle work for the shapes).
-struct Tables {
+}  // namespace
+
+// The scene as the kernels see it, built once per scene (WavefrontCache):
+// linear in the shapes and the light triangles. It holds the scene's shapes
+// and emitters, so that their addresses identify the scene it was built for.
+struct wavefront::SceneTables {
+  const Scene* scene = nullptr;
+  std::vector<std::shared_ptr<Shape>> scene_shapes;
+  std::vector<std::shared_ptr<Emitter>> scene_emitters;
+  bool served = false;  // the batched core renders this scene
   std::vector<ShapeInfo> shapes;
   std::vector<std::int32_t> kind, tri_first, tri_count;
   std::vector<float> vr, vg, vb, px, py, pz, total_area;
@@ -49,9 +56,34 @@ struct Tables {
   wavefront::Lights lights;
 };
 
+namespace {
+
+using Tables = wavefront::SceneTables;
+
 template <typename T>
 void pad(std::vector<T>& v) {
   v.resize(std::max<std::size_t>(kPad, (v.size() + kPad - 1) / kPad * kPad), T{});
+}
+
+// The mesh of an area light the kernels sample (at most kMaxLightTriangles
+// triangles), or nullptr.
+const TriangleMesh* light_mesh(const Emitter& e) {
+  const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
+  const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
+  if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return nullptr;
+  return mesh;
+}
+
+// What build_tables accepts, without building anything.
+// The lights and environment the batched core needs (delta surfaces are
+// path's refusal, not the core's: direct follows them per path).
+bool serves_lights(const Scene& scene) {
+  if (scene.environment() || scene.emitters().empty()) return false;
+  for (const auto& e : scene.emitters()) {
+    const EmitterParams::Kind kind = e->batch_params().kind;
+    if (kind != EmitterParams::Kind::kPoint && !(kind == EmitterParams::Kind::kArea && light_mesh(*e))) return false;
+  }
+  return true;
 }
 
 bool add_light(const Emitter& e, Tables& t) {
@@ -59,9 +91,8 @@ bool add_light(const Emitter& e, Tables& t) {
   int first = static_cast<int>(t.cdf.size()), count = 1;
   double total = 0;
   if (ep.kind == EmitterParams::Kind::kArea) {
-    const auto* se = dynamic_cast<const ShapeEmitter*>(&e);
-    const auto* mesh = se ? dynamic_cast<const TriangleMesh*>(se->shape()) : nullptr;
-    if (!mesh || mesh->primitive_count() == 0 || mesh->primitive_count() > wavefront::kMaxLightTriangles) return false;
+    const TriangleMesh* mesh = light_mesh(e);
+    if (!mesh) return false;
     const MeshData& m = mesh->data();
     count = static_cast<int>(mesh->primitive_count());
     total = mesh->area();
@@ -92,7 +123,7 @@ bool add_light(const Emitter& e, Tables& t) {
 // Delta BSDFs are not in the tables (their shapes get no ShapeInfo::mesh):
 // path refuses scenes with them, direct follows them per path.
 bool build_tables(const Scene& scene, Tables& t) {
-  if (scene.environment() || scene.emitters().empty()) return false;
+  if (!serves_lights(scene)) return false;
   for (const auto& e : scene.emitters())
     if (!add_light(*e, t)) return false;
   t.lights.count = static_cast<int>(scene.emitters().size());
@@ -204,16 +235,21 @@ struct TileRenderer {
   std::vector<PixelFootprint> footprints;
   std::vector<char> have_fp;
   std::vector<std::uint64_t> pixel_index;
-  std::vector<int> lane_of_path, order, pixel_start;  // sort_lanes
+  std::vector<int> pixel_start, keep;  // index_pixels, compact
+  // per sample of one pixel (start_paths)
+  std::vector<Vec2> offsets;
+  std::vector<std::optional<Ray>> pixel_rays;
+  std::vector<int> dims;
   Sampler scalar_sampler;
 
   TileRenderer(const PathParams& p_, const Scene& s, const Tables& t)
       : p(p_), scene(s), tables(t), spp(s.sensor().sampler.sample_count),
-        pow2((spp & (spp - 1)) == 0), scalar_sampler(s.sensor().sampler.seed, spp) {}
+        pow2((spp & (spp - 1)) == 0), offsets(spp), pixel_rays(spp), dims(spp),
+        scalar_sampler(s.sensor().sampler.seed, spp) {}
 
   void render(const Tile& tile, ImageBuffer& out, std::uint64_t& nonfinite, std::uint64_t& no_preimage);
   int start_paths(int x0, int y, int npix);
-  void sort_lanes(int n, int npix);
+  void index_pixels(int n, int npix);
   template <typename Want, typename Fn>
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
@@ -239,7 +275,6 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
   L.assign(3 * paths, 0.0f);
   has_ray.assign(paths, 0);
   camera_hit.assign(paths, 0);
-  lane_of_path.assign(paths, -1);
   hashes.assign(npix, PixelHashes{});
   footprints.resize(npix);
   have_fp.assign(npix, 0);
@@ -254,13 +289,17 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
     if (fps) have_fp[j] = sensor.pixel_footprint(x, y, &footprints[j]);
     for (int s = 0; s < spp; ++s) {
       sampler.start(pixel, s);
-      const Vec2 offset = filter.sample(sampler.get2d());
-      auto ray = lens ? sensor.ray_for_sample(Vec2(x, y) + offset, sampler.get2d())
-                      : sensor.ray_for_pixel(Vec2(x, y) + offset);
+      offsets[s] = filter.sample(sampler.get2d());
+      if (lens) pixel_rays[s] = sensor.ray_for_sample(Vec2(x, y) + offsets[s], sampler.get2d());
+      dims[s] = sampler.dimension();
+    }
+    if (!lens) sensor.rays_for_pixel_samples(x, y, offsets.data(), spp, pixel_rays.data());
+    for (int s = 0; s < spp; ++s) {
+      const std::optional<Ray>& ray = pixel_rays[s];
       if (!ray) continue;
       const int path = j * spp + s;
-      if (have_fp[j]) ray->footprint = &footprints[j];
       camera[path] = *ray;
+      if (have_fp[j]) camera[path].footprint = &footprints[j];
       has_ray[path] = 1;
       float* const o[6] = {lanes.fcol(Lanes::ox), lanes.fcol(Lanes::oy), lanes.fcol(Lanes::oz),
                            lanes.fcol(Lanes::dx), lanes.fcol(Lanes::dy), lanes.fcol(Lanes::dz)};
@@ -271,7 +310,7 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
       lanes.icol(Lanes::path)[n] = path;
       lanes.icol(Lanes::slot)[n] = j;
       lanes.icol(Lanes::sample)[n] = s;
-      lanes.icol(Lanes::dim)[n] = sampler.dimension();
+      lanes.icol(Lanes::dim)[n] = dims[s];
       lanes.icol(Lanes::depth)[n] = 0;
       lanes.icol(Lanes::specular)[n] = 1;
       ++n;
@@ -453,19 +492,18 @@ void TileRenderer::direct_scalar_vertex(int k, const RTCRayHit& rh) {
   for (int c = 0; c < 3; ++c) B[c][k] = float(beta[c]), O[c][k] = float(next->o[c]), D[c][k] = float(next->d[c]);
 }
 
-// The live lanes by path (pixel, then sample): order[pixel_start[j] ..
-// pixel_start[j + 1]) are pixel j's.
-void TileRenderer::sort_lanes(int n, int npix) {
-  std::fill(lane_of_path.begin(), lane_of_path.end(), -1);
-  for (int k = 0; k < n; ++k) lane_of_path[lanes.icol(Lanes::path)[k]] = k;
-  order.clear();
-  pixel_start.assign(npix + 1, 0);
+// The live lanes are in path order (pixel, then sample): start_paths makes
+// them so and compact keeps it. Lanes pixel_start[j] .. pixel_start[j + 1]
+// - 1 are pixel j's.
+void TileRenderer::index_pixels(int n, int npix) {
+  const std::int32_t* slot = lanes.icol(Lanes::slot);
+  pixel_start.resize(npix + 1);
+  int k = 0;
   for (int j = 0; j < npix; ++j) {
-    pixel_start[j] = static_cast<int>(order.size());
-    for (int s = 0; s < spp; ++s)
-      if (const int k = lane_of_path[j * spp + s]; k >= 0) order.push_back(k);
+    pixel_start[j] = k;
+    while (k < n && slot[k] == j) ++k;
   }
-  pixel_start[npix] = static_cast<int>(order.size());
+  pixel_start[npix] = n;
 }
 
 // Calls fn(lanes, count) for packets of at most 16 lanes among those with
@@ -478,8 +516,7 @@ void TileRenderer::packets(int npix, Want want, Fn fn) {
   int lanes_of[16];
   for (int j = 0; j < npix; ++j) {
     int m = 0;
-    for (int q = pixel_start[j]; q < pixel_start[j + 1]; ++q) {
-      const int k = order[q];
+    for (int k = pixel_start[j]; k < pixel_start[j + 1]; ++k) {
       if (!want(k)) continue;
       lanes_of[m++] = k;
       if (m == 16) fn(lanes_of, m), m = 0;
@@ -500,7 +537,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
   const int npad = (n + kPad - 1) / kPad * kPad;
   std::fill(flags, flags + npad, 0);
   std::fill(alive, alive + npad, 0);
-  sort_lanes(n, npix);
+  index_pixels(n, npix);
   packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[16];
@@ -599,29 +636,35 @@ void TileRenderer::shadow_rays(int n, int npix) {
   });
 }
 
-// Records the radiance of the paths that ended and fills their lanes with
-// live ones from the end (lane order does not matter: every lane's
-// arithmetic is its own). Returns the number of live lanes.
+// Records the radiance of the paths that ended and moves the live lanes
+// down over them, in order (index_pixels relies on it). Returns the number
+// of live lanes.
 int TileRenderer::compact(int n) {
-  std::int32_t* alive = lanes.icol(Lanes::alive);
-  std::int32_t* depth = lanes.icol(Lanes::depth);
-  int m = n;
-  for (int k = 0; k < m;) {
+  const std::int32_t* alive = lanes.icol(Lanes::alive);
+  const std::int32_t* path = lanes.icol(Lanes::path);
+  keep.resize(n);
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
     if (alive[k]) {
-      ++depth[k];
-      ++k;
+      keep[m++] = k;
       continue;
     }
-    const int path = lanes.icol(Lanes::path)[k];
-    L[3 * path] = lanes.fcol(Lanes::Lr)[k];
-    L[3 * path + 1] = lanes.fcol(Lanes::Lg)[k];
-    L[3 * path + 2] = lanes.fcol(Lanes::Lb)[k];
-    if (k != --m) {
-      for (int c = 0; c < Lanes::kStateF; ++c) lanes.fcol(c)[k] = lanes.fcol(c)[m];
-      for (int c = 0; c < Lanes::kStateI; ++c) lanes.icol(c)[k] = lanes.icol(c)[m];
-      alive[k] = alive[m];
+    float* const out = &L[3 * static_cast<std::size_t>(path[k])];
+    out[0] = lanes.fcol(Lanes::Lr)[k], out[1] = lanes.fcol(Lanes::Lg)[k], out[2] = lanes.fcol(Lanes::Lb)[k];
+  }
+  if (m < n) {
+    // keep[i] >= i: copying upwards in place reads each lane before it is overwritten.
+    for (int c = 0; c < Lanes::kStateF; ++c) {
+      float* col = lanes.fcol(c);
+      for (int i = 0; i < m; ++i) col[i] = col[keep[i]];
+    }
+    for (int c = 0; c < Lanes::kStateI; ++c) {
+      std::int32_t* col = lanes.icol(c);
+      for (int i = 0; i < m; ++i) col[i] = col[keep[i]];
     }
   }
+  std::int32_t* depth = lanes.icol(Lanes::depth);
+  for (int i = 0; i < m; ++i) ++depth[i];
   return m;
 }
 
@@ -705,29 +748,41 @@ void run_tile(TileRenderer& r, const Tile& tile, ImageBuffer& out, RenderStats& 
   g_kernel_lanes += r.kernel_lanes;
 }
 
-bool direct_served(const Scene& scene, const DirectParams& p, Tables& tables) {
-  return p.emitter_samples == 1 && p.bsdf_samples == 1 && build_tables(scene, tables);
+bool direct_served(const Scene& scene, const DirectParams& p) {
+  return p.emitter_samples == 1 && p.bsdf_samples == 1 && serves_lights(scene);
 }
 
 }  // namespace
 
-bool path_is_batched(const Scene& scene) {
-  Tables tables;
-  return !scene.has_delta_bsdf() && build_tables(scene, tables);
-}
+bool path_is_batched(const Scene& scene) { return !scene.has_delta_bsdf() && serves_lights(scene); }
 
-bool direct_is_batched(const Scene& scene, const DirectParams& p) {
-  Tables tables;
-  return direct_served(scene, p, tables);
-}
+bool direct_is_batched(const Scene& scene, const DirectParams& p) { return direct_served(scene, p); }
 
 std::uint64_t batched_kernel_lanes() { return g_kernel_lanes.load(); }
 
+WavefrontCache::WavefrontCache() = default;
+WavefrontCache::~WavefrontCache() = default;
+
+std::shared_ptr<const wavefront::SceneTables> WavefrontCache::tables(const Scene& scene) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (tables_ && tables_->scene == &scene && tables_->scene_shapes == scene.shapes() &&
+      tables_->scene_emitters == scene.emitters())
+    return tables_;
+  auto t = std::make_shared<wavefront::SceneTables>();
+  t->scene = &scene;
+  t->scene_shapes = scene.shapes();
+  t->scene_emitters = scene.emitters();
+  t->served = build_tables(scene, *t);
+  tables_ = t;
+  return t;
+}
+
 bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
-                           RenderStats& stats) {
-  Tables tables;
-  if (scene.has_delta_bsdf() || !build_tables(scene, tables)) return false;
-  TileRenderer r(p, scene, tables);
+                           RenderStats& stats, const WavefrontCache& cache) {
+  if (scene.has_delta_bsdf()) return false;
+  const std::shared_ptr<const wavefront::SceneTables> tables = cache.tables(scene);
+  if (!tables->served) return false;
+  TileRenderer r(p, scene, *tables);
   run_tile(r, tile, out, stats);
   return true;
 }
@@ -736,14 +791,15 @@ bool render_tile_wavefront(const PathParams& p, const Scene& scene, const Tile& 
 // hide_emitters), no roulette; direct_hit ends paths after their
 // first non-delta surface.
 bool render_tile_wavefront_direct(const DirectParams& p, const Scene& scene, const Tile& tile, ImageBuffer& out,
-                                  RenderStats& stats) {
-  Tables tables;
-  if (!direct_served(scene, p, tables)) return false;
+                                  RenderStats& stats, const WavefrontCache& cache) {
+  if (p.emitter_samples != 1 || p.bsdf_samples != 1) return false;
+  const std::shared_ptr<const wavefront::SceneTables> tables = cache.tables(scene);
+  if (!tables->served) return false;
   PathParams pp;
   pp.max_depth = -1;
   pp.rr_depth = INT_MAX;
   pp.hide_emitters = p.hide_emitters;
-  TileRenderer r(pp, scene, tables);
+  TileRenderer r(pp, scene, *tables);
   r.direct = &p;
   // A batch holds at most max(spp, kBatchPaths) paths (TileRenderer::render).
   r.chain_fp.resize(2 * static_cast<std::size_t>(std::max(r.spp, kBatchPaths)));

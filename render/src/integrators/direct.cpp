@@ -112,7 +112,7 @@ class DirectIntegrator final : public SamplingIntegrator {
   // Scenes the batched core serves (path_wavefront.h) go through it; the
   // others, and auto's pilot (which calls Li), through the scalar loop.
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
-    if (!p_.batched || !render_tile_wavefront_direct(p_, scene, tile, out, stats))
+    if (!p_.batched || !render_tile_wavefront_direct(p_, scene, tile, out, stats, tables_))
       SamplingIntegrator::render_tile(scene, tile, out, stats);
   }
 
@@ -139,6 +139,7 @@ class DirectIntegrator final : public SamplingIntegrator {
 
  private:
   DirectParams p_;
+  WavefrontCache tables_;  // the batched core's tables of the scene it renders
 };
 
 }  // namespace

@@ -15,3 +15,6 @@ target_link_libraries(lfsim_render INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,lfsim
 # Highway's vector types and run-time dispatch between SSE4, AVX2 and
 # AVX-512.
 target_link_libraries(lfsim_render_archive PRIVATE hwy::hwy)
+# The aov pass's kernels (src/aov_kernels.cpp) are exact: no fused
+# multiply-adds on the targets that have them.
+set_source_files_properties(src/aov_kernels.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

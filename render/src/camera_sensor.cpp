@@ -2,6 +2,7 @@
 // the film and sampler children each sensor plugin reads (sensors/sensors.h).
 #include "lfsim/render/base/sensor.h"
 
+#include <algorithm>
 #include <atomic>
 #include <map>
 #include <mutex>
@@ -11,6 +12,7 @@
 
 #include "lfsim/core/error.h"
 #include "lfsim/render/registry.h"
+#include "aov_kernels.h"
 #include "sensors/sensors.h"
 
 namespace lfsim::render {
@@ -99,6 +101,39 @@ void Sensor::rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) 
     *ok = r.has_value();
     *rays = r ? *r : Ray();
   }
+}
+
+void Sensor::centre_ray_arrays(int y, int x0, int x1, const RayArrays& out) const {
+  constexpr int kChunk = 64;
+  Ray rays[kChunk];
+  bool ok[kChunk];
+  for (int xs = x0; xs < x1; xs += kChunk) {
+    const int n = std::min(kChunk, x1 - xs);
+    rays_for_pixel_centres(y, xs, xs + n, rays, ok);
+    for (int i = 0, k = xs - x0; i < n; ++i, ++k) {
+      const Ray& r = rays[i];
+      out.ox[k] = r.o.x(), out.oy[k] = r.o.y(), out.oz[k] = r.o.z();
+      out.dx[k] = r.d.x(), out.dy[k] = r.d.y(), out.dz[k] = r.d.z();
+      out.tmin[k] = r.tmin, out.tmax[k] = r.tmax;
+      out.ok[k] = ok[i];
+    }
+  }
+}
+
+void CameraSensor::centre_ray_arrays(int y, int x0, int x1, const RayArrays& out) const {
+  if (!distorted_) {
+    Sensor::centre_ray_arrays(y, x0, x1, out);
+    return;
+  }
+  // rays_for_pixel_centres' arithmetic lane by lane (aov_kernels.h).
+  const CentreTable& t = centre_table();
+  const std::size_t k = static_cast<std::size_t>(y) * t.width + x0;
+  const Mat3 R = T_world_cam_.linear();
+  const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+  const Vec3 o = T_world_cam_.translation();
+  const double oo[3] = {o.x(), o.y(), o.z()};
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  aov_kernels::centre_rays(Rr, oo, t.dirs[k].data(), t.valid.data() + k, x1 - x0, out);
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {

@@ -24,6 +24,7 @@ Example: <integrator type="aov"/>)";
 #include <emmintrin.h>
 #endif
 
+#include "aov_kernels.h"
 #include "lfsim/core/error.h"
 #include "lfsim/render/internal/embree_ray.h"
 #include "lfsim/render/base/bsdf.h"
@@ -141,8 +142,8 @@ struct PixelOut {
   // on a triangle mesh without delta lobes (so no mirror either: a mirror
   // side is a delta lobe, bsdf.h) and without an emitter, the specular chain
   // ends where it starts. interaction()'s own hit_point gives the same bits.
-  void plain_hit(const Vec3& p, const Vec3& ng, double shape_index, double tag_id, const Rigid3& T_cam_world) const {
-    pair(kDepth, (T_cam_world * p).z(), ng.x());
+  void plain_hit(const Vec3& p, const Vec3& ng, double shape_index, double tag_id, double depth) const {
+    pair(kDepth, depth, ng.x());
     pair(kNy, ng.y(), ng.z());
     pair(kPx, p.x(), p.y());
     pair(kPz, p.z(), shape_index);
@@ -162,6 +163,7 @@ struct TilePass {
   const Sensor& sensor;
   ImageBuffer& out;
   Rigid3 T_cam_world;
+  double depth_row[4];  // depth = (T_cam_world * p).z() = depth_row . (p, 1)
   int ox, oy;  // tiles are in film pixels, the image is the crop window
   std::uint64_t rays = 0, no_preimage = 0;
   std::vector<const TriangleMesh*> plain_mesh;
@@ -172,6 +174,7 @@ struct TilePass {
         ox(sensor.film.crop_x), oy(sensor.film.crop_y), plain_mesh(s.shapes().size(), nullptr),
         classified(s.shapes().size(), 0) {
     LFSIM_CHECK_EQ(out.channels.size(), static_cast<std::size_t>(kChannels));
+    for (int k = 0; k < 4; ++k) depth_row[k] = T_cam_world.matrix()(2, k);
   }
   // Streaming needs 16-byte aligned pixels (a pixel is 128 bytes).
   const bool stream = reinterpret_cast<std::uintptr_t>(out.data.data()) % 16 == 0;
@@ -207,7 +210,7 @@ struct TilePass {
         Vec3 p;
         mesh->hit_point(ray, prim_id, tfar, &t, &p);
         if (!std::isfinite(t)) px.miss();
-        else px.plain_hit(p, mesh->unit_normal(prim_id), static_cast<int>(geom_id), mesh->tag_id, T_cam_world);
+        else px.plain_hit(p, mesh->unit_normal(prim_id), static_cast<int>(geom_id), mesh->tag_id, (T_cam_world * p).z());
         return;
       }
     SurfaceInteraction si;
@@ -251,13 +254,15 @@ struct TilePass {
 
   // Packets of up to 16 pixel-centre rays: the tile's pixels in 4x4 blocks
   // (the most coherent 16-ray packets), scanned in tile order, block by
-  // block and row by row inside a block, cut into runs of 16.
+  // block and row by row inside a block, cut into runs of 16. A packet
+  // keeps its rays in double precision for the exact hit points.
   struct Packet {
     RTCRayHit16 rh;
     alignas(64) int valid[16];
-    const Ray* ray[16];  // into the band's rays; own[] when a packet outlives its band
-    Ray own[16];
+    aov_kernels::PacketRays ray;
+    aov_kernels::PlanePoints pp;
     PixelOut px[16];
+    const TriangleMesh* mesh[16];  // the plain mesh hit by each lane, if any
     int count = 0;
     Packet() {
       // What Embree never writes is set once.
@@ -268,96 +273,116 @@ struct TilePass {
         rh.ray.flags[k] = 0;
       }
     }
-    void set(int k, const Ray& r) {
-      valid[k] = -1;
-      rh.ray.org_x[k] = static_cast<float>(r.o.x());
-      rh.ray.org_y[k] = static_cast<float>(r.o.y());
-      rh.ray.org_z[k] = static_cast<float>(r.o.z());
-      rh.ray.dir_x[k] = static_cast<float>(r.d.x());
-      rh.ray.dir_y[k] = static_cast<float>(r.d.y());
-      rh.ray.dir_z[k] = static_cast<float>(r.d.z());
-      rh.ray.tnear[k] = static_cast<float>(r.tmin);
-      rh.ray.tfar[k] = std::isinf(r.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(r.tmax);
-      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-    }
-    void set_inactive(int k) {
-      valid[k] = 0;
-      rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0;
-      rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0;
-      rh.ray.dir_z[k] = 1;
-      rh.ray.tnear[k] = 0;
-      rh.ray.tfar[k] = -1;
-      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    Ray lane(int k) const {
+      Ray r;
+      r.o = Vec3(ray.ox[k], ray.oy[k], ray.oz[k]);
+      r.d = Vec3(ray.dx[k], ray.dy[k], ray.dz[k]);
+      r.tmin = ray.tmin[k];
+      r.tmax = ray.tmax[k];
+      return r;
     }
   };
+  // The rays of a band of 4 rows, kChunk columns at a time (a multiple of
+  // 4: no block straddles two chunks).
+  static constexpr int kChunk = 64;
+  struct Band {
+    alignas(64) double ox[4][kChunk], oy[4][kChunk], oz[4][kChunk], dx[4][kChunk], dy[4][kChunk], dz[4][kChunk],
+        tmin[4][kChunk], tmax[4][kChunk];
+    char ok[4][kChunk];
+    RayArrays row(int r) { return {ox[r], oy[r], oz[r], dx[r], dy[r], dz[r], tmin[r], tmax[r], ok[r]}; }
+  };
+  // Lanes k .. k + n - 1 of p from the band's row r, columns c .. c + n - 1
+  // (a whole block row, n == 4, is copied a vector at a time).
+  void put(Packet& p, int k, const Band& b, int r, int c, int n) {
+    const auto copy = [&](double* dst, const double(&src)[4][kChunk]) {
+      if (n == 4) std::copy_n(&src[r][c], 4, dst + k);
+      else std::copy_n(&src[r][c], n, dst + k);
+    };
+    copy(p.ray.ox, b.ox), copy(p.ray.oy, b.oy), copy(p.ray.oz, b.oz);
+    copy(p.ray.dx, b.dx), copy(p.ray.dy, b.dy), copy(p.ray.dz, b.dz);
+    copy(p.ray.tmin, b.tmin), copy(p.ray.tmax, b.tmax);
+    for (int i = 0; i < n; ++i) {
+      p.ray.ok[k + i] = b.ok[r][c + i];
+      no_preimage += !b.ok[r][c + i];
+    }
+  }
   void trace(Packet& p) {
-    for (int k = p.count; k < 16; ++k) p.set_inactive(k);
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     rtcIntersect16(p.valid, scene.embree_scene(), &ctx, &p.rh);
     rays += p.count;
+    // Hits on plain meshes: the exact points of all lanes at once.
+    bool any_plain = false;
     for (int k = 0; k < p.count; ++k) {
-      if (p.valid[k])
-        finish(p.px[k], *p.ray[k], p.rh.hit.instID[0][k], p.rh.hit.geomID[k], p.rh.hit.primID[k], p.rh.ray.tfar[k]);
+      p.mesh[k] = nullptr;
+      const unsigned geom_id = p.rh.hit.geomID[k];
+      if (!p.valid[k] || geom_id == RTC_INVALID_GEOMETRY_ID || p.rh.hit.instID[0][k] != RTC_INVALID_GEOMETRY_ID)
+        continue;
+      const TriangleMesh* mesh = plain(geom_id);
+      if (!mesh) continue;
+      const unsigned prim = p.rh.hit.primID[k];
+      const Vec3& p0 = mesh->data().positions[mesh->data().triangles[prim][0]];
+      const Vec3& n = mesh->unit_normal(prim);
+      p.pp.p0x[k] = p0.x(), p.pp.p0y[k] = p0.y(), p.pp.p0z[k] = p0.z();
+      p.pp.nx[k] = n.x(), p.pp.ny[k] = n.y(), p.pp.nz[k] = n.z();
+      p.mesh[k] = mesh;
+      any_plain = true;
+    }
+    if (any_plain) aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
+    for (int k = 0; k < p.count; ++k) {
+      const PixelOut& px = p.px[k];
+      if (const TriangleMesh* mesh = p.mesh[k]) {
+        if (!std::isfinite(p.pp.t[k])) px.miss();
+        else
+          px.plain_hit(Vec3(p.pp.px[k], p.pp.py[k], p.pp.pz[k]), mesh->unit_normal(p.rh.hit.primID[k]),
+                       static_cast<int>(p.rh.hit.geomID[k]), mesh->tag_id, p.pp.depth[k]);
+      } else if (p.valid[k])
+        finish(px, p.lane(k), p.rh.hit.instID[0][k], p.rh.hit.geomID[k], p.rh.hit.primID[k], p.rh.ray.tfar[k]);
       else
-        p.px[k].miss();
+        px.miss();
     }
     p.count = 0;
   }
-  // Packets are traced one behind the one being filled: Embree loads each
-  // lane array as one vector, and only stores made well before reach the
-  // cache in time (as with set_embree_ray); the order of tracing is unchanged.
+  // Packets are traced one behind the one being filled, their lanes written
+  // as Embree reads them when they are full: Embree loads each lane array as
+  // one vector, and only stores made well before reach the cache in time (as
+  // with set_embree_ray); the order of tracing is unchanged.
   void packets(const Tile& tile) {
-    // The rays of a band of 4 rows, kChunk columns at a time (a multiple of
-    // 4: no block straddles two chunks).
-    constexpr int kChunk = 64;
     Packet pk[2];
     Packet* fill = &pk[0];
     Packet* full = nullptr;  // filled, not yet traced
-    Ray ray[4][kChunk];
-    bool ok[4][kChunk];
+    Band band;
     for (int by = tile.y0; by < tile.y1; by += 4) {
       const int ye = std::min(by + 4, tile.y1);
       for (int xs = tile.x0; xs < tile.x1; xs += kChunk) {
         const int xce = std::min(xs + kChunk, tile.x1);
-        for (int y = by; y < ye; ++y) sensor.rays_for_pixel_centres(y, xs, xce, ray[y - by], ok[y - by]);
+        for (int y = by; y < ye; ++y) sensor.centre_ray_arrays(y, xs, xce, band.row(y - by));
         for (int bx = xs; bx < xce; bx += 4) {
           const int xe = std::min(bx + 4, xce);
           for (int y = by; y < ye; ++y)
-            for (int x = bx; x < xe; ++x) {
+            for (int x = bx; x < xe;) {
               Packet& p = *fill;
-              const int k = p.count++;
-              p.px[k] = pixel(x, y);
-              if (ok[y - by][x - xs]) {
-                p.ray[k] = &ray[y - by][x - xs];
-                p.set(k, *p.ray[k]);
-              } else {
-                ++no_preimage;
-                p.set_inactive(k);
-              }
+              const int n = std::min(xe - x, 16 - p.count);
+              put(p, p.count, band, y - by, x - xs, n);
+              for (int i = 0; i < n; ++i) p.px[p.count + i] = pixel(x + i, y);
+              p.count += n;
+              x += n;
               if (p.count == 16) {
+                aov_kernels::to_embree(p.ray, p.count, p.rh, p.valid);
                 if (full) trace(*full);
                 full = fill;
                 fill = fill == &pk[0] ? &pk[1] : &pk[0];
               }
             }
         }
-        // The next chunk overwrites the band's rays: packets not yet traced
-        // keep copies.
-        for (Packet* p : {full, fill})
-          for (int k = 0; p && k < p->count; ++k)
-            if (p->valid[k]) {
-              p->own[k] = *p->ray[k];
-              p->ray[k] = &p->own[k];
-            }
       }
     }
     if (full) trace(*full);
-    if (fill->count > 0) trace(*fill);
+    if (fill->count > 0) {
+      aov_kernels::to_embree(fill->ray, fill->count, fill->rh, fill->valid);
+      trace(*fill);
+    }
   }
-
 };
 
 class AovIntegrator final : public Integrator {

@@ -46,6 +46,13 @@ struct SamplerSpec {
   std::uint64_t seed = 0;
 };
 
+// Rays as arrays, one per quantity (the aov pass's packets): element i of
+// each is ray i; ok[i] is 0 where there is no ray.
+struct RayArrays {
+  double *ox, *oy, *oz, *dx, *dy, *dz, *tmin, *tmax;
+  char* ok;
+};
+
 class Sensor {
  public:
   virtual ~Sensor() = default;
@@ -69,6 +76,9 @@ class Sensor {
   // as ray_for_pixel_centre gives them one by one (ok[i] false where there
   // is none): one virtual call per row of a tile (the aov pass).
   virtual void rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const;
+  // The same rays as arrays (ray x - x0 of the row at index x - x0); where ok
+  // is 0 the other elements are unspecified.
+  virtual void centre_ray_arrays(int y, int x0, int x1, const RayArrays& out) const;
   // The rays through the four corners of pixel (x, y) (types.h); false when
   // a corner has no preimage.
   virtual bool pixel_footprint(int x, int y, PixelFootprint* fp) const;
@@ -94,6 +104,8 @@ class CameraSensor final : public Sensor {
   // solve of a distorted model costs more than tracing the ray).
   std::optional<Ray> ray_for_pixel_centre(int x, int y) const override;
   void rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool* ok) const override;
+  // In SIMD from the centre table (aov_kernels.h), bit for bit these rays.
+  void centre_ray_arrays(int y, int x0, int x1, const RayArrays& out) const override;
   // Corner directions come from a table shared by every sensor with the
   // same intrinsics (a rig's views), built once in parallel.
   bool pixel_footprint(int x, int y, PixelFootprint* fp) const override;

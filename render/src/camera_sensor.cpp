@@ -134,6 +134,15 @@ void CameraSensor::centre_ray_arrays(int y, int x0, int x1, const RayArrays& out
   const double oo[3] = {o.x(), o.y(), o.z()};
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   aov_kernels::centre_rays(Rr, oo, t.dirs[k].data(), t.valid.data() + k, x1 - x0, out);
+  // The aov pass goes down a tile in bands of 4 rows: the table is read from
+  // memory (a pass reads it once), fetched a band ahead.
+  if (y + 4 < model_.height) {
+    const std::size_t k4 = k + 4 * static_cast<std::size_t>(t.width);
+    const char* b = reinterpret_cast<const char*>(t.dirs.data() + k4);
+    for (std::size_t i = 0; i < (x1 - x0) * sizeof(Vec3); i += 64) __builtin_prefetch(b + i);
+    __builtin_prefetch(b + (x1 - x0) * sizeof(Vec3) - 1);
+    __builtin_prefetch(t.valid.data() + k4);
+  }
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {

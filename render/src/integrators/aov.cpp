@@ -113,44 +113,55 @@ void write_hit(const Scene& scene, double* px, const SurfaceInteraction& si, con
 struct PixelOut {
   double* dst;
   bool stream;
+  template <bool Stream>
+  void pair(int c, double a, double b) const {
 #if defined(__SSE2__)
-  void pair(int c, double a, double b) const {
     const __m128d v = _mm_set_pd(b, a);
-    if (stream) _mm_stream_pd(dst + c, v);
+    if constexpr (Stream) _mm_stream_pd(dst + c, v);
     else _mm_storeu_pd(dst + c, v);
-  }
 #else
-  void pair(int c, double a, double b) const {
     dst[c] = a;
     dst[c + 1] = b;
-  }
 #endif
+  }
+  // f(pair) with the kind of store chosen once for the pixel.
+  template <class F>
+  void store(const F& f) const {
+    if (stream) f([this](int c, double a, double b) { pair<true>(c, a, b); });
+    else f([this](int c, double a, double b) { pair<false>(c, a, b); });
+  }
   void all(const double* v) const {
-    for (int c = 0; c < kChannels; c += 2) pair(c, v[c], v[c + 1]);
+    store([&](auto pair) {
+      for (int c = 0; c < kChannels; c += 2) pair(c, v[c], v[c + 1]);
+    });
   }
   void miss() const {
-    pair(kDepth, 0, 0);
-    pair(kNy, 0, 0);
-    pair(kPx, 0, 0);
-    pair(kPz, 0, -1);
-    pair(kTag, -1, -1);
-    pair(kTPx, 0, 0);
-    pair(kTPz, 0, -1);
-    pair(kTTag, -1, -1);
+    store([](auto pair) {
+      pair(kDepth, 0, 0);
+      pair(kNy, 0, 0);
+      pair(kPx, 0, 0);
+      pair(kPz, 0, -1);
+      pair(kTag, -1, -1);
+      pair(kTPx, 0, 0);
+      pair(kTPz, 0, -1);
+      pair(kTTag, -1, -1);
+    });
   }
   // A hit whose layers need only the exact point and the geometric normal:
   // on a triangle mesh without delta lobes (so no mirror either: a mirror
   // side is a delta lobe, bsdf.h) and without an emitter, the specular chain
   // ends where it starts. interaction()'s own hit_point gives the same bits.
   void plain_hit(const Vec3& p, const Vec3& ng, double shape_index, double tag_id, double depth) const {
-    pair(kDepth, depth, ng.x());
-    pair(kNy, ng.y(), ng.z());
-    pair(kPx, p.x(), p.y());
-    pair(kPz, p.z(), shape_index);
-    pair(kTag, tag_id, -1);
-    pair(kTPx, p.x(), p.y());
-    pair(kTPz, p.z(), shape_index);
-    pair(kTTag, tag_id, -1);
+    store([&](auto pair) {
+      pair(kDepth, depth, ng.x());
+      pair(kNy, ng.y(), ng.z());
+      pair(kPx, p.x(), p.y());
+      pair(kPz, p.z(), shape_index);
+      pair(kTag, tag_id, -1);
+      pair(kTPx, p.x(), p.y());
+      pair(kTPz, p.z(), shape_index);
+      pair(kTTag, tag_id, -1);
+    });
   }
 };
 static_assert(kDepth == 0 && kNy == 2 && kPx == 4 && kPz == 6 && kTag == 8 && kTPx == 10 && kTPz == 12 &&

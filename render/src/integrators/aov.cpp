@@ -317,13 +317,12 @@ struct TilePass {
       no_preimage += !b.ok[r][c + i];
     }
   }
+  // Traces p and gathers the first vertex and normal of each plain mesh hit.
   void trace(Packet& p) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     rtcIntersect16(p.valid, scene.embree_scene(), &ctx, &p.rh);
     rays += p.count;
-    // Hits on plain meshes: the exact points of all lanes at once.
-    bool any_plain = false;
     for (int k = 0; k < p.count; ++k) {
       p.mesh[k] = nullptr;
       const unsigned geom_id = p.rh.hit.geomID[k];
@@ -337,9 +336,13 @@ struct TilePass {
       p.pp.p0x[k] = p0.x(), p.pp.p0y[k] = p0.y(), p.pp.p0z[k] = p0.z();
       p.pp.nx[k] = n.x(), p.pp.ny[k] = n.y(), p.pp.nz[k] = n.z();
       p.mesh[k] = mesh;
-      any_plain = true;
     }
-    if (any_plain) aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
+  }
+  // The pixels of a traced packet: the exact points of all plain hits at
+  // once, every other hit completed on its own.
+  void finish(Packet& p) {
+    if (std::any_of(p.mesh, p.mesh + p.count, [](const TriangleMesh* m) { return m != nullptr; }))
+      aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
     for (int k = 0; k < p.count; ++k) {
       const PixelOut& px = p.px[k];
       if (const TriangleMesh* mesh = p.mesh[k]) {
@@ -354,14 +357,23 @@ struct TilePass {
     }
     p.count = 0;
   }
-  // Packets are traced one behind the one being filled, their lanes written
-  // as Embree reads them when they are full: Embree loads each lane array as
-  // one vector, and only stores made well before reach the cache in time (as
-  // with set_embree_ray); the order of tracing is unchanged.
+  // Three packets in flight, each a step behind the other: the one being
+  // filled, the one filled (its lanes written as Embree reads them) and the
+  // one traced. Embree loads each lane array as one vector, and so does
+  // plane_points the gathered vertices: only stores made well before reach
+  // the cache in time (as with set_embree_ray). The order of tracing is
+  // unchanged.
   void packets(const Tile& tile) {
-    Packet pk[2];
-    Packet* fill = &pk[0];
-    Packet* full = nullptr;  // filled, not yet traced
+    Packet pk[3];
+    int step = 0;  // pk[step % 3] is being filled
+    const auto at = [&](int s) -> Packet& { return pk[(s + 3) % 3]; };
+    const auto advance = [&] {
+      Packet& p = at(step);
+      aov_kernels::to_embree(p.ray, p.count, p.rh, p.valid);
+      if (at(step - 2).count > 0) finish(at(step - 2));
+      if (at(step - 1).count > 0) trace(at(step - 1));
+      step = (step + 1) % 3;
+    };
     Band band;
     for (int by = tile.y0; by < tile.y1; by += 4) {
       const int ye = std::min(by + 4, tile.y1);
@@ -372,26 +384,25 @@ struct TilePass {
           const int xe = std::min(bx + 4, xce);
           for (int y = by; y < ye; ++y)
             for (int x = bx; x < xe;) {
-              Packet& p = *fill;
+              Packet& p = at(step);
               const int n = std::min(xe - x, 16 - p.count);
               put(p, p.count, band, y - by, x - xs, n);
               for (int i = 0; i < n; ++i) p.px[p.count + i] = pixel(x + i, y);
               p.count += n;
               x += n;
-              if (p.count == 16) {
-                aov_kernels::to_embree(p.ray, p.count, p.rh, p.valid);
-                if (full) trace(*full);
-                full = fill;
-                fill = fill == &pk[0] ? &pk[1] : &pk[0];
-              }
+              if (p.count == 16) advance();
             }
         }
       }
     }
-    if (full) trace(*full);
-    if (fill->count > 0) {
-      aov_kernels::to_embree(fill->ray, fill->count, fill->rh, fill->valid);
-      trace(*fill);
+    // Drain: the last, partly filled packet (if any) and the two before it.
+    if (at(step).count > 0) advance();
+    for (int i = 0; i < 2; ++i) {
+      Packet& done = at(step - 2);
+      if (done.count > 0) finish(done);
+      Packet& traced = at(step - 1);
+      if (traced.count > 0) trace(traced);
+      step = (step + 1) % 3;
     }
   }
 };

@@ -7,6 +7,7 @@
 
 #include <hwy/highway.h>
 
+#include <cstring>
 #include <limits>
 
 #include "aov_kernels.h"
@@ -56,10 +57,10 @@ void CentreRays(const double R[9], const double o[3], const double* dirs, const 
   i = centre_dirs(d, R, dirs, 0, n, out);
   centre_dirs(hn::CappedTag<double, 1>(), R, dirs, i, n, out);
   // Pixels without a preimage (rare: beyond the distortion's valid radius).
-  for (int k = 0; k < n; ++k) {
-    out.ok[k] = valid[k] != 0;
-    if (!out.ok[k]) out.dx[k] = 0, out.dy[k] = 0, out.dz[k] = 1;
-  }
+  std::memcpy(out.ok, valid, n);  // 0 or 1
+  if (std::memchr(valid, 0, n))
+    for (int k = 0; k < n; ++k)
+      if (!valid[k]) out.dx[k] = 0, out.dy[k] = 0, out.dz[k] = 1;
 }
 
 void ToEmbree(const PacketRays& r, int count, RTCRayHit16& rh, int* valid) {

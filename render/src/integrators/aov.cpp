@@ -12,6 +12,7 @@ Channels (EXR): depth (z in the camera frame of the first hit; 0 on a miss), nor
 Example: <integrator type="aov"/>)";
 
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cmath>
 #include <cstdint>
@@ -177,6 +178,7 @@ struct TilePass {
   double depth_row[4];  // depth = (T_cam_world * p).z() = depth_row . (p, 1)
   int ox, oy;  // tiles are in film pixels, the image is the crop window
   std::uint64_t rays = 0, no_preimage = 0;
+  bool use_packets = true;
   std::vector<const TriangleMesh*> plain_mesh;
   std::vector<char> classified;
 
@@ -234,39 +236,12 @@ struct TilePass {
     px.all(v);
   }
 
-  // One ray at a time (rtcIntersect1, the ray as Scene::intersect passes
-  // it), rays made a row chunk at a time.
-  void single(const Tile& tile) {
-    constexpr int kChunk = 64;
-    Ray ray[kChunk];
-    bool ok[kChunk];
-    RTCIntersectContext ctx;
-    for (int y = tile.y0; y < tile.y1; ++y)
-      for (int xs = tile.x0; xs < tile.x1; xs += kChunk) {
-        const int xe = std::min(xs + kChunk, tile.x1);
-        sensor.rays_for_pixel_centres(y, xs, xe, ray, ok);
-        for (int x = xs; x < xe; ++x) {
-          const PixelOut px = pixel(x, y);
-          const Ray& r = ray[x - xs];
-          if (!ok[x - xs]) {
-            ++no_preimage;
-            px.miss();
-            continue;
-          }
-          ++rays;
-          RTCRayHit rh;
-          set_embree_ray(rh, r);
-          rtcInitIntersectContext(&ctx);
-          rtcIntersect1(scene.embree_scene(), &ctx, &rh);
-          finish(px, r, rh.hit.instID[0], rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
-        }
-      }
-  }
-
   // Packets of up to 16 pixel-centre rays: the tile's pixels in 4x4 blocks
   // (the most coherent 16-ray packets), scanned in tile order, block by
   // block and row by row inside a block, cut into runs of 16. A packet
-  // keeps its rays in double precision for the exact hit points.
+  // keeps its rays in double precision for the exact hit points. Traced
+  // with rtcIntersect16, or one ray at a time with rtcIntersect1 (the ray as
+  // Scene::intersect passes it) when use_packets is false.
   struct Packet {
     RTCRayHit16 rh;
     alignas(64) int valid[16];
@@ -317,21 +292,44 @@ struct TilePass {
       no_preimage += !b.ok[r][c + i];
     }
   }
-  // Traces p and gathers the first vertex and normal of each plain mesh hit.
+  // Traces p, as one packet or ray by ray, and gathers the first vertex and
+  // normal of each plain mesh hit.
   void trace(Packet& p) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    rtcIntersect16(p.valid, scene.embree_scene(), &ctx, &p.rh);
-    rays += p.count;
+    if (use_packets) {
+      rtcIntersect16(p.valid, scene.embree_scene(), &ctx, &p.rh);
+      rays += p.count;
+    } else
+      for (int k = 0; k < p.count; ++k)
+        if (p.valid[k]) {
+          ++rays;
+          RTCRayHit rh;
+          set_embree_ray(rh, p.rh.ray, k);
+          rtcIntersect1(scene.embree_scene(), &ctx, &rh);
+          p.rh.ray.tfar[k] = rh.ray.tfar;
+          p.rh.hit.geomID[k] = rh.hit.geomID;
+          p.rh.hit.primID[k] = rh.hit.primID;
+          p.rh.hit.instID[0][k] = rh.hit.instID[0];
+        }
+    // Neighbouring lanes mostly hit the same shape: its arrays are looked up once.
+    unsigned last_id = RTC_INVALID_GEOMETRY_ID;
+    const TriangleMesh* mesh = nullptr;
+    const Vec3* positions = nullptr;
+    const std::array<int, 3>* triangles = nullptr;
     for (int k = 0; k < p.count; ++k) {
       p.mesh[k] = nullptr;
       const unsigned geom_id = p.rh.hit.geomID[k];
       if (!p.valid[k] || geom_id == RTC_INVALID_GEOMETRY_ID || p.rh.hit.instID[0][k] != RTC_INVALID_GEOMETRY_ID)
         continue;
-      const TriangleMesh* mesh = plain(geom_id);
+      if (geom_id != last_id) {
+        last_id = geom_id;
+        mesh = plain(geom_id);
+        if (mesh) positions = mesh->data().positions.data(), triangles = mesh->data().triangles.data();
+      }
       if (!mesh) continue;
       const unsigned prim = p.rh.hit.primID[k];
-      const Vec3& p0 = mesh->data().positions[mesh->data().triangles[prim][0]];
+      const Vec3& p0 = positions[triangles[prim][0]];
       const Vec3& n = mesh->unit_normal(prim);
       p.pp.p0x[k] = p0.x(), p.pp.p0y[k] = p0.y(), p.pp.p0z[k] = p0.z();
       p.pp.nx[k] = n.x(), p.pp.ny[k] = n.y(), p.pp.nz[k] = n.z();
@@ -363,7 +361,7 @@ struct TilePass {
   // plane_points the gathered vertices: only stores made well before reach
   // the cache in time (as with set_embree_ray). The order of tracing is
   // unchanged.
-  void packets(const Tile& tile) {
+  void run(const Tile& tile) {
     Packet pk[3];
     int step = 0;  // pk[step % 3] is being filled
     const auto at = [&](int s) -> Packet& { return pk[(s + 3) % 3]; };
@@ -415,8 +413,8 @@ class AovIntegrator final : public Integrator {
 
   void render_tile(const Scene& scene, const Tile& tile, ImageBuffer& out, RenderStats& stats) const override {
     TilePass pass(scene, out);
-    if (packets_) pass.packets(tile);
-    else pass.single(tile);
+    pass.use_packets = packets_;
+    pass.run(tile);
     pass.done();
     stats.rays += pass.rays;
     stats.samples += static_cast<std::uint64_t>(tile.x1 - tile.x0) * (tile.y1 - tile.y0);

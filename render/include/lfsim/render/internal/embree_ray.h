@@ -51,6 +51,32 @@ inline void set_embree_ray(RTCRayHit& rh, const Ray& r) {
 #endif
 }
 
+// Lane k of a packet's rays (written as rtcIntersect16 reads them) as a
+// single ray: the same floats.
+inline void set_embree_ray(RTCRayHit& rh, const RTCRay16& r, int k) {
+#if defined(__SSE2__)
+  _mm_store_ps(&rh.ray.org_x, _mm_setr_ps(r.org_x[k], r.org_y[k], r.org_z[k], r.tnear[k]));
+  _mm_store_ps(&rh.ray.dir_x, _mm_setr_ps(r.dir_x[k], r.dir_y[k], r.dir_z[k], 0.f));
+  _mm_store_si128(reinterpret_cast<__m128i*>(&rh.ray.tfar),
+                  _mm_setr_epi32(std::bit_cast<int>(r.tfar[k]), -1, 0, 0));  // tfar, mask, id, flags
+  _mm_store_si128(reinterpret_cast<__m128i*>(&rh.hit.v), _mm_setr_epi32(0, 0, -1, -1));
+  _mm_store_ps(&rh.hit.Ng_x, _mm_setzero_ps());
+#else
+  rh = RTCRayHit{};
+  rh.ray.org_x = r.org_x[k];
+  rh.ray.org_y = r.org_y[k];
+  rh.ray.org_z = r.org_z[k];
+  rh.ray.dir_x = r.dir_x[k];
+  rh.ray.dir_y = r.dir_y[k];
+  rh.ray.dir_z = r.dir_z[k];
+  rh.ray.tnear = r.tnear[k];
+  rh.ray.tfar = r.tfar[k];
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+#endif
+}
+
 // The same for rtcOccluded1 (no hit record).
 inline void set_embree_ray(RTCRay& ray, const Ray& r) {
   const float tfar = std::isinf(r.tmax) ? std::numeric_limits<float>::infinity() : static_cast<float>(r.tmax);

@@ -128,8 +128,10 @@ struct PixelOut {
   // f(pair) with the kind of store chosen once for the pixel.
   template <class F>
   void store(const F& f) const {
-    if (stream) f([this](int c, double a, double b) { pair<true>(c, a, b); });
-    else f([this](int c, double a, double b) { pair<false>(c, a, b); });
+    // Through a copy of dst: a vector store may alias the PixelOut itself.
+    const PixelOut px = *this;
+    if (stream) f([&px](int c, double a, double b) { px.pair<true>(c, a, b); });
+    else f([&px](int c, double a, double b) { px.pair<false>(c, a, b); });
   }
   void all(const double* v) const {
     store([&](auto pair) {
@@ -338,21 +340,28 @@ struct TilePass {
   }
   // The pixels of a traced packet: the exact points of all plain hits at
   // once, every other hit completed on its own.
-  void finish(Packet& p) {
-    if (std::any_of(p.mesh, p.mesh + p.count, [](const TriangleMesh* m) { return m != nullptr; }))
-      aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
-    for (int k = 0; k < p.count; ++k) {
+  // Lanes k0 .. k1 - 1 (plane_points done), or all of them.
+  void finish(Packet& p, int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
       const PixelOut& px = p.px[k];
       if (const TriangleMesh* mesh = p.mesh[k]) {
         if (!std::isfinite(p.pp.t[k])) px.miss();
         else
-          px.plain_hit(Vec3(p.pp.px[k], p.pp.py[k], p.pp.pz[k]), mesh->unit_normal(p.rh.hit.primID[k]),
+          px.plain_hit(Vec3(p.pp.px[k], p.pp.py[k], p.pp.pz[k]), Vec3(p.pp.nx[k], p.pp.ny[k], p.pp.nz[k]),
                        static_cast<int>(p.rh.hit.geomID[k]), mesh->tag_id, p.pp.depth[k]);
       } else if (p.valid[k])
         finish(px, p.lane(k), p.rh.hit.instID[0][k], p.rh.hit.geomID[k], p.rh.hit.primID[k], p.rh.ray.tfar[k]);
       else
         px.miss();
     }
+  }
+  void plane_points(Packet& p) {
+    if (std::any_of(p.mesh, p.mesh + p.count, [](const TriangleMesh* m) { return m != nullptr; }))
+      aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
+  }
+  void finish(Packet& p) {
+    plane_points(p);
+    finish(p, 0, p.count);
     p.count = 0;
   }
   // Three packets in flight, each a step behind the other: the one being
@@ -368,8 +377,20 @@ struct TilePass {
     const auto advance = [&] {
       Packet& p = at(step);
       aov_kernels::to_embree(p.ray, p.count, p.rh, p.valid);
-      if (at(step - 2).count > 0) finish(at(step - 2));
+      // The pixels of the traced packet are stored half before and half
+      // after tracing the next one: a whole packet's streaming stores at
+      // once would fill the store buffer and wait for memory.
+      Packet& done = at(step - 2);
+      const int half = done.count / 2;
+      if (done.count > 0) {
+        plane_points(done);
+        finish(done, 0, half);
+      }
       if (at(step - 1).count > 0) trace(at(step - 1));
+      if (done.count > 0) {
+        finish(done, half, done.count);
+        done.count = 0;
+      }
       step = (step + 1) % 3;
     };
     Band band;
@@ -385,7 +406,8 @@ struct TilePass {
               Packet& p = at(step);
               const int n = std::min(xe - x, 16 - p.count);
               put(p, p.count, band, y - by, x - xs, n);
-              for (int i = 0; i < n; ++i) p.px[p.count + i] = pixel(x + i, y);
+              const PixelOut first = pixel(x, y);
+              for (int i = 0; i < n; ++i) p.px[p.count + i] = {first.dst + i * kChannels, first.stream};
               p.count += n;
               x += n;
               if (p.count == 16) advance();

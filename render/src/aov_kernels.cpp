@@ -33,7 +33,11 @@ HWY_INLINE int centre_dirs(D d, const double R[9], const double* dirs, int i, in
     hn::LoadInterleaved3(d, dirs + 3 * i, x, y, z);
     hn::StoreU(dot3(hn::Set(d, R[0]), hn::Set(d, R[1]), hn::Set(d, R[2]), x, y, z), d, out.dx + i);
     hn::StoreU(dot3(hn::Set(d, R[3]), hn::Set(d, R[4]), hn::Set(d, R[5]), x, y, z), d, out.dy + i);
-    hn::StoreU(dot3(hn::Set(d, R[6]), hn::Set(d, R[7]), hn::Set(d, R[8]), x, y, z), d, out.dz + i);
+    // The third row as Eigen's R * d in rays_for_pixel_centres computes it
+    // (vectors for the first two rows, scalars for the third):
+    // R20 x + (R21 y + R22 z). tests/render/aov_arrays_test.cpp checks it.
+    hn::StoreU(hn::Add(hn::Mul(hn::Set(d, R[6]), x), hn::Add(hn::Mul(hn::Set(d, R[7]), y), hn::Mul(hn::Set(d, R[8]), z))),
+               d, out.dz + i);
   }
   return i;
 }

@@ -338,9 +338,9 @@ struct TilePass {
       p.mesh[k] = mesh;
     }
   }
-  // The pixels of a traced packet: the exact points of all plain hits at
-  // once, every other hit completed on its own.
-  // Lanes k0 .. k1 - 1 (plane_points done), or all of them.
+  // The pixels of a traced packet's lanes k0 .. k1 - 1, once plane_points
+  // has computed the exact points of all its plain hits at once; every other
+  // hit is completed on its own.
   void finish(Packet& p, int k0, int k1) {
     for (int k = k0; k < k1; ++k) {
       const PixelOut& px = p.px[k];
@@ -359,6 +359,7 @@ struct TilePass {
     if (std::any_of(p.mesh, p.mesh + p.count, [](const TriangleMesh* m) { return m != nullptr; }))
       aov_kernels::plane_points(p.ray, p.rh.ray.tfar, depth_row, p.pp);
   }
+  // All of a traced packet's pixels.
   void finish(Packet& p) {
     plane_points(p);
     finish(p, 0, p.count);

@@ -36,6 +36,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,17 @@ bool sample(const GreyImage& im, const Vec2& p, double* v) {
   const double fx = x - x0, fy = y - y0;
   const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
   *v = (1 - fy) * ((1 - fx) * im.at(x0, y0) + fx * im.at(x1, y0)) + fy * ((1 - fx) * im.at(x0, y1) + fx * im.at(x1, y1));
+  return true;
+}
+
+// The pixel whose centre is nearest to p (its value and centre); false outside
+// the image. A plateau level is read from one pixel, not interpolated: a
+// bilinear sample mixes pixels up to 1 px closer to the edge than itself.
+bool nearest_pixel(const GreyImage& im, const Vec2& p, double* v, Vec2* centre) {
+  const double x = std::round(p.x()), y = std::round(p.y());
+  if (!(x >= 0 && y >= 0 && x <= im.width - 1 && y <= im.height - 1)) return false;
+  *v = im.at(static_cast<int>(x), static_cast<int>(y));
+  *centre = Vec2(x, y);
   return true;
 }
 
@@ -302,28 +314,48 @@ class SideRefiner {
     return false;
   }
 
-  // Stage 2 on the side a-b, window half-width w. False: unreliable.
+  // Stage 2 on the side a-b, window half-width w, plateau levels read at
+  // the distances `level_at` (px) from the edge. False: unreliable.
   // Bright ends of the accepted profiles are appended to `bright_out`; with a
   // valid `illum`, each edge is corrected for the illumination gradient
   // across it.
-  bool fine(const Vec2& a, const Vec2& b, int count, double w, const Illumination& illum,
+  bool fine(const Vec2& a, const Vec2& b, int count, double w, const std::vector<double>& level_at, const Illumination& illum,
             std::vector<LevelSample>* bright_out, Line* line, double* rms_px, std::size_t* points) {
     const std::vector<Profile> prof = profiles(a, b, count, w);
-    const int end = std::max(1, static_cast<int>(std::lround(0.5 / kStep)));  // samples per plateau end
-    // Plateau levels along the side: the window ends of every profile, fitted
-    // by a line in the position along the side. Illumination varies
+    // Plateau levels along the side: the mean of the pixels nearest to the
+    // points `level_at` px from the edge on either side (mid-cell, and 1 px
+    // either side of it in wide cells), of every profile, fitted by a line in the position along the side. Illumination varies
     // along a side (a few % over a tag is common); one level for the whole
     // side would turn that into an edge shift growing along it, a rotated
     // line. The fit still averages the noise of single profiles.
+    // Bilinear samples at the window ends (as before) mix in pixels up to
+    // 1 px nearer the edge: with a window of 1.25 px (tags of 20-27 px) the
+    // edge's own pixel, by an amount that depends on where the edge crosses
+    // it. Along an axis-aligned side that phase is the same for every
+    // profile, so the level error moved the whole side (0.06 px median
+    // corner error on 22 px tags under a box filter, 0.0006 px now).
     std::vector<double> ts, darks, brights;
+    std::vector<Vec2> bright_px;
     std::vector<const Profile*> valid;
     for (const Profile& p : prof) {
       if (p.v.empty()) continue;
       double d = 0, b2 = 0;
-      for (int i = 0; i < end; ++i) d += p.v[static_cast<std::size_t>(i)], b2 += p.v[p.v.size() - 1 - static_cast<std::size_t>(i)];
+      Vec2 bpx = Vec2::Zero();
+      bool inside = true;
+      for (double at : level_at) {
+        double vd = 0, vb = 0;
+        Vec2 cd = Vec2::Zero(), cb = Vec2::Zero();
+        inside = inside && nearest_pixel(im_, p.centre - at * p.normal, &vd, &cd) &&
+                 nearest_pixel(im_, p.centre + at * p.normal, &vb, &cb);
+        d += vd / static_cast<double>(level_at.size());
+        b2 += vb / static_cast<double>(level_at.size());
+        bpx += cb / static_cast<double>(level_at.size());
+      }
+      if (!inside) continue;
       ts.push_back(p.t);
-      darks.push_back(d / end);
-      brights.push_back(b2 / end);
+      darks.push_back(d);
+      brights.push_back(b2);
+      bright_px.push_back(bpx);
       valid.push_back(&p);
     }
     if (darks.size() < min_points(count))
@@ -349,8 +381,11 @@ class SideRefiner {
       dark_fit = fit_level(ts, darks, use);
       bright_fit = fit_level(ts, brights, use);
     }
-    // The levels are read delta = 0.125 px inside the window ends.
-    const double delta = 0.5 * (end - 1) * kStep;
+    // The levels are read delta inside the window ends (on average over the
+    // profiles; negative: outside).
+    double mean_at = 0;
+    for (double at : level_at) mean_at += at / static_cast<double>(level_at.size());
+    const double delta = w - mean_at;
     std::vector<Vec2> pts;
     for (std::size_t k = 0; k < valid.size(); ++k) {
       if (!use[k]) continue;
@@ -370,7 +405,7 @@ class SideRefiner {
         if (level > 0) e -= illum.grad.dot(p.normal) / level * w * (0.5 * w - delta);
       }
       if (!(std::abs(e) < w - 0.5)) continue;
-      bright_out->push_back({p.centre + (w - delta) * p.normal, brights[k]});
+      bright_out->push_back({bright_px[k], brights[k]});
       if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) pts.push_back(*q);
     }
     std::size_t inl = 0;
@@ -442,6 +477,19 @@ double border_cell_px(const Mat3& H, const Space& space, int k) {
     cell = std::min({cell, across(*in - *c), across(*out - *c)});
   }
   return cell;
+}
+
+// Where the plateau levels across a side are read (px from the edge, on
+// both sides): mid-cell, farthest from this edge and the next (or the
+// window's end on large tags). Where the cell is wide enough, half a pixel
+// either side of that instead, two rows of pixels: half the noise variance
+// of one (measured: a single row raised the rendered 36-39 px tags' corner
+// error from 0.014 to 0.022 px), while both stay 1.5 px from either edge
+// (a Gaussian filter of sigma 0.5 px reaches 1.5 px).
+std::vector<double> level_distances(double cell, double centre) {
+  if (centre - 1.0 >= 2.0 && centre + 1.0 <= cell - 2.0) return {centre - 1.0, centre, centre + 1.0};
+  if (centre - 0.5 >= 1.5 && centre + 0.5 <= cell - 1.5) return {centre - 0.5, centre + 0.5};
+  return {centre};
 }
 
 bool intersect(const Line& l1, const Line& l2, Vec2* x) {
@@ -523,12 +571,14 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   const std::optional<Mat3> H = square_to_quad(q);
   if (!H) return give_up("degenerate quad (no homography from the unit square)");
   std::array<double, 4> w{};
+  std::array<std::vector<double>, 4> level_at;
   for (int k = 0; k < 4; ++k) {
     // Half a cell: the window ends sit mid-cell, as far from this edge's blur
     // as from the next edge's, and span a whole number of samples (the
     // profile must cover exactly [-w, w] for the area to locate the edge).
     const double cell = border_cell_px(*H, space, k);
     w[k] = std::min(0.5 * cell, options.search_px);
+    level_at[k] = level_distances(cell, w[k]);
     w[k] = std::floor(w[k] / kStep + 1e-9) * kStep;
     if (!(w[k] >= 1.25))
       return give_up(format("too small: side %d's border cells are %.2f px across, the fine window needs half a "
@@ -556,7 +606,7 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     std::vector<LevelSample> bright;
     for (int k = 0; k < 4; ++k) {
       side.set_polarity(polarity[k]);
-      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
+      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], level_at[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
                      &points[k]))
         return give_up(format("side %d: ", k) + side.failure());
     }

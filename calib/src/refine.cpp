@@ -17,9 +17,12 @@
 //     - w is half the border cell across the side, measured through the
 //       quad's homography (a foreshortened side has narrow cells).
 //     - The levels follow the side: a line in the position along it, fitted
-//       to all profiles' window ends (which averages the noise); a profile
-//       whose ends disagree with it (occluder, a neighbouring cell inside the
-//       window) is dropped. A level constant per side turned the few-%
+//       to every profile's dark and bright readings (which averages the
+//       noise); a profile whose readings disagree with it (occluder, a
+//       neighbouring cell inside the window) is dropped. Each reading is
+//       whole pixels, the ones nearest to mid-cell on its side (one to three
+//       rows, as the cell allows), not bilinear samples: those mix in pixels
+//       up to 1 px nearer the edge, the edge's own pixel on small tags. A level constant per side turned the few-%
 //       illumination change along a lit tag into rotated edges (0.2 px
 //       corner errors on rendered rooms).
 //     - From the second round, a plane fitted to all four sides' bright

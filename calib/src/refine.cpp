@@ -373,10 +373,21 @@ class SideRefiner {
     Vec2 dark_fit = Vec2::Zero(), bright_fit = Vec2::Zero();
     dark_fit[0] = median(darks);
     bright_fit[0] = median(brights);
-    for (int pass = 0; pass < 2; ++pass) {
+    for (int pass = 0; pass < 3; ++pass) {
+      // Off the level: beyond 3 robust sigmas of the readings about the fits
+      // (at least 2 % of the contrast, at most 25 %). A step in a level along
+      // the side (a mirror facet's border across a tag's white margin, the
+      // wall of another facet beyond it) is left out with the profiles of
+      // its minority side.
+      auto limit = [&](const std::vector<double>& y, const Vec2& fit) {
+        std::vector<double> r(ts.size());
+        for (std::size_t i = 0; i < ts.size(); ++i) r[i] = std::abs(y[i] - eval_level(fit, ts[i]));
+        return std::clamp(3 * 1.4826 * median(r), 0.02 * contrast0, 0.25 * contrast0);
+      };
+      const double dark_limit = limit(darks, dark_fit), bright_limit = limit(brights, bright_fit);
       for (std::size_t i = 0; i < ts.size(); ++i)
-        use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= 0.25 * contrast0 &&
-                 std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= 0.25 * contrast0;
+        use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= dark_limit &&
+                 std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= bright_limit;
       if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count))
         return fail(format("plateaus uneven: %td of %zu profiles have both ends on the fitted levels, %zu needed "
                            "(an occluder or a neighbouring cell inside the window)",
@@ -634,6 +645,21 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
                             k, out.edge_rms_px[k], options.max_edge_rms_px));
     out.corners[k] = *px;
   }
+  // One side far rougher than the others: a broken side the level fits did
+  // not catch, such as a mirror facet's border running along it through
+  // the tag's white margin (the wall seen in the next facet beyond it). On
+  // the mirror rig such sides scattered 0.039-0.041 px against 0.005-0.009 px
+  // for the same tags' other sides and put their corners 0.15 px off; the
+  // sides of one tag otherwise scatter alike (within 1.3x there), whatever
+  // their angle to the pixel grid.
+  std::array<double, 4> rms = out.edge_rms_px;
+  std::sort(rms.begin(), rms.end());
+  const double typical = 0.5 * (rms[1] + rms[2]);
+  for (int k = 0; k < 4; ++k)
+    if (out.edge_rms_px[k] > 0.02 && out.edge_rms_px[k] > 4 * typical)
+      return give_up(format("edge too rough: side %d's edge points scatter %.3f px RMS about its line, %.1fx the "
+                            "tag's other sides (%.3f px; occluded or broken side)",
+                            k, out.edge_rms_px[k], out.edge_rms_px[k] / typical, typical));
   out.corner_cov_unit = corner_covariance(out.corners, points);
   return out;
 }

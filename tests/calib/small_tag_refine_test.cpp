@@ -125,3 +125,76 @@ TEST(SmallTagRefine, GaussianFilterNearlyAlignedAtEverySize) {
 
 }  // namespace
 }  // namespace lfsim::calib
+
+namespace lfsim::calib {
+namespace {
+
+// A side whose bright plateau is broken along it (on the mirror rig: a
+// facet's border running along the side through the white margin, with
+// another facet's view beyond) is left to the library rather than refined
+// with a corner 0.15 px off. Here every other pixel row of the margin
+// beyond the right side is 15 % darker; the same tag without it is refined.
+// (The rendered facet borders were caught by the rougher-than-the-other-
+// sides rule, 4.9-5.3x against a limit of 4; this pattern by the level
+// check first.)
+TEST(SmallTagRefine, SideWithABrokenMarginIsNotRefined) {
+  const CameraModel cam = CameraModel::pinhole(160, 160, 600, 600);
+  SynthTag t;
+  t.id = 3;
+  t.size = 24.0 / 600.0;
+  t.T_world_tag = test::tag_pose_cam(Vec3(0.13 / 600.0, 0.2 / 600.0, 1.0), 0.0, 0.0, 0.02);
+  SynthOptions o;
+  o.background = 0.6;
+  o.noise_sigma = 0.002;
+  test::SynthResult s = test::synthesize(cam, Rigid3::Identity(), {t}, o);
+  const test::SynthTruth& tr = s.truth.at(0);
+  ASSERT_TRUE(refine_quad(s.image, tr.corners_px, RefineOptions{}));
+  std::array<double, 4> xs;
+  for (int k = 0; k < 4; ++k) xs[k] = tr.corners_px[k].x();
+  std::sort(xs.begin(), xs.end());
+  const double right = 0.5 * (xs[2] + xs[3]);  // the right side's mean x
+  for (int y = 0; y < s.image.height; ++y)
+    for (int x = static_cast<int>(std::ceil(right + 0.5)); x <= static_cast<int>(right + 3); ++x)
+      s.image.linear[static_cast<std::size_t>(y) * s.image.width + x] *= (y % 2 == 0 ? 0.85f : 1.0f);
+  std::string why;
+  const std::optional<RefinedQuad> q = refine_quad(s.image, tr.corners_px, RefineOptions{}, &why);
+  EXPECT_FALSE(q);
+  std::printf("[small tag, broken margin] not refined: %s\n", why.c_str());
+}
+
+}  // namespace
+}  // namespace lfsim::calib
+
+namespace lfsim::calib {
+namespace {
+
+// One side far rougher than the tag's other three: its edge pixels (the
+// column the right side runs through) alternately 0.06 brighter and darker
+// along it, while the plateaus on both sides stay clean. Not refined, with
+// the reason; the same tag without it is refined.
+TEST(SmallTagRefine, OneSideFarRougherThanTheOthersIsNotRefined) {
+  const CameraModel cam = CameraModel::pinhole(160, 160, 600, 600);
+  SynthTag t;
+  t.id = 3;
+  t.size = 24.0 / 600.0;
+  t.T_world_tag = test::tag_pose_cam(Vec3(0.13 / 600.0, 0.2 / 600.0, 1.0), 0.0, 0.0, 0.0);
+  SynthOptions o;
+  o.background = 0.6;
+  o.noise_sigma = 0.002;
+  test::SynthResult s = test::synthesize(cam, Rigid3::Identity(), {t}, o);
+  const test::SynthTruth& tr = s.truth.at(0);
+  ASSERT_TRUE(refine_quad(s.image, tr.corners_px, RefineOptions{}));
+  std::array<double, 4> xs, ys;
+  for (int k = 0; k < 4; ++k) xs[k] = tr.corners_px[k].x(), ys[k] = tr.corners_px[k].y();
+  std::sort(xs.begin(), xs.end());
+  std::sort(ys.begin(), ys.end());
+  const int x = static_cast<int>(std::lround(0.5 * (xs[2] + xs[3])));
+  for (int y = static_cast<int>(ys[0]) + 2; y < static_cast<int>(ys[3]) - 1; ++y)
+    s.image.linear[static_cast<std::size_t>(y) * s.image.width + x] += (y % 2 == 0 ? 0.06f : -0.06f);
+  std::string why;
+  EXPECT_FALSE(refine_quad(s.image, tr.corners_px, RefineOptions{}, &why));
+  EXPECT_NE(why.find("other sides"), std::string::npos) << why;
+}
+
+}  // namespace
+}  // namespace lfsim::calib

@@ -373,21 +373,10 @@ class SideRefiner {
     Vec2 dark_fit = Vec2::Zero(), bright_fit = Vec2::Zero();
     dark_fit[0] = median(darks);
     bright_fit[0] = median(brights);
-    for (int pass = 0; pass < 3; ++pass) {
-      // Off the level: beyond 3 robust sigmas of the readings about the fits
-      // (at least 2 % of the contrast, at most 25 %). A step in a level along
-      // the side (a mirror facet's border across a tag's white margin, the
-      // wall of another facet beyond it) is left out with the profiles of
-      // its minority side.
-      auto limit = [&](const std::vector<double>& y, const Vec2& fit) {
-        std::vector<double> r(ts.size());
-        for (std::size_t i = 0; i < ts.size(); ++i) r[i] = std::abs(y[i] - eval_level(fit, ts[i]));
-        return std::clamp(3 * 1.4826 * median(r), 0.02 * contrast0, 0.25 * contrast0);
-      };
-      const double dark_limit = limit(darks, dark_fit), bright_limit = limit(brights, bright_fit);
+    for (int pass = 0; pass < 2; ++pass) {
       for (std::size_t i = 0; i < ts.size(); ++i)
-        use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= dark_limit &&
-                 std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= bright_limit;
+        use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= 0.25 * contrast0 &&
+                 std::abs(brights[i] - eval_level(bright_fit, ts[i])) <= 0.25 * contrast0;
       if (static_cast<std::size_t>(std::count(use.begin(), use.end(), true)) < min_points(count))
         return fail(format("plateaus uneven: %td of %zu profiles have both ends on the fitted levels, %zu needed "
                            "(an occluder or a neighbouring cell inside the window)",

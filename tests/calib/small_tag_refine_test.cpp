@@ -135,8 +135,7 @@ namespace {
 // with a corner 0.15 px off. Here every other pixel row of the margin
 // beyond the right side is 15 % darker; the same tag without it is refined.
 // (The rendered facet borders were caught by the rougher-than-the-other-
-// sides rule, 4.9-5.3x against a limit of 4; this pattern by the level
-// check first.)
+// sides rule, 4.7-9.6x against a limit of 4.)
 TEST(SmallTagRefine, SideWithABrokenMarginIsNotRefined) {
   const CameraModel cam = CameraModel::pinhole(160, 160, 600, 600);
   SynthTag t;

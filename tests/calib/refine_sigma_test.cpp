@@ -5,7 +5,7 @@
 // plateau levels come from one row of pixels and their noise moves whole
 // sides. Before the covariance counted the levels (independent edge points,
 // scaled by the sides' own edge-point scatter) it stated half the error on
-// these tags: mean d2 28-41 for 8 coordinates, 6-21 % of the errors inside
+// these tags: mean d2 26-41 for 8 coordinates, 7-21 % of the errors inside
 // the 95 % ellipsoid.
 #include <gtest/gtest.h>
 

@@ -239,7 +239,7 @@ std::vector<formats::Detection> detections_of(const CalibrationState& st) {
       e.refine_note = d.refine_note;
       e.hamming = d.hamming;
       e.decision_margin = d.decision_margin;
-      e.used = !d.rejected && static_cast<bool>(reprojection(st, v, d, 0));
+      e.used = !d.rejected && d.excluded.empty() && static_cast<bool>(reprojection(st, v, d, 0));
       e.rejected_as_outlier = d.rejected;
       out.push_back(e);
     }

@@ -182,9 +182,11 @@ TEST(NoiseModel, FewRefinedDetectionsAmongLibraryKeepThePooledSigma) {
 }
 
 TEST(NoiseModel, NoResidualsKeepTheSigmas) {
+  // Before any estimate: refined corners 1, library corners the measured ratio.
   NoiseModel model(true);
   model.estimate({});
-  for (int c = 0; c < NoiseModel::kClasses; ++c) EXPECT_EQ(model.class_sigma(c), 1.0);
+  for (int c = 0; c < NoiseModel::kClasses; ++c)
+    EXPECT_EQ(model.class_sigma(c), c < NoiseModel::kSizes ? 1.0 : NoiseModel::kLibraryToRefinedSigma);
 }
 
 TEST(NoiseModel, ShapeWhiteningMakesTheCovarianceIdentity) {
@@ -278,8 +280,9 @@ TEST(NoiseModel, OutliersBeyondFiveRobustSigma) {
 }
 
 TEST(NoiseModel, OutlierLimitIsAtLeastFiveHundredthsOfAPixel) {
-  // Corners at 0.001 px: five robust sigma would be 0.004 px, the floor is 0.05.
-  const std::vector<TagDetection> dets = plain_detections(40);
+  // Corners at 0.001 px: five robust sigma would be 0.004 px, the floor is 0.05
+  // (refined corners: sigma 1 before any estimate).
+  const std::vector<TagDetection> dets(40, square(80, true));
   std::vector<DetectionResidual> res = residuals_of(dets, 0.001, 4);
   res[5].r = corner_residual(0, 0.045);
   res[6].r = corner_residual(0, 0.055);

@@ -54,6 +54,7 @@ struct Facets {
   std::vector<std::optional<Plane>> planes;
   std::vector<std::string> notes;
   std::vector<std::string> view_notes;
+  int border_cut = 0;  // mirrored detections excluded as cut by a facet border (TagDetection::excluded)
 };
 
 // 7: where each view, marker and facet sits in the bundle problem (-1: not
@@ -73,7 +74,7 @@ struct BundleSlots {
       for (auto& d : views[v].tags) {
         const int m = marker_index(markers, d);
         if (m < 0 || tag[m] < 0) continue;
-        if (d.rejected) continue;
+        if (d.rejected || !d.excluded.empty()) continue;
         if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet[d.facet] < 0)) continue;
         f(static_cast<int>(v), m, d);
       }

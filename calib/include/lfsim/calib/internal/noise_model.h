@@ -61,7 +61,8 @@ class NoiseModel {
   explicit NoiseModel(bool correlated_corners = true);
 
   static int class_of(const TagDetection& d);
-  // Relative sigma of class c (1 until estimate(), and for a small class).
+  // Relative sigma of class c: until estimate(), 1 for refined corners and
+  // kLibraryToRefinedSigma for library ones; after it, see estimate().
   double class_sigma(int c) const { return class_sigma_[c]; }
   // Detections of class c counted by the last estimate().
   int class_count(int c) const { return class_count_[c]; }
@@ -98,6 +99,10 @@ class NoiseModel {
   // indices into `residuals` of the detections whose worst corner score
   // exceeds 5 robust sigmas of all corner scores (at least 0.05), worst
   // first, at most a tenth of the detections and never a view's last one.
+  // Mirrored detections: at most one per facet in a call, and never a
+  // facet's last one. A facet's few tags share its plane, so one bad tag
+  // moves the plane and raises its neighbours' residuals: their scores are
+  // evidence only after the solve without it (the next pass).
   // None with fewer than 16 corners.
   std::vector<int> select_outliers(const std::vector<DetectionResidual>& residuals) const;
 

@@ -298,24 +298,26 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
 // Refined, such a tag fails or lands on a wrong edge; kept, it pulls its
 // facet (measured on tagroom-mirrors: library corners 0.3-1.5 px off, and the
 // good tags of those facets were then rejected as outliers in their place).
-// Excluded (TagDetection::excluded) before any estimate instead, counted per
+// Excluded (Detections::excluded) before any estimate instead, counted per
 // facet in `notes`. Without a declared layout nothing is checked; a
 // detection whose centre is not seen through its facet by the layout (its
 // corners disagree with the image) is kept and noted.
 // Returns how many were excluded.
 int exclude_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
-                       std::vector<TagDetection>& tags, std::vector<int>& per_facet, std::string& view_note) {
+                       const std::vector<TagDetection>& tags, std::vector<std::string>& excluded_why,
+                       std::vector<int>& per_facet, std::string& view_note) {
   if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
   std::vector<std::array<Vec3, 4>> corners(ds.facet_count);
   for (const FacetNominal& f : ds.facet_layout)
     if (f.id >= 0 && f.id < ds.facet_count) corners[f.id] = f.corners_world;
   int excluded = 0, outside = 0;
-  for (TagDetection& d : tags) {
-    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !d.excluded.empty()) continue;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    const TagDetection& d = tags[i];
+    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !excluded_why[i].empty()) continue;
     const FacetBorder b = facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border);
     outside += b == FacetBorder::kOutside;
     if (b != FacetBorder::kCut) continue;
-    d.excluded = "cut by the border of facet " + std::to_string(d.facet) +
+    excluded_why[i] = "cut by the border of facet " + std::to_string(d.facet) +
                  " (the tag with half a cell and a pixel of margin is not wholly seen through this facet)";
     ++per_facet[d.facet];
     ++excluded;
@@ -342,15 +344,26 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
   out.notes.assign(ds.facet_count, "");
   if (ds.facet_count == 0) return out;
   std::vector<int> per_facet_cut(ds.facet_count, 0);
+  dets.excluded.resize(ds.views.size());
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     std::vector<TagDetection>& tags = dets.views[v].tags;
+    std::vector<std::string>& why = dets.excluded[v];
+    why.assign(tags.size(), "");
     std::optional<Rigid3> pose;
     if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
     const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, tags);
     if (!note.empty()) append_note(out.view_notes[v], note);
-    if (pose) out.border_cut += exclude_border_cut(ds, camera, *pose, tags, per_facet_cut, out.view_notes[v]);
-    std::vector<VirtualCamera> virt;
-    for (int f = 0; f < ds.facet_count; ++f) virt.push_back(estimate_virtual_camera(camera, markers, tags, f));
+    if (pose) out.border_cut += exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
+    // The virtual cameras from the detections not excluded.
+    const auto virtual_cameras = [&] {
+      std::vector<TagDetection> kept = tags;
+      for (std::size_t i = 0; i < kept.size(); ++i)
+        if (!why[i].empty()) kept[i].facet = -1;
+      std::vector<VirtualCamera> vc;
+      for (int f = 0; f < ds.facet_count; ++f) vc.push_back(estimate_virtual_camera(camera, markers, kept, f));
+      return vc;
+    };
+    std::vector<VirtualCamera> virt = virtual_cameras();
     if (!pose) {
       // No direct view: the camera from the mirror views alone.
       std::vector<Rigid3> T_world_virtual;
@@ -366,10 +379,9 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
         pose = mo.T_world_cam;
         // With detections excluded the planes come from the re-estimated
         // virtual cameras (below), not from those that saw them.
-        const int cut = exclude_border_cut(ds, camera, *pose, tags, per_facet_cut, out.view_notes[v]);
+        const int cut = exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
         out.border_cut += cut;
-        if (cut > 0)
-          for (int f = 0; f < ds.facet_count; ++f) virt[f] = estimate_virtual_camera(camera, markers, tags, f);
+        if (cut > 0) virt = virtual_cameras();
         for (std::size_t i = 0; i < used.size() && cut == 0; ++i)
           if (!out.planes[used[i]]) out.planes[used[i]] = mo.planes[i];
       }
@@ -460,6 +472,7 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
       dets_(dets.views),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
+  slots_.excluded = &dets.excluded;
   Setup(intrinsics.camera, poses, facets);
   FillObservations();
   bo_ = Options(options, intrinsics.estimated, layout);
@@ -844,6 +857,7 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   CalibrationState st;
   st.dataset = &ds;
   st.detections = &dets.views;
+  st.excluded = &dets.excluded;
   st.detector = detector;
   st.view_notes = facets.view_notes;
   st.facet_notes = facets.notes;

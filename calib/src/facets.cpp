@@ -494,7 +494,7 @@ VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vect
   std::vector<const MarkerInfo*> used_markers;
   for (const TagDetection& det : detections) {
     const MarkerInfo* m = nullptr;
-    if (!det.mirrored || det.facet != facet || !det.excluded.empty() || !known_pose(markers, det, &m)) continue;
+    if (!det.mirrored || det.facet != facet || !known_pose(markers, det, &m)) continue;
     bool finite = true;
     for (const Vec2& q : det.corners) finite = finite && q.allFinite();
     if (!finite) continue;

@@ -53,10 +53,6 @@ struct TagDetection {
   // Left out of the bundle adjustment as an outlier (calibrate: a corner's
   // residual beyond 5 robust sigmas of all residuals).
   bool rejected = false;
-  // Left out of the facet estimation and the bundle adjustment before any
-  // solve, and why (calibrate: a mirrored tag cut by its facet's border,
-  // facets.h detection_cut_by_facet_border); empty: not excluded.
-  std::string excluded;
 };
 
 struct ViewDetections {

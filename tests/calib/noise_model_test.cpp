@@ -256,7 +256,8 @@ TEST(NoiseModel, CorrelatedResidualsGiveTheirSigma) {
 
 // n library detections (class sigma 1) spread over `views` views, every
 // corner's residual (e, 0).
-std::vector<TagDetection> plain_detections(int n) { return std::vector<TagDetection>(n, square(80, false)); }
+// Refined: sigma 1 before any estimate, so scores are the residuals.
+std::vector<TagDetection> plain_detections(int n) { return std::vector<TagDetection>(n, square(80, true)); }
 std::vector<DetectionResidual> residuals_of(const std::vector<TagDetection>& dets, double e, int views) {
   std::vector<DetectionResidual> res;
   for (std::size_t i = 0; i < dets.size(); ++i) {

@@ -8,6 +8,8 @@
 // corners carry Gaussian noise of known sigma per kind (refined, library),
 // where no detection is an outlier.
 #include <array>
+#include <cstdint>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -145,21 +147,23 @@ TEST(FacetOutliers, AtMostOnePerFacetAndNeverAFacetsLast) {
 }
 
 // The adjustment's passes (calibrate.cpp Adjustment::Run) on a bundle problem
-// with Gaussian corner noise only: refined corners sigma 0.01 px, library
-// corners 0.15 px (the measured 15x), some of each through a facet. The
-// first solve takes its weights from a fresh noise model, then the model is
-// estimated and outliers selected twice. No detection is an outlier, so none
-// may be selected.
-TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
+// with Gaussian corner noise: refined corners sigma 0.01 px, library corners
+// 0.15 px (the noise model's 15x), some of each through a facet. The first
+// solve takes its weights from a fresh noise model, then the model is
+// estimated and outliers selected twice. With `cut_px` > 0 one library
+// detection in the facet has two corners moved that far along x, as a tag
+// cut by the facet's border. Returns the selected detections (dets indices;
+// the cut one is 11).
+std::vector<int> selected_outliers(std::uint64_t seed, double cut_px) {
   constexpr double kRefinedSigma = 0.01, kLibrarySigma = 0.15;
-  const std::vector<Plane> planes = {{Vec3(0, 0, -1), -1.2}};  // z = 1.2, reflecting towards the camera
-  std::mt19937_64 rng(7);
+  std::mt19937_64 rng(seed);
   BundleProblem pb;
   pb.camera = CameraModel::pinhole(1280, 960, 820, 820);
   pb.T_world_cam = {Rigid3::Identity()};
-  pb.facets = planes;
+  pb.facets = {{Vec3(0, 0, -1), -1.2}};  // z = 1.2, reflecting towards the camera
   // Direct tags on a wall at 2 m (refined), and tags behind the camera seen
-  // through the facet (z = -0.8: their mirror images at 3.2 m).
+  // through the facet (z = -0.8: their mirror images at 3.2 m), half of them
+  // library detections.
   struct Tag {
     Vec3 p;
     int facet;
@@ -167,7 +171,7 @@ TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
   };
   std::vector<Tag> tags;
   for (int i = 0; i < 10; ++i) tags.push_back({Vec3(-0.8 + 0.18 * i, 0.3 * ((i % 3) - 1), 2.0), -1, true});
-  for (int i = 0; i < 6; ++i) tags.push_back({Vec3(-0.5 + 0.2 * i, 0.25 * ((i % 2) * 2 - 1), -0.8), 0, i >= 2});
+  for (int i = 0; i < 6; ++i) tags.push_back({Vec3(-0.5 + 0.2 * i, 0.25 * ((i % 2) * 2 - 1), -0.8), 0, i % 2 == 0});
   std::vector<TagDetection> dets;
   for (const Tag& t : tags) {
     Rigid3 T = Rigid3::Identity();
@@ -178,7 +182,7 @@ TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
     pb.T_world_tag.push_back(T);
     pb.tag_size.push_back(0.12);
     const int tag = static_cast<int>(pb.T_world_tag.size()) - 1;
-    ASSERT_TRUE(test::observe(pb, 0, tag, t.facet)) << tag;
+    EXPECT_TRUE(test::observe(pb, 0, tag, t.facet)) << tag;
     TagDetection d;
     d.mirrored = t.facet >= 0;
     d.facet = t.facet;
@@ -187,6 +191,7 @@ TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
     for (int k = 0; k < 4; ++k) {
       BundleObservation& o = pb.observations[pb.observations.size() - 4 + k];
       o.px += Vec2(n(rng), n(rng));
+      if (dets.size() == 11 && (k == 0 || k == 3)) o.px.x() += cut_px;
       d.corners[k] = o.px;
     }
     d.corners_library = d.corners;
@@ -196,23 +201,25 @@ TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
   BundleOptions bo;
   bo.estimate_facets = true;
   bo.covariance = false;
-  const auto solve = [&](const std::vector<bool>& rejected) {
+  std::vector<bool> rejected(dets.size(), false);
+  const auto solve = [&] {
     BundleProblem p = pb;
     p.observations.clear();
-    for (std::size_t i = 0; i < dets.size(); ++i) {
-      if (rejected[i]) continue;
-      for (int k = 0; k < 4; ++k) {
+    for (std::size_t i = 0; i < dets.size(); ++i)
+      for (int k = 0; k < 4 && !rejected[i]; ++k) {
         BundleObservation o = pb.observations[4 * i + k];
         o.weight = model.weight(dets[i]);
         p.observations.push_back(o);
       }
-    }
     const BundleResult r = bundle_adjust(p, bo);
     EXPECT_EQ(r.status, Status::kOk) << r.message;
     return r;
   };
-  const auto residuals = [&](const BundleResult& r, const std::vector<bool>& rejected) {
-    std::vector<DetectionResidual> out;
+  std::vector<int> out;
+  BundleResult r = solve();
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<DetectionResidual> res;
+    std::vector<int> index;  // into dets, per residual
     for (std::size_t i = 0; i < dets.size(); ++i) {
       if (rejected[i]) continue;
       Vec8 e;
@@ -221,25 +228,29 @@ TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
         if (dets[i].facet >= 0) X = (reflection(r.facets[0]) * X.homogeneous()).head<3>();
         e.segment<2>(2 * k) = r.camera.project_unchecked(r.T_world_cam[0].inverse() * X) - dets[i].corners[k];
       }
-      out.push_back({&dets[i], 0, e});
+      res.push_back({&dets[i], 0, e});
+      index.push_back(static_cast<int>(i));
     }
-    return out;
-  };
-  std::vector<bool> rejected(dets.size(), false);
-  BundleResult r = solve(rejected);
-  for (int pass = 0; pass < 2; ++pass) {
-    const std::vector<DetectionResidual> res = residuals(r, rejected);
     model.estimate(res);
-    std::vector<int> kept;  // index into dets of each residual
-    for (std::size_t i = 0; i < dets.size(); ++i)
-      if (!rejected[i]) kept.push_back(static_cast<int>(i));
     for (int i : model.select_outliers(res)) {
-      ADD_FAILURE() << "pass " << pass << ": detection " << kept[i] << " (facet " << dets[kept[i]].facet
-                    << ", refined " << dets[kept[i]].refined << ") selected as an outlier under noise alone";
-      rejected[kept[i]] = true;
+      rejected[index[i]] = true;
+      out.push_back(index[i]);
     }
-    r = solve(rejected);
+    r = solve();
   }
+  return out;
+}
+
+TEST(FacetOutliers, NoiseOnlyKeepsEveryGoodDetectionOfAFacet) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed)
+    EXPECT_EQ(selected_outliers(seed, 0.0), std::vector<int>{}) << "seed " << seed;
+}
+
+// One cut library tag 1.5 px off among the facet's good detections (as on
+// tagroom-mirrors): at most it is selected, never a good one in its place.
+TEST(FacetOutliers, CutTagDoesNotTakeTheFacetsGoodDetectionsWithIt) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed)
+    for (int i : selected_outliers(seed, 1.5)) EXPECT_EQ(i, 11) << "seed " << seed << ": a good detection selected";
 }
 
 }  // namespace

@@ -473,6 +473,7 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
   slots_.excluded = &dets.excluded;
+  noise_.assume_kind_ratio();  // the first solve's weights
   Setup(intrinsics.camera, poses, facets);
   FillObservations();
   bo_ = Options(options, intrinsics.estimated, layout);

@@ -9,13 +9,13 @@
 
 namespace lfsim::calib {
 
-// Before any estimate the classes take the measured ratio between the kinds
-// (library corners kLibraryToRefinedSigma times noisier): with every class
-// at 1 the first solve gave a few library corners a refined corner's weight,
-// and on tagroom-mirrors two library tags 1.2-1.5 px off pulled their facets
-// so far that the good refined tags there were the worst residuals and were
-// rejected in their place.
-NoiseModel::NoiseModel(bool correlated_corners) : correlated_corners_(correlated_corners) {
+NoiseModel::NoiseModel(bool correlated_corners) : correlated_corners_(correlated_corners) { class_sigma_.fill(1.0); }
+
+// With every class at 1 the first solve gave a few library corners a refined
+// corner's weight: on tagroom-mirrors two library tags 1.2-1.5 px off pulled
+// their facets so far that the good refined tags there were the worst
+// residuals and were rejected in their place.
+void NoiseModel::assume_kind_ratio() {
   for (int c = 0; c < kClasses; ++c) class_sigma_[c] = c < kSizes ? 1.0 : kLibraryToRefinedSigma;
 }
 

@@ -198,6 +198,7 @@ std::vector<int> selected_outliers(std::uint64_t seed, double cut_px) {
     dets.push_back(d);
   }
   NoiseModel model(false);  // independent corners, as drawn here
+  model.assume_kind_ratio();  // as the adjustment's first solve
   BundleOptions bo;
   bo.estimate_facets = true;
   bo.covariance = false;

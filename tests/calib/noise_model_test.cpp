@@ -182,11 +182,9 @@ TEST(NoiseModel, FewRefinedDetectionsAmongLibraryKeepThePooledSigma) {
 }
 
 TEST(NoiseModel, NoResidualsKeepTheSigmas) {
-  // Before any estimate: refined corners 1, library corners the measured ratio.
   NoiseModel model(true);
   model.estimate({});
-  for (int c = 0; c < NoiseModel::kClasses; ++c)
-    EXPECT_EQ(model.class_sigma(c), c < NoiseModel::kSizes ? 1.0 : NoiseModel::kLibraryToRefinedSigma);
+  for (int c = 0; c < NoiseModel::kClasses; ++c) EXPECT_EQ(model.class_sigma(c), 1.0);
 }
 
 TEST(NoiseModel, ShapeWhiteningMakesTheCovarianceIdentity) {
@@ -256,8 +254,7 @@ TEST(NoiseModel, CorrelatedResidualsGiveTheirSigma) {
 
 // n library detections (class sigma 1) spread over `views` views, every
 // corner's residual (e, 0).
-// Refined: sigma 1 before any estimate, so scores are the residuals.
-std::vector<TagDetection> plain_detections(int n) { return std::vector<TagDetection>(n, square(80, true)); }
+std::vector<TagDetection> plain_detections(int n) { return std::vector<TagDetection>(n, square(80, false)); }
 std::vector<DetectionResidual> residuals_of(const std::vector<TagDetection>& dets, double e, int views) {
   std::vector<DetectionResidual> res;
   for (std::size_t i = 0; i < dets.size(); ++i) {
@@ -281,9 +278,8 @@ TEST(NoiseModel, OutliersBeyondFiveRobustSigma) {
 }
 
 TEST(NoiseModel, OutlierLimitIsAtLeastFiveHundredthsOfAPixel) {
-  // Corners at 0.001 px: five robust sigma would be 0.004 px, the floor is 0.05
-  // (refined corners: sigma 1 before any estimate).
-  const std::vector<TagDetection> dets(40, square(80, true));
+  // Corners at 0.001 px: five robust sigma would be 0.004 px, the floor is 0.05.
+  const std::vector<TagDetection> dets = plain_detections(40);
   std::vector<DetectionResidual> res = residuals_of(dets, 0.001, 4);
   res[5].r = corner_residual(0, 0.045);
   res[6].r = corner_residual(0, 0.055);

@@ -61,8 +61,8 @@ class NoiseModel {
   explicit NoiseModel(bool correlated_corners = true);
 
   static int class_of(const TagDetection& d);
-  // Relative sigma of class c: until estimate(), 1 for refined corners and
-  // kLibraryToRefinedSigma for library ones; after it, see estimate().
+  // Relative sigma of class c (1 until estimate() or assume_kind_ratio(),
+  // and for a small class).
   double class_sigma(int c) const { return class_sigma_[c]; }
   // Detections of class c counted by the last estimate().
   int class_count(int c) const { return class_count_[c]; }
@@ -88,6 +88,11 @@ class NoiseModel {
   // outliers). Their squares sum to the detection's whitened chi-square only
   // for independent corners, so estimate() uses whitened_sq.
   std::array<double, 4> corner_scores(const TagDetection& d, const Vec8& r) const;
+
+  // Before any residual (the first solve's weights): refined classes 1,
+  // library classes kLibraryToRefinedSigma, the measured ratio between the
+  // kinds, instead of weighting both alike.
+  void assume_kind_ratio();
 
   // Each class's sigma from the residuals of the previous solution (in
   // units of the pooled sigma of all of them; a small class: see

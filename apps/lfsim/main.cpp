@@ -230,13 +230,13 @@ int run_calibrate(CalibrateArgs& a) {
     const formats::Dataset ds = formats::read_dataset(a.dataset);
     std::vector<fs::path> inputs{ds.root / "dataset.json", ds.root / "truth.json"};
     for (const formats::ViewInfo& v : ds.views) inputs.push_back(v.image);
-    // A folder as -o, or one that does not exist, calibrate refuses itself.
-    const fs::path json = a.output.empty() ? ds.root / "calibration.json" : fs::path(a.output);
-    refuse_overwriting_inputs(json, inputs, a.output.empty() ? "the default output" : "-o");
-    const fs::path overlays = a.overlay_dir.empty() ? ds.root / "overlay" : fs::path(a.overlay_dir);
+    // calibrate's own paths (and its refusals: -o a folder, or in one that does not exist).
+    const calib::CalibrateOutputs out = calib::calibrate_outputs(a.o, ds);
+    refuse_overwriting_inputs(out.json, inputs, a.output.empty() ? "the default output" : "-o");
     if (a.o.overlays)
       for (const formats::ViewInfo& v : ds.views)
-        refuse_overwriting_inputs(overlays / (v.name + ".png"), inputs, a.overlay_dir.empty() ? "overlay" : "--overlay");
+        refuse_overwriting_inputs(out.overlays / (v.name + ".png"), inputs,
+                                  a.overlay_dir.empty() ? "overlay" : "--overlay");
   }
   const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
   // -q hides the summary, never a warning.

@@ -74,9 +74,10 @@ DetectorOptions detector_options(const CalibrateOptions& options, const Dataset&
 // 1, 2. Detection and corner refinement (detect.cpp, refine.cpp). Ids the
 // map does not list are kept and reported, not used.
 // The per-view times are added to `parts`.
-Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet, StageTimes::Parts& parts) {
+Detections detect(const Dataset& ds, const DetectorOptions& detector, bool quiet, StageTimes::Parts& parts,
+                  ViewImages& images) {
   Detections out;
-  out.views = detect_views(ds, detector, quiet);
+  out.views = detect_views(ds, detector, quiet, &images);
   ++parts.detection_passes;
   for (const ViewDetections& v : out.views) {
     parts.read_cpu += v.read_seconds;
@@ -100,11 +101,11 @@ std::string provisional_encoding(const Dataset& ds) { return ds.images.bits == 1
 
 formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& declared, const std::string& source,
                                               const DetectorOptions& detector, bool quiet, Detections& dets,
-                                              CalibrationReport& report) {
+                                              ViewImages& images, CalibrationReport& report) {
   const Clock::time_point t0 = Clock::now();
   EncodingCheckOptions check_options;
   check_options.threads = detector.threads;
-  const EncodingCheck check = check_encoding(ds, dets.views, check_options);
+  const EncodingCheck check = check_encoding(ds, dets.views, check_options, &images);
   report.times.parts.encoding_check = seconds_since(t0);
   formats::EncodingReport out;
   out.declared = declared;
@@ -114,7 +115,7 @@ formats::EncodingReport check_images_encoding(Dataset& ds, const std::string& de
   if (declared == "auto") {
     if (!check.likely.empty() && check.likely != ds.images.encoding) {
       ds.images.encoding = check.likely;
-      dets = detect(ds, detector, quiet, report.times.parts);
+      dets = detect(ds, detector, quiet, report.times.parts, images);
     }
     out.note = source + " \"auto\": " +
                (check.likely.empty() ? "undetermined, " + ds.images.encoding + " assumed" : "chose " + check.likely) +
@@ -161,14 +162,15 @@ bool any_map_tag(const Detections& dets, const std::vector<MarkerInfo>& markers)
 // family (dataset.json or --family). The detector's other families are
 // tried on the first few images, exact codes only (no false decodes), and
 // the one that decodes the most tags of the map's ids is named.
-std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector, const Detections& dets) {
+std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector, const Detections& dets,
+                             ViewImages& views) {
   constexpr std::size_t kTrialImages = 3;
   std::string text = "no " + detector.family + " tag of the marker map found in " + std::to_string(ds.views.size()) +
                      (ds.views.size() == 1 ? " image" : " images");
   if (dets.count > 0) text += " (" + std::to_string(dets.count) + " detections of ids the map does not list)";
   std::vector<GreyImage> images;
   for (std::size_t v = 0; v < std::min(kTrialImages, ds.views.size()); ++v)
-    images.push_back(load_grey(ds.views[v].image, ds.images));
+    images.push_back(grey_image(views.get(v), ds.images, ds.views[v].image));
   struct Best {
     std::string family;
     std::size_t view = 0;
@@ -212,16 +214,16 @@ std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector,
 void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
 
 // 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
-Intrinsics initial_intrinsics(const Dataset& ds, const Detections& dets, bool estimate_intrinsics) {
+Intrinsics initial_intrinsics(const Dataset& ds, const ImageSize& size, const Detections& dets,
+                              bool estimate_intrinsics) {
   Intrinsics out;
   out.estimated = estimate_intrinsics || !ds.camera;
   if (ds.camera) {
     out.camera = *ds.camera;
     return out;
   }
-  // The header's size (checked): no need to decode the image for it.
-  const ImageSize first = checked_image_size(ds.views.front().image);
-  const IntrinsicsInit init = initialise_intrinsics(first.width, first.height, dets.views, ds.markers);
+  // The headers' common size (check_image_sizes): no need to decode an image for it.
+  const IntrinsicsInit init = initialise_intrinsics(size.width, size.height, dets.views, ds.markers);
   out.note = init.note;
   if (init.status == Status::kInsufficient)
     throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +
@@ -837,17 +839,9 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   return st;
 }
 
-// Where calibrate writes: calibration.json (options.output, default
-// <dataset>/calibration.json) and the overlays (options.overlay_dir, default
-// <dataset>/overlay whatever options.output says). Refused before anything
-// is computed or written: an output that is a folder, in a folder that does
-// not exist (never created here), an overlay folder that is a file or whose
-// parent does not exist.
-struct Outputs {
-  fs::path json, overlays;
-};
-Outputs check_outputs(const CalibrateOptions& options, const Dataset& ds) {
-  Outputs out;
+// calibrate_outputs (calibrate.h).
+CalibrateOutputs check_outputs(const CalibrateOptions& options, const Dataset& ds) {
+  CalibrateOutputs out;
   out.json = options.output.empty() ? ds.root / "calibration.json" : options.output;
   out.overlays = options.overlay_dir.empty() ? ds.root / "overlay" : options.overlay_dir;
   auto folder_of = [](const fs::path& p) { return p.parent_path().empty() ? fs::path(".") : p.parent_path(); };
@@ -871,15 +865,15 @@ Outputs check_outputs(const CalibrateOptions& options, const Dataset& ds) {
 // 9. The overlays, then calibration.json. On a failure, an overlay folder
 // made here is removed again (calibration.json is written atomically, last).
 // times.write (from t0) covers the overlays; calibration.json itself takes milliseconds.
-void write_outputs(const CalibrationState& st, const CalibrateOptions& options, const Outputs& out,
-                   Clock::time_point t0, StageTimes& times) {
+void write_outputs(const CalibrationState& st, const CalibrateOptions& options, const CalibrateOutputs& out,
+                   ViewImages& images, Clock::time_point t0, StageTimes& times) {
   std::error_code ec;
   const bool made_overlays = options.overlays && !fs::exists(out.overlays, ec);
   try {
     if (options.overlays) {
       const Clock::time_point t_overlays = Clock::now();
       const double c_overlays = process_cpu_seconds();
-      write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads);
+      write_overlays(st, out.overlays, options.overlay_residual_gain, options.detector.threads, images);
       times.parts.overlays = seconds_since(t_overlays);
       times.parts.overlays_cpu = process_cpu_seconds() - c_overlays;
     }
@@ -894,6 +888,10 @@ void write_outputs(const CalibrationState& st, const CalibrateOptions& options, 
 }
 
 }  // namespace
+
+CalibrateOutputs calibrate_outputs(const CalibrateOptions& options, const Dataset& ds) {
+  return check_outputs(options, ds);
+}
 
 void CalibrateOptions::Check() const {
   if (!detector.family.empty()) {
@@ -945,8 +943,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   const double cpu0 = process_cpu_seconds();
   Clock::time_point t0 = Clock::now();
   Dataset ds = load_dataset(folder);
-  const Outputs outputs = check_outputs(options, ds);
-  check_image_sizes(ds);
+  const CalibrateOutputs outputs = check_outputs(options, ds);
+  const ImageSize image_size = check_image_sizes(ds);  // every header, once
   if (!options.encoding.empty()) ds.images.encoding = options.encoding;
   const std::string declared_encoding = ds.images.encoding;
   const std::string encoding_source = options.encoding.empty() ? "dataset.json images.encoding" : "--encoding";
@@ -957,21 +955,25 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   report.views = static_cast<int>(ds.views.size());
 
   t0 = Clock::now();
-  Detections dets = detect(ds, detector, options.quiet, report.times.parts);  // 1, 2
+  // Each image is decoded once: held from detection to its overlay.
+  ViewImages images(ds);
+  Detections dets = detect(ds, detector, options.quiet, report.times.parts, images);  // 1, 2
   const formats::EncodingReport encoding =
-      check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, report);  // 2b
+      check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, images,
+                            report);  // 2b
+  if (!options.overlays) images.release_all();
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
   if (!any_map_tag(dets, ds.markers)) {
-    report.failure = family_diagnosis(ds, detector, dets);
+    report.failure = family_diagnosis(ds, detector, dets, images);
     report.rms_px = std::nan("");
     report.times.parts.cpu = process_cpu_seconds() - cpu0;
     return report;
   }
 
   t0 = Clock::now();
-  const Intrinsics intrinsics = initial_intrinsics(ds, dets, options.estimate_intrinsics);  // 3
+  const Intrinsics intrinsics = initial_intrinsics(ds, image_size, dets, options.estimate_intrinsics);  // 3
   report.times.intrinsics = seconds_since(t0);
 
   t0 = Clock::now();
@@ -997,7 +999,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   st.encoding = encoding;
   st.warnings = report.warnings;
   report.calibration_json = outputs.json;
-  write_outputs(st, options, outputs, t0, report.times);
+  write_outputs(st, options, outputs, images, t0, report.times);
   const BundleResult& ba = adjustment.result();
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     const int slot = adjustment.slots().view[v];

@@ -52,8 +52,9 @@ ImageSize checked_image_size(const fs::path& path) {
   return {spec.width, spec.height};
 }
 
-cv::Mat read_image_checked(const fs::path& path, int flags) {
-  checked_image_size(path);  // before OpenCV decodes what the header asks for
+namespace {
+// cv::imread of a file whose header was checked; a refusal is an InputError.
+cv::Mat imread_checked_header(const fs::path& path, int flags) {
   cv::Mat m;
   try {
     m = cv::imread(path.string(), flags);
@@ -64,11 +65,67 @@ cv::Mat read_image_checked(const fs::path& path, int flags) {
   return m;
 }
 
+// The decode of read_dataset_image after the header check.
+cv::Mat decode_dataset_image(const fs::path& path) {
+  cv::Mat m = imread_checked_header(path, cv::IMREAD_UNCHANGED);
+  check_decoded_image(m, path);
+  return m;
+}
+}  // namespace
+
+cv::Mat read_image_checked(const fs::path& path, int flags) {
+  checked_image_size(path);  // before OpenCV decodes what the header asks for
+  return imread_checked_header(path, flags);
+}
+
+void check_decoded_image(const cv::Mat& m, const fs::path& path) {
+  if (m.depth() != CV_8U && m.depth() != CV_16U)
+    throw InputError(path.string() + ": expected an 8- or 16-bit image");
+  const int ch = m.channels();
+  if (ch != 1 && ch != 3 && ch != 4)
+    throw InputError(path.string() + ": expected a grey, RGB or RGBA image, got " + std::to_string(ch) + " channels");
+}
+
+cv::Mat read_dataset_image(const fs::path& path) {
+  checked_image_size(path);
+  return decode_dataset_image(path);
+}
+
+ViewImages::ViewImages(const Dataset& dataset, std::size_t budget_bytes)
+    : dataset_(dataset), budget_(budget_bytes), held_(dataset.views.size()) {}
+
+cv::Mat ViewImages::get(std::size_t v) {
+  LFSIM_CHECK(v < held_.size());
+  if (!held_[v].empty()) return held_[v];
+  cv::Mat m = decode_dataset_image(dataset_.views[v].image);
+  ++decodes_;
+  const std::size_t bytes = m.total() * m.elemSize();
+  if (held_bytes_.fetch_add(bytes) + bytes <= budget_)
+    held_[v] = m;
+  else
+    held_bytes_ -= bytes;
+  return m;
+}
+
+cv::Mat ViewImages::take(std::size_t v) {
+  cv::Mat m = get(v);
+  if (!held_[v].empty()) {
+    held_bytes_ -= m.total() * m.elemSize();
+    held_[v].release();
+  }
+  return m;
+}
+
+void ViewImages::release_all() {
+  for (cv::Mat& m : held_) m.release();
+  held_bytes_ = 0;
+}
+
 namespace {
 std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 }  // namespace
 
-void check_image_sizes(const Dataset& ds) {
+ImageSize check_image_sizes(const Dataset& ds) {
   const std::string manifest = (ds.root / "dataset.json").string();
   std::optional<ImageSize> first;
   for (const ViewInfo& v : ds.views) {
@@ -89,13 +146,16 @@ void check_image_sizes(const Dataset& ds) {
                            " px; every view of one camera must have the same size");
     }
   }
+  if (ds.camera) return {ds.camera->width, ds.camera->height};
+  return first.value_or(ImageSize{});
 }
 
 // ---------------------------------------------------------------------------
 // Images
 
-namespace {
 double srgb_to_linear(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e + 0.055) / 1.055, 2.4); }
+
+namespace {
 
 // The detector's 8-bit code of a linear luminance: L re-encoded the way the
 // file is encoded.
@@ -183,18 +243,17 @@ void linearise_into(const cv::Mat& m, const std::vector<float>& lut, const Encod
 }  // namespace
 
 GreyImage load_grey(const fs::path& path, const ImageEncoding& enc) {
+  return grey_image(read_dataset_image(path), enc, path);
+}
+
+GreyImage grey_image(const cv::Mat& m, const ImageEncoding& enc, const fs::path& path) {
   // "auto" is resolved by calibrate (encoding_check.h) before any image is linearised.
   LFSIM_CHECK(enc.encoding == "srgb" || enc.encoding == "linear");
-  cv::Mat m = read_image_checked(path, cv::IMREAD_UNCHANGED);
-  if (m.depth() != CV_8U && m.depth() != CV_16U)
-    throw InputError(path.string() + ": expected an 8- or 16-bit image");
+  check_decoded_image(m, path);
   const int file_bits = m.depth() == CV_8U ? 8 : 16;
   if (file_bits != enc.bits)
     throw InputError(path.string() + ": dataset.json says images.bits = " + std::to_string(enc.bits) +
                      ", the file has " + std::to_string(file_bits) + " bits");
-  const int ch = m.channels();
-  if (ch != 1 && ch != 3 && ch != 4)
-    throw InputError(path.string() + ": expected a grey, RGB or RGBA image, got " + std::to_string(ch) + " channels");
 
   // Code value -> linear intensity, one table for every code.
   const double code_max = std::ldexp(1.0, file_bits) - 1.0;

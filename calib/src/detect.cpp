@@ -212,7 +212,8 @@ std::vector<TagDetection> TagDetector::detect(const GreyImage& image, ViewDetect
   return out;
 }
 
-std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorOptions& options, bool quiet) {
+std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorOptions& options, bool quiet,
+                                         ViewImages* images) {
   options.Check();
   std::vector<ViewDetections> out(dataset.views.size());
   if (dataset.views.empty()) return out;
@@ -228,7 +229,8 @@ std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorO
       const ViewInfo& view = dataset.views[i];
       const auto t0 = std::chrono::steady_clock::now();
       const double c0 = thread_cpu_seconds();
-      const GreyImage image = load_grey(view.image, dataset.images);
+      const GreyImage image = images ? grey_image(images->get(i), dataset.images, view.image)
+                                     : load_grey(view.image, dataset.images);
       ViewDetections& v = out[i];
       v.view = view.name;
       v.read_seconds = thread_cpu_seconds() - c0;

@@ -41,12 +41,9 @@ const char* tone_curve_name(ToneCurve c) {
   return "?";
 }
 
-CodeImage load_codes(const fs::path& path) {
-  const cv::Mat m = read_image_checked(path, cv::IMREAD_UNCHANGED);
-  if (m.depth() != CV_8U && m.depth() != CV_16U) throw InputError(path.string() + ": expected an 8- or 16-bit image");
+CodeImage codes_of(const cv::Mat& m, const fs::path& path) {
+  check_decoded_image(m, path);
   const int ch = m.channels();
-  if (ch != 1 && ch != 3 && ch != 4)
-    throw InputError(path.string() + ": expected a grey, RGB or RGBA image, got " + std::to_string(ch) + " channels");
   CodeImage out;
   out.width = m.cols;
   out.height = m.rows;
@@ -63,10 +60,12 @@ CodeImage load_codes(const fs::path& path) {
   return out;
 }
 
+CodeImage load_codes(const fs::path& path) { return codes_of(read_dataset_image(path), path); }
+
 namespace {
 double curve_value(ToneCurve c, double v) {
   switch (c) {
-    case ToneCurve::kSrgb: return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+    case ToneCurve::kSrgb: return srgb_to_linear(v);
     case ToneCurve::kLinear: return v;
     case ToneCurve::kGamma22: return std::pow(v, 2.2);
   }
@@ -453,7 +452,8 @@ void measure_detection(const std::array<std::vector<float>, 3>& linear, int widt
     samples->side_asymmetry[c].insert(samples->side_asymmetry[c].end(), s[c].begin(), s[c].end());
 }
 
-EncodingCheck check_encoding(const Dataset& ds, const std::vector<ViewDetections>& dets, const EncodingCheckOptions& o) {
+EncodingCheck check_encoding(const Dataset& ds, const std::vector<ViewDetections>& dets, const EncodingCheckOptions& o,
+                             ViewImages* images) {
   LFSIM_CHECK_EQ(dets.size(), ds.views.size());
   std::vector<std::size_t> candidates;
   for (std::size_t v = 0; v < dets.size(); ++v)
@@ -481,7 +481,7 @@ EncodingCheck check_encoding(const Dataset& ds, const std::vector<ViewDetections
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, used.size(), [&](std::size_t i) {
       const auto [v, take] = used[i];
-      const CodeImage codes = load_codes(ds.views[v].image);
+      const CodeImage codes = images ? codes_of(images->get(v), ds.views[v].image) : load_codes(ds.views[v].image);
       std::array<std::vector<float>, 3> linear;
       for (std::size_t c = 0; c < 3; ++c) linear[c] = linearise(codes, kToneCurves[c]);
       int measured = 0;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <limits>
 
@@ -14,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "lfsim/calib/internal/png_writer.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
@@ -301,13 +303,39 @@ void write_calibration_json(const CalibrationState& st, const fs::path& path, co
 
 namespace {
 
-// View v's overlay, PNG-encoded.
-std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v, double gain) {
+}  // namespace
+
+cv::Mat overlay_base(const cv::Mat& decoded) {
+  LFSIM_CHECK(decoded.depth() == CV_8U || decoded.depth() == CV_16U);
+  cv::Mat bytes = decoded;
+  if (decoded.depth() == CV_16U) {
+    // libpng's 16 -> 8 bit conversion under cv::IMREAD_COLOR: the high byte.
+    bytes.create(decoded.size(), CV_MAKETYPE(CV_8U, decoded.channels()));
+    for (int y = 0; y < decoded.rows; ++y) {
+      const std::uint16_t* src = decoded.ptr<std::uint16_t>(y);
+      std::uint8_t* dst = bytes.ptr<std::uint8_t>(y);
+      for (std::size_t i = 0; i < static_cast<std::size_t>(decoded.cols) * decoded.channels(); ++i)
+        dst[i] = static_cast<std::uint8_t>(src[i] >> 8);
+    }
+  }
+  cv::Mat bgr;
+  if (bytes.channels() == 1)
+    cv::cvtColor(bytes, bgr, cv::COLOR_GRAY2BGR);
+  else if (bytes.channels() == 4)
+    cv::cvtColor(bytes, bgr, cv::COLOR_BGRA2BGR);  // alpha dropped, as imread does
+  else
+    bgr = bytes;
+  // Dim the photo so the marks stand out (a new matrix: `decoded` is not written).
+  cv::Mat dimmed = bgr * 0.6;
+  return dimmed;
+}
+
+namespace {
+
+// View v's overlay on its decoded image, PNG-encoded.
+std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v, const cv::Mat& decoded, double gain) {
   const Dataset& ds = *st.dataset;
-  cv::Mat img = read_image_checked(ds.views[v].image, cv::IMREAD_COLOR);  // read before: cannot fail here
-  if (img.depth() != CV_8U) img.convertTo(img, CV_8U, 1.0 / 257);
-  // Dim the photo so the marks stand out.
-  img = img * 0.6;
+  cv::Mat img = overlay_base(decoded);
   const int shift = 4, one = 1 << shift;
   auto P = [&](const Vec2& q) { return cv::Point(static_cast<int>(std::lround((q.x()) * one)),
                                                  static_cast<int>(std::lround((q.y()) * one))); };
@@ -333,22 +361,21 @@ std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v
   std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
                 ds.views[v].name.c_str(), gain);
   cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  std::vector<unsigned char> png;
-  cv::imencode(".png", img, png);
-  return png;
+  return encode_png_bgr8(img);
 }
 
 }  // namespace
 
-void write_overlays(const CalibrationState& st, const fs::path& folder, double gain, int threads) {
+void write_overlays(const CalibrationState& st, const fs::path& folder, double gain, int threads, ViewImages& images) {
   fs::create_directories(folder);
   const Dataset& ds = *st.dataset;
-  // Each view's overlay is its own file (decode, draw, encode, write): the
-  // views in parallel, every file the same whatever the thread count.
+  // Each view's overlay is its own file (draw on the decoded image, encode,
+  // write; the image is then no longer held): the views in parallel, every
+  // file the same whatever the thread count.
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, ds.views.size(), [&](std::size_t v) {
-      const std::vector<unsigned char> png = overlay_png(st, v, gain);
+      const std::vector<unsigned char> png = overlay_png(st, v, images.take(v), gain);
       write_file_atomic(folder / (ds.views[v].name + ".png"), std::string(png.begin(), png.end()));
     });
   });

@@ -54,7 +54,7 @@ struct StageTimes {
   // overlays; the rest are wall times.
   struct Parts {
     int detection_passes = 0;  // 2 when images.encoding "auto" chose another encoding
-    double read_cpu = 0;       // PNG decode and linearisation (load_grey)
+    double read_cpu = 0;       // PNG decode (once per run: ViewImages) and linearisation
     double library_cpu = 0;    // the AprilTag library's detection
     double refine_cpu = 0;     // edge refinement
     double encoding_check = 0; // the encoding check
@@ -85,6 +85,17 @@ struct CalibrationReport {
   // A few lines for the terminal; with_warnings: and "warning: ..." lines.
   std::string summary(bool with_warnings = true) const;
 };
+
+// Where calibrate writes: calibration.json (options.output, default
+// <dataset>/calibration.json) and the overlays (options.overlay_dir, default
+// <dataset>/overlay whatever options.output says). Throws InputError, before
+// anything is computed or written, for an output that is a folder or in a
+// folder that does not exist (never created), and, with overlays, for an
+// overlay folder that is a file or whose parent does not exist.
+struct CalibrateOutputs {
+  std::filesystem::path json, overlays;
+};
+CalibrateOutputs calibrate_outputs(const CalibrateOptions& options, const Dataset& dataset);
 
 CalibrationReport calibrate(const std::filesystem::path& dataset_folder, const CalibrateOptions& options);
 

@@ -58,7 +58,9 @@ class TagDetector {
 
 // Detects every view of a dataset in parallel (one detector per thread),
 // with a progress bar on a terminal unless quiet. Output order = views order.
+// The images come from `images` when given (decoded once for the whole run),
+// else each is read with load_grey.
 std::vector<ViewDetections> detect_views(const Dataset& dataset, const DetectorOptions& options,
-                                         bool quiet);
+                                         bool quiet, ViewImages* images = nullptr);
 
 }  // namespace lfsim::calib

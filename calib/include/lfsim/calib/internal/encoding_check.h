@@ -44,7 +44,9 @@ struct CodeImage {
   int width = 0, height = 0, channels = 1, bits = 8;
   std::vector<std::uint16_t> codes;
 };
-// Throws InputError naming the file (as load_grey).
+// The codes of a decoded image (read_dataset_image; `path` names it in an
+// InputError), and of a file read with read_dataset_image.
+CodeImage codes_of(const cv::Mat& decoded, const std::filesystem::path& path);
 CodeImage load_codes(const std::filesystem::path& path);
 // Linear luminance (Rec. 709 weights on linear R, G, B) of every pixel under `curve`,
 // codes normalised to [0, 1] first. An affine map of the codes (a black
@@ -130,9 +132,10 @@ EncodingCheck decide_encoding(const std::string& declared, const EdgeSamples& sa
                               const EncodingCheckOptions& options);
 
 // The check on a dataset: the refined detections of up to max_views views
-// (images read again as codes), decided against dataset.images.encoding.
+// (their images from `images` when given, else read as codes), decided
+// against dataset.images.encoding.
 EncodingCheck check_encoding(const Dataset& dataset, const std::vector<ViewDetections>& detections,
-                             const EncodingCheckOptions& options);
+                             const EncodingCheckOptions& options, ViewImages* images = nullptr);
 
 // The warning for a contradicted encoding (empty otherwise), naming where
 // it was declared (`source`: "dataset.json images.encoding", "--encoding"),

@@ -50,7 +50,14 @@ struct CalibrationState {
 formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times);
 void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
 // overlay/<view>.png: detected corners, reprojected estimates, residuals
-// magnified by `gain`; the views on `threads` threads (0: all cores).
-void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain, int threads);
+// magnified by `gain`, drawn on the view's image from `images` (taken: no
+// longer held after its overlay), PNG-encoded by encode_png_bgr8; the views
+// on `threads` threads (0: all cores).
+void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain, int threads,
+                    ViewImages& images);
+// An overlay's background: a decoded dataset image (read_dataset_image) as
+// cv::IMREAD_COLOR reads the file (8-bit BGR: the high byte of 16-bit codes,
+// grey replicated, alpha dropped), dimmed to 0.6. A new matrix.
+cv::Mat overlay_base(const cv::Mat& decoded);
 
 }  // namespace lfsim::calib

@@ -908,7 +908,7 @@ void CalibrateOptions::Check() const {
 
 std::string CalibrationReport::summary(bool with_warnings) const {
   std::ostringstream os;
-  char buf[512];
+  char buf[1024];
   char rms[64] = "undetermined";
   if (std::isfinite(rms_px)) std::snprintf(rms, sizeof rms, "%.4f px", rms_px);
   const std::string inconsistent =
@@ -922,10 +922,12 @@ std::string CalibrationReport::summary(bool with_warnings) const {
   os << buf;
   const StageTimes::Parts& p = times.parts;
   std::snprintf(buf, sizeof buf,
-                "stages: detection CPU over %d pass(es): read %.2f s, AprilTag %.2f s, refinement %.2f s; "
+                "stages: detection CPU over %d pass(es) of %d decoded images: read %.2f s, AprilTag %.2f s, "
+                "refinement %.2f s; "
                 "encoding check %.2f s; bundle: %d solves %.3f s, covariance %.3f s, corner refit %.2f s; "
                 "write: overlays %.2f s (CPU %.2f s), calibration.json %.3f s; CPU in all %.2f s\n%s%s",
-                p.detection_passes, p.read_cpu, p.library_cpu, p.refine_cpu, p.encoding_check, p.solves, p.solve,
+                p.detection_passes, p.images_decoded, p.read_cpu, p.library_cpu, p.refine_cpu, p.encoding_check,
+                p.solves, p.solve,
                 p.covariance, p.refit, p.overlays, p.overlays_cpu, p.json, p.cpu,
                 calibration_json.empty() ? "nothing written" : "wrote ", calibration_json.string().c_str());
   os << buf;
@@ -968,6 +970,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   if (!any_map_tag(dets, ds.markers)) {
     report.failure = family_diagnosis(ds, detector, dets, images);
     report.rms_px = std::nan("");
+    report.times.parts.images_decoded = images.decodes();
     report.times.parts.cpu = process_cpu_seconds() - cpu0;
     return report;
   }
@@ -1012,6 +1015,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   // Zero residual degrees of freedom fit exactly: an RMS of 0 would say nothing.
   report.rms_px = ba.status != Status::kInsufficient && ba.residuals > ba.parameters ? ba.rms_px : std::nan("");
   report.failure = failure_of(ds, report, ba, st.inconsistency);
+  report.times.parts.images_decoded = images.decodes();
   report.times.parts.cpu = process_cpu_seconds() - cpu0;
   return report;
 }

@@ -54,6 +54,7 @@ struct StageTimes {
   // overlays; the rest are wall times.
   struct Parts {
     int detection_passes = 0;  // 2 when images.encoding "auto" chose another encoding
+    int images_decoded = 0;    // image files decoded (ViewImages): once each within its budget
     double read_cpu = 0;       // PNG decode (once per run: ViewImages) and linearisation
     double library_cpu = 0;    // the AprilTag library's detection
     double refine_cpu = 0;     // edge refinement

@@ -52,12 +52,14 @@ set(LFSIM_SCENE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/scenes/data)
 
 # Modules, in dependency order (docs/design.md: dependencies point down, never back up).
 add_subdirectory(core)
+add_subdirectory(plot)
 add_subdirectory(formats)
 add_subdirectory(scenes)
 add_subdirectory(render)
 add_subdirectory(sim)
 add_subdirectory(calib)
 add_subdirectory(lightfield)
+add_subdirectory(report)
 add_subdirectory(apps/lfsim)
 
 if(LFSIM_BUILD_TESTS)

@@ -1,0 +1,2 @@
+// gnuplot driver (plot.h). To be written.
+#include "lfsim/plot/plot.h"

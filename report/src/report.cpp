@@ -1,0 +1,2 @@
+// Report writer and sweep runner (report.h). To be written.
+#include "lfsim/report/report.h"

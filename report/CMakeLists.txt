@@ -7,6 +7,6 @@ target_include_directories(lfsim_report PUBLIC include PRIVATE src)
 target_link_libraries(lfsim_report
   PUBLIC lfsim_core
   PRIVATE lfsim_plot lfsim_formats lfsim_scenes lfsim_render lfsim_sim lfsim_calib lfsim_lightfield
-  opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
+  opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb hwy::hwy)
 target_compile_definitions(lfsim_report PRIVATE LFSIM_VERSION="${PROJECT_VERSION}"
   LFSIM_BUILD_TYPE="${CMAKE_BUILD_TYPE}")

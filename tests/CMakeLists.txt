@@ -25,6 +25,7 @@ endfunction()
 
 lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
 lfsim_test_dir(formats lfsim_formats lfsim_core)
+lfsim_test_dir(plot lfsim_plot lfsim_core pugixml::pugixml)
 lfsim_test_dir(scenes lfsim_scenes)
 lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs
   apriltag::apriltag)

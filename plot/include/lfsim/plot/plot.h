@@ -17,6 +17,7 @@ struct Series {
   std::vector<double> x, y;
   std::vector<double> y_err;   // optional error bars (same length as y) or empty
   enum class Style { Points, LinesPoints, Lines, Bars, Steps } style = Style::LinesPoints;
+  bool highlight = false;      // drawn thick in the highlight colour (a Pareto front)
 };
 
 struct Figure {
@@ -28,6 +29,8 @@ struct Figure {
   int width = 640, height = 400;            // pixels
 };
 
+// Points that cannot be drawn (not finite, or not positive on a log axis) are
+// left out; a figure with nothing to draw is an empty frame saying "no data".
 bool available();                     // gnuplot found on PATH
 std::string svg(const Figure& figure);  // the SVG document as text
 void write_png(const Figure& figure, const std::filesystem::path& path);  // atomically

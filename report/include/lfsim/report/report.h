@@ -79,6 +79,8 @@ struct Machine {
   Json to_json() const;
 };
 Machine describe_machine();
+// Highway's name of the best SIMD target both compiled in and supported here.
+std::string best_simd_target();
 
 // Progress over the whole report: each sweep declares its units of work up
 // front (add_work), then reports each finished unit with its wall time; the
@@ -131,6 +133,12 @@ std::optional<std::size_t> cheapest_within(const Table& table, const std::string
 // written to a temporary name and renamed). Returns the HTML file's path.
 std::filesystem::path write_report(const std::vector<Sweep>& sweeps, const Machine& machine,
                                    const ReportOptions& options);
+
+// A sweep built from given rows (e.g. `lfsim demo` handing over the figures it
+// measured): non-finite numbers become null. Add plots, recommendations and
+// notes to the result as needed.
+Sweep sweep_from_rows(std::string id, std::string title, std::string intro, std::vector<Column> columns,
+                      std::vector<std::vector<Json>> rows);
 
 // Runs the sweeps options.only names (all by default) and writes the report.
 std::filesystem::path run_report(const ReportOptions& options);

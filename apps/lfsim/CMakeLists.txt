@@ -1,4 +1,4 @@
 add_executable(lfsim main.cpp lightfield_cli.cpp bench_lightfield_cli.cpp bench_lightfield_study1.cpp
   bench_lightfield_study2.cpp)
-target_link_libraries(lfsim PRIVATE lfsim_core lfsim_scenes lfsim_render lfsim_sim lfsim_calib lfsim_lightfield lfsim_lightfield_plugins CLI11::CLI11)
+target_link_libraries(lfsim PRIVATE lfsim_core lfsim_scenes lfsim_render lfsim_sim lfsim_calib lfsim_lightfield lfsim_lightfield_plugins lfsim_report CLI11::CLI11)
 target_compile_definitions(lfsim PRIVATE LFSIM_VERSION="${PROJECT_VERSION}")

@@ -32,6 +32,7 @@
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
 #include "lfsim/render/study.h"
+#include "lfsim/report/report.h"
 #include "lfsim/scenes/loader.h"
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
@@ -464,6 +465,71 @@ std::string demo_mirror_light_field(const sim::Rig& rig, const fs::path& dataset
   return text + buf;
 }
 
+// One row of the demo's report: what it measured on one capture.
+std::vector<Json> demo_report_row(const std::string& rig, const std::string& integrator, int spp,
+                                  const formats::Truth& truth, double t_sim, double t_cal,
+                                  const calib::CalibrationReport& cr, const calib::VerifyResult& vr) {
+  const Json& v = vr.verification;
+  auto at = [&v](const char* a, const char* b, const char* c) -> Json {
+    const Json* p = &v;
+    for (const char* k : {a, b, c}) {
+      if (!k) break;
+      if (!p->is_object() || !p->contains(k)) return nullptr;
+      p = &(*p)[k];
+    }
+    return p->is_number() ? *p : Json(nullptr);
+  };
+  const double views = static_cast<double>(std::max<std::size_t>(truth.views.size(), 1));
+  return {rig, integrator, spp, static_cast<int>(truth.views.size()), t_sim / views, t_cal,
+          cr.times.detection, at("detection", "corner_error_px", "refined_median"),
+          at("poses", "rotation_deg", "median"), at("poses", "translation_mm", "median"),
+          at("reprojection_rms_px", nullptr, nullptr), vr.passed};
+}
+
+// The demo's report: its own figures only (no extra sweep).
+fs::path write_demo_report(const std::string& out_dir, std::vector<std::vector<Json>> rows, int threads) {
+  report::Sweep s = report::sweep_from_rows(
+      "demo", "The demo's captures: simulation, calibration and verification",
+      "What lfsim demo measured on its own run: each capture simulated, calibrated and verified against its truth.",
+      {{"rig", "rig", ""},
+       {"integrator", "integrator", ""},
+       {"spp", "samples per pixel", ""},
+       {"views", "views", ""},
+       {"simulate_s_per_view", "simulation per view", "s"},
+       {"calibrate_s", "calibration", "s"},
+       {"detection_s", "of which detection", "s"},
+       {"corner_median_px", "refined corner error median", "px"},
+       {"rotation_median_deg", "rotation median", "deg"},
+       {"translation_median_mm", "translation median", "mm"},
+       {"reprojection_rms_px", "reprojection RMS", "px"},
+       {"passed", "verification passed", ""}},
+      std::move(rows));
+  s.plots.push_back({"demo-translation", "Translation median against simulation time per view", "simulate_s_per_view",
+                     "translation_median_mm", "rig", false, false, false, "", ""});
+  s.notes.push_back("For the full sweeps (rendering, calibration, detection, light field, stability), run lfsim report.");
+  report::ReportOptions ro;
+  ro.out = fs::path(out_dir) / "report";
+  ro.threads = threads;
+  ro.quiet = true;
+  report::Machine m = report::describe_machine();
+  if (threads > 0) m.cores = std::min(m.cores, threads);
+  return report::write_report({s}, m, ro);
+}
+
+struct ReportArgs {
+  report::ReportOptions o;
+  std::string out = "lfsim-report";
+  std::string rig;
+};
+
+int run_report_command(ReportArgs& a) {
+  a.o.out = a.out;
+  if (!a.rig.empty()) a.o.rig = a.rig;
+  const fs::path html = report::run_report(a.o);
+  std::printf("%s\n", fs::absolute(html).string().c_str());
+  return 0;
+}
+
 // The demo: a small planar-grid capture of the tag room (direct lighting,
 // 4 spp: enough for the tags) and one mirror-array image (direct lighting
 // through the facets' specular chains, 16 spp).
@@ -473,6 +539,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   std::string tables;
   bool all_passed = true;
+  std::vector<std::vector<Json>> report_rows;  // the demo's own figures, for its report
   struct Step {
     const char* rig;
     int spp;
@@ -517,6 +584,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
                   "%.3f, facets %.3f), verify %.2f s\n",
                   st.rig, t_sim, t_cal, cr.times.detection, cr.times.pnp, cr.times.bundle, cr.times.facets, t_ver);
     tables += buf + vr.table + "report: " + (o.output / "verification.md").string() + "\n";
+    report_rows.push_back(demo_report_row(st.rig, st.integrator, st.spp, truth, t_sim, t_cal, cr, vr));
     if (rig.grid) tables += demo_light_field(rig, o.output, out_dir, vr, threads);
     if (rig.mirrors) tables += demo_mirror_light_field(rig, o.output, out_dir, vr, threads);
   }
@@ -524,6 +592,7 @@ int run_demo(const std::string& out_dir, int spp, int threads) {
   // The demo's job is to run the loop and show the verification; a FAILED
   // table above says which threshold a capture missed and by how much.
   std::printf("\ndemo finished: verification %s\n", all_passed ? "passed for every capture" : "FAILED for at least one capture (see above)");
+  std::printf("report: %s\n", fs::absolute(write_demo_report(out_dir, std::move(report_rows), threads)).string().c_str());
   return 0;
 }
 
@@ -647,6 +716,18 @@ int main(int argc, char** argv) {
   cli::BenchLightfieldArgs bl;
   CLI::App* bench_lf = cli::add_bench_lightfield_command(*bench_cmd, bl);
 
+  ReportArgs rpa;
+  auto* report_cmd = app.add_subcommand(
+      "report", "Speed against error: run the sweeps (rendering, calibration, detection, light field, stability) and "
+                "write one self-contained report.html and report.json");
+  report_cmd->add_option("-o,--output", rpa.out, "output folder (report.html, report.json, work/)")->capture_default_str();
+  report_cmd->add_flag("--quick", rpa.o.quick, "small sweeps: a few minutes on 2 cores (the full report: up to an hour)");
+  report_cmd->add_option("--rig", rpa.rig, "a rig file or built-in rig for the calibration sweep instead of the built-in set");
+  report_cmd->add_option("--only", rpa.o.only, "sweeps to run: rendering, calibration, detection, lightfield, stability");
+  report_cmd->add_option("-t,--threads", rpa.o.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
+  report_cmd->add_option("--seed", rpa.o.seed, "random seed of every simulation")->capture_default_str();
+  report_cmd->add_flag("-q,--quiet", rpa.o.quiet, "no progress on stderr");
+
   CalibrateArgs ca;
   CLI::App* cal_cmd = add_calibrate_command(app, ca);
   VerifyArgs va;
@@ -687,6 +768,7 @@ int main(int argc, char** argv) {
     if (*cal_cmd) return run_calibrate(ca);
     if (*ver_cmd) return run_verify(va);
     if (*demo_cmd) return run_demo(demo_dir, demo_spp, demo_threads);
+    if (*report_cmd) return run_report_command(rpa);
     if (*bench_int) return run_bench_integrators(bi);
     if (*bench_lf) return cli::run_bench_lightfield(bl);
     if (*lf_cmds.lightfield) return cli::run_lightfield(lf_cmds);

@@ -116,8 +116,20 @@ std::string axis_label(const Table& t, const std::string& key) {
 
 // The figure of one PlotSpec: a series per distinct value of the series
 // column (in order of first appearance), and the Pareto front on top.
+// The rows a plot draws (PlotSpec::filter).
+Table plotted_rows(const Table& table, const PlotSpec& spec) {
+  if (spec.filter.empty()) return table;
+  const int c = table.column(spec.filter);
+  if (c < 0) throw std::runtime_error("plot " + spec.id + ": no column '" + spec.filter + "'");
+  Table t;
+  t.columns = table.columns;
+  for (const std::vector<Json>& row : table.rows)
+    if (cell_text(row[c]) == spec.filter_value) t.rows.push_back(row);
+  return t;
+}
+
 plot::Figure figure_of(const Sweep& sweep, const PlotSpec& spec) {
-  const Table& t = sweep.table;
+  const Table t = plotted_rows(sweep.table, spec);
   const int cx = t.column(spec.x), cy = t.column(spec.y), cs = spec.series.empty() ? -1 : t.column(spec.series);
   if (cx < 0 || cy < 0) throw std::runtime_error("plot " + spec.id + ": no column '" + (cx < 0 ? spec.x : spec.y) + "'");
   plot::Figure f;
@@ -162,7 +174,8 @@ table{border-collapse:collapse;font-size:.85em;margin:1em 0;display:block;overfl
 th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right;white-space:nowrap}
 th{background:#eef3f8;position:sticky;top:0}td.s{text-align:left}
 tr.front td{background:#fff3d6}
-.plots{display:flex;flex-wrap:wrap;gap:1em}.plot svg{max-width:100%;height:auto;border:1px solid #eee}
+.plots{display:flex;flex-wrap:wrap;gap:1em}.plot{flex:1 1 480px;max-width:860px}
+.plot svg{display:block;width:100%;height:auto;border:1px solid #eee}
 .strip{display:flex;flex-wrap:wrap;gap:.6em}.strip figure{margin:0;width:220px;font-size:.8em}
 .strip img{width:220px;height:auto;border:1px solid #ccc;display:block}
 .rec{background:#eaf6ec;border-left:4px solid #009e73;padding:.5em 1em}
@@ -177,11 +190,24 @@ void write_table(std::ostringstream& h, const Sweep& s) {
     h << "<p class=\"note\">No rows.</p>\n";
     return;
   }
+  // Rows on the front of the plots of the first plot's axes (each plot's
+  // own rows: one scene's front, say).
   std::vector<bool> on_front(t.rows.size(), false);
+  const PlotSpec* first = nullptr;
   for (const PlotSpec& p : s.plots)
-    if (p.pareto && t.column(p.x) >= 0 && t.column(p.y) >= 0) {
-      for (std::size_t i : pareto_front(t, p.x, p.y)) on_front[i] = true;
-      break;  // the first plot's front marks the rows
+    if (p.pareto && t.column(p.x) >= 0 && t.column(p.y) >= 0 && (p.filter.empty() || t.column(p.filter) >= 0)) {
+      if (!first) first = &p;
+      if (p.x != first->x || p.y != first->y) continue;
+      const int fc = p.filter.empty() ? -1 : t.column(p.filter);
+      std::vector<std::size_t> index;
+      Table sub;
+      sub.columns = t.columns;
+      for (std::size_t i = 0; i < t.rows.size(); ++i)
+        if (fc < 0 || cell_text(t.rows[i][fc]) == p.filter_value) {
+          sub.rows.push_back(t.rows[i]);
+          index.push_back(i);
+        }
+      for (std::size_t i : pareto_front(sub, p.x, p.y)) on_front[index[i]] = true;
     }
   h << "<table id=\"table-" << escape(s.id) << "\"><thead><tr>";
   for (const Column& c : t.columns) h << "<th>" << escape(header_text(c)) << "</th>";
@@ -319,7 +345,8 @@ Json sweep_json(const Sweep& s) {
   Json plots = Json::array();
   for (const PlotSpec& p : s.plots)
     plots.push_back({{"id", p.id}, {"title", p.title}, {"x", p.x}, {"y", p.y}, {"series", p.series},
-                     {"log_x", p.log_x}, {"log_y", p.log_y}, {"pareto", p.pareto}});
+                     {"log_x", p.log_x}, {"log_y", p.log_y}, {"pareto", p.pareto}, {"filter", p.filter},
+                     {"filter_value", p.filter_value}});
   Json pictures = Json::array();
   for (const Picture& p : s.pictures) pictures.push_back({{"file", p.path.filename().string()}, {"caption", p.caption}});
   return Json{{"id", s.id},       {"title", s.title},     {"intro", s.intro},

@@ -45,6 +45,9 @@ struct PlotSpec {
   std::string series; // column key, or empty
   bool log_x = false, log_y = false;  // set where the data span decades
   bool pareto = true;
+  // Only the rows whose `filter` column reads `filter_value` (as the HTML
+  // table shows it), e.g. one scene of a table of several; empty: all rows.
+  std::string filter, filter_value;
 };
 
 // A picture shown in a strip under the sweep (overlay thumbnails, error

@@ -32,6 +32,8 @@ lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_ca
 lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc
   apriltag::apriltag)
 lfsim_test_dir(lightfield lfsim_lightfield_plugins lfsim_lightfield lfsim_formats lfsim_render lfsim_core opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
+lfsim_test_dir(report lfsim_report lfsim_plot lfsim_render lfsim_scenes lfsim_calib lfsim_formats lfsim_core
+  pugixml::pugixml opencv_core opencv_imgcodecs)
 # path_batched_test (render) and simd_kernel_test (lightfield) run their SIMD
 # kernels on each Highway target in turn.
 target_link_libraries(test_render PRIVATE hwy::hwy)

@@ -4,8 +4,12 @@
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 pkgs=(
-  # gnuplot draws the plots of lfsim bench lightfield (without it: tables only)
+  # gnuplot draws every plot: lfsim report's, verify's and lfsim bench
+  # lightfield's (without it: the numbers only, and a warning)
   gnuplot-nox
+  # headless Chromium: the test that opens lfsim report's page in a browser
+  # (tests/report; it skips without it)
+  chromium
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libtbb-dev
   libopencv-dev libopencv-contrib-dev

@@ -13,14 +13,13 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "lfsim/calib/dataset.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/formats/calibration.h"
 #include "lfsim/formats/verification.h"
+#include "lfsim/plot/plot.h"
 
 namespace lfsim::calib {
 
@@ -104,75 +103,63 @@ formats::SigmaCheck SigmaStats::check() const {
   return s;
 }
 
-// Simple bar/histogram plots (OpenCV drawing), written atomically.
-void write_png_atomic(const fs::path& path, const cv::Mat& img) {
-  std::vector<unsigned char> png;
-  cv::imencode(".png", img, png);
-  write_file_atomic(path, std::string(png.begin(), png.end()));
-}
-
-void plot_bars(const fs::path& path, const std::string& title, const std::vector<double>& values,
-               const std::vector<double>& sigmas, double threshold) {
-  const int W = 900, H = 320, L = 70, B = 40, T = 30;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  double vmax = threshold;
-  for (std::size_t i = 0; i < values.size(); ++i)
-    if (std::isfinite(values[i])) vmax = std::max(vmax, values[i] + (i < sigmas.size() ? 3 * sigmas[i] : 0));
-  if (!(vmax > 0)) vmax = 1;
-  const int n = std::max<int>(1, static_cast<int>(values.size()));
-  const double bw = static_cast<double>(W - L - 10) / n;
-  auto Y = [&](double v) { return static_cast<int>(H - B - (H - B - T) * std::min(v / vmax, 1.0)); };
-  for (int i = 0; i < n && i < static_cast<int>(values.size()); ++i) {
-    if (!std::isfinite(values[i])) continue;
-    const int x0 = static_cast<int>(L + i * bw + 1), x1 = static_cast<int>(L + (i + 1) * bw - 1);
-    cv::rectangle(img, cv::Point(x0, Y(values[i])), cv::Point(std::max(x0, x1), H - B), cv::Scalar(180, 120, 40), cv::FILLED);
-    if (i < static_cast<int>(sigmas.size()) && std::isfinite(sigmas[i])) {
-      const int xc = (x0 + x1) / 2;
-      cv::line(img, cv::Point(xc, Y(3 * sigmas[i])), cv::Point(xc, H - B), cv::Scalar(0, 140, 255), 1);
-      cv::circle(img, cv::Point(xc, Y(sigmas[i])), 2, cv::Scalar(0, 0, 200), cv::FILLED);
-    }
+// The verification plots, drawn by gnuplot (lfsim/plot) as every plot of the
+// project is: error per view as bars with the predicted 1 and 3 sigma and
+// the threshold, and the normalised pose errors against N(0, 1).
+plot::Figure bars_figure(const std::string& title, const std::string& unit, const std::vector<double>& values,
+                         const std::vector<double>& sigmas, double threshold) {
+  plot::Figure f;
+  f.title = title + " per view (line: threshold)";
+  f.x_label = "view (index)";
+  f.y_label = title + " (" + unit + ")";
+  f.width = 900;
+  f.height = 340;
+  plot::Series bars{"error", {}, {}, {}, plot::Series::Style::Bars};
+  plot::Series one{"predicted 1 sigma", {}, {}, {}, plot::Series::Style::Points};
+  plot::Series three{"predicted 3 sigma", {}, {}, {}, plot::Series::Style::Points};
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    bars.x.push_back(static_cast<double>(i));
+    bars.y.push_back(values[i]);
+    const double sg = i < sigmas.size() ? sigmas[i] : std::numeric_limits<double>::quiet_NaN();
+    one.x.push_back(static_cast<double>(i));
+    one.y.push_back(sg);
+    three.x.push_back(static_cast<double>(i));
+    three.y.push_back(3 * sg);
   }
-  if (std::isfinite(threshold)) cv::line(img, cv::Point(L, Y(threshold)), cv::Point(W - 10, Y(threshold)), cv::Scalar(0, 0, 255), 1);
-  cv::line(img, cv::Point(L, H - B), cv::Point(W - 10, H - B), cv::Scalar(0, 0, 0), 1);
-  cv::line(img, cv::Point(L, T), cv::Point(L, H - B), cv::Scalar(0, 0, 0), 1);
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.3g", vmax);
-  cv::putText(img, buf, cv::Point(4, T + 5), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, "0", cv::Point(50, H - B), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, title + "  (bars: error per view; dot: 1 sigma, orange: 3 sigma; red line: threshold)",
-              cv::Point(L, 20), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  write_png_atomic(path, img);
+  f.series = {bars, one, three};
+  if (values.size() <= 30)
+    for (std::size_t i = 0; i < values.size(); ++i) f.x_tick_labels.push_back(std::to_string(i));
+  if (std::isfinite(threshold)) f.h_lines.push_back(threshold);
+  return f;
 }
 
-void plot_histogram(const fs::path& path, const std::vector<double>& z) {
-  const int W = 600, H = 320, L = 40, B = 40, T = 30, bins = 24;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  std::vector<int> counts(bins, 0);
+plot::Figure histogram_figure(const std::vector<double>& z) {
+  constexpr int kBins = 24;
+  std::vector<int> counts(kBins, 0);
   for (double x : z) {
-    const int b = static_cast<int>(std::floor((x + 4) / 8 * bins));
-    if (b >= 0 && b < bins) ++counts[b];
+    const int b = static_cast<int>(std::floor((x + 4) / 8 * kBins));
+    if (b >= 0 && b < kBins) ++counts[b];
   }
-  const double bw = 8.0 / bins, n = std::max<std::size_t>(1, z.size());
-  double peak = 0.4;
-  for (int c : counts) peak = std::max(peak, c / (n * bw));
-  auto X = [&](double v) { return static_cast<int>(L + (v + 4) / 8 * (W - L - 10)); };
-  auto Y = [&](double d) { return static_cast<int>(H - B - (H - B - T) * d / peak); };
-  for (int b = 0; b < bins; ++b)
-    cv::rectangle(img, cv::Point(X(-4 + b * bw) + 1, Y(counts[b] / (n * bw))), cv::Point(X(-4 + (b + 1) * bw) - 1, H - B),
-                  cv::Scalar(180, 120, 40), cv::FILLED);
-  cv::Point prev;
+  const double bw = 8.0 / kBins, n = static_cast<double>(std::max<std::size_t>(1, z.size()));
+  plot::Series hist{"observed (" + std::to_string(z.size()) + " components)", {}, {}, {}, plot::Series::Style::Steps};
+  for (int b = 0; b <= kBins; ++b) {
+    hist.x.push_back(-4 + b * bw);
+    hist.y.push_back(counts[std::min(b, kBins - 1)] / (n * bw));
+  }
+  plot::Series normal{"N(0, 1)", {}, {}, {}, plot::Series::Style::Lines};
   for (int i = 0; i <= 200; ++i) {
     const double v = -4 + 8.0 * i / 200;
-    const cv::Point p(X(v), Y(std::exp(-v * v / 2) / std::sqrt(2 * M_PI)));
-    if (i) cv::line(img, prev, p, cv::Scalar(0, 0, 220), 2, cv::LINE_AA);
-    prev = p;
+    normal.x.push_back(v);
+    normal.y.push_back(std::exp(-v * v / 2) / std::sqrt(2 * M_PI));
   }
-  for (int k = -3; k <= 3; ++k)
-    cv::putText(img, std::to_string(k), cv::Point(X(k) - 4, H - B + 16), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, "pose errors / predicted sigma (" + std::to_string(z.size()) + " components); red: N(0,1)",
-              cv::Point(L, 20), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  write_png_atomic(path, img);
+  plot::Figure f;
+  f.title = "pose errors / predicted sigma";
+  f.x_label = "normalised error";
+  f.y_label = "density";
+  f.width = 640;
+  f.height = 340;
+  f.series = {hist, normal};
+  return f;
 }
 
 std::string fmt(const char* f, double v) {
@@ -594,15 +581,31 @@ std::string markdown_of(const Accumulated& a, const Checked& c, const std::strin
   return md.str();
 }
 
+// Writes the plots; without gnuplot (or when it fails) one warning, and the
+// numbers (verification.json, verification.md) are written all the same. A
+// warning, not progress: printed with -q too.
+void write_plots(const fs::path& dir, const Accumulated& a, const Thresholds& th) {
+  if (!plot::available()) {
+    std::fprintf(stderr, "verify: warning: plots left out: gnuplot not found on PATH (Debian: gnuplot-nox); "
+                           "the numbers are in verification.json and verification.md\n");
+    return;
+  }
+  try {
+    plot::write_png(bars_figure("rotation error", "deg", a.rot_deg, a.rot_sigma_deg, th.rotation_deg_max),
+                    dir / "rotation_error.png");
+    plot::write_png(bars_figure("translation error", "mm", a.pos_mm, a.pos_sigma_mm, th.translation_mm_max),
+                    dir / "translation_error.png");
+    plot::write_png(histogram_figure(a.pose_sigma.z), dir / "normalised_errors.png");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "verify: warning: plots left out: %s\n", e.what());
+  }
+}
+
 // verification.json, verification.md and the plots.
 void write_report(const fs::path& dir, const Accumulated& a, const Thresholds& th, const std::string& markdown,
                   const formats::Verification& v) {
   fs::create_directories(dir / "verification");
-  plot_bars(dir / "verification" / "rotation_error.png", "rotation error (deg)", a.rot_deg, a.rot_sigma_deg,
-            th.rotation_deg_max);
-  plot_bars(dir / "verification" / "translation_error.png", "translation error (mm)", a.pos_mm, a.pos_sigma_mm,
-            th.translation_mm_max);
-  plot_histogram(dir / "verification" / "normalised_errors.png", a.pose_sigma.z);
+  write_plots(dir / "verification", a, th);
   write_file_atomic(dir / "verification.md", markdown);
   formats::write_verification(dir / "verification.json", v);
 }

@@ -190,16 +190,18 @@ std::string script_text(const Figure& f, const std::string& terminal, const fs::
   bool bars = false;
   for (const Series& se : f.series) bars = bars || se.style == Series::Style::Bars;
   if (bars && !f.log_y) s += "set yrange [0:*]\n";
-  for (double h : f.h_lines)
-    if (std::isfinite(h) && !(f.log_y && h <= 0))
-      s += "set arrow from graph 0, first " + number(h) + " to graph 1, first " + number(h) +
-           " nohead lc rgb '#d62728' dt 2 lw 1.5 front\n";
+  if (!f.h_lines.empty()) s += "set offsets 0, 0, graph 0.05, 0\n";  // a threshold never on the frame
   const std::vector<bool> has = write_data(f, dat);
   std::string plot;
   for (std::size_t k = 0; k < f.series.size(); ++k) {
     if (!has[k]) continue;
     plot += (plot.empty() ? "plot " : ", ") + plot_clause(f, k, dat.string());
   }
+  // Threshold lines as constant functions, so that the y range takes them in.
+  if (!plot.empty())
+    for (double h : f.h_lines)
+      if (std::isfinite(h) && !(f.log_y && h <= 0))
+        plot += ", " + number(h) + " with lines lc rgb '#d62728' dt 2 lw 1.5 notitle";
   if (plot.empty()) {
     // Nothing to draw: an empty frame that says so.
     s += "set label 'no data' at graph 0.5, graph 0.5 center\nunset key\n";

@@ -59,7 +59,7 @@ TEST_F(PlotTest, SvgIsXmlWithAGroupPerSeriesAndTheLabels) {
   ASSERT_TRUE(r) << r.description();
   const pugi::xml_node root = doc.child("svg");
   ASSERT_TRUE(root);
-  EXPECT_EQ(count_plot_groups(root), 2);
+  EXPECT_EQ(count_plot_groups(root), 3);  // the two series and the threshold line
   EXPECT_TRUE(has_text(root, "time per view (s)"));
   EXPECT_TRUE(has_text(root, "relMSE"));
   EXPECT_TRUE(has_text(root, "direct_integrator"));  // noenhanced: the underscore stays

@@ -151,7 +151,7 @@ void Progress::step(const std::string& what) {
   const double elapsed = elapsed_s();
   std::lock_guard<std::mutex> lock(state_->mutex);
   State& s = *state_;
-  s.done = std::min(s.done + 1, std::max(s.total, s.done + 1));
+  ++s.done;
   if (s.quiet) return;
   const int total = std::max(s.total, s.done);
   const double eta = elapsed / s.done * (total - s.done);

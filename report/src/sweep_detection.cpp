@@ -97,7 +97,10 @@ fs::path detection_dataset(const SweepContext& ctx) {
     write_file_atomic(ctx.work / "tagroom-grid-small.yaml", kQuickRig);
     rig = sim::load_rig((ctx.work / "tagroom-grid-small.yaml").string());
   } else {
+    // The built-in grid (25 views, 1280 x 960) with direct lighting at 4
+    // spp, as the demo renders it: what detection needs, in minutes.
     rig = sim::load_rig("tagroom-grid");
+    sim::apply_overrides(rig, 4, "direct");
   }
   rig.render.seed = ctx.options.seed;
   sim::SimulateOptions so;

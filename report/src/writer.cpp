@@ -174,7 +174,7 @@ table{border-collapse:collapse;font-size:.85em;margin:1em 0;display:block;overfl
 th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right;white-space:nowrap}
 th{background:#eef3f8;position:sticky;top:0}td.s{text-align:left}
 tr.front td{background:#fff3d6}
-.plots{display:flex;flex-wrap:wrap;gap:1em}.plot{flex:1 1 480px;max-width:860px}
+.plots{display:flex;flex-wrap:wrap;gap:1em}.plot{flex:0 1 calc(50% - .5em);min-width:420px}
 .plot svg{display:block;width:100%;height:auto;border:1px solid #eee}
 .strip{display:flex;flex-wrap:wrap;gap:.6em}.strip figure{margin:0;width:220px;font-size:.8em}
 .strip img{width:220px;height:auto;border:1px solid #ccc;display:block}

@@ -169,6 +169,22 @@ Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect
     out.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (p.status != calib::Status::kOk) {
       pose_notes = "pose " + std::string(calib::status_name(p.status)) + (p.note.empty() ? "" : ": " + p.note);
+      if (p.candidates.empty()) continue;
+      // Left undecided: the errors of the candidate nearer the truth (the
+      // truth must be one of the two).
+      ++ambiguous;
+      std::size_t best = 0;
+      double best_rot = INFINITY;
+      for (std::size_t k = 0; k < p.candidates.size(); ++k) {
+        const double r = rotation_angle_between(p.candidates[k].T_world_cam.linear(), s.T_world_cam[v].linear());
+        if (r < best_rot) {
+          best_rot = r;
+          best = k;
+        }
+      }
+      rot.push_back(best_rot / kDeg);
+      pos.push_back((p.candidates[best].T_world_cam.translation() - s.T_world_cam[v].translation()).norm() * 1e3);
+      pose_notes += "; errors of the candidate nearer the truth";
       continue;
     }
     if (p.ambiguous) ++ambiguous;
@@ -191,7 +207,7 @@ Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect
   } else {
     out.status = ambiguous ? "ambiguous" : "ok";
     out.note = std::to_string(out.detected) + "/" + std::to_string(out.expected) + " detected";
-    if (ambiguous) out.note += "; single-tag IPPE ambiguity kept open (the better candidate shown)";
+    if (ambiguous) out.note += "; the single-tag IPPE ambiguity is left open";
   }
   if (!pose_notes.empty()) out.note += "; " + pose_notes;
   return out;

@@ -10,6 +10,9 @@
 #include <functional>
 #include <random>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "lfsim/calib/detect.h"
 #include "lfsim/calib/pnp.h"
 #include "lfsim/core/camera.h"
@@ -125,9 +128,20 @@ struct Outcome {
   std::string note;
 };
 
+// A half-size thumbnail of a case's first image, for the report's strip.
+void write_thumbnail(const calib::GreyImage& g, const std::filesystem::path& path) {
+  cv::Mat full(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.encoded.data()));
+  cv::Mat half;
+  cv::resize(full, half, cv::Size(g.width / 2, g.height / 2), 0, 0, cv::INTER_AREA);
+  std::vector<unsigned char> png;
+  cv::imencode(".png", half, png);
+  write_file_atomic(path, std::string(png.begin(), png.end()));
+}
+
 // Detection and (direct tags) PnP of every view of `s`; `expect_detection`:
 // whether the tags are meant to be found (a cut or hidden tag need not be).
-Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect_detection, std::uint64_t seed) {
+Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect_detection, std::uint64_t seed,
+                 const std::filesystem::path& thumbnail) {
   calib::TagDetector detector(dopt);
   Outcome out;
   std::vector<double> corner, rot, pos;
@@ -135,6 +149,7 @@ Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect
   std::string pose_notes;
   for (std::size_t v = 0; v < s.T_world_cam.size(); ++v) {
     const calib::GreyImage img = synthesize(s, s.T_world_cam[v], seed + v);
+    if (v == 0 && !thumbnail.empty()) write_thumbnail(img, thumbnail);
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<calib::TagDetection> dets = detector.detect(img);
     std::vector<calib::MarkerInfo> markers;
@@ -381,9 +396,10 @@ Sweep run_stability_sweep(const SweepContext& ctx) {
     o.threads = 1;
     o.max_hamming = c.mirrored ? 1 : 2;
     const Scene scene = c.build();
+    const std::filesystem::path thumbnail = ctx.work / ("case" + std::to_string(&c - all.data()) + ".png");
     Outcome r;
     try {
-      r = run_case(scene, o, c.expect_detection, ctx.options.seed);
+      r = run_case(scene, o, c.expect_detection, ctx.options.seed, thumbnail);
     } catch (const std::exception& e) {
       r.status = "FAILED";
       r.note = std::string("threw: ") + e.what();
@@ -393,6 +409,7 @@ Sweep run_stability_sweep(const SweepContext& ctx) {
     s.table.rows.push_back({c.name, c.what, r.status,
                             std::to_string(r.detected) + "/" + std::to_string(r.expected), num(r.corner_px),
                             num(r.rot_deg), num(r.pos_mm), num(secs), r.note});
+    if (std::filesystem::exists(thumbnail)) s.pictures.push_back({thumbnail, c.name + ": " + r.status});
     ctx.progress.step(c.name);
   }
   for (const char* name : {"facets 0.5 deg apart", "facet with no tag", "strong distortion with masking"})

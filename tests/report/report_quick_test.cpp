@@ -1,5 +1,5 @@
-// `lfsim report --quick --only rendering detection stability`, run once for
-// the suite: one figure of each sweep against a direct measurement, the page
+// `lfsim report --quick --only rendering detection stability`, run once (one
+// test, so that ctest's process per test runs it once too): one figure of each sweep against a direct measurement, the page
 // against an XML parser, and the page in headless Chromium when installed.
 #include <fcntl.h>
 #include <spawn.h>
@@ -10,7 +10,6 @@
 #include <cstdlib>
 #include <map>
 #include <memory>
-#include <regex>
 
 #include <gtest/gtest.h>
 #include <pugixml.hpp>
@@ -30,43 +29,28 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class QuickReport : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = std::make_unique<test::ScratchDir>("report_quick");
-    out_ = dir_->path() / "report";
-    run_ = test::run_lfsim({"report", "--quick", "--only", "rendering", "detection", "stability", "-o", out_.string()},
-                           dir_->path());
-    if (run_.exit_code == 0) json_ = read_json_file(out_ / "report.json");
-  }
-  static void TearDownTestSuite() { dir_.reset(); }
-  void SetUp() override { ASSERT_EQ(run_.exit_code, 0) << run_.err; }
+// The run shared by every check (one test: ctest runs each test in its own
+// process, and the report is run once).
+std::unique_ptr<test::ScratchDir> dir_;
+fs::path out_;
+test::LfsimRun run_;
+Json json_;
 
-  static const Json& sweep(const std::string& id) {
-    for (const Json& s : json_["sweeps"])
-      if (s["id"] == id) return s;
-    ADD_FAILURE() << "no sweep " << id;
-    static const Json none = Json::object();
-    return none;
-  }
-  static const Json* row(const std::string& id, const std::string& key, const Json& value,
-                         const std::string& key2 = "", const Json& value2 = nullptr) {
-    for (const Json& r : sweep(id)["rows"])
-      if (r[key] == value && (key2.empty() || r[key2] == value2)) return &r;
-    return nullptr;
-  }
+const Json& sweep(const std::string& id) {
+  for (const Json& s : json_["sweeps"])
+    if (s["id"] == id) return s;
+  ADD_FAILURE() << "no sweep " << id;
+  static const Json none = Json::object();
+  return none;
+}
+const Json* row(const std::string& id, const std::string& key, const Json& value, const std::string& key2 = "",
+                const Json& value2 = nullptr) {
+  for (const Json& r : sweep(id)["rows"])
+    if (r[key] == value && (key2.empty() || r[key2] == value2)) return &r;
+  return nullptr;
+}
 
-  static std::unique_ptr<test::ScratchDir> dir_;
-  static fs::path out_;
-  static test::LfsimRun run_;
-  static Json json_;
-};
-std::unique_ptr<test::ScratchDir> QuickReport::dir_;
-fs::path QuickReport::out_;
-test::LfsimRun QuickReport::run_;
-Json QuickReport::json_;
-
-TEST_F(QuickReport, PrintsThePageAndHoldsTheThreeSweepsAndTheMachine) {
+void CheckPrintsThePageAndHoldsTheThreeSweepsAndTheMachine() {
   EXPECT_NE(run_.out.find((out_ / "report.html").string()), std::string::npos) << run_.out;
   ASSERT_EQ(json_["sweeps"].size(), 3u);
   for (const char* id : {"rendering", "detection", "stability"}) EXPECT_FALSE(sweep(id)["rows"].empty()) << id;
@@ -76,7 +60,7 @@ TEST_F(QuickReport, PrintsThePageAndHoldsTheThreeSweepsAndTheMachine) {
 
 // Same scene, integrator, sample count, scale, seed: the renderer is
 // deterministic, so a direct study of the one cell gives the same relMSE.
-TEST_F(QuickReport, RenderingFigureMatchesADirectRender) {
+void CheckRenderingFigureMatchesADirectRender() {
   const Json* r = row("rendering", "scene", "cornellbox", "integrator", "path");
   ASSERT_TRUE(r);
   const Json* cell = nullptr;
@@ -103,7 +87,7 @@ TEST_F(QuickReport, RenderingFigureMatchesADirectRender) {
 
 // Every view of the report's detection dataset detected again here, the
 // matching to truth and the median written out independently.
-TEST_F(QuickReport, DetectionFigureMatchesADirectDetection) {
+void CheckDetectionFigureMatchesADirectDetection() {
   const Json* r = row("detection", "decimate", 1, "refine", true);
   ASSERT_TRUE(r);
   const fs::path ds = out_ / "work" / "detection" / "dataset";
@@ -132,7 +116,7 @@ TEST_F(QuickReport, DetectionFigureMatchesADirectDetection) {
 }
 
 // One stability case's image detected here against its exact corners.
-TEST_F(QuickReport, StabilityFigureMatchesADirectDetection) {
+void CheckStabilityFigureMatchesADirectDetection() {
   const std::string name = "steep tag (75 deg)";
   const Json* r = row("stability", "case", name);
   ASSERT_TRUE(r);
@@ -161,7 +145,7 @@ int count_elements(const pugi::xml_node& n, const char* name) {
   return c;
 }
 
-TEST_F(QuickReport, PageParsesAndHoldsEveryPlotAndPicture) {
+void CheckPageParsesAndHoldsEveryPlotAndPicture() {
   const std::string text = test::read_text(out_ / "report.html");
   EXPECT_EQ(text.find("http://"), std::string::npos);
   EXPECT_EQ(text.find("https://"), std::string::npos);
@@ -211,9 +195,10 @@ int run_program(const std::vector<std::string>& argv, const fs::path& out, const
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-TEST_F(QuickReport, LoadsInHeadlessChromiumWithEveryImageAndPlot) {
+// False when Chromium is not installed (nothing checked).
+bool CheckLoadsInHeadlessChromiumWithEveryImageAndPlot() {
   const std::optional<fs::path> chromium = on_path("chromium");
-  if (!chromium) GTEST_SKIP() << "chromium not on PATH (Debian: apt-get install chromium; scripts/install-deps.sh)";
+  if (!chromium) return false;
   const fs::path work = dir_->path() / "chromium";
   fs::create_directories(work);
   const std::string url = "file://" + fs::absolute(out_ / "report.html").string();
@@ -223,12 +208,12 @@ TEST_F(QuickReport, LoadsInHeadlessChromiumWithEveryImageAndPlot) {
   std::vector<std::string> dump = common;
   dump.push_back("--dump-dom");
   dump.push_back(url);
-  ASSERT_EQ(run_program(dump, work / "dom.html", work / "dom.log"), 0) << test::read_text(work / "dom.log");
+  EXPECT_EQ(run_program(dump, work / "dom.html", work / "dom.log"), 0) << test::read_text(work / "dom.log");
   std::vector<std::string> shot = common;
   shot.push_back("--screenshot=" + (work / "report.png").string());
   shot.push_back("--window-size=1280,2000");
   shot.push_back(url);
-  ASSERT_EQ(run_program(shot, work / "shot.out", work / "shot.log"), 0) << test::read_text(work / "shot.log");
+  EXPECT_EQ(run_program(shot, work / "shot.out", work / "shot.log"), 0) << test::read_text(work / "shot.log");
   // No console message of the page (it has no script: any is an error).
   for (const fs::path& log : {work / "dom.log", work / "shot.log"}) {
     const std::string text = test::read_text(log);
@@ -237,10 +222,22 @@ TEST_F(QuickReport, LoadsInHeadlessChromiumWithEveryImageAndPlot) {
   }
   // The DOM as the browser built it: every picture's data and every plot's drawing.
   const std::string dom = test::read_text(work / "dom.html");
-  const std::regex img_re("<img src=\"data:image/(png|jpeg);base64,([A-Za-z0-9+/=]*)\"");
+  // (Scanned by hand: std::regex recurses once per character of a long match.)
   int imgs = 0;
-  for (auto it = std::sregex_iterator(dom.begin(), dom.end(), img_re); it != std::sregex_iterator(); ++it) {
-    EXPECT_GT((*it)[2].length(), 100) << "an empty picture";
+  const std::string img_tag = "<img src=\"data:image/";
+  for (std::size_t p = dom.find(img_tag); p != std::string::npos; p = dom.find(img_tag, p + 1)) {
+    const std::size_t data = dom.find(";base64,", p);
+    const std::size_t end = dom.find('"', p + img_tag.size());
+    if (data == std::string::npos || end == std::string::npos || data > end) {
+      ADD_FAILURE() << "an <img> without base64 data";
+      break;
+    }
+    const std::string mime = dom.substr(p + img_tag.size(), data - p - img_tag.size());
+    EXPECT_TRUE(mime == "png" || mime == "jpeg") << mime;
+    const std::string payload = dom.substr(data + 8, end - data - 8);
+    EXPECT_GT(payload.size(), 100u) << "an empty picture";
+    EXPECT_EQ(payload.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/="),
+              std::string::npos);
     ++imgs;
   }
   std::size_t pictures = 0, plots = 0;
@@ -252,7 +249,10 @@ TEST_F(QuickReport, LoadsInHeadlessChromiumWithEveryImageAndPlot) {
   int svgs = 0;
   for (std::size_t p = dom.find("<svg"); p != std::string::npos; p = dom.find("<svg", p + 1)) {
     const std::size_t end = dom.find("</svg>", p);
-    ASSERT_NE(end, std::string::npos);
+    if (end == std::string::npos) {
+      ADD_FAILURE() << "an unclosed <svg>";
+      break;
+    }
     const std::string body = dom.substr(p, end - p);
     EXPECT_NE(body.find("gnuplot_plot_1"), std::string::npos) << "a plot without a series";
     EXPECT_NE(body.find("<path"), std::string::npos) << "a plot without lines";
@@ -260,8 +260,48 @@ TEST_F(QuickReport, LoadsInHeadlessChromiumWithEveryImageAndPlot) {
   }
   EXPECT_EQ(svgs, static_cast<int>(plots));
   const std::string png = test::read_text(work / "report.png");
-  ASSERT_GT(png.size(), 10000u);
+  EXPECT_GT(png.size(), 10000u);
   EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  return true;
+}
+
+TEST(QuickReport, FiguresMatchDirectMeasurementsAndThePageLoads) {
+  dir_ = std::make_unique<test::ScratchDir>("report_quick");
+  out_ = dir_->path() / "report";
+  run_ = test::run_lfsim({"report", "--quick", "--only", "rendering", "detection", "stability", "-o", out_.string()},
+                         dir_->path());
+  ASSERT_EQ(run_.exit_code, 0) << run_.err;
+  json_ = read_json_file(out_ / "report.json");
+  {
+    SCOPED_TRACE("the page and its sweeps");
+    CheckPrintsThePageAndHoldsTheThreeSweepsAndTheMachine();
+  }
+  {
+    SCOPED_TRACE("rendering against a direct render");
+    CheckRenderingFigureMatchesADirectRender();
+  }
+  {
+    SCOPED_TRACE("detection against a direct detection");
+    CheckDetectionFigureMatchesADirectDetection();
+  }
+  {
+    SCOPED_TRACE("stability against a direct detection");
+    CheckStabilityFigureMatchesADirectDetection();
+  }
+  {
+    SCOPED_TRACE("the page as XML");
+    CheckPageParsesAndHoldsEveryPlotAndPicture();
+  }
+  bool browsed = false;
+  {
+    SCOPED_TRACE("headless Chromium");
+    browsed = CheckLoadsInHeadlessChromiumWithEveryImageAndPlot();
+  }
+  const bool failed = ::testing::Test::HasFailure();
+  dir_.reset();  // kept for inspection when a check failed
+  if (!browsed && !failed)
+    GTEST_SKIP() << "chromium not on PATH (Debian: apt-get install chromium; scripts/install-deps.sh): the "
+                    "figures were checked, the page was not opened in a browser";
 }
 
 }  // namespace

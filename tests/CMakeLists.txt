@@ -46,3 +46,5 @@ target_link_libraries(test_calib PRIVATE lfsim_test_support lfsim_calib lfsim_sc
 target_include_directories(test_calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(test_calib PRIVATE LFSIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(test_calib DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+lfsim_test_dir(report lfsim_report lfsim_calib lfsim_sim lfsim_lightfield lfsim_formats lfsim_core opencv_core
+  opencv_imgproc opencv_imgcodecs)

@@ -53,8 +53,9 @@ struct Plan {
   std::vector<int> spp;
   std::vector<std::string> sensor_rigs;  // rigs also simulated with the sensor model
   // Points whose simulation is predicted (from the last point of the same rig
-  // and integrator) to take longer than this many seconds are left out.
-  double point_budget_s = 0;
+  // and integrator) to take longer than point_budget_s, or to end the sweep
+  // after total_budget_s, are left out.
+  double point_budget_s = 0, total_budget_s = 0;
 };
 
 Plan make_plan(const ReportOptions& o) {
@@ -64,13 +65,14 @@ Plan make_plan(const ReportOptions& o) {
   if (o.quick) {
     p.integrators = {"direct"};
     p.spp = {4, 16};
-    p.sensor_rigs = {p.rigs.front()};
-    p.point_budget_s = 1e9;
+    p.sensor_rigs = {p.rigs.back()};  // the mirror rig by default: one view, the cheapest
+    p.point_budget_s = p.total_budget_s = 1e9;
   } else {
     p.integrators = {"direct", "path"};
     p.spp = {4, 16, 64, 256};
     p.sensor_rigs = p.rigs;
-    p.point_budget_s = 240;
+    p.point_budget_s = 300;
+    p.total_budget_s = 35 * 60;
   }
   return p;
 }
@@ -91,9 +93,10 @@ std::vector<Point> points_of(const Plan& p) {
 }
 
 // The views a sweep point simulates: a grid keeps its four corners and its
-// centre (quick) or its 3x3 sub-grid of every other view (full), so that the
-// whole baseline stays; other paths keep evenly spaced views (4 quick, 6 full).
-void thin_views(sim::Rig& rig, bool quick) {
+// centre, so that the whole baseline stays; other paths keep 4 evenly spaced
+// views. The pose errors are per view: fewer views change their medians'
+// spread, not their level (the intrinsics come from dataset.json).
+void thin_views(sim::Rig& rig) {
   std::vector<sim::View> kept;
   if (rig.grid && rig.grid->rows >= 3 && rig.grid->columns >= 3) {
     const int R = rig.grid->rows - 1, C = rig.grid->columns - 1;
@@ -101,10 +104,10 @@ void thin_views(sim::Rig& rig, bool quick) {
       const int r = v.grid_row, c = v.grid_column;
       const bool edge_r = r == 0 || r == R, edge_c = c == 0 || c == C;
       const bool centre = 2 * r == R && 2 * c == C;
-      if (quick ? (edge_r && edge_c) || centre : (r % 2 == 0 || r == R) && (c % 2 == 0 || c == C)) kept.push_back(v);
+      if ((edge_r && edge_c) || centre) kept.push_back(v);
     }
   } else {
-    const std::size_t n = std::min<std::size_t>(rig.views.size(), quick ? 4 : 6);
+    const std::size_t n = std::min<std::size_t>(rig.views.size(), 4);
     for (std::size_t i = 0; i < n; ++i) kept.push_back(rig.views[i * rig.views.size() / n]);
   }
   for (sim::View& v : kept) v.grid_row = v.grid_column = -1;
@@ -114,17 +117,16 @@ void thin_views(sim::Rig& rig, bool quick) {
 }
 
 // The rig of a sweep point. Quick: the camera scaled down (the tags stay
-// detectable: 320 px wide for grids, 480 for other paths, 640 through mirrors).
+// detectable: 480 px wide, 640 through mirrors).
 sim::Rig point_rig(const Point& p, bool quick, std::uint64_t seed) {
   sim::Rig rig = sim::load_rig(p.rig);
   sim::apply_overrides(rig, p.spp, p.integrator);
   rig.render.seed += seed - 1;  // the report's default seed 1 keeps the rig's own
   rig.sensor.enabled = p.sensor;
-  const bool was_grid = rig.grid.has_value();
-  if (rig.views.size() > 1) thin_views(rig, quick);
+  if (rig.views.size() > 1) thin_views(rig);
   if (quick) {
     const CameraModel cam = rig.camera ? *rig.camera : detail::scene_camera(rig.scene_path.string()).model;
-    const int width = rig.mirrors ? 640 : was_grid ? 320 : 480;
+    const int width = rig.mirrors ? 640 : 480;
     if (cam.width > width) rig.camera = detail::scaled_camera(cam, width);
   }
   rig.exports.clear();
@@ -253,26 +255,45 @@ std::vector<std::string> recommendations(const Table& t, const std::vector<std::
     for (const auto& r : sub.rows) both_sensor = both_sensor || r[sub.column("sensor_model")].get<bool>();
     for (double target : {1.0, 0.1, 0.01}) {
       const std::optional<std::size_t> best = cheapest_within(sub, "s_per_view", "translation_mm", target);
-      const std::string head = "For a translation median of " + mm_text(target) + " mm on " + rig;
+      const std::string of = "For a translation median of " + mm_text(target) + " mm";
       if (best) {
-        out.push_back(head + ", use " + setting_text(sub, *best, both_sensor) + ": " +
+        out.push_back(of + " on " + rig + ", use " + setting_text(sub, *best, both_sensor) + ": " +
                       num(sub.rows[*best][sub.column("s_per_view")].get<double>(), "%.2g") + " s per view.");
         continue;
       }
-      // The most accurate row, to say how far the sweep got.
+      // The most accurate row, to say how far the sweep got; smaller targets
+      // are then out of reach too.
       std::optional<std::size_t> closest;
       const int ti = sub.column("translation_mm");
       for (std::size_t r = 0; r < sub.rows.size(); ++r)
         if (sub.rows[r][ti].is_number() &&
             (!closest || sub.rows[r][ti].get<double>() < sub.rows[*closest][ti].get<double>()))
           closest = r;
-      out.push_back(closest ? head + ", no setting of this sweep suffices (the best, " +
+      const std::string head = of + " or less on " + rig + ", no setting of this sweep suffices";
+      out.push_back(closest ? head + " (the best, " +
                                   setting_text(sub, *closest, both_sensor) + ", reached " +
                                   num(sub.rows[*closest][ti].get<double>(), "%.2g") + " mm)."
-                            : head + ", no setting of this sweep suffices (none was verified).");
+                            : head + " (none was verified).");
+      break;
     }
   }
   return out;
+}
+
+// Why a point is left out (empty: it runs): its simulation, predicted from
+// the render time per view and sample of the last point of its rig and
+// integrator, would take longer than a point may, or than the sweep has left.
+std::string over_budget(const Plan& plan, const Point& p, const sim::Rig& rig,
+                        const std::map<std::string, double>& s_per_spp, double elapsed_s) {
+  const auto it = s_per_spp.find(p.rig + "/" + p.integrator);
+  if (it == s_per_spp.end()) return {};
+  const double predicted = it->second * p.spp * double(rig.views.size());
+  const double left = plan.total_budget_s - elapsed_s;
+  const std::string head = "its simulation would take about " + num(predicted, "%.0f") + " s, more than ";
+  if (predicted > plan.point_budget_s) return head + "the " + num(plan.point_budget_s, "%.0f") + " s a point may take.";
+  if (predicted > left)
+    return head + "the " + num(left, "%.0f") + " s left of the sweep's " + num(plan.total_budget_s / 60, "%.0f") + " min.";
+  return {};
 }
 
 }  // namespace
@@ -287,18 +308,14 @@ Sweep run_calibration_sweep(const SweepContext& ctx) {
   s.table.columns = columns();
   ctx.progress.add_work(static_cast<int>(points.size()), s.id);
 
+  const Clock::time_point t_start = Clock::now();
   std::map<std::string, double> s_per_spp;  // rig/integrator -> render seconds per view and sample
   for (const Point& p : points) {
-    const std::string key = p.rig + "/" + p.integrator;
     const sim::Rig rig = point_rig(p, o.quick, o.seed);
-    if (auto it = s_per_spp.find(key); it != s_per_spp.end()) {
-      const double predicted = it->second * p.spp * double(rig.views.size());
-      if (predicted > plan.point_budget_s) {
-        s.notes.push_back(p.label() + ": left out, its simulation would take about " + num(predicted, "%.0f") +
-                          " s (more than the " + num(plan.point_budget_s, "%.0f") + " s a point may take).");
-        ctx.progress.step(p.id() + " (left out)");
-        continue;
-      }
+    if (const std::string why = over_budget(plan, p, rig, s_per_spp, seconds_since(t_start)); !why.empty()) {
+      s.notes.push_back(p.label() + ": left out, " + why);
+      ctx.progress.step(p.id() + " (left out)");
+      continue;
     }
     Measured m;
     try {
@@ -306,7 +323,7 @@ Sweep run_calibration_sweep(const SweepContext& ctx) {
     } catch (const std::exception& e) {
       m.failure = e.what();
     }
-    if (m.s_per_view > 0) s_per_spp[key] = m.s_per_view / p.spp;
+    if (m.s_per_view > 0) s_per_spp[p.rig + "/" + p.integrator] = m.s_per_view / p.spp;
     if (!m.failure.empty()) s.notes.push_back(p.label() + ": " + m.failure);
     s.table.rows.push_back(row_of(p, m));
     if (!m.overlay.empty()) {
@@ -329,10 +346,10 @@ Sweep run_calibration_sweep(const SweepContext& ctx) {
             "(lfsim verify). Cost: the simulation's render time per view. Errors: medians over the views (corners "
             "against the projected truth, poses against the exact poses), the largest facet errors, and the fractions "
             "of pose error components within 1, 2 and 3 stated sigma (honest: 0.683, 0.954, 0.997). " +
-            std::string(o.quick ? "Quick: images scaled down (320 px wide for grids, 480 for other paths, 640 through "
-                                  "mirrors) and 4 or 5 views per rig, so errors are far above the full report's."
-                                : "Full size images; grids keep a 3x3 sub-grid of every other view, other paths 6 "
-                                  "evenly spaced views.");
+            "Grids keep their four corner views and the centre one, other paths 4 evenly spaced views. " +
+            std::string(o.quick ? "Quick: images scaled down (480 px wide, 640 through mirrors), so the errors lie far "
+                                  "above the full report's."
+                                : "Full size images.");
   s.plots.push_back({"calibration-translation", "Translation error against simulation time per view", "s_per_view",
                      "translation_mm", "rig", true, true, true});
   s.plots.push_back({"calibration-rotation", "Rotation error against simulation time per view", "s_per_view",

@@ -75,7 +75,10 @@ TEST(CalibrationSweep, QuickMirrorsAgreesWithDirectMeasurement) {
     EXPECT_LE(number_at(t, r - 1, "s_per_view"), number_at(t, r, "s_per_view"));
   EXPECT_EQ(s.pictures.size(), 4u);
   for (const Picture& p : s.pictures) EXPECT_GT(fs::file_size(p.path), 100u) << p.path;
-  EXPECT_EQ(s.recommendations.size(), 3u);  // 1, 0.1 and 0.01 mm
+  // 1, 0.1 and 0.01 mm, down to the first target no setting reaches.
+  ASSERT_FALSE(s.recommendations.empty());
+  EXPECT_LE(s.recommendations.size(), 3u);
+  for (const std::string& line : s.recommendations) EXPECT_EQ(line.rfind("For a translation median of ", 0), 0u) << line;
   ASSERT_EQ(s.plots.size(), 2u);
   EXPECT_EQ(s.plots[0].y, "translation_mm");
 

@@ -10,6 +10,8 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/calib/verify.h"
@@ -74,7 +76,12 @@ TEST(CalibrationSweep, QuickMirrorsAgreesWithDirectMeasurement) {
   for (std::size_t r = 1; r < t.rows.size(); ++r)
     EXPECT_LE(number_at(t, r - 1, "s_per_view"), number_at(t, r, "s_per_view"));
   EXPECT_EQ(s.pictures.size(), 4u);
-  for (const Picture& p : s.pictures) EXPECT_GT(fs::file_size(p.path), 100u) << p.path;
+  for (const Picture& p : s.pictures) {
+    const cv::Mat thumb = cv::imread(p.path.string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(thumb.empty()) << p.path;
+    EXPECT_EQ(thumb.cols, 320) << p.path;  // the 640 px overlay, halved
+    EXPECT_EQ(thumb.rows, 240) << p.path;
+  }
   // 1, 0.1 and 0.01 mm, down to the first target no setting reaches.
   ASSERT_FALSE(s.recommendations.empty());
   EXPECT_LE(s.recommendations.size(), 3u);

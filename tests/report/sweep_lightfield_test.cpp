@@ -95,6 +95,15 @@ TEST(LightfieldSweep, QuickAgreesWithImagesOnDisk) {
     ++n;
   }
   EXPECT_NEAR(t.rows[row][t.column("psnr_db")].get<double>(), psnr_sum / n, 1e-9);
+  // Its error image: |render - truth| x 4 of the first held-out view, clamped.
+  const cv::Mat render = cv::imread((ctx.work / "views" / "3x3-stride2" / "between-quadrilinear.png").string());
+  const cv::Mat truth = cv::imread((ctx.work / "data" / "holdouts" / "images" / "between.png").string());
+  const cv::Mat error = cv::imread((ctx.work / "errors" / "3x3-stride2-quadrilinear.png").string());
+  ASSERT_FALSE(error.empty());
+  cv::Mat expected;
+  cv::absdiff(render, truth, expected);
+  expected.convertTo(expected, CV_8U, 4);  // saturating
+  EXPECT_EQ(cv::norm(error, expected, cv::NORM_INF), 0);
   EXPECT_NEAR(t.rows[row][t.column("rmse")].get<double>(), std::sqrt(mse_sum / n), 1e-9);
 }
 

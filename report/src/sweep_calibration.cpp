@@ -258,7 +258,7 @@ std::vector<std::string> recommendations(const Table& t, const std::vector<std::
       const std::string of = "For a translation median of " + mm_text(target) + " mm";
       if (best) {
         out.push_back(of + " on " + rig + ", use " + setting_text(sub, *best, both_sensor) + ": " +
-                      num(sub.rows[*best][sub.column("s_per_view")].get<double>(), "%.2g") + " s per view.");
+                      detail::short_num(sub.rows[*best][sub.column("s_per_view")].get<double>()) + " s per view.");
         continue;
       }
       // The most accurate row, to say how far the sweep got; smaller targets
@@ -272,7 +272,7 @@ std::vector<std::string> recommendations(const Table& t, const std::vector<std::
       const std::string head = of + " or less on " + rig + ", no setting of this sweep suffices";
       out.push_back(closest ? head + " (the best, " +
                                   setting_text(sub, *closest, both_sensor) + ", reached " +
-                                  num(sub.rows[*closest][ti].get<double>(), "%.2g") + " mm)."
+                                  detail::short_num(sub.rows[*closest][ti].get<double>()) + " mm)."
                             : head + " (none was verified).");
       break;
     }

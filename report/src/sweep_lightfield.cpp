@@ -257,7 +257,7 @@ std::vector<std::string> recommendations(const Table& t) {
     const Json& b = row[t.column("baseline_m")];
     out.push_back(head + ", use " + row[t.column("method")].get<std::string>() + " with " + std::to_string(views) +
                   " views" + (b.is_number() ? " " + num(b.get<double>() * 1e3, "%.0f") + " mm apart" : std::string()) +
-                  ": " + num(row[t.column("ms_per_view")].get<double>(), "%.2g") + " ms per view.");
+                  ": " + detail::short_num(row[t.column("ms_per_view")].get<double>()) + " ms per view.");
   }
   return out;
 }

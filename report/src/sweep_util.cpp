@@ -22,6 +22,8 @@ std::string num(double v, const char* fmt) {
   return buf;
 }
 
+std::string short_num(double v) { return num(v, std::abs(v) >= 100 ? "%.0f" : "%.2g"); }
+
 Json cell(std::optional<double> v) {
   if (!v || !std::isfinite(*v)) return nullptr;
   return *v;

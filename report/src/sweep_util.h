@@ -21,6 +21,8 @@ double seconds_since(Clock::time_point t0);
 
 // printf-style number ("%.3g" by default).
 std::string num(double v, const char* fmt = "%.3g");
+// Two significant digits for a sentence, without an exponent: 0.75, 56, 277.
+std::string short_num(double v);
 
 // A table cell: the number, or null when it is absent or not finite.
 Json cell(std::optional<double> v);

@@ -351,9 +351,9 @@ Sweep run_calibration_sweep(const SweepContext& ctx) {
                                   "above the full report's."
                                 : "Full size images.");
   s.plots.push_back({"calibration-translation", "Translation error against simulation time per view", "s_per_view",
-                     "translation_mm", "rig", true, true, true});
+                     "translation_mm", "rig", true, true, true, "", ""});
   s.plots.push_back({"calibration-rotation", "Rotation error against simulation time per view", "s_per_view",
-                     "rotation_deg", "rig", true, true, true});
+                     "rotation_deg", "rig", true, true, true, "", ""});
   s.recommendations = recommendations(s.table, plan.rigs);
   return s;
 }

@@ -330,9 +330,9 @@ Sweep run_lightfield_sweep(const SweepContext& ctx) {
   s.notes.push_back("Focal plane of every slab: " + num(focal.value_or(0), "%.3f") + " m, from the plane sweep of the " +
                     std::to_string(plan.settings.front().n * plan.settings.front().n) + "-view setting.");
   s.plots.push_back({"lightfield-rmse", "Novel-view RMS error against render time per view", "ms_per_view", "rmse",
-                     "method", true, false, true});
+                     "method", true, false, true, "", ""});
   s.plots.push_back({"lightfield-psnr", "Novel-view PSNR against render time per view", "ms_per_view", "psnr_db",
-                     "method", true, false, false});
+                     "method", true, false, false, "", ""});
   return s;
 }
 

@@ -134,7 +134,9 @@ TEST(ReportWriter, HtmlIsWellFormedSelfContainedAndJsonHoldsEveryCell) {
   EXPECT_NE(text.find("Where it runs"), std::string::npos);
   // Ids are unique across the inline SVGs.
   EXPECT_NE(text.find("id='p0_gpDot'"), std::string::npos);
-  if (plot::available()) EXPECT_NE(text.find("id='p1_gpDot'"), std::string::npos);
+  if (plot::available()) {
+    EXPECT_NE(text.find("id='p1_gpDot'"), std::string::npos);
+  }
   const Json j = read_json_file(o.out / "report.json");
   ASSERT_EQ(j["sweeps"].size(), 1u);
   const Json& rows = j["sweeps"][0]["rows"];

@@ -6,7 +6,7 @@ add_library(lfsim_lightfield ${LFSIM_LIGHTFIELD_SOURCES})
 target_include_directories(lfsim_lightfield PUBLIC include PRIVATE src)
 target_link_libraries(lfsim_lightfield
   PUBLIC lfsim_core lfsim_formats
-  PRIVATE lfsim_render opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb flann::flann_cpp lz4)
+  PRIVATE lfsim_render lfsim_plot opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb flann::flann_cpp lz4)
 target_compile_definitions(lfsim_lightfield PRIVATE LFSIM_VERSION="${PROJECT_VERSION}")
 # The quadrilinear kernel's SIMD version (Highway, runtime dispatch) must
 # round every multiply and add on its own to equal the scalar kernel bit for

@@ -1,37 +1,17 @@
 // The studies' plots (study.h): a data file and a gnuplot script per plot,
-// drawn as SVG and PNG by gnuplot when it is installed.
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
+// drawn as SVG and PNG by gnuplot (through lfsim_plot's driver) when it is
+// installed.
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include "lfsim/core/error.h"
 #include "lfsim/lightfield/study.h"
-
-extern char** environ;
+#include "lfsim/plot/plot.h"
 
 namespace lfsim::lightfield {
 
 namespace fs = std::filesystem;
-
-std::optional<fs::path> find_gnuplot() {
-  const char* path = std::getenv("PATH");
-  if (!path) return std::nullopt;
-  std::stringstream ss(path);
-  std::string dir;
-  while (std::getline(ss, dir, ':')) {
-    if (dir.empty()) continue;
-    const fs::path p = fs::path(dir) / "gnuplot";
-    if (::access(p.c_str(), X_OK) == 0) return p;
-  }
-  return std::nullopt;
-}
 
 namespace {
 
@@ -91,39 +71,12 @@ std::string script_text(const Plot& p, const fs::path& dat, const std::string& t
   return s + plot + "\n";
 }
 
-// Runs gnuplot on `script`; its messages go to `log`. True on exit 0.
-bool run_gnuplot(const fs::path& gnuplot, const fs::path& script, const fs::path& log) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  std::string a0 = gnuplot.string(), a1 = script.string();
-  char* argv[] = {a0.data(), a1.data(), nullptr};
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, a0.c_str(), &fa, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return false;
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
-}
-
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 }  // namespace
 
 std::vector<fs::path> write_plot(const Plot& plot, const fs::path& stem, std::string* why) {
   const fs::path dat = fs::path(stem).concat(".dat");
   write_file_atomic(dat, data_text(plot));
-  const std::optional<fs::path> gnuplot = find_gnuplot();
-  if (!gnuplot) {
+  if (!plot::available()) {
     if (why) *why = "gnuplot not found on PATH (Debian: apt-get install gnuplot-nox); the data is in " + dat.string();
     return {};
   }
@@ -138,10 +91,11 @@ std::vector<fs::path> write_plot(const Plot& plot, const fs::path& stem, std::st
     const fs::path out = fs::path(stem).concat(f.ext);
     const fs::path gp = fs::path(stem).concat(std::string(f.ext) + ".gp");
     write_file_atomic(gp, script_text(plot, dat, f.terminal, out));
-    if (run_gnuplot(*gnuplot, gp, log)) {
+    try {
+      plot::run_gnuplot(gp, log);
       written.push_back(out);
-    } else {
-      if (why) *why = "gnuplot failed on " + gp.string() + ": " + read_all(log);
+    } catch (const std::runtime_error& e) {
+      if (why) *why = "gnuplot failed on " + gp.string() + ": " + e.what();
       std::error_code ec;
       fs::remove(out, ec);
     }

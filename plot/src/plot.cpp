@@ -265,6 +265,10 @@ std::string size(const Figure& f) {
 
 bool available() { return find_gnuplot().has_value(); }
 
+std::optional<fs::path> gnuplot_path() { return find_gnuplot(); }
+
+void run_gnuplot(const fs::path& script, const fs::path& log) { run_gnuplot(require_gnuplot(), script, log); }
+
 std::string svg(const Figure& figure) {
   TempDir tmp;
   const fs::path out = draw(figure, "svg " + size(figure) + " dynamic enhanced font 'sans,11' background rgb 'white'",

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "lfsim/plot/plot.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
 #include "lfsim/lightfield/study.h"
@@ -84,7 +85,7 @@ TEST(BenchLightfieldStudy, PlotWithoutGnuplotWritesTheDataAndSaysWhy) {
   EXPECT_NE(why.find("gnuplot"), std::string::npos) << why;
   EXPECT_EQ(read_text(dir.path() / "p.dat"), "# x \"quadrilinear\"\n1 20.5\n4 NaN\n");
   EXPECT_FALSE(fs::exists(dir.path() / "p.svg"));
-  if (lightfield::find_gnuplot()) {  // and with it: an SVG and a PNG
+  if (plot::available()) {  // and with it: an SVG and a PNG
     const auto drawn = lightfield::write_plot(p, dir.path() / "q", &why);
     ASSERT_EQ(drawn.size(), 2u) << why;
     EXPECT_NE(read_text(dir.path() / "q.svg").find("<svg"), std::string::npos);
@@ -212,7 +213,7 @@ TEST(BenchLightfieldSlow, QuickRunWritesAConsistentReport) {
     }
   }
   // Plots: drawn when gnuplot is installed, else the report says why.
-  if (lightfield::find_gnuplot()) {
+  if (plot::available()) {
     for (const char* p : {"study1-views.svg", "study1-spacing.svg", "study2-wide.svg", "study2-narrow.svg"})
       EXPECT_TRUE(fs::is_regular_file(out / p)) << p;
   } else {

@@ -117,8 +117,6 @@ struct Plot {
   std::vector<PlotSeries> series;
 };
 
-// The gnuplot executable found on PATH, or nullopt.
-std::optional<std::filesystem::path> find_gnuplot();
 // The plot as `stem`.svg and `stem`.png (the data and scripts as
 // `stem`.dat, `stem`.svg.gp and `stem`.png.gp beside them, to redraw it).
 // Returns the files written, or an empty list and `why` when gnuplot is

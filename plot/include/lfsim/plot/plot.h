@@ -7,6 +7,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,12 @@ struct Figure {
 // Points that cannot be drawn (not finite, or not positive on a log axis) are
 // left out; a figure with nothing to draw is an empty frame saying "no data".
 bool available();                     // gnuplot found on PATH
+// The driver's primitives, for callers with scripts of their own: gnuplot's
+// path on PATH (nullopt without it), and one run of it on `script` with stdin
+// from /dev/null and its messages in `log` (throws std::runtime_error with
+// those messages unless it exits 0).
+std::optional<std::filesystem::path> gnuplot_path();
+void run_gnuplot(const std::filesystem::path& script, const std::filesystem::path& log);
 std::string svg(const Figure& figure);  // the SVG document as text
 void write_png(const Figure& figure, const std::filesystem::path& path);  // atomically
 

@@ -3,9 +3,12 @@
 // (legacy.h), as Mitsuba 3 does; <path> adds folders to the file search.
 //
 // One pass over the document in order, as Mitsuba's own parser: <default>
-// declarations and ids take effect where they appear, so a $name or a <ref>
-// must come after what it names. Every error names the file, line and column
-// of the element or attribute at fault and says what was expected.
+// declarations take effect where they appear, so a $name must come after its
+// <default> unless a define (-D) gives it. A <ref> may name an object defined
+// anywhere in the scene, before or after it (as in Mitsuba 3): a ref to an
+// object not yet read is resolved once the whole scene is read, and a
+// reference cycle is refused then. Every error names the file, line and
+// column of the element or attribute at fault and says what was expected.
 #include "lfsim/scenes/loader.h"
 
 #include <algorithm>
@@ -19,6 +22,7 @@
 #include <sstream>
 #include <string_view>
 #include <unordered_map>
+#include <unordered_set>
 
 #include <Eigen/SVD>
 #include <pugixml.hpp>
@@ -114,8 +118,6 @@ struct Source {
   std::vector<char> buffer;  // parsed in place: attribute pointers locate attributes
   std::vector<size_t> line_starts;
   pugi::xml_document doc;
-  // Raw id attributes of every object in this file, for "defined later" hints.
-  std::map<std::string, ptrdiff_t> id_offsets;
   // Offsets of the nodes and attributes of an upgraded file (legacy.h), taken
   // before the upgrade renamed or created them: pugixml forgets the offset of
   // a renamed node, and a created one has none.
@@ -177,21 +179,6 @@ std::unique_ptr<Source> parse_source(const std::string& text, const std::string&
                      std::string("XML syntax error: ") + result.description() +
                          "; expected a well-formed XML document");
   }
-  // Every object's raw id, to tell "defined later" from "unknown" in <ref>.
-  std::vector<pugi::xml_node> stack{src->doc};
-  while (!stack.empty()) {
-    const pugi::xml_node node = stack.back();
-    stack.pop_back();
-    for (pugi::xml_node child : node.children()) {
-      if (child.type() != pugi::node_element) continue;
-      if (contains(kCategories, child.name()) && child.attribute("id")) {
-        ptrdiff_t offset = child.offset_debug();
-        if (offset > 0 && text[static_cast<size_t>(offset - 1)] == '<') --offset;
-        src->id_offsets.emplace(child.attribute("id").value(), offset);
-      }
-      stack.push_back(child);
-    }
-  }
   return src;
 }
 
@@ -238,6 +225,14 @@ struct DefaultDecl {
 struct IdEntry {
   NodePtr node;  // null while the object is still being parsed
   SourceLocation where;
+};
+
+// A <ref> to an object not read yet: `placeholder` stands in `parent` (as a
+// child or an object parameter) until the scene is read.
+struct PendingRef {
+  SceneNode* parent;
+  NodePtr placeholder;  // its id is the ref's id
+  SourceLocation where;  // of the ref's id attribute
 };
 
 class Parser;
@@ -298,7 +293,9 @@ class Parser {
     scene->category = "scene";
     scene->where = src->at(root);
     scene->version = root.attribute("version").value();
+    root_ = scene.get();
     parse_children(*src, root, *scene);
+    resolve_refs();
     check_defines();
     scene->files = files_;
     return scene;
@@ -316,14 +313,19 @@ class Parser {
       size_t end = k + 1;
       while (end < raw.size() && is_identifier_char(raw[end])) ++end;
       const std::string name = raw.substr(k + 1, end - k - 1);
-      const auto it = defaults_.find(name);
-      if (it == defaults_.end()) {
-        throw InputError(where, "attribute '" + attr + "' uses undefined $" + clip(name) +
-                                    "; expected a <default name=\"" + name +
-                                    "\" value=\"...\"/> before this line (declared so far: " +
-                                    declared_list() + ")");
-      }
+      // As Mitsuba 3: a define (-D name=value) gives $name everywhere, with or
+      // without a <default>, and wins over one; otherwise the <default>
+      // declared before this line gives it.
       const auto define = options_.defines.find(name);
+      const auto it = defaults_.find(name);
+      if (define == options_.defines.end() && it == defaults_.end()) {
+        throw InputError(where, "attribute '" + attr + "' uses undefined $" + clip(name) +
+                                    "; expected a <default name=\"" + clip(name) +
+                                    "\" value=\"...\"/> before this line or a define -D " + clip(name) +
+                                    "=VALUE (declared so far: " + declared_list() + "; defined: " +
+                                    defined_list() + ")");
+      }
+      if (used_set_.insert(name).second) used_names_.push_back(name);
       const std::string& value = define != options_.defines.end() ? define->second : it->second.value;
       if (out.size() + value.size() > kMaxSubstitutedValueBytes)
         throw InputError(where, "attribute '" + attr + "' grows beyond " +
@@ -361,6 +363,11 @@ class Parser {
  private:
   std::string declared_list() const {
     return default_order_.empty() ? "none" : join(default_order_);
+  }
+  std::string defined_list() const {
+    std::vector<std::string> names;
+    for (const auto& [name, value] : options_.defines) names.push_back("-D " + clip(name));
+    return names.empty() ? "none" : join(names);
   }
 
   // The <scene version="..."> root of a file (the main file or an include),
@@ -536,19 +543,87 @@ class Parser {
     if (!e.present("id")) e.fail("<ref> has no id attribute; expected <ref id=\"...\"/>");
     const std::string id = e.require_nonempty("id");
     const auto it = ids_.find(id);
-    if (it == ids_.end()) {
-      const auto later = src.id_offsets.find(id);
-      if (later != src.id_offsets.end())
-        e.fail("id", "<ref id=\"" + id + "\"> refers to an object defined later, at " +
-                         src.at_offset(later->second).str() +
-                         "; expected the object to be defined before it is referenced");
-      e.fail("id", "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined so far: " +
-                       (id_order_.empty() ? std::string("none") : join(id_order_)));
+    if (it != ids_.end() && it->second.node) {
+      attach(e, parent, it->second.node);
+      return;
     }
-    if (!it->second.node)
-      e.fail("id", "<ref id=\"" + id + "\"> refers to the object that encloses it (" +
-                       it->second.where.str() + "); expected an object defined earlier");
-    attach(e, parent, it->second.node);
+    // Not read yet (defined further down, or an object still open around
+    // this ref): a placeholder, replaced by resolve_refs() once the whole
+    // scene is read.
+    auto placeholder = std::make_shared<SceneNode>();
+    placeholder->category = "ref";
+    placeholder->id = id;
+    placeholder->where = e.where();
+    pending_.push_back(PendingRef{&parent, placeholder, e.where("id")});
+    attach(e, parent, std::move(placeholder));
+  }
+
+  // Replaces every placeholder of parse_ref() by the object its id names,
+  // then refuses a reference cycle (which only a ref to an object not yet
+  // read can close: an object read before the ref cannot contain it).
+  void resolve_refs() {
+    for (const PendingRef& ref : pending_) {
+      const std::string& id = ref.placeholder->id;
+      const auto it = ids_.find(id);
+      if (it == ids_.end())
+        throw InputError(ref.where, "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined in the scene: " +
+                                        (id_order_.empty() ? std::string("none") : join(id_order_)));
+      LFSIM_CHECK(it->second.node);  // every object is closed once the scene is read
+      for (NodePtr& child : ref.parent->children)
+        if (child == ref.placeholder) child = it->second.node;
+      for (Param& p : ref.parent->params)
+        if (p.object == ref.placeholder) p.object = it->second.node;
+    }
+    if (!pending_.empty()) check_no_cycle();
+  }
+
+  // Depth-first over children and object parameters, without recursion (a
+  // chain of refs may be as long as the scene). A node met again while it is
+  // still on the path closes a cycle.
+  void check_no_cycle() const {
+    struct Frame {
+      const SceneNode* node;
+      std::size_t next = 0;  // edges [0, children) then params
+    };
+    enum class Mark { OnPath, Done };
+    std::unordered_map<const SceneNode*, Mark> mark;
+    std::vector<Frame> path{{root_, 0}};
+    mark[root_] = Mark::OnPath;
+    while (!path.empty()) {
+      Frame& f = path.back();
+      const SceneNode& n = *f.node;
+      if (f.next >= n.children.size() + n.params.size()) {
+        mark[f.node] = Mark::Done;
+        path.pop_back();
+        continue;
+      }
+      const std::size_t k = f.next++;
+      const bool is_child = k < n.children.size();
+      const SceneNode* next = is_child ? n.children[k].get() : n.params[k - n.children.size()].object.get();
+      if (!next) continue;
+      const auto m = mark.find(next);
+      if (m == mark.end()) {
+        mark[next] = Mark::OnPath;
+        path.push_back({next, 0});
+        continue;
+      }
+      if (m->second == Mark::Done) continue;
+      // The cycle: from `next` on the path down to `n`, and back to `next`.
+      std::string cycle;
+      bool in = false;
+      for (const Frame& g : path) {
+        in = in || g.node == next;
+        if (in) cycle += cycle_label(*g.node) + " -> ";
+      }
+      cycle += cycle_label(*next);
+      const SourceLocation where = is_child ? n.child_where[k] : n.params[k - n.children.size()].where;
+      throw InputError(where, "reference cycle: " + cycle +
+                                  "; expected objects that do not contain themselves through <ref>");
+    }
+  }
+
+  static std::string cycle_label(const SceneNode& n) {
+    return n.id.empty() ? n.describe() : "'" + clip(n.id) + "' (" + n.where.str() + ")";
   }
 
   void parse_default(const Source& src, pugi::xml_node xml) {
@@ -1024,11 +1099,18 @@ class Parser {
     return op;
   }
 
+  // As Mitsuba 3 (since 3.7; its ParserConfig::unused_parameters is an error
+  // by default): a define that no $name of the scene uses changes nothing, so
+  // it is a mistake (a misspelled name, or the wrong scene).
   void check_defines() const {
     for (const auto& [name, value] : options_.defines) {
-      if (!defaults_.count(name))
-        throw InputError("-D " + name + ": the scene declares no default '" + name +
-                         "'; it declares: " + declared_list());
+      if (used_set_.count(name)) continue;
+      std::vector<std::string> uses;
+      for (const std::string& n : used_names_) uses.push_back("$" + n);
+      throw InputError("-D " + clip(name) + "=" + clip(value) + ": the scene never uses $" + clip(name) +
+                       "; expected a name the scene uses as $name (it uses: " +
+                       (uses.empty() ? std::string("none") : join(uses)) + "; it declares defaults: " +
+                       declared_list() + ")");
     }
   }
 
@@ -1037,7 +1119,12 @@ class Parser {
   mutable std::size_t substituted_bytes_ = 0;  // by substitute(), which Element calls through a const Parser
   std::uintmax_t scene_bytes_ = 0;
   std::vector<std::string> default_order_;
+  // Every $name substituted (by substitute(), const like substituted_bytes_), in the order first met.
+  mutable std::vector<std::string> used_names_;
+  mutable std::unordered_set<std::string> used_set_;
   std::map<std::string, IdEntry> ids_;
+  std::vector<PendingRef> pending_;  // refs to objects not read yet, in document order
+  const SceneNode* root_ = nullptr;
   std::vector<std::string> id_order_;
   std::vector<fs::path> include_stack_;
   int depth_ = 0;  // objects open around the one being parsed

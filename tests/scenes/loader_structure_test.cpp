@@ -74,13 +74,23 @@ TEST(LoaderDefaults, DefinesOverrideDeclaredDefaults) {
   EXPECT_EQ(param(scene->children[1], "d").s, "1616");
 }
 
-TEST(LoaderDefaults, DefineOfAnUndeclaredDefaultIsAnError) {
+TEST(LoaderDefaults, DefineThatNoNameUsesIsAnError) {
   LoadOptions options;
   options.defines["sppp"] = "16";
   const InputError e = expect_input_error([&] { load(kDefaults, options); });
   EXPECT_EQ(std::string(e.what()),
-            "-D sppp: the scene declares no default 'sppp'; it declares: spp, res, res_x, kind, "
-            "twice");
+            "-D sppp=16: the scene never uses $sppp; expected a name the scene uses as $name (it uses: $spp, $kind, "
+            "$res_x, $res, $twice; it declares defaults: spp, res, res_x, kind, twice)");
+}
+
+TEST(LoaderDefaults, DefineGivesANameWithoutADefault) {
+  LoadOptions options;
+  options.defines["count"] = "12";
+  const NodePtr scene = load(R"(<scene version="3.0.0">
+  <sampler type="independent"><integer name="sample_count" value="$count"/></sampler>
+</scene>)",
+                             options);
+  EXPECT_EQ(param(scene->children[0], "sample_count").i, 12);
 }
 
 TEST(LoaderDefaults, UndefinedNameIsAnErrorAtItsLine) {
@@ -97,18 +107,22 @@ TEST(LoaderDefaults, UndefinedNameIsAnErrorAtItsLine) {
   EXPECT_TRUE(contains(e.what(), "declared so far: spp")) << e.what();
 }
 
-TEST(LoaderDefaults, UseBeforeDeclarationIsUndefinedEvenWhenDefined) {
-  LoadOptions options;
-  options.defines["spp"] = "8";
-  const InputError e = expect_input_error([&] {
-    load(R"(<scene version="3.0.0">
+const char* kUseBeforeDefault = R"(<scene version="3.0.0">
   <sampler type="$spp"/>
   <default name="spp" value="64"/>
-</scene>)",
-         options);
-  });
+</scene>)";
+
+TEST(LoaderDefaults, UseBeforeDeclarationIsUndefinedWithoutADefine) {
+  const InputError e = expect_input_error([&] { load(kUseBeforeDefault); });
   EXPECT_EQ(e.where().line, 2);
   EXPECT_TRUE(contains(e.what(), "undefined $spp")) << e.what();
+  EXPECT_TRUE(contains(e.what(), "(declared so far: none; defined: none)")) << e.what();
+}
+
+TEST(LoaderDefaults, DefineGivesANameUsedBeforeItsDefault) {
+  LoadOptions options;
+  options.defines["spp"] = "8";
+  EXPECT_EQ(load(kUseBeforeDefault, options)->children[0]->type, "8");
 }
 
 TEST(LoaderDefaults, DeclaredTwiceInOneFileIsAnError) {
@@ -295,15 +309,15 @@ TEST(LoaderRefs, UnknownIdListsTheKnownIds) {
   EXPECT_TRUE(contains(e.what(), "white, black")) << e.what();
 }
 
-TEST(LoaderRefs, ReferenceBeforeDefinitionSaysDefinedLater) {
-  const InputError e = expect_input_error([] {
-    load(R"(<scene version="3.0.0">
+TEST(LoaderRefs, ReferenceBeforeDefinitionIsResolved) {
+  const NodePtr scene = load(R"(<scene version="3.0.0">
   <shape type="sphere"><ref id="white"/></shape>
   <bsdf type="diffuse" id="white"/>
 </scene>)");
-  });
-  EXPECT_EQ(e.where().line, 2);
-  EXPECT_TRUE(contains(e.what(), "defined later, at <string>:3:")) << e.what();
+  ASSERT_EQ(scene->children.size(), 2u);
+  EXPECT_EQ(scene->children[0]->child_of("bsdf"), scene->children[1]);
+  // Where the child appears is the ref, not the definition.
+  EXPECT_EQ(scene->children[0]->child_location(0).line, 2);
 }
 
 TEST(LoaderRefs, DuplicateIdIsAnErrorNamingTheFirst) {
@@ -328,7 +342,7 @@ TEST(LoaderRefs, RefToTheEnclosingObjectIsAnError) {
 </scene>)");
   });
   EXPECT_EQ(e.where().line, 3);
-  EXPECT_TRUE(contains(e.what(), "encloses it")) << e.what();
+  EXPECT_TRUE(contains(e.what(), "reference cycle: 'loop' (<string>:2:3) -> 'loop'")) << e.what();
 }
 
 TEST(LoaderRefs, RefAtSceneLevelIsAnError) {

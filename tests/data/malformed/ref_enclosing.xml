@@ -1,4 +1,4 @@
-<!-- expect-line: 4 ; expect-message: refers to the object that encloses it ; an object referring to itself -->
+<!-- expect-line: 4 ; expect-message: reference cycle: 'loop' ; an object referring to itself -->
 <scene version="3.0.0">
     <bsdf type="twosided" id="loop">
         <ref id="loop"/>

@@ -16,8 +16,9 @@ namespace lfsim::scenes {
 constexpr int kMaxObjectDepth = 64;
 
 struct LoadOptions {
-  // -D name=value overrides of the scene's <default> parameters. Naming a
-  // default the scene does not declare is an InputError.
+  // -D name=value: gives $name everywhere in the scene, with or without a
+  // <default> for it, and wins over the <default>'s value (Mitsuba 3's -D).
+  // A name that no $name of the scene uses is an InputError, as in Mitsuba 3.
   std::map<std::string, std::string> defines;
 };
 
@@ -26,7 +27,8 @@ struct LoadOptions {
 // 2.x.y is read as 3 (docs/scene-format.md, "Older scene versions"). Throws
 // InputError naming file, line and column and what was expected for: XML
 // syntax errors, unknown tags, missing/unknown attributes, malformed numbers,
-// undefined $names, unknown ref ids, duplicate ids, include cycles, missing
+// undefined $names, unused defines, unknown ref ids (a <ref> may precede the
+// object it names), reference cycles, duplicate ids, include cycles, missing
 // files, objects nested deeper than kMaxObjectDepth.
 NodePtr load_scene_file(const std::filesystem::path& path, const LoadOptions& options = {});
 NodePtr load_scene_string(const std::string& xml, const std::filesystem::path& base_dir,

@@ -653,7 +653,7 @@ int main(int argc, char** argv) {
   for (const auto& name : scenes::builtin_scene_names()) scene_names += (scene_names.empty() ? "" : ", ") + name;
   render_cmd->add_option("scene", ra.scene, "scene file, or a built-in scene name (" + scene_names + ")");
   render_cmd->add_option("-o,--output", ra.output, "output image: .exr (linear float) or .png (sRGB 8-bit)");
-  render_cmd->add_option("-D,--define", ra.defines, "set a scene <default> parameter, e.g. -D spp=256")
+  render_cmd->add_option("-D,--define", ra.defines, "give the scene's $name a value, with or without a <default>, e.g. -D spp=256")
       ->take_all()
       ->allow_extra_args(false);
   render_cmd->add_option("--integrator", ra.integrator, "override the scene's integrator (auto, path, direct, aov)");

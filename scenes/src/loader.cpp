@@ -231,6 +231,8 @@ struct IdEntry {
 // child or an object parameter) until the scene is read.
 struct PendingRef {
   SceneNode* parent;
+  bool named;         // placeholder is parent->params[slot].object, else parent->children[slot]
+  std::size_t slot;
   NodePtr placeholder;  // its id is the ref's id
   SourceLocation where;  // of the ref's id attribute
 };
@@ -554,8 +556,11 @@ class Parser {
     placeholder->category = "ref";
     placeholder->id = id;
     placeholder->where = e.where();
-    pending_.push_back(PendingRef{&parent, placeholder, e.where("id")});
-    attach(e, parent, std::move(placeholder));
+    const bool named = e.present("name");
+    const SourceLocation where = e.where("id");
+    attach(e, parent, placeholder);
+    const std::size_t slot = (named ? parent.params.size() : parent.children.size()) - 1;
+    pending_.push_back(PendingRef{&parent, named, slot, std::move(placeholder), where});
   }
 
   // Replaces every placeholder of parse_ref() by the object its id names,
@@ -569,10 +574,9 @@ class Parser {
         throw InputError(ref.where, "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined in the scene: " +
                                         (id_order_.empty() ? std::string("none") : join(id_order_)));
       LFSIM_CHECK(it->second.node);  // every object is closed once the scene is read
-      for (NodePtr& child : ref.parent->children)
-        if (child == ref.placeholder) child = it->second.node;
-      for (Param& p : ref.parent->params)
-        if (p.object == ref.placeholder) p.object = it->second.node;
+      NodePtr& slot = ref.named ? ref.parent->params[ref.slot].object : ref.parent->children[ref.slot];
+      LFSIM_CHECK(slot == ref.placeholder);
+      slot = it->second.node;
     }
     if (!pending_.empty()) check_no_cycle();
   }

@@ -1,9 +1,9 @@
 // Mitsuba 3 scenes as Mitsuba 3 writes them (tests/scenes/mitsuba3/): its
 // documentation scenes use $spp, $resx, $resy without a <default> and get
 // them from `mitsuba -D`, and a <ref> may name an object defined further
-// down. Through the lfsim binary (exit codes, messages, images written) and
-// in-process (the loaded tree).
-#include <cstdint>
+// down. The loaded tree, in-process; the same scenes through the lfsim binary
+// (renders, exit codes, messages) are in tests/render/mitsuba_compat_cli_test.cpp
+// (test_scenes also runs in a sanitizer build without the binary).
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -12,16 +12,12 @@
 #include <gtest/gtest.h>
 
 #include "lfsim/scenes/loader.h"
-#include "run_lfsim.h"
 #include "scene_test_util.h"
 
 namespace lfsim::scenes {
 namespace {
 
 namespace fs = std::filesystem;
-using lfsim::test::LfsimRun;
-using lfsim::test::read_text;
-using lfsim::test::run_lfsim;
 using testing::expect_input_error;
 using testing::TempDir;
 
@@ -42,22 +38,6 @@ int line_of(const fs::path& file, const std::string& needle) {
   return -1;
 }
 
-// Width and height from a PNG's IHDR chunk (bytes 16-23, big-endian), read
-// without the project's image code.
-std::pair<uint32_t, uint32_t> png_size(const fs::path& file) {
-  const std::string bytes = read_text(file);
-  if (bytes.size() < 24 || bytes.compare(1, 3, "PNG") != 0 || bytes.compare(12, 4, "IHDR") != 0) {
-    ADD_FAILURE() << file << " is not a PNG";
-    return {0, 0};
-  }
-  const auto be32 = [&](size_t at) {
-    uint32_t v = 0;
-    for (size_t k = 0; k < 4; ++k) v = (v << 8) | static_cast<unsigned char>(bytes[at + k]);
-    return v;
-  };
-  return {be32(16), be32(20)};
-}
-
 const Param* find_param(const NodePtr& node, const std::string& name) {
   for (const Param& p : node->params)
     if (p.name == name) return &p;
@@ -73,17 +53,6 @@ NodePtr child(const NodePtr& node, const std::string& category) {
 
 // ---- Parameters given only by -D -------------------------------------------
 
-TEST(MitsubaDefines, DocSceneWithoutDefaultsRendersWithDefinesThroughTheBinary) {
-  TempDir dir;
-  const fs::path out = dir.path() / "doc.png";
-  const LfsimRun r = run_lfsim({"render", (kScenes / "doc_parameters.xml").string(), "-D", "spp=4", "-D", "resx=24",
-                                "-D", "resy=16", "-t", "2", "-q", "-o", out.string()},
-                               dir.path() / "logs");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  // resx and resy reached the film: the image is 24 x 16.
-  EXPECT_EQ(png_size(out), std::make_pair(uint32_t{24}, uint32_t{16}));
-}
-
 TEST(MitsubaDefines, DocSceneTakesEveryDefineWhereItsNameIsUsed) {
   LoadOptions options;
   options.defines = {{"spp", "4"}, {"resx", "24"}, {"resy", "16"}};
@@ -97,36 +66,6 @@ TEST(MitsubaDefines, DocSceneTakesEveryDefineWhereItsNameIsUsed) {
   EXPECT_EQ(find_param(sampler, "sample_count")->i, 4);
   EXPECT_EQ(find_param(film, "width")->i, 24);
   EXPECT_EQ(find_param(film, "height")->i, 16);
-}
-
-TEST(MitsubaDefines, UndefinedParameterIsExitTwoNamingFileLineAndName) {
-  TempDir dir;
-  const fs::path scene = kScenes / "doc_parameters.xml";
-  const fs::path out = dir.path() / "doc.png";
-  // Only resx and resy: $spp, the first parameter in the file, has nothing.
-  const LfsimRun r = run_lfsim({"render", scene.string(), "-D", "resx=24", "-D", "resy=16", "-q", "-o", out.string()},
-                               dir.path() / "logs");
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  const std::string at = scene.string() + ":" + std::to_string(line_of(scene, "value=\"$spp\"")) + ":";
-  EXPECT_TRUE(contains(r.err, at)) << r.err;
-  EXPECT_TRUE(contains(r.err, "attribute 'value' uses undefined $spp")) << r.err;
-  EXPECT_TRUE(contains(r.err, "expected a <default name=\"spp\" value=\"...\"/> before this line or a define -D spp=VALUE"))
-      << r.err;
-  EXPECT_TRUE(contains(r.err, "defined: -D resx, -D resy")) << r.err;
-  EXPECT_FALSE(fs::exists(out));
-}
-
-TEST(MitsubaDefines, DefineThatTheSceneNeverUsesIsExitTwo) {
-  TempDir dir;
-  const fs::path out = dir.path() / "doc.png";
-  const LfsimRun r = run_lfsim({"render", (kScenes / "doc_parameters.xml").string(), "-D", "spp=4", "-D", "resx=24",
-                                "-D", "resy=16", "-D", "sppp=8", "-q", "-o", out.string()},
-                               dir.path() / "logs");
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_TRUE(contains(r.err, "-D sppp=8: the scene never uses $sppp; expected a name the scene uses as $name "
-                              "(it uses: $spp, $resx, $resy; it declares defaults: none)"))
-      << r.err;
-  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(MitsubaDefines, DefineGivesANameInAnIncludedFileAndWinsOverItsDefault) {
@@ -239,22 +178,6 @@ TEST(MitsubaRefs, ForwardReferenceSharesTheDefinedNode) {
   EXPECT_EQ(child(child(by_id["balls"], "shape"), "bsdf"), by_id["white"]);
 }
 
-TEST(MitsubaRefs, ForwardReferencesRenderByteIdenticallyToTheOrderedScene) {
-  TempDir dir;
-  std::string images[2];
-  int k = 0;
-  for (const char* name : {"forward_refs.xml", "forward_refs_ordered.xml"}) {
-    const fs::path out = dir.path() / (std::to_string(k) + ".exr");
-    const LfsimRun r = run_lfsim({"render", (kScenes / name).string(), "--seed", "3", "-t", "2", "-q", "-o",
-                                  out.string()},
-                                 dir.path() / ("logs" + std::to_string(k)));
-    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
-    images[k++] = read_text(out);
-  }
-  EXPECT_GT(images[0].size(), 32u * 24u);
-  EXPECT_TRUE(images[0] == images[1]) << "the two renders differ";
-}
-
 TEST(MitsubaRefs, ForwardReferenceIntoALaterIncludedFile) {
   TempDir dir;
   dir.write("materials.xml", R"(<scene version="3.0.0">
@@ -268,45 +191,6 @@ TEST(MitsubaRefs, ForwardReferenceIntoALaterIncludedFile) {
   ASSERT_EQ(scene->children.size(), 2u);
   EXPECT_EQ(find_param(scene->children[0], "bsdf")->object, scene->children[1]);
   EXPECT_EQ(scene->children[1]->id, "red");
-}
-
-TEST(MitsubaRefs, IdDefinedNowhereIsExitTwoListingTheIds) {
-  TempDir dir;
-  const fs::path scene = dir.write("scene.xml", R"(<scene version="3.0.0">
-	<shape type="sphere">
-		<ref id="gray"/>
-	</shape>
-	<bsdf type="diffuse" id="white"/>
-	<bsdf type="diffuse" id="black"/>
-</scene>)");
-  const LfsimRun r = run_lfsim({"render", scene.string(), "-q", "-o", (dir.path() / "x.png").string()},
-                               dir.path() / "logs");
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_TRUE(contains(r.err, scene.string() + ":3:")) << r.err;
-  EXPECT_TRUE(contains(r.err, "unknown id 'gray' in <ref>; expected one of the ids defined in the scene: white, black"))
-      << r.err;
-}
-
-TEST(MitsubaRefs, ReferenceCycleIsExitTwoNamingTheCycle) {
-  TempDir dir;
-  const fs::path scene = dir.write("scene.xml", R"(<scene version="3.0.0">
-	<shape type="sphere">
-		<ref id="a"/>
-	</shape>
-	<bsdf type="twosided" id="a">
-		<ref id="b"/>
-	</bsdf>
-	<bsdf type="twosided" id="b">
-		<ref id="a"/>
-	</bsdf>
-</scene>)");
-  const LfsimRun r = run_lfsim({"render", scene.string(), "-q", "-o", (dir.path() / "x.png").string()},
-                               dir.path() / "logs");
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  const std::string f = scene.string();
-  EXPECT_TRUE(contains(r.err, f + ":9:")) << r.err;  // the ref that closes the cycle
-  EXPECT_TRUE(contains(r.err, "reference cycle: 'a' (" + f + ":5:2) -> 'b' (" + f + ":8:2) -> 'a' (" + f + ":5:2)"))
-      << r.err;
 }
 
 TEST(MitsubaRefs, RefToTheEnclosingObjectIsACycle) {

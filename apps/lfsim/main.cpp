@@ -21,6 +21,7 @@
 #include "lfsim/core/error.h"
 #include "lfsim/core/json.h"
 #include "lfsim/formats/dataset.h"
+#include "lfsim/formats/external.h"
 #include "lfsim/formats/truth.h"
 #include "lfsim/lightfield/build.h"
 #include "lfsim/lightfield/capture.h"
@@ -255,11 +256,39 @@ struct VerifyArgs {
   std::vector<std::string> thresholds;
   std::string output;
   bool quiet = false;
+  // Another program's output (docs/calibration.md "Verifying another tracker").
+  std::string poses, format, detections, align = "se3", rpe_unit = "frames", pixel_convention;
+  double time_tolerance_s = 0.01, time_offset_s = 0, rpe_delta = 1;
 };
+
+calib::ExternalInputs external_inputs(const VerifyArgs& a) {
+  calib::ExternalInputs e;
+  e.poses = a.poses;
+  e.detections = a.detections;
+  if (!a.format.empty()) {
+    if (a.poses.empty()) throw InputError("--format " + a.format + ": expected --poses FILE with it");
+    e.poses_format = formats::pose_format_from_name(a.format, "--format");
+  }
+  e.time_tolerance_s = a.time_tolerance_s;
+  e.time_offset_s = a.time_offset_s;
+  e.align = calib::alignment_from_name(a.align, "--align");
+  if (a.rpe_unit != "frames" && a.rpe_unit != "m")
+    throw InputError("--rpe-unit " + a.rpe_unit + ": expected frames or m");
+  e.rpe.unit = a.rpe_unit == "m" ? calib::RpeOptions::Unit::kMetres : calib::RpeOptions::Unit::kFrames;
+  e.rpe.delta = a.rpe_delta;
+  if (!a.pixel_convention.empty()) {
+    if (a.detections.empty()) throw InputError("--pixel-convention " + a.pixel_convention + ": expected --detections FILE with it");
+    e.pixel_convention = formats::pixel_convention_from_name(a.pixel_convention, "--pixel-convention");
+    e.pixel_convention_given = true;
+  }
+  e.Check();
+  return e;
+}
 
 int run_verify(const VerifyArgs& a) {
   calib::VerifyOptions o;
   o.thresholds = cli::thresholds_from_args(a.thresholds_file, a.thresholds);
+  o.external = external_inputs(a);
   for (const std::string& c : a.calibrations) o.calibrations.push_back(c);
   o.output_dir = a.output;
   o.quiet = a.quiet;
@@ -268,6 +297,8 @@ int run_verify(const VerifyArgs& a) {
     std::vector<fs::path> inputs{fs::path(a.dataset) / "dataset.json", fs::path(a.dataset) / "truth.json"};
     inputs.insert(inputs.end(), a.calibrations.begin(), a.calibrations.end());
     if (a.calibrations.empty()) inputs.push_back(fs::path(a.dataset) / "calibration.json");
+    if (!a.poses.empty()) inputs.push_back(a.poses);
+    if (!a.detections.empty()) inputs.push_back(a.detections);
     for (const char* name : {"verification.json", "verification.md"})
       refuse_overwriting_inputs(out / name, inputs, a.output.empty() ? "the default output" : "-o");
   }
@@ -635,6 +666,22 @@ CLI::App* add_verify_command(CLI::App& app, VerifyArgs& va) {
     return k;
   }());
   ver_cmd->add_option("-o,--output", va.output, "folder for verification.json, verification.md and plots (default: DATASET)");
+  ver_cmd->add_option("--poses", va.poses,
+                      "another program's poses instead of calibration.json: TUM trajectory, EuRoC/ASL data.csv "
+                      "(matched by timestamp), COLMAP images.txt (by image name) or a calibration.json");
+  ver_cmd->add_option("--format", va.format, "format of --poses: tum, euroc, colmap or lfsim (default: from its name and content)");
+  ver_cmd->add_option("--time-tolerance", va.time_tolerance_s, "largest |pose time - view time| that matches (s)")
+      ->capture_default_str();
+  ver_cmd->add_option("--time-offset", va.time_offset_s, "added to the pose file's timestamps before matching (s)")
+      ->capture_default_str();
+  ver_cmd->add_option("--align", va.align, "alignment of --poses before the errors (Umeyama): se3, sim3 or none")
+      ->capture_default_str();
+  ver_cmd->add_option("--rpe-delta", va.rpe_delta, "relative pose error over this many frames or metres")->capture_default_str();
+  ver_cmd->add_option("--rpe-unit", va.rpe_unit, "unit of --rpe-delta: frames or m")->capture_default_str();
+  ver_cmd->add_option("--detections", va.detections,
+                      "another detector's corners (JSON lfsim-detections or CSV view,tag,x0,y0,...,x3,y3)");
+  ver_cmd->add_option("--pixel-convention", va.pixel_convention,
+                      "pixel centres of --detections: opencv (pixel (i,j) at x=j, y=i; the default) or plus-half (x=j+0.5)");
   ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
   return ver_cmd;
 }

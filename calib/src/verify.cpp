@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 
 #include "lfsim/calib/dataset.h"
+#include "lfsim/calib/internal/verify_external.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 #include "lfsim/formats/calibration.h"
@@ -421,21 +422,29 @@ void accumulate_detections(const formats::Calibration& cal, const Truth& truth, 
   }
 }
 
-Accumulated accumulate(const Truth& truth, const std::vector<fs::path>& cal_files) {
+using detail::Judged;
+
+// One calibration to judge and the file that names it in messages.
+struct Judging {
+  formats::Calibration calibration;
+  std::string where;
+};
+
+Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, const Judged& judged) {
   const TruthIndex ix = index_truth(truth);
   Accumulated acc;
-  for (std::size_t ci = 0; ci < cal_files.size(); ++ci) {
-    const formats::Calibration cal = formats::read_calibration(cal_files[ci]);
-    const std::string where = cal_files[ci].string();
+  for (std::size_t ci = 0; ci < cals.size(); ++ci) {
+    const formats::Calibration& cal = cals[ci].calibration;
+    const std::string& where = cals[ci].where;
     const bool first = ci == 0;
     const Frames fr = gauge_frames(cal, ix, where);
     accumulate_intrinsics(cal, truth, &acc);
     // The worst of the calibrations; one without a finite RMS makes it
     // undetermined (NaN), which check() reports as a failure, never as 0 px.
     acc.reproj_rms = std::isfinite(cal.solver.rms_px) ? std::max(acc.reproj_rms, cal.solver.rms_px) : kNaN;
-    accumulate_poses(cal, ix, fr, first, where, &acc);
+    if (judged.poses) accumulate_poses(cal, ix, fr, first, where, &acc);
     accumulate_facets(cal, truth, fr, first, &acc);
-    if (first) accumulate_detections(cal, truth, &acc);
+    if (first && judged.detections) accumulate_detections(cal, truth, &acc);
   }
   return acc;
 }
@@ -449,7 +458,7 @@ struct Checked {
   bool passed() const { return failures.empty(); }
 };
 
-Checked check(const Accumulated& a, const Thresholds& th) {
+Checked check(const Accumulated& a, const Thresholds& th, const Judged& judged) {
   Checked out;
   auto limit = [&](const std::string& key, double value, double bound, bool is_min = false) {
     if (!std::isfinite(bound) || !std::isfinite(value)) return;
@@ -460,20 +469,28 @@ Checked check(const Accumulated& a, const Thresholds& th) {
     }
   };
   out.recall = a.eligible ? static_cast<double>(a.recalled) / a.eligible : kNaN;
-  limit("rotation_deg_median", median(a.rot_deg), th.rotation_deg_median);
-  limit("rotation_deg_max", max_of(a.rot_deg), th.rotation_deg_max);
-  limit("translation_mm_median", median(a.pos_mm), th.translation_mm_median);
-  limit("translation_mm_max", max_of(a.pos_mm), th.translation_mm_max);
+  if (judged.poses) {
+    limit("rotation_deg_median", median(a.rot_deg), th.rotation_deg_median);
+    limit("rotation_deg_max", max_of(a.rot_deg), th.rotation_deg_max);
+    limit("translation_mm_median", median(a.pos_mm), th.translation_mm_median);
+    limit("translation_mm_max", max_of(a.pos_mm), th.translation_mm_max);
+  }
   if (a.intrinsics_estimated) limit("focal_percent_max", a.focal_err, th.focal_percent_max);
   limit("facet_normal_deg_max", max_of(a.facet_normal_deg), th.facet_normal_deg_max);
   limit("facet_offset_mm_max", max_of(a.facet_offset_mm), th.facet_offset_mm_max);
-  limit("reprojection_rms_px_max", a.reproj_rms, th.reprojection_rms_px_max);
-  if (!std::isfinite(a.reproj_rms) && std::isfinite(th.reprojection_rms_px_max))
-    out.failures.push_back("reprojection_rms_px_max: undetermined (a calibration states no finite solver.rms_px)");
-  limit("recall_min", out.recall, th.recall_min, true);
-  limit("false_detections_max", a.false_det, th.false_detections_max);
-  if (a.views_missing > 0) out.failures.push_back(std::to_string(a.views_missing) + " view(s) without a pose");
-  if (a.rot_deg.empty()) out.failures.push_back("no view has a pose");
+  if (judged.reprojection) {
+    limit("reprojection_rms_px_max", a.reproj_rms, th.reprojection_rms_px_max);
+    if (!std::isfinite(a.reproj_rms) && std::isfinite(th.reprojection_rms_px_max))
+      out.failures.push_back("reprojection_rms_px_max: undetermined (a calibration states no finite solver.rms_px)");
+  }
+  if (judged.detections) {
+    limit("recall_min", out.recall, th.recall_min, true);
+    limit("false_detections_max", a.false_det, th.false_detections_max);
+  }
+  if (judged.poses) {
+    if (a.views_missing > 0) out.failures.push_back(std::to_string(a.views_missing) + " view(s) without a pose");
+    if (a.rot_deg.empty()) out.failures.push_back("no view has a pose");
+  }
   return out;
 }
 
@@ -484,11 +501,11 @@ Checked check(const Accumulated& a, const Thresholds& th) {
 std::optional<double> finite(double x) { return std::isfinite(x) ? std::optional<double>(x) : std::nullopt; }
 
 formats::Verification verification_of(const Accumulated& a, const Checked& c, const Thresholds& th,
-                                      const std::vector<fs::path>& cal_files) {
+                                      const std::vector<Judging>& cals) {
   formats::Verification v;
   v.passed = c.passed();
   v.failures = c.failures;
-  for (const fs::path& p : cal_files) v.calibrations.push_back(p.string());
+  for (const Judging& j : cals) v.calibrations.push_back(j.where);
   {
     const auto k = Thresholds::keys();
     const double vals[] = {th.rotation_deg_median, th.rotation_deg_max,     th.translation_mm_median,
@@ -515,13 +532,37 @@ formats::Verification verification_of(const Accumulated& a, const Checked& c, co
                   finite(median(a.corner_library)), finite(percentile(a.corner_library, 0.95)), a.corner_refined.size()}};
   v.uncertainty = {a.pose_sigma.check(), a.intrinsic_sigma.check(), a.facet_sigma.check(),
                    "normalised errors pooled over every view" +
-                       std::string(cal_files.size() > 1 ? " of every calibration" : "") +
+                       std::string(cals.size() > 1 ? " of every calibration" : "") +
                        "; an honest Gaussian covariance gives 68.3 / 95.4 / 99.7 % and mean d2 = 6"};
   return v;
 }
 
+// The trajectory metrics' rows of the table (verify --poses).
+std::string trajectory_lines(const formats::TrajectoryErrors& tr) {
+  std::ostringstream t;
+  auto line = [&](const std::string& what, const std::string& value) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf, "  %-34s %s\n", what.c_str(), value.c_str());
+    t << buf;
+  };
+  auto three = [&](const formats::ErrorStatistics& s, double k, const char* f) {
+    auto g = [&](const std::optional<double>& x) { return fmt(f, x ? *x * k : kNaN); };
+    return g(s.rmse) + " / " + g(s.median) + " / " + g(s.max);
+  };
+  line("poses", tr.poses_file + " (" + tr.format + ": " + tr.format_note + ")");
+  line("matched", tr.matching);
+  line("alignment", tr.alignment + (tr.alignment == "sim3" ? ", scale " + fmt("%.6g", tr.scale) : ""));
+  line("ATE (mm) rmse / median / max", three(tr.ate_translation_m, 1e3, "%.4f"));
+  line("ATE rotation (deg) rmse / median / max", three(tr.ate_rotation_deg, 1, "%.5f"));
+  const std::string over = "over " + fmt("%g", tr.rpe_delta) + " " + tr.rpe_unit + ", " +
+                           std::to_string(tr.rpe_translation_m.count) + " pairs";
+  line("RPE (mm) rmse / median / max", three(tr.rpe_translation_m, 1e3, "%.4f") + "  (" + over + ")");
+  line("RPE rotation (deg) rmse / median / max", three(tr.rpe_rotation_deg, 1, "%.5f"));
+  return t.str();
+}
+
 std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& th, const fs::path& root,
-                     std::size_t calibrations) {
+                     std::size_t calibrations, const Judged& judged, const std::string& extra, bool external_corners) {
   std::ostringstream t;
   auto line = [&](const std::string& what, const std::string& value, const std::string& limit) {
     char buf[256];
@@ -530,22 +571,31 @@ std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& t
   };
   t << "verification of " << root.string()
     << (calibrations > 1 ? " (" + std::to_string(calibrations) + " calibrations pooled)" : "") << "\n";
-  line("views with a pose", std::to_string(a.views_total - a.views_missing) + " / " + std::to_string(a.views_total), "");
-  line("rotation error (deg) median / max", fmt("%.5f", median(a.rot_deg)) + " / " + fmt("%.5f", max_of(a.rot_deg)),
-       "<= " + fmt("%g", th.rotation_deg_median) + " / " + fmt("%g", th.rotation_deg_max));
-  line("translation error (mm) median / max", fmt("%.4f", median(a.pos_mm)) + " / " + fmt("%.4f", max_of(a.pos_mm)),
-       "<= " + fmt("%g", th.translation_mm_median) + " / " + fmt("%g", th.translation_mm_max));
+  if (judged.poses) {
+    line("views with a pose", std::to_string(a.views_total - a.views_missing) + " / " + std::to_string(a.views_total), "");
+    line("rotation error (deg) median / max", fmt("%.5f", median(a.rot_deg)) + " / " + fmt("%.5f", max_of(a.rot_deg)),
+         "<= " + fmt("%g", th.rotation_deg_median) + " / " + fmt("%g", th.rotation_deg_max));
+    line("translation error (mm) median / max", fmt("%.4f", median(a.pos_mm)) + " / " + fmt("%.4f", max_of(a.pos_mm)),
+         "<= " + fmt("%g", th.translation_mm_median) + " / " + fmt("%g", th.translation_mm_max));
+  }
   if (a.intrinsics_estimated) line("focal length error (%)", fmt("%.5f", a.focal_err), "<= " + fmt("%g", th.focal_percent_max));
   if (!a.facet_normal_deg.empty()) {
     line("facet normal error (deg) max", fmt("%.5f", max_of(a.facet_normal_deg)), "<= " + fmt("%g", th.facet_normal_deg_max));
     line("facet offset error (mm) max", fmt("%.4f", max_of(a.facet_offset_mm)), "<= " + fmt("%g", th.facet_offset_mm_max));
     line("wrong facet assignments", std::to_string(a.facet_wrong), "");
   }
-  line("reprojection RMS (px)", fmt("%.4f", a.reproj_rms), "<= " + fmt("%g", th.reprojection_rms_px_max));
-  line("detection recall", std::to_string(a.recalled) + " / " + std::to_string(a.eligible), ">= " + fmt("%g", th.recall_min));
-  line("false detections", std::to_string(a.false_det), "<= " + fmt("%g", th.false_detections_max));
-  line("corner error (px) median: refined / library",
-       fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", median(a.corner_library)), "");
+  if (judged.reprojection)
+    line("reprojection RMS (px)", fmt("%.4f", a.reproj_rms), "<= " + fmt("%g", th.reprojection_rms_px_max));
+  if (judged.detections) {
+    line("detection recall", std::to_string(a.recalled) + " / " + std::to_string(a.eligible), ">= " + fmt("%g", th.recall_min));
+    line("false detections", std::to_string(a.false_det), "<= " + fmt("%g", th.false_detections_max));
+    if (external_corners)
+      line("corner error (px) median / p95",
+           fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", percentile(a.corner_refined, 0.95)), "");
+    else
+      line("corner error (px) median: refined / library",
+           fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", median(a.corner_library)), "");
+  }
   const formats::SigmaCheck ps = a.pose_sigma.check();
   if (!a.pose_sigma.z.empty())
     line("pose errors within 1/2/3 sigma (%)",
@@ -554,6 +604,7 @@ std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& t
          "honest: 68.3 / 95.4 / 99.7");
   if (!a.pose_sigma.d2.empty())
     line("pose Mahalanobis mean d2", fmt("%.3f", ps.mahalanobis->mean_d2), "honest: 6 (chi2, 6 dof)");
+  t << extra;
   t << (c.passed() ? "PASSED\n" : "FAILED:\n");
   for (const std::string& f : c.failures) t << "  " << f << "\n";
   return t.str();
@@ -617,17 +668,36 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
   const std::optional<Truth> truth = load_truth(folder);
   if (!truth)
     throw InputError(folder.string() + ": no truth.json: a dataset without ground truth can be calibrated, not verified");
-  std::vector<fs::path> cal_files = options.calibrations;
-  if (cal_files.empty()) cal_files.push_back(ds.root / "calibration.json");
+  std::vector<Judging> cals;
+  Judged judged;
+  std::optional<detail::ExternalCalibration> ext;
+  if (options.external.any()) {
+    if (!options.calibrations.empty())
+      throw InputError("--calibration and --poses/--detections: expected one of them (--poses FILE.json judges a "
+                       "calibration.json together with its trajectory metrics)");
+    ext = detail::external_calibration(ds, *truth, options.external);
+    judged = ext->judged;
+    cals.push_back(Judging{ext->calibration, ext->where});
+  } else {
+    std::vector<fs::path> cal_files = options.calibrations;
+    if (cal_files.empty()) cal_files.push_back(ds.root / "calibration.json");
+    for (const fs::path& f : cal_files) cals.push_back(Judging{formats::read_calibration(f), f.string()});
+  }
 
-  const Accumulated acc = accumulate(*truth, cal_files);
-  const Checked checked = check(acc, options.thresholds);
+  const Accumulated acc = accumulate(*truth, cals, judged);
+  const Checked checked = check(acc, options.thresholds, judged);
   VerifyResult out;
   out.failures = checked.failures;
   out.passed = checked.passed();
-  const formats::Verification v = verification_of(acc, checked, options.thresholds, cal_files);
+  formats::Verification v = verification_of(acc, checked, options.thresholds, cals);
+  if (ext) {
+    v.trajectory = ext->trajectory;
+    v.external_detections = ext->detections;
+  }
   out.verification = formats::to_json(v);
-  out.table = table_of(acc, checked, options.thresholds, ds.root, cal_files.size());
+  out.table = table_of(acc, checked, options.thresholds, ds.root, cals.size(), judged,
+                       v.trajectory ? trajectory_lines(*v.trajectory) : std::string(),
+                       v.external_detections.has_value());
   write_report(options.output_dir.empty() ? ds.root : options.output_dir, acc, options.thresholds,
                markdown_of(acc, checked, out.table, ds.root), v);
   return out;

@@ -78,6 +78,29 @@ Json detection_json(const DetectionErrors& d) {
                                    {"corners", c.corners}}}};
 }
 
+Json stats_json(const ErrorStatistics& s) {
+  return Json{{"count", s.count}, {"rmse", opt(s.rmse)}, {"mean", opt(s.mean)}, {"median", opt(s.median)},
+              {"std", opt(s.std)},     {"min", opt(s.min)},   {"max", opt(s.max)}};
+}
+
+Json trajectory_json(const TrajectoryErrors& t) {
+  return Json{{"poses_file", t.poses_file},
+              {"format", t.format},
+              {"format_note", t.format_note},
+              {"matching", t.matching},
+              {"views", t.views},
+              {"matched", t.matched},
+              {"alignment", t.alignment},
+              {"T_truth_estimate", lfsim::to_json(t.T_truth_estimate)},
+              {"scale", t.scale},
+              {"ate_translation_m", stats_json(t.ate_translation_m)},
+              {"ate_rotation_deg", stats_json(t.ate_rotation_deg)},
+              {"rpe", {{"unit", t.rpe_unit},
+                       {"delta", t.rpe_delta},
+                       {"translation_m", stats_json(t.rpe_translation_m)},
+                       {"rotation_deg", stats_json(t.rpe_rotation_deg)}}}};
+}
+
 }  // namespace
 
 Json to_json(const Verification& v) {
@@ -104,6 +127,9 @@ Json to_json(const Verification& v) {
                       {"intrinsics", sigma_json(v.uncertainty.intrinsics)},
                       {"facets", sigma_json(v.uncertainty.facets)},
                       {"note", v.uncertainty.note}};
+  if (v.trajectory) j["trajectory"] = trajectory_json(*v.trajectory);
+  if (const auto& d = v.external_detections)
+    j["external_detections"] = {{"file", d->file}, {"pixel_convention", d->pixel_convention}, {"detections", d->detections}};
   return j;
 }
 
@@ -193,6 +219,36 @@ DetectionErrors read_detection(const JsonReader& r, const Json& j) {
   return d;
 }
 
+ErrorStatistics read_stats(const JsonReader& r, const Json& j, const std::string& p) {
+  return ErrorStatistics{count_at(r, j, p, "count"),         r.optional_number(j, p, "rmse"),
+                         r.optional_number(j, p, "mean"),    r.optional_number(j, p, "median"),
+                         r.optional_number(j, p, "std"),     r.optional_number(j, p, "min"),
+                         r.optional_number(j, p, "max")};
+}
+
+TrajectoryErrors read_trajectory(const JsonReader& r, const Json& j) {
+  const std::string p = "trajectory";
+  TrajectoryErrors t;
+  t.poses_file = r.string_at(j, p, "poses_file");
+  t.format = r.string_at(j, p, "format");
+  t.format_note = r.string_at(j, p, "format_note");
+  t.matching = r.string_at(j, p, "matching");
+  t.views = r.integer_at(j, p, "views", 0, 1 << 30);
+  t.matched = r.integer_at(j, p, "matched", 0, 1 << 30);
+  t.alignment = r.string_at(j, p, "alignment");
+  t.T_truth_estimate = r.mat4(r.at(j, p, "T_truth_estimate"), p + ".T_truth_estimate");
+  t.scale = r.number_at(j, p, "scale");
+  t.ate_translation_m = read_stats(r, r.at(j, p, "ate_translation_m"), p + ".ate_translation_m");
+  t.ate_rotation_deg = read_stats(r, r.at(j, p, "ate_rotation_deg"), p + ".ate_rotation_deg");
+  const std::string q = p + ".rpe";
+  const Json& rpe = r.at(j, p, "rpe");
+  t.rpe_unit = r.string_at(rpe, q, "unit");
+  t.rpe_delta = r.number_at(rpe, q, "delta");
+  t.rpe_translation_m = read_stats(r, r.at(rpe, q, "translation_m"), q + ".translation_m");
+  t.rpe_rotation_deg = read_stats(r, r.at(rpe, q, "rotation_deg"), q + ".rotation_deg");
+  return t;
+}
+
 std::vector<std::string> read_strings(const JsonReader& r, const Json& j, const std::string& key) {
   std::vector<std::string> out;
   const Json& a = r.array(r.at(j, "", key), key);
@@ -228,6 +284,11 @@ Verification verification_from_json(const Json& j, const std::string& file) {
   v.uncertainty.intrinsics = read_sigma(r, r.at(u, "uncertainty", "intrinsics"), "uncertainty.intrinsics");
   v.uncertainty.facets = read_sigma(r, r.at(u, "uncertainty", "facets"), "uncertainty.facets");
   v.uncertainty.note = r.string_at(u, "uncertainty", "note");
+  if (const Json* t = r.find(j, "", "trajectory")) v.trajectory = read_trajectory(r, *t);
+  if (const Json* d = r.find(j, "", "external_detections"))
+    v.external_detections = ExternalDetectionsInfo{r.string_at(*d, "external_detections", "file"),
+                                                   r.string_at(*d, "external_detections", "pixel_convention"),
+                                                   r.integer_at(*d, "external_detections", "detections", 0, 1 << 30)};
   return v;
 }
 

@@ -8,10 +8,13 @@
 
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "lfsim/calib/trajectory.h"
 #include "lfsim/core/json.h"
+#include "lfsim/formats/external.h"
 
 namespace lfsim::calib {
 
@@ -34,8 +37,30 @@ struct Thresholds {
   void load(const std::filesystem::path& json_file);  // {"key": value, ...}
 };
 
+// Another program's output to judge instead of (or beside) calibration.json
+// (docs/calibration.md "Verifying another tracker"). With `poses`, the pose
+// errors are those of these poses (after `align`, except for lfsim's own
+// calibration.json, judged as verify judges it) and the trajectory metrics
+// are reported; with `detections`, the detection errors are those of these
+// corners. What is not given is not judged: poses alone skip the detection
+// and reprojection checks, detections alone the pose checks.
+struct ExternalInputs {
+  std::filesystem::path poses;                      // empty: none
+  std::optional<formats::PoseFormat> poses_format;  // nullopt: guessed (guess_pose_format)
+  double time_tolerance_s = 0.01;  // TUM, EuRoC: |t_pose + offset - t_view| at most this (evo's default)
+  double time_offset_s = 0;        // added to the file's timestamps before matching
+  Alignment align = Alignment::kSe3;
+  RpeOptions rpe;
+  std::filesystem::path detections;  // empty: none
+  formats::PixelConvention pixel_convention = formats::PixelConvention::kOpenCv;
+  bool pixel_convention_given = false;
+  bool any() const { return !poses.empty() || !detections.empty(); }
+  void Check() const;  // InputError naming the option
+};
+
 struct VerifyOptions {
   Thresholds thresholds;
+  ExternalInputs external;
   std::vector<std::filesystem::path> calibrations;  // empty: <dataset>/calibration.json
   std::filesystem::path output_dir;                 // empty: the dataset folder
   bool quiet = false;

@@ -83,6 +83,38 @@ struct UncertaintyCheck {
   std::string note;
 };
 
+// Statistics of one error as evo reports them (RMSE, mean, median, population
+// std, min, max); null with no errors.
+struct ErrorStatistics {
+  std::size_t count = 0;
+  std::optional<double> rmse, mean, median, std, min, max;
+};
+
+// `verify --poses`: another program's poses, their matching to the views and
+// the trajectory metrics as evo defines them (docs/calibration.md,
+// "Verifying another tracker").
+struct TrajectoryErrors {
+  std::string poses_file;
+  std::string format;       // tum, euroc, colmap, lfsim
+  std::string format_note;  // how the format was decided
+  std::string matching;     // how poses were matched to views
+  int views = 0, matched = 0;
+  std::string alignment;    // none, se3, sim3
+  Mat4 T_truth_estimate = Mat4::Identity();  // the alignment [s R, t; 0 1]
+  double scale = 1;
+  ErrorStatistics ate_translation_m, ate_rotation_deg;
+  std::string rpe_unit = "frames";  // frames or m
+  double rpe_delta = 1;
+  ErrorStatistics rpe_translation_m, rpe_rotation_deg;
+};
+
+// `verify --detections`: whose corners the detection errors judge.
+struct ExternalDetectionsInfo {
+  std::string file;
+  std::string pixel_convention;  // opencv or plus-half
+  int detections = 0;
+};
+
 struct Verification {
   bool passed = false;
   std::vector<std::string> failures;
@@ -94,6 +126,8 @@ struct Verification {
   double reprojection_rms_px = 0;
   DetectionErrors detection;
   UncertaintyCheck uncertainty;
+  std::optional<TrajectoryErrors> trajectory;               // with --poses
+  std::optional<ExternalDetectionsInfo> external_detections;  // with --detections
 };
 
 Verification read_verification(const std::filesystem::path& file);

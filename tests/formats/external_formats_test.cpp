@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "lfsim/formats/external.h"
+#include "lfsim/formats/verification.h"
 #include "test_util.h"
 
 namespace lfsim::formats {
@@ -166,6 +167,39 @@ TEST(ExternalFormats, DetectionsJsonAndCsvWithEitherPixelConvention) {
   });
   EXPECT_NE(e3.find("detections[0].corners_px"), std::string::npos) << e3;
   EXPECT_THROW(pixel_convention_from_name("matlab", "--pixel-convention"), InputError);
+}
+
+TEST(ExternalFormats, VerificationTrajectorySectionReadsBackAsWritten) {
+  Verification v;
+  TrajectoryErrors t;
+  t.poses_file = "traj.tum";
+  t.format = "tum";
+  t.format_note = "given";
+  t.matching = "by timestamp";
+  t.views = 5;
+  t.matched = 4;
+  t.alignment = "sim3";
+  t.scale = 2;
+  t.T_truth_estimate(0, 3) = 1.5;
+  t.ate_translation_m = ErrorStatistics{4, 0.1, 0.09, 0.08, 0.01, 0.07, 0.12};
+  t.rpe_unit = "m";
+  t.rpe_delta = 0.5;
+  t.rpe_rotation_deg = ErrorStatistics{3, 1, 1, 1, 0, 1, 1};
+  v.trajectory = t;
+  v.external_detections = ExternalDetectionsInfo{"d.csv", "plus-half", 12};
+  const Verification back = verification_from_json(to_json(v), "verification.json");
+  ASSERT_TRUE(back.trajectory.has_value());
+  EXPECT_EQ(back.trajectory->format, "tum");
+  EXPECT_EQ(back.trajectory->matched, 4);
+  EXPECT_EQ(back.trajectory->scale, 2);
+  EXPECT_EQ(back.trajectory->T_truth_estimate(0, 3), 1.5);
+  EXPECT_EQ(back.trajectory->ate_translation_m.max, 0.12);
+  EXPECT_EQ(back.trajectory->rpe_unit, "m");
+  EXPECT_EQ(back.trajectory->rpe_rotation_deg.count, 3u);
+  EXPECT_FALSE(back.trajectory->rpe_translation_m.rmse.has_value());
+  ASSERT_TRUE(back.external_detections.has_value());
+  EXPECT_EQ(back.external_detections->detections, 12);
+  EXPECT_FALSE(verification_from_json(to_json(Verification{}), "v.json").trajectory.has_value());
 }
 
 }  // namespace

@@ -257,7 +257,7 @@ struct VerifyArgs {
   std::string output;
   bool quiet = false;
   // Another program's output (docs/calibration.md "Verifying another tracker").
-  std::string poses, format, detections, align = "se3", rpe_unit = "frames", pixel_convention;
+  std::string poses, format, detections, align = "se3", rpe_unit = "frames", pixel_convention, corner_order;
   double time_tolerance_s = 0.01, time_offset_s = 0, rpe_delta = 1;
 };
 
@@ -280,6 +280,10 @@ calib::ExternalInputs external_inputs(const VerifyArgs& a) {
     if (a.detections.empty()) throw InputError("--pixel-convention " + a.pixel_convention + ": expected --detections FILE with it");
     e.pixel_convention = formats::pixel_convention_from_name(a.pixel_convention, "--pixel-convention");
     e.pixel_convention_given = true;
+  }
+  if (!a.corner_order.empty()) {
+    if (a.detections.empty()) throw InputError("--corner-order " + a.corner_order + ": expected --detections FILE with it");
+    e.corner_order = formats::corner_order_from_name(a.corner_order, "--corner-order");
   }
   e.Check();
   return e;
@@ -682,6 +686,8 @@ CLI::App* add_verify_command(CLI::App& app, VerifyArgs& va) {
                       "another detector's corners (JSON lfsim-detections or CSV view,tag,x0,y0,...,x3,y3)");
   ver_cmd->add_option("--pixel-convention", va.pixel_convention,
                       "pixel centres of --detections: opencv (pixel (i,j) at x=j, y=i; the default) or plus-half (x=j+0.5)");
+  ver_cmd->add_option("--corner-order", va.corner_order,
+                      "corner order of --detections: lfsim (AprilTag's p[k], the default) or aruco (OpenCV's detectMarkers)");
   ver_cmd->add_flag("-q,--quiet", va.quiet, "no table");
   return ver_cmd;
 }

@@ -265,10 +265,12 @@ ExternalCalibration external_calibration(const Dataset& ds, const Truth& truth, 
   }
   if (!in.detections.empty()) {
     formats::PixelConvention applied = in.pixel_convention;
-    const auto dets = formats::read_detections(in.detections, in.pixel_convention, in.pixel_convention_given, &applied);
+    const auto dets = formats::read_detections(in.detections, in.pixel_convention, in.pixel_convention_given, &applied,
+                                                in.corner_order);
     out.calibration.detections = detections_of(ds, dets);
     out.detections = formats::ExternalDetectionsInfo{in.detections.string(), formats::pixel_convention_name(applied),
-                                                     static_cast<int>(dets.size())};
+                                                     static_cast<int>(dets.size()),
+                                                     formats::corner_order_name(in.corner_order)};
   }
   return out;
 }

@@ -346,14 +346,28 @@ std::vector<ExternalDetection> read_detections_csv(const fs::path& file) {
 
 }  // namespace
 
+const char* corner_order_name(CornerOrder o) { return o == CornerOrder::kLfsim ? "lfsim" : "aruco"; }
+
+CornerOrder corner_order_from_name(const std::string& name, const std::string& where) {
+  if (name == "lfsim") return CornerOrder::kLfsim;
+  if (name == "aruco") return CornerOrder::kAruco;
+  throw InputError(where + ": unknown corner order '" + name +
+                   "'; expected lfsim (AprilTag's p[k], docs/design.md) or aruco (OpenCV's detectMarkers)");
+}
+
 std::vector<ExternalDetection> read_detections(const fs::path& file, PixelConvention convention,
-                                               bool convention_given, PixelConvention* applied) {
+                                               bool convention_given, PixelConvention* applied, CornerOrder order) {
   std::vector<ExternalDetection> out = file.extension() == ".json"
                                            ? read_detections_json(file, &convention, convention_given)
                                            : read_detections_csv(file);
   if (convention == PixelConvention::kPlusHalf)
     for (ExternalDetection& d : out)
       for (Vec2& c : d.corners_px) c -= Vec2(0.5, 0.5);
+  if (order == CornerOrder::kAruco)
+    for (ExternalDetection& d : out) {
+      const std::array<Vec2, 4> a = d.corners_px;
+      for (int k = 0; k < 4; ++k) d.corners_px[k] = a[(5 - k) % 4];
+    }
   if (applied) *applied = convention;
   return out;
 }

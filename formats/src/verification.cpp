@@ -129,7 +129,8 @@ Json to_json(const Verification& v) {
                       {"note", v.uncertainty.note}};
   if (v.trajectory) j["trajectory"] = trajectory_json(*v.trajectory);
   if (const auto& d = v.external_detections)
-    j["external_detections"] = {{"file", d->file}, {"pixel_convention", d->pixel_convention}, {"detections", d->detections}};
+    j["external_detections"] = {{"file", d->file}, {"pixel_convention", d->pixel_convention}, {"detections", d->detections},
+                                {"corner_order", d->corner_order}};
   return j;
 }
 
@@ -288,7 +289,8 @@ Verification verification_from_json(const Json& j, const std::string& file) {
   if (const Json* d = r.find(j, "", "external_detections"))
     v.external_detections = ExternalDetectionsInfo{r.string_at(*d, "external_detections", "file"),
                                                    r.string_at(*d, "external_detections", "pixel_convention"),
-                                                   r.integer_at(*d, "external_detections", "detections", 0, 1 << 30)};
+                                                   r.integer_at(*d, "external_detections", "detections", 0, 1 << 30),
+                                                   r.string_at(*d, "external_detections", "corner_order")};
   return v;
 }
 

@@ -186,7 +186,7 @@ TEST(ExternalFormats, VerificationTrajectorySectionReadsBackAsWritten) {
   t.rpe_delta = 0.5;
   t.rpe_rotation_deg = ErrorStatistics{3, 1, 1, 1, 0, 1, 1};
   v.trajectory = t;
-  v.external_detections = ExternalDetectionsInfo{"d.csv", "plus-half", 12};
+  v.external_detections = ExternalDetectionsInfo{"d.csv", "plus-half", 12, "aruco"};
   const Verification back = verification_from_json(to_json(v), "verification.json");
   ASSERT_TRUE(back.trajectory.has_value());
   EXPECT_EQ(back.trajectory->format, "tum");
@@ -199,6 +199,7 @@ TEST(ExternalFormats, VerificationTrajectorySectionReadsBackAsWritten) {
   EXPECT_FALSE(back.trajectory->rpe_translation_m.rmse.has_value());
   ASSERT_TRUE(back.external_detections.has_value());
   EXPECT_EQ(back.external_detections->detections, 12);
+  EXPECT_EQ(back.external_detections->corner_order, "aruco");
   EXPECT_FALSE(verification_from_json(to_json(Verification{}), "v.json").trajectory.has_value());
 }
 

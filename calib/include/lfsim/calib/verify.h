@@ -54,6 +54,7 @@ struct ExternalInputs {
   std::filesystem::path detections;  // empty: none
   formats::PixelConvention pixel_convention = formats::PixelConvention::kOpenCv;
   bool pixel_convention_given = false;
+  formats::CornerOrder corner_order = formats::CornerOrder::kLfsim;
   bool any() const { return !poses.empty() || !detections.empty(); }
   void Check() const;  // InputError naming the option
 };

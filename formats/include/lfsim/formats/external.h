@@ -72,10 +72,19 @@ enum class PixelConvention { kOpenCv, kPlusHalf };
 const char* pixel_convention_name(PixelConvention c);  // "opencv", "plus-half"
 PixelConvention pixel_convention_from_name(const std::string& name, const std::string& where);
 
+// The order of a detection's four corners in the file: lfsim's (AprilTag's
+// p[k]; docs/design.md, Markers), or OpenCV ArUco's (cv::aruco::detectMarkers
+// with DICT_APRILTAG_36h11, top-left first, clockwise in ArUco's own frame),
+// whose corner (5 - k) % 4 is lfsim's corner k (tests/calib/pipeline_test.cpp
+// and verify_external_test.cpp measure it on rendered tags).
+enum class CornerOrder { kLfsim, kAruco };
+const char* corner_order_name(CornerOrder o);  // "lfsim", "aruco"
+CornerOrder corner_order_from_name(const std::string& name, const std::string& where);
+
 struct ExternalDetection {
   std::string view;  // as in the file: a view name or an image file name
   int tag = -1;
-  std::array<Vec2, 4> corners_px{};  // OpenCV convention (converted on reading)
+  std::array<Vec2, 4> corners_px{};  // lfsim's order, OpenCV's pixels (converted on reading)
   std::string where;                 // "file:line" or "file: detections[3]"
 };
 
@@ -83,7 +92,9 @@ struct ExternalDetection {
 // one the command line states; a JSON file may state its own
 // ("pixel_convention"), which must then agree when `convention_given`.
 // `applied` (optional) gets the convention the corners were converted from.
+// Corners in `order` are put in lfsim's.
 std::vector<ExternalDetection> read_detections(const std::filesystem::path& file, PixelConvention convention,
-                                               bool convention_given, PixelConvention* applied = nullptr);
+                                               bool convention_given, PixelConvention* applied = nullptr,
+                                               CornerOrder order = CornerOrder::kLfsim);
 
 }  // namespace lfsim::formats

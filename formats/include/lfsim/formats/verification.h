@@ -113,6 +113,7 @@ struct ExternalDetectionsInfo {
   std::string file;
   std::string pixel_convention;  // opencv or plus-half
   int detections = 0;
+  std::string corner_order = "lfsim";  // lfsim or aruco
 };
 
 struct Verification {

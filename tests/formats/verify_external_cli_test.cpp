@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "lfsim/core/json.h"
+#include "lfsim/formats/calibration.h"
 #include "lfsim/formats/truth.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
@@ -175,6 +176,38 @@ TEST_F(VerifyExternalCli, TruthCornersAsAnotherDetectorsInEitherPixelConvention)
   // Read as OpenCV's convention the corners are (0.5, 0.5) off: sqrt(0.5) px.
   r = verify({"--detections", f.string()}, "det_cv", &v);
   EXPECT_NEAR(v["detection"]["corner_error_px"]["refined_median"].get<double>(), std::sqrt(0.5), 1e-9) << r.out;
+}
+
+TEST_F(VerifyExternalCli, OwnCalibrationJsonKeepsVerifysJudgementAndAddsTheTrajectory) {
+  // A calibration.json with the true poses but view 4's centre 20 mm off
+  // along x, and no detections.
+  const formats::Truth tr = truth();
+  formats::Calibration cal;
+  cal.camera.model = tr.camera;
+  cal.solver.status = formats::Status::kOk;
+  cal.solver.rms_px = 0.1;
+  for (const formats::TruthView& view : tr.views) {
+    formats::ViewEstimate e;
+    e.name = view.name;
+    e.T_world_cam = view.T_world_cam;
+    e.status = formats::Status::kOk;
+    e.rms_px = 0.1;
+    cal.views.push_back(e);
+  }
+  cal.views[4].T_world_cam->translation().x() += 0.02;
+  const fs::path f = dir_->path() / "mine" / "calibration.json";
+  formats::write_calibration(f, cal);
+  Json v;
+  const auto r = verify({"--poses", f.string(), "--align", "none"}, "own", &v);
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;  // it has no detections: recall 0 fails, as for any calibration
+  EXPECT_EQ(v["trajectory"]["format"], "lfsim");
+  EXPECT_EQ(v["trajectory"]["matched"], 6);
+  EXPECT_NEAR(v["poses"]["translation_mm"]["max"].get<double>(), 20.0, 1e-6);
+  EXPECT_NEAR(v["trajectory"]["ate_translation_m"]["max"].get<double>(), 0.02, 1e-9);
+  EXPECT_NEAR(v["trajectory"]["ate_translation_m"]["rmse"].get<double>(), 0.02 / std::sqrt(6.0), 1e-9);
+  ASSERT_EQ(v["failures"].size(), 2u) << v["failures"].dump();
+  EXPECT_NE(v["failures"][0].get<std::string>().find("translation_mm_max"), std::string::npos);
+  EXPECT_NE(v["failures"][1].get<std::string>().find("recall_min"), std::string::npos);
 }
 
 TEST_F(VerifyExternalCli, BadInputNamesTheFileAndLineExitsTwoAndWritesNothing) {

@@ -291,10 +291,51 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
   return poses;
 }
 
+// 6, before the facets are estimated: a mirrored detection whose tag (with
+// the margin corner refinement reads, half a cell and a pixel) is not wholly
+// seen through its facet, by the declared facets (dataset.json
+// mirrors.layout corners_world) and the view's pose, is cut by the facet's
+// border (detection_cut_by_facet_border): partly seen through a neighbour,
+// the gap or the frame, its corners are no reflection in one plane.
+// Refined, such a tag fails or lands on a wrong edge; kept, it pulls its
+// facet (measured on tagroom-mirrors: library corners 0.3-1.5 px off, and the
+// good tags of those facets were then rejected as outliers in their place).
+// Excluded (Detections::excluded) before any estimate instead, counted per
+// facet in `notes`. Without a declared layout nothing is checked; a
+// detection whose centre is not seen through its facet by the layout (its
+// corners disagree with the image) is kept and noted.
+// Returns how many were excluded.
+int exclude_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
+                       const std::vector<TagDetection>& tags, std::vector<std::string>& excluded_why,
+                       std::vector<int>& per_facet, std::string& view_note) {
+  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
+  std::vector<std::array<Vec3, 4>> corners(ds.facet_count);
+  for (const FacetNominal& f : ds.facet_layout)
+    if (f.id >= 0 && f.id < ds.facet_count) corners[f.id] = f.corners_world;
+  int excluded = 0, outside = 0;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    const TagDetection& d = tags[i];
+    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !excluded_why[i].empty()) continue;
+    const FacetBorder b = facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border);
+    outside += b == FacetBorder::kOutside;
+    if (b != FacetBorder::kCut) continue;
+    excluded_why[i] = "cut by the border of facet " + std::to_string(d.facet) +
+                 " (the tag with half a cell and a pixel of margin is not wholly seen through this facet)";
+    ++per_facet[d.facet];
+    ++excluded;
+  }
+  if (outside > 0)
+    append_note(view_note, std::to_string(outside) +
+                               " mirrored detection(s) not seen through their facet by the declared layout's "
+                               "corners (the layout disagrees with the image): kept, not checked for facet borders");
+  return excluded;
+}
+
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
-// facet), each facet's virtual camera, the planes from the real and virtual
-// cameras. A view without a direct pose gets its camera from the virtual
-// cameras alone (`poses` updated).
+// facet), those cut by a facet border excluded (exclude_border_cut), each
+// facet's virtual camera, the planes from the real and virtual cameras. A
+// view without a direct pose gets its camera from the virtual cameras alone
+// (`poses` updated), then its border check and virtual cameras again.
 Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                       Detections& dets, std::vector<ViewPose>& poses) {
   Facets out;
@@ -304,14 +345,27 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
   out.planes.assign(ds.facet_count, std::nullopt);
   out.notes.assign(ds.facet_count, "");
   if (ds.facet_count == 0) return out;
+  std::vector<int> per_facet_cut(ds.facet_count, 0);
+  dets.excluded.resize(ds.views.size());
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     std::vector<TagDetection>& tags = dets.views[v].tags;
+    std::vector<std::string>& why = dets.excluded[v];
+    why.assign(tags.size(), "");
     std::optional<Rigid3> pose;
     if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
     const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, tags);
     if (!note.empty()) append_note(out.view_notes[v], note);
-    std::vector<VirtualCamera> virt;
-    for (int f = 0; f < ds.facet_count; ++f) virt.push_back(estimate_virtual_camera(camera, markers, tags, f));
+    if (pose) out.border_cut += exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
+    // The virtual cameras from the detections not excluded.
+    const auto virtual_cameras = [&] {
+      std::vector<TagDetection> kept = tags;
+      for (std::size_t i = 0; i < kept.size(); ++i)
+        if (!why[i].empty()) kept[i].facet = -1;
+      std::vector<VirtualCamera> vc;
+      for (int f = 0; f < ds.facet_count; ++f) vc.push_back(estimate_virtual_camera(camera, markers, kept, f));
+      return vc;
+    };
+    std::vector<VirtualCamera> virt = virtual_cameras();
     if (!pose) {
       // No direct view: the camera from the mirror views alone.
       std::vector<Rigid3> T_world_virtual;
@@ -325,7 +379,12 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
         poses[v].status = mo.status;
         poses[v].T_world_cam = mo.T_world_cam;
         pose = mo.T_world_cam;
-        for (std::size_t i = 0; i < used.size(); ++i)
+        // With detections excluded the planes come from the re-estimated
+        // virtual cameras (below), not from those that saw them.
+        const int cut = exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
+        out.border_cut += cut;
+        if (cut > 0) virt = virtual_cameras();
+        for (std::size_t i = 0; i < used.size() && cut == 0; ++i)
           if (!out.planes[used[i]]) out.planes[used[i]] = mo.planes[i];
       }
     }
@@ -341,6 +400,9 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
     } else if (!out.planes[f]) {
       out.notes[f] = "no tag seen through this facet";
     }
+    if (per_facet_cut[f] > 0)
+      append_note(out.notes[f], std::to_string(per_facet_cut[f]) +
+                                    " detection(s) cut by this facet's border excluded from the estimation");
   }
   return out;
 }
@@ -412,6 +474,8 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
       dets_(dets.views),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
+  slots_.excluded = &dets.excluded;
+  noise_.assume_kind_ratio();  // the first solve's weights
   Setup(intrinsics.camera, poses, facets);
   FillObservations();
   bo_ = Options(options, intrinsics.estimated, layout);
@@ -796,6 +860,7 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   CalibrationState st;
   st.dataset = &ds;
   st.detections = &dets.views;
+  st.excluded = &dets.excluded;
   st.detector = detector;
   st.view_notes = facets.view_notes;
   st.facet_notes = facets.notes;
@@ -988,6 +1053,11 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   t0 = Clock::now();
   const Facets facets = initial_facets(ds, intrinsics.camera, layout.markers, dets, poses);  // 6
   report.times.facets = seconds_since(t0);
+  if (facets.border_cut > 0)
+    report.warnings.push_back(std::to_string(facets.border_cut) +
+                              " mirrored detection(s) cut by a facet border (the tag with half a cell and a pixel of "
+                              "margin not wholly seen through its facet, by the declared layout) excluded from the "
+                              "facet estimation and the bundle adjustment");
 
   t0 = Clock::now();
   Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8

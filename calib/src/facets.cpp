@@ -34,8 +34,10 @@
 #include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "lfsim/core/apriltag.h"
+#include "lfsim/core/error.h"
 
 namespace lfsim::calib {
 namespace {
@@ -395,6 +397,93 @@ CameraModel flipped_intrinsics(const CameraModel& camera) {
 }
 
 // ---------------------------------------------------------------------------
+namespace {
+
+// Distance along the ray (origin o, unit direction u) to the planar convex
+// quad c, or infinity when the ray misses it.
+double ray_quad_distance(const Vec3& o, const Vec3& u, const std::array<Vec3, 4>& c) {
+  const Vec3 n = (c[2] - c[0]).cross(c[3] - c[1]);
+  const double denom = n.dot(u);
+  if (!(std::abs(denom) > 1e-12 * n.norm())) return kInf;
+  const double t = n.dot(c[0] - o) / denom;
+  if (!(t > 0)) return kInf;
+  const Vec3 x = o + t * u;
+  // Inside: x on the same side of every edge (all cross products along n).
+  for (int k = 0; k < 4; ++k)
+    if ((c[(k + 1) % 4] - c[k]).cross(x - c[k]).dot(n) < 0) return kInf;
+  return t;
+}
+
+}  // namespace
+
+int facet_seen_at(const CameraModel& camera, const Rigid3& T_world_cam,
+                  const std::vector<std::array<Vec3, 4>>& facet_corners_world, const Vec2& px) {
+  const std::optional<Vec3> ray = camera.unproject(px);
+  if (!ray || !ray->allFinite()) return -1;
+  const Vec3 o = T_world_cam.translation();
+  const Vec3 u = (T_world_cam.linear() * *ray).normalized();
+  int best = -1;
+  double nearest = kInf;
+  for (std::size_t f = 0; f < facet_corners_world.size(); ++f) {
+    const double t = ray_quad_distance(o, u, facet_corners_world[f]);
+    if (t < nearest) nearest = t, best = static_cast<int>(f);
+  }
+  if (best < 0) return -1;
+  // The reflected ray must leave the array without meeting another facet
+  // (a neighbour tilted towards the scene hides part of what this one shows).
+  const std::array<Vec3, 4>& c = facet_corners_world[best];
+  const Vec3 n = (c[2] - c[0]).cross(c[3] - c[1]).normalized();
+  const Vec3 r = u - 2 * u.dot(n) * n;
+  const Vec3 p = o + nearest * u;
+  for (std::size_t f = 0; f < facet_corners_world.size(); ++f)
+    if (static_cast<int>(f) != best && std::isfinite(ray_quad_distance(p, r, facet_corners_world[f]))) return -1;
+  return best;
+}
+
+FacetBorder facet_border_check(const CameraModel& camera, const Rigid3& T_world_cam,
+                               const std::vector<std::array<Vec3, 4>>& facet_corners_world, const TagDetection& det,
+                               int width_at_border, double margin_cells, double margin_px) {
+  LFSIM_CHECK(width_at_border > 0 && margin_cells >= 0 && margin_px >= 0);
+  // Tag-plane square (-1..1) -> image through the quad's homography (corner
+  // order of tag_corners: (-,+), (+,+), (+,-), (-,-) in tag x, y).
+  const std::array<cv::Point2f, 4> unit = {cv::Point2f(-1, 1), cv::Point2f(1, 1), cv::Point2f(1, -1),
+                                           cv::Point2f(-1, -1)};
+  std::array<cv::Point2f, 4> quad;
+  for (int k = 0; k < 4; ++k) {
+    if (!det.corners[k].allFinite()) return FacetBorder::kOutside;
+    quad[k] = cv::Point2f(static_cast<float>(det.corners[k].x()), static_cast<float>(det.corners[k].y()));
+  }
+  const cv::Mat H = cv::getPerspectiveTransform(unit.data(), quad.data());
+  if (H.empty() || !cv::checkRange(H)) return FacetBorder::kOutside;
+  // The margin in cells, margin_px by the shortest side's cell; the square
+  // (-1..1) covers width_at_border cells, so the grown one has half-width g.
+  // The facets' image regions are convex but for the part a neighbour hides,
+  // whose edge crosses the grown quad's outline: sampling the outline finds it.
+  double side = kInf;
+  for (int k = 0; k < 4; ++k) side = std::min(side, (det.corners[(k + 1) % 4] - det.corners[k]).norm());
+  if (!(side > 0)) return FacetBorder::kOutside;
+  const double cell_px = side / width_at_border;
+  const double g = 1.0 + 2.0 * (margin_cells + margin_px / cell_px) / width_at_border;
+  constexpr int kSamples = 16;  // per side of the grown quad
+  std::vector<cv::Point2d> grown, mapped;
+  for (int k = 0; k < 4; ++k)
+    for (int s = 0; s < kSamples; ++s) {
+      const double t = static_cast<double>(s) / kSamples;
+      const cv::Point2d a(unit[k].x * g, unit[k].y * g), b(unit[(k + 1) % 4].x * g, unit[(k + 1) % 4].y * g);
+      grown.push_back((1 - t) * a + t * b);
+    }
+  grown.emplace_back(0.0, 0.0);  // the centre, last
+  cv::perspectiveTransform(grown, mapped, H);
+  const auto seen = [&](const cv::Point2d& p) {
+    return std::isfinite(p.x) && std::isfinite(p.y) &&
+           facet_seen_at(camera, T_world_cam, facet_corners_world, Vec2(p.x, p.y)) == det.facet;
+  };
+  if (!seen(mapped.back())) return FacetBorder::kOutside;
+  for (std::size_t i = 0; i + 1 < mapped.size(); ++i)
+    if (!seen(mapped[i])) return FacetBorder::kCut;
+  return FacetBorder::kInside;
+}
+
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                                       const std::vector<TagDetection>& detections, int facet) {
   VirtualCamera out;

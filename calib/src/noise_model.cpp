@@ -11,6 +11,14 @@ namespace lfsim::calib {
 
 NoiseModel::NoiseModel(bool correlated_corners) : correlated_corners_(correlated_corners) { class_sigma_.fill(1.0); }
 
+// With every class at 1 the first solve gave a few library corners a refined
+// corner's weight: on tagroom-mirrors two library tags 1.2-1.5 px off pulled
+// their facets so far that the good refined tags there were the worst
+// residuals and were rejected in their place.
+void NoiseModel::assume_kind_ratio() {
+  for (int c = 0; c < kClasses; ++c) class_sigma_[c] = c < kSizes ? 1.0 : kLibraryToRefinedSigma;
+}
+
 int NoiseModel::class_of(const TagDetection& d) {
   double s = 1e300;
   for (int k = 0; k < 4; ++k) s = std::min(s, (d.corners[k] - d.corners[(k + 1) % 4]).norm());
@@ -114,10 +122,16 @@ std::vector<int> NoiseModel::select_outliers(const std::vector<DetectionResidual
   };
   std::vector<double> scores;
   std::vector<Worst> worst;
-  int views = 0;
-  for (const DetectionResidual& x : residuals) views = std::max(views, x.view + 1);
-  std::vector<int> per_view(views, 0);
+  int views = 0, facets = 0;
+  for (const DetectionResidual& x : residuals) {
+    views = std::max(views, x.view + 1);
+    if (x.detection->mirrored) facets = std::max(facets, x.detection->facet + 1);
+  }
+  std::vector<int> per_view(views, 0), per_facet(facets, 0);
+  std::vector<bool> facet_hit(facets, false);
+  const auto facet_of = [](const DetectionResidual& x) { return x.detection->mirrored ? x.detection->facet : -1; };
   for (std::size_t i = 0; i < residuals.size(); ++i) {
+    if (facet_of(residuals[i]) >= 0) ++per_facet[facet_of(residuals[i])];
     double w = 0;
     for (double e : corner_scores(*residuals[i].detection, residuals[i].r)) {
       scores.push_back(e);
@@ -135,10 +149,12 @@ std::vector<int> NoiseModel::select_outliers(const std::vector<DetectionResidual
   for (const Worst& x : worst) {
     if (x.score <= limit || static_cast<int>(out.size()) >= static_cast<int>(worst.size()) / 10) break;
     int& left = per_view[residuals[x.index].view];
-    if (left > 1) {
-      out.push_back(x.index);
-      --left;
-    }
+    const int f = facet_of(residuals[x.index]);
+    if (left <= 1) continue;
+    if (f >= 0 && (facet_hit[f] || per_facet[f] <= 1)) continue;
+    out.push_back(x.index);
+    --left;
+    if (f >= 0) facet_hit[f] = true, --per_facet[f];
   }
   return out;
 }

@@ -241,7 +241,10 @@ std::vector<formats::Detection> detections_of(const CalibrationState& st) {
       e.refine_note = d.refine_note;
       e.hamming = d.hamming;
       e.decision_margin = d.decision_margin;
-      e.used = !d.rejected && static_cast<bool>(reprojection(st, v, d, 0));
+      const std::size_t i = static_cast<std::size_t>(&d - (*st.detections)[v].tags.data());
+      const bool excluded = st.excluded && v < st.excluded->size() && i < (*st.excluded)[v].size() &&
+                            !(*st.excluded)[v][i].empty();
+      e.used = !d.rejected && !excluded && static_cast<bool>(reprojection(st, v, d, 0));
       e.rejected_as_outlier = d.rejected;
       out.push_back(e);
     }

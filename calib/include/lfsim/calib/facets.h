@@ -4,6 +4,7 @@
 // Matsuyama, CVPR 2012). The joint refinement is bundle.h with facets.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +46,37 @@ CameraModel flipped_intrinsics(const CameraModel& camera);
 std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInfo>& markers, int facet_count,
                           const std::vector<Plane>& nominal_layout, const std::optional<Rigid3>& T_world_cam,
                           std::vector<TagDetection>& detections);
+
+// The facet through which the camera sees the scene at a pixel: the nearest
+// of the facets (each its four corners in the world, a planar convex quad, as
+// dataset.json mirrors.layout declares them) that the pixel's ray meets, so
+// that a facet tilted towards the camera hides the edge of its neighbour,
+// provided the ray reflected there meets no other facet (a neighbour tilted
+// towards the scene hides part of what it shows; the tags lie beyond the
+// array). -1 where the ray meets no facet (the gaps, the frame, beyond the
+// array) or its reflection is blocked.
+int facet_seen_at(const CameraModel& camera, const Rigid3& T_world_cam,
+                  const std::vector<std::array<Vec3, 4>>& facet_corners_world, const Vec2& px);
+
+// Where a mirrored detection lies against its facet (det.facet), by
+// facet_seen_at on its detected quad grown on every side by margin_cells of
+// the tag's cells plus margin_px (mapped through the quad's homography):
+//   kInside   the grown quad is seen through its facet everywhere;
+//   kCut      its centre is, but somewhere on the grown quad the camera sees
+//             another facet or none: the tag is seen partly through its
+//             facet and partly through a neighbour, the gap or the frame,
+//             and its corners are not those of one reflection;
+//   kOutside  not even its centre is (or a degenerate quad): the declared
+//             facets disagree with the image (the detection was assigned to
+//             this facet by its virtual camera), nothing to conclude.
+// The default margin is what corner refinement reads beyond the quad
+// (refine.h: the window to mid-cell of the white border, whole pixels
+// there). `width_at_border` is the family's cells across the quad
+// (core/apriltag.h).
+enum class FacetBorder { kInside, kCut, kOutside };
+FacetBorder facet_border_check(const CameraModel& camera, const Rigid3& T_world_cam,
+                               const std::vector<std::array<Vec3, 4>>& facet_corners_world, const TagDetection& det,
+                               int width_at_border, double margin_cells = 0.5, double margin_px = 1.0);
 
 // Virtual camera of `facet` from the mirrored detections assigned to it.
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,

@@ -26,6 +26,10 @@ inline int marker_index(const std::vector<MarkerInfo>& markers, const TagDetecti
 // 1, 2: every view's detections, refined corners where refinement succeeded.
 struct Detections {
   std::vector<ViewDetections> views;
+  // Per view, per detection (views[v].tags order): why it is left out before
+  // any estimate (stage 6: a mirrored tag cut by its facet's border); empty,
+  // or a view not sized: used. Set by initial_facets.
+  std::vector<std::vector<std::string>> excluded;
   int count = 0, mirrored = 0;
 };
 
@@ -54,12 +58,18 @@ struct Facets {
   std::vector<std::optional<Plane>> planes;
   std::vector<std::string> notes;
   std::vector<std::string> view_notes;
+  int border_cut = 0;  // mirrored detections excluded as cut by a facet border (Detections::excluded)
 };
 
 // 7: where each view, marker and facet sits in the bundle problem (-1: not
 // in it).
 struct BundleSlots {
   std::vector<int> view, tag, facet;
+  // Detections::excluded, or null: none excluded.
+  const std::vector<std::vector<std::string>>* excluded = nullptr;
+  bool is_excluded(std::size_t v, std::size_t i) const {
+    return excluded && v < excluded->size() && i < (*excluded)[v].size() && !(*excluded)[v][i].empty();
+  }
 
   // Every detection the bundle adjustment can use, in view and detection
   // order: its view has a pose, its tag a pose, a mirrored one a facet with
@@ -73,7 +83,7 @@ struct BundleSlots {
       for (auto& d : views[v].tags) {
         const int m = marker_index(markers, d);
         if (m < 0 || tag[m] < 0) continue;
-        if (d.rejected) continue;
+        if (d.rejected || is_excluded(v, static_cast<std::size_t>(&d - views[v].tags.data()))) continue;
         if (d.mirrored && (d.facet < 0 || d.facet >= facets || facet[d.facet] < 0)) continue;
         f(static_cast<int>(v), m, d);
       }

@@ -61,7 +61,8 @@ class NoiseModel {
   explicit NoiseModel(bool correlated_corners = true);
 
   static int class_of(const TagDetection& d);
-  // Relative sigma of class c (1 until estimate(), and for a small class).
+  // Relative sigma of class c (1 until estimate() or assume_kind_ratio(),
+  // and for a small class).
   double class_sigma(int c) const { return class_sigma_[c]; }
   // Detections of class c counted by the last estimate().
   int class_count(int c) const { return class_count_[c]; }
@@ -88,6 +89,11 @@ class NoiseModel {
   // for independent corners, so estimate() uses whitened_sq.
   std::array<double, 4> corner_scores(const TagDetection& d, const Vec8& r) const;
 
+  // Before any residual (the first solve's weights): refined classes 1,
+  // library classes kLibraryToRefinedSigma, the measured ratio between the
+  // kinds, instead of weighting both alike.
+  void assume_kind_ratio();
+
   // Each class's sigma from the residuals of the previous solution (in
   // units of the pooled sigma of all of them; a small class: see
   // kMinClassDetections). Counts are always updated;
@@ -98,6 +104,10 @@ class NoiseModel {
   // indices into `residuals` of the detections whose worst corner score
   // exceeds 5 robust sigmas of all corner scores (at least 0.05), worst
   // first, at most a tenth of the detections and never a view's last one.
+  // Mirrored detections: at most one per facet in a call, and never a
+  // facet's last one. A facet's few tags share its plane, so one bad tag
+  // moves the plane and raises its neighbours' residuals: their scores are
+  // evidence only after the solve without it (the next pass).
   // None with fewer than 16 corners.
   std::vector<int> select_outliers(const std::vector<DetectionResidual>& residuals) const;
 

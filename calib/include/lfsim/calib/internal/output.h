@@ -19,6 +19,8 @@ namespace lfsim::calib {
 struct CalibrationState {
   const Dataset* dataset = nullptr;
   const std::vector<ViewDetections>* detections = nullptr;
+  // Detections::excluded (calibrate_stages.h), or null: none excluded.
+  const std::vector<std::vector<std::string>>* excluded = nullptr;
   DetectorOptions detector;
   CameraModel camera;
   bool intrinsics_estimated = false;

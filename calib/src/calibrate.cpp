@@ -16,11 +16,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 #include <sys/resource.h>
 #include <tuple>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
@@ -295,47 +297,151 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
 // the margin corner refinement reads, half a cell and a pixel) is not wholly
 // seen through its facet, by the declared facets (dataset.json
 // mirrors.layout corners_world) and the view's pose, is cut by the facet's
-// border (detection_cut_by_facet_border): partly seen through a neighbour,
-// the gap or the frame, its corners are no reflection in one plane.
-// Refined, such a tag fails or lands on a wrong edge; kept, it pulls its
-// facet (measured on tagroom-mirrors: library corners 0.3-1.5 px off, and the
-// good tags of those facets were then rejected as outliers in their place).
-// Excluded (Detections::excluded) before any estimate instead, counted per
-// facet in `notes`. Without a declared layout nothing is checked; a
-// detection whose centre is not seen through its facet by the layout (its
-// corners disagree with the image) is kept and noted.
-// Returns how many were excluded.
-int exclude_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
-                       const std::vector<TagDetection>& tags, std::vector<std::string>& excluded_why,
-                       std::vector<int>& per_facet, std::string& view_note) {
-  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
+// border (facet_border_check): partly seen through a neighbour, the gap or
+// the frame, its corners may be no reflection in one plane. Refined, such a
+// tag fails or lands on a wrong edge; kept, it can pull its facet (measured
+// on tagroom-mirrors: library corners 0.3-1.5 px off, and the good tags of
+// those facets were then rejected as outliers in their place). Marks them
+// in `cut` (choose_border_exclusions decides). Without a declared layout
+// nothing is checked; a detection whose centre is not seen through its facet
+// by the layout (its corners disagree with the image) is not marked, and
+// noted.
+void mark_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
+                     const std::vector<TagDetection>& tags, std::vector<bool>& cut, std::string& view_note) {
+  cut.assign(tags.size(), false);
+  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return;
   std::vector<std::array<Vec3, 4>> corners(ds.facet_count);
   for (const FacetNominal& f : ds.facet_layout)
     if (f.id >= 0 && f.id < ds.facet_count) corners[f.id] = f.corners_world;
-  int excluded = 0, outside = 0;
+  int outside = 0;
   for (std::size_t i = 0; i < tags.size(); ++i) {
     const TagDetection& d = tags[i];
-    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !excluded_why[i].empty()) continue;
+    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count) continue;
     const FacetBorder b = facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border);
     outside += b == FacetBorder::kOutside;
-    if (b != FacetBorder::kCut) continue;
-    excluded_why[i] = "cut by the border of facet " + std::to_string(d.facet) +
-                 " (the tag with half a cell and a pixel of margin is not wholly seen through this facet)";
-    ++per_facet[d.facet];
-    ++excluded;
+    cut[i] = b == FacetBorder::kCut;
   }
   if (outside > 0)
     append_note(view_note, std::to_string(outside) +
                                " mirrored detection(s) not seen through their facet by the declared layout's "
                                "corners (the layout disagrees with the image): kept, not checked for facet borders");
+}
+
+// Excluding a facet's border-cut detections may cost it more than their
+// possible bias: on a small array a facet sees two or three tags, and with
+// one left its offset trades against its tilt (measured on a 3 x 3 array of
+// 0.3 m facets at 1 m: the offset's stated sigma went from 3.4 to 14.7 mm
+// and its error to 19 mm). A cut detection is excluded only while the
+// facet's remaining detections (all views) still determine each of its
+// plane's three degrees of freedom (facet_plane_information about the
+// facet's centre, the poses held, corners weighted as the first solve
+// weighs them) to within this factor of the sigma with every detection;
+// otherwise it is kept, and the outlier rule still judges it by its
+// residuals.
+constexpr double kBorderCutMaxSigmaGrowth = 2.0;
+
+// Whether dropping `without` from the information `all` keeps every
+// parameter's sigma within kBorderCutMaxSigmaGrowth, and that growth.
+bool still_determined(const Mat3& all, const Mat3& kept, double* growth) {
+  *growth = std::numeric_limits<double>::infinity();
+  const Eigen::SelfAdjointEigenSolver<Mat3> ea(all), ek(kept);
+  const double scale = ea.eigenvalues().maxCoeff();
+  if (!(scale > 0) || !(ea.eigenvalues().minCoeff() > 1e-12 * scale) || !(ek.eigenvalues().minCoeff() > 1e-12 * scale))
+    return false;
+  const Vec3 va = all.inverse().diagonal(), vk = kept.inverse().diagonal();
+  double g = 0;
+  for (int j = 0; j < 3; ++j) g = std::max(g, std::sqrt(vk[j] / va[j]));
+  *growth = g;
+  return g <= kBorderCutMaxSigmaGrowth;
+}
+
+// Per view of stage 6, before the exclusions are decided.
+struct FacetViewPass {
+  std::optional<Rigid3> pose;
+  std::vector<VirtualCamera> virt;                  // from every assigned detection
+  std::vector<std::pair<int, Plane>> mirror_planes;  // a view posed from the mirrors alone: its facets' planes
+  std::vector<bool> cut;                             // per detection: cut by its facet's border
+};
+
+// Which border-cut detections are excluded (Detections::excluded), facet by
+// facet (kBorderCutMaxSigmaGrowth), in view and detection order; the facets'
+// notes say how many were excluded and kept. Returns how many were
+// excluded; `kept_cut` how many were kept.
+int choose_border_exclusions(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
+                             const std::vector<FacetViewPass>& pass, Detections& dets, std::vector<std::string>& notes,
+                             int& kept_cut) {
+  kept_cut = 0;
+  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
+  NoiseModel weights;
+  weights.assume_kind_ratio();
+  struct Entry {
+    std::size_t v, i;
+    Mat3 info;
+  };
+  std::vector<const FacetNominal*> layout(ds.facet_count, nullptr);
+  for (const FacetNominal& f : ds.facet_layout)
+    if (f.id >= 0 && f.id < ds.facet_count) layout[f.id] = &f;
+  std::vector<Mat3> all(ds.facet_count, Mat3::Zero());
+  std::vector<std::vector<Entry>> cut(ds.facet_count);
+  for (std::size_t v = 0; v < pass.size(); ++v) {
+    if (!pass[v].pose) continue;
+    const std::vector<TagDetection>& tags = dets.views[v].tags;
+    for (std::size_t i = 0; i < tags.size(); ++i) {
+      const TagDetection& d = tags[i];
+      if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !layout[d.facet]) continue;
+      const FacetNominal& f = *layout[d.facet];
+      const Vec3 centre = 0.25 * (f.corners_world[0] + f.corners_world[1] + f.corners_world[2] + f.corners_world[3]);
+      const Mat3 info = facet_plane_information(camera, *pass[v].pose, markers, f.plane, centre, d,
+                                                weights.class_sigma(NoiseModel::class_of(d)));
+      all[d.facet] += info;
+      if (pass[v].cut[i]) cut[d.facet].push_back({v, i, info});
+    }
+  }
+  int excluded = 0;
+  for (int f = 0; f < ds.facet_count; ++f) {
+    Mat3 kept = all[f];
+    int out = 0, in = 0;
+    double worst = 0;
+    for (const Entry& e : cut[f]) {
+      double growth = 0;
+      if (!still_determined(all[f], kept - e.info, &growth)) {
+        ++in, worst = std::max(worst, growth);
+        continue;
+      }
+      kept -= e.info;
+      dets.excluded[e.v][e.i] = "cut by the border of facet " + std::to_string(f) +
+                                " (the tag with half a cell and a pixel of margin is not wholly seen through this facet)";
+      ++out;
+    }
+    excluded += out;
+    kept_cut += in;
+    if (out > 0) {
+      double growth = 0;
+      still_determined(all[f], kept, &growth);
+      char buf[96];
+      std::snprintf(buf, sizeof buf, " (the sigma of a parameter of its plane grows %.2fx without them)", growth);
+      append_note(notes[f], std::to_string(out) + " detection(s) cut by this facet's border excluded from the estimation" +
+                                buf);
+    }
+    if (in > 0) {
+      char buf[160];
+      if (std::isfinite(worst))
+        std::snprintf(buf, sizeof buf, "would grow %.1fx, more than %.0fx", worst, kBorderCutMaxSigmaGrowth);
+      else
+        std::snprintf(buf, sizeof buf, "would not be determined");
+      append_note(notes[f], std::to_string(in) + " detection(s) cut by this facet's border kept: without them the "
+                            "sigma of a parameter of its plane " + buf);
+    }
+  }
   return excluded;
 }
 
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
-// facet), those cut by a facet border excluded (exclude_border_cut), each
-// facet's virtual camera, the planes from the real and virtual cameras. A
-// view without a direct pose gets its camera from the virtual cameras alone
-// (`poses` updated), then its border check and virtual cameras again.
+// facet), a view without a direct pose posed from the virtual cameras alone
+// (`poses` updated), the detections cut by a facet border marked
+// (mark_border_cut) and some excluded (choose_border_exclusions), then each
+// facet's virtual camera from the detections kept and the planes from the
+// real and virtual cameras.
 Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                       Detections& dets, std::vector<ViewPose>& poses) {
   Facets out;
@@ -345,32 +451,24 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
   out.planes.assign(ds.facet_count, std::nullopt);
   out.notes.assign(ds.facet_count, "");
   if (ds.facet_count == 0) return out;
-  std::vector<int> per_facet_cut(ds.facet_count, 0);
-  dets.excluded.resize(ds.views.size());
+  const auto virtual_cameras = [&](const std::vector<TagDetection>& tags) {
+    std::vector<VirtualCamera> vc;
+    for (int f = 0; f < ds.facet_count; ++f) vc.push_back(estimate_virtual_camera(camera, markers, tags, f));
+    return vc;
+  };
+  std::vector<FacetViewPass> pass(ds.views.size());
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     std::vector<TagDetection>& tags = dets.views[v].tags;
-    std::vector<std::string>& why = dets.excluded[v];
-    why.assign(tags.size(), "");
-    std::optional<Rigid3> pose;
-    if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
-    const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, tags);
+    FacetViewPass& p = pass[v];
+    if (poses[v].status != Status::kInsufficient) p.pose = poses[v].T_world_cam;
+    const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, p.pose, tags);
     if (!note.empty()) append_note(out.view_notes[v], note);
-    if (pose) out.border_cut += exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
-    // The virtual cameras from the detections not excluded.
-    const auto virtual_cameras = [&] {
-      std::vector<TagDetection> kept = tags;
-      for (std::size_t i = 0; i < kept.size(); ++i)
-        if (!why[i].empty()) kept[i].facet = -1;
-      std::vector<VirtualCamera> vc;
-      for (int f = 0; f < ds.facet_count; ++f) vc.push_back(estimate_virtual_camera(camera, markers, kept, f));
-      return vc;
-    };
-    std::vector<VirtualCamera> virt = virtual_cameras();
-    if (!pose) {
+    p.virt = virtual_cameras(tags);
+    if (!p.pose) {
       // No direct view: the camera from the mirror views alone.
       std::vector<Rigid3> T_world_virtual;
       std::vector<int> used;
-      for (const VirtualCamera& vc : virt)
+      for (const VirtualCamera& vc : p.virt)
         if (vc.status == Status::kOk) T_world_virtual.push_back(vc.T_world_virtual), used.push_back(vc.facet);
       MirrorOnlyEstimate mo = camera_from_virtual_cameras(T_world_virtual);
       append_note(out.view_notes[v],
@@ -378,31 +476,41 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
       if (mo.status != Status::kInsufficient) {
         poses[v].status = mo.status;
         poses[v].T_world_cam = mo.T_world_cam;
-        pose = mo.T_world_cam;
-        // With detections excluded the planes come from the re-estimated
-        // virtual cameras (below), not from those that saw them.
-        const int cut = exclude_border_cut(ds, camera, *pose, tags, why, per_facet_cut, out.view_notes[v]);
-        out.border_cut += cut;
-        if (cut > 0) virt = virtual_cameras();
-        for (std::size_t i = 0; i < used.size() && cut == 0; ++i)
-          if (!out.planes[used[i]]) out.planes[used[i]] = mo.planes[i];
+        p.pose = mo.T_world_cam;
+        for (std::size_t i = 0; i < used.size(); ++i) p.mirror_planes.emplace_back(used[i], mo.planes[i]);
       }
     }
-    if (pose)
-      for (const VirtualCamera& vc : virt)
-        if (vc.status != Status::kInsufficient && !out.planes[vc.facet])
-          out.planes[vc.facet] = plane_from_cameras(*pose, vc.T_world_virtual);
+    if (p.pose) mark_border_cut(ds, camera, *p.pose, tags, p.cut, out.view_notes[v]);
+  }
+  dets.excluded.assign(ds.views.size(), {});
+  for (std::size_t v = 0; v < ds.views.size(); ++v) dets.excluded[v].assign(dets.views[v].tags.size(), "");
+  out.border_cut = choose_border_exclusions(ds, camera, markers, pass, dets, out.notes, out.border_cut_kept);
+  for (std::size_t v = 0; v < ds.views.size(); ++v) {
+    FacetViewPass& p = pass[v];
+    if (!p.pose) continue;
+    // With detections excluded, the virtual cameras (and a mirror-only
+    // view's planes) again from those kept.
+    const std::vector<std::string>& why = dets.excluded[v];
+    if (std::any_of(why.begin(), why.end(), [](const std::string& w) { return !w.empty(); })) {
+      std::vector<TagDetection> kept = dets.views[v].tags;
+      for (std::size_t i = 0; i < kept.size(); ++i)
+        if (!why[i].empty()) kept[i].facet = -1;
+      p.virt = virtual_cameras(kept);
+      p.mirror_planes.clear();
+    }
+    for (const auto& [f, plane] : p.mirror_planes)
+      if (!out.planes[f]) out.planes[f] = plane;
+    for (const VirtualCamera& vc : p.virt)
+      if (vc.status != Status::kInsufficient && !out.planes[vc.facet])
+        out.planes[vc.facet] = plane_from_cameras(*p.pose, vc.T_world_virtual);
   }
   for (int f = 0; f < ds.facet_count; ++f) {
     if (!out.planes[f] && static_cast<std::size_t>(f) < nominal.size()) {
       out.planes[f] = nominal[f];
-      out.notes[f] = "no tag seen through this facet: nominal layout kept, not estimated";
+      append_note(out.notes[f], "no tag seen through this facet: nominal layout kept, not estimated");
     } else if (!out.planes[f]) {
-      out.notes[f] = "no tag seen through this facet";
+      append_note(out.notes[f], "no tag seen through this facet");
     }
-    if (per_facet_cut[f] > 0)
-      append_note(out.notes[f], std::to_string(per_facet_cut[f]) +
-                                    " detection(s) cut by this facet's border excluded from the estimation");
   }
   return out;
 }
@@ -1058,6 +1166,10 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
                               " mirrored detection(s) cut by a facet border (the tag with half a cell and a pixel of "
                               "margin not wholly seen through its facet, by the declared layout) excluded from the "
                               "facet estimation and the bundle adjustment");
+  if (facets.border_cut_kept > 0)
+    report.warnings.push_back(std::to_string(facets.border_cut_kept) +
+                              " mirrored detection(s) cut by a facet border kept: without them their facet's plane "
+                              "would be poorly determined (the facets' notes)");
 
   t0 = Clock::now();
   Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8

@@ -484,6 +484,41 @@ FacetBorder facet_border_check(const CameraModel& camera, const Rigid3& T_world_
   return FacetBorder::kInside;
 }
 
+Mat3 facet_plane_information(const CameraModel& camera, const Rigid3& T_world_cam,
+                             const std::vector<MarkerInfo>& markers, const Plane& plane, const Vec3& centre,
+                             const TagDetection& det, double sigma_px) {
+  LFSIM_CHECK(sigma_px > 0);
+  const MarkerInfo* m = nullptr;
+  if (!known_pose(markers, det, &m)) return Mat3::Zero();
+  const Vec3 n = plane.n.normalized();
+  const Vec3 a = n.unitOrthogonal(), b = n.cross(a);
+  const Vec3 c = centre - (n.dot(centre) - plane.d) * n;  // the centre on the plane
+  const Rigid3 T_cam_world = T_world_cam.inverse();
+  const std::array<Vec3, 4> corners = tag_corners(m->size);
+  // The corners seen through the plane tilted by (ta, tb) about c and shifted by s.
+  const auto project = [&](double ta, double tb, double s, std::array<Vec2, 4>* out) {
+    const Vec3 nn = (n + ta * a + tb * b).normalized();
+    const double d = nn.dot(c) + s;
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 x = *m->T_world_tag * corners[k];
+      const std::optional<Vec2> q = camera.project(T_cam_world * (x - 2 * (nn.dot(x) - d) * nn));
+      if (!q || !q->allFinite()) return false;
+      (*out)[k] = *q;
+    }
+    return true;
+  };
+  // Central differences; the steps move the corners by ~1e-3 px at 1 m.
+  constexpr double kStep = 1e-6;
+  Eigen::Matrix<double, 8, 3> J;
+  for (int j = 0; j < 3; ++j) {
+    const Vec3 e = kStep * Vec3::Unit(j);
+    std::array<Vec2, 4> plus, minus;
+    if (!project(e[0], e[1], e[2], &plus) || !project(-e[0], -e[1], -e[2], &minus)) return Mat3::Zero();
+    for (int k = 0; k < 4; ++k) J.block<2, 1>(2 * k, j) = (plus[k] - minus[k]) / (2 * kStep);
+  }
+  return J.transpose() * J / (sigma_px * sigma_px);
+}
+
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                                       const std::vector<TagDetection>& detections, int facet) {
   VirtualCamera out;

@@ -78,6 +78,18 @@ FacetBorder facet_border_check(const CameraModel& camera, const Rigid3& T_world_
                                const std::vector<std::array<Vec3, 4>>& facet_corners_world, const TagDetection& det,
                                int width_at_border, double margin_cells = 0.5, double margin_px = 1.0);
 
+// What one mirrored detection tells about its facet's plane: the
+// information matrix J^T J / sigma_px^2 of its four corners, the tag at its
+// known pose reflected in `plane` and seen by the camera at T_world_cam,
+// with respect to the plane's three degrees of freedom about `centre` (a
+// point of the facet): rotations of the normal about two axes perpendicular
+// to it (rad) and the shift along it (m). Summed over detections and
+// inverted it is the plane's covariance with the poses held; zero when the
+// tag has no known pose or a corner does not project.
+Mat3 facet_plane_information(const CameraModel& camera, const Rigid3& T_world_cam,
+                             const std::vector<MarkerInfo>& markers, const Plane& plane, const Vec3& centre,
+                             const TagDetection& det, double sigma_px);
+
 // Virtual camera of `facet` from the mirrored detections assigned to it.
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                                       const std::vector<TagDetection>& detections, int facet);

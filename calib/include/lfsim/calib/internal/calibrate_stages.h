@@ -59,6 +59,7 @@ struct Facets {
   std::vector<std::string> notes;
   std::vector<std::string> view_notes;
   int border_cut = 0;  // mirrored detections excluded as cut by a facet border (Detections::excluded)
+  int border_cut_kept = 0;  // cut by a facet border but kept: their facet needs them (calibrate.cpp)
 };
 
 // 7: where each view, marker and facet sits in the bundle problem (-1: not

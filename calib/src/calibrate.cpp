@@ -293,19 +293,21 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
   return poses;
 }
 
-// 6, before the facets are estimated: a mirrored detection whose tag (with
-// the margin corner refinement reads, half a cell and a pixel) is not wholly
-// seen through its facet, by the declared facets (dataset.json
+// 6, before the facets are estimated: a mirrored detection whose quad is
+// not wholly seen through its facet, by the declared facets (dataset.json
 // mirrors.layout corners_world) and the view's pose, is cut by the facet's
-// border (facet_border_check): partly seen through a neighbour, the gap or
-// the frame, its corners may be no reflection in one plane. Refined, such a
-// tag fails or lands on a wrong edge; kept, it can pull its facet (measured
-// on tagroom-mirrors: library corners 0.3-1.5 px off, and the good tags of
-// those facets were then rejected as outliers in their place). Marks them
-// in `cut` (choose_border_exclusions decides). Without a declared layout
-// nothing is checked; a detection whose centre is not seen through its facet
-// by the layout (its corners disagree with the image) is not marked, and
-// noted.
+// border (facet_border_check with no margin): partly seen through a
+// neighbour, the gap or the frame, its corners are no reflection in one
+// plane (measured on tagroom-mirrors: refined 1.1 px off). A quad inside
+// whose surroundings only are cut (the half cell and pixel corner
+// refinement reads beyond it) is not marked: such detections were measured
+// no worse than the others of their kind (refined 0.11-0.13 px among
+// 0.05-0.13 px on tagroom-mirrors, library ones within their spread on a
+// small array), refinement checks what it reads, and leaving two of them
+// out cost tagroom-mirrors' camera 0.011 -> 0.029 deg. Marks them in `cut`
+// (exclude_border_cut decides). Without a declared layout nothing is
+// checked; a detection whose centre is not seen through its facet by the
+// layout (its corners disagree with the image) is not marked, and noted.
 void mark_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
                      const std::vector<TagDetection>& tags, std::vector<bool>& cut, std::string& view_note) {
   cut.assign(tags.size(), false);
@@ -317,7 +319,8 @@ void mark_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3&
   for (std::size_t i = 0; i < tags.size(); ++i) {
     const TagDetection& d = tags[i];
     if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count) continue;
-    const FacetBorder b = facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border);
+    const FacetBorder b =
+        facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border, 0.0, 0.0);
     outside += b == FacetBorder::kOutside;
     cut[i] = b == FacetBorder::kCut;
   }
@@ -327,33 +330,13 @@ void mark_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3&
                                "corners (the layout disagrees with the image): kept, not checked for facet borders");
 }
 
-// Excluding a facet's border-cut detections may cost it more than their
-// possible bias: on a small array a facet sees two or three tags, and with
-// one left its offset trades against its tilt (measured on a 3 x 3 array of
-// 0.3 m facets at 1 m: the offset's stated sigma went from 3.4 to 14.7 mm
-// and its error to 19 mm). A cut detection is excluded only while the
-// facet's remaining detections (all views) still determine each of its
-// plane's three degrees of freedom (facet_plane_information about the
-// facet's centre, the poses held, corners weighted as the first solve
-// weighs them) to within this factor of the sigma with every detection;
-// otherwise it is kept, and the outlier rule still judges it by its
-// residuals.
+// How far a facet's plane may lose determination to border exclusions
+// (facets.h choose_border_exclusions): each parameter's sigma at most twice
+// that with every detection. Measured on a 3 x 3 array of 0.3 m facets at
+// 1 m: a facet's third tag out grows it 1.5-1.7x; its second (one tag left)
+// 4.3-4.9x, and the offset's stated sigma went from 3.4 to 14.7 mm, its
+// error to 19 mm. A detection kept is still judged by the outlier rule.
 constexpr double kBorderCutMaxSigmaGrowth = 2.0;
-
-// Whether dropping `without` from the information `all` keeps every
-// parameter's sigma within kBorderCutMaxSigmaGrowth, and that growth.
-bool still_determined(const Mat3& all, const Mat3& kept, double* growth) {
-  *growth = std::numeric_limits<double>::infinity();
-  const Eigen::SelfAdjointEigenSolver<Mat3> ea(all), ek(kept);
-  const double scale = ea.eigenvalues().maxCoeff();
-  if (!(scale > 0) || !(ea.eigenvalues().minCoeff() > 1e-12 * scale) || !(ek.eigenvalues().minCoeff() > 1e-12 * scale))
-    return false;
-  const Vec3 va = all.inverse().diagonal(), vk = kept.inverse().diagonal();
-  double g = 0;
-  for (int j = 0; j < 3; ++j) g = std::max(g, std::sqrt(vk[j] / va[j]));
-  *growth = g;
-  return g <= kBorderCutMaxSigmaGrowth;
-}
 
 // Per view of stage 6, before the exclusions are decided.
 struct FacetViewPass {
@@ -364,25 +347,24 @@ struct FacetViewPass {
 };
 
 // Which border-cut detections are excluded (Detections::excluded), facet by
-// facet (kBorderCutMaxSigmaGrowth), in view and detection order; the facets'
-// notes say how many were excluded and kept. Returns how many were
+// facet over all views (choose_border_exclusions with the information of
+// each detection about the facet's centre, the initial poses held, corners
+// weighted as the first solve weighs them), in view and detection order; the
+// facets' notes say how many were excluded and kept. Returns how many were
 // excluded; `kept_cut` how many were kept.
-int choose_border_exclusions(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
+int exclude_border_cut(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                              const std::vector<FacetViewPass>& pass, Detections& dets, std::vector<std::string>& notes,
                              int& kept_cut) {
   kept_cut = 0;
   if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
-  NoiseModel weights;
-  weights.assume_kind_ratio();
-  struct Entry {
-    std::size_t v, i;
-    Mat3 info;
-  };
   std::vector<const FacetNominal*> layout(ds.facet_count, nullptr);
   for (const FacetNominal& f : ds.facet_layout)
     if (f.id >= 0 && f.id < ds.facet_count) layout[f.id] = &f;
+  NoiseModel weights;
+  weights.assume_kind_ratio();
   std::vector<Mat3> all(ds.facet_count, Mat3::Zero());
-  std::vector<std::vector<Entry>> cut(ds.facet_count);
+  std::vector<std::vector<Mat3>> cut_info(ds.facet_count);
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> cut_at(ds.facet_count);
   for (std::size_t v = 0; v < pass.size(); ++v) {
     if (!pass[v].pose) continue;
     const std::vector<TagDetection>& tags = dets.views[v].tags;
@@ -394,39 +376,30 @@ int choose_border_exclusions(const Dataset& ds, const CameraModel& camera, const
       const Mat3 info = facet_plane_information(camera, *pass[v].pose, markers, f.plane, centre, d,
                                                 weights.class_sigma(NoiseModel::class_of(d)));
       all[d.facet] += info;
-      if (pass[v].cut[i]) cut[d.facet].push_back({v, i, info});
+      if (pass[v].cut[i]) cut_info[d.facet].push_back(info), cut_at[d.facet].emplace_back(v, i);
     }
   }
   int excluded = 0;
   for (int f = 0; f < ds.facet_count; ++f) {
-    Mat3 kept = all[f];
-    int out = 0, in = 0;
-    double worst = 0;
-    for (const Entry& e : cut[f]) {
-      double growth = 0;
-      if (!still_determined(all[f], kept - e.info, &growth)) {
-        ++in, worst = std::max(worst, growth);
-        continue;
-      }
-      kept -= e.info;
-      dets.excluded[e.v][e.i] = "cut by the border of facet " + std::to_string(f) +
-                                " (the tag with half a cell and a pixel of margin is not wholly seen through this facet)";
-      ++out;
-    }
+    if (cut_info[f].empty()) continue;
+    const BorderExclusions b = choose_border_exclusions(all[f], cut_info[f], kBorderCutMaxSigmaGrowth);
+    const int out = static_cast<int>(std::count(b.excluded.begin(), b.excluded.end(), true));
+    const int in = static_cast<int>(b.excluded.size()) - out;
+    for (std::size_t k = 0; k < b.excluded.size(); ++k)
+      if (b.excluded[k])
+        dets.excluded[cut_at[f][k].first][cut_at[f][k].second] =
+            "cut by the border of facet " + std::to_string(f) + " (the quad is not wholly seen through this facet)";
     excluded += out;
     kept_cut += in;
+    char buf[160];
     if (out > 0) {
-      double growth = 0;
-      still_determined(all[f], kept, &growth);
-      char buf[96];
-      std::snprintf(buf, sizeof buf, " (the sigma of a parameter of its plane grows %.2fx without them)", growth);
-      append_note(notes[f], std::to_string(out) + " detection(s) cut by this facet's border excluded from the estimation" +
-                                buf);
+      std::snprintf(buf, sizeof buf, " (the sigma of a parameter of its plane grows %.2fx without them)", b.growth);
+      append_note(notes[f],
+                  std::to_string(out) + " detection(s) cut by this facet's border excluded from the estimation" + buf);
     }
     if (in > 0) {
-      char buf[160];
-      if (std::isfinite(worst))
-        std::snprintf(buf, sizeof buf, "would grow %.1fx, more than %.0fx", worst, kBorderCutMaxSigmaGrowth);
+      if (std::isfinite(b.refused_growth))
+        std::snprintf(buf, sizeof buf, "would grow %.1fx, more than %.0fx", b.refused_growth, kBorderCutMaxSigmaGrowth);
       else
         std::snprintf(buf, sizeof buf, "would not be determined");
       append_note(notes[f], std::to_string(in) + " detection(s) cut by this facet's border kept: without them the "
@@ -439,7 +412,7 @@ int choose_border_exclusions(const Dataset& ds, const CameraModel& camera, const
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
 // facet), a view without a direct pose posed from the virtual cameras alone
 // (`poses` updated), the detections cut by a facet border marked
-// (mark_border_cut) and some excluded (choose_border_exclusions), then each
+// (mark_border_cut) and some excluded (exclude_border_cut), then each
 // facet's virtual camera from the detections kept and the planes from the
 // real and virtual cameras.
 Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
@@ -484,7 +457,7 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
   }
   dets.excluded.assign(ds.views.size(), {});
   for (std::size_t v = 0; v < ds.views.size(); ++v) dets.excluded[v].assign(dets.views[v].tags.size(), "");
-  out.border_cut = choose_border_exclusions(ds, camera, markers, pass, dets, out.notes, out.border_cut_kept);
+  out.border_cut = exclude_border_cut(ds, camera, markers, pass, dets, out.notes, out.border_cut_kept);
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     FacetViewPass& p = pass[v];
     if (!p.pose) continue;
@@ -1163,9 +1136,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   report.times.facets = seconds_since(t0);
   if (facets.border_cut > 0)
     report.warnings.push_back(std::to_string(facets.border_cut) +
-                              " mirrored detection(s) cut by a facet border (the tag with half a cell and a pixel of "
-                              "margin not wholly seen through its facet, by the declared layout) excluded from the "
-                              "facet estimation and the bundle adjustment");
+                              " mirrored detection(s) cut by a facet border (the quad not wholly seen through its "
+                              "facet, by the declared layout) excluded from the facet estimation and the bundle "
+                              "adjustment");
   if (facets.border_cut_kept > 0)
     report.warnings.push_back(std::to_string(facets.border_cut_kept) +
                               " mirrored detection(s) cut by a facet border kept: without them their facet's plane "

@@ -519,6 +519,41 @@ Mat3 facet_plane_information(const CameraModel& camera, const Rigid3& T_world_ca
   return J.transpose() * J / (sigma_px * sigma_px);
 }
 
+namespace {
+
+// The largest ratio over the three parameters of the sigma from `kept` to
+// that from `all`; infinity when either does not determine the plane.
+double sigma_growth(const Mat3& all, const Mat3& kept) {
+  const Eigen::SelfAdjointEigenSolver<Mat3> ea(all), ek(kept);
+  const double scale = ea.eigenvalues().maxCoeff();
+  if (!(scale > 0) || !(ea.eigenvalues().minCoeff() > 1e-12 * scale) || !(ek.eigenvalues().minCoeff() > 1e-12 * scale))
+    return kInf;
+  const Vec3 va = all.inverse().diagonal(), vk = kept.inverse().diagonal();
+  double g = 0;
+  for (int j = 0; j < 3; ++j) g = std::max(g, std::sqrt(vk[j] / va[j]));
+  return g;
+}
+
+}  // namespace
+
+BorderExclusions choose_border_exclusions(const Mat3& all, const std::vector<Mat3>& cut, double max_growth) {
+  LFSIM_CHECK(max_growth >= 1);
+  BorderExclusions out;
+  out.excluded.assign(cut.size(), false);
+  Mat3 kept = all;
+  for (std::size_t i = 0; i < cut.size(); ++i) {
+    const double g = sigma_growth(all, kept - cut[i]);
+    if (std::isfinite(g) && g <= max_growth) {
+      kept -= cut[i];
+      out.excluded[i] = true;
+      out.growth = std::max(out.growth, g);
+    } else {
+      out.refused_growth = std::max(out.refused_growth, g);
+    }
+  }
+  return out;
+}
+
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                                       const std::vector<TagDetection>& detections, int facet) {
   VirtualCamera out;

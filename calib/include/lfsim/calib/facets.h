@@ -90,6 +90,23 @@ Mat3 facet_plane_information(const CameraModel& camera, const Rigid3& T_world_ca
                              const std::vector<MarkerInfo>& markers, const Plane& plane, const Vec3& centre,
                              const TagDetection& det, double sigma_px);
 
+// Which of one facet's border-cut detections to leave out. Excluding a cut
+// detection guards against its corners being no reflection in one plane,
+// but costs the facet what it tells: on a small array a facet sees two or
+// three tags, and with one left its offset trades against its tilt. So the
+// cut detections (`cut`, their facet_plane_information, in order) go one by
+// one, each only while the facet's remaining information (`all` less those
+// gone) still determines each of its plane's three parameters to within
+// `max_growth` times its sigma with every detection. `excluded` per cut
+// detection; `growth` the largest sigma growth with those excluded (1 when
+// none), `refused_growth` the largest of those refused (0 when none;
+// infinity: the plane would not be determined at all).
+struct BorderExclusions {
+  std::vector<bool> excluded;
+  double growth = 1, refused_growth = 0;
+};
+BorderExclusions choose_border_exclusions(const Mat3& all, const std::vector<Mat3>& cut, double max_growth);
+
 // Virtual camera of `facet` from the mirrored detections assigned to it.
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                                       const std::vector<TagDetection>& detections, int facet);

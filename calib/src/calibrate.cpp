@@ -16,11 +16,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 #include <sys/resource.h>
 #include <tuple>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
@@ -291,10 +293,128 @@ std::vector<ViewPose> initial_view_poses(const CameraModel& camera, const Detect
   return poses;
 }
 
+// 6, before the facets are estimated: a mirrored detection whose quad is
+// not wholly seen through its facet, by the declared facets (dataset.json
+// mirrors.layout corners_world) and the view's pose, is cut by the facet's
+// border (facet_border_check with no margin): partly seen through a
+// neighbour, the gap or the frame, its corners are no reflection in one
+// plane (measured on tagroom-mirrors: refined 1.1 px off). A quad inside
+// whose surroundings only are cut (the half cell and pixel corner
+// refinement reads beyond it) is not marked: such detections were measured
+// no worse than the others of their kind (refined 0.11-0.13 px among
+// 0.05-0.13 px on tagroom-mirrors, library ones within their spread on a
+// small array), refinement checks what it reads, and leaving two of them
+// out cost tagroom-mirrors' camera 0.011 -> 0.029 deg. Marks them in `cut`
+// (exclude_border_cut decides). Without a declared layout nothing is
+// checked; a detection whose centre is not seen through its facet by the
+// layout (its corners disagree with the image) is not marked, and noted.
+void mark_border_cut(const Dataset& ds, const CameraModel& camera, const Rigid3& T_world_cam,
+                     const std::vector<TagDetection>& tags, std::vector<bool>& cut, std::string& view_note) {
+  cut.assign(tags.size(), false);
+  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return;
+  std::vector<std::array<Vec3, 4>> corners(ds.facet_count);
+  for (const FacetNominal& f : ds.facet_layout)
+    if (f.id >= 0 && f.id < ds.facet_count) corners[f.id] = f.corners_world;
+  int outside = 0;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    const TagDetection& d = tags[i];
+    if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count) continue;
+    const FacetBorder b =
+        facet_border_check(camera, T_world_cam, corners, d, tag_family(d.family).width_at_border, 0.0, 0.0);
+    outside += b == FacetBorder::kOutside;
+    cut[i] = b == FacetBorder::kCut;
+  }
+  if (outside > 0)
+    append_note(view_note, std::to_string(outside) +
+                               " mirrored detection(s) not seen through their facet by the declared layout's "
+                               "corners (the layout disagrees with the image): kept, not checked for facet borders");
+}
+
+// How far a facet's plane may lose determination to border exclusions
+// (facets.h choose_border_exclusions): each parameter's sigma at most twice
+// that with every detection. Measured on a 3 x 3 array of 0.3 m facets at
+// 1 m: a facet's third tag out grows it 1.5-1.7x; its second (one tag left)
+// 4.3-4.9x, and the offset's stated sigma went from 3.4 to 14.7 mm, its
+// error to 19 mm. A detection kept is still judged by the outlier rule.
+constexpr double kBorderCutMaxSigmaGrowth = 2.0;
+
+// Per view of stage 6, before the exclusions are decided.
+struct FacetViewPass {
+  std::optional<Rigid3> pose;
+  std::vector<VirtualCamera> virt;                  // from every assigned detection
+  std::vector<std::pair<int, Plane>> mirror_planes;  // a view posed from the mirrors alone: its facets' planes
+  std::vector<bool> cut;                             // per detection: cut by its facet's border
+};
+
+// Which border-cut detections are excluded (Detections::excluded), facet by
+// facet over all views (choose_border_exclusions with the information of
+// each detection about the facet's centre, the initial poses held, corners
+// weighted as the first solve weighs them), in view and detection order; the
+// facets' notes say how many were excluded and kept. Returns how many were
+// excluded; `kept_cut` how many were kept.
+int exclude_border_cut(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
+                             const std::vector<FacetViewPass>& pass, Detections& dets, std::vector<std::string>& notes,
+                             int& kept_cut) {
+  kept_cut = 0;
+  if (static_cast<int>(ds.facet_layout.size()) != ds.facet_count) return 0;
+  std::vector<const FacetNominal*> layout(ds.facet_count, nullptr);
+  for (const FacetNominal& f : ds.facet_layout)
+    if (f.id >= 0 && f.id < ds.facet_count) layout[f.id] = &f;
+  NoiseModel weights;
+  weights.assume_kind_ratio();
+  std::vector<Mat3> all(ds.facet_count, Mat3::Zero());
+  std::vector<std::vector<Mat3>> cut_info(ds.facet_count);
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> cut_at(ds.facet_count);
+  for (std::size_t v = 0; v < pass.size(); ++v) {
+    if (!pass[v].pose) continue;
+    const std::vector<TagDetection>& tags = dets.views[v].tags;
+    for (std::size_t i = 0; i < tags.size(); ++i) {
+      const TagDetection& d = tags[i];
+      if (!d.mirrored || d.facet < 0 || d.facet >= ds.facet_count || !layout[d.facet]) continue;
+      const FacetNominal& f = *layout[d.facet];
+      const Vec3 centre = 0.25 * (f.corners_world[0] + f.corners_world[1] + f.corners_world[2] + f.corners_world[3]);
+      const Mat3 info = facet_plane_information(camera, *pass[v].pose, markers, f.plane, centre, d,
+                                                weights.class_sigma(NoiseModel::class_of(d)));
+      all[d.facet] += info;
+      if (pass[v].cut[i]) cut_info[d.facet].push_back(info), cut_at[d.facet].emplace_back(v, i);
+    }
+  }
+  int excluded = 0;
+  for (int f = 0; f < ds.facet_count; ++f) {
+    if (cut_info[f].empty()) continue;
+    const BorderExclusions b = choose_border_exclusions(all[f], cut_info[f], kBorderCutMaxSigmaGrowth);
+    const int out = static_cast<int>(std::count(b.excluded.begin(), b.excluded.end(), true));
+    const int in = static_cast<int>(b.excluded.size()) - out;
+    for (std::size_t k = 0; k < b.excluded.size(); ++k)
+      if (b.excluded[k])
+        dets.excluded[cut_at[f][k].first][cut_at[f][k].second] =
+            "cut by the border of facet " + std::to_string(f) + " (the quad is not wholly seen through this facet)";
+    excluded += out;
+    kept_cut += in;
+    char buf[160];
+    if (out > 0) {
+      std::snprintf(buf, sizeof buf, " (the sigma of a parameter of its plane grows %.2fx without them)", b.growth);
+      append_note(notes[f],
+                  std::to_string(out) + " detection(s) cut by this facet's border excluded from the estimation" + buf);
+    }
+    if (in > 0) {
+      if (std::isfinite(b.refused_growth))
+        std::snprintf(buf, sizeof buf, "would grow %.1fx, more than %.0fx", b.refused_growth, kBorderCutMaxSigmaGrowth);
+      else
+        std::snprintf(buf, sizeof buf, "would not be determined");
+      append_note(notes[f], std::to_string(in) + " detection(s) cut by this facet's border kept: without them the "
+                            "sigma of a parameter of its plane " + buf);
+    }
+  }
+  return excluded;
+}
+
 // 6. Mirror facets: mirrored detections assigned to facets (TagDetection::
-// facet), each facet's virtual camera, the planes from the real and virtual
-// cameras. A view without a direct pose gets its camera from the virtual
-// cameras alone (`poses` updated).
+// facet), a view without a direct pose posed from the virtual cameras alone
+// (`poses` updated), the detections cut by a facet border marked
+// (mark_border_cut) and some excluded (exclude_border_cut), then each
+// facet's virtual camera from the detections kept and the planes from the
+// real and virtual cameras.
 Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::vector<MarkerInfo>& markers,
                       Detections& dets, std::vector<ViewPose>& poses) {
   Facets out;
@@ -304,19 +424,24 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
   out.planes.assign(ds.facet_count, std::nullopt);
   out.notes.assign(ds.facet_count, "");
   if (ds.facet_count == 0) return out;
+  const auto virtual_cameras = [&](const std::vector<TagDetection>& tags) {
+    std::vector<VirtualCamera> vc;
+    for (int f = 0; f < ds.facet_count; ++f) vc.push_back(estimate_virtual_camera(camera, markers, tags, f));
+    return vc;
+  };
+  std::vector<FacetViewPass> pass(ds.views.size());
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     std::vector<TagDetection>& tags = dets.views[v].tags;
-    std::optional<Rigid3> pose;
-    if (poses[v].status != Status::kInsufficient) pose = poses[v].T_world_cam;
-    const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, pose, tags);
+    FacetViewPass& p = pass[v];
+    if (poses[v].status != Status::kInsufficient) p.pose = poses[v].T_world_cam;
+    const std::string note = assign_facets(camera, markers, ds.facet_count, nominal, p.pose, tags);
     if (!note.empty()) append_note(out.view_notes[v], note);
-    std::vector<VirtualCamera> virt;
-    for (int f = 0; f < ds.facet_count; ++f) virt.push_back(estimate_virtual_camera(camera, markers, tags, f));
-    if (!pose) {
+    p.virt = virtual_cameras(tags);
+    if (!p.pose) {
       // No direct view: the camera from the mirror views alone.
       std::vector<Rigid3> T_world_virtual;
       std::vector<int> used;
-      for (const VirtualCamera& vc : virt)
+      for (const VirtualCamera& vc : p.virt)
         if (vc.status == Status::kOk) T_world_virtual.push_back(vc.T_world_virtual), used.push_back(vc.facet);
       MirrorOnlyEstimate mo = camera_from_virtual_cameras(T_world_virtual);
       append_note(out.view_notes[v],
@@ -324,22 +449,40 @@ Facets initial_facets(const Dataset& ds, const CameraModel& camera, const std::v
       if (mo.status != Status::kInsufficient) {
         poses[v].status = mo.status;
         poses[v].T_world_cam = mo.T_world_cam;
-        pose = mo.T_world_cam;
-        for (std::size_t i = 0; i < used.size(); ++i)
-          if (!out.planes[used[i]]) out.planes[used[i]] = mo.planes[i];
+        p.pose = mo.T_world_cam;
+        for (std::size_t i = 0; i < used.size(); ++i) p.mirror_planes.emplace_back(used[i], mo.planes[i]);
       }
     }
-    if (pose)
-      for (const VirtualCamera& vc : virt)
-        if (vc.status != Status::kInsufficient && !out.planes[vc.facet])
-          out.planes[vc.facet] = plane_from_cameras(*pose, vc.T_world_virtual);
+    if (p.pose) mark_border_cut(ds, camera, *p.pose, tags, p.cut, out.view_notes[v]);
+  }
+  dets.excluded.assign(ds.views.size(), {});
+  for (std::size_t v = 0; v < ds.views.size(); ++v) dets.excluded[v].assign(dets.views[v].tags.size(), "");
+  out.border_cut = exclude_border_cut(ds, camera, markers, pass, dets, out.notes, out.border_cut_kept);
+  for (std::size_t v = 0; v < ds.views.size(); ++v) {
+    FacetViewPass& p = pass[v];
+    if (!p.pose) continue;
+    // With detections excluded, the virtual cameras (and a mirror-only
+    // view's planes) again from those kept.
+    const std::vector<std::string>& why = dets.excluded[v];
+    if (std::any_of(why.begin(), why.end(), [](const std::string& w) { return !w.empty(); })) {
+      std::vector<TagDetection> kept = dets.views[v].tags;
+      for (std::size_t i = 0; i < kept.size(); ++i)
+        if (!why[i].empty()) kept[i].facet = -1;
+      p.virt = virtual_cameras(kept);
+      p.mirror_planes.clear();
+    }
+    for (const auto& [f, plane] : p.mirror_planes)
+      if (!out.planes[f]) out.planes[f] = plane;
+    for (const VirtualCamera& vc : p.virt)
+      if (vc.status != Status::kInsufficient && !out.planes[vc.facet])
+        out.planes[vc.facet] = plane_from_cameras(*p.pose, vc.T_world_virtual);
   }
   for (int f = 0; f < ds.facet_count; ++f) {
     if (!out.planes[f] && static_cast<std::size_t>(f) < nominal.size()) {
       out.planes[f] = nominal[f];
-      out.notes[f] = "no tag seen through this facet: nominal layout kept, not estimated";
+      append_note(out.notes[f], "no tag seen through this facet: nominal layout kept, not estimated");
     } else if (!out.planes[f]) {
-      out.notes[f] = "no tag seen through this facet";
+      append_note(out.notes[f], "no tag seen through this facet");
     }
   }
   return out;
@@ -412,6 +555,8 @@ Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const
       dets_(dets.views),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
+  slots_.excluded = &dets.excluded;
+  noise_.assume_kind_ratio();  // the first solve's weights
   Setup(intrinsics.camera, poses, facets);
   FillObservations();
   bo_ = Options(options, intrinsics.estimated, layout);
@@ -796,6 +941,7 @@ CalibrationState calibration_state(const Dataset& ds, const DetectorOptions& det
   CalibrationState st;
   st.dataset = &ds;
   st.detections = &dets.views;
+  st.excluded = &dets.excluded;
   st.detector = detector;
   st.view_notes = facets.view_notes;
   st.facet_notes = facets.notes;
@@ -988,6 +1134,15 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   t0 = Clock::now();
   const Facets facets = initial_facets(ds, intrinsics.camera, layout.markers, dets, poses);  // 6
   report.times.facets = seconds_since(t0);
+  if (facets.border_cut > 0)
+    report.warnings.push_back(std::to_string(facets.border_cut) +
+                              " mirrored detection(s) cut by a facet border (the quad not wholly seen through its "
+                              "facet, by the declared layout) excluded from the facet estimation and the bundle "
+                              "adjustment");
+  if (facets.border_cut_kept > 0)
+    report.warnings.push_back(std::to_string(facets.border_cut_kept) +
+                              " mirrored detection(s) cut by a facet border kept: without them their facet's plane "
+                              "would be poorly determined (the facets' notes)");
 
   t0 = Clock::now();
   Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8

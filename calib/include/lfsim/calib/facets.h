@@ -4,6 +4,7 @@
 // Matsuyama, CVPR 2012). The joint refinement is bundle.h with facets.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +46,66 @@ CameraModel flipped_intrinsics(const CameraModel& camera);
 std::string assign_facets(const CameraModel& camera, const std::vector<MarkerInfo>& markers, int facet_count,
                           const std::vector<Plane>& nominal_layout, const std::optional<Rigid3>& T_world_cam,
                           std::vector<TagDetection>& detections);
+
+// The facet through which the camera sees the scene at a pixel: the nearest
+// of the facets (each its four corners in the world, a planar convex quad, as
+// dataset.json mirrors.layout declares them) that the pixel's ray meets, so
+// that a facet tilted towards the camera hides the edge of its neighbour,
+// provided the ray reflected there meets no other facet (a neighbour tilted
+// towards the scene hides part of what it shows; the tags lie beyond the
+// array). -1 where the ray meets no facet (the gaps, the frame, beyond the
+// array) or its reflection is blocked.
+int facet_seen_at(const CameraModel& camera, const Rigid3& T_world_cam,
+                  const std::vector<std::array<Vec3, 4>>& facet_corners_world, const Vec2& px);
+
+// Where a mirrored detection lies against its facet (det.facet), by
+// facet_seen_at on its detected quad grown on every side by margin_cells of
+// the tag's cells plus margin_px (mapped through the quad's homography):
+//   kInside   the grown quad is seen through its facet everywhere;
+//   kCut      its centre is, but somewhere on the grown quad the camera sees
+//             another facet or none: the tag is seen partly through its
+//             facet and partly through a neighbour, the gap or the frame,
+//             and its corners are not those of one reflection;
+//   kOutside  not even its centre is (or a degenerate quad): the declared
+//             facets disagree with the image (the detection was assigned to
+//             this facet by its virtual camera), nothing to conclude.
+// The default margin is what corner refinement reads beyond the quad
+// (refine.h: the window to mid-cell of the white border, whole pixels
+// there). `width_at_border` is the family's cells across the quad
+// (core/apriltag.h).
+enum class FacetBorder { kInside, kCut, kOutside };
+FacetBorder facet_border_check(const CameraModel& camera, const Rigid3& T_world_cam,
+                               const std::vector<std::array<Vec3, 4>>& facet_corners_world, const TagDetection& det,
+                               int width_at_border, double margin_cells = 0.5, double margin_px = 1.0);
+
+// What one mirrored detection tells about its facet's plane: the
+// information matrix J^T J / sigma_px^2 of its four corners, the tag at its
+// known pose reflected in `plane` and seen by the camera at T_world_cam,
+// with respect to the plane's three degrees of freedom about `centre` (a
+// point of the facet): rotations of the normal about two axes perpendicular
+// to it (rad) and the shift along it (m). Summed over detections and
+// inverted it is the plane's covariance with the poses held; zero when the
+// tag has no known pose or a corner does not project.
+Mat3 facet_plane_information(const CameraModel& camera, const Rigid3& T_world_cam,
+                             const std::vector<MarkerInfo>& markers, const Plane& plane, const Vec3& centre,
+                             const TagDetection& det, double sigma_px);
+
+// Which of one facet's border-cut detections to leave out. Excluding a cut
+// detection guards against its corners being no reflection in one plane,
+// but costs the facet what it tells: on a small array a facet sees two or
+// three tags, and with one left its offset trades against its tilt. So the
+// cut detections (`cut`, their facet_plane_information, in order) go one by
+// one, each only while the facet's remaining information (`all` less those
+// gone) still determines each of its plane's three parameters to within
+// `max_growth` times its sigma with every detection. `excluded` per cut
+// detection; `growth` the largest sigma growth with those excluded (1 when
+// none), `refused_growth` the largest of those refused (0 when none;
+// infinity: the plane would not be determined at all).
+struct BorderExclusions {
+  std::vector<bool> excluded;
+  double growth = 1, refused_growth = 0;
+};
+BorderExclusions choose_border_exclusions(const Mat3& all, const std::vector<Mat3>& cut, double max_growth);
 
 // Virtual camera of `facet` from the mirrored detections assigned to it.
 VirtualCamera estimate_virtual_camera(const CameraModel& camera, const std::vector<MarkerInfo>& markers,

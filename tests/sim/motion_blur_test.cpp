@@ -79,8 +79,13 @@ double rms_against_box(const std::vector<double>& blurred, const std::vector<dou
 TEST(MotionBlur, MatchesTheStaticImageConvolvedWithTheMotionBox) {
   const test::ScratchDir scratch("motion_blur");
   const fs::path& dir = scratch.path();
+  // Only the middle view is compared: shard 2/3 renders view 1 alone, bit for
+  // bit what the whole run renders for it (ResumeShard.ShardAndMerge), at a
+  // third of the cost.
   sim::SimulateOptions o;
   o.quiet = true;
+  o.shard = 2;
+  o.shard_count = 3;
   o.output = dir / "static";
   sim::simulate(sim::load_rig(write_rig(dir, false).string()), o);
   o.output = dir / "blur";

@@ -1,7 +1,9 @@
 // Datasets from `lfsim simulate` (the command line, as a user runs it) checked
 // against their truth.json by the AprilTag 3 library's own detector (not
 // lfsim's wrapper): the built-in rigs tagroom-grid and tagroom-orbit (direct
-// views) and tagroom-mirrors (one view into nine mirror facets).
+// views) and tagroom-mirrors (one view into nine mirror facets). The default
+// suite checks a subset of the direct rigs' views (a shard of the rig);
+// DetectionVsTruthSlow (label slow) checks all of them.
 //
 // Requirements (docs/design.md "Dataset": only observations with all four corners
 // visible and a shortest side >= 20 px are eligible):
@@ -105,15 +107,36 @@ struct RunTime {
 
 // `lfsim simulate RIG -o OUT --spp N --integrator I -q -t 2`, its stdout and
 // stderr in OUT.log/ (removed after a success). A failure names stderr.
-RunTime simulate(const std::string& rig, const fs::path& out, int spp, const std::string& integrator) {
+// `shard_count` > 1 adds `--shard 1/N` (views 0, N, 2N, ...): the shard's
+// images are bit for bit those of the whole run (ResumeShard.ShardAndMerge),
+// and its shard.json carries the whole rig's dataset.json and truth.json
+// texts, written out here as `lfsim merge` would.
+RunTime simulate(const std::string& rig, const fs::path& out, int spp, const std::string& integrator,
+                 int shard_count = 1) {
   fs::remove_all(out);  // a leftover folder would be resumed, not re-rendered
   const fs::path logs = out.parent_path() / (out.filename().string() + ".log");
-  const test::LfsimRun r = test::run_lfsim({"simulate", rig, "-o", out.string(), "--spp", std::to_string(spp),
-                                            "--integrator", integrator, "-q", "-t", std::to_string(kThreads)},
-                                           logs);
+  std::vector<std::string> args = {"simulate", rig, "-o", out.string(), "--spp", std::to_string(spp),
+                                   "--integrator", integrator, "-q", "-t", std::to_string(kThreads)};
+  if (shard_count > 1) args.insert(args.end(), {"--shard", "1/" + std::to_string(shard_count)});
+  const test::LfsimRun r = test::run_lfsim(args, logs);
   EXPECT_EQ(r.exit_code, 0) << "lfsim simulate " << rig << ": " << r.err;
   if (r.exit_code == 0) fs::remove_all(logs);
+  if (r.exit_code == 0 && shard_count > 1) {
+    const Json shard = read_json_file(out / "shard.json");
+    std::ofstream(out / "dataset.json", std::ios::binary) << shard.at("dataset_json").get<std::string>();
+    std::ofstream(out / "truth.json", std::ios::binary) << shard.at("truth_json").get<std::string>();
+  }
   return {r.wall_s, r.cpu_s};
+}
+
+// The views whose images the dataset folder holds: every view of a whole
+// run, the shard's own of a shard (its shard.json "views").
+std::vector<std::string> rendered_views(const fs::path& dataset, const std::vector<std::string>& all) {
+  if (!fs::exists(dataset / "shard.json")) return all;
+  const Json shard = read_json_file(dataset / "shard.json");
+  std::vector<std::string> mine;
+  for (const Json& v : shard.at("views")) mine.push_back(v.get<std::string>());
+  return mine;
 }
 
 // ---- truth.json ---------------------------------------------------------------
@@ -446,22 +469,27 @@ void check_direct_view(const std::vector<Detection>& dets, const std::vector<Det
   }
 }
 
-void run_direct_rig(const std::string& rig, std::size_t expected_views) {
+// `shard_count` > 1: only views 0, N, 2N, ... are rendered and checked (see
+// simulate), the truth being the whole rig's.
+void run_direct_rig(const std::string& rig, std::size_t expected_views, int shard_count = 1) {
   const auto test_t0 = std::chrono::steady_clock::now();
   const fs::path out = output_dir();
-  const fs::path dataset = out / ("dataset_" + rig);
+  const fs::path dataset = out / ("dataset_" + rig + (shard_count > 1 ? "_shard" : ""));
   const int spp = spp_or_override(kSpp);
-  const RunTime sim = simulate(rig, dataset, spp, kIntegrator);
+  const RunTime sim = simulate(rig, dataset, spp, kIntegrator, shard_count);
   ASSERT_TRUE(fs::exists(dataset / "truth.json"));
   check_dataset_images(dataset);
   const Truth truth = read_truth(dataset);
   ASSERT_EQ(truth.views.size(), expected_views);
+  const std::vector<std::string> views = rendered_views(dataset, truth.views);
+  ASSERT_EQ(views.size(), (expected_views + shard_count - 1) / shard_count);
+  for (std::size_t v = 0; v < views.size(); ++v) ASSERT_EQ(views[v], truth.views[v * shard_count]);
 
   Detector detector;
   Stats srgb, lin;
   double detect_s = 0;
-  for (std::size_t v = 0; v < truth.views.size(); ++v) {
-    const std::string& view = truth.views[v];
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    const std::string& view = views[v];
     std::vector<const Observation*> obs;
     std::vector<Observation> obs_copy;
     for (const Observation& o : truth.observations)
@@ -487,10 +515,10 @@ void run_direct_rig(const std::string& rig, std::size_t expected_views) {
       std::printf("[detection %s] picture: %s\n", rig.c_str(), pic.c_str());
     }
   }
-  const double n = static_cast<double>(truth.views.size());
-  std::printf("[detection %s] %zu views, %s %d spp: simulate %.1f s wall, %.1f s CPU; per view %.2f s wall, "
+  const double n = static_cast<double>(views.size());
+  std::printf("[detection %s] %zu of %zu views, %s %d spp: simulate %.1f s wall, %.1f s CPU; per view %.2f s wall, "
               "%.2f s CPU, %.2f s render (log.json); detector %.2f s per image; test %.1f s\n",
-              rig.c_str(), truth.views.size(), kIntegrator, spp, sim.wall_s, sim.cpu_s, sim.wall_s / n, sim.cpu_s / n,
+              rig.c_str(), views.size(), truth.views.size(), kIntegrator, spp, sim.wall_s, sim.cpu_s, sim.wall_s / n, sim.cpu_s / n,
               mean_view_seconds(dataset), detect_s / (2 * n), seconds_since(test_t0));
   print_stats(rig + " sRGB", srgb);
   print_stats(rig + " linearised", lin);
@@ -513,8 +541,16 @@ void run_direct_rig(const std::string& rig, std::size_t expected_views) {
   if (!keep_datasets()) fs::remove_all(dataset);
 }
 
-TEST(DetectionVsTruth, TagroomGrid) { run_direct_rig("tagroom-grid", 25); }
-TEST(DetectionVsTruth, TagroomOrbit) { run_direct_rig("tagroom-orbit", 12); }
+// Every view of the rig: minutes of rendering, so label slow (run by
+// LFSIM_TEST_SLOW=1 scripts/run-tests.sh, docs/testing.md).
+TEST(DetectionVsTruthSlow, TagroomGrid) { run_direct_rig("tagroom-grid", 25); }
+TEST(DetectionVsTruthSlow, TagroomOrbit) { run_direct_rig("tagroom-orbit", 12); }
+// The same checks on a fifth (grid) and a third (orbit) of the views, in the
+// default suite: the grid's diagonal, views 0, 6, 12, 18, 24 (both corner
+// columns and rows and the centre); the orbit's views 0, 3, 6, 9 (from one end
+// of the arc, rolled -20 deg, to past its middle).
+TEST(DetectionVsTruth, TagroomGridDiagonal) { run_direct_rig("tagroom-grid", 25, 6); }
+TEST(DetectionVsTruth, TagroomOrbitEveryThirdView) { run_direct_rig("tagroom-orbit", 12, 3); }
 
 // ---- B: through the mirrors ---------------------------------------------------
 

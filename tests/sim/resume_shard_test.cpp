@@ -165,13 +165,15 @@ testing::AssertionResult consistent(const fs::path& out) {
   return testing::AssertionFailure() << out << ":" << bad;
 }
 
-// View log entries a killed run left (views that count as done).
+// View log entries a killed run left (views that count as done). Also
+// polled while a run is under way: a folder that vanishes meanwhile (a run
+// finishing removes it) counts what was read so far, without throwing.
 int views_done(const fs::path& out) {
   const fs::path dir = out / ".lfsim-partial" / "log";
-  if (!fs::is_directory(dir)) return 0;
+  std::error_code ec;
   int n = 0;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_regular_file() && !is_temporary(e.path()) && e.path().extension() == ".json") ++n;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_regular_file(ec) && !is_temporary(it->path()) && it->path().extension() == ".json") ++n;
   return n;
 }
 
@@ -400,24 +402,32 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
     ASSERT_TRUE(process.started());
     bool exited = false;
     if (kills < kMaxKills) {
-      // The first kill mid-run (some views done), then anywhere.
-      const double f = kills == 0 ? 0.6 : fraction(rng);
+      // The first kill mid-run: as soon as the first view is done (its log
+      // entry appears, polled every millisecond), whatever the machine's
+      // speed. A kill at a fraction of the
+      // uninterrupted time T would land before the first view whenever the
+      // machine is busier than when T was measured (the process start alone
+      // varies by seconds on a shared machine), and then no kill of the loop
+      // lands between views. The other kills: at a random fraction of T,
+      // anywhere in the run.
+      const double f = kills == 0 ? 0.0 : fraction(rng);
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(f * T);
-      while (std::chrono::steady_clock::now() < deadline) {
+      for (;;) {
         if (process.exited()) {
           exited = true;
           break;
         }
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        if (kills == 0 ? views_done(out) > 0 : std::chrono::steady_clock::now() >= deadline) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(kills == 0 ? 1 : 5));
       }
       if (!exited) process.kill();
     }
     const Result finished = process.wait();
     const int code = finished.exit_code;
     const std::string& err = finished.err;
-    // The first run finished before its kill was due: the uninterrupted
-    // time was measured at a slower moment of a shared machine. Take this
-    // run's time instead and start again on an empty folder (a few times).
+    // The first run finished before its kill: this thread was not scheduled
+    // for the whole run. Take this run's time for T and start again on an
+    // empty folder (a few times).
     if (code == 0 && kills == 0 && remeasured < 5) {
       T = seconds_since(run_start);
       ++remeasured;

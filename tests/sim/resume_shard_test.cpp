@@ -25,6 +25,8 @@
 #include <vector>
 
 #include "lfsim/core/json.h"
+#include "lfsim/sim/rig.h"
+#include "lfsim/sim/simulate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -344,10 +346,17 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
   for (const auto& [kind, st] : stages) exports = exports || kind.rfind("export/", 0) == 0;
   EXPECT_TRUE(exports) << "no fault points for the exports";
 
-  // Every process start costs ~0.5 s of dynamic linking alone, so by default
-  // the points of the middle views are left out: they repeat those of the
-  // first and the last view. LFSIM_TEST_ALL_FAULT_POINTS=1 tests all of them.
+  // Every process start costs ~0.3 s of CPU in dynamic linking alone, so by
+  // default the points of the middle views are left out: they repeat those
+  // of the first and the last view. LFSIM_TEST_ALL_FAULT_POINTS=1 tests all
+  // of them. For the same reason only the killed run is a process (the fault
+  // must kill it); the rerun is the library call `lfsim simulate RIG -o OUT`
+  // makes (sim::simulate on sim::load_rig(RIG)), in this process, and its
+  // report says what it did. (The command line's own resume, messages
+  // included, is KillAtRandomMoments'.)
   const bool all = std::getenv("LFSIM_TEST_ALL_FAULT_POINTS") != nullptr;
+  ASSERT_EQ(std::getenv("LFSIM_FAULT_AT"), nullptr) << "the reruns run in this process: unset LFSIM_FAULT_AT";
+  const lfsim::sim::Rig rig = lfsim::sim::load_rig(rig_.string());
   int tested = 0;
   const fs::path out = root_ / "fault";
   for (int n = 1; n <= N; ++n) {
@@ -361,14 +370,21 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
     EXPECT_TRUE(consistent(out));
     const bool was_finished = fs::exists(out / "dataset.json");
     const int done = views_done(out);
-    // Without -q, which changes no file, to read what the rerun did.
-    const Result again = run(simulate_args(rig_, out, false));
-    ASSERT_EQ(again.exit_code, 0) << again.err;
+    lfsim::sim::SimulateOptions options;
+    options.output = out;
+    options.quiet = true;
+    lfsim::sim::SimulateReport again;
+    ASSERT_NO_THROW(again = lfsim::sim::simulate(rig, options));
+    EXPECT_TRUE(again.complete);
+    EXPECT_EQ(again.views_total, kViews);
     if (was_finished) {
-      EXPECT_NE(again.err.find("already finished"), std::string::npos) << again.err;
+      // Told by the manifest: nothing looked at or rendered.
+      EXPECT_EQ(again.views_shard, 0);
+      EXPECT_EQ(again.views_rendered, 0);
     } else {
-      EXPECT_EQ(already_done(again.err), done) << again.err;
-      EXPECT_EQ(views_rendered(again.err), kViews - done) << again.err;
+      // All views its own, `done` of them already done.
+      EXPECT_EQ(again.views_shard, kViews);
+      EXPECT_EQ(again.views_rendered, kViews - done);
     }
     ASSERT_TRUE(same_files(ref, out));
   }

@@ -15,6 +15,7 @@
 #include "lfsim/lightfield/evaluate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
+#include "shared_folder.h"
 
 namespace lfsim::lightfield {
 namespace {
@@ -168,27 +169,37 @@ TEST(EvaluateHoldout, NamesIndicesRangesAndEvery) {
 // ---------------------------------------------------------------- the command
 
 // A 5x5 grid at 2 cm of the tag room, 320x240 (direct lighting, 4 spp),
-// simulated and calibrated once for the suite.
+// simulated and calibrated once for the suite: once for all of its test
+// processes (ctest runs each test in its own), in a shared folder
+// (tests/common/shared_folder.h) that the tests only read.
 class EvaluateCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<test::ScratchDir>("evaluate_cli");
-    const fs::path d = dir_->path();
-    std::ofstream(d / "rig.yaml") << "scene: tagroom\n"
-                                     "render: {spp: 4, integrator: direct, seed: 1}\n"
-                                     "camera: {width: 320, height: 240, fx: 300, fy: 300}\n"
-                                     "path: {type: grid, rows: 5, columns: 5, spacing: 0.02, centre: [0, 1.45, 1.35],"
-                                     " target: [0, 0.95, -0.6], up: [0, 1, 0], aim: parallel}\n";
-    auto r = test::run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d / "sim");
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = test::run_lfsim({"calibrate", (d / "ds").string(), "-q", "--no-overlays"}, d / "cal");
-    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string rig = "scene: tagroom\n"
+                            "render: {spp: 4, integrator: direct, seed: 1}\n"
+                            "camera: {width: 320, height: 240, fx: 300, fy: 300}\n"
+                            "path: {type: grid, rows: 5, columns: 5, spacing: 0.02, centre: [0, 1.45, 1.35],"
+                            " target: [0, 0.95, -0.6], up: [0, 1, 0], aim: parallel}\n";
+    const std::string how = "lfsim simulate rig.yaml -o ds -q; lfsim calibrate ds -q --no-overlays\n";
+    ds_ = test::shared_folder("evaluate_cli", how + rig, [&](const fs::path& d) {
+      fs::create_directories(d);
+      std::ofstream(d / "rig.yaml") << rig;
+      auto r = test::run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d / "sim");
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+      if (r.exit_code != 0) return false;
+      r = test::run_lfsim({"calibrate", (d / "ds").string(), "-q", "--no-overlays"}, d / "cal");
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+      return r.exit_code == 0;
+    }) / "ds";
   }
   static void TearDownTestSuite() { dir_.reset(); }
-  static fs::path ds() { return dir_->path() / "ds"; }
+  static fs::path ds() { return ds_; }
   static fs::path scratch(const std::string& name) { return dir_->path() / name; }
   static std::unique_ptr<test::ScratchDir> dir_;
+  static fs::path ds_;
 };
+fs::path EvaluateCli::ds_;
 std::unique_ptr<test::ScratchDir> EvaluateCli::dir_;
 
 const Json* find_method(const Json& list, const std::string& name) {

@@ -6,8 +6,8 @@
 //
 // shared_folder(name, key, make) returns <dir of the test executable>/shared/<name>:
 // reused when its stamp file holds `key` plus the size and modification
-// time of the lfsim binary (so a rebuilt lfsim, or another rig text in the
-// key, makes it again); otherwise removed and made by `make(folder)`, which
+// time of the lfsim binary and of the test executable (so a rebuild, or
+// another rig text in the key, makes it again); otherwise removed and made by `make(folder)`, which
 // returns false (or fails an assertion) when it could not. The tests must
 // not write into it. An exclusive lock on <name>.lock is held while the
 // folder is made, a shared one while this process may read it (until it
@@ -46,16 +46,22 @@ inline std::string read_all(const std::filesystem::path& p) {
   return s.str();
 }
 
-// The lfsim binary's identity: a rebuild changes its modification time.
-inline std::string binary_identity() {
-#ifdef LFSIM_BINARY
+// A file's identity: a rebuild changes its modification time.
+inline std::string file_identity(const std::filesystem::path& p) {
   struct stat st {};
-  if (::stat(LFSIM_BINARY, &st) != 0) return "no lfsim binary";
-  return std::string(LFSIM_BINARY) + " " + std::to_string(st.st_size) + " " + std::to_string(st.st_mtim.tv_sec) + "." +
+  if (::stat(p.c_str(), &st) != 0) return p.string() + " missing";
+  return p.string() + " " + std::to_string(st.st_size) + " " + std::to_string(st.st_mtim.tv_sec) + "." +
          std::to_string(st.st_mtim.tv_nsec);
-#else
-  return "";
+}
+
+// The lfsim binary's and this test executable's identities.
+inline std::string binary_identity() {
+  std::error_code ec;
+  std::string id = file_identity(std::filesystem::read_symlink("/proc/self/exe", ec));
+#ifdef LFSIM_BINARY
+  id += "\n" + file_identity(LFSIM_BINARY);
 #endif
+  return id;
 }
 
 inline std::filesystem::path root() {

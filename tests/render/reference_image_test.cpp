@@ -14,10 +14,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 
 #include "image_compare.h"
+#include "shared_folder.h"
 #include "lfsim/render/image_io.h"
 #include "lfsim/render/renderer.h"
 #include "lfsim/render/scene.h"
@@ -71,16 +73,61 @@ std::unique_ptr<Scene> load_reference_scene(const std::string& scene_name) {
   return load_scene((kReferenceDir / (scene_name + ".xml")).string());
 }
 
-// Cached per scene for the tests of this file.
-const LfsimRender& render_lfsim(const std::string& scene_name, int spp_per_part) {
+// A part as raw float64 samples (exact, unlike an EXR's float32 or half):
+// width, height, channel names, then the data.
+void write_part(const fs::path& file, const ImageBuffer& im) {
+  std::ofstream out(file, std::ios::binary);
+  out << im.width << " " << im.height << " " << im.channels.size();
+  for (const std::string& c : im.channels) out << " " << c;
+  out << "\n";
+  out.write(reinterpret_cast<const char*>(im.data.data()), static_cast<std::streamsize>(im.data.size() * sizeof(double)));
+}
+
+ImageBuffer read_part(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  int w = 0, h = 0;
+  std::size_t nc = 0;
+  in >> w >> h >> nc;
+  std::vector<std::string> names(nc);
+  for (std::string& c : names) in >> c;
+  in.get();  // the newline
+  ImageBuffer im;
+  im.resize(w, h, names);
+  in.read(reinterpret_cast<char*>(im.data.data()), static_cast<std::streamsize>(im.data.size() * sizeof(double)));
+  EXPECT_TRUE(in.good() && w > 0 && h > 0) << file << ": truncated";
+  return im;
+}
+
+// Cached per scene for the tests of this file. `shared`: rendered once for
+// all of this file's test processes (ctest runs each test in its own) into
+// a shared folder (tests/common/shared_folder.h), for scenes that several
+// tests compare; every process then reads the same parts.
+const LfsimRender& render_lfsim(const std::string& scene_name, int spp_per_part, bool shared = false) {
   static std::map<std::string, std::unique_ptr<LfsimRender>> cache;
   auto& slot = cache[scene_name];
-  if (!slot) {
+  if (slot) return *slot;
+  if (!shared) {
     std::unique_ptr<Scene> scene = load_reference_scene(scene_name);
     slot = std::make_unique<LfsimRender>(render_parts(*scene, spp_per_part));
-    std::printf("[reference] %s: lfsim path %d spp (%d parts) in %.2f s\n", scene_name.c_str(), slot->spp, kParts,
-                slot->seconds);
+  } else {
+    const std::string key = scene_name + ": " + std::to_string(kParts) + " parts of " + std::to_string(spp_per_part) +
+                            " spp, seeds 1..; " + test::shared_folder_detail::file_identity(kReferenceDir / (scene_name + ".xml"));
+    const fs::path dir = test::shared_folder("reference_" + scene_name, key, [&](const fs::path& d) {
+      std::unique_ptr<Scene> scene = load_reference_scene(scene_name);
+      const LfsimRender r = render_parts(*scene, spp_per_part);
+      fs::create_directories(d);
+      for (int k = 0; k < kParts; ++k) write_part(d / ("part" + std::to_string(k) + ".f64"), r.parts[k]);
+      std::ofstream(d / "seconds.txt") << r.seconds;
+      return !::testing::Test::HasFailure();  // render_parts checks the integrator and the samples
+    });
+    slot = std::make_unique<LfsimRender>();
+    for (int k = 0; k < kParts; ++k) slot->parts.push_back(read_part(dir / ("part" + std::to_string(k) + ".f64")));
+    std::ifstream(dir / "seconds.txt") >> slot->seconds;
+    slot->spp = kParts * spp_per_part;
+    slot->image = test::noisy_from_parts(slot->parts);
   }
+  std::printf("[reference] %s: lfsim path %d spp (%d parts) in %.2f s\n", scene_name.c_str(), slot->spp, kParts,
+              slot->seconds);
   return *slot;
 }
 
@@ -113,8 +160,8 @@ void report(const BlockComparison& r, const std::string& name) {
 
 // lfsim's render of a reference scene against its stored Cycles reference:
 // both the chi-square and the largest-|z| test must pass.
-void expect_matches_cycles(const std::string& scene_name, int spp_per_part) {
-  const LfsimRender& l = render_lfsim(scene_name, spp_per_part);
+void expect_matches_cycles(const std::string& scene_name, int spp_per_part, bool shared = false) {
+  const LfsimRender& l = render_lfsim(scene_name, spp_per_part, shared);
   const BlockComparison r = compare_blocks(l.image, cycles_reference(scene_name), kBlock, kAlpha);
   report(r, scene_name);
   EXPECT_TRUE(r.chi2_ok()) << scene_name << ": " << r.summary();
@@ -175,7 +222,7 @@ TEST(ReferenceImageStatistics, AcceptsSameMeanRejectsOffset) {
 // The built-in Cornell box (scenes/data/cornellbox.xml) at 128 x 128 with a
 // box filter: diffuse walls and boxes, one area light, all of its light
 // transport (the indirect part is 22 % of the image).
-TEST(ReferenceImage, CornellBoxMatchesCycles) { expect_matches_cycles("cbox", kCboxSpp); }
+TEST(ReferenceImage, CornellBoxMatchesCycles) { expect_matches_cycles("cbox", kCboxSpp, true); }
 
 // The same room with a smooth glass sphere (IOR 1.5) and a mirror sphere:
 // specular chains, reflected and refracted views of the light, caustics.
@@ -186,7 +233,7 @@ TEST(ReferenceImage, GlassAndMirrorSpheresMatchCycles) { expect_matches_cycles("
 // Two independent halves of lfsim's own render must agree: the variance
 // estimate and the independence of pixels hold.
 TEST(ReferenceImage, LfsimHalvesAgreeWithEachOther) {
-  const LfsimRender& l = render_lfsim("cbox", kCboxSpp);
+  const LfsimRender& l = render_lfsim("cbox", kCboxSpp, true);
   const NoisyImage a = test::noisy_from_parts({l.parts[0], l.parts[1]});
   const NoisyImage b = test::noisy_from_parts({l.parts[2], l.parts[3]});
   const BlockComparison r = compare_blocks(a, b, kBlock, kAlpha);
@@ -197,7 +244,7 @@ TEST(ReferenceImage, LfsimHalvesAgreeWithEachOther) {
 // lfsim's render 3 % too bright (as from a light 3 % brighter: the image is
 // linear in the emitted radiance) must be rejected, and its images written.
 TEST(ReferenceImage, RejectsAnImageThreePercentTooBright) {
-  const LfsimRender& l = render_lfsim("cbox", kCboxSpp);
+  const LfsimRender& l = render_lfsim("cbox", kCboxSpp, true);
   NoisyImage bright = l.image;
   for (double& v : bright.mean.data) v *= 1.03;
   for (double& v : bright.var.data) v *= 1.03 * 1.03;

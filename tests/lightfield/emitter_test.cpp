@@ -22,6 +22,7 @@
 #include "lfsim/render/scene.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
+#include "shared_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -39,20 +40,36 @@ struct Rendered {
 
 class LightFieldEmitter : public ::testing::Test {
  protected:
+  // The 3x3 red-ball capture and its slab, made once for all of the suite's
+  // test processes (ctest runs each test in its own) in a shared folder
+  // (tests/common/shared_folder.h) that the tests only read; what they
+  // write goes to root_.
   static void SetUpTestSuite() {
     scratch_ = std::make_unique<ScratchDir>("lightfield_emitter");
     root_ = scratch_->path();
-    const LfsimRun sim = run_lfsim({"simulate", "redball-grid", "-D", "side=3", "-D", "res=" + std::to_string(kRes),
-                                    "-D", "spp=16", "-o", (root_ / "ds").string(), "-q"},
-                                   root_ / "logs_sim");
-    ASSERT_EQ(sim.exit_code, 0) << sim.err;
-    const LfsimRun b = run_lfsim({"lightfield", "build", (root_ / "ds").string(), "--poses", "truth", "-o",
-                                  slab().string(), "-q"},
-                                 root_ / "logs_build");
-    ASSERT_EQ(b.exit_code, 0) << b.err;
+    const std::vector<std::string> sim_args = {"simulate", "redball-grid", "-D", "side=3", "-D",
+                                               "res=" + std::to_string(kRes), "-D", "spp=16", "-q"};
+    const std::vector<std::string> build_args = {"lightfield", "build", "ds", "--poses", "truth", "-o", "rb.slab", "-q"};
+    std::string key;
+    for (const auto& a : sim_args) key += a + " ";
+    key += "-o ds; ";
+    for (const auto& a : build_args) key += a + " ";
+    shared_ = shared_folder("lightfield_emitter", key, [&](const fs::path& d) {
+      fs::create_directories(d);
+      std::vector<std::string> args = sim_args;
+      args.insert(args.end(), {"-o", (d / "ds").string()});
+      const LfsimRun sim = run_lfsim(args, d / "logs_sim");
+      EXPECT_EQ(sim.exit_code, 0) << sim.err;
+      if (sim.exit_code != 0) return false;
+      const LfsimRun b = run_lfsim({"lightfield", "build", (d / "ds").string(), "--poses", "truth", "-o",
+                                    (d / "rb.slab").string(), "-q"},
+                                   d / "logs_build");
+      EXPECT_EQ(b.exit_code, 0) << b.err;
+      return b.exit_code == 0;
+    });
   }
   static void TearDownTestSuite() { scratch_.reset(); }
-  static fs::path slab() { return root_ / "rb.slab"; }
+  static fs::path slab() { return shared_ / "rb.slab"; }
 
   // Renders `scene` with the defines (slab and res added) and writes the PNG.
   static Rendered render_scene(const std::string& scene, std::map<std::string, std::string> defines,
@@ -73,7 +90,8 @@ class LightFieldEmitter : public ::testing::Test {
   static lightfield::Rgb8Image srgb8(const fs::path& png) { return lightfield::read_srgb8(png, "srgb"); }
 
   static inline std::unique_ptr<ScratchDir> scratch_;
-  static inline fs::path root_;
+  static inline fs::path root_;    // this process's scratch folder
+  static inline fs::path shared_;  // ds/ and rb.slab, shared
 };
 
 // What `lfsim lightfield render` makes of the slab through the red-ball
@@ -97,7 +115,7 @@ lightfield::Rgb8Image novel_view(const fs::path& slab, double dx, double dy, lig
 
 TEST_F(LightFieldEmitter, AtTheCapturedPositionEveryIntegratorGivesTheCapturedView) {
   // The centre of the 3x3 grid is the scene's camera: view_004.
-  const auto captured = srgb8(root_ / "ds" / "images" / "view_004.png");
+  const auto captured = srgb8(shared_ / "ds" / "images" / "view_004.png");
   for (const std::string integrator : {"direct", "path", "auto"}) {
     const Rendered r = render_scene("redball-lightfield", {{"integrator", integrator}}, "captured_" + integrator);
     EXPECT_EQ(r.result.nonfinite, 0u);
@@ -155,7 +173,7 @@ TEST_F(LightFieldEmitter, SeenInAMirrorItGivesTheCapturedViewFlipped) {
   ro.progress = false;
   const auto r = render::render(*render::load_scene((root_ / "mirror.xml").string()), ro);
   render::write_image(root_ / "mirror.png", r.image);
-  lightfield::Rgb8Image flipped = srgb8(root_ / "ds" / "images" / "view_004.png");
+  lightfield::Rgb8Image flipped = srgb8(shared_ / "ds" / "images" / "view_004.png");
   const lightfield::Rgb8Image orig = flipped;
   for (int y = 0; y < flipped.height; ++y)
     for (int x = 0; x < flipped.width; ++x)
@@ -352,7 +370,7 @@ TEST_F(LightFieldEmitter, TheStudysSceneLoadsWithADatasetFolderOrASlabNamedFromT
   for (int k = 0; k < 2; ++k) {
     const fs::path dir = root_ / (k == 0 ? "study_folder" : "study_slab");
     fs::create_directories(dir);
-    if (k == 0) fs::copy(root_ / "ds", dir / "Lightfield", fs::copy_options::recursive);
+    if (k == 0) fs::copy(shared_ / "ds", dir / "Lightfield", fs::copy_options::recursive);
     else fs::copy_file(slab(), dir / "Lightfield");
     spit(dir / "scene.xml", scene);
     const auto r = render::render(*render::load_scene((dir / "scene.xml").string()), ro);

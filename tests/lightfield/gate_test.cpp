@@ -21,6 +21,7 @@
 #include "lfsim/lightfield/capture.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
+#include "shared_folder.h"
 
 namespace lfsim {
 namespace {
@@ -30,35 +31,37 @@ using test::run_lfsim;
 using test::ScratchDir;
 
 // A 3x3 grid at 10 cm, 320x240, direct lighting, 4 spp: simulated and
-// calibrated once for the suite; every test works on its own copy.
+// calibrated once for all of the suite's test processes (ctest runs each
+// test in its own), in a shared folder (tests/common/shared_folder.h) that
+// is only read; every test works on its own copy.
 class Gate : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    master_ = new ScratchDir("gate_master");
-    const fs::path d = master_->path();
-    std::ofstream(d / "rig.yaml")
-        << "scene: tagroom\nrender: {spp: 4, integrator: direct, seed: 1}\n"
-           "camera: {width: 320, height: 240, fx: 300, fy: 300}\n"
-           "path: {type: grid, rows: 3, columns: 3, spacing: 0.1, centre: [0, 1.45, 1.35], target: [0, 0.95, -0.6],"
-           " up: [0, 1, 0], aim: parallel}\n";
-    auto r = run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = run_lfsim({"calibrate", (d / "ds").string(), "-q"}, d);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
-  static void TearDownTestSuite() {
-    delete master_;
-    master_ = nullptr;
+    const std::string rig =
+        "scene: tagroom\nrender: {spp: 4, integrator: direct, seed: 1}\n"
+        "camera: {width: 320, height: 240, fx: 300, fy: 300}\n"
+        "path: {type: grid, rows: 3, columns: 3, spacing: 0.1, centre: [0, 1.45, 1.35], target: [0, 0.95, -0.6],"
+        " up: [0, 1, 0], aim: parallel}\n";
+    master_ = test::shared_folder("gate_master", "lfsim simulate rig.yaml -o ds -q; lfsim calibrate ds -q\n" + rig,
+                            [&](const fs::path& d) {
+                              fs::create_directories(d);
+                              std::ofstream(d / "rig.yaml") << rig;
+                              auto r = run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"}, d);
+                              EXPECT_EQ(r.exit_code, 0) << r.err;
+                              if (r.exit_code != 0) return false;
+                              r = run_lfsim({"calibrate", (d / "ds").string(), "-q"}, d);
+                              EXPECT_EQ(r.exit_code, 0) << r.err;
+                              return r.exit_code == 0;
+                            });
   }
   // A copy of the calibrated dataset in this test's folder.
   fs::path copy(const ScratchDir& dir) const {
     const fs::path ds = dir.path() / "ds";
-    fs::copy(master_->path() / "ds", ds, fs::copy_options::recursive);
+    fs::copy(master_ / "ds", ds, fs::copy_options::recursive);
     return ds;
   }
-  static ScratchDir* master_;
+  static inline fs::path master_;
 };
-ScratchDir* Gate::master_ = nullptr;
 
 // At this size the calibrated positions are off by ~2 mm (median), over
 // verify's default 1 mm: the gate is run with the median relaxed, which also

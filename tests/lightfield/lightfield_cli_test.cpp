@@ -14,6 +14,7 @@
 #include "lfsim/lightfield/evaluate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
+#include "shared_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -26,37 +27,52 @@ std::string slurp(const fs::path& p) { return read_text(p); }
 
 class LightfieldCli : public ::testing::Test {
  protected:
+  // The 3x3 capture and its slab, made once for all of the suite's test
+  // processes (ctest runs each test in its own) in a shared folder
+  // (tests/common/shared_folder.h) that the tests only read; what they
+  // write goes to root_.
   static void SetUpTestSuite() {
     scratch_ = std::make_unique<ScratchDir>("lightfield_cli");
     root_ = scratch_->path();
-    spit(root_ / "rig.yaml", R"(# 3x3 at 2 cm in the tag room
+    const std::string rig = R"(# 3x3 at 2 cm in the tag room
 scene: tagroom
 render: {spp: 2, integrator: direct, seed: 1}
 camera: {width: 160, height: 120, fx: 150, fy: 150}
 path: {type: grid, rows: 3, columns: 3, spacing: 0.02, centre: [0, 1.45, 1.35], target: [0, 0.95, -0.6], up: [0, 1, 0]}
-)");
-    const LfsimRun sim = run_lfsim({"simulate", (root_ / "rig.yaml").string(), "-o", (root_ / "ds").string(), "-q"}, root_ / "logs_sim");
-    ASSERT_EQ(sim.exit_code, 0) << sim.err;
-    const LfsimRun b = run_lfsim({"lightfield", "build", (root_ / "ds").string(), "--poses", "truth", "-o", slab().string(), "-q"},
-                                 root_ / "logs_build");
-    ASSERT_EQ(b.exit_code, 0) << b.err;
+)";
+    shared_ = shared_folder("lightfield_cli",
+                            "lfsim simulate rig.yaml -o ds -q; lfsim lightfield build ds --poses truth -o grid.slab -q\n" + rig,
+                            [&](const fs::path& d) {
+                              fs::create_directories(d);
+                              spit(d / "rig.yaml", rig);
+                              const LfsimRun sim = run_lfsim({"simulate", (d / "rig.yaml").string(), "-o", (d / "ds").string(), "-q"},
+                                                             d / "logs_sim");
+                              EXPECT_EQ(sim.exit_code, 0) << sim.err;
+                              if (sim.exit_code != 0) return false;
+                              const LfsimRun b = run_lfsim({"lightfield", "build", (d / "ds").string(), "--poses", "truth", "-o",
+                                                            (d / "grid.slab").string(), "-q"},
+                                                           d / "logs_build");
+                              EXPECT_EQ(b.exit_code, 0) << b.err;
+                              return b.exit_code == 0;
+                            });
     // The camera file of view_004 (the centre) at its exact pose.
-    const Json truth = read_json_file(root_ / "ds" / "truth.json");
-    const Json ds = read_json_file(root_ / "ds" / "dataset.json");
+    const Json truth = read_json_file(shared_ / "ds" / "truth.json");
+    const Json ds = read_json_file(shared_ / "ds" / "dataset.json");
     centre_pose_ = truth["views"][4]["T_world_cam"];
     camera_ = ds["camera"];
     write_camera(root_ / "centre.json", camera_, centre_pose_);
   }
   static void TearDownTestSuite() { scratch_.reset(); }
 
-  static fs::path slab() { return root_ / "grid.slab"; }
+  static fs::path slab() { return shared_ / "grid.slab"; }
   static void write_camera(const fs::path& p, const Json& camera, const Json& pose) {
     spit(p, Json{{"format", "lfsim-camera"}, {"version", 1}, {"camera", camera}, {"T_world_cam", pose}}.dump());
   }
   LfsimRun run(const std::vector<std::string>& args, const std::string& name) { return run_lfsim(args, root_ / ("logs_" + name)); }
 
   static inline std::unique_ptr<ScratchDir> scratch_;
-  static inline fs::path root_;
+  static inline fs::path root_;    // this process's scratch folder
+  static inline fs::path shared_;  // ds/ and grid.slab, shared
   static inline Json centre_pose_, camera_;
 };
 
@@ -66,7 +82,7 @@ double psnr(const fs::path& a, const fs::path& b) {
 }
 
 TEST_F(LightfieldCli, CapturedPoseIsReproducedAndRendersAreDeterministic) {
-  const cv::Mat captured = cv::imread((root_ / "ds" / "images" / "view_004.png").string());
+  const cv::Mat captured = cv::imread((shared_ / "ds" / "images" / "view_004.png").string());
   for (const char* m : {"nearest", "quadrilinear"}) {
     const fs::path out1 = root_ / (std::string(m) + "_t1.png"), out2 = root_ / (std::string(m) + "_t2.png");
     ASSERT_EQ(run({"lightfield", "render", slab().string(), "-o", out1.string(), "--camera", (root_ / "centre.json").string(),
@@ -80,14 +96,14 @@ TEST_F(LightfieldCli, CapturedPoseIsReproducedAndRendersAreDeterministic) {
     if (std::string(m) == "nearest")
       EXPECT_EQ(cv::norm(img, captured, cv::NORM_INF), 0) << "nearest is bit-exact at a captured pose";
     else
-      EXPECT_GE(psnr(out1, root_ / "ds" / "images" / "view_004.png"), 50.0);
+      EXPECT_GE(psnr(out1, shared_ / "ds" / "images" / "view_004.png"), 50.0);
   }
 }
 
 TEST_F(LightfieldCli, BuildIsByteIdenticalAcrossThreadCounts) {
   const fs::path a = root_ / "t1.slab", b = root_ / "t2.slab";
-  ASSERT_EQ(run({"lightfield", "build", (root_ / "ds").string(), "--poses", "truth", "-o", a.string(), "-q", "-t", "1"}, "b1").exit_code, 0);
-  ASSERT_EQ(run({"lightfield", "build", (root_ / "ds").string(), "--poses", "truth", "-o", b.string(), "-q", "-t", "2"}, "b2").exit_code, 0);
+  ASSERT_EQ(run({"lightfield", "build", (shared_ / "ds").string(), "--poses", "truth", "-o", a.string(), "-q", "-t", "1"}, "b1").exit_code, 0);
+  ASSERT_EQ(run({"lightfield", "build", (shared_ / "ds").string(), "--poses", "truth", "-o", b.string(), "-q", "-t", "2"}, "b2").exit_code, 0);
   EXPECT_EQ(slurp(a), slurp(b));
 }
 
@@ -131,7 +147,7 @@ TEST_F(LightfieldCli, InfoDescribesTheSlab) {
 
 TEST_F(LightfieldCli, MemoryLimitRefusesBeforeWriting) {
   const fs::path out = root_ / "big.slab";
-  const LfsimRun r = run({"lightfield", "build", (root_ / "ds").string(), "--poses", "truth", "-o", out.string(),
+  const LfsimRun r = run({"lightfield", "build", (shared_ / "ds").string(), "--poses", "truth", "-o", out.string(),
                           "--max-memory", "0.0001"}, "memory");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("needs"), std::string::npos) << r.err;

@@ -25,6 +25,8 @@
 #include <vector>
 
 #include "lfsim/core/json.h"
+#include "lfsim/sim/rig.h"
+#include "lfsim/sim/simulate.h"
 #include "run_lfsim.h"
 #include "scratch_dir.h"
 
@@ -165,13 +167,15 @@ testing::AssertionResult consistent(const fs::path& out) {
   return testing::AssertionFailure() << out << ":" << bad;
 }
 
-// View log entries a killed run left (views that count as done).
+// View log entries a killed run left (views that count as done). Also
+// polled while a run is under way: a folder that vanishes meanwhile (a run
+// finishing removes it) counts what was read so far, without throwing.
 int views_done(const fs::path& out) {
   const fs::path dir = out / ".lfsim-partial" / "log";
-  if (!fs::is_directory(dir)) return 0;
+  std::error_code ec;
   int n = 0;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_regular_file() && !is_temporary(e.path()) && e.path().extension() == ".json") ++n;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_regular_file(ec) && !is_temporary(it->path()) && it->path().extension() == ".json") ++n;
   return n;
 }
 
@@ -342,10 +346,17 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
   for (const auto& [kind, st] : stages) exports = exports || kind.rfind("export/", 0) == 0;
   EXPECT_TRUE(exports) << "no fault points for the exports";
 
-  // Every process start costs ~0.5 s of dynamic linking alone, so by default
-  // the points of the middle views are left out: they repeat those of the
-  // first and the last view. LFSIM_TEST_ALL_FAULT_POINTS=1 tests all of them.
+  // Every process start costs ~0.3 s of CPU in dynamic linking alone, so by
+  // default the points of the middle views are left out: they repeat those
+  // of the first and the last view. LFSIM_TEST_ALL_FAULT_POINTS=1 tests all
+  // of them. For the same reason only the killed run is a process (the fault
+  // must kill it); the rerun is the library call `lfsim simulate RIG -o OUT`
+  // makes (sim::simulate on sim::load_rig(RIG)), in this process, and its
+  // report says what it did. (The command line's own resume, messages
+  // included, is KillAtRandomMoments'.)
   const bool all = std::getenv("LFSIM_TEST_ALL_FAULT_POINTS") != nullptr;
+  ASSERT_EQ(std::getenv("LFSIM_FAULT_AT"), nullptr) << "the reruns run in this process: unset LFSIM_FAULT_AT";
+  const lfsim::sim::Rig rig = lfsim::sim::load_rig(rig_.string());
   int tested = 0;
   const fs::path out = root_ / "fault";
   for (int n = 1; n <= N; ++n) {
@@ -359,14 +370,21 @@ TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
     EXPECT_TRUE(consistent(out));
     const bool was_finished = fs::exists(out / "dataset.json");
     const int done = views_done(out);
-    // Without -q, which changes no file, to read what the rerun did.
-    const Result again = run(simulate_args(rig_, out, false));
-    ASSERT_EQ(again.exit_code, 0) << again.err;
+    lfsim::sim::SimulateOptions options;
+    options.output = out;
+    options.quiet = true;
+    lfsim::sim::SimulateReport again;
+    ASSERT_NO_THROW(again = lfsim::sim::simulate(rig, options));
+    EXPECT_TRUE(again.complete);
+    EXPECT_EQ(again.views_total, kViews);
     if (was_finished) {
-      EXPECT_NE(again.err.find("already finished"), std::string::npos) << again.err;
+      // Told by the manifest: nothing looked at or rendered.
+      EXPECT_EQ(again.views_shard, 0);
+      EXPECT_EQ(again.views_rendered, 0);
     } else {
-      EXPECT_EQ(already_done(again.err), done) << again.err;
-      EXPECT_EQ(views_rendered(again.err), kViews - done) << again.err;
+      // All views its own, `done` of them already done.
+      EXPECT_EQ(again.views_shard, kViews);
+      EXPECT_EQ(again.views_rendered, kViews - done);
     }
     ASSERT_TRUE(same_files(ref, out));
   }
@@ -400,24 +418,32 @@ TEST_F(ResumeShard, KillAtRandomMoments) {
     ASSERT_TRUE(process.started());
     bool exited = false;
     if (kills < kMaxKills) {
-      // The first kill mid-run (some views done), then anywhere.
-      const double f = kills == 0 ? 0.6 : fraction(rng);
+      // The first kill mid-run: as soon as the first view is done (its log
+      // entry appears, polled every millisecond), whatever the machine's
+      // speed. A kill at a fraction of the
+      // uninterrupted time T would land before the first view whenever the
+      // machine is busier than when T was measured (the process start alone
+      // varies by seconds on a shared machine), and then no kill of the loop
+      // lands between views. The other kills: at a random fraction of T,
+      // anywhere in the run.
+      const double f = kills == 0 ? 0.0 : fraction(rng);
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(f * T);
-      while (std::chrono::steady_clock::now() < deadline) {
+      for (;;) {
         if (process.exited()) {
           exited = true;
           break;
         }
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        if (kills == 0 ? views_done(out) > 0 : std::chrono::steady_clock::now() >= deadline) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(kills == 0 ? 1 : 5));
       }
       if (!exited) process.kill();
     }
     const Result finished = process.wait();
     const int code = finished.exit_code;
     const std::string& err = finished.err;
-    // The first run finished before its kill was due: the uninterrupted
-    // time was measured at a slower moment of a shared machine. Take this
-    // run's time instead and start again on an empty folder (a few times).
+    // The first run finished before its kill: this thread was not scheduled
+    // for the whole run. Take this run's time for T and start again on an
+    // empty folder (a few times).
     if (code == 0 && kills == 0 && remeasured < 5) {
       T = seconds_since(run_start);
       ++remeasured;

@@ -670,7 +670,7 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("-o,--output", sa.output, "dataset folder (new, or a partial run of the same command to resume)");
   sim_cmd->add_option("--shard", sa.shard, "render shard K of N (views i with i % N == K-1); join with lfsim merge")
       ->capture_default_str();
-  sim_cmd->add_option("--export", sa.exports, "also export: colmap, tum, hci (repeatable)")->take_all();
+  sim_cmd->add_option("--export", sa.exports, "also export: colmap, tum, hci, euroc, kalibr (repeatable)")->take_all();
   sim_cmd->add_option("-t,--threads", sa.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 1024));
   sim_cmd->add_flag("-q,--quiet", sa.quiet, "no progress or summary");
   sim_cmd->add_flag("--list-rigs", sa.list, "list the built-in rigs");

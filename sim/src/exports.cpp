@@ -537,4 +537,300 @@ void export_hci(const fs::path& dataset_dir, const Dataset& dataset, const Truth
   write_file_atomic(dir / "parameters.cfg", hci_parameters(*plan, truth, dataset_name(dataset_dir)));
 }
 
+// ---- EuRoC / ASL and Kalibr --------------------------------------------------
+//  - EuRoC MAV dataset (Burri et al., IJRR 2016), ASL folder layout:
+//    mav0/<sensor>/{data.csv, sensor.yaml, data/}; cam data.csv
+//    "#timestamp [ns],filename"; sensor.yaml with T_BS {cols, rows, data}
+//    (row-major), rate_hz, resolution, camera_model pinhole, intrinsics
+//    [fu, fv, cu, cv], distortion_model radial-tangential,
+//    distortion_coefficients [k1, k2, p1, p2]; state_groundtruth_estimate0
+//    rows: timestamp, p_RS_R, q_RS (w first), v_RS_R, b_w_RS_S, b_a_RS_S.
+//  - Kalibr (ethz-asl/kalibr wiki "YAML formats", "Calibration targets"):
+//    camchain camK {camera_model, intrinsics [fu fv pu pv], distortion_model,
+//    distortion_coeffs, T_cn_cnm1 (cam n-1 to cam n coordinates), rostopic,
+//    resolution [w h]}; aprilgrid {tagCols, tagRows, tagSize, tagSpacing}.
+// Both put the centre of pixel (0, 0) at (0, 0), as OpenCV and lfsim do
+// (docs/conventions.md): the intrinsics are written unchanged.
+
+std::string radtan_refusal(const CameraModel& c, const std::string& format) {
+  if (c.dist[4] == 0) return {};
+  return "the camera's k3 = " + num(c.dist[4]) + ", but " + format +
+         "'s radial-tangential model has four coefficients [k1, k2, p1, p2]: expected k3 = 0";
+}
+
+namespace {
+
+constexpr double kKalibrGridTol = 1e-9;  // metres and rotation-matrix entries
+
+void require_radtan(const CameraModel& c, const std::string& format) {
+  const std::string why = radtan_refusal(c, format);
+  if (!why.empty()) throw InputError("dataset.json: camera.dist: " + why);
+}
+
+std::string yaml_list(const std::vector<double>& v, const char* sep = ", ") {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + num(v[i]);
+  return s + "]";
+}
+
+bool several_cameras(const Truth& truth, const std::vector<ExportView>& views) {
+  return truth.capture && truth.capture->type == "array" && views.size() > 1;
+}
+
+// Nanosecond timestamps of the views: their time_s, or kEurocFramePeriodS
+// apart when no view has one.
+std::vector<long long> euroc_timestamps(const std::vector<ExportView>& views, bool sequential) {
+  const auto timed = std::count_if(views.begin(), views.end(), [](const ExportView& v) { return v.truth_view->time_s; });
+  if (timed != 0 && timed != static_cast<long>(views.size()))
+    throw InputError("truth.json: " + std::to_string(timed) + " of " + std::to_string(views.size()) +
+                     " views have 'time_s': expected all or none (EuRoC needs every frame's time)");
+  std::vector<long long> out;
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const double t = timed ? *views[i].truth_view->time_s : static_cast<double>(i) * kEurocFramePeriodS;
+    if (!(t >= 0 && t < 9.2e9))
+      throw InputError("truth.json: view '" + views[i].name + "': time_s = " + num(t) +
+                       ": EuRoC timestamps are non-negative nanoseconds below 2^63 (expected 0 <= time_s < 9.2e9)");
+    out.push_back(std::llround(t * 1e9));
+    if (sequential && i > 0 && out[i] <= out[i - 1])
+      throw InputError("truth.json: view '" + views[i].name + "': timestamp " + std::to_string(out[i]) +
+                       " ns does not follow view '" + views[i - 1].name + "' (" + std::to_string(out[i - 1]) +
+                       " ns): EuRoC needs increasing, distinct frame times");
+  }
+  return out;
+}
+
+std::string euroc_sensor_yaml(const CameraModel& c, const Rigid3& T_body_cam, double rate_hz, const std::string& comment) {
+  const Mat4 T = T_body_cam.matrix();
+  std::string s = "# General sensor definitions.\nsensor_type: camera\ncomment: " + comment + "\n\n";
+  s += "# Sensor extrinsics wrt. the body-frame (body = cam0).\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k) s += num(T(r, k)) + (r == 3 && k == 3 ? "]\n" : k == 3 ? ",\n         " : ", ");
+  s += "\n# Camera specific definitions.\n";
+  s += "rate_hz: " + num(rate_hz) + "\n";
+  s += "resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  s += "camera_model: pinhole\n";
+  s += "intrinsics: " + yaml_list({c.fx, c.fy, c.cx, c.cy}) + " #fu, fv, cu, cv\n";
+  s += "distortion_model: radial-tangential\n";
+  s += "distortion_coefficients: " + yaml_list({c.dist[0], c.dist[1], c.dist[2], c.dist[3]}) + "\n";
+  return s;
+}
+
+// One camera folder: images copied to data/<ns>.png, data.csv, sensor.yaml;
+// files of an earlier export that this one did not write are removed.
+void euroc_camera(const fs::path& cam_dir, const fs::path& dataset_dir, const std::vector<const ExportView*>& frames,
+                  const std::vector<long long>& stamps, const std::string& sensor_yaml) {
+  const fs::path data = make_dir(cam_dir / "data");
+  std::string csv = "#timestamp [ns],filename\n";
+  std::set<std::string> written;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const std::string name = std::to_string(stamps[i]) + ".png";
+    copy_file_atomic(dataset_dir / frames[i]->image, data / name);
+    written.insert(name);
+    csv += std::to_string(stamps[i]) + "," + name + "\n";
+  }
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(data, ec))
+    if (!written.count(e.path().filename().string())) fs::remove(e.path(), ec);
+  write_file_atomic(cam_dir / "data.csv", csv);
+  write_file_atomic(cam_dir / "sensor.yaml", sensor_yaml);
+}
+
+// Velocity of the body at each row: central differences of the positions
+// (one-sided at the ends), zero for a single row.
+std::vector<Vec3> finite_difference_velocity(const std::vector<Vec3>& p, const std::vector<long long>& ns) {
+  std::vector<Vec3> v(p.size(), Vec3::Zero());
+  if (p.size() < 2) return v;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const std::size_t a = i == 0 ? 0 : i - 1, b = i + 1 == p.size() ? i : i + 1;
+    v[i] = (p[b] - p[a]) / (static_cast<double>(ns[b] - ns[a]) * 1e-9);
+  }
+  return v;
+}
+
+std::string euroc_groundtruth(const std::vector<const ExportView*>& rows, const std::vector<long long>& ns) {
+  std::string s =
+      "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
+      "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], "
+      "b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n";
+  std::vector<Vec3> p;
+  for (const ExportView* v : rows) p.push_back(v->T_world_cam.translation());
+  const std::vector<Vec3> vel = finite_difference_velocity(p, ns);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Eigen::Quaterniond q = canonical_quaternion(rows[i]->T_world_cam.linear());
+    s += std::to_string(ns[i]) + "," + num(p[i].x()) + "," + num(p[i].y()) + "," + num(p[i].z()) + "," +
+         num(q.w()) + "," + num(q.x()) + "," + num(q.y()) + "," + num(q.z()) + "," + num(vel[i].x()) + "," +
+         num(vel[i].y()) + "," + num(vel[i].z()) + ",0,0,0,0,0,0\n";
+  }
+  return s;
+}
+
+std::string kalibr_camera(const CameraModel& c, int index, const std::optional<Rigid3>& T_cn_cnm1) {
+  std::string s = "cam" + std::to_string(index) + ":\n";
+  s += "  camera_model: pinhole\n";
+  s += "  intrinsics: " + yaml_list({c.fx, c.fy, c.cx, c.cy}) + "\n";
+  s += "  distortion_model: radtan\n";
+  s += "  distortion_coeffs: " + yaml_list({c.dist[0], c.dist[1], c.dist[2], c.dist[3]}) + "\n";
+  if (T_cn_cnm1) {
+    const Mat4 T = T_cn_cnm1->matrix();
+    s += "  T_cn_cnm1:\n";
+    for (int r = 0; r < 4; ++r) s += "  - " + yaml_list({T(r, 0), T(r, 1), T(r, 2), T(r, 3)}) + "\n";
+  }
+  s += "  rostopic: /cam" + std::to_string(index) + "/image_raw\n";
+  s += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  return s;
+}
+
+// Tags by id, with the common family and size checked; empty on failure.
+std::vector<const TruthTag*> kalibr_tags(const Truth& truth, std::string* reason) {
+  std::vector<const TruthTag*> by_id(truth.tags.size(), nullptr);
+  if (truth.tags.size() < 2) {
+    *reason = std::to_string(truth.tags.size()) + " tag(s) in truth.json; an AprilGrid needs at least two";
+    return {};
+  }
+  for (const TruthTag& t : truth.tags) {
+    if (t.family != "tag36h11") {
+      *reason = "tag " + std::to_string(t.id) + " is of family '" + t.family + "'; Kalibr's AprilGrid uses tag36h11";
+      return {};
+    }
+    if (std::abs(t.size - truth.tags.front().size) > kKalibrGridTol) {
+      *reason = "tags " + std::to_string(truth.tags.front().id) + " and " + std::to_string(t.id) +
+                " differ in size (" + num(truth.tags.front().size) + " and " + num(t.size) +
+                " m); an AprilGrid has one tagSize";
+      return {};
+    }
+    if (t.id < 0 || t.id >= static_cast<int>(by_id.size()) || by_id[t.id]) {
+      *reason = "tag ids are not 0.." + std::to_string(by_id.size() - 1) + " each once (tag " +
+                std::to_string(t.id) + "); an AprilGrid numbers its tags from 0";
+      return {};
+    }
+    by_id[t.id] = &t;
+  }
+  return by_id;
+}
+
+// How many tags, by id from 0, fit `cols` columns: tag id at (c, -r)
+// pitches in tag 0's (x right, y down) frame, with tag 0's orientation.
+// *miss describes the first that does not.
+std::size_t kalibr_fits(const std::vector<const TruthTag*>& tags, int cols, double pitch, std::string* miss) {
+  const Rigid3& T0 = tags[0]->T_world_tag;
+  for (std::size_t id = 0; id < tags.size(); ++id) {
+    const int r = static_cast<int>(id) / cols, c = static_cast<int>(id) % cols;
+    const Vec3 expected = T0 * Vec3(c * pitch, -r * pitch, 0.0);
+    const double dp = (tags[id]->T_world_tag.translation() - expected).cwiseAbs().maxCoeff();
+    const double dr = (tags[id]->T_world_tag.linear() - T0.linear()).cwiseAbs().maxCoeff();
+    if (dp > kKalibrGridTol || dr > kKalibrGridTol) {
+      *miss = "tag " + std::to_string(id) + " lies " + num(dp) + " m off its cell (row " + std::to_string(r) +
+              ", column " + std::to_string(c) + ") and is rotated by " +
+              num(rotation_angle_between(T0.linear(), tags[id]->T_world_tag.linear())) + " rad against tag 0";
+      return id;
+    }
+  }
+  return tags.size();
+}
+
+}  // namespace
+
+std::optional<KalibrGrid> kalibr_target(const Truth& truth, std::string* reason) {
+  reason->clear();
+  const std::vector<const TruthTag*> tags = kalibr_tags(truth, reason);
+  if (tags.empty()) return std::nullopt;
+  const int n = static_cast<int>(tags.size());
+  const double size = tags[0]->size;
+  std::string worst;  // the miss of the column count that fits the most tags
+  std::size_t most = 0;
+  // Columns: every divisor of n. The pitch is the step from tag 0 to tag 1,
+  // its right neighbour (or, with one column, the tag above it).
+  const double pitch = (tags[1]->T_world_tag.translation() - tags[0]->T_world_tag.translation()).norm();
+  if (!(pitch > size + kKalibrGridTol)) {
+    *reason = "tags 0 and 1 are " + num(pitch) + " m apart, not more than their size " + num(size) +
+              " m; AprilGrid tags do not touch or overlap";
+    return std::nullopt;
+  }
+  for (int cols = n; cols >= 1; --cols) {
+    if (n % cols) continue;
+    std::string miss;
+    const std::size_t fit = kalibr_fits(tags, cols, pitch, &miss);
+    if (fit == tags.size()) return KalibrGrid{n / cols, cols, size, pitch / size - 1.0};
+    if (fit > most) most = fit, worst = miss;
+  }
+  *reason = "the " + std::to_string(n) + " tags do not form a regular AprilGrid (ids row by row from the bottom "
+            "left as printed, one pitch, one orientation" + (worst.empty() ? std::string() : "; " + worst) + ")";
+  return std::nullopt;
+}
+
+void export_euroc(const fs::path& dataset_dir, const Dataset& dataset, const Truth& truth) {
+  const CameraModel c = export_camera(dataset, truth);
+  require_radtan(c, "EuRoC");
+  const std::vector<ExportView> views = export_views(dataset, truth);
+  for (const ExportView& v : views)
+    if (fs::path(v.image).extension() != ".png")
+      throw InputError("dataset.json: view '" + v.name + "': image '" + v.image + "': EuRoC expects PNG images");
+  const bool array = several_cameras(truth, views);
+  const std::vector<long long> ns = euroc_timestamps(views, !array);
+  const fs::path mav = make_dir(dataset_dir / "export" / "euroc" / "mav0");
+  const std::string rig = truth.simulation ? "rig '" + truth.simulation->rig + "'" : std::string("lfsim dataset");
+  std::vector<const ExportView*> gt_rows;
+  std::vector<long long> gt_ns;
+  if (!array) {
+    std::vector<const ExportView*> frames;
+    for (const ExportView& v : views) frames.push_back(&v);
+    // rate_hz: the median frame interval (one view: the nominal frame period).
+    std::vector<long long> dt;
+    for (std::size_t i = 1; i < ns.size(); ++i) dt.push_back(ns[i] - ns[i - 1]);
+    std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+    const double rate = dt.empty() ? 1.0 / kEurocFramePeriodS : 1e9 / static_cast<double>(dt[dt.size() / 2]);
+    euroc_camera(mav / "cam0", dataset_dir, frames, ns,
+                 euroc_sensor_yaml(c, Rigid3::Identity(), rate, "lfsim camera, " + rig));
+    gt_rows = frames;
+    gt_ns = ns;
+  } else {
+    // One camera per view, all one capture; body = cam0.
+    const Rigid3 T_cam0_world = views[0].T_world_cam.inverse();
+    for (std::size_t k = 0; k < views.size(); ++k)
+      euroc_camera(mav / ("cam" + std::to_string(k)), dataset_dir, {&views[k]}, {ns[k]},
+                   euroc_sensor_yaml(c, T_cam0_world * views[k].T_world_cam, 1.0 / kEurocFramePeriodS,
+                                     "lfsim array camera '" + views[k].name + "', " + rig));
+    gt_rows = {&views[0]};
+    gt_ns = {ns[0]};
+  }
+  // Camera folders of an earlier, larger array export would read as cameras of this one.
+  std::error_code ec;
+  for (std::size_t k = array ? views.size() : 1; fs::exists(mav / ("cam" + std::to_string(k)), ec); ++k)
+    fs::remove_all(mav / ("cam" + std::to_string(k)), ec);
+  const fs::path gt = make_dir(mav / "state_groundtruth_estimate0");
+  write_file_atomic(gt / "data.csv", euroc_groundtruth(gt_rows, gt_ns));
+}
+
+void export_kalibr(const fs::path& dataset_dir, const Dataset& dataset, const Truth& truth) {
+  const CameraModel c = export_camera(dataset, truth);
+  require_radtan(c, "Kalibr");
+  const std::vector<ExportView> views = export_views(dataset, truth);
+  const std::size_t n = several_cameras(truth, views) ? views.size() : 1;
+  std::string chain = "# Kalibr camera chain, exported by lfsim: pinhole-radtan, OpenCV pixel centres.\n";
+  if (n > 1) chain += "# One camera per array view in dataset.json's order (cam0 = '" + views[0].name + "').\n";
+  for (std::size_t k = 0; k < n; ++k) {
+    std::optional<Rigid3> T_cn_cnm1;
+    if (k > 0) T_cn_cnm1 = views[k].T_world_cam.inverse() * views[k - 1].T_world_cam;
+    chain += kalibr_camera(c, static_cast<int>(k), T_cn_cnm1);
+  }
+  const fs::path dir = make_dir(dataset_dir / "export" / "kalibr");
+  write_file_atomic(dir / "camchain.yaml", chain);
+
+  std::string reason;
+  const std::optional<KalibrGrid> grid = kalibr_target(truth, &reason);
+  std::error_code ec;
+  if (grid) {
+    std::string t = "target_type: 'aprilgrid'\n";
+    t += "tagCols: " + std::to_string(grid->cols) + "\n";
+    t += "tagRows: " + std::to_string(grid->rows) + "\n";
+    t += "tagSize: " + num(grid->tag_size) + "\n";
+    t += "tagSpacing: " + num(grid->tag_spacing) + "\n";
+    write_file_atomic(dir / "target.yaml", t);
+    fs::remove(dir / "target_note.txt", ec);
+  } else {
+    write_file_atomic(dir / "target_note.txt", "No Kalibr target.yaml: " + reason + ".\n");
+    fs::remove(dir / "target.yaml", ec);
+  }
+}
+
 }  // namespace lfsim::sim

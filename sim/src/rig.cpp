@@ -725,7 +725,7 @@ void read_mirrors(const YamlMap& root, Rig& rig) {
 
 void read_exports(const YamlMap& root, Rig& rig) {
   if (!root.has("exports")) return;
-  for (const auto& e : root.get("exports").items()) rig.exports.push_back(e.one_of({"colmap", "tum", "hci"}));
+  for (const auto& e : root.get("exports").items()) rig.exports.push_back(e.one_of({"colmap", "tum", "hci", "euroc", "kalibr"}));
 }
 
 void read_dataset(const YamlMap& root, Rig& rig) {

@@ -442,6 +442,12 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
     const std::string why = hci_refusal(s.dataset, s.truth);
     if (!why.empty()) throw InputError(rig.file.string() + ": cannot export to the HCI layout: " + why);
   }
+  // Refused before rendering, as HCI is: radial-tangential has no k3.
+  for (const char* e : {"euroc", "kalibr"})
+    if (std::find(s.exports.begin(), s.exports.end(), e) != s.exports.end()) {
+      const std::string why = radtan_refusal(s.dataset.camera ? *s.dataset.camera : s.truth.camera, e == std::string("euroc") ? "EuRoC" : "Kalibr");
+      if (!why.empty()) throw InputError(rig.file.string() + ": cannot export to " + e + ": " + why);
+    }
 
   // The integrator: auto decides once, on the first view, for every view
   // (and every shard), so all views share one choice.
@@ -570,6 +576,8 @@ void finish_dataset(const fs::path& out, const std::string& dataset_text, const 
       if (e == "colmap") export_colmap(out, dataset, truth);
       else if (e == "tum") export_tum(out, dataset, truth);
       else if (e == "hci") export_hci(out, dataset, truth);
+      else if (e == "euroc") export_euroc(out, dataset, truth);
+      else if (e == "kalibr") export_kalibr(out, dataset, truth);
     }
   }
   write_json_file_atomic(out / "log.json", log);
@@ -587,8 +595,8 @@ void SimulateOptions::Check() const {
                      ": expected K/N with 1 <= K <= N");
   if (output.empty()) throw InputError("simulate: an output folder is required (-o DATASET)");
   for (const auto& e : exports)
-    if (e != "colmap" && e != "tum" && e != "hci")
-      throw InputError("--export " + e + ": expected colmap, tum or hci");
+    if (e != "colmap" && e != "tum" && e != "hci" && e != "euroc" && e != "kalibr")
+      throw InputError("--export " + e + ": expected colmap, tum, hci, euroc or kalibr");
 }
 
 namespace {

@@ -26,6 +26,7 @@
 #include "lfsim/formats/dataset.h"
 #include "lfsim/formats/truth.h"
 #include "lfsim/sim/exports.h"
+#include "run_lfsim.h"
 #include "scratch_dir.h"
 
 namespace lfsim::sim {
@@ -455,6 +456,67 @@ TEST_F(EurocKalibrExport, KalibrIrregularMarkersGetANoteNotATarget) {
   export_kalibr(dir_, dataset_, truth_);
   EXPECT_TRUE(fs::exists(dir_ / "export" / "kalibr" / "target.yaml"));
   EXPECT_FALSE(fs::exists(dir_ / "export" / "kalibr" / "target_note.txt"));  // the stale note is gone
+}
+
+// ---- through simulate --------------------------------------------------------
+
+std::string tiny_orbit_rig(const std::string& dist) {
+  return "scene: tagroom\n"
+         "render: {spp: 1, integrator: direct, seed: 4}\n"
+         "camera: {width: 80, height: 60, fx: 70, fy: 71, cx: 39.2, cy: 30.1, dist: " + dist + "}\n"
+         "path: {type: orbit, target: [0, 1.0, -0.7], radius: 2.0, views: 3, azimuth_deg: [-20, 20],"
+         " elevation_deg: [15, 25]}\n"
+         "timing: {frame_interval_s: 0.04}\n"
+         "exports: [euroc]\n";
+}
+
+TEST(EurocKalibrSimulate, RigAndCommandLineExportsMatchTruthJson) {
+  const lfsim::test::ScratchDir dir("euroc_kalibr_cli");
+  std::ofstream(dir.path() / "rig.yaml") << tiny_orbit_rig("[-0.1, 0.02, 0.001, -0.002, 0]");
+  const fs::path ds = dir.path() / "ds";
+  const auto r = lfsim::test::run_lfsim(
+      {"simulate", (dir.path() / "rig.yaml").string(), "-o", ds.string(), "-q", "--export", "kalibr"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::optional<formats::Truth> truth = formats::read_truth(ds);
+  ASSERT_TRUE(truth);
+  ASSERT_EQ(truth->views.size(), 3u);
+
+  std::vector<View> views;
+  std::vector<long long> stamps;
+  for (const formats::TruthView& v : truth->views) {
+    ASSERT_TRUE(v.time_s);
+    views.push_back({v.name, v.T_world_cam, v.time_s});
+    stamps.push_back(std::llround(*v.time_s * 1e9));
+  }
+  EXPECT_EQ(stamps[1] - stamps[0], 40000000);
+  const fs::path mav = ds / "export" / "euroc" / "mav0";
+  check_camera_folder(mav / "cam0", ds, views, stamps);
+  Mat4 T_BS;
+  check_sensor_yaml(mav / "cam0" / "sensor.yaml", truth->camera, 25.0, &T_BS);
+  const auto rows = read_groundtruth(mav / "state_groundtruth_estimate0" / "data.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].ns, stamps[i]);
+    EXPECT_NEAR((rows[i].p - views[i].T_world_cam.translation()).norm(), 0, 1e-12);
+    EXPECT_NEAR((rows[i].q.toRotationMatrix() - views[i].T_world_cam.linear()).cwiseAbs().maxCoeff(), 0, 1e-12);
+  }
+  const YAML::Node chain = YAML::LoadFile((ds / "export" / "kalibr" / "camchain.yaml").string());
+  EXPECT_EQ(chain["cam0"]["intrinsics"].as<std::vector<double>>(), (std::vector<double>{70, 71, 39.2, 30.1}));
+  // The tag room's tags hang on its walls: no AprilGrid, a note saying so.
+  std::string reason;
+  EXPECT_FALSE(kalibr_target(*truth, &reason));
+  EXPECT_EQ(read_text(ds / "export" / "kalibr" / "target_note.txt"), "No Kalibr target.yaml: " + reason + ".\n");
+}
+
+TEST(EurocKalibrSimulate, K3IsRefusedBeforeRendering) {
+  const lfsim::test::ScratchDir dir("euroc_kalibr_k3");
+  std::ofstream(dir.path() / "rig.yaml") << tiny_orbit_rig("[-0.1, 0.02, 0.001, -0.002, 0.004]");
+  const fs::path ds = dir.path() / "ds";
+  const auto r = lfsim::test::run_lfsim({"simulate", (dir.path() / "rig.yaml").string(), "-o", ds.string(), "-q"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("k3 = 0.004"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(ds / "dataset.json"));
+  EXPECT_FALSE(fs::exists(ds / "images"));
 }
 
 }  // namespace

@@ -320,6 +320,22 @@ TEST_F(EurocKalibrExport, EurocArrayIsOneCameraPerViewWithExtrinsicsToCam0) {
   EXPECT_EQ(rows[0].v, Vec3::Zero());
 }
 
+TEST_F(EurocKalibrExport, EurocReExportLeavesNoStaleFramesOrCameras) {
+  std::vector<View> views = line_views(3, 0, 0, Vec3::Zero(), Vec3::Zero());
+  for (std::size_t i = 0; i < views.size(); ++i) views[i] = {name_of(i, "cam"), views[i].T_world_cam, 0.0};
+  make(views, "array");
+  export_euroc(dir_, dataset_, truth_);
+  const fs::path mav = dir_ / "export" / "euroc" / "mav0";
+  ASSERT_TRUE(fs::exists(mav / "cam2"));
+  // The same folder exported again as a two-frame sequence: one camera, two frames.
+  make(line_views(2, 1.0, 0.5, Vec3::Zero(), Vec3(0, 1, 0)), "sequential");
+  export_euroc(dir_, dataset_, truth_);
+  check_camera_folder(mav / "cam0", dir_, views_, {1000000000, 1500000000});
+  EXPECT_FALSE(fs::exists(mav / "cam1"));
+  EXPECT_FALSE(fs::exists(mav / "cam2"));
+  EXPECT_EQ(read_groundtruth(mav / "state_groundtruth_estimate0" / "data.csv").size(), 2u);
+}
+
 TEST_F(EurocKalibrExport, RefusesK3AndUnorderedTimesWithoutWriting) {
   CameraModel cam = test_camera();
   cam.dist[4] = 0.01;

@@ -47,6 +47,28 @@ find_package(yaml-cpp 0.7 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(hwy 1.0 REQUIRED)
 
+# The Python module (python/, docs/python.md): built when Python's development
+# files, numpy and pybind11 are found (Debian's python3-dev, python3-numpy,
+# pybind11-dev). A Python extension is a shared object, so every library it
+# links is compiled position-independent; -fno-semantic-interposition keeps
+# the compiler free to inline within the libraries as it does without.
+option(LFSIM_PYTHON "Build the Python module when Python and pybind11 are found" ON)
+if(LFSIM_PYTHON AND NOT LFSIM_FUZZ)
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module NumPy)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(Python3_FOUND AND Python3_NumPy_FOUND AND pybind11_FOUND)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    add_compile_options(-fno-semantic-interposition)
+  else()
+    message(STATUS "lfsim: no Python module (needs Python 3 development files, numpy and pybind11: "
+                   "scripts/install-deps.sh installs them)")
+    set(LFSIM_PYTHON OFF)
+  endif()
+else()
+  set(LFSIM_PYTHON OFF)
+endif()
+
 set(LFSIM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(LFSIM_SCENE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/scenes/data)
 
@@ -61,6 +83,9 @@ add_subdirectory(calib)
 add_subdirectory(lightfield)
 add_subdirectory(report)
 add_subdirectory(apps/lfsim)
+if(LFSIM_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(LFSIM_BUILD_TESTS)
   enable_testing()

@@ -24,6 +24,9 @@ pkgs=(
   # the light-field renderer's kernels and the path tracer's batched shading
   libhwy-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the Python module (python/, docs/python.md) and its tests; OpenCV's Python
+  # module runs docs/python.md's solvePnP example in the tests
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-opencv
   nlohmann-json3-dev libpugixml-dev libcli11-dev libyaml-cpp-dev
   # Debian 12's Imath and OpenImageIO CMake configs reference the Imath Python
   # bindings and the OpenImageIO tools; without them find_package(OpenImageIO) fails.

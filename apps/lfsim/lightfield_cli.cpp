@@ -1,6 +1,8 @@
 // `lfsim lightfield build|render|info` (docs/lightfield.md).
 #include "lightfield_cli.h"
 
+#include "lightfield_gate.h"
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -25,25 +27,6 @@
 namespace fs = std::filesystem;
 
 namespace lfsim::cli {
-
-calib::Thresholds thresholds_from_args(const std::string& file, const std::vector<std::string>& pairs) {
-  calib::Thresholds t;
-  if (!file.empty()) t.load(file);
-  for (const std::string& kv : pairs) {
-    const auto eq = kv.find('=');
-    double value = 0;
-    std::size_t used = 0;
-    try {
-      if (eq == std::string::npos) throw std::invalid_argument("");
-      value = std::stod(kv.substr(eq + 1), &used);
-      if (used != kv.size() - eq - 1) throw std::invalid_argument("");
-    } catch (const std::exception&) {
-      throw InputError("--threshold " + kv + ": expected key=number, e.g. --threshold rotation_deg_median=0.01");
-    }
-    t.set(kv.substr(0, eq), value, "--threshold");
-  }
-  return t;
-}
 
 namespace {
 
@@ -75,87 +58,27 @@ BuildArgs g_build;
 RenderArgs g_render;
 InfoArgs g_info;
 
-struct GateResult {
-  bool passed = true;
-  std::string report;
-};
-
-// The gate (docs/lightfield.md): with truth, the verification of `lfsim
-// verify` (its checks and thresholds); without, the calibration's own pose
-// covariances turned into ray errors at the focal plane.
-GateResult gate_capture(const fs::path& dataset, const BuildArgs& a, lightfield::Capture& cap) {
-  GateResult g;
-  if (formats::read_truth(dataset)) {
-    calib::VerifyOptions vo;
-    vo.thresholds = thresholds_from_args(a.thresholds_file, a.thresholds);
-    if (!a.calibration.empty()) vo.calibrations.push_back(a.calibration);
-    vo.quiet = true;
-    // verify writes its report files; the gate keeps them out of the dataset.
-    const fs::path tmp = fs::temp_directory_path() / ("lfsim-gate-" + std::to_string(::getpid()));
-    fs::create_directories(tmp);
-    vo.output_dir = tmp;
-    calib::VerifyResult vr;
-    try {
-      vr = calib::verify(dataset, vo);
-    } catch (...) {
-      std::error_code ec;
-      fs::remove_all(tmp, ec);
-      throw;
-    }
-    std::error_code ec;
-    fs::remove_all(tmp, ec);
-    g.passed = vr.passed;
-    Json failures = Json::array();
-    for (const std::string& f : vr.failures) {
-      failures.push_back(f);
-      g.report += "  verification failed: " + f + "\n";
-    }
-    cap.gate = Json{{"type", "verification"}, {"passed", vr.passed}, {"failures", failures}};
-    if (g.passed) g.report = "gate: verification against truth.json passed\n";
-    return g;
-  }
-  const lightfield::CovarianceGate cg = lightfield::covariance_gate(
-      dataset, a.calibration, a.max_ray_error_px, a.focal_depth > 0 ? std::optional<double>(a.focal_depth) : std::nullopt, cap);
-  g.passed = cg.passed;
-  g.report = cg.summary + "\n";
-  for (const std::string& r : cg.refused) g.report += "  refused " + r + "\n";
-  return g;
-}
-
-bool is_lfsim_dataset(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p / "dataset.json", ec);
-}
-
 int run_build(const BuildArgs& a) {
   if (a.output.empty()) throw InputError("lfsim lightfield build: missing -o SLAB");
-  if (a.poses != "calibration" && a.poses != "truth")
-    throw InputError("--poses " + a.poses + ": expected calibration or truth");
-  const fs::path in = a.input;
-  std::error_code ec;
-  if (!fs::exists(in, ec)) throw InputError(a.input + ": not found (an lfsim dataset, a COLMAP text model or an HCI scene folder)");
-  lightfield::Capture cap;
-  if (is_lfsim_dataset(in)) {
-    const lightfield::PoseSource src = a.poses == "truth" ? lightfield::PoseSource::kTruth : lightfield::PoseSource::kCalibration;
-    cap = lightfield::capture_from_dataset(in, src, a.calibration);
-    if (src == lightfield::PoseSource::kCalibration) {
-      const GateResult gate = gate_capture(in, a, cap);
-      if (!gate.passed) {
-        if (!a.force) {
-          std::fprintf(stderr, "lfsim lightfield build: the gate refused %s:\n%s", a.input.c_str(), gate.report.c_str());
-          std::fprintf(stderr, "nothing was built (--force builds anyway and records it in the slab)\n");
-          return 1;
-        }
-        cap.forced = true;
-        // A warning: printed with -q too.
-        std::fprintf(stderr, "lfsim lightfield build: warning: the gate failed, building anyway (--force):\n%s",
-                     gate.report.c_str());
-      } else if (!a.quiet && !gate.report.empty()) {
-        std::fprintf(stderr, "%s", gate.report.c_str());
-      }
+  GateSettings gs;
+  gs.calibration = a.calibration;
+  gs.thresholds = thresholds_from_args(a.thresholds_file, a.thresholds);
+  gs.focal_depth = a.focal_depth;
+  gs.max_ray_error_px = a.max_ray_error_px;
+  GatedCapture gc = read_and_gate(a.input, a.poses, gs, a.images);
+  lightfield::Capture& cap = gc.capture;
+  if (!gc.gate.passed) {
+    if (!a.force) {
+      std::fprintf(stderr, "lfsim lightfield build: the gate refused %s:\n%s", a.input.c_str(), gc.gate.report.c_str());
+      std::fprintf(stderr, "nothing was built (--force builds anyway and records it in the slab)\n");
+      return 1;
     }
-  } else {
-    cap = lightfield::capture_from_folder(in, a.images);
+    cap.forced = true;
+    // A warning: printed with -q too.
+    std::fprintf(stderr, "lfsim lightfield build: warning: the gate failed, building anyway (--force):\n%s",
+                 gc.gate.report.c_str());
+  } else if (!a.quiet && !gc.gate.report.empty()) {
+    std::fprintf(stderr, "%s", gc.gate.report.c_str());
   }
   lightfield::BuildOptions bo;
   if (a.focal_depth > 0) bo.focal_depth = a.focal_depth;
@@ -301,12 +224,11 @@ int run_evaluate(const EvaluateArgs& a) {
                                                                              : fs::path(a.calibration))
                                           : o.poses.front() == lightfield::PoseSource::kCalibration;
   if (calibrated && formats::read_truth(a.dataset)) {
-    BuildArgs b;
-    b.calibration = a.calibration;
-    b.thresholds_file = a.thresholds_file;
-    b.thresholds = a.thresholds;
+    GateSettings gs;
+    gs.calibration = a.calibration;
+    gs.thresholds = thresholds_from_args(a.thresholds_file, a.thresholds);
     lightfield::Capture scratch;
-    gate_capture(a.dataset, b, scratch);
+    gate_capture(a.dataset, gs, scratch);
     o.verification = scratch.gate;
   }
   const lightfield::Evaluation ev = lightfield::evaluate(o);

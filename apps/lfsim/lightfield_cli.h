@@ -6,12 +6,9 @@
 
 #include <CLI/CLI.hpp>
 
-#include "lfsim/calib/verify.h"
+#include "lightfield_gate.h"
 
 namespace lfsim::cli {
-
-// --thresholds FILE and --threshold key=limit, as `lfsim verify` takes them.
-calib::Thresholds thresholds_from_args(const std::string& file, const std::vector<std::string>& pairs);
 
 struct LightfieldCommands {
   CLI::App* lightfield = nullptr;

@@ -31,14 +31,17 @@ std::string format_rate(double per_s) {
 // Draws a progress bar on stderr from its own thread while tiles complete.
 class ProgressBar {
  public:
-  ProgressBar(bool enabled, std::size_t total, std::string label)
-      : enabled_(enabled && ::isatty(STDERR_FILENO)), total_(total), label_(std::move(label)) {
-    if (enabled_) thread_ = std::thread([this] { loop(); });
+  // A callback runs the thread too, terminal or not (RenderOptions::on_progress).
+  ProgressBar(bool enabled, std::size_t total, std::string label,
+              std::function<void(std::size_t, std::size_t)> callback = {})
+      : enabled_(enabled && ::isatty(STDERR_FILENO)), total_(total), label_(std::move(label)),
+        callback_(std::move(callback)) {
+    if (enabled_ || callback_) thread_ = std::thread([this] { loop(); });
   }
   ~ProgressBar() { finish(); }
   void tick() { done_.fetch_add(1, std::memory_order_relaxed); }
   void finish() {
-    if (!enabled_ || !thread_.joinable()) return;
+    if (!thread_.joinable()) return;
     {
       std::lock_guard<std::mutex> lock(m_);
       stop_ = true;
@@ -46,7 +49,7 @@ class ProgressBar {
     cv_.notify_all();
     thread_.join();
     draw();
-    std::fputc('\n', stderr);
+    if (enabled_) std::fputc('\n', stderr);
   }
 
  private:
@@ -59,6 +62,8 @@ class ProgressBar {
   }
   void draw() {
     const std::size_t d = done_.load();
+    if (callback_) callback_(d, total_);
+    if (!enabled_) return;
     const double f = total_ ? static_cast<double>(d) / total_ : 1.0;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const int width = 30, fill = static_cast<int>(f * width);
@@ -72,6 +77,7 @@ class ProgressBar {
   bool enabled_;
   std::size_t total_;
   std::string label_;
+  std::function<void(std::size_t, std::size_t)> callback_;
   std::atomic<std::size_t> done_{0};
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   std::thread thread_;
@@ -131,7 +137,7 @@ void render_into(const Scene& scene, const Integrator& integrator, const RenderO
   for (const auto& e : scene.emitters()) e->take_note();  // forget what a pilot render left
   const auto t0 = std::chrono::steady_clock::now();
   {
-    ProgressBar bar(options.progress, tiles.size(), integrator.name());
+    ProgressBar bar(options.progress, tiles.size(), integrator.name(), options.on_progress);
     tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tiles.size(), 1), [&](const auto& range) {

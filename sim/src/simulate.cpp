@@ -699,6 +699,8 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
                  report.views_total, report.views_shard, done, report.setup_s);
   }
   ViewProgress progress(options.progress && !options.quiet, report.views_shard, done);
+  int views_done = done;
+  if (options.on_progress) options.on_progress(views_done, report.views_shard);
   for (std::size_t i : mine) {
     if (fs::exists(log_path(i))) continue;
     Json log;
@@ -711,6 +713,7 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
     report.render_s += log["seconds"].get<double>();
     ++report.views_rendered;
     progress.view_done();
+    if (options.on_progress) options.on_progress(++views_done, report.views_shard);
   }
   progress.finish();
 

@@ -17,6 +17,9 @@ struct RenderOptions {
   int tile_size = 32;
   bool progress = true;       // progress bar when stderr is a terminal
   bool quiet = false;         // no integrator choice or summary on stderr
+  // Called with (tiles done, tiles) about five times a second and once at the
+  // end, from a thread of its own (not a render thread); must not throw.
+  std::function<void(std::size_t done, std::size_t total)> on_progress;
 };
 
 struct RenderResult {

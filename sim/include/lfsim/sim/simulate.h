@@ -14,6 +14,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,10 @@ struct SimulateOptions {
   bool progress = true;               // progress bar when stderr is a terminal
   bool quiet = false;                 // no messages on stderr
   std::vector<std::string> exports;   // added to the rig's exports
+  // Called with (views done, views of this shard) before the first view and
+  // after each one, on the calling thread; an exception it throws stops the
+  // run as a failed view would (what is done stays resumable).
+  std::function<void(int done, int total)> on_progress;
   void Check() const;
 };
 

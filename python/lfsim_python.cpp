@@ -25,6 +25,8 @@
 #include "lfsim/core/json.h"
 #include "lfsim/formats/calibration.h"
 #include "lfsim/formats/dataset.h"
+#include "lfsim/formats/external.h"
+#include "lfsim/calib/trajectory.h"
 #include "lfsim/formats/truth.h"
 #include "lfsim/lightfield/build.h"
 #include "lfsim/lightfield/capture.h"
@@ -314,13 +316,50 @@ py::dict calibrate(const fs::path& dataset, std::optional<fs::path> output, bool
   return d;
 }
 
+// Another program's poses or detections (docs/calibration.md "Verifying
+// another tracker"), under the command line's option names.
+struct External {
+  std::optional<fs::path> poses, detections;
+  std::optional<std::string> format, pixel_convention, corner_order;
+  std::string align = "se3", rpe_unit = "frames";
+  double time_tolerance = 0.01, time_offset = 0, rpe_delta = 1;
+};
+
+calib::ExternalInputs external_inputs(const External& a) {
+  calib::ExternalInputs e;
+  if (a.poses) e.poses = *a.poses;
+  if (a.detections) e.detections = *a.detections;
+  if (a.format) {
+    if (!a.poses) throw InputError("format=" + *a.format + ": expected poses=FILE with it");
+    e.poses_format = formats::pose_format_from_name(*a.format, "format");
+  }
+  e.time_tolerance_s = a.time_tolerance;
+  e.time_offset_s = a.time_offset;
+  e.align = calib::alignment_from_name(a.align, "align");
+  if (a.rpe_unit != "frames" && a.rpe_unit != "m") throw InputError("rpe_unit=" + a.rpe_unit + ": expected frames or m");
+  e.rpe.unit = a.rpe_unit == "m" ? calib::RpeOptions::Unit::kMetres : calib::RpeOptions::Unit::kFrames;
+  e.rpe.delta = a.rpe_delta;
+  if (a.pixel_convention) {
+    if (!a.detections) throw InputError("pixel_convention=" + *a.pixel_convention + ": expected detections=FILE with it");
+    e.pixel_convention = formats::pixel_convention_from_name(*a.pixel_convention, "pixel_convention");
+    e.pixel_convention_given = true;
+  }
+  if (a.corner_order) {
+    if (!a.detections) throw InputError("corner_order=" + *a.corner_order + ": expected detections=FILE with it");
+    e.corner_order = formats::corner_order_from_name(*a.corner_order, "corner_order");
+  }
+  e.Check();
+  return e;
+}
+
 py::dict verify(const fs::path& dataset, const std::vector<fs::path>& calibrations, std::optional<fs::path> output_dir,
-                const std::map<std::string, double>& thresholds) {
+                const std::map<std::string, double>& thresholds, const External& external) {
   calib::VerifyOptions o;
   o.quiet = true;
   o.calibrations = calibrations;
   if (output_dir) o.output_dir = *output_dir;
   for (const auto& [k, v] : thresholds) o.thresholds.set(k, v, "thresholds");
+  o.external = external_inputs(external);
   calib::VerifyResult r;
   {
     py::gil_scoped_release nogil;
@@ -486,10 +525,24 @@ PYBIND11_MODULE(lfsim, m) {
   m.def("calibrate", &calibrate, py::arg("dataset"), py::arg("output") = py::none(), py::arg("intrinsics") = false,
         py::arg("overlays") = true, py::arg("threads") = py::none(),
         "Calibrates a dataset; returns the report and the parsed calibration.json (None when it failed).");
-  m.def("verify", &verify, py::arg("dataset"), py::arg("calibrations") = std::vector<fs::path>{},
-        py::arg("output_dir") = py::none(), py::arg("thresholds") = std::map<std::string, double>{},
-        "Verifies calibrations against the dataset's truth; returns passed, failures, the table and "
-        "the parsed verification.json.");
+  m.def(
+      "verify",
+      [](const fs::path& dataset, const std::vector<fs::path>& calibrations, std::optional<fs::path> output_dir,
+         const std::map<std::string, double>& thresholds, std::optional<fs::path> poses, std::optional<std::string> format,
+         const std::string& align, double time_tolerance, double time_offset, double rpe_delta,
+         const std::string& rpe_unit, std::optional<fs::path> detections, std::optional<std::string> pixel_convention,
+         std::optional<std::string> corner_order) {
+        External e{poses, detections, format, pixel_convention, corner_order, align, rpe_unit,
+                   time_tolerance, time_offset, rpe_delta};
+        return verify(dataset, calibrations, output_dir, thresholds, e);
+      },
+      py::arg("dataset"), py::arg("calibrations") = std::vector<fs::path>{}, py::arg("output_dir") = py::none(),
+      py::arg("thresholds") = std::map<std::string, double>{}, py::arg("poses") = py::none(),
+      py::arg("format") = py::none(), py::arg("align") = "se3", py::arg("time_tolerance") = 0.01,
+      py::arg("time_offset") = 0.0, py::arg("rpe_delta") = 1.0, py::arg("rpe_unit") = "frames",
+      py::arg("detections") = py::none(), py::arg("pixel_convention") = py::none(), py::arg("corner_order") = py::none(),
+      "Verifies calibrations (or another program's poses / detections, as `lfsim verify --poses/--detections`) "
+      "against the dataset's truth; returns passed, failures, the table and the parsed verification.json.");
   m.def("truth", &truth, py::arg("dataset"),
         "The dataset's truth.json: camera, views (T_world_cam 4x4), tags (corners_world 4x3) and the raw JSON.");
 

@@ -91,3 +91,26 @@ def test_bad_datasets_raise_value_error(tmp_path):
     with pytest.raises(ValueError):
         lfsim.simulate("no-such-rig", tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_verify_judges_another_trackers_trajectory(calibrated, tmp_path):
+    ds, _, _, _ = calibrated
+    views = lfsim.truth(ds)["views"]
+    # the true trajectory at half scale: Sim(3) alignment recovers it exactly
+    with open(tmp_path / "half.tum", "w") as f:
+        for v in views:
+            T = v["T_world_cam"]
+            R = T[:3, :3]
+            w = np.sqrt(max(0.0, 1 + np.trace(R))) / 2
+            if w < 1e-6:
+                pytest.skip("a view's rotation is a half turn; the test's quaternion formula needs w > 0")
+            q = [(R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w), w]
+            f.write(" ".join(f"{x:.15g}" for x in [v["time_s"], *(0.5 * T[:3, 3]), *q]) + "\n")
+    sim3 = lfsim.verify(ds, poses=tmp_path / "half.tum", align="sim3", output_dir=tmp_path / "a")
+    t = sim3["verification"]["trajectory"]
+    assert t["scale"] == pytest.approx(2.0, abs=1e-9)
+    assert t["ate_translation_m"]["max"] < 1e-9
+    se3 = lfsim.verify(ds, poses=tmp_path / "half.tum", align="se3", output_dir=tmp_path / "b")
+    assert se3["verification"]["trajectory"]["ate_translation_m"]["rmse"] > 1e-3
+    with pytest.raises(ValueError, match="align"):
+        lfsim.verify(ds, poses=tmp_path / "half.tum", align="affine")

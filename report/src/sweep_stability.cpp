@@ -5,15 +5,19 @@
 // run through detection and PnP; a row per case with what happened, the
 // errors against the exact truth and the time.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <iterator>
+#include <optional>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "lfsim/calib/detect.h"
+#include "lfsim/calib/facets.h"
 #include "lfsim/calib/pnp.h"
 #include "lfsim/core/camera.h"
 #include "lfsim/report/report.h"
@@ -31,11 +35,25 @@ struct Rect {
   double x0, y0, x1, y1;
 };
 
+// A mirror facet: the square |u.(x - centre)|, |v.(x - centre)| <= half on
+// the plane n.x = d, n towards the camera; it reflects once.
+struct Facet {
+  calib::Plane plane;
+  Vec3 centre, u, v;
+  double half = 0.09;
+};
+
 struct Scene {
   CameraModel camera = CameraModel::pinhole(640, 480, 500, 500);
   std::vector<Rigid3> T_world_cam{Rigid3::Identity()};
   std::vector<scenes::TagMarker> tags;
   std::optional<calib::Plane> mirror;  // tags drawn through it only
+  // A mirror array (world frame, numbered row-major, top-left first as the
+  // camera sees them): tags are seen directly and through the facets.
+  std::vector<Facet> facets;
+  // The facets' nominal planes (a rig's layout), used when the grouping by
+  // virtual camera alone cannot number the facets.
+  std::vector<calib::Plane> nominal_layout;
   std::vector<Rect> occluders;
   double noise = 0.004;
 };
@@ -66,6 +84,45 @@ Affine3 layer(const Scene& s, const Rigid3& T_world_cam, const scenes::TagMarker
   return Affine3(T_world_cam.inverse().matrix() * M.matrix() * t.T_world_tag.matrix());
 }
 
+constexpr double kBackground = 0.7;
+
+// The ray o + t d (world frame) through a mirror-array scene: the nearest
+// printed tag face or facet; a facet reflects the ray once. Reflectance, or
+// the background's.
+double trace(const Scene& s, const std::vector<Rigid3>& tag_from_world, Vec3 o, Vec3 d) {
+  for (int bounce = 0; bounce < 2; ++bounce) {
+    double best = INFINITY, v = kBackground;
+    for (std::size_t i = 0; i < s.tags.size(); ++i) {
+      const Vec3 q = tag_from_world[i] * o;
+      if (!(q.z() < 0)) continue;  // the printed face looks along the tag's -z
+      const Vec3 dq = tag_from_world[i].linear() * d;
+      if (!(std::abs(dq.z()) > 1e-15)) continue;
+      const double t = -q.z() / dq.z();
+      if (!(t > 1e-9) || t >= best) continue;
+      const Vec3 p = q + t * dq;
+      if (std::max(std::abs(p.x()), std::abs(p.y())) > s.tags[i].half_extent()) continue;
+      best = t;
+      v = s.tags[i].reflectance(p.x(), p.y());
+    }
+    const Facet* hit = nullptr;
+    for (std::size_t fi = 0; bounce == 0 && fi < s.facets.size(); ++fi) {
+      const Facet& f = s.facets[fi];
+      const double nd = f.plane.n.dot(d);
+      if (!(nd < 0)) continue;  // only the side facing the camera reflects
+      const double t = (f.plane.d - f.plane.n.dot(o)) / nd;
+      if (!(t > 1e-9) || t >= best) continue;
+      const Vec3 p = o + t * d - f.centre;
+      if (std::abs(f.u.dot(p)) > f.half || std::abs(f.v.dot(p)) > f.half) continue;
+      best = t;
+      hit = &f;
+    }
+    if (!hit) return v;
+    o += best * d;
+    d -= 2 * hit->plane.n.dot(d) * hit->plane.n;
+  }
+  return kBackground;
+}
+
 calib::GreyImage synthesize(const Scene& s, const Rigid3& T_world_cam, std::uint64_t seed) {
   const CameraModel& cam = s.camera;
   std::vector<double> img(static_cast<std::size_t>(cam.width) * cam.height, 0.0);
@@ -78,14 +135,25 @@ calib::GreyImage synthesize(const Scene& s, const Rigid3& T_world_cam, std::uint
         for (int i = 0; i < kSub; ++i)
           rays.push_back(cam.unproject_normalized(Vec2(x - 0.5 + (i + 0.5) / kSub, y - 0.5 + (j + 0.5) / kSub)));
   std::vector<Affine3> tag_from_cam;
-  for (const scenes::TagMarker& t : s.tags) tag_from_cam.push_back(layer(s, T_world_cam, t).inverse());
+  std::vector<Rigid3> tag_from_world;
+  for (const scenes::TagMarker& t : s.tags) {
+    tag_from_cam.push_back(layer(s, T_world_cam, t).inverse());
+    tag_from_world.push_back(t.T_world_tag.inverse());
+  }
   for (std::size_t p = 0; p < img.size(); ++p) {
     double sum = 0;
     for (int k = 0; k < kSub * kSub; ++k) {
       const std::optional<Vec2>& n = rays[p * kSub * kSub + k];
-      double v = 0.7;  // background
+      // No preimage (beyond the valid radius): black, as the renderer leaves
+      // such pixels.
+      if (!n) continue;
+      if (!s.facets.empty()) {
+        sum += trace(s, tag_from_world, T_world_cam.translation(), T_world_cam.linear() * Vec3(n->x(), n->y(), 1.0));
+        continue;
+      }
+      double v = kBackground;
       double best_t = INFINITY;
-      for (std::size_t ti = 0; ti < s.tags.size() && n; ++ti) {
+      for (std::size_t ti = 0; ti < s.tags.size(); ++ti) {
         const scenes::TagMarker& t = s.tags[ti];
         const Vec3 o = tag_from_cam[ti].translation();
         if (!(o.z() < 0)) continue;  // the printed face looks along -z: seen from behind
@@ -123,8 +191,11 @@ calib::GreyImage synthesize(const Scene& s, const Rigid3& T_world_cam, std::uint
 struct Outcome {
   std::string status;
   double corner_px = std::nan(""), rot_deg = std::nan(""), pos_mm = std::nan("");
+  // Mirror arrays: the largest facet normal and offset errors of the planes
+  // found (the camera from the direct tags).
+  double facet_normal_deg = std::nan(""), facet_offset_mm = std::nan("");
   int detected = 0, expected = 0;
-  double seconds = 0;  // detection and PnP, synthesis excluded
+  double seconds = 0;  // detection, PnP and the facet solver, synthesis excluded
   std::string note;
 };
 
@@ -136,6 +207,33 @@ void write_thumbnail(const calib::GreyImage& g, const std::filesystem::path& pat
   std::vector<unsigned char> png;
   cv::imencode(".png", half, png);
   write_file_atomic(path, std::string(png.begin(), png.end()));
+}
+
+// What the valid-radius mask does to a distorted case: how many pixel
+// centres have no preimage (black) and how many tags reach beyond the valid
+// radius in some view (no true corner there, so any detection of them is
+// wrong and must be refused).
+std::string valid_radius_note(const Scene& s) {
+  const CameraModel& cam = s.camera;
+  long masked = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) masked += !cam.unproject_normalized(Vec2(x, y)).has_value();
+  int beyond = 0;
+  for (const scenes::TagMarker& t : s.tags)
+    beyond += std::any_of(s.T_world_cam.begin(), s.T_world_cam.end(), [&](const Rigid3& T) {
+      for (int k = 0; k < 4; ++k)
+        if (!cam.project(layer(s, T, t) * (t.T_world_tag.inverse() * t.corner_world(k)))) return true;
+      return false;
+    });
+  const double r = cam.valid_radius();
+  std::string out = std::isfinite(r) ? "valid radius " + fmt(r) + " (normalised): " : "monotonic radial map: ";
+  out += masked == 0 ? "every pixel has a preimage"
+                     : std::to_string(masked) + " pixels (" + fmt(100.0 * masked / (cam.width * cam.height)) +
+                           " %) have none and are black";
+  if (beyond > 0)
+    out += "; " + std::to_string(beyond) + " tag(s) reach beyond it (to be refused: a detection of one has no true "
+           "corners and counts as wrong)";
+  return out;
 }
 
 // Detection and (direct tags) PnP of every view of `s`; `expect_detection`:
@@ -225,6 +323,226 @@ Outcome run_case(const Scene& s, const calib::DetectorOptions& dopt, bool expect
     if (ambiguous) out.note += "; the single-tag IPPE ambiguity is left open";
   }
   if (!pose_notes.empty()) out.note += "; " + pose_notes;
+  if (s.camera.has_distortion()) out.note += "; " + valid_radius_note(s);
+  return out;
+}
+
+// What the camera sees of each tag: directly (facet -1) or through facet f,
+// with the corners' exact projections. A sighting needs the printed face
+// towards the (virtual) camera and all four corners in the image, through the
+// facet's square for a facet.
+struct SeenTag {
+  std::size_t tag = 0;
+  int facet = -1;
+  std::array<Vec2, 4> corners;
+};
+
+std::vector<SeenTag> seen_tags(const Scene& s, const Rigid3& T_world_cam) {
+  std::vector<SeenTag> out;
+  const CameraModel& cam = s.camera;
+  const Vec3 c = T_world_cam.translation();
+  const Rigid3 T_cam_world = T_world_cam.inverse();
+  for (std::size_t i = 0; i < s.tags.size(); ++i) {
+    const scenes::TagMarker& t = s.tags[i];
+    for (int f = -1; f < static_cast<int>(s.facets.size()); ++f) {
+      const Mat4 M = f >= 0 ? calib::reflection(s.facets[f].plane) : Mat4(Mat4::Identity());
+      const Vec3 eye = (M * c.homogeneous()).head<3>();
+      if ((eye - t.T_world_tag.translation()).dot(-t.T_world_tag.linear().col(2)) <= 0) continue;
+      SeenTag st{i, f, {}};
+      bool ok = true;
+      for (int k = 0; k < 4 && ok; ++k) {
+        const Vec3 X = (M * t.corner_world(k).homogeneous()).head<3>();
+        if (f >= 0) {
+          const Facet& fa = s.facets[f];
+          const double along = (fa.plane.d - fa.plane.n.dot(c)) / fa.plane.n.dot(X - c);
+          const Vec3 hit = c + along * (X - c) - fa.centre;
+          ok = along > 0 && along < 1 && std::abs(fa.u.dot(hit)) <= fa.half && std::abs(fa.v.dot(hit)) <= fa.half;
+        }
+        const std::optional<Vec2> q = cam.project(T_cam_world * X);
+        ok = ok && q && q->x() >= -0.5 && q->x() <= cam.width - 0.5 && q->y() >= -0.5 && q->y() <= cam.height - 0.5;
+        if (ok) st.corners[k] = *q;
+      }
+      if (ok) out.push_back(st);
+    }
+  }
+  return out;
+}
+
+// The project's facet solver on one image's detections, as calibrate runs it:
+// facets numbered by grouping the mirrored tags by virtual camera (with the
+// nominal layout and the camera from the direct tags when that alone cannot
+// number them), each facet's virtual camera, its plane from the camera and
+// the virtual camera, and the camera from the virtual cameras alone
+// (mirror-only).
+struct FacetSolve {
+  std::string group_note, layout_note;  // assign_facets' notes without and with the layout
+  bool numbered = false;
+  std::vector<calib::TagDetection> assigned;  // the detections, facets set
+  std::vector<calib::VirtualCamera> virtuals;
+  std::vector<std::optional<calib::Plane>> planes;
+  calib::MirrorOnlyEstimate mirror_only;
+  int mirror_only_facets = 0;
+};
+
+FacetSolve solve_facets(const Scene& s, const std::vector<calib::TagDetection>& dets,
+                        const std::vector<calib::MarkerInfo>& markers, const calib::ViewPose& pose) {
+  FacetSolve r;
+  const int count = static_cast<int>(s.facets.size());
+  r.assigned = dets;
+  r.group_note = calib::assign_facets(s.camera, markers, count, {}, std::nullopt, r.assigned);
+  r.numbered = r.group_note.empty();
+  if (!r.numbered && !s.nominal_layout.empty() && pose.status == calib::Status::kOk) {
+    r.assigned = dets;
+    r.layout_note = calib::assign_facets(s.camera, markers, count, s.nominal_layout, pose.T_world_cam, r.assigned);
+    r.numbered = r.layout_note.empty();
+  }
+  if (!r.numbered) return r;
+  std::vector<Rigid3> found;
+  for (int f = 0; f < count; ++f) {
+    r.virtuals.push_back(calib::estimate_virtual_camera(s.camera, markers, r.assigned, f));
+    const calib::VirtualCamera& v = r.virtuals.back();
+    r.planes.emplace_back();
+    if (v.status != calib::Status::kOk) continue;
+    found.push_back(v.T_world_virtual);
+    if (pose.status == calib::Status::kOk) r.planes.back() = calib::plane_from_cameras(pose.T_world_cam, v.T_world_virtual);
+  }
+  r.mirror_only = calib::camera_from_virtual_cameras(found);
+  r.mirror_only_facets = static_cast<int>(found.size());
+  return r;
+}
+
+double normal_angle_deg(const Vec3& a, const Vec3& b) { return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) / kDeg; }
+
+// The facet verdicts of a solved mirror array against its truth: status,
+// note, errors (Outcome's facet and pose fields). `seen`: the truth's
+// sightings; `misassigned`: mirrored detections given another facet.
+void judge_facets(const Scene& s, const FacetSolve& fs, const std::vector<SeenTag>& seen, int misassigned,
+                  Outcome& out) {
+  std::vector<std::string> notes;
+  if (!fs.numbered) {
+    out.status = "undetermined";
+    notes.push_back("facets not numbered: " + fs.group_note + (fs.layout_note.empty() ? "" : "; " + fs.layout_note));
+  } else {
+    if (!fs.layout_note.empty() || !fs.group_note.empty())
+      notes.push_back("without the layout: " + fs.group_note + "; numbered with the nominal layout and the camera");
+    if (misassigned > 0) {
+      out.status = "FAILED";
+      notes.push_back(std::to_string(misassigned) + " detection(s) assigned to the wrong facet");
+    }
+    double worst_n = 0, worst_d = 0;
+    bool any = false;
+    for (std::size_t f = 0; f < s.facets.size(); ++f) {
+      const bool tagged = std::any_of(seen.begin(), seen.end(), [&](const SeenTag& t) { return t.facet == int(f); });
+      const calib::VirtualCamera& v = fs.virtuals[f];
+      if (!tagged) {
+        if (v.status == calib::Status::kOk) {
+          out.status = "FAILED";
+          notes.push_back("facet " + std::to_string(f) + " shows no tag but was given a plane");
+        } else {
+          if (out.status.empty()) out.status = "undetermined";
+          notes.push_back("facet " + std::to_string(f) + " (no tag): " + calib::status_name(v.status) + ", no plane (" +
+                          v.note + ")");
+        }
+        continue;
+      }
+      if (v.status != calib::Status::kOk)
+        notes.push_back("facet " + std::to_string(f) + ": " + calib::status_name(v.status) + " (" + v.note + ")");
+      if (!fs.planes[f]) continue;
+      any = true;
+      worst_n = std::max(worst_n, normal_angle_deg(fs.planes[f]->n, s.facets[f].plane.n));
+      worst_d = std::max(worst_d, std::abs(fs.planes[f]->d - s.facets[f].plane.d) * 1e3);
+      for (std::size_t g = 0; g < f; ++g) {
+        const double truth = normal_angle_deg(s.facets[f].plane.n, s.facets[g].plane.n);
+        if (truth < 1.0 && fs.planes[g])
+          notes.push_back("facets " + std::to_string(g) + " and " + std::to_string(f) + " found " +
+                          fmt(normal_angle_deg(fs.planes[f]->n, fs.planes[g]->n)) + " deg apart (truth " +
+                          fmt(truth) + ")");
+      }
+    }
+    if (any) {
+      out.facet_normal_deg = worst_n;
+      out.facet_offset_mm = worst_d;
+    }
+    const calib::MirrorOnlyEstimate& m = fs.mirror_only;
+    std::string mo = "mirror-only camera from " + std::to_string(fs.mirror_only_facets) + " facets: " +
+                     calib::status_name(m.status);
+    if (m.status == calib::Status::kOk) {
+      const double r = rotation_angle_between(m.T_world_cam.linear(), s.T_world_cam[0].linear()) / kDeg;
+      const double p = (m.T_world_cam.translation() - s.T_world_cam[0].translation()).norm() * 1e3;
+      mo += ", off by " + fmt(r) + " deg, " + fmt(p) + " mm";
+      if (r > 1.0 || p > 20.0) {
+        out.status = "FAILED";
+        mo += " (stated ok but wrong)";
+      }
+    } else if (!m.note.empty()) {
+      mo += " (" + m.note + ")";
+    }
+    notes.push_back(mo);
+  }
+  if (out.status.empty()) out.status = "ok";
+  for (const std::string& n : notes) out.note += "; " + n;
+}
+
+// A mirror-array case: one view, detection (direct and mirrored), the camera
+// from the direct tags by PnP, and the facet solver; corner errors against
+// the sightings, pose and plane errors against the scene.
+Outcome run_facet_case(const Scene& s, std::uint64_t seed, const std::filesystem::path& thumbnail) {
+  Outcome out;
+  const calib::GreyImage img = synthesize(s, s.T_world_cam[0], seed);
+  if (!thumbnail.empty()) write_thumbnail(img, thumbnail);
+  std::vector<calib::MarkerInfo> markers;
+  for (const scenes::TagMarker& t : s.tags) markers.push_back({t.id, t.family, t.size, t.T_world_tag});
+  calib::DetectorOptions o;
+  o.mirrored = true;
+  o.max_hamming = 1;
+  o.threads = 1;
+  calib::TagDetector detector(o);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<calib::TagDetection> dets = detector.detect(img);
+  std::vector<calib::TagDetection> direct;
+  std::copy_if(dets.begin(), dets.end(), std::back_inserter(direct), [](const auto& d) { return !d.mirrored; });
+  const calib::ViewPose pose = calib::estimate_view_pose(s.camera, direct, markers);
+  const FacetSolve fs = solve_facets(s, dets, markers, pose);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const std::vector<SeenTag> seen = seen_tags(s, s.T_world_cam[0]);
+  out.expected = static_cast<int>(seen.size());
+  int wrong = 0, misassigned = 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    double best = INFINITY;
+    int facet = -2;
+    for (const SeenTag& st : seen) {
+      const scenes::TagMarker& t = s.tags[st.tag];
+      if (t.id != dets[i].id || t.family != dets[i].family || (st.facet >= 0) != dets[i].mirrored) continue;
+      double e = 0;
+      for (int k = 0; k < 4; ++k) e = std::max(e, (dets[i].corners[k] - st.corners[k]).norm());
+      if (e < best) best = e, facet = st.facet;
+    }
+    if (facet == -2) {
+      ++wrong;
+      continue;
+    }
+    ++out.detected;
+    worst = std::max(worst, best);
+    misassigned += fs.numbered && dets[i].mirrored && fs.assigned[i].facet != facet;
+  }
+  if (out.detected > 0) out.corner_px = worst;
+  if (pose.status == calib::Status::kOk) {
+    out.rot_deg = rotation_angle_between(pose.T_world_cam.linear(), s.T_world_cam[0].linear()) / kDeg;
+    out.pos_mm = (pose.T_world_cam.translation() - s.T_world_cam[0].translation()).norm() * 1e3;
+  }
+  out.note = std::to_string(out.detected) + "/" + std::to_string(out.expected) + " sightings detected (" +
+             std::to_string(direct.size()) + " direct); camera from the direct tags: " +
+             calib::status_name(pose.status);
+  if (wrong > 0) {
+    out.status = "FAILED";
+    out.note += "; " + std::to_string(wrong) + " false or wrongly mirrored detection(s)";
+  } else if (!(worst < 1.0)) {
+    out.status = "FAILED";
+    out.note += "; a corner is off by more than 1 px";
+  }
+  judge_facets(s, fs, seen, misassigned, out);
   return out;
 }
 
@@ -252,6 +570,72 @@ std::vector<scenes::TagMarker> board(const Rigid3& T_world_board) {
   int id = 0;
   for (double y : {-0.16, 0.16})
     for (double x : {-0.2, 0.2}) out.push_back(tag(id++, 0.12, T_world_board * pose(Vec3(x, y, 0), 0, 0, 0)));
+  return out;
+}
+
+// A facet at `centre` whose normal bisects the directions to the camera (at
+// the origin) and to `target`: the camera sees `target` in its middle.
+Facet facet_towards(const Vec3& centre, const Vec3& target) {
+  Facet f;
+  f.centre = centre;
+  f.plane.n = ((-centre).normalized() + (target - centre).normalized()).normalized();
+  f.plane.d = f.plane.n.dot(centre);
+  f.u = Vec3::UnitY().cross(f.plane.n).normalized();
+  f.v = f.plane.n.cross(f.u);
+  return f;
+}
+
+// `f`'s normal turned by `angle` about `axis`, the facet moved to `centre`.
+Facet turned_facet(const Facet& f, const Vec3& centre, const Vec3& axis, double angle) {
+  Facet g = f;
+  g.centre = centre;
+  g.plane.n = (Eigen::AngleAxisd(angle, axis.normalized()) * f.plane.n).normalized();
+  g.plane.d = g.plane.n.dot(centre);
+  g.u = Vec3::UnitY().cross(g.plane.n).normalized();
+  g.v = g.plane.n.cross(g.u);
+  return g;
+}
+
+// A mirror array 0.6 m in front of the camera (at the origin, looking +z),
+// four direct 0.06 m tags left and right of it for the camera's pose, and a
+// wall 0.5 m behind the camera (printed faces towards it) with 2 x 2 tags of
+// 0.1 m (about 28 px through a facet) where the centre ray of each facet in
+// `tagged` lands.
+Scene mirror_array(const std::vector<Facet>& facets, const std::vector<int>& tagged) {
+  Scene s;
+  s.facets = facets;
+  int id = 0;
+  for (double x : {-0.3, 0.3})
+    for (double y : {-0.1, 0.1}) s.tags.push_back(tag(id++, 0.06, pose(Vec3(x, y, 0.6), 0, 0, 0)));
+  id = 10;
+  for (int f : tagged) {
+    const Facet& fa = facets[f];
+    const Vec3 d = fa.centre.normalized();
+    const Vec3 r = d - 2 * fa.plane.n.dot(d) * fa.plane.n;
+    const Vec3 landing = fa.centre + (-0.5 - fa.centre.z()) / r.z() * r;
+    for (double y : {-0.1, 0.1})
+      for (double x : {-0.1, 0.1}) {
+        Rigid3 T = Rigid3::Identity();
+        T.linear() = Vec3(1, -1, -1).asDiagonal();
+        T.translation() = Vec3(landing.x() + x, landing.y() + y, -0.5);
+        s.tags.push_back(tag(id++, 0.1, T));
+      }
+  }
+  return s;
+}
+
+// The array's facets as a rig's nominal layout would give them: each normal
+// 0.3 deg off, each offset 5 mm off (fixed, not random: the case is the same
+// on every run).
+std::vector<calib::Plane> nominal_layout(const std::vector<Facet>& facets) {
+  std::vector<calib::Plane> out;
+  for (std::size_t f = 0; f < facets.size(); ++f) {
+    calib::Plane p = facets[f].plane;
+    const Vec3 axis = f % 2 ? Vec3(1, 1, 0) : Vec3(-1, 0.5, 0.2);
+    p.n = (Eigen::AngleAxisd(0.3 * kDeg, axis.normalized()) * p.n).normalized();
+    p.d += 0.005;
+    out.push_back(p);
+  }
   return out;
 }
 
@@ -308,10 +692,28 @@ std::vector<Case> cases() {
                  s.T_world_cam = {pose(far, 0.05, -0.03, 0)};
                  return s;
                }});
-  c.push_back({"strong distortion (k1 = -0.35)", "the board seen off-centre through a strongly barrelled lens", [] {
+  c.push_back({"strong distortion without masking", "the board seen off-centre through a strongly barrelled lens "
+                                                    "(k1 = -0.35, k2 = 0.12: the radial map is monotonic, every pixel "
+                                                    "has a preimage)",
+               [] {
                  Scene s;
                  s.camera.dist = {-0.35, 0.12, 0, 0, 0};
                  s.tags = board(pose(Vec3(0.25, 0.15, 1.1), -10 * kDeg, 5 * kDeg, 0));
+                 return s;
+               }});
+  c.push_back({"strong distortion with masking", "k1 = -0.3 alone: beyond the valid radius (351 px from the centre) "
+                                                 "the image corners have no preimage and are black; four tags towards "
+                                                 "the top-right corner, the outermost across the valid radius (it must "
+                                                 "be refused), the next squeezed radially to less than half",
+               [] {
+                 Scene s;
+                 s.camera.dist = {-0.3, 0, 0, 0, 0};
+                 // Normalised positions along the corner's diagonal (0.8, -0.6) at r = 0.5, 0.8, 1.02 and one
+                 // nearer the top edge; 0.12 wide in normalised units at 0.8 m.
+                 const double z = 0.8;
+                 int id = 0;
+                 for (const Vec2 q : {Vec2(0.4, -0.3), Vec2(0.64, -0.48), Vec2(0.816, -0.612), Vec2(0.05, -0.45)})
+                   s.tags.push_back(tag(id++, 0.12 * z, pose(Vec3(q.x() * z, q.y() * z, z), 0, 0, 0)));
                  return s;
                }});
   c.push_back({"heavy noise", "the frontal tag under noise of sigma 0.05 (linear)", [] {
@@ -333,6 +735,29 @@ std::vector<Case> cases() {
                  return s;
                },
                false, "tag36h11", false});
+  c.push_back({"facets 0.5 deg apart", "three facets, the top two 0.5 deg apart; the camera from four direct tags, each "
+                                       "facet's plane from its virtual camera; the camera from the mirrors alone must "
+                                       "be refused (effectively two mirrors)",
+               [] {
+                 const Facet a = facet_towards(Vec3(-0.11, -0.1, 0.6), Vec3(-0.45, -0.35, -0.5));
+                 const Facet b = turned_facet(a, Vec3(0.11, -0.1, 0.6), Vec3::UnitY(), 0.5 * kDeg);
+                 const Facet low = facet_towards(Vec3(0, 0.1, 0.6), Vec3(0.3, 0.55, -0.5));
+                 return mirror_array({a, b, low}, {0, 1, 2});
+               },
+               true});
+  c.push_back({"facet with no tag", "a 2 x 2 array whose bottom-right facet shows no tag: the grouping alone cannot "
+                                    "number the facets, the nominal layout (0.3 deg, 5 mm off) and the camera can; the "
+                                    "empty facet must stay without a plane",
+               [] {
+                 std::vector<Facet> f;
+                 for (double y : {-0.1, 0.1})
+                   for (double x : {-0.11, 0.11})
+                     f.push_back(facet_towards(Vec3(x, y, 0.6), Vec3(x > 0 ? 0.5 : -0.5, y > 0 ? 0.5 : -0.5, -0.5)));
+                 Scene s = mirror_array(f, {0, 1, 2});
+                 s.nominal_layout = nominal_layout(f);
+                 return s;
+               },
+               true});
   return c;
 }
 
@@ -354,6 +779,16 @@ StabilityCaseImage stability_case_image(const std::string& name, int view, std::
     out.image = synthesize(s, s.T_world_cam[view], seed + view);
     out.camera = s.camera;
     out.views = static_cast<int>(s.T_world_cam.size());
+    out.T_world_cam = s.T_world_cam[view];
+    for (const Facet& f : s.facets) out.facets.push_back(f.plane);
+    for (const scenes::TagMarker& t : s.tags) out.markers.push_back({t.id, t.family, t.size, t.T_world_tag});
+    if (!s.facets.empty()) {
+      for (const SeenTag& st : seen_tags(s, s.T_world_cam[view])) {
+        const scenes::TagMarker& t = s.tags[st.tag];
+        out.truth.push_back({t.id, t.family, st.facet >= 0, st.corners, true, st.facet});
+      }
+      return out;
+    }
     for (const scenes::TagMarker& t : s.tags) {
       StabilityTruth tr;
       tr.id = t.id;
@@ -373,6 +808,58 @@ StabilityCaseImage stability_case_image(const std::string& name, int view, std::
   throw std::invalid_argument("no stability case named '" + name + "'");
 }
 
+namespace {
+
+const std::vector<Column>& stability_columns() {
+  static const std::vector<Column> columns = {
+      {"case", "case", ""},
+      {"what", "what it tests", ""},
+      {"status", "status", ""},
+      {"detected", "detected / expected", ""},
+      {"corner_max_px", "corner error max", "px"},
+      {"rotation_max_deg", "rotation error max", "deg"},
+      {"translation_max_mm", "translation error max", "mm"},
+      {"facet_normal_max_deg", "facet normal error max", "deg"},
+      {"facet_offset_max_mm", "facet offset error max", "mm"},
+      {"seconds", "time", "s"},
+      {"note", "note", ""}};
+  return columns;
+}
+
+// One case run: its table row (stability_columns' order).
+std::vector<Json> case_row(const Case& c, std::uint64_t seed, const std::filesystem::path& thumbnail) {
+  calib::DetectorOptions o;
+  o.family = c.family;
+  o.mirrored = c.mirrored;
+  o.threads = 1;
+  o.max_hamming = c.mirrored ? 1 : 2;
+  Outcome r;
+  try {
+    const Scene scene = c.build();
+    r = scene.facets.empty() ? run_case(scene, o, c.expect_detection, seed, thumbnail)
+                             : run_facet_case(scene, seed, thumbnail);
+  } catch (const std::exception& e) {
+    r.status = "FAILED";
+    r.note = std::string("threw: ") + e.what();
+  }
+  return {c.name, c.what, r.status, std::to_string(r.detected) + "/" + std::to_string(r.expected),
+          num(r.corner_px), num(r.rot_deg), num(r.pos_mm), num(r.facet_normal_deg), num(r.facet_offset_mm),
+          num(r.seconds), r.note};
+}
+
+}  // namespace
+
+Json stability_case_row(const std::string& name, std::uint64_t seed) {
+  for (const Case& c : cases()) {
+    if (c.name != name) continue;
+    const std::vector<Json> row = case_row(c, seed, {});
+    Json out = Json::object();
+    for (std::size_t k = 0; k < row.size(); ++k) out[stability_columns()[k].key] = row[k];
+    return out;
+  }
+  throw std::invalid_argument("no stability case named '" + name + "'");
+}
+
 Sweep run_stability_sweep(const SweepContext& ctx) {
   const std::vector<Case> all = cases();
   ctx.progress.add_work(static_cast<int>(all.size()), "stability");
@@ -381,42 +868,27 @@ Sweep run_stability_sweep(const SweepContext& ctx) {
   s.title = "Numerical stability: the hard cases";
   s.intro = "The hard cases of the calibration tests, each as a small synthetic image (640\u00d7480, f = 500 px; the "
             "printed pattern sampled 4\u00d74 per pixel, 8-bit sRGB with noise) run through detection (refined "
-            "corners) and PnP. Errors are the worst over the case's tags and views, against the exact truth; time is "
-            "the wall time of the case's detection and PnP (synthesis excluded).";
-  s.table.columns = {{"case", "case", ""},         {"what", "what it tests", ""},
-                     {"status", "status", ""},     {"detected", "detected / expected", ""},
-                     {"corner_max_px", "corner error max", "px"}, {"rotation_max_deg", "rotation error max", "deg"},
-                     {"translation_max_mm", "translation error max", "mm"}, {"seconds", "time", "s"},
-                     {"note", "note", ""}};
+            "corners) and PnP. Pixels beyond the lens model's valid radius have no preimage and are black, as the "
+            "renderer leaves them. The mirror-array cases trace each ray through the facets (one reflection) and run "
+            "the facet solver calibrate uses: facets numbered by grouping the mirrored tags by virtual camera (with "
+            "the nominal layout where that cannot number them), each facet's virtual camera and plane (the camera "
+            "from the direct tags), and the camera from the mirrors alone; their rotation and translation errors are "
+            "the camera's, from the direct tags. Errors are the worst over the case's tags, views and facets, against "
+            "the exact truth; time is the wall time of the case's detection, PnP and facet solver (synthesis "
+            "excluded). Status: ok, ambiguous (the IPPE pair left open), undetermined (refused, with the reason in "
+            "the note), FAILED (a wrong answer).";
+  s.table.columns = stability_columns();
   int failed = 0;
   for (const Case& c : all) {
-    calib::DetectorOptions o;
-    o.family = c.family;
-    o.mirrored = c.mirrored;
-    o.threads = 1;
-    o.max_hamming = c.mirrored ? 1 : 2;
-    const Scene scene = c.build();
     const std::filesystem::path thumbnail = ctx.work / ("case" + std::to_string(&c - all.data()) + ".png");
-    Outcome r;
-    try {
-      r = run_case(scene, o, c.expect_detection, ctx.options.seed, thumbnail);
-    } catch (const std::exception& e) {
-      r.status = "FAILED";
-      r.note = std::string("threw: ") + e.what();
-    }
-    const double secs = r.seconds;
-    failed += r.status == "FAILED";
-    s.table.rows.push_back({c.name, c.what, r.status,
-                            std::to_string(r.detected) + "/" + std::to_string(r.expected), num(r.corner_px),
-                            num(r.rot_deg), num(r.pos_mm), num(secs), r.note});
-    if (std::filesystem::exists(thumbnail)) s.pictures.push_back({thumbnail, c.name + ": " + r.status});
+    std::vector<Json> row = case_row(c, ctx.options.seed, thumbnail);
+    const std::string status = row[2].get<std::string>();
+    failed += status == "FAILED";
+    s.table.rows.push_back(std::move(row));
+    if (std::filesystem::exists(thumbnail)) s.pictures.push_back({thumbnail, c.name + ": " + status});
     ctx.progress.step(c.name);
   }
-  for (const char* name : {"facets 0.5 deg apart", "facet with no tag", "strong distortion with masking"})
-    s.table.rows.push_back({name, "needs the facet solver or the valid-radius mask on a whole dataset", "not run",
-                            Json(), Json(), Json(), Json(), Json(),
-                            "not built into this sweep: covered by the calibration tests (tests/calib)"});
-  s.recommendations.push_back(failed == 0 ? "Every case that ran finished without a wrong answer."
+  s.recommendations.push_back(failed == 0 ? "Every case finished without a wrong answer."
                                           : std::to_string(failed) + " case(s) FAILED: see the status column.");
   return s;
 }

@@ -585,7 +585,8 @@ Facet facet_towards(const Vec3& centre, const Vec3& target) {
   return f;
 }
 
-// `f`'s normal turned by `angle` about `axis`, the facet moved to `centre`.
+// `f`'s normal turned by `angle` about `axis` (perpendicular to it, so that
+// the normals are `angle` apart), the facet moved to `centre`.
 Facet turned_facet(const Facet& f, const Vec3& centre, const Vec3& axis, double angle) {
   Facet g = f;
   g.centre = centre;
@@ -712,7 +713,7 @@ std::vector<Case> cases() {
                  // nearer the top edge; 0.12 wide in normalised units at 0.8 m.
                  const double z = 0.8;
                  int id = 0;
-                 for (const Vec2 q : {Vec2(0.4, -0.3), Vec2(0.64, -0.48), Vec2(0.816, -0.612), Vec2(0.05, -0.45)})
+                 for (const Vec2& q : {Vec2(0.4, -0.3), Vec2(0.64, -0.48), Vec2(0.816, -0.612), Vec2(0.05, -0.45)})
                    s.tags.push_back(tag(id++, 0.12 * z, pose(Vec3(q.x() * z, q.y() * z, z), 0, 0, 0)));
                  return s;
                }});
@@ -740,7 +741,7 @@ std::vector<Case> cases() {
                                        "be refused (effectively two mirrors)",
                [] {
                  const Facet a = facet_towards(Vec3(-0.11, -0.1, 0.6), Vec3(-0.45, -0.35, -0.5));
-                 const Facet b = turned_facet(a, Vec3(0.11, -0.1, 0.6), Vec3::UnitY(), 0.5 * kDeg);
+                 const Facet b = turned_facet(a, Vec3(0.11, -0.1, 0.6), a.v, 0.5 * kDeg);
                  const Facet low = facet_towards(Vec3(0, 0.1, 0.6), Vec3(0.3, 0.55, -0.5));
                  return mirror_array({a, b, low}, {0, 1, 2});
                },

@@ -4,6 +4,7 @@
 #include "lfsim/report/report.h"
 
 #include <sched.h>
+#include <sys/resource.h>
 #include <sys/utsname.h>
 #include <unistd.h>
 
@@ -167,7 +168,13 @@ void Progress::step(const std::string& what) {
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
     s.drawn = true;
   } else {
-    std::fprintf(stderr, "report %d/%d %s\n", s.done, total, tail.c_str());
+    // The process's CPU time (every thread) so far: on a shared machine the
+    // wall time says little, the CPU time what the work costs.
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    const double cpu = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+    std::fprintf(stderr, "report %d/%d %s (cpu %.1f s)\n", s.done, total, tail.c_str(), cpu);
   }
   std::fflush(stderr);
 }

@@ -128,6 +128,11 @@ struct Progress::State {
   bool quiet = false, tty = false;
   int total = 0, done = 0;
   std::string sweep;
+  std::vector<std::pair<std::string, double>> plan;
+  int current = -1;  // the running sweep's index in plan (-1: not in it)
+  double sweep_start = 0;
+  int sweep_total = 0, sweep_done = 0;
+  double finished_s = 0, finished_share = 0;  // the planned sweeps done so far
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
   std::mutex mutex;
   bool drawn = false;
@@ -142,25 +147,68 @@ double Progress::elapsed_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - state_->start).count();
 }
 
-void Progress::add_work(int units, const std::string& sweep) {
+void Progress::plan(const std::vector<std::pair<std::string, double>>& shares) {
   std::lock_guard<std::mutex> lock(state_->mutex);
-  state_->total += std::max(units, 0);
-  state_->sweep = sweep;
+  state_->plan = shares;
 }
+
+void Progress::add_work(int units, const std::string& sweep) {
+  const double elapsed = elapsed_s();
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  State& s = *state_;
+  if (sweep != s.sweep) {  // the previous sweep ended
+    if (s.current >= 0) {
+      s.finished_s += elapsed - s.sweep_start;
+      s.finished_share += s.plan[s.current].second;
+    }
+    s.current = -1;
+    for (std::size_t i = 0; i < s.plan.size(); ++i)
+      if (s.plan[i].first == sweep) s.current = static_cast<int>(i);
+    s.sweep_start = elapsed;
+    s.sweep_total = s.sweep_done = 0;
+  }
+  s.total += std::max(units, 0);
+  s.sweep_total += std::max(units, 0);
+  s.sweep = sweep;
+}
+
+namespace {
+
+// The expected remaining time of a planned report (Progress's comment).
+double planned_eta(const std::vector<std::pair<std::string, double>>& plan, int current, double in_sweep,
+                   int sweep_done, int sweep_total, double finished_s, double finished_share) {
+  const double share = std::max(plan[current].second, 1e-9);
+  const int left = std::max(sweep_total - sweep_done, 0);
+  const double mean_left = sweep_done > 0 ? in_sweep / sweep_done * left : 0;
+  const double rate = finished_share > 0 ? finished_s / finished_share : (in_sweep + mean_left) / share;
+  const double current_left = left == 0 ? 0 : std::max(mean_left, share * rate - in_sweep);
+  double later = 0;
+  for (std::size_t i = current + 1; i < plan.size(); ++i) later += plan[i].second;
+  return current_left + later * rate;
+}
+
+}  // namespace
 
 void Progress::step(const std::string& what) {
   const double elapsed = elapsed_s();
   std::lock_guard<std::mutex> lock(state_->mutex);
   State& s = *state_;
   ++s.done;
+  ++s.sweep_done;
   if (s.quiet) return;
   const int total = std::max(s.total, s.done);
-  const double eta = elapsed / s.done * (total - s.done);
+  const bool planned = s.current >= 0;
+  const double eta = planned ? planned_eta(s.plan, s.current, elapsed - s.sweep_start, s.sweep_done, s.sweep_total,
+                                           s.finished_s, s.finished_share)
+                             : elapsed / s.done * (total - s.done);
   const std::string tail = s.sweep + ": " + what + "  elapsed " + format_seconds(elapsed) + ", about " +
                            format_seconds(eta) + " left";
   if (s.tty) {
     constexpr int kWidth = 30;
-    const int filled = total ? kWidth * s.done / total : kWidth;
+    // Planned: the bar is the share of the expected time done.
+    const int filled = planned   ? static_cast<int>(kWidth * elapsed / std::max(elapsed + eta, 1e-9))
+                       : total ? kWidth * s.done / total
+                               : kWidth;
     std::string bar(filled, '#');
     bar.resize(kWidth, '-');
     std::string line = "[" + bar + "] " + std::to_string(s.done) + "/" + std::to_string(total) + " " + tail;
@@ -295,6 +343,21 @@ std::string title_of(const std::string& id) {
   return "Numerical stability: the hard cases";
 }
 
+// Each sweep's expected wall time in seconds on the 2-core development
+// machine when quiet (docs/report.md, "How long it takes"): the progress
+// bar's plan, so that its remaining time covers the sweeps still to come.
+double expected_seconds(const std::string& id, bool quick) {
+  struct Share {
+    const char* id;
+    double quick, full;
+  };
+  static const Share shares[] = {{"rendering", 6, 110}, {"calibration", 18, 1700}, {"detection", 4, 90},
+                                 {"lightfield", 6, 250}, {"stability", 10, 10}};
+  for (const Share& s : shares)
+    if (id == s.id) return quick ? s.quick : s.full;
+  return 1;
+}
+
 Sweep run_one(const std::string& id, const SweepContext& ctx) {
   if (id == "rendering") return run_rendering_sweep(ctx);
   if (id == "calibration") return run_calibration_sweep(ctx);
@@ -313,10 +376,16 @@ std::filesystem::path run_report(const ReportOptions& options) {
   Machine machine = describe_machine();
   if (options.threads > 0) machine.cores = std::min(machine.cores, options.threads);
   Progress progress(options.quiet);
+  std::vector<std::string> ids;
+  std::vector<std::pair<std::string, double>> plan;
+  for (const std::string& id : sweep_ids())
+    if (options.only.empty() || std::find(options.only.begin(), options.only.end(), id) != options.only.end()) {
+      ids.push_back(id);
+      plan.emplace_back(id, expected_seconds(id, options.quick));
+    }
+  progress.plan(plan);
   std::vector<Sweep> sweeps;
-  for (const std::string& id : sweep_ids()) {
-    if (!options.only.empty() && std::find(options.only.begin(), options.only.end(), id) == options.only.end())
-      continue;
+  for (const std::string& id : ids) {
     const fs::path work = options.out / "work" / id;
     fs::create_directories(work);
     const SweepContext ctx{options, work, progress};

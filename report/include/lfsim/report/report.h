@@ -89,9 +89,18 @@ std::string best_simd_target();
 // front (add_work), then reports each finished unit with its wall time; the
 // bar shows done/total and the expected remaining time from the mean time per
 // unit so far. Draws on stderr only when it is a terminal and not quiet.
+// With a plan (the sweeps to come and their expected shares of the time) the
+// remaining time covers the sweeps not started yet as well: the current
+// sweep's rest (the larger of its mean time per unit times its units left
+// and its share less its time so far), plus the later sweeps' shares, all
+// shares scaled by how long the finished sweeps took against theirs (or, in
+// the first sweep, by how long it is heading to take).
 class Progress {
  public:
   explicit Progress(bool quiet);
+  // Sweep ids in the order they will run, each with its expected share
+  // (seconds on the reference machine; only the ratios matter).
+  void plan(const std::vector<std::pair<std::string, double>>& shares);
   void add_work(int units, const std::string& sweep);
   void step(const std::string& what);  // one unit done
   void finish();

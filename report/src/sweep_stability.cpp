@@ -640,6 +640,33 @@ std::vector<calib::Plane> nominal_layout(const std::vector<Facet>& facets) {
   return out;
 }
 
+// The two mirror-array cases (run_facet_case).
+void add_mirror_array_cases(std::vector<Case>& c) {
+  c.push_back({"facets 0.5 deg apart", "three facets, the top two 0.5 deg apart; the camera from four direct tags, each "
+                                       "facet's plane from its virtual camera; the camera from the mirrors alone must "
+                                       "be refused (effectively two mirrors)",
+               [] {
+                 const Facet a = facet_towards(Vec3(-0.11, -0.1, 0.6), Vec3(-0.45, -0.35, -0.5));
+                 const Facet b = turned_facet(a, Vec3(0.11, -0.1, 0.6), a.v, 0.5 * kDeg);
+                 const Facet low = facet_towards(Vec3(0, 0.1, 0.6), Vec3(0.3, 0.55, -0.5));
+                 return mirror_array({a, b, low}, {0, 1, 2});
+               },
+               true});
+  c.push_back({"facet with no tag", "a 2 x 2 array whose bottom-right facet shows no tag: the grouping alone cannot "
+                                    "number the facets, the nominal layout (0.3 deg, 5 mm off) and the camera can; the "
+                                    "empty facet must stay without a plane",
+               [] {
+                 std::vector<Facet> f;
+                 for (double y : {-0.1, 0.1})
+                   for (double x : {-0.11, 0.11})
+                     f.push_back(facet_towards(Vec3(x, y, 0.6), Vec3(x > 0 ? 0.5 : -0.5, y > 0 ? 0.5 : -0.5, -0.5)));
+                 Scene s = mirror_array(f, {0, 1, 2});
+                 s.nominal_layout = nominal_layout(f);
+                 return s;
+               },
+               true});
+}
+
 std::vector<Case> cases() {
   std::vector<Case> c;
   c.push_back({"frontal (baseline)", "one 0.1 m tag at 1 m, facing the camera", [] {
@@ -736,29 +763,7 @@ std::vector<Case> cases() {
                  return s;
                },
                false, "tag36h11", false});
-  c.push_back({"facets 0.5 deg apart", "three facets, the top two 0.5 deg apart; the camera from four direct tags, each "
-                                       "facet's plane from its virtual camera; the camera from the mirrors alone must "
-                                       "be refused (effectively two mirrors)",
-               [] {
-                 const Facet a = facet_towards(Vec3(-0.11, -0.1, 0.6), Vec3(-0.45, -0.35, -0.5));
-                 const Facet b = turned_facet(a, Vec3(0.11, -0.1, 0.6), a.v, 0.5 * kDeg);
-                 const Facet low = facet_towards(Vec3(0, 0.1, 0.6), Vec3(0.3, 0.55, -0.5));
-                 return mirror_array({a, b, low}, {0, 1, 2});
-               },
-               true});
-  c.push_back({"facet with no tag", "a 2 x 2 array whose bottom-right facet shows no tag: the grouping alone cannot "
-                                    "number the facets, the nominal layout (0.3 deg, 5 mm off) and the camera can; the "
-                                    "empty facet must stay without a plane",
-               [] {
-                 std::vector<Facet> f;
-                 for (double y : {-0.1, 0.1})
-                   for (double x : {-0.11, 0.11})
-                     f.push_back(facet_towards(Vec3(x, y, 0.6), Vec3(x > 0 ? 0.5 : -0.5, y > 0 ? 0.5 : -0.5, -0.5)));
-                 Scene s = mirror_array(f, {0, 1, 2});
-                 s.nominal_layout = nominal_layout(f);
-                 return s;
-               },
-               true});
+  add_mirror_array_cases(c);
   return c;
 }
 

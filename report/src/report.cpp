@@ -351,8 +351,8 @@ double expected_seconds(const std::string& id, bool quick) {
     const char* id;
     double quick, full;
   };
-  static const Share shares[] = {{"rendering", 6, 110}, {"calibration", 18, 1700}, {"detection", 4, 90},
-                                 {"lightfield", 6, 250}, {"stability", 10, 10}};
+  static const Share shares[] = {{"rendering", 6, 120}, {"calibration", 18, 1750}, {"detection", 4, 80},
+                                 {"lightfield", 6, 150}, {"stability", 8, 8}};
   for (const Share& s : shares)
     if (id == s.id) return quick ? s.quick : s.full;
   return 1;

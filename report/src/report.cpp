@@ -172,11 +172,9 @@ void Progress::add_work(int units, const std::string& sweep) {
   s.sweep = sweep;
 }
 
-namespace {
-
-// The expected remaining time of a planned report (Progress's comment).
-double planned_eta(const std::vector<std::pair<std::string, double>>& plan, int current, double in_sweep,
-                   int sweep_done, int sweep_total, double finished_s, double finished_share) {
+double planned_remaining_s(const std::vector<std::pair<std::string, double>>& plan, int current, double in_sweep,
+                           int sweep_done, int sweep_total, double finished_s, double finished_share) {
+  LFSIM_CHECK(current >= 0 && current < static_cast<int>(plan.size()));
   const double share = std::max(plan[current].second, 1e-9);
   const int left = std::max(sweep_total - sweep_done, 0);
   const double mean_left = sweep_done > 0 ? in_sweep / sweep_done * left : 0;
@@ -187,8 +185,6 @@ double planned_eta(const std::vector<std::pair<std::string, double>>& plan, int 
   return current_left + later * rate;
 }
 
-}  // namespace
-
 void Progress::step(const std::string& what) {
   const double elapsed = elapsed_s();
   std::lock_guard<std::mutex> lock(state_->mutex);
@@ -198,8 +194,8 @@ void Progress::step(const std::string& what) {
   if (s.quiet) return;
   const int total = std::max(s.total, s.done);
   const bool planned = s.current >= 0;
-  const double eta = planned ? planned_eta(s.plan, s.current, elapsed - s.sweep_start, s.sweep_done, s.sweep_total,
-                                           s.finished_s, s.finished_share)
+  const double eta = planned ? planned_remaining_s(s.plan, s.current, elapsed - s.sweep_start, s.sweep_done,
+                                                   s.sweep_total, s.finished_s, s.finished_share)
                              : elapsed / s.done * (total - s.done);
   const std::string tail = s.sweep + ": " + what + "  elapsed " + format_seconds(elapsed) + ", about " +
                            format_seconds(eta) + " left";

@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lfsim/core/json.h"
@@ -109,6 +110,14 @@ class Progress {
   struct State;
   std::shared_ptr<State> state_;
 };
+
+// The remaining time Progress shows for a planned report: `plan` the sweeps'
+// expected shares in order, `current` the running sweep's index in it,
+// `in_sweep_s` its time so far, `sweep_done` / `sweep_total` its units,
+// `finished_s` the time the sweeps before it took and `finished_share` their
+// shares' sum.
+double planned_remaining_s(const std::vector<std::pair<std::string, double>>& plan, int current, double in_sweep_s,
+                           int sweep_done, int sweep_total, double finished_s, double finished_share);
 
 struct ReportOptions {
   bool quick = false;                  // <= 5 min on 2 cores; the full report <= 1 h

@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lfsim/core/json.h"
@@ -89,9 +90,18 @@ std::string best_simd_target();
 // front (add_work), then reports each finished unit with its wall time; the
 // bar shows done/total and the expected remaining time from the mean time per
 // unit so far. Draws on stderr only when it is a terminal and not quiet.
+// With a plan (the sweeps to come and their expected shares of the time) the
+// remaining time covers the sweeps not started yet as well: the current
+// sweep's rest (the larger of its mean time per unit times its units left
+// and its share less its time so far), plus the later sweeps' shares, all
+// shares scaled by how long the finished sweeps took against theirs (or, in
+// the first sweep, by how long it is heading to take).
 class Progress {
  public:
   explicit Progress(bool quiet);
+  // Sweep ids in the order they will run, each with its expected share
+  // (seconds on the reference machine; only the ratios matter).
+  void plan(const std::vector<std::pair<std::string, double>>& shares);
   void add_work(int units, const std::string& sweep);
   void step(const std::string& what);  // one unit done
   void finish();
@@ -100,6 +110,14 @@ class Progress {
   struct State;
   std::shared_ptr<State> state_;
 };
+
+// The remaining time Progress shows for a planned report: `plan` the sweeps'
+// expected shares in order, `current` the running sweep's index in it,
+// `in_sweep_s` its time so far, `sweep_done` / `sweep_total` its units,
+// `finished_s` the time the sweeps before it took and `finished_share` their
+// shares' sum.
+double planned_remaining_s(const std::vector<std::pair<std::string, double>>& plan, int current, double in_sweep_s,
+                           int sweep_done, int sweep_total, double finished_s, double finished_share);
 
 struct ReportOptions {
   bool quick = false;                  // <= 5 min on 2 cores; the full report <= 1 h

@@ -8,7 +8,10 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <charconv>
 #include <cmath>
+#include <exception>
+#include <utility>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -114,26 +117,23 @@ class Progress {
  public:
   explicit Progress(std::optional<py::function> f) : f_(std::move(f)) {}
   bool active() const { return f_.has_value(); }
+  // Runs on the renderer's progress thread, which must not see an exception.
   void operator()(std::size_t done, std::size_t total) {
     py::gil_scoped_acquire gil;
     if (error_) return;
     try {
       (*f_)(done, total);
-    } catch (py::error_already_set& e) {
-      error_ = std::move(e);
+    } catch (...) {
+      error_ = std::current_exception();
     }
   }
   void rethrow() {
-    if (error_) {
-      py::error_already_set e = std::move(*error_);
-      error_.reset();
-      throw e;
-    }
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
   }
 
  private:
   std::optional<py::function> f_;
-  std::optional<py::error_already_set> error_;
+  std::exception_ptr error_;
 };
 
 py::object render_scene(const std::string& scene, const Defines& defines, std::optional<int> spp,
@@ -249,13 +249,14 @@ py::dict simulate(const std::string& rig_name, const fs::path& out, const Define
   o.quiet = true;
   o.progress = false;
   const auto slash = shard.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("");
-    o.shard = std::stoi(shard.substr(0, slash));
-    o.shard_count = std::stoi(shard.substr(slash + 1));
-  } catch (const std::exception&) {
+  const auto whole_int = [](const std::string& text, int& value) {
+    const char* end = text.data() + text.size();
+    const auto r = std::from_chars(text.data(), end, value);
+    return !text.empty() && r.ec == std::errc() && r.ptr == end;
+  };
+  if (slash == std::string::npos || !whole_int(shard.substr(0, slash), o.shard) ||
+      !whole_int(shard.substr(slash + 1), o.shard_count))
     throw InputError("shard=" + shard + ": expected K/N, e.g. 3/8");
-  }
   o.Check();
   // simulate calls back on this thread, between views.
   std::optional<py::function> f = std::move(progress);

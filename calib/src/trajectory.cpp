@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 
+#include <Eigen/SVD>
 #include <Eigen/Geometry>
 
 #include "lfsim/core/error.h"
@@ -57,10 +58,19 @@ Similarity align_trajectory(const std::vector<Rigid3>& truth, const std::vector<
                      " alignment needs at least 3 (or use --align none)");
   Eigen::Matrix3Xd src(3, n), dst(3, n);
   for (std::size_t i = 0; i < n; ++i) src.col(i) = estimate[i].translation(), dst.col(i) = truth[i].translation();
-  const double spread = (src.colwise() - src.rowwise().mean()).norm();
-  if (!(spread > 0))
+  const Eigen::Matrix3Xd centred = src.colwise() - src.rowwise().mean();
+  if (!(centred.norm() > 0))
     throw InputError(what + ": every matched estimated camera centre is the same point; the " +
                      std::string(alignment_name(a)) + " alignment is undetermined (use --align none)");
+  // Centres on a line leave the rotation about that line free: Umeyama's
+  // answer would be arbitrary, and so would every aligned rotation error. The
+  // scatter's second singular value below 1e-6 of the first (the centres
+  // within 1/1000 of the line's length of it) counts as a line: the
+  // rotation about it would then rest on the tracker's noise.
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(centred * centred.transpose()).singularValues();
+  if (!(sv(1) > 1e-6 * sv(0)))
+    throw InputError(what + ": the matched estimated camera centres lie on one line; the rotation about it is "
+                     "undetermined, so the " + std::string(alignment_name(a)) + " alignment is too (use --align none)");
   const Mat4 m = Eigen::umeyama(src, dst, a == Alignment::kSim3);
   const Mat3 sR = m.topLeftCorner<3, 3>();
   s.scale = a == Alignment::kSim3 ? std::cbrt(sR.determinant()) : 1.0;

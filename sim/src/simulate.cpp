@@ -708,7 +708,14 @@ SimulateReport simulate(const Rig& rig, const SimulateOptions& options) {
   }
   ViewProgress progress(options.progress && !options.quiet, report.views_shard, done);
   int views_done = done;
-  if (options.on_progress) options.on_progress(views_done, report.views_shard);
+  if (options.on_progress) {
+    try {
+      options.on_progress(views_done, report.views_shard);
+    } catch (...) {
+      if (started_here && done == 0) discard_new_run(out, existed);
+      throw;
+    }
+  }
   for (std::size_t i : mine) {
     if (fs::exists(log_path(i))) continue;
     Json log;

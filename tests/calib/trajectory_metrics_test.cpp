@@ -83,6 +83,16 @@ TEST(TrajectoryMetrics, AlignmentNeedsThreePosesAndDistinctCentres) {
   EXPECT_EQ(none.scale, 1.0);
   const std::vector<Rigid3> same = {pose({1, 1, 1}), pose({1, 1, 1}), pose({1, 1, 1})};
   EXPECT_THROW(align_trajectory(same, same, Alignment::kSim3, "test"), InputError);
+  // Centres on a line (a `line` path, a one-row grid): any rotation about the
+  // line fits them, so the alignment is refused; off the line it is not.
+  std::vector<Rigid3> line = {pose({0, 0, 0}, rz(0)), pose({1, 0, 0}, rz(10)), pose({2, 0, 0}, rz(20)),
+                              pose({3, 0, 0}, rz(30))};
+  EXPECT_THROW(align_trajectory(line, line, Alignment::kSe3, "test"), InputError);
+  EXPECT_THROW(align_trajectory(line, line, Alignment::kSim3, "test"), InputError);
+  EXPECT_EQ(align_trajectory(line, line, Alignment::kNone, "test").scale, 1.0);
+  line[3] = pose({3, 0.01, 0}, rz(30));
+  const Similarity bent = align_trajectory(line, line, Alignment::kSe3, "test");
+  EXPECT_LT((bent.R - Mat3::Identity()).norm(), 1e-9);
 }
 
 TEST(TrajectoryMetrics, StatisticsAreEvos) {

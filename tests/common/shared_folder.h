@@ -16,6 +16,7 @@
 // (under the test temporary directory, kept like a ScratchDir).
 #pragma once
 
+#include <algorithm>
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -30,6 +31,7 @@
 #include <sstream>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -60,6 +62,21 @@ inline std::string binary_identity() {
   std::string id = file_identity(std::filesystem::read_symlink("/proc/self/exe", ec));
 #ifdef LFSIM_BINARY
   id += "\n" + file_identity(LFSIM_BINARY);
+#endif
+  // The built-in scenes and rigs are read from the source tree at run time:
+  // an edited scene, texture or rig file makes the data stale too.
+  const auto tree = [&](const char* dir) {
+    std::vector<std::string> files;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir, ec))
+      if (e.is_regular_file(ec)) files.push_back(file_identity(e.path()));
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) id += "\n" + f;
+  };
+#ifdef LFSIM_SCENE_DIR
+  tree(LFSIM_SCENE_DIR);
+#endif
+#ifdef LFSIM_RIG_DIR
+  tree(LFSIM_RIG_DIR);
 #endif
   return id;
 }

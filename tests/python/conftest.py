@@ -1,5 +1,4 @@
 """Shared fixtures of the Python module's tests (run by ctest: tests/python)."""
-import os
 import pathlib
 import tempfile
 
@@ -8,7 +7,7 @@ import pytest
 
 @pytest.fixture
 def scratch():
-    """A fresh folder, removed afterwards unless LFSIM_KEEP_SCRATCH is set."""
+    """A fresh folder, removed afterwards."""
     with tempfile.TemporaryDirectory(prefix="lfsim-py-") as d:
         yield pathlib.Path(d)
 

@@ -1,4 +1,5 @@
 """lfsim.render: analytic radiance, AOV arrays, seeds, errors, progress, the GIL."""
+import sys
 import threading
 import time
 
@@ -90,21 +91,30 @@ def test_progress_reaches_the_total_and_its_errors_propagate(scratch):
 
 
 def test_the_gil_is_released_while_rendering(scratch):
-    s = scene(scratch, "path", PLANE.replace('value="10"', 'value="10"') + "")
-    ticks = 0
-    done = threading.Event()
+    """A Python thread runs during the render only if the render let go of
+    the GIL: with a switch interval longer than the test, the main thread
+    would otherwise keep it until the call returns."""
+    s = scene(scratch, "path", PLANE)
+    rendering = False
+    during = 0
+    stop = threading.Event()
 
-    def count():
-        nonlocal ticks
-        while not done.is_set():
-            ticks += 1
-            time.sleep(0.001)
-    t = threading.Thread(target=count)
-    t.start()
-    start = ticks
-    lfsim.render(s, spp=256, threads=1)
-    during = ticks - start
-    done.set()
-    t.join()
-    # With the GIL held for the whole render the counter could not move.
-    assert during > 5
+    def watch():
+        nonlocal during
+        while not stop.is_set():
+            if rendering:
+                during += 1
+            time.sleep(0.0005)
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(60)
+    try:
+        t = threading.Thread(target=watch)
+        t.start()
+        rendering = True
+        lfsim.render(s, spp=1024, threads=1)
+        rendering = False
+        stop.set()
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert during > 0

@@ -6,6 +6,7 @@
 
 #include "facet_io.h"
 #include "json_reader.h"
+#include "rolling_io.h"
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/error.h"
 
@@ -131,6 +132,7 @@ Dataset dataset_from_json(const Json& j, const std::string& file, const fs::path
     v.file = r.string_at(views[i], p, "image");
     v.image = root / v.file;
     v.exposure_s = r.optional_number(views[i], p, "exposure_s");
+    v.rolling_shutter = detail::read_rolling_shutter(r, views[i], p);
     for (const ViewInfo& o : ds.views)
       if (o.name == v.name) r.fail(p + ".name", "a unique view name; \"" + v.name + "\" repeats");
     ds.views.push_back(v);
@@ -177,6 +179,7 @@ Json to_json(const Dataset& ds) {
   for (const ViewInfo& v : ds.views) {
     Json jv{{"name", v.name}, {"image", v.file}};
     if (v.exposure_s) jv["exposure_s"] = *v.exposure_s;
+    if (v.rolling_shutter) jv["rolling_shutter"] = detail::rolling_shutter_json(*v.rolling_shutter);
     views.push_back(jv);
   }
   d["views"] = views;

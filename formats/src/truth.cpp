@@ -5,6 +5,7 @@
 
 #include "facet_io.h"
 #include "json_reader.h"
+#include "rolling_io.h"
 #include "lfsim/core/error.h"
 
 namespace lfsim::formats {
@@ -40,6 +41,7 @@ TruthView read_view(const JsonReader& r, const Json& v, const std::string& p) {
   tv.name = r.string_at(v, p, "name");
   tv.T_world_cam = r.pose(r.at(v, p, "T_world_cam"), p + ".T_world_cam");
   tv.time_s = r.optional_number(v, p, "time_s");
+  tv.rolling_shutter = detail::read_rolling_shutter(r, v, p);
   if (const Json* g = r.find(v, p, "grid")) {
     if (!g->is_array() || g->size() != 2) r.fail(p + ".grid", "[row, column]");
     tv.grid = std::array<int, 2>{r.integer((*g)[0], p + ".grid[0]", 0, kMaxId),
@@ -155,6 +157,7 @@ Json to_json(const Truth& t) {
     Json jv{{"name", v.name}, {"T_world_cam", lfsim::to_json(Mat4(v.T_world_cam.matrix()))}};
     if (v.time_s) jv["time_s"] = *v.time_s;
     if (v.grid) jv["grid"] = Json::array({(*v.grid)[0], (*v.grid)[1]});
+    if (v.rolling_shutter) jv["rolling_shutter"] = detail::rolling_shutter_json(*v.rolling_shutter);
     views.push_back(jv);
   }
   truth["views"] = views;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <map>
 #include <mutex>
 
@@ -56,14 +57,27 @@ CameraSensor::CameraSensor(const CameraModel& model, const Rigid3& T_world_cam)
   s_local_ = 0.999 * r * r;
 }
 
+void CameraSensor::set_row_poses(std::vector<Rigid3> T_world_cam_rows) {
+  LFSIM_CHECK(T_world_cam_rows.empty() || T_world_cam_rows.size() == static_cast<std::size_t>(model_.height));
+  rows_ = std::move(T_world_cam_rows);
+}
+
+const Rigid3& CameraSensor::film_pose(double y) const {
+  if (rows_.empty()) return T_world_cam_;
+  // Row r covers film y in [r - 0.5, r + 0.5); clamped before the cast.
+  const double r = std::floor(std::clamp(y + 0.5, 0.0, static_cast<double>(model_.height - 1)));
+  return rows_[static_cast<std::size_t>(r)];
+}
+
 std::optional<Ray> CameraSensor::ray_for_pixel_centre(int x, int y) const {
   if (!distorted_) return ray_for_pixel(Vec2(x, y));
   const CentreTable& t = centre_table();
   const std::size_t k = static_cast<std::size_t>(y) * t.width + x;
   if (!t.valid[k]) return std::nullopt;
+  const Rigid3& T = row_pose(y);
   Ray r;
-  r.o = T_world_cam_.translation();
-  r.d = T_world_cam_.linear() * t.dirs[k];
+  r.o = T.translation();
+  r.d = T.linear() * t.dirs[k];
   return r;
 }
 
@@ -71,8 +85,8 @@ void CameraSensor::rays_for_pixel_centres(int y, int x0, int x1, Ray* rays, bool
   // The same arithmetic as ray_for_pixel(_centre), term for term: the rays
   // are bit-identical. (Neither a Matrix3d nor the 3x3 block of the pose
   // vectorises a 3-row product: each coefficient is the same scalar sum.)
-  const Vec3 o = T_world_cam_.translation();
-  const Mat3 R = T_world_cam_.linear();
+  const Vec3 o = row_pose(y).translation();
+  const Mat3 R = row_pose(y).linear();
   if (!distorted_) {
     const double v = (y - model_.cy) / model_.fy;
     for (int x = x0; x < x1; ++x, ++rays, ++ok) {
@@ -132,9 +146,9 @@ void CameraSensor::centre_ray_arrays(int y, int x0, int x1, const RayArrays& out
   // rays_for_pixel_centres' arithmetic lane by lane (aov_kernels.h).
   const CentreTable& t = centre_table();
   const std::size_t k = static_cast<std::size_t>(y) * t.width + x0;
-  const Mat3 R = T_world_cam_.linear();
+  const Mat3 R = row_pose(y).linear();
   const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
-  const Vec3 o = T_world_cam_.translation();
+  const Vec3 o = row_pose(y).translation();
   const double oo[3] = {o.x(), o.y(), o.z()};
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   aov_kernels::centre_rays(Rr, oo, t.dirs[k].data(), t.valid.data() + k, x1 - x0, out);
@@ -150,17 +164,18 @@ void CameraSensor::centre_ray_arrays(int y, int x0, int x1, const RayArrays& out
 }
 
 std::optional<Ray> CameraSensor::ray_for_pixel(const Vec2& pixel) const {
+  const Rigid3& T = film_pose(pixel.y());
   Ray r;
-  r.o = T_world_cam_.translation();
+  r.o = T.translation();
   if (!model_.has_distortion()) {
     // The pinhole's ray, normalised once (unproject normalises too).
-    r.d = (T_world_cam_.linear() * Vec3((pixel.x() - model_.cx) / model_.fx, (pixel.y() - model_.cy) / model_.fy, 1.0))
+    r.d = (T.linear() * Vec3((pixel.x() - model_.cx) / model_.fx, (pixel.y() - model_.cy) / model_.fy, 1.0))
               .normalized();
     return r;
   }
   const std::optional<Vec3> d_cam = model_.unproject(pixel);
   if (!d_cam) return std::nullopt;
-  r.d = (T_world_cam_.linear() * *d_cam).normalized();
+  r.d = (T.linear() * *d_cam).normalized();
   return r;
 }
 
@@ -210,7 +225,6 @@ void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int
   const double det = J.determinant();
   const bool seeded = xy_c && std::isfinite(det) && det != 0.0;
   const Mat2 J_inv = seeded ? Mat2(J.inverse()) : Mat2(Mat2::Zero());
-  const Vec3 o = T_world_cam_.translation();
   for (int i = 0; i < n; ++i) {
     // unproject's arithmetic: the same target, the same normalisations.
     const Vec2 pixel = centre + offsets[i];
@@ -221,9 +235,10 @@ void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int
       rays[i] = ray_for_pixel(pixel);
       continue;
     }
+    const Rigid3& T = film_pose(pixel.y());
     Ray r;
-    r.o = o;
-    r.d = (T_world_cam_.linear() * Vec3(xy->x(), xy->y(), 1.0).normalized()).normalized();
+    r.o = T.translation();
+    r.d = (T.linear() * Vec3(xy->x(), xy->y(), 1.0).normalized()).normalized();
     rays[i] = r;
   }
 }
@@ -341,11 +356,12 @@ bool CameraSensor::pixel_footprint(int x, int y, PixelFootprint* fp) const {
     }
   }
   static const int dx[4] = {0, 1, 1, 0}, dy[4] = {0, 0, 1, 1};
+  const Rigid3& T = row_pose(y);
   for (int k = 0; k < 4; ++k) {
     const std::size_t i = static_cast<std::size_t>(y + dy[k]) * t->width + (x + dx[k]);
     if (!t->valid[i]) return false;
-    fp->o[k] = T_world_cam_.translation();
-    fp->d[k] = T_world_cam_.linear() * t->dirs[i];
+    fp->o[k] = T.translation();
+    fp->d[k] = T.linear() * t->dirs[i];
   }
   return true;
 }

@@ -471,7 +471,7 @@ SensorModelOptions parse_sensor(const YamlMap& m) {
 }
 
 CameraModel parse_camera(const YamlMap& m) {
-  m.known({"width", "height", "fx", "fy", "cx", "cy", "dist", "exposure_s"});
+  m.known({"width", "height", "fx", "fy", "cx", "cy", "dist", "exposure_s", "line_delay_s"});
   CameraModel c;
   c.width = m.get("width").integer_in(1, kMaxInt);
   c.height = m.get("height").integer_in(1, kMaxInt);
@@ -637,6 +637,12 @@ void read_camera(const YamlMap& root, Rig& rig) {
   const YamlMap c = root.get("camera").map();
   rig.camera = parse_camera(c);
   if (c.has("exposure_s")) rig.exposure_s = c.get("exposure_s").positive();
+  if (c.has("line_delay_s")) {
+    const YamlValue d = c.get("line_delay_s");
+    const double delay = d.number();
+    if (!(delay >= 0)) d.fail("a line delay of at least 0 seconds (0: a global shutter)");
+    rig.line_delay_s = delay;
+  }
   try {
     rig.camera->Check();
   } catch (const InputError& e) {
@@ -713,6 +719,31 @@ void read_path(const YamlMap& root, Rig& rig) {
   }
   if (rig.motion_blur.enabled && rig.views.size() < 2)
     throw InputError(root.get("motion_blur").where(), "motion_blur: needs a moving camera: a path of at least 2 views");
+}
+
+// After the path: row times must stay within the frame, and an array of
+// cameras has nothing that moves during a frame.
+void check_line_delay(const YamlMap& root, const Rig& rig) {
+  if (rig.line_delay_s == 0) return;
+  const YamlValue d = root.get("camera").map().get("line_delay_s");
+  const std::string key = "camera.line_delay_s: ";
+  if (rig.capture == "array")
+    throw InputError(d.where(), key + "no rolling shutter for a simultaneous camera array (nothing moves); "
+                                      "expected 0 or capture: sequential");
+  // The frame period: the time between consecutive views (the shortest, for
+  // a TUM trajectory's own timestamps).
+  double period = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < rig.views.size(); ++i)
+    period = std::min(period, rig.views[i].time_s - rig.views[i - 1].time_s);
+  if (rig.views.size() < 2) period = rig.frame_interval_s;
+  const double readout = rig.line_delay_s * rig.camera->height;
+  if (readout > period) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%g s x %d rows = %g s of readout is longer than the frame period %g s; expected at most %g s",
+                  rig.line_delay_s, rig.camera->height, readout, period, period / rig.camera->height);
+    throw InputError(d.where(), key + buf);
+  }
 }
 
 // After the path: the array's base normal faces the first view's camera.
@@ -904,6 +935,7 @@ Rig load_rig(const std::string& rig_argument, const std::map<std::string, std::s
   if (root.has("capture")) rig.capture = root.get("capture").one_of({"sequential", "array"});
   read_motion_blur(root, rig);
   read_path(root, rig);
+  check_line_delay(root, rig);
   read_mirrors(root, rig);
   rig.aov = root.boolean("aov", false);
   read_exports(root, rig);

@@ -294,8 +294,10 @@ struct Setup {
   std::vector<std::string> exports;
 };
 
-void set_view_sensor(Setup& s, const Rigid3& T_world_cam, std::uint64_t seed, int spp) {
+void set_view_sensor(Setup& s, const Rigid3& T_world_cam, std::uint64_t seed, int spp,
+                     std::vector<Rigid3> T_world_cam_rows = {}) {
   auto sensor = std::make_shared<render::CameraSensor>(s.camera, T_world_cam);
+  sensor->set_row_poses(std::move(T_world_cam_rows));
   sensor->film.width = s.camera.width;
   sensor->film.height = s.camera.height;
   sensor->film.filter = s.filter;
@@ -336,6 +338,7 @@ formats::Dataset dataset_of(const Rig& rig, const Setup& s) {
     vi.name = v.name;
     vi.file = "images/" + v.name + ".png";
     vi.exposure_s = rig.exposure_s;
+    if (rig.line_delay_s > 0) vi.rolling_shutter = formats::RollingShutter{v.time_s, rig.line_delay_s};
     d.views.push_back(vi);
   }
   return d;
@@ -460,6 +463,16 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   return s;
 }
 
+// Rolling shutter: row r at the pose of time t_row0 + r * line_delay_s
+// (none for a global shutter).
+std::vector<Rigid3> row_poses(const Rig& rig, const CameraModel& camera, double t_row0) {
+  std::vector<Rigid3> rows;
+  if (rig.line_delay_s == 0) return rows;
+  rows.reserve(static_cast<std::size_t>(camera.height));
+  for (int r = 0; r < camera.height; ++r) rows.push_back(pose_at_time(rig.views, t_row0 + r * rig.line_delay_s));
+  return rows;
+}
+
 // Renders one view: images/<name>.png, aov/<name>.exr, then its log entry.
 Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& out, int threads) {
   const View& view = rig.views[index];
@@ -474,14 +487,13 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
   const int steps = rig.motion_blur.enabled ? rig.motion_blur.steps : 1;
   for (int step = 0; step < steps; ++step) {
     Rigid3 T = view.T_world_cam;
-    if (rig.motion_blur.enabled) {
-      // Stratified times across the exposure, centred on the view's time.
-      const double t = view.time_s + rig.exposure_s * ((step + 0.5) / steps - 0.5);
-      T = pose_at_time(rig.views, t);
-    }
+    // Stratified times across the exposure, centred on the view's time.
+    const double dt = rig.motion_blur.enabled ? rig.exposure_s * ((step + 0.5) / steps - 0.5) : 0.0;
+    if (rig.motion_blur.enabled) T = pose_at_time(rig.views, view.time_s + dt);
     // spp / steps each (prepare() refused steps > spp): each sub-frame's
     // mean weighs its equal share of the exposure.
-    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), sub_frame_spp(s.spp, steps, step));
+    set_view_sensor(s, T, view_seed(rig.render.seed, index, step), sub_frame_spp(s.spp, steps, step),
+                    row_poses(rig, s.camera, view.time_s + dt));
     render::render_into(*s.scene, *s.integrator, ro, result);
     rays += result.rays;
     samples += result.samples;
@@ -506,7 +518,7 @@ Json render_view(const Rig& rig, Setup& s, std::size_t index, const fs::path& ou
                     samples_out);
 
   if (rig.aov) {
-    set_view_sensor(s, view.T_world_cam, view_seed(rig.render.seed, index, 0), 1);
+    set_view_sensor(s, view.T_world_cam, view_seed(rig.render.seed, index, 0), 1, row_poses(rig, s.camera, view.time_s));
     auto aov = render::make_aov(true);
     render::RenderResult a;
     render::render_into(*s.scene, *aov, ro, a);

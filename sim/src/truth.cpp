@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "lfsim/sim/rolling_shutter.h"
+
 namespace lfsim::sim {
 
 namespace {
@@ -71,6 +73,7 @@ formats::Truth compute_truth(const TruthContext& ctx) {
   for (const View& v : rig.views) {
     formats::TruthView tv{v.name, v.T_world_cam, v.time_s, std::nullopt};
     if (v.grid_row >= 0) tv.grid = std::array<int, 2>{v.grid_row, v.grid_column};
+    if (rig.line_delay_s > 0) tv.rolling_shutter = formats::RollingShutter{v.time_s, rig.line_delay_s};
     truth.views.push_back(tv);
   }
 
@@ -98,9 +101,21 @@ formats::Truth compute_truth(const TruthContext& ctx) {
     }
 
   // Observations: one per (view, tag, facet or direct) with a visible corner.
+  const auto pose_at = [&rig](double t) { return pose_at_time(rig.views, t); };
   for (const View& v : rig.views) {
     const Rigid3 T_cam_world = v.T_world_cam.inverse();
-    const Vec3 c = v.T_world_cam.translation();
+    // The pixel of a (possibly mirrored) corner and the camera pose that
+    // sees it: the view's, or with a rolling shutter the pose of the row
+    // the corner lands on (rolling_shutter.h; no fixed point: no pixel).
+    const auto locate = [&](const Vec3& Xp, Rigid3* T) -> std::optional<Vec2> {
+      if (rig.line_delay_s == 0) {
+        *T = v.T_world_cam;
+        return cam.project(T_cam_world * Xp);
+      }
+      const RollingProjection r = rolling_projection(cam, pose_at, v.time_s, rig.line_delay_s, Xp);
+      *T = r.T_world_cam;
+      return r.converged ? r.px : std::nullopt;
+    };
     for (const TagShape& t : tags) {
       const Vec3 z_tag = t.marker->T_world_tag.linear().col(2);
       const int n_facets = facets ? static_cast<int>(facets->size()) : 0;
@@ -109,9 +124,11 @@ formats::Truth compute_truth(const TruthContext& ctx) {
         std::array<bool, 4> vis{false, false, false, false};
         for (int k = 0; k < 4; ++k) {
           const Vec3 X = t.marker->corner_world(k);
+          Rigid3 T_world_cam;
           if (fi < 0) {
-            px[k] = cam.project(T_cam_world * X);
+            px[k] = locate(X, &T_world_cam);
             if (!px[k] || !inside_image(cam, *px[k])) continue;
+            const Vec3 c = T_world_cam.translation();
             if ((c - X).dot(z_tag) >= 0) continue;  // the printed face looks along -z
             const double dist = (X - c).norm();
             render::Ray ray;
@@ -123,8 +140,9 @@ formats::Truth compute_truth(const TruthContext& ctx) {
             const Facet& f = (*facets)[fi];
             const Mat4 M = f.reflection();
             const Vec3 Xm = (M * X.homogeneous()).head<3>();
-            px[k] = cam.project(T_cam_world * Xm);
+            px[k] = locate(Xm, &T_world_cam);
             if (!px[k] || !inside_image(cam, *px[k])) continue;
+            const Vec3 c = T_world_cam.translation();
             const double dc = f.n.dot(c) - f.d(), dx = f.n.dot(X) - f.d();
             if (dc <= 0 || dx <= 0) continue;  // both in front of the reflecting side
             // Where the line camera -> mirrored point crosses the facet plane.

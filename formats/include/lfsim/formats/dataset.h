@@ -49,11 +49,19 @@ struct ImageEncoding {
   std::optional<double> gain_e_per_dn;
 };
 
+// A rolling-shutter frame (docs/dataset.md): row r's exposure is centred at
+// frame_start_s + r * line_delay_s (row 0 at frame_start_s, the view's time).
+struct RollingShutter {
+  double frame_start_s = 0;
+  double line_delay_s = 0;  // > 0
+};
+
 struct ViewInfo {
   std::string name;
   std::string file;             // as in dataset.json: relative to the dataset folder
   std::filesystem::path image;  // root / file (set by the reader)
   std::optional<double> exposure_s;
+  std::optional<RollingShutter> rolling_shutter;  // absent: a global shutter
 };
 
 struct Dataset {

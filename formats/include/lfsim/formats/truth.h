@@ -31,6 +31,9 @@ struct TruthView {
   Rigid3 T_world_cam = Rigid3::Identity();  // middle of the exposure
   std::optional<double> time_s;
   std::optional<std::array<int, 2>> grid;   // (row, column) of a grid capture
+  // Rolling shutter: T_world_cam is row 0's pose (at frame_start_s); each
+  // corner of the view is projected at the time of the row it lands on.
+  std::optional<RollingShutter> rolling_shutter;
 };
 
 struct TruthTag {

@@ -100,6 +100,9 @@ struct Rig {
   RenderSettings render;
   std::optional<CameraModel> camera;  // nullopt = the scene sensor's
   double exposure_s = 0.01;
+  // Rolling shutter (camera.line_delay_s): row r of a view's image is
+  // exposed at time_s + r * line_delay_s; 0 = a global shutter.
+  double line_delay_s = 0;
   SensorModelOptions sensor;
   OutputEncoding images;
   MotionBlur motion_blur;

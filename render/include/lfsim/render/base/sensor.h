@@ -2,6 +2,7 @@
 // pixel (row i, column j) is at (x=j, y=i).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <memory>
 #include <mutex>
@@ -121,11 +122,22 @@ class CameraSensor final : public Sensor {
   struct CornerTable;
   struct CentreTable;
   const CameraModel* camera_model() const override { return &model_; }
+  // The view's pose (AOV depth is z in it), whatever the row poses.
   Rigid3 T_world_cam() const override { return T_world_cam_; }
+  // Rolling shutter: one pose per image row (model height of them). A ray
+  // through film position (x, y) leaves from the pose of row round(y),
+  // clamped to the image; centre rays and footprints of pixel (x, y) from
+  // row y's. Without row poses (the default) every row is at T_world_cam.
+  void set_row_poses(std::vector<Rigid3> T_world_cam_rows);
 
  private:
+  const Rigid3& row_pose(int y) const {
+    return rows_.empty() ? T_world_cam_ : rows_[static_cast<std::size_t>(std::clamp(y, 0, model_.height - 1))];
+  }
+  const Rigid3& film_pose(double y) const;
   CameraModel model_;
   Rigid3 T_world_cam_;
+  std::vector<Rigid3> rows_;
   // Camera-frame centre directions, shared (like the corner table) by every
   // sensor with the same intrinsics: a rig's views unproject them once.
   struct CentreState;

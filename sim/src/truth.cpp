@@ -71,7 +71,7 @@ formats::Truth compute_truth(const TruthContext& ctx) {
                                       rig.grid->parallel};
   truth.capture = capture;
   for (const View& v : rig.views) {
-    formats::TruthView tv{v.name, v.T_world_cam, v.time_s, std::nullopt};
+    formats::TruthView tv{v.name, v.T_world_cam, v.time_s, std::nullopt, std::nullopt};
     if (v.grid_row >= 0) tv.grid = std::array<int, 2>{v.grid_row, v.grid_column};
     if (rig.line_delay_s > 0) tv.rolling_shutter = formats::RollingShutter{v.time_s, rig.line_delay_s};
     truth.views.push_back(tv);

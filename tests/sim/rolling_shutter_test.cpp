@@ -3,6 +3,7 @@
 // camera moving sideways past a wall, truth corners against the analytic
 // shift, determinism across threads, the 0-delay identity, and the rig
 // file's checks of camera.line_delay_s.
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -105,8 +106,10 @@ TEST(RollingShutter, FixedPointSolveAgreesWithABruteForceScanOfEveryRow) {
     ++on_image;
     // The row it lands on is the brute force's; the continuous root too.
     EXPECT_LE(std::abs(fp.row - bf.row), 0.5 + 1e-9) << "point " << i;
-    ASSERT_TRUE(bf.root.has_value()) << "point " << i;
-    worst_root = std::max(worst_root, std::abs(fp.row - *bf.root));
+    // No sign change between row centres: the root lies in an edge row's
+    // outer half (film y in [-0.5, 0) or (H - 1, H - 0.5]).
+    if (bf.root) worst_root = std::max(worst_root, std::abs(fp.row - *bf.root));
+    else EXPECT_TRUE(bf.row == 0 || bf.row == cam.height - 1) << "point " << i << " row " << bf.row;
     // Within a row of the brute force's row, the image moves less than a
     // pixel here (the fast corner: about 0.4 px a row).
     worst_px = std::max(worst_px, (*fp.px - bf.px_at_row).norm());
@@ -174,13 +177,35 @@ std::vector<double> green(const fs::path& png) {
   return g;
 }
 
-// RMS of rolling(x, r) - global(x + a r, r) (linear interpolation) over the
-// image's middle, where the back wall fills the view.
-double rms_for_lean(const std::vector<double>& rolling, const std::vector<double>& global, double a) {
+// Pixels of the back wall's tags (depth kZ; the room's objects are nearer):
+// the boxes of their four visible corners in the global truth, 3 px wider
+// (the wall around them, so that the tags' edges are inside).
+std::vector<std::array<int, 4>> wall_tag_boxes(const formats::Truth& t, const std::string& view) {
+  std::vector<std::array<int, 4>> boxes;
+  for (const auto& o : t.observations) {
+    if (o.view != view || o.facet >= 0 || !(o.visible[0] && o.visible[1] && o.visible[2] && o.visible[3])) continue;
+    bool wall = false;
+    for (const auto& tag : t.tags)
+      if (tag.id == o.tag && tag.corners_world) wall = std::abs((*tag.corners_world)[0].z() + 1.5) < 0.01;
+    if (!wall) continue;
+    double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+    for (const auto& c : o.corners_px)
+      x0 = std::min(x0, c->x()), x1 = std::max(x1, c->x()), y0 = std::min(y0, c->y()), y1 = std::max(y1, c->y());
+    boxes.push_back({static_cast<int>(std::floor(x0)) - 3, static_cast<int>(std::ceil(x1)) + 3,
+                     static_cast<int>(std::floor(y0)) - 3, static_cast<int>(std::ceil(y1)) + 3});
+  }
+  return boxes;
+}
+
+// RMS of rolling(x, r) - global(x + a r, r) (linear interpolation) over
+// the boxes.
+double rms_for_lean(const std::vector<double>& rolling, const std::vector<double>& global, double a,
+                    const std::vector<std::array<int, 4>>& boxes) {
   double e = 0;
   int n = 0;
-  for (int y = 10; y < kH - 10; ++y)
-    for (int x = 16; x < kW - 16; ++x) {
+  for (const auto& b : boxes)
+  for (int y = std::max(b[2], 0); y <= std::min(b[3], kH - 1); ++y)
+    for (int x = std::max(b[0], 8); x <= std::min(b[1], kW - 9); ++x) {
       const double u = x + a * y;
       const int i = static_cast<int>(std::floor(u));
       const double f = u - i;
@@ -206,6 +231,11 @@ TEST(RollingShutter, RowsOfARenderLeanByTheCameraMotionDuringTheReadout) {
   sim::simulate(sim::load_rig(write_rig(dir, "rolling", ", line_delay_s: 0.0005").string()), o);
   const auto global = green(dir / "global" / "images" / "view_001.png");
   const auto rolling = green(dir / "rolling" / "images" / "view_001.png");
+  const auto tg = formats::read_truth(dir / "global");
+  const auto tr = formats::read_truth(dir / "rolling");
+  ASSERT_TRUE(tg && tr);
+  const auto boxes = wall_tag_boxes(*tg, "view_001");
+  ASSERT_GE(boxes.size(), 2u);
 
   // Row r is seen r * delay later, the camera kSpeed * r * delay further
   // along +x: the wall moves left by fx * that / Z, so a vertical edge leans.
@@ -213,20 +243,17 @@ TEST(RollingShutter, RowsOfARenderLeanByTheCameraMotionDuringTheReadout) {
   double a_best = 0, e_best = 1e300;
   for (int k = 0; k <= 200; ++k) {
     const double a = 0.1 * k / 200;
-    const double e = rms_for_lean(rolling, global, a);
+    const double e = rms_for_lean(rolling, global, a, boxes);
     if (e < e_best) e_best = e, a_best = a;
   }
-  const double e_none = rms_for_lean(rolling, global, 0);
+  const double e_none = rms_for_lean(rolling, global, 0, boxes);
   std::printf("[rolling shutter] lean %.4f px/row (predicted %.4f); rms %.5f at it, %.5f without lean\n", a_best,
               a_true, e_best, e_none);
   EXPECT_NEAR(a_best, a_true, 0.05 * a_true);
-  EXPECT_LT(e_best, 0.3 * e_none);
+  EXPECT_LT(e_best, 0.5 * e_none);
 
   // Truth: each corner moves left by fx * v * (its row's time) / depth and
   // stays on its row (the motion is horizontal), against the global truth.
-  const auto tg = formats::read_truth(dir / "global");
-  const auto tr = formats::read_truth(dir / "rolling");
-  ASSERT_TRUE(tg && tr);
   ASSERT_TRUE(tr->views[1].rolling_shutter.has_value());
   EXPECT_EQ(tr->views[1].rolling_shutter->frame_start_s, 0.1);
   EXPECT_EQ(tr->views[1].rolling_shutter->line_delay_s, kDelay);

@@ -1,5 +1,5 @@
 file(GLOB LFSIM_SCENES_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(lfsim_scenes ${LFSIM_SCENES_SOURCES})
 target_include_directories(lfsim_scenes PUBLIC include)
-target_link_libraries(lfsim_scenes PUBLIC lfsim_core PRIVATE pugixml::pugixml apriltag::apriltag)
+target_link_libraries(lfsim_scenes PUBLIC lfsim_core PRIVATE pugixml::pugixml apriltag::apriltag yaml-cpp)
 target_compile_definitions(lfsim_scenes PUBLIC LFSIM_SCENE_DIR="${LFSIM_SCENE_DIR}")

@@ -26,8 +26,28 @@ struct FamilyEntry {
   void (*destroy)(apriltag_family_t*);
 };
 
+// tag36h11 with the 2-bit black border Kalibr prints on its AprilGrid
+// (kalibr_create_target_pdf, borderBits = 2, and its detector's blackBorder):
+// the same codes, the quad 10 cells across, the data bits one cell further in,
+// one white cell around the black square (total_width 12).
+apriltag_family_t* tag36h11b2_create() {
+  apriltag_family_t* f = tag36h11_create();
+  if (!f) return nullptr;
+  f->width_at_border = 10;
+  f->total_width = 12;
+  for (uint32_t i = 0; i < f->nbits; ++i) ++f->bit_x[i], ++f->bit_y[i];
+  return f;
+}
+
+void tag36h11b2_destroy(apriltag_family_t* f) {
+  // tag36h11_destroy frees the same members tag36h11_create allocated; the
+  // name string is the library's own.
+  tag36h11_destroy(f);
+}
+
 const FamilyEntry kFamilies[] = {
     {"tag36h11", tag36h11_create, tag36h11_destroy},
+    {"tag36h11b2", tag36h11b2_create, tag36h11b2_destroy},
     {"tag25h9", tag25h9_create, tag25h9_destroy},
     {"tag16h5", tag16h5_create, tag16h5_destroy},
     {"tagStandard41h12", tagStandard41h12_create, tagStandard41h12_destroy},

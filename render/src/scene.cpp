@@ -74,7 +74,7 @@ void Scene::add_emitter(std::shared_ptr<Emitter> emitter) {
 
 void Scene::commit() {
   has_markers_ = false;
-  for (const auto& s : shapes_) has_markers_ = has_markers_ || s->marker != nullptr;
+  for (const auto& s : shapes_) has_markers_ = has_markers_ || s->has_markers();
   // Each group's shapes once, in an Embree scene of their own, under ids
   // above every top-level one; then an Embree instance per instance.
   if (groups_.empty()) first_local_id_ = static_cast<unsigned>(shapes_.size());

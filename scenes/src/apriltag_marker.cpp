@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "lfsim/core/error.h"
+#include "polygon.h"
 
 namespace lfsim::scenes {
 
@@ -43,33 +44,8 @@ double TagMarker::reflectance(double x, double y) const {
   return (*pattern_)[row * cells_ + col] ? white : black;
 }
 
-namespace {
-
-double polygon_area(const std::vector<Vec2>& p) {
-  double a = 0;
-  for (std::size_t i = 0, n = p.size(); i < n; ++i) {
-    const Vec2& u = p[i];
-    const Vec2& v = p[(i + 1) % n];
-    a += u.x() * v.y() - u.y() * v.x();
-  }
-  return 0.5 * std::abs(a);
-}
-
-// Sutherland-Hodgman against one axis-aligned half-plane: keep
-// sign * (coord(axis) - bound) <= 0.
-void clip(const std::vector<Vec2>& in, int axis, double bound, double sign, std::vector<Vec2>& out) {
-  out.clear();
-  const std::size_t n = in.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec2& a = in[i];
-    const Vec2& b = in[(i + 1) % n];
-    const double da = sign * (a[axis] - bound), db = sign * (b[axis] - bound);
-    if (da <= 0) out.push_back(a);
-    if ((da < 0 && db > 0) || (da > 0 && db < 0)) out.push_back(a + (b - a) * (da / (da - db)));
-  }
-}
-
-}  // namespace
+using detail::clip;
+using detail::polygon_area;
 
 double TagMarker::average_reflectance(const std::vector<Vec2>& polygon) const {
   load();

@@ -418,13 +418,17 @@ Setup prepare(const Rig& rig, const SimulateOptions& options) {
   {
     std::map<std::pair<std::string, int>, std::string> seen;
     for (const auto& shape : s.scene->shapes()) {
-      if (!shape->marker) continue;
-      const auto key = std::make_pair(shape->marker->family, shape->marker->id);
-      const auto [it, fresh] = seen.emplace(key, shape->name);
-      if (!fresh)
-        throw InputError(rig.file.string() + ": tag " + key.first + " id " + std::to_string(key.second) +
-                         " appears twice in the scene ('" + it->second + "' and '" + shape->name +
-                         "'); mirrors.frame_tags.ids and the scene's tags must be distinct");
+      std::vector<const scenes::TagMarker*> markers;
+      if (shape->marker) markers.push_back(shape->marker.get());
+      for (const auto& t : shape->board_tags) markers.push_back(t.get());
+      for (const scenes::TagMarker* m : markers) {
+        const auto key = std::make_pair(m->family, m->id);
+        const auto [it, fresh] = seen.emplace(key, shape->name);
+        if (!fresh)
+          throw InputError(rig.file.string() + ": tag " + key.first + " id " + std::to_string(key.second) +
+                           " appears twice in the scene ('" + it->second + "' and '" + shape->name +
+                           "'); mirrors.frame_tags.ids and the scene's tags must be distinct");
+      }
     }
   }
 

@@ -75,8 +75,11 @@ formats::Truth compute_truth(const TruthContext& ctx) {
   }
 
   std::vector<TagShape> tags;
-  for (std::size_t s = 0; s < scene.shapes().size(); ++s)
-    if (scene.shapes()[s]->marker) tags.push_back({static_cast<int>(s), scene.shapes()[s]->marker.get()});
+  for (std::size_t s = 0; s < scene.shapes().size(); ++s) {
+    const render::Shape& shape = *scene.shapes()[s];
+    if (shape.marker) tags.push_back({static_cast<int>(s), shape.marker.get()});
+    for (const auto& t : shape.board_tags) tags.push_back({static_cast<int>(s), t.get()});  // a board's tags
+  }
   std::sort(tags.begin(), tags.end(), [](const TagShape& a, const TagShape& b) {
     return a.marker->id != b.marker->id ? a.marker->id < b.marker->id : a.shape_index < b.shape_index;
   });

@@ -89,9 +89,9 @@ LFSIM_EXPORT_PLUGIN(Shape, "shape", "shapegroup", kDoc, [](const scenes::SceneNo
       throw InputError(where, "shapegroup '" + group_name + "': " + what + "; it refers to " + c->describe() +
                                   ", expected plain shapes");
     }
-    if (c->type == "apriltag")
+    if (c->type == "apriltag" || c->type == "aprilgrid")
       refuse(*c, where, *c,
-             "an apriltag marker inside shapegroup '" + group_name +
+             "an " + c->type + " marker inside shapegroup '" + group_name +
                  "'; every marker needs its own pose and id in the ground truth, so place markers directly in the scene");
     const std::string emitting = "an emitter on a shape inside shapegroup '" + group_name +
                                  "'; as in Mitsuba 3, emitting shapes cannot be instanced: place this shape directly in the scene";
@@ -103,7 +103,7 @@ LFSIM_EXPORT_PLUGIN(Shape, "shape", "shapegroup", kDoc, [](const scenes::SceneNo
     auto shape = b.create<Shape>(c);
     // The checks above see the file; these see what the plugin made.
     if (shape->emitter) c->fail("an emitting shape inside shapegroup '" + group_name + "'; emitters cannot be instanced");
-    if (shape->marker) c->fail("a marker shape inside shapegroup '" + group_name + "'; place markers directly in the scene");
+    if (shape->has_markers()) c->fail("a marker shape inside shapegroup '" + group_name + "'; place markers directly in the scene");
     shape->type = c->type;
     shape->name = !c->id.empty() ? c->id : group_name + "/" + c->type + "#" + std::to_string(members.size());
     members.push_back(std::move(shape));

@@ -29,7 +29,8 @@ struct TagFamilyInfo {
   bool reversed_border = false;
 };
 
-// Names accepted by tag_family(): tag36h11, tag25h9, tag16h5, tagStandard41h12,
+// Names accepted by tag_family(): tag36h11, tag36h11b2 (tag36h11 with the
+// 2-bit black border of Kalibr's AprilGrid: quad 10 of 12 cells), tag25h9, tag16h5, tagStandard41h12,
 // tagStandard52h13, tagCircle21h7, tagCircle49h12, tagCustom48h12.
 std::vector<std::string> tag_family_names();
 // Throws InputError for unknown names (listing the known ones).

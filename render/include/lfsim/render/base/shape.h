@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <embree3/rtcore.h>
 
@@ -46,6 +47,9 @@ class Shape {
   int tag_id = -1;                   // AprilTag id for marker shapes
   std::string tag_family;
   std::shared_ptr<const scenes::TagMarker> marker;  // marker shapes: the printed tag (ground truth)
+  // A marker board (aprilgrid): every tag printed on it, in id order (ground truth).
+  std::vector<std::shared_ptr<const scenes::TagMarker>> board_tags;
+  bool has_markers() const { return marker != nullptr || !board_tags.empty(); }
 };
 
 }  // namespace lfsim::render

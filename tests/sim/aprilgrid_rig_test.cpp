@@ -163,15 +163,16 @@ TEST(AprilGridRig, DetectedCornersMatchTruthAndCalibrateVerifies) {
   std::printf("[aprilgrid] %d of %d eligible tags found in 6 views, %d stray; corner error median %.3f px, "
               "95%% %.3f px, max %.3f px; standard tag36h11 found %d\n",
               n_found, n_eligible, stray, median, p95, errors.back(), standard_found);
-  // Measured (4 spp, direct): 165 of 185 found, 0 stray; corner error median
-  // 0.21 px, 95 % 0.42 px, max 0.69 px; the standard family decodes 1 tag.
+  // Measured (4 spp, direct): 185 of 192 found, 0 stray; corner error median
+  // 0.22 px, 95 % 0.45 px, max 0.75 px; the standard family decodes none.
   // The misses are not at the image's rim: they sit in the two views where
-  // the board is seen small and turned ~45 deg in the image (views 2 and 3,
-  // 7 and 9 misses); likely (not checked further) because at ~25 px a tag's
-  // black square and the corner squares touching its corners merge into one
-  // region in the AprilTag 3 library's segmentation, so no quad is fitted.
+  // the board is seen small and turned in the image (views 2 and 3, 2 and 5
+  // misses; more with more roll, and not fewer at 32 spp). Likely (not
+  // checked further) because at ~25 px a tag's black square and the corner
+  // squares touching its corners merge into one region in the AprilTag 3
+  // library's segmentation, so no quad is fitted.
   EXPECT_GE(n_eligible, 150);
-  EXPECT_GE(n_found, n_eligible * 85 / 100);
+  EXPECT_GE(n_found, n_eligible * 90 / 100);
   EXPECT_EQ(stray, 0);
   EXPECT_LE(standard_found, 3);  // AprilTag 3's 1-bit-border tag36h11 decodes (almost) none
   EXPECT_LT(median, 0.3);
@@ -181,10 +182,10 @@ TEST(AprilGridRig, DetectedCornersMatchTruthAndCalibrateVerifies) {
   const fs::path logs = dir.path() / "logs";
   auto r = run_lfsim({"calibrate", ds.string(), "-q", "--no-overlays"}, logs);
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  // Measured: focal error 0.013 %, rotation max 0.011 deg, translation max
-  // 0.17 mm, recall 165 / 185 (the misses above); thresholds 4 to 8 times those.
+  // Measured: focal error 0.007 %, rotation max 0.014 deg, translation max
+  // 0.16 mm, recall 185 / 192 (the misses above); thresholds 3 to 14 times those.
   r = run_lfsim({"verify", ds.string(), "--threshold", "focal_percent_max=0.1", "--threshold",
-                 "translation_mm_max=1", "--threshold", "rotation_deg_max=0.05", "--threshold", "recall_min=0.8"},
+                 "translation_mm_max=1", "--threshold", "rotation_deg_max=0.05", "--threshold", "recall_min=0.9"},
                 logs);
   const Json ver = read_json_file(ds / "verification.json");
   std::printf("[aprilgrid] calibrate + verify, 6 views: focal error %.4f %%, rotation median %.4f deg (max %.4f), "

@@ -30,8 +30,8 @@ Dataset sample_dataset() {
   d.facet_count = 2;
   d.facet_layout.push_back({0, Plane{Vec3(0, 0, 1), 1.5}, {Vec3(0, 0, 1.5), Vec3(1, 0, 1.5), Vec3(1, 1, 1.5), Vec3(0, 1, 1.5)}});
   d.facet_layout.push_back({1, Plane{Vec3(-1, 0, 0), -0.25}, {Vec3(0.25, 0, 0), Vec3(0.25, 1, 0), Vec3(0.25, 1, 1), Vec3(0.25, 0, 1)}});
-  d.views.push_back({"view_000", "images/view_000.png", {}, 0.01});
-  d.views.push_back({"view_001", "images/view_001.png", {}, std::nullopt});
+  d.views.push_back({"view_000", "images/view_000.png", {}, 0.01, std::nullopt});
+  d.views.push_back({"view_001", "images/view_001.png", {}, std::nullopt, std::nullopt});
   return d;
 }
 

@@ -21,9 +21,9 @@ using test::input_error;
 Json truth_doc() {
   Truth t;
   t.camera = CameraModel::pinhole(320, 240, 300, 300);
-  t.views.push_back({"view_000", test::rigid(Vec3(0, 0.1, 0), Vec3(0, 0, -2)), std::nullopt, std::nullopt});
-  t.views.push_back({"view_001", test::rigid(Vec3(0, 0.2, 0), Vec3(0.1, 0, -2)), std::nullopt, std::nullopt});
-  t.views.push_back({"view_002", test::rigid(Vec3(0, 0.3, 0), Vec3(0.2, 0, -2)), std::nullopt, std::nullopt});
+  t.views.push_back({"view_000", test::rigid(Vec3(0, 0.1, 0), Vec3(0, 0, -2)), std::nullopt, std::nullopt, std::nullopt});
+  t.views.push_back({"view_001", test::rigid(Vec3(0, 0.2, 0), Vec3(0.1, 0, -2)), std::nullopt, std::nullopt, std::nullopt});
+  t.views.push_back({"view_002", test::rigid(Vec3(0, 0.3, 0), Vec3(0.2, 0, -2)), std::nullopt, std::nullopt, std::nullopt});
   return to_json(t);
 }
 
@@ -96,7 +96,7 @@ TEST(HostileProbeFormats, BlackLevelAtTheAdcMaximumIsRefused) {
   d.images.bits = 16;
   d.images.adc_bits = 12;
   d.images.black_level_dn = 4094;  // one code of signal left
-  d.views.push_back({"view_000", "images/view_000.png", {}, std::nullopt});
+  d.views.push_back({"view_000", "images/view_000.png", {}, std::nullopt, std::nullopt});
   Json j = to_json(d);
   ASSERT_NO_THROW(dataset_from_json(j, "/d/dataset.json", "/d"));
   j["images"]["black_level_dn"] = 4095;  // 2^12 - 1: nothing left

@@ -14,8 +14,8 @@ using test::input_error;
 Truth two_view_truth() {
   Truth t;
   t.camera = CameraModel::pinhole(64, 48, 50, 50);
-  t.views.push_back(TruthView{"view_000", Rigid3::Identity(), 0.0, std::nullopt});
-  t.views.push_back(TruthView{"view_001", Rigid3::Identity(), 0.1, std::nullopt});
+  t.views.push_back(TruthView{"view_000", Rigid3::Identity(), 0.0, std::nullopt, std::nullopt});
+  t.views.push_back(TruthView{"view_001", Rigid3::Identity(), 0.1, std::nullopt, std::nullopt});
   t.views[1].rolling_shutter = RollingShutter{0.1, 2.5e-5};
   return t;
 }

@@ -17,7 +17,7 @@ Truth sample_truth() {
   t.capture = TruthCapture{"array", "grid", TruthGrid{2, 3, 0.05, 0.04, true}};
   for (int i = 0; i < 4; ++i) {
     TruthView v{"view_00" + std::to_string(i), test::rigid(Vec3(0.01 * i, 0.2, -0.1), Vec3(i, 0.5, -2)),
-                0.25 * i, std::nullopt};
+                0.25 * i, std::nullopt, std::nullopt};
     if (i < 3) v.grid = std::array<int, 2>{i / 3, i % 3};
     t.views.push_back(v);
   }

@@ -150,7 +150,7 @@ TEST(HostileProbe, UnknownFamilyOptionNamesTheOptionAndTheKnownFamilies) {
   const auto r = run_lfsim({"calibrate", ds.string(), "--family", "tag99h9", "-q"}, dir.path());
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("--family tag99h9: unknown AprilTag family"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("tag36h11, tag25h9"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tag36h11, tag36h11b2, tag25h9"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(ds / "calibration.json"));
 }
 

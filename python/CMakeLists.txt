@@ -1,6 +1,8 @@
 # `import lfsim` (docs/python.md): the module lands in <build>/python, which
 # PYTHONPATH can name; `cmake --install` puts it in LFSIM_PYTHON_INSTALL_DIR.
-pybind11_add_module(lfsim_python lfsim_python.cpp)
+# NO_EXTRAS: no link-time optimisation and no strip: the module only
+# forwards to the libraries, and LTO's serial link only adds build time.
+pybind11_add_module(lfsim_python NO_EXTRAS lfsim_python.cpp)
 set_target_properties(lfsim_python PROPERTIES OUTPUT_NAME lfsim LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(lfsim_python PRIVATE lfsim_app_gate lfsim_core lfsim_formats lfsim_scenes lfsim_render lfsim_sim
   lfsim_calib lfsim_lightfield lfsim_lightfield_plugins)

@@ -567,18 +567,30 @@ class Parser {
   // then refuses a reference cycle (which only a ref to an object not yet
   // read can close: an object read before the ref cannot contain it).
   void resolve_refs() {
-    for (const PendingRef& ref : pending_) {
-      const std::string& id = ref.placeholder->id;
-      const auto it = ids_.find(id);
-      if (it == ids_.end())
-        throw InputError(ref.where, "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined in the scene: " +
-                                        (id_order_.empty() ? std::string("none") : join(id_order_)));
-      LFSIM_CHECK(it->second.node);  // every object is closed once the scene is read
-      NodePtr& slot = ref.named ? ref.parent->params[ref.slot].object : ref.parent->children[ref.slot];
-      LFSIM_CHECK(slot == ref.placeholder);
-      slot = it->second.node;
+    const auto slot_of = [](const PendingRef& ref) -> NodePtr& {
+      return ref.named ? ref.parent->params[ref.slot].object : ref.parent->children[ref.slot];
+    };
+    std::size_t resolved = 0;
+    try {
+      for (; resolved < pending_.size(); ++resolved) {
+        const PendingRef& ref = pending_[resolved];
+        const std::string& id = ref.placeholder->id;
+        const auto it = ids_.find(id);
+        if (it == ids_.end())
+          throw InputError(ref.where, "unknown id '" + clip(id) + "' in <ref>; expected one of the ids defined in the scene: " +
+                                          (id_order_.empty() ? std::string("none") : join(id_order_)));
+        LFSIM_CHECK(it->second.node);  // every object is closed once the scene is read
+        NodePtr& slot = slot_of(ref);
+        LFSIM_CHECK(slot == ref.placeholder);
+        slot = it->second.node;
+      }
+      if (!pending_.empty()) check_no_cycle();
+    } catch (...) {
+      // The placeholders back in their slots: a resolved ref may close a
+      // cycle of shared pointers, which would never be freed.
+      for (std::size_t i = 0; i < resolved; ++i) slot_of(pending_[i]) = pending_[i].placeholder;
+      throw;
     }
-    if (!pending_.empty()) check_no_cycle();
   }
 
   // Depth-first over children and object parameters, without recursion (a

@@ -186,12 +186,15 @@ void check_points(const Points& p, py::ssize_t dim, const char* what) {
     throw InputError(std::string(what) + ": expected an N x " + std::to_string(dim) + " array");
 }
 
-// Rows without a result (behind the camera, beyond the valid radius, no
-// preimage) are NaN in the values and false in the mask.
-py::tuple project(const CameraModel& c, const Points& p) {
-  check_points(p, 3, "project(points)");
+// Maps each row of an N x IN array through `f` (-> optional OUT-vector)
+// without the GIL: (N x OUT values, N valid). Rows without a result (behind
+// the camera, beyond the valid radius, no preimage) are NaN in the values and
+// false in the mask.
+template <int IN, int OUT, class F>
+py::tuple map_rows(const Points& p, const char* what, F&& f) {
+  check_points(p, IN, what);
   const py::ssize_t n = p.ndim() == 1 ? 1 : p.shape(0);
-  py::array_t<double> out({n, py::ssize_t(2)});
+  py::array_t<double> out({n, py::ssize_t(OUT)});
   py::array_t<bool> ok(n);
   const double* in = p.data();
   double* o = out.mutable_data();
@@ -199,32 +202,20 @@ py::tuple project(const CameraModel& c, const Points& p) {
   {
     py::gil_scoped_release nogil;
     for (py::ssize_t i = 0; i < n; ++i) {
-      const auto q = c.project(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
-      m[i] = q.has_value();
-      o[2 * i] = q ? q->x() : std::numeric_limits<double>::quiet_NaN();
-      o[2 * i + 1] = q ? q->y() : std::numeric_limits<double>::quiet_NaN();
+      const auto r = f(Eigen::Map<const Eigen::Matrix<double, IN, 1>>(in + IN * i));
+      m[i] = r.has_value();
+      for (int k = 0; k < OUT; ++k) o[OUT * i + k] = r ? (*r)[k] : std::numeric_limits<double>::quiet_NaN();
     }
   }
   return py::make_tuple(out, ok);
 }
 
+py::tuple project(const CameraModel& c, const Points& p) {
+  return map_rows<3, 2>(p, "project(points)", [&](const Vec3& x) { return c.project(x); });
+}
+
 py::tuple unproject(const CameraModel& c, const Points& p) {
-  check_points(p, 2, "unproject(pixels)");
-  const py::ssize_t n = p.ndim() == 1 ? 1 : p.shape(0);
-  py::array_t<double> out({n, py::ssize_t(3)});
-  py::array_t<bool> ok(n);
-  const double* in = p.data();
-  double* o = out.mutable_data();
-  bool* m = ok.mutable_data();
-  {
-    py::gil_scoped_release nogil;
-    for (py::ssize_t i = 0; i < n; ++i) {
-      const auto d = c.unproject(Vec2(in[2 * i], in[2 * i + 1]));
-      m[i] = d.has_value();
-      for (int k = 0; k < 3; ++k) o[3 * i + k] = d ? (*d)[k] : std::numeric_limits<double>::quiet_NaN();
-    }
-  }
-  return py::make_tuple(out, ok);
+  return map_rows<2, 3>(p, "unproject(pixels)", [&](const Vec2& x) { return c.unproject(x); });
 }
 
 py::array_t<double> camera_matrix(const CameraModel& c) {

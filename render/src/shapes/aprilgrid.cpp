@@ -38,19 +38,8 @@ class GridTexture final : public Texture {
  public:
   explicit GridTexture(scenes::AprilGrid grid) : grid_(std::move(grid)), T_grid_world_(grid_.T_world_grid.inverse()) {}
   Color eval(const SurfaceInteraction& si) const override {
-    if (si.footprint) {
-      // The pixel's footprint on the board: its corner rays meet the plane.
-      std::vector<Vec2> poly(4);
-      bool ok = true;
-      for (int k = 0; k < 4 && ok; ++k) {
-        const double denom = si.footprint->d[k].dot(si.ng);
-        const double t = std::abs(denom) > 1e-12 ? (si.p - si.footprint->o[k]).dot(si.ng) / denom : -1;
-        ok = t > 0;
-        const Vec3 q = T_grid_world_ * (si.footprint->o[k] + t * si.footprint->d[k]);
-        poly[k] = Vec2(q.x(), q.y());
-      }
-      if (ok) return Color::Constant(grid_.average_reflectance(poly));
-    }
+    if (si.footprint)
+      if (const auto poly = footprint_on_plane(si, T_grid_world_)) return Color::Constant(grid_.average_reflectance(*poly));
     const Vec3 q = T_grid_world_ * si.p;
     return Color::Constant(grid_.reflectance(q.x(), q.y()));
   }

@@ -48,19 +48,8 @@ class TagTexture final : public Texture {
       const Vec3 p_tag = T_tag_world_ * si.p;
       return Color::Constant(texture_lookup(p_tag.x(), p_tag.y()));
     }
-    if (si.footprint) {
-      // The pixel's footprint on the tag plane: its corner rays meet the plane.
-      std::vector<Vec2> poly(4);
-      bool ok = true;
-      for (int k = 0; k < 4 && ok; ++k) {
-        const double denom = si.footprint->d[k].dot(si.ng);
-        const double t = std::abs(denom) > 1e-12 ? (si.p - si.footprint->o[k]).dot(si.ng) / denom : -1;
-        ok = t > 0;
-        const Vec3 q = T_tag_world_ * (si.footprint->o[k] + t * si.footprint->d[k]);
-        poly[k] = Vec2(q.x(), q.y());
-      }
-      if (ok) return Color::Constant(tag_.average_reflectance(poly));
-    }
+    if (si.footprint)
+      if (const auto poly = footprint_on_plane(si, T_tag_world_)) return Color::Constant(tag_.average_reflectance(*poly));
     const Vec3 p_tag = T_tag_world_ * si.p;
     return Color::Constant(tag_.reflectance(p_tag.x(), p_tag.y()));
   }

@@ -84,6 +84,7 @@ struct ExportView {
   std::string image;  // as in dataset.json, relative to the dataset folder
   Rigid3 T_world_cam;
   const TruthView* truth_view = nullptr;
+  std::optional<formats::RollingShutter> rolling_shutter;  // dataset.json's; absent: a global shutter
 };
 
 // Dataset views in dataset order, each with its truth pose (matched by name).
@@ -98,6 +99,7 @@ std::vector<ExportView> export_views(const Dataset& dataset, const Truth& truth)
     v.name = dv.name;
     if (!seen.insert(v.name).second) throw InputError("dataset.json: view '" + v.name + "': the name appears twice");
     v.image = dv.file;
+    v.rolling_shutter = dv.rolling_shutter;
     const auto it = by_name.find(v.name);
     if (it == by_name.end()) throw InputError("truth.json: no view named '" + v.name + "'");
     v.truth_view = it->second;
@@ -551,6 +553,17 @@ void export_hci(const fs::path& dataset_dir, const Dataset& dataset, const Truth
 //    resolution [w h]}; aprilgrid {tagCols, tagRows, tagSize, tagSpacing}.
 // Both put the centre of pixel (0, 0) at (0, 0), as OpenCV and lfsim do
 // (docs/conventions.md): the intrinsics are written unchanged.
+//  - Rolling shutter: EuRoC's sensor.yaml has no key for it (its cameras are
+//    global shutters) and Kalibr's own camchain none either: its
+//    kalibr_calibrate_rs_cameras (models pinhole-radtan-rs, ...) prints the
+//    line delay it estimates. Its model (aslam_cv RollingShutter::
+//    temporalOffset = lineDelay * y) times image row y at the image's
+//    timestamp + lineDelay * y: the timestamp is row 0's time, as lfsim's
+//    frame_start_s. The camchain key read by Kalibr's rolling-shutter
+//    camera-IMU calibration (the JzHuai0108/kalibr fork, its ConfigReader and
+//    the OKVIS-based estimators that read its camchain) is
+//    camK.line_delay_nanoseconds, an integer >= 0 (0: global shutter); in
+//    sensor.yaml lfsim writes its own line_delay_s (docs/dataset.md).
 
 std::string radtan_refusal(const CameraModel& c, const std::string& format) {
   if (c.dist[4] == 0) return {};
@@ -577,16 +590,43 @@ bool several_cameras(const Truth& truth, const std::vector<ExportView>& views) {
   return truth.capture && truth.capture->type == "array" && views.size() > 1;
 }
 
-// Nanosecond timestamps of the views: their time_s, or kEurocFramePeriodS
-// apart when no view has one.
+// The line delay of the views' camera: dataset.json's rolling_shutter, which
+// every view must then have, with one delay and its frame start at the view's
+// time_s (row 0's time, docs/dataset.md); nullopt for a global shutter.
+std::optional<double> export_line_delay(const std::vector<ExportView>& views) {
+  const auto rolling = std::count_if(views.begin(), views.end(), [](const ExportView& v) { return v.rolling_shutter; });
+  if (rolling == 0) return std::nullopt;
+  if (rolling != static_cast<long>(views.size()))
+    throw InputError("dataset.json: " + std::to_string(rolling) + " of " + std::to_string(views.size()) +
+                     " views have 'rolling_shutter': expected all or none (one camera, one shutter)");
+  const double d = views[0].rolling_shutter->line_delay_s;
+  for (const ExportView& v : views) {
+    const formats::RollingShutter& rs = *v.rolling_shutter;
+    if (rs.line_delay_s != d)
+      throw InputError("dataset.json: view '" + v.name + "': rolling_shutter.line_delay_s = " + num(rs.line_delay_s) +
+                       ": expected view '" + views[0].name + "''s " + num(d) + " (one camera, one line delay)");
+    if (v.truth_view->time_s && *v.truth_view->time_s != rs.frame_start_s)
+      throw InputError("dataset.json: view '" + v.name + "': rolling_shutter.frame_start_s = " +
+                       num(rs.frame_start_s) + ": expected truth.json's time_s " + num(*v.truth_view->time_s) +
+                       " (the frame starts at the view's time, row 0's)");
+  }
+  return d;
+}
+
+// Nanosecond timestamps of the views: their time_s (a rolling shutter's
+// frame start, row 0's time), or kEurocFramePeriodS apart when no view has
+// one.
 std::vector<long long> euroc_timestamps(const std::vector<ExportView>& views, bool sequential) {
-  const auto timed = std::count_if(views.begin(), views.end(), [](const ExportView& v) { return v.truth_view->time_s; });
+  const auto time_of = [](const ExportView& v) -> std::optional<double> {
+    return v.rolling_shutter ? v.rolling_shutter->frame_start_s : v.truth_view->time_s;
+  };
+  const auto timed = std::count_if(views.begin(), views.end(), [&](const ExportView& v) { return time_of(v).has_value(); });
   if (timed != 0 && timed != static_cast<long>(views.size()))
     throw InputError("truth.json: " + std::to_string(timed) + " of " + std::to_string(views.size()) +
                      " views have 'time_s': expected all or none (EuRoC needs every frame's time)");
   std::vector<long long> out;
   for (std::size_t i = 0; i < views.size(); ++i) {
-    const double t = timed ? *views[i].truth_view->time_s : static_cast<double>(i) * kEurocFramePeriodS;
+    const double t = timed ? *time_of(views[i]) : static_cast<double>(i) * kEurocFramePeriodS;
     if (!(t >= 0 && t < 9.2e9))
       throw InputError("truth.json: view '" + views[i].name + "': time_s = " + num(t) +
                        ": EuRoC timestamps are non-negative nanoseconds below 2^63 (expected 0 <= time_s < 9.2e9)");
@@ -599,7 +639,8 @@ std::vector<long long> euroc_timestamps(const std::vector<ExportView>& views, bo
   return out;
 }
 
-std::string euroc_sensor_yaml(const CameraModel& c, const Rigid3& T_body_cam, double rate_hz, const std::string& comment) {
+std::string euroc_sensor_yaml(const CameraModel& c, const Rigid3& T_body_cam, double rate_hz, const std::string& comment,
+                              std::optional<double> line_delay_s) {
   const Mat4 T = T_body_cam.matrix();
   std::string s = "# General sensor definitions.\nsensor_type: camera\ncomment: " + comment + "\n\n";
   s += "# Sensor extrinsics wrt. the body-frame (body = cam0).\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
@@ -612,6 +653,13 @@ std::string euroc_sensor_yaml(const CameraModel& c, const Rigid3& T_body_cam, do
   s += "intrinsics: " + yaml_list({c.fx, c.fy, c.cx, c.cy}) + " #fu, fv, cu, cv\n";
   s += "distortion_model: radial-tangential\n";
   s += "distortion_coefficients: " + yaml_list({c.dist[0], c.dist[1], c.dist[2], c.dist[3]}) + "\n";
+  // EuRoC's sensor.yaml has no rolling-shutter key (its cameras have a global
+  // shutter): lfsim's own, in seconds as dataset.json states it. Kalibr's and
+  // aslam's model: row y is read line delay x y after the image's timestamp.
+  if (line_delay_s)
+    s += "\n# Rolling shutter (lfsim's key; EuRoC defines none): image row r is exposed at the data.csv\n"
+         "# timestamp (row 0's time) + r * line_delay_s.\n"
+         "line_delay_s: " + num(*line_delay_s) + "\n";
   return s;
 }
 
@@ -664,7 +712,8 @@ std::string euroc_groundtruth(const std::vector<const ExportView*>& rows, const 
   return s;
 }
 
-std::string kalibr_camera(const CameraModel& c, int index, const std::optional<Rigid3>& T_cn_cnm1) {
+std::string kalibr_camera(const CameraModel& c, int index, const std::optional<Rigid3>& T_cn_cnm1,
+                          std::optional<double> line_delay_s) {
   std::string s = "cam" + std::to_string(index) + ":\n";
   s += "  camera_model: pinhole\n";
   s += "  intrinsics: " + yaml_list({c.fx, c.fy, c.cx, c.cy}) + "\n";
@@ -677,6 +726,8 @@ std::string kalibr_camera(const CameraModel& c, int index, const std::optional<R
   }
   s += "  rostopic: /cam" + std::to_string(index) + "/image_raw\n";
   s += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  // An integer number of nanoseconds, as the readers of this key require.
+  if (line_delay_s) s += "  line_delay_nanoseconds: " + std::to_string(std::llround(*line_delay_s * 1e9)) + "\n";
   return s;
 }
 
@@ -766,6 +817,7 @@ void export_euroc(const fs::path& dataset_dir, const Dataset& dataset, const Tru
     if (fs::path(v.image).extension() != ".png")
       throw InputError("dataset.json: view '" + v.name + "': image '" + v.image + "': EuRoC expects PNG images");
   const bool array = several_cameras(truth, views);
+  const std::optional<double> line_delay = export_line_delay(views);
   const std::vector<long long> ns = euroc_timestamps(views, !array);
   const fs::path mav = make_dir(dataset_dir / "export" / "euroc" / "mav0");
   const std::string rig = truth.simulation ? "rig '" + truth.simulation->rig + "'" : std::string("lfsim dataset");
@@ -780,7 +832,7 @@ void export_euroc(const fs::path& dataset_dir, const Dataset& dataset, const Tru
     std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
     const double rate = dt.empty() ? 1.0 / kEurocFramePeriodS : 1e9 / static_cast<double>(dt[dt.size() / 2]);
     euroc_camera(mav / "cam0", dataset_dir, frames, ns,
-                 euroc_sensor_yaml(c, Rigid3::Identity(), rate, "lfsim camera, " + rig));
+                 euroc_sensor_yaml(c, Rigid3::Identity(), rate, "lfsim camera, " + rig, line_delay));
     gt_rows = frames;
     gt_ns = ns;
   } else {
@@ -789,7 +841,7 @@ void export_euroc(const fs::path& dataset_dir, const Dataset& dataset, const Tru
     for (std::size_t k = 0; k < views.size(); ++k)
       euroc_camera(mav / ("cam" + std::to_string(k)), dataset_dir, {&views[k]}, {ns[k]},
                    euroc_sensor_yaml(c, T_cam0_world * views[k].T_world_cam, 1.0 / kEurocFramePeriodS,
-                                     "lfsim array camera '" + views[k].name + "', " + rig));
+                                     "lfsim array camera '" + views[k].name + "', " + rig, line_delay));
     gt_rows = {&views[0]};
     gt_ns = {ns[0]};
   }
@@ -806,12 +858,17 @@ void export_kalibr(const fs::path& dataset_dir, const Dataset& dataset, const Tr
   require_radtan(c, "Kalibr");
   const std::vector<ExportView> views = export_views(dataset, truth);
   const std::size_t n = several_cameras(truth, views) ? views.size() : 1;
+  const std::optional<double> line_delay = export_line_delay(views);
   std::string chain = "# Kalibr camera chain, exported by lfsim: pinhole-radtan, OpenCV pixel centres.\n";
+  if (line_delay)
+    chain += "# Rolling shutter: line_delay_nanoseconds (" + num(*line_delay) +
+             " s rounded to the ns) as Kalibr's rolling-shutter\n# camera-IMU calibration reads it; row y is read "
+             "line delay x y after the image timestamp (row 0).\n";
   if (n > 1) chain += "# One camera per array view in dataset.json's order (cam0 = '" + views[0].name + "').\n";
   for (std::size_t k = 0; k < n; ++k) {
     std::optional<Rigid3> T_cn_cnm1;
     if (k > 0) T_cn_cnm1 = views[k].T_world_cam.inverse() * views[k - 1].T_world_cam;
-    chain += kalibr_camera(c, static_cast<int>(k), T_cn_cnm1);
+    chain += kalibr_camera(c, static_cast<int>(k), T_cn_cnm1, line_delay);
   }
   const fs::path dir = make_dir(dataset_dir / "export" / "kalibr");
   write_file_atomic(dir / "camchain.yaml", chain);

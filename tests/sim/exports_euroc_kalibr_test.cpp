@@ -110,9 +110,15 @@ class EurocKalibrExport : public ::testing::Test {
                   {"simulation", {{"rig", "euroc-kalibr-test"}, {"fingerprint", "0123456789abcdef"}}}};
     for (const Json& t : tags) truth["tags"].push_back(t);
     for (const View& v : views) {
-      dataset["views"].push_back({{"name", v.name}, {"image", "images/" + v.name + ".png"}, {"exposure_s", 0.01}});
+      Json dv = {{"name", v.name}, {"image", "images/" + v.name + ".png"}, {"exposure_s", 0.01}};
       Json tv = {{"name", v.name}, {"T_world_cam", to_json(Mat4(v.T_world_cam.matrix()))}};
       if (v.time_s) tv["time_s"] = *v.time_s;
+      if (line_delay_s_) {  // as simulate writes it: the frame start is the view's time (row 0)
+        const Json rs = {{"frame_start_s", v.time_s.value_or(0.0)}, {"line_delay_s", *line_delay_s_}};
+        dv["rolling_shutter"] = rs;
+        tv["rolling_shutter"] = rs;
+      }
+      dataset["views"].push_back(dv);
       truth["views"].push_back(tv);
       std::ofstream(dir_ / "images" / (v.name + ".png"), std::ios::binary) << "\x89PNG dummy " << v.name;
     }
@@ -121,6 +127,7 @@ class EurocKalibrExport : public ::testing::Test {
   }
   std::unique_ptr<lfsim::test::ScratchDir> scratch_;
   fs::path dir_;
+  std::optional<double> line_delay_s_;  // set before make(): a rolling-shutter camera
   std::vector<View> views_;
   formats::Dataset dataset_;
   formats::Truth truth_;
@@ -362,6 +369,132 @@ TEST_F(EurocKalibrExport, RefusesK3AndUnorderedTimesWithoutWriting) {
   }
 }
 
+// ---- rolling shutter ----------------------------------------------------------
+
+// The files of a global-shutter camera as lfsim wrote them before the
+// rolling-shutter keys existed (two views at 0.5 s and 0.55 s, test_camera());
+// the tests above check what they mean.
+const char* const kGlobalSensorYaml =
+    "# General sensor definitions.\n"
+    "sensor_type: camera\n"
+    "comment: lfsim camera, rig 'euroc-kalibr-test'\n"
+    "\n"
+    "# Sensor extrinsics wrt. the body-frame (body = cam0).\n"
+    "T_BS:\n"
+    "  cols: 4\n"
+    "  rows: 4\n"
+    "  data: [1, 0, 0, 0,\n"
+    "         0, 1, 0, 0,\n"
+    "         0, 0, 1, 0,\n"
+    "         0, 0, 0, 1]\n"
+    "\n"
+    "# Camera specific definitions.\n"
+    "rate_hz: 20\n"
+    "resolution: [64, 48]\n"
+    "camera_model: pinhole\n"
+    "intrinsics: [70, 72, 30.25, 24.75] #fu, fv, cu, cv\n"
+    "distortion_model: radial-tangential\n"
+    "distortion_coefficients: [-0.12, 0.03, 0.002, -0.001]\n";
+const char* const kGlobalDataCsv =
+    "#timestamp [ns],filename\n"
+    "500000000,500000000.png\n"
+    "550000000,550000000.png\n";
+const char* const kGlobalCamchain =
+    "# Kalibr camera chain, exported by lfsim: pinhole-radtan, OpenCV pixel centres.\n"
+    "cam0:\n"
+    "  camera_model: pinhole\n"
+    "  intrinsics: [70, 72, 30.25, 24.75]\n"
+    "  distortion_model: radtan\n"
+    "  distortion_coeffs: [-0.12, 0.03, 0.002, -0.001]\n"
+    "  rostopic: /cam0/image_raw\n"
+    "  resolution: [64, 48]\n";
+
+std::vector<View> two_views() { return line_views(2, 0.5, 0.05, Vec3(0.25, -0.5, 1.0), Vec3(0.5, 0, -0.25)); }
+
+TEST_F(EurocKalibrExport, GlobalShutterFilesAreAsBefore) {
+  make(two_views(), "sequential");
+  export_euroc(dir_, dataset_, truth_);
+  export_kalibr(dir_, dataset_, truth_);
+  const fs::path cam0 = dir_ / "export" / "euroc" / "mav0" / "cam0";
+  EXPECT_EQ(read_text(cam0 / "sensor.yaml"), kGlobalSensorYaml);
+  EXPECT_EQ(read_text(cam0 / "data.csv"), kGlobalDataCsv);
+  EXPECT_EQ(read_text(dir_ / "export" / "kalibr" / "camchain.yaml"), kGlobalCamchain);
+}
+
+// Kalibr's readers of line_delay_nanoseconds take an integer (a YAML int).
+bool is_yaml_integer(const YAML::Node& n) {
+  const std::string t = n.Scalar();
+  return !t.empty() && t.find_first_not_of("0123456789") == std::string::npos;
+}
+
+TEST_F(EurocKalibrExport, RollingShutterFilesCarryTheLineDelayAndTheFrameStart) {
+  // 1/30 s read out over 480 rows: 69444.44 ns, not a whole number of ns;
+  // and 30 us, which is one.
+  for (const double delay : {1.0 / (30 * 480), 3e-5}) {
+    SCOPED_TRACE(delay);
+    line_delay_s_ = delay;
+    make(two_views(), "sequential");
+    export_euroc(dir_, dataset_, truth_);
+    export_kalibr(dir_, dataset_, truth_);
+    const fs::path mav = dir_ / "export" / "euroc" / "mav0";
+    // data.csv: each frame's start (row 0's time) as dataset.json states it, in ns.
+    std::vector<long long> stamps;
+    for (const formats::ViewInfo& v : dataset_.views) {
+      ASSERT_TRUE(v.rolling_shutter);
+      stamps.push_back(std::llround(v.rolling_shutter->frame_start_s * 1e9));
+    }
+    EXPECT_EQ(stamps, (std::vector<long long>{500000000, 550000000}));
+    check_camera_folder(mav / "cam0", dir_, views_, stamps);
+    EXPECT_EQ(read_text(mav / "cam0" / "data.csv"), kGlobalDataCsv);  // the global shutter's times
+    const auto rows = read_groundtruth(mav / "state_groundtruth_estimate0" / "data.csv");
+    ASSERT_EQ(rows.size(), 2u);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      EXPECT_EQ(rows[i].ns, stamps[i]);
+      // Row 0's pose, at row 0's time.
+      EXPECT_NEAR((rows[i].p - views_[i].T_world_cam.translation()).norm(), 0, 1e-15);
+    }
+    // sensor.yaml: the global shutter's file and the delay in seconds, exactly.
+    const std::string sensor = read_text(mav / "cam0" / "sensor.yaml");
+    EXPECT_EQ(sensor.substr(0, std::string(kGlobalSensorYaml).size()), kGlobalSensorYaml);
+    Mat4 T_BS;
+    check_sensor_yaml(mav / "cam0" / "sensor.yaml", test_camera(), 20.0, &T_BS);
+    const YAML::Node s = YAML::Load(sensor);
+    ASSERT_TRUE(s["line_delay_s"]);
+    EXPECT_EQ(s["line_delay_s"].as<double>(), dataset_.views[0].rolling_shutter->line_delay_s);
+    // camchain.yaml: cam0's line_delay_nanoseconds, the delay rounded to the ns.
+    const YAML::Node c0 = YAML::LoadFile((dir_ / "export" / "kalibr" / "camchain.yaml").string())["cam0"];
+    ASSERT_TRUE(c0["line_delay_nanoseconds"]);
+    EXPECT_TRUE(is_yaml_integer(c0["line_delay_nanoseconds"])) << c0["line_delay_nanoseconds"].Scalar();
+    const long long ns = c0["line_delay_nanoseconds"].as<long long>();
+    EXPECT_LE(std::abs(ns * 1e-9 - delay), 0.5e-9);
+    EXPECT_EQ(ns, delay == 3e-5 ? 30000 : 69444);
+    EXPECT_EQ(c0["intrinsics"].as<std::vector<double>>(), (std::vector<double>{70, 72, 30.25, 24.75}));
+  }
+}
+
+TEST_F(EurocKalibrExport, RollingShutterViewsMustAgree) {
+  line_delay_s_ = 2e-5;
+  make(two_views(), "sequential");
+  const formats::Dataset good = dataset_;
+  dataset_.views[1].rolling_shutter->line_delay_s = 4e-5;
+  for (const auto exporter : {export_euroc, export_kalibr}) {
+    try {
+      exporter(dir_, dataset_, truth_);
+      ADD_FAILURE() << "two line delays accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("view 'view_001': rolling_shutter.line_delay_s = 4e-05"), std::string::npos)
+          << e.what();
+    }
+  }
+  dataset_ = good;
+  dataset_.views[0].rolling_shutter->frame_start_s = 0.25;  // truth.json says 0.5
+  EXPECT_THROW(export_euroc(dir_, dataset_, truth_), InputError);
+  dataset_ = good;
+  dataset_.views[0].rolling_shutter.reset();
+  EXPECT_THROW(export_euroc(dir_, dataset_, truth_), InputError);
+  EXPECT_FALSE(fs::exists(dir_ / "export"));
+}
+
 // ---- Kalibr ------------------------------------------------------------------
 
 TEST_F(EurocKalibrExport, KalibrCamchainAndAprilGridTarget) {
@@ -522,6 +655,37 @@ TEST(EurocKalibrSimulate, RigAndCommandLineExportsMatchTruthJson) {
   std::string reason;
   EXPECT_FALSE(kalibr_target(*truth, &reason));
   EXPECT_EQ(read_text(ds / "export" / "kalibr" / "target_note.txt"), "No Kalibr target.yaml: " + reason + ".\n");
+}
+
+TEST(EurocKalibrSimulate, RollingShutterRigExportsStateDatasetJsonsDelayAndStarts) {
+  const lfsim::test::ScratchDir dir("euroc_kalibr_rolling");
+  std::string rig = tiny_orbit_rig("[-0.1, 0.02, 0.001, -0.002, 0]");
+  rig.replace(rig.find("dist:"), 5, "line_delay_s: 0.00025, dist:");
+  std::ofstream(dir.path() / "rig.yaml") << rig;
+  const fs::path ds = dir.path() / "ds";
+  const auto r = lfsim::test::run_lfsim(
+      {"simulate", (dir.path() / "rig.yaml").string(), "-o", ds.string(), "-q", "--export", "kalibr"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const formats::Dataset dataset = formats::read_dataset(ds);
+  ASSERT_EQ(dataset.views.size(), 3u);
+  std::vector<View> views;
+  std::vector<long long> stamps;
+  for (const formats::ViewInfo& v : dataset.views) {
+    ASSERT_TRUE(v.rolling_shutter);
+    EXPECT_EQ(v.rolling_shutter->line_delay_s, 0.00025);
+    views.push_back({v.name, Rigid3::Identity(), v.rolling_shutter->frame_start_s});
+    stamps.push_back(std::llround(v.rolling_shutter->frame_start_s * 1e9));
+  }
+  EXPECT_EQ(stamps, (std::vector<long long>{0, 40000000, 80000000}));
+  const fs::path mav = ds / "export" / "euroc" / "mav0";
+  check_camera_folder(mav / "cam0", ds, views, stamps);
+  const auto rows = read_groundtruth(mav / "state_groundtruth_estimate0" / "data.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  for (std::size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i].ns, stamps[i]);
+  EXPECT_EQ(YAML::LoadFile((mav / "cam0" / "sensor.yaml").string())["line_delay_s"].as<double>(), 0.00025);
+  const YAML::Node c0 = YAML::LoadFile((ds / "export" / "kalibr" / "camchain.yaml").string())["cam0"];
+  EXPECT_TRUE(is_yaml_integer(c0["line_delay_nanoseconds"]));
+  EXPECT_EQ(c0["line_delay_nanoseconds"].as<long long>(), 250000);
 }
 
 TEST(EurocKalibrSimulate, K3IsRefusedBeforeRendering) {

@@ -46,9 +46,13 @@ void export_hci(const std::filesystem::path& dataset_dir, const formats::Dataset
 // (cam0) with a frame per view; an array capture of several views is one
 // camera per view (camK = view K in dataset order, T_BS = T_cam0_camK) and
 // one ground-truth row. Timestamps: round(view time_s * 1e9) ns; views
-// without time_s are kEurocFramePeriodS apart from 0. InputError when k3 != 0
-// (radial-tangential has four coefficients), when images are not PNG, or
-// when timestamps are negative or (sequential) not increasing.
+// without time_s are kEurocFramePeriodS apart from 0. A rolling shutter
+// (dataset.json's rolling_shutter): timestamps are the frame starts (row 0),
+// sensor.yaml gets lfsim's line_delay_s (EuRoC has no key) and camchain.yaml
+// line_delay_nanoseconds (docs/dataset.md). InputError when k3 != 0
+// (radial-tangential has four coefficients), when images are not PNG, when
+// timestamps are negative or (sequential) not increasing, or when the views'
+// rolling shutters disagree.
 // Empty when `camera` fits EuRoC's and Kalibr's radial-tangential model
 // (k3 == 0), else the reason; `format` names the format in it.
 std::string radtan_refusal(const CameraModel& camera, const std::string& format);

@@ -31,7 +31,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   calib::Dataset ds;
   ds.root = fuzz::scratch_dir();
-  ds.views.push_back({"view", file.filename().string(), file, std::nullopt});
+  ds.views.push_back({"view", file.filename().string(), file, std::nullopt, std::nullopt});
   fuzz::refused([&] { calib::check_image_sizes(ds); });
 
   calib::ImageEncoding srgb8;

@@ -281,7 +281,9 @@ TEST(EncodingCalibrate, WrongDeclarationWarnsAndAutoMatchesTheRightOne) {
       EXPECT_EQ(warned, i == 0) << r.summary();
       EXPECT_EQ(cal.images->contradicted, i == 0);
       EXPECT_EQ(cal.warnings.size(), r.warnings.size());
-      if (i == 2) EXPECT_TRUE(contains(r.encoding_note, std::string("chose ") + c.right)) << r.encoding_note;
+      if (i == 2) {
+        EXPECT_TRUE(contains(r.encoding_note, std::string("chose ") + c.right)) << r.encoding_note;
+      }
       rms[i] = corner_rms_px(dir);
       for (const formats::Detection& d : cal.detections) corners[i].push_back(d.corners_px);
       std::printf("written %s, declared %s: corner RMS against truth %.4f px, reprojection RMS %.4f px; %s\n",

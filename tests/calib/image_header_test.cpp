@@ -61,7 +61,7 @@ TEST(ImageHeaderCalib, PngClaimingHugeSizeIsRefusedBeforeDecoding) {
 
   Dataset ds;
   ds.root = dir.path();
-  ds.views.push_back({"v0", "huge.png", huge, std::nullopt});
+  ds.views.push_back({"v0", "huge.png", huge, std::nullopt, std::nullopt});
   const long rss0 = peak_rss_mib();
   std::string m = refusal([&] { check_image_sizes(ds); });
   EXPECT_NE(m.find(huge.string()), std::string::npos) << m;
@@ -77,7 +77,7 @@ TEST(ImageHeaderCalib, PngClaimingHugeSizeIsRefusedBeforeDecoding) {
 
   // The true header passes, and the image loads as it decodes: codes as
   // stored, linear values by the sRGB curve (IEC 61966-2-1).
-  ds.views[0] = {"v0", "ok.png", ok, std::nullopt};
+  ds.views[0] = {"v0", "ok.png", ok, std::nullopt, std::nullopt};
   EXPECT_NO_THROW(check_image_sizes(ds));
   const ImageSize s = checked_image_size(ok);
   EXPECT_EQ(s.width, 16);

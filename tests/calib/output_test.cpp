@@ -32,7 +32,7 @@ struct OneViewState {
     const CameraModel cam = CameraModel::pinhole(640, 480, 600, 600);
     T.translation() = Vec3(0.1, 0.2, -1.0);
 
-    ds.views.push_back({"v0", "images/v0.png", "/nowhere/images/v0.png", 0.01});
+    ds.views.push_back({"v0", "images/v0.png", "/nowhere/images/v0.png", 0.01, std::nullopt});
     ds.markers.push_back({1, "tag36h11", 0.1, Rigid3::Identity()});
     ds.facet_count = 1;
     dets[0].view = "v0";

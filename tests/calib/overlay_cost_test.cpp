@@ -100,7 +100,7 @@ TEST(OverlayCost, ViewImagesDecodeOnceWithinTheBudget) {
   for (int v = 0; v < 3; ++v) {
     const fs::path file = dir.path() / ("v" + std::to_string(v) + ".png");
     ASSERT_TRUE(cv::imwrite(file.string(), noise_image(10, 12, CV_8UC3, 20 + v)));
-    ds.views.push_back({"v" + std::to_string(v), file.filename().string(), file, std::nullopt});
+    ds.views.push_back({"v" + std::to_string(v), file.filename().string(), file, std::nullopt, std::nullopt});
   }
   ViewImages held(ds);
   for (int pass = 0; pass < 3; ++pass)

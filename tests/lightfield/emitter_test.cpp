@@ -232,7 +232,9 @@ TEST_F(LightFieldEmitter, TheGlassBallSceneRendersWithPathAutoAndDirect) {
     double mean = 0;
     for (double v : r.result.image.data) mean += v;
     EXPECT_GT(mean / r.result.image.data.size(), 0.05) << integrator;  // not black
-    if (integrator != "auto") EXPECT_EQ(r.result.integrator, integrator);
+    if (integrator != "auto") {
+      EXPECT_EQ(r.result.integrator, integrator);
+    }
   }
 }
 

@@ -109,7 +109,9 @@ TEST(AprilGrid, PrintedPatternIsKalibrsDrawing) {
       const double cx = j * p - 0.5 * s, cy = i * p - 0.5 * s;
       EXPECT_EQ(g.reflectance(cx, cy), g.black) << "square " << i << "," << j;
       // The gap beside a square (between two tags' sides) is white paper.
-      if (j < 2) EXPECT_EQ(g.reflectance(j * p + 0.5 * g.size, cy), g.white);
+      if (j < 2) {
+        EXPECT_EQ(g.reflectance(j * p + 0.5 * g.size, cy), g.white);
+      }
     }
   EXPECT_EQ(g.reflectance(-2 * s, 0.05), g.white);  // the margin
   // Exact footprint average: a box half on a corner square, half on paper.

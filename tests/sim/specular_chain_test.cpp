@@ -53,7 +53,9 @@ TEST(SpecularChainRig, AutoWeighsDirectWithChainsOnTheMirrorRig) {
     EXPECT_NE(r.reason.find("indirect light"), std::string::npos) << r.reason;
     EXPECT_EQ(r.reason.find("is a mirror or smooth glass"), std::string::npos) << "the old blanket rule: " << r.reason;
     // One sample: path's variance outweighs the indirect light direct misses.
-    if (spp == 1) EXPECT_EQ(r.integrator, "direct") << r.reason;
+    if (spp == 1) {
+      EXPECT_EQ(r.integrator, "direct") << r.reason;
+    }
   }
 }
 

@@ -19,6 +19,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "lfsim/calib/calibrate.h"
@@ -344,6 +345,19 @@ calib::ExternalInputs external_inputs(const External& a) {
   return e;
 }
 
+// As the command line's refuse_overwriting_inputs (apps/lfsim/main.cpp): an
+// output that is one of the call's inputs would destroy that input, so it is
+// refused before anything is written, with the command line's message (the
+// option named as Python names it). Only an existing output can be one.
+void refuse_overwriting_inputs(const fs::path& output, const std::vector<fs::path>& inputs, const std::string& option) {
+  std::error_code ec;
+  if (!fs::exists(output, ec)) return;
+  for (const fs::path& input : inputs)
+    if (fs::equivalent(output, input, ec))
+      throw InputError(output.string() + " (" + option + "): is one of this command's inputs (" + input.string() +
+                       "); refusing to overwrite it, expected another output path");
+}
+
 py::dict verify(const fs::path& dataset, const std::vector<fs::path>& calibrations, std::optional<fs::path> output_dir,
                 const std::map<std::string, double>& thresholds, const External& external) {
   calib::VerifyOptions o;
@@ -352,6 +366,16 @@ py::dict verify(const fs::path& dataset, const std::vector<fs::path>& calibratio
   if (output_dir) o.output_dir = *output_dir;
   for (const auto& [k, v] : thresholds) o.thresholds.set(k, v, "thresholds");
   o.external = external_inputs(external);
+  {  // the inputs of `lfsim verify` (apps/lfsim/main.cpp, run_verify)
+    const fs::path out = output_dir ? *output_dir : dataset;
+    std::vector<fs::path> inputs{dataset / "dataset.json", dataset / "truth.json"};
+    inputs.insert(inputs.end(), calibrations.begin(), calibrations.end());
+    if (calibrations.empty()) inputs.push_back(dataset / "calibration.json");
+    if (external.poses) inputs.push_back(*external.poses);
+    if (external.detections) inputs.push_back(*external.detections);
+    for (const char* name : {"verification.json", "verification.md"})
+      refuse_overwriting_inputs(out / name, inputs, output_dir ? "output_dir" : "the default output");
+  }
   calib::VerifyResult r;
   {
     py::gil_scoped_release nogil;

@@ -181,6 +181,12 @@ formats::TrajectoryErrors trajectory_of(const Truth& truth, const Matched& m, co
 std::vector<formats::Detection> detections_of(const Dataset& ds, const std::vector<formats::ExternalDetection>& in) {
   const ViewNames names(ds);
   std::vector<formats::Detection> out;
+  // (view, tag id, family) -> where its detection is: a second one of the
+  // same tag in the same view would be matched to the same truth
+  // observation. Views are compared as resolved (a name and an image file
+  // may be one view). The file's detections name no family (docs/calibration.md):
+  // the dataset's of that id, the same for both.
+  std::map<std::tuple<std::string, int, std::string>, std::string> first;
   for (const formats::ExternalDetection& e : in) {
     const auto v = names.find(e.view);
     if (!v)
@@ -191,6 +197,12 @@ std::vector<formats::Detection> detections_of(const Dataset& ds, const std::vect
     d.tag = e.tag;
     d.corners_px = d.library_corners_px = e.corners_px;
     d.used = true;
+    const auto [it, fresh] = first.emplace(std::make_tuple(d.view, d.tag, d.family), e.where);
+    if (!fresh)
+      throw InputError(e.where + ": tag " + std::to_string(e.tag) + " in view '" + e.view + "'" +
+                       (e.view == d.view ? std::string() : " (view '" + d.view + "')") +
+                       " is detected a second time (first at " + it->second +
+                       "); expected at most one detection of a tag in a view");
     out.push_back(d);
   }
   // Sorted (docs/design.md, determinism): the file's order does not matter.

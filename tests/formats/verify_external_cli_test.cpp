@@ -227,6 +227,31 @@ TEST_F(VerifyExternalCli, BadInputNamesTheFileAndLineExitsTwoAndWritesNothing) {
   EXPECT_NE(r.err.find("bad.csv:2"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("no_such_view"), std::string::npos) << r.err;
 
+  // The same tag in the same view twice: refused at the second (a view's
+  // name and its image file are one view), in CSV by line, in JSON by key path.
+  const std::string corners = "10,10,20,10,20,20,10,20";
+  const fs::path dup = write("dup.csv", "view,tag,x0,y0,x1,y1,x2,y2,x3,y3\nview_000,1," + corners + "\nview_000,2," +
+                                            corners + "\nimages/view_000.png,1," + corners + "\n");
+  r = verify({"--detections", dup.string()}, "dup_det");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(dup.string() + ":4: tag 1 in view 'images/view_000.png' (view 'view_000') is detected a "
+                       "second time (first at " + dup.string() + ":2); expected at most one detection of a tag in a view"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir_->path() / "dup_det"));
+  const std::string c = "[[10, 10], [20, 10], [20, 20], [10, 20]]";
+  const fs::path dup_json = write("dup.json", R"({"format": "lfsim-detections", "version": 1, "detections": [)"
+                                              R"({"view": "view_001", "tag": 5, "corners_px": )" + c + "}, " +
+                                              R"({"view": "view_002", "tag": 5, "corners_px": )" + c + "}, " +
+                                              R"({"view": "view_001", "tag": 5, "corners_px": )" + c + "}]}");
+  r = verify({"--detections", dup_json.string()}, "dup_json");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(dup_json.string() + ": detections[2]: tag 5 in view 'view_001' is detected a second time "
+                       "(first at " + dup_json.string() + ": detections[0])"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir_->path() / "dup_json"));
+
   // Views taken at one time (an array capture) cannot be matched by timestamp.
   const fs::path arr = dir_->path() / "array";
   fs::create_directories(arr);

@@ -216,6 +216,20 @@ Vec3 normal_from_virtual(const Rigid3& T_world_cam, const Rigid3& T_world_virtua
 
 double angle_deg(const Vec3& a, const Vec3& b) { return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) / kDeg; }
 
+// How far the row's worst facet normal error may lie from the one computed
+// here. Both come from the same virtual cameras (the same detections and
+// solver); they differ in the real camera: here the true one, in the row the
+// one estimated from the direct tags (plane_from_cameras), whose rotation is
+// off by e = the row's rotation_max_deg, R_est = R_d R_cam. With M = R_virtual
+// F R_cam^T (normal_from_virtual's matrix, nearly the reflection I - 2 n n^T)
+// the row's matrix is R_est F R_virtual^T = R_d M^T; to first order, for
+// R_d = I + [w]x, the eigenvector of the eigenvalue -1 of its symmetric part
+// moves by (w x n) / 2 (the perturbation's n-column is -w x n, the eigen gap
+// 2), so each facet's two normals are at most e / 2 apart, and so are the
+// two maxima. Not 1e-9: the rows measure 4.0e-4 and 6.3e-4 deg, 0.21 and
+// 0.34 of e = 1.87e-3 deg; second-order terms are ~e^2 rad, below 1e-9 deg.
+double row_normal_tolerance_deg(const Json& row) { return 0.5 * row["rotation_max_deg"].get<double>() + 1e-9; }
+
 TEST(StabilityHardCases, FacetsHalfADegreeApartAreToldApartAndTheMirrorOnlyCameraIsRefused) {
   const std::string name = "facets 0.5 deg apart";
   const ArrayRun a = detect_array(name);
@@ -242,7 +256,7 @@ TEST(StabilityHardCases, FacetsHalfADegreeApartAreToldApartAndTheMirrorOnlyCamer
   }
   EXPECT_LT(worst, 0.05);
   EXPECT_LT(row["facet_normal_max_deg"].get<double>(), 0.05);
-  EXPECT_NEAR(row["facet_normal_max_deg"].get<double>(), worst, 0.05);
+  EXPECT_NEAR(row["facet_normal_max_deg"].get<double>(), worst, row_normal_tolerance_deg(row));
   EXPECT_NEAR(angle_deg(n[0], n[1]), 0.5, 0.05);
   EXPECT_LT(row["facet_offset_max_mm"].get<double>(), 2.0);
   EXPECT_LT(row["translation_max_mm"].get<double>(), 2.0);
@@ -273,7 +287,7 @@ TEST(StabilityHardCases, AFacetWithNoTagIsLeftWithoutAPlane) {
     worst = std::max(worst, angle_deg(normal_from_virtual(c.T_world_cam, v.T_world_virtual), c.facets[f].n));
   }
   EXPECT_LT(worst, 0.05);
-  EXPECT_NEAR(row["facet_normal_max_deg"].get<double>(), worst, 0.05);
+  EXPECT_NEAR(row["facet_normal_max_deg"].get<double>(), worst, row_normal_tolerance_deg(row));
   // The empty facet given to the solver directly: insufficient, no number.
   const calib::VirtualCamera none = calib::estimate_virtual_camera(c.camera, c.markers, a.dets, 3);
   EXPECT_EQ(none.status, calib::Status::kInsufficient);

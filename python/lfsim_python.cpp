@@ -42,6 +42,7 @@
 #include "lfsim/sim/rig.h"
 #include "lfsim/sim/simulate.h"
 #include "lightfield_gate.h"
+#include "verify_inputs.h"
 
 namespace py = pybind11;
 namespace fs = std::filesystem;
@@ -309,73 +310,15 @@ py::dict calibrate(const fs::path& dataset, std::optional<fs::path> output, bool
   return d;
 }
 
-// Another program's poses or detections (docs/calibration.md "Verifying
-// another tracker"), under the command line's option names.
-struct External {
-  std::optional<fs::path> poses, detections;
-  std::optional<std::string> format, pixel_convention, corner_order;
-  std::string align = "se3", rpe_unit = "frames";
-  double time_tolerance = 0.01, time_offset = 0, rpe_delta = 1;
-};
-
-calib::ExternalInputs external_inputs(const External& a) {
-  calib::ExternalInputs e;
-  if (a.poses) e.poses = *a.poses;
-  if (a.detections) e.detections = *a.detections;
-  if (a.format) {
-    if (!a.poses) throw InputError("format=" + *a.format + ": expected poses=FILE with it");
-    e.poses_format = formats::pose_format_from_name(*a.format, "format");
-  }
-  e.time_tolerance_s = a.time_tolerance;
-  e.time_offset_s = a.time_offset;
-  e.align = calib::alignment_from_name(a.align, "align");
-  if (a.rpe_unit != "frames" && a.rpe_unit != "m") throw InputError("rpe_unit=" + a.rpe_unit + ": expected frames or m");
-  e.rpe.unit = a.rpe_unit == "m" ? calib::RpeOptions::Unit::kMetres : calib::RpeOptions::Unit::kFrames;
-  e.rpe.delta = a.rpe_delta;
-  if (a.pixel_convention) {
-    if (!a.detections) throw InputError("pixel_convention=" + *a.pixel_convention + ": expected detections=FILE with it");
-    e.pixel_convention = formats::pixel_convention_from_name(*a.pixel_convention, "pixel_convention");
-    e.pixel_convention_given = true;
-  }
-  if (a.corner_order) {
-    if (!a.detections) throw InputError("corner_order=" + *a.corner_order + ": expected detections=FILE with it");
-    e.corner_order = formats::corner_order_from_name(*a.corner_order, "corner_order");
-  }
-  e.Check();
-  return e;
-}
-
-// As the command line's refuse_overwriting_inputs (apps/lfsim/main.cpp): an
-// output that is one of the call's inputs would destroy that input, so it is
-// refused before anything is written, with the command line's message (the
-// option named as Python names it). Only an existing output can be one.
-void refuse_overwriting_inputs(const fs::path& output, const std::vector<fs::path>& inputs, const std::string& option) {
-  std::error_code ec;
-  if (!fs::exists(output, ec)) return;
-  for (const fs::path& input : inputs)
-    if (fs::equivalent(output, input, ec))
-      throw InputError(output.string() + " (" + option + "): is one of this command's inputs (" + input.string() +
-                       "); refusing to overwrite it, expected another output path");
-}
-
 py::dict verify(const fs::path& dataset, const std::vector<fs::path>& calibrations, std::optional<fs::path> output_dir,
-                const std::map<std::string, double>& thresholds, const External& external) {
+                const std::map<std::string, double>& thresholds, const cli::ExternalArgs& external) {
   calib::VerifyOptions o;
   o.quiet = true;
   o.calibrations = calibrations;
   if (output_dir) o.output_dir = *output_dir;
   for (const auto& [k, v] : thresholds) o.thresholds.set(k, v, "thresholds");
-  o.external = external_inputs(external);
-  {  // the inputs of `lfsim verify` (apps/lfsim/main.cpp, run_verify)
-    const fs::path out = output_dir ? *output_dir : dataset;
-    std::vector<fs::path> inputs{dataset / "dataset.json", dataset / "truth.json"};
-    inputs.insert(inputs.end(), calibrations.begin(), calibrations.end());
-    if (calibrations.empty()) inputs.push_back(dataset / "calibration.json");
-    if (external.poses) inputs.push_back(*external.poses);
-    if (external.detections) inputs.push_back(*external.detections);
-    for (const char* name : {"verification.json", "verification.md"})
-      refuse_overwriting_inputs(out / name, inputs, output_dir ? "output_dir" : "the default output");
-  }
+  o.external = cli::external_inputs(external, cli::OptionSpelling::kPython);
+  cli::refuse_verify_overwriting_inputs(dataset, calibrations, external, output_dir ? *output_dir : fs::path(), "output_dir");
   calib::VerifyResult r;
   {
     py::gil_scoped_release nogil;
@@ -548,7 +491,7 @@ PYBIND11_MODULE(lfsim, m) {
          const std::string& align, double time_tolerance, double time_offset, double rpe_delta,
          const std::string& rpe_unit, std::optional<fs::path> detections, std::optional<std::string> pixel_convention,
          std::optional<std::string> corner_order) {
-        External e{poses, detections, format, pixel_convention, corner_order, align, rpe_unit,
+        cli::ExternalArgs e{poses, detections, format, pixel_convention, corner_order, align, rpe_unit,
                    time_tolerance, time_offset, rpe_delta};
         return verify(dataset, calibrations, output_dir, thresholds, e);
       },

@@ -39,6 +39,7 @@
 #include "lfsim/sim/simulate.h"
 #include "bench_lightfield_cli.h"
 #include "lightfield_cli.h"
+#include "verify_inputs.h"
 
 namespace fs = std::filesystem;
 using namespace lfsim;
@@ -54,17 +55,6 @@ std::map<std::string, std::string> parse_defines(const std::vector<std::string>&
     out[d.substr(0, eq)] = d.substr(eq + 1);
   }
   return out;
-}
-
-// An output that is one of the command's inputs would destroy that input:
-// refused before anything is written. Only an existing output can be one.
-void refuse_overwriting_inputs(const fs::path& output, const std::vector<fs::path>& inputs, const std::string& option) {
-  std::error_code ec;
-  if (!fs::exists(output, ec)) return;
-  for (const fs::path& input : inputs)
-    if (fs::equivalent(output, input, ec))
-      throw InputError(output.string() + " (" + option + "): is one of this command's inputs (" + input.string() +
-                       "); refusing to overwrite it, expected another output path");
 }
 
 void list_plugins() {
@@ -98,7 +88,7 @@ int run_render(const RenderArgs& a) {
   so.spp_override = a.spp;
   so.seed_override = a.seed;
   const scenes::NodePtr root = scenes::load_scene_file(scenes::resolve_scene_argument(a.scene), so.load);
-  refuse_overwriting_inputs(a.output, root->files, "-o");
+  cli::refuse_overwriting_inputs(a.output, root->files, "-o");
   auto scene = render::build_scene(*root, so);
   const std::string ext = fs::path(a.output).extension().string();
   if ((ext == ".png" || ext == ".PNG") && scene->integrator->channels().size() != 3)
@@ -162,7 +152,7 @@ int run_simulate(const SimulateArgs& a) {
   o.Check();
   sim::Rig rig = sim::load_rig(a.rig, parse_defines(a.parameters));
   sim::apply_overrides(rig, a.spp, a.integrator);
-  refuse_overwriting_inputs(a.output, {rig.file, rig.scene_path}, "-o");
+  cli::refuse_overwriting_inputs(a.output, {rig.file, rig.scene_path}, "-o");
   sim::simulate(rig, o);
   if (!a.quiet) std::printf("dataset: %s\n", fs::absolute(a.output).string().c_str());
   return 0;
@@ -234,10 +224,10 @@ int run_calibrate(CalibrateArgs& a) {
     for (const formats::ViewInfo& v : ds.views) inputs.push_back(v.image);
     // calibrate's own paths (and its refusals: -o a folder, or in one that does not exist).
     const calib::CalibrateOutputs out = calib::calibrate_outputs(a.o, ds);
-    refuse_overwriting_inputs(out.json, inputs, a.output.empty() ? "the default output" : "-o");
+    cli::refuse_overwriting_inputs(out.json, inputs, a.output.empty() ? "the default output" : "-o");
     if (a.o.overlays)
       for (const formats::ViewInfo& v : ds.views)
-        refuse_overwriting_inputs(out.overlays / (v.name + ".png"), inputs,
+        cli::refuse_overwriting_inputs(out.overlays / (v.name + ".png"), inputs,
                                   a.overlay_dir.empty() ? "overlay" : "--overlay");
   }
   const calib::CalibrationReport r = calib::calibrate(a.dataset, a.o);
@@ -261,51 +251,31 @@ struct VerifyArgs {
   double time_tolerance_s = 0.01, time_offset_s = 0, rpe_delta = 1;
 };
 
-calib::ExternalInputs external_inputs(const VerifyArgs& a) {
-  calib::ExternalInputs e;
-  e.poses = a.poses;
-  e.detections = a.detections;
-  if (!a.format.empty()) {
-    if (a.poses.empty()) throw InputError("--format " + a.format + ": expected --poses FILE with it");
-    e.poses_format = formats::pose_format_from_name(a.format, "--format");
-  }
+cli::ExternalArgs external_args(const VerifyArgs& a) {
+  cli::ExternalArgs e;
+  auto opt = [](const std::string& v) { return v.empty() ? std::nullopt : std::optional<std::string>(v); };
+  if (!a.poses.empty()) e.poses = a.poses;
+  if (!a.detections.empty()) e.detections = a.detections;
+  e.format = opt(a.format);
+  e.pixel_convention = opt(a.pixel_convention);
+  e.corner_order = opt(a.corner_order);
+  e.align = a.align;
+  e.rpe_unit = a.rpe_unit;
   e.time_tolerance_s = a.time_tolerance_s;
   e.time_offset_s = a.time_offset_s;
-  e.align = calib::alignment_from_name(a.align, "--align");
-  if (a.rpe_unit != "frames" && a.rpe_unit != "m")
-    throw InputError("--rpe-unit " + a.rpe_unit + ": expected frames or m");
-  e.rpe.unit = a.rpe_unit == "m" ? calib::RpeOptions::Unit::kMetres : calib::RpeOptions::Unit::kFrames;
-  e.rpe.delta = a.rpe_delta;
-  if (!a.pixel_convention.empty()) {
-    if (a.detections.empty()) throw InputError("--pixel-convention " + a.pixel_convention + ": expected --detections FILE with it");
-    e.pixel_convention = formats::pixel_convention_from_name(a.pixel_convention, "--pixel-convention");
-    e.pixel_convention_given = true;
-  }
-  if (!a.corner_order.empty()) {
-    if (a.detections.empty()) throw InputError("--corner-order " + a.corner_order + ": expected --detections FILE with it");
-    e.corner_order = formats::corner_order_from_name(a.corner_order, "--corner-order");
-  }
-  e.Check();
+  e.rpe_delta = a.rpe_delta;
   return e;
 }
 
 int run_verify(const VerifyArgs& a) {
   calib::VerifyOptions o;
   o.thresholds = cli::thresholds_from_args(a.thresholds_file, a.thresholds);
-  o.external = external_inputs(a);
+  const cli::ExternalArgs external = external_args(a);
+  o.external = cli::external_inputs(external, cli::OptionSpelling::kCommandLine);
   for (const std::string& c : a.calibrations) o.calibrations.push_back(c);
   o.output_dir = a.output;
   o.quiet = a.quiet;
-  {
-    const fs::path out = a.output.empty() ? fs::path(a.dataset) : fs::path(a.output);
-    std::vector<fs::path> inputs{fs::path(a.dataset) / "dataset.json", fs::path(a.dataset) / "truth.json"};
-    inputs.insert(inputs.end(), a.calibrations.begin(), a.calibrations.end());
-    if (a.calibrations.empty()) inputs.push_back(fs::path(a.dataset) / "calibration.json");
-    if (!a.poses.empty()) inputs.push_back(a.poses);
-    if (!a.detections.empty()) inputs.push_back(a.detections);
-    for (const char* name : {"verification.json", "verification.md"})
-      refuse_overwriting_inputs(out / name, inputs, a.output.empty() ? "the default output" : "-o");
-  }
+  cli::refuse_verify_overwriting_inputs(a.dataset, o.calibrations, external, a.output, "-o");
   const calib::VerifyResult r = calib::verify(a.dataset, o);
   if (!a.quiet) std::printf("%s", r.table.c_str());
   return r.passed ? 0 : 1;

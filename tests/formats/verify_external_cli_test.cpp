@@ -265,5 +265,33 @@ TEST_F(VerifyExternalCli, BadInputNamesTheFileAndLineExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(arr / "verification.json"));
 }
 
+// Options that only make sense with another (a format without --poses, a
+// pixel convention without --detections) and unknown units are refused
+// before anything is read (so no dataset is needed), each naming the option
+// as the command line spells it (the Python module spells them name=value:
+// tests/python).
+TEST(VerifyExternalOptions, OptionsWithoutTheirFileAreRefusedNamingBoth) {
+  const ScratchDir dir("verify_external_options");
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"--format", "tum"}, "--format tum: expected --poses FILE with it"},
+      {{"--pixel-convention", "plus-half"}, "--pixel-convention plus-half: expected --detections FILE with it"},
+      {{"--corner-order", "aruco"}, "--corner-order aruco: expected --detections FILE with it"},
+      {{"--rpe-unit", "km"}, "--rpe-unit km: expected frames or m"},
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const fs::path out = dir.path() / ("out_" + std::to_string(k));
+    std::vector<std::string> args = {"verify", (dir.path() / "ds").string(), "-o", out.string()};
+    args.insert(args.end(), cases[k].args.begin(), cases[k].args.end());
+    const test::LfsimRun r = run_lfsim(args, dir.path() / ("logs_" + std::to_string(k)));
+    EXPECT_EQ(r.exit_code, 2) << cases[k].message;
+    EXPECT_NE(r.err.find(cases[k].message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
 }  // namespace
 }  // namespace lfsim

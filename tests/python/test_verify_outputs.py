@@ -85,3 +85,16 @@ def test_another_output_is_not_refused_as_an_input(tiny, tmp_path):
         lfsim.verify(tiny, calibrations=[tmp_path / "missing.json"], output_dir=tmp_path / "fresh")
     assert REFUSED not in str(e.value)
     assert "missing.json" in str(e.value)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"format": "tum"}, "format=tum: expected poses=FILE with it"),
+    ({"pixel_convention": "plus-half"}, "pixel_convention=plus-half: expected detections=FILE with it"),
+    ({"corner_order": "aruco"}, "corner_order=aruco: expected detections=FILE with it"),
+    ({"rpe_unit": "km"}, "rpe_unit=km: expected frames or m"),
+])
+def test_options_without_their_file_are_refused_in_pythons_spelling(tiny, tmp_path, kwargs, message):
+    with pytest.raises(ValueError) as e:
+        lfsim.verify(str(tiny), output_dir=str(tmp_path / "out"), **kwargs)
+    assert message in str(e.value)
+    assert not (tmp_path / "out").exists()

@@ -226,10 +226,13 @@ std::vector<Solution> ippe_square(const CameraModel& camera, const TagDetection&
       s.rms = rms_reprojection(camera, s.T_cam_obj, pts);
       if (!std::isfinite(s.rms)) continue;
       s = refine(camera, pts, s);
+      // The same minimum reached from both starts: refine() stops at a cost
+      // change of 1e-12 of the cost, which leaves the pose to about 1e-6
+      // (measured: 5e-7 rad apart on a face-on tag), far inside any noise.
       bool duplicate = false;
       for (const Solution& o : out)
-        duplicate |= rotation_angle_between(o.T_cam_obj.linear(), s.T_cam_obj.linear()) < 1e-7 &&
-                     (o.T_cam_obj.translation() - s.T_cam_obj.translation()).norm() < 1e-7 * size;
+        duplicate |= rotation_angle_between(o.T_cam_obj.linear(), s.T_cam_obj.linear()) < 1e-5 &&
+                     (o.T_cam_obj.translation() - s.T_cam_obj.translation()).norm() < 1e-5 * size;
       if (!duplicate) out.push_back(s);
     }
   } catch (const cv::Exception&) {

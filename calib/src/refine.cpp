@@ -17,9 +17,12 @@
 //     - w is half the border cell across the side, measured through the
 //       quad's homography (a foreshortened side has narrow cells).
 //     - The levels follow the side: a line in the position along it, fitted
-//       to all profiles' window ends (which averages the noise); a profile
-//       whose ends disagree with it (occluder, a neighbouring cell inside the
-//       window) is dropped. A level constant per side turned the few-%
+//       to every profile's dark and bright readings (which averages the
+//       noise); a profile whose readings disagree with it (occluder, a
+//       neighbouring cell inside the window) is dropped. Each reading is
+//       whole pixels, the ones nearest to mid-cell on its side (one to three
+//       rows, as the cell allows), not bilinear samples: those mix in pixels
+//       up to 1 px nearer the edge, the edge's own pixel on small tags. A level constant per side turned the few-%
 //       illumination change along a lit tag into rotated edges (0.2 px
 //       corner errors on rendered rooms).
 //     - From the second round, a plane fitted to all four sides' bright
@@ -36,6 +39,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -63,6 +67,7 @@ void RefineOptions::Check() const {
 namespace {
 
 constexpr double kStep = 0.25;  // px between samples along a profile
+constexpr double kMaxWindowPx = 2.0;  // largest half-width of the fine window
 
 // Bilinear sample of the linear image; false outside the pixel-centre hull.
 bool sample(const GreyImage& im, const Vec2& p, double* v) {
@@ -73,6 +78,17 @@ bool sample(const GreyImage& im, const Vec2& p, double* v) {
   const double fx = x - x0, fy = y - y0;
   const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
   *v = (1 - fy) * ((1 - fx) * im.at(x0, y0) + fx * im.at(x1, y0)) + fy * ((1 - fx) * im.at(x0, y1) + fx * im.at(x1, y1));
+  return true;
+}
+
+// The pixel whose centre is nearest to p (its value and centre); false outside
+// the image. A plateau level is read from one pixel, not interpolated: a
+// bilinear sample mixes pixels up to 1 px closer to the edge than itself.
+bool nearest_pixel(const GreyImage& im, const Vec2& p, double* v, Vec2* centre) {
+  const double x = std::round(p.x()), y = std::round(p.y());
+  if (!(x >= 0 && y >= 0 && x <= im.width - 1 && y <= im.height - 1)) return false;
+  *v = im.at(static_cast<int>(x), static_cast<int>(y));
+  *centre = Vec2(x, y);
   return true;
 }
 
@@ -92,7 +108,7 @@ struct Line {
 // Total least squares with one round of rejection beyond 3 robust sigmas
 // (at least `floor` in fit units). Returns false with fewer than min_points inliers.
 bool fit_line(const std::vector<Vec2>& pts, double floor, std::size_t min_points, Line* line, double* rms,
-              std::size_t* inliers) {
+              std::size_t* inliers, std::vector<bool>* kept_mask = nullptr) {
   auto tls = [](const std::vector<Vec2>& p, Line* l) {
     Vec2 mean = Vec2::Zero();
     for (const Vec2& q : p) mean += q;
@@ -111,8 +127,12 @@ bool fit_line(const std::vector<Vec2>& pts, double floor, std::size_t min_points
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double thr = std::max(floor, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
   std::vector<Vec2> kept;
+  if (kept_mask) kept_mask->assign(pts.size(), false);
   for (std::size_t i = 0; i < pts.size(); ++i)
-    if (r[i] <= thr) kept.push_back(pts[i]);
+    if (r[i] <= thr) {
+      kept.push_back(pts[i]);
+      if (kept_mask) (*kept_mask)[i] = true;
+    }
   *inliers = kept.size();
   if (kept.size() < min_points || kept.size() < 2) return false;
   tls(kept, line);
@@ -133,7 +153,11 @@ struct Profile {
 // illumination across a tag; a constant averages more noise (measured: 15 %
 // less edge noise on uniformly lit synthetic tags) but tilts the sides under
 // uneven light.
-Vec2 fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
+struct LevelFit {
+  Vec2 q = Vec2::Zero();       // a, b: level a + b (t - 1/2)
+  Mat2 inv = Mat2::Zero();     // (Phi^T Phi)^-1 of the fit (zero-padded for a constant)
+};
+LevelFit fit_level(const std::vector<double>& t, const std::vector<double>& y, const std::vector<bool>& use) {
   Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
   Vec2 rhs = Vec2::Zero();
   std::size_t n = 0;
@@ -150,13 +174,15 @@ Vec2 fit_level(const std::vector<double>& t, const std::vector<double>& y, const
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
     if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-9)) continue;
     const Eigen::VectorXd x = ldlt.solve(rhs.head(order));
-    Vec2 out = Vec2::Zero();
-    out.head(order) = x;
-    if (out.allFinite()) return out;
+    LevelFit out;
+    out.q.head(order) = x;
+    out.inv.topLeftCorner(order, order) = ldlt.solve(Eigen::MatrixXd::Identity(order, order));
+    if (out.q.allFinite() && out.inv.allFinite()) return out;
   }
-  return Vec2::Zero();
+  return LevelFit{};
 }
 double eval_level(const Vec2& q, double t) { return q[0] + (t - 0.5) * q[1]; }
+double eval_level(const LevelFit& f, double t) { return eval_level(f.q, t); }
 
 // The white level around the tag as a plane in pixels, L(x) = level + grad.(x - origin),
 // fitted to the bright ends of all four sides' profiles. Its gradient across
@@ -207,6 +233,34 @@ double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
+
+// A side's line error from the image noise (SideRefiner::propagate_noise):
+// the covariance of its offset along the normal at `ref` (px) and its angle
+// (rad) for pixel noise of unit sigma relative to the contrast, and that
+// relative noise as the plateaus show it.
+struct SideNoise {
+  Mat2 cov = Mat2::Zero();
+  Vec2 ref = Vec2::Zero();
+  double relative_noise = 0;
+  bool valid = false;
+};
+// An edge point of the fine fit: its profile (index into the valid ones),
+// its position before the illumination correction, and the contrast there.
+struct EdgePoint {
+  std::size_t profile;
+  double e, contrast;
+};
+// The plateau readings of a side and their fits.
+struct LevelReadings {
+  const std::vector<double>& t;
+  const std::vector<double>& darks;
+  const std::vector<double>& brights;
+  const std::vector<bool>& use;
+  const std::vector<std::vector<Vec2>>& dark_pixels;
+  const std::vector<std::vector<Vec2>>& bright_pixels;
+  const LevelFit& dark;
+  const LevelFit& bright;
+};
 
 class SideRefiner {
  public:
@@ -302,29 +356,55 @@ class SideRefiner {
     return false;
   }
 
-  // Stage 2 on the side a-b, window half-width w. False: unreliable.
+  // Stage 2 on the side a-b, window half-width w, plateau levels read at
+  // the distances `level_at` (px) from the edge. False: unreliable.
   // Bright ends of the accepted profiles are appended to `bright_out`; with a
   // valid `illum`, each edge is corrected for the illumination gradient
   // across it.
-  bool fine(const Vec2& a, const Vec2& b, int count, double w, const Illumination& illum,
-            std::vector<LevelSample>* bright_out, Line* line, double* rms_px, std::size_t* points) {
+  bool fine(const Vec2& a, const Vec2& b, int count, double w, const std::vector<double>& level_at, const Illumination& illum,
+            std::vector<LevelSample>* bright_out, Line* line, double* rms_px, std::size_t* points, SideNoise* noise) {
     const std::vector<Profile> prof = profiles(a, b, count, w);
-    const int end = std::max(1, static_cast<int>(std::lround(0.5 / kStep)));  // samples per plateau end
-    // Plateau levels along the side: the window ends of every profile, fitted
-    // by a line in the position along the side. Illumination varies
+    // Plateau levels along the side: the mean of the pixels nearest to the
+    // points `level_at` px from the edge on either side (mid-cell, and 1 px
+    // either side of it in wide cells), of every profile, fitted by a line in the position along the side. Illumination varies
     // along a side (a few % over a tag is common); one level for the whole
     // side would turn that into an edge shift growing along it, a rotated
     // line. The fit still averages the noise of single profiles.
+    // Bilinear samples at the window ends (as before) mix in pixels up to
+    // 1 px nearer the edge: with a window of 1.25 px (tags of 20-27 px) the
+    // edge's own pixel, by an amount that depends on where the edge crosses
+    // it. Along an axis-aligned side that phase is the same for every
+    // profile, so the level error moved the whole side (0.06 px median
+    // corner error on 22 px tags under a box filter, 0.0006 px now).
     std::vector<double> ts, darks, brights;
+    std::vector<Vec2> bright_px;
     std::vector<const Profile*> valid;
+    std::vector<std::vector<Vec2>> dark_pixels, bright_pixels;  // the pixels of each reading
     for (const Profile& p : prof) {
       if (p.v.empty()) continue;
       double d = 0, b2 = 0;
-      for (int i = 0; i < end; ++i) d += p.v[static_cast<std::size_t>(i)], b2 += p.v[p.v.size() - 1 - static_cast<std::size_t>(i)];
+      Vec2 bpx = Vec2::Zero();
+      bool inside = true;
+      std::vector<Vec2> dpx, bpxs;
+      for (double at : level_at) {
+        double vd = 0, vb = 0;
+        Vec2 cd = Vec2::Zero(), cb = Vec2::Zero();
+        inside = inside && nearest_pixel(im_, p.centre - at * p.normal, &vd, &cd) &&
+                 nearest_pixel(im_, p.centre + at * p.normal, &vb, &cb);
+        d += vd / static_cast<double>(level_at.size());
+        b2 += vb / static_cast<double>(level_at.size());
+        bpx += cb / static_cast<double>(level_at.size());
+        dpx.push_back(cd);
+        bpxs.push_back(cb);
+      }
+      if (!inside) continue;
       ts.push_back(p.t);
-      darks.push_back(d / end);
-      brights.push_back(b2 / end);
+      darks.push_back(d);
+      brights.push_back(b2);
+      bright_px.push_back(bpx);
       valid.push_back(&p);
+      dark_pixels.push_back(std::move(dpx));
+      bright_pixels.push_back(std::move(bpxs));
     }
     if (darks.size() < min_points(count))
       return fail(format("at the image border: %zu of %d profiles (+-%.2f px across) inside the image, %zu needed",
@@ -335,9 +415,9 @@ class SideRefiner {
     // Profiles whose ends are off the levels (an occluder, a neighbouring
     // cell inside the window) are left out of the fit and of the edge.
     std::vector<bool> use(ts.size(), true);
-    Vec2 dark_fit = Vec2::Zero(), bright_fit = Vec2::Zero();
-    dark_fit[0] = median(darks);
-    bright_fit[0] = median(brights);
+    LevelFit dark_fit, bright_fit;
+    dark_fit.q[0] = median(darks);
+    bright_fit.q[0] = median(brights);
     for (int pass = 0; pass < 2; ++pass) {
       for (std::size_t i = 0; i < ts.size(); ++i)
         use[i] = std::abs(darks[i] - eval_level(dark_fit, ts[i])) <= 0.25 * contrast0 &&
@@ -349,9 +429,13 @@ class SideRefiner {
       dark_fit = fit_level(ts, darks, use);
       bright_fit = fit_level(ts, brights, use);
     }
-    // The levels are read delta = 0.125 px inside the window ends.
-    const double delta = 0.5 * (end - 1) * kStep;
+    // The levels are read delta inside the window ends (on average over the
+    // profiles; negative: outside).
+    double mean_at = 0;
+    for (double at : level_at) mean_at += at / static_cast<double>(level_at.size());
+    const double delta = w - mean_at;
     std::vector<Vec2> pts;
+    std::vector<EdgePoint> used_points;  // per entry of pts
     for (std::size_t k = 0; k < valid.size(); ++k) {
       if (!use[k]) continue;
       const Profile& p = *valid[k];
@@ -361,6 +445,7 @@ class SideRefiner {
       for (std::size_t i = 0; i + 1 < p.v.size(); ++i) area += 0.5 * (p.v[i] + p.v[i + 1]);
       area = (area * kStep - 2 * w * dark) / contrast;
       double e = w - area;
+      const double e_raw = e;
       // Illumination L(s) = L(0) (1 + g s) across the edge scales the bright
       // plateau up and the dark one down; the area estimate then reads
       // e + g w^2 / 2 (to first order in g, for |e| << w, levels at +-w).
@@ -370,16 +455,127 @@ class SideRefiner {
         if (level > 0) e -= illum.grad.dot(p.normal) / level * w * (0.5 * w - delta);
       }
       if (!(std::abs(e) < w - 0.5)) continue;
-      bright_out->push_back({p.centre + (w - delta) * p.normal, brights[k]});
-      if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) pts.push_back(*q);
+      bright_out->push_back({bright_px[k], brights[k]});
+      if (std::optional<Vec2> q = space_.from_px(p.centre + e * p.normal)) {
+        pts.push_back(*q);
+        used_points.push_back({k, e_raw, contrast});
+      }
     }
     std::size_t inl = 0;
     double rms = 0;
-    if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl))
+    std::vector<bool> kept;
+    if (!fit_line(pts, 0.05 / space_.px_per_unit(), min_points(count), line, &rms, &inl, &kept))
       return fail(format("fine fit failed: %zu edge points (%zu after outlier rejection), %zu needed", pts.size(), inl,
                          min_points(count)));
     *rms_px = rms * space_.px_per_unit();
     *points = inl;
+    std::vector<EdgePoint> kept_points;
+    for (std::size_t i = 0; i < used_points.size(); ++i)
+      if (kept[i]) kept_points.push_back(used_points[i]);
+    LevelReadings lv{ts, darks, brights, use, dark_pixels, bright_pixels, dark_fit, bright_fit};
+    *noise = propagate_noise(a, b, w, valid, kept_points, lv);
+    return true;
+  }
+
+
+  // First-order propagation of independent pixel noise (unit variance) into
+  // the fitted line: its offset at `ref` along the normal and its angle.
+  // Each edge point is a linear function of the pixels it reads, the
+  // profile's bilinear samples (area) and the fitted plateau levels, and the
+  // level fits pool the readings of every profile: their errors are common to
+  // the whole side (a dark level off by dL moves every edge point by
+  // (w + e) dL / contrast), so they do not average out along it as the
+  // profiles' own noise does. Profiles 0.8 px apart share pixels; the
+  // propagation counts that too.
+  SideNoise propagate_noise(const Vec2& a, const Vec2& b, double w, const std::vector<const Profile*>& valid,
+                            const std::vector<EdgePoint>& kept, const LevelReadings& lv) const {
+    SideNoise out;
+    const std::optional<Vec2> pa = space_.to_px(a), pb = space_.to_px(b);
+    if (!pa || !pb || kept.size() < 2) return out;
+    const Vec2 tangent = (*pb - *pa).normalized();
+    out.ref = Vec2::Zero();
+    for (const EdgePoint& e : kept) out.ref += valid[e.profile]->centre / static_cast<double>(kept.size());
+    std::vector<double> s(kept.size());
+    double s2 = 0;
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      s[i] = tangent.dot(valid[kept[i].profile]->centre - out.ref);
+      s2 += s[i] * s[i];
+    }
+    if (!(s2 > 0)) return out;
+    // Coefficients of every pixel read in (offset, angle).
+    std::vector<std::pair<std::size_t, Vec2>> coef;
+    auto add_pixel = [&](const Vec2& px, const Vec2& c) {
+      coef.emplace_back(static_cast<std::size_t>(px.y()) * static_cast<std::size_t>(im_.width) +
+                            static_cast<std::size_t>(px.x()), c);
+    };
+    Vec2 u_dark_o = Vec2::Zero(), u_dark_a = Vec2::Zero(), u_bright_o = Vec2::Zero(), u_bright_a = Vec2::Zero();
+    const double n = static_cast<double>(kept.size());
+    const int ns = static_cast<int>(std::lround(2 * w / kStep)) + 1;
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      const EdgePoint& e = kept[i];
+      const Profile& p = *valid[e.profile];
+      const Vec2 g(1.0 / n, s[i] / s2);  // d(offset, angle) / d(edge point)
+      // e = w - (area - 2 w dark) / C: de/darea = -1 / C, de/ddark = (w + e) / C, de/dbright = (w - e) / C.
+      const double da = -kStep / e.contrast;
+      for (int j = 0; j < ns; ++j) {
+        const double tw = (j == 0 || j == ns - 1) ? 0.5 : 1.0;
+        const Vec2 x = p.centre + (-w + j * kStep) * p.normal;
+        int x0, y0;
+        double fx, fy;
+        if (!bilinear_cell(x, &x0, &y0, &fx, &fy)) continue;
+        const double wts[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy};
+        const int dx[4] = {0, 1, 0, 1}, dy[4] = {0, 0, 1, 1};
+        for (int c = 0; c < 4; ++c)
+          if (wts[c] != 0) add_pixel(Vec2(x0 + dx[c], y0 + dy[c]), g * (da * tw * wts[c]));
+      }
+      const Vec2 phi(1.0, p.t - 0.5);
+      const double kd = (w + e.e) / e.contrast, kb = (w - e.e) / e.contrast;
+      u_dark_o += g[0] * kd * phi, u_dark_a += g[1] * kd * phi;
+      u_bright_o += g[0] * kb * phi, u_bright_a += g[1] * kb * phi;
+    }
+    // Each reading enters every edge point through the level fits.
+    for (std::size_t j = 0; j < lv.t.size(); ++j) {
+      if (!lv.use[j]) continue;
+      const Vec2 phi(1.0, lv.t[j] - 0.5);
+      const Vec2 cd(phi.dot(lv.dark.inv * u_dark_o), phi.dot(lv.dark.inv * u_dark_a));
+      const Vec2 cb(phi.dot(lv.bright.inv * u_bright_o), phi.dot(lv.bright.inv * u_bright_a));
+      for (const Vec2& px : lv.dark_pixels[j]) add_pixel(px, cd / static_cast<double>(lv.dark_pixels[j].size()));
+      for (const Vec2& px : lv.bright_pixels[j]) add_pixel(px, cb / static_cast<double>(lv.bright_pixels[j].size()));
+    }
+    std::sort(coef.begin(), coef.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+    Mat2 cov = Mat2::Zero();
+    for (std::size_t i = 0; i < coef.size();) {
+      Vec2 c = Vec2::Zero();
+      std::size_t j = i;
+      for (; j < coef.size() && coef[j].first == coef[i].first; ++j) c += coef[j].second;
+      cov += c * c.transpose();
+      i = j;
+    }
+    // Pixel noise relative to the contrast: the covariance per unit sigma / contrast.
+    double contrast = 0;
+    for (const EdgePoint& e : kept) contrast += e.contrast / n;
+    out.cov = cov * contrast * contrast;
+    // The plateau noise: robust scatter of the readings about the level fits,
+    // per pixel, relative to the contrast.
+    std::vector<double> r;
+    for (std::size_t j = 0; j < lv.t.size(); ++j) {
+      if (!lv.use[j]) continue;
+      const double m = std::sqrt(static_cast<double>(lv.dark_pixels[j].size()));
+      r.push_back(std::abs(lv.darks[j] - eval_level(lv.dark, lv.t[j])) * m);
+      r.push_back(std::abs(lv.brights[j] - eval_level(lv.bright, lv.t[j])) * m);
+    }
+    if (!r.empty() && contrast > 0) out.relative_noise = 1.4826 * median(r) / contrast;
+    out.valid = out.cov.allFinite();
+    return out;
+  }
+
+  // The bilinear cell of p as sample() reads it; false outside.
+  bool bilinear_cell(const Vec2& p, int* x0, int* y0, double* fx, double* fy) const {
+    const double x = p.x(), y = p.y();
+    if (!(x >= 0 && y >= 0 && x <= im_.width - 1 && y <= im_.height - 1)) return false;
+    *x0 = std::min(static_cast<int>(x), im_.width - 2 < 0 ? 0 : im_.width - 2);
+    *y0 = std::min(static_cast<int>(y), im_.height - 2 < 0 ? 0 : im_.height - 2);
+    *fx = x - *x0, *fy = y - *y0;
     return true;
   }
 
@@ -444,6 +640,19 @@ double border_cell_px(const Mat3& H, const Space& space, int k) {
   return cell;
 }
 
+// Where the plateau levels across a side are read (px from the edge, on
+// both sides): mid-cell, farthest from this edge and the next (or the
+// window's end on large tags). Where the cell is wide enough, half a pixel
+// either side of that instead, two rows of pixels: half the noise variance
+// of one (measured: a single row raised the rendered 36-39 px tags' corner
+// error from 0.014 to 0.022 px), while both stay 1.5 px from either edge
+// (a Gaussian filter of sigma 0.5 px reaches 1.5 px).
+std::vector<double> level_distances(double cell, double centre) {
+  if (centre - 1.0 >= 2.0 && centre + 1.0 <= cell - 2.0) return {centre - 1.0, centre, centre + 1.0};
+  if (centre - 0.5 >= 1.5 && centre + 0.5 <= cell - 1.5) return {centre - 0.5, centre + 0.5};
+  return {centre};
+}
+
 bool intersect(const Line& l1, const Line& l2, Vec2* x) {
   const double det = l1.n.x() * l2.n.y() - l1.n.y() * l2.n.x();
   if (!(std::abs(det) > 0.05)) return false;  // sides within ~3 degrees of parallel
@@ -452,24 +661,34 @@ bool intersect(const Line& l1, const Line& l2, Vec2* x) {
 }
 
 // RefinedQuad::corner_cov_unit, in pixels (a tag is small enough for its
-// sides to be straight there). Side k runs from corner k to k + 1; its N
-// edge points spread evenly over the middle 80 %, so about its midpoint the
-// line's offset has variance 1 / N and its angle 1 / sum(t^2) with
-// sum(t^2) = N (0.8 L)^2 / 12. Corner k lies on sides k - 1 and k: with n_a,
-// n_b their normals and s_a, s_b its positions along them from their
-// midpoints, n_a . dx = da + s_a dphi_a and n_b . dx = db + s_b dphi_b.
-Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, const std::array<std::size_t, 4>& points) {
+// sides to be straight there). Side k runs from corner k to k + 1; its line
+// has an offset error o_k along its normal at the point ref_k and an angle
+// error phi_k, with the covariance SideNoise::cov (propagated from the
+// pixels). Without it (a side whose propagation failed), the line's N edge
+// points are taken as independent, spread evenly over the middle 80 %, each
+// of variance 2 w (the noise of the area over a window of 2 w px): about its
+// midpoint the offset has variance 2 w / N and the angle 2 w / sum(t^2),
+// sum(t^2) = N (0.8 L)^2 / 12. Corner k lies on sides k - 1 and k: with
+// n_a, n_b their normals and s_a, s_b its positions along them from ref,
+// n_a . dx = o_a + s_a phi_a and n_b . dx = o_b + s_b phi_b.
+Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, const std::array<std::size_t, 4>& points,
+                                              const std::array<SideNoise, 4>& noise, const std::array<double, 4>& w) {
   Eigen::Matrix<double, 8, 8> A = Eigen::Matrix<double, 8, 8>::Zero();  // corners from (offset, angle) of 4 lines
-  Eigen::Matrix<double, 8, 1> var;
-  std::array<Vec2, 4> n, mid, dir;
+  Eigen::Matrix<double, 8, 8> var = Eigen::Matrix<double, 8, 8>::Zero();
+  std::array<Vec2, 4> n, ref, dir;
   for (int k = 0; k < 4; ++k) {
     const Vec2 d = c[(k + 1) % 4] - c[k];
     const double L = std::max(d.norm(), 1e-9), N = std::max<double>(2.0, static_cast<double>(points[k]));
     dir[k] = d / L;
     n[k] = Vec2(-dir[k].y(), dir[k].x());
-    mid[k] = 0.5 * (c[k] + c[(k + 1) % 4]);
-    var(2 * k) = 1.0 / N;
-    var(2 * k + 1) = 12.0 / (N * std::pow(0.8 * L, 2));
+    if (noise[k].valid) {
+      ref[k] = noise[k].ref;
+      var.block<2, 2>(2 * k, 2 * k) = noise[k].cov;
+    } else {
+      ref[k] = 0.5 * (c[k] + c[(k + 1) % 4]);
+      var(2 * k, 2 * k) = 2 * w[k] / N;
+      var(2 * k + 1, 2 * k + 1) = 2 * w[k] * 12.0 / (N * std::pow(0.8 * L, 2));
+    }
   }
   for (int k = 0; k < 4; ++k) {
     const int a = (k + 3) % 4, b = k;
@@ -477,14 +696,14 @@ Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, cons
     M.row(0) = n[a].transpose();
     M.row(1) = n[b].transpose();
     const Mat2 Minv = M.inverse();
-    const double sa = dir[a].dot(c[k] - mid[a]), sb = dir[b].dot(c[k] - mid[b]);
-    // dx = Minv * (da + sa phia, db + sb phib)
+    const double sa = dir[a].dot(c[k] - ref[a]), sb = dir[b].dot(c[k] - ref[b]);
+    // dx = Minv * (oa + sa phia, ob + sb phib)
     A.block<2, 1>(2 * k, 2 * a) += Minv.col(0);
     A.block<2, 1>(2 * k, 2 * a + 1) += Minv.col(0) * sa;
     A.block<2, 1>(2 * k, 2 * b) += Minv.col(1);
     A.block<2, 1>(2 * k, 2 * b + 1) += Minv.col(1) * sb;
   }
-  const Eigen::Matrix<double, 8, 8> cov = A * var.asDiagonal() * A.transpose();
+  const Eigen::Matrix<double, 8, 8> cov = A * var * A.transpose();
   return 0.5 * (cov + cov.transpose());
 }
 
@@ -523,12 +742,22 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   const std::optional<Mat3> H = square_to_quad(q);
   if (!H) return give_up("degenerate quad (no homography from the unit square)");
   std::array<double, 4> w{};
+  std::array<std::vector<double>, 4> level_at;
   for (int k = 0; k < 4; ++k) {
     // Half a cell: the window ends sit mid-cell, as far from this edge's blur
     // as from the next edge's, and span a whole number of samples (the
     // profile must cover exactly [-w, w] for the area to locate the edge).
     const double cell = border_cell_px(*H, space, k);
     w[k] = std::min(0.5 * cell, options.search_px);
+    level_at[k] = level_distances(cell, w[k]);
+    // The window need not reach mid-cell: the rounds re-centre the profiles
+    // on the edge, where the tails a window cuts off a symmetric blur cancel,
+    // so it only has to hold the blur (1.5 px for a Gaussian of sigma 0.5 px).
+    // The levels' noise moves the edge by w / contrast per unit of level
+    // error: half a cell of 2.9 px on 47 px tags put it at 60 % of the edge
+    // variance; capped at 2 px the corner sigma falls 12 % (box filter,
+    // measured), the noise-free corners unchanged.
+    w[k] = std::min(w[k], kMaxWindowPx);
     w[k] = std::floor(w[k] / kStep + 1e-9) * kStep;
     if (!(w[k] >= 1.25))
       return give_up(format("too small: side %d's border cells are %.2f px across, the fine window needs half a "
@@ -548,6 +777,7 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
   // round's bright plateaus corrects the edges.
   Illumination illum;
   std::array<std::size_t, 4> points{};
+  std::array<SideNoise, 4> noise;
   for (int round = 0; round < 4; ++round) {
     std::array<Vec2, 4> cq;
     for (int k = 0; k < 4; ++k)
@@ -556,8 +786,8 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
     std::vector<LevelSample> bright;
     for (int k = 0; k < 4; ++k) {
       side.set_polarity(polarity[k]);
-      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
-                     &points[k]))
+      if (!side.fine(cq[k], cq[(k + 1) % 4], count[k], w[k], level_at[k], illum, &bright, &lines[k], &out.edge_rms_px[k],
+                     &points[k], &noise[k]))
         return give_up(format("side %d: ", k) + side.failure());
     }
     illum = fit_illumination(bright);
@@ -581,7 +811,30 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
                             k, out.edge_rms_px[k], options.max_edge_rms_px));
     out.corners[k] = *px;
   }
-  out.corner_cov_unit = corner_covariance(out.corners, points);
+  // One side far rougher than the others: a broken side the level fits did
+  // not catch, such as a mirror facet's border running along it through
+  // the tag's white margin (the wall seen in the next facet beyond it). On
+  // the mirror rig such sides scattered 0.039-0.041 px against 0.005-0.009 px
+  // for the same tags' other sides and put their corners 0.15 px off; the
+  // sides of one tag otherwise scatter alike (within 1.3x there), whatever
+  // their angle to the pixel grid.
+  std::array<double, 4> rms = out.edge_rms_px;
+  std::sort(rms.begin(), rms.end());
+  const double typical = 0.5 * (rms[1] + rms[2]);
+  for (int k = 0; k < 4; ++k)
+    if (out.edge_rms_px[k] > 0.02 && out.edge_rms_px[k] > 4 * typical)
+      return give_up(format("edge too rough: side %d's edge points scatter %.3f px RMS about its line, %.1fx the "
+                            "tag's other sides (%.3f px; occluded or broken side)",
+                            k, out.edge_rms_px[k], out.edge_rms_px[k] / typical, typical));
+  out.corner_cov_unit = corner_covariance(out.corners, points, noise, w);
+  std::vector<double> rel;
+  for (const SideNoise& sn : noise)
+    if (sn.valid && sn.relative_noise > 0) rel.push_back(sn.relative_noise * sn.relative_noise);
+  if (!rel.empty()) {
+    double sum = 0;
+    for (double r : rel) sum += r;
+    out.relative_noise = std::sqrt(sum / static_cast<double>(rel.size()));
+  }
   return out;
 }
 

@@ -44,16 +44,23 @@ struct RefineOptions {
 struct RefinedQuad {
   std::array<Vec2, 4> corners;
   std::array<double, 4> edge_rms_px{0, 0, 0, 0};
-  // Covariance (px^2) of (x0, y0, x1, y1, ..., y3) for edge points of unit
-  // sigma (1 px across the side, independent): each side's line has an
-  // offset and an angle error (the angle from the lever arm of its points),
-  // and corner k moves with both lines through it. Corners on one side are
-  // therefore correlated, positively through the offset and negatively
-  // through the angle, which dominates (4.7x the offset's variance at the
-  // corners). The shape only: the level fits add to the same offset and
-  // angle errors, so the scale is to be estimated (calibrate does, from the
-  // residuals).
+  // Covariance (px^2) of (x0, y0, x1, y1, ..., y3) for image noise of unit
+  // sigma relative to the tag's contrast (independent pixels, sigma / (white
+  // - black) = 1), propagated to first order from every pixel the fit reads:
+  // the profiles across each side and the plateau readings its levels come
+  // from. Each side's line has an offset and an angle error, and corner k
+  // moves with both lines through it, so corners on one side are correlated.
+  // The plateau levels are fitted once per side, so their noise moves the
+  // whole side (it does not average out along it as the profiles' noise
+  // does): on tags of 20-30 px, whose levels come from one row of pixels,
+  // it is about half of a corner's variance. Times relative_noise^2: the
+  // corners' covariance as the image's own noise predicts it (pixel noise
+  // only; calibrate estimates the scale from the residuals, which also
+  // carry the renderer's and the printing's errors).
   Eigen::Matrix<double, 8, 8> corner_cov_unit = Eigen::Matrix<double, 8, 8>::Identity();
+  // The image noise sigma relative to the contrast, from the scatter of the
+  // plateau readings about their fitted levels (0 on a noise-free image).
+  double relative_noise = 0;
 };
 
 // `corners` in OpenCV pixels (any winding). Returns nullopt when a side

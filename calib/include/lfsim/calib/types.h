@@ -46,7 +46,7 @@ struct TagDetection {
   // RMS distance (px) of the edge points to each fitted side line (refined only).
   std::array<double, 4> edge_rms_px{0, 0, 0, 0};
   // Refined only: the corners' correlation structure from the side fits
-  // (RefinedQuad::corner_cov_unit, px^2 for unit edge-point sigma).
+  // (RefinedQuad::corner_cov_unit, px^2 for unit noise relative to the contrast).
   Eigen::Matrix<double, 8, 8> corner_cov_unit = Eigen::Matrix<double, 8, 8>::Identity();
   int hamming = 0;
   double decision_margin = 0;

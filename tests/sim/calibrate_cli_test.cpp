@@ -130,6 +130,8 @@ TEST(CalibrateCli, SensorModelLinear16BitWithBlackLevel) {
 // Measured on seed 5 (the one run, CI time being short): largest d2 9.2;
 // intrinsics within 1.7 sigma; rotation median 0.18 deg; focal 0.06 %.
 // On seeds 5-8 every d2 was below 16.0 and every intrinsic within 2.7 sigma.
+// The rule is not a formality: with plateau levels from bilinear samples (the
+// earlier refinement) seed 7's focal length is 3.4 sigma off.
 TEST(CalibrateCli, UnknownIntrinsicsAndLayoutAreEstimated) {
   const ScratchDir dir("calcli_unknown");
   const fs::path ds = simulate(

@@ -407,7 +407,8 @@ class SideRefiner {
       bright_pixels.push_back(std::move(bpxs));
     }
     if (darks.size() < min_points(count))
-      return fail(format("at the image border: %zu of %d profiles (+-%.2f px across) inside the image, %zu needed",
+      return fail(format("at the image border: %zu of %d profiles (+-%.2f px across, and the pixels their levels are "
+                         "read from) inside the image, %zu needed",
                          darks.size(), count, w, min_points(count)));
     const double contrast0 = median(brights) - median(darks);
     if (!(contrast0 >= o_.min_contrast))
@@ -709,6 +710,43 @@ Eigen::Matrix<double, 8, 8> corner_covariance(const std::array<Vec2, 4>& c, cons
 
 }  // namespace
 
+namespace {
+
+// One side far rougher than the others: a broken side the level fits did
+// not catch, such as a mirror facet's border running along it through
+// the tag's white margin (the wall seen in the next facet beyond it). On
+// the mirror rig such sides scattered 0.039-0.041 px against 0.005-0.009 px
+// for the same tags' other sides and put their corners 0.15 px off; the
+// sides of one tag otherwise scatter alike (within 1.3x there), whatever
+// their angle to the pixel grid. Returns why the quad is given up, or nothing.
+constexpr double kRoughSideMinRmsPx = 0.02;  // below it a side is smooth whatever its neighbours
+constexpr double kRoughSideRatio = 4.0;      // times the middle two sides' scatter
+std::optional<std::string> rough_side(const std::array<double, 4>& edge_rms_px) {
+  std::array<double, 4> rms = edge_rms_px;
+  std::sort(rms.begin(), rms.end());
+  const double typical = 0.5 * (rms[1] + rms[2]);
+  for (int k = 0; k < 4; ++k)
+    if (edge_rms_px[k] > kRoughSideMinRmsPx && edge_rms_px[k] > kRoughSideRatio * typical)
+      return format("edge too rough: side %d's edge points scatter %.3f px RMS about its line, %.1fx the "
+                    "tag's other sides (%.3f px; occluded or broken side)",
+                    k, edge_rms_px[k], edge_rms_px[k] / typical, typical);
+  return std::nullopt;
+}
+
+// The sides' relative plateau noise pooled in quadrature (RMS over the sides
+// that measured one; 0 when none did). Dark and bright plateaus are pooled
+// together: on renders the bright one is the noisier, so this is one figure
+// for the quad, not each plateau's.
+double pooled_relative_noise(const std::array<SideNoise, 4>& noise) {
+  double sum = 0;
+  int n = 0;
+  for (const SideNoise& sn : noise)
+    if (sn.valid && sn.relative_noise > 0) sum += sn.relative_noise * sn.relative_noise, ++n;
+  return n > 0 ? std::sqrt(sum / n) : 0.0;
+}
+
+}  // namespace
+
 std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<Vec2, 4>& corners,
                                        const RefineOptions& options, std::string* why) {
   auto give_up = [why](std::string reason) {
@@ -811,30 +849,9 @@ std::optional<RefinedQuad> refine_quad(const GreyImage& image, const std::array<
                             k, out.edge_rms_px[k], options.max_edge_rms_px));
     out.corners[k] = *px;
   }
-  // One side far rougher than the others: a broken side the level fits did
-  // not catch, such as a mirror facet's border running along it through
-  // the tag's white margin (the wall seen in the next facet beyond it). On
-  // the mirror rig such sides scattered 0.039-0.041 px against 0.005-0.009 px
-  // for the same tags' other sides and put their corners 0.15 px off; the
-  // sides of one tag otherwise scatter alike (within 1.3x there), whatever
-  // their angle to the pixel grid.
-  std::array<double, 4> rms = out.edge_rms_px;
-  std::sort(rms.begin(), rms.end());
-  const double typical = 0.5 * (rms[1] + rms[2]);
-  for (int k = 0; k < 4; ++k)
-    if (out.edge_rms_px[k] > 0.02 && out.edge_rms_px[k] > 4 * typical)
-      return give_up(format("edge too rough: side %d's edge points scatter %.3f px RMS about its line, %.1fx the "
-                            "tag's other sides (%.3f px; occluded or broken side)",
-                            k, out.edge_rms_px[k], out.edge_rms_px[k] / typical, typical));
+  if (const std::optional<std::string> why = rough_side(out.edge_rms_px)) return give_up(*why);
   out.corner_cov_unit = corner_covariance(out.corners, points, noise, w);
-  std::vector<double> rel;
-  for (const SideNoise& sn : noise)
-    if (sn.valid && sn.relative_noise > 0) rel.push_back(sn.relative_noise * sn.relative_noise);
-  if (!rel.empty()) {
-    double sum = 0;
-    for (double r : rel) sum += r;
-    out.relative_noise = std::sqrt(sum / static_cast<double>(rel.size()));
-  }
+  out.relative_noise = pooled_relative_noise(noise);
   return out;
 }
 

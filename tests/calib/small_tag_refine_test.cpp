@@ -158,6 +158,8 @@ TEST(SmallTagRefine, SideWithABrokenMarginIsNotRefined) {
   std::string why;
   const std::optional<RefinedQuad> q = refine_quad(s.image, tr.corners_px, RefineOptions{}, &why);
   EXPECT_FALSE(q);
+  // Given up for the broken side, not for anything else (size, border, contrast).
+  EXPECT_NE(why.find("edge too rough: side"), std::string::npos) << why;
   std::printf("[small tag, broken margin] not refined: %s\n", why.c_str());
 }
 

@@ -127,8 +127,12 @@ TEST(CalibrateCli, SensorModelLinear16BitWithBlackLevel) {
 //   honest check keeps every error below 3 bounds (a focal length 0.5 % off
 //   fails; a pose error fails at 3 sigma of its own, often better determined,
 //   axes).
+// - and verify's error limits at about 1.3 times the largest errors over
+//   seeds 5-8, so that an estimate gone bad fails whatever it states.
 // Measured on seed 5 (the one run, CI time being short): largest d2 9.2;
-// intrinsics within 1.7 sigma; rotation median 0.18 deg; focal 0.06 %.
+// intrinsics within 1.7 sigma; rotation median 0.18 deg; translation median
+// 1.1 mm (max 1.8); focal 0.06 %. Seeds 6-8: rotation max 0.11 / 0.13 /
+// 0.22 deg, translation max 2.6 / 7.1 / 3.8 mm, focal 0.05 / 0.27 / 0.11 %.
 // On seeds 5-8 every d2 was below 16.0 and every intrinsic within 2.7 sigma.
 // The rule is not a formality: with plateau levels from bilinear samples (the
 // earlier refinement) seed 7's focal length is 3.4 sigma off.
@@ -146,24 +150,32 @@ TEST(CalibrateCli, UnknownIntrinsicsAndLayoutAreEstimated) {
   const Json cal = read_json_file(ds / "calibration.json");
   EXPECT_TRUE(cal["camera"]["estimated"].get<bool>());
   EXPECT_EQ(cal["gauge"]["type"], "tag");
-  // verify's own thresholds at what the bounds below allow (3 bounds).
-  r = run_lfsim({"verify", ds.string(), "--threshold", "rotation_deg_max=1.35", "--threshold",
-                 "rotation_deg_median=1.35", "--threshold", "translation_mm_max=57", "--threshold",
-                 "translation_mm_median=57", "--threshold", "focal_percent_max=0.45"},
+  // verify's own limits at about 1.3 times the largest error measured over
+  // seeds 5-8 (rotation median / max 0.215 / 0.221 deg, translation 6.7 /
+  // 7.1 mm, focal 0.27 %): a regression of the estimate fails here whatever
+  // its covariance states.
+  r = run_lfsim({"verify", ds.string(), "--threshold", "rotation_deg_max=0.3", "--threshold",
+                 "rotation_deg_median=0.28", "--threshold", "translation_mm_max=10", "--threshold",
+                 "translation_mm_median=9", "--threshold", "focal_percent_max=0.4"},
                 logs);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   const Json v = read_json_file(ds / "verification.json");
 
   // Honest: every pose within 3 sigma (6 dof).
   constexpr double kChi2_6_3Sigma = 20.06;
-  double d2_max = 0;
+  double d2_max = 0, d2_sum = 0;
   ASSERT_EQ(v["poses"]["per_view"].size(), 8u);
   for (const Json& row : v["poses"]["per_view"]) {
     ASSERT_TRUE(row.contains("mahalanobis_d2")) << row.dump();
     const double d2 = row["mahalanobis_d2"].get<double>();
     d2_max = std::max(d2_max, d2);
     EXPECT_LE(d2, kChi2_6_3Sigma) << row["name"] << ": pose error outside its stated covariance's 3 sigma";
+    d2_sum += d2;
   }
+  // Nor stated far too loose: an honest mean d2 is 6; the views' errors move
+  // together, so the mean is about one draw (8.9-16 on seeds 5-8). Below 1,
+  // the covariance would overstate the errors about 2.4 times (in sigma).
+  EXPECT_GE(d2_sum / 8, 1.0) << "pose covariances far larger than the errors";
   // Honest: every intrinsic within 3 sigma of truth.
   const Json truth = read_json_file(ds / "truth.json");
   const Json& tc = truth["camera"];

@@ -59,7 +59,11 @@ struct RefinedQuad {
   // carry the renderer's and the printing's errors).
   Eigen::Matrix<double, 8, 8> corner_cov_unit = Eigen::Matrix<double, 8, 8>::Identity();
   // The image noise sigma relative to the contrast, from the scatter of the
-  // plateau readings about their fitted levels (0 on a noise-free image).
+  // plateau readings about their fitted levels (0 on a noise-free image):
+  // one figure for the quad, dark and bright plateaus pooled, so on renders
+  // (whose bright plateaus are the noisier) it understates the bright
+  // side's noise and overstates the dark's. Reported for inspection
+  // (tests); calibrate's corner weights come from the residuals.
   double relative_noise = 0;
 };
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "lfsim/core/board.h"
 #include "lfsim/core/camera.h"
 #include "lfsim/core/json.h"
 #include "lfsim/core/transform.h"
@@ -28,6 +29,15 @@ struct MarkerInfo {
   std::string family;                 // the map's default family when the file names none
   double size = 0;                    // metres, side of the detected quad
   std::optional<Rigid3> T_world_tag;  // absent: the layout is estimated
+};
+
+// A printed board of the marker map (dataset.json "boards"; docs/dataset.md):
+// a ChArUco board or a checkerboard, its layout in OpenCV's board frame
+// (core/board.h) and, when the map is known, its pose.
+struct BoardInfo {
+  std::string name;                     // the scene shape's id
+  BoardLayout layout;
+  std::optional<Rigid3> T_world_board;  // absent: the pose is estimated
 };
 
 // A facet of a nominal mirror layout (dataset.json "mirrors.layout").
@@ -70,6 +80,7 @@ struct Dataset {
   ImageEncoding images;
   std::string default_family = "tag36h11";
   std::vector<MarkerInfo> markers;     // written with every tag's family; may be empty (no markers)
+  std::vector<BoardInfo> boards;       // ChArUco boards and checkerboards (absent from the file: none)
   int facet_count = 0;                 // 0: no mirror array
   std::vector<FacetNominal> facet_layout;
   std::vector<ViewInfo> views;

@@ -44,6 +44,26 @@ struct TruthTag {
   std::optional<std::array<Vec3, 4>> corners_world;
 };
 
+// A board (dataset.json's BoardInfo, always with its pose). A ChArUco
+// board's markers are also listed in `tags` (their family: "tag36h11" for
+// DICT_APRILTAG_36h11, whose markers the AprilTag library decodes, else the
+// dictionary's name), so that every tag-corner check applies to them.
+struct TruthBoard {
+  std::string name;
+  BoardLayout layout;
+  Rigid3 T_world_board = Rigid3::Identity();
+};
+
+// One per (view, board, facet or direct) with at least one inner corner in
+// view: every inner corner of the board, in id order (core/board.h).
+struct TruthBoardObservation {
+  std::string view;
+  int board = -1;  // index into Truth::boards
+  int facet = -1;  // -1: seen directly
+  std::vector<std::optional<Vec2>> corners_px;  // nullopt: no projection
+  std::vector<bool> visible;                    // in the image, unoccluded, printed face toward the camera
+};
+
 struct TruthFacet : FacetNominal {
   std::optional<Vec2> size;  // (width, height) in metres
 };
@@ -70,6 +90,8 @@ struct Truth {
   std::vector<TruthTag> tags;
   std::vector<TruthFacet> facets;
   std::vector<TruthObservation> observations;
+  std::vector<TruthBoard> boards;
+  std::vector<TruthBoardObservation> board_observations;
   std::optional<TruthSimulation> simulation;
 };
 

@@ -110,6 +110,26 @@ Rigid3 make_rigid(const double* q, const Vec3& t) {
   return T;
 }
 
+// A tag's known points: its tag_points, or its 4 corners.
+int point_count(const BundleProblem& pb, int t) {
+  return t < static_cast<int>(pb.tag_points.size()) && !pb.tag_points[t].empty()
+             ? static_cast<int>(pb.tag_points[t].size())
+             : 4;
+}
+
+std::vector<std::vector<Vec3>> tag_point_sets(const BundleProblem& pb) {
+  std::vector<std::vector<Vec3>> out(pb.T_world_tag.size());
+  for (std::size_t t = 0; t < out.size(); ++t) {
+    if (t < pb.tag_points.size() && !pb.tag_points[t].empty()) {
+      out[t] = pb.tag_points[t];
+    } else {
+      const std::array<Vec3, 4> c = tag_corners(pb.tag_size[t]);
+      out[t].assign(c.begin(), c.end());
+    }
+  }
+  return out;
+}
+
 void validate(const BundleProblem& pb, const BundleOptions& opt) {
   pb.camera.Check();
   const int nv = static_cast<int>(pb.T_world_cam.size());
@@ -118,6 +138,12 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
   if (pb.tag_size.size() != pb.T_world_tag.size())
     throw InputError("bundle: " + std::to_string(pb.tag_size.size()) + " tag sizes for " +
                      std::to_string(nt) + " tags");
+  if (!pb.tag_points.empty() && pb.tag_points.size() != pb.T_world_tag.size())
+    throw InputError("bundle: " + std::to_string(pb.tag_points.size()) + " tag point sets for " +
+                     std::to_string(nt) + " tags");
+  for (std::size_t t = 0; t < pb.tag_points.size(); ++t)
+    for (const Vec3& X : pb.tag_points[t])
+      if (!X.allFinite()) throw InputError("bundle: tag " + std::to_string(t) + " has a non-finite point");
   for (int i = 0; i < nv; ++i)
     if (!finite_rigid(pb.T_world_cam[i]))
       throw InputError("bundle: view " + std::to_string(i) + " has a non-finite initial pose");
@@ -144,7 +170,9 @@ void validate(const BundleProblem& pb, const BundleOptions& opt) {
     if (o.view < 0 || o.view >= nv) throw InputError(where + "view index out of range");
     if (o.tag < 0 || o.tag >= nt) throw InputError(where + "tag index out of range");
     if (o.facet < -1 || o.facet >= nf) throw InputError(where + "facet index out of range");
-    if (o.corner < 0 || o.corner > 3) throw InputError(where + "corner must be 0..3");
+    const int n_points = point_count(pb, o.tag);
+    if (o.corner < 0 || o.corner >= n_points)
+      throw InputError(where + "corner must be 0.." + std::to_string(n_points - 1));
     if (!o.px.allFinite()) throw InputError(where + "non-finite pixel");
     if (!(std::isfinite(o.weight) && o.weight > 0)) throw InputError(where + "weight must be positive and finite");
     if (o.group < -1 || o.group >= static_cast<int>(pb.group_sqrt_info.size()))
@@ -324,7 +352,7 @@ struct CeresProblem {
 // The residual blocks, in the order of the used observations: a group of
 // correlated corners is one 8-residual block at its corner 0.
 void add_residual_blocks(const BundleProblem& pb, const BundleOptions& opt, const Usage& usage,
-                         const std::vector<std::array<Vec3, 4>>& corners, Parameters& P, CeresProblem& cp) {
+                         const std::vector<std::vector<Vec3>>& corners, Parameters& P, CeresProblem& cp) {
   if (opt.loss == "huber") cp.loss = std::make_unique<ceres::HuberLoss>(opt.loss_scale_px);
   if (opt.loss == "cauchy") cp.loss = std::make_unique<ceres::CauchyLoss>(opt.loss_scale_px);
   auto corner_cost = [&](const BundleObservation& o) -> ceres::CostFunction* {
@@ -424,7 +452,7 @@ ceres::Solver::Summary solve(const BundleOptions& opt, CeresProblem& cp) {
 // Residuals without the robust loss (centred frame, the solver's numbers):
 // per-view RMS over all observations, the RMS and the posterior sigma of a
 // weight-1 residual over the used ones.
-void fit_statistics(const BundleProblem& pb, const Usage& usage, const std::vector<std::array<Vec3, 4>>& corners,
+void fit_statistics(const BundleProblem& pb, const Usage& usage, const std::vector<std::vector<Vec3>>& corners,
                     const Parameters& P, int dof, BundleResult& res) {
   const int nv = static_cast<int>(pb.T_world_cam.size());
   std::vector<double> view_sq(nv, 0.0);
@@ -671,8 +699,7 @@ BundleResult bundle_adjust(const BundleProblem& pb, const BundleOptions& opt) {
   Vec3 mean;
   Parameters P = centred_parameters(pb, &mean);
 
-  std::vector<std::array<Vec3, 4>> corners(pb.T_world_tag.size());
-  for (std::size_t t = 0; t < corners.size(); ++t) corners[t] = tag_corners(pb.tag_size[t]);
+  const std::vector<std::vector<Vec3>> corners = tag_point_sets(pb);
   CeresProblem cp;
   add_residual_blocks(pb, opt, usage, corners, P, cp);
   set_free_blocks(opt, res, P, cp);

@@ -25,7 +25,9 @@ struct BundleObservation {
   int view = 0;    // index into BundleProblem::T_world_cam
   int tag = 0;     // index into BundleProblem::T_world_tag
   int facet = -1;  // index into BundleProblem::facets; -1: direct view
-  int corner = 0;  // 0..3 (tag_corners order)
+  // 0..3 (tag_corners order), or, for a tag with tag_points, an index
+  // into them (a board's inner-corner id).
+  int corner = 0;
   Vec2 px;         // OpenCV pixels, unflipped image
   // Relative weight, 1 / (this corner's sigma in units of the common sigma):
   // residuals are multiplied by it, so sigma_px is the scale of a weight-1 corner.
@@ -44,6 +46,11 @@ struct BundleProblem {
   std::vector<Rigid3> T_world_cam;  // initial values, one per view
   std::vector<Rigid3> T_world_tag;  // one per tag
   std::vector<double> tag_size;     // one per tag
+  // The known points of each tag in its own frame: empty (or empty for a
+  // tag) = its 4 corners, tag_corners(tag_size). A board (core/board.h) is
+  // one rigid object with its inner corners here, observed by corner id.
+  // Its tag_size only needs to be positive (it is not used).
+  std::vector<std::vector<Vec3>> tag_points;
   std::vector<Plane> facets;        // initial planes
   std::vector<BundleObservation> observations;
   // S with S^T S = inverse corner covariance, in units of the common sigma.

@@ -8,5 +8,5 @@ add_library(lfsim_calib ${LFSIM_CALIB_SOURCES})
 target_include_directories(lfsim_calib PUBLIC include PRIVATE src)
 target_link_libraries(lfsim_calib
   PUBLIC lfsim_core lfsim_formats opencv_core
-  PRIVATE lfsim_plot opencv_imgproc opencv_imgcodecs opencv_calib3d apriltag::apriltag Ceres::ceres TBB::tbb
+  PRIVATE lfsim_plot opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_aruco apriltag::apriltag Ceres::ceres TBB::tbb
   OpenImageIO::OpenImageIO PkgConfig::LIBDEFLATE)

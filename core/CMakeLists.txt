@@ -3,4 +3,4 @@ add_library(lfsim_core ${LFSIM_CORE_SOURCES})
 target_include_directories(lfsim_core PUBLIC include)
 target_link_libraries(lfsim_core
   PUBLIC Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
-  PRIVATE apriltag::apriltag)
+  PRIVATE apriltag::apriltag opencv_aruco)

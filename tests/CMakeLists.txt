@@ -23,7 +23,7 @@ function(lfsim_test_dir dir)
   gtest_discover_tests(test_${dir} TEST_FILTER "*Slow.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 endfunction()
 
-lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d)
+lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d opencv_aruco)
 lfsim_test_dir(formats lfsim_formats lfsim_core)
 lfsim_test_dir(plot lfsim_plot lfsim_core pugixml::pugixml)
 lfsim_test_dir(scenes lfsim_scenes)

@@ -46,9 +46,11 @@ struct BoardLayout {
   std::string dictionary;        // charuco: OpenCV's predefined name, e.g. "DICT_4X4_50", "DICT_APRILTAG_36h11"
   bool legacy = false;           // charuco: OpenCV's legacy pattern
 
-  // Throws InputError naming the bad value (at least 2 x 2 squares for a
-  // checkerboard, 3 x 3 for ChArUco... as the implementation states; a
-  // dictionary with enough markers for the white squares).
+  // Throws InputError naming the bad value: type "charuco" or
+  // "checkerboard"; squares_x, squares_y in 2..1000 for a checkerboard,
+  // 3..1000 for ChArUco; square > 0; ChArUco: 0 < marker < square and a known
+  // dictionary with at least marker_count() markers. A checkerboard ignores
+  // marker, dictionary and legacy.
   void Check() const;
   bool is_charuco() const { return type == "charuco"; }
   int inner_corner_count() const { return (squares_x - 1) * (squares_y - 1); }
@@ -69,9 +71,14 @@ struct ArucoDictionary {
   int bits = 0;        // data bits across a marker (4, 5, 6, 7; 6 for APRILTAG_36h11)
   int count = 0;       // markers in the dictionary
   int max_correction = 0;
-  // Marker id's bit (row, col), row-major, 1 = white.
+  // Marker id's bit (row, col), row-major, 1 = white, without the black
+  // border. Throws InputError for an id outside 0..count-1.
   std::vector<std::uint8_t> marker_bits(int id) const;
+  // Every marker's bits, marker after marker (count * bits * bits), as
+  // cv::aruco::Dictionary::getBitsFromByteList decodes OpenCV's table.
+  std::vector<std::uint8_t> table;
 };
+// Loaded once, thread-safe; the reference stays valid.
 const ArucoDictionary& aruco_dictionary(const std::string& name);
 std::vector<std::string> aruco_dictionary_names();
 

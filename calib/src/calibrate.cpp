@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <sys/resource.h>
 #include <tuple>
@@ -160,6 +161,42 @@ bool any_map_tag(const Detections& dets, const std::vector<MarkerInfo>& markers)
   return false;
 }
 
+// Markers of a family the AprilTag library cannot decode (a ChArUco board's
+// ArUco markers, named by their dictionary) are left out of the marker map:
+// calibrate uses their board instead. The default family falls back to the
+// first decodable marker's (or tag36h11). Returns the warning, empty when
+// nothing was left out.
+std::string skip_undecodable_markers(Dataset& ds) {
+  const std::vector<std::string> known = tag_family_names();
+  const auto decodable = [&](const std::string& f) { return std::find(known.begin(), known.end(), f) != known.end(); };
+  std::vector<MarkerInfo> kept;
+  std::map<std::string, int> skipped;
+  for (const MarkerInfo& m : ds.markers)
+    if (decodable(m.family))
+      kept.push_back(m);
+    else
+      ++skipped[m.family];
+  if (!decodable(ds.default_family)) ds.default_family = kept.empty() ? "tag36h11" : kept.front().family;
+  if (skipped.empty()) return "";
+  ds.markers = std::move(kept);
+  std::string families;
+  int count = 0;
+  for (const auto& [family, n] : skipped) families += (families.empty() ? "" : ", ") + family, count += n;
+  return std::to_string(count) + " marker(s) of dataset.json of a family the AprilTag detector cannot decode (" +
+         families + ") left out: a ChArUco board's markers are used through its board (\"boards\")";
+}
+
+// No tag of the map and no usable board: why.
+std::string board_failure(const Dataset& ds, const Detections& dets) {
+  std::string text = "no usable board of dataset.json's " + std::to_string(ds.boards.size()) + " and no tag of the "
+                     "marker map found in " + std::to_string(ds.views.size()) + " image(s)";
+  for (const std::vector<BoardDetection>& v : dets.boards.views)
+    for (const BoardDetection& d : v)
+      if (!d.note.empty()) return text + " (" + std::to_string(dets.boards.found) + " board(s) found but left out: " +
+                                  ds.boards[d.board].name + ": " + d.note + ")";
+  return text;
+}
+
 // No detection names a tag of the marker map: the usual cause is the tag
 // family (dataset.json or --family). The detector's other families are
 // tried on the first few images, exact codes only (no false decodes), and
@@ -216,6 +253,7 @@ std::string family_diagnosis(const Dataset& ds, const DetectorOptions& detector,
 void append_note(std::string& notes, const std::string& note) { notes += (notes.empty() ? "" : "; ") + note; }
 
 // 3. Intrinsics: the dataset's, or initialised from planar groups of tags.
+// With usable board views, the boards' corners initialise them instead.
 Intrinsics initial_intrinsics(const Dataset& ds, const ImageSize& size, const Detections& dets,
                               bool estimate_intrinsics) {
   Intrinsics out;
@@ -225,7 +263,9 @@ Intrinsics initial_intrinsics(const Dataset& ds, const ImageSize& size, const De
     return out;
   }
   // The headers' common size (check_image_sizes): no need to decode an image for it.
-  const IntrinsicsInit init = initialise_intrinsics(size.width, size.height, dets.views, ds.markers);
+  const IntrinsicsInit init = dets.boards.usable > 0
+                                  ? board_intrinsics(ds, size.width, size.height, dets.boards)
+                                  : initialise_intrinsics(size.width, size.height, dets.views, ds.markers);
   out.note = init.note;
   if (init.status == Status::kInsufficient)
     throw InputError(ds.root.string() + ": dataset.json has no camera and the intrinsics cannot be initialised: " +
@@ -242,11 +282,14 @@ Intrinsics initial_intrinsics(const Dataset& ds, const ImageSize& size, const De
 // no tag with a given pose is seen, the given poses cannot fix the frame:
 // the layout is then estimated from the lowest observed tag, as without a
 // map, and the note says so.
+bool any_map_tag(const Detections& dets, const std::vector<MarkerInfo>& markers);
+
 Layout initial_layout(const Dataset& ds, const CameraModel& camera, const Detections& dets) {
   Layout out;
   out.markers = ds.markers;
   out.given.assign(ds.markers.size(), false);
-  if (ds.has_marker_map()) {
+  // No tag seen (boards only): the given tag poses are the map, nothing is chained.
+  if (ds.has_marker_map() || !any_map_tag(dets, ds.markers)) {
     out.given.assign(ds.markers.size(), true);
     return out;
   }
@@ -501,7 +544,7 @@ class Adjustment {
  public:
   Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
              const Intrinsics& intrinsics, const Layout& layout, const std::vector<ViewPose>& poses,
-             const Facets& facets, Detections& dets);
+             const Facets& facets, const BoardPoses& board_poses, Detections& dets);
   void Run();
 
   const BundleSlots& slots() const { return slots_; }
@@ -528,12 +571,20 @@ class Adjustment {
   void AddGaugeScale();
   int RejectOutliers();
   void Resolve();
+  void SetupBoards();
+  void AddBoardOptions(BundleOptions& bo) const;
+  void FillBoardObservations();
+  bool HasTagObservations() const;
+  void UpdateBoards();
 
   const Dataset& ds_;
   const DetectorOptions& detector_;
   const std::vector<MarkerInfo>& markers_;
   const std::vector<bool>& given_;  // Layout::given
   std::vector<ViewDetections>& dets_;
+  BoardDetections& boards_;
+  const BoardPoses& board_poses_;
+  std::vector<double> board_weight_;  // per dataset board: its corners' weight (1 / sigma in common units)
   bool estimate_intrinsics_;
   BundleProblem bp_;
   BundleSlots slots_;
@@ -547,12 +598,15 @@ class Adjustment {
 
 Adjustment::Adjustment(const Dataset& ds, const CalibrateOptions& options, const DetectorOptions& detector,
                        const Intrinsics& intrinsics, const Layout& layout, const std::vector<ViewPose>& poses,
-                       const Facets& facets, Detections& dets)
+                       const Facets& facets, const BoardPoses& board_poses, Detections& dets)
     : ds_(ds),
       detector_(detector),
       markers_(layout.markers),
       given_(layout.given),
       dets_(dets.views),
+      boards_(dets.boards),
+      board_poses_(board_poses),
+      board_weight_(ds.boards.size(), 1.0),
       estimate_intrinsics_(intrinsics.estimated),
       noise_(options.correlated_corners) {
   slots_.excluded = &dets.excluded;
@@ -584,6 +638,43 @@ void Adjustment::Setup(const CameraModel& camera, const std::vector<ViewPose>& p
       slots_.facet[f] = static_cast<int>(bp_.facets.size());
       bp_.facets.push_back(*facets.planes[f]);
     }
+  SetupBoards();
+}
+
+// Each placed board is one rigid object of the bundle problem, after the
+// markers: its inner corners are its points (BundleProblem::tag_points).
+void Adjustment::SetupBoards() {
+  slots_.board.assign(ds_.boards.size(), -1);
+  if (ds_.boards.empty()) return;
+  bp_.tag_points.assign(bp_.T_world_tag.size(), {});
+  for (std::size_t b = 0; b < ds_.boards.size(); ++b) {
+    if (!board_poses_.T_world_board[b]) continue;
+    const BoardLayout& layout = ds_.boards[b].layout;
+    slots_.board[b] = static_cast<int>(bp_.T_world_tag.size());
+    bp_.T_world_tag.push_back(*board_poses_.T_world_board[b]);
+    bp_.tag_size.push_back(layout.square);
+    std::vector<Vec3> pts;
+    for (int k = 0; k < layout.inner_corner_count(); ++k) pts.push_back(layout.inner_corner(k));
+    bp_.tag_points.push_back(std::move(pts));
+  }
+}
+
+// Boards: a given pose held, the gauge board fixing the frame when nothing
+// else does, the others estimated (the marker map's tags then held).
+void Adjustment::AddBoardOptions(BundleOptions& bo) const {
+  bool estimated = false;
+  for (std::size_t b = 0; b < slots_.board.size(); ++b)
+    estimated = estimated || (slots_.board[b] >= 0 && !board_poses_.held[b] && static_cast<int>(b) != board_poses_.gauge);
+  if (estimated && !bo.estimate_tags) {
+    bo.estimate_tags = true;
+    for (int slot : slots_.tag)
+      if (slot >= 0) bo.held_tags.push_back(slot);
+  }
+  for (std::size_t b = 0; b < slots_.board.size(); ++b) {
+    if (slots_.board[b] < 0) continue;
+    if (board_poses_.held[b]) bo.held_tags.push_back(slots_.board[b]);
+    if (static_cast<int>(b) == board_poses_.gauge) bo.gauge_tag = slots_.board[b];
+  }
 }
 
 // What is estimated follows the dataset: intrinsics when unknown (or asked
@@ -604,6 +695,7 @@ BundleOptions Adjustment::Options(const CalibrateOptions& options, bool estimate
     }
   }
   bo.estimate_facets = !bp_.facets.empty();
+  AddBoardOptions(bo);
   return bo;
 }
 
@@ -626,6 +718,76 @@ void Adjustment::FillObservations() {
       bp_.observations.push_back(
           {slots_.view[v], slots_.tag[m], d.mirrored ? slots_.facet[d.facet] : -1, k, d.corners[k], w, group});
   });
+  FillBoardObservations();
+}
+
+// The usable board detections' corners (not rejected), each with its board's weight.
+void Adjustment::FillBoardObservations() {
+  for (std::size_t v = 0; v < boards_.views.size(); ++v) {
+    if (slots_.view[v] < 0) continue;
+    for (const BoardDetection& d : boards_.views[v]) {
+      if (!d.usable() || slots_.board[d.board] < 0) continue;
+      for (std::size_t i = 0; i < d.ids.size(); ++i)
+        if (!d.rejected[i])
+          bp_.observations.push_back(
+              {slots_.view[v], slots_.board[d.board], -1, d.ids[i], d.corners[i], board_weight_[d.board], -1});
+    }
+  }
+}
+
+bool Adjustment::HasTagObservations() const {
+  bool any = false;
+  slots_.for_each_usable(std::as_const(dets_), markers_, [&](int, int, const TagDetection&) { any = true; });
+  return any;
+}
+
+// 8, boards: each board's corner sigma from its residuals (degrees of
+// freedom as ClassRedundancy shares them: each residual less its share of
+// the view, board and intrinsics it depends on), corners beyond 5 sigma
+// rejected, and the weight common sigma / board sigma for the next solve.
+void Adjustment::UpdateBoards() {
+  const int nb = static_cast<int>(ds_.boards.size());
+  if (nb == 0 || ba_.status == Status::kInsufficient) return;
+  std::vector<double> view_res(bp_.T_world_cam.size(), 0), tag_res(bp_.T_world_tag.size(), 0);
+  for (const BundleObservation& o : bp_.observations) view_res[o.view] += 2, tag_res[o.tag] += 2;
+  const double all_res = 2.0 * bp_.observations.size();
+  const double intrinsics = bo_.estimate_intrinsics ? 8.0 : 0.0;
+  std::vector<double> sq(nb, 0), dof(nb, 0);
+  struct Corner {
+    BoardDetection* d;
+    std::size_t i;
+    double r;
+  };
+  std::vector<std::vector<Corner>> corners(nb);
+  for (std::size_t v = 0; v < boards_.views.size(); ++v) {
+    const int vs = slots_.view[v];
+    if (vs < 0) continue;
+    for (BoardDetection& d : boards_.views[v]) {
+      const int bs = d.usable() ? slots_.board[d.board] : -1;
+      if (bs < 0) continue;
+      const bool free = bo_.estimate_tags && !board_poses_.held[d.board] && d.board != board_poses_.gauge;
+      const double share = 6.0 / view_res[vs] + (free ? 6.0 / tag_res[bs] : 0.0) + intrinsics / all_res;
+      for (std::size_t i = 0; i < d.ids.size(); ++i) {
+        if (d.rejected[i]) continue;
+        const Vec3 X = ba_.T_world_tag[bs] * ds_.boards[d.board].layout.inner_corner(d.ids[i]);
+        const double r = (ba_.camera.project_unchecked(ba_.T_world_cam[vs].inverse() * X) - d.corners[i]).norm();
+        sq[d.board] += r * r;
+        dof[d.board] += 2.0 * (1.0 - share);
+        corners[d.board].push_back({&d, i, r});
+      }
+    }
+  }
+  const bool tags = HasTagObservations();
+  const double common = tags ? noise_.common_sigma_px(ba_.sigma_px) : 1.0;
+  constexpr double kOutlierSigmas = 5;  // on the 2-D residual norm
+  for (int b = 0; b < nb; ++b) {
+    if (!(dof[b] > 0)) continue;
+    const double sigma = std::sqrt(sq[b] / dof[b]);
+    for (const Corner& c : corners[b])
+      if (c.r > kOutlierSigmas * sigma) c.d->rejected[c.i] = true;
+    // Without tags the boards' weight-1 sigma is the posterior one.
+    if (sigma > 0 && tags) board_weight_[b] = common / sigma;
+  }
 }
 
 // Residuals of a detection's corners under the current solution (predicted - observed).
@@ -777,17 +939,22 @@ void Adjustment::Run() {
   const bool covariance = bo_.covariance;
   bo_.covariance = false;
   Solve();
-  if (estimate_intrinsics_ && detector_.refine && ba_.status != Status::kInsufficient) {
+  const bool tags = HasTagObservations();
+  if (tags && estimate_intrinsics_ && detector_.refine && ba_.status != Status::kInsufficient) {
     const Clock::time_point t0 = Clock::now();
     RefitCorners();
     refit_s_ += seconds_since(t0);
     Resolve();
   }
   // Twice: the model and the rejection each use the previous solution.
+  // Boards only: no tag noise model; the posterior sigma is the boards'.
   constexpr int kPasses = 2;
   for (int pass = 0; pass < kPasses && ba_.status != Status::kInsufficient; ++pass) {
-    EstimateNoiseModel();
-    RejectOutliers();
+    if (tags) {
+      EstimateNoiseModel();
+      RejectOutliers();
+    }
+    UpdateBoards();
     bo_.covariance = covariance && pass == kPasses - 1;
     Resolve();
   }
@@ -1091,6 +1258,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   const double cpu0 = process_cpu_seconds();
   Clock::time_point t0 = Clock::now();
   Dataset ds = load_dataset(folder);
+  if (const std::string w = skip_undecodable_markers(ds); !w.empty()) report.warnings.push_back(w);
   const CalibrateOutputs outputs = check_outputs(options, ds);
   const ImageSize image_size = check_image_sizes(ds);  // every header, once
   if (!options.encoding.empty()) ds.images.encoding = options.encoding;
@@ -1109,12 +1277,17 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   const formats::EncodingReport encoding =
       check_images_encoding(ds, declared_encoding, encoding_source, detector, options.quiet, dets, images,
                             report);  // 2b
+  const CameraModel* known_camera = ds.camera && !options.estimate_intrinsics ? &*ds.camera : nullptr;
+  dets.boards = detect_view_boards(ds, images, known_camera, options.detector.threads);  // 2c
   if (!options.overlays) images.release_all();
   report.detections = dets.count;
   report.mirrored = dets.mirrored;
   report.times.detection = seconds_since(t0);
-  if (!any_map_tag(dets, ds.markers)) {
-    report.failure = family_diagnosis(ds, detector, dets, images);
+  if (dets.boards.found > dets.boards.usable)
+    report.warnings.push_back(std::to_string(dets.boards.found - dets.boards.usable) +
+                              " board detection(s) left out (calibration.json board_detections: their notes)");
+  if (!any_map_tag(dets, ds.markers) && dets.boards.usable == 0) {
+    report.failure = ds.boards.empty() ? family_diagnosis(ds, detector, dets, images) : board_failure(ds, dets);
     report.rms_px = std::nan("");
     report.times.parts.images_decoded = images.decodes();
     report.times.parts.cpu = process_cpu_seconds() - cpu0;
@@ -1129,6 +1302,8 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   const Layout layout = initial_layout(ds, intrinsics.camera, dets);                         // 4
   std::vector<ViewPose> poses =
       initial_view_poses(intrinsics.camera, dets, layout.markers, options.detector.threads);  // 5
+  const BoardPoses board_poses = initial_board_poses(ds, intrinsics.camera, dets.boards,
+                                                     layout.estimated && layout.gauge_tag_id >= 0, poses);  // 5b
   report.times.pnp = seconds_since(t0);
 
   t0 = Clock::now();
@@ -1145,7 +1320,7 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
                               "would be poorly determined (the facets' notes)");
 
   t0 = Clock::now();
-  Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, dets);  // 7, 8
+  Adjustment adjustment(ds, options, detector, intrinsics, layout, poses, facets, board_poses, dets);  // 7, 8
   adjustment.Run();
   report.times.bundle = seconds_since(t0);
   adjustment.AddTimes(report.times.parts);
@@ -1154,6 +1329,9 @@ CalibrationReport calibrate(const fs::path& folder, const CalibrateOptions& opti
   CalibrationState st =
       calibration_state(ds, detector, dets, intrinsics, layout, poses, facets, adjustment, report.warnings);
   st.inconsistency = inconsistent_views(layout, adjustment, dets);
+  st.boards = &dets.boards;
+  st.board_poses = &board_poses;
+  st.board_slot = adjustment.slots().board;
   st.encoding = encoding;
   st.warnings = report.warnings;
   report.calibration_json = outputs.json;

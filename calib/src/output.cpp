@@ -83,6 +83,17 @@ std::optional<Vec2> reprojection(const CalibrationState& st, std::size_t view, c
 
 bool solved(const CalibrationState& st) { return st.bundle->status != Status::kInsufficient; }
 
+// Pixel where the estimate puts inner corner `id` of a board detection in view v.
+std::optional<Vec2> board_reprojection(const CalibrationState& st, std::size_t v, const BoardDetection& d, int id) {
+  const BundleResult& ba = *st.bundle;
+  const int vs = st.view_slot[v];
+  if (vs < 0 || !solved(st) || d.board < 0 || st.board_slot[d.board] < 0) return std::nullopt;
+  const Vec3 X = ba.T_world_tag[st.board_slot[d.board]] * st.dataset->boards[d.board].layout.inner_corner(id);
+  return ba.camera.project(ba.T_world_cam[vs].inverse() * X);
+}
+
+Json px_json(const std::optional<Vec2>& p) { return p ? Json::array({p->x(), p->y()}) : Json(nullptr); }
+
 // A covariance the bundle adjustment could not determine is written as null
 // with status ill_conditioned, never as the zeros BundleResult holds for it:
 // zero would state an exact estimate.
@@ -300,8 +311,94 @@ formats::Calibration calibration_of(const CalibrationState& st, const StageTimes
   return cal;
 }
 
+namespace {
+
+Json to_json_matrix(const Mat6& m) {
+  Json rows = Json::array();
+  for (int r = 0; r < 6; ++r) {
+    Json row = Json::array();
+    for (int c = 0; c < 6; ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// calibration.json "boards" (docs/dataset.md): per dataset board its
+// estimated pose, covariance (as a tag's) and status.
+Json boards_json(const CalibrationState& st) {
+  const BundleResult& ba = *st.bundle;
+  Json out = Json::array();
+  for (std::size_t b = 0; b < st.dataset->boards.size(); ++b) {
+    const formats::BoardInfo& info = st.dataset->boards[b];
+    const int bs = st.board_slot[b];
+    Json j = {{"name", info.name}, {"type", info.layout.type}};
+    std::string note = st.board_poses->notes[b];
+    const bool held = st.board_poses->held[b], gauge = static_cast<int>(b) == st.board_poses->gauge;
+    Json cov = nullptr;
+    Status status = Status::kInsufficient;
+    if (bs >= 0 && solved(st)) {
+      j["T_world_board"] = to_json(Mat4(ba.T_world_tag[bs].matrix()));
+      status = held || gauge ? Status::kOk : ba.tag_status[bs];
+      if (held || gauge) {
+        cov = to_json_matrix(Mat6::Zero());
+      } else if (status == Status::kOk && ba.covariance_known) {
+        cov = to_json_matrix(Mat6(stated(ba.tag_covariance[bs])));
+      } else if (status != Status::kInsufficient) {
+        status = Status::kIllConditioned;
+        append_note(note, kUnknownCovariance);
+      }
+    } else {
+      j["T_world_board"] = nullptr;
+      if (note.empty()) note = "never detected";
+    }
+    j["covariance"] = cov;
+    j["status"] = gauge && bs >= 0 ? std::string("gauge") : std::string(status_name(status));
+    j["note"] = note;
+    out.push_back(j);
+  }
+  return out;
+}
+
+// calibration.json "board_detections": every board found in every view,
+// its corners by id with the estimate's reprojections.
+Json board_detections_json(const CalibrationState& st) {
+  Json out = Json::array();
+  for (std::size_t v = 0; v < st.boards->views.size(); ++v)
+    for (const BoardDetection& d : st.boards->views[v]) {
+      Json corners = Json::array(), reprojected = Json::array(), used = Json::array();
+      for (std::size_t i = 0; i < d.ids.size(); ++i) {
+        corners.push_back(px_json(d.corners[i]));
+        const std::optional<Vec2> q = board_reprojection(st, v, d, d.ids[i]);
+        reprojected.push_back(px_json(q));
+        used.push_back(d.usable() && !d.rejected[i] && q.has_value());
+      }
+      out.push_back({{"view", st.dataset->views[v].name}, {"board", st.dataset->boards[d.board].name},
+                     {"markers", d.markers}, {"ids", d.ids}, {"corners_px", corners},
+                     {"reprojected_px", reprojected}, {"used", used}, {"note", d.note}});
+    }
+  return out;
+}
+
+}  // namespace
+
 void write_calibration_json(const CalibrationState& st, const fs::path& path, const StageTimes& times) {
-  formats::write_calibration(path, calibration_of(st, times));
+  const formats::Calibration cal = calibration_of(st, times);
+  if (!st.boards || st.dataset->boards.empty()) {
+    formats::write_calibration(path, cal);
+    return;
+  }
+  // The boards are calib's own keys beside formats' (which reads past them).
+  Json j = formats::to_json(cal);
+  j["boards"] = boards_json(st);
+  j["board_detections"] = board_detections_json(st);
+  if (st.board_poses->gauge >= 0 && st.board_slot[st.board_poses->gauge] >= 0) {
+    const std::string& name = st.dataset->boards[st.board_poses->gauge].name;
+    j["gauge"] = {{"type", "marker_map"},
+                  {"note", "no tag of known pose seen: board " + name + " defines the world frame (T_world_board = "
+                           "identity; board_gauge)"}};
+    j["board_gauge"] = name;
+  }
+  write_json_file_atomic(path, j);
 }
 
 namespace {
@@ -360,6 +457,19 @@ std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v
     cv::putText(img, label, cv::Point(static_cast<int>(c.x()) - 8, static_cast<int>(c.y()) + 4),
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, det_colour, 1, cv::LINE_AA);
   }
+  if (st.boards && v < st.boards->views.size())
+    for (const BoardDetection& d : st.boards->views[v]) {
+      const cv::Scalar colour = d.usable() ? cv::Scalar(255, 255, 0) : cv::Scalar(128, 128, 128);
+      for (std::size_t i = 0; i < d.ids.size(); ++i) {
+        cv::circle(img, P(d.corners[i]), 2 * one, colour, 1, cv::LINE_AA, shift);
+        if (const auto q = board_reprojection(st, v, d, d.ids[i])) {
+          cv::line(img, P(d.corners[i]), P(d.corners[i] + gain * (*q - d.corners[i])), cv::Scalar(0, 220, 255), 1,
+                   cv::LINE_AA, shift);
+          cv::drawMarker(img, cv::Point(static_cast<int>(std::lround(q->x())), static_cast<int>(std::lround(q->y()))),
+                         cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 4, 1);
+        }
+      }
+    }
   char legend[200];
   std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
                 ds.views[v].name.c_str(), gain);

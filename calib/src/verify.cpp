@@ -213,6 +213,9 @@ void Thresholds::load(const fs::path& file) {
 
 namespace {
 
+using formats::TruthBoard;
+using formats::TruthBoardObservation;
+
 struct TruthIndex {
   const Truth* truth = nullptr;
   std::map<std::string, int> view;  // name -> index into truth->views
@@ -240,6 +243,10 @@ struct Accumulated {
   std::vector<formats::FacetError> facets_out;
   std::map<std::string, int> status_counts;
   bool intrinsics_estimated = false;
+  // Boards (calibration.json "boards" and "board_detections" against
+  // truth.json's boards and board_observations; first calibration).
+  std::vector<double> board_corner_px, board_rot_deg, board_pos_mm;
+  int board_detections = 0, board_detections_used = 0, board_truth_observations = 0;
 };
 
 // The frames of one calibration against truth. With an estimated layout the
@@ -251,7 +258,30 @@ struct Frames {
   Rigid3 T_true_est = Rigid3::Identity(), T_gauge = Rigid3::Identity();
 };
 
-Frames gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where) {
+// The truth board of a calibration.json board name, or null.
+const TruthBoard* truth_board(const Truth& truth, const std::string& name, int* index = nullptr) {
+  for (std::size_t b = 0; b < truth.boards.size(); ++b)
+    if (truth.boards[b].name == name) {
+      if (index) *index = static_cast<int>(b);
+      return &truth.boards[b];
+    }
+  return nullptr;
+}
+
+// A board as the gauge (calibration.json "board_gauge"): the world frame is
+// its frame.
+Frames board_gauge_frames(const Json& boards, const TruthIndex& ix, const std::string& where) {
+  Frames fr;
+  const std::string name = boards.value("board_gauge", std::string());
+  const TruthBoard* tb = truth_board(*ix.truth, name);
+  if (!tb) throw InputError(where + ": gauge board \"" + name + "\" is not in truth.json");
+  fr.T_gauge = fr.T_true_est = tb->T_world_board;
+  return fr;
+}
+
+Frames gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where,
+                    const Json& boards) {
+  if (boards.contains("board_gauge")) return board_gauge_frames(boards, ix, where);
   Frames fr;
   if (cal.gauge.type != "tag") return fr;
   const int g = cal.gauge.tag;
@@ -412,10 +442,17 @@ void accumulate_detections(const formats::Calibration& cal, const Truth& truth, 
         acc->corner_library.push_back((d.library_corners_px[k] - *o.corners_px[k]).norm());
       }
   }
+  // Tags of a family other than the detector's (a ChArUco board's ArUco
+  // markers) were not looked for: not eligible.
+  const auto detectable = [&](int id) {
+    return std::any_of(truth.tags.begin(), truth.tags.end(), [&](const Truth::Tag& t) {
+      return t.id == id && (cal.detector.family.empty() || t.family == cal.detector.family);
+    });
+  };
   for (std::size_t i = 0; i < truth.observations.size(); ++i) {
     const TruthObservation& o = truth.observations[i];
     const bool all_visible = o.visible[0] && o.visible[1] && o.visible[2] && o.visible[3];
-    if (all_visible && o.shortest_side_px.value_or(0) >= 20) {
+    if (all_visible && o.shortest_side_px.value_or(0) >= 20 && detectable(o.tag)) {
       ++acc->eligible;
       acc->recalled += obs_found[i];
     }
@@ -424,11 +461,60 @@ void accumulate_detections(const formats::Calibration& cal, const Truth& truth, 
 
 using detail::Judged;
 
-// One calibration to judge and the file that names it in messages.
+// Board corners (calibration.json "board_detections") against truth.json's
+// board_observations, matched by view and board name: per used corner, the
+// distance to its true projection where visible. Estimated boards' poses
+// (not held, not the gauge) against truth.json's boards, in the true frame.
+void accumulate_boards(const Json& j, const Truth& truth, const Frames& fr, Accumulated* acc) {
+  acc->board_truth_observations = static_cast<int>(truth.board_observations.size());
+  for (const Json& d : j.value("board_detections", Json::array())) {
+    int b = -1;
+    if (!truth_board(truth, d.value("board", std::string()), &b)) continue;
+    ++acc->board_detections;
+    const std::string view = d.value("view", std::string());
+    const TruthBoardObservation* o = nullptr;
+    for (const TruthBoardObservation& t : truth.board_observations)
+      if (t.view == view && t.board == b && t.facet < 0) o = &t;
+    const Json& ids = d.at("ids");
+    bool any_used = false;
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (!d.at("used").at(i).get<bool>()) continue;
+      any_used = true;
+      const int id = ids[i].get<int>();
+      if (!o || id < 0 || id >= static_cast<int>(o->corners_px.size()) || !o->corners_px[id] || !o->visible[id])
+        continue;
+      const Vec2 px(d.at("corners_px")[i][0].get<double>(), d.at("corners_px")[i][1].get<double>());
+      acc->board_corner_px.push_back((px - *o->corners_px[id]).norm());
+    }
+    acc->board_detections_used += any_used;
+  }
+  for (const Json& e : j.value("boards", Json::array())) {
+    const TruthBoard* tb = truth_board(truth, e.value("name", std::string()));
+    const std::string status = e.value("status", std::string());
+    if (!tb || e.at("T_world_board").is_null() || status == "gauge" || status == "insufficient") continue;
+    if (e.value("note", std::string()).find("held") != std::string::npos) continue;
+    const Rigid3 est = fr.T_true_est * Rigid3(mat4_from_json(e.at("T_world_board"), "calibration.json boards"));
+    acc->board_rot_deg.push_back(rotation_angle_between(est.linear(), tb->T_world_board.linear()) * 180.0 / M_PI);
+    acc->board_pos_mm.push_back((est.translation() - tb->T_world_board.translation()).norm() * 1e3);
+  }
+}
+
+// One calibration to judge and the file that names it in messages; `boards`
+// holds calibration.json's board keys (lfsim's own calibration.json only).
 struct Judging {
   formats::Calibration calibration;
   std::string where;
+  Json boards = Json::object();
 };
+
+// calibration.json's board keys ("boards", "board_detections", "board_gauge").
+Json board_keys(const fs::path& file) {
+  const Json j = read_json_file(file);
+  Json out = Json::object();
+  for (const char* k : {"boards", "board_detections", "board_gauge"})
+    if (j.contains(k)) out[k] = j.at(k);
+  return out;
+}
 
 Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, const Judged& judged) {
   const TruthIndex ix = index_truth(truth);
@@ -437,7 +523,7 @@ Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, con
     const formats::Calibration& cal = cals[ci].calibration;
     const std::string& where = cals[ci].where;
     const bool first = ci == 0;
-    const Frames fr = gauge_frames(cal, ix, where);
+    const Frames fr = gauge_frames(cal, ix, where, cals[ci].boards);
     accumulate_intrinsics(cal, truth, &acc);
     // The worst of the calibrations; one without a finite RMS makes it
     // undetermined (NaN), which check() reports as a failure, never as 0 px.
@@ -445,6 +531,7 @@ Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, con
     if (judged.poses) accumulate_poses(cal, ix, fr, first, where, &acc);
     accumulate_facets(cal, truth, fr, first, &acc);
     if (first && judged.detections) accumulate_detections(cal, truth, &acc);
+    if (first) accumulate_boards(cals[ci].boards, truth, fr, &acc);
   }
   return acc;
 }
@@ -596,6 +683,15 @@ std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& t
       line("corner error (px) median: refined / library",
            fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", median(a.corner_library)), "");
   }
+  if (a.board_detections > 0 || a.board_truth_observations > 0) {
+    line("board detections used / truth", std::to_string(a.board_detections_used) + " / " +
+                                               std::to_string(a.board_truth_observations), "");
+    line("board corner error (px) median / max",
+         fmt("%.4f", median(a.board_corner_px)) + " / " + fmt("%.4f", max_of(a.board_corner_px)), "");
+  }
+  if (!a.board_rot_deg.empty())
+    line("board pose error (deg / mm) max", fmt("%.5f", max_of(a.board_rot_deg)) + " / " + fmt("%.4f", max_of(a.board_pos_mm)),
+         "");
   const formats::SigmaCheck ps = a.pose_sigma.check();
   if (!a.pose_sigma.z.empty())
     line("pose errors within 1/2/3 sigma (%)",
@@ -654,11 +750,11 @@ void write_plots(const fs::path& dir, const Accumulated& a, const Thresholds& th
 
 // verification.json, verification.md and the plots.
 void write_report(const fs::path& dir, const Accumulated& a, const Thresholds& th, const std::string& markdown,
-                  const formats::Verification& v) {
+                  const Json& verification) {
   fs::create_directories(dir / "verification");
   write_plots(dir / "verification", a, th);
   write_file_atomic(dir / "verification.md", markdown);
-  formats::write_verification(dir / "verification.json", v);
+  write_json_file_atomic(dir / "verification.json", verification);  // formats::to_json(Verification) + "boards"
 }
 
 }  // namespace
@@ -681,7 +777,7 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
   } else {
     std::vector<fs::path> cal_files = options.calibrations;
     if (cal_files.empty()) cal_files.push_back(ds.root / "calibration.json");
-    for (const fs::path& f : cal_files) cals.push_back(Judging{formats::read_calibration(f), f.string()});
+    for (const fs::path& f : cal_files) cals.push_back(Judging{formats::read_calibration(f), f.string(), board_keys(f)});
   }
 
   const Accumulated acc = accumulate(*truth, cals, judged);
@@ -695,11 +791,24 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
     v.external_detections = ext->detections;
   }
   out.verification = formats::to_json(v);
+  if (acc.board_detections > 0 || acc.board_truth_observations > 0) {
+    const auto num = [](double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); };
+    out.verification["boards"] = {
+        {"detections", acc.board_detections},
+        {"detections_used", acc.board_detections_used},
+        {"truth_observations", acc.board_truth_observations},
+        {"corners", acc.board_corner_px.size()},
+        {"corner_error_px", {{"median", num(median(acc.board_corner_px))},
+                             {"p95", num(percentile(acc.board_corner_px, 0.95))},
+                             {"max", num(max_of(acc.board_corner_px))}}},
+        {"pose_error", {{"rotation_deg_max", num(max_of(acc.board_rot_deg))},
+                        {"translation_mm_max", num(max_of(acc.board_pos_mm))}}}};
+  }
   out.table = table_of(acc, checked, options.thresholds, ds.root, cals.size(), judged,
                        v.trajectory ? trajectory_lines(*v.trajectory) : std::string(),
                        v.external_detections.has_value());
   write_report(options.output_dir.empty() ? ds.root : options.output_dir, acc, options.thresholds,
-               markdown_of(acc, checked, out.table, ds.root), v);
+               markdown_of(acc, checked, out.table, ds.root), out.verification);
   return out;
 }
 

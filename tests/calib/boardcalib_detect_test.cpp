@@ -12,6 +12,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "boardcalib_images.h"
 #include "lfsim/calib/boards.h"
 #include "lfsim/calib/internal/opencv_board.h"
 #include "lfsim/core/board.h"
@@ -20,50 +21,9 @@
 namespace lfsim::calib {
 namespace {
 
-// Drawing: pixels per square, about the 4x target's (no aliasing in the warp),
-// markers (0.75 of a square, 6 cells of DICT_4X4) on whole pixels.
-constexpr int kPx = 192;
-
-BoardLayout charuco(int sx, int sy, bool legacy = false) {
-  BoardLayout b;
-  b.type = "charuco";
-  b.squares_x = sx, b.squares_y = sy;
-  b.square = 0.04, b.marker = 0.03;
-  b.dictionary = "DICT_4X4_50";
-  b.legacy = legacy;
-  return b;
-}
-
-BoardLayout checkerboard(int sx, int sy) {
-  BoardLayout b;
-  b.type = "checkerboard";
-  b.squares_x = sx, b.squares_y = sy;
-  b.square = 0.04;
-  return b;
-}
-
-// The printed board, kPx pixels per square (pixel centres at (j + 0.5) / kPx
-// squares), squares by black_square, markers by cv::aruco::drawMarker at
-// the layout's marker corners (integer pixels for square 0.04, marker 0.03).
-cv::Mat draw_board(const BoardLayout& b) {
-  cv::Mat img(b.squares_y * kPx, b.squares_x * kPx, CV_8UC1, cv::Scalar(255));
-  for (int i = 0; i < b.squares_y; ++i)
-    for (int j = 0; j < b.squares_x; ++j)
-      if (b.black_square(i, j)) img(cv::Rect(j * kPx, i * kPx, kPx, kPx)).setTo(0);
-  if (!b.is_charuco()) return img;
-  const cv::Ptr<cv::aruco::Dictionary> dict =
-      cv::aruco::getPredefinedDictionary(cv::aruco::PREDEFINED_DICTIONARY_NAME(opencv_dictionary_id(b.dictionary)));
-  const double ppm = kPx / b.square;
-  const int side = static_cast<int>(std::lround(b.marker * ppm));
-  for (int m = 0; m < b.marker_count(); ++m) {
-    const Vec3 tl = b.marker_corners(m)[0];
-    cv::Mat marker;
-    cv::aruco::drawMarker(dict, m, side, marker, 1);
-    marker.copyTo(img(cv::Rect(static_cast<int>(std::lround(tl.x() * ppm)), static_cast<int>(std::lround(tl.y() * ppm)),
-                               side, side)));
-  }
-  return img;
-}
+using test::charuco;
+using test::checkerboard;
+using test::render;
 
 // Board metres -> target pixels: a camera (f = 600 px, 640 x 480) 0.45 m
 // from the board's centre, tilted by `tilt` about the image x axis, the
@@ -78,21 +38,6 @@ cv::Matx33d board_to_image(const BoardLayout& b, int quarter, double tilt_deg = 
   const cv::Matx33d K(600, 0, 319.5, 0, 600, 239.5, 0, 0, 1);
   const cv::Matx33d Rt(R(0, 0), R(0, 1), T[0], R(1, 0), R(1, 1), T[1], R(2, 0), R(2, 1), T[2]);
   return K * Rt;
-}
-
-cv::Mat render(const BoardLayout& b, const cv::Matx33d& H) {
-  constexpr int kF = 4;
-  const double ppm = kPx / b.square;
-  // Drawing pixel -> board metres, then target -> high-resolution pixels.
-  const cv::Matx33d draw_to_board(1 / ppm, 0, 0.5 / ppm, 0, 1 / ppm, 0.5 / ppm, 0, 0, 1);
-  const cv::Matx33d up(kF, 0, (kF - 1) / 2.0, 0, kF, (kF - 1) / 2.0, 0, 0, 1);
-  cv::Mat hi, out;
-  cv::warpPerspective(draw_board(b), hi, up * H * draw_to_board, cv::Size(640 * kF, 480 * kF), cv::INTER_LINEAR,
-                      cv::BORDER_CONSTANT, cv::Scalar(255));
-  cv::resize(hi, out, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
-  // A little contrast off the rails: paper is not white, ink not black.
-  out.convertTo(out, CV_8U, 0.8, 25);
-  return out;
 }
 
 Vec2 expected(const BoardLayout& b, const cv::Matx33d& H, int id) {

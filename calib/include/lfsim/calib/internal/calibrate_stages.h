@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "lfsim/calib/internal/board_stages.h"
 #include "lfsim/calib/pnp.h"
 #include "lfsim/calib/types.h"
 #include "lfsim/core/camera.h"
@@ -31,6 +32,7 @@ struct Detections {
   // or a view not sized: used. Set by initial_facets.
   std::vector<std::vector<std::string>> excluded;
   int count = 0, mirrored = 0;
+  BoardDetections boards;  // dataset.json "boards", per view (board_stages.h)
 };
 
 // 3: the camera the initial estimates use.
@@ -66,6 +68,7 @@ struct Facets {
 // in it).
 struct BundleSlots {
   std::vector<int> view, tag, facet;
+  std::vector<int> board;  // per dataset board: its slot among BundleProblem's tags (after the markers')
   // Detections::excluded, or null: none excluded.
   const std::vector<std::vector<std::string>>* excluded = nullptr;
   bool is_excluded(std::size_t v, std::size_t i) const {

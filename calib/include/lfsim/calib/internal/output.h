@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lfsim/calib/calibrate.h"
+#include "lfsim/calib/internal/board_stages.h"
 #include "lfsim/core/json.h"
 #include "lfsim/formats/calibration.h"
 
@@ -45,6 +46,11 @@ struct CalibrationState {
   BundleOptions bundle_options;
   std::optional<formats::EncodingReport> encoding;  // the encoding check (encoding_check.h)
   std::vector<std::string> warnings;                // CalibrationReport::warnings
+  // Boards (board_stages.h): detections per view, initial poses, slots in
+  // the bundle result (-1: not in it); null: none.
+  const BoardDetections* boards = nullptr;
+  const BoardPoses* board_poses = nullptr;
+  std::vector<int> board_slot;
 };
 
 // calibration.json's contents: statuses, notes, covariances and sigmas to

@@ -76,7 +76,7 @@ void write_dataset(const fs::path& dir, const BoardLayout& b, const CameraModel&
     const Rigid3 T = view_pose(b, v, views);
     cv::imwrite((dir / "images" / (name + ".png")).string(), test::render(b, homography(cam, T), kW, kH));
     ds.views.push_back({name, "images/" + name + ".png", {}, std::nullopt, std::nullopt});
-    truth.views.push_back({name, T, std::nullopt, std::nullopt, std::nullopt});
+    truth.views.push_back({name, T, 0.1 * v, std::nullopt, std::nullopt});
     formats::TruthBoardObservation o{name, 0, -1, {}, {}};
     for (int k = 0; k < b.inner_corner_count(); ++k) {
       o.corners_px.push_back(cam.project(T.inverse() * b.inner_corner(k)));

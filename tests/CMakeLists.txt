@@ -26,10 +26,10 @@ endfunction()
 lfsim_test_dir(core lfsim_core opencv_core opencv_calib3d opencv_aruco)
 lfsim_test_dir(formats lfsim_formats lfsim_core)
 lfsim_test_dir(plot lfsim_plot lfsim_core pugixml::pugixml)
-lfsim_test_dir(scenes lfsim_scenes)
+lfsim_test_dir(scenes lfsim_scenes opencv_core opencv_aruco)
 lfsim_test_dir(render lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs
   apriltag::apriltag)
-lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc yaml-cpp
+lfsim_test_dir(sim lfsim_sim lfsim_render lfsim_scenes lfsim_core opencv_core opencv_calib3d opencv_imgproc opencv_aruco yaml-cpp
   apriltag::apriltag)
 lfsim_test_dir(lightfield lfsim_lightfield_plugins lfsim_lightfield lfsim_plot lfsim_formats lfsim_render lfsim_core opencv_core opencv_imgproc opencv_imgcodecs TBB::tbb)
 lfsim_test_dir(report lfsim_report lfsim_plot lfsim_sim lfsim_lightfield lfsim_render lfsim_scenes lfsim_calib

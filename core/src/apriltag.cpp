@@ -15,6 +15,7 @@
 #include <apriltag/tagStandard41h12.h>
 #include <apriltag/tagStandard52h13.h>
 
+#include "lfsim/core/board.h"
 #include "lfsim/core/error.h"
 
 namespace lfsim {
@@ -69,8 +70,16 @@ const FamilyEntry* find_entry(const std::string& name) {
   throw InputError("unknown AprilTag family '" + name + "'; expected one of: " + known);
 }
 
+// OpenCV's ArUco dictionaries by name (core/board.h): a marker is its
+// 1-cell black border around the dictionary's bits, the quad its outer edge.
+bool is_aruco_name(const std::string& name) {
+  for (const std::string& n : aruco_dictionary_names())
+    if (n == name) return true;
+  return false;
+}
+
 struct Family {
-  std::shared_ptr<apriltag_family_t> fam;
+  std::shared_ptr<apriltag_family_t> fam;  // null for an ArUco dictionary
   TagFamilyInfo info;
   std::map<int, std::vector<std::uint8_t>> patterns;
 };
@@ -86,8 +95,14 @@ Family& family_locked(const std::string& name) {
   auto it = m.find(name);
   if (it != m.end()) return *it->second;
   auto f = std::make_unique<Family>();
-  f->fam = make_apriltag_family(name);  // throws InputError for unknown names
   f->info.name = name;
+  if (is_aruco_name(name)) {
+    const ArucoDictionary& d = aruco_dictionary(name);
+    f->info.width_at_border = f->info.total_width = d.bits + 2;
+    f->info.ncodes = d.count;
+    return *m.emplace(name, std::move(f)).first->second;
+  }
+  f->fam = make_apriltag_family(name);  // throws InputError for unknown names
   f->info.width_at_border = f->fam->width_at_border;
   f->info.total_width = f->fam->total_width;
   f->info.ncodes = static_cast<int>(f->fam->ncodes);
@@ -99,6 +114,13 @@ Family& family_locked(const std::string& name) {
 
 std::shared_ptr<apriltag_family> make_apriltag_family(const std::string& name) {
   const FamilyEntry* e = find_entry(name);
+  if (!e && is_aruco_name(name))
+    throw InputError("tag family " + name + " is an OpenCV ArUco dictionary, which the AprilTag detector does not decode; "
+                     "AprilTag families: " + [] {
+                       std::string known;
+                       for (const FamilyEntry& f : kFamilies) known += std::string(known.empty() ? "" : ", ") + f.name;
+                       return known;
+                     }());
   if (!e) unknown_family(name);
   apriltag_family_t* f = e->create();
   if (!f) throw InternalError("AprilTag: could not create family " + name);
@@ -124,6 +146,15 @@ const std::vector<std::uint8_t>& tag_pattern(const std::string& family_name, int
                      family_name + " (0.." + std::to_string(f.info.ncodes - 1) + ")");
   auto it = f.patterns.find(id);
   if (it != f.patterns.end()) return it->second;
+  if (!f.fam) {  // an ArUco marker: black border, the dictionary's bits inside
+    const ArucoDictionary& d = aruco_dictionary(family_name);
+    const std::vector<std::uint8_t> bits = d.marker_bits(id);
+    const int n = f.info.total_width;
+    std::vector<std::uint8_t> cells(static_cast<std::size_t>(n) * n, 0);
+    for (int r = 1; r + 1 < n; ++r)
+      for (int c = 1; c + 1 < n; ++c) cells[r * n + c] = bits[(r - 1) * d.bits + (c - 1)];
+    return f.patterns.emplace(id, std::move(cells)).first->second;
+  }
   // The library's own rendering of the code: one pixel per cell.
   image_u8_t* im = apriltag_to_image(f.fam.get(), id);
   const int n = f.info.total_width;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "board_io.h"
 #include "facet_io.h"
 #include "json_reader.h"
 #include "rolling_io.h"
@@ -103,6 +104,20 @@ void read_markers(const JsonReader& r, const Json& markers, Dataset* ds) {
   }
 }
 
+void read_boards(const JsonReader& r, const Json& boards, Dataset* ds) {
+  r.array(boards, "boards");
+  for (std::size_t i = 0; i < boards.size(); ++i) {
+    const std::string p = JsonReader::at_index("boards", i);
+    BoardInfo b;
+    b.name = r.string_at(boards[i], p, "name");
+    b.layout = detail::read_board_layout(r, r.at(boards[i], p, "layout"), p + ".layout");
+    if (const Json* T = r.find(boards[i], p, "T_world_board")) b.T_world_board = r.pose(*T, p + ".T_world_board");
+    for (const BoardInfo& o : ds->boards)
+      if (o.name == b.name) r.fail(p + ".name", "a name no other board has (\"" + b.name + "\" repeats)");
+    ds->boards.push_back(b);
+  }
+}
+
 }  // namespace
 
 Dataset dataset_from_json(const Json& j, const std::string& file, const fs::path& root) {
@@ -113,6 +128,7 @@ Dataset dataset_from_json(const Json& j, const std::string& file, const fs::path
   if (const Json* c = r.find(j, "", "camera")) ds.camera = r.camera(*c, "camera");
   if (const Json* im = r.find(j, "", "images")) ds.images = read_images(r, *im);
   read_markers(r, r.at(j, "", "markers"), &ds);
+  if (const Json* b = r.find(j, "", "boards")) read_boards(r, *b, &ds);
 
   if (const Json* mj = r.find(j, "", "mirrors")) {
     ds.facet_count = r.integer_at(*mj, "mirrors", "facets", 1, 10000);
@@ -166,6 +182,15 @@ Json to_json(const Dataset& ds) {
     tags.push_back(jt);
   }
   d["markers"] = {{"family", ds.default_family}, {"tags", tags}};
+  if (!ds.boards.empty()) {
+    Json boards = Json::array();
+    for (const BoardInfo& b : ds.boards) {
+      Json jb{{"name", b.name}, {"layout", detail::board_layout_json(b.layout)}};
+      if (b.T_world_board) jb["T_world_board"] = lfsim::to_json(Mat4(b.T_world_board->matrix()));
+      boards.push_back(jb);
+    }
+    d["boards"] = boards;
+  }
   if (ds.facet_count > 0) {
     Json m{{"facets", ds.facet_count}};
     if (!ds.facet_layout.empty()) {

@@ -3,6 +3,7 @@
 
 #include <map>
 
+#include "board_io.h"
 #include "facet_io.h"
 #include "json_reader.h"
 #include "rolling_io.h"
@@ -77,6 +78,35 @@ TruthObservation read_observation(const JsonReader& r, const Json& o, const std:
   return to;
 }
 
+TruthBoard read_board(const JsonReader& r, const Json& b, const std::string& p) {
+  TruthBoard tb;
+  tb.name = r.string_at(b, p, "name");
+  tb.layout = detail::read_board_layout(r, r.at(b, p, "layout"), p + ".layout");
+  tb.T_world_board = r.pose(r.at(b, p, "T_world_board"), p + ".T_world_board");
+  return tb;
+}
+
+TruthBoardObservation read_board_observation(const JsonReader& r, const Json& o, const std::string& p,
+                                             const std::vector<TruthBoard>& boards) {
+  TruthBoardObservation to;
+  to.view = r.string_at(o, p, "view");
+  to.board = r.integer_at(o, p, "board", 0, static_cast<long long>(boards.size()) - 1);
+  if (const Json* f = r.find_value(o, p, "facet")) to.facet = r.integer(*f, p + ".facet", 0, kMaxId);
+  const std::size_t n = static_cast<std::size_t>(boards[to.board].layout.inner_corner_count());
+  const Json& c = r.at(o, p, "corners_px");
+  const Json& vis = r.at(o, p, "visible");
+  if (!c.is_array() || c.size() != n)
+    r.fail(p + ".corners_px", std::to_string(n) + " [x, y] inner corners of board " + std::to_string(to.board) +
+                                  " (null: not projected)");
+  if (!vis.is_array() || vis.size() != n) r.fail(p + ".visible", std::to_string(n) + " true/false flags");
+  for (std::size_t k = 0; k < n; ++k) {
+    to.corners_px.push_back(c[k].is_null() ? std::nullopt
+                                           : std::optional<Vec2>(r.vec2(c[k], JsonReader::at_index(p + ".corners_px", k))));
+    to.visible.push_back(r.boolean(vis[k], JsonReader::at_index(p + ".visible", k)));
+  }
+  return to;
+}
+
 }  // namespace
 
 Truth truth_from_json(const Json& j, const std::string& file) {
@@ -109,6 +139,16 @@ Truth truth_from_json(const Json& j, const std::string& file) {
   const Json& obs = r.array(r.at(j, "", "observations"), "observations");
   for (std::size_t i = 0; i < obs.size(); ++i)
     t.observations.push_back(read_observation(r, obs[i], JsonReader::at_index("observations", i)));
+  if (const Json* b = r.find(j, "", "boards")) {
+    r.array(*b, "boards");
+    for (std::size_t i = 0; i < b->size(); ++i) t.boards.push_back(read_board(r, (*b)[i], JsonReader::at_index("boards", i)));
+  }
+  if (const Json* bo = r.find(j, "", "board_observations")) {
+    r.array(*bo, "board_observations");
+    for (std::size_t i = 0; i < bo->size(); ++i)
+      t.board_observations.push_back(
+          read_board_observation(r, (*bo)[i], JsonReader::at_index("board_observations", i), t.boards));
+  }
   if (const Json* s = r.find(j, "", "simulation"))
     t.simulation = TruthSimulation{r.string_at(*s, "simulation", "rig"), r.string_at(*s, "simulation", "fingerprint")};
   return t;
@@ -134,6 +174,19 @@ Json observation_json(const TruthObservation& o) {
               {"corners_px", corners},
               {"visible", visible},
               {"shortest_side_px", o.shortest_side_px ? Json(*o.shortest_side_px) : Json()}};
+}
+
+Json board_observation_json(const TruthBoardObservation& o) {
+  Json corners = Json::array(), visible = Json::array();
+  for (std::size_t k = 0; k < o.corners_px.size(); ++k) {
+    corners.push_back(o.corners_px[k] ? detail::to_json(*o.corners_px[k]) : Json());
+    visible.push_back(k < o.visible.size() && o.visible[k]);
+  }
+  return Json{{"view", o.view},
+              {"board", o.board},
+              {"facet", o.facet < 0 ? Json() : Json(o.facet)},
+              {"corners_px", corners},
+              {"visible", visible}};
 }
 
 }  // namespace
@@ -181,6 +234,16 @@ Json to_json(const Truth& t) {
   Json obs = Json::array();
   for (const TruthObservation& o : t.observations) obs.push_back(observation_json(o));
   truth["observations"] = obs;
+  if (!t.boards.empty() || !t.board_observations.empty()) {
+    Json boards = Json::array(), bobs = Json::array();
+    for (const TruthBoard& b : t.boards)
+      boards.push_back(Json{{"name", b.name},
+                            {"layout", detail::board_layout_json(b.layout)},
+                            {"T_world_board", lfsim::to_json(Mat4(b.T_world_board.matrix()))}});
+    for (const TruthBoardObservation& o : t.board_observations) bobs.push_back(board_observation_json(o));
+    truth["boards"] = boards;
+    truth["board_observations"] = bobs;
+  }
   if (t.simulation) truth["simulation"] = {{"rig", t.simulation->rig}, {"fingerprint", t.simulation->fingerprint}};
   return truth;
 }

@@ -328,6 +328,12 @@ formats::Dataset dataset_of(const Rig& rig, const Setup& s) {
     if (rig.dataset.marker_map) m.T_world_tag = t.T_world_tag;
     d.markers.push_back(m);
   }
+  // Boards: their layouts always, their poses when the marker map is known.
+  for (const formats::TruthBoard& b : s.truth.boards) {
+    formats::BoardInfo bi{b.name, b.layout, std::nullopt};
+    if (rig.dataset.marker_map) bi.T_world_board = b.T_world_board;
+    d.boards.push_back(bi);
+  }
   if (rig.mirrors) {
     d.facet_count = static_cast<int>(rig.mirrors->facets.size());
     if (rig.dataset.facet_layout)

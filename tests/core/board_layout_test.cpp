@@ -3,6 +3,7 @@
 // cv::aruco::drawMarker (one pixel per cell).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <set>
 #include <string>
@@ -12,6 +13,7 @@
 #include <opencv2/aruco.hpp>
 #include <opencv2/aruco/charuco.hpp>
 
+#include "lfsim/core/apriltag.h"
 #include "lfsim/core/board.h"
 #include "lfsim/core/error.h"
 
@@ -219,6 +221,73 @@ TEST(BoardLayout, CheckRefusesBadValues) {
   expect_refused(c, "squares_y = 1");
   EXPECT_THROW(aruco_dictionary("DICT_4X4_50").marker_bits(50), InputError);
   EXPECT_THROW(aruco_dictionary("nope"), InputError);
+}
+
+// OpenCV's DICT_APRILTAG_36h11 marker k is the AprilTag library's tag36h11
+// code k turned by 180 degrees: the AprilTag rendering's 6 x 6 data cells
+// (inside its 1-cell white ring and 1-cell black border) equal OpenCV's bits
+// read backwards, for every code, and in no code the same way round. So a
+// ChArUco board of that dictionary is a tag36h11 layout whose tag frames are
+// the board's turned half a turn about z (scenes/board.h).
+TEST(ArucoDictionary, AprilTag36h11IsTag36h11) {
+  const ArucoDictionary& d = aruco_dictionary("DICT_APRILTAG_36h11");
+  const TagFamilyInfo& f = tag_family("tag36h11");
+  ASSERT_EQ(d.count, f.ncodes);
+  ASSERT_EQ(f.total_width, 10);
+  ASSERT_EQ(f.width_at_border, 8);
+  int upright_equal = 0;
+  for (int id = 0; id < d.count; ++id) {
+    const std::vector<std::uint8_t> bits = d.marker_bits(id);
+    const std::vector<std::uint8_t>& cells = tag_pattern("tag36h11", id);
+    bool half_turn = true, upright = true;
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) {
+        half_turn = half_turn && cells[(7 - r) * 10 + (7 - c)] == bits[r * 6 + c];
+        upright = upright && cells[(r + 2) * 10 + (c + 2)] == bits[r * 6 + c];
+      }
+    for (int i = 1; i < 9; ++i) {  // the black border
+      EXPECT_EQ(cells[1 * 10 + i], 0);
+      EXPECT_EQ(cells[8 * 10 + i], 0);
+      EXPECT_EQ(cells[i * 10 + 1], 0);
+      EXPECT_EQ(cells[i * 10 + 8], 0);
+    }
+    EXPECT_TRUE(half_turn) << "code " << id;
+    upright_equal += upright ? 1 : 0;
+  }
+  EXPECT_EQ(upright_equal, 0);
+}
+
+// Other dictionaries are tag families of their own: the quad is the whole
+// marker, the pattern its black border around OpenCV's bits.
+TEST(ArucoDictionary, DictionariesAreTagFamilies) {
+  for (const std::string name : {"DICT_4X4_50", "DICT_5X5_100", "DICT_ARUCO_ORIGINAL", "DICT_7X7_1000"}) {
+    const ArucoDictionary& d = aruco_dictionary(name);
+    const TagFamilyInfo& f = tag_family(name);
+    EXPECT_EQ(f.width_at_border, d.bits + 2) << name;
+    EXPECT_EQ(f.total_width, d.bits + 2) << name;
+    EXPECT_EQ(f.ncodes, d.count) << name;
+    EXPECT_FALSE(f.reversed_border);
+    const auto cvd = cv::aruco::getPredefinedDictionary(cv_name(name));
+    for (int id : {0, d.count - 1}) {
+      cv::Mat img;
+      cv::aruco::drawMarker(cvd, id, d.bits + 2, img, 1);
+      const std::vector<std::uint8_t>& cells = tag_pattern(name, id);
+      ASSERT_EQ(static_cast<int>(cells.size()), (d.bits + 2) * (d.bits + 2));
+      for (int r = 0; r < d.bits + 2; ++r)
+        for (int c = 0; c < d.bits + 2; ++c)
+          EXPECT_EQ(cells[r * (d.bits + 2) + c], img.at<std::uint8_t>(r, c) > 127 ? 1 : 0) << name << " " << id;
+    }
+    EXPECT_THROW(tag_pattern(name, d.count), InputError);
+    // The AprilTag library cannot decode them: refused as input, not a crash.
+    try {
+      make_apriltag_family(name);
+      ADD_FAILURE() << name;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("ArUco"), std::string::npos) << e.what();
+    }
+  }
+  const std::vector<std::string> names = tag_family_names();  // AprilTag's own families only
+  EXPECT_EQ(std::count(names.begin(), names.end(), "DICT_4X4_50"), 0);
 }
 
 }  // namespace

@@ -33,6 +33,12 @@ struct TagFamilyInfo {
 // 2-bit black border of Kalibr's AprilGrid: quad 10 of 12 cells), tag25h9, tag16h5, tagStandard41h12,
 // tagStandard52h13, tagCircle21h7, tagCircle49h12, tagCustom48h12.
 std::vector<std::string> tag_family_names();
+// Also takes OpenCV's ArUco dictionary names (core/board.h's
+// aruco_dictionary_names(), e.g. DICT_4X4_50: ChArUco markers), which
+// tag_family_names() does not list: width_at_border = total_width = bits + 2
+// (the quad is the marker's outer edge), tag_pattern their 1-cell black border
+// around the dictionary's bits. make_apriltag_family refuses them (the
+// AprilTag library does not decode ArUco codes).
 // Throws InputError for unknown names (listing the known ones).
 const TagFamilyInfo& tag_family(const std::string& name);
 

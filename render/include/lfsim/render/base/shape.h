@@ -11,6 +11,7 @@
 
 #include "lfsim/render/types.h"
 #include "lfsim/scenes/apriltag_marker.h"
+#include "lfsim/scenes/board.h"
 
 namespace lfsim::render {
 
@@ -49,6 +50,9 @@ class Shape {
   std::shared_ptr<const scenes::TagMarker> marker;  // marker shapes: the printed tag (ground truth)
   // A marker board (aprilgrid): every tag printed on it, in id order (ground truth).
   std::vector<std::shared_ptr<const scenes::TagMarker>> board_tags;
+  // A printed board (charuco, checkerboard): its layout and pose, whose inner
+  // corners simulate projects into truth.json (ChArUco markers are also in board_tags).
+  std::shared_ptr<const scenes::PrintedBoard> board;
   bool has_markers() const { return marker != nullptr || !board_tags.empty(); }
 };
 

@@ -113,11 +113,16 @@ std::vector<cv::Point2f> planar_image_points(const std::vector<cv::Point2f>& px,
 }
 
 // The detected markers against the layout: one homography from the board
-// plane to the (undistorted) image must carry every marker corner to
-// within a fifth of the mean marker side. A board detected with the wrong
-// layout (another size, the legacy flag the other way) fails this.
+// plane to the (undistorted, with a known camera) image, fitted by RANSAC
+// with a quarter of the mean marker side as the threshold, must carry at
+// least 70 % of their corners, and leave no marker a whole side or more
+// off. A board detected with the wrong layout (another size, the legacy
+// flag the other way) fails this; lens distortion with the camera unknown
+// leaves most corners in and none that far (measured on charuco-handheld,
+// k1 = -0.28: 88-97 %).
 std::string check_markers(const BoardLayout& layout, const std::vector<std::vector<cv::Point2f>>& corners,
                           const std::vector<int>& ids, const CameraModel* camera) {
+  if (ids.size() < 3) return "";  // too few to disagree; the corners' count decides
   std::vector<cv::Point2f> board_pts, image_pts;
   double side = 0;
   for (std::size_t m = 0; m < ids.size(); ++m) {
@@ -128,23 +133,32 @@ std::string check_markers(const BoardLayout& layout, const std::vector<std::vect
       side += cv::norm(corners[m][k] - corners[m][(k + 1) % 4]) / (4.0 * ids.size());
     }
   }
-  if (ids.size() < 2) return "";  // one marker fits any layout; the corners' own check follows
   image_pts = planar_image_points(image_pts, camera);
-  const cv::Mat H = cv::findHomography(board_pts, image_pts, 0);
-  if (H.empty()) return "the markers' corners fit no homography";
-  std::vector<cv::Point2f> predicted;
-  cv::perspectiveTransform(board_pts, predicted, H);
-  double worst = 0;
-  for (std::size_t i = 0; i < predicted.size(); ++i) worst = std::max(worst, cv::norm(predicted[i] - image_pts[i]));
-  if (worst > 0.2 * side) {
-    char buf[240];
-    std::snprintf(buf, sizeof buf,
-                  "the %zu markers found do not lie where the layout puts them (a corner %.1f px off one "
-                  "homography, markers %.1f px wide): another board, or the legacy flag the other way",
-                  ids.size(), worst, side);
-    return buf;
+  std::vector<unsigned char> inlier;
+  const cv::Mat H = cv::findHomography(board_pts, image_pts, cv::RANSAC, 0.25 * side, inlier, 2000, 0.999);
+  const double fraction =
+      H.empty() ? 0.0 : static_cast<double>(std::count(inlier.begin(), inlier.end(), 1)) / inlier.size();
+  // A marker in another square is a whole side or more off (the legacy flag
+  // the other way shifts most markers by one square, which one homography
+  // absorbs, and moves the others across the board).
+  double worst_marker = 0;
+  if (!H.empty()) {
+    std::vector<cv::Point2f> predicted;
+    cv::perspectiveTransform(board_pts, predicted, H);
+    for (std::size_t m = 0; m < ids.size(); ++m) {
+      double e = 0;
+      for (int k = 0; k < 4; ++k) e += cv::norm(predicted[4 * m + k] - image_pts[4 * m + k]) / 4;
+      worst_marker = std::max(worst_marker, e / side);
+    }
   }
-  return "";
+  if (fraction >= 0.7 && worst_marker < 1.0) return "";
+  char buf[360];
+  std::snprintf(buf, sizeof buf,
+                "the %zu markers found do not lie where the layout puts them (one homography carries %.0f %% of "
+                "their corners to within a quarter of a marker side, 70 %% needed; the worst marker is %.1f sides "
+                "off it, under 1 needed): another board, or the legacy flag the other way",
+                ids.size(), 100 * fraction, worst_marker);
+  return buf;
 }
 
 // interpolateCornersCharuco's cornerSubPix stops at the detector

@@ -247,6 +247,7 @@ struct Accumulated {
   // truth.json's boards and board_observations; first calibration).
   std::vector<double> board_corner_px, board_rot_deg, board_pos_mm;
   int board_detections = 0, board_detections_used = 0, board_truth_observations = 0;
+  bool boards_judged = false;  // the calibration lists board detections (lfsim's own with boards)
 };
 
 // The frames of one calibration against truth. With an estimated layout the
@@ -466,6 +467,8 @@ using detail::Judged;
 // distance to its true projection where visible. Estimated boards' poses
 // (not held, not the gauge) against truth.json's boards, in the true frame.
 void accumulate_boards(const Json& j, const Truth& truth, const Frames& fr, Accumulated* acc) {
+  acc->boards_judged = j.contains("board_detections");
+  if (!acc->boards_judged) return;
   acc->board_truth_observations = static_cast<int>(truth.board_observations.size());
   for (const Json& d : j.value("board_detections", Json::array())) {
     int b = -1;
@@ -683,7 +686,7 @@ std::string table_of(const Accumulated& a, const Checked& c, const Thresholds& t
       line("corner error (px) median: refined / library",
            fmt("%.4f", median(a.corner_refined)) + " / " + fmt("%.4f", median(a.corner_library)), "");
   }
-  if (a.board_detections > 0 || a.board_truth_observations > 0) {
+  if (a.boards_judged) {
     line("board detections used / truth", std::to_string(a.board_detections_used) + " / " +
                                                std::to_string(a.board_truth_observations), "");
     line("board corner error (px) median / max",
@@ -791,7 +794,7 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
     v.external_detections = ext->detections;
   }
   out.verification = formats::to_json(v);
-  if (acc.board_detections > 0 || acc.board_truth_observations > 0) {
+  if (acc.boards_judged) {
     const auto num = [](double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); };
     out.verification["boards"] = {
         {"detections", acc.board_detections},

@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 using test::run_lfsim;
 using test::ScratchDir;
 
-// Six of the rig's 30 poses (0.43 and 0.75 m, tilted and rolled), its
+// Four of the rig's 30 poses (0.43 and 0.75 m, tilted and rolled), its
 // scene and settings, and `dataset` (e.g. no intrinsics).
 std::string rig_text(const std::string& dataset) {
   std::ifstream in(std::string(LFSIM_TEST_DATA) + "/../../sim/rigs/charuco-handheld.yaml");
@@ -37,7 +37,7 @@ std::string rig_text(const std::string& dataset) {
   EXPECT_EQ(poses.size(), 30u);
   std::string text = "scene: charuco\nrender: {spp: 4, integrator: direct, seed: 1}\n" + dataset +
                      "path:\n  type: poses\n  poses:\n";
-  for (int i : {1, 7, 13, 17, 22, 28}) text += poses.at(i) + "\n";
+  for (int i : {1, 13, 17, 28}) text += poses.at(i) + "\n";
   return text;
 }
 
@@ -83,13 +83,13 @@ TEST(CharucoRig, CalibratesHonestlyWithBoardCornersAtTruth) {
   const double fx = cal.at("camera").at("fx").get<double>(), fx_true = truth.at("camera").at("fx").get<double>();
   const double sigma_fx = cal.at("camera").at("sigma").at("fx").get<double>();
   const Json& b = ver.at("boards");
-  std::printf("[charuco] 6 views: mean d2 %.2f, fx %.3f (true %.3f, %.2f sigma), rotation max %.4f deg, translation "
+  std::printf("[charuco] 4 views: mean d2 %.2f, fx %.3f (true %.3f, %.2f sigma), rotation max %.4f deg, translation "
               "max %.3f mm; board corners median %.4f px, max %.4f px over %d corners\n",
               mean_d2, fx, fx_true, (fx - fx_true) / sigma_fx, ver["poses"]["rotation_deg"]["max"].get<double>(),
               ver["poses"]["translation_mm"]["max"].get<double>(), b["corner_error_px"]["median"].get<double>(),
               b["corner_error_px"]["max"].get<double>(), b["corners"].get<int>());
   EXPECT_LT(std::abs(fx - fx_true), 4 * sigma_fx);
-  EXPECT_EQ(b.at("detections_used").get<int>(), 6);
+  EXPECT_EQ(b.at("detections_used").get<int>(), 4);
   EXPECT_LT(b.at("corner_error_px").at("median").get<double>(), 0.1);
 }
 

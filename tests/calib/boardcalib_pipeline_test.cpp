@@ -61,14 +61,15 @@ void write_dataset(const fs::path& dir, const BoardLayout& b, const CameraModel&
   ds.boards.push_back({"board", b, std::nullopt});
   // The board's ArUco markers listed as tags of their dictionary's family,
   // as simulate lists them: calibrate leaves them out (the AprilTag library
-  // cannot decode them) and uses the board.
-  ds.default_family = b.dictionary;
-  for (int m = 0; m < b.marker_count(); ++m) {
-    formats::MarkerInfo info;
-    info.id = m;
-    info.family = b.dictionary;
-    info.size = b.marker;
-    ds.markers.push_back(info);
+  // cannot decode them) and uses the board. A checkerboard: one tag36h11
+  // tag of known pose that no view sees (dataset.json needs a tag).
+  if (b.is_charuco()) {
+    ds.default_family = b.dictionary;
+    for (int m = 0; m < b.marker_count(); ++m) ds.markers.push_back({m, b.dictionary, b.marker, std::nullopt});
+  } else {
+    Rigid3 far = Rigid3::Identity();
+    far.translation() = Vec3(5, 5, 5);
+    ds.markers.push_back({0, "tag36h11", 0.1, far});
   }
   truth.boards.push_back({"board", b, Rigid3::Identity()});
   for (int v = 0; v < views; ++v) {
@@ -143,6 +144,36 @@ TEST(BoardPipeline, CharucoOnlyDatasetCalibratesHonestly) {
   EXPECT_EQ(boards.at("detections_used").get<int>(), kViews);
   EXPECT_LT(boards.at("corner_error_px").at("median").get<double>(), 0.1);
   EXPECT_LT(boards.at("corner_error_px").at("max").get<double>(), 0.25);
+}
+
+// A checkerboard (7 x 6 squares: no symmetry) the same way: numbered from
+// its black squares in every view, calibrated, its corners at truth.
+TEST(BoardPipeline, CheckerboardDatasetCalibrates) {
+  const lfsim::test::ScratchDir dir("boardcalib_checker");
+  const BoardLayout b = test::checkerboard(7, 6);
+  const CameraModel cam = CameraModel::pinhole(kW, kH, 600, 600);
+  constexpr int kViews = 6;
+  write_dataset(dir.path(), b, cam, kViews);
+  CalibrateOptions opt;
+  opt.quiet = true;
+  opt.overlays = false;
+  opt.detector.threads = 2;
+  opt.estimate_distortion = false;
+  const CalibrationReport rep = calibrate(dir.path(), opt);
+  ASSERT_TRUE(rep.failure.empty()) << rep.failure;
+  EXPECT_EQ(rep.views_ok, kViews);
+  VerifyOptions vo;
+  vo.quiet = true;
+  const VerifyResult vr = verify(dir.path(), vo);
+  const Json& boards = vr.verification.at("boards");
+  std::printf("checkerboard 7x6, %d views: focal error %.4f %%, rotation max %.4f deg; corners median %.4f px, max %.4f px\n",
+              kViews, vr.verification["intrinsics"]["focal_error_percent"].get<double>(),
+              vr.verification["poses"]["rotation_deg"]["max"].get<double>(),
+              boards["corner_error_px"]["median"].get<double>(), boards["corner_error_px"]["max"].get<double>());
+  EXPECT_EQ(boards.at("detections_used").get<int>(), kViews);
+  EXPECT_EQ(boards.at("corners").get<int>(), kViews * b.inner_corner_count());
+  EXPECT_LT(boards.at("corner_error_px").at("median").get<double>(), 0.1);
+  EXPECT_LT(vr.verification["poses"]["rotation_deg"]["max"].get<double>(), 0.3);
 }
 
 }  // namespace

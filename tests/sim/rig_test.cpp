@@ -883,7 +883,7 @@ TEST(RigBuiltin, NamesLoadWithExpectedViewCounts) {
   const std::vector<std::pair<std::string, std::size_t>> expected = {
       {"tagroom-grid", 25}, {"tagroom-orbit", 12}, {"tagroom-mirrors", 1}, {"cornellbox", 9},
       {"mybox-grid", 9},    {"balls-grid", 9},     {"matpreview-grid", 9}, {"redball-grid", 25},
-      {"aprilgrid-handheld", 30}};
+      {"aprilgrid-handheld", 30}, {"charuco-handheld", 30}};
   for (const auto& [name, views] : expected) {
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
     try {

@@ -1,4 +1,4 @@
-// The charuco and checkerboard shapes' common builder (board.cpp).
+// The charuco and checkerboard shapes' common builder (charuco.cpp).
 #pragma once
 
 #include <memory>

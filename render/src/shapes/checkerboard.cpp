@@ -1,5 +1,5 @@
 // checkerboard: a plain checkerboard (lfsim extension); the shape is built
-// by board.cpp's board_shape, as the charuco shape is.
+// by charuco.cpp's board_shape, as the charuco shape is.
 static const char* kCheckerboardDoc = R"(checkerboard  (shape, lfsim extension)
   squares_x   integer    squares along x (inner corners: squares_x - 1)        required
   squares_y   integer    squares along y                                       required

@@ -12,8 +12,11 @@
 //
 // Inner corner k = r * (squares_x - 1) + c (r, c from 0) lies at
 // ((c + 1) s, (r + 1) s, 0): OpenCV's ChArUco corner id (chessboardCorners
-// order), and the order findChessboardCornersSB reports on an upright board
-// with patternSize (squares_x - 1, squares_y - 1).
+// order). findChessboardCornersSB (patternSize (squares_x - 1, squares_y - 1))
+// reported them in the reverse order on an upright 9 x 6 board (its corner i
+// = inner corner N - 1 - i, N = inner_corner_count(): it starts beside the
+// white bottom-right square; tests/sim/charuco_board_test.cpp): match by
+// geometry, not by index, for other boards.
 //
 // Square (i, j) is black when i + j is even: the top-left square is black.
 // With `legacy` and an even number of rows, squares with i + j odd are black

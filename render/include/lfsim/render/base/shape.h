@@ -53,7 +53,7 @@ class Shape {
   // A printed board (charuco, checkerboard): its layout and pose, whose inner
   // corners simulate projects into truth.json (ChArUco markers are also in board_tags).
   std::shared_ptr<const scenes::PrintedBoard> board;
-  bool has_markers() const { return marker != nullptr || !board_tags.empty(); }
+  bool has_markers() const { return marker != nullptr || !board_tags.empty() || board != nullptr; }
 };
 
 }  // namespace lfsim::render

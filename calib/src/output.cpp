@@ -92,8 +92,6 @@ std::optional<Vec2> board_reprojection(const CalibrationState& st, std::size_t v
   return ba.camera.project(ba.T_world_cam[vs].inverse() * X);
 }
 
-Json px_json(const std::optional<Vec2>& p) { return p ? Json::array({p->x(), p->y()}) : Json(nullptr); }
-
 // A covariance the bundle adjustment could not determine is written as null
 // with status ill_conditioned, never as the zeros BundleResult holds for it:
 // zero would state an exact estimate.
@@ -291,6 +289,62 @@ formats::SolverReport solver_report(const CalibrationState& st) {
   return s;
 }
 
+// calibration.json "boards" (docs/calibration.md "Boards"): per dataset
+// board its estimated pose, covariance (as a tag's) and status.
+std::vector<formats::BoardEstimate> boards_of(const CalibrationState& st) {
+  const BundleResult& ba = *st.bundle;
+  std::vector<formats::BoardEstimate> out;
+  for (std::size_t b = 0; b < st.dataset->boards.size(); ++b) {
+    const formats::BoardInfo& info = st.dataset->boards[b];
+    const int bs = st.board_slot[b];
+    formats::BoardEstimate e;
+    e.name = info.name;
+    e.type = info.layout.type;
+    e.note = st.board_poses->notes[b];
+    const bool held = st.board_poses->held[b], gauge = static_cast<int>(b) == st.board_poses->gauge;
+    if (bs >= 0 && solved(st)) {
+      e.T_world_board = ba.T_world_tag[bs];
+      e.status = held || gauge ? Status::kOk : ba.tag_status[bs];
+      if (held || gauge) {
+        e.covariance = Mat6::Zero();
+      } else if (e.status == Status::kOk && ba.covariance_known) {
+        e.covariance = Mat6(stated(ba.tag_covariance[bs]));
+      } else if (e.status != Status::kInsufficient) {
+        e.status = Status::kIllConditioned;
+        append_note(e.note, kUnknownCovariance);
+      }
+    } else if (e.note.empty()) {
+      e.note = "never detected";
+    }
+    e.gauge = gauge && bs >= 0;
+    out.push_back(e);
+  }
+  return out;
+}
+
+// calibration.json "board_detections": every board found in every view,
+// its corners by id with the estimate's reprojections.
+std::vector<formats::BoardDetection> board_detections_of(const CalibrationState& st) {
+  std::vector<formats::BoardDetection> out;
+  for (std::size_t v = 0; v < st.boards->views.size(); ++v)
+    for (const BoardDetection& d : st.boards->views[v]) {
+      formats::BoardDetection e;
+      e.view = st.dataset->views[v].name;
+      e.board = st.dataset->boards[d.board].name;
+      e.markers = d.markers;
+      e.ids = d.ids;
+      e.corners_px = d.corners;
+      for (std::size_t i = 0; i < d.ids.size(); ++i) {
+        const std::optional<Vec2> q = board_reprojection(st, v, d, d.ids[i]);
+        e.reprojected_px.push_back(q);
+        e.used.push_back(d.usable() && !d.rejected[i] && q.has_value());
+      }
+      e.note = d.note;
+      out.push_back(e);
+    }
+  return out;
+}
+
 }  // namespace
 
 formats::Calibration calibration_of(const CalibrationState& st, const StageTimes& times) {
@@ -302,6 +356,17 @@ formats::Calibration calibration_of(const CalibrationState& st, const StageTimes
     for (std::size_t i = 0; i < st.markers.size(); ++i) cal.tags.push_back(tag_estimate(st, i));
   for (int f = 0; f < st.dataset->facet_count; ++f) cal.facets.push_back(facet_estimate(st, f));
   cal.detections = detections_of(st);
+  if (st.boards && !st.dataset->boards.empty()) {
+    cal.boards = boards_of(st);
+    cal.board_detections = board_detections_of(st);
+    const int g = st.board_poses->gauge;
+    if (g >= 0 && st.board_slot[g] >= 0) {
+      const std::string& name = st.dataset->boards[g].name;
+      cal.gauge = {"board", -1,
+                   "no tag of known pose seen: board " + name + " defines the world frame (T_world_board = identity)",
+                   name};
+    }
+  }
   cal.solver = solver_report(st);
   const DetectorOptions& d = st.detector;
   cal.detector = {d.family, d.decimate, d.sigma, d.max_hamming, d.mirrored, d.refine};
@@ -311,99 +376,9 @@ formats::Calibration calibration_of(const CalibrationState& st, const StageTimes
   return cal;
 }
 
-namespace {
-
-Json to_json_matrix(const Mat6& m) {
-  Json rows = Json::array();
-  for (int r = 0; r < 6; ++r) {
-    Json row = Json::array();
-    for (int c = 0; c < 6; ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-// calibration.json "boards" (docs/dataset.md): per dataset board its
-// estimated pose, covariance (as a tag's) and status.
-Json boards_json(const CalibrationState& st) {
-  const BundleResult& ba = *st.bundle;
-  Json out = Json::array();
-  for (std::size_t b = 0; b < st.dataset->boards.size(); ++b) {
-    const formats::BoardInfo& info = st.dataset->boards[b];
-    const int bs = st.board_slot[b];
-    Json j = {{"name", info.name}, {"type", info.layout.type}};
-    std::string note = st.board_poses->notes[b];
-    const bool held = st.board_poses->held[b], gauge = static_cast<int>(b) == st.board_poses->gauge;
-    Json cov = nullptr;
-    Status status = Status::kInsufficient;
-    if (bs >= 0 && solved(st)) {
-      j["T_world_board"] = to_json(Mat4(ba.T_world_tag[bs].matrix()));
-      status = held || gauge ? Status::kOk : ba.tag_status[bs];
-      if (held || gauge) {
-        cov = to_json_matrix(Mat6::Zero());
-      } else if (status == Status::kOk && ba.covariance_known) {
-        cov = to_json_matrix(Mat6(stated(ba.tag_covariance[bs])));
-      } else if (status != Status::kInsufficient) {
-        status = Status::kIllConditioned;
-        append_note(note, kUnknownCovariance);
-      }
-    } else {
-      j["T_world_board"] = nullptr;
-      if (note.empty()) note = "never detected";
-    }
-    j["covariance"] = cov;
-    j["status"] = gauge && bs >= 0 ? std::string("gauge") : std::string(status_name(status));
-    j["note"] = note;
-    out.push_back(j);
-  }
-  return out;
-}
-
-// calibration.json "board_detections": every board found in every view,
-// its corners by id with the estimate's reprojections.
-Json board_detections_json(const CalibrationState& st) {
-  Json out = Json::array();
-  for (std::size_t v = 0; v < st.boards->views.size(); ++v)
-    for (const BoardDetection& d : st.boards->views[v]) {
-      Json corners = Json::array(), reprojected = Json::array(), used = Json::array();
-      for (std::size_t i = 0; i < d.ids.size(); ++i) {
-        corners.push_back(px_json(d.corners[i]));
-        const std::optional<Vec2> q = board_reprojection(st, v, d, d.ids[i]);
-        reprojected.push_back(px_json(q));
-        used.push_back(d.usable() && !d.rejected[i] && q.has_value());
-      }
-      out.push_back({{"view", st.dataset->views[v].name}, {"board", st.dataset->boards[d.board].name},
-                     {"markers", d.markers}, {"ids", d.ids}, {"corners_px", corners},
-                     {"reprojected_px", reprojected}, {"used", used}, {"note", d.note}});
-    }
-  return out;
-}
-
-}  // namespace
-
 void write_calibration_json(const CalibrationState& st, const fs::path& path, const StageTimes& times) {
-  const formats::Calibration cal = calibration_of(st, times);
-  if (!st.boards || st.dataset->boards.empty()) {
-    formats::write_calibration(path, cal);
-    return;
-  }
-  // The boards are calib's own keys beside formats' (which reads past them).
-  Json j = formats::to_json(cal);
-  j["boards"] = boards_json(st);
-  j["board_detections"] = board_detections_json(st);
-  if (st.board_poses->gauge >= 0 && st.board_slot[st.board_poses->gauge] >= 0) {
-    const std::string& name = st.dataset->boards[st.board_poses->gauge].name;
-    j["gauge"] = {{"type", "marker_map"},
-                  {"note", "no tag of known pose seen: board " + name + " defines the world frame (T_world_board = "
-                           "identity; board_gauge)"}};
-    j["board_gauge"] = name;
-  }
-  write_json_file_atomic(path, j);
+  formats::write_calibration(path, calibration_of(st, times));
 }
-
-namespace {
-
-}  // namespace
 
 cv::Mat overlay_base(const cv::Mat& decoded) {
   LFSIM_CHECK(decoded.depth() == CV_8U || decoded.depth() == CV_16U);

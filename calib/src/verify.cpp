@@ -269,20 +269,18 @@ const TruthBoard* truth_board(const Truth& truth, const std::string& name, int* 
   return nullptr;
 }
 
-// A board as the gauge (calibration.json "board_gauge"): the world frame is
-// its frame.
-Frames board_gauge_frames(const Json& boards, const TruthIndex& ix, const std::string& where) {
+// A board as the gauge (calibration.json gauge type "board"): the world
+// frame is its frame.
+Frames board_gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where) {
   Frames fr;
-  const std::string name = boards.value("board_gauge", std::string());
-  const TruthBoard* tb = truth_board(*ix.truth, name);
-  if (!tb) throw InputError(where + ": gauge board \"" + name + "\" is not in truth.json");
+  const TruthBoard* tb = truth_board(*ix.truth, cal.gauge.board);
+  if (!tb) throw InputError(where + ": gauge board \"" + cal.gauge.board + "\" is not in truth.json");
   fr.T_gauge = fr.T_true_est = tb->T_world_board;
   return fr;
 }
 
-Frames gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where,
-                    const Json& boards) {
-  if (boards.contains("board_gauge")) return board_gauge_frames(boards, ix, where);
+Frames gauge_frames(const formats::Calibration& cal, const TruthIndex& ix, const std::string& where) {
+  if (cal.gauge.type == "board") return board_gauge_frames(cal, ix, where);
   Frames fr;
   if (cal.gauge.type != "tag") return fr;
   const int g = cal.gauge.tag;
@@ -466,58 +464,42 @@ using detail::Judged;
 // board_observations, matched by view and board name: per used corner, the
 // distance to its true projection where visible. Estimated boards' poses
 // (not held, not the gauge) against truth.json's boards, in the true frame.
-void accumulate_boards(const Json& j, const Truth& truth, const Frames& fr, Accumulated* acc) {
-  acc->boards_judged = j.contains("board_detections");
+void accumulate_boards(const formats::Calibration& cal, const Truth& truth, const Frames& fr, Accumulated* acc) {
+  acc->boards_judged = !cal.boards.empty();
   if (!acc->boards_judged) return;
   acc->board_truth_observations = static_cast<int>(truth.board_observations.size());
-  for (const Json& d : j.value("board_detections", Json::array())) {
+  for (const formats::BoardDetection& d : cal.board_detections) {
     int b = -1;
-    if (!truth_board(truth, d.value("board", std::string()), &b)) continue;
+    if (!truth_board(truth, d.board, &b)) continue;
     ++acc->board_detections;
-    const std::string view = d.value("view", std::string());
     const TruthBoardObservation* o = nullptr;
     for (const TruthBoardObservation& t : truth.board_observations)
-      if (t.view == view && t.board == b && t.facet < 0) o = &t;
-    const Json& ids = d.at("ids");
+      if (t.view == d.view && t.board == b && t.facet < 0) o = &t;
     bool any_used = false;
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      if (!d.at("used").at(i).get<bool>()) continue;
+    for (std::size_t i = 0; i < d.ids.size(); ++i) {
+      if (!d.used[i]) continue;
       any_used = true;
-      const int id = ids[i].get<int>();
-      if (!o || id < 0 || id >= static_cast<int>(o->corners_px.size()) || !o->corners_px[id] || !o->visible[id])
-        continue;
-      const Vec2 px(d.at("corners_px")[i][0].get<double>(), d.at("corners_px")[i][1].get<double>());
-      acc->board_corner_px.push_back((px - *o->corners_px[id]).norm());
+      const int id = d.ids[i];
+      if (!o || id >= static_cast<int>(o->corners_px.size()) || !o->corners_px[id] || !o->visible[id]) continue;
+      acc->board_corner_px.push_back((d.corners_px[i] - *o->corners_px[id]).norm());
     }
     acc->board_detections_used += any_used;
   }
-  for (const Json& e : j.value("boards", Json::array())) {
-    const TruthBoard* tb = truth_board(truth, e.value("name", std::string()));
-    const std::string status = e.value("status", std::string());
-    if (!tb || e.at("T_world_board").is_null() || status == "gauge" || status == "insufficient") continue;
-    if (e.value("note", std::string()).find("held") != std::string::npos) continue;
-    const Rigid3 est = fr.T_true_est * Rigid3(mat4_from_json(e.at("T_world_board"), "calibration.json boards"));
+  for (const formats::BoardEstimate& e : cal.boards) {
+    const TruthBoard* tb = truth_board(truth, e.name);
+    if (!tb || !e.T_world_board || e.gauge || e.status == formats::Status::kInsufficient) continue;
+    if (e.note.find("held") != std::string::npos) continue;
+    const Rigid3 est = fr.T_true_est * *e.T_world_board;
     acc->board_rot_deg.push_back(rotation_angle_between(est.linear(), tb->T_world_board.linear()) * 180.0 / M_PI);
     acc->board_pos_mm.push_back((est.translation() - tb->T_world_board.translation()).norm() * 1e3);
   }
 }
 
-// One calibration to judge and the file that names it in messages; `boards`
-// holds calibration.json's board keys (lfsim's own calibration.json only).
+// One calibration to judge and the file that names it in messages.
 struct Judging {
   formats::Calibration calibration;
   std::string where;
-  Json boards = Json::object();
 };
-
-// calibration.json's board keys ("boards", "board_detections", "board_gauge").
-Json board_keys(const fs::path& file) {
-  const Json j = read_json_file(file);
-  Json out = Json::object();
-  for (const char* k : {"boards", "board_detections", "board_gauge"})
-    if (j.contains(k)) out[k] = j.at(k);
-  return out;
-}
 
 Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, const Judged& judged) {
   const TruthIndex ix = index_truth(truth);
@@ -526,7 +508,7 @@ Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, con
     const formats::Calibration& cal = cals[ci].calibration;
     const std::string& where = cals[ci].where;
     const bool first = ci == 0;
-    const Frames fr = gauge_frames(cal, ix, where, cals[ci].boards);
+    const Frames fr = gauge_frames(cal, ix, where);
     accumulate_intrinsics(cal, truth, &acc);
     // The worst of the calibrations; one without a finite RMS makes it
     // undetermined (NaN), which check() reports as a failure, never as 0 px.
@@ -534,7 +516,7 @@ Accumulated accumulate(const Truth& truth, const std::vector<Judging>& cals, con
     if (judged.poses) accumulate_poses(cal, ix, fr, first, where, &acc);
     accumulate_facets(cal, truth, fr, first, &acc);
     if (first && judged.detections) accumulate_detections(cal, truth, &acc);
-    if (first) accumulate_boards(cals[ci].boards, truth, fr, &acc);
+    if (first) accumulate_boards(cal, truth, fr, &acc);
   }
   return acc;
 }
@@ -780,7 +762,7 @@ VerifyResult verify(const fs::path& folder, const VerifyOptions& options) {
   } else {
     std::vector<fs::path> cal_files = options.calibrations;
     if (cal_files.empty()) cal_files.push_back(ds.root / "calibration.json");
-    for (const fs::path& f : cal_files) cals.push_back(Judging{formats::read_calibration(f), f.string(), board_keys(f)});
+    for (const fs::path& f : cal_files) cals.push_back(Judging{formats::read_calibration(f), f.string()});
   }
 
   const Accumulated acc = accumulate(*truth, cals, judged);

@@ -141,6 +141,25 @@ Json tag_json(const TagEstimate& t) {
   return jt;
 }
 
+Json board_json(const BoardEstimate& b) {
+  NullRule rule;
+  Json jb{{"name", b.name}, {"type", b.type}};
+  jb["T_world_board"] = b.T_world_board ? rule.pose(*b.T_world_board, "T_world_board") : Json(nullptr);
+  jb["covariance"] = b.covariance ? rule.matrix(*b.covariance, "covariance") : Json(nullptr);
+  rule.finish(jb, b.status, b.note, b.gauge ? "gauge" : nullptr);
+  if (!jb.contains("note")) jb["note"] = "";
+  return jb;
+}
+
+Json board_detection_json(const BoardDetection& d) {
+  Json c = Json::array(), rp = Json::array();
+  for (const Vec2& q : d.corners_px) c.push_back(detail::to_json(q));
+  for (const std::optional<Vec2>& q : d.reprojected_px) rp.push_back(q ? detail::to_json(*q) : Json(nullptr));
+  return Json{{"view", d.view},     {"board", d.board},         {"markers", d.markers},
+              {"ids", d.ids},       {"corners_px", c},          {"reprojected_px", rp},
+              {"used", d.used},     {"note", d.note}};
+}
+
 Json facet_json(const FacetEstimate& f) {
   NullRule rule;
   Json jf{{"id", f.id}};
@@ -216,6 +235,8 @@ Json to_json(const Calibration& c) {
   j["camera"] = camera_json(c.camera);
   if (c.gauge.type == "tag")
     j["gauge"] = {{"type", c.gauge.type}, {"tag", c.gauge.tag}, {"note", c.gauge.note}};
+  else if (c.gauge.type == "board")
+    j["gauge"] = {{"type", c.gauge.type}, {"board", c.gauge.board}, {"note", c.gauge.note}};
   else
     j["gauge"] = {{"type", c.gauge.type}, {"note", c.gauge.note}};
   j["views"] = Json::array();
@@ -230,6 +251,12 @@ Json to_json(const Calibration& c) {
   }
   j["detections"] = Json::array();
   for (const Detection& d : c.detections) j["detections"].push_back(detection_json(d));
+  if (!c.boards.empty()) {
+    j["boards"] = Json::array();
+    for (const BoardEstimate& b : c.boards) j["boards"].push_back(board_json(b));
+    j["board_detections"] = Json::array();
+    for (const BoardDetection& d : c.board_detections) j["board_detections"].push_back(board_detection_json(d));
+  }
   j["solver"] = solver_json(c.solver);
   const DetectorSettings& d = c.detector;
   j["detector"] = {{"family", d.family},           {"decimate", d.decimate}, {"sigma", d.sigma},
@@ -338,8 +365,10 @@ CameraEstimate read_camera(const JsonReader& r, const Json& j) {
 Gauge read_gauge(const JsonReader& r, const Json& j) {
   Gauge g;
   g.type = r.string_at(j, "gauge", "type");
-  if (g.type != "tag" && g.type != "marker_map") r.fail("gauge.type", "\"tag\" or \"marker_map\"");
+  if (g.type != "tag" && g.type != "marker_map" && g.type != "board")
+    r.fail("gauge.type", "\"tag\", \"marker_map\" or \"board\"");
   if (g.type == "tag") g.tag = r.integer_at(j, "gauge", "tag", 0, 1 << 20);
+  if (g.type == "board") g.board = r.string_at(j, "gauge", "board");  // a listed board: checked by the caller
   g.note = optional_string(r, j, "gauge", "note");
   return g;
 }
@@ -374,6 +403,67 @@ TagEstimate read_tag(const JsonReader& r, const Json& j, const std::string& p) {
   }
   t.note = optional_string(r, j, p, "note");
   return t;
+}
+
+BoardEstimate read_board(const JsonReader& r, const Json& j, const std::string& p) {
+  BoardEstimate b;
+  b.name = r.string_at(j, p, "name");
+  if (b.name.empty()) r.fail(JsonReader::at_key(p, "name"), "a board name, got \"\"");
+  b.type = r.string_at(j, p, "type");
+  if (const Json* T = r.find_value(j, p, "T_world_board")) b.T_world_board = r.pose(*T, p + ".T_world_board");
+  if (const Json* c = r.find_value(j, p, "covariance")) b.covariance = read_covariance(r, *c, p + ".covariance", 6, Held::kAll);
+  if (r.string_at(j, p, "status") == "gauge") {
+    b.gauge = true;
+    b.status = Status::kOk;
+  } else {
+    b.status = read_status(r, j, p);
+  }
+  b.note = optional_string(r, j, p, "note");
+  return b;
+}
+
+BoardDetection read_board_detection(const JsonReader& r, const Json& j, const std::string& p) {
+  BoardDetection d;
+  d.view = r.string_at(j, p, "view");
+  d.board = r.string_at(j, p, "board");
+  d.markers = r.integer_at(j, p, "markers", 0, 1 << 20);
+  // ids first: the other per-corner arrays must have as many entries.
+  const Json& ids = r.array(r.at(j, p, "ids"), JsonReader::at_key(p, "ids"));
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    d.ids.push_back(r.integer(ids[i], JsonReader::at_index(JsonReader::at_key(p, "ids"), i), 0, 1 << 20));
+  auto per_id = [&](const std::string& key, auto&& read) {
+    const std::string kp = JsonReader::at_key(p, key);
+    const Json& a = r.array(r.at(j, p, key), kp);
+    if (a.size() != d.ids.size())
+      r.fail(kp, "one entry per id (" + std::to_string(d.ids.size()) + "), got " + std::to_string(a.size()));
+    for (std::size_t i = 0; i < a.size(); ++i) read(a[i], JsonReader::at_index(kp, i));
+  };
+  per_id("corners_px", [&](const Json& q, const std::string& qp) { d.corners_px.push_back(r.vec2(q, qp)); });
+  per_id("reprojected_px", [&](const Json& q, const std::string& qp) {
+    d.reprojected_px.push_back(q.is_null() ? std::nullopt : std::optional<Vec2>(r.vec2(q, qp)));
+  });
+  per_id("used", [&](const Json& q, const std::string& qp) { d.used.push_back(r.boolean(q, qp)); });
+  d.note = optional_string(r, j, p, "note");
+  return d;
+}
+
+// Board names are unique; detections and a "board" gauge name a listed board.
+void check_board_names(const JsonReader& r, const Calibration& c) {
+  auto listed = [&](const std::string& name, std::size_t end) {
+    for (std::size_t b = 0; b < end; ++b)
+      if (c.boards[b].name == name) return true;
+    return false;
+  };
+  for (std::size_t b = 0; b < c.boards.size(); ++b)
+    if (listed(c.boards[b].name, b))
+      r.fail(JsonReader::at_key(JsonReader::at_index("boards", b), "name"),
+             "a name not already listed, got \"" + c.boards[b].name + "\" twice");
+  for (std::size_t i = 0; i < c.board_detections.size(); ++i)
+    if (!listed(c.board_detections[i].board, c.boards.size()))
+      r.fail(JsonReader::at_key(JsonReader::at_index("board_detections", i), "board"),
+             "the name of a board in \"boards\", got \"" + c.board_detections[i].board + "\"");
+  if (c.gauge.type == "board" && !listed(c.gauge.board, c.boards.size()))
+    r.fail("gauge.board", "the name of a board in \"boards\", got \"" + c.gauge.board + "\"");
 }
 
 FacetEstimate read_facet(const JsonReader& r, const Json& j, const std::string& p) {
@@ -501,6 +591,10 @@ Calibration calibration_from_json(const Json& j, const std::string& file) {
   if (r.find(j, "", "tags")) c.tags = read_list<TagEstimate>(r, j, "tags", read_tag);
   if (r.find(j, "", "facets")) c.facets = read_list<FacetEstimate>(r, j, "facets", read_facet);
   c.detections = read_list<Detection>(r, j, "detections", read_detection);
+  if (r.find(j, "", "boards")) c.boards = read_list<BoardEstimate>(r, j, "boards", read_board);
+  if (r.find(j, "", "board_detections"))
+    c.board_detections = read_list<BoardDetection>(r, j, "board_detections", read_board_detection);
+  check_board_names(r, c);
   c.solver = read_solver(r, r.at(j, "", "solver"));
   c.detector = read_detector(r, r.at(j, "", "detector"));
   c.times = read_times(r, r.at(j, "", "times_s"));

@@ -110,7 +110,9 @@ TEST(BoardPipeline, CharucoOnlyDatasetCalibratesHonestly) {
 
   const formats::Calibration cal = formats::read_calibration(dir.path() / "calibration.json");
   const Json j = read_json_file(dir.path() / "calibration.json");
-  EXPECT_EQ(j.at("board_gauge"), "board");
+  EXPECT_EQ(cal.gauge.type, "board");
+  EXPECT_EQ(cal.gauge.board, "board");
+  EXPECT_FALSE(j.contains("board_gauge"));
   ASSERT_EQ(j.at("board_detections").size(), static_cast<std::size_t>(kViews));
   // Honest sigma: every view's 6-dof Mahalanobis distance within chi2_6's
   // 99.9 % (22.5), and the focal length within 4 stated sigma.

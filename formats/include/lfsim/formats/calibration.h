@@ -42,12 +42,14 @@ struct CameraEstimate {
   std::string note;
 };
 
-// What fixes the world frame: "marker_map" (the poses in dataset.json) or
-// "tag" (that tag's T_world_tag is the identity).
+// What fixes the world frame: "marker_map" (the poses in dataset.json),
+// "tag" (that tag's T_world_tag is the identity) or "board" (that board's
+// T_world_board is the identity; it is listed in Calibration::boards).
 struct Gauge {
   std::string type = "marker_map";
   int tag = -1;  // with type "tag"
   std::string note;
+  std::string board;  // with type "board": the board's name
 };
 
 struct ViewEstimate {
@@ -73,6 +75,32 @@ struct TagEstimate {
   Status status = Status::kInsufficient;
   bool gauge = false;  // written as status "gauge"
   std::string note;
+};
+
+// A calibration board of dataset.json (docs/calibration.md "Boards"), as a
+// tag: its pose, covariance (null: unknown; all zero: held or the gauge)
+// and status.
+struct BoardEstimate {
+  std::string name;
+  std::string type;                     // the layout's: "charuco", "checkerboard"
+  std::optional<Rigid3> T_world_board;  // nullopt: not estimated (never detected)
+  std::optional<Mat6> covariance;       // same convention as a tag's
+  Status status = Status::kInsufficient;
+  bool gauge = false;  // written as status "gauge"
+  std::string note;    // written always (may be empty)
+};
+
+// One board found in one view: its inner corners by id, one entry of
+// corners_px, reprojected_px and used per id.
+struct BoardDetection {
+  std::string view;
+  std::string board;  // a name of Calibration::boards
+  int markers = 0;    // ChArUco: markers detected
+  std::vector<int> ids;
+  std::vector<Vec2> corners_px;
+  std::vector<std::optional<Vec2>> reprojected_px;  // nullopt: not reprojected
+  std::vector<bool> used;
+  std::string note;  // non-empty: why the detection is left out
 };
 
 struct FacetEstimate {
@@ -153,6 +181,9 @@ struct Calibration {
   std::vector<TagEstimate> tags;      // written when not empty (estimated layout)
   std::vector<FacetEstimate> facets;  // written when not empty (mirror array)
   std::vector<Detection> detections;
+  // Written, both, when `boards` is not empty (a dataset with boards).
+  std::vector<BoardEstimate> boards;
+  std::vector<BoardDetection> board_detections;
   SolverReport solver;
   DetectorSettings detector;
   CalibrationTimes times;

@@ -122,17 +122,17 @@ formats::CameraEstimate camera_estimate(const CalibrationState& st) {
 }
 
 formats::Gauge gauge_of(const CalibrationState& st) {
-  if (!st.layout_estimated) return {"marker_map", -1, "world frame of the marker map in dataset.json"};
+  if (!st.layout_estimated) return {"marker_map", -1, "world frame of the marker map in dataset.json", ""};
   if (st.gauge_tag_id < 0) {
     const auto given = std::count(st.tag_given.begin(), st.tag_given.end(), true);
     std::string note = "world frame of the marker map in dataset.json: the " + std::to_string(given) +
                        " tag(s) with T_world_tag keep their given poses (held), the others are estimated";
     if (!st.layout_note.empty()) note += "; " + st.layout_note;
-    return {"marker_map", -1, note};
+    return {"marker_map", -1, note, ""};
   }
   return {"tag", st.gauge_tag_id,
           "marker map without poses: tag " + std::to_string(st.gauge_tag_id) +
-              " defines the world frame (T_world_tag = identity); " + st.layout_note};
+              " defines the world frame (T_world_tag = identity); " + st.layout_note, ""};
 }
 
 formats::ViewEstimate view_estimate(const CalibrationState& st, std::size_t v) {

@@ -18,7 +18,7 @@ Calibration boardless_calibration() {
   Calibration c;
   c.camera.model = CameraModel::pinhole(640, 480, 600.25, 599.75);
   c.camera.estimated = false;
-  c.gauge = {"marker_map", -1, "world frame of the marker map in dataset.json"};
+  c.gauge = {"marker_map", -1, "world frame of the marker map in dataset.json", ""};
   ViewEstimate v;
   v.name = "view_000";
   v.T_world_cam = test::rigid(Vec3(0.1, -0.2, 0.05), Vec3(0.5, 0.25, -2));

@@ -34,7 +34,7 @@ Calibration sample_calibration() {
   c9(0, 1) = c9(1, 0) = 0.125;
   c.camera.covariance = c9;
   c.camera.sigma = std::array<double, 9>{0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
-  c.gauge = {"tag", 3, "tag 3 defines the world frame"};
+  c.gauge = {"tag", 3, "tag 3 defines the world frame", ""};
   ViewEstimate v;
   v.name = "view_000";
   v.T_world_cam = test::rigid(Vec3(0.1, 0.2, 0.3), Vec3(1, -1, 2));

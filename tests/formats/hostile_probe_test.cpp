@@ -45,7 +45,7 @@ Json calibration_doc() {
   c9(8, 8) = 0;  // k3 held fixed: its row and column are zero
   c9(0, 1) = c9(1, 0) = 0.125;
   c.camera.covariance = c9;
-  c.gauge = {"tag", 0, ""};
+  c.gauge = {"tag", 0, "", ""};
   ViewEstimate v;
   v.name = "view_000";
   v.T_world_cam = Rigid3::Identity();

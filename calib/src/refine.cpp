@@ -375,7 +375,7 @@ class SideRefiner {
     // edge's own pixel, by an amount that depends on where the edge crosses
     // it. Along an axis-aligned side that phase is the same for every
     // profile, so the level error moved the whole side (0.06 px median
-    // corner error on 22 px tags under a box filter, 0.0006 px now).
+    // corner error on 22 px tags under a box filter, 0.0015-0.0017 px now).
     std::vector<double> ts, darks, brights;
     std::vector<Vec2> bright_px;
     std::vector<const Profile*> valid;

@@ -85,7 +85,7 @@ void print(const char* what, double side, double roll, const Stats& s) {
 // Box pixel filter (exact area, as the renderer's box rfilter): an axis-aligned
 // tag of 22-23 px had its corners 0.06-0.08 px off (median; 0.02 px at 25 px,
 // up to 0.11 px): its levels, read by bilinear samples 1.25 px from the
-// edge, mixed in the edge's own pixel. Now 0.001-0.002 px at every size.
+// edge, mixed in the edge's own pixel. Now 0.0007-0.0023 px (median) at every size.
 TEST(SmallTagRefine, BoxFilterAxisAlignedAtEverySize) {
   for (double side : {22.0, 23.3, 25.0, 27.7, 30.0, 40.0}) {
     for (double roll : {0.0, 0.012}) {

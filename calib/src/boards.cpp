@@ -13,38 +13,11 @@
 
 #include "lfsim/calib/internal/opencv_board.h"
 #include "lfsim/core/error.h"
+#include "lfsim/core/opencv_dictionary.h"
 
 namespace lfsim::calib {
 
 namespace {
-
-struct NamedDictionary {
-  const char* name;
-  int id;
-};
-constexpr NamedDictionary kDictionaries[] = {
-    {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-    {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-    {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-    {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-    {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-    {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-    {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-    {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-    {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-    {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-    {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-    {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-    {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-    {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-    {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-    {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-    {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-    {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
-    {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
-    {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
-    {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
-};
 
 #if CV_VERSION_MAJOR == 4 && ((CV_VERSION_MINOR == 5 && CV_VERSION_REVISION >= 4) || (CV_VERSION_MINOR > 5 && CV_VERSION_MINOR <= 12))
 constexpr float kInterpolateShiftPx = 0.5f;
@@ -373,17 +346,10 @@ BoardDetection detect_checkerboard(const cv::Mat& grey, const BoardLayout& layou
 
 }  // namespace
 
-int opencv_dictionary_id(const std::string& name) {
-  for (const NamedDictionary& d : kDictionaries)
-    if (name == d.name) return d.id;
-  return -1;
-}
-
 cv::Ptr<cv::aruco::CharucoBoard> opencv_charuco_board(const BoardLayout& layout) {
   layout.Check();
   if (!layout.is_charuco()) throw InputError("board: an OpenCV ChArUco board needs a charuco layout, got " + layout.type);
   const int dict = opencv_dictionary_id(layout.dictionary);
-  if (dict < 0) throw InputError("board: OpenCV has no predefined dictionary \"" + layout.dictionary + "\"");
   const float square = static_cast<float>(layout.square);
   cv::Ptr<cv::aruco::CharucoBoard> b = cv::aruco::CharucoBoard::create(
       layout.squares_x, layout.squares_y, square, static_cast<float>(layout.marker),

@@ -1,4 +1,5 @@
 #include "lfsim/core/board.h"
+#include "lfsim/core/opencv_dictionary.h"
 
 #include <cmath>
 #include <map>
@@ -95,6 +96,12 @@ const ArucoDictionary& aruco_dictionary(const std::string& name) {
   if (it != loaded.end()) return *it->second;
   for (const DictionaryName& d : kDictionaries)
     if (name == d.name) return *loaded.emplace(name, load_dictionary(d)).first->second;
+  throw InputError("unknown ArUco dictionary '" + name + "'; expected one of: " + known_dictionaries());
+}
+
+int opencv_dictionary_id(const std::string& name) {
+  for (const DictionaryName& d : kDictionaries)
+    if (name == d.name) return static_cast<int>(d.id);
   throw InputError("unknown ArUco dictionary '" + name + "'; expected one of: " + known_dictionaries());
 }
 

@@ -11,6 +11,7 @@
 
 #include "lfsim/calib/boards.h"
 #include "lfsim/core/board.h"
+#include "lfsim/core/opencv_dictionary.h"
 
 namespace lfsim::calib::test {
 

@@ -16,6 +16,7 @@
 #include "lfsim/core/apriltag.h"
 #include "lfsim/core/board.h"
 #include "lfsim/core/error.h"
+#include "lfsim/core/opencv_dictionary.h"
 
 namespace lfsim {
 namespace {
@@ -229,6 +230,29 @@ TEST(BoardLayout, CheckRefusesBadValues) {
 // read backwards, for every code, and in no code the same way round. So a
 // ChArUco board of that dictionary is a tag36h11 layout whose tag frames are
 // the board's turned half a turn about z (scenes/board.h).
+// The names map to OpenCV's own enum values (each one's table is OpenCV's
+// table of that value: BitsMatchOpenCvDrawMarker), and an unknown name is
+// refused naming the known ones.
+TEST(ArucoDictionary, NamesMapToOpenCvsEnum) {
+  EXPECT_EQ(opencv_dictionary_id("DICT_4X4_50"), cv::aruco::DICT_4X4_50);
+  EXPECT_EQ(opencv_dictionary_id("DICT_6X6_250"), cv::aruco::DICT_6X6_250);
+  EXPECT_EQ(opencv_dictionary_id("DICT_ARUCO_ORIGINAL"), cv::aruco::DICT_ARUCO_ORIGINAL);
+  EXPECT_EQ(opencv_dictionary_id("DICT_APRILTAG_36h11"), cv::aruco::DICT_APRILTAG_36h11);
+  for (const std::string& name : aruco_dictionary_names()) {
+    const cv::Ptr<cv::aruco::Dictionary> d =
+        cv::aruco::getPredefinedDictionary(cv::aruco::PREDEFINED_DICTIONARY_NAME(opencv_dictionary_id(name)));
+    EXPECT_EQ(d->markerSize, aruco_dictionary(name).bits) << name;
+    EXPECT_EQ(d->bytesList.rows, aruco_dictionary(name).count) << name;
+  }
+  try {
+    opencv_dictionary_id("DICT_3X3_9");
+    ADD_FAILURE() << "an unknown name was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("DICT_3X3_9"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("DICT_4X4_50"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ArucoDictionary, AprilTag36h11IsTag36h11) {
   const ArucoDictionary& d = aruco_dictionary("DICT_APRILTAG_36h11");
   const TagFamilyInfo& f = tag_family("tag36h11");

@@ -226,7 +226,9 @@ TEST(ReferenceImage, CornellBoxMatchesCycles) { expect_matches_cycles("cbox", kC
 
 // The same room with a smooth glass sphere (IOR 1.5) and a mirror sphere:
 // specular chains, reflected and refracted views of the light, caustics.
-TEST(ReferenceImage, GlassAndMirrorSpheresMatchCycles) { expect_matches_cycles("cbox_spheres", kSpheresSpp); }
+// About 50 s: label `slow` (LFSIM_TEST_SLOW=1); the default run keeps the
+// Cornell box's comparison and the closed-form dielectric and mirror tests.
+TEST(ReferenceImageSlow, GlassAndMirrorSpheresMatchCycles) { expect_matches_cycles("cbox_spheres", kSpheresSpp); }
 
 // --- the comparison can fail ------------------------------------------------
 

@@ -298,8 +298,10 @@ TEST_F(ResumeShard, ReferenceHoldsExactlyTheDataset) {
 }
 
 // 2. A fault at every point, then the same command again: the result equals
-// the reference, and the killed folder was consistent.
-TEST_F(ResumeShard, FaultInjectionAtEveryPoint) {
+// the reference, and the killed folder was consistent. Exhaustive, so about
+// 40 s: label `slow` (KillAtRandomMoments covers resuming in the default run).
+class ResumeShardSlow : public ResumeShard {};
+TEST_F(ResumeShardSlow, FaultInjectionAtEveryPoint) {
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path& ref = reference();
 

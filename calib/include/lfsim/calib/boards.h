@@ -50,9 +50,6 @@ std::vector<BoardDetection> detect_boards(const cv::Mat& grey8, const std::vecto
 // One board: empty ids (and no note) when not seen.
 BoardDetection detect_board(const cv::Mat& grey8, const BoardLayout& layout, const BoardDetectorOptions& options = {});
 
-// OpenCV's predefined dictionary id (cv::aruco::PREDEFINED_DICTIONARY_NAME)
-// for a name such as "DICT_4X4_50"; -1 for an unknown name.
-int opencv_dictionary_id(const std::string& name);
 
 // The rotations (in quarter turns of the printed board, 0..3) that map its
 // squares' colours onto themselves, for a checkerboard's squares_x x

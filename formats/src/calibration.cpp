@@ -388,6 +388,13 @@ ViewEstimate read_view(const JsonReader& r, const Json& j, const std::string& p)
   return v;
 }
 
+// A tag's or board's "status": "gauge" (the object fixes the world frame;
+// its status is then ok) or one of read_status's names.
+Status read_status_or_gauge(const JsonReader& r, const Json& j, const std::string& p, bool* gauge) {
+  *gauge = r.string_at(j, p, "status") == "gauge";
+  return *gauge ? Status::kOk : read_status(r, j, p);
+}
+
 TagEstimate read_tag(const JsonReader& r, const Json& j, const std::string& p) {
   TagEstimate t;
   t.id = r.integer_at(j, p, "id", 0, 1 << 20);
@@ -395,12 +402,7 @@ TagEstimate read_tag(const JsonReader& r, const Json& j, const std::string& p) {
   t.size = r.number_at(j, p, "size");
   if (const Json* T = r.find_value(j, p, "T_world_tag")) t.T_world_tag = r.pose(*T, p + ".T_world_tag");
   if (const Json* c = r.find_value(j, p, "covariance")) t.covariance = read_covariance(r, *c, p + ".covariance", 6, Held::kAll);
-  if (r.string_at(j, p, "status") == "gauge") {
-    t.gauge = true;
-    t.status = Status::kOk;
-  } else {
-    t.status = read_status(r, j, p);
-  }
+  t.status = read_status_or_gauge(r, j, p, &t.gauge);
   t.note = optional_string(r, j, p, "note");
   return t;
 }
@@ -412,12 +414,7 @@ BoardEstimate read_board(const JsonReader& r, const Json& j, const std::string& 
   b.type = r.string_at(j, p, "type");
   if (const Json* T = r.find_value(j, p, "T_world_board")) b.T_world_board = r.pose(*T, p + ".T_world_board");
   if (const Json* c = r.find_value(j, p, "covariance")) b.covariance = read_covariance(r, *c, p + ".covariance", 6, Held::kAll);
-  if (r.string_at(j, p, "status") == "gauge") {
-    b.gauge = true;
-    b.status = Status::kOk;
-  } else {
-    b.status = read_status(r, j, p);
-  }
+  b.status = read_status_or_gauge(r, j, p, &b.gauge);
   b.note = optional_string(r, j, p, "note");
   return b;
 }

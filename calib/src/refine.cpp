@@ -488,6 +488,8 @@ class SideRefiner {
   // (w + e) dL / contrast), so they do not average out along it as the
   // profiles' own noise does. Profiles 0.8 px apart share pixels; the
   // propagation counts that too.
+  static constexpr std::size_t kRecentPixels = 8;  // two samples' bilinear cells
+
   SideNoise propagate_noise(const Vec2& a, const Vec2& b, double w, const std::vector<const Profile*>& valid,
                             const std::vector<EdgePoint>& kept, const LevelReadings& lv) const {
     SideNoise out;
@@ -504,10 +506,18 @@ class SideRefiner {
     }
     if (!(s2 > 0)) return out;
     // Coefficients of every pixel read in (offset, angle).
+    // Neighbouring samples read the same pixels, so a new coefficient is
+    // first added to a recent entry of its pixel: far fewer entries to sort.
     std::vector<std::pair<std::size_t, Vec2>> coef;
     auto add_pixel = [&](const Vec2& px, const Vec2& c) {
-      coef.emplace_back(static_cast<std::size_t>(px.y()) * static_cast<std::size_t>(im_.width) +
-                            static_cast<std::size_t>(px.x()), c);
+      const std::size_t key = static_cast<std::size_t>(px.y()) * static_cast<std::size_t>(im_.width) +
+                              static_cast<std::size_t>(px.x());
+      for (std::size_t i = coef.size(), back = 0; i > 0 && back < kRecentPixels; --i, ++back)
+        if (coef[i - 1].first == key) {
+          coef[i - 1].second += c;
+          return;
+        }
+      coef.emplace_back(key, c);
     };
     Vec2 u_dark_o = Vec2::Zero(), u_dark_a = Vec2::Zero(), u_bright_o = Vec2::Zero(), u_bright_a = Vec2::Zero();
     const double n = static_cast<double>(kept.size());

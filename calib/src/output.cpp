@@ -393,19 +393,47 @@ cv::Mat overlay_base(const cv::Mat& decoded) {
         dst[i] = static_cast<std::uint8_t>(src[i] >> 8);
     }
   }
-  cv::Mat bgr;
-  if (bytes.channels() == 1)
-    cv::cvtColor(bytes, bgr, cv::COLOR_GRAY2BGR);
+  cv::Mat grey;
+  if (bytes.channels() == 3)
+    cv::cvtColor(bytes, grey, cv::COLOR_BGR2GRAY);
   else if (bytes.channels() == 4)
-    cv::cvtColor(bytes, bgr, cv::COLOR_BGRA2BGR);  // alpha dropped, as imread does
+    cv::cvtColor(bytes, grey, cv::COLOR_BGRA2GRAY);  // alpha dropped, as imread does
   else
-    bgr = bytes;
-  // Dim the photo so the marks stand out (a new matrix: `decoded` is not written).
-  cv::Mat dimmed = bgr * 0.6;
+    grey = bytes;
+  // Dimmed so the marks stand out (a new matrix: `decoded` is not written):
+  // the grey levels 0 .. kOverlayGreys - 1, which are also their palette indices.
+  static const cv::Mat dim = [] {
+    cv::Mat lut(1, 256, CV_8U);
+    for (int g = 0; g < 256; ++g) lut.at<std::uint8_t>(g) = cv::saturate_cast<std::uint8_t>(g * 0.6);
+    return lut;
+  }();
+  cv::Mat dimmed;
+  cv::LUT(grey, dim, dimmed);
   return dimmed;
 }
 
+const std::vector<PaletteColour>& overlay_palette() {
+  static const std::vector<PaletteColour> palette = [] {
+    std::vector<PaletteColour> p;
+    for (int g = 0; g < kOverlayGreys; ++g) {
+      const auto v = static_cast<std::uint8_t>(g);
+      p.push_back({v, v, v});
+    }
+    p.push_back({0, 255, 0});      // OverlayMark::detected
+    p.push_back({255, 0, 255});    // OverlayMark::mirrored
+    p.push_back({255, 0, 0});      // OverlayMark::reprojected
+    p.push_back({255, 220, 0});    // OverlayMark::residual
+    p.push_back({0, 255, 255});    // OverlayMark::board
+    p.push_back({128, 128, 128});  // OverlayMark::board_unused
+    p.push_back({255, 255, 255});  // OverlayMark::legend
+    return p;
+  }();
+  return palette;
+}
+
 namespace {
+
+cv::Scalar mark(OverlayMark m) { return cv::Scalar(kOverlayGreys + static_cast<int>(m)); }
 
 // View v's overlay on its decoded image, PNG-encoded.
 std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v, const cv::Mat& decoded, double gain) {
@@ -414,42 +442,43 @@ std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v
   const int shift = 4, one = 1 << shift;
   auto P = [&](const Vec2& q) { return cv::Point(static_cast<int>(std::lround((q.x()) * one)),
                                                  static_cast<int>(std::lround((q.y()) * one))); };
+  // Palette indices do not blend: the marks are drawn without anti-aliasing.
   for (const TagDetection& d : (*st.detections)[v].tags) {
-    const cv::Scalar det_colour = d.mirrored ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 255, 0);
+    const cv::Scalar det_colour = mark(d.mirrored ? OverlayMark::mirrored : OverlayMark::detected);
     for (int k = 0; k < 4; ++k)
-      cv::line(img, P(d.corners[k]), P(d.corners[(k + 1) % 4]), det_colour, 1, cv::LINE_AA, shift);
+      cv::line(img, P(d.corners[k]), P(d.corners[(k + 1) % 4]), det_colour, 1, cv::LINE_8, shift);
     for (int k = 0; k < 4; ++k) {
-      cv::circle(img, P(d.corners[k]), 3 * one, det_colour, 1, cv::LINE_AA, shift);
+      cv::circle(img, P(d.corners[k]), 3 * one, det_colour, 1, cv::LINE_8, shift);
       if (const auto q = reprojection(st, v, d, k)) {
         const Vec2 tip = d.corners[k] + gain * (*q - d.corners[k]);
-        cv::line(img, P(d.corners[k]), P(tip), cv::Scalar(0, 220, 255), 1, cv::LINE_AA, shift);
+        cv::line(img, P(d.corners[k]), P(tip), mark(OverlayMark::residual), 1, cv::LINE_8, shift);
         cv::drawMarker(img, cv::Point(static_cast<int>(std::lround(q->x())), static_cast<int>(std::lround(q->y()))),
-                       cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6, 1);
+                       mark(OverlayMark::reprojected), cv::MARKER_CROSS, 6, 1);
       }
     }
     const Vec2 c = (d.corners[0] + d.corners[2]) * 0.5;
     const std::string label = std::to_string(d.id) + (d.mirrored ? " f" + std::to_string(d.facet) : "");
     cv::putText(img, label, cv::Point(static_cast<int>(c.x()) - 8, static_cast<int>(c.y()) + 4),
-                cv::FONT_HERSHEY_SIMPLEX, 0.4, det_colour, 1, cv::LINE_AA);
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, det_colour, 1, cv::LINE_8);
   }
   if (st.boards && v < st.boards->views.size())
     for (const BoardDetection& d : st.boards->views[v]) {
-      const cv::Scalar colour = d.usable() ? cv::Scalar(255, 255, 0) : cv::Scalar(128, 128, 128);
+      const cv::Scalar colour = mark(d.usable() ? OverlayMark::board : OverlayMark::board_unused);
       for (std::size_t i = 0; i < d.ids.size(); ++i) {
-        cv::circle(img, P(d.corners[i]), 2 * one, colour, 1, cv::LINE_AA, shift);
+        cv::circle(img, P(d.corners[i]), 2 * one, colour, 1, cv::LINE_8, shift);
         if (const auto q = board_reprojection(st, v, d, d.ids[i])) {
-          cv::line(img, P(d.corners[i]), P(d.corners[i] + gain * (*q - d.corners[i])), cv::Scalar(0, 220, 255), 1,
-                   cv::LINE_AA, shift);
+          cv::line(img, P(d.corners[i]), P(d.corners[i] + gain * (*q - d.corners[i])), mark(OverlayMark::residual), 1,
+                   cv::LINE_8, shift);
           cv::drawMarker(img, cv::Point(static_cast<int>(std::lround(q->x())), static_cast<int>(std::lround(q->y()))),
-                         cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 4, 1);
+                         mark(OverlayMark::reprojected), cv::MARKER_CROSS, 4, 1);
         }
       }
     }
   char legend[200];
   std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
                 ds.views[v].name.c_str(), gain);
-  cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  return encode_png_bgr8(img);
+  cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, mark(OverlayMark::legend), 1, cv::LINE_8);
+  return encode_png_indexed8(img, overlay_palette());
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 // PNG writer of the overlays (internal/png_writer.h). The container is the
-// PNG specification's (signature, IHDR, IDAT, IEND, each chunk with its
+// PNG specification's (signature, IHDR, PLTE, IDAT, IEND, each chunk with its
 // CRC-32); the compression and the checksums are libdeflate's.
 #include "lfsim/calib/internal/png_writer.h"
 
@@ -34,19 +34,20 @@ struct CompressorDeleter {
 
 }  // namespace
 
-std::vector<unsigned char> encode_png_bgr8(const cv::Mat& bgr, int level) {
-  LFSIM_CHECK(bgr.type() == CV_8UC3 && !bgr.empty());
-  const std::size_t w = static_cast<std::size_t>(bgr.cols), h = static_cast<std::size_t>(bgr.rows);
-  const std::size_t row_bytes = 1 + 3 * w;  // filter type byte, then R, G, B per pixel
+std::vector<unsigned char> encode_png_indexed8(const cv::Mat& indices, const std::vector<PaletteColour>& palette,
+                                               int level) {
+  LFSIM_CHECK(indices.type() == CV_8UC1 && !indices.empty());
+  LFSIM_CHECK(!palette.empty() && palette.size() <= 256);
+  const std::size_t w = static_cast<std::size_t>(indices.cols), h = static_cast<std::size_t>(indices.rows);
+  const std::size_t row_bytes = 1 + w;  // filter type byte, then one index per pixel
   std::vector<unsigned char> raw(h * row_bytes);
   for (std::size_t y = 0; y < h; ++y) {
-    const unsigned char* src = bgr.ptr<unsigned char>(static_cast<int>(y));
+    const unsigned char* src = indices.ptr<unsigned char>(static_cast<int>(y));
     unsigned char* dst = raw.data() + y * row_bytes;
     *dst++ = 0;  // filter type None
-    for (std::size_t x = 0; x < w; ++x, src += 3, dst += 3) {
-      dst[0] = src[2];
-      dst[1] = src[1];
-      dst[2] = src[0];
+    for (std::size_t x = 0; x < w; ++x) {
+      LFSIM_CHECK(src[x] < palette.size());
+      dst[x] = src[x];
     }
   }
   const std::unique_ptr<libdeflate_compressor, CompressorDeleter> compressor(libdeflate_alloc_compressor(level));
@@ -57,12 +58,15 @@ std::vector<unsigned char> encode_png_bgr8(const cv::Mat& bgr, int level) {
 
   constexpr std::size_t kIdatBytes = std::size_t{1} << 20;  // well below the 2^31 - 1 a chunk may hold
   std::vector<unsigned char> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  out.reserve(out.size() + 25 + z_size + (z_size / kIdatBytes + 1) * 12 + 12);
+  out.reserve(out.size() + 25 + 12 + 3 * palette.size() + z_size + (z_size / kIdatBytes + 1) * 12 + 12);
   std::vector<unsigned char> ihdr;
   put_be32(ihdr, static_cast<std::uint32_t>(w));
   put_be32(ihdr, static_cast<std::uint32_t>(h));
-  ihdr.insert(ihdr.end(), {8, 2, 0, 0, 0});  // 8 bit, RGB, deflate, adaptive filtering method, no interlace
+  ihdr.insert(ihdr.end(), {8, 3, 0, 0, 0});  // 8 bit, palette, deflate, adaptive filtering method, no interlace
   put_chunk(out, "IHDR", ihdr.data(), ihdr.size());
+  std::vector<unsigned char> plte;
+  for (const PaletteColour& c : palette) plte.insert(plte.end(), {c.r, c.g, c.b});
+  put_chunk(out, "PLTE", plte.data(), plte.size());
   for (std::size_t at = 0; at < z_size; at += kIdatBytes)
     put_chunk(out, "IDAT", z.data() + at, std::min(kIdatBytes, z_size - at));
   put_chunk(out, "IEND", nullptr, 0);

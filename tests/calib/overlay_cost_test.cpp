@@ -1,8 +1,8 @@
 // Calibrate's image costs (docs/calibration.md "Cost"): each image file is
-// decoded once per run (ViewImages), the overlays are drawn on those decoded
-// pixels as cv::IMREAD_COLOR would read them, and the PNG writer of the
-// overlays (encode_png_bgr8) is lossless: OpenCV's decoder (libpng, which
-// checks every chunk's CRC) reads back the very pixels.
+// decoded once per run (ViewImages), the overlays are drawn on the grey of
+// those decoded pixels as cv::IMREAD_COLOR would read them, and the PNG
+// writer of the overlays (encode_png_indexed8) is lossless: OpenCV's decoder
+// (libpng, which checks every chunk's CRC) reads back the very colours.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -13,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "hostile_input.h"
 #include "lfsim/calib/calibrate.h"
@@ -56,41 +57,72 @@ int count_chunks(const std::vector<unsigned char>& png, const std::string& type)
   return n;
 }
 
+// The palette image `indices` as a decoder should expand it: BGR.
+cv::Mat expand(const cv::Mat& indices, const std::vector<PaletteColour>& palette) {
+  cv::Mat bgr(indices.size(), CV_8UC3);
+  for (int y = 0; y < indices.rows; ++y)
+    for (int x = 0; x < indices.cols; ++x) {
+      const PaletteColour& c = palette[indices.at<std::uint8_t>(y, x)];
+      bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(c.b, c.g, c.r);
+    }
+  return bgr;
+}
+
 TEST(OverlayCost, PngWriterIsLossless) {
-  for (const cv::Size size : {cv::Size(1, 1), cv::Size(53, 37), cv::Size(700, 700)})
+  cv::RNG rng(5);
+  std::vector<PaletteColour> palette(256);
+  for (PaletteColour& c : palette)
+    c = {static_cast<std::uint8_t>(rng.uniform(0, 256)), static_cast<std::uint8_t>(rng.uniform(0, 256)),
+         static_cast<std::uint8_t>(rng.uniform(0, 256))};
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(53, 37), cv::Size(1200, 1000)})
     for (const int level : {0, 1, 6}) {
-      const cv::Mat bgr = noise_image(size.height, size.width, CV_8UC3, 7 + size.area());
-      const std::vector<unsigned char> png = encode_png_bgr8(bgr, level);
+      const cv::Mat indices = noise_image(size.height, size.width, CV_8UC1, 7 + size.area());
+      const std::vector<unsigned char> png = encode_png_indexed8(indices, palette, level);
       const cv::Mat back = cv::imdecode(png, cv::IMREAD_UNCHANGED);
       ASSERT_FALSE(back.empty()) << size << " level " << level;
       ASSERT_EQ(back.type(), CV_8UC3);
-      ASSERT_EQ(back.size(), bgr.size());
-      EXPECT_EQ(cv::norm(back, bgr, cv::NORM_INF), 0.0) << size << " level " << level;
-      // Noise does not compress: 700 x 700 x 3 bytes need two IDAT chunks of at most 1 MiB.
-      EXPECT_EQ(count_chunks(png, "IDAT"), size.width == 700 ? 2 : 1);
+      ASSERT_EQ(back.size(), indices.size());
+      EXPECT_EQ(cv::norm(back, expand(indices, palette), cv::NORM_INF), 0.0) << size << " level " << level;
+      // Noise does not compress: 1200 x 1000 bytes need two IDAT chunks of at most 1 MiB.
+      EXPECT_EQ(count_chunks(png, "IDAT"), size.width == 1200 ? 2 : 1);
       EXPECT_EQ(count_chunks(png, "IHDR"), 1);
+      EXPECT_EQ(count_chunks(png, "PLTE"), 1);
       EXPECT_EQ(count_chunks(png, "IEND"), 1);
     }
-  // A row view (not continuous in memory) encodes its own pixels.
-  const cv::Mat big = noise_image(20, 30, CV_8UC3, 3);
+  // A shorter palette, and a row view (not continuous in memory), encode their own pixels.
+  const std::vector<PaletteColour> three = {{0, 0, 0}, {255, 0, 0}, {10, 200, 30}};
+  cv::Mat big(20, 30, CV_8UC1);
+  for (int y = 0; y < big.rows; ++y)
+    for (int x = 0; x < big.cols; ++x) big.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>((x * 7 + y) % 3);
   const cv::Mat roi = big(cv::Rect(5, 4, 17, 9));
-  EXPECT_EQ(cv::norm(cv::imdecode(encode_png_bgr8(roi), cv::IMREAD_UNCHANGED), roi, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(cv::imdecode(encode_png_indexed8(roi, three), cv::IMREAD_UNCHANGED), expand(roi, three),
+                     cv::NORM_INF),
+            0.0);
 }
 
-TEST(OverlayCost, OverlayBaseIsTheColourReadDimmed) {
+TEST(OverlayCost, OverlayBaseIsTheGreyOfTheColourReadDimmed) {
   const ScratchDir dir("overlay_cost_base");
   for (const int depth : {CV_8U, CV_16U})
     for (const int channels : {1, 3, 4}) {
       const fs::path file = dir.path() / ("im" + std::to_string(depth) + "_" + std::to_string(channels) + ".png");
       ASSERT_TRUE(cv::imwrite(file.string(), noise_image(23, 31, CV_MAKETYPE(depth, channels), 11 + channels)));
-      const cv::Mat expected = cv::imread(file.string(), cv::IMREAD_COLOR) * 0.6;
+      cv::Mat grey;
+      cv::cvtColor(cv::imread(file.string(), cv::IMREAD_COLOR), grey, cv::COLOR_BGR2GRAY);
+      const cv::Mat expected = grey * 0.6;
       const cv::Mat decoded = read_dataset_image(file);
       const cv::Mat copy = decoded.clone();
       const cv::Mat base = overlay_base(decoded);
-      ASSERT_EQ(base.type(), CV_8UC3);
+      ASSERT_EQ(base.type(), CV_8UC1);
       EXPECT_EQ(cv::norm(base, expected, cv::NORM_INF), 0.0) << file;
+      double hi = 0;
+      cv::minMaxLoc(base, nullptr, &hi);
+      EXPECT_LT(hi, kOverlayGreys) << "a grey level is not its own palette index: " << file;
       EXPECT_EQ(cv::norm(decoded, copy, cv::NORM_INF), 0.0) << "the decoded image was written: " << file;
     }
+  // Index g of the palette is grey g; the marks' colours follow.
+  const std::vector<PaletteColour>& p = overlay_palette();
+  ASSERT_EQ(p.size(), static_cast<std::size_t>(kOverlayGreys) + 7);
+  for (int g = 0; g < kOverlayGreys; ++g) EXPECT_TRUE(p[g].r == g && p[g].g == g && p[g].b == g) << g;
 }
 
 TEST(OverlayCost, ViewImagesDecodeOnceWithinTheBudget) {

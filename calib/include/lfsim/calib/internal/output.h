@@ -11,6 +11,7 @@
 
 #include "lfsim/calib/calibrate.h"
 #include "lfsim/calib/internal/board_stages.h"
+#include "lfsim/calib/internal/png_writer.h"
 #include "lfsim/core/json.h"
 #include "lfsim/formats/calibration.h"
 
@@ -59,13 +60,19 @@ formats::Calibration calibration_of(const CalibrationState& st, const StageTimes
 void write_calibration_json(const CalibrationState& st, const std::filesystem::path& path, const StageTimes& times);
 // overlay/<view>.png: detected corners, reprojected estimates, residuals
 // magnified by `gain`, drawn on the view's image from `images` (taken: no
-// longer held after its overlay), PNG-encoded by encode_png_bgr8; the views
-// on `threads` threads (0: all cores).
+// longer held after its overlay), PNG-encoded with overlay_palette by
+// encode_png_indexed8; the views on `threads` threads (0: all cores).
 void write_overlays(const CalibrationState& st, const std::filesystem::path& folder, double gain, int threads,
                     ViewImages& images);
 // An overlay's background: a decoded dataset image (read_dataset_image) as
-// cv::IMREAD_COLOR reads the file (8-bit BGR: the high byte of 16-bit codes,
-// grey replicated, alpha dropped), dimmed to 0.6. A new matrix.
+// cv::IMREAD_COLOR reads the file (8-bit: the high byte of 16-bit codes,
+// alpha dropped), in grey (cv::COLOR_BGR2GRAY) and dimmed to 0.6: one
+// channel of levels 0 .. kOverlayGreys - 1. A new matrix.
 cv::Mat overlay_base(const cv::Mat& decoded);
+// The overlays' palette: the grey levels of overlay_base (index g is grey
+// g), then one colour per OverlayMark (index kOverlayGreys + mark).
+constexpr int kOverlayGreys = 154;  // 255 dimmed to 0.6, rounded, plus one
+enum class OverlayMark { detected, mirrored, reprojected, residual, board, board_unused, legend };
+const std::vector<PaletteColour>& overlay_palette();
 
 }  // namespace lfsim::calib

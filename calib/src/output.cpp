@@ -424,7 +424,7 @@ const std::vector<PaletteColour>& overlay_palette() {
     p.push_back({255, 0, 0});      // OverlayMark::reprojected
     p.push_back({255, 220, 0});    // OverlayMark::residual
     p.push_back({0, 255, 255});    // OverlayMark::board
-    p.push_back({128, 128, 128});  // OverlayMark::board_unused
+    p.push_back({64, 128, 255});   // OverlayMark::board_unused
     p.push_back({255, 255, 255});  // OverlayMark::legend
     return p;
   }();

@@ -481,6 +481,8 @@ class SideRefiner {
 
   // First-order propagation of independent pixel noise (unit variance) into
   // the fitted line: its offset at `ref` along the normal and its angle.
+  static constexpr std::size_t kRecentPixels = 8;  // two samples' bilinear cells
+
   // Each edge point is a linear function of the pixels it reads, the
   // profile's bilinear samples (area) and the fitted plateau levels, and the
   // level fits pool the readings of every profile: their errors are common to
@@ -488,8 +490,6 @@ class SideRefiner {
   // (w + e) dL / contrast), so they do not average out along it as the
   // profiles' own noise does. Profiles 0.8 px apart share pixels; the
   // propagation counts that too.
-  static constexpr std::size_t kRecentPixels = 8;  // two samples' bilinear cells
-
   SideNoise propagate_noise(const Vec2& a, const Vec2& b, double w, const std::vector<const Profile*>& valid,
                             const std::vector<EdgePoint>& kept, const LevelReadings& lv) const {
     SideNoise out;

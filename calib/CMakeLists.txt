@@ -1,6 +1,7 @@
 # calib: detection, PnP, bundle adjustment, mirror facets, verification.
 # Depends on core and formats only (docs/design.md): it must run on real photos without the renderer.
-# libdeflate: the overlay PNGs' compression (src/png_writer.cpp).
+# libdeflate: the overlay PNGs' compression (src/png_writer.cpp) and the dataset PNGs' inflation
+# (src/png_reader.cpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 file(GLOB LFSIM_CALIB_SOURCES CONFIGURE_DEPENDS src/*.cpp)

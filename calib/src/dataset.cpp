@@ -7,14 +7,17 @@
 #include <bit>
 #include <cstdint>
 #include <cmath>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <OpenImageIO/imageio.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "lfsim/calib/internal/png_reader.h"
 #include "lfsim/core/error.h"
 #include "lfsim/core/image_header.h"
 #include "lfsim/core/limits.h"
@@ -65,9 +68,21 @@ cv::Mat imread_checked_header(const fs::path& path, int flags) {
   return m;
 }
 
-// The decode of read_dataset_image after the header check.
+// The decode of read_dataset_image after the header check: the fast PNG
+// decoder for the files it covers, OpenCV's for the others (the same pixels).
 cv::Mat decode_dataset_image(const fs::path& path) {
-  cv::Mat m = imread_checked_header(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  {
+    std::error_code ec;
+    const std::uintmax_t size = fs::file_size(path, ec);
+    std::ifstream in(path, std::ios::binary);
+    if (!ec && in) {
+      std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+      if (in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size())))
+        if (std::optional<cv::Mat> fast = decode_png_fast(bytes.data(), bytes.size())) m = std::move(*fast);
+    }
+  }
+  if (m.empty()) m = imread_checked_header(path, cv::IMREAD_UNCHANGED);
   check_decoded_image(m, path);
   return m;
 }

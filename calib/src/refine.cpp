@@ -262,6 +262,53 @@ struct LevelReadings {
   const LevelFit& bright;
 };
 
+// Sums of 2-vectors per pixel (its index in the image), in the order the
+// pixels are first met: an open-addressing table, so no sort of every
+// coefficient read. The same additions in the same order for the same
+// input, whatever the thread.
+class PixelSums {
+ public:
+  PixelSums() : table_(1024, -1), mask_(1023) {}
+  void add(std::size_t key, const Vec2& c) {
+    for (std::size_t h = slot_of(key);; h = (h + 1) & mask_) {
+      const int s = table_[h];
+      if (s < 0) {
+        table_[h] = static_cast<int>(keys_.size());
+        keys_.push_back(key);
+        sums_.push_back(c);
+        if (2 * keys_.size() > table_.size()) grow();
+        return;
+      }
+      if (keys_[static_cast<std::size_t>(s)] == key) {
+        sums_[static_cast<std::size_t>(s)] += c;
+        return;
+      }
+    }
+  }
+  // The sum over pixels of c c^T, c a pixel's sum.
+  Mat2 sum_of_outer_products() const {
+    Mat2 cov = Mat2::Zero();
+    for (const Vec2& c : sums_) cov += c * c.transpose();
+    return cov;
+  }
+
+ private:
+  std::size_t slot_of(std::size_t key) const { return (key * 0x9E3779B97F4A7C15ull >> 20) & mask_; }
+  void grow() {
+    table_.assign(2 * table_.size(), -1);
+    mask_ = table_.size() - 1;
+    for (std::size_t i = 0; i < keys_.size(); ++i) {
+      std::size_t h = slot_of(keys_[i]);
+      while (table_[h] >= 0) h = (h + 1) & mask_;
+      table_[h] = static_cast<int>(i);
+    }
+  }
+  std::vector<int> table_;
+  std::size_t mask_;
+  std::vector<std::size_t> keys_;
+  std::vector<Vec2> sums_;
+};
+
 class SideRefiner {
  public:
   SideRefiner(const GreyImage& im, const Space& space, const RefineOptions& o) : im_(im), space_(space), o_(o) {}
@@ -481,8 +528,6 @@ class SideRefiner {
 
   // First-order propagation of independent pixel noise (unit variance) into
   // the fitted line: its offset at `ref` along the normal and its angle.
-  static constexpr std::size_t kRecentPixels = 8;  // two samples' bilinear cells
-
   // Each edge point is a linear function of the pixels it reads, the
   // profile's bilinear samples (area) and the fitted plateau levels, and the
   // level fits pool the readings of every profile: their errors are common to
@@ -505,19 +550,11 @@ class SideRefiner {
       s2 += s[i] * s[i];
     }
     if (!(s2 > 0)) return out;
-    // Coefficients of every pixel read in (offset, angle).
-    // Neighbouring samples read the same pixels, so a new coefficient is
-    // first added to a recent entry of its pixel: far fewer entries to sort.
-    std::vector<std::pair<std::size_t, Vec2>> coef;
+    // Coefficients of every pixel read in (offset, angle), summed per pixel.
+    PixelSums coef;
     auto add_pixel = [&](const Vec2& px, const Vec2& c) {
-      const std::size_t key = static_cast<std::size_t>(px.y()) * static_cast<std::size_t>(im_.width) +
-                              static_cast<std::size_t>(px.x());
-      for (std::size_t i = coef.size(), back = 0; i > 0 && back < kRecentPixels; --i, ++back)
-        if (coef[i - 1].first == key) {
-          coef[i - 1].second += c;
-          return;
-        }
-      coef.emplace_back(key, c);
+      coef.add(static_cast<std::size_t>(px.y()) * static_cast<std::size_t>(im_.width) + static_cast<std::size_t>(px.x()),
+               c);
     };
     Vec2 u_dark_o = Vec2::Zero(), u_dark_a = Vec2::Zero(), u_bright_o = Vec2::Zero(), u_bright_a = Vec2::Zero();
     const double n = static_cast<double>(kept.size());
@@ -553,15 +590,7 @@ class SideRefiner {
       for (const Vec2& px : lv.dark_pixels[j]) add_pixel(px, cd / static_cast<double>(lv.dark_pixels[j].size()));
       for (const Vec2& px : lv.bright_pixels[j]) add_pixel(px, cb / static_cast<double>(lv.bright_pixels[j].size()));
     }
-    std::sort(coef.begin(), coef.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-    Mat2 cov = Mat2::Zero();
-    for (std::size_t i = 0; i < coef.size();) {
-      Vec2 c = Vec2::Zero();
-      std::size_t j = i;
-      for (; j < coef.size() && coef[j].first == coef[i].first; ++j) c += coef[j].second;
-      cov += c * c.transpose();
-      i = j;
-    }
+    const Mat2 cov = coef.sum_of_outer_products();
     // Pixel noise relative to the contrast: the covariance per unit sigma / contrast.
     double contrast = 0;
     for (const EdgePoint& e : kept) contrast += e.contrast / n;

@@ -18,7 +18,7 @@ pkgs=(
   libembree-dev
   libopenimageio-dev
   libflann-dev liblz4-dev zlib1g-dev
-  # libdeflate: the PNG compression of calibrate's overlay images
+  # libdeflate: the PNG compression of calibrate's overlay images and the inflation of dataset PNGs
   libdeflate-dev
   # Highway: SIMD vector types and run-time dispatch (SSE4 / AVX2 / AVX-512) for
   # the light-field renderer's kernels and the path tracer's batched shading

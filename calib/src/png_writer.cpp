@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 
 #include <libdeflate.h>
@@ -38,17 +39,16 @@ std::vector<unsigned char> encode_png_indexed8(const cv::Mat& indices, const std
                                                int level) {
   LFSIM_CHECK(indices.type() == CV_8UC1 && !indices.empty());
   LFSIM_CHECK(!palette.empty() && palette.size() <= 256);
+  double largest = 0;
+  cv::minMaxLoc(indices, nullptr, &largest);
+  LFSIM_CHECK(largest < static_cast<double>(palette.size()));  // every index names a colour
   const std::size_t w = static_cast<std::size_t>(indices.cols), h = static_cast<std::size_t>(indices.rows);
   const std::size_t row_bytes = 1 + w;  // filter type byte, then one index per pixel
   std::vector<unsigned char> raw(h * row_bytes);
   for (std::size_t y = 0; y < h; ++y) {
-    const unsigned char* src = indices.ptr<unsigned char>(static_cast<int>(y));
     unsigned char* dst = raw.data() + y * row_bytes;
-    *dst++ = 0;  // filter type None
-    for (std::size_t x = 0; x < w; ++x) {
-      LFSIM_CHECK(src[x] < palette.size());
-      dst[x] = src[x];
-    }
+    dst[0] = 0;  // filter type None
+    std::memcpy(dst + 1, indices.ptr<unsigned char>(static_cast<int>(y)), w);
   }
   const std::unique_ptr<libdeflate_compressor, CompressorDeleter> compressor(libdeflate_alloc_compressor(level));
   LFSIM_CHECK(compressor != nullptr);

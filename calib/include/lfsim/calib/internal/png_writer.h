@@ -4,7 +4,7 @@
 // grey photo with a few colours of marks, so one byte a pixel holds it
 // exactly: on the 1280x960 overlays of a rendered capture (noisy), 0.81 MB
 // a view against 1.53 MB (averages over 100 views) for the same writer on
-// RGB rows, and the whole overlay 17-18 ms of CPU against 25-31 ms. The
+// RGB rows, and the whole overlay 13-18 ms of CPU against 23-31 ms. The
 // bytes depend on the pixels, the palette and the level only (the same
 // whatever the thread count).
 //

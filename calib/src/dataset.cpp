@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <memory>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
@@ -73,13 +74,24 @@ cv::Mat imread_checked_header(const fs::path& path, int flags) {
 cv::Mat decode_dataset_image(const fs::path& path) {
   cv::Mat m;
   {
+    // Only a PNG of a size the checked header allows (its pixels and some
+    // chunks) is read whole; anything else, or a failed allocation, is left
+    // to OpenCV.
     std::error_code ec;
     const std::uintmax_t size = fs::file_size(path, ec);
     std::ifstream in(path, std::ios::binary);
-    if (!ec && in) {
-      std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
-      if (in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size())))
-        if (std::optional<cv::Mat> fast = decode_png_fast(bytes.data(), bytes.size())) m = std::move(*fast);
+    unsigned char signature[8] = {};
+    constexpr std::uintmax_t kLargestRead = std::uintmax_t{1} << 30;
+    if (!ec && size <= kLargestRead && in && in.read(reinterpret_cast<char*>(signature), 8) &&
+        signature[0] == 0x89 && signature[1] == 'P') {
+      try {
+        std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+        std::copy(signature, signature + 8, bytes.begin());
+        if (in.read(reinterpret_cast<char*>(bytes.data()) + 8, static_cast<std::streamsize>(bytes.size() - 8)))
+          if (std::optional<cv::Mat> fast = decode_png_fast(bytes.data(), bytes.size())) m = std::move(*fast);
+      } catch (const std::bad_alloc&) {
+        m.release();
+      }
     }
   }
   if (m.empty()) m = imread_checked_header(path, cv::IMREAD_UNCHANGED);

@@ -77,14 +77,18 @@ std::optional<cv::Mat> decode_png_fast(const unsigned char* data, std::size_t si
   std::uint32_t width = 0, height = 0;
   int depth = 0, colour = -1;
   std::vector<unsigned char> z;
-  bool seen_ihdr = false, seen_iend = false, idat_ended = false;
+  bool seen_ihdr = false, seen_iend = false, seen_plte = false, seen_idat = false, idat_ended = false;
   for (std::size_t at = 8; at < size && !seen_iend;) {
     if (size - at < 12) return std::nullopt;
     const std::uint32_t len = be32(data + at);
-    if (len > size - at - 12) return std::nullopt;
+    if (len > 0x7FFFFFFFu || len > size - at - 12) return std::nullopt;  // libpng's limit, then the file's
     const unsigned char* type = data + at + 4;
     const unsigned char* body = type + 4;
+    for (int k = 0; k < 4; ++k)
+      if (!((type[k] >= 'A' && type[k] <= 'Z') || (type[k] >= 'a' && type[k] <= 'z'))) return std::nullopt;
     if (libdeflate_crc32(0, type, len + 4) != be32(body + len)) return std::nullopt;
+    const bool is_idat = std::memcmp(type, "IDAT", 4) == 0;
+    if (seen_idat && !is_idat) idat_ended = true;
     const bool critical = (type[0] & 0x20) == 0;
     if (std::memcmp(type, "IHDR", 4) == 0) {
       if (seen_ihdr || at != 8 || len != 13) return std::nullopt;
@@ -96,20 +100,23 @@ std::optional<cv::Mat> decode_png_fast(const unsigned char* data, std::size_t si
       if (body[10] != 0 || body[11] != 0 || body[12] != 0) return std::nullopt;  // deflate, filter 0, no interlace
     } else if (!seen_ihdr) {
       return std::nullopt;
-    } else if (std::memcmp(type, "IDAT", 4) == 0) {
+    } else if (is_idat) {
       if (idat_ended) return std::nullopt;  // the IDAT chunks must follow each other
+      seen_idat = true;
       z.insert(z.end(), body, body + len);
     } else if (std::memcmp(type, "IEND", 4) == 0) {
       seen_iend = true;
     } else if (std::memcmp(type, "tRNS", 4) == 0) {
       return std::nullopt;  // OpenCV gives such an image an alpha channel
-    } else if (critical && std::memcmp(type, "PLTE", 4) != 0) {
+    } else if (std::memcmp(type, "PLTE", 4) == 0) {
+      if (seen_plte || seen_idat) return std::nullopt;  // libpng refuses a second one, or one after the data
+      seen_plte = true;  // a suggested palette (or, in a grey file, ignored): the pixels do not use it
+    } else if (critical) {
       return std::nullopt;  // a critical chunk this decoder does not know
     }
-    if (!z.empty() && std::memcmp(type, "IDAT", 4) != 0) idat_ended = true;
-    at += 12 + len;
+    at += 12 + std::size_t{len};
   }
-  if (!seen_iend || z.empty()) return std::nullopt;
+  if (!seen_iend || z.size() < 2 || (z[0] & 0x0F) != 8 || (z[0] >> 4) > 7) return std::nullopt;
   const int channels = colour == 0 ? 1 : colour == 2 ? 3 : colour == 6 ? 4 : 0;
   if (channels == 0 || (depth != 8 && depth != 16)) return std::nullopt;
   if (width == 0 || height == 0 || width > (1u << 16) || height > (1u << 16)) return std::nullopt;
@@ -118,6 +125,11 @@ std::optional<cv::Mat> decode_png_fast(const unsigned char* data, std::size_t si
   const std::size_t row_bytes = bpp * width;
   if ((row_bytes + 1) * height > (std::size_t{1} << 31)) return std::nullopt;
   std::vector<unsigned char> raw((row_bytes + 1) * height);
+  // libpng inflates within the window the zlib header declares; libdeflate
+  // ignores it. A window below 32 KiB is only taken when it spans all the
+  // data (writers shrink it so for small images): then no distance can exceed it.
+  if (const std::size_t window = std::size_t{1} << ((z[0] >> 4) + 8); window < (1u << 15) && raw.size() > window)
+    return std::nullopt;
   const std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> d(libdeflate_alloc_decompressor());
   if (!d) return std::nullopt;
   // With no size returned, the stream must inflate to exactly the rows declared.

@@ -2,9 +2,10 @@
 // OpenCV's (libpng): the very same matrix for every file it decodes, among
 // them files written by OpenCV (libpng's adaptive filters at several levels
 // and strategies) and files built here row by row with each of the five
-// filter types; and nothing for the files it leaves to OpenCV (interlaced,
-// palette, tRNS, an unknown critical chunk, a bad CRC, a cut or damaged
-// stream), so that those decode and fail exactly as before.
+// filter types on every row and pixel width; and nothing for the files it
+// leaves to OpenCV (interlaced, palette, tRNS, unknown or misplaced chunks,
+// a bad CRC, a cut or damaged stream, a small zlib window), so that those
+// decode and fail exactly as before.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -121,69 +122,153 @@ int paeth(int a, int b, int c) {
   return pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
 }
 
-// 8-bit RGB `rgb_rows` (R, G, B per pixel) with row y filtered by type y % 5.
-Bytes filtered_png(const std::vector<Bytes>& rgb_rows, int width, const std::vector<std::pair<std::string, Bytes>>& extra,
-                   int interlace = 0) {
-  const std::size_t bpp = 3, n = rgb_rows[0].size();
+// A PNG built here from raw rows (`bpp` bytes a pixel, as the header's
+// colour type and depth say) with row y filtered by type (y + shift) % 5,
+// its stream in stored deflate blocks, `extra` chunks before IDAT.
+struct Built {
+  std::vector<Bytes> rows;
+  int width = 0, colour = 2, depth = 8, bpp = 3, shift = 0, interlace = 0;
+  std::vector<std::pair<std::string, Bytes>> extra;
+};
+
+Bytes ihdr_of(const Built& b) {
+  Bytes ihdr;
+  put32(ihdr, static_cast<std::uint32_t>(b.width));
+  put32(ihdr, static_cast<std::uint32_t>(b.rows.size()));
+  ihdr.insert(ihdr.end(), {static_cast<unsigned char>(b.depth), static_cast<unsigned char>(b.colour), 0, 0,
+                           static_cast<unsigned char>(b.interlace)});
+  return ihdr;
+}
+
+Bytes filtered_stream(const Built& b) {
+  const std::size_t bpp = static_cast<std::size_t>(b.bpp), n = b.rows[0].size();
   Bytes raw;
-  for (std::size_t y = 0; y < rgb_rows.size(); ++y) {
-    const int type = static_cast<int>(y % 5);
+  for (std::size_t y = 0; y < b.rows.size(); ++y) {
+    const int type = static_cast<int>((y + static_cast<std::size_t>(b.shift)) % 5);
     raw.push_back(static_cast<unsigned char>(type));
     for (std::size_t i = 0; i < n; ++i) {
-      const int x = rgb_rows[y][i], a = i >= bpp ? rgb_rows[y][i - bpp] : 0, b = y > 0 ? rgb_rows[y - 1][i] : 0;
-      const int c = (y > 0 && i >= bpp) ? rgb_rows[y - 1][i - bpp] : 0;
-      const int pred = type == 0 ? 0 : type == 1 ? a : type == 2 ? b : type == 3 ? (a + b) / 2 : paeth(a, b, c);
+      const int x = b.rows[y][i], l = i >= bpp ? b.rows[y][i - bpp] : 0, u = y > 0 ? b.rows[y - 1][i] : 0;
+      const int ul = (y > 0 && i >= bpp) ? b.rows[y - 1][i - bpp] : 0;
+      const int pred = type == 0 ? 0 : type == 1 ? l : type == 2 ? u : type == 3 ? (l + u) / 2 : paeth(l, u, ul);
       raw.push_back(static_cast<unsigned char>((x - pred) & 0xFF));
     }
   }
-  Bytes out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  Bytes ihdr;
-  put32(ihdr, static_cast<std::uint32_t>(width));
-  put32(ihdr, static_cast<std::uint32_t>(rgb_rows.size()));
-  ihdr.insert(ihdr.end(), {8, 2, 0, 0, static_cast<unsigned char>(interlace)});
-  put_chunk(out, "IHDR", ihdr);
-  for (const auto& [type, body] : extra) put_chunk(out, type, body);
-  put_chunk(out, "IDAT", zlib_stored(raw));
+  return zlib_stored(raw);
+}
+
+Bytes signature() { return {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}; }
+
+Bytes build(const Built& b) {
+  Bytes out = signature();
+  put_chunk(out, "IHDR", ihdr_of(b));
+  for (const auto& [type, body] : b.extra) put_chunk(out, type, body);
+  put_chunk(out, "IDAT", filtered_stream(b));
   put_chunk(out, "IEND", {});
   return out;
 }
 
-std::vector<Bytes> random_rows(int width, int height, std::uint64_t seed) {
+Built random_image(int width, int height, int colour, int depth, std::uint64_t seed) {
+  const int channels = colour == 0 ? 1 : colour == 2 ? 3 : 4;
+  Built b;
+  b.width = width, b.colour = colour, b.depth = depth, b.bpp = channels * depth / 8;
   cv::RNG rng(seed);
-  std::vector<Bytes> rows(static_cast<std::size_t>(height), Bytes(static_cast<std::size_t>(3 * width)));
-  for (Bytes& r : rows)
+  b.rows.assign(static_cast<std::size_t>(height), Bytes(static_cast<std::size_t>(b.bpp * width)));
+  for (Bytes& r : b.rows)
     for (unsigned char& v : r) v = static_cast<unsigned char>(rng.uniform(0, 256));
-  return rows;
+  return b;
 }
 
-TEST(PngReader, EveryFilterTypeAsLibpngUndoesIt) {
-  for (const int width : {1, 2, 17, 256}) {
-    const Bytes png = filtered_png(random_rows(width, 11, 40 + width), width, {});
-    expect_same(png, "width " + std::to_string(width));
-    // Ancillary chunks (gAMA, a text) and a suggested palette do not change the pixels.
-    const Bytes gama = {0, 0, 0xB1, 0x8F};
-    const Bytes text = {'a', 0, 'b'};
-    const Bytes plte = {1, 2, 3, 4, 5, 6};
-    expect_same(filtered_png(random_rows(width, 11, 40 + width), width, {{"gAMA", gama}, {"tEXt", text}, {"PLTE", plte}}),
-                "with ancillary chunks, width " + std::to_string(width));
-  }
+TEST(PngReader, EveryFilterTypeOnEveryRowAndPixelWidthAsLibpngUndoesIt) {
+  // Pixel widths 1, 2 (grey 8 and 16 bit), 3, 6 (RGB), 4, 8 (RGBA); every
+  // filter type on the first row (no prior row) by the shift.
+  for (const int colour : {0, 2, 6})
+    for (const int depth : {8, 16})
+      for (const int width : {1, 2, 17})
+        for (int shift = 0; shift < 5; ++shift) {
+          Built b = random_image(width, 7, colour, depth, 40 + width + 7 * shift);
+          b.shift = shift;
+          const std::string what = "colour type " + std::to_string(colour) + ", depth " + std::to_string(depth) +
+                                   ", width " + std::to_string(width) + ", shift " + std::to_string(shift);
+          expect_same(build(b), what);
+          // Ancillary chunks (gAMA, sBIT, a text) and a suggested palette (in colour) do not change the pixels.
+          b.extra = {{"gAMA", {0, 0, 0xB1, 0x8F}}, {"tEXt", {'a', 0, 'b'}}};
+          if (colour != 0) b.extra.push_back({"PLTE", {1, 2, 3, 4, 5, 6}});
+          if (colour == 2 && depth == 8) b.extra.push_back({"sBIT", {5, 6, 5}});
+          expect_same(build(b), "with ancillary chunks, " + what);
+        }
+  // A chunk after IEND is not read, by libpng or here.
+  const Built b = random_image(9, 7, 2, 8, 3);
+  Bytes tail = build(b);
+  put_chunk(tail, "tEXt", {'x', 0, 'y'});
+  expect_same(tail, "a chunk after IEND");
 }
 
 TEST(PngReader, LeavesOtherFilesToOpenCv) {
-  const std::vector<Bytes> rows = random_rows(9, 7, 5);
   auto fast = [](const Bytes& png) { return decode_png_fast(png.data(), png.size()).has_value(); };
-  ASSERT_TRUE(fast(filtered_png(rows, 9, {})));
-  EXPECT_FALSE(fast(filtered_png(rows, 9, {}, 1))) << "interlaced";
-  EXPECT_FALSE(fast(filtered_png(rows, 9, {{"tRNS", {0, 1, 0, 2, 0, 3}}}))) << "tRNS";
-  EXPECT_FALSE(fast(filtered_png(rows, 9, {{"ABCD", {1}}}))) << "an unknown critical chunk";
+  const Built base = random_image(9, 7, 2, 8, 5);
+  ASSERT_TRUE(fast(build(base)));
+  Built b = base;
+  b.interlace = 1;
+  EXPECT_FALSE(fast(build(b))) << "interlaced";
+  b = base;
+  b.extra = {{"tRNS", {0, 1, 0, 2, 0, 3}}};
+  EXPECT_FALSE(fast(build(b))) << "tRNS";
+  b.extra = {{"ABCD", {1}}};
+  EXPECT_FALSE(fast(build(b))) << "an unknown critical chunk";
+  b.extra = {{"PLTE", {1, 2, 3}}, {"PLTE", {1, 2, 3}}};
+  EXPECT_FALSE(fast(build(b))) << "two PLTE chunks";
+  b.extra = {{"a1bc", {1}}};
+  EXPECT_FALSE(fast(build(b))) << "a chunk name that is not four letters";
+  b.extra = {{"IHDR", ihdr_of(base)}};
+  EXPECT_FALSE(fast(build(b))) << "two IHDR chunks";
+  {
+    Bytes png = signature();
+    put_chunk(png, "tEXt", {'a', 0, 'b'});
+    put_chunk(png, "IHDR", ihdr_of(base));
+    put_chunk(png, "IDAT", filtered_stream(base));
+    put_chunk(png, "IEND", {});
+    EXPECT_FALSE(fast(png)) << "IHDR not first";
+  }
+  {
+    const Bytes z = filtered_stream(base);
+    const std::size_t half = z.size() / 2;
+    Bytes png = signature();
+    put_chunk(png, "IHDR", ihdr_of(base));
+    put_chunk(png, "IDAT", Bytes(z.begin(), z.begin() + static_cast<long>(half)));
+    put_chunk(png, "tEXt", {'a', 0, 'b'});
+    put_chunk(png, "IDAT", Bytes(z.begin() + static_cast<long>(half), z.end()));
+    put_chunk(png, "IEND", {});
+    EXPECT_FALSE(fast(png)) << "the IDAT chunks split by another chunk";
+    Bytes empty_first = signature();
+    put_chunk(empty_first, "IHDR", ihdr_of(base));
+    put_chunk(empty_first, "IDAT", {});
+    put_chunk(empty_first, "tEXt", {'a', 0, 'b'});
+    put_chunk(empty_first, "IDAT", z);
+    put_chunk(empty_first, "IEND", {});
+    EXPECT_FALSE(fast(empty_first)) << "an empty IDAT, then another chunk, then the data";
+    Bytes none = signature();
+    put_chunk(none, "IHDR", ihdr_of(base));
+    put_chunk(none, "IEND", {});
+    EXPECT_FALSE(fast(none)) << "no IDAT";
+    // A window smaller than the data (30 KB of rows).
+    const Built wide = random_image(200, 50, 2, 8, 6);
+    Bytes small_window = signature();
+    Bytes z2 = filtered_stream(wide);
+    z2[0] = 0x48;  // an 8 KiB window
+    z2[1] = 0x0D;  // the header's check bits: 0x480D % 31 == 0
+    put_chunk(small_window, "IHDR", ihdr_of(wide));
+    put_chunk(small_window, "IDAT", z2);
+    put_chunk(small_window, "IEND", {});
+    EXPECT_FALSE(fast(small_window)) << "a window smaller than the data";
+  }
   // A palette image (the overlays' writer).
   cv::Mat idx(5, 6, CV_8UC1, cv::Scalar(1));
   EXPECT_FALSE(fast(encode_png_indexed8(idx, {{0, 0, 0}, {9, 9, 9}}))) << "palette";
-  // A bad CRC, a damaged stream (CRC made right), a cut file, no signature.
-  const Bytes good = filtered_png(rows, 9, {});
+  // A wrong CRC, a damaged stream (its CRC made right), a cut file, no signature.
+  const Bytes good = build(base);
   Bytes bad_crc = good;
-  bad_crc[bad_crc.size() - 20] ^= 1;  // inside the IDAT data
-  EXPECT_FALSE(fast(bad_crc));
+  bad_crc[bad_crc.size() - 12 - 1] ^= 1;  // the last byte of IDAT's CRC
+  EXPECT_FALSE(fast(bad_crc)) << "a wrong CRC";
   Bytes bad_adler = good;
   const std::size_t idat = 8 + 25;  // after the signature and IHDR
   const std::uint32_t len = std::uint32_t{bad_adler[idat]} << 24 | std::uint32_t{bad_adler[idat + 1]} << 16 |

@@ -478,7 +478,9 @@ std::vector<unsigned char> overlay_png(const CalibrationState& st, std::size_t v
   std::snprintf(legend, sizeof legend, "%s: green/magenta detected (direct/mirror), red reprojected, yellow residual x%g",
                 ds.views[v].name.c_str(), gain);
   cv::putText(img, legend, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, mark(OverlayMark::legend), 1, cv::LINE_8);
-  return encode_png_indexed8(img, overlay_palette());
+  // Stored, not compressed: deflating a noisy 1280x960 view costs 14 ms for
+  // 0.84 MB, storing it 2 ms for 1.23 MB (docs/calibration.md "Cost").
+  return encode_png_indexed8(img, overlay_palette(), 0);
 }
 
 }  // namespace

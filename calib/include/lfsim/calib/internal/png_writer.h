@@ -1,12 +1,11 @@
 // A fast lossless PNG encoder for the overlay images (docs/calibration.md
 // "Cost"): 8-bit palette indices, no interlace, filter type None on every
-// row, the zlib stream compressed by libdeflate at level 1. An overlay is a
-// grey photo with a few colours of marks, so one byte a pixel holds it
-// exactly: on the 1280x960 overlays of a rendered capture (noisy), 0.81 MB
-// a view against 1.53 MB (averages over 100 views) for the same writer on
-// RGB rows, and the whole overlay 13-18 ms of CPU against 23-31 ms. The
-// bytes depend on the pixels, the palette and the level only (the same
-// whatever the thread count).
+// row, the zlib stream made by libdeflate at the level asked for. An
+// overlay is a grey photo with a few colours of marks, so one byte a pixel
+// holds it exactly. The overlays are stored (level 0): on the 1280x960
+// views of a rendered capture (noisy) 2.1 ms and 1.23 MB a view, against
+// 13.9 ms and 0.84 MB at level 1. The bytes depend on the pixels, the
+// palette and the level only (the same whatever the thread count).
 //
 // Internal interface of lfsim_calib (output.cpp and tests/calib); not part
 // of the library's public API.

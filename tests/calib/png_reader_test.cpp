@@ -19,6 +19,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "hostile_input.h"
 #include "lfsim/calib/internal/png_reader.h"
 #include "lfsim/calib/internal/png_writer.h"
 
@@ -77,14 +78,7 @@ TEST(PngReader, SameAsOpenCvOnOpenCvsFiles) {
 
 // A PNG built here: a chosen filter type on each row, stored (uncompressed)
 // deflate blocks, optional extra chunks before IDAT.
-std::uint32_t crc32(const unsigned char* p, std::size_t n) {
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) {
-    c ^= p[i];
-    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-  }
-  return c ^ 0xFFFFFFFFu;
-}
+using lfsim::test::crc32;
 
 void put32(Bytes& out, std::uint32_t v) {
   for (int s = 24; s >= 0; s -= 8) out.push_back(static_cast<unsigned char>(v >> s));

@@ -37,16 +37,7 @@ std::string refusal(const std::function<void()>& f, SourceLocation* where = null
   return {};
 }
 
-// CRC-32 of PNG chunks (ISO 3309, as zlib's crc32), bit by bit.
-std::uint32_t crc32(const unsigned char* p, std::size_t n) {
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) {
-    c ^= p[i];
-    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-  }
-  return c ^ 0xFFFFFFFFu;
-}
-
+using lfsim::test::crc32;
 using lfsim::test::put_be32;
 
 // A valid 2x2 RGB PNG whose IHDR then claims width x height (CRC fixed), so

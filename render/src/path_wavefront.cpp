@@ -26,7 +26,12 @@ namespace {
 
 using wavefront::kPad;
 
-constexpr int kBatchPaths = 1024;  // paths per batch (whole pixels, at least one)
+constexpr int kBatchPaths = 1024;  // paths per batch (whole packet groups, at least one)
+// Pixels whose lanes share packets: groups of kGroup pixels of a row, at
+// film x = kGroup * g .. kGroup * g + kGroup - 1 (the last cut by the film's
+// edge). A tile traces the whole groups its pixels lie in, so a packet holds
+// the same rays whatever the tiles, the batches or the crop window.
+constexpr int kGroup = 4;
 constexpr int kCachedDims = 64;    // dimension hashes kept per pixel
 
 std::atomic<std::uint64_t> g_kernel_lanes{0};  // batched_kernel_lanes()
@@ -507,16 +512,17 @@ void TileRenderer::index_pixels(int n, int npix) {
 }
 
 // Calls fn(lanes, count) for packets of at most 16 lanes among those with
-// want(k), each of one pixel's lanes in sample order: a packet holds the
-// same rays however the pixels are batched, so Embree (which may trace a
+// want(k), each of one packet group's lanes in pixel and sample order (the
+// batch starts at a group's first pixel): a packet holds the same rays
+// however the pixels are tiled and batched, so Embree (which may trace a
 // packet's rays together or one by one, by how many are active) gives the
-// same hits whatever the tile size.
+// same hits whatever the tile size or crop.
 template <typename Want, typename Fn>
 void TileRenderer::packets(int npix, Want want, Fn fn) {
   int lanes_of[16];
-  for (int j = 0; j < npix; ++j) {
+  for (int j0 = 0; j0 < npix; j0 += kGroup) {
     int m = 0;
-    for (int k = pixel_start[j]; k < pixel_start[j + 1]; ++k) {
+    for (int k = pixel_start[j0]; k < pixel_start[std::min(j0 + kGroup, npix)]; ++k) {
       if (!want(k)) continue;
       lanes_of[m++] = k;
       if (m == 16) fn(lanes_of, m), m = 0;
@@ -672,7 +678,11 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   const Sensor& sensor = scene.sensor();
   const int ox = sensor.film.crop_x, oy = sensor.film.crop_y;
   const bool alpha = out.channels.size() == 4;
-  const int batch_pixels = std::max(1, std::min(tile.x1 - tile.x0, kBatchPaths / std::max(1, spp)));
+  // The whole packet groups of the tile's pixels (film x), in batches of whole groups.
+  const int gx0 = tile.x0 / kGroup * kGroup;
+  const int gx1 = std::min((tile.x1 + kGroup - 1) / kGroup * kGroup, sensor.film.width);
+  const int batch_pixels =
+      kGroup * std::max(1, std::min((gx1 - gx0 + kGroup - 1) / kGroup, kBatchPaths / std::max(1, spp * kGroup)));
   lanes.reserve((batch_pixels * spp + kPad - 1) / kPad * kPad);
   wavefront::Bounce b;
   b.sel = float(1.0 / static_cast<double>(scene.emitters().size()));
@@ -701,8 +711,8 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   b.stmax = lanes.fcol(Lanes::stmax);
   b.scr = lanes.fcol(Lanes::scr), b.scg = lanes.fcol(Lanes::scg), b.scb = lanes.fcol(Lanes::scb);
   for (int y = tile.y0; y < tile.y1; ++y) {
-    for (int x0 = tile.x0; x0 < tile.x1; x0 += batch_pixels) {
-      const int npix = std::min(batch_pixels, tile.x1 - x0);
+    for (int x0 = gx0; x0 < gx1; x0 += batch_pixels) {
+      const int npix = std::min(batch_pixels, gx1 - x0);
       for (int n = start_paths(x0, y, npix); n > 0; n = compact(n)) {
         trace_bounce(n, npix);
         draw_numbers(n);
@@ -710,7 +720,7 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
         wavefront::shade(b);
         shadow_rays(n, npix);
       }
-      for (int j = 0; j < npix; ++j) {
+      for (int j = std::max(0, tile.x0 - x0); j < std::min(npix, tile.x1 - x0); ++j) {  // the tile's own pixels
         Color sum = Color::Zero();
         int missing = 0, hits = 0;
         for (int s = 0; s < spp; ++s) {
@@ -801,8 +811,8 @@ bool render_tile_wavefront_direct(const DirectParams& p, const Scene& scene, con
   pp.hide_emitters = p.hide_emitters;
   TileRenderer r(pp, scene, *tables);
   r.direct = &p;
-  // A batch holds at most max(spp, kBatchPaths) paths (TileRenderer::render).
-  r.chain_fp.resize(2 * static_cast<std::size_t>(std::max(r.spp, kBatchPaths)));
+  // A batch holds at most max(kGroup * spp, kBatchPaths) paths (TileRenderer::render).
+  r.chain_fp.resize(2 * static_cast<std::size_t>(std::max(kGroup * r.spp, kBatchPaths)));
   run_tile(r, tile, out, stats);
   return true;
 }

@@ -164,6 +164,30 @@ TEST(PathBatched, BitIdenticalAcrossThreadsAndTiles) {
   }
 }
 
+// Packets hold the lanes of whole groups of pixels, traced whole even where
+// a tile or the crop window cuts a group: a crop at odd offsets, in odd
+// tiles, equals that window of the full render bit for bit.
+TEST(PathBatched, CropWindowEqualsItsWindowOfTheFullRender) {
+  const std::string xml = room_xml(16, 3);
+  const std::string crop = R"(<integer name="crop_offset_x" value="5"/><integer name="crop_offset_y" value="3"/>)"
+                           R"(<integer name="crop_width" value="13"/><integer name="crop_height" value="11"/>)";
+  std::string cropped = xml;
+  const std::string filter = "<rfilter type=\"box\"/></film>";
+  ASSERT_NE(cropped.find(filter), std::string::npos);
+  cropped.replace(cropped.find(filter), filter.size(), crop + filter);
+  const ImageBuffer full = render_path(*make_scene(xml), true, 2, 32);
+  for (int tile : {32, 7, 3}) {
+    const ImageBuffer part = render_path(*make_scene(cropped), true, 2, tile);
+    ASSERT_EQ(part.width, 13);
+    ASSERT_EQ(part.height, 11);
+    int differ = 0;
+    for (int c = 0; c < static_cast<int>(part.channels.size()); ++c)
+      for (int y = 0; y < 11; ++y)
+        for (int x = 0; x < 13; ++x) differ += part.at(c, x, y) != full.at(c, x + 5, y + 3);
+    EXPECT_EQ(differ, 0) << "tile " << tile;
+  }
+}
+
 TEST(PathBatched, MatchesTheScalarPathTracer) {
   for (int spp : {16, 12}) {
     auto scene = make_scene(room_xml(spp, 5));

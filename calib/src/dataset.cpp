@@ -69,32 +69,34 @@ cv::Mat imread_checked_header(const fs::path& path, int flags) {
   return m;
 }
 
+// The fast PNG decoder's reading of `path`: only a PNG of at most 1 GiB is
+// read whole; anything else, or a failed allocation, is nothing (OpenCV
+// then decodes it).
+std::optional<cv::Mat> decode_png_file_fast(const fs::path& path) {
+  constexpr std::uintmax_t kLargestRead = std::uintmax_t{1} << 30;
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec || size < 8 || size > kLargestRead) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  unsigned char signature[8] = {};
+  if (!in.read(reinterpret_cast<char*>(signature), 8) || signature[0] != 0x89 || signature[1] != 'P')
+    return std::nullopt;
+  try {
+    std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+    std::copy(signature, signature + 8, bytes.begin());
+    if (!in.read(reinterpret_cast<char*>(bytes.data()) + 8, static_cast<std::streamsize>(bytes.size() - 8)))
+      return std::nullopt;
+    return decode_png_fast(bytes.data(), bytes.size());
+  } catch (const std::bad_alloc&) {
+    return std::nullopt;
+  }
+}
+
 // The decode of read_dataset_image after the header check: the fast PNG
 // decoder for the files it covers, OpenCV's for the others (the same pixels).
 cv::Mat decode_dataset_image(const fs::path& path) {
-  cv::Mat m;
-  {
-    // Only a PNG of a size the checked header allows (its pixels and some
-    // chunks) is read whole; anything else, or a failed allocation, is left
-    // to OpenCV.
-    std::error_code ec;
-    const std::uintmax_t size = fs::file_size(path, ec);
-    std::ifstream in(path, std::ios::binary);
-    unsigned char signature[8] = {};
-    constexpr std::uintmax_t kLargestRead = std::uintmax_t{1} << 30;
-    if (!ec && size <= kLargestRead && in && in.read(reinterpret_cast<char*>(signature), 8) &&
-        signature[0] == 0x89 && signature[1] == 'P') {
-      try {
-        std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
-        std::copy(signature, signature + 8, bytes.begin());
-        if (in.read(reinterpret_cast<char*>(bytes.data()) + 8, static_cast<std::streamsize>(bytes.size() - 8)))
-          if (std::optional<cv::Mat> fast = decode_png_fast(bytes.data(), bytes.size())) m = std::move(*fast);
-      } catch (const std::bad_alloc&) {
-        m.release();
-      }
-    }
-  }
-  if (m.empty()) m = imread_checked_header(path, cv::IMREAD_UNCHANGED);
+  std::optional<cv::Mat> fast = decode_png_file_fast(path);
+  cv::Mat m = fast ? std::move(*fast) : imread_checked_header(path, cv::IMREAD_UNCHANGED);
   check_decoded_image(m, path);
   return m;
 }

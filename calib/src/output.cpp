@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdint>
 #include <cstdlib>
+#include <iterator>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -413,19 +414,24 @@ cv::Mat overlay_base(const cv::Mat& decoded) {
 }
 
 const std::vector<PaletteColour>& overlay_palette() {
+  // The marks' colours in OverlayMark's order.
+  static constexpr PaletteColour kMarks[] = {
+      {0, 255, 0},      // detected
+      {255, 0, 255},    // mirrored
+      {255, 0, 0},      // reprojected
+      {255, 220, 0},    // residual
+      {0, 255, 255},    // board
+      {64, 128, 255},   // board_unused
+      {255, 255, 255},  // legend
+  };
+  static_assert(std::size(kMarks) == static_cast<std::size_t>(OverlayMark::legend) + 1);
   static const std::vector<PaletteColour> palette = [] {
     std::vector<PaletteColour> p;
     for (int g = 0; g < kOverlayGreys; ++g) {
       const auto v = static_cast<std::uint8_t>(g);
       p.push_back({v, v, v});
     }
-    p.push_back({0, 255, 0});      // OverlayMark::detected
-    p.push_back({255, 0, 255});    // OverlayMark::mirrored
-    p.push_back({255, 0, 0});      // OverlayMark::reprojected
-    p.push_back({255, 220, 0});    // OverlayMark::residual
-    p.push_back({0, 255, 255});    // OverlayMark::board
-    p.push_back({64, 128, 255});   // OverlayMark::board_unused
-    p.push_back({255, 255, 255});  // OverlayMark::legend
+    p.insert(p.end(), std::begin(kMarks), std::end(kMarks));
     return p;
   }();
   return palette;

@@ -39,9 +39,8 @@ std::atomic<std::uint64_t> g_kernel_lanes{0};  // batched_kernel_lanes()
 // What a hit on top-level shape i needs.
 struct ShapeInfo {
   const TriangleMesh* mesh = nullptr;  // non-null: the kernels shade it
-  float kr = 0, kg = 0, kb = 0;        // diffuse reflectance
+  std::int32_t tri_first = -1;         // its first triangle in the tables' per-triangle arrays
   float ler = 0, leg = 0, leb = 0;     // area emission (0: none)
-  float inv_area = 0;
 };
 
 }  // namespace
@@ -59,6 +58,11 @@ struct wavefront::SceneTables {
   std::vector<float> vr, vg, vb, px, py, pz, total_area;
   std::vector<float> p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y, e2z, nx, ny, nz, cdf;
   wavefront::Lights lights;
+  // The triangles of the shapes the kernels shade (wavefront::Hits): the
+  // unit normal and the shading frame per triangle, the material per shape.
+  std::vector<float> tnx, tny, tnz, tsx, tsy, tsz, ttx, tty, ttz;
+  std::vector<std::int32_t> tshape;
+  std::vector<float> skr, skg, skb, sler, sleg, sleb, sinv_area;
 };
 
 namespace {
@@ -155,11 +159,29 @@ bool build_tables(const Scene& scene, Tables& t) {
       const EmitterParams ep = s.emitter->batch_params();
       if (ep.kind != EmitterParams::Kind::kArea) continue;
       info.ler = float(ep.value[0]), info.leg = float(ep.value[1]), info.leb = float(ep.value[2]);
-      info.inv_area = float(1.0 / mesh->area());
     }
+    // (Triangle indices are int32: a shape past them is shaded per path.)
+    if (t.tnx.size() + mesh->primitive_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+      continue;
     info.mesh = mesh;
-    info.kr = float(kd[0]), info.kg = float(kd[1]), info.kb = float(kd[2]);
+    info.tri_first = static_cast<std::int32_t>(t.tnx.size());
+    const auto shape = static_cast<std::int32_t>(t.skr.size());
+    for (unsigned k = 0; k < mesh->primitive_count(); ++k) {
+      const Vec3& n = mesh->unit_normal(k);
+      const Frame& fr = mesh->face_frame(k);
+      t.tnx.push_back(float(n.x())), t.tny.push_back(float(n.y())), t.tnz.push_back(float(n.z()));
+      t.tsx.push_back(float(fr.s.x())), t.tsy.push_back(float(fr.s.y())), t.tsz.push_back(float(fr.s.z()));
+      t.ttx.push_back(float(fr.t.x())), t.tty.push_back(float(fr.t.y())), t.ttz.push_back(float(fr.t.z()));
+      t.tshape.push_back(shape);
+    }
+    t.skr.push_back(float(kd[0])), t.skg.push_back(float(kd[1])), t.skb.push_back(float(kd[2]));
+    t.sler.push_back(info.ler), t.sleg.push_back(info.leg), t.sleb.push_back(info.leb);
+    t.sinv_area.push_back(s.emitter ? float(1.0 / mesh->area()) : 0.0f);
   }
+  for (auto* v : {&t.tnx, &t.tny, &t.tnz, &t.tsx, &t.tsy, &t.tsz, &t.ttx, &t.tty, &t.ttz, &t.skr, &t.skg, &t.skb,
+                  &t.sler, &t.sleg, &t.sleb, &t.sinv_area})
+    pad(*v);
+  pad(t.tshape);
   return true;
 }
 
@@ -197,11 +219,11 @@ struct Lanes {
     ox, oy, oz, dx, dy, dz, br, bg, bb, Lr, Lg, Lb, prev_pdf, ppx, ppy, ppz,
     kStateF,
     // bounce
-    px = kStateF, py, pz, nx, ny, nz, sx, sy, sz, tx, ty, tz, kr, kg, kb, ler, leg, leb, le_inv_area,
+    px = kStateF, py, pz, nx, ny, nz, sx, sy, sz, tx, ty, tz, kr, kg, kb, ler, leg, leb, le_inv_area, thit,
     u_pick, u_lx, u_ly, u_bx, u_by, u_rr,
     sox, soy, soz, sdx, sdy, sdz, stmax, scr, scg, scb, kNumF
   };
-  enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, kNumI };
+  enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, tri, kNumI };
   enum U { h_pick, s_pick, h_l, s_l, s2_l, h_b, s_b, s2_b, h_rr, s_rr, usample, kNumU };
   int cap = 0;  // column stride: one cache line more than the lanes, so that
                 // columns do not all fall into the same cache sets
@@ -258,6 +280,7 @@ struct TileRenderer {
   template <typename Want, typename Fn>
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
+  void complete_hits(int n);
   bool complete_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
   void direct_hit(int k, const RTCRayHit& rh);
@@ -324,32 +347,13 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
   return n;
 }
 
-// A hit the kernels shade: the exact plane of the triangle (float Embree
-// found it), the face frame, the material, the random numbers' hashes.
+// A hit the kernels shade: its triangle and distance (wavefront::complete
+// makes the point, the face frame and the material of them), the flags,
+// the random numbers' hashes.
 bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
-  const ShapeInfo& info = tables.shapes[rh.hit.geomID];
-  const TriangleMesh& mesh = *info.mesh;
-  const unsigned prim = rh.hit.primID;
-  const Vec3 o(lanes.fcol(Lanes::ox)[k], lanes.fcol(Lanes::oy)[k], lanes.fcol(Lanes::oz)[k]);
-  const Vec3 d(lanes.fcol(Lanes::dx)[k], lanes.fcol(Lanes::dy)[k], lanes.fcol(Lanes::dz)[k]);
-  const Vec3& n = mesh.unit_normal(prim);
-  double t;
-  Vec3 pt;
-  mesh.hit_point(Ray{o, d, 0.0, kInf}, prim, rh.ray.tfar, &t, &pt);
-  if (!std::isfinite(t)) return false;
-  const Frame& fr = mesh.face_frame(prim);
-  float* F[] = {lanes.fcol(Lanes::px), lanes.fcol(Lanes::py), lanes.fcol(Lanes::pz), lanes.fcol(Lanes::nx),
-                lanes.fcol(Lanes::ny), lanes.fcol(Lanes::nz), lanes.fcol(Lanes::sx), lanes.fcol(Lanes::sy),
-                lanes.fcol(Lanes::sz), lanes.fcol(Lanes::tx), lanes.fcol(Lanes::ty), lanes.fcol(Lanes::tz)};
-  for (int c = 0; c < 3; ++c) {
-    F[c][k] = float(pt[c]);
-    F[3 + c][k] = float(n[c]);
-    F[6 + c][k] = float(fr.s[c]);
-    F[9 + c][k] = float(fr.t[c]);
-  }
-  lanes.fcol(Lanes::kr)[k] = info.kr, lanes.fcol(Lanes::kg)[k] = info.kg, lanes.fcol(Lanes::kb)[k] = info.kb;
-  lanes.fcol(Lanes::ler)[k] = info.ler, lanes.fcol(Lanes::leg)[k] = info.leg, lanes.fcol(Lanes::leb)[k] = info.leb;
-  lanes.fcol(Lanes::le_inv_area)[k] = info.inv_area;
+  if (!std::isfinite(rh.ray.tfar)) return false;
+  lanes.icol(Lanes::tri)[k] = tables.shapes[rh.hit.geomID].tri_first + static_cast<std::int32_t>(rh.hit.primID);
+  lanes.fcol(Lanes::thit)[k] = rh.ray.tfar;
   const int depth = lanes.icol(Lanes::depth)[k];
   std::int32_t fl = wavefront::kShade;
   const bool emission_allowed = p.max_depth < 0 || depth < p.max_depth;
@@ -543,6 +547,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
   const int npad = (n + kPad - 1) / kPad * kPad;
   std::fill(flags, flags + npad, 0);
   std::fill(alive, alive + npad, 0);
+  std::fill(lanes.icol(Lanes::tri), lanes.icol(Lanes::tri) + npad, -1);
   index_pixels(n, npix);
   packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
     alignas(64) RTCRayHit16 packet;
@@ -581,6 +586,30 @@ void TileRenderer::trace_bounce(int n, int npix) {
       }
     }
   });
+}
+
+// The kernel lanes' points, frames and materials.
+void TileRenderer::complete_hits(int n) {
+  wavefront::Hits h;
+  h.n = (n + kPad - 1) / kPad * kPad;
+  h.tri = lanes.icol(Lanes::tri), h.t = lanes.fcol(Lanes::thit);
+  h.ox = lanes.fcol(Lanes::ox), h.oy = lanes.fcol(Lanes::oy), h.oz = lanes.fcol(Lanes::oz);
+  h.dx = lanes.fcol(Lanes::dx), h.dy = lanes.fcol(Lanes::dy), h.dz = lanes.fcol(Lanes::dz);
+  const Tables& t = tables;
+  h.tnx = t.tnx.data(), h.tny = t.tny.data(), h.tnz = t.tnz.data();
+  h.tsx = t.tsx.data(), h.tsy = t.tsy.data(), h.tsz = t.tsz.data();
+  h.ttx = t.ttx.data(), h.tty = t.tty.data(), h.ttz = t.ttz.data();
+  h.tshape = t.tshape.data();
+  h.skr = t.skr.data(), h.skg = t.skg.data(), h.skb = t.skb.data();
+  h.sler = t.sler.data(), h.sleg = t.sleg.data(), h.sleb = t.sleb.data(), h.sinv_area = t.sinv_area.data();
+  h.px = lanes.fcol(Lanes::px), h.py = lanes.fcol(Lanes::py), h.pz = lanes.fcol(Lanes::pz);
+  h.nx = lanes.fcol(Lanes::nx), h.ny = lanes.fcol(Lanes::ny), h.nz = lanes.fcol(Lanes::nz);
+  h.sx = lanes.fcol(Lanes::sx), h.sy = lanes.fcol(Lanes::sy), h.sz = lanes.fcol(Lanes::sz);
+  h.tx = lanes.fcol(Lanes::tx), h.ty = lanes.fcol(Lanes::ty), h.tz = lanes.fcol(Lanes::tz);
+  h.kr = lanes.fcol(Lanes::kr), h.kg = lanes.fcol(Lanes::kg), h.kb = lanes.fcol(Lanes::kb);
+  h.ler = lanes.fcol(Lanes::ler), h.leg = lanes.fcol(Lanes::leg), h.leb = lanes.fcol(Lanes::leb);
+  h.le_inv_area = lanes.fcol(Lanes::le_inv_area);
+  wavefront::complete(h);
 }
 
 void TileRenderer::draw_numbers(int n) {
@@ -715,6 +744,7 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
       const int npix = std::min(batch_pixels, gx1 - x0);
       for (int n = start_paths(x0, y, npix); n > 0; n = compact(n)) {
         trace_bounce(n, npix);
+        complete_hits(n);
         draw_numbers(n);
         b.n = (n + kPad - 1) / kPad * kPad;
         wavefront::shade(b);

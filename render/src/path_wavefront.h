@@ -144,8 +144,28 @@ struct Draws {
   float *u, *v;  // v may be null (a 1-D draw)
 };
 
+// The hits the kernels shade, completed from the triangle they lie on:
+// lane i with tri[i] >= 0 gets the point o + t d (in float, from Embree's
+// distance) and triangle tri[i]'s normal, shading frame and material. Other
+// lanes get arbitrary values (the kernels read them only where kShade is set).
+struct Hits {
+  int n = 0;  // a multiple of kPad
+  const std::int32_t* tri;  // per lane: triangle index into the tables below, or -1
+  const float* t;           // per lane: Embree's hit distance
+  const float *ox, *oy, *oz, *dx, *dy, *dz;
+  // per triangle
+  const float *tnx, *tny, *tnz, *tsx, *tsy, *tsz, *ttx, *tty, *ttz;
+  const std::int32_t* tshape;  // the shape's index into the per-shape arrays
+  // per shape
+  const float *skr, *skg, *skb, *sler, *sleg, *sleb, *sinv_area;
+  // out, per lane
+  float *px, *py, *pz, *nx, *ny, *nz, *sx, *sy, *sz, *tx, *ty, *tz;
+  float *kr, *kg, *kb, *ler, *leg, *leb, *le_inv_area;
+};
+
 void shade(const Bounce& b);
 void draw(const Draws& d);
+void complete(const Hits& h);
 
 }  // namespace wavefront
 }  // namespace lfsim::render

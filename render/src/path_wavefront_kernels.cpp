@@ -54,6 +54,10 @@ HWY_INLINE void store3(const V3& v, MF m, float* x, float* y, float* z, int i) {
   hn::StoreU(hn::IfThenElse(m, v.y, hn::LoadU(d, y + i)), d, y + i);
   hn::StoreU(hn::IfThenElse(m, v.z, hn::LoadU(d, z + i)), d, z + i);
 }
+HWY_INLINE void put3(const V3& v, float* x, float* y, float* z, int i) {
+  const DF d;
+  hn::StoreU(v.x, d, x + i), hn::StoreU(v.y, d, y + i), hn::StoreU(v.z, d, z + i);
+}
 HWY_INLINE void store1(VF v, MF m, float* x, int i) {
   const DF d;
   hn::StoreU(hn::IfThenElse(m, v, hn::LoadU(d, x + i)), d, x + i);
@@ -293,6 +297,28 @@ void Draw(const Draws& w) {
   }
 }
 
+void Complete(const Hits& h) {
+  const DF d;
+  const DI di;
+  const int N = static_cast<int>(hn::Lanes(d));
+  for (int i = 0; i < h.n; i += N) {
+    const VI tri_raw = hn::LoadU(di, h.tri + i);
+    const auto kernel = hn::Gt(tri_raw, hn::Set(di, -1));
+    if (hn::AllFalse(di, kernel)) continue;
+    const VI tri = hn::IfThenElseZero(kernel, tri_raw);
+    const VF t = hn::LoadU(d, h.t + i);
+    const V3 o = load3(h.ox, h.oy, h.oz, i), dir = load3(h.dx, h.dy, h.dz, i);
+    put3(madd(dir, t, o), h.px, h.py, h.pz, i);
+    put3(gather3(h.tnx, h.tny, h.tnz, tri), h.nx, h.ny, h.nz, i);
+    put3(gather3(h.tsx, h.tsy, h.tsz, tri), h.sx, h.sy, h.sz, i);
+    put3(gather3(h.ttx, h.tty, h.ttz, tri), h.tx, h.ty, h.tz, i);
+    const VI shape = hn::GatherIndex(di, h.tshape, tri);
+    put3(gather3(h.skr, h.skg, h.skb, shape), h.kr, h.kg, h.kb, i);
+    put3(gather3(h.sler, h.sleg, h.sleb, shape), h.ler, h.leg, h.leb, i);
+    hn::StoreU(hn::GatherIndex(d, h.sinv_area, shape), d, h.le_inv_area + i);
+  }
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace lfsim::render::wavefront
 HWY_AFTER_NAMESPACE();
@@ -301,7 +327,9 @@ HWY_AFTER_NAMESPACE();
 namespace lfsim::render::wavefront {
 HWY_EXPORT(Shade);
 HWY_EXPORT(Draw);
+HWY_EXPORT(Complete);
 void shade(const Bounce& b) { HWY_DYNAMIC_DISPATCH(Shade)(b); }
 void draw(const Draws& d) { HWY_DYNAMIC_DISPATCH(Draw)(d); }
+void complete(const Hits& h) { HWY_DYNAMIC_DISPATCH(Complete)(h); }
 }  // namespace lfsim::render::wavefront
 #endif

@@ -59,8 +59,9 @@ struct wavefront::SceneTables {
   std::vector<float> p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y, e2z, nx, ny, nz, cdf;
   wavefront::Lights lights;
   // The triangles of the shapes the kernels shade (wavefront::Hits): the
-  // unit normal and the shading frame per triangle, the material per shape.
-  std::vector<float> tnx, tny, tnz, tsx, tsy, tsz, ttx, tty, ttz;
+  // unit normal, the plane offset and the shading frame per triangle, the
+  // material per shape.
+  std::vector<float> tnx, tny, tnz, tpd, tsx, tsy, tsz, ttx, tty, ttz;
   std::vector<std::int32_t> tshape;
   std::vector<float> skr, skg, skb, sler, sleg, sleb, sinv_area;
 };
@@ -154,15 +155,15 @@ bool build_tables(const Scene& scene, Tables& t) {
     const auto* mesh = dynamic_cast<const TriangleMesh*>(&s);
     Color kd;
     if (!mesh || !mesh->flat() || !s.bsdf || !s.bsdf->constant_diffuse(&kd)) continue;
+    // (Triangle and shape indices are int32: a shape past them is shaded per path.)
+    if (t.tnx.size() + mesh->primitive_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() - 1))
+      continue;
     ShapeInfo& info = t.shapes[i];
     if (s.emitter) {
       const EmitterParams ep = s.emitter->batch_params();
       if (ep.kind != EmitterParams::Kind::kArea) continue;
       info.ler = float(ep.value[0]), info.leg = float(ep.value[1]), info.leb = float(ep.value[2]);
     }
-    // (Triangle indices are int32: a shape past them is shaded per path.)
-    if (t.tnx.size() + mesh->primitive_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
-      continue;
     info.mesh = mesh;
     info.tri_first = static_cast<std::int32_t>(t.tnx.size());
     const auto shape = static_cast<std::int32_t>(t.skr.size());
@@ -170,6 +171,7 @@ bool build_tables(const Scene& scene, Tables& t) {
       const Vec3& n = mesh->unit_normal(k);
       const Frame& fr = mesh->face_frame(k);
       t.tnx.push_back(float(n.x())), t.tny.push_back(float(n.y())), t.tnz.push_back(float(n.z()));
+      t.tpd.push_back(float(n.dot(mesh->data().positions[mesh->data().triangles[k][0]])));
       t.tsx.push_back(float(fr.s.x())), t.tsy.push_back(float(fr.s.y())), t.tsz.push_back(float(fr.s.z()));
       t.ttx.push_back(float(fr.t.x())), t.tty.push_back(float(fr.t.y())), t.ttz.push_back(float(fr.t.z()));
       t.tshape.push_back(shape);
@@ -178,7 +180,7 @@ bool build_tables(const Scene& scene, Tables& t) {
     t.sler.push_back(info.ler), t.sleg.push_back(info.leg), t.sleb.push_back(info.leb);
     t.sinv_area.push_back(s.emitter ? float(1.0 / mesh->area()) : 0.0f);
   }
-  for (auto* v : {&t.tnx, &t.tny, &t.tnz, &t.tsx, &t.tsy, &t.tsz, &t.ttx, &t.tty, &t.ttz, &t.skr, &t.skg, &t.skb,
+  for (auto* v : {&t.tnx, &t.tny, &t.tnz, &t.tpd, &t.tsx, &t.tsy, &t.tsz, &t.ttx, &t.tty, &t.ttz, &t.skr, &t.skg, &t.skb,
                   &t.sler, &t.sleg, &t.sleb, &t.sinv_area})
     pad(*v);
   pad(t.tshape);
@@ -536,7 +538,8 @@ void TileRenderer::packets(int npix, Want want, Fn fn) {
 }
 
 // Traces every lane's ray and completes its hit: kernel lanes get their
-// inputs, the others are shaded here.
+// triangle and flags (complete_hits fills in the rest), the others are
+// shaded here.
 void TileRenderer::trace_bounce(int n, int npix) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -596,7 +599,7 @@ void TileRenderer::complete_hits(int n) {
   h.ox = lanes.fcol(Lanes::ox), h.oy = lanes.fcol(Lanes::oy), h.oz = lanes.fcol(Lanes::oz);
   h.dx = lanes.fcol(Lanes::dx), h.dy = lanes.fcol(Lanes::dy), h.dz = lanes.fcol(Lanes::dz);
   const Tables& t = tables;
-  h.tnx = t.tnx.data(), h.tny = t.tny.data(), h.tnz = t.tnz.data();
+  h.tnx = t.tnx.data(), h.tny = t.tny.data(), h.tnz = t.tnz.data(), h.tpd = t.tpd.data();
   h.tsx = t.tsx.data(), h.tsy = t.tsy.data(), h.tsz = t.tsz.data();
   h.ttx = t.ttx.data(), h.tty = t.tty.data(), h.ttz = t.ttz.data();
   h.tshape = t.tshape.data();

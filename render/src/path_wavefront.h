@@ -146,7 +146,8 @@ struct Draws {
 
 // The hits the kernels shade, completed from the triangle they lie on:
 // lane i with tri[i] >= 0 gets the point o + t d (in float, from Embree's
-// distance) and triangle tri[i]'s normal, shading frame and material. Other
+// distance) moved onto the triangle's plane, and triangle tri[i]'s normal,
+// shading frame and material. Other
 // lanes get arbitrary values (the kernels read them only where kShade is set).
 struct Hits {
   int n = 0;  // a multiple of kPad
@@ -154,7 +155,7 @@ struct Hits {
   const float* t;           // per lane: Embree's hit distance
   const float *ox, *oy, *oz, *dx, *dy, *dz;
   // per triangle
-  const float *tnx, *tny, *tnz, *tsx, *tsy, *tsz, *ttx, *tty, *ttz;
+  const float *tnx, *tny, *tnz, *tpd, *tsx, *tsy, *tsz, *ttx, *tty, *ttz;  // tpd: n . p0, the plane
   const std::int32_t* tshape;  // the shape's index into the per-shape arrays
   // per shape
   const float *skr, *skg, *skb, *sler, *sleg, *sleb, *sinv_area;

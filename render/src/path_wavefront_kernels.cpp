@@ -303,13 +303,18 @@ void Complete(const Hits& h) {
   const int N = static_cast<int>(hn::Lanes(d));
   for (int i = 0; i < h.n; i += N) {
     const VI tri_raw = hn::LoadU(di, h.tri + i);
-    const auto kernel = hn::Gt(tri_raw, hn::Set(di, -1));
+    const auto kernel = hn::Gt(tri_raw, hn::Set(di, -1));  // tri >= 0
     if (hn::AllFalse(di, kernel)) continue;
     const VI tri = hn::IfThenElseZero(kernel, tri_raw);
     const VF t = hn::LoadU(d, h.t + i);
     const V3 o = load3(h.ox, h.oy, h.oz, i), dir = load3(h.dx, h.dy, h.dz, i);
-    put3(madd(dir, t, o), h.px, h.py, h.pz, i);
-    put3(gather3(h.tnx, h.tny, h.tnz, tri), h.nx, h.ny, h.nz, i);
+    // Along the ray by Embree's distance, then onto the triangle's plane:
+    // the point is off the plane by float rounding of its own size, not by
+    // the error of a long ray's distance (spawn's margin scales with |p|).
+    const V3 n = gather3(h.tnx, h.tny, h.tnz, tri);
+    const V3 p = madd(dir, t, o);
+    put3(madd(n, hn::Sub(hn::GatherIndex(d, h.tpd, tri), dot(n, p)), p), h.px, h.py, h.pz, i);
+    put3(n, h.nx, h.ny, h.nz, i);
     put3(gather3(h.tsx, h.tsy, h.tsz, tri), h.sx, h.sy, h.sz, i);
     put3(gather3(h.ttx, h.tty, h.ttz, tri), h.tx, h.ty, h.tz, i);
     const VI shape = hn::GatherIndex(di, h.tshape, tri);

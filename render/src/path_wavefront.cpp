@@ -283,6 +283,7 @@ struct TileRenderer {
   void packets(int npix, Want want, Fn fn);
   void trace_bounce(int n, int npix);
   void complete_hits(int n);
+  wavefront::Hits hits;  // complete_hits' columns and tables (set by render)
   bool complete_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
   void direct_hit(int k, const RTCRayHit& rh);
@@ -593,26 +594,8 @@ void TileRenderer::trace_bounce(int n, int npix) {
 
 // The kernel lanes' points, frames and materials.
 void TileRenderer::complete_hits(int n) {
-  wavefront::Hits h;
-  h.n = (n + kPad - 1) / kPad * kPad;
-  h.tri = lanes.icol(Lanes::tri), h.t = lanes.fcol(Lanes::thit);
-  h.ox = lanes.fcol(Lanes::ox), h.oy = lanes.fcol(Lanes::oy), h.oz = lanes.fcol(Lanes::oz);
-  h.dx = lanes.fcol(Lanes::dx), h.dy = lanes.fcol(Lanes::dy), h.dz = lanes.fcol(Lanes::dz);
-  const Tables& t = tables;
-  h.tnx = t.tnx.data(), h.tny = t.tny.data(), h.tnz = t.tnz.data(), h.tpd = t.tpd.data();
-  h.tsx = t.tsx.data(), h.tsy = t.tsy.data(), h.tsz = t.tsz.data();
-  h.ttx = t.ttx.data(), h.tty = t.tty.data(), h.ttz = t.ttz.data();
-  h.tshape = t.tshape.data();
-  h.skr = t.skr.data(), h.skg = t.skg.data(), h.skb = t.skb.data();
-  h.sler = t.sler.data(), h.sleg = t.sleg.data(), h.sleb = t.sleb.data(), h.sinv_area = t.sinv_area.data();
-  h.px = lanes.fcol(Lanes::px), h.py = lanes.fcol(Lanes::py), h.pz = lanes.fcol(Lanes::pz);
-  h.nx = lanes.fcol(Lanes::nx), h.ny = lanes.fcol(Lanes::ny), h.nz = lanes.fcol(Lanes::nz);
-  h.sx = lanes.fcol(Lanes::sx), h.sy = lanes.fcol(Lanes::sy), h.sz = lanes.fcol(Lanes::sz);
-  h.tx = lanes.fcol(Lanes::tx), h.ty = lanes.fcol(Lanes::ty), h.tz = lanes.fcol(Lanes::tz);
-  h.kr = lanes.fcol(Lanes::kr), h.kg = lanes.fcol(Lanes::kg), h.kb = lanes.fcol(Lanes::kb);
-  h.ler = lanes.fcol(Lanes::ler), h.leg = lanes.fcol(Lanes::leg), h.leb = lanes.fcol(Lanes::leb);
-  h.le_inv_area = lanes.fcol(Lanes::le_inv_area);
-  wavefront::complete(h);
+  hits.n = (n + kPad - 1) / kPad * kPad;
+  wavefront::complete(hits);
 }
 
 void TileRenderer::draw_numbers(int n) {
@@ -721,14 +704,29 @@ void TileRenderer::render(const Tile& tile, ImageBuffer& out, std::uint64_t& non
   b.lights = &tables.lights;
   b.flags = lanes.icol(Lanes::flags);
   b.alive = lanes.icol(Lanes::alive);
+  // The hit's columns: complete_hits writes them, the shading kernel reads them.
+  const auto hit_columns = [this](auto& x) {
+    x.px = lanes.fcol(Lanes::px), x.py = lanes.fcol(Lanes::py), x.pz = lanes.fcol(Lanes::pz);
+    x.nx = lanes.fcol(Lanes::nx), x.ny = lanes.fcol(Lanes::ny), x.nz = lanes.fcol(Lanes::nz);
+    x.sx = lanes.fcol(Lanes::sx), x.sy = lanes.fcol(Lanes::sy), x.sz = lanes.fcol(Lanes::sz);
+    x.tx = lanes.fcol(Lanes::tx), x.ty = lanes.fcol(Lanes::ty), x.tz = lanes.fcol(Lanes::tz);
+    x.kr = lanes.fcol(Lanes::kr), x.kg = lanes.fcol(Lanes::kg), x.kb = lanes.fcol(Lanes::kb);
+    x.ler = lanes.fcol(Lanes::ler), x.leg = lanes.fcol(Lanes::leg), x.leb = lanes.fcol(Lanes::leb);
+    x.le_inv_area = lanes.fcol(Lanes::le_inv_area);
+  };
+  hit_columns(hits);
+  hits.tri = lanes.icol(Lanes::tri), hits.t = lanes.fcol(Lanes::thit);
+  hits.ox = lanes.fcol(Lanes::ox), hits.oy = lanes.fcol(Lanes::oy), hits.oz = lanes.fcol(Lanes::oz);
+  hits.dx = lanes.fcol(Lanes::dx), hits.dy = lanes.fcol(Lanes::dy), hits.dz = lanes.fcol(Lanes::dz);
+  const Tables& t = tables;
+  hits.tnx = t.tnx.data(), hits.tny = t.tny.data(), hits.tnz = t.tnz.data(), hits.tpd = t.tpd.data();
+  hits.tsx = t.tsx.data(), hits.tsy = t.tsy.data(), hits.tsz = t.tsz.data();
+  hits.ttx = t.ttx.data(), hits.tty = t.tty.data(), hits.ttz = t.ttz.data();
+  hits.tshape = t.tshape.data();
+  hits.skr = t.skr.data(), hits.skg = t.skg.data(), hits.skb = t.skb.data();
+  hits.sler = t.sler.data(), hits.sleg = t.sleg.data(), hits.sleb = t.sleb.data(), hits.sinv_area = t.sinv_area.data();
+  hit_columns(b);
   b.dx = lanes.fcol(Lanes::dx), b.dy = lanes.fcol(Lanes::dy), b.dz = lanes.fcol(Lanes::dz);
-  b.px = lanes.fcol(Lanes::px), b.py = lanes.fcol(Lanes::py), b.pz = lanes.fcol(Lanes::pz);
-  b.nx = lanes.fcol(Lanes::nx), b.ny = lanes.fcol(Lanes::ny), b.nz = lanes.fcol(Lanes::nz);
-  b.sx = lanes.fcol(Lanes::sx), b.sy = lanes.fcol(Lanes::sy), b.sz = lanes.fcol(Lanes::sz);
-  b.tx = lanes.fcol(Lanes::tx), b.ty = lanes.fcol(Lanes::ty), b.tz = lanes.fcol(Lanes::tz);
-  b.kr = lanes.fcol(Lanes::kr), b.kg = lanes.fcol(Lanes::kg), b.kb = lanes.fcol(Lanes::kb);
-  b.ler = lanes.fcol(Lanes::ler), b.leg = lanes.fcol(Lanes::leg), b.leb = lanes.fcol(Lanes::leb);
-  b.le_inv_area = lanes.fcol(Lanes::le_inv_area);
   b.u_pick = lanes.fcol(Lanes::u_pick), b.u_lx = lanes.fcol(Lanes::u_lx), b.u_ly = lanes.fcol(Lanes::u_ly);
   b.u_bx = lanes.fcol(Lanes::u_bx), b.u_by = lanes.fcol(Lanes::u_by), b.u_rr = lanes.fcol(Lanes::u_rr);
   b.br = lanes.fcol(Lanes::br), b.bg = lanes.fcol(Lanes::bg), b.bb = lanes.fcol(Lanes::bb);

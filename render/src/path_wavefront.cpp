@@ -284,7 +284,7 @@ struct TileRenderer {
   void trace_bounce(int n, int npix);
   void complete_hits(int n);
   wavefront::Hits hits;  // complete_hits' columns and tables (set by render)
-  bool complete_hit(int k, const RTCRayHit& rh);
+  void complete_hit(int k, const RTCRayHit& rh);
   void scalar_vertex(int k, const RTCRayHit& rh);
   void direct_hit(int k, const RTCRayHit& rh);
   void direct_scalar_vertex(int k, const RTCRayHit& rh);
@@ -353,8 +353,7 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
 // A hit the kernels shade: its triangle and distance (wavefront::complete
 // makes the point, the face frame and the material of them), the flags,
 // the random numbers' hashes.
-bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
-  if (!std::isfinite(rh.ray.tfar)) return false;
+void TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
   lanes.icol(Lanes::tri)[k] = tables.shapes[rh.hit.geomID].tri_first + static_cast<std::int32_t>(rh.hit.primID);
   lanes.fcol(Lanes::thit)[k] = rh.ray.tfar;
   const int depth = lanes.icol(Lanes::depth)[k];
@@ -387,7 +386,6 @@ bool TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
     }
   }
   lanes.icol(Lanes::flags)[k] = fl;
-  return true;
 }
 
 // Any other surface: path_vertex in double, shadow ray and all.
@@ -452,14 +450,14 @@ void TileRenderer::direct_hit(int k, const RTCRayHit& rh) {
   const bool kernel = info && info->mesh;
   if (lanes.icol(Lanes::specular)[k]) {
     if (!kernel || info->ler != 0 || info->leg != 0 || info->leb != 0) return direct_scalar_vertex(k, rh);
-    if (!complete_hit(k, rh)) return;
+    complete_hit(k, rh);
     ++kernel_lanes;
     if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
     return;
   }
   if (top && !scene.shapes()[rh.hit.geomID]->emitter) return;  // no light reached
   if (!kernel) return direct_scalar_vertex(k, rh);
-  if (!complete_hit(k, rh)) return;
+  complete_hit(k, rh);
   ++kernel_lanes;
   lanes.icol(Lanes::flags)[k] &= ~wavefront::kContinue;
 }
@@ -582,7 +580,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
       if (direct) {
         direct_hit(k, rh);
       } else if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-        if (!complete_hit(k, rh)) continue;
+        complete_hit(k, rh);
         ++kernel_lanes;
         if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
       } else {

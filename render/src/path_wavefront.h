@@ -147,8 +147,8 @@ struct Draws {
 // The hits the kernels shade, completed from the triangle they lie on:
 // lane i with tri[i] >= 0 gets the point o + t d (in float, from Embree's
 // distance) moved onto the triangle's plane, and triangle tri[i]'s normal,
-// shading frame and material. Other
-// lanes get arbitrary values (the kernels read them only where kShade is set).
+// shading frame and material. Other lanes get arbitrary values (the kernels
+// read them only where kShade is set).
 struct Hits {
   int n = 0;  // a multiple of kPad
   const std::int32_t* tri;  // per lane: triangle index into the tables below, or -1

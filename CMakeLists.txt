@@ -31,6 +31,19 @@ if(LFSIM_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Precompiled headers (the end of this file says which; CMake adds
+# -Winvalid-pch, which says when GCC refuses one). A header included through
+# one loses its system-header status, so GCC 12's false positives in
+# libstdc++'s string code (-Wstringop-overflow, -Wstringop-overread and
+# -Warray-bounds, as -Wrestrict above) would show in our files.
+option(LFSIM_PCH "Precompile the common system headers" ON)
+if(LFSIM_FUZZ)
+  set(LFSIM_PCH OFF)
+endif()
+if(LFSIM_PCH)
+  add_compile_options(-Wno-stringop-overflow -Wno-stringop-overread -Wno-array-bounds)
+endif()
+
 # Dependencies: Debian 12 packages only (scripts/install-deps.sh).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
@@ -99,4 +112,52 @@ endif()
 if(LFSIM_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+
+# Precompiled headers: the system headers that most translation units include,
+# parsed once per kind of target instead of once per file. GCC uses one only
+# with the code-model flags it was made with (-fPIC for libraries, -fPIE for
+# executables) and where every macro defined when it was made is defined the
+# same way, so each is made by a target without compile definitions of its
+# own: lfsim_core for the libraries, two empty programs for the executables
+# (the tests' with GoogleTest). The Highway kernels re-include themselves once
+# per SIMD target and are left out. ccache caches such compiles only with
+# CCACHE_SLOPPINESS=pch_defines,time_macros.
+if(LFSIM_PCH)
+  set(lfsim_pch_headers <algorithm> <array> <cmath> <cstdint> <filesystem> <fstream> <functional> <map>
+    <memory> <optional> <random> <set> <sstream> <string> <unordered_map> <vector>
+    <Eigen/Core> <Eigen/Geometry> <opencv2/core.hpp> <nlohmann/json.hpp>)
+  target_precompile_headers(lfsim_core PRIVATE ${lfsim_pch_headers})
+  foreach(t lfsim_plot lfsim_formats lfsim_scenes lfsim_render_archive lfsim_sim lfsim_calib lfsim_lightfield
+      lfsim_lightfield_emitter_archive lfsim_report lfsim_app_gate)
+    target_precompile_headers(${t} REUSE_FROM lfsim_core)
+  endforeach()
+  add_executable(lfsim_pch_programs EXCLUDE_FROM_ALL cmake/pch_owner.cpp)
+  target_link_libraries(lfsim_pch_programs PRIVATE Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json)
+  target_precompile_headers(lfsim_pch_programs PRIVATE ${lfsim_pch_headers})
+  set(programs lfsim)
+  if(TARGET lfsim_bench)
+    list(APPEND programs lfsim_bench)
+  endif()
+  if(LFSIM_BUILD_TESTS)
+    get_directory_property(fuzz_targets DIRECTORY fuzz BUILDSYSTEM_TARGETS)
+    list(FILTER fuzz_targets INCLUDE REGEX "^fuzz_regression_")
+    list(APPEND programs ${fuzz_targets})
+  endif()
+  foreach(t ${programs})
+    target_precompile_headers(${t} REUSE_FROM lfsim_pch_programs)
+  endforeach()
+  if(LFSIM_BUILD_TESTS)
+    target_precompile_headers(lfsim_test_support REUSE_FROM lfsim_core)
+    add_executable(lfsim_pch_tests EXCLUDE_FROM_ALL cmake/pch_owner.cpp)
+    target_link_libraries(lfsim_pch_tests PRIVATE Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json GTest::gtest)
+    target_precompile_headers(lfsim_pch_tests PRIVATE ${lfsim_pch_headers} <gtest/gtest.h>)
+    foreach(t test_core test_formats test_plot test_scenes test_render test_sim test_lightfield test_report test_calib)
+      if(TARGET ${t})
+        target_precompile_headers(${t} REUSE_FROM lfsim_pch_tests)
+      endif()
+    endforeach()
+  endif()
+  set_source_files_properties(render/src/aov_kernels.cpp render/src/path_wavefront_kernels.cpp
+    lightfield/src/render_simd.cpp DIRECTORY render lightfield PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()

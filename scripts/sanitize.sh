@@ -48,6 +48,8 @@ if [[ ${LFSIM_SAN_NO_BUILD:-0} != 1 ]]; then
   launcher=()
   if command -v ccache >/dev/null; then
     launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+    # What ccache needs to cache compiles that use a precompiled header.
+    export CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
   fi
   # -O1 -g: readable stacks at a bearable speed. Tests are discovered at ctest time
   # (PRE_TEST), so the build never runs a sanitized executable. The test

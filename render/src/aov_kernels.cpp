@@ -122,6 +122,68 @@ void PlanePointsK(const PacketRays& r, const float* tfar, const double c[4], Pla
   }
 }
 
+// Lanes i .. i + N - 1 (all of them valid offsets).
+template <class D>
+HWY_INLINE void newton_lanes(D d, const SampleNewton& s, const double* off_x, const double* off_y, int i, double* out_x,
+                             double* out_y, double* ok) {
+  using V = hn::Vec<D>;
+  using M = hn::Mask<D>;
+  const V fx = hn::Set(d, s.fx), fy = hn::Set(d, s.fy);
+  const V k1 = hn::Set(d, s.k1), k2 = hn::Set(d, s.k2), k3 = hn::Set(d, s.k3);
+  const V p1 = hn::Set(d, s.p1), p2 = hn::Set(d, s.p2);
+  const V one = hn::Set(d, 1.0), two = hn::Set(d, 2.0), three = hn::Set(d, 3.0), six = hn::Set(d, 6.0);
+  const V inf = hn::Set(d, std::numeric_limits<double>::infinity());
+  // target: unproject's arithmetic on pixel = centre + offset.
+  const V tx = hn::Div(hn::Sub(hn::Add(hn::Set(d, s.x), hn::LoadU(d, off_x + i)), hn::Set(d, s.cx)), fx);
+  const V ty = hn::Div(hn::Sub(hn::Add(hn::Set(d, s.y), hn::LoadU(d, off_y + i)), hn::Set(d, s.cy)), fy);
+  // Seed: xy_c + J_inv (target - target_c), as Eigen's 2x2 product sums it.
+  const V ax = hn::Sub(tx, hn::Set(d, s.tcx)), ay = hn::Sub(ty, hn::Set(d, s.tcy));
+  V x = hn::Add(hn::Set(d, s.xcx), hn::Add(hn::Mul(hn::Set(d, s.J_inv[0]), ax), hn::Mul(hn::Set(d, s.J_inv[1]), ay)));
+  V y = hn::Add(hn::Set(d, s.xcy), hn::Add(hn::Mul(hn::Set(d, s.J_inv[2]), ax), hn::Mul(hn::Set(d, s.J_inv[3]), ay)));
+  V cost = inf;
+  M live = hn::Eq(one, one), good = hn::Lt(one, one);
+  for (int it = 0; it < 6 && !hn::AllFalse(d, live); ++it) {
+    // CameraModel::distort with its Jacobian, term for term.
+    const V x2 = hn::Mul(x, x), y2 = hn::Mul(y, y), xy2 = hn::Mul(hn::Mul(two, x), y);
+    const V ss = hn::Add(x2, y2);
+    const V radial = hn::Add(one, hn::Mul(ss, hn::Add(k1, hn::Mul(ss, hn::Add(k2, hn::Mul(ss, k3))))));
+    const V dxv = hn::Add(hn::Add(hn::Mul(x, radial), hn::Mul(p1, xy2)), hn::Mul(p2, hn::Add(ss, hn::Mul(two, x2))));
+    const V dyv = hn::Add(hn::Add(hn::Mul(y, radial), hn::Mul(p1, hn::Add(ss, hn::Mul(two, y2)))), hn::Mul(p2, xy2));
+    const V dr = hn::Add(k1, hn::Mul(ss, hn::Add(hn::Mul(two, k2), hn::Mul(hn::Mul(ss, three), k3))));
+    const V off = hn::Add(hn::Add(hn::Mul(xy2, dr), hn::Mul(hn::Mul(two, p1), x)), hn::Mul(hn::Mul(two, p2), y));
+    const V j00 = hn::Add(hn::Add(hn::Add(radial, hn::Mul(hn::Mul(two, x2), dr)), hn::Mul(hn::Mul(two, p1), y)),
+                          hn::Mul(hn::Mul(six, p2), x));
+    const V j11 = hn::Add(hn::Add(hn::Add(radial, hn::Mul(hn::Mul(two, y2), dr)), hn::Mul(hn::Mul(six, p1), y)),
+                          hn::Mul(hn::Mul(two, p2), x));
+    const V fxv = hn::Sub(dxv, tx), fyv = hn::Sub(dyv, ty);
+    const V ex = hn::Mul(fx, fxv), ey = hn::Mul(fy, fyv);
+    const V c = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+    const M falls = hn::Lt(c, cost);
+    const M there = hn::And(falls, hn::Le(c, hn::Set(d, 1e-24)));
+    good = hn::Or(good, hn::And(live, hn::And(there, hn::Lt(hn::Add(x2, y2), hn::Set(d, s.s_lim)))));
+    const V det = hn::Sub(hn::Mul(j00, j11), hn::Mul(off, off));
+    const M step = hn::And(hn::AndNot(there, falls), hn::And(hn::Ne(det, hn::Zero(d)), hn::Lt(hn::Abs(det), inf)));
+    live = hn::And(live, step);
+    cost = c;
+    const V nx = hn::Sub(x, hn::Div(hn::Sub(hn::Mul(j11, fxv), hn::Mul(off, fyv)), det));
+    const V ny = hn::Sub(y, hn::Div(hn::Sub(hn::Mul(j00, fyv), hn::Mul(off, fxv)), det));
+    x = hn::IfThenElse(live, nx, x);
+    y = hn::IfThenElse(live, ny, y);
+  }
+  hn::StoreU(x, d, out_x + i);
+  hn::StoreU(y, d, out_y + i);
+  hn::StoreU(hn::IfThenElseZero(good, one), d, ok + i);
+}
+
+void SampleNewtonK(const SampleNewton& s, const double* off_x, const double* off_y, int n, double* x, double* y,
+                   double* ok) {
+  const hn::ScalableTag<double> d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  int i = 0;
+  for (; i + N <= n; i += N) newton_lanes(d, s, off_x, off_y, i, x, y, ok);
+  for (; i < n; ++i) newton_lanes(hn::CappedTag<double, 1>(), s, off_x, off_y, i, x, y, ok);
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace lfsim::render::aov_kernels
 HWY_AFTER_NAMESPACE();
@@ -131,6 +193,7 @@ namespace lfsim::render::aov_kernels {
 HWY_EXPORT(CentreRays);
 HWY_EXPORT(ToEmbree);
 HWY_EXPORT(PlanePointsK);
+HWY_EXPORT(SampleNewtonK);
 void centre_rays(const double R[9], const double o[3], const double* dirs, const char* valid, int n,
                  const RayArrays& out) {
   HWY_DYNAMIC_DISPATCH(CentreRays)(R, o, dirs, valid, n, out);
@@ -140,6 +203,10 @@ void to_embree(const PacketRays& r, int count, RTCRayHit16& rh, int* valid) {
 }
 void plane_points(const PacketRays& r, const float* tfar, const double c[4], PlanePoints& pp) {
   HWY_DYNAMIC_DISPATCH(PlanePointsK)(r, tfar, c, pp);
+}
+void sample_newton(const SampleNewton& s, const double* off_x, const double* off_y, int n, double* x, double* y,
+                   double* ok) {
+  HWY_DYNAMIC_DISPATCH(SampleNewtonK)(s, off_x, off_y, n, x, y, ok);
 }
 }  // namespace lfsim::render::aov_kernels
 #endif

@@ -41,4 +41,24 @@ struct PlanePoints {
 };
 void plane_points(const PacketRays& r, const float* tfar, const double c[4], PlanePoints& pp);
 
+// Newton on distort(xy) = target for the n samples of one pixel of a
+// distorted camera (CameraSensor::rays_for_pixel_samples), newton_near's
+// arithmetic lane by lane: target = ((x + ox - cx) / fx, (y + oy - cy) / fy)
+// for the sample's offset (ox, oy); the seed xy_c + J_inv (target - target_c);
+// at most 6 steps; done once the pixel-unit residual is at most 1e-12 px with
+// x^2 + y^2 < s_lim; failed (ok 0) when the residual does not fall at a step,
+// the Jacobian is singular or not finite, or 6 steps do not reach it
+// (ok[i] 1 when done, 0 when failed).
+struct SampleNewton {
+  double fx, fy, cx, cy;
+  double k1, k2, p1, p2, k3;
+  double s_lim;
+  double x, y;          // the pixel (its centre, film coordinates)
+  double tcx, tcy;      // target_c: the centre's normalised distorted point
+  double xcx, xcy;      // xy_c: its preimage
+  double J_inv[4];      // row-major inverse Jacobian of distort at xy_c
+};
+void sample_newton(const SampleNewton& s, const double* off_x, const double* off_y, int n, double* x, double* y,
+                   double* ok);
+
 }  // namespace lfsim::render::aov_kernels

@@ -183,36 +183,6 @@ void Sensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, st
   for (int i = 0; i < n; ++i) rays[i] = ray_for_pixel(Vec2(x, y) + offsets[i]);
 }
 
-namespace {
-
-// Newton on distort(xy) = target from a seed near the root, with
-// CameraModel::undistort's stopping rule (1e-12 px through fx, fy): the
-// same root to the solvers' tolerance. nullopt when the residual does not
-// fall at every step or has not reached 1e-12 px after 6 steps (the caller
-// then asks the full solver).
-std::optional<Vec2> newton_near(const CameraModel& m, double s_lim, const Vec2& target, Vec2 xy) {
-  constexpr double kAimPx2 = 1e-24;
-  double cost = kInf;
-  for (int it = 0; it < 6; ++it) {
-    Mat2 J;
-    const Vec2 f = m.distort(xy, &J) - target;
-    const double ex = m.fx * f.x(), ey = m.fy * f.y();
-    const double c = ex * ex + ey * ey;
-    if (!(c < cost)) return std::nullopt;
-    if (c <= kAimPx2) {
-      if (!(xy.squaredNorm() < s_lim)) return std::nullopt;
-      return xy;
-    }
-    cost = c;
-    const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
-    if (!std::isfinite(det) || det == 0.0) return std::nullopt;
-    xy -= Vec2(J(1, 1) * f.x() - J(0, 1) * f.y(), J(0, 0) * f.y() - J(1, 0) * f.x()) / det;
-  }
-  return std::nullopt;
-}
-
-}  // namespace
-
 void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const {
   if (!distorted_) return Sensor::rays_for_pixel_samples(x, y, offsets, n, rays);
   // The centre's preimage and the inverse Jacobian there: a first-order
@@ -225,21 +195,36 @@ void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int
   const double det = J.determinant();
   const bool seeded = xy_c && std::isfinite(det) && det != 0.0;
   const Mat2 J_inv = seeded ? Mat2(J.inverse()) : Mat2(Mat2::Zero());
-  for (int i = 0; i < n; ++i) {
-    // unproject's arithmetic: the same target, the same normalisations.
-    const Vec2 pixel = centre + offsets[i];
-    const Vec2 target((pixel.x() - model_.cx) / model_.fx, (pixel.y() - model_.cy) / model_.fy);
-    const std::optional<Vec2> xy =
-        seeded ? newton_near(model_, s_local_, target, *xy_c + J_inv * (target - target_c)) : std::nullopt;
-    if (!xy) {
-      rays[i] = ray_for_pixel(pixel);
-      continue;
+  if (!seeded) {
+    for (int i = 0; i < n; ++i) rays[i] = ray_for_pixel(centre + offsets[i]);
+    return;
+  }
+  aov_kernels::SampleNewton s;
+  s.fx = model_.fx, s.fy = model_.fy, s.cx = model_.cx, s.cy = model_.cy;
+  s.k1 = model_.dist[0], s.k2 = model_.dist[1], s.p1 = model_.dist[2], s.p2 = model_.dist[3], s.k3 = model_.dist[4];
+  s.s_lim = s_local_;
+  s.x = centre.x(), s.y = centre.y();
+  s.tcx = target_c.x(), s.tcy = target_c.y();
+  s.xcx = xy_c->x(), s.xcy = xy_c->y();
+  s.J_inv[0] = J_inv(0, 0), s.J_inv[1] = J_inv(0, 1), s.J_inv[2] = J_inv(1, 0), s.J_inv[3] = J_inv(1, 1);
+  constexpr int kChunk = 64;
+  alignas(64) double ox[kChunk], oy[kChunk], sx[kChunk], sy[kChunk], ok[kChunk];
+  for (int i0 = 0; i0 < n; i0 += kChunk) {
+    const int m = std::min(kChunk, n - i0);
+    for (int i = 0; i < m; ++i) ox[i] = offsets[i0 + i].x(), oy[i] = offsets[i0 + i].y();
+    aov_kernels::sample_newton(s, ox, oy, m, sx, sy, ok);
+    for (int i = 0; i < m; ++i) {
+      const Vec2 pixel = centre + offsets[i0 + i];
+      if (!ok[i]) {
+        rays[i0 + i] = ray_for_pixel(pixel);
+        continue;
+      }
+      const Rigid3& T = film_pose(pixel.y());
+      Ray r;
+      r.o = T.translation();
+      r.d = (T.linear() * Vec3(sx[i], sy[i], 1.0).normalized()).normalized();
+      rays[i0 + i] = r;
     }
-    const Rigid3& T = film_pose(pixel.y());
-    Ray r;
-    r.o = T.translation();
-    r.d = (T.linear() * Vec3(xy->x(), xy->y(), 1.0).normalized()).normalized();
-    rays[i] = r;
   }
 }
 

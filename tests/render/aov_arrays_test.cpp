@@ -14,6 +14,8 @@
 #include <fstream>
 #include <hwy/targets.h>
 #include <memory>
+#include <optional>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -98,6 +100,104 @@ TEST(AovArrays, CentreRayArraysAreTheRowsRaysOnEveryTarget) {
     EXPECT_GT(expect_same_rays(CameraSensor(wild, T), wild.width, wild.height, name + " folded"), 0) << name;
     const Sensor& ps = perspective->sensor();
     expect_same_rays(ps, ps.film.width, 8, name + " perspective");
+  }
+  hwy::SetSupportedTargetsForTest(0);
+}
+
+// The scalar arithmetic CameraSensor::rays_for_pixel_samples' SIMD Newton
+// (aov_kernels.h) repeats lane by lane: Newton on distort(xy) = target from
+// the first-order seed at the pixel centre, to 1e-12 px, at most 6 steps,
+// each lowering the residual; then the ray through xy.
+std::optional<Ray> scalar_sample_ray(const CameraModel& m, const Rigid3& T, double s_lim, const Vec2& centre,
+                                     const Vec2& offset) {
+  const Vec2 target_c((centre.x() - m.cx) / m.fx, (centre.y() - m.cy) / m.fy);
+  const std::optional<Vec2> xy_c = m.undistort(target_c);
+  Mat2 J = Mat2::Zero();
+  if (xy_c) m.distort(*xy_c, &J);
+  const double det_c = J.determinant();
+  const Vec2 pixel = centre + offset;
+  const Vec2 target((pixel.x() - m.cx) / m.fx, (pixel.y() - m.cy) / m.fy);
+  if (!xy_c || !std::isfinite(det_c) || det_c == 0.0) return std::nullopt;
+  Vec2 xy = *xy_c + Mat2(J.inverse()) * (target - target_c);
+  double cost = kInf;
+  for (int it = 0; it < 6; ++it) {
+    const Vec2 f = m.distort(xy, &J) - target;
+    const double ex = m.fx * f.x(), ey = m.fy * f.y();
+    const double c = ex * ex + ey * ey;
+    if (!(c < cost)) return std::nullopt;
+    if (c <= 1e-24) {
+      if (!(xy.squaredNorm() < s_lim)) return std::nullopt;
+      Ray r;
+      r.o = T.translation();
+      r.d = (T.linear() * Vec3(xy.x(), xy.y(), 1.0).normalized()).normalized();
+      return r;
+    }
+    cost = c;
+    const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+    if (!std::isfinite(det) || det == 0.0) return std::nullopt;
+    xy -= Vec2(J(1, 1) * f.x() - J(0, 1) * f.y(), J(0, 0) * f.y() - J(1, 0) * f.x()) / det;
+  }
+  return std::nullopt;
+}
+
+// The rays of a pixel's samples: on every SIMD target the same bits as the
+// scalar Newton where it converges, and the full undistortion's ray
+// (ray_for_pixel) where it does not; every ray reprojects onto its sample.
+TEST(AovArrays, SampleRaysAreTheScalarNewtonsOnEveryTarget) {
+  CameraModel cam = CameraModel::pinhole(64, 48, 40, 41);
+  cam.cx = 30.3;
+  cam.cy = 25.6;
+  cam.dist = {-0.25, 0.08, 0.002, -0.003, 0.01};
+  CameraModel wild = cam;  // folds back near the corners: samples without a preimage
+  wild.dist = {-0.9, 0, 0, 0, 0};
+  const Rigid3 T = Rigid3(Eigen::AngleAxisd(0.7, Vec3(1, -2, 3).normalized())) * Eigen::Translation3d(0.25, -1, 2);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  std::vector<Vec2> offsets(37);  // more than one vector and a remainder on every target
+  for (Vec2& o : offsets) o = Vec2(u(rng), u(rng));
+  offsets[0] = Vec2::Zero();
+  for (const bool folded : {false, true}) {
+    const CameraModel& m = folded ? wild : cam;
+    const CameraSensor sensor(m, T);
+    const double r = m.valid_radius();
+    const double s_lim = 0.999 * r * r;  // CameraSensor's margin inside the valid radius
+    int scalar = 0, fallback = 0, none = 0;
+    for (const std::int64_t target : targets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      const std::string name = hwy::TargetName(target);
+      for (int y = 0; y < m.height; y += 5)
+        for (int x = y % 3; x < m.width; x += 4) {
+          std::vector<std::optional<Ray>> rays(offsets.size());
+          sensor.rays_for_pixel_samples(x, y, offsets.data(), static_cast<int>(offsets.size()), rays.data());
+          for (std::size_t i = 0; i < offsets.size(); ++i) {
+            const Vec2 pixel = Vec2(x, y) + offsets[i];
+            const std::string where = name + " pixel " + std::to_string(x) + ", " + std::to_string(y) + " sample " +
+                                      std::to_string(i);
+            std::optional<Ray> want = scalar_sample_ray(m, T, s_lim, Vec2(x, y), offsets[i]);
+            (want ? scalar : fallback) += target == targets().front();
+            if (!want) want = sensor.ray_for_pixel(pixel);
+            ASSERT_EQ(rays[i].has_value(), want.has_value()) << where;
+            if (!want) {
+              none += target == targets().front();
+              continue;
+            }
+            for (int k = 0; k < 3; ++k) {
+              ASSERT_TRUE(same(rays[i]->o[k], want->o[k])) << where;
+              ASSERT_TRUE(same(rays[i]->d[k], want->d[k])) << where << " direction " << k;
+            }
+            const std::optional<Vec2> back = m.project(T.inverse().linear() * rays[i]->d);
+            ASSERT_TRUE(back) << where;
+            EXPECT_LT((*back - pixel).norm(), 1e-8) << where;
+          }
+        }
+    }
+    EXPECT_GT(scalar, 1000) << folded;
+    if (folded) {
+      // Both ways past the Newton: samples the full undistortion still
+      // finds a preimage for, and samples without one.
+      EXPECT_GT(none, 0);
+      EXPECT_GT(fallback, none);
+    }
   }
   hwy::SetSupportedTargetsForTest(0);
 }

@@ -108,7 +108,8 @@ class CameraSensor final : public Sensor {
   // With distortion: Newton from the pixel centre's preimage and its
   // Jacobian to the same 1e-12 px as CameraModel::undistort (whose radial
   // seed and damped search cost several times more), one full undistortion
-  // per pixel; where that does not converge, ray_for_pixel.
+  // per pixel, the samples' Newton in SIMD (exact, aov_kernels.h); where
+  // that does not converge, ray_for_pixel.
   void rays_for_pixel_samples(int x, int y, const Vec2* offsets, int n, std::optional<Ray>* rays) const override;
   // Pixel-centre directions are unprojected once per sensor (the Newton
   // solve of a distorted model costs more than tracing the ray).

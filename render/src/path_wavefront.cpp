@@ -227,20 +227,29 @@ struct Lanes {
   };
   enum I { path, slot, sample, dim, depth, specular, kStateI, flags = kStateI, alive, tri, kNumI };
   enum U { h_pick, s_pick, h_l, s_l, s2_l, h_b, s_b, s2_b, h_rr, s_rr, usample, kNumU };
-  int cap = 0;  // column stride: one cache line more than the lanes, so that
-                // columns do not all fall into the same cache sets
   std::vector<float> f;
   std::vector<std::int32_t> i;
   std::vector<std::uint32_t> u;
+  // Each column's start, kept as pointers rather than base + c * stride: a
+  // store through an int column could change an int stride, so the compiler
+  // would read the stride again after every store.
+  float* fp[kNumF] = {};
+  std::int32_t* ip[kNumI] = {};
+  std::uint32_t* up[kNumU] = {};
   void reserve(int n) {
-    cap = n + kPad;
-    f.assign(static_cast<std::size_t>(kNumF) * cap, 0.0f);
-    i.assign(static_cast<std::size_t>(kNumI) * cap, 0);
-    u.assign(static_cast<std::size_t>(kNumU) * cap, 0u);
+    // Column stride: one cache line more than the lanes, so that columns do
+    // not all fall into the same cache sets.
+    const std::size_t cap = static_cast<std::size_t>(n) + kPad;
+    f.assign(kNumF * cap, 0.0f);
+    i.assign(kNumI * cap, 0);
+    u.assign(kNumU * cap, 0u);
+    for (int c = 0; c < kNumF; ++c) fp[c] = f.data() + c * cap;
+    for (int c = 0; c < kNumI; ++c) ip[c] = i.data() + c * cap;
+    for (int c = 0; c < kNumU; ++c) up[c] = u.data() + c * cap;
   }
-  float* fcol(int c) { return f.data() + static_cast<std::size_t>(c) * cap; }
-  std::int32_t* icol(int c) { return i.data() + static_cast<std::size_t>(c) * cap; }
-  std::uint32_t* ucol(int c) { return u.data() + static_cast<std::size_t>(c) * cap; }
+  float* fcol(int c) const { return fp[c]; }
+  std::int32_t* icol(int c) const { return ip[c]; }
+  std::uint32_t* ucol(int c) const { return up[c]; }
 };
 
 struct TileRenderer {
@@ -285,6 +294,18 @@ struct TileRenderer {
   void complete_hits(int n);
   wavefront::Hits hits;  // complete_hits' columns and tables (set by render)
   void complete_hit(int k, const RTCRayHit& rh);
+  // complete_hit's flags but kSpecular, which depend on the depth alone;
+  // trace_bounce sets bounce_flags to those of its lanes' depth (every live
+  // lane of a batch is at the same depth: start_paths starts them at 0,
+  // compact adds 1 to all).
+  std::int32_t flags_at(int depth) const;
+  std::int32_t bounce_flags = 0;
+  // complete_hit's last dimension hashes, of pixel slot at dimension dim
+  // (reset by trace_bounce: the slots are the batch's).
+  struct {
+    int slot = -1, dim = -1;
+    std::uint64_t h[4] = {};
+  } memo;
   void scalar_vertex(int k, const RTCRayHit& rh);
   void direct_hit(int k, const RTCRayHit& rh);
   void direct_scalar_vertex(int k, const RTCRayHit& rh);
@@ -356,36 +377,47 @@ int TileRenderer::start_paths(int x0, int y, int npix) {
 void TileRenderer::complete_hit(int k, const RTCRayHit& rh) {
   lanes.icol(Lanes::tri)[k] = tables.shapes[rh.hit.geomID].tri_first + static_cast<std::int32_t>(rh.hit.primID);
   lanes.fcol(Lanes::thit)[k] = rh.ray.tfar;
-  const int depth = lanes.icol(Lanes::depth)[k];
+  const std::int32_t fl = bounce_flags | (lanes.icol(Lanes::specular)[k] ? wavefront::kSpecular : 0);
+  lanes.icol(Lanes::flags)[k] = fl;
+  if (!(fl & wavefront::kContinue)) return;
+  // Dimensions in path_vertex's order: light pick, light 2-D, BSDF 1-D
+  // (unused by diffuse), BSDF 2-D, roulette. A pixel's samples mostly ask
+  // for the same ones one after another.
+  const int slot = lanes.icol(Lanes::slot)[k], dim = lanes.icol(Lanes::dim)[k];
+  if (slot != memo.slot || dim != memo.dim) {
+    PixelHashes& ph = hashes[slot];
+    memo.h[0] = ph.get(dim), memo.h[1] = ph.get(dim + 1), memo.h[2] = ph.get(dim + 4);
+    memo.h[3] = (fl & wavefront::kRoulette) ? ph.get(dim + 6) : 0;
+    memo.slot = slot, memo.dim = dim;
+  }
+  const std::uint64_t* h = memo.h;
+  const int cols[4][3] = {{Lanes::h_pick, Lanes::s_pick, -1}, {Lanes::h_l, Lanes::s_l, Lanes::s2_l},
+                          {Lanes::h_b, Lanes::s_b, Lanes::s2_b}, {Lanes::h_rr, Lanes::s_rr, -1}};
+  for (int q = 0; q < 4; ++q) {
+    lanes.ucol(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
+    lanes.ucol(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
+    if (cols[q][2] >= 0) lanes.ucol(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
+  }
+  lanes.ucol(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]);
+  if (!pow2) {
+    const auto s = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
+    scalar_draw(h[0], s, n_, &lanes.fcol(Lanes::u_pick)[k], nullptr);
+    scalar_draw(h[1], s, n_, &lanes.fcol(Lanes::u_lx)[k], &lanes.fcol(Lanes::u_ly)[k]);
+    scalar_draw(h[2], s, n_, &lanes.fcol(Lanes::u_bx)[k], &lanes.fcol(Lanes::u_by)[k]);
+    if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.fcol(Lanes::u_rr)[k], nullptr);
+  }
+}
+
+// path_vertex's decisions at depth that depend on the depth alone.
+std::int32_t TileRenderer::flags_at(int depth) const {
   std::int32_t fl = wavefront::kShade;
   const bool emission_allowed = p.max_depth < 0 || depth < p.max_depth;
   if (emission_allowed && !(depth == 0 && p.hide_emitters)) fl |= wavefront::kEmission;
-  if (lanes.icol(Lanes::specular)[k]) fl |= wavefront::kSpecular;
   if (!(p.max_depth >= 0 && depth + 2 > p.max_depth)) {
     fl |= wavefront::kContinue;
     if (depth + 1 >= p.rr_depth) fl |= wavefront::kRoulette;
-    // Dimensions in path_vertex's order: light pick, light 2-D, BSDF 1-D
-    // (unused by diffuse), BSDF 2-D, roulette.
-    PixelHashes& ph = hashes[lanes.icol(Lanes::slot)[k]];
-    const int dim = lanes.icol(Lanes::dim)[k];
-    const std::uint64_t h[4] = {ph.get(dim), ph.get(dim + 1), ph.get(dim + 4), (fl & wavefront::kRoulette) ? ph.get(dim + 6) : 0};
-    const int cols[4][3] = {{Lanes::h_pick, Lanes::s_pick, -1}, {Lanes::h_l, Lanes::s_l, Lanes::s2_l},
-                            {Lanes::h_b, Lanes::s_b, Lanes::s2_b}, {Lanes::h_rr, Lanes::s_rr, -1}};
-    for (int q = 0; q < 4; ++q) {
-      lanes.ucol(cols[q][0])[k] = static_cast<std::uint32_t>(h[q]);
-      lanes.ucol(cols[q][1])[k] = static_cast<std::uint32_t>(h[q] >> 32);
-      if (cols[q][2] >= 0) lanes.ucol(cols[q][2])[k] = static_cast<std::uint32_t>(h[q] >> 16) ^ 0x68bc21ebu;
-    }
-    lanes.ucol(Lanes::usample)[k] = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]);
-    if (!pow2) {
-      const auto s = static_cast<std::uint32_t>(lanes.icol(Lanes::sample)[k]), n_ = static_cast<std::uint32_t>(spp);
-      scalar_draw(h[0], s, n_, &lanes.fcol(Lanes::u_pick)[k], nullptr);
-      scalar_draw(h[1], s, n_, &lanes.fcol(Lanes::u_lx)[k], &lanes.fcol(Lanes::u_ly)[k]);
-      scalar_draw(h[2], s, n_, &lanes.fcol(Lanes::u_bx)[k], &lanes.fcol(Lanes::u_by)[k]);
-      if (fl & wavefront::kRoulette) scalar_draw(h[3], s, n_, &lanes.fcol(Lanes::u_rr)[k], nullptr);
-    }
   }
-  lanes.icol(Lanes::flags)[k] = fl;
+  return fl;
 }
 
 // Any other surface: path_vertex in double, shadow ray and all.
@@ -551,43 +583,56 @@ void TileRenderer::trace_bounce(int n, int npix) {
   std::fill(alive, alive + npad, 0);
   std::fill(lanes.icol(Lanes::tri), lanes.icol(Lanes::tri) + npad, -1);
   index_pixels(n, npix);
-  packets(npix, [](int) { return true; }, [&](const int* ks, int m) {
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
-    for (int q = 0; q < 16; ++q) {
-      const int k = ks[q < m ? q : 0];
-      valid[q] = q < m ? -1 : 0;
-      packet.ray.org_x[q] = O[0][k], packet.ray.org_y[q] = O[1][k], packet.ray.org_z[q] = O[2][k];
-      packet.ray.dir_x[q] = O[3][k], packet.ray.dir_y[q] = O[4][k], packet.ray.dir_z[q] = O[5][k];
-      packet.ray.tnear[q] = 0.0f;
-      packet.ray.tfar[q] = std::numeric_limits<float>::infinity();
-      packet.ray.mask[q] = 0xFFFFFFFFu;
-      packet.ray.flags[q] = 0;
-      packet.ray.time[q] = 0;
-      packet.hit.geomID[q] = RTC_INVALID_GEOMETRY_ID;
-      packet.hit.instID[0][q] = RTC_INVALID_GEOMETRY_ID;
-    }
-    rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
-    rays += m;
-    for (int q = 0; q < m; ++q) {
-      const int k = ks[q];
-      RTCRayHit rh;
-      rh.ray.tfar = packet.ray.tfar[q];
-      rh.hit.geomID = packet.hit.geomID[q];
-      rh.hit.primID = packet.hit.primID[q];
-      rh.hit.instID[0] = packet.hit.instID[0][q];
-      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
-      if (direct) {
-        direct_hit(k, rh);
-      } else if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
-        complete_hit(k, rh);
-        ++kernel_lanes;
-        if (lanes.icol(Lanes::depth)[k] == 0) camera_hit[lanes.icol(Lanes::path)[k]] = 1;
-      } else {
-        scalar_vertex(k, rh);
+  bounce_flags = flags_at(lanes.icol(Lanes::depth)[0]);
+  memo.slot = -1;
+  // Every lane traces, so packets() would make each packet a run of
+  // consecutive lanes: the rays are copied a run at a time. Lanes past the
+  // run's end are inactive copies of its first ray, as packets() has them.
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  std::fill_n(packet.ray.tnear, 16, 0.0f);
+  std::fill_n(packet.ray.mask, 16, 0xFFFFFFFFu);
+  std::fill_n(packet.ray.flags, 16, 0u);
+  std::fill_n(packet.ray.time, 16, 0.0f);
+  float* const dst[6] = {packet.ray.org_x, packet.ray.org_y, packet.ray.org_z,
+                         packet.ray.dir_x, packet.ray.dir_y, packet.ray.dir_z};
+  const std::int32_t* depth = lanes.icol(Lanes::depth);
+  const std::int32_t* path = lanes.icol(Lanes::path);
+  for (int j0 = 0; j0 < npix; j0 += kGroup) {
+    const int end = pixel_start[std::min(j0 + kGroup, npix)];
+    for (int k0 = pixel_start[j0]; k0 < end; k0 += 16) {
+      const int m = std::min(16, end - k0);
+      // Reads up to 15 lanes past the live ones: the columns have kPad spare.
+      for (int c = 0; c < 6; ++c) {
+        std::copy_n(O[c] + k0, 16, dst[c]);
+        std::fill(dst[c] + m, dst[c] + 16, O[c][k0]);
+      }
+      for (int q = 0; q < 16; ++q) valid[q] = q < m ? -1 : 0;
+      std::fill_n(packet.ray.tfar, 16, std::numeric_limits<float>::infinity());
+      std::fill_n(packet.hit.geomID, 16, RTC_INVALID_GEOMETRY_ID);
+      std::fill_n(packet.hit.instID[0], 16, RTC_INVALID_GEOMETRY_ID);
+      rtcIntersect16(valid, scene.embree_scene(), &ctx, &packet);
+      rays += m;
+      for (int q = 0; q < m; ++q) {
+        const int k = k0 + q;
+        RTCRayHit rh;
+        rh.ray.tfar = packet.ray.tfar[q];
+        rh.hit.geomID = packet.hit.geomID[q];
+        rh.hit.primID = packet.hit.primID[q];
+        rh.hit.instID[0] = packet.hit.instID[0][q];
+        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;  // no environment: the path ends
+        if (direct) {
+          direct_hit(k, rh);
+        } else if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
+          complete_hit(k, rh);
+          ++kernel_lanes;
+          if (depth[k] == 0) camera_hit[path[k]] = 1;
+        } else {
+          scalar_vertex(k, rh);
+        }
       }
     }
-  });
+  }
 }
 
 // The kernel lanes' points, frames and materials.
@@ -607,7 +652,11 @@ void TileRenderer::draw_numbers(int n) {
                           {Lanes::h_l, Lanes::s_l, Lanes::s2_l, Lanes::u_lx, Lanes::u_ly},
                           {Lanes::h_b, Lanes::s_b, Lanes::s2_b, Lanes::u_bx, Lanes::u_by},
                           {Lanes::h_rr, Lanes::s_rr, Lanes::s_rr, Lanes::u_rr, -1}};
-  for (const auto& c : cols) {
+  // Roulette's number only at depths that play it (the kernels read it
+  // under kRoulette alone).
+  const int sets = (bounce_flags & wavefront::kRoulette) ? 4 : 3;
+  for (int q = 0; q < sets; ++q) {
+    const int* c = cols[q];
     d.idx_hash = lanes.ucol(c[0]), d.seed = lanes.ucol(c[1]), d.seed2 = lanes.ucol(c[2]);
     d.u = lanes.fcol(c[3]);
     d.v = c[4] >= 0 ? lanes.fcol(c[4]) : nullptr;

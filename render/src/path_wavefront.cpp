@@ -236,6 +236,9 @@ struct Lanes {
   float* fp[kNumF] = {};
   std::int32_t* ip[kNumI] = {};
   std::uint32_t* up[kNumU] = {};
+  Lanes() = default;
+  Lanes(const Lanes&) = delete;  // the pointers are into this one's vectors
+  Lanes& operator=(const Lanes&) = delete;
   void reserve(int n) {
     // Column stride: one cache line more than the lanes, so that columns do
     // not all fall into the same cache sets.

@@ -153,7 +153,9 @@ TEST(AovArrays, SampleRaysAreTheScalarNewtonsOnEveryTarget) {
   const Rigid3 T = Rigid3(Eigen::AngleAxisd(0.7, Vec3(1, -2, 3).normalized())) * Eigen::Translation3d(0.25, -1, 2);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-2.0, 2.0);
-  std::vector<Vec2> offsets(37);  // more than one vector and a remainder on every target
+  // More than one of the caller's 64-sample chunks, more than one vector and
+  // a remainder on every target.
+  std::vector<Vec2> offsets(71);
   for (Vec2& o : offsets) o = Vec2(u(rng), u(rng));
   offsets[0] = Vec2::Zero();
   for (const bool folded : {false, true}) {

@@ -43,6 +43,10 @@ case $mode in
     ;;
   *) echo "usage: $0 [address|thread] [ctest args...]" >&2; exit 2 ;;
 esac
+# Sanitized -O1 code makes GCC 12 report std::regex's and std::function's
+# members as maybe uninitialized inside libstdc++, which the precompiled
+# headers no longer mark as a system header (CMakeLists.txt).
+flags="$flags -Wno-maybe-uninitialized"
 
 if [[ ${LFSIM_SAN_NO_BUILD:-0} != 1 ]]; then
   launcher=()

@@ -193,12 +193,8 @@ void CameraSensor::rays_for_pixel_samples(int x, int y, const Vec2* offsets, int
   Mat2 J = Mat2::Zero();
   if (xy_c) model_.distort(*xy_c, &J);
   const double det = J.determinant();
-  const bool seeded = xy_c && std::isfinite(det) && det != 0.0;
-  const Mat2 J_inv = seeded ? Mat2(J.inverse()) : Mat2(Mat2::Zero());
-  if (!seeded) {
-    for (int i = 0; i < n; ++i) rays[i] = ray_for_pixel(centre + offsets[i]);
-    return;
-  }
+  if (!xy_c || !std::isfinite(det) || det == 0.0) return Sensor::rays_for_pixel_samples(x, y, offsets, n, rays);
+  const Mat2 J_inv = J.inverse();
   aov_kernels::SampleNewton s;
   s.fx = model_.fx, s.fy = model_.fy, s.cx = model_.cx, s.cy = model_.cy;
   s.k1 = model_.dist[0], s.k2 = model_.dist[1], s.p1 = model_.dist[2], s.p2 = model_.dist[3], s.k3 = model_.dist[4];

@@ -586,7 +586,8 @@ void TileRenderer::trace_bounce(int n, int npix) {
   std::fill(alive, alive + npad, 0);
   std::fill(lanes.icol(Lanes::tri), lanes.icol(Lanes::tri) + npad, -1);
   index_pixels(n, npix);
-  bounce_flags = flags_at(lanes.icol(Lanes::depth)[0]);
+  const int depth = lanes.icol(Lanes::depth)[0];  // every lane's (bounce_flags)
+  bounce_flags = flags_at(depth);
   memo.slot = -1;
   // Every lane traces, so packets() would make each packet a run of
   // consecutive lanes: the rays are copied a run at a time. Lanes past the
@@ -599,7 +600,6 @@ void TileRenderer::trace_bounce(int n, int npix) {
   std::fill_n(packet.ray.time, 16, 0.0f);
   float* const dst[6] = {packet.ray.org_x, packet.ray.org_y, packet.ray.org_z,
                          packet.ray.dir_x, packet.ray.dir_y, packet.ray.dir_z};
-  const std::int32_t* depth = lanes.icol(Lanes::depth);
   const std::int32_t* path = lanes.icol(Lanes::path);
   for (int j0 = 0; j0 < npix; j0 += kGroup) {
     const int end = pixel_start[std::min(j0 + kGroup, npix)];
@@ -629,7 +629,7 @@ void TileRenderer::trace_bounce(int n, int npix) {
         } else if (rh.hit.instID[0] == RTC_INVALID_GEOMETRY_ID && tables.shapes[rh.hit.geomID].mesh) {
           complete_hit(k, rh);
           ++kernel_lanes;
-          if (depth[k] == 0) camera_hit[path[k]] = 1;
+          if (depth == 0) camera_hit[path[k]] = 1;
         } else {
           scalar_vertex(k, rh);
         }
